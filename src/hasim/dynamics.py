@@ -1,0 +1,126 @@
+"""Aircraft kinematics, integrated exactly over a step so results do not depend on dt.
+
+* Manned (thesis 2.2.3, 3.1.2): constant speed V; first-order heading and pitch
+  lags psi' = -(psi - psi_d)/tau, theta' = -(theta - theta_d)/tau (tau = 10 s),
+  v = V (sin psi cos theta, cos psi cos theta, sin theta). The lags are solved
+  in closed form; position integrates v(t) with 3-point Gauss-Legendre
+  quadrature on the exact attitude (error ~ (dt/tau)^6, below 1e-6 m at dt = 1 s).
+* UAS (thesis 2.2.4): first-order velocity-vector lag v' = -(v - v_d)/tau
+  (tau = 1 s); velocity and position are exact for a command held over the step.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+# Gauss-Legendre nodes and weights on [0, 1]
+_GL_X = (0.5 - math.sqrt(0.15), 0.5, 0.5 + math.sqrt(0.15))
+_GL_W = (5.0 / 18.0, 8.0 / 18.0, 5.0 / 18.0)
+TWO_PI = 2.0 * math.pi
+
+
+@njit(cache=True, inline="always")
+def wrap_pi(a):
+    """Angle wrapped to [-pi, pi)."""
+    return (a + math.pi) % TWO_PI - math.pi
+
+
+@njit(cache=True)
+def manned_step(x, y, z, psi, theta, psi_cmd, theta_cmd, speed, dt, tau_h, tau_v, vertical):
+    """Advance one manned aircraft by dt; returns (x, y, z, psi, theta, vx, vy, vz)."""
+    e_psi = wrap_pi(psi - psi_cmd)
+    e_th = theta - theta_cmd if vertical else 0.0
+    th_c = theta_cmd if vertical else 0.0
+    dx = dy = dz = 0.0
+    for k in range(3):
+        s = _GL_X[k] * dt
+        p = psi_cmd + e_psi * math.exp(-s / tau_h)
+        th = th_c + e_th * math.exp(-s / tau_v)
+        ct = math.cos(th)
+        dx += _GL_W[k] * math.sin(p) * ct
+        dy += _GL_W[k] * math.cos(p) * ct
+        dz += _GL_W[k] * math.sin(th)
+    vdt = speed * dt
+    psi_n = wrap_pi(psi_cmd + e_psi * math.exp(-dt / tau_h))
+    th_n = th_c + e_th * math.exp(-dt / tau_v)
+    ct = math.cos(th_n)
+    return (
+        x + vdt * dx,
+        y + vdt * dy,
+        z + (vdt * dz if vertical else 0.0),
+        psi_n,
+        th_n,
+        speed * math.sin(psi_n) * ct,
+        speed * math.cos(psi_n) * ct,
+        speed * math.sin(th_n) if vertical else 0.0,
+    )
+
+
+@njit(cache=True, inline="always")
+def lag_1(v, v_cmd, dt, tau):
+    """Exact first-order lag of one component: (new value, displacement over dt)."""
+    a = math.exp(-dt / tau)
+    return v_cmd + (v - v_cmd) * a, v_cmd * dt + (v - v_cmd) * tau * (1.0 - a)
+
+
+@njit(cache=True)
+def uas_step(x, y, z, vx, vy, vz, cx, cy, cz, dt, tau, vertical):
+    """Advance one UAS under velocity command c; returns (x, y, z, vx, vy, vz)."""
+    vx, sx = lag_1(vx, cx, dt, tau)
+    vy, sy = lag_1(vy, cy, dt, tau)
+    if vertical:
+        vz, sz = lag_1(vz, cz, dt, tau)
+    else:
+        vz, sz = 0.0, 0.0
+    return x + sx, y + sy, z + sz, vx, vy, vz
+
+
+def step_manned(pos, psi, theta, psi_cmd, theta_cmd, speed, dt, tau_h=10.0, tau_v=10.0,
+                vertical=True):
+    """Vectorized manned step over any shape of aircraft; returns (pos, psi, theta, vel)."""
+    pos = np.asarray(pos, dtype=float)
+    shape = pos.shape[:-1]
+    args = [np.broadcast_to(np.asarray(a, dtype=float), shape).ravel() for a in
+            (psi, theta, psi_cmd, theta_cmd, speed)]
+    out = _manned_many(pos.reshape(-1, 3), *args, float(dt), float(tau_h), float(tau_v),
+                       bool(vertical))
+    p, ps, th, v = out
+    return p.reshape(pos.shape), ps.reshape(shape), th.reshape(shape), v.reshape(pos.shape)
+
+
+@njit(cache=True)
+def _manned_many(pos, psi, theta, psi_cmd, theta_cmd, speed, dt, tau_h, tau_v, vertical):
+    n = pos.shape[0]
+    p = np.empty((n, 3))
+    v = np.empty((n, 3))
+    ps = np.empty(n)
+    th = np.empty(n)
+    for i in range(n):
+        r = manned_step(pos[i, 0], pos[i, 1], pos[i, 2], psi[i], theta[i], psi_cmd[i],
+                        theta_cmd[i], speed[i], dt, tau_h, tau_v, vertical)
+        p[i, 0], p[i, 1], p[i, 2], ps[i], th[i], v[i, 0], v[i, 1], v[i, 2] = r
+    return p, ps, th, v
+
+
+def step_uas(pos, vel, vel_cmd, dt, tau=1.0, vertical=True):
+    """Vectorized UAS step; returns (pos, vel)."""
+    pos, vel, vel_cmd = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in
+                                              (pos, vel, vel_cmd)))
+    p, v = _uas_many(pos.reshape(-1, 3), vel.reshape(-1, 3), vel_cmd.reshape(-1, 3), float(dt),
+                     float(tau), bool(vertical))
+    return p.reshape(pos.shape), v.reshape(pos.shape)
+
+
+@njit(cache=True)
+def _uas_many(pos, vel, cmd, dt, tau, vertical):
+    n = pos.shape[0]
+    p = np.empty((n, 3))
+    v = np.empty((n, 3))
+    for i in range(n):
+        r = uas_step(pos[i, 0], pos[i, 1], pos[i, 2], vel[i, 0], vel[i, 1], vel[i, 2], cmd[i, 0],
+                     cmd[i, 1], cmd[i, 2], dt, tau, vertical)
+        p[i, 0], p[i, 1], p[i, 2], v[i, 0], v[i, 1], v[i, 2] = r
+    return p, v

@@ -1,0 +1,89 @@
+"""Simulation parameters (scenario constants), SI, immutable.
+
+State lives in :class:`hasim.traffic.Traffic`; everything that does not change
+during an episode lives here (gymnax's State/Params split).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Literal
+
+from .geometry import SeparationStandard
+from .units import DEG, FT, NM
+
+Responsibility = Literal["manned", "uas", "shared"]
+RESPONSIBILITIES = ("manned", "uas", "shared")
+
+
+@dataclass(frozen=True)
+class SAAParams:
+    """Sense-and-avoid settings of every UAS."""
+
+    method: Literal["none", "saa1", "saa2"] = "saa1"
+    saa2_mode: Literal["geometric", "literal"] = "geometric"
+    time_horizon: float = 60.0  # s: look-ahead of conflict detection
+    scan_radius: float = 10.0 * NM  # m: intruders beyond this horizontal range are ignored
+    R: float = 5.0 * NM  # m: minimum required distance of the resolution
+    vertical_scale: float = (5.0 * NM) / (1000.0 * FT)  # z scaling of the 3D resolution
+
+    def __post_init__(self):
+        if self.method not in ("none", "saa1", "saa2"):
+            raise ValueError(f"saa.method: unknown value {self.method!r}")
+        if self.saa2_mode not in ("geometric", "literal"):
+            raise ValueError(f"saa.saa2_mode: unknown value {self.saa2_mode!r}")
+        for name in ("time_horizon", "scan_radius", "R", "vertical_scale"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"saa.{name} must be > 0; got {getattr(self, name)!r}")
+
+
+@dataclass(frozen=True)
+class EngineParams:
+    """Constants of one simulation; defaults follow the thesis and ``algorithms.md`` §7."""
+
+    dt: float = 1.0  # s: integration step
+    vertical: bool = True  # False: the 2D framework (vertical motion frozen)
+    tau_heading: float = 10.0  # s
+    tau_pitch: float = 10.0  # s
+    tau_uas: float = 1.0  # s: UAS velocity-vector lag
+    heading_step: float = 45.0 * DEG  # rad: a pilot's turn command
+    pitch_step: float = 10.0 * DEG  # rad: a pilot's pitch command
+    pitch_limit: float = 10.0 * DEG  # rad: |theta_cmd| bound
+    decision_period: float = 20.0  # s: pilots decide every this many seconds (3D: 5 s)
+    capture_radius: float = 1.0 * NM  # m: UAS waypoint acceptance radius
+    arrival_radius: float = 1.0 * NM  # m: a manned aircraft this close to its destination lands
+    bounds: tuple[float, float, float, float] | None = None  # m: (xmin, xmax, ymin, ymax)
+    responsibility: Responsibility = "shared"
+    saa: SAAParams = field(default_factory=SAAParams)
+    standard: SeparationStandard = field(default_factory=SeparationStandard)
+
+    def __post_init__(self):
+        if self.responsibility not in RESPONSIBILITIES:
+            raise ValueError(
+                f"responsibility: unknown value {self.responsibility!r}; "
+                f"expected one of {RESPONSIBILITIES}"
+            )
+        for name in ("dt", "tau_heading", "tau_pitch", "tau_uas", "decision_period",
+                     "capture_radius", "arrival_radius"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be > 0; got {getattr(self, name)!r}")
+        steps = self.decision_period / self.dt
+        if abs(steps - round(steps)) > 1e-9:
+            raise ValueError(
+                f"decision_period ({self.decision_period} s) must be a multiple of dt ({self.dt} s)"
+            )
+
+    @property
+    def steps_per_decision(self) -> int:
+        return round(self.decision_period / self.dt)
+
+    @property
+    def saa_enabled(self) -> bool:
+        return self.saa.method != "none" and self.responsibility != "manned"
+
+    @property
+    def pilots_enabled(self) -> bool:
+        return self.responsibility != "uas"
+
+    def replace(self, **kw) -> EngineParams:
+        return replace(self, **kw)

@@ -1,0 +1,21 @@
+"""Level-0: the non-strategic pilot who holds heading and pitch toward the destination."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..params import EngineParams
+from ..traffic import Traffic
+from .base import HOLD
+
+
+class Level0Pilot:
+    """Flies at constant heading and pitch; scenarios put the destination on that track."""
+
+    level = 0
+
+    def observe(self, traffic: Traffic, params: EngineParams, mask: np.ndarray) -> int:
+        return int(mask.sum())
+
+    def act(self, observation: int, rng: np.random.Generator) -> np.ndarray:
+        return np.full(observation, HOLD, dtype=np.int8)

@@ -1,0 +1,107 @@
+"""Episodes: pilots decide every ``decision_period``, the engine advances in between.
+
+>>> from hasim.scenarios.encounters import single_encounter_2d
+>>> sc = single_encounter_2d(90.0)
+>>> res = run_episode(sc.traffic, sc.params, t_max=sc.t_max, rng=0)
+>>> bool(res.metrics["min_h"][0] > 0)
+True
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .engine import Recorder, advance
+from .metrics import MetricsState, summarize
+from .params import EngineParams
+from .pilots.base import Pilot, apply_actions
+from .pilots.level0 import Level0Pilot
+from .traffic import UAS_LEVEL, Traffic
+
+# A hook runs after the pilots at every decision tick, e.g. dynamic level-k switching.
+DecisionHook = Callable[[Traffic, EngineParams, np.random.Generator], None]
+
+
+@dataclass
+class EpisodeResult:
+    traffic: Traffic  # final state
+    metrics: dict[str, np.ndarray]  # (B,) arrays, see hasim.metrics
+    recorder: Recorder | None  # trajectories, if recorded
+    metrics_state: MetricsState
+
+
+def decide(traffic: Traffic, params: EngineParams, pilots: Mapping[int, Pilot],
+           rng: np.random.Generator) -> None:
+    """Ask each pilot level for the actions of its active manned aircraft and apply them."""
+    manned = traffic.active & (traffic.level != UAS_LEVEL)
+    levels = np.unique(traffic.level[manned])
+    missing = [int(k) for k in levels if int(k) not in pilots]
+    if missing:
+        raise ValueError(f"no pilot model for level(s) {missing}; have {sorted(pilots)}")
+    for k in sorted(pilots):
+        mask = manned & (traffic.level == k)
+        if not mask.any():
+            continue
+        pilot = pilots[k]
+        actions = pilot.act(pilot.observe(traffic, params, mask), rng)
+        apply_actions(traffic, mask, np.asarray(actions), params)
+
+
+def run_episode(
+    traffic: Traffic,
+    params: EngineParams,
+    *,
+    t_max: float,
+    pilots: Mapping[int, Pilot] | None = None,
+    rng: np.random.Generator | int | None = None,
+    record_every: int | None = None,
+    hooks: Sequence[DecisionHook] = (),
+    copy: bool = True,
+) -> EpisodeResult:
+    """Simulate ``traffic`` for ``t_max`` s (or until nobody is flying).
+
+    ``pilots`` maps a level to a :class:`~hasim.pilots.base.Pilot` (default:
+    level 0 only). Under ``responsibility="uas"`` pilots are not consulted:
+    every manned aircraft holds its heading and pitch (it acts as level-0).
+    ``record_every`` (steps) keeps trajectories in the result's recorder.
+    """
+    tr = traffic.copy() if copy else traffic
+    rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+    pilots = {0: Level0Pilot()} if pilots is None else dict(pilots)
+    pilots.setdefault(0, Level0Pilot())
+    B, N = tr.shape
+    ms = MetricsState.zeros(B, N)
+    saa_target = np.full((B, N), -1, dtype=np.int64)
+    rec = Recorder.for_duration(tr, t_max, params.dt, record_every) if record_every else None
+    n_total = int(round(t_max / params.dt))
+    k = params.steps_per_decision
+    done = 0
+    while done < n_total and tr.active.any():
+        if params.pilots_enabled:
+            decide(tr, params, pilots, rng)
+        for hook in hooks:
+            hook(tr, params, rng)
+        n = min(k, n_total - done)
+        advance(tr, params, ms, n, saa_target, rec)
+        done += n
+    if not ms.started:  # nothing flew: still report the initial state
+        advance(tr, params, ms, 0, saa_target, rec)
+    return EpisodeResult(traffic=tr, metrics=summarize(ms, tr.is_uas), recorder=rec,
+                         metrics_state=ms)
+
+
+def assign_levels(is_uas: np.ndarray, shares: Sequence[float],
+                  rng: np.random.Generator) -> np.ndarray:
+    """Random pilot levels for manned aircraft with probabilities ``shares`` (level 0, 1, ...).
+
+    The default mix of the thesis (2.4.2, after Costa-Gomes et al. 2009) is
+    (0.1, 0.6, 0.3). UAS get ``UAS_LEVEL``.
+    """
+    p = np.asarray(shares, dtype=float)
+    if p.ndim != 1 or np.any(p < 0) or abs(p.sum() - 1.0) > 1e-9:
+        raise ValueError(f"level shares must be non-negative and sum to 1; got {list(shares)}")
+    lv = rng.choice(len(p), size=is_uas.shape, p=p).astype(np.int8)
+    return np.where(is_uas, UAS_LEVEL, lv).astype(np.int8)
