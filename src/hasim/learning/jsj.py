@@ -1,0 +1,362 @@
+"""Jaakkola–Singh–Jordan (1995) Monte-Carlo POMDP learner for table policies.
+
+Reads top to bottom (algorithms.md §1.2–§1.4):
+
+1. :class:`JSJConfig`  -- every knob, with its default and source.
+2. Numba kernels        -- the recursive every-visit discounted estimator of §1.2.
+3. :class:`JSJEstimator` -- K, beta, V per message and K, beta, Q per (message, action);
+   ``observe`` per decision step, ``observe_episodes`` for many finished episodes,
+   ``improve`` = policy step §1.3 followed by forgetting K <- alpha K.
+4. :func:`train`        -- J episodes per iteration, improve, log, test convergence.
+
+Per decision step t of an episode (chi_t(m) = [m_t == m], x_t = R_t - R_hat_t or R_t):
+
+    K_t(m)    = K_{t-1}(m) + chi_t(m)
+    beta_t(m) = chi_t(m)/K_t(m) + gamma (1 - chi_t(m)/K_t(m)) beta_{t-1}(m)
+    V_t(m)    = (1 - chi_t(m)/K_t(m)) V_{t-1}(m) + beta_t(m) x_t
+
+and the same for (m, a) -> Q. Every beta is 0 at an episode start, so
+V_t(m) = (1/K_t(m)) sum_{visits k} sum_{tau=t_k}^{t} gamma^(tau-t_k) x_tau within episodes.
+Only entries with a live trace K*beta > beta_cutoff are touched (the "active set").
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from typing import Protocol
+
+import numba
+import numpy as np
+
+from hasim.learning.policy_table import PolicyTable
+
+
+@dataclass(frozen=True)
+class JSJConfig:
+    """Hyper-parameters of JSJ training (the thesis gives none of the numbers; see §1.2–§1.4)."""
+
+    gamma: float = 0.9
+    """Discount per decision step (20 s in the 2D model) [REC]."""
+    epsilon: float = 0.01 / 1.01
+    """Policy step pi <- (1-eps) pi + eps e_{a*}; 0.01/1.01 = Yildiz-group ``+0.01, /1.01``."""
+    forgetting: float = 0.5
+    """alpha: K <- alpha K after each policy improvement, so older policies' samples fade."""
+    use_average_reward: bool = False
+    """Subtract the running average reward R_hat (JSJ's average-reward form). Off by default:
+    with finite episodes and gamma < 1 it mostly shifts Q and V alike, and PyNFG omits it."""
+    beta_cutoff: float = 1e-6
+    """Drop an entry from the active set once its trace K*beta (= sum gamma^(t-t_k)) <= this."""
+    episodes_per_iteration: int = 50
+    """J: training episodes between two policy improvements."""
+    max_iterations: int = 500
+    """Hard cap on policy-improvement iterations."""
+    policy_change_tol: float = 1e-3
+    """Converged only if the visit-weighted mean total-variation policy change is below this."""
+    reward_window: int = 10
+    """Moving-average window (iterations) for the episode-reward plateau test."""
+    reward_plateau_tol: float = 0.02
+    """Plateau: |MA(last window) - MA(window before)| <= tol * max(1, |MA(window before)|)."""
+    max_episode_steps: int = 10_000
+    """Safety cap on decision steps per episode (the environment normally ends it)."""
+    seed: int = 0
+    """Seed of the training generator when :func:`train` is not given one."""
+
+    def __post_init__(self) -> None:
+        checks = {
+            "gamma": 0.0 <= self.gamma <= 1.0,
+            "epsilon": 0.0 < self.epsilon <= 1.0,
+            "forgetting": 0.0 <= self.forgetting <= 1.0,
+            "beta_cutoff": 0.0 <= self.beta_cutoff < 1.0,
+            "episodes_per_iteration": self.episodes_per_iteration >= 1,
+            "max_iterations": self.max_iterations >= 1,
+            "policy_change_tol": self.policy_change_tol >= 0.0,
+            "reward_window": self.reward_window >= 1,
+            "reward_plateau_tol": self.reward_plateau_tol >= 0.0,
+            "max_episode_steps": self.max_episode_steps >= 1,
+        }
+        bad = [k for k, ok in checks.items() if not ok]
+        if bad:
+            raise ValueError(f"JSJConfig: invalid {', '.join(bad)}: {self}")
+
+
+# --------------------------------------------------------------------------- kernels
+@numba.njit(cache=True)
+def _trace_step(i, x, gamma, cutoff, K, beta, val, active, n_active):  # pragma: no cover
+    """Recursive update of every active entry at a step where entry ``i`` is visited."""
+    K[i] += 1.0
+    if beta[i] == 0.0:  # invariant: beta > 0 <=> entry is in active[:n_active]
+        active[n_active] = i
+        n_active += 1
+    j = 0
+    for k in range(n_active):
+        e = active[k]
+        if e == i:
+            c = 1.0 / K[e]
+            b = c + gamma * (1.0 - c) * beta[e]
+            val[e] = (1.0 - c) * val[e] + b * x
+        else:
+            b = gamma * beta[e]
+            val[e] += b * x
+        if b * K[e] <= cutoff:
+            beta[e] = 0.0
+        else:
+            beta[e] = b
+            active[j] = e
+            j += 1
+    return j
+
+
+@numba.njit(cache=True)
+def _observe_kernel(m, p, x, gamma, cutoff, K_m, beta_m, V_m, act_m, n_m,
+                    K_p, beta_p, Q_p, act_p, n_p):  # pragma: no cover
+    n_m = _trace_step(m, x, gamma, cutoff, K_m, beta_m, V_m, act_m, n_m)
+    n_p = _trace_step(p, x, gamma, cutoff, K_p, beta_p, Q_p, act_p, n_p)
+    return n_m, n_p
+
+
+@numba.njit(cache=True)
+def _episodes_kernel(ms, ps, x, starts, gamma, K_m, V_m, K_p, Q_p):  # pragma: no cover
+    """Exact end-of-episode effect of the recursion: every visit adds its discounted return."""
+    for e in range(starts.size - 1):
+        g = 0.0
+        for t in range(starts[e + 1] - 1, starts[e] - 1, -1):
+            g = x[t] + gamma * g
+            m, p = ms[t], ps[t]
+            K_m[m] += 1.0
+            V_m[m] += (g - V_m[m]) / K_m[m]
+            K_p[p] += 1.0
+            Q_p[p] += (g - Q_p[p]) / K_p[p]
+
+
+# --------------------------------------------------------------------------- estimator
+class JSJEstimator:
+    """K(m), beta(m), V(m) and K(m,a), beta(m,a), Q(m,a) as dense float64 arrays.
+
+    ``K_m, beta_m, V_m`` have shape ``(n_messages,)``; ``K_ma, beta_ma, Q_ma`` have shape
+    ``(n_messages, n_actions)``. ``visits`` counts visits per message in the current iteration.
+    """
+
+    def __init__(self, n_messages: int, n_actions: int, config: JSJConfig | None = None) -> None:
+        self.config = config or JSJConfig()
+        self.n_messages, self.n_actions = int(n_messages), int(n_actions)
+        n, na = self.n_messages, self.n_messages * self.n_actions
+        self.K_m, self.beta_m, self.V_m = np.zeros(n), np.zeros(n), np.zeros(n)
+        self._K_p, self._beta_p, self._Q_p = np.zeros(na), np.zeros(na), np.zeros(na)
+        shape = (n, self.n_actions)
+        self.K_ma, self.beta_ma = self._K_p.reshape(shape), self._beta_p.reshape(shape)
+        self.Q_ma = self._Q_p.reshape(shape)
+        self.visits = np.zeros(n, dtype=np.int64)
+        self.reward_mean, self.reward_count, self.steps = 0.0, 0.0, 0
+        self._act_m = np.empty(256, dtype=np.int64)
+        self._act_p = np.empty(256, dtype=np.int64)
+        self._n_m = self._n_p = 0
+
+    @property
+    def active_messages(self) -> np.ndarray:
+        """Messages whose trace is still alive in the current online episode."""
+        return self._act_m[: self._n_m].copy()
+
+    def start_episode(self) -> None:
+        """Reset every beta to 0 (returns never leak across episodes)."""
+        self.beta_m[self._act_m[: self._n_m]] = 0.0
+        self._beta_p[self._act_p[: self._n_p]] = 0.0
+        self._n_m = self._n_p = 0
+
+    def _check(self, m: np.ndarray, a: np.ndarray) -> None:
+        if m.size and (m.min() < 0 or m.max() >= self.n_messages):
+            raise ValueError(f"message out of range 0..{self.n_messages - 1}")
+        if a.size and (a.min() < 0 or a.max() >= self.n_actions):
+            raise ValueError(f"action out of range 0..{self.n_actions - 1}")
+
+    def observe(self, message: int, action: int, reward: float) -> None:
+        """One decision step of the current online episode (call :meth:`start_episode` first)."""
+        m, a = int(message), int(action)
+        if not (0 <= m < self.n_messages and 0 <= a < self.n_actions):
+            self._check(np.array([m]), np.array([a]))
+        r = float(reward)
+        self.reward_count += 1.0
+        self.reward_mean += (r - self.reward_mean) / self.reward_count
+        x = r - self.reward_mean if self.config.use_average_reward else r
+        if self._n_m == self._act_m.size:
+            self._act_m = np.concatenate([self._act_m, np.empty_like(self._act_m)])
+        if self._n_p == self._act_p.size:
+            self._act_p = np.concatenate([self._act_p, np.empty_like(self._act_p)])
+        c = self.config
+        self._n_m, self._n_p = _observe_kernel(
+            m, m * self.n_actions + a, x, c.gamma, c.beta_cutoff,
+            self.K_m, self.beta_m, self.V_m, self._act_m, self._n_m,
+            self._K_p, self._beta_p, self._Q_p, self._act_p, self._n_p,
+        )  # fmt: skip
+        self.visits[m] += 1
+        self.steps += 1
+
+    def observe_episodes(self, messages, actions, rewards, lengths=None) -> None:
+        """Many finished, independent episodes concatenated in time order (traces never mix).
+
+        ``lengths`` gives the decision steps of each episode (default: one episode). The result
+        equals ``start_episode(); observe(...)`` per step per episode, at every episode end,
+        except that no trace is truncated (it is exact; the online path drops traces below
+        ``beta_cutoff``). Does not touch the traces of an online episode in progress.
+        """
+        ms = np.asarray(messages, dtype=np.int64).reshape(-1)
+        acts = np.asarray(actions, dtype=np.int64).reshape(-1)
+        r = np.asarray(rewards, dtype=np.float64).reshape(-1)
+        lens = np.asarray([ms.size] if lengths is None else lengths, dtype=np.int64)
+        if not (ms.size == acts.size == r.size == lens.sum()) or np.any(lens < 0):
+            raise ValueError("messages, actions, rewards and sum(lengths) must agree")
+        self._check(ms, acts)
+        if ms.size == 0:
+            return
+        counts = self.reward_count + np.arange(1, r.size + 1)
+        means = (self.reward_count * self.reward_mean + np.cumsum(r)) / counts
+        self.reward_count, self.reward_mean = float(counts[-1]), float(means[-1])
+        x = r - means if self.config.use_average_reward else r
+        starts = np.concatenate([[0], np.cumsum(lens)])
+        _episodes_kernel(ms, ms * self.n_actions + acts, x, starts, self.config.gamma,
+                         self.K_m, self.V_m, self._K_p, self._Q_p)
+        np.add.at(self.visits, ms, 1)
+        self.steps += int(ms.size)
+
+    def improve(self, policy: PolicyTable, rng: np.random.Generator) -> tuple[float, float]:
+        """Policy step of §1.3 for every message visited this iteration, then K <- alpha K.
+
+        a* = argmax_a Q(m,a) over actions with K(m,a) > 0 (exact ties broken at random by
+        ``rng``); pi(.|m) <- (1-eps) pi(.|m) + eps e_{a*}. Returns the visit-weighted mean
+        total-variation change 1/2 sum_a |pi_new - pi_old| and the visit-weighted mean entropy
+        (bits) of the new rows. Ends any online episode and resets the iteration visit counts.
+        """
+        if (policy.n_messages, policy.n_actions) != (self.n_messages, self.n_actions):
+            raise ValueError("improve: policy and estimator shapes differ")
+        self.start_episode()
+        ms = np.flatnonzero(self.visits)
+        change, entropy = 0.0, math.nan
+        if ms.size:
+            w = self.visits[ms].astype(np.float64)
+            tried = self.K_ma[ms] > 0.0
+            q = np.where(tried, self.Q_ma[ms], -np.inf)
+            best = tried & (q == q.max(axis=1, keepdims=True))
+            a_star = np.where(best, rng.random(best.shape), -1.0).argmax(axis=1)
+            old = policy.probs(ms)
+            eps = self.config.epsilon
+            new = (1.0 - eps) * old
+            new[np.arange(ms.size), a_star] += eps
+            new /= new.sum(axis=1, keepdims=True)
+            policy.set_rows(ms, new)
+            change = float(w @ (0.5 * np.abs(new - old).sum(axis=1)) / w.sum())
+            with np.errstate(divide="ignore", invalid="ignore"):
+                h = -np.where(new > 0.0, new * np.log2(new), 0.0).sum(axis=1)
+            entropy = float(w @ h / w.sum())
+            self.visits[ms] = 0
+        alpha = self.config.forgetting
+        self.K_m *= alpha
+        self._K_p *= alpha
+        self.reward_count *= alpha
+        return change, entropy
+
+
+# --------------------------------------------------------------------------- training
+class Environment(Protocol):
+    """What :func:`train` needs: one trainee, discrete messages and actions."""
+
+    n_messages: int
+    n_actions: int
+
+    def reset(self, rng: np.random.Generator) -> int:
+        """Start a new episode; return the trainee's first message."""
+        ...
+
+    def step(self, action: int) -> tuple[int, float, bool]:
+        """Apply the trainee's action; return (next message, reward, episode done)."""
+        ...
+
+
+@dataclass
+class IterationLog:
+    """One policy-improvement iteration of :func:`train`."""
+
+    iteration: int
+    episodes: int  # cumulative
+    steps: int  # decision steps in this iteration
+    mean_reward: float  # mean undiscounted episode reward in this iteration
+    reward_ma: float  # moving average of mean_reward over reward_window iterations
+    policy_change: float
+    entropy: float
+    n_visited: int  # distinct messages visited in this iteration
+    seconds: float
+
+
+@dataclass
+class TrainResult:
+    policy: PolicyTable
+    estimator: JSJEstimator
+    history: list[IterationLog] = field(default_factory=list)
+    converged: bool = False
+
+
+def _plateau(means: list[float], window: int, tol: float) -> bool:
+    if len(means) < 2 * window:
+        return False
+    new, old = np.mean(means[-window:]), np.mean(means[-2 * window : -window])
+    return bool(abs(new - old) <= tol * max(1.0, abs(old)))
+
+
+def train(
+    env: Environment,
+    config: JSJConfig | None = None,
+    rng: np.random.Generator | None = None,
+    progress_callback: Callable[[IterationLog], None] | None = None,
+    policy: PolicyTable | None = None,
+) -> TrainResult:
+    """Train a table policy for ``env``'s trainee with JSJ (§1.4), starting uniform or ``policy``.
+
+    Per iteration: J episodes sampled from the current policy (one uniform per decision), the
+    estimator updated online at every step, then :meth:`JSJEstimator.improve`. Stops when the
+    policy change < ``policy_change_tol`` and the reward moving average has plateaued, or after
+    ``max_iterations``. ``policy.metadata`` receives config, seed and the training curve.
+    """
+    config = config or JSJConfig()
+    seed = config.seed if rng is None else None
+    rng = np.random.default_rng(config.seed) if rng is None else rng
+    policy = PolicyTable(env.n_messages, env.n_actions) if policy is None else policy
+    est = JSJEstimator(env.n_messages, env.n_actions, config)
+    result = TrainResult(policy, est)
+    means: list[float] = []
+    episodes = 0
+    for it in range(1, config.max_iterations + 1):
+        t0, steps = time.perf_counter(), 0
+        totals = np.zeros(config.episodes_per_iteration)
+        for j in range(config.episodes_per_iteration):
+            m = int(env.reset(rng))
+            est.start_episode()
+            for _ in range(config.max_episode_steps):
+                a = policy.sample_one(m, rng.random())
+                m_next, r, done = env.step(a)
+                est.observe(m, a, r)
+                totals[j] += r
+                steps += 1
+                if done:
+                    break
+                m = int(m_next)
+        episodes += config.episodes_per_iteration
+        n_visited = int(np.count_nonzero(est.visits))
+        change, entropy = est.improve(policy, rng)
+        means.append(float(totals.mean()))
+        log = IterationLog(it, episodes, steps, means[-1],
+                           float(np.mean(means[-config.reward_window:])), change, entropy,
+                           n_visited, time.perf_counter() - t0)  # fmt: skip
+        result.history.append(log)
+        if progress_callback is not None:
+            progress_callback(log)
+        if change < config.policy_change_tol and _plateau(
+            means, config.reward_window, config.reward_plateau_tol
+        ):
+            result.converged = True
+            break
+    policy.metadata.update(
+        algorithm="JSJ", config=asdict(config), seed=seed, converged=result.converged,
+        training_curve=[asdict(h) for h in result.history],
+    )  # fmt: skip
+    return result

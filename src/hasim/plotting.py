@@ -1,0 +1,90 @@
+"""Thesis-style pictures (matplotlib, headless). Units of display: km, nm, ft.
+
+Manned aircraft are red squares, UAS cyan triangles, tracks grey, circles
+mark starts and destinations (thesis Fig. 2.9, 3.6).
+"""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .engine import Recorder  # noqa: E402
+from .traffic import Traffic  # noqa: E402
+from .units import m_to_ft, m_to_km, m_to_nm  # noqa: E402
+
+LEVEL_COLOURS = {0: "black", 1: "red", 2: "green"}
+
+
+def _tracks(ax, rec: Recorder, traffic0: Traffic, b: int, colour_by_level: bool):
+    d = rec.data[:, b]
+    for i in range(d.shape[1]):
+        ok = d[:, i, 6] == 1.0
+        if not ok.any():
+            continue
+        x, y = m_to_km(d[ok, i, 0]), m_to_km(d[ok, i, 1])
+        ax.plot(x, y, color="0.6", lw=1.0, zorder=1)
+        uas = bool(traffic0.is_uas[b, i])
+        o, dest = m_to_km(traffic0.origin[b, i]), m_to_km(traffic0.dest[b, i])
+        ax.plot(*o[:2], "o", mfc="none", mec="0.3", ms=7, zorder=2)
+        ax.plot(*dest[:2], "o", mfc="none", mec="0.3", ms=7, zorder=2)
+        if uas:
+            wp = m_to_km(traffic0.waypoints[b, i, : traffic0.n_wp[b, i]])
+            if len(wp) > 1:
+                ax.plot(wp[:, 0], wp[:, 1], "o", color="gold", ms=5, zorder=2)
+            ax.plot(x[-1], y[-1], "^", color="c", mec="k", ms=9, zorder=3)
+        else:
+            c = LEVEL_COLOURS.get(int(traffic0.level[b, i]), "red") if colour_by_level else "red"
+            ax.plot(x[-1], y[-1], "s", color=c, mec="k", ms=7, zorder=3)
+
+
+def plot_episode(path, rec: Recorder, traffic0: Traffic, dt: float, *, episode: int = 0,
+                 title: str = "", vertical: bool = False, colour_by_level: bool = False):
+    """Snapshot of the tracks plus separation versus time (the closest pair's)."""
+    d = rec.data[:, episode]
+    t = np.arange(d.shape[0]) * rec.every * dt
+    n_rows = 3 if vertical else 2
+    fig = plt.figure(figsize=(8, 3.2 * n_rows))
+    ax = fig.add_subplot(n_rows, 1, 1)
+    _tracks(ax, rec, traffic0, episode, colour_by_level)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("east [km]")
+    ax.set_ylabel("north [km]")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    # separation of the pair that came closest
+    N = d.shape[1]
+    if N >= 2:
+        best, pair = np.inf, (0, 1)
+        for i in range(N):
+            for j in range(i + 1, N):
+                h = np.hypot(*(d[:, j, :2] - d[:, i, :2]).T)
+                both = (d[:, i, 6] == 1) & (d[:, j, 6] == 1)
+                if both.any() and np.nanmin(np.where(both, h, np.inf)) < best:
+                    best, pair = np.nanmin(np.where(both, h, np.inf)), (i, j)
+        i, j = pair
+        both = (d[:, i, 6] == 1) & (d[:, j, 6] == 1)
+        h = np.where(both, np.hypot(*(d[:, j, :2] - d[:, i, :2]).T), np.nan)
+        ax2 = fig.add_subplot(n_rows, 1, 2)
+        ax2.plot(t, m_to_nm(h), color="b")
+        ax2.axhline(5.0, color="r", ls="--", lw=1, label="5 nm separation")
+        ax2.set_xlabel("time [s]")
+        ax2.set_ylabel("horizontal distance [nm]")
+        ax2.legend(loc="upper right")
+        ax2.grid(alpha=0.3)
+        if vertical:
+            v = np.where(both, np.abs(d[:, j, 2] - d[:, i, 2]), np.nan)
+            ax3 = fig.add_subplot(n_rows, 1, 3)
+            ax3.plot(t, m_to_ft(v), color="b")
+            ax3.axhline(1000.0, color="r", ls="--", lw=1, label="1000 ft separation")
+            ax3.set_xlabel("time [s]")
+            ax3.set_ylabel("vertical distance [ft]")
+            ax3.legend(loc="upper right")
+            ax3.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

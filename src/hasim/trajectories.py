@@ -1,0 +1,68 @@
+"""Recorded trajectories as tables: long format, one row per (episode, aircraft, time), SI.
+
+Written as Parquet (pyarrow) with the units in the schema metadata; an open,
+columnar format any tool reads (pandas, polars, DuckDB, R arrow).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from .engine import Recorder
+from .traffic import Traffic
+
+UNITS = {"t": "s", "x": "m", "y": "m", "z": "m", "vx": "m/s", "vy": "m/s", "vz": "m/s"}
+
+
+def to_table(recorder: Recorder, traffic: Traffic, dt: float) -> pa.Table:
+    """Recorder -> Arrow table (rows where the aircraft was active)."""
+    d = recorder.data  # (K, B, N, 8)
+    K, B, N, _ = d.shape
+    t = (np.arange(K) * recorder.every * dt)[:, None, None] * np.ones((1, B, N))
+    ep = np.broadcast_to(np.arange(B)[None, :, None], (K, B, N))
+    ac = np.broadcast_to(np.arange(N)[None, None, :], (K, B, N))
+    uas = np.broadcast_to(traffic.is_uas[None], (K, B, N))
+    keep = d[..., 6] == 1.0
+    cols = {
+        "episode": ep[keep].astype(np.int32),
+        "aircraft": ac[keep].astype(np.int32),
+        "is_uas": uas[keep],
+        "t": t[keep],
+        "x": d[..., 0][keep],
+        "y": d[..., 1][keep],
+        "z": d[..., 2][keep],
+        "vx": d[..., 3][keep],
+        "vy": d[..., 4][keep],
+        "vz": d[..., 5][keep],
+        "saa_active": d[..., 7][keep] == 1.0,
+    }
+    order = np.lexsort((cols["t"], cols["aircraft"], cols["episode"]))
+    table = pa.table({k: v[order] for k, v in cols.items()})
+    meta = {"hasim.units": json.dumps(UNITS), "hasim.frame": "ENU x east, y north, z up"}
+    return table.replace_schema_metadata(meta)
+
+
+def write_parquet_atomic(table: pa.Table, path: str | os.PathLike) -> Path:
+    """Write to a temporary file beside ``path`` and rename: readers never see half a file."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        pq.write_table(table, tmp)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return path
+
+
+def write_trajectories(path, recorder: Recorder, traffic: Traffic, dt: float) -> Path:
+    return write_parquet_atomic(to_table(recorder, traffic, dt), path)

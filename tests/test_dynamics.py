@@ -1,0 +1,78 @@
+"""Lag dynamics: time constants, exact integration, dt independence (against an RK4 reference)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from hasim.dynamics import step_manned, step_uas
+from hasim.units import DEG, KT
+
+
+def rk4_manned(p, psi, th, psi_c, th_c, V, T, h=1e-3, tau=10.0):
+    """Independent reference: fine RK4 on the full ODE (position, heading, pitch)."""
+    y = np.array([*p, psi, th], dtype=float)
+
+    def f(y):
+        ps, t = y[3], y[4]
+        return np.array([V * math.sin(ps) * math.cos(t), V * math.cos(ps) * math.cos(t),
+                         V * math.sin(t), -(ps - psi_c) / tau, -(t - th_c) / tau])
+
+    for _ in range(int(round(T / h))):
+        k1 = f(y)
+        k2 = f(y + h / 2 * k1)
+        k3 = f(y + h / 2 * k2)
+        k4 = f(y + h * k3)
+        y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return y
+
+
+def run_manned(dt, T, psi_c=45 * DEG, th_c=10 * DEG, V=300 * KT):
+    p, psi, th = np.zeros(3), 0.0, 0.0
+    for _ in range(int(round(T / dt))):
+        p, psi, th, v = step_manned(p, psi, th, psi_c, th_c, V, dt)
+    return p, float(psi), float(th), v
+
+
+def test_heading_and_pitch_reach_63_percent_at_tau():
+    _, psi, th, _ = run_manned(1.0, 10.0)
+    assert psi == pytest.approx((1 - math.exp(-1)) * 45 * DEG, rel=1e-12)
+    assert th == pytest.approx((1 - math.exp(-1)) * 10 * DEG, rel=1e-12)
+
+
+def test_uas_velocity_reaches_63_percent_at_tau():
+    p, v = np.zeros(3), np.array([0.0, 175.0, 0.0])
+    cmd = np.array([175.0, 0.0, 5.0])
+    for _ in range(10):
+        p, v = step_uas(p, v, cmd, 0.1)
+    np.testing.assert_allclose(v, cmd + (np.array([0.0, 175.0, 0.0]) - cmd) * math.exp(-1),
+                               rtol=1e-12)
+
+
+def test_manned_matches_rk4_reference_and_is_dt_independent():
+    ref = rk4_manned(np.zeros(3), 0.0, 0.0, 45 * DEG, 10 * DEG, 300 * KT, 60.0)
+    # position error after 9 km of flight: quadrature error grows like (dt / tau)^6
+    for dt, tol in ((0.1, 1e-6), (1.0, 1e-6), (5.0, 1e-3), (20.0, 1.0)):
+        p, psi, th, _ = run_manned(dt, 60.0)
+        np.testing.assert_allclose(p, ref[:3], atol=tol)
+        assert psi == pytest.approx(ref[3], abs=1e-9)
+        assert th == pytest.approx(ref[4], abs=1e-9)
+
+
+def test_uas_position_is_exact_for_held_command():
+    p0, v0 = np.zeros(3), np.array([0.0, 175.0, 0.0])
+    cmd = np.array([100.0, 50.0, 0.0])
+    p1, _ = step_uas(p0, v0, cmd, 7.0)
+    p, v = p0, v0
+    for _ in range(700):
+        p, v = step_uas(p, v, cmd, 0.01)
+    np.testing.assert_allclose(p, p1, atol=1e-9)
+    # closed form: p = c t + (v0 - c) tau (1 - e^{-t/tau})
+    np.testing.assert_allclose(p1, cmd * 7 + (v0 - cmd) * (1 - math.exp(-7)), rtol=1e-12)
+
+
+def test_2d_freezes_vertical_motion():
+    p, psi, th, v = step_manned(np.zeros(3), 0.0, 0.0, 0.0, 10 * DEG, 150.0, 1.0, vertical=False)
+    assert p[2] == 0 and th == 0 and v[2] == 0
+    p, v = step_uas(np.zeros(3), np.zeros(3), np.array([0, 0, 10.0]), 1.0, vertical=False)
+    assert p[2] == 0 and v[2] == 0

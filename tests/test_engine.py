@@ -1,0 +1,129 @@
+"""Closed-loop engine: SAA keeps separation, events are counted once, batching and seeds."""
+
+import numpy as np
+import pytest
+
+from hasim.params import EngineParams, SAAParams
+from hasim.scenarios.encounters import (
+    APPROACH_ANGLES_DEG,
+    sample_encounter_3d,
+    single_encounter_2d,
+)
+from hasim.simulation import assign_levels, run_episode
+from hasim.traffic import concat, make_traffic
+from hasim.units import FT, KT, NM
+
+
+def with_saa(sc, **kw):
+    return sc.params.replace(saa=SAAParams(**kw))
+
+
+@pytest.mark.parametrize("angle", APPROACH_ANGLES_DEG)
+@pytest.mark.parametrize("method,mode", [("saa1", "geometric"), ("saa2", "geometric")])
+def test_closed_loop_saa_keeps_095R_from_straight_intruder(angle, method, mode):
+    sc = single_encounter_2d(angle)
+    p = with_saa(sc, method=method, saa2_mode=mode)
+    res = run_episode(sc.traffic, p, t_max=sc.t_max)
+    assert res.metrics["min_h"][0] >= 0.95 * p.saa.R
+    # and without SAA the same encounter is a near-collision (so the test can fail)
+    res0 = run_episode(sc.traffic, with_saa(sc, method="none"), t_max=sc.t_max)
+    assert res0.metrics["min_h"][0] < 0.2 * NM
+    assert res0.metrics["violations_uas_manned"][0] == 1
+
+
+@pytest.mark.parametrize("angle", APPROACH_ANGLES_DEG)
+def test_encounter_geometry_loses_separation_after_t_detect(angle):
+    sc = single_encounter_2d(angle)
+    res = run_episode(sc.traffic, with_saa(sc, method="none"), t_max=40.0, record_every=1)
+    rel = res.recorder.data[:, 0, 1, :2] - res.recorder.data[:, 0, 0, :2]
+    h = np.hypot(rel[:, 0], rel[:, 1])
+    assert h[19] > 5 * NM > h[21]  # loss of 5 nm separation at t = 20 s
+
+
+def test_violations_are_events_not_steps():
+    # two level aircraft flying head-on with 1 nm offset: one long loss of separation
+    pos = np.array([[[0.0, 0.0, 0.0], [30 * NM, 1 * NM, 0.0]]])
+    tr = make_traffic(pos, speed=250 * KT, psi=np.array([[np.pi / 2, -np.pi / 2]]))
+    res = run_episode(tr, EngineParams(vertical=False), t_max=400.0)
+    m = res.metrics
+    assert m["violations_manned_manned"][0] == 1
+    assert m["los_time_manned_manned"][0] > 30.0  # many steps inside, one event
+    assert m["collisions_manned_manned"][0] == 0
+    assert m["min_h"][0] == pytest.approx(1 * NM, rel=1e-3)
+
+
+def test_vertical_separation_prevents_violation_in_3d():
+    pos = np.array([[[0.0, 0.0, 3000.0], [30 * NM, 0.0, 3000.0 + 1100 * FT]]])
+    tr = make_traffic(pos, speed=250 * KT, psi=np.array([[np.pi / 2, -np.pi / 2]]))
+    res = run_episode(tr, EngineParams(vertical=True, decision_period=5.0), t_max=400.0)
+    assert res.metrics["violations_total"][0] == 0
+    assert res.metrics["min_v"][0] == pytest.approx(1100 * FT, rel=1e-9)
+
+
+def test_batched_episodes_equal_single_runs_bitwise():
+    scs = [single_encounter_2d(a) for a in APPROACH_ANGLES_DEG]
+    # pad nothing: all have N = 2 and W = 1
+    tr = concat([s.traffic for s in scs])
+    p = with_saa(scs[0], method="saa1").replace(bounds=None)
+    t_max = 300.0
+    batch = run_episode(tr, p, t_max=t_max, record_every=1)
+    for b, s in enumerate(scs):
+        one = run_episode(s.traffic, p, t_max=t_max, record_every=1)
+        np.testing.assert_array_equal(batch.recorder.data[:, b], one.recorder.data[:, 0])
+        for k, v in one.metrics.items():
+            np.testing.assert_array_equal(batch.metrics[k][b], v[0], err_msg=k)
+
+
+def test_same_seed_same_trajectories():
+    rng = np.random.default_rng(5)
+    B, N = 3, 40
+    pos = np.zeros((B, N, 3))
+    pos[..., :2] = rng.uniform(-100e3, 100e3, (B, N, 2))
+    psi = rng.uniform(-np.pi, np.pi, (B, N))
+    is_uas = np.zeros((B, N), bool)
+    is_uas[:, 0] = True
+    tr = make_traffic(pos, speed=rng.uniform(150, 550, (B, N)) * KT, psi=psi, is_uas=is_uas)
+
+    class RandomPilot:  # exercises the rng path
+        def observe(self, traffic, params, mask):
+            return int(mask.sum())
+
+        def act(self, n, rng):
+            return rng.integers(0, 3, n)
+
+    tr.level[:] = assign_levels(is_uas, [0.5, 0.5], np.random.default_rng(1))
+    p = EngineParams(vertical=False)
+    runs = [run_episode(tr, p, t_max=600.0, pilots={1: RandomPilot()}, rng=123, record_every=10)
+            for _ in range(2)]
+    np.testing.assert_array_equal(runs[0].recorder.data, runs[1].recorder.data)
+    other = run_episode(tr, p, t_max=600.0, pilots={1: RandomPilot()}, rng=124, record_every=10)
+    assert not np.array_equal(runs[0].recorder.data, other.recorder.data)
+
+
+def test_uas_follows_waypoints_and_reports_flight_time():
+    wps = np.array([[[[20e3, 0, 0], [20e3, 20e3, 0], [0, 20e3, 0]]]])
+    tr = make_traffic(np.zeros((1, 1, 3)), speed=340 * KT, psi=np.array([[np.pi / 2]]),
+                      is_uas=True, waypoints=wps)
+    p = EngineParams(vertical=False, capture_radius=200.0)
+    res = run_episode(tr, p, t_max=2000.0, record_every=1)
+    ft = res.metrics["uas_flight_time"][0]
+    assert res.metrics["uas_arrived"][0]
+    assert 60e3 / (340 * KT) * 0.95 < ft < 60e3 / (340 * KT) * 1.1
+    assert res.metrics["max_deviation_uas"][0] < 2000.0
+
+
+def test_responsibility_modes():
+    sc = single_encounter_2d(90.0)
+    p_manned = with_saa(sc, method="saa1").replace(responsibility="manned")
+    assert not p_manned.saa_enabled
+    res = run_episode(sc.traffic, p_manned, t_max=sc.t_max)
+    assert res.metrics["min_h"][0] < 0.2 * NM  # nobody resolves: level-0 pilot, no SAA
+    with pytest.raises(ValueError, match="responsibility"):
+        EngineParams(responsibility="atc")
+
+
+def test_3d_sample_encounters_straight_flight():
+    for which in (1, 2):
+        sc = sample_encounter_3d(which)
+        res = run_episode(sc.traffic, sc.params, t_max=sc.t_max)
+        assert res.metrics["min_h"][0] == pytest.approx(0.54 * NM, rel=0.02)

@@ -1,0 +1,131 @@
+"""Closest approach and conflict detection against brute-force dense time sampling."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from hasim.geometry import (
+    EPS_VEL2,
+    SeparationStandard,
+    closest_approach,
+    closest_approach_within,
+    collision,
+    detect_conflict,
+    horizontal_closest_approach,
+    loss_of_separation,
+    pairwise,
+    vertical_closest_approach,
+)
+from hasim.units import FT, NM
+
+coord = st.floats(-50_000, 50_000, allow_nan=False)
+speed = st.floats(-400, 400, allow_nan=False)
+vec3 = st.tuples(coord, coord, st.floats(-3000, 3000))
+vel3 = st.tuples(speed, speed, st.floats(-30, 30))
+
+
+def brute_min(r, w, t0, t1, n=200_001):
+    t = np.linspace(t0, t1, n)
+    d = np.linalg.norm(np.asarray(r)[None] + t[:, None] * np.asarray(w)[None], axis=1)
+    k = d.argmin()
+    return t[k], d[k]
+
+
+@settings(max_examples=200, deadline=None)
+@given(vec3, vel3)
+def test_cpa_matches_dense_sampling(r, w):
+    t, d = closest_approach(np.array(r), np.array(w))
+    if np.dot(w, w) < EPS_VEL2:
+        assert t == 0 and d == pytest.approx(np.linalg.norm(r))
+        return
+    span = max(abs(t) * 2, 10.0)
+    tb, db = brute_min(r, w, -span, span)
+    assert d <= db + 1e-6  # the closed form is never worse than the samples
+    assert d == pytest.approx(db, abs=1e-3 + 1e-6 * np.linalg.norm(r) + np.linalg.norm(w) * span
+                              * 1e-5)
+
+
+@settings(max_examples=200, deadline=None)
+@given(vec3, vel3, st.floats(1, 300))
+def test_cpa_within_horizon_matches_sampling(r, w, T):
+    t, d = closest_approach_within(np.array(r), np.array(w), T)
+    tb, db = brute_min(r, w, 0.0, T, n=100_001)
+    assert 0.0 <= t <= T
+    # relative speeds below 1e-6 m/s count as rest (EPS_VEL2): at most 1e-6 m/s * T off
+    assert d <= db + 1e-6 + 1e-6 * T
+    assert d == pytest.approx(db, abs=1e-3 + np.linalg.norm(w) * T * 2e-5)
+
+
+@settings(max_examples=200, deadline=None)
+@given(vec3, vel3, st.floats(1, 300))
+def test_cylinder_conflict_matches_sampling(r, w, T):
+    std = SeparationStandard()
+    c, tin, tout = detect_conflict(np.array(r), np.array(w), T, std=std)
+    t = np.linspace(0, T, 20_001)
+    p = np.asarray(r)[None] + t[:, None] * np.asarray(w)[None]
+    inside = (np.hypot(p[:, 0], p[:, 1]) < std.sep_h) & (np.abs(p[:, 2]) < std.sep_v)
+    if inside.any():
+        # sampled entry is after the predicted entry, within one sample
+        te = t[inside.argmax()]
+        assert bool(c)
+        assert tin <= te + 1e-9
+        assert te - tin <= T / 20_000 + 1e-9
+    elif c:  # a conflict shorter than the sampling interval
+        assert tout - tin <= T / 20_000 * 2
+
+
+def test_cpa_batched_shapes_and_2d():
+    rng = np.random.default_rng(1)
+    r = rng.normal(size=(4, 5, 2)) * 1e4
+    w = rng.normal(size=(4, 5, 2)) * 100
+    t, d = closest_approach(r, w)
+    assert t.shape == d.shape == (4, 5)
+    t3, d3 = closest_approach(np.concatenate([r, np.zeros((4, 5, 1))], -1),
+                              np.concatenate([w, np.zeros((4, 5, 1))], -1))
+    np.testing.assert_allclose(t, t3)
+    np.testing.assert_allclose(d, d3)
+
+
+def test_diverging_pair_has_negative_tcpa():
+    t, d = closest_approach(np.array([1000.0, 0, 0]), np.array([10.0, 0, 0]))
+    assert t < 0 and d == pytest.approx(0.0, abs=1e-9)
+
+
+def test_horizontal_and_vertical_cpa():
+    r = np.array([10_000.0, 0.0, 500.0])
+    w = np.array([-100.0, 0.0, -10.0])
+    t, d, dz = horizontal_closest_approach(r, w)
+    assert t == pytest.approx(100.0) and d == pytest.approx(0.0, abs=1e-9)
+    assert dz == pytest.approx(500.0)  # |500 - 10 * 100|
+    tv, dv = vertical_closest_approach(r, w)
+    assert tv == pytest.approx(50.0) and dv == pytest.approx(0.0, abs=1e-9)
+
+
+def test_los_and_collision_volumes():
+    std = SeparationStandard()
+    assert loss_of_separation(np.array([4.9 * NM, 0, 900 * FT]))
+    assert not loss_of_separation(np.array([5.1 * NM, 0, 0]))
+    assert not loss_of_separation(np.array([1 * NM, 0, 1001 * FT]))
+    assert collision(np.array([400 * FT, 0, 50 * FT]))
+    assert not collision(np.array([400 * FT, 0, 150 * FT]))
+    assert std.sep_h == pytest.approx(9260.0)
+
+
+def test_scan_radius_ignores_far_intruders():
+    c, *_ = detect_conflict(np.array([30_000.0, 0, 0]), np.array([-300.0, 0, 0]), 200.0,
+                            scan_radius=20_000.0)
+    assert not c
+    c, *_ = detect_conflict(np.array([30_000.0, 0, 0]), np.array([-300.0, 0, 0]), 200.0,
+                            scan_radius=40_000.0)
+    assert c
+
+
+def test_pairwise_antisymmetric():
+    rng = np.random.default_rng(0)
+    pos = rng.normal(size=(3, 6, 3))
+    vel = rng.normal(size=(3, 6, 3))
+    r, w = pairwise(pos, vel)
+    np.testing.assert_allclose(r, -np.swapaxes(r, -2, -3))
+    t, d = closest_approach(r, w)
+    np.testing.assert_allclose(d, np.swapaxes(d, -1, -2))
