@@ -101,8 +101,9 @@ def _uas_command(b, i, pos, vel, speed, active, waypoints, n_wp, wp_index, verti
 @njit(cache=True)
 def _metrics(b, t, dt_weight, pos, is_uas, active, origin, waypoints, n_wp, sep_h, sep_v, col_h,
              col_v, min_h, t_min_h, min_v, t_min_v, los_ev, col_ev, los_time, in_los, in_col,
-             dev_sum, dev_max, active_time):
+             dev_sum, dev_max, active_time, near_sep, near_col, scratch):
     N = pos.shape[1]
+    scratch[:, :] = 0  # per-aircraft neighbour counts at this instant: [within sep, within col]
     for i in range(N):
         if not active[b, i]:
             continue
@@ -148,6 +149,17 @@ def _metrics(b, t, dt_weight, pos, is_uas, active, origin, waypoints, n_wp, sep_
             if col and not in_col[b, i, j]:
                 col_ev[b, c] += 1
             in_col[b, i, j] = col
+            if los:
+                scratch[i, 0] += 1
+                scratch[j, 0] += 1
+                if col:
+                    scratch[i, 1] += 1
+                    scratch[j, 1] += 1
+    for i in range(N):
+        if scratch[i, 0] > near_sep[b, i]:
+            near_sep[b, i] = scratch[i, 0]
+        if scratch[i, 1] > near_col[b, i]:
+            near_col[b, i] = scratch[i, 1]
 
 
 @njit(cache=True)
@@ -156,8 +168,10 @@ def _advance(n_steps, t0, dt, vertical, tau_h, tau_v, tau_uas, capture, arrival,
              pos, vel, psi, theta, psi_cmd, theta_cmd, speed, is_uas, active, origin, dest,
              waypoints, n_wp, wp_index, saa_target,
              min_h, t_min_h, min_v, t_min_v, los_ev, col_ev, los_time, in_los, in_col,
-             dev_sum, dev_max, active_time, arrival_time, rec, rec_every, rec_offset):
+             dev_sum, dev_max, active_time, arrival_time, near_sep, near_col, rec, rec_every,
+             rec_offset):
     B, N = pos.shape[0], pos.shape[1]
+    scratch = np.zeros((N, 2), dtype=np.int64)
     cmd = np.empty((N, 3))
     tmp = np.empty(3)
     for s in range(n_steps):
@@ -209,7 +223,7 @@ def _advance(n_steps, t0, dt, vertical, tau_h, tau_v, tau_uas, capture, arrival,
             # 4. metrics
             _metrics(b, t, dt, pos, is_uas, active, origin, waypoints, n_wp, sep_h, sep_v,
                      col_h, col_v, min_h, t_min_h, min_v, t_min_v, los_ev, col_ev, los_time,
-                     in_los, in_col, dev_sum, dev_max, active_time)
+                     in_los, in_col, dev_sum, dev_max, active_time, near_sep, near_col, scratch)
         if rec_every > 0 and (rec_offset + s + 1) % rec_every == 0:
             k = (rec_offset + s + 1) // rec_every
             if k < rec.shape[0]:
@@ -272,7 +286,7 @@ def advance(traffic: Traffic, params: EngineParams, metrics: MetricsState, n_ste
              metrics.min_h, metrics.t_min_h, metrics.min_v, metrics.t_min_v, metrics.los_events,
              metrics.col_events, metrics.los_time, metrics.in_los, metrics.in_col,
              metrics.dev_sum, metrics.dev_max, metrics.active_time, metrics.arrival_time,
-             rec, every, off)
+             metrics.near_sep, metrics.near_col, rec, every, off)
     traffic.t = tr.t + n_steps * params.dt
     if recorder is not None:
         recorder.steps_done += n_steps
@@ -284,15 +298,17 @@ def _init_metrics(traffic: Traffic, params: EngineParams, ms: MetricsState) -> N
     _metrics_all(traffic.t, traffic.pos, traffic.is_uas, traffic.active, traffic.origin,
                  traffic.waypoints, traffic.n_wp, std.sep_h, std.sep_v, std.col_h, std.col_v,
                  ms.min_h, ms.t_min_h, ms.min_v, ms.t_min_v, ms.los_events, ms.col_events,
-                 ms.los_time, ms.in_los, ms.in_col, ms.dev_sum, ms.dev_max, ms.active_time)
+                 ms.los_time, ms.in_los, ms.in_col, ms.dev_sum, ms.dev_max, ms.active_time,
+                 ms.near_sep, ms.near_col)
     ms.started = True
 
 
 @njit(cache=True)
 def _metrics_all(t, pos, is_uas, active, origin, waypoints, n_wp, sep_h, sep_v, col_h, col_v,
                  min_h, t_min_h, min_v, t_min_v, los_ev, col_ev, los_time, in_los, in_col,
-                 dev_sum, dev_max, active_time):
+                 dev_sum, dev_max, active_time, near_sep, near_col):
+    scratch = np.zeros((pos.shape[1], 2), dtype=np.int64)
     for b in range(pos.shape[0]):
         _metrics(b, t, 0.0, pos, is_uas, active, origin, waypoints, n_wp, sep_h, sep_v, col_h,
                  col_v, min_h, t_min_h, min_v, t_min_v, los_ev, col_ev, los_time, in_los, in_col,
-                 dev_sum, dev_max, active_time)
+                 dev_sum, dev_max, active_time, near_sep, near_col, scratch)

@@ -47,7 +47,16 @@ class MetricsState:
     dev_max: np.ndarray  # (B, N) m
     active_time: np.ndarray  # (B, N) s
     arrival_time: np.ndarray  # (B, N) s, NaN until arrival
+    # most aircraft inside aircraft i's separation / collision cylinder at any one step since
+    # the last reset_window(): the C and S terms of the pilots' rewards
+    near_sep: np.ndarray  # (B, N) int
+    near_col: np.ndarray  # (B, N) int
     started: bool = False
+
+    def reset_window(self) -> None:
+        """Start a new reward window (call at each decision tick)."""
+        self.near_sep[:] = 0
+        self.near_col[:] = 0
 
     @classmethod
     def zeros(cls, B: int, N: int) -> MetricsState:
@@ -65,6 +74,8 @@ class MetricsState:
             dev_max=np.zeros((B, N)),
             active_time=np.zeros((B, N)),
             arrival_time=np.full((B, N), np.nan),
+            near_sep=np.zeros((B, N), dtype=np.int64),
+            near_col=np.zeros((B, N), dtype=np.int64),
         )
 
 
