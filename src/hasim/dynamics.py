@@ -34,6 +34,12 @@ def manned_step(x, y, z, psi, theta, psi_cmd, theta_cmd, speed, dt, tau_h, tau_v
     e_psi = wrap_pi(psi - psi_cmd)
     e_th = theta - theta_cmd if vertical else 0.0
     th_c = theta_cmd if vertical else 0.0
+    if e_psi == 0.0 and e_th == 0.0:  # steady flight (most aircraft most of the time)
+        ct = math.cos(th_c)
+        sp, cp = math.sin(psi_cmd), math.cos(psi_cmd)
+        vz = speed * math.sin(th_c) if vertical else 0.0
+        return (x + speed * sp * ct * dt, y + speed * cp * ct * dt, z + vz * dt, psi_cmd, th_c,
+                speed * sp * ct, speed * cp * ct, vz)
     dx = dy = dz = 0.0
     for k in range(3):
         s = _GL_X[k] * dt

@@ -119,33 +119,39 @@ def _metrics(b, t, dt_weight, pos, is_uas, active, origin, waypoints, n_wp, sep_
         active_time[b, i] += dt_weight
         if d > dev_max[b, i]:
             dev_max[b, i] = d
+        sep_h2 = sep_h * sep_h
         for j in range(i + 1, N):
             if not active[b, j]:
                 in_los[b, i, j] = False
                 in_col[b, i, j] = False
                 continue
             dx, dy = pos[b, j, 0] - px, pos[b, j, 1] - py
-            h = math.sqrt(dx * dx + dy * dy)
-            v = abs(pos[b, j, 2] - pz)
+            h2 = dx * dx + dy * dy
             if is_uas[b, i] != is_uas[b, j]:
                 c = 0  # UAS-manned
             elif is_uas[b, i]:
                 c = 2  # UAS-UAS
             else:
                 c = 1  # manned-manned
-            if h < min_h[b, c]:
-                min_h[b, c] = h
+            if h2 < min_h[b, c] * min_h[b, c]:
+                min_h[b, c] = math.sqrt(h2)
                 t_min_h[b, c] = t
-            if h < sep_h and v < min_v[b, c]:
+            if h2 >= sep_h2:  # the common case: far apart (col is inside los)
+                if in_los[b, i, j]:
+                    in_los[b, i, j] = False
+                    in_col[b, i, j] = False
+                continue
+            v = abs(pos[b, j, 2] - pz)
+            if v < min_v[b, c]:
                 min_v[b, c] = v
                 t_min_v[b, c] = t
-            los = h < sep_h and v < sep_v
+            los = v < sep_v
             if los:
                 los_time[b, c] += dt_weight
                 if not in_los[b, i, j]:
                     los_ev[b, c] += 1
             in_los[b, i, j] = los
-            col = h < col_h and v < col_v
+            col = h2 < col_h * col_h and v < col_v
             if col and not in_col[b, i, j]:
                 col_ev[b, c] += 1
             in_col[b, i, j] = col

@@ -48,6 +48,9 @@ def apply_actions(traffic: Traffic, mask: np.ndarray, actions: np.ndarray,
         raise ValueError(f"pilot returned {a.shape} actions for {n} aircraft")
     if a.size and (a.min() < 0 or a.max() > PITCH_DOWN):
         raise ValueError(f"action codes must be 0..{PITCH_DOWN}; got {sorted(set(a.tolist()))}")
+    traffic.prev_action[mask] = a.astype(np.int8)
+    if not (a != HOLD).any():  # nothing to command (level-0 traffic): skip the array work
+        return
     psi = traffic.psi[mask]
     step = params.heading_step
     cmd = traffic.psi_cmd[mask]
@@ -60,4 +63,3 @@ def apply_actions(traffic: Traffic, mask: np.ndarray, actions: np.ndarray,
         tc = np.where(a == PITCH_UP, np.minimum(th + params.pitch_step, lim),
                       np.where(a == PITCH_DOWN, np.maximum(th - params.pitch_step, -lim), tc))
         traffic.theta_cmd[mask] = tc
-    traffic.prev_action[mask] = a.astype(np.int8)
