@@ -1,0 +1,433 @@
+"""Neural Fitted Q Iteration (Riedmiller 2005), growing-batch variant, in one readable file.
+
+The loop (spec ``algorithms.md`` §2.1, §2.4): the MLP ``Q(s ++ code(a)) -> scalar`` is initialised
+ONCE from U[-0.5, 0.5]; then per episode
+
+1. run one ε-greedy episode with the current Q_k and append its transitions (s, a, r, s', terminal)
+   to the buffer D (oldest dropped beyond ``max_transitions``);
+2. build the pattern set over all of D: input ``s ++ code(a)``, target
+   ``r/scale + γ·max_b Q_k(s', b)`` (``r/scale`` if terminal), plus optional hint-to-goal patterns;
+3. train on it with full-batch Rprop for ``rprop_epochs`` epochs, warm-started from Q_k (a fresh
+   Rprop state each iteration: R05's ``Rprop_training(P)``), giving Q_{k+1};
+
+until ``n_episodes`` or until the moving-average episode reward has converged. The network learns
+``Q / reward_scale``; :func:`export_mlp` folds the scale back so the numpy :class:`~.mlp.MLP` gives
+Q in reward units.
+
+Determinism: same seed -> identical weights. All randomness comes from one numpy Generator (the
+environment must draw its own randomness from the generator passed to ``reset``), weight
+(re-)initialisation from ``SeedSequence(seed, spawn_key=(1, k))``, and torch runs single-threaded.
+Checkpoints are written at episode boundaries as ``.npz`` + ``.json`` (no pickle); resuming gives
+bit-identical results to an uninterrupted run.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import json
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal, Protocol
+
+import numpy as np
+import torch
+from torch import nn
+
+from hasim import __version__
+from hasim.learning.mlp import MLP, sidecar_paths
+
+CHECKPOINT_FORMAT = "hasim.nfq-checkpoint"
+
+
+class Environment(Protocol):
+    """What :func:`train` needs. Episodes must not share state; randomness comes from ``rng``."""
+
+    n_actions: int
+    action_codes: np.ndarray  # (n_actions, k): the code appended to the state features
+
+    def reset(self, rng: np.random.Generator) -> np.ndarray: ...  # -> state features (d,)
+
+    def step(self, action: int) -> tuple[np.ndarray, float, bool]: ...  # -> (s', r, terminal)
+
+    # Optional, needed only when ``hint_to_goal_patterns > 0``:
+    # def sample_goal_states(self, rng: np.random.Generator, n: int) -> np.ndarray: ...  # (n, d)
+
+
+@dataclass(frozen=True)
+class NFQConfig:
+    """Every NFQ hyperparameter. Defaults follow the spec's recommendations for the 3D pilot."""
+
+    hidden_sizes: tuple[int, ...] = (20, 20)
+    """Widths of the hidden layers (spec §2.4: 15-20-20-1)."""
+    hidden_activation: Literal["tanh", "sigmoid", "relu"] = "tanh"
+    """Activation of every hidden layer."""
+    output_activation: Literal["linear", "sigmoid"] = "linear"
+    """Output unit; ``sigmoid`` (R05) needs scaled targets in [0, 1], i.e. costs, not rewards."""
+    init_range: float = 0.5
+    """Weights and biases are drawn from U[-init_range, init_range] (R05)."""
+    gamma: float = 0.9
+    """Discount per decision step."""
+    rprop_epochs: int = 300
+    """Full-batch Rprop epochs per NFQ iteration."""
+    rprop_lr: float = 0.1
+    """Initial Rprop step size Δ0 (Riedmiller & Braun 1993; torch's default 0.01 is not R05's)."""
+    rprop_etas: tuple[float, float] = (0.5, 1.2)
+    """Rprop step-size factors (η-, η+)."""
+    rprop_step_sizes: tuple[float, float] = (1e-6, 50.0)
+    """Rprop step-size bounds (Δmin, Δmax)."""
+    rprop_loss_tol: float = 0.0
+    """Stop an iteration's epochs early once the MSE is below this ("pattern set learned")."""
+    warm_start: bool = True
+    """Continue each iteration from Q_k (R05). False re-initialises before every iteration."""
+    reinit_every: int = 0
+    """If > 0, re-initialise the weights before every ``reinit_every``-th iteration."""
+    reward_scale: float = 1.0
+    """Targets are r / reward_scale + γ·max Q, so that |target| ≲ 1; undone on export."""
+    max_transitions: int = 200_000
+    """Growing-batch cap; the oldest transitions are dropped beyond it."""
+    n_episodes: int = 1000
+    """Maximum number of training episodes (= NFQ iterations)."""
+    max_episode_steps: int = 60
+    """Episode time limit; a time-out is not terminal (its last target still bootstraps)."""
+    epsilon_start: float = 1.0
+    """ε of the ε-greedy behaviour policy in the first episode."""
+    epsilon_end: float = 0.05
+    """ε after the decay (kept to the end)."""
+    epsilon_decay_fraction: float = 0.3
+    """ε decays linearly over this fraction of ``n_episodes``."""
+    hint_to_goal_patterns: int = 0
+    """Synthetic goal patterns per iteration (R05 uses 100); needs ``env.sample_goal_states``."""
+    hint_to_goal_target: float = 0.0
+    """Target Q of hint-to-goal patterns, in reward units."""
+    convergence_window: int = 100
+    """W: episodes in the moving average of the episode reward; 0 disables the convergence stop."""
+    convergence_patience: int = 500
+    """P: the moving average must stay within the tolerance band for P episodes."""
+    convergence_rtol: float = 0.01
+    """Band half-width relative to |moving average| (1 %)."""
+    convergence_atol: float = 0.0
+    """Absolute band added to the relative one."""
+    dtype: Literal["float32", "float64"] = "float32"
+    """Torch training precision (float64 is ~1.4x slower)."""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "hidden_sizes", tuple(int(h) for h in self.hidden_sizes))
+        object.__setattr__(self, "rprop_etas", tuple(float(e) for e in self.rprop_etas))
+        object.__setattr__(self, "rprop_step_sizes", tuple(float(s) for s in self.rprop_step_sizes))
+        checks = {
+            "hidden_sizes": min(self.hidden_sizes, default=0) >= 1,
+            "gamma": 0.0 <= self.gamma <= 1.0,
+            "rprop_epochs": self.rprop_epochs >= 1,
+            "reward_scale": self.reward_scale > 0,
+            "max_transitions": self.max_transitions >= 1,
+            "n_episodes": self.n_episodes >= 1,
+            "max_episode_steps": self.max_episode_steps >= 1,
+            "epsilon_decay_fraction": 0.0 <= self.epsilon_decay_fraction <= 1.0,
+            "convergence_window": self.convergence_window >= 0,
+            "dtype": self.dtype in ("float32", "float64"),
+        }
+        if bad := [k for k, ok in checks.items() if not ok]:
+            raise ValueError(f"invalid NFQConfig fields: {bad}")
+
+    def to_dict(self) -> dict[str, Any]:
+        return json.loads(json.dumps(dataclasses.asdict(self)))
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> NFQConfig:
+        return cls(**d)
+
+
+class TransitionBuffer:
+    """Transitions (s, a, r, s', terminal) as numpy arrays; FIFO beyond ``max_transitions``."""
+
+    def __init__(self, max_transitions: int) -> None:
+        self.max_transitions = max_transitions
+        self.size = 0
+        self.ptr = 0  # next slot to write once full (ring); equals size before that
+        self.data: dict[str, np.ndarray] = {}
+
+    def __len__(self) -> int:
+        return self.size
+
+    def add(self, s: np.ndarray, a: int, r: float, s2: np.ndarray, terminal: bool) -> None:
+        if not self.data:
+            d = len(s)
+            self.data = {"s": np.empty((0, d)), "a": np.empty(0, np.int64), "r": np.empty(0),
+                         "s2": np.empty((0, d)), "terminal": np.empty(0, bool)}
+        cap = len(self.data["a"])
+        if self.size == cap and cap < self.max_transitions:  # grow by doubling up to the cap
+            new = min(max(2 * cap, 256), self.max_transitions)
+            for k, v in self.data.items():
+                self.data[k] = np.concatenate([v, np.zeros((new - cap, *v.shape[1:]), v.dtype)])
+        i = self.ptr
+        for k, v in zip(("s", "a", "r", "s2", "terminal"), (s, a, r, s2, terminal), strict=True):
+            self.data[k][i] = v
+        self.ptr = (i + 1) % self.max_transitions
+        self.size = min(self.size + 1, self.max_transitions)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """Views of the stored transitions (order is storage order, not time order once full)."""
+        return {k: v[: self.size] for k, v in self.data.items()}
+
+
+def make_qnet(n_inputs: int, config: NFQConfig) -> nn.Sequential:
+    """The torch MLP ``n_inputs -> hidden_sizes -> 1``."""
+    acts = {"tanh": nn.Tanh, "sigmoid": nn.Sigmoid, "relu": nn.ReLU}
+    layers: list[nn.Module] = []
+    sizes = (n_inputs, *config.hidden_sizes)
+    for n_in, n_out in itertools.pairwise(sizes):
+        layers += [nn.Linear(n_in, n_out), acts[config.hidden_activation]()]
+    layers.append(nn.Linear(sizes[-1], 1))
+    if config.output_activation == "sigmoid":
+        layers.append(nn.Sigmoid())
+    return nn.Sequential(*layers).to(getattr(torch, config.dtype))
+
+
+def init_qnet_(net: nn.Module, seed: int, k: int, init_range: float) -> None:
+    """(Re-)initialise all parameters from U[-r, r], drawn from ``SeedSequence(seed, (1, k))``."""
+    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(1, k)))
+    with torch.no_grad():
+        for p in net.parameters():
+            p.copy_(torch.from_numpy(rng.uniform(-init_range, init_range, tuple(p.shape))))
+
+
+def export_mlp(net: nn.Sequential, config: NFQConfig, metadata: dict | None = None) -> MLP:
+    """The numpy :class:`MLP` computing the same function (in reward units)."""
+    lins = [m for m in net if isinstance(m, nn.Linear)]
+    ws = tuple(m.weight.detach().double().numpy().T for m in lins)
+    bs = tuple(m.bias.detach().double().numpy() for m in lins)
+    return MLP(ws, bs, config.hidden_activation, config.output_activation, config.reward_scale,
+               metadata or {})
+
+
+def _inputs(states: torch.Tensor, codes: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+    return torch.cat([states, codes[actions]], dim=1)
+
+
+def fit_q(buffer: TransitionBuffer, net: nn.Sequential, action_codes: np.ndarray,
+          config: NFQConfig, hints: tuple[np.ndarray, np.ndarray] | None = None) -> float:
+    """One NFQ iteration: build the pattern set from ``buffer`` with the current ``net`` (Q_k),
+    then Rprop-train ``net`` in place on it (-> Q_{k+1}). ``hints`` = (states, actions) of
+    hint-to-goal patterns. Returns the MSE of the last epoch (in scaled units)."""
+    dt = next(net.parameters()).dtype
+    d = {k: torch.from_numpy(v) for k, v in buffer.arrays().items()}
+    codes = torch.as_tensor(action_codes, dtype=dt)
+    s, s2 = d["s"].to(dt), d["s2"].to(dt)
+    n, n_act = len(s), len(codes)
+    with torch.no_grad():  # targets from the frozen Q_k
+        q_next = torch.stack([net(_inputs(s2, codes, torch.full((n,), b))).squeeze(1)
+                              for b in range(n_act)], dim=1)
+        r = d["r"].to(dt) / config.reward_scale
+        y = torch.where(d["terminal"], r, r + config.gamma * q_next.max(dim=1).values)
+    x = _inputs(s, codes, d["a"])
+    if hints is not None:
+        hs, ha = torch.as_tensor(hints[0], dtype=dt), torch.as_tensor(hints[1])
+        x = torch.cat([x, _inputs(hs, codes, ha)])
+        y = torch.cat([y, torch.full((len(ha),), config.hint_to_goal_target / config.reward_scale,
+                                     dtype=dt)])
+    y = y.unsqueeze(1)
+    opt = torch.optim.Rprop(net.parameters(), lr=config.rprop_lr, etas=config.rprop_etas,
+                            step_sizes=config.rprop_step_sizes)
+    loss = torch.zeros(())
+    for _ in range(config.rprop_epochs):
+        opt.zero_grad()
+        loss = nn.functional.mse_loss(net(x), y)
+        if config.rprop_loss_tol > 0 and loss.item() < config.rprop_loss_tol:
+            break
+        loss.backward()
+        opt.step()
+    return float(loss.item())
+
+
+def epsilon_at(episode: int, config: NFQConfig) -> float:
+    """Linear decay from ``epsilon_start`` to ``epsilon_end`` over the decay fraction."""
+    span = config.epsilon_decay_fraction * config.n_episodes
+    frac = 1.0 if span <= 0 else min(episode / span, 1.0)
+    return config.epsilon_start + frac * (config.epsilon_end - config.epsilon_start)
+
+
+def moving_average(rewards: np.ndarray, window: int) -> np.ndarray:
+    """``ma[i] = mean(rewards[i : i + window])``."""
+    c = np.concatenate([[0.0], np.cumsum(rewards)])
+    return (c[window:] - c[:-window]) / window
+
+
+def has_converged(rewards: np.ndarray, config: NFQConfig) -> bool:
+    """The W-episode moving average stayed within ``rtol·|ma| + atol`` over the last P episodes."""
+    w, p = config.convergence_window, config.convergence_patience
+    if w == 0 or len(rewards) < w + p:
+        return False
+    recent = moving_average(np.asarray(rewards, float), w)[-(p + 1):]
+    band = config.convergence_rtol * abs(recent[-1]) + config.convergence_atol
+    return bool(recent.max() - recent.min() <= band)
+
+
+@dataclass
+class Progress:
+    """Reported to ``progress_callback`` after every episode."""
+
+    episode: int  # episodes completed
+    n_episodes: int
+    episode_reward: float
+    mean_reward: float  # over the last convergence_window episodes (or all so far)
+    epsilon: float
+    buffer_size: int
+    loss: float
+    converged: bool
+    elapsed_s: float
+
+    def __str__(self) -> str:
+        return (f"episode {self.episode}/{self.n_episodes}  reward {self.episode_reward:.3f}  "
+                f"mean {self.mean_reward:.3f}  eps {self.epsilon:.3f}  D {self.buffer_size}  "
+                f"loss {self.loss:.3g}" + ("  converged" if self.converged else ""))
+
+
+@dataclass
+class NFQResult:
+    mlp: MLP  # exported Q-function (numpy), metadata holds config, seed and curve
+    net: nn.Sequential  # the torch network
+    curve: dict[str, list] = field(default_factory=dict)  # per episode: reward, length, ...
+    converged: bool = False
+    buffer: TransitionBuffer | None = None
+
+
+def train(env: Environment | Callable[[], Environment], config: NFQConfig, seed: int = 0,
+          progress_callback: Callable[[Progress], bool | None] | None = None,
+          checkpoint_path: str | Path | None = None, checkpoint_every: int = 1,
+          resume: bool = True, num_threads: int = 1) -> NFQResult:
+    """Growing-batch NFQ. ``env`` is an :class:`Environment` or a zero-argument factory of one.
+
+    ``progress_callback(progress)`` runs after every episode (after the checkpoint); a truthy
+    return value stops training. With ``checkpoint_path``, a checkpoint is written every
+    ``checkpoint_every`` episodes and at the end, and an existing one is resumed from if
+    ``resume`` (its config and seed must match).
+    """
+    torch.set_num_threads(num_threads)
+    torch.manual_seed(seed)
+    if isinstance(env, type) or not hasattr(env, "reset"):  # a factory (or a class)
+        env = env()  # type: ignore[operator]
+    codes = np.asarray(env.action_codes, dtype=np.float64)
+    if codes.ndim != 2 or len(codes) != env.n_actions:
+        raise ValueError(f"action_codes must have shape ({env.n_actions}, k), got {codes.shape}")
+    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(0,)))
+    buffer = TransitionBuffer(config.max_transitions)
+    net: nn.Sequential | None = None
+    curve: dict[str, list] = {k: [] for k in ("reward", "length", "epsilon", "loss", "buffer")}
+    converged = False
+    ckpt = sidecar_paths(checkpoint_path) if checkpoint_path is not None else None
+    if ckpt is not None and resume and ckpt[1].is_file():
+        net, curve, converged = _load_checkpoint(ckpt, config, seed, rng, buffer, codes.shape[1])
+    t0 = time.perf_counter()
+    mlp = export_mlp(net, config) if net is not None else None
+    while len(curve["reward"]) < config.n_episodes and not converged:
+        k = len(curve["reward"])  # index of this episode = NFQ iteration
+        eps = epsilon_at(k, config)
+        s = np.asarray(env.reset(rng), dtype=np.float64)
+        if net is None:
+            net = make_qnet(len(s) + codes.shape[1], config)
+            init_qnet_(net, seed, 0, config.init_range)
+            mlp = export_mlp(net, config)
+        total, steps = 0.0, 0
+        for steps in range(1, config.max_episode_steps + 1):  # noqa: B007 (used below)
+            if rng.random() < eps:
+                a = int(rng.integers(env.n_actions))
+            else:
+                a = int(np.argmax(mlp.q_values(s, codes)))
+            s2, r, terminal = env.step(a)
+            s2 = np.asarray(s2, dtype=np.float64)
+            buffer.add(s, a, float(r), s2, bool(terminal))
+            total += float(r)
+            s = s2
+            if terminal:
+                break
+        hints = None
+        if config.hint_to_goal_patterns > 0:
+            m = config.hint_to_goal_patterns
+            hints = (np.asarray(env.sample_goal_states(rng, m)),  # type: ignore[attr-defined]
+                     rng.integers(env.n_actions, size=m))
+        if not config.warm_start or (config.reinit_every and k and k % config.reinit_every == 0):
+            init_qnet_(net, seed, k, config.init_range)
+        loss = fit_q(buffer, net, codes, config, hints)
+        mlp = export_mlp(net, config)
+        for key, v in zip(curve, (total, steps, eps, loss, len(buffer)), strict=True):
+            curve[key].append(v)
+        converged = has_converged(np.asarray(curve["reward"]), config)
+        done = len(curve["reward"]) >= config.n_episodes or converged
+        saved = ckpt is not None and (done or len(curve["reward"]) % checkpoint_every == 0)
+        if saved:
+            _save_checkpoint(ckpt, config, seed, rng, buffer, net, curve, converged)
+        if progress_callback is not None:
+            w = config.convergence_window or len(curve["reward"])
+            prog = Progress(len(curve["reward"]), config.n_episodes, total,
+                            float(np.mean(curve["reward"][-w:])), eps, len(buffer), loss,
+                            converged, time.perf_counter() - t0)
+            if progress_callback(prog):  # asked to stop: keep the state resumable
+                if ckpt is not None and not saved:
+                    _save_checkpoint(ckpt, config, seed, rng, buffer, net, curve, converged)
+                break
+    if net is None:
+        raise RuntimeError("no episode was run")
+    meta = {"config": config.to_dict(), "seed": seed, "hasim_version": __version__,
+            "curve": curve, "converged": converged}
+    return NFQResult(export_mlp(net, config, meta), net, curve, converged, buffer)
+
+
+def _save_checkpoint(paths: tuple[Path, Path], config: NFQConfig, seed: int,
+                     rng: np.random.Generator, buffer: TransitionBuffer, net: nn.Module,
+                     curve: dict[str, list], converged: bool) -> None:
+    """Atomically write ``.npz`` (weights, buffer) then ``.json`` (everything else)."""
+    npz, js = paths
+    npz.parent.mkdir(parents=True, exist_ok=True)
+    episode = len(curve["reward"])
+    arrays = {f"net/{k}": v.detach().numpy() for k, v in net.state_dict().items()}
+    arrays |= {f"buffer/{k}": v for k, v in buffer.arrays().items()}
+    arrays["episode"] = np.array(episode)
+    meta = {"format": CHECKPOINT_FORMAT, "format_version": 1, "hasim_version": __version__,
+            "config": config.to_dict(), "seed": seed, "episode": episode,
+            "rng_state": rng.bit_generator.state, "buffer_ptr": buffer.ptr,
+            "curve": curve, "converged": converged}
+    for path, write in ((npz, lambda f: np.savez(f, **arrays)),
+                        (js, lambda f: f.write(json.dumps(meta).encode()))):
+        tmp = path.with_name(path.name + ".tmp")
+        with open(tmp, "wb") as fh:
+            write(fh)
+        os.replace(tmp, path)
+
+
+def _load_checkpoint(paths: tuple[Path, Path], config: NFQConfig, seed: int,
+                     rng: np.random.Generator, buffer: TransitionBuffer, code_dim: int):
+    """Restore rng and buffer in place; return (net, curve, converged)."""
+    npz, js = paths
+    try:
+        meta = json.loads(js.read_text())
+        with np.load(npz, allow_pickle=False) as f:
+            arrays = {k: f[k] for k in f.files}
+    except Exception as exc:
+        raise ValueError(f"{js}/{npz}: unreadable NFQ checkpoint ({exc})") from exc
+    for key in ("format", "config", "seed", "episode", "rng_state", "buffer_ptr", "curve"):
+        if key not in meta:
+            raise ValueError(f"{js}: missing field {key!r}")
+    if meta["format"] != CHECKPOINT_FORMAT:
+        raise ValueError(f"{js}: field 'format' is {meta['format']!r}, not {CHECKPOINT_FORMAT!r}")
+    if meta["config"] != config.to_dict() or meta["seed"] != seed:
+        diff = [k for k, v in config.to_dict().items() if meta["config"].get(k) != v]
+        raise ValueError(f"{js}: checkpoint was made with another config/seed (differs: {diff}, "
+                         f"seed {meta['seed']} vs {seed})")
+    if "episode" not in arrays or int(arrays["episode"]) != meta["episode"]:
+        raise ValueError(f"{npz}: array 'episode' missing or not matching {js}")
+    rng.bit_generator.state = meta["rng_state"]
+    data = {k.split("/", 1)[1]: v for k, v in arrays.items() if k.startswith("buffer/")}
+    if data:
+        buffer.data = {k: np.array(v) for k, v in data.items()}
+        buffer.size, buffer.ptr = len(data["a"]), int(meta["buffer_ptr"])
+    state = {k.split("/", 1)[1]: torch.from_numpy(v) for k, v in arrays.items()
+             if k.startswith("net/")}
+    net = make_qnet(state["0.weight"].shape[1], config)
+    net.load_state_dict(state)
+    if net[0].in_features != buffer.data["s"].shape[1] + code_dim:
+        raise ValueError(f"{npz}: network inputs do not match state + action-code size")
+    return net, meta["curve"], bool(meta.get("converged", False))
