@@ -66,19 +66,21 @@ def manned_step(x, y, z, psi, theta, psi_cmd, theta_cmd, speed, dt, tau_h, tau_v
 
 
 @njit(cache=True, inline="always")
-def lag_1(v, v_cmd, dt, tau):
-    """Exact first-order lag of one component: (new value, displacement over dt)."""
-    a = math.exp(-dt / tau)
-    return v_cmd + (v - v_cmd) * a, v_cmd * dt + (v - v_cmd) * tau * (1.0 - a)
+def lag_1(v, v_cmd, dt, a, g):
+    """Exact first-order lag of one component, a = exp(-dt/tau), g = tau (1 - a):
+    (new value, displacement over dt)."""
+    return v_cmd + (v - v_cmd) * a, v_cmd * dt + (v - v_cmd) * g
 
 
 @njit(cache=True)
 def uas_step(x, y, z, vx, vy, vz, cx, cy, cz, dt, tau, vertical):
     """Advance one UAS under velocity command c; returns (x, y, z, vx, vy, vz)."""
-    vx, sx = lag_1(vx, cx, dt, tau)
-    vy, sy = lag_1(vy, cy, dt, tau)
+    a = math.exp(-dt / tau)
+    g = tau * (1.0 - a)
+    vx, sx = lag_1(vx, cx, dt, a, g)
+    vy, sy = lag_1(vy, cy, dt, a, g)
     if vertical:
-        vz, sz = lag_1(vz, cz, dt, tau)
+        vz, sz = lag_1(vz, cz, dt, a, g)
     else:
         vz, sz = 0.0, 0.0
     return x + sx, y + sy, z + sz, vx, vy, vz

@@ -45,7 +45,7 @@ def _seg_dist(px, py, pz, ax, ay, az, bx, by, bz):
     return math.sqrt(dx * dx + dy * dy + dz * dz)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _uas_command(b, i, pos, vel, speed, active, waypoints, n_wp, wp_index, vertical, capture,
                  saa_on, method, mode, horizon, scan, R, zscale, sep_h, sep_v, out, saa_target):
     """Velocity command of UAS i in episode b into out[0:3]; returns False if it just arrived."""
@@ -98,12 +98,27 @@ def _uas_command(b, i, pos, vel, speed, active, waypoints, n_wp, wp_index, verti
     return True
 
 
-@njit(cache=True)
-def _metrics(b, t, dt_weight, pos, is_uas, active, origin, waypoints, n_wp, sep_h, sep_v, col_h,
-             col_v, min_h, t_min_h, min_v, t_min_v, los_ev, col_ev, los_time, in_los, in_col,
-             dev_sum, dev_max, active_time, near_sep, near_col, scratch):
+@njit(cache=True, inline="always")
+def _far2(b, sep_h2, min_h, cats):
+    """Squared distance beyond which a pair can change no metric: outside sep_h and not a new
+    minimum of any pair category (cats[b, c]: the episode has pairs of category c)."""
+    m = sep_h2
+    for c in range(3):
+        if cats[b, c]:
+            m = max(m, min_h[b, c] * min_h[b, c])
+    return m
+
+
+@njit(cache=True, inline="always")
+def _metrics(b, k_step, t, dt_weight, pos, is_uas, active, cats, origin, waypoints, n_wp, sep_h,
+             sep_v, col_h, col_v, min_h, t_min_h, min_v, t_min_v, los_ev, col_ev, los_time, los_last,
+             col_last, dev_sum, dev_max, active_time, near_sep, near_col, scratch):
+    """Metrics of episode b at global step k_step (time t); pairs are tested with a far-pair
+    fast path whose cost is that of a bare all-pairs distance test."""
     N = pos.shape[1]
     scratch[:, :] = 0  # per-aircraft neighbour counts at this instant: [within sep, within col]
+    sep_h2 = sep_h * sep_h
+    far2 = _far2(b, sep_h2, min_h, cats)
     for i in range(N):
         if not active[b, i]:
             continue
@@ -119,14 +134,11 @@ def _metrics(b, t, dt_weight, pos, is_uas, active, origin, waypoints, n_wp, sep_
         active_time[b, i] += dt_weight
         if d > dev_max[b, i]:
             dev_max[b, i] = d
-        sep_h2 = sep_h * sep_h
         for j in range(i + 1, N):
-            if not active[b, j]:
-                in_los[b, i, j] = False
-                in_col[b, i, j] = False
-                continue
             dx, dy = pos[b, j, 0] - px, pos[b, j, 1] - py
             h2 = dx * dx + dy * dy
+            if h2 >= far2 or not active[b, j]:
+                continue
             if is_uas[b, i] != is_uas[b, j]:
                 c = 0  # UAS-manned
             elif is_uas[b, i]:
@@ -136,29 +148,24 @@ def _metrics(b, t, dt_weight, pos, is_uas, active, origin, waypoints, n_wp, sep_
             if h2 < min_h[b, c] * min_h[b, c]:
                 min_h[b, c] = math.sqrt(h2)
                 t_min_h[b, c] = t
-            if h2 >= sep_h2:  # the common case: far apart (col is inside los)
-                if in_los[b, i, j]:
-                    in_los[b, i, j] = False
-                    in_col[b, i, j] = False
+                far2 = _far2(b, sep_h2, min_h, cats)
+            if h2 >= sep_h2:
                 continue
             v = abs(pos[b, j, 2] - pz)
             if v < min_v[b, c]:
                 min_v[b, c] = v
                 t_min_v[b, c] = t
-            los = v < sep_v
-            if los:
+            if v < sep_v:  # loss of separation; an event if the pair was not in it last step
                 los_time[b, c] += dt_weight
-                if not in_los[b, i, j]:
+                if los_last[b, i, j] != k_step - 1:
                     los_ev[b, c] += 1
-            in_los[b, i, j] = los
-            col = h2 < col_h * col_h and v < col_v
-            if col and not in_col[b, i, j]:
-                col_ev[b, c] += 1
-            in_col[b, i, j] = col
-            if los:
+                los_last[b, i, j] = k_step
                 scratch[i, 0] += 1
                 scratch[j, 0] += 1
-                if col:
+                if h2 < col_h * col_h and v < col_v:
+                    if col_last[b, i, j] != k_step - 1:
+                        col_ev[b, c] += 1
+                    col_last[b, i, j] = k_step
                     scratch[i, 1] += 1
                     scratch[j, 1] += 1
     for i in range(N):
@@ -171,10 +178,10 @@ def _metrics(b, t, dt_weight, pos, is_uas, active, origin, waypoints, n_wp, sep_
 @njit(cache=True)
 def _advance(n_steps, t0, dt, vertical, tau_h, tau_v, tau_uas, capture, arrival, bounds,
              saa_on, method, mode, horizon, scan, R, zscale, sep_h, sep_v, col_h, col_v,
-             pos, vel, psi, theta, psi_cmd, theta_cmd, speed, is_uas, active, origin, dest,
+             pos, vel, psi, theta, psi_cmd, theta_cmd, speed, is_uas, active, cats, origin, dest,
              waypoints, n_wp, wp_index, saa_target,
-             min_h, t_min_h, min_v, t_min_v, los_ev, col_ev, los_time, in_los, in_col,
-             dev_sum, dev_max, active_time, arrival_time, near_sep, near_col, rec, rec_every,
+             min_h, t_min_h, min_v, t_min_v, los_ev, col_ev, los_time, los_last, col_last,
+             dev_sum, dev_max, active_time, arrival_time, near_sep, near_col, k0, rec, rec_every,
              rec_offset):
     B, N = pos.shape[0], pos.shape[1]
     scratch = np.zeros((N, 2), dtype=np.int64)
@@ -207,29 +214,37 @@ def _advance(n_steps, t0, dt, vertical, tau_h, tau_v, tau_uas, capture, arrival,
                     psi[b, i] = math.atan2(r[3], r[4])
                     theta[b, i] = math.atan2(r[5], vh)
                 else:
-                    m = manned_step(pos[b, i, 0], pos[b, i, 1], pos[b, i, 2], psi[b, i],
-                                    theta[b, i], psi_cmd[b, i], theta_cmd[b, i], speed[b, i], dt,
-                                    tau_h, tau_v, vertical)
-                    pos[b, i, 0], pos[b, i, 1], pos[b, i, 2] = m[0], m[1], m[2]
-                    psi[b, i], theta[b, i] = m[3], m[4]
-                    vel[b, i, 0], vel[b, i, 1], vel[b, i, 2] = m[5], m[6], m[7]
+                    if psi[b, i] == psi_cmd[b, i] and (theta[b, i] == theta_cmd[b, i]
+                                                       or not vertical):
+                        # steady flight: the stored velocity is exact (no transcendentals)
+                        pos[b, i, 0] += vel[b, i, 0] * dt
+                        pos[b, i, 1] += vel[b, i, 1] * dt
+                        pos[b, i, 2] += vel[b, i, 2] * dt
+                    else:
+                        m = manned_step(pos[b, i, 0], pos[b, i, 1], pos[b, i, 2], psi[b, i],
+                                        theta[b, i], psi_cmd[b, i], theta_cmd[b, i], speed[b, i],
+                                        dt, tau_h, tau_v, vertical)
+                        pos[b, i, 0], pos[b, i, 1], pos[b, i, 2] = m[0], m[1], m[2]
+                        psi[b, i], theta[b, i] = m[3], m[4]
+                        vel[b, i, 0], vel[b, i, 1], vel[b, i, 2] = m[5], m[6], m[7]
+                    x, y = pos[b, i, 0], pos[b, i, 1]
                     # 3. arrival: near the destination, or abeam of it
                     ox, oy = origin[b, i, 0], origin[b, i, 1]
                     ux, uy = dest[b, i, 0] - ox, dest[b, i, 1] - oy
-                    ex, ey = dest[b, i, 0] - m[0], dest[b, i, 1] - m[1]
+                    ex, ey = dest[b, i, 0] - x, dest[b, i, 1] - y
                     L2 = ux * ux + uy * uy
-                    along = ((m[0] - ox) * ux + (m[1] - oy) * uy) / L2 if L2 > 0 else 1.0
+                    along = ((x - ox) * ux + (y - oy) * uy) / L2 if L2 > 0 else 1.0
                     if ex * ex + ey * ey < arrival * arrival or along >= 1.0:
                         active[b, i] = False
                         arrival_time[b, i] = t
                     # leaving the airspace ends a manned flight; a UAS flies its whole plan
-                    x, y = m[0], m[1]
                     if x < bounds[0] or x > bounds[1] or y < bounds[2] or y > bounds[3]:
                         active[b, i] = False
             # 4. metrics
-            _metrics(b, t, dt, pos, is_uas, active, origin, waypoints, n_wp, sep_h, sep_v,
-                     col_h, col_v, min_h, t_min_h, min_v, t_min_v, los_ev, col_ev, los_time,
-                     in_los, in_col, dev_sum, dev_max, active_time, near_sep, near_col, scratch)
+            _metrics(b, k0 + s + 1, t, dt, pos, is_uas, active, cats, origin, waypoints, n_wp, sep_h,
+                     sep_v, col_h, col_v, min_h, t_min_h, min_v, t_min_v, los_ev, col_ev,
+                     los_time, los_last, col_last, dev_sum, dev_max, active_time, near_sep,
+                     near_col, scratch)
         if rec_every > 0 and (rec_offset + s + 1) % rec_every == 0:
             k = (rec_offset + s + 1) // rec_every
             if k < rec.shape[0]:
@@ -288,33 +303,43 @@ def advance(traffic: Traffic, params: EngineParams, metrics: MetricsState, n_ste
              saa.vertical_scale if params.vertical else 1.0,
              std.sep_h, std.sep_v, std.col_h, std.col_v,
              tr.pos, tr.vel, tr.psi, tr.theta, tr.psi_cmd, tr.theta_cmd, tr.speed, tr.is_uas,
-             tr.active, tr.origin, tr.dest, tr.waypoints, tr.n_wp, tr.wp_index, saa_target,
+             tr.active, _categories(tr), tr.origin, tr.dest, tr.waypoints, tr.n_wp, tr.wp_index, saa_target,
              metrics.min_h, metrics.t_min_h, metrics.min_v, metrics.t_min_v, metrics.los_events,
-             metrics.col_events, metrics.los_time, metrics.in_los, metrics.in_col,
+             metrics.col_events, metrics.los_time, metrics.los_last, metrics.col_last,
              metrics.dev_sum, metrics.dev_max, metrics.active_time, metrics.arrival_time,
-             metrics.near_sep, metrics.near_col, rec, every, off)
+             metrics.near_sep, metrics.near_col, metrics.steps, rec, every, off)
+    metrics.steps += n_steps
     traffic.t = tr.t + n_steps * params.dt
     if recorder is not None:
         recorder.steps_done += n_steps
 
 
+def _categories(tr: Traffic) -> np.ndarray:
+    """(B, 3) bool: which pair categories (UAS-manned, manned-manned, UAS-UAS) exist."""
+    n_uas = tr.is_uas.sum(axis=1)
+    n_man = tr.is_uas.shape[1] - n_uas
+    return np.stack([(n_uas > 0) & (n_man > 0), n_man > 1, n_uas > 1], axis=1)
+
+
 def _init_metrics(traffic: Traffic, params: EngineParams, ms: MetricsState) -> None:
     """Count the initial state (t = 0) with zero time weight: an episode can start in LoS."""
     std = params.standard
-    _metrics_all(traffic.t, traffic.pos, traffic.is_uas, traffic.active, traffic.origin,
+    _metrics_all(traffic.t, traffic.pos, traffic.is_uas, traffic.active, _categories(traffic),
+                 traffic.origin,
                  traffic.waypoints, traffic.n_wp, std.sep_h, std.sep_v, std.col_h, std.col_v,
                  ms.min_h, ms.t_min_h, ms.min_v, ms.t_min_v, ms.los_events, ms.col_events,
-                 ms.los_time, ms.in_los, ms.in_col, ms.dev_sum, ms.dev_max, ms.active_time,
+                 ms.los_time, ms.los_last, ms.col_last, ms.dev_sum, ms.dev_max, ms.active_time,
                  ms.near_sep, ms.near_col)
     ms.started = True
 
 
 @njit(cache=True)
-def _metrics_all(t, pos, is_uas, active, origin, waypoints, n_wp, sep_h, sep_v, col_h, col_v,
-                 min_h, t_min_h, min_v, t_min_v, los_ev, col_ev, los_time, in_los, in_col,
+def _metrics_all(t, pos, is_uas, active, cats, origin, waypoints, n_wp, sep_h, sep_v, col_h, col_v,
+                 min_h, t_min_h, min_v, t_min_v, los_ev, col_ev, los_time, los_last, col_last,
                  dev_sum, dev_max, active_time, near_sep, near_col):
     scratch = np.zeros((pos.shape[1], 2), dtype=np.int64)
     for b in range(pos.shape[0]):
-        _metrics(b, t, 0.0, pos, is_uas, active, origin, waypoints, n_wp, sep_h, sep_v, col_h,
-                 col_v, min_h, t_min_h, min_v, t_min_v, los_ev, col_ev, los_time, in_los, in_col,
-                 dev_sum, dev_max, active_time, near_sep, near_col, scratch)
+        _metrics(b, 0, t, 0.0, pos, is_uas, active, cats, origin, waypoints, n_wp, sep_h, sep_v,
+                 col_h,
+                 col_v, min_h, t_min_h, min_v, t_min_v, los_ev, col_ev, los_time, los_last,
+                 col_last, dev_sum, dev_max, active_time, near_sep, near_col, scratch)

@@ -41,8 +41,8 @@ class MetricsState:
     los_events: np.ndarray  # (B, 3) int
     col_events: np.ndarray  # (B, 3) int
     los_time: np.ndarray  # (B, 3) pair-seconds in loss of separation
-    in_los: np.ndarray  # (B, N, N) bool
-    in_col: np.ndarray  # (B, N, N) bool
+    los_last: np.ndarray  # (B, N, N) int: last step index pair (i<j) was in LoS (-2: never)
+    col_last: np.ndarray  # (B, N, N) int: same for collision
     dev_sum: np.ndarray  # (B, N) integral of deviation [m s]
     dev_max: np.ndarray  # (B, N) m
     active_time: np.ndarray  # (B, N) s
@@ -52,6 +52,7 @@ class MetricsState:
     near_sep: np.ndarray  # (B, N) int
     near_col: np.ndarray  # (B, N) int
     started: bool = False
+    steps: int = 0  # steps advanced so far (the initial state is step 0)
 
     def reset_window(self) -> None:
         """Start a new reward window (call at each decision tick)."""
@@ -68,8 +69,8 @@ class MetricsState:
             los_events=np.zeros((B, 3), dtype=np.int64),
             col_events=np.zeros((B, 3), dtype=np.int64),
             los_time=np.zeros((B, 3)),
-            in_los=np.zeros((B, N, N), dtype=bool),
-            in_col=np.zeros((B, N, N), dtype=bool),
+            los_last=np.full((B, N, N), -2, dtype=np.int64),
+            col_last=np.full((B, N, N), -2, dtype=np.int64),
             dev_sum=np.zeros((B, N)),
             dev_max=np.zeros((B, N)),
             active_time=np.zeros((B, N)),
