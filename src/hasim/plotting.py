@@ -41,6 +41,15 @@ def _tracks(ax, rec: Recorder, traffic0: Traffic, b: int, colour_by_level: bool)
             ax.plot(x[-1], y[-1], "s", color=c, mec="k", ms=7, zorder=3)
 
 
+def _distance_panel(ax, t, y, limit, ylabel, label):
+    ax.plot(t, y, color="b")
+    ax.axhline(limit, color="r", ls="--", lw=1, label=label)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel(ylabel)
+    ax.legend(loc="upper right")
+    ax.grid(alpha=0.3)
+
+
 def plot_episode(path, rec: Recorder, traffic0: Traffic, dt: float, *, episode: int = 0,
                  title: str = "", vertical: bool = False, colour_by_level: bool = False):
     """Snapshot of the tracks plus separation versus time (the closest pair's)."""
@@ -68,22 +77,12 @@ def plot_episode(path, rec: Recorder, traffic0: Traffic, dt: float, *, episode: 
         i, j = pair
         both = (d[:, i, 6] == 1) & (d[:, j, 6] == 1)
         h = np.where(both, np.hypot(*(d[:, j, :2] - d[:, i, :2]).T), np.nan)
-        ax2 = fig.add_subplot(n_rows, 1, 2)
-        ax2.plot(t, m_to_nm(h), color="b")
-        ax2.axhline(5.0, color="r", ls="--", lw=1, label="5 nm separation")
-        ax2.set_xlabel("time [s]")
-        ax2.set_ylabel("horizontal distance [nm]")
-        ax2.legend(loc="upper right")
-        ax2.grid(alpha=0.3)
+        _distance_panel(fig.add_subplot(n_rows, 1, 2), t, m_to_nm(h), 5.0,
+                        "horizontal distance [nm]", "5 nm separation")
         if vertical:
             v = np.where(both, np.abs(d[:, j, 2] - d[:, i, 2]), np.nan)
-            ax3 = fig.add_subplot(n_rows, 1, 3)
-            ax3.plot(t, m_to_ft(v), color="b")
-            ax3.axhline(1000.0, color="r", ls="--", lw=1, label="1000 ft separation")
-            ax3.set_xlabel("time [s]")
-            ax3.set_ylabel("vertical distance [ft]")
-            ax3.legend(loc="upper right")
-            ax3.grid(alpha=0.3)
+            _distance_panel(fig.add_subplot(n_rows, 1, 3), t, m_to_ft(v), 1000.0,
+                            "vertical distance [ft]", "1000 ft separation")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
