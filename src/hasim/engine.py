@@ -47,7 +47,8 @@ def _seg_dist(px, py, pz, ax, ay, az, bx, by, bz):
 
 @njit(cache=True, inline="always")
 def _uas_command(b, i, pos, vel, speed, active, waypoints, n_wp, wp_index, vertical, capture,
-                 saa_on, method, mode, horizon, scan, R, zscale, sep_h, sep_v, out, saa_target):
+                 saa_on, method, mode, from_mission, horizon, scan, R, zscale, sep_h, sep_v, out,
+                 saa_target):
     """Velocity command of UAS i in episode b into out[0:3]; returns False if it just arrived."""
     px, py, pz = pos[b, i, 0], pos[b, i, 1], pos[b, i, 2]
     k = wp_index[b, i]
@@ -86,12 +87,13 @@ def _uas_command(b, i, pos, vel, speed, active, waypoints, n_wp, wp_index, verti
                 best = tin
                 jb = j
         if jb >= 0:
-            # resolve from the current velocity (the thesis's v_A); if that is already
-            # clear while the mission is not, hold it until the mission is clear
+            if from_mission:  # the smallest change to the plan
+                ax, ay, az = cx, cy, cz
+            else:  # the thesis's v_A; a clear current velocity is held until the plan is clear
+                ax, ay, az = vel[b, i, 0], vel[b, i, 1], vel[b, i, 2]
             ok, x, y, z = resolve_1(method, pos[b, jb, 0] - px, pos[b, jb, 1] - py,
-                                    pos[b, jb, 2] - pz, vel[b, i, 0], vel[b, i, 1], vel[b, i, 2],
-                                    vel[b, jb, 0], vel[b, jb, 1], vel[b, jb, 2], R, mode,
-                                    speed[b, i], zscale)
+                                    pos[b, jb, 2] - pz, ax, ay, az, vel[b, jb, 0], vel[b, jb, 1],
+                                    vel[b, jb, 2], R, mode, speed[b, i], zscale)
             cx, cy, cz = x, y, z
             saa_target[b, i] = jb
     out[0], out[1], out[2] = cx, cy, (cz if vertical else 0.0)
@@ -177,7 +179,7 @@ def _metrics(b, k_step, t, dt_weight, pos, is_uas, active, cats, origin, waypoin
 
 @njit(cache=True)
 def _advance(n_steps, t0, dt, vertical, tau_h, tau_v, tau_uas, capture, arrival, bounds,
-             saa_on, method, mode, horizon, scan, R, zscale, sep_h, sep_v, col_h, col_v,
+             saa_on, method, mode, from_mission, horizon, scan, R, zscale, sep_h, sep_v, col_h, col_v,
              pos, vel, psi, theta, psi_cmd, theta_cmd, speed, is_uas, active, cats, origin, dest,
              waypoints, n_wp, wp_index, saa_target,
              min_h, t_min_h, min_v, t_min_v, los_ev, col_ev, los_time, los_last, col_last,
@@ -194,8 +196,8 @@ def _advance(n_steps, t0, dt, vertical, tau_h, tau_v, tau_uas, capture, arrival,
             for i in range(N):
                 if active[b, i] and is_uas[b, i]:
                     if _uas_command(b, i, pos, vel, speed, active, waypoints, n_wp, wp_index,
-                                    vertical, capture, saa_on, method, mode, horizon, scan, R,
-                                    zscale, sep_h, sep_v, tmp, saa_target):
+                                    vertical, capture, saa_on, method, mode, from_mission,
+                                    horizon, scan, R, zscale, sep_h, sep_v, tmp, saa_target):
                         cmd[i, 0], cmd[i, 1], cmd[i, 2] = tmp[0], tmp[1], tmp[2]
                     else:
                         active[b, i] = False
@@ -299,7 +301,7 @@ def advance(traffic: Traffic, params: EngineParams, metrics: MetricsState, n_ste
     _advance(n_steps, tr.t, params.dt, params.vertical, params.tau_heading, params.tau_pitch,
              params.tau_uas, params.capture_radius, params.arrival_radius, bounds,
              params.saa_enabled, SAA_METHODS[saa.method], SAA2_MODES[saa.saa2_mode],
-             saa.time_horizon, saa.scan_radius, saa.R,
+             saa.reference == "mission", saa.time_horizon, saa.scan_radius, saa.R,
              saa.vertical_scale if params.vertical else 1.0,
              std.sep_h, std.sep_v, std.col_h, std.col_v,
              tr.pos, tr.vel, tr.psi, tr.theta, tr.psi_cmd, tr.theta_cmd, tr.speed, tr.is_uas,

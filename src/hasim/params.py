@@ -26,12 +26,18 @@ class SAAParams:
     scan_radius: float = 10.0 * NM  # m: intruders beyond this horizontal range are ignored
     R: float = 5.0 * NM  # m: minimum required distance of the resolution
     vertical_scale: float = (5.0 * NM) / (1000.0 * FT)  # z scaling of the 3D resolution
+    # velocity the resolution starts from: "current" (the thesis's v_A; a clear current
+    # velocity is held until the mission is conflict-free) or "mission" (the planned velocity
+    # toward the next waypoint: the smallest change to the plan, re-evaluated every step)
+    reference: Literal["current", "mission"] = "current"
 
     def __post_init__(self):
         if self.method not in ("none", "saa1", "saa2"):
             raise ValueError(f"saa.method: unknown value {self.method!r}")
         if self.saa2_mode not in ("geometric", "literal"):
             raise ValueError(f"saa.saa2_mode: unknown value {self.saa2_mode!r}")
+        if self.reference not in ("current", "mission"):
+            raise ValueError(f"saa.reference: unknown value {self.reference!r}")
         for name in ("time_horizon", "scan_radius", "R", "vertical_scale"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"saa.{name} must be > 0; got {getattr(self, name)!r}")

@@ -7,7 +7,7 @@ import importlib
 import sys
 
 # module names under hasim.cli; each defines register(subparsers) and sets func=...
-SUBCOMMANDS = ("encounter",)
+SUBCOMMANDS = ("encounter", "train")
 
 
 class UsageError(Exception):
