@@ -32,7 +32,6 @@ def test_closed_loop_saa_keeps_095R_from_straight_intruder(angle, method, mode):
 
 
 @pytest.mark.parametrize("angle", APPROACH_ANGLES_DEG)
-@pytest.mark.parametrize("angle", APPROACH_ANGLES_DEG)
 def test_mission_referenced_saa1_keeps_095R_with_less_deviation(angle):
     sc = single_encounter_2d(angle)
     cur = run_episode(sc.traffic, with_saa(sc, method="saa1"), t_max=sc.t_max)
@@ -43,6 +42,7 @@ def test_mission_referenced_saa1_keeps_095R_with_less_deviation(angle):
     assert mis.metrics["deviation_uas"][0] <= cur.metrics["deviation_uas"][0] * 1.001
 
 
+@pytest.mark.parametrize("angle", APPROACH_ANGLES_DEG)
 def test_encounter_geometry_loses_separation_after_t_detect(angle):
     sc = single_encounter_2d(angle)
     res = run_episode(sc.traffic, with_saa(sc, method="none"), t_max=40.0, record_every=1)
