@@ -77,7 +77,11 @@ def run_episode(
     saa_target = np.full((B, N), -1, dtype=np.int64)
     rec = Recorder.for_duration(tr, t_max, params.dt, record_every) if record_every else None
     n_total = int(round(t_max / params.dt))
-    k = params.steps_per_decision
+    present = np.unique(tr.level[~tr.is_uas])
+    deciding = params.pilots_enabled and any(
+        getattr(pilots.get(int(lv)), "decides", True) for lv in present)
+    # nobody changes a command (level-0 traffic): no decision ticks, one long advance
+    k = params.steps_per_decision if (deciding or hooks) else n_total
     done = 0
     while done < n_total and tr.active.any():
         if params.pilots_enabled:

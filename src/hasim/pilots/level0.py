@@ -13,6 +13,7 @@ class Level0Pilot:
     """Flies at constant heading and pitch; scenarios put the destination on that track."""
 
     level = 0
+    decides = False  # never changes a command: the engine may skip its decision ticks
 
     def observe(self, traffic: Traffic, params: EngineParams, mask: np.ndarray) -> int:
         return int(mask.sum())
