@@ -3,7 +3,8 @@
 Cases (dt = 1 s, 3600 s simulated, conflict detection and SAA1 on, level-0
 pilots deciding every 20 s (2D) / 5 s (3D)):
 
-* B x N = 5000 x 2   : 5,000 independent UAS-manned encounters, 2D
+* B x N = 5000 x 2   : 5,000 independent UAS-manned encounters, 2D (destinations moved
+                       far away so that every aircraft flies the whole hour)
 * B x N = 1 x 191    : 188 manned + 3 UAS, 3D, spread over FL100-450
 * B x N = 1 x 191    : the same, 2D (everybody on one level)
 
@@ -44,7 +45,12 @@ def encounters_5000(rng):
         sc = single_encounter_2d(ang, manned_speed=rng.uniform(150, 550) * KT,
                                  miss=rng.uniform(0, 3) * NM)
         parts.append(sc.traffic)
-    return concat(parts), sc.params.replace(bounds=None)
+    tr = concat(parts)
+    # keep everybody flying for the whole hour (a fair aircraft-steps count): far destinations
+    far = tr.pos + 1.5e6 * tr.vel / np.linalg.norm(tr.vel, axis=-1, keepdims=True)
+    tr.dest[:] = far
+    tr.waypoints[:, :, 0] = far
+    return tr, sc.params.replace(bounds=None)
 
 
 def airspace_191(rng, vertical: bool):

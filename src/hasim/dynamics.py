@@ -76,7 +76,12 @@ def lag_1(v, v_cmd, dt, a, g):
 def uas_step(x, y, z, vx, vy, vz, cx, cy, cz, dt, tau, vertical):
     """Advance one UAS under velocity command c; returns (x, y, z, vx, vy, vz)."""
     a = math.exp(-dt / tau)
-    g = tau * (1.0 - a)
+    return uas_step_a(x, y, z, vx, vy, vz, cx, cy, cz, dt, a, tau * (1.0 - a), vertical)
+
+
+@njit(cache=True, inline="always")
+def uas_step_a(x, y, z, vx, vy, vz, cx, cy, cz, dt, a, g, vertical):
+    """:func:`uas_step` with the lag factors a = exp(-dt/tau), g = tau (1 - a) precomputed."""
     vx, sx = lag_1(vx, cx, dt, a, g)
     vy, sy = lag_1(vy, cy, dt, a, g)
     if vertical:

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from .dynamics import manned_step, uas_step
+from .dynamics import manned_step, uas_step_a
 from .geometry import conflict_1
 from .metrics import MetricsState
 from .params import EngineParams
@@ -187,6 +187,8 @@ def _advance(n_steps, t0, dt, vertical, tau_h, tau_v, tau_uas, capture, arrival,
              rec_offset):
     B, N = pos.shape[0], pos.shape[1]
     scratch = np.zeros((N, 2), dtype=np.int64)
+    a_uas = math.exp(-dt / tau_uas)
+    g_uas = tau_uas * (1.0 - a_uas)
     cmd = np.empty((N, 3))
     tmp = np.empty(3)
     for s in range(n_steps):
@@ -207,14 +209,12 @@ def _advance(n_steps, t0, dt, vertical, tau_h, tau_v, tau_uas, capture, arrival,
                 if not active[b, i]:
                     continue
                 if is_uas[b, i]:
-                    r = uas_step(pos[b, i, 0], pos[b, i, 1], pos[b, i, 2], vel[b, i, 0],
-                                 vel[b, i, 1], vel[b, i, 2], cmd[i, 0], cmd[i, 1], cmd[i, 2], dt,
-                                 tau_uas, vertical)
+                    r = uas_step_a(pos[b, i, 0], pos[b, i, 1], pos[b, i, 2], vel[b, i, 0],
+                                   vel[b, i, 1], vel[b, i, 2], cmd[i, 0], cmd[i, 1], cmd[i, 2],
+                                   dt, a_uas, g_uas, vertical)
+                    # (UAS heading and pitch are derived from vel after the call: _uas_attitude)
                     pos[b, i, 0], pos[b, i, 1], pos[b, i, 2] = r[0], r[1], r[2]
                     vel[b, i, 0], vel[b, i, 1], vel[b, i, 2] = r[3], r[4], r[5]
-                    vh = math.sqrt(r[3] * r[3] + r[4] * r[4])
-                    psi[b, i] = math.atan2(r[3], r[4])
-                    theta[b, i] = math.atan2(r[5], vh)
                 else:
                     if psi[b, i] == psi_cmd[b, i] and (theta[b, i] == theta_cmd[b, i]
                                                        or not vertical):
@@ -311,9 +311,19 @@ def advance(traffic: Traffic, params: EngineParams, metrics: MetricsState, n_ste
              metrics.dev_sum, metrics.dev_max, metrics.active_time, metrics.arrival_time,
              metrics.near_sep, metrics.near_col, metrics.steps, rec, every, off)
     metrics.steps += n_steps
+    _uas_attitude(traffic)
     traffic.t = tr.t + n_steps * params.dt
     if recorder is not None:
         recorder.steps_done += n_steps
+
+
+def _uas_attitude(tr: Traffic) -> None:
+    """Heading and pitch of the UAS from their velocity (the kernel only tracks velocity)."""
+    u = tr.is_uas
+    if u.any():
+        v = tr.vel[u]
+        tr.psi[u] = np.arctan2(v[:, 0], v[:, 1])
+        tr.theta[u] = np.arctan2(v[:, 2], np.hypot(v[:, 0], v[:, 1]))
 
 
 def _categories(tr: Traffic) -> np.ndarray:
