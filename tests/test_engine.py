@@ -138,3 +138,16 @@ def test_3d_sample_encounters_straight_flight():
         sc = sample_encounter_3d(which)
         res = run_episode(sc.traffic, sc.params, t_max=sc.t_max)
         assert res.metrics["min_h"][0] == pytest.approx(0.54 * NM, rel=0.02)
+
+
+def test_flight_levels_exactly_1000ft_apart_are_separated():
+    # FL340 and FL350 converted to metres differ by 304.79999999999927 m < 304.8 m
+    z0, z1 = 34000 * FT, 35000 * FT
+    assert z1 - z0 < 1000 * FT
+    pos = np.array([[[0.0, 0.0, z0], [30 * NM, 0.0, z1]]])
+    tr = make_traffic(pos, speed=250 * KT, psi=np.array([[np.pi / 2, -np.pi / 2]]))
+    res = run_episode(tr, EngineParams(vertical=True, decision_period=5.0), t_max=400.0)
+    assert res.metrics["violations_total"][0] == 0
+    from hasim.geometry import detect_conflict, loss_of_separation
+    assert not loss_of_separation(np.array([0.0, 0.0, z1 - z0]))
+    assert not detect_conflict(np.array([10 * NM, 0, z1 - z0]), np.array([-200.0, 0, 0]), 120)[0]

@@ -303,7 +303,7 @@ def advance(traffic: Traffic, params: EngineParams, metrics: MetricsState, n_ste
              params.saa_enabled, SAA_METHODS[saa.method], SAA2_MODES[saa.saa2_mode],
              saa.reference == "mission", saa.time_horizon, saa.scan_radius, saa.R,
              saa.vertical_scale if params.vertical else 1.0,
-             std.sep_h, std.sep_v, std.col_h, std.col_v,
+             *std.limits(),
              tr.pos, tr.vel, tr.psi, tr.theta, tr.psi_cmd, tr.theta_cmd, tr.speed, tr.is_uas,
              tr.active, _categories(tr), tr.origin, tr.dest, tr.waypoints, tr.n_wp, tr.wp_index, saa_target,
              metrics.min_h, metrics.t_min_h, metrics.min_v, metrics.t_min_v, metrics.los_events,
@@ -338,7 +338,7 @@ def _init_metrics(traffic: Traffic, params: EngineParams, ms: MetricsState) -> N
     std = params.standard
     _metrics_all(traffic.t, traffic.pos, traffic.is_uas, traffic.active, _categories(traffic),
                  traffic.origin,
-                 traffic.waypoints, traffic.n_wp, std.sep_h, std.sep_v, std.col_h, std.col_v,
+                 traffic.waypoints, traffic.n_wp, *std.limits(),
                  ms.min_h, ms.t_min_h, ms.min_v, ms.t_min_v, ms.los_events, ms.col_events,
                  ms.los_time, ms.los_last, ms.col_last, ms.dev_sum, ms.dev_max, ms.active_time,
                  ms.near_sep, ms.near_col)

@@ -25,6 +25,9 @@ from numba import njit
 from .units import FT, NM
 
 EPS_VEL2 = 1e-12  # (m/s)^2 below which two aircraft are treated as relatively at rest
+# m: a distance within this of a minimum meets it. Flight levels exactly 1000 ft apart differ by
+# 304.79999999999927 m once converted, which must not count as a loss of separation.
+SEP_TOL = 1e-6
 
 
 @dataclass(frozen=True)
@@ -39,6 +42,11 @@ class SeparationStandard:
     sep_v: float = 1000.0 * FT
     col_h: float = 500.0 * FT
     col_v: float = 100.0 * FT
+
+    def limits(self) -> tuple[float, float, float, float]:
+        """(sep_h, sep_v, col_h, col_v) less SEP_TOL: "inside" means strictly closer than these."""
+        return (self.sep_h - SEP_TOL, self.sep_v - SEP_TOL, self.col_h - SEP_TOL,
+                self.col_v - SEP_TOL)
 
 
 # --------------------------------------------------------------------------- kernels
@@ -165,13 +173,15 @@ def separation(rel_pos):
 def loss_of_separation(rel_pos, std: SeparationStandard = SeparationStandard()):
     """True where horizontal < sep_h and vertical < sep_v (a cylinder)."""
     h, v = separation(rel_pos)
-    return (h < std.sep_h) & (v < std.sep_v)
+    sh, sv, _, _ = std.limits()
+    return (h < sh) & (v < sv)
 
 
 def collision(rel_pos, std: SeparationStandard = SeparationStandard()):
     """True where horizontal < col_h and vertical < col_v (a cylinder)."""
     h, v = separation(rel_pos)
-    return (h < std.col_h) & (v < std.col_v)
+    _, _, ch, cv = std.limits()
+    return (h < ch) & (v < cv)
 
 
 def detect_conflict(
@@ -189,7 +199,8 @@ def detect_conflict(
     r, w = np.broadcast_arrays(_split(rel_pos), _split(rel_vel))
     shape = r.shape[:-1]
     rf, wf = r.reshape(-1, 3), w.reshape(-1, 3)
-    c, tin, tout = _detect_many(rf, wf, std.sep_h, std.sep_v, float(horizon), float(scan_radius))
+    sh, sv, _, _ = std.limits()
+    c, tin, tout = _detect_many(rf, wf, sh, sv, float(horizon), float(scan_radius))
     return c.reshape(shape), tin.reshape(shape), tout.reshape(shape)
 
 
