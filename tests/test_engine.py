@@ -151,3 +151,19 @@ def test_flight_levels_exactly_1000ft_apart_are_separated():
     from hasim.geometry import detect_conflict, loss_of_separation
     assert not loss_of_separation(np.array([0.0, 0.0, z1 - z0]))
     assert not detect_conflict(np.array([10 * NM, 0, z1 - z0]), np.array([-200.0, 0, 0]), 120)[0]
+
+
+def test_traffic_inflow_aircraft_enter_at_their_start_time():
+    pos = np.array([[[0.0, 0.0, 0.0], [0.0, 20 * NM, 0.0]]])
+    tr = make_traffic(pos, speed=200 * KT, psi=np.array([[0.0, 0.0]]), t_start=[[0.0, 100.0]])
+    assert tr.active.tolist() == [[True, False]]
+    res = run_episode(tr, EngineParams(vertical=False), t_max=200.0, record_every=1)
+    d = res.recorder.data[:, 0, 1]
+    assert (d[:100, 6] == 0).all() and (d[100:, 6] == 1).all()
+    np.testing.assert_allclose(d[100, :3], pos[0, 1])  # appears where it was placed
+    np.testing.assert_allclose(d[150, 1], 20 * NM + 50 * 200 * KT)
+    assert res.metrics_state.active_time[0, 1] == pytest.approx(100.0)
+    # an episode of pending aircraft only still runs until they have flown
+    tr2 = make_traffic(pos[:, :1], speed=200 * KT, psi=np.array([[0.0]]), t_start=[[50.0]])
+    r2 = run_episode(tr2, EngineParams(vertical=False), t_max=100.0)
+    assert r2.traffic.pos[0, 0, 1] == pytest.approx(50 * 200 * KT)

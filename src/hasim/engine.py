@@ -180,8 +180,8 @@ def _metrics(b, k_step, t, dt_weight, pos, is_uas, active, cats, origin, waypoin
 @njit(cache=True)
 def _advance(n_steps, t0, dt, vertical, tau_h, tau_v, tau_uas, capture, arrival, bounds,
              saa_on, method, mode, from_mission, horizon, scan, R, zscale, sep_h, sep_v, col_h, col_v,
-             pos, vel, psi, theta, psi_cmd, theta_cmd, speed, is_uas, active, cats, origin, dest,
-             waypoints, n_wp, wp_index, saa_target,
+             pos, vel, psi, theta, psi_cmd, theta_cmd, speed, is_uas, active, t_start, cats,
+             origin, dest, waypoints, n_wp, wp_index, saa_target,
              min_h, t_min_h, min_v, t_min_v, los_ev, col_ev, los_time, los_last, col_last,
              dev_sum, dev_max, active_time, arrival_time, near_sep, near_col, k0, rec, rec_every,
              rec_offset):
@@ -242,6 +242,13 @@ def _advance(n_steps, t0, dt, vertical, tau_h, tau_v, tau_uas, capture, arrival,
                     # leaving the airspace ends a manned flight; a UAS flies its whole plan
                     if x < bounds[0] or x > bounds[1] or y < bounds[2] or y > bounds[3]:
                         active[b, i] = False
+            # traffic inflow: aircraft whose entry time falls in this step appear (at rest
+            # in place until now, they fly from the next step on)
+            for i in range(N):
+                if not active[b, i] and t - dt < t_start[b, i] <= t:
+                    active[b, i] = True
+                    # its entry sample, like an episode's initial one, carries no time weight
+                    active_time[b, i] -= dt
             # 4. metrics
             _metrics(b, k0 + s + 1, t, dt, pos, is_uas, active, cats, origin, waypoints, n_wp, sep_h,
                      sep_v, col_h, col_v, min_h, t_min_h, min_v, t_min_v, los_ev, col_ev,
@@ -305,7 +312,7 @@ def advance(traffic: Traffic, params: EngineParams, metrics: MetricsState, n_ste
              saa.vertical_scale if params.vertical else 1.0,
              *std.limits(),
              tr.pos, tr.vel, tr.psi, tr.theta, tr.psi_cmd, tr.theta_cmd, tr.speed, tr.is_uas,
-             tr.active, _categories(tr), tr.origin, tr.dest, tr.waypoints, tr.n_wp, tr.wp_index, saa_target,
+             tr.active, tr.t_start, _categories(tr), tr.origin, tr.dest, tr.waypoints, tr.n_wp, tr.wp_index, saa_target,
              metrics.min_h, metrics.t_min_h, metrics.min_v, metrics.t_min_v, metrics.los_events,
              metrics.col_events, metrics.los_time, metrics.los_last, metrics.col_last,
              metrics.dev_sum, metrics.dev_max, metrics.active_time, metrics.arrival_time,

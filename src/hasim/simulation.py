@@ -83,7 +83,7 @@ def run_episode(
     # nobody changes a command (level-0 traffic): no decision ticks, one long advance
     k = params.steps_per_decision if (deciding or hooks) else n_total
     done = 0
-    while done < n_total and tr.active.any():
+    while done < n_total and (tr.active.any() or (tr.t_start > tr.t).any()):
         if params.pilots_enabled:
             decide(tr, params, pilots, rng)
         for hook in hooks:

@@ -35,7 +35,13 @@ class Traffic:
     wp_index: np.ndarray  # (B, N) int32 next waypoint
     level: np.ndarray  # (B, N) int8 pilot level (0, 1, 2); UAS_LEVEL for UAS
     prev_action: np.ndarray  # (B, N) int8 last pilot action (pilot memory)
+    t_start: np.ndarray  # (B, N) time [s] the aircraft enters the scenario (0: at the start)
     t: float = 0.0  # simulation time [s], common to all episodes
+
+    @property
+    def pending(self) -> np.ndarray:
+        """(B, N) bool: not yet entered the scenario."""
+        return self.t_start > self.t
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -73,13 +79,15 @@ def make_traffic(
     dest=None,
     waypoints=None,
     level=0,
+    t_start=0.0,
 ) -> Traffic:
     """Build a :class:`Traffic` from (B, N) arrays (scalars broadcast).
 
     ``pos`` is (B, N, 3) [m]; ``speed`` [m/s], ``psi`` and ``theta`` [rad].
     ``dest`` (B, N, 3) defaults to 100 km along the initial track.
     ``waypoints`` (B, N, W, 3) is the UAS plan (NaN rows pad shorter plans);
-    when omitted a UAS flies to its ``dest``.
+    when omitted a UAS flies to its ``dest``. ``t_start`` [s] delays an
+    aircraft's entry (traffic inflow): it appears at ``pos`` at that time.
     """
     pos = np.array(pos, dtype=float)
     if pos.ndim != 3 or pos.shape[-1] != 3:
@@ -116,7 +124,7 @@ def make_traffic(
         theta_cmd=theta.copy(),
         speed=speed,
         is_uas=is_uas,
-        active=np.ones((B, N), dtype=bool),
+        active=bn(t_start) <= 0.0,
         origin=pos.copy(),
         dest=dest,
         waypoints=waypoints,
@@ -124,6 +132,7 @@ def make_traffic(
         wp_index=np.zeros((B, N), dtype=np.int32),
         level=level,
         prev_action=np.ones((B, N), dtype=np.int8),
+        t_start=bn(t_start),
     )
 
 
