@@ -196,3 +196,22 @@ def test_invalid_inputs_are_reported():
         asp.MannedStates(np.zeros((1, 3)), [0.0], [0.0], [0.0])
     with pytest.raises(FileNotFoundError, match="neither a shipped source"):
         asp.load_pool("/nonexistent/traffic.csv")
+
+
+def test_inflow_aircraft_enter_at_the_walls_and_keep_density():
+    from hasim.scenarios.airspace import crowded_airspace
+    from hasim.simulation import run_episode
+
+    air = crowded_airspace("3d", seed=1, inflow=120, inflow_window=3600.0)
+    tr = air.traffic()
+    late = tr.t_start[0] > 0
+    assert late.sum() == 120 and not tr.active[0][late].any()
+    assert tr.t_start[0].max() <= 3600.0
+    xmin, xmax, ymin, ymax = air.box.bounds
+    p = tr.pos[0][late]
+    on_wall = np.minimum.reduce([p[:, 0] - xmin, xmax - p[:, 0], p[:, 1] - ymin, ymax - p[:, 1]])
+    assert np.all(on_wall < 1853.0) and np.all(on_wall >= 0)  # 1 nm inside a wall
+    tr.level[~tr.is_uas] = 0  # level-0 pilots: geometry only
+    res = run_episode(tr, air.params(), t_max=2400.0, record_every=600)
+    flying = (res.recorder.data[:, 0, :, 6] == 1).sum(axis=1)
+    assert flying[-1] > 0.3 * flying[0]  # without inflow the box is empty by ~2400 s

@@ -212,3 +212,14 @@ def test_shipped_schema_matches_the_model():
     assert {"framework", "aircraft", "traffic", "level_mix", "saa", "seed", "t_max_s",
             "dt_s", "decision_period_s", "responsibility"} <= set(props)
     assert shipped["$defs"]["Aircraft"]["additionalProperties"] is False
+
+
+def test_inflow_entry_times_survive_the_file(tmp_path):
+    air = asp.crowded_airspace("2d", n_manned=40, seed=3, inflow=25, inflow_window=1800.0)
+    path = cfgmod.write_config(cfgmod.config_from_airspace(air, t_max=1800.0),
+                               tmp_path / "inflow.yaml")
+    sc = cfgmod.load_scenario(path)
+    want = air.traffic().t_start
+    np.testing.assert_allclose(sc.traffic.t_start, want, atol=1e-9)
+    assert (sc.traffic.t_start > 0).sum() == 25
+    assert not sc.traffic.active[sc.traffic.t_start > 0].any()

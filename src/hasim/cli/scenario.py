@@ -36,6 +36,8 @@ def register(sub) -> None:
     b.add_argument("--clear-horizon", type=float, default=0.0, metavar="S",
                    help="also reject aircraft predicted to lose separation within S seconds "
                         "(default 0: only initial loss of separation)")
+    b.add_argument("--inflow", type=int, default=0, metavar="N",
+                   help="N more manned aircraft enter at the box walls during the run")
     b.add_argument("--t-max", type=float, default=3600.0, metavar="S",
                    help="simulated time written to the file [s] (default 3600)")
     b.add_argument("--reference", action="store_true",
@@ -70,7 +72,7 @@ def run_build(args) -> int:
             raise UsageError(f"--{name.replace('_', '-')} must be >= 0; got {v}")
     if args.reference:
         traffic = {"source": args.source, "pool": args.pool, "seed": args.seed,
-                   "clear_horizon_s": args.clear_horizon}
+                   "clear_horizon_s": args.clear_horizon, "inflow": args.inflow}
         if args.spread is not None:
             traffic["spread_s"] = args.spread
         for k in ("n_manned", "n_uas"):
@@ -87,7 +89,8 @@ def run_build(args) -> int:
     else:
         air = crowded_airspace(args.framework, source=args.source, pool=args.pool,
                                n_manned=args.n_manned, n_uas=args.n_uas, seed=args.seed,
-                               spread=args.spread, clear_horizon=args.clear_horizon)
+                               spread=args.spread, clear_horizon=args.clear_horizon,
+                               inflow=args.inflow, inflow_window=args.t_max)
         cfg = cfgmod.config_from_airspace(air, t_max=args.t_max)
         header = (f"hasim scenario build --framework {args.framework} --source {args.source} "
                   f"--pool {args.pool} --seed {args.seed} --spread {air.report.spread:g} "

@@ -62,7 +62,7 @@ from .encounters import Scenario
 
 __all__ = ["DEFAULT_COUNTS", "FRAMEWORKS", "SOURCES", "THESIS_LEVEL_MIX", "UAS_SPEED",
            "Airspace", "AirspaceBox", "AirspaceReport", "MannedStates", "UasPlan",
-           "build_airspace", "crowded_airspace", "draw_levels", "load_pool", "plot_snapshot",
+           "add_inflow", "build_airspace", "crowded_airspace", "draw_levels", "load_pool", "plot_snapshot",
            "random_uas_plans", "rng_streams", "spread_along_track", "tile_to_box"]
 
 FRAMEWORKS = ("2d", "3d")
@@ -220,6 +220,7 @@ class AirspaceReport:
     conflict_horizon: float = 300.0  # s
     predicted_conflicts: dict[str, int] = field(default_factory=dict)  # per pair category
     min_initial_separation: float = float("nan")  # m, horizontal, over all pairs
+    inflow: dict = field(default_factory=dict)  # aircraft entering later (add_inflow)
 
     def summary(self) -> str:
         rej = ", ".join(f"{k}={v}" for k, v in self.rejected.items()) or "none"
@@ -231,7 +232,9 @@ class AirspaceReport:
                 f"{self.tile_size[0] / 1e3:.0f} x {self.tile_size[1] / 1e3:.0f} km, "
                 f"{self.n_candidates} candidates, {self.n_visited} visited; rejected: {rej}; "
                 f"pairs predicted to lose separation within {self.conflict_horizon:g} s on "
-                f"straight tracks: {pc}")
+                f"straight tracks: {pc}"
+                + (f"; inflow: {self.inflow['n']} more aircraft enter over "
+                   f"{self.inflow['window_s']:g} s" if self.inflow else ""))
 
     def as_dict(self) -> dict:
         return {"source": self.source, "framework": self.framework, "seed": self.seed,
@@ -242,7 +245,8 @@ class AirspaceReport:
                 "rejected": dict(self.rejected), "n_manned": self.n_manned,
                 "n_uas": self.n_uas, "conflict_horizon_s": self.conflict_horizon,
                 "predicted_conflicts": dict(self.predicted_conflicts),
-                "min_initial_separation_m": self.min_initial_separation}
+                "min_initial_separation_m": self.min_initial_separation,
+                "inflow": dict(self.inflow)}
 
 
 @dataclass
@@ -264,6 +268,7 @@ class Airspace:
     levels: np.ndarray  # (M + U,) int8
     seed: int
     report: AirspaceReport
+    t_start: np.ndarray | None = None  # (M,) s: entry time of each manned aircraft (inflow)
 
     @property
     def vertical(self) -> bool:
@@ -272,7 +277,7 @@ class Airspace:
     def traffic(self) -> Traffic:
         """The aircraft as a one-episode :class:`~hasim.traffic.Traffic` (B = 1)."""
         return airspace_traffic(self.manned.pos, self.speed, self.manned.track, self.theta,
-                                self.dest, self.uas, self.levels)
+                                self.dest, self.uas, self.levels, self.t_start)
 
     def params(self, **kw) -> EngineParams:
         """Engine parameters of the framework (bounds = the box); ``kw`` overrides."""
@@ -479,8 +484,10 @@ def random_uas_plans(n: int, box: AirspaceBox, rng: np.random.Generator, *, vert
 
 
 def airspace_traffic(pos, speed, track, theta, dest, uas: Sequence[UasPlan],
-                     levels) -> Traffic:
-    """One-episode Traffic: manned (pos, speed, track, theta, dest) then the UAS plans."""
+                     levels, t_start=None) -> Traffic:
+    """One-episode Traffic: manned (pos, speed, track, theta, dest) then the UAS plans.
+
+    ``t_start`` (M,) [s]: entry times of the manned aircraft (default: all at 0)."""
     pos = np.asarray(pos, float).reshape(-1, 3)
     M, U = len(pos), len(uas)
     W = max([len(p.waypoints) for p in uas] + [1])
@@ -502,9 +509,12 @@ def airspace_traffic(pos, speed, track, theta, dest, uas: Sequence[UasPlan],
     is_uas = np.arange(M + U) >= M
     dest_all = np.vstack([np.asarray(dest, float).reshape(-1, 3),
                           np.array([p.waypoints[-1] for p in uas]).reshape(-1, 3)])
+    ts = np.zeros(M + U)
+    if t_start is not None:
+        ts[:M] = t_start
     return make_traffic(allpos[None], spd[None], psi[None], th[None], is_uas=is_uas[None],
                         dest=dest_all[None], waypoints=wps[None],
-                        level=np.asarray(levels, np.int8)[None])
+                        level=np.asarray(levels, np.int8)[None], t_start=ts[None])
 
 
 def build_airspace(states: MannedStates, *, framework: str = "3d", n_manned: int | None = None,
@@ -632,12 +642,14 @@ def _conflict_stats(air: Airspace, std: SeparationStandard) -> None:
 def crowded_airspace(framework: str = "3d", *, source: str = "switzerland",
                      pool: str = "perflight", n_manned: int | None = None,
                      n_uas: int | None = None, seed: int = 0, box: AirspaceBox | None = None,
-                     spread: float | None = None, **kw) -> Airspace:
+                     spread: float | None = None, inflow: int = 0,
+                     inflow_window: float = 3600.0, **kw) -> Airspace:
     """The thesis's crowded airspace of ``framework`` from real traffic (see module docstring).
 
     Defaults: 180 + 1 (2D) or 188 + 3 (3D) aircraft in 600 km x 300 km (x 45,000 ft), from
     the day's per-flight states over Switzerland, spread along track (``spread`` [s],
-    default 1200 for a per-flight pool, 0 for a snapshot or a file) and tiled 2 x 2. ``kw``
+    default 1200 for a per-flight pool, 0 for a snapshot or a file) and tiled 2 x 2;
+    ``inflow`` more aircraft enter over ``inflow_window`` s (:func:`add_inflow`). ``kw``
     go to :func:`build_airspace`. The same arguments give the same airspace.
     """
     if framework not in FRAMEWORKS:
@@ -654,8 +666,60 @@ def crowded_airspace(framework: str = "3d", *, source: str = "switzerland",
                          framework=framework, seed=int(seed), n_pool=len(states),
                          pool_time_span=span, spread=float(spread), tiles=info["tiles"],
                          tile_size=info["tile_size"])
-    return build_airspace(cand, framework=framework, n_manned=n_manned, n_uas=n_uas, box=box,
-                          seed=seed, source=rep.source, _report=rep, **kw)
+    air = build_airspace(cand, framework=framework, n_manned=n_manned, n_uas=n_uas, box=box,
+                         seed=seed, source=rep.source, _report=rep, **kw)
+    if inflow:
+        air = add_inflow(air, cand, inflow, inflow_window, seed,
+                         kw.get("level_mix", THESIS_LEVEL_MIX))
+    return air
+
+
+def add_inflow(air: Airspace, states: MannedStates, n: int, window: float,
+               seed: int, level_mix: Sequence[float] = THESIS_LEVEL_MIX) -> Airspace:
+    """``n`` more manned aircraft entering the box at its walls at seeded times in (0, window].
+
+    Each is a candidate state moved back along its (horizontal) track to where it enters the
+    box (``edge_margin`` of 1 nm inside), keeping its speed, altitude and flight-path angle;
+    it appears there at its entry time and flies to where its track leaves the box. This
+    keeps the density of a long run roughly steady (without it the airspace empties in
+    ~40 min). Entering aircraft are not deconflicted against the others (their meeting
+    geometry depends on the dynamics); counted in ``report.inflow``.
+    """
+    if n < 0 or not window > 0:
+        raise ValueError(f"inflow must be >= 0 and window > 0; got inflow={n}, window={window}")
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0x1F10]))
+    box, vertical = air.box, air.vertical
+    k = rng.choice(len(states), size=n, replace=len(states) < n)
+    theta = (np.clip(np.arctan2(states.vz[k], states.gs[k]), -_PITCH_LIMIT, _PITCH_LIMIT)
+             if vertical else np.zeros(n))
+    pos = states.pos[k].copy()
+    if not vertical:
+        pos[:, 2] = air.manned.pos[0, 2] if len(air.manned) else ft_to_m(35000.0)
+    horiz = _direction(states.track[k], np.zeros(n))
+    back = box.exit_distance(pos, -horiz, vertical=False)
+    entry = pos - np.maximum(back - NM, 0.0)[:, None] * horiz
+    direction = _direction(states.track[k], theta)
+    ahead = box.exit_distance(entry, direction, vertical)
+    dest = entry + np.maximum(ahead - NM, 0.0)[:, None] * direction
+    speed = states.gs[k] / np.cos(theta)
+    t_in = np.sort(rng.uniform(0.0, window, n))
+    M0 = len(air.manned)
+    manned = MannedStates(np.vstack([air.manned.pos, entry]),
+                          np.concatenate([air.manned.gs, states.gs[k]]),
+                          np.concatenate([air.manned.track, states.track[k]]),
+                          np.concatenate([air.manned.vz, speed * np.sin(theta)]),
+                          np.concatenate([air.manned.label, states.label[k]]),
+                          np.concatenate([air.manned.time, states.time[k]]))
+    t0 = air.t_start if air.t_start is not None else np.zeros(M0)
+    is_uas = np.arange(M0 + n + len(air.uas)) >= M0 + n
+    levels = draw_levels(is_uas, level_mix, seed)
+    levels[:M0] = air.levels[:M0]  # the initial aircraft keep theirs
+    air.report.inflow = {"n": int(n), "window_s": float(window)}
+    return Airspace(framework=air.framework, box=box, manned=manned,
+                    speed=np.concatenate([air.speed, speed]),
+                    theta=np.concatenate([air.theta, theta]),
+                    dest=np.vstack([air.dest, dest]), uas=air.uas, levels=levels,
+                    seed=air.seed, report=air.report, t_start=np.concatenate([t0, t_in]))
 
 
 # ------------------------------------------------------------------------------- picture

@@ -121,6 +121,10 @@ class TrafficSource(_Model):
                                    "predicted to lose separation within this time (0: off)")
     min_leg_km: float = Field(default=50.0, gt=0, description="reject aircraft leaving sooner")
     uas_waypoints: int = Field(default=3, ge=1)
+    inflow: int = Field(default=0, ge=0, description="more manned aircraft entering at the box "
+                        "walls during the run (keeps a long run's density)")
+    inflow_window_s: float | None = Field(default=None, gt=0, description="entry times are "
+                                          "drawn in (0, this] (default: t_max_s)")
 
 
 class Aircraft(_Model):
@@ -141,6 +145,8 @@ class Aircraft(_Model):
     dest: Point | None = Field(default=None, description="manned: default where the track "
                                "leaves the box")
     waypoints: list[Point] | None = Field(default=None, description="UAS: flight plan")
+    t_start_s: float = Field(default=0.0, ge=0, description="manned: time the aircraft enters "
+                             "the scenario (appears in place) [s]")
 
 
 class ScenarioConfig(_Model):
@@ -407,7 +413,7 @@ def build_scenario(cfg: ScenarioConfig) -> Scenario:
     vertical = cfg.framework == "3d"
     box = cfg.box()
     alt2d = ft_to_m(cfg.airspace.altitude_2d_ft)
-    pos, speed, track, theta, dest, plans = [], [], [], [], [], []
+    pos, speed, track, theta, dest, plans, t_start = [], [], [], [], [], [], []
     if cfg.traffic is not None:
         t = cfg.traffic
         air = asp.crowded_airspace(cfg.framework, source=t.source, pool=t.pool,
@@ -416,13 +422,16 @@ def build_scenario(cfg: ScenarioConfig) -> Scenario:
                                    altitude_2d=alt2d, keep_vertical_rate=t.keep_vertical_rate,
                                    min_leg=km_to_m(t.min_leg_km), spread=t.spread_s,
                                    clear_horizon=t.clear_horizon_s,
-                                   uas_options={"n_waypoints": t.uas_waypoints})
+                                   uas_options={"n_waypoints": t.uas_waypoints},
+                                   inflow=t.inflow,
+                                   inflow_window=t.inflow_window_s or cfg.t_max_s)
         pos += list(air.manned.pos)
         speed += list(air.speed)
         track += list(air.manned.track)
         theta += list(air.theta)
         dest += list(air.dest)
         plans += air.uas
+        t_start += list(air.t_start if air.t_start is not None else np.zeros(len(air.dest)))
     fixed: dict[int, int] = {}  # manned index -> explicit level
     for ac in cfg.aircraft:
         z = alt2d if not vertical else ft_to_m(ac.alt_ft)
@@ -446,6 +455,7 @@ def build_scenario(cfg: ScenarioConfig) -> Scenario:
         if ac.level is not None:
             fixed[len(pos)] = ac.level
         pos.append(p)
+        t_start.append(ac.t_start_s)
         speed.append(v)
         track.append(psi)
         theta.append(th)
@@ -457,7 +467,8 @@ def build_scenario(cfg: ScenarioConfig) -> Scenario:
         levels[i] = k
     levels[is_uas] = UAS_LEVEL
     tr = asp.airspace_traffic(np.array(pos).reshape(-1, 3), np.array(speed), np.array(track),
-                              np.array(theta), np.array(dest).reshape(-1, 3), plans, levels)
+                              np.array(theta), np.array(dest).reshape(-1, 3), plans, levels,
+                              np.array(t_start, dtype=float))
     return Scenario(tr, cfg.engine_params(), float(cfg.t_max_s), box.bounds,
                     cfg.name or f"{cfg.framework}-scenario")
 
@@ -465,7 +476,7 @@ def build_scenario(cfg: ScenarioConfig) -> Scenario:
 # ------------------------------------------------------------------------------ writing
 
 def _deg360(rad: float) -> float:
-    d = float(rad_to_deg(rad)) % 360.0
+    d = _r(float(rad_to_deg(rad)) % 360.0, "deg")
     return 0.0 if d >= 360.0 else d
 
 
@@ -476,11 +487,6 @@ _DIGITS = {"nm": 6, "ft": 3, "kt": 6, "deg": 6, "fpm": 4, "km": 6}
 
 def _r(x: float, unit: str) -> float:
     return round(float(x), _DIGITS[unit]) + 0.0  # + 0.0 turns -0.0 into 0.0
-
-
-def _deg360(rad: float) -> float:
-    d = _r(float(rad_to_deg(rad)) % 360.0, "deg")
-    return 0.0 if d >= 360.0 else d
 
 
 def _point(p) -> dict:
@@ -512,6 +518,8 @@ def config_from_airspace(air: asp.Airspace, *, t_max: float = 3600.0, name: str 
         ac["dest"] = _point(air.dest[i])
         if not vertical:
             del ac["dest"]["alt_ft"]
+        if air.t_start is not None and air.t_start[i] > 0:
+            ac["t_start_s"] = float(air.t_start[i])
         aircraft.append(ac)
     for k, plan in enumerate(air.uas):
         ac = {"kind": "uas", "label": f"uas{k}", **_point(plan.start),
