@@ -1,0 +1,291 @@
+"""The 2D pilot observation (thesis 2.2.1, algorithms.md §1.5): traffic state -> message index.
+
+For every observed (masked) manned aircraft A of a :class:`~hasim.traffic.Traffic`, in
+row-major (B, N) order:
+
+**Regions.** ``len(ring_radii) x n_sectors`` regions (default 2 rings x 3 sectors = 6). Each
+other active aircraft B -- manned or UAS, ADS-B tells A about all of them -- is projected on
+straight lines over the look-ahead window ``T_w`` (default: the decision period):
+
+    r(t) = (p_B - p_A) + (v_B - v_A) t,   t* = clip(-(r0.w)/|w|^2, 0, T_w),   w = v_B - v_A
+
+If ``|r(t*)| <= ring_radii[-1]`` (inclusive up to ``boundary_rtol``) the intruder "moves
+toward" the region that holds ``r(t*)``: the ring is the first radius ``>= |r(t*)|``, the
+sector is that of the relative bearing ``wrap(atan2(r_x, r_y) - psi_A)`` (clockwise from the
+nose, like headings). The region is coded ``1 + floor(wrap360(psi_B - psi_A) / 90 deg)``
+(approach-angle quadrant; a boundary angle goes to the upper quadrant). When two intruders fall
+into one region the one with the smaller ``|r(t*)|`` wins. Region order in the message:
+ring-major, inner ring first; within a ring, sectors by increasing bearing from ``-fov/2``.
+Default (a) of §1.5, full 360 deg:
+
+    o1 inner-left [-180, -60)   o2 inner-front [-60, 60)   o3 inner-right [60, 180)
+    o4 outer-left               o5 outer-front             o6 outer-right
+
+With ``fov_deg < 360`` (layout (b): 180) intruders outside ``[-fov/2, fov/2)`` are invisible.
+
+**BTA / BDA.** Each candidate action (left: psi_cmd = psi - 45 deg, straight: keep psi_cmd,
+right: psi + 45 deg -- exactly what :func:`hasim.pilots.base.apply_actions` would command) is
+propagated for one decision period with the engine's own manned kinematics
+(:func:`hasim.dynamics.manned_step`: exact heading lag tau = 10 s, Gauss-Legendre position) on
+sub-steps of at most ``bta_substep`` (5 s; within 1 mm of the engine's 1 s steps, 4x cheaper).
+BTA minimises the distance to the ideal trajectory (the segment origin -> destination), BDA
+the distance to the destination. Actions within ``tie_tol`` of the best count as ties:
+straight wins a tie, else the lower code (left).
+
+**Previous action** is ``traffic.prev_action`` (the pilot's memory).
+
+The message index is :func:`hasim.observation.message2d.encode` of these nine fields.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import asdict, dataclass, fields
+
+import numpy as np
+from numba import njit
+
+from ..dynamics import TWO_PI, manned_step
+from ..params import EngineParams
+from ..traffic import Traffic
+from ..units import DEG, NM
+from .message2d import ACTION_LEFT, ACTION_RIGHT, ACTION_STRAIGHT, N_ACTIONS, N_REGIONS, encode
+
+
+@dataclass(frozen=True)
+class Observation2DConfig:
+    """Layout of the 2D observation space (SI). Defaults: thesis radii, §1.5 layout (a)."""
+
+    ring_radii: tuple[float, ...] = (1.0 * NM, 5.0 * NM)
+    """Outer radius of each ring, increasing [m]: inner 1 nm (visual range), outer 5 nm."""
+    n_sectors: int = 3
+    """Equal angular sectors per ring; ``len(ring_radii) * n_sectors`` must be 6."""
+    fov_deg: float = 360.0
+    """Field of view centred on the nose [deg]: 360 = layout (a), 180 = layout (b)."""
+    window: float | None = None
+    """Look-ahead window T_w [s]; None = the engine's decision period."""
+    require_closing: bool = False
+    """Also require a closing range rate (r0.w < 0) now; §1.5's optional stricter reading."""
+    tie_tol: float = 1.0
+    """BTA/BDA distances closer than this [m] are ties (straight, else left, wins)."""
+    bta_substep: float = 5.0
+    """Longest propagation sub-step of the BTA/BDA look-ahead [s]."""
+    boundary_rtol: float = 1e-9
+    """Ring radii are inclusive up to this relative rounding: an encounter that starts exactly
+    T_w before the predicted loss of separation (thesis 2.4.1) has |r(t*)| = 5 nm analytically,
+    and must be seen whichever way the last bit rounds."""
+
+    def __post_init__(self) -> None:
+        radii = tuple(float(r) for r in self.ring_radii)
+        object.__setattr__(self, "ring_radii", radii)
+        if not radii or any(r <= 0 for r in radii) or any(
+            b <= a for a, b in itertools.pairwise(radii)
+        ):
+            raise ValueError(f"Observation2DConfig.ring_radii must be positive and increasing; "
+                             f"got {radii}")
+        if self.n_sectors < 1 or len(radii) * self.n_sectors != N_REGIONS:
+            raise ValueError(
+                f"Observation2DConfig: len(ring_radii) * n_sectors must be {N_REGIONS} "
+                f"(the message has {N_REGIONS} regions); got {len(radii)} x {self.n_sectors}")
+        if not 0.0 < self.fov_deg <= 360.0:
+            raise ValueError(f"Observation2DConfig.fov_deg must be in (0, 360]; got "
+                             f"{self.fov_deg}")
+        if self.window is not None and not self.window > 0:
+            raise ValueError(f"Observation2DConfig.window must be > 0 s or None; got "
+                             f"{self.window}")
+        if not 0 <= self.boundary_rtol < 1e-3:
+            raise ValueError(f"Observation2DConfig.boundary_rtol must be in [0, 1e-3); got "
+                             f"{self.boundary_rtol}")
+        if not self.bta_substep > 0:
+            raise ValueError(f"Observation2DConfig.bta_substep must be > 0 s; got "
+                             f"{self.bta_substep}")
+        if not self.tie_tol >= 0:
+            raise ValueError(f"Observation2DConfig.tie_tol must be >= 0 m; got {self.tie_tol}")
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["ring_radii"] = list(self.ring_radii)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict) -> Observation2DConfig:
+        names = {f.name for f in fields(cls)}
+        unknown = sorted(set(d) - names)
+        if unknown:
+            raise ValueError(f"Observation2DConfig: unknown field(s) {unknown}")
+        kw = dict(d)
+        if "ring_radii" in kw:
+            kw["ring_radii"] = tuple(kw["ring_radii"])
+        return cls(**kw)
+
+
+@dataclass
+class Observation2D:
+    """The decoded observation of the n observed aircraft (row-major order of the mask)."""
+
+    b: np.ndarray  # (n,) episode index
+    i: np.ndarray  # (n,) aircraft index
+    regions: np.ndarray  # (n, 6) int64 codes 0..4
+    bta: np.ndarray  # (n,) int64 0..2
+    bda: np.ndarray  # (n,) int64 0..2
+    prev: np.ndarray  # (n,) int64 0..2
+    closest: np.ndarray  # (n,) index of the nearest (current range) intruder in any region, -1
+    messages: np.ndarray  # (n,) int64 message index 0..421,874
+
+
+# --------------------------------------------------------------------------- kernels
+@njit(cache=True, inline="always")
+def _seg_dist2(px, py, ax, ay, bx, by):
+    """Horizontal distance [m] from point p to segment a-b."""
+    ux, uy = bx - ax, by - ay
+    L2 = ux * ux + uy * uy
+    s = 0.0
+    if L2 > 0.0:
+        s = ((px - ax) * ux + (py - ay) * uy) / L2
+        s = min(max(s, 0.0), 1.0)
+    dx, dy = px - ax - s * ux, py - ay - s * uy
+    return math.sqrt(dx * dx + dy * dy)
+
+
+@njit(cache=True)
+def _track_distance(pos, origin, dest, out):  # pragma: no cover
+    for k in range(pos.shape[0]):
+        out[k] = _seg_dist2(pos[k, 0], pos[k, 1], origin[k, 0], origin[k, 1], dest[k, 0],
+                            dest[k, 1])
+
+
+@njit(cache=True)
+def _best_action(d, tie_tol):
+    """argmin of d[0..2] with ties (within tie_tol) to straight, then to the lower code."""
+    best = min(d[0], min(d[1], d[2]))
+    if d[ACTION_STRAIGHT] <= best + tie_tol:
+        return ACTION_STRAIGHT
+    if d[ACTION_LEFT] <= best + tie_tol:
+        return ACTION_LEFT
+    return ACTION_RIGHT
+
+
+@njit(cache=True)
+def _observe_kernel(bs, is_, pos, vel, psi, psi_cmd, speed, active, origin, dest, radii,
+                    n_sectors, half_fov, sector_width, window, require_closing, dt, n_steps,
+                    tau_h, heading_step, tie_tol, regions, bta, bda, closest):  # pragma: no cover
+    N = pos.shape[1]
+    n_rings = radii.size
+    r_max = radii[n_rings - 1]  # radii come in already widened by boundary_rtol
+    best_r = np.empty(n_rings * n_sectors)
+    d_traj = np.empty(3)
+    d_dest = np.empty(3)
+    for k in range(bs.size):
+        b, i = bs[k], is_[k]
+        px, py = pos[b, i, 0], pos[b, i, 1]
+        vx, vy = vel[b, i, 0], vel[b, i, 1]
+        best_r[:] = np.inf
+        regions[k, :] = 0
+        closest[k] = -1
+        c_range = np.inf
+        # ---- regions: where do I expect each intruder within the window?
+        for j in range(N):
+            if j == i or not active[b, j]:
+                continue
+            rx, ry = pos[b, j, 0] - px, pos[b, j, 1] - py
+            wx, wy = vel[b, j, 0] - vx, vel[b, j, 1] - vy
+            rw = rx * wx + ry * wy
+            if require_closing and rw >= 0.0:
+                continue
+            w2 = wx * wx + wy * wy
+            t = 0.0
+            if w2 > 1e-12:
+                t = min(max(-rw / w2, 0.0), window)
+            qx, qy = rx + wx * t, ry + wy * t
+            q = math.sqrt(qx * qx + qy * qy)
+            if q > r_max:
+                continue
+            bearing = (math.atan2(qx, qy) - psi[b, i] + math.pi) % TWO_PI - math.pi
+            if bearing < -half_fov or bearing >= half_fov:
+                continue
+            sector = min(int((bearing + half_fov) / sector_width), n_sectors - 1)
+            ring = 0
+            while radii[ring] < q:
+                ring += 1
+            reg = ring * n_sectors + sector
+            if q < best_r[reg]:
+                best_r[reg] = q
+                rel = (psi[b, j] - psi[b, i]) % TWO_PI
+                regions[k, reg] = min(1 + int(rel / (0.5 * math.pi)), 4)
+            r_now = math.sqrt(rx * rx + ry * ry)
+            if r_now < c_range:
+                c_range = r_now
+                closest[k] = j
+        # ---- BTA / BDA: one decision step of each candidate action with the heading lag
+        for a in range(N_ACTIONS):
+            if a == ACTION_LEFT:
+                cmd = psi[b, i] - heading_step
+            elif a == ACTION_RIGHT:
+                cmd = psi[b, i] + heading_step
+            else:
+                cmd = psi_cmd[b, i]
+            cmd = (cmd + math.pi) % TWO_PI - math.pi
+            x, y, h = px, py, psi[b, i]
+            for _ in range(n_steps):
+                m = manned_step(x, y, 0.0, h, 0.0, cmd, 0.0, speed[b, i], dt, tau_h, tau_h,
+                                False)
+                x, y, h = m[0], m[1], m[3]
+            d_traj[a] = _seg_dist2(x, y, origin[b, i, 0], origin[b, i, 1], dest[b, i, 0],
+                                   dest[b, i, 1])
+            ex, ey = dest[b, i, 0] - x, dest[b, i, 1] - y
+            d_dest[a] = math.sqrt(ex * ex + ey * ey)
+        bta[k] = _best_action(d_traj, tie_tol)
+        bda[k] = _best_action(d_dest, tie_tol)
+
+
+# --------------------------------------------------------------------------- public API
+def distance_to_track(pos: np.ndarray, origin: np.ndarray, dest: np.ndarray) -> np.ndarray:
+    """Horizontal distance [m] of points ``pos`` (..., 2+) from segments ``origin``-``dest``."""
+    pos, origin, dest = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in
+                                              (pos, origin, dest)))
+    shape = pos.shape[:-1]
+    out = np.empty(int(np.prod(shape)))
+    _track_distance(np.ascontiguousarray(pos.reshape(-1, pos.shape[-1])),
+                    np.ascontiguousarray(origin.reshape(-1, pos.shape[-1])),
+                    np.ascontiguousarray(dest.reshape(-1, pos.shape[-1])), out)
+    return out.reshape(shape)
+
+
+def observe_2d(traffic: Traffic, params: EngineParams, mask: np.ndarray,
+               config: Observation2DConfig | None = None) -> Observation2D:
+    """The observation of every aircraft where ``mask`` (B, N) is True (row-major order)."""
+    config = config or Observation2DConfig()
+    mask = np.asarray(mask, dtype=bool)
+    if mask.shape != traffic.shape:
+        raise ValueError(f"observe_2d: mask shape {mask.shape} != traffic shape {traffic.shape}")
+    bs, is_ = np.nonzero(mask)
+    n = bs.size
+    prev = traffic.prev_action[bs, is_].astype(np.int64)
+    if n and (prev.min() < 0 or prev.max() >= N_ACTIONS):
+        bad = int(prev[(prev < 0) | (prev >= N_ACTIONS)][0])
+        raise ValueError(f"observe_2d: traffic.prev_action must be a 2D action 0..2; got {bad}")
+    regions = np.zeros((n, N_REGIONS), dtype=np.int64)
+    bta = np.empty(n, dtype=np.int64)
+    bda = np.empty(n, dtype=np.int64)
+    closest = np.empty(n, dtype=np.int64)
+    fov = config.fov_deg * DEG
+    window = params.decision_period if config.window is None else config.window
+    radii = np.asarray(config.ring_radii, dtype=float) * (1.0 + config.boundary_rtol)
+    n_sub = max(1, math.ceil(params.decision_period / config.bta_substep - 1e-9))
+    if n:
+        _observe_kernel(bs.astype(np.int64), is_.astype(np.int64), traffic.pos, traffic.vel,
+                        traffic.psi, traffic.psi_cmd, traffic.speed, traffic.active,
+                        traffic.origin, traffic.dest, radii,
+                        config.n_sectors, 0.5 * fov, fov / config.n_sectors, float(window),
+                        config.require_closing, params.decision_period / n_sub, n_sub,
+                        params.tau_heading, params.heading_step, config.tie_tol, regions, bta,
+                        bda, closest)
+    messages = np.asarray(encode(regions, bta, bda, prev), dtype=np.int64).reshape(n)
+    return Observation2D(bs, is_, regions, bta, bda, prev, closest, messages)
+
+
+def messages_2d(traffic: Traffic, params: EngineParams, mask: np.ndarray,
+                config: Observation2DConfig | None = None) -> np.ndarray:
+    """Message indices (n,) of the masked aircraft; see :func:`observe_2d`."""
+    return observe_2d(traffic, params, mask, config).messages

@@ -1,0 +1,1 @@
+"""Level-k training loops: :mod:`hasim.training.train2d` (JSJ tables for the 2D pilots)."""

@@ -1,0 +1,616 @@
+"""Level-k training of the 2D table pilots (thesis 2.1.3, algorithms.md §1.4), top to bottom.
+
+1. :class:`Train2DConfig` -- every knob in one typed, JSON-able dataclass.
+2. Training scenarios -- :func:`random_encounters_2d` (two aircraft, conflict detected
+   ``t_detect`` = 20 s before the predicted loss of 5 nm separation) and, optionally,
+   :func:`crowded_snapshots_2d` (the 2D crowded airspace of :mod:`hasim.scenarios.crowded2d`).
+3. :func:`rollout` -- J episodes at once on the batched engine (B = J): exactly one trainee per
+   episode samples from the current table, every other manned aircraft flies level-(k-1)
+   (level-0 holds its heading; level-1 is the frozen level-1 table), UAS fly SAA1. Decisions
+   every 20 s; per episode the trainee's (message, action, reward) of each decision.
+4. :func:`train_2d` -- per iteration: build the scenarios, roll out, feed the episodes to
+   :meth:`JSJEstimator.observe_episodes` and take the policy step :meth:`JSJEstimator.improve`.
+   Stops on JSJ's convergence rule or after ``jsj.max_iterations``. Checkpoints (npz + JSON, no
+   pickle) every ``checkpoint_every`` iterations and on Ctrl-C; ``resume=True`` continues one
+   and gives bit-for-bit the result of an uninterrupted run.
+
+**Convergence rule** (the one of :func:`hasim.learning.jsj.train`): after an iteration, stop if
+the visit-weighted mean total-variation policy change is below ``jsj.policy_change_tol`` *and*
+the moving average of the mean episode reward over the last ``jsj.reward_window`` iterations
+differs from the one over the window before by at most ``jsj.reward_plateau_tol`` (relative).
+
+A single ``numpy.random.Generator`` (PCG64, seeded by ``seed``) drives scenario sampling, the
+trainee's and the opponents' action draws and the tie breaks of the policy step, in a fixed
+order; its state is part of every checkpoint.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import signal
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field, fields, replace
+from pathlib import Path
+
+import numpy as np
+
+from .. import __version__
+from ..engine import advance
+from ..learning.jsj import JSJConfig, JSJEstimator, _plateau
+from ..learning.policy_table import PolicyTable
+from ..metrics import MetricsState
+from ..observation.message2d import N_ACTIONS, N_MESSAGES
+from ..observation.observe2d import Observation2DConfig, observe_2d
+from ..params import EngineParams, SAAParams
+from ..pilots.base import Pilot, apply_actions
+from ..pilots.level0 import Level0Pilot
+from ..pilots.reward2d import Reward2DConfig, reward_terms, snapshot
+from ..pilots.table import TablePilot, shipped_policy_path
+from ..scenarios.crowded2d import crowded_airspace_2d
+from ..traffic import Traffic, concat, make_traffic, velocity
+from ..units import KT, NM
+
+
+# =========================================================================== 1. configuration
+@dataclass(frozen=True)
+class ScenarioMix:
+    """Which training episodes an iteration holds (SI)."""
+
+    uas_share: float = 0.5
+    """Probability that an encounter's intruder is a UAS on SAA1 (else a level-(k-1) pilot)."""
+    manned_speed_range: tuple[float, float] = (150.0 * KT, 550.0 * KT)
+    """Manned speeds, uniform [m/s] (thesis 2.2.3)."""
+    uas_speed: float = 340.0 * KT
+    """RQ-4 speed [m/s] (thesis 2.2.4)."""
+    t_detect: float = 20.0
+    """The episode starts this long [s] before the predicted loss of separation."""
+    max_miss: float = 2.5 * NM
+    """Predicted miss distance (no manoeuvres) uniform in [-max_miss, max_miss] [m]; < 5 nm."""
+    min_relative_speed: float = 10.0
+    """Redraw geometries whose relative speed is below this [m/s] (near-parallel, same speed)."""
+    crowded_episodes: int = 4
+    """Crowded-airspace episodes per iteration, each with one random manned trainee (they
+    bring the multi-intruder messages that two-aircraft encounters never show)."""
+    crowded_t_max: float = 600.0
+    """Length of a crowded-airspace training episode [s]."""
+    crowded_n_manned: int = 180
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "manned_speed_range", tuple(map(float,
+                                                                 self.manned_speed_range)))
+        lo, hi = self.manned_speed_range
+        checks = {
+            "uas_share": 0.0 <= self.uas_share <= 1.0,
+            "manned_speed_range": 0 < lo <= hi,
+            "uas_speed": self.uas_speed > 0,
+            "t_detect": self.t_detect >= 0,
+            "max_miss": 0 <= self.max_miss < 5.0 * NM,
+            "min_relative_speed": self.min_relative_speed > 0,
+            "crowded_episodes": self.crowded_episodes >= 0,
+            "crowded_t_max": self.crowded_t_max > 0,
+            "crowded_n_manned": self.crowded_n_manned >= 2,
+        }
+        bad = [f"{k}={getattr(self, k)!r}" for k, ok in checks.items() if not ok]
+        if bad:
+            raise ValueError(f"ScenarioMix: invalid {', '.join(bad)}")
+
+
+@dataclass(frozen=True)
+class Train2DConfig:
+    """One level-k training run. ``jsj.episodes_per_iteration`` is J (the batch size B) and
+    ``jsj.max_iterations`` the iteration budget; ``jsj.seed`` is kept equal to ``seed``."""
+
+    level: int = 1
+    seed: int = 0
+    # budget: ~0.4 s per iteration on 2 cores -> a level trains in ~8 min
+    jsj: JSJConfig = field(default_factory=lambda: JSJConfig(episodes_per_iteration=500,
+                                                             max_iterations=1200))
+    reward: Reward2DConfig = field(default_factory=Reward2DConfig)
+    observation: Observation2DConfig = field(default_factory=Observation2DConfig)
+    scenarios: ScenarioMix = field(default_factory=ScenarioMix)
+    t_max: float = 400.0
+    """Length of an encounter training episode [s] (20 decisions)."""
+    decision_period: float = 20.0
+    """Seconds between decisions (thesis: 20 s on average in training)."""
+    dt: float = 1.0
+    """Engine integration step [s]."""
+    saa_method: str = "saa1"
+    """Sense-and-avoid of the UAS intruders."""
+    checkpoint_every: int = 50
+    """Write a checkpoint every this many iterations (and at the end, and on Ctrl-C)."""
+    log_every: int = 10
+    """Print a progress line every this many iterations."""
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.level, int) and self.level >= 1):
+            raise ValueError(f"Train2DConfig.level must be an integer >= 1; got {self.level!r}")
+        if self.jsj.seed != self.seed:
+            object.__setattr__(self, "jsj", replace(self.jsj, seed=self.seed))
+        for name in ("t_max", "decision_period", "dt"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"Train2DConfig.{name} must be > 0; got {getattr(self, name)!r}")
+        for name in ("checkpoint_every", "log_every"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"Train2DConfig.{name} must be >= 1; got "
+                                 f"{getattr(self, name)!r}")
+        self.engine_params()  # validates decision_period vs dt and saa_method
+
+    def engine_params(self) -> EngineParams:
+        return EngineParams(vertical=False, dt=self.dt, decision_period=self.decision_period,
+                            responsibility="shared", saa=SAAParams(method=self.saa_method))
+
+    def to_dict(self) -> dict:
+        return {
+            "level": self.level, "seed": self.seed, "jsj": asdict(self.jsj),
+            "reward": self.reward.to_dict(), "observation": self.observation.to_dict(),
+            "scenarios": {**asdict(self.scenarios),
+                          "manned_speed_range": list(self.scenarios.manned_speed_range)},
+            **{f.name: getattr(self, f.name) for f in fields(self)
+               if f.name not in ("level", "seed", "jsj", "reward", "observation", "scenarios")},
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict) -> Train2DConfig:
+        names = {f.name for f in fields(cls)}
+        unknown = sorted(set(d) - names)
+        if unknown:
+            raise ValueError(f"Train2DConfig: unknown field(s) {unknown}")
+        kw = dict(d)
+        if "jsj" in kw:
+            kw["jsj"] = JSJConfig(**kw["jsj"])
+        if "reward" in kw:
+            kw["reward"] = Reward2DConfig.from_dict(kw["reward"])
+        if "observation" in kw:
+            kw["observation"] = Observation2DConfig.from_dict(kw["observation"])
+        if "scenarios" in kw:
+            kw["scenarios"] = ScenarioMix(**kw["scenarios"])
+        return cls(**kw)
+
+
+def quick_config(level: int = 1, seed: int = 0) -> Train2DConfig:
+    """A seconds-long budget for smoke tests (``hasim train --quick``)."""
+    return Train2DConfig(level=level, seed=seed,
+                         jsj=JSJConfig(episodes_per_iteration=16, max_iterations=4),
+                         scenarios=ScenarioMix(crowded_episodes=1, crowded_t_max=100.0,
+                                               crowded_n_manned=40),
+                         t_max=160.0, checkpoint_every=2, log_every=1)
+
+
+# =========================================================================== 2. scenarios
+def random_encounters_2d(rng: np.random.Generator, n: int, mix: ScenarioMix | None = None, *,
+                         own_level: int = 1, intruder_level: int = 0, t_max: float = 400.0,
+                         sep_h: float = 5.0 * NM) -> Traffic:
+    """``n`` random two-aircraft encounters (B = n, N = 2), SI.
+
+    Aircraft 0 (the trainee, level ``own_level``) flies at a uniform manned speed on a uniform
+    heading; aircraft 1 approaches at a uniform approach angle psi_1 - psi_0 in [0, 360) deg.
+    It is a UAS (340 kt, SAA) with probability ``mix.uas_share``, else a manned aircraft of
+    level ``intruder_level`` and uniform speed. Straight flight would bring them to a closest
+    approach of ``miss`` (uniform in +-max_miss) at t_cpa, with the loss of ``sep_h`` at
+    ``mix.t_detect`` s. Destinations are on the initial tracks, ``1.5 V t_max`` away.
+    """
+    mix = mix or ScenarioMix()
+    lo, hi = mix.manned_speed_range
+    psi0 = rng.uniform(0.0, 2.0 * math.pi, n)
+    approach = rng.uniform(0.0, 2.0 * math.pi, n)
+    uas = rng.random(n) < mix.uas_share
+    v0 = rng.uniform(lo, hi, n)
+    v1 = np.where(uas, mix.uas_speed, rng.uniform(lo, hi, n))
+    # near-parallel flights at nearly the same speed never meet within an episode: redraw them
+    for _ in range(100):
+        w = velocity(v1, psi0 + approach, 0.0) - velocity(v0, psi0, 0.0)
+        slow = np.hypot(w[:, 0], w[:, 1]) < mix.min_relative_speed
+        if not slow.any():
+            break
+        k = int(slow.sum())
+        approach[slow] = rng.uniform(0.0, 2.0 * math.pi, k)
+        v0[slow] = rng.uniform(lo, hi, k)
+        v1[slow] = np.where(uas[slow], mix.uas_speed, rng.uniform(lo, hi, k))
+    else:
+        raise RuntimeError("random_encounters_2d: could not draw fast-enough geometries")
+    miss = rng.uniform(-mix.max_miss, mix.max_miss, n)
+    psi1 = psi0 + approach
+    va, vb = velocity(v0, psi0, 0.0), velocity(v1, psi1, 0.0)
+    w = vb - va
+    wn = np.hypot(w[:, 0], w[:, 1])
+    t_cpa = mix.t_detect + np.sqrt(sep_h**2 - miss**2) / wn
+    normal = np.stack([w[:, 1], -w[:, 0], np.zeros(n)], axis=1) / wn[:, None]
+    pa = -va * t_cpa[:, None]
+    pb = miss[:, None] * normal - vb * t_cpa[:, None]
+    pos = np.stack([pa, pb], axis=1)
+    speed = np.stack([v0, v1], axis=1)
+    psi = (np.stack([psi0, psi1], axis=1) + math.pi) % (2 * math.pi) - math.pi
+    dest = pos + 1.5 * t_max * velocity(speed, psi, 0.0)
+    is_uas = np.stack([np.zeros(n, dtype=bool), uas], axis=1)
+    level = np.stack([np.full(n, own_level), np.full(n, intruder_level)], axis=1)
+    return make_traffic(pos, speed, psi, is_uas=is_uas, dest=dest,
+                        waypoints=dest[:, :, None, :], level=level)
+
+
+def crowded_snapshots_2d(rng: np.random.Generator, n: int, mix: ScenarioMix, *,
+                         own_level: int) -> tuple[Traffic, np.ndarray, EngineParams]:
+    """``n`` seeded crowded airspaces (B = n), each with one random manned trainee.
+
+    Every other manned aircraft is level ``own_level - 1``. Returns (traffic, trainee index per
+    episode, engine params with the airspace bounds).
+    """
+    parts, trainee, params = [], np.empty(n, dtype=np.int64), None
+    for b in range(n):
+        sc = crowded_airspace_2d(int(rng.integers(2**63)), n_manned=mix.crowded_n_manned,
+                                 level_shares=(1.0,))
+        tr = sc.traffic
+        manned = np.flatnonzero(~tr.is_uas[0])
+        trainee[b] = manned[rng.integers(manned.size)]
+        tr.level[0, manned] = own_level - 1
+        tr.level[0, trainee[b]] = own_level
+        parts.append(tr)
+        params = sc.params
+    return concat(parts), trainee, params
+
+
+# =========================================================================== 3. rollout
+@dataclass
+class Rollout:
+    """The trainee's decisions of B episodes, concatenated episode by episode."""
+
+    messages: np.ndarray  # (T,) int64
+    actions: np.ndarray  # (T,) int64
+    rewards: np.ndarray  # (T,) float64
+    lengths: np.ndarray  # (B,) decisions per episode
+    returns: np.ndarray  # (B,) undiscounted episode reward
+    violation: np.ndarray  # (B,) bool: the trainee lost 5 nm separation to anyone
+
+
+def rollout(traffic: Traffic, params: EngineParams, trainee: np.ndarray, policy: PolicyTable,
+            opponent: Pilot, config: Train2DConfig, rng: np.random.Generator,
+            t_max: float) -> Rollout:
+    """Simulate ``traffic`` (modified in place) for ``t_max`` s with decisions every period.
+
+    At each decision: the trainees observe and sample from ``policy``, then every other active
+    manned aircraft acts with ``opponent``; the engine advances one period; the trainees'
+    rewards of that interval are computed from the metrics' reward window.
+    """
+    tr = traffic
+    B, N = tr.shape
+    k = params.steps_per_decision
+    n_total = round(t_max / params.dt)
+    D = -(-n_total // k)
+    tmask = np.zeros((B, N), dtype=bool)
+    tmask[np.arange(B), trainee] = True
+    msgs = np.zeros((B, D), dtype=np.int64)
+    acts = np.zeros((B, D), dtype=np.int64)
+    rews = np.zeros((B, D))
+    valid = np.zeros((B, D), dtype=bool)
+    violation = np.zeros(B, dtype=bool)
+    ms = MetricsState.zeros(B, N)
+    saa_target = np.full((B, N), -1, dtype=np.int64)
+    done = 0
+    for d in range(D):
+        alive = tmask & tr.active
+        if not alive.any():
+            break
+        obs = observe_2d(tr, params, alive, config.observation)
+        a = policy.sample(obs.messages, rng)
+        apply_actions(tr, alive, a, params)
+        others = tr.active & ~tr.is_uas & ~tmask
+        if others.any():
+            apply_actions(tr, others, np.asarray(opponent.act(
+                opponent.observe(tr, params, others), rng)), params)
+        before = snapshot(tr, obs.b, obs.i, obs.closest)
+        ms.reset_window()
+        n = min(k, n_total - done)
+        advance(tr, params, ms, n, saa_target)
+        done += n
+        terms = reward_terms(before, tr, ms, a)
+        msgs[obs.b, d], acts[obs.b, d] = obs.messages, a
+        rews[obs.b, d] = terms.reward(config.reward)
+        valid[obs.b, d] = True
+        violation[obs.b] |= terms.S > 0
+    # a trainee flies from the start until it stops, so `valid` is a prefix of every row and
+    # row-major boolean indexing concatenates the episodes in order
+    return Rollout(msgs[valid], acts[valid], rews[valid], valid.sum(axis=1),
+                   np.where(valid, rews, 0.0).sum(axis=1), violation)
+
+
+# =========================================================================== 4. training
+@dataclass
+class TrainState:
+    """Everything a checkpoint holds: enough to continue bit for bit."""
+
+    policy: PolicyTable
+    estimator: JSJEstimator
+    rng: np.random.Generator
+    iteration: int = 0
+    episodes: int = 0
+    curve: list[dict] = field(default_factory=list)
+    converged: bool = False
+    wall_time: float = 0.0  # s, summed over sessions
+
+    @classmethod
+    def fresh(cls, config: Train2DConfig) -> TrainState:
+        return cls(PolicyTable(N_MESSAGES, N_ACTIONS),
+                   JSJEstimator(N_MESSAGES, N_ACTIONS, config.jsj),
+                   np.random.default_rng(config.seed))
+
+
+@dataclass
+class TrainOutcome:
+    state: TrainState
+    policy_path: Path | None  # written policy (None when interrupted)
+    checkpoint_path: Path | None
+    interrupted: bool
+
+
+def policy_stem(out_dir: str | Path, level: int) -> Path:
+    return Path(out_dir) / f"2d_level{level}"
+
+
+def checkpoint_stem(out_dir: str | Path, level: int) -> Path:
+    return Path(out_dir) / f"2d_level{level}.checkpoint"
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def load_opponent(level: int, opponent: str | Path | None, out_dir: str | Path | None
+                  ) -> tuple[Pilot, dict]:
+    """The level-(level-1) pilot every non-trainee flies, and a description for the metadata.
+
+    Level 1 trains against level-0. Otherwise ``opponent`` (a policy path), else
+    ``OUT/2d_level{k-1}`` if it exists, else the shipped level-(k-1) policy.
+    """
+    if level == 1:
+        if opponent is not None:
+            raise ValueError("level-1 training flies against level-0; do not pass an opponent")
+        return Level0Pilot(), {"level": 0, "kind": "level0"}
+    if opponent is None:
+        cand = policy_stem(out_dir, level - 1) if out_dir is not None else None
+        if cand is not None and cand.with_suffix(".npz").is_file():
+            opponent = cand
+        else:
+            opponent = shipped_policy_path(level - 1)
+    stem = Path(opponent)
+    stem = stem.with_suffix("") if stem.suffix in (".npz", ".json") else stem
+    npz = stem.with_name(stem.name + ".npz")
+    if not npz.is_file():
+        raise FileNotFoundError(f"level-{level} training needs the level-{level - 1} policy: "
+                                f"{npz} not found (train level {level - 1} first, or pass "
+                                f"--opponent PATH)")
+    pilot = TablePilot.load(stem, level=level - 1)
+    return pilot, {"level": level - 1, "kind": "table", "path": str(npz), "sha256": _sha256(npz)}
+
+
+def run_iteration(state: TrainState, config: Train2DConfig, opponent: Pilot) -> dict:
+    """One iteration: J encounters (+ crowded episodes), estimator update, policy step."""
+    t0 = time.perf_counter()
+    rng, mix, J = state.rng, config.scenarios, config.jsj.episodes_per_iteration
+    params = config.engine_params()
+    tr = random_encounters_2d(rng, J, mix, own_level=config.level,
+                              intruder_level=config.level - 1, t_max=config.t_max,
+                              sep_h=params.standard.sep_h)
+    rolls = [rollout(tr, params, np.zeros(J, dtype=np.int64), state.policy, opponent, config,
+                     rng, config.t_max)]
+    if mix.crowded_episodes:
+        ctr, trainee, cparams = crowded_snapshots_2d(rng, mix.crowded_episodes, mix,
+                                                     own_level=config.level)
+        cparams = replace(cparams, dt=config.dt, decision_period=config.decision_period,
+                          saa=params.saa)
+        rolls.append(rollout(ctr, cparams, trainee, state.policy, opponent, config, rng,
+                             mix.crowded_t_max))
+    est = state.estimator
+    for r in rolls:
+        est.observe_episodes(r.messages, r.actions, r.rewards, r.lengths)
+    n_visited = int(np.count_nonzero(est.visits))
+    change, entropy = est.improve(state.policy, rng)
+    returns = np.concatenate([r.returns for r in rolls])
+    state.iteration += 1
+    state.episodes += returns.size
+    means = [c["mean_reward"] for c in state.curve] + [float(returns.mean())]
+    log = {
+        "iteration": state.iteration,
+        "episodes": state.episodes,
+        "steps": int(sum(r.messages.size for r in rolls)),
+        "mean_reward": means[-1],
+        "reward_ma": float(np.mean(means[-config.jsj.reward_window:])),
+        "policy_change": change,
+        "entropy": entropy,
+        "violation_rate": float(np.concatenate([r.violation for r in rolls]).mean()),
+        "n_visited": n_visited,
+        "n_rows": len(state.policy),
+        "seconds": time.perf_counter() - t0,
+    }
+    state.curve.append(log)
+    state.converged = change < config.jsj.policy_change_tol and _plateau(
+        means, config.jsj.reward_window, config.jsj.reward_plateau_tol)
+    return log
+
+
+# --------------------------------------------------------------------------- checkpoints
+CHECKPOINT_FORMAT = "hasim.train2d.checkpoint"
+
+
+def save_checkpoint(stem: str | Path, state: TrainState, config: Train2DConfig,
+                    opponent_info: dict) -> Path:
+    """``STEM.npz`` (policy rows; K, V, Q of visited entries) + ``STEM.json`` (the rest)."""
+    stem = Path(stem)
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    est, pol = state.estimator, state.policy
+    if est.visits.any():
+        raise RuntimeError("save_checkpoint: only between iterations (visits not cleared)")
+    m_idx = np.flatnonzero((est.K_m != 0) | (est.V_m != 0))
+    Kp, Qp = est.K_ma.reshape(-1), est.Q_ma.reshape(-1)
+    p_idx = np.flatnonzero((Kp != 0) | (Qp != 0))
+    rows = pol.visited_messages
+    npz = stem.with_name(stem.name + ".npz")
+    tmp = npz.with_name(npz.name + ".tmp")
+    with open(tmp, "wb") as fh:
+        np.savez(fh, policy_messages=rows, policy_probs=pol.probs(rows), m_index=m_idx,
+                 K_m=est.K_m[m_idx], V_m=est.V_m[m_idx], ma_index=p_idx, K_ma=Kp[p_idx],
+                 Q_ma=Qp[p_idx])
+    meta = {
+        "format": CHECKPOINT_FORMAT, "hasim_version": __version__, "config": config.to_dict(),
+        "opponent": opponent_info, "iteration": state.iteration, "episodes": state.episodes,
+        "converged": state.converged, "wall_time": state.wall_time, "curve": state.curve,
+        "rng_state": state.rng.bit_generator.state,
+        "estimator": {"reward_mean": est.reward_mean, "reward_count": est.reward_count,
+                      "steps": est.steps},
+    }
+    side = npz.with_suffix(".json")
+    side_tmp = side.with_name(side.name + ".tmp")
+    side_tmp.write_text(json.dumps(meta, indent=1))
+    tmp.replace(npz)  # both renames after both writes: a Ctrl-C mid-write keeps the old pair
+    side_tmp.replace(side)
+    return npz
+
+
+def load_checkpoint(stem: str | Path) -> tuple[TrainState, Train2DConfig, dict]:
+    """Inverse of :func:`save_checkpoint`; errors name the file and field."""
+    stem = Path(stem)
+    npz, side = stem.with_name(stem.name + ".npz"), stem.with_name(stem.name + ".json")
+    try:
+        meta = json.loads(side.read_text())
+    except (OSError, json.JSONDecodeError) as e:
+        raise FileNotFoundError(f"{side}: cannot read the checkpoint ({e})") from e
+    if meta.get("format") != CHECKPOINT_FORMAT:
+        raise ValueError(f"{side}: field 'format': expected {CHECKPOINT_FORMAT!r}, got "
+                         f"{meta.get('format')!r}")
+    config = Train2DConfig.from_dict(meta["config"])
+    state = TrainState.fresh(config)
+    try:
+        with np.load(npz, allow_pickle=False) as z:
+            a = {k: z[k] for k in z.files}
+    except (OSError, ValueError) as e:
+        raise FileNotFoundError(f"{npz}: cannot read the checkpoint ({e})") from e
+    for key in ("policy_messages", "policy_probs", "m_index", "K_m", "V_m", "ma_index", "K_ma",
+                "Q_ma"):
+        if key not in a:
+            raise ValueError(f"{npz}: field {key!r}: missing array")
+    if a["policy_messages"].size:
+        state.policy.set_rows(a["policy_messages"], a["policy_probs"])
+    est = state.estimator
+    est.K_m[a["m_index"]], est.V_m[a["m_index"]] = a["K_m"], a["V_m"]
+    i = a["ma_index"]
+    est.K_ma[i // N_ACTIONS, i % N_ACTIONS] = a["K_ma"]
+    est.Q_ma[i // N_ACTIONS, i % N_ACTIONS] = a["Q_ma"]
+    e = meta["estimator"]
+    est.reward_mean, est.reward_count, est.steps = (float(e["reward_mean"]),
+                                                    float(e["reward_count"]), int(e["steps"]))
+    state.rng.bit_generator.state = meta["rng_state"]
+    state.iteration, state.episodes = int(meta["iteration"]), int(meta["episodes"])
+    state.curve, state.converged = list(meta["curve"]), bool(meta["converged"])
+    state.wall_time = float(meta["wall_time"])
+    return state, config, meta["opponent"]
+
+
+# --------------------------------------------------------------------------- the loop
+class _StopRequest:
+    """First Ctrl-C: finish the current iteration, checkpoint, stop. Second: abort at once."""
+
+    def __init__(self) -> None:
+        self.requested = False
+        self._old = None
+
+    def __enter__(self) -> _StopRequest:
+        try:
+            self._old = signal.signal(signal.SIGINT, self._handle)
+        except ValueError:  # not the main thread: no handler, Ctrl-C behaves as usual
+            self._old = None
+        return self
+
+    def _handle(self, signum, frame) -> None:
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested = True
+        print("\n[train] Ctrl-C: stopping after this iteration (again to abort)", flush=True)
+
+    def __exit__(self, *exc) -> None:
+        if self._old is not None:
+            signal.signal(signal.SIGINT, self._old)
+
+
+def format_log(log: dict, elapsed: float) -> str:
+    return (f"it {log['iteration']:5d}  episodes {log['episodes']:8d}  "
+            f"reward {log['mean_reward']:9.3f} (ma {log['reward_ma']:9.3f})  "
+            f"change {log['policy_change']:.2e}  entropy {log['entropy']:.3f} bit  "
+            f"violations {100 * log['violation_rate']:5.1f}%  rows {log['n_rows']:6d}  "
+            f"elapsed {elapsed:7.1f} s")
+
+
+def train_2d(
+    config: Train2DConfig | None = None,
+    out_dir: str | Path = ".",
+    *,
+    resume: bool = False,
+    opponent: str | Path | None = None,
+    max_iterations: int | None = None,
+    progress: Callable[[str], None] | None = print,
+    stop: Callable[[TrainState], bool] | None = None,
+) -> TrainOutcome:
+    """Train (or, with ``resume``, continue) the level-``config.level`` 2D table policy.
+
+    Writes ``OUT/2d_level{k}.npz/.json`` when training ends (converged or out of iterations),
+    and ``OUT/2d_level{k}.checkpoint.npz/.json`` every ``checkpoint_every`` iterations and on
+    interruption (Ctrl-C, or ``stop(state)`` returning True after an iteration); the checkpoint
+    is removed once the policy is written. On resume the checkpoint's config is used;
+    ``max_iterations`` overrides ``jsj.max_iterations`` in both cases.
+    """
+    out_dir = Path(out_dir)
+    say = progress or (lambda s: None)
+    if resume:
+        ck = checkpoint_stem(out_dir, (config or Train2DConfig()).level)
+        state, config, opp_info = load_checkpoint(ck)
+        say(f"[train] resuming {ck}.npz at iteration {state.iteration}")
+    else:
+        config = config or Train2DConfig()
+        state, opp_info = TrainState.fresh(config), None
+    if max_iterations is not None:
+        config = replace(config, jsj=replace(config.jsj, max_iterations=int(max_iterations)))
+    opp, info = load_opponent(config.level, opponent if opp_info is None else
+                              opp_info.get("path"), out_dir)
+    if opp_info is not None and opp_info.get("sha256") != info.get("sha256"):
+        raise ValueError(f"cannot resume: the level-{config.level - 1} opponent "
+                         f"{info.get('path')} differs from the checkpoint's")
+    opp_info = info
+    ck = checkpoint_stem(out_dir, config.level)
+    say(f"[train] 2D level-{config.level}: J = {config.jsj.episodes_per_iteration} encounters "
+        f"+ {config.scenarios.crowded_episodes} crowded per iteration, up to "
+        f"{config.jsj.max_iterations} iterations, opponent level-{opp_info['level']}, "
+        f"seed {config.seed}")
+    t_start = time.perf_counter()
+    wall0 = state.wall_time
+    interrupted = False
+    with _StopRequest() as sig:
+        while not state.converged and state.iteration < config.jsj.max_iterations:
+            log = run_iteration(state, config, opp)
+            state.wall_time = wall0 + time.perf_counter() - t_start
+            if state.iteration % config.log_every == 0 or state.converged:
+                say(format_log(log, state.wall_time))
+            if sig.requested or (stop is not None and stop(state)):
+                interrupted = True
+                break
+            if state.iteration % config.checkpoint_every == 0:
+                save_checkpoint(ck, state, config, opp_info)
+    if interrupted and not state.converged and state.iteration < config.jsj.max_iterations:
+        path = save_checkpoint(ck, state, config, opp_info)
+        say(f"[train] interrupted at iteration {state.iteration}; checkpoint {path}; "
+            f"continue with --resume")
+        return TrainOutcome(state, None, path, True)
+    stem = policy_stem(out_dir, config.level)
+    state.policy.save(stem, metadata={
+        "level": config.level, "framework": "2d", "algorithm": "JSJ",
+        "config": config.to_dict(), "seed": config.seed, "observation":
+        config.observation.to_dict(), "reward": config.reward.to_dict(), "opponent": opp_info,
+        "iterations": state.iteration, "episodes": state.episodes,
+        "converged": state.converged, "wall_time_s": state.wall_time,
+        "training_curve": state.curve, "hasim_version": __version__,
+    })
+    for suffix in (".npz", ".json"):
+        ck.with_name(ck.name + suffix).unlink(missing_ok=True)
+    say(f"[train] {'converged' if state.converged else 'iteration budget reached'} after "
+        f"{state.iteration} iterations ({state.episodes} episodes, {state.wall_time:.1f} s); "
+        f"policy {stem}.npz ({len(state.policy)} rows)")
+    return TrainOutcome(state, stem, None, False)
