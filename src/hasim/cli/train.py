@@ -37,6 +37,9 @@ def register(sub) -> None:
                    help="training episodes per policy improvement (2D default 500)")
     p.add_argument("--crowded-episodes", type=int, default=None, metavar="N",
                    help="2D: crowded-airspace episodes per iteration (default 4)")
+    p.add_argument("--reward-ratio", type=float, default=None, metavar="R",
+                   help="2D: scale the safety weights w1..w3 so that r = (w1+w2+w3)/(w4+w5+w6) "
+                        "= R (the sensitivity studies of thesis Fig. 2.11-2.12)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--opponent", metavar="PATH",
                    help="level-(k-1) policy (PATH.npz/.json; default: DIR's, else shipped)")
@@ -65,6 +68,10 @@ def _run_2d(args) -> int:
         level=args.level, seed=args.seed)
     if args.episodes_per_iteration is not None:
         cfg = replace(cfg, jsj=replace(cfg.jsj, episodes_per_iteration=args.episodes_per_iteration))
+    if args.reward_ratio is not None:
+        if not args.reward_ratio > 0:
+            raise UsageError(f"--reward-ratio must be > 0; got {args.reward_ratio}")
+        cfg = replace(cfg, reward=cfg.reward.scaled_to_ratio(args.reward_ratio))
     if args.crowded_episodes is not None:
         if args.crowded_episodes < 0:
             raise UsageError(f"--crowded-episodes must be >= 0; got {args.crowded_episodes}")

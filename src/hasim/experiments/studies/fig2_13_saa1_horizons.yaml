@@ -1,0 +1,26 @@
+# Thesis Fig. 2.13 (2.4.2): SAA1 time horizon x distance horizon (scan radius) in the crowded
+# 2D airspace. Thesis: larger horizons -> more UAS deviation and flight time, less manned
+# deviation, generally fewer violations up to a point. Sweep values: algorithms.md §7 [REC].
+name: fig2_13_saa1_horizons
+title: "SAA1: time and distance horizons (Fig. 2.13)"
+figure: saa_horizons
+thesis_figure: "2.13"
+scenario:
+  base: crowded_2d
+  n_manned: 180
+fixed:
+  saa: saa1
+  responsibility: shared
+  level_shares: [0.1, 0.6, 0.3]
+axes:
+  time_horizon_s: [20, 40, 60, 90, 120]
+  scan_radius_nm: [5, 7.5, 10, 15, 20]
+repetitions: 10
+episodes_per_repetition: 1
+episodes_per_chunk: 1
+root_seed: 213
+quick:
+  repetitions: 5
+  axes:
+    time_horizon_s: [20, 60, 120]
+    scan_radius_nm: [5, 10, 20]

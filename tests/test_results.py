@@ -1,0 +1,168 @@
+"""Results store: summaries (CI against numpy), DuckDB queries, figures, t quantiles."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from hasim.experiments.figures import draw_store, draw_violation_rates, wilson
+from hasim.experiments.findings import monotone, trend, u_shaped
+from hasim.experiments.runner import run_sweep
+from hasim.experiments.spec import load_experiment
+from hasim.experiments.stats import mean_ci, t_cdf, t_ppf
+from hasim.experiments.store import METRICS, ResultStore, query, summarize
+
+EXP = """\
+name: tiny_results
+figure: saa_horizons
+scenario: {base: encounter_2d, manned_speed_kt: [250, 450], miss_max_nm: 1.0}
+fixed: {level_shares: [1.0]}
+axes:
+  time_horizon_s: [10, 60]
+  saa: [none, saa1]
+repetitions: 4
+episodes_per_repetition: 15
+episodes_per_chunk: 20
+root_seed: 5
+"""
+
+
+@pytest.fixture(scope="module")
+def store(tmp_path_factory):
+    d = tmp_path_factory.mktemp("results")
+    (d / "exp.yaml").write_text(EXP)
+    out = run_sweep(load_experiment(d / "exp.yaml"), d / "store", workers=1, progress=False)
+    assert out.complete
+    return out.store
+
+
+def test_t_quantiles():
+    # reference values of Student's t (scipy.stats.t.ppf)
+    assert t_ppf(0.975, 1) == pytest.approx(12.706204736174707, rel=1e-9)
+    assert t_ppf(0.975, 3) == pytest.approx(3.182446305284263, rel=1e-9)
+    assert t_ppf(0.975, 9) == pytest.approx(2.2621571627409915, rel=1e-9)
+    assert t_ppf(0.975, 1000) == pytest.approx(1.9623390808264078, rel=1e-9)
+    assert t_ppf(0.025, 4) == pytest.approx(-2.7764451051977987, rel=1e-9)
+    assert t_cdf(0.0, 7) == pytest.approx(0.5)
+
+
+def test_summary_matches_numpy(store):
+    table = store.read_table()
+    assert table.num_rows == 4 * 4 * 15
+    cell = table.column("cell").to_numpy()
+    rep = table.column("repetition").to_numpy()
+    rows = summarize(store, ("violations_uas_manned", "deviation_uas", "violation_pct_uas_manned"))
+    for r in rows:
+        for key in ("violations_uas_manned", "deviation_uas", "violation_pct_uas_manned"):
+            m = METRICS[key]
+            x = table.column(m.column).to_numpy().astype(float)
+            if m.indicator:
+                x = 100.0 * (x > 0)
+            else:
+                x = x * m.scale
+            per_rep = np.array([x[(cell == r.index) & (rep == k)].mean() for k in range(4)])
+            s = per_rep.std(ddof=1)
+            expect_hw = 3.182446305284263 * s / math.sqrt(4)
+            assert r.stats[key].n == 4
+            assert r.stats[key].mean == pytest.approx(per_rep.mean(), rel=1e-12, abs=1e-12)
+            assert r.stats[key].half_width == pytest.approx(expect_hw, rel=1e-9, abs=1e-12)
+    # SAA off vs on must make a difference somewhere, or this study tests nothing
+    dev = {(r.params["saa"], r.params["time_horizon_s"]): r.stats["deviation_uas"].mean
+           for r in rows}
+    assert dev[("none", 60.0)] == pytest.approx(0.0, abs=1e-9)
+    assert dev[("saa1", 60.0)] > 0.0
+
+
+def test_query(store):
+    pytest.importorskip("duckdb")  # the 'results' extra
+    t = query(store, "SELECT count(*) AS n, count(DISTINCT (cell, episode)) AS u FROM results")
+    assert t.to_pylist() == [{"n": 240, "u": 240}]
+    t = query(store, "SELECT cell, avg(deviation_uas) AS d FROM results GROUP BY cell "
+                     "ORDER BY cell")
+    table = store.read_table()
+    cell = table.column("cell").to_numpy()
+    dev = table.column("deviation_uas").to_numpy()
+    for row in t.to_pylist():
+        assert row["d"] == pytest.approx(np.nanmean(dev[cell == row["cell"]]))
+    with pytest.raises(ValueError, match="SQL error"):
+        query(store, "SELECT nope FROM results")
+
+
+def test_cli_summary_json_and_query(store):
+    r = subprocess.run([sys.executable, "-m", "hasim", "results", "summary", str(store.root),
+                        "--json"], capture_output=True, text=True, check=True)
+    data = json.loads(r.stdout)
+    assert data["chunks_done"] == data["chunks_total"] == 4 * 3
+    assert len(data["cells"]) == 4
+    ref = summarize(store)
+    assert data["cells"][1]["metrics"]["deviation_uas"]["mean"] == pytest.approx(
+        ref[1].stats["deviation_uas"].mean)
+    pytest.importorskip("duckdb")
+    r = subprocess.run([sys.executable, "-m", "hasim", "results", "query", str(store.root),
+                        "SELECT count(*) AS n FROM results", "--format", "csv"],
+                       capture_output=True, text=True, check=True)
+    assert r.stdout.split() == ['"n"', "240"]
+
+
+def test_figures(store, tmp_path):
+    files = draw_store(store, tmp_path)
+    assert files and all(f.stat().st_size > 1000 for f in files)
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+
+    vr = tmp_path / "violation_rates.csv"
+    pacsv.write_csv(pa.Table.from_pylist([
+        {"pairing": p, "horizon_nm": h, "n": 100, "violations": v, "violations_difficult": 3}
+        for p, h, v in (("L1-L0", 5.0, 90), ("L1-L0", 10.0, 12), ("L1-L1", 10.0, 40))]), vr)
+    assert draw_violation_rates(vr, tmp_path).is_file()
+    lo, hi = wilson(12, 100)
+    assert lo < 0.12 < hi and hi - lo == pytest.approx(0.131, abs=0.01)
+
+
+def test_finding_rules():
+    rng = np.random.default_rng(0)
+    base = rng.normal(0, 1, 20)
+    up = [base + k + rng.normal(0, 0.1, 20) for k in range(4)]
+    assert monotone(trend(up, [1, 2, 3, 4], "x", ""), +1)
+    assert not monotone(trend(up, [1, 2, 3, 4], "x", ""), -1)
+    flat = [base + rng.normal(0, 0.1, 20) for _ in range(4)]
+    assert not monotone(trend(flat, [1, 2, 3, 4], "x", ""), +1)
+    u = [base + d for d in (3.0, 1.0, 0.0, 2.0)]
+    assert u_shaped(u)[0] and not u_shaped(up)[0]
+    assert mean_ci([1.0]).n == 1 and math.isnan(mean_ci([1.0]).half_width)
+
+
+def test_store_refuses_foreign_dirs(tmp_path):
+    (tmp_path / "x.txt").write_text("hello")
+    (tmp_path / "exp.yaml").write_text(EXP)
+    with pytest.raises(ValueError, match="not empty"):
+        run_sweep(load_experiment(tmp_path / "exp.yaml"), tmp_path, workers=1, progress=False)
+    with pytest.raises(ValueError, match="not a hasim results store"):
+        ResultStore.open(tmp_path)
+
+
+def test_reproduce_smoke(tmp_path):
+    from hasim.experiments.reproduce import reproduce
+
+    runs, findings, report = reproduce(tmp_path, quick=True, workers=1, progress=False,
+                                       only=["fig2_15_n_uas"], say=lambda s: None)
+    assert [r.status for r in runs] == ["ran"]
+    text = report.read_text()
+    assert "| thesis fig. | thesis finding | ours | verdict | conditions |" in text
+    assert "](figures/fig2_15_n_uas.png)" in text and (tmp_path / "figures" /
+                                                       "fig2_15_n_uas.png").is_file()
+    by = {f.key: f for f in findings}
+    # the study ran, so its findings were judged on numbers; the others say why not
+    assert by["2.15-violations_uas_manned"].ours
+    assert by["2.15-violations_uas_manned"].verdict in ("reproduced", "not reproduced")
+    assert by["2.13-dev-uas-scan"].verdict == "not testable"
+    assert json.loads((tmp_path / "report.json").read_text())["mode"] == "quick"
+    # running it again resumes the complete store: nothing is recomputed
+    runs2, _, _ = reproduce(tmp_path, quick=True, workers=1, progress=False,
+                            only=["fig2_15_n_uas"], say=lambda s: None)
+    assert runs2[0].status == "complete" and runs2[0].episodes_run == 0

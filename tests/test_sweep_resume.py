@@ -1,0 +1,131 @@
+"""A sweep killed with SIGKILL mid-way and resumed ends with exactly the uninterrupted rows."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pyarrow as pa
+import pytest
+
+from hasim.experiments.runner import run_sweep
+from hasim.experiments.spec import load_experiment
+from hasim.experiments.store import ResultStore, StoreError
+
+EXP = """\
+name: tiny_resume
+scenario: {base: encounter_2d}
+axes:
+  time_horizon_s: [30, 90]
+repetitions: 60
+episodes_per_repetition: 10
+episodes_per_chunk: 10
+root_seed: 9
+quick: {repetitions: 2}
+"""
+N_CHUNKS = 2 * 60
+
+
+def ipc_bytes(table: pa.Table) -> bytes:
+    sink = pa.BufferOutputStream()
+    with pa.ipc.new_stream(sink, table.schema) as w:
+        w.write_table(table.combine_chunks())
+    return sink.getvalue().to_pybytes()
+
+
+def kill_midway(exp_path: Path, store: Path, workers: int, after: int) -> int:
+    """Start ``hasim sweep`` in its own process group; SIGKILL all of it once ``after`` chunk
+    files exist. Returns how many chunk files were there."""
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+    p = subprocess.Popen([sys.executable, "-m", "hasim", "sweep", str(exp_path), "--store",
+                          str(store), "--workers", str(workers), "--no-progress"],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env,
+                         start_new_session=True)
+    chunks = store / "chunks"
+    deadline = time.monotonic() + 60
+    try:
+        while time.monotonic() < deadline and p.poll() is None:
+            if chunks.is_dir() and len(list(chunks.glob("*.parquet"))) >= after:
+                break
+            time.sleep(0.005)
+        assert p.poll() is None, f"sweep ended before it could be killed: {p.stderr.read()}"
+    finally:
+        try:
+            os.killpg(p.pid, signal.SIGKILL)  # the parent and its pool workers, like kill -9
+        except ProcessLookupError:
+            pass
+        p.wait()
+    return len(list(chunks.glob("*.parquet")))
+
+
+@pytest.fixture(scope="module")
+def setup(tmp_path_factory):
+    d = tmp_path_factory.mktemp("resume")
+    (d / "exp.yaml").write_text(EXP)
+    exp = load_experiment(d / "exp.yaml")
+    ref = run_sweep(exp, d / "reference", workers=1, progress=False)
+    return d, exp, ref.store.read_table()
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_kill_then_resume_gives_exactly_the_rows(setup, workers):
+    d, exp, reference = setup
+    store = d / f"killed{workers}"
+    n_before = kill_midway(d / "exp.yaml", store, workers, after=5)
+    assert 5 <= n_before < N_CHUNKS
+    # a write cut short leaves a temporary file; resume must ignore and remove it
+    stray = store / "chunks" / ".cell00000-chunk000099.parquet.xyz.tmp"
+    stray.write_bytes(b"half a file")
+    before = {p.name: p.read_bytes() for p in ResultStore.open(store).chunk_files()}
+    out = run_sweep(exp, store, workers=1, resume=True, progress=False)
+    assert out.chunks_already == n_before and out.chunks_run == N_CHUNKS - n_before
+    assert out.cleaned_temp >= 1 and not stray.exists()
+    table = out.store.read_table()
+    keys = list(zip(table.column("cell").to_pylist(), table.column("episode").to_pylist(),
+                    strict=True))
+    assert len(keys) == len(set(keys)) == reference.num_rows  # none twice, none missing
+    assert ipc_bytes(table) == ipc_bytes(reference)
+    # finished chunks were not rewritten
+    after = {p.name: p.read_bytes() for p in out.store.chunk_files()}
+    assert all(after[k] == v for k, v in before.items())
+    # resuming a complete store is a no-op
+    again = run_sweep(exp, store, workers=1, resume=True, progress=False)
+    assert again.chunks_run == 0 and again.complete
+
+
+def test_resume_refuses_other_experiment(setup):
+    d, exp, _ = setup
+    changed = d / "changed.yaml"
+    changed.write_text(EXP.replace("root_seed: 9", "root_seed: 10"))
+    with pytest.raises(StoreError, match=r"different experiment file.*sha256"):
+        run_sweep(load_experiment(changed), d / "reference", workers=1, resume=True,
+                  progress=False)
+    with pytest.raises(StoreError, match="full run"):
+        run_sweep(load_experiment(d / "exp.yaml", quick=True), d / "reference", workers=1,
+                  resume=True, progress=False)
+    with pytest.raises(StoreError, match="--resume"):
+        run_sweep(exp, d / "reference", workers=1, progress=False)
+
+
+def test_resume_refuses_retrained_policies(tmp_path):
+    from hasim.learning.policy_table import PolicyTable
+    from hasim.observation.message2d import N_ACTIONS, N_MESSAGES
+
+    stem = tmp_path / "policies" / "2d_level1"
+    PolicyTable(N_MESSAGES, N_ACTIONS, {"level": 1}).save(stem)
+    (tmp_path / "exp.yaml").write_text(
+        EXP.replace("root_seed: 9", "root_seed: 9\npilots: {policy_dir: policies}\n"
+                                    "fixed: {level_shares: [0.5, 0.5]}")
+        .replace("repetitions: 60", "repetitions: 2"))
+    exp = load_experiment(tmp_path / "exp.yaml")
+    out = run_sweep(exp, tmp_path / "store", workers=1, progress=False)
+    assert list(out.store.manifest["policies"]) == ["2d_level1"]
+    for p in out.store.chunk_files()[2:]:
+        p.unlink()  # as if interrupted
+    PolicyTable(N_MESSAGES, N_ACTIONS, {"level": 1, "retrained": True}).save(stem)
+    with pytest.raises(StoreError, match="other pilot policies"):
+        run_sweep(exp, tmp_path / "store", workers=1, resume=True, progress=False)
