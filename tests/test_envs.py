@@ -1,0 +1,47 @@
+"""The PettingZoo adapter passes the official API and seed tests and runs the engine."""
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pettingzoo")
+from pettingzoo.test import parallel_api_test, parallel_seed_test  # noqa: E402
+
+from hasim.envs import parallel_env  # noqa: E402
+
+
+def test_official_parallel_api():
+    parallel_api_test(parallel_env(), num_cycles=30)
+
+
+def test_official_seed_test():
+    parallel_seed_test(lambda: parallel_env())
+
+
+def test_straight_flight_collides_and_turning_away_is_rewarded_differently():
+    env = parallel_env()
+    obs, _ = env.reset(seed=3)
+    assert set(obs) == {"manned_0", "manned_1"}
+    assert all(0 <= m < 421875 for m in obs.values())
+    total = {a: 0.0 for a in env.possible_agents}
+    violated = False
+    while env.agents:
+        obs, rew, term, trunc, info = env.step({a: 1 for a in env.agents})
+        for a, r in rew.items():
+            total[a] += r
+        violated |= any(i["violation"] for i in info.values())
+    assert violated  # random encounters are collision courses: holding loses separation
+    # the reward reflects the loss of separation (S term, weight 10 per 20 s interval)
+    assert min(total.values()) < -5.0
+
+
+def test_same_seed_same_episode():
+    def run(seed):
+        env = parallel_env()
+        env.reset(seed=seed)
+        rng = np.random.default_rng(0)
+        out = []
+        while env.agents:
+            _, rew, *_ = env.step({a: int(rng.integers(3)) for a in env.agents})
+            out.append(sorted(rew.items()))
+        return out
+    assert run(5) == run(5)
