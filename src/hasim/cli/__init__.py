@@ -7,7 +7,8 @@ import importlib
 import sys
 
 # module names under hasim.cli; each defines register(subparsers) and sets func=...
-SUBCOMMANDS = ("encounter", "train")
+SUBCOMMANDS = ("encounter", "train", "scenario", "run", "validate", "encounters",
+               "sweep", "results", "figures", "reproduce")
 
 
 class UsageError(Exception):
