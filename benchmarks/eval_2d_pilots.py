@@ -44,7 +44,7 @@ def load_pilots(policies: Path | None) -> dict:
     return pilots
 
 
-def held_out(pilots: dict, n: int, t_max: float, seed: int) -> None:
+def held_out(pilots: dict, n: int, t_max: float, seed: int, t_detect: float | None) -> None:
     cfg = Train2DConfig()
     params = cfg.engine_params()
     print(f"\n(a) {n} held-out random encounters (generator seed {seed}), t_max {t_max:g} s, "
@@ -54,7 +54,8 @@ def held_out(pilots: dict, n: int, t_max: float, seed: int) -> None:
     for intr in ("L0", "L1", "UAS"):
         share = 1.0 if intr == "UAS" else 0.0
         k_int = 0 if intr != "L1" else 1
-        mix = ScenarioMix(uas_share=share)
+        mix = ScenarioMix(uas_share=share) if t_detect is None else ScenarioMix(
+            uas_share=share, t_detect=t_detect)
         for subj in (0, 1, 2):
             tr = random_encounters_2d(np.random.default_rng(seed), n, mix, own_level=subj,
                                       intruder_level=k_int, t_max=t_max,
@@ -118,6 +119,9 @@ def main(argv=None) -> int:
                     help="directory with 2d_level1/2 .npz/.json (default: the shipped ones)")
     ap.add_argument("--n", type=int, default=2000, help="held-out encounters per pairing")
     ap.add_argument("--t-max", type=float, default=400.0)
+    ap.add_argument("--t-detect", type=float, default=None, metavar="S",
+                    help="held-out encounters start this long before the predicted LoS "
+                         "(default: the training default)")
     ap.add_argument("--seeds", type=int, default=50, help="seeds per single encounter")
     ap.add_argument("--out", type=Path, default=Path("out/eval_2d"),
                     help="directory of the pictures")
@@ -130,7 +134,7 @@ def main(argv=None) -> int:
         print(f"level-{k}: {len(pilots[k].policy)} rows, {meta.get('iterations')} iterations, "
               f"{meta.get('episodes')} episodes, converged {meta.get('converged')}, "
               f"training wall time {meta.get('wall_time_s', float('nan')):.0f} s")
-    held_out(pilots, args.n, args.t_max, HELD_OUT_SEED)
+    held_out(pilots, args.n, args.t_max, HELD_OUT_SEED, args.t_detect)
     four_encounters(pilots, args.seeds)
     if not args.no_pictures:
         if args.policies is not None:

@@ -45,8 +45,9 @@ def test_encounters_lose_separation_at_t_detect_when_nobody_manoeuvres():
     tr = random_encounters_2d(np.random.default_rng(0), 50, mix, own_level=0, t_max=100.0)
     speed = tr.speed[:, 0]
     assert speed.min() >= 150 * KT - 1e-9 and speed.max() <= 550 * KT + 1e-9
-    # straight-line range at t = 20 s is exactly 5 nm (conflict detected 20 s before LoS)
-    r20 = (tr.pos[:, 1, :2] + 20 * tr.vel[:, 1, :2]) - (tr.pos[:, 0, :2] + 20 * tr.vel[:, 0, :2])
+    # straight-line range at t = t_detect is exactly 5 nm (the predicted loss of separation)
+    td = mix.t_detect
+    r20 = (tr.pos[:, 1, :2] + td * tr.vel[:, 1, :2]) - (tr.pos[:, 0, :2] + td * tr.vel[:, 0, :2])
     assert np.allclose(np.hypot(r20[:, 0], r20[:, 1]), 5 * NM, rtol=1e-9)
     res = run_episode(tr, Train2DConfig().engine_params(), t_max=100.0)
     assert np.all(res.metrics["violations_total"] == 1)
@@ -83,7 +84,7 @@ def test_training_runs_end_to_end_and_resume_equals_uninterrupted(tmp_path):
         assert np.array_equal(getattr(ea, name), getattr(eb, name)), name
     meta = json.loads(full.policy_path.with_suffix(".json").read_text())
     assert meta["config"]["level"] == 1 and meta["seed"] == 3 and meta["hasim_version"]
-    assert meta["observation"] == Observation2DConfig().to_dict()
+    assert meta["observation"] == Train2DConfig().observation.to_dict()
     # a different seed gives a different run (the comparison above can fail)
     other = train_2d(replace(cfg, seed=4), tmp_path / "other", progress=None)
     assert not PolicyTable.load(other.policy_path).equals(a)

@@ -2,7 +2,7 @@
 
 1. :class:`Train2DConfig` -- every knob in one typed, JSON-able dataclass.
 2. Training scenarios -- :func:`random_encounters_2d` (two aircraft, conflict detected
-   ``t_detect`` = 20 s before the predicted loss of 5 nm separation) and, optionally,
+   ``t_detect`` = 60 s before the predicted loss of 5 nm separation) and, optionally,
    :func:`crowded_snapshots_2d` (the 2D crowded airspace of :mod:`hasim.scenarios.crowded2d`).
 3. :func:`rollout` -- J episodes at once on the batched engine (B = J): exactly one trainee per
    episode samples from the current table, every other manned aircraft flies level-(k-1)
@@ -65,8 +65,12 @@ class ScenarioMix:
     """Manned speeds, uniform [m/s] (thesis 2.2.3)."""
     uas_speed: float = 340.0 * KT
     """RQ-4 speed [m/s] (thesis 2.2.4)."""
-    t_detect: float = 20.0
-    """The episode starts this long [s] before the predicted loss of separation."""
+    t_detect: float = 60.0
+    """The episode starts this long [s] before the predicted loss of separation. 60 s, not
+    the 20 s of the thesis's single encounters: with 20 s decisions a pilot then gets three
+    decisions before the loss instead of one (measured: a level-1 trained on 20 s encounters
+    with a 20 s window avoids 4 % of violations against level-0, one trained on 60 s
+    encounters with a 60 s window 48 %)."""
     max_miss: float = 2.5 * NM
     """Predicted miss distance (no manoeuvres) uniform in [-max_miss, max_miss] [m]; < 5 nm."""
     min_relative_speed: float = 10.0
@@ -109,7 +113,9 @@ class Train2DConfig:
     jsj: JSJConfig = field(default_factory=lambda: JSJConfig(episodes_per_iteration=500,
                                                              max_iterations=1200))
     reward: Reward2DConfig = field(default_factory=Reward2DConfig)
-    observation: Observation2DConfig = field(default_factory=Observation2DConfig)
+    observation: Observation2DConfig = field(
+        default_factory=lambda: Observation2DConfig(window=60.0))
+    """Look-ahead window 60 s (see ScenarioMix.t_detect); the thesis gives no value."""
     scenarios: ScenarioMix = field(default_factory=ScenarioMix)
     t_max: float = 400.0
     """Length of an encounter training episode [s] (20 decisions)."""
