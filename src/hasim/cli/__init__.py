@@ -7,7 +7,7 @@ import importlib
 import sys
 
 # module names under hasim.cli; each defines register(subparsers) and sets func=...
-SUBCOMMANDS = ("encounter", "train", "scenario", "run", "validate", "encounters",
+SUBCOMMANDS = ("encounter", "train", "experiment", "scenario", "run", "validate", "encounters",
                "sweep", "results", "figures", "reproduce")
 
 

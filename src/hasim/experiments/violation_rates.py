@@ -1,0 +1,245 @@
+"""Separation-violation rates of 3D level-k pilots in random single encounters (thesis Fig. 3.5).
+
+For each distance horizon (5, 7.5, 10 nm) the same ``n`` random encounters
+(:mod:`hasim.scenarios.random3d`, one seed) are flown by every pilot pairing, all at once
+(B = n):
+
+=============  =========================================================================
+``L1-L0``      level-1 (aircraft 0) vs level-0
+``L2-L1``      level-2 vs level-1
+``L1-L1``      level-1 vs level-1
+``L2-L2``      level-2 vs level-2
+``dyn-L1-L1``  dynamic level-k: both pilots start at level 1 and both are dynamic
+               (:class:`~hasim.pilots.dynamic.DynamicLevelK`, variant ``random_one``)
+``dyn-L2-L2``  the same starting at level 2
+=============  =========================================================================
+
+An episode ends when the pair is past CPA and beyond max(D_h, 5 nm) horizontally (the training
+episode's end, ``algorithms.md`` §2.4) or at ``t_max``. A *violation* is a loss of the 5 nm /
+1000 ft separation at any step (metrics ``violations_manned_manned > 0``). Each encounter is
+classified once per horizon as *difficult to resolve* (no joint action sequence of the
+two-decision tree avoids a violation, :func:`~hasim.scenarios.random3d.difficult_to_resolve`);
+*regular* encounters are the others.
+
+Outputs (:func:`write_outputs`): ``violation_rates.csv`` and ``.parquet`` (one row per pairing x
+horizon), ``violation_rates_encounters.parquet`` (one row per pairing x horizon x encounter,
+SI), ``violation_rates.png`` (bar chart) and ``violation_rates.json`` (config, timings).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..observation.observe3d import DISTANCE_HORIZONS_NM, Observation3DConfig
+from ..pilots.base import Pilot
+from ..pilots.dynamic import DynamicLevelK, DynamicLevelKConfig
+from ..pilots.level0 import Level0Pilot
+from ..scenarios.random3d import (
+    Random3DConfig,
+    difficult_to_resolve,
+    encounter_over,
+    place_encounters_3d,
+    sample_geometry_3d,
+)
+from ..simulation import run_episode
+from ..traffic import Traffic
+from ..units import NM
+
+# name -> (level of aircraft 0, level of aircraft 1, dynamic)
+PAIRINGS: dict[str, tuple[int, int, bool]] = {
+    "L1-L0": (1, 0, False),
+    "L2-L1": (2, 1, False),
+    "L1-L1": (1, 1, False),
+    "L2-L2": (2, 2, False),
+    "dyn-L1-L1": (1, 1, True),
+    "dyn-L2-L2": (2, 2, True),
+}
+
+THESIS = {  # thesis 3.3.1 numbers quoted in the text (the figure itself is missing)
+    "level-k vs level-(k-1)": "96.6% at 5 nm -> 11.9% at 10 nm, of which 9.8% difficult",
+    "level-k vs level-k": "41.2% at 10 nm",
+    "dynamic level-k": "regular encounters 11.1% -> 2.6% (10 nm)",
+}
+
+
+@dataclass(frozen=True)
+class ViolationRatesConfig:
+    n: int = 5000
+    horizons_nm: tuple[float, ...] = DISTANCE_HORIZONS_NM
+    seed: int = 0
+    pairings: tuple[str, ...] = tuple(PAIRINGS)
+    t_max: float = 900.0  # s: hard cap of an episode
+    classify: bool = True  # run the difficult-to-resolve search
+    encounters: Random3DConfig = field(default_factory=Random3DConfig)
+    dynamic: DynamicLevelKConfig = field(default_factory=DynamicLevelKConfig)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "horizons_nm", tuple(float(h) for h in self.horizons_nm))
+        object.__setattr__(self, "pairings", tuple(self.pairings))
+        if self.n < 1:
+            raise ValueError(f"ViolationRatesConfig.n must be >= 1; got {self.n}")
+        if not self.horizons_nm or min(self.horizons_nm) <= 0:
+            raise ValueError(f"ViolationRatesConfig.horizons_nm must be > 0; "
+                             f"got {self.horizons_nm}")
+        if bad := [p for p in self.pairings if p not in PAIRINGS]:
+            raise ValueError(f"ViolationRatesConfig.pairings: unknown {bad}; have "
+                             f"{list(PAIRINGS)}")
+
+    def to_dict(self) -> dict[str, Any]:
+        return json.loads(json.dumps(dataclasses.asdict(self)))
+
+
+class EncounterEnd:
+    """Decision hook: retire the episodes whose encounter is over (past CPA, beyond R)."""
+
+    def __init__(self, radius: float):
+        self.radius = radius
+
+    def __call__(self, traffic: Traffic, params, rng) -> None:
+        over = encounter_over(traffic, self.radius)
+        traffic.active[over] = False
+
+
+def default_pilots() -> dict[int, Pilot]:
+    """Level 0 and the shipped level-1/2 networks."""
+    from ..pilots.nfq import NFQPilot
+
+    return {0: Level0Pilot(), 1: NFQPilot.shipped(1), 2: NFQPilot.shipped(2)}
+
+
+def run_violation_rates(config: ViolationRatesConfig = ViolationRatesConfig(),
+                        pilots: dict[int, Pilot] | None = None,
+                        progress: Callable[[str], None] | None = print):
+    """Fly every pairing at every horizon; returns (summary rows, per-encounter columns, info)."""
+    say = progress or (lambda s: None)
+    pilots = default_pilots() if pilots is None else dict(pilots)
+    geom = sample_geometry_3d(config.n, np.random.default_rng(
+        np.random.SeedSequence(config.seed, spawn_key=(0,))), config.encounters)
+    summary: list[dict] = []
+    rows: dict[str, list] = {}
+    timing: dict[str, float] = {}
+    for hi, h_nm in enumerate(config.horizons_nm):
+        h = h_nm * NM
+        enc = place_encounters_3d(geom, h, config=config.encounters)
+        t0 = time.perf_counter()
+        difficult = (difficult_to_resolve(enc) if config.classify
+                     else np.zeros(config.n, dtype=bool))
+        timing[f"classify_{h_nm:g}nm_s"] = time.perf_counter() - t0
+        say(f"[violation-rates] {h_nm:g} nm: {difficult.sum()} of {config.n} encounters "
+            f"difficult to resolve ({timing[f'classify_{h_nm:g}nm_s']:.1f} s)")
+        lv_pilots = {k: (p.with_horizon(h) if hasattr(p, "with_horizon") else p)
+                     for k, p in pilots.items()}
+        t_max = float(min(config.t_max, np.ceil(enc.t_end.max()) + 120.0))
+        for pi, name in enumerate(config.pairings):
+            k0, k1, dyn = PAIRINGS[name]
+            tr = enc.traffic.copy()
+            tr.level[:, 0], tr.level[:, 1] = k0, k1
+            hooks: list = []
+            dyn_hook = None
+            if dyn:
+                dyn_hook = DynamicLevelK(Observation3DConfig().replace(horizon=h), config.dynamic)
+                hooks.append(dyn_hook)
+            hooks.append(EncounterEnd(max(h, enc.params.standard.sep_h)))
+            rng = np.random.default_rng(np.random.SeedSequence(config.seed,
+                                                               spawn_key=(1, hi, pi)))
+            t0 = time.perf_counter()
+            res = run_episode(tr, enc.params, t_max=t_max, pilots=lv_pilots, rng=rng,
+                              hooks=hooks)
+            wall = time.perf_counter() - t0
+            m = res.metrics
+            viol = m["violations_manned_manned"] > 0
+            coll = m["collisions_manned_manned"] > 0
+            switches = (dyn_hook.n_switches.sum(axis=1) if dyn_hook is not None and
+                        dyn_hook.state is not None else np.zeros(config.n, dtype=np.int64))
+            reg = ~difficult
+            summary.append({
+                "pairing": name, "horizon_nm": h_nm, "n": config.n,
+                "violations": int(viol.sum()), "violation_rate": float(viol.mean()),
+                "difficult": int(difficult.sum()), "difficult_share": float(difficult.mean()),
+                "violations_difficult": int((viol & difficult).sum()),
+                "violation_rate_regular": float(viol[reg].mean()) if reg.any() else float("nan"),
+                "difficult_share_of_violations": (float((viol & difficult).sum() / viol.sum())
+                                                  if viol.any() else float("nan")),
+                "collisions": int(coll.sum()), "collision_rate": float(coll.mean()),
+                "median_min_h_m": float(np.nanmedian(m["min_h"])),
+                "mean_switches": float(switches.mean()), "wall_time_s": wall,
+            })
+            vr = 100 * summary[-1]["violation_rate_regular"]
+            say(f"[violation-rates] {h_nm:g} nm {name:10s} violations "
+                f"{100 * viol.mean():5.1f}% (regular {vr:5.1f}%)"
+                f"  collisions {100 * coll.mean():4.1f}%  ({wall:.1f} s)")
+            cols = {"pairing": np.full(config.n, name), "horizon_nm": np.full(config.n, h_nm),
+                    "encounter": np.arange(config.n), "difficult": difficult, "violation": viol,
+                    "collision": coll, "min_h": m["min_h"], "t_min_h": m["t_min_h"],
+                    "min_v_within_sep_h": m["min_v"], "los_time": m["los_time_manned_manned"],
+                    "switches": switches, "t_start_rel_cpa": enc.t_start,
+                    **enc.geometry.columns()}
+            for k, v in cols.items():
+                rows.setdefault(k, []).append(np.asarray(v))
+    per_encounter = {k: np.concatenate(v) for k, v in rows.items()}
+    return summary, per_encounter, timing
+
+
+def plot_violation_rates(path: str | Path, summary: list[dict]) -> Path:
+    """Grouped bars like thesis Fig. 3.5: per pairing one bar per horizon; the part of each bar
+    due to difficult-to-resolve encounters is cyan."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    pairings = list(dict.fromkeys(r["pairing"] for r in summary))
+    horizons = sorted({r["horizon_nm"] for r in summary})
+    colours = ["tab:red", "tab:orange", "tab:green", "tab:purple", "tab:brown"]
+    fig, ax = plt.subplots(figsize=(10, 4.5))
+    width = 0.8 / len(horizons)
+    by = {(r["pairing"], r["horizon_nm"]): r for r in summary}
+    for hi, h in enumerate(horizons):
+        x = np.arange(len(pairings)) + (hi - (len(horizons) - 1) / 2) * width
+        reg = [100 * (by[(p, h)]["violations"] - by[(p, h)]["violations_difficult"])
+               / by[(p, h)]["n"] for p in pairings]
+        dif = [100 * by[(p, h)]["violations_difficult"] / by[(p, h)]["n"] for p in pairings]
+        ax.bar(x, reg, width, color=colours[hi % len(colours)], label=f"dst hor {h:g} nm")
+        ax.bar(x, dif, width, bottom=reg, color="c",
+               label="difficult to resolve" if hi == len(horizons) - 1 else None)
+        for xi, r, d in zip(x, reg, dif, strict=True):
+            ax.text(xi, r + d + 0.8, f"{r + d:.1f}", ha="center", fontsize=7)
+    ax.set_xticks(np.arange(len(pairings)), pairings)
+    ax.set_ylabel("separation violation rate [%]")
+    ax.set_ylim(0, 105)
+    ax.set_title(f"3D single encounters: separation violations ({summary[0]['n']} encounters)")
+    ax.legend(fontsize=8)
+    ax.grid(axis="y", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return Path(path)
+
+
+def write_outputs(out_dir: str | Path, summary: list[dict], per_encounter: dict,
+                  info: dict) -> list[Path]:
+    """CSV + Parquet tables, the per-encounter Parquet, the figure and a JSON sidecar."""
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+    import pyarrow.parquet as pq
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    table = pa.Table.from_pylist(summary)
+    paths = [out / "violation_rates.csv", out / "violation_rates.parquet",
+             out / "violation_rates_encounters.parquet", out / "violation_rates.png",
+             out / "violation_rates.json"]
+    pacsv.write_csv(table, paths[0])
+    pq.write_table(table, paths[1])
+    pq.write_table(pa.table(per_encounter), paths[2])
+    plot_violation_rates(paths[3], summary)
+    paths[4].write_text(json.dumps(info, indent=1, default=str))
+    return paths

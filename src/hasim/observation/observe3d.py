@@ -1,0 +1,289 @@
+"""The 3D pilot observation (thesis 3.2.2, ``algorithms.md`` §5), vectorized over a Traffic.
+
+A 3D pilot sees a portion of a sphere around itself: radius = its **distance horizon** D_h
+(5, 7.5 or 10 nm), half-angles ``fov_h`` (horizontal, about the own heading) and ``fov_v``
+(vertical, about the own flight-path angle). The network input of the thesis is 15 numbers::
+
+    [sign(beta_H), sign(beta_V), intruder status, sign(phi_H), sign(phi_V), enc_H, enc_V,
+     previous action (4), action (4)]
+
+:func:`observe_3d` returns the first 11 (everything but the candidate action); the pilot appends
+the 4-number code of each candidate action (:data:`ACTION_CODES`) when it evaluates Q.
+
+Definitions (the thesis's figures are missing; these are ``algorithms.md`` §5's recommendations,
+flagged there as reconstructions):
+
+* **intruder status** = 1 when some other active aircraft j is inside the field of view and is
+  predicted, at constant velocity, to come within D_h horizontally and ``vertical_band`` (1000 ft)
+  vertically within the next ``window`` (20 s) -- "the pilot oversees a 20 s window prior to a
+  probable miss separation", a miss separation being any distance below D_h (thesis 3.3.1).
+  An intruder already inside that cylinder qualifies (predicted entry time 0). The vertical test is
+  inclusive (|dz| <= 1000 ft): an intruder exactly at the separation minimum is a threat to a
+  pilot (thesis sample encounter 1 starts at exactly 1000 ft). When several qualify, the one with
+  the earliest predicted entry is the intruder (ties: lower index). ``require_within_horizon``
+  adds the literal reading "(i) already within D_h" of §5 (off by default: with it, a 5 nm
+  horizon pilot would only see intruders once separation is already lost, and the 20 s window
+  would be void horizontally).
+* **phi_H**: signed relative bearing of the line of sight, from the own heading, positive to the
+  right; **phi_V**: elevation of the line of sight minus the own flight-path angle, positive up.
+* **beta_H**: signed angle from the ideal direction (own position -> destination, horizontal) to
+  the own heading, positive clockwise (right); **beta_V** = theta - theta_ideal.
+* **encounter types** (``encounter_type_scheme="musavi_rec"``, the default): horizontal from the
+  relative heading dpsi = wrap(psi_j - psi_i) in (-180, 180] deg: C#1 (-180, -90) -> -1,
+  C#2 [-90, 0) -> -0.5, C#3 [0, 90) -> +0.5, C#4 [90, 180] -> +1; vertical from
+  dh = z_j - z_i and dhdot = vz_j - vz_i: |dh| < ``level_band`` (100 ft) -> 0, C#5 below and
+  closing -> -1, C#6 below, not closing -> -0.5, C#7 above, not closing -> +0.5, C#8 above and
+  closing -> +1. Other schemes register in :data:`ENCOUNTER_TYPE_SCHEMES`.
+
+When the status is 0, phi and the encounter fields are 0. ``sign`` has dead bands: an aircraft
+flying along its ideal trajectory has beta = 0 up to floating-point noise and lag residue, which
+must code as 0, not as a random +-1 (``sign_deadband`` 0.5 deg); phi keeps its side down to
+``phi_deadband`` (1e-6 rad), since a distant intruder is often well under a degree off the nose.
+
+All angles in rad, distances in m, times in s.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..params import EngineParams
+from ..pilots.base import HOLD, LEFT, PITCH_DOWN, PITCH_UP, RIGHT
+from ..traffic import Traffic
+from ..units import DEG, FT, NM
+
+N_OBS = 11
+"""Observation numbers per aircraft (the network input without the candidate action)."""
+
+# Thesis 3.2.2 action codes, indexed by the action constants of hasim.pilots.base.
+ACTION_CODES = np.zeros((5, 4))
+ACTION_CODES[LEFT] = (0, 0, 0, 1)
+ACTION_CODES[HOLD] = (0, 0, 1, 0)  # "go straight"
+ACTION_CODES[RIGHT] = (0, 1, 0, 0)
+ACTION_CODES[PITCH_UP] = (1, 0, 0, 0)
+ACTION_CODES[PITCH_DOWN] = (-1, -1, -1, -1)
+ACTION_CODES.flags.writeable = False
+
+DISTANCE_HORIZONS_NM = (5.0, 7.5, 10.0)
+"""The thesis's three distance horizons [nm]."""
+
+
+@dataclass(frozen=True)
+class Observation3DConfig:
+    """Observation space of a 3D pilot (SI: m, s, rad)."""
+
+    horizon: float = 10.0 * NM
+    """Distance horizon D_h [m]: radius of the observation space; "miss separation" below it."""
+    window: float = 20.0
+    """Look-ahead [s] of the intruder test (thesis: 20 s window before a probable miss sep.)."""
+    vertical_band: float = 1000.0 * FT
+    """Vertical half-height [m] of the predicted-conflict cylinder (inclusive)."""
+    fov_h: float = 110.0 * DEG
+    """Horizontal half field of view [rad] about the own heading (pi: all around)."""
+    fov_v: float = 15.0 * DEG
+    """Vertical half field of view [rad] about the own flight-path angle (pi/2: all)."""
+    level_band: float = 100.0 * FT
+    """|dh| below this [m] codes the vertical encounter type as 0 (co-altitude)."""
+    sign_deadband: float = 0.5 * DEG
+    """|beta| at or below this [rad] has sign 0 (flying along the ideal trajectory)."""
+    phi_deadband: float = 1e-6
+    """|phi| at or below this [rad] has sign 0 (only exactly symmetric geometries: a distant
+    intruder is often well under 1 deg off the nose, and its side matters)."""
+    require_within_horizon: bool = False
+    """Also require the intruder to be within D_h (3D range) now (§5's literal item (i))."""
+    encounter_type_scheme: str = "musavi_rec"
+    """Key of :data:`ENCOUNTER_TYPE_SCHEMES`."""
+
+    def __post_init__(self) -> None:
+        for name in ("horizon", "window", "vertical_band", "fov_h", "fov_v"):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and v > 0 and math.isfinite(v)):
+                raise ValueError(f"Observation3DConfig.{name} must be a finite number > 0; "
+                                 f"got {v!r}")
+        for name in ("level_band", "sign_deadband", "phi_deadband"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"Observation3DConfig.{name} must be >= 0; "
+                                 f"got {getattr(self, name)!r}")
+        if self.encounter_type_scheme not in ENCOUNTER_TYPE_SCHEMES:
+            raise ValueError(f"Observation3DConfig.encounter_type_scheme: unknown value "
+                             f"{self.encounter_type_scheme!r}; "
+                             f"have {sorted(ENCOUNTER_TYPE_SCHEMES)}")
+
+    def replace(self, **kw) -> Observation3DConfig:
+        return dataclasses.replace(self, **kw)
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> Observation3DConfig:
+        known = {f.name for f in dataclasses.fields(cls)}
+        if bad := sorted(set(d) - known):
+            raise ValueError(f"Observation3DConfig: unknown field(s) {bad}")
+        return cls(**d)
+
+
+@dataclass
+class Features3D:
+    """Raw observation of n aircraft (the masked ones, row-major); angles in rad."""
+
+    episode: np.ndarray  # (n,) int: b of each observed aircraft
+    aircraft: np.ndarray  # (n,) int: i
+    status: np.ndarray  # (n,) bool: an intruder is detected
+    intruder: np.ndarray  # (n,) int: its index j in the episode, -1 if none
+    t_in: np.ndarray  # (n,) s: its predicted entry into the D_h cylinder (inf if none)
+    beta_h: np.ndarray  # (n,)
+    beta_v: np.ndarray  # (n,)
+    phi_h: np.ndarray  # (n,) 0 where no intruder
+    phi_v: np.ndarray  # (n,)
+    enc_h: np.ndarray  # (n,) code in {-1, -0.5, 0, 0.5, 1}
+    enc_v: np.ndarray  # (n,)
+    prev_action: np.ndarray  # (n,) int action code 0..4
+
+
+def wrap_angle(a: np.ndarray) -> np.ndarray:
+    """Angle wrapped to (-pi, pi]."""
+    w = np.mod(np.asarray(a, dtype=float) + np.pi, 2.0 * np.pi) - np.pi
+    return np.where(w == -np.pi, np.pi, w)
+
+
+def sign_db(x: np.ndarray, deadband: float) -> np.ndarray:
+    """sign(x) in {-1, 0, +1} with |x| <= deadband counted as 0."""
+    x = np.asarray(x, dtype=float)
+    return np.where(x > deadband, 1.0, np.where(x < -deadband, -1.0, 0.0))
+
+
+# --------------------------------------------------------------------- encounter types
+EncounterScheme = Callable[[np.ndarray, np.ndarray, np.ndarray, "Observation3DConfig"],
+                           tuple[np.ndarray, np.ndarray]]
+
+
+def _musavi_rec(dpsi, dh, dhdot, config):
+    """``algorithms.md`` §5 tables (a guess consistent with the coding only; see module doc)."""
+    dpsi = wrap_angle(dpsi)
+    right = np.pi / 2
+    enc_h = np.where(dpsi >= right, 1.0, np.where(dpsi >= 0.0, 0.5,
+                                                  np.where(dpsi >= -right, -0.5, -1.0)))
+    above = dh > 0
+    closing = np.where(above, dhdot < 0, dhdot > 0)
+    mag = np.where(closing, 1.0, 0.5)
+    enc_v = np.where(np.abs(dh) < config.level_band, 0.0, np.where(above, mag, -mag))
+    return enc_h, enc_v
+
+
+ENCOUNTER_TYPE_SCHEMES: dict[str, EncounterScheme] = {"musavi_rec": _musavi_rec}
+"""name -> f(dpsi, dh, dhdot, config) -> (enc_h, enc_v); register alternatives here."""
+
+
+# --------------------------------------------------------------------- the observation
+def _entry_time(rx, ry, rz, wx, wy, wz, radius, band):
+    """Earliest t >= 0 with horizontal |r_h + w_h t| < radius and |rz + wz t| <= band.
+
+    Vectorized; returns (t_in, t_out) with t_in = inf when never (the test is on the interval
+    clipped to t >= 0, so t_in > t_out means no entry).
+    """
+    r2 = rx * rx + ry * ry
+    rw = rx * wx + ry * wy
+    w2 = wx * wx + wy * wy
+    R2 = radius * radius
+    moving = w2 > 1e-12
+    disc = rw * rw - w2 * (r2 - R2)
+    sq = np.sqrt(np.maximum(disc, 0.0))
+    safe_w2 = np.where(moving, w2, 1.0)
+    h_in = np.where(moving, np.where(disc > 0, (-rw - sq) / safe_w2, np.inf),
+                    np.where(r2 < R2, -np.inf, np.inf))
+    h_out = np.where(moving, np.where(disc > 0, (-rw + sq) / safe_w2, -np.inf),
+                     np.where(r2 < R2, np.inf, -np.inf))
+    vmoving = np.abs(wz) > 1e-9
+    safe_wz = np.where(vmoving, wz, 1.0)
+    a = (-band - rz) / safe_wz
+    b = (band - rz) / safe_wz
+    inside_v = np.abs(rz) <= band * (1.0 + 1e-9)  # inclusive, robust to rounding of 1000 ft
+    v_in = np.where(vmoving, np.minimum(a, b), np.where(inside_v, -np.inf, np.inf))
+    v_out = np.where(vmoving, np.maximum(a, b), np.where(inside_v, np.inf, -np.inf))
+    t_in = np.maximum(np.maximum(h_in, v_in), 0.0)
+    t_out = np.minimum(h_out, v_out)
+    return np.where(t_in <= t_out, t_in, np.inf), t_out
+
+
+def features_3d(traffic: Traffic, params: EngineParams, mask: np.ndarray,
+                config: Observation3DConfig, horizon: np.ndarray | None = None) -> Features3D:
+    """Raw 3D observation of every aircraft where ``mask`` (B, N) is True, in row-major order.
+
+    ``horizon`` (n,) [m] optionally overrides ``config.horizon`` per observed aircraft (used in
+    training, where the episodes of one batch have different distance horizons).
+    """
+    del params  # the observation depends on the state only; kept for the Pilot signature
+    mask = np.asarray(mask, dtype=bool)
+    if mask.shape != traffic.shape:
+        raise ValueError(f"mask shape {mask.shape} does not match traffic {traffic.shape}")
+    b, i = np.nonzero(mask)
+    n = len(b)
+    D = np.full(n, config.horizon) if horizon is None else np.asarray(horizon, dtype=float)
+    if D.shape != (n,):
+        raise ValueError(f"horizon must have shape ({n},); got {D.shape}")
+    pos_i, vel_i = traffic.pos[b, i], traffic.vel[b, i]  # (n, 3)
+    psi_i, th_i = traffic.psi[b, i], traffic.theta[b, i]
+    # own orientation relative to the ideal trajectory (own position -> destination)
+    to_dest = traffic.dest[b, i] - pos_i
+    hd = np.hypot(to_dest[:, 0], to_dest[:, 1])
+    beta_h = wrap_angle(psi_i - np.arctan2(to_dest[:, 0], to_dest[:, 1]))
+    beta_v = th_i - np.arctan2(to_dest[:, 2], hd)
+    # every other aircraft of the same episode: (n, N)
+    rel = traffic.pos[b] - pos_i[:, None, :]
+    w = traffic.vel[b] - vel_i[:, None, :]
+    rx, ry, rz = rel[..., 0], rel[..., 1], rel[..., 2]
+    rh = np.hypot(rx, ry)
+    bearing = wrap_angle(np.arctan2(rx, ry) - psi_i[:, None])
+    elev = np.arctan2(rz, rh) - th_i[:, None]
+    N = traffic.shape[1]
+    other = traffic.active[b] & (np.arange(N)[None, :] != i[:, None])
+    in_fov = (np.abs(bearing) <= config.fov_h) & (np.abs(elev) <= config.fov_v)
+    t_in, _ = _entry_time(rx, ry, rz, w[..., 0], w[..., 1], w[..., 2], D[:, None],
+                          config.vertical_band)
+    # (a hair of tolerance: scenarios place the entry exactly `window` s ahead)
+    ok = other & in_fov & (t_in <= config.window * (1.0 + 1e-9) + 1e-9)
+    if config.require_within_horizon:
+        ok &= np.sqrt(rh * rh + rz * rz) < D[:, None]
+    t_ok = np.where(ok, t_in, np.inf)
+    j = np.argmin(t_ok, axis=1) if N else np.zeros(n, dtype=int)
+    rows = np.arange(n)
+    status = np.isfinite(t_ok[rows, j]) if N else np.zeros(n, dtype=bool)
+    dpsi = traffic.psi[b, j] - psi_i
+    dh = rz[rows, j]
+    dhdot = w[rows, j, 2]
+    enc_h, enc_v = ENCOUNTER_TYPE_SCHEMES[config.encounter_type_scheme](dpsi, dh, dhdot, config)
+    zero = np.zeros(n)
+    return Features3D(
+        episode=b, aircraft=i, status=status, intruder=np.where(status, j, -1),
+        t_in=np.where(status, t_ok[rows, j], np.inf), beta_h=beta_h, beta_v=beta_v,
+        phi_h=np.where(status, bearing[rows, j], zero), phi_v=np.where(status, elev[rows, j], zero),
+        enc_h=np.where(status, enc_h, zero), enc_v=np.where(status, enc_v, zero),
+        prev_action=traffic.prev_action[b, i].astype(np.int64))
+
+
+def encode_3d(f: Features3D, config: Observation3DConfig) -> np.ndarray:
+    """The 11 observation numbers (n, 11) of the network input, in the thesis's order."""
+    db, dp = config.sign_deadband, config.phi_deadband
+    out = np.empty((len(f.status), N_OBS))
+    out[:, 0] = sign_db(f.beta_h, db)
+    out[:, 1] = sign_db(f.beta_v, db)
+    out[:, 2] = f.status.astype(float)
+    out[:, 3] = sign_db(f.phi_h, dp)
+    out[:, 4] = sign_db(f.phi_v, dp)
+    out[:, 5] = f.enc_h
+    out[:, 6] = f.enc_v
+    out[:, 7:11] = ACTION_CODES[f.prev_action]
+    return out
+
+
+def observe_3d(traffic: Traffic, params: EngineParams, mask: np.ndarray,
+               config: Observation3DConfig, horizon: np.ndarray | None = None) -> np.ndarray:
+    """:func:`features_3d` then :func:`encode_3d`: the (n, 11) observation of masked aircraft."""
+    return encode_3d(features_3d(traffic, params, mask, config, horizon), config)

@@ -1,0 +1,182 @@
+"""Dynamic level-k reasoning (thesis 3.2.1, reconstructed in ``algorithms.md`` §3.2).
+
+A level-1 or level-2 manned pilot who detects a conflict watches its intruder for ``t_obs``
+(10 s), then projects both trajectories at their current velocities over ``t_proj`` (20 s); on a
+*critical conflict* (the projection loses the 5 nm / 1000 ft separation) the pair's level rule is
+updated by a toggle k <- 3 - k (levels are capped at 2, so "switch" means 1 <-> 2):
+
+* ``variant="random_one"`` (default, the thesis's simulations): exactly one eligible member of
+  the pair, chosen uniformly, toggles -- a 1-vs-1 (or 2-vs-2) pair becomes consistent (2 vs 1);
+* ``variant="coin50"`` (the thesis's pseudo-code figure): every eligible member toggles with
+  probability 1/2.
+
+Eligible = manned, dynamic (``dynamic`` mask) and currently at level 1 or 2; level-0 pilots and
+UAS never switch. A pair makes at most one switch decision per encounter: once decided, both
+members are LOCKED on each other. An agent returns to IDLE once its partner has been diverging
+beyond the agent's distance horizon (or inactive) for ``release_ticks`` consecutive ticks; with
+``revert_after_encounter`` it then also returns to the level it had before the switch (default:
+it keeps the new level, the closer reading of "update beliefs").
+
+Use it as a decision hook: ``run_episode(..., hooks=[DynamicLevelK(...)])``; it runs after the
+pilots at every decision tick, so a new level acts from the next tick on. Per-agent state lives
+in (B, N) arrays, so one hook object serves a whole batch of episodes (and is tied to it: make a
+new one per batch).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from ..geometry import SeparationStandard, detect_conflict
+from ..observation.observe3d import Observation3DConfig, features_3d
+from ..params import EngineParams
+from ..traffic import UAS_LEVEL, Traffic
+
+IDLE, OBSERVING, LOCKED = 0, 1, 2
+VARIANTS = ("random_one", "coin50")
+
+
+@dataclass(frozen=True)
+class DynamicLevelKConfig:
+    """Settings of dynamic level-k (SI)."""
+
+    variant: Literal["random_one", "coin50"] = "random_one"
+    t_obs: float = 10.0  # s: how long the intruder is watched before the projection
+    t_proj: float = 20.0  # s: projection look-ahead
+    revert_after_encounter: bool = False
+    release_ticks: int = 2  # ticks of "encounter over" before an agent is IDLE again
+
+    def __post_init__(self) -> None:
+        if self.variant not in VARIANTS:
+            raise ValueError(f"DynamicLevelKConfig.variant: unknown value {self.variant!r}; "
+                             f"expected one of {VARIANTS}")
+        for name in ("t_obs", "t_proj"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"DynamicLevelKConfig.{name} must be >= 0; "
+                                 f"got {getattr(self, name)!r}")
+        if self.release_ticks < 1:
+            raise ValueError(f"DynamicLevelKConfig.release_ticks must be >= 1; "
+                             f"got {self.release_ticks!r}")
+
+
+class DynamicLevelK:
+    """Decision hook switching level-1/2 pilots on critical conflicts (see module docstring).
+
+    Args:
+        obs_config: the observation space the agents detect conflicts with (distance horizon).
+        config: variant, timings, revert option.
+        dynamic: (B, N) bool, which aircraft are dynamic agents; default: every manned aircraft
+            at level 1 or 2 when the hook first runs.
+        standard: separation defining a critical conflict (default 5 nm / 1000 ft).
+    """
+
+    def __init__(self, obs_config: Observation3DConfig | None = None,
+                 config: DynamicLevelKConfig | None = None,
+                 dynamic: np.ndarray | None = None,
+                 standard: SeparationStandard | None = None):
+        self.obs_config = obs_config or Observation3DConfig()
+        self.config = config or DynamicLevelKConfig()
+        self.standard = standard or SeparationStandard()
+        self.dynamic = None if dynamic is None else np.asarray(dynamic, dtype=bool).copy()
+        self.state: np.ndarray | None = None
+
+    def _init(self, traffic: Traffic) -> None:
+        B, N = traffic.shape
+        if self.dynamic is None:
+            self.dynamic = ~traffic.is_uas & np.isin(traffic.level, (1, 2))
+        if self.dynamic.shape != (B, N):
+            raise ValueError(f"DynamicLevelK.dynamic has shape {self.dynamic.shape}; traffic is "
+                             f"{(B, N)}")
+        self.state = np.full((B, N), IDLE, dtype=np.int8)
+        self.partner = np.full((B, N), -1, dtype=np.int64)
+        self.t0 = np.full((B, N), np.nan)
+        self.release_count = np.zeros((B, N), dtype=np.int64)
+        self.level_before = traffic.level.copy()
+        self.n_switches = np.zeros((B, N), dtype=np.int64)
+        self.first_switch_time = np.full((B, N), np.nan)
+
+    def eligible(self, traffic: Traffic) -> np.ndarray:
+        """(B, N) bool: may toggle now (dynamic, active, manned, level 1 or 2)."""
+        return (self.dynamic & traffic.active & (traffic.level != UAS_LEVEL)
+                & np.isin(traffic.level, (1, 2)))
+
+    def __call__(self, traffic: Traffic, params: EngineParams, rng: np.random.Generator) -> None:
+        if self.state is None:
+            self._init(traffic)
+        t = traffic.t
+        cfg = self.config
+        watch = self.dynamic & traffic.active
+        # 1. detection: an IDLE agent with an intruder starts observing it
+        f = features_3d(traffic, params, watch, self.obs_config)
+        start = f.status & (self.state[f.episode, f.aircraft] == IDLE)
+        b, i = f.episode[start], f.aircraft[start]
+        self.state[b, i] = OBSERVING
+        self.partner[b, i] = f.intruder[start]
+        self.t0[b, i] = t
+        # 2. after t_obs: project both straight ahead; a critical conflict makes a candidate pair
+        due = watch & (self.state == OBSERVING) & (t - self.t0 >= cfg.t_obs - 1e-9)
+        b, i = np.nonzero(due)
+        j = self.partner[b, i]
+        rel = traffic.pos[b, j] - traffic.pos[b, i]
+        w = traffic.vel[b, j] - traffic.vel[b, i]
+        crit, _, _ = detect_conflict(rel, w, cfg.t_proj, std=self.standard)
+        crit &= traffic.active[b, j]
+        self.state[b, i] = LOCKED
+        self.release_count[b, i] = 0
+        self._decide_pairs(traffic, rng, b[crit], i[crit], j[crit], t)
+        # 3. release agents whose encounter is over
+        self._release(traffic)
+
+    def _decide_pairs(self, traffic: Traffic, rng: np.random.Generator, b: np.ndarray,
+                      i: np.ndarray, j: np.ndarray, t: float) -> None:
+        """One switch decision per candidate pair (b, {i, j}); both members get LOCKED."""
+        if len(b) == 0:
+            return
+        N = traffic.shape[1]
+        lo, hi = np.minimum(i, j), np.maximum(i, j)
+        keys = np.unique((b * N + lo) * N + hi)  # a pair found by both members counts once
+        b, rest = np.divmod(keys, N * N)
+        lo, hi = np.divmod(rest, N)
+        elig = self.eligible(traffic)
+        e_lo, e_hi = elig[b, lo], elig[b, hi]
+        if self.config.variant == "random_one":
+            u = rng.random(len(b))
+            pick_lo = e_lo & (~e_hi | (u < 0.5))
+            pick_hi = e_hi & ~pick_lo
+        else:  # coin50
+            u = rng.random((len(b), 2))
+            pick_lo = e_lo & (u[:, 0] < 0.5)
+            pick_hi = e_hi & (u[:, 1] < 0.5)
+        for x, y, pick in ((lo, hi, pick_lo), (hi, lo, pick_hi)):
+            self.state[b, x] = LOCKED
+            self.partner[b, x] = y
+            self.release_count[b, x] = 0
+            bb, xx = b[pick], x[pick]
+            self.level_before[bb, xx] = traffic.level[bb, xx]
+            traffic.level[bb, xx] = 3 - traffic.level[bb, xx]
+            self.n_switches[bb, xx] += 1
+            self.first_switch_time[bb, xx] = np.where(np.isnan(self.first_switch_time[bb, xx]),
+                                                      t, self.first_switch_time[bb, xx])
+
+    def _release(self, traffic: Traffic) -> None:
+        b, i = np.nonzero(self.dynamic & (self.state == LOCKED))
+        if len(b) == 0:
+            return
+        j = self.partner[b, i]
+        rel = traffic.pos[b, j] - traffic.pos[b, i]
+        w = traffic.vel[b, j] - traffic.vel[b, i]
+        rh = np.hypot(rel[:, 0], rel[:, 1])
+        diverging = rel[:, 0] * w[:, 0] + rel[:, 1] * w[:, 1] > 0
+        over = ~traffic.active[b, j] | (diverging & (rh > self.obs_config.horizon))
+        self.release_count[b, i] = np.where(over, self.release_count[b, i] + 1, 0)
+        done = self.release_count[b, i] >= self.config.release_ticks
+        bb, ii = b[done], i[done]
+        self.state[bb, ii] = IDLE
+        self.partner[bb, ii] = -1
+        if self.config.revert_after_encounter:
+            switched = traffic.level[bb, ii] != self.level_before[bb, ii]
+            traffic.level[bb[switched], ii[switched]] = self.level_before[bb[switched],
+                                                                          ii[switched]]

@@ -1,0 +1,347 @@
+"""Random two-aircraft 3D encounters on a collision path, and "difficult to resolve" encounters.
+
+**Generator** (thesis 3.3.1: "5000 random single encounters"; the thesis gives only the speed
+range, so the rest are named parameters of :class:`Random3DConfig`). Per encounter:
+
+* speeds V0, V1 ~ U[150, 550] kt; own heading ~ U[0, 360) deg; relative heading ~ U[0, 360)
+  (every approach geometry: head-on, crossing, overtaking), redrawn while the horizontal closing
+  speed is below ``min_closing_speed`` (150 kt) -- slower pairs would not even reach each other
+  within the 300 s episode of ``algorithms.md`` §2.4;
+* each aircraft level with probability ``p_level`` (1/2), else climbing/descending at a
+  vertical rate ~ U[-3000, 3000] ft/min, its pitch asin(vz / V) clipped to the pilots' 10 deg
+  pitch limit (thesis sample 2 climbs at 1968 ft/min);
+* a collision path: at the straight-line horizontal closest approach (CPA) the horizontal miss is
+  ~ U[0, 0.5 nm] (random side) and the vertical offset ~ U[-500, 500] ft, so flying straight
+  always loses separation; the CPA altitude of aircraft 0 ~ U[10,000, 40,000] ft;
+* the start: ``lead`` (20 s) before the straight-line entry into the pilots' observation cylinder
+  (distance horizon D_h horizontally, 1000 ft vertically), i.e. the "probable miss separation" is
+  20 s ahead and the pilots detect each other at once (if in their field of view). The same
+  geometry placed at another D_h starts at another point of the same straight lines
+  (:func:`place_encounters_3d`), so horizons are compared on identical encounters.
+
+Destinations lie ``dest_distance`` (300 km) ahead along each initial (3D) track, which is the
+ideal trajectory.
+
+**Difficult to resolve** (thesis Fig. 3.5: "the initial conditions of the encounters do not
+permit any type of pilot action to avoid a separation violation"): :func:`difficult_to_resolve`
+searches the tree of both pilots' first two decisions. Each pilot picks any of the 5 actions at
+t = 0 and again at t = 5 s and then holds (HOLD keeps the last command): 25 sequences per pilot
+(e.g. left-left = 90 deg turn, up-right = climb and turn), 625 joint sequences per encounter.
+An encounter is difficult when all 625 lose separation within its classification window (start
+until the straight-line pair is past CPA and beyond max(D_h, 5 nm) horizontally, plus
+``margin`` = 60 s). The aircraft do not interact, so each aircraft's 25 trajectories are flown
+once through the engine (batched) and the 625 pairs are checked afterwards (numba).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numba import njit
+
+from ..engine import advance
+from ..geometry import SeparationStandard
+from ..metrics import MetricsState
+from ..params import EngineParams, SAAParams
+from ..pilots.base import HOLD, LEFT, PITCH_DOWN, PITCH_UP, RIGHT, apply_actions
+from ..traffic import Traffic, make_traffic, velocity
+from ..units import DEG, FPM, FT, KT, NM
+
+ACTIONS = (LEFT, HOLD, RIGHT, PITCH_UP, PITCH_DOWN)
+TWO_DECISION_TREE = np.array([(a, b) for a in ACTIONS for b in ACTIONS], dtype=np.int8)
+"""(25, 2): every pilot's action at the first two decisions (then HOLD)."""
+
+
+def encounter_params_3d() -> EngineParams:
+    """Engine constants of the 3D encounters: dt 1 s, decisions every 5 s, no UAS/SAA."""
+    return EngineParams(vertical=True, decision_period=5.0, saa=SAAParams(method="none"))
+
+
+@dataclass(frozen=True)
+class Random3DConfig:
+    """Parameters of the random 3D encounter generator (SI: m, s, rad, m/s)."""
+
+    speed_min: float = 150.0 * KT
+    speed_max: float = 550.0 * KT
+    min_closing_speed: float = 150.0 * KT  # horizontal |v1 - v0| below this is redrawn
+    p_level: float = 0.5  # probability that an aircraft flies level
+    vertical_rate_max: float = 3000.0 * FPM  # climb/descent rate ~ U[-this, this]
+    pitch_max: float = 10.0 * DEG  # |pitch| bound (the pilots' pitch limit)
+    miss_h_max: float = 0.5 * NM  # horizontal miss at the straight-line CPA ~ U[0, this]
+    miss_v_max: float = 500.0 * FT  # vertical offset at the CPA ~ U[-this, this]
+    altitude_min: float = 10_000.0 * FT
+    altitude_max: float = 40_000.0 * FT
+    lead: float = 20.0  # s before the straight-line entry into the observation cylinder
+    vertical_band: float = 1000.0 * FT  # half-height of that cylinder
+    dest_distance: float = 300e3  # m ahead along the initial track
+
+    def __post_init__(self) -> None:
+        checks = {
+            "speed_min": 0 < self.speed_min <= self.speed_max,
+            "min_closing_speed": 0 < self.min_closing_speed < 2 * self.speed_max,
+            "p_level": 0 <= self.p_level <= 1,
+            "vertical_rate_max": self.vertical_rate_max >= 0,
+            "pitch_max": 0 <= self.pitch_max < math.pi / 2,
+            "miss_h_max": self.miss_h_max >= 0,
+            "miss_v_max": 0 <= self.miss_v_max < self.vertical_band,
+            "altitude_min": self.altitude_min <= self.altitude_max,
+            "lead": self.lead >= 0,
+            "dest_distance": self.dest_distance > 0,
+        }
+        if bad := [k for k, ok in checks.items() if not ok]:
+            raise ValueError(f"Random3DConfig: invalid field(s) {bad}: "
+                             f"{ {k: getattr(self, k) for k in bad} }")
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
+@dataclass
+class EncounterGeometry3D:
+    """B encounters in their CPA frame: states at the straight-line horizontal CPA (t = 0)."""
+
+    speed: np.ndarray  # (B, 2) m/s
+    psi: np.ndarray  # (B, 2) rad
+    theta: np.ndarray  # (B, 2) rad
+    pos_cpa: np.ndarray  # (B, 2, 3) m
+
+    @property
+    def n(self) -> int:
+        return len(self.speed)
+
+    @property
+    def vel(self) -> np.ndarray:
+        return velocity(self.speed, self.psi, self.theta)
+
+    def select(self, idx) -> EncounterGeometry3D:
+        return EncounterGeometry3D(self.speed[idx], self.psi[idx], self.theta[idx],
+                                   self.pos_cpa[idx])
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """Per-encounter description (SI) for tables."""
+        w = self.vel[:, 1] - self.vel[:, 0]
+        r = self.pos_cpa[:, 1] - self.pos_cpa[:, 0]
+        return {"speed0": self.speed[:, 0], "speed1": self.speed[:, 1],
+                "psi0": self.psi[:, 0], "psi1": self.psi[:, 1],
+                "theta0": self.theta[:, 0], "theta1": self.theta[:, 1],
+                "relative_heading": np.mod(self.psi[:, 1] - self.psi[:, 0], 2 * np.pi),
+                "closing_speed_h": np.hypot(w[:, 0], w[:, 1]),
+                "miss_h": np.hypot(r[:, 0], r[:, 1]), "miss_v": r[:, 2]}
+
+
+def sample_geometry_3d(n: int, rng: np.random.Generator | int,
+                       config: Random3DConfig = Random3DConfig()) -> EncounterGeometry3D:
+    """Draw ``n`` encounter geometries (see module docstring); deterministic for a seed."""
+    rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+    c = config
+    speed = np.empty((n, 2))
+    psi = np.empty((n, 2))
+    theta = np.empty((n, 2))
+    todo = np.arange(n)
+    while len(todo):  # redraw the (few) too slowly closing pairs
+        m = len(todo)
+        speed[todo] = rng.uniform(c.speed_min, c.speed_max, (m, 2))
+        psi0 = rng.uniform(0.0, 2 * np.pi, m)
+        psi[todo] = np.stack([psi0, psi0 + rng.uniform(0.0, 2 * np.pi, m)], axis=1)
+        level = rng.random((m, 2)) < c.p_level
+        vz = rng.uniform(-c.vertical_rate_max, c.vertical_rate_max, (m, 2))
+        pitch = np.clip(np.arcsin(np.clip(vz / speed[todo], -1.0, 1.0)), -c.pitch_max,
+                        c.pitch_max)
+        theta[todo] = np.where(level, 0.0, pitch)
+        v = velocity(speed[todo], psi[todo], theta[todo])
+        wh = np.hypot(*(v[:, 1, :2] - v[:, 0, :2]).T)
+        todo = todo[wh < c.min_closing_speed]
+    psi = np.mod(psi, 2 * np.pi)
+    v = velocity(speed, psi, theta)
+    w = v[:, 1] - v[:, 0]
+    wh = np.hypot(w[:, 0], w[:, 1])
+    normal = np.stack([w[:, 1] / wh, -w[:, 0] / wh, np.zeros(n)], axis=1)  # horizontal, _|_ w
+    miss = rng.uniform(0.0, c.miss_h_max, n) * np.where(rng.random(n) < 0.5, -1.0, 1.0)
+    dz = rng.uniform(-c.miss_v_max, c.miss_v_max, n)
+    z0 = rng.uniform(c.altitude_min, c.altitude_max, n)
+    pos = np.zeros((n, 2, 3))
+    pos[:, 0, 2] = z0
+    pos[:, 1] = pos[:, 0] + miss[:, None] * normal
+    pos[:, 1, 2] += dz
+    return EncounterGeometry3D(speed, psi, theta, pos)
+
+
+def cylinder_interval(geom: EncounterGeometry3D, radius, band: float):
+    """Straight-line times (t_in, t_out) [s, relative to the CPA] inside the cylinder."""
+    w = geom.vel[:, 1] - geom.vel[:, 0]
+    r = geom.pos_cpa[:, 1] - geom.pos_cpa[:, 0]
+    wh = np.hypot(w[:, 0], w[:, 1])
+    m = np.hypot(r[:, 0], r[:, 1])
+    radius = np.broadcast_to(np.asarray(radius, dtype=float), (geom.n,))
+    half = np.sqrt(np.maximum(radius**2 - m**2, 0.0)) / wh
+    wz = w[:, 2]
+    moving = np.abs(wz) > 1e-9
+    safe = np.where(moving, wz, 1.0)
+    a, b = (-band - r[:, 2]) / safe, (band - r[:, 2]) / safe
+    v_in = np.where(moving, np.minimum(a, b), -np.inf)
+    v_out = np.where(moving, np.maximum(a, b), np.inf)
+    return np.maximum(-half, v_in), np.minimum(half, v_out)
+
+
+@dataclass
+class Encounters3D:
+    """B placed encounters ready to fly."""
+
+    traffic: Traffic
+    params: EngineParams
+    geometry: EncounterGeometry3D
+    horizon: np.ndarray  # (B,) m: distance horizon the start was placed for
+    t_start: np.ndarray  # (B,) s: start time relative to the straight-line CPA (< 0)
+    t_entry: np.ndarray  # (B,) s after the start: straight-line entry into the D_h cylinder
+    t_cpa: np.ndarray  # (B,) s after the start: straight-line horizontal CPA
+    t_end: np.ndarray  # (B,) s after the start: straight-line "past CPA, beyond D_h and 5 nm"
+
+
+def place_encounters_3d(geom: EncounterGeometry3D, horizon, levels=(0, 0),
+                        config: Random3DConfig = Random3DConfig(),
+                        params: EngineParams | None = None, lead=None) -> Encounters3D:
+    """Start each encounter ``lead`` (default ``config.lead``; scalar or (B,)) s before its
+    straight-line entry into the cylinder (``horizon`` [m] scalar or (B,),
+    ``vertical_band``); ``levels`` (k0, k1) or (B, 2)."""
+    params = params or encounter_params_3d()
+    horizon = np.broadcast_to(np.asarray(horizon, dtype=float), (geom.n,)).copy()
+    lead = config.lead if lead is None else np.broadcast_to(np.asarray(lead, dtype=float),
+                                                            (geom.n,))
+    t_in, _ = cylinder_interval(geom, horizon, config.vertical_band)
+    t_start = t_in - lead
+    vel = geom.vel
+    pos = geom.pos_cpa + vel * t_start[:, None, None]
+    unit = vel / geom.speed[..., None]
+    dest = pos + config.dest_distance * unit
+    lv = np.broadcast_to(np.asarray(levels, dtype=np.int8), (geom.n, 2))
+    tr = make_traffic(pos=pos, speed=geom.speed, psi=geom.psi, theta=geom.theta, dest=dest,
+                      level=lv)
+    w = vel[:, 1] - vel[:, 0]
+    r = geom.pos_cpa[:, 1] - geom.pos_cpa[:, 0]
+    wh = np.hypot(w[:, 0], w[:, 1])
+    m = np.hypot(r[:, 0], r[:, 1])
+    out_r = np.maximum(horizon, params.standard.sep_h)
+    t_exit = np.sqrt(np.maximum(out_r**2 - m**2, 0.0)) / wh
+    return Encounters3D(tr, params, geom, horizon, t_start, t_in - t_start, -t_start,
+                        t_exit - t_start)
+
+
+def random_encounters_3d(n: int, rng: np.random.Generator | int, horizon: float = 10.0 * NM,
+                         levels=(0, 0), config: Random3DConfig = Random3DConfig()) -> Encounters3D:
+    """:func:`sample_geometry_3d` then :func:`place_encounters_3d`."""
+    return place_encounters_3d(sample_geometry_3d(n, rng, config), horizon, levels, config)
+
+
+def encounter_over(traffic: Traffic, horizon) -> np.ndarray:
+    """(B,) True where every pair of active aircraft is diverging horizontally and farther
+    apart than ``horizon`` [m, scalar or (B,)] -- the end of an encounter (``algorithms.md``
+    §2.4 REC: past CPA and beyond the distance horizon). Episodes with < 2 active are over."""
+    rel = traffic.pos[:, None, :, :] - traffic.pos[:, :, None, :]
+    w = traffic.vel[:, None, :, :] - traffic.vel[:, :, None, :]
+    rh2 = rel[..., 0] ** 2 + rel[..., 1] ** 2
+    div = rel[..., 0] * w[..., 0] + rel[..., 1] * w[..., 1] > 0
+    R = np.broadcast_to(np.asarray(horizon, dtype=float), (traffic.shape[0],))[:, None, None]
+    act = traffic.active
+    both = act[:, :, None] & act[:, None, :]
+    N = traffic.shape[1]
+    both &= ~np.eye(N, dtype=bool)[None]
+    ok = ~both | (div & (rh2 > R * R))
+    return ok.all(axis=(1, 2))
+
+
+# ------------------------------------------------------------------ difficult to resolve
+@njit(cache=True)
+def _count_resolving(rec, n_seq, t_last, sep_h, sep_v, stop_at_first):
+    """rec (T, E*S, 2, 3) positions; per encounter e count (s0, s1) pairs without LoS."""
+    E = rec.shape[1] // n_seq
+    out = np.zeros(E, dtype=np.int64)
+    sh2 = sep_h * sep_h
+    for e in range(E):
+        T = min(t_last[e], rec.shape[0] - 1)
+        for s0 in range(n_seq):
+            a = e * n_seq + s0
+            for s1 in range(n_seq):
+                c = e * n_seq + s1
+                clear = True
+                for t in range(T + 1):
+                    dx = rec[t, c, 1, 0] - rec[t, a, 0, 0]
+                    dy = rec[t, c, 1, 1] - rec[t, a, 0, 1]
+                    if dx * dx + dy * dy < sh2 and abs(rec[t, c, 1, 2] - rec[t, a, 0, 2]) < sep_v:
+                        clear = False
+                        break
+                if clear:
+                    out[e] += 1
+                    if stop_at_first:
+                        break
+            if stop_at_first and out[e] > 0:
+                break
+    return out
+
+
+def _repeat(tr: Traffic, k: int) -> Traffic:
+    """Each episode repeated k times consecutively along B."""
+    kw = {f.name: (np.repeat(getattr(tr, f.name), k, axis=0)
+                   if isinstance(getattr(tr, f.name), np.ndarray) else getattr(tr, f.name))
+          for f in dataclasses.fields(Traffic)}
+    return Traffic(**kw)
+
+
+def resolving_joint_sequences(traffic: Traffic, params: EngineParams, t_window: np.ndarray,
+                              tree: np.ndarray = TWO_DECISION_TREE, chunk: int = 200,
+                              count_all: bool = False) -> np.ndarray:
+    """(B,) number of joint action sequences (tree x tree) of the two pilots that fly the whole
+    window [0, t_window] s without loss of separation (``count_all=False``: stop at the first,
+    so the result is 0 or 1).
+
+    ``tree`` (S, D) holds each pilot's actions at the first D decisions (every
+    ``params.decision_period``); afterwards they hold. Two-aircraft episodes only.
+    """
+    B, N = traffic.shape
+    if N != 2:
+        raise ValueError(f"difficult-to-resolve search needs 2 aircraft per episode; got {N}")
+    tree = np.asarray(tree, dtype=np.int8)
+    S, depth = tree.shape
+    std: SeparationStandard = params.standard
+    t_last = np.ceil(np.asarray(t_window, dtype=float) / params.dt).astype(np.int64)
+    k = params.steps_per_decision
+    out = np.zeros(B, dtype=np.int64)
+    order = np.argsort(t_last, kind="stable")  # chunks of similar length waste fewer steps
+    for lo in range(0, B, chunk):
+        idx = order[lo:lo + chunk]
+        tr = _repeat(traffic.select(idx), S)
+        T = int(t_last[idx].max())
+        rec = np.empty((T + 1, len(idx) * S, 2, 3))
+        rec[0] = tr.pos
+        ms = MetricsState.zeros(*tr.shape)
+        target = np.full(tr.shape, -1, dtype=np.int64)
+        seq = np.tile(tree, (len(idx), 1))  # row e*S + s -> sequence s, for both aircraft
+        step = 0
+        for d in range(depth + 1):
+            if d < depth and step < T:
+                mask = tr.active.copy()
+                acts = np.stack([seq[:, d], seq[:, d]], axis=1)[mask]
+                apply_actions(tr, mask, acts, params)
+            n = (k if d < depth else T - step)
+            for _ in range(max(min(n, T - step), 0)):
+                advance(tr, params, ms, 1, target)
+                step += 1
+                rec[step] = tr.pos
+        out[idx] = _count_resolving(rec, S, t_last[idx], std.sep_h, std.sep_v, not count_all)
+    return out
+
+
+def classification_window(enc: Encounters3D, margin: float = 60.0) -> np.ndarray:
+    """(B,) s: the window searched by :func:`difficult_to_resolve` (straight-line end + margin)."""
+    return enc.t_end + margin
+
+
+def difficult_to_resolve(enc: Encounters3D, tree: np.ndarray = TWO_DECISION_TREE,
+                         margin: float = 60.0, chunk: int = 200) -> np.ndarray:
+    """(B,) bool: no joint sequence of the two-decision tree avoids a loss of separation."""
+    n = resolving_joint_sequences(enc.traffic, enc.params, classification_window(enc, margin),
+                                  tree, chunk)
+    return n == 0

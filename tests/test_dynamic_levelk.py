@@ -1,0 +1,225 @@
+"""Dynamic level-k (hasim.pilots.dynamic): the switch fires exactly under its stated condition.
+
+Condition: a dynamic level-1/2 agent detects an intruder (intruder status 1), watches it for
+10 s, and the straight-line projection of both over the next 20 s loses the 5 nm / 1000 ft
+separation. The hook is called by hand at decision ticks (traffic.t set explicitly), so every
+case is a hand-built geometry.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hasim.observation.observe3d import Observation3DConfig
+from hasim.params import EngineParams
+from hasim.pilots.dynamic import IDLE, LOCKED, OBSERVING, DynamicLevelK, DynamicLevelKConfig
+from hasim.traffic import make_traffic
+from hasim.units import DEG, FT, KT, NM
+
+V = 300 * KT
+ALT = 20_000 * FT
+P = EngineParams(vertical=True, decision_period=5.0)
+
+
+def head_on(B=1, gap=8 * NM, dz=0.0, levels=(1, 1), miss=0.0):
+    """B copies of a head-on pair: aircraft 0 at the origin heading north, 1 ahead heading south."""
+    pos = np.zeros((B, 2, 3))
+    pos[:, :, 2] = ALT
+    pos[:, 1, 0] = miss
+    pos[:, 1, 1] = gap
+    pos[:, 1, 2] += dz
+    return make_traffic(pos, V, np.array([[0.0, np.pi]]), 0.0, level=np.array([levels]))
+
+
+def tick(hook, tr, t, rng):
+    tr.t = t
+    hook(tr, P, rng)
+
+
+def move(tr, dt):
+    """Straight-line motion by dt seconds (no pilot, no lag): the geometry at the next tick."""
+    tr.pos += tr.vel * dt
+
+
+def test_random_one_switches_exactly_one_of_the_pair_after_10_s():
+    B = 400
+    tr = head_on(B)
+    hook = DynamicLevelK()
+    rng = np.random.default_rng(0)
+    tick(hook, tr, 0.0, rng)
+    assert (hook.state == OBSERVING).all()  # both detect each other at once
+    move(tr, 5.0)
+    tick(hook, tr, 5.0, rng)
+    assert (tr.level == 1).all()  # not before t_obs = 10 s
+    move(tr, 5.0)
+    tick(hook, tr, 10.0, rng)
+    assert (hook.state == LOCKED).all()
+    n_l2 = (tr.level == 2).sum(axis=1)
+    assert (n_l2 == 1).all()  # exactly one of every pair: now a consistent 2-vs-1 pair
+    share0 = (tr.level[:, 0] == 2).mean()
+    assert 0.4 < share0 < 0.6  # ... chosen uniformly (binomial sd 0.025)
+    # LOCKED: no second decision in the same encounter
+    before = tr.level.copy()
+    for t in (15.0, 20.0, 25.0):
+        move(tr, 5.0)
+        tick(hook, tr, t, rng)
+    assert (tr.level == before).all()
+    assert hook.n_switches.sum() == B
+
+
+def test_no_switch_without_a_critical_conflict():
+    # detected (predicted inside the 10 nm / 1000 ft cylinder within 20 s) ...
+    tr = head_on(50, gap=8 * NM, dz=900 * FT)
+    hook = DynamicLevelK()
+    rng = np.random.default_rng(1)
+    tick(hook, tr, 0.0, rng)
+    assert (hook.state == OBSERVING).all()
+    # ... but by the check the intruder has climbed to 1500 ft above and levelled off:
+    # the 20 s projection keeps 1000 ft, not critical -> LOCKED without a switch
+    move(tr, 10.0)
+    tr.pos[:, 1, 2] = ALT + 1500 * FT
+    tick(hook, tr, 10.0, rng)
+    assert (hook.state == LOCKED).all() and (tr.level == 1).all()
+
+
+def test_critical_only_within_the_projection_window():
+    # 30 nm head-on at 600 kt closing: LoS (5 nm) after 150 s, far beyond the 20 s projection.
+    # Detected with a 360 deg, long-window observation, yet the check finds no critical conflict
+    obs = Observation3DConfig(horizon=10 * NM, window=200.0)
+    tr = head_on(20, gap=30 * NM)
+    hook = DynamicLevelK(obs)
+    rng = np.random.default_rng(2)
+    tick(hook, tr, 0.0, rng)
+    assert (hook.state == OBSERVING).all()
+    move(tr, 10.0)
+    tick(hook, tr, 10.0, rng)
+    assert (tr.level == 1).all()
+    # the same pair 5 nm + 10 s of closing apart is critical at the check
+    tr = head_on(20, gap=5 * NM + 2 * V * 20.0)
+    hook = DynamicLevelK(obs)
+    tick(hook, tr, 0.0, rng)
+    move(tr, 10.0)
+    tick(hook, tr, 10.0, rng)
+    assert ((tr.level == 2).sum(axis=1) == 1).all()
+
+
+def test_no_detection_no_switch():
+    # beyond the horizon + window: never detected, so never observing, never switching
+    tr = head_on(10, gap=40 * NM)
+    hook = DynamicLevelK()
+    rng = np.random.default_rng(3)
+    for t in np.arange(0.0, 30.0, 5.0):
+        tick(hook, tr, t, rng)
+        move(tr, 5.0)
+    assert (hook.state == IDLE).all() and (tr.level == 1).all()
+
+
+def test_only_manned_level_1_2_dynamic_agents_switch():
+    rng = np.random.default_rng(4)
+    # level-1 vs level-0: only the level-1 is eligible; random_one picks it every time
+    tr = head_on(100, levels=(1, 0))
+    hook = DynamicLevelK()
+    tick(hook, tr, 0.0, rng)
+    move(tr, 10.0)
+    tick(hook, tr, 10.0, rng)
+    assert (tr.level[:, 0] == 2).all() and (tr.level[:, 1] == 0).all()
+    # a dynamic level-1 vs a static level-1 (thesis sample case 4): the dynamic one switches
+    tr = head_on(100)
+    dyn = np.zeros((100, 2), dtype=bool)
+    dyn[:, 0] = True
+    hook = DynamicLevelK(dynamic=dyn)
+    tick(hook, tr, 0.0, rng)
+    move(tr, 10.0)
+    tick(hook, tr, 10.0, rng)
+    assert (tr.level[:, 0] == 2).all() and (tr.level[:, 1] == 1).all()
+    # a level-2 agent toggles down to 1 (levels are capped at 2)
+    tr = head_on(10, levels=(2, 0))
+    hook = DynamicLevelK()
+    tick(hook, tr, 0.0, rng)
+    move(tr, 10.0)
+    tick(hook, tr, 10.0, rng)
+    assert (tr.level[:, 0] == 1).all()
+
+
+def test_coin50_statistics():
+    B = 4000
+    tr = head_on(B)
+    hook = DynamicLevelK(config=DynamicLevelKConfig(variant="coin50"))
+    rng = np.random.default_rng(5)
+    tick(hook, tr, 0.0, rng)
+    move(tr, 10.0)
+    tick(hook, tr, 10.0, rng)
+    n = (tr.level == 2).sum(axis=1)
+    share = np.bincount(n, minlength=3) / B  # expect 1/4, 1/2, 1/4 (sd <= 0.008)
+    assert share == pytest.approx([0.25, 0.5, 0.25], abs=0.035)
+    assert (tr.level[:, 0] == 2).mean() == pytest.approx(0.5, abs=0.035)
+
+
+def test_release_and_revert_after_the_encounter():
+    for revert in (False, True):
+        tr = head_on(1, levels=(1, 0), miss=0.0)
+        hook = DynamicLevelK(config=DynamicLevelKConfig(revert_after_encounter=revert))
+        rng = np.random.default_rng(6)
+        tick(hook, tr, 0.0, rng)
+        move(tr, 10.0)
+        tick(hook, tr, 10.0, rng)
+        assert tr.level[0, 0] == 2
+        # fly through: past CPA and > 10 nm apart for two ticks -> IDLE again
+        t = 10.0
+        while hook.state[0, 0] == LOCKED and t < 400:
+            move(tr, 5.0)
+            t += 5.0
+            tick(hook, tr, t, rng)
+        assert hook.state[0, 0] == IDLE
+        assert np.hypot(*(tr.pos[0, 1, :2] - tr.pos[0, 0, :2])) > 10 * NM
+        assert tr.level[0, 0] == (1 if revert else 2)
+
+
+def test_config_errors():
+    with pytest.raises(ValueError, match="variant"):
+        DynamicLevelKConfig(variant="half")
+    with pytest.raises(ValueError, match="dynamic has shape"):
+        DynamicLevelK(dynamic=np.ones((3, 3), dtype=bool))(head_on(2), P,
+                                                           np.random.default_rng(0))
+    _ = DEG
+
+
+def test_dynamic_pairings_in_the_violation_rate_experiment(tmp_path):
+    """Integration: the experiment flies the hook through run_episode; a level-1 rule that
+    always turns right makes 1-vs-1 pilots switch, and the tables are written."""
+    from hasim.experiments.violation_rates import (
+        ViolationRatesConfig,
+        run_violation_rates,
+        write_outputs,
+    )
+    from hasim.observation.observe3d import observe_3d
+    from hasim.pilots.base import HOLD, RIGHT
+    from hasim.pilots.level0 import Level0Pilot
+
+    class Scripted:
+        def __init__(self, action, horizon=10 * NM):
+            self.action, self.obs_config = action, Observation3DConfig(horizon=horizon)
+
+        def with_horizon(self, h):
+            return Scripted(self.action, h)
+
+        def observe(self, traffic, params, mask):
+            return observe_3d(traffic, params, mask, self.obs_config)
+
+        def act(self, obs, rng):
+            return np.where(obs[:, 2] > 0, self.action, HOLD).astype(np.int8)
+
+    cfg = ViolationRatesConfig(n=24, horizons_nm=(10.0,), pairings=("L1-L1", "dyn-L1-L1"),
+                               classify=False)
+    pilots = {0: Level0Pilot(), 1: Scripted(RIGHT), 2: Scripted(HOLD)}
+    summary, per, _ = run_violation_rates(cfg, pilots, progress=None)
+    by = {r["pairing"]: r for r in summary}
+    assert by["L1-L1"]["mean_switches"] == 0
+    assert by["dyn-L1-L1"]["mean_switches"] > 0
+    assert (per["switches"][per["pairing"] == "dyn-L1-L1"] <= 1).all()
+    paths = write_outputs(tmp_path, summary, per, {})
+    assert all(p.is_file() for p in paths)
+    import pyarrow.parquet as pq
+
+    assert pq.read_table(paths[2]).num_rows == 2 * 24

@@ -1,0 +1,214 @@
+"""The 3D observation coding (hasim.observation.observe3d) on hand-built geometries.
+
+The own aircraft sits at the origin at 20,000 ft heading north (psi = 0), level, its destination
+straight ahead; every expected value below follows from the geometry by hand.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from hasim.observation import observe3d as o3
+from hasim.observation.observe3d import (
+    ACTION_CODES,
+    ENCOUNTER_TYPE_SCHEMES,
+    Observation3DConfig,
+    features_3d,
+    observe_3d,
+)
+from hasim.params import EngineParams
+from hasim.pilots.base import HOLD, LEFT, PITCH_DOWN, PITCH_UP, RIGHT
+from hasim.traffic import make_traffic
+from hasim.units import DEG, FPM, FT, KT, NM
+
+ALT = 20_000 * FT
+V = 300 * KT
+P = EngineParams(vertical=True, decision_period=5.0)
+CFG = Observation3DConfig()  # 10 nm, 20 s, +-110 deg / +-15 deg
+
+
+def pair(x, y, dz, psi_deg, theta=0.0, speed=V, own_psi_deg=0.0, own_theta=0.0, dest=None):
+    """Own aircraft 0 at the origin, intruder 1 at (x, y, ALT + dz) [m] heading psi_deg."""
+    pos = np.array([[[0.0, 0.0, ALT], [x, y, ALT + dz]]])
+    psi = np.array([[own_psi_deg * DEG, psi_deg * DEG]])
+    th = np.array([[own_theta, theta]])
+    if dest is None:
+        dest = np.array([[[0.0, 300e3, ALT], [x, y - 300e3, ALT + dz]]])
+    return make_traffic(pos, np.array([[V, speed]]), psi, th, dest=dest)
+
+
+def own(tr, cfg=CFG):
+    mask = np.zeros(tr.shape, dtype=bool)
+    mask[:, 0] = True
+    return observe_3d(tr, P, mask, cfg)[0], features_3d(tr, P, mask, cfg)
+
+
+def test_action_codes_are_the_thesis_codes():
+    assert ACTION_CODES[LEFT].tolist() == [0, 0, 0, 1]
+    assert ACTION_CODES[HOLD].tolist() == [0, 0, 1, 0]
+    assert ACTION_CODES[RIGHT].tolist() == [0, 1, 0, 0]
+    assert ACTION_CODES[PITCH_UP].tolist() == [1, 0, 0, 0]
+    assert ACTION_CODES[PITCH_DOWN].tolist() == [-1, -1, -1, -1]
+
+
+def test_head_on_ahead_slightly_right_above():
+    # 8 nm ahead (inside the 10 nm horizon: entry time 0), 400 m right, 300 ft above, head-on
+    x, obs = own(pair(400.0, 8 * NM, 300 * FT, 180.0))
+    f = obs
+    assert x[2] == 1.0 and f.intruder[0] == 1 and f.t_in[0] == 0.0
+    assert x[3] == 1.0  # right
+    assert x[4] == 1.0  # above
+    assert math.isclose(f.phi_h[0], math.atan2(400.0, 8 * NM), rel_tol=1e-9)
+    assert math.isclose(f.phi_v[0], math.atan2(300 * FT, math.hypot(400.0, 8 * NM)),
+                        rel_tol=1e-9)
+    assert x[5] == 1.0  # relative heading 180 deg: C#4
+    assert x[6] == 0.5  # above, level (not closing): C#7
+    assert x[0] == 0.0 and x[1] == 0.0  # on its ideal trajectory
+    assert x[7:11].tolist() == ACTION_CODES[HOLD].tolist()  # initial memory: straight
+
+
+def test_crossing_from_the_right_and_left():
+    # intruder 6 nm east heading west (-90 deg relative): right side, C#2 = -0.5
+    x, _ = own(pair(6 * NM, 0.0, 0.0, 270.0))
+    assert x[2] == 1.0 and x[3] == 1.0 and x[5] == -0.5
+    assert x[6] == 0.0  # co-altitude (|dh| < 100 ft)
+    # mirror: 6 nm west heading east (+90 deg relative): left side, C#4 (90 deg is in [90, 180])
+    x, _ = own(pair(-6 * NM, 0.0, 0.0, 90.0))
+    assert x[2] == 1.0 and x[3] == -1.0 and x[5] == 1.0
+    # intruder ahead-left heading north-east (+45 deg), converging from behind the nose: C#3
+    x, _ = own(pair(-2 * NM, 2 * NM, 0.0, 45.0, speed=V / 2))
+    assert x[5] == 0.5
+    # heading north-west (-135 deg relative) from ahead-right: C#1
+    x, _ = own(pair(2 * NM, 5 * NM, 0.0, 225.0))
+    assert x[2] == 1.0 and x[5] == -1.0
+
+
+def test_below_and_climbing_is_closing():
+    climb = math.asin(1968 * FPM / V)  # thesis sample 2: 1968 ft/min
+    x, _ = own(pair(0.0, 8 * NM, -800 * FT, 180.0, theta=climb))
+    assert x[2] == 1.0 and x[4] == -1.0  # below
+    assert x[6] == -1.0  # below and closing: C#5
+    x, _ = own(pair(0.0, 8 * NM, -800 * FT, 180.0, theta=-climb))
+    assert x[6] == -0.5  # below, descending away: C#6
+    x, _ = own(pair(0.0, 8 * NM, 800 * FT, 180.0, theta=-climb))
+    assert x[4] == 1.0 and x[6] == 1.0  # above and descending toward: C#8
+
+
+def test_out_of_the_field_of_view():
+    # overtaking from behind: 3 nm south, faster, same track -> in conflict but not visible
+    tr = pair(0.0, -3 * NM, 0.0, 0.0, speed=2 * V)
+    x, _ = own(tr)
+    assert x[2] == 0.0 and x[3:7].tolist() == [0, 0, 0, 0]
+    x, _ = own(tr, CFG.replace(fov_h=math.pi))  # a 360 deg view sees it
+    assert x[2] == 1.0 and x[3] == 1.0  # dead astern: phi_H = +180 deg
+    # the FOV limit itself: 109 deg right is visible, 111 deg is not
+    for deg, seen in ((109.0, 1.0), (111.0, 0.0)):
+        b = deg * DEG
+        x, _ = own(pair(4 * NM * math.sin(b), 4 * NM * math.cos(b), 0.0, 0.0, speed=V / 2))
+        assert x[2] == seen, deg
+    # vertical FOV: 20 deg above the nose at 1 nm is outside +-15 deg
+    d = 1 * NM
+    x, _ = own(pair(0.0, d, d * math.tan(20 * DEG), 180.0), CFG.replace(vertical_band=1e4))
+    assert x[2] == 0.0
+    x, _ = own(pair(0.0, d, d * math.tan(10 * DEG), 180.0), CFG.replace(vertical_band=1e4))
+    assert x[2] == 1.0
+
+
+def test_astern_bearing_codes_as_plus_one():
+    # wrap to (-180, 180]: dead astern is +180 deg, sign +1
+    x, f = own(pair(0.0, -3 * NM, 0.0, 0.0, speed=2 * V), CFG.replace(fov_h=math.pi))
+    assert f.phi_h[0] == pytest.approx(math.pi) and x[3] == 1.0
+
+
+def test_beyond_the_horizon_and_the_window():
+    closing = 2 * V  # head-on
+    # entry into 10 nm after (d - 10 nm) / closing: 25 s -> not yet; 15 s -> detected
+    for t_entry, seen in ((25.0, 0.0), (15.0, 1.0)):
+        d = 10 * NM + closing * t_entry
+        x, f = own(pair(0.0, d, 0.0, 180.0))
+        assert x[2] == seen
+        if seen:
+            assert f.t_in[0] == pytest.approx(t_entry, rel=1e-9)
+    # the same geometry at a 5 nm horizon: entry (d - 5 nm)/closing > 20 s
+    d = 10 * NM + closing * 15.0
+    x, _ = own(pair(0.0, d, 0.0, 180.0), CFG.replace(horizon=5 * NM))
+    assert x[2] == 0.0
+    # the literal reading (i): must already be within D_h
+    x, _ = own(pair(0.0, d, 0.0, 180.0), CFG.replace(require_within_horizon=True))
+    assert x[2] == 0.0
+
+
+def test_vertical_band_is_inclusive_and_bounded():
+    x, _ = own(pair(0.0, 8 * NM, 1000 * FT, 180.0))  # exactly 1000 ft (thesis sample 1)
+    assert x[2] == 1.0
+    x, _ = own(pair(0.0, 8 * NM, 1100 * FT, 180.0))  # level, 1100 ft above: never in the band
+    assert x[2] == 0.0
+
+
+def test_beta_signs():
+    # own heading 30 deg right of the destination direction, pitched up 5 deg, destination level
+    tr = pair(0.0, 30 * NM, 5000 * FT, 180.0, own_psi_deg=30.0, own_theta=5 * DEG)
+    x, f = own(tr)
+    assert f.beta_h[0] == pytest.approx(30 * DEG) and x[0] == 1.0
+    assert f.beta_v[0] == pytest.approx(5 * DEG) and x[1] == 1.0
+    tr = pair(0.0, 30 * NM, 5000 * FT, 180.0, own_psi_deg=-30.0, own_theta=-5 * DEG)
+    x, _ = own(tr)
+    assert x[0] == -1.0 and x[1] == -1.0
+    # phi keeps its side far below a degree: 10 m right at 8 nm is 0.04 deg
+    x, _ = own(pair(10.0, 8 * NM, -10.0, 180.0))
+    assert x[2] == 1.0 and x[3] == 1.0 and x[4] == -1.0
+    x, _ = own(pair(0.0, 8 * NM, 0.0, 180.0))  # exactly ahead, co-altitude
+    assert x[3] == 0.0 and x[4] == 0.0
+    # below the dead band: 0
+    tr = pair(0.0, 30 * NM, 5000 * FT, 180.0, own_psi_deg=0.1)
+    x, _ = own(tr)
+    assert x[0] == 0.0
+
+
+def test_previous_action_memory():
+    tr = pair(0.0, 30 * NM, 0.0, 180.0)
+    for a in (LEFT, HOLD, RIGHT, PITCH_UP, PITCH_DOWN):
+        tr.prev_action[0, 0] = a
+        x, _ = own(tr)
+        assert x[7:11].tolist() == ACTION_CODES[a].tolist()
+
+
+def test_earliest_intruder_wins_and_batching():
+    # three aircraft: a far head-on one (entry 10 s) and a near crossing one (already inside)
+    pos = np.array([[[0.0, 0.0, ALT], [0.0, 10 * NM + 2 * V * 10.0, ALT],
+                     [6 * NM, 0.0, ALT]]])
+    tr = make_traffic(pos, V, np.array([[0.0, math.pi, 1.5 * math.pi]]))
+    f = features_3d(tr, P, np.array([[True, False, False]]), CFG)
+    assert f.intruder[0] == 2 and f.t_in[0] == 0.0
+    tr.active[0, 2] = False  # inactive aircraft are not observed
+    f = features_3d(tr, P, np.array([[True, False, False]]), CFG)
+    assert f.intruder[0] == 1 and f.t_in[0] == pytest.approx(10.0)
+    # all masked aircraft at once, row-major
+    x = observe_3d(tr, P, np.ones(tr.shape, dtype=bool), CFG)
+    assert x.shape == (3, 11)
+
+
+def test_encounter_type_scheme_is_swappable():
+    def flat(dpsi, dh, dhdot, config):
+        return np.full(np.shape(dpsi), 0.25), np.full(np.shape(dpsi), -0.25)
+
+    ENCOUNTER_TYPE_SCHEMES["test_flat"] = flat
+    try:
+        x, _ = own(pair(0.0, 8 * NM, 300 * FT, 180.0),
+                   CFG.replace(encounter_type_scheme="test_flat"))
+        assert x[5] == 0.25 and x[6] == -0.25
+    finally:
+        del ENCOUNTER_TYPE_SCHEMES["test_flat"]
+    with pytest.raises(ValueError, match="encounter_type_scheme"):
+        Observation3DConfig(encounter_type_scheme="nope")
+
+
+def test_config_errors_name_the_field():
+    with pytest.raises(ValueError, match="horizon"):
+        Observation3DConfig(horizon=-1.0)
+    with pytest.raises(ValueError, match="unknown field"):
+        Observation3DConfig.from_dict({"horizon": 1.0, "radius": 2.0})
+    assert o3.wrap_angle(np.array([-math.pi]))[0] == math.pi

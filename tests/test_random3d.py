@@ -1,0 +1,132 @@
+"""Random 3D encounters (hasim.scenarios.random3d): geometry, determinism, difficulty search."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hasim.scenarios.random3d import (
+    TWO_DECISION_TREE,
+    Random3DConfig,
+    encounter_over,
+    encounter_params_3d,
+    place_encounters_3d,
+    random_encounters_3d,
+    resolving_joint_sequences,
+    sample_geometry_3d,
+)
+from hasim.simulation import run_episode
+from hasim.traffic import make_traffic
+from hasim.units import DEG, FPM, FT, KT, NM
+
+CFG = Random3DConfig()
+
+
+def straight_states(enc, t):
+    """Positions (B, 2, 3) after t s of straight flight from the start."""
+    return enc.traffic.pos + enc.traffic.vel * np.asarray(t)[..., None, None]
+
+
+@pytest.mark.parametrize("horizon_nm", [5.0, 10.0])
+def test_conflict_is_20_s_ahead_and_straight_flight_loses_separation(horizon_nm):
+    D = horizon_nm * NM
+    enc = random_encounters_3d(400, 7, horizon=D)
+    tr = enc.traffic
+    # ranges and limits of the draw
+    assert (tr.speed >= 150 * KT - 1e-9).all() and (tr.speed <= 550 * KT + 1e-9).all()
+    assert (np.abs(tr.theta) <= 10 * DEG + 1e-12).all()
+    vz = tr.vel[..., 2]
+    assert (np.abs(vz) <= 3000 * FPM + 1e-9).all() and (np.abs(vz) > 0).mean() > 0.4
+    assert (tr.theta == 0).mean() == pytest.approx(0.5, abs=0.08)
+    w = tr.vel[:, 1] - tr.vel[:, 0]
+    assert (np.hypot(w[:, 0], w[:, 1]) >= 150 * KT - 1e-9).all()
+    rel_heading = np.mod(tr.psi[:, 1] - tr.psi[:, 0], 2 * np.pi)
+    assert np.histogram(rel_heading, bins=4, range=(0, 2 * np.pi))[0].min() > 50  # all geometries
+    # the straight-line entry into the (D, 1000 ft) cylinder is exactly `lead` = 20 s ahead
+    def inside(t):
+        r = np.diff(straight_states(enc, t), axis=1)[:, 0]
+        return (np.hypot(r[:, 0], r[:, 1]) < D) & (np.abs(r[:, 2]) <= 1000 * FT)
+
+    assert not inside(np.full(400, 19.99)).any()
+    assert inside(np.full(400, 20.01)).all()
+    assert np.allclose(enc.t_entry, 20.0)
+    # collision path: at the straight-line CPA the miss is within 0.5 nm / 500 ft
+    r = np.diff(straight_states(enc, enc.t_cpa), axis=1)[:, 0]
+    assert (np.hypot(r[:, 0], r[:, 1]) <= 0.5 * NM + 1e-6).all()
+    assert (np.abs(r[:, 2]) <= 500 * FT + 1e-6).all()
+    # level-0 pilots (straight flight) lose separation in every encounter
+    res = run_episode(tr, enc.params, t_max=float(enc.t_end.max()) + 5)
+    assert (res.metrics["violations_manned_manned"] > 0).all()
+    # the destination lies on the initial track (beta = 0)
+    d = tr.dest - tr.pos
+    u = tr.vel / tr.speed[..., None]
+    assert np.allclose(d / np.linalg.norm(d, axis=-1, keepdims=True), u)
+
+
+def test_seeded_determinism_and_same_geometry_across_horizons():
+    a = random_encounters_3d(50, 3, horizon=7.5 * NM)
+    b = random_encounters_3d(50, 3, horizon=7.5 * NM)
+    c = random_encounters_3d(50, 4, horizon=7.5 * NM)
+    assert np.array_equal(a.traffic.pos, b.traffic.pos)
+    assert np.array_equal(a.traffic.psi, b.traffic.psi)
+    assert not np.array_equal(a.traffic.pos, c.traffic.pos)
+    g = sample_geometry_3d(50, 3)
+    e5, e10 = place_encounters_3d(g, 5 * NM), place_encounters_3d(g, 10 * NM)
+    # a longer horizon starts earlier on the same straight lines
+    assert (e10.t_start <= e5.t_start).all()  # equal where the vertical band is entered last
+    assert (e10.t_start < e5.t_start).mean() > 0.3
+    back = e10.traffic.pos + e10.traffic.vel * (e5.t_start - e10.t_start)[:, None, None]
+    assert np.allclose(back, e5.traffic.pos)
+
+
+def test_config_errors_name_the_field():
+    with pytest.raises(ValueError, match="miss_v_max"):
+        Random3DConfig(miss_v_max=2000 * FT)
+
+
+def pair(gap, speed, dz=0.0, miss=0.0):
+    """A head-on pair, aircraft 0 at the origin heading north, 1 at `gap` ahead."""
+    pos = np.array([[[0.0, 0.0, 20_000 * FT], [miss, gap, 20_000 * FT + dz]]])
+    return make_traffic(pos, speed, np.array([[0.0, np.pi]]), 0.0)
+
+
+def test_difficult_impossible_and_easy_cases():
+    params = encounter_params_3d()
+    # impossible: already in loss of separation at the start
+    tr = pair(4 * NM, 300 * KT)
+    assert resolving_joint_sequences(tr, params, np.array([120.0]))[0] == 0
+    # impossible: 550 kt each, co-altitude, 1 s before entering 5 nm
+    v = 550 * KT
+    tr = pair(5 * NM + 2 * v * 1.0, v)
+    assert resolving_joint_sequences(tr, params, np.array([120.0]))[0] == 0
+    # easy: 300 kt each, 60 s before entering 5 nm; many joint sequences avoid it
+    v = 300 * KT
+    tr = pair(5 * NM + 2 * v * 60.0, v)
+    n = resolving_joint_sequences(tr, params, np.array([200.0]), count_all=True)[0]
+    assert 0 < n < len(TWO_DECISION_TREE) ** 2
+    # (HOLD, HOLD) for both never resolves a co-altitude head-on: check by the engine
+    res = run_episode(tr, params, t_max=200.0)
+    assert res.metrics["violations_manned_manned"][0] > 0
+    # exactly 1000 ft apart and level: straight flight never "loses" separation, so every
+    # sequence pair in which neither pilot closes vertically is clear -> resolvable
+    tr = pair(5 * NM + 2 * v * 5.0, v, dz=1000 * FT + 1.0)
+    assert resolving_joint_sequences(tr, params, np.array([200.0]))[0] == 1
+
+
+def test_difficulty_is_batched_consistently():
+    params = encounter_params_3d()
+    v = 550 * KT
+    trs = [pair(5 * NM + 2 * v * 1.0, v), pair(5 * NM + 2 * 300 * KT * 60.0, 300 * KT)]
+    from hasim.traffic import concat
+
+    tr = concat(trs)
+    n = resolving_joint_sequences(tr, params, np.array([120.0, 200.0]), chunk=1)
+    assert n.tolist() == [0, 1]
+
+
+def test_encounter_over():
+    tr = pair(20 * NM, 300 * KT)
+    assert not encounter_over(tr, 10 * NM)[0]  # approaching
+    tr.pos[0, 1, 1] = -12 * NM  # passed each other, 12 nm apart and diverging
+    assert encounter_over(tr, 10 * NM)[0]
+    assert not encounter_over(tr, 15 * NM)[0]
