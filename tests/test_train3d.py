@@ -117,15 +117,27 @@ def test_nfq_pilot_acts_greedily_and_softmax_matches_probabilities():
         mlp = linear_mlp(prefer)
         q = mlp.q_values(states, ACTION_CODES)
         assert (np.argmax(q, axis=1) == prefer).all()
-        assert (NFQPilot(mlp).act(states, np.random.default_rng(0)) == prefer).all()
+        assert (NFQPilot(mlp, hold_when_clear=False).act(states, np.random.default_rng(0))
+                == prefer).all()
     mlp = linear_mlp(PITCH_UP)
-    pilot = NFQPilot(mlp, temperature=1.0)
+    pilot = NFQPilot(mlp, temperature=1.0, hold_when_clear=False)
     s = np.zeros((20000, N_OBS))
     a = pilot.act(s, np.random.default_rng(2))
     q = mlp.q_values(s[:1], ACTION_CODES)[0]
     p = np.exp(q - q.max())
     p /= p.sum()
     assert np.bincount(a, minlength=5) / len(a) == pytest.approx(p, abs=0.015)
+
+
+def test_clear_and_on_track_pilot_holds():
+    from hasim.pilots.base import HOLD
+
+    states = np.random.default_rng(4).choice([-1.0, 0.0, 1.0], size=(300, N_OBS))
+    states[:100, :7] = 0.0  # on track, nothing detected (previous action may be anything)
+    a = NFQPilot(linear_mlp(RIGHT)).act(states, np.random.default_rng(0))
+    assert (a[:100] == HOLD).all()
+    busy = np.any(states[100:, :7] != 0, axis=1)
+    assert (a[100:][busy] == RIGHT).all()
 
 
 def test_nfq_pilot_errors(monkeypatch, tmp_path):

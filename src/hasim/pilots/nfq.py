@@ -21,6 +21,7 @@ from ..learning.mlp import MLP, sidecar_paths
 from ..observation.observe3d import ACTION_CODES, N_OBS, Observation3DConfig, observe_3d
 from ..params import EngineParams
 from ..traffic import Traffic
+from .base import HOLD
 from .registry import register
 
 REGENERATE = ("hasim train --framework 3d --level 1 --out src/hasim/data/policies && "
@@ -42,10 +43,16 @@ class NFQPilot:
             ``observation``, else :class:`Observation3DConfig` defaults).
         temperature: None or 0 for greedy argmax; T > 0 samples softmax(Q / T) [Q units].
         level: informational level number.
+        hold_when_clear: a pilot on its ideal trajectory (sign beta = 0) with no intruder
+            detected holds (flies as level-0) instead of asking the network. The trained
+            networks rank a turn marginally above holding in that state (within ~0.5 in Q,
+            which NFQ does not resolve), so without this two pilots 21 nm apart turn away
+            in parallel before either has seen the other (thesis 3.3.1 sample encounters).
     """
 
     def __init__(self, mlp: MLP, obs_config: Observation3DConfig | None = None,
-                 temperature: float | None = None, level: int | None = None):
+                 temperature: float | None = None, level: int | None = None,
+                 hold_when_clear: bool = True):
         need = N_OBS + ACTION_CODES.shape[1]
         if mlp.n_inputs != need or mlp.layer_sizes[-1] != 1:
             raise ValueError(f"NFQPilot: network must map {need} inputs to 1 output; got layer "
@@ -59,11 +66,12 @@ class NFQPilot:
         self.obs_config = obs_config
         self.temperature = temperature or None
         self.level = level
+        self.hold_when_clear = hold_when_clear
 
     def with_horizon(self, horizon: float) -> NFQPilot:
         """The same pilot with distance horizon ``horizon`` [m]."""
         return NFQPilot(self.mlp, self.obs_config.replace(horizon=horizon), self.temperature,
-                        self.level)
+                        self.level, self.hold_when_clear)
 
     def observe(self, traffic: Traffic, params: EngineParams, mask: np.ndarray) -> np.ndarray:
         """(n, 11) observations of the masked aircraft, row-major."""
@@ -75,14 +83,19 @@ class NFQPilot:
                                  ACTION_CODES)
 
     def act(self, observation: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        q = self.q_values(observation)
+        obs = np.asarray(observation, dtype=float).reshape(-1, N_OBS)
+        q = self.q_values(obs)
         if self.temperature is None:
-            return np.argmax(q, axis=1).astype(np.int8)
-        z = (q - q.max(axis=1, keepdims=True)) / self.temperature
-        p = np.exp(z)
-        cdf = np.cumsum(p, axis=1)
-        u = rng.random(len(q))[:, None] * cdf[:, -1:]
-        return np.minimum((cdf < u).sum(axis=1), q.shape[1] - 1).astype(np.int8)
+            a = np.argmax(q, axis=1).astype(np.int8)
+        else:
+            z = (q - q.max(axis=1, keepdims=True)) / self.temperature
+            cdf = np.cumsum(np.exp(z), axis=1)
+            u = rng.random(len(q))[:, None] * cdf[:, -1:]
+            a = np.minimum((cdf < u).sum(axis=1), q.shape[1] - 1).astype(np.int8)
+        if self.hold_when_clear:
+            # beta signs, intruder status, phi signs, encounter types all zero
+            a[~np.any(obs[:, :7] != 0.0, axis=1)] = HOLD
+        return a
 
     @classmethod
     def load(cls, path: str | Path, **kw) -> NFQPilot:
