@@ -29,7 +29,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import signal
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, fields, replace
@@ -52,6 +51,7 @@ from ..pilots.table import TablePilot, shipped_policy_path
 from ..scenarios.crowded2d import crowded_airspace_2d
 from ..traffic import Traffic, concat, make_traffic, velocity
 from ..units import KT, NM
+from .interrupt import StopRequest
 
 
 # =========================================================================== 1. configuration
@@ -513,31 +513,6 @@ def load_checkpoint(stem: str | Path) -> tuple[TrainState, Train2DConfig, dict]:
 
 
 # --------------------------------------------------------------------------- the loop
-class _StopRequest:
-    """First Ctrl-C: finish the current iteration, checkpoint, stop. Second: abort at once."""
-
-    def __init__(self) -> None:
-        self.requested = False
-        self._old = None
-
-    def __enter__(self) -> _StopRequest:
-        try:
-            self._old = signal.signal(signal.SIGINT, self._handle)
-        except ValueError:  # not the main thread: no handler, Ctrl-C behaves as usual
-            self._old = None
-        return self
-
-    def _handle(self, signum, frame) -> None:
-        if self.requested:
-            raise KeyboardInterrupt
-        self.requested = True
-        print("\n[train] Ctrl-C: stopping after this iteration (again to abort)", flush=True)
-
-    def __exit__(self, *exc) -> None:
-        if self._old is not None:
-            signal.signal(signal.SIGINT, self._old)
-
-
 def format_log(log: dict, elapsed: float) -> str:
     return (f"it {log['iteration']:5d}  episodes {log['episodes']:8d}  "
             f"reward {log['mean_reward']:9.3f} (ma {log['reward_ma']:9.3f})  "
@@ -589,7 +564,7 @@ def train_2d(
     t_start = time.perf_counter()
     wall0 = state.wall_time
     interrupted = False
-    with _StopRequest() as sig:
+    with StopRequest() as sig:
         while not state.converged and state.iteration < config.jsj.max_iterations:
             log = run_iteration(state, config, opp)
             state.wall_time = wall0 + time.perf_counter() - t_start

@@ -52,7 +52,6 @@ import dataclasses
 import hashlib
 import json
 import os
-import signal
 import sys
 import time
 from collections.abc import Callable
@@ -93,6 +92,7 @@ from ..scenarios.random3d import (
     sample_geometry_3d,
 )
 from ..units import NM
+from .interrupt import StopRequest
 
 CHECKPOINT_FORMAT = "hasim.train3d.checkpoint"
 
@@ -482,31 +482,6 @@ def load_opponent(level: int, opponent: str | Path | None, out_dir: str | Path |
 
 
 # --------------------------------------------------------------------------- the loop
-class _StopRequest:
-    """First Ctrl-C: finish the current iteration, checkpoint, stop. Second: abort at once."""
-
-    def __init__(self) -> None:
-        self.requested = False
-        self._old = None
-
-    def __enter__(self) -> _StopRequest:
-        try:
-            self._old = signal.signal(signal.SIGINT, self._handle)
-        except ValueError:  # not the main thread
-            self._old = None
-        return self
-
-    def _handle(self, signum, frame) -> None:
-        if self.requested:
-            raise KeyboardInterrupt
-        self.requested = True
-        print("\n[train3d] Ctrl-C: stopping after this iteration (again to abort)", flush=True)
-
-    def __exit__(self, *exc) -> None:
-        if self._old is not None:
-            signal.signal(signal.SIGINT, self._old)
-
-
 def format_log(log: dict, elapsed: float) -> str:
     return (f"it {log['iteration']:4d}  eps {log['epsilon']:.3f}  "
             f"reward {log['mean_reward']:8.2f}  violations {100 * log['violation_rate']:5.1f}%  "
@@ -563,7 +538,7 @@ def train_3d(config: Train3DConfig | None = None, out_dir: str | Path = ".", *,
     t_start = time.perf_counter()
     wall0 = state.wall_time
     interrupted = False
-    with _StopRequest() as sig:
+    with StopRequest() as sig:
         while not state.converged and state.iteration < config.iterations:
             log = run_iteration(state, config, opp)
             state.wall_time = wall0 + time.perf_counter() - t_start
