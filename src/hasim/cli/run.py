@@ -33,6 +33,9 @@ def register(sub) -> None:
     g.add_argument("--seed", type=int, default=None,
                    help="seed of the pilot levels and the stochastic pilots (and the "
                         "geometry of a traffic reference without its own seed)")
+    p.add_argument("--static-level-k", action="store_true",
+                   help="3D: keep every pilot's level fixed (default: level-1/2 pilots use "
+                        "dynamic level-k, as in thesis 3.3.2)")
     p.add_argument("--fallback-level0", action="store_true",
                    help="fly level-0 for any level whose learned policy is not shipped")
     p.add_argument("--json", action="store_true", help="print metrics as JSON (SI units)")
@@ -104,9 +107,19 @@ def run(args) -> int:
     manned = tr.level[0] != UAS_LEVEL
     pilots, used = level_pilots(tr.level[0][manned], cfg.framework, args.fallback_level0)
     record = args.record_every if (args.plot or args.out) else None
+    hooks = ()
+    learned = [k for k, v in used.items() if v in ("level1", "level2")]
+    if cfg.framework == "3d" and not args.static_level_k and learned:
+        from ..pilots.dynamic import DynamicLevelK
+        from ..pilots.registry import get_pilot
+
+        for k in (1, 2):  # a switch toggles 1 <-> 2: both must be able to fly
+            if k not in pilots:
+                pilots[k] = get_pilot(f"level{k}", "3d")
+        hooks = (DynamicLevelK(),)
     t0 = time.perf_counter()
     res = run_episode(tr, sc.params, t_max=sc.t_max, pilots=pilots,
-                      rng=rng_streams(cfg.seed)["simulation"], record_every=record)
+                      rng=rng_streams(cfg.seed)["simulation"], record_every=record, hooks=hooks)
     wall = time.perf_counter() - t0
     counts = {f"level{k}": int(((tr.level[0] == k) & manned).sum()) for k in (0, 1, 2)}
     extra = {
@@ -115,7 +128,7 @@ def run(args) -> int:
         "level_mix": cfg.level_mix, "level_counts": counts,
         "pilots": {f"level{k}": v for k, v in used.items()},
         "saa": cfg.saa.method, "responsibility": cfg.responsibility, "t_max_s": sc.t_max,
-        "seed": cfg.seed, "wall_time_s": round(wall, 3),
+        "seed": cfg.seed, "wall_time_s": round(wall, 3), "dynamic_level_k": bool(hooks),
         "active_at_end": int(res.traffic.active[0].sum()),
     }
     print_metrics(res.metrics, as_json=args.json, extra=extra)

@@ -63,6 +63,26 @@ def _plan_text(spec) -> str:
             f"episodes = {len(cells) * spec.episodes_per_cell:,} episodes")
 
 
+def _run_violation_rates(out: Path, quick: bool, say) -> Path | None:
+    """The Fig. 3.5 experiment (``hasim experiment violation-rates``) when no table is given:
+    1,000 encounters per pairing and horizon in quick mode, the thesis's 5,000 otherwise."""
+    from .violation_rates import ViolationRatesConfig, run_violation_rates, write_outputs
+
+    cfg = ViolationRatesConfig(n=1000 if quick else 5000)
+    t0 = time.perf_counter()
+    try:
+        summary, per_enc, timing = run_violation_rates(cfg, progress=None)
+    except FileNotFoundError as e:  # 3D networks not shipped
+        say(f"[reproduce] violation rates (Fig. 3.5): skipped: {e}")
+        return None
+    wall = time.perf_counter() - t0
+    write_outputs(out, summary, per_enc, {"config": cfg.to_dict(), "wall_time_s": wall,
+                                          "timing_s": timing})
+    say(f"[reproduce] violation rates (Fig. 3.5): {cfg.n} encounters x {len(summary)} "
+        f"pairing-horizons in {wall:.1f} s")
+    return find_violation_rates(out)
+
+
 def reproduce(out_dir: str | Path = "reproduction", *, quick: bool = False,
               workers: int | None = None, dask: bool = False, scheduler: str | None = None,
               only: Sequence[str] | None = None, progress: bool = True, fresh: bool = False,
@@ -131,6 +151,8 @@ def reproduce(out_dir: str | Path = "reproduction", *, quick: bool = False,
     findings = evaluate(studies, skipped)
     vr_path = find_violation_rates(violation_rates, out / "violation_rates",
                                    Path("results/violation_rates"))
+    if vr_path is None and violation_rates is None and not only:
+        vr_path = _run_violation_rates(out / "violation_rates", quick, say)
     vr_fig = None
     vr_rows = None
     if vr_path is not None:
