@@ -63,3 +63,14 @@ def test_unit_definitions():
     assert units.ft_to_m(1) == 0.3048
     assert units.kt_to_ms(1) == pytest.approx(1852 / 3600)
     assert units.fpm_to_ms(1968) == pytest.approx(9.997, abs=1e-3)
+
+
+def test_3d_dynamic_level_k_option(capsys):
+    pytest.importorskip("hasim.pilots.nfq")
+    rc = main(["encounter", "--sample", "1", "--pilot", "level1", "--intruder-pilot", "level1",
+               "--dynamic", "--json"])
+    assert rc == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["dynamic_level_k"] is True
+    assert main(["encounter", "--angle", "90", "--dynamic"]) == 2  # 2D: refused clearly
+    assert "--dynamic needs" in capsys.readouterr().err

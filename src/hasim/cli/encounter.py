@@ -22,6 +22,8 @@ def register(sub) -> None:
                    help="pilot of the manned aircraft (2D), or of aircraft 0 (3D)")
     p.add_argument("--intruder-pilot", choices=PILOT_NAMES, default="level0",
                    help="3D: pilot of aircraft 1")
+    p.add_argument("--dynamic", action="store_true",
+                   help="3D: aircraft 0 uses dynamic level-k (thesis 3.2.1, sample case 4)")
     p.add_argument("--manned-speed", type=float, default=None, metavar="KT")
     p.add_argument("--uas-speed", type=float, default=340.0, metavar="KT")
     add_saa_options(p)
@@ -46,12 +48,26 @@ def run(args) -> int:
                                  levels=tuple(levels))
         vertical = True
     params = sc.params.replace(saa=saa_params(args), responsibility=args.responsibility)
+    hooks = ()
+    if args.dynamic:
+        if not vertical or levels[0] not in (1, 2):
+            raise UsageError("--dynamic needs --sample and a level-1 or level-2 --pilot")
+        import numpy as np
+
+        from ..pilots.dynamic import DynamicLevelK
+        from ..pilots.registry import get_pilot
+
+        for k in (1, 2):  # a switch toggles 1 <-> 2
+            pilots.setdefault(k, get_pilot(f"level{k}", "3d"))
+        mask = np.array([[True, False]])
+        hooks = (DynamicLevelK(pilots[levels[0]].obs_config, dynamic=mask),)
     if not vertical and not 0 < (args.angle or 90.0) <= 180:
         raise UsageError(f"--angle must be in (0, 180]; got {args.angle}")
     res = run_episode(sc.traffic, params, t_max=sc.t_max, pilots=pilots, rng=args.seed,
-                      record_every=1 if (args.plot or args.out) else None)
+                      record_every=1 if (args.plot or args.out) else None, hooks=hooks)
     extra = {"scenario": sc.name, "saa": args.saa, "responsibility": args.responsibility,
              "pilots": [args.pilot] if not vertical else [args.pilot, args.intruder_pilot],
+             "dynamic_level_k": bool(hooks),
              "seed": args.seed}
     print_metrics(res.metrics, as_json=args.json, extra=extra)
     if args.out:
