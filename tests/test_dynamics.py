@@ -18,7 +18,7 @@ def rk4_manned(p, psi, th, psi_c, th_c, V, T, h=1e-3, tau=10.0):
         return np.array([V * math.sin(ps) * math.cos(t), V * math.cos(ps) * math.cos(t),
                          V * math.sin(t), -(ps - psi_c) / tau, -(t - th_c) / tau])
 
-    for _ in range(int(round(T / h))):
+    for _ in range(round(T / h)):
         k1 = f(y)
         k2 = f(y + h / 2 * k1)
         k3 = f(y + h / 2 * k2)
@@ -29,7 +29,7 @@ def rk4_manned(p, psi, th, psi_c, th_c, V, T, h=1e-3, tau=10.0):
 
 def run_manned(dt, T, psi_c=45 * DEG, th_c=10 * DEG, V=300 * KT):
     p, psi, th = np.zeros(3), 0.0, 0.0
-    for _ in range(int(round(T / dt))):
+    for _ in range(round(T / dt)):
         p, psi, th, v = step_manned(p, psi, th, psi_c, th_c, V, dt)
     return p, float(psi), float(th), v
 
@@ -72,7 +72,7 @@ def test_uas_position_is_exact_for_held_command():
 
 
 def test_2d_freezes_vertical_motion():
-    p, psi, th, v = step_manned(np.zeros(3), 0.0, 0.0, 0.0, 10 * DEG, 150.0, 1.0, vertical=False)
+    p, _psi, th, v = step_manned(np.zeros(3), 0.0, 0.0, 0.0, 10 * DEG, 150.0, 1.0, vertical=False)
     assert p[2] == 0 and th == 0 and v[2] == 0
     p, v = step_uas(np.zeros(3), np.zeros(3), np.array([0, 0, 10.0]), 1.0, vertical=False)
     assert p[2] == 0 and v[2] == 0

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 pytest.importorskip("pettingzoo")
-from pettingzoo.test import parallel_api_test, parallel_seed_test  # noqa: E402
+from pettingzoo.test import parallel_api_test, parallel_seed_test
 
-from hasim.envs import parallel_env  # noqa: E402
+from hasim.envs import parallel_env
 
 
 def test_official_parallel_api():
@@ -25,7 +25,7 @@ def test_straight_flight_collides_and_turning_away_is_rewarded_differently():
     total = {a: 0.0 for a in env.possible_agents}
     violated = False
     while env.agents:
-        obs, rew, term, trunc, info = env.step({a: 1 for a in env.agents})
+        obs, rew, _term, _trunc, info = env.step({a: 1 for a in env.agents})
         for a, r in rew.items():
             total[a] += r
         violated |= any(i["violation"] for i in info.values())

@@ -40,7 +40,7 @@ def test_cpa_matches_dense_sampling(r, w):
         assert t == 0 and d == pytest.approx(np.linalg.norm(r))
         return
     span = max(abs(t) * 2, 10.0)
-    tb, db = brute_min(r, w, -span, span)
+    _tb, db = brute_min(r, w, -span, span)
     assert d <= db + 1e-6  # the closed form is never worse than the samples
     assert d == pytest.approx(db, abs=1e-3 + 1e-6 * np.linalg.norm(r) + np.linalg.norm(w) * span
                               * 1e-5)
@@ -50,7 +50,7 @@ def test_cpa_matches_dense_sampling(r, w):
 @given(vec3, vel3, st.floats(1, 300))
 def test_cpa_within_horizon_matches_sampling(r, w, T):
     t, d = closest_approach_within(np.array(r), np.array(w), T)
-    tb, db = brute_min(r, w, 0.0, T, n=100_001)
+    _tb, db = brute_min(r, w, 0.0, T, n=100_001)
     assert 0.0 <= t <= T
     # relative speeds below 1e-6 m/s count as rest (EPS_VEL2): at most 1e-6 m/s * T off
     assert d <= db + 1e-6 + 1e-6 * T
@@ -127,5 +127,5 @@ def test_pairwise_antisymmetric():
     vel = rng.normal(size=(3, 6, 3))
     r, w = pairwise(pos, vel)
     np.testing.assert_allclose(r, -np.swapaxes(r, -2, -3))
-    t, d = closest_approach(r, w)
+    _t, d = closest_approach(r, w)
     np.testing.assert_allclose(d, np.swapaxes(d, -1, -2))

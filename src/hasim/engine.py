@@ -113,7 +113,8 @@ def _far2(b, sep_h2, min_h, cats):
 
 @njit(cache=True, inline="always")
 def _metrics(b, k_step, t, dt_weight, pos, is_uas, active, cats, origin, waypoints, n_wp, sep_h,
-             sep_v, col_h, col_v, min_h, t_min_h, min_v, t_min_v, los_ev, col_ev, los_time, los_last,
+             sep_v, col_h, col_v, min_h, t_min_h, min_v, t_min_v, los_ev, col_ev, los_time,
+             los_last,
              col_last, dev_sum, dev_max, active_time, near_sep, near_col, scratch):
     """Metrics of episode b at global step k_step (time t); pairs are tested with a far-pair
     fast path whose cost is that of a bare all-pairs distance test."""
@@ -179,7 +180,8 @@ def _metrics(b, k_step, t, dt_weight, pos, is_uas, active, cats, origin, waypoin
 
 @njit(cache=True)
 def _advance(n_steps, t0, dt, vertical, tau_h, tau_v, tau_uas, capture, arrival, bounds,
-             saa_on, method, mode, from_mission, horizon, scan, R, zscale, sep_h, sep_v, col_h, col_v,
+             saa_on, method, mode, from_mission, horizon, scan, R, zscale, sep_h, sep_v, col_h,
+             col_v,
              pos, vel, psi, theta, psi_cmd, theta_cmd, speed, is_uas, active, t_start, cats,
              origin, dest, waypoints, n_wp, wp_index, saa_target,
              min_h, t_min_h, min_v, t_min_v, los_ev, col_ev, los_time, los_last, col_last,
@@ -250,7 +252,8 @@ def _advance(n_steps, t0, dt, vertical, tau_h, tau_v, tau_uas, capture, arrival,
                     # its entry sample, like an episode's initial one, carries no time weight
                     active_time[b, i] -= dt
             # 4. metrics
-            _metrics(b, k0 + s + 1, t, dt, pos, is_uas, active, cats, origin, waypoints, n_wp, sep_h,
+            _metrics(b, k0 + s + 1, t, dt, pos, is_uas, active, cats, origin, waypoints, n_wp,
+                     sep_h,
                      sep_v, col_h, col_v, min_h, t_min_h, min_v, t_min_v, los_ev, col_ev,
                      los_time, los_last, col_last, dev_sum, dev_max, active_time, near_sep,
                      near_col, scratch)
@@ -275,7 +278,7 @@ class Recorder:
 
     @classmethod
     def for_duration(cls, traffic: Traffic, t_max: float, dt: float, every: int = 1) -> Recorder:
-        K = int(round(t_max / dt)) // every + 1
+        K = round(t_max / dt) // every + 1
         B, N = traffic.shape
         data = np.full((K, B, N, 8), np.nan)
         data[0, :, :, 0:3] = traffic.pos
@@ -312,7 +315,8 @@ def advance(traffic: Traffic, params: EngineParams, metrics: MetricsState, n_ste
              saa.vertical_scale if params.vertical else 1.0,
              *std.limits(),
              tr.pos, tr.vel, tr.psi, tr.theta, tr.psi_cmd, tr.theta_cmd, tr.speed, tr.is_uas,
-             tr.active, tr.t_start, _categories(tr), tr.origin, tr.dest, tr.waypoints, tr.n_wp, tr.wp_index, saa_target,
+             tr.active, tr.t_start, _categories(tr), tr.origin, tr.dest, tr.waypoints, tr.n_wp,
+             tr.wp_index, saa_target,
              metrics.min_h, metrics.t_min_h, metrics.min_v, metrics.t_min_v, metrics.los_events,
              metrics.col_events, metrics.los_time, metrics.los_last, metrics.col_last,
              metrics.dev_sum, metrics.dev_max, metrics.active_time, metrics.arrival_time,

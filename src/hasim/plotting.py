@@ -9,12 +9,12 @@ from __future__ import annotations
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from .engine import Recorder  # noqa: E402
-from .traffic import Traffic  # noqa: E402
-from .units import m_to_ft, m_to_km, m_to_nm  # noqa: E402
+from .engine import Recorder
+from .traffic import Traffic
+from .units import NM, m_to_ft, m_to_km, m_to_nm
 
 LEVEL_COLOURS = {0: "black", 1: "red", 2: "green"}
 
@@ -83,6 +83,81 @@ def plot_episode(path, rec: Recorder, traffic0: Traffic, dt: float, *, episode: 
             v = np.where(both, np.abs(d[:, j, 2] - d[:, i, 2]), np.nan)
             _distance_panel(fig.add_subplot(n_rows, 1, 3), t, m_to_ft(v), 1000.0,
                             "vertical distance [ft]", "1000 ft separation")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_snapshot(path, recorder, traffic0: Traffic, dt: float, *, t: float | None = None,
+                  box: tuple[float, float, float, float] | None = None, title: str = "",
+                  grid: float | None = 5.0 * NM, episode: int = 0):
+    """Thesis-style snapshot (Fig. 2.9 / 3.6) at time ``t`` [s] (default: the last record).
+
+    Manned aircraft: red squares, UAS: cyan triangles, tracks so far: grey, UAS plans:
+    dashed blue through yellow waypoints; ``grid`` [m] draws the thesis's 5 nm grid. A
+    second panel shows each UAS's horizontal distance to its nearest manned aircraft.
+    Display units: km and nm.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .units import m_to_km, m_to_nm
+
+    d = recorder.data[:, episode]  # (K, N, 8)
+    times = np.arange(d.shape[0]) * recorder.every * dt
+    k = d.shape[0] - 1 if t is None else int(np.clip(round(t / (recorder.every * dt)), 0,
+                                                     d.shape[0] - 1))
+    uas = traffic0.is_uas[episode]
+    fig, (ax, ax2) = plt.subplots(2, 1, figsize=(12, 9), height_ratios=(2.2, 1))
+    if box is not None and grid:
+        for x in np.arange(box[0], box[1] + 1e-6, grid):
+            ax.axvline(m_to_km(x), color="0.92", lw=0.4, zorder=0)
+        for y in np.arange(box[2], box[3] + 1e-6, grid):
+            ax.axhline(m_to_km(y), color="0.92", lw=0.4, zorder=0)
+    n_active = 0
+    for i in range(d.shape[1]):
+        ok = d[: k + 1, i, 6] == 1.0
+        if not ok.any():
+            continue
+        ax.plot(m_to_km(d[: k + 1][ok, i, 0]), m_to_km(d[: k + 1][ok, i, 1]), color="0.6",
+                lw=0.6, zorder=1)
+        if uas[i]:
+            wp = traffic0.waypoints[episode, i, : traffic0.n_wp[episode, i]]
+            pts = np.vstack([traffic0.origin[episode, i][None], wp])
+            ax.plot(m_to_km(pts[:, 0]), m_to_km(pts[:, 1]), "--", color="b", lw=0.8, zorder=1)
+            ax.plot(m_to_km(wp[:, 0]), m_to_km(wp[:, 1]), "o", color="gold", mec="k", ms=6,
+                    zorder=2)
+        if d[k, i, 6] == 1.0:
+            n_active += 1
+            x, y = m_to_km(d[k, i, 0]), m_to_km(d[k, i, 1])
+            if uas[i]:
+                ax.plot(x, y, "^", color="c", mec="k", ms=9, zorder=4)
+            else:
+                ax.plot(x, y, "s", color="red", mec="k", ms=4, zorder=3)
+    if box is not None:
+        ax.set_xlim(m_to_km(box[0]), m_to_km(box[1]))
+        ax.set_ylim(m_to_km(box[2]), m_to_km(box[3]))
+    ax.set_aspect("equal")
+    ax.set_xlabel("east [km]")
+    ax.set_ylabel("north [km]")
+    ax.set_title(f"{title}  t = {times[k]:.0f} s, {n_active} aircraft active".strip())
+    # nearest manned aircraft of each UAS versus time
+    man = ~uas
+    for i in np.flatnonzero(uas):
+        rel = d[:, man, :2] - d[:, i, None, :2]
+        h = np.hypot(rel[..., 0], rel[..., 1])
+        h = np.where((d[:, man, 6] == 1.0) & (d[:, i, None, 6] == 1.0), h, np.inf).min(axis=1)
+        ax2.plot(times, m_to_nm(np.where(np.isfinite(h), h, np.nan)), lw=0.8, label=f"UAS {i}")
+    ax2.axhline(5.0, color="r", ls="--", lw=1, label="5 nm")
+    ax2.set_xlabel("time [s]")
+    ax2.set_ylabel("UAS to nearest manned [nm]")
+    ax2.set_ylim(bottom=0)
+    ax2.grid(alpha=0.3)
+    if uas.any():
+        ax2.legend(loc="upper right", fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -1,4 +1,4 @@
-"""Sense and avoid: conflict resolution by SAA1 (Fasano et al. 2008) and SAA2 (Mujumdar & Padhi 2011).
+"""Sense and avoid: conflict resolution by SAA1 (Fasano et al. 2008) and SAA2 (Mujumdar-Padhi).
 
 Both share the detection of :func:`hasim.geometry.conflict_1` (cylinder test
 within a time horizon and a scan radius; the earliest predicted loss of

@@ -76,7 +76,7 @@ def run_episode(
     ms = MetricsState.zeros(B, N)
     saa_target = np.full((B, N), -1, dtype=np.int64)
     rec = Recorder.for_duration(tr, t_max, params.dt, record_every) if record_every else None
-    n_total = int(round(t_max / params.dt))
+    n_total = round(t_max / params.dt)
     present = np.unique(tr.level[~tr.is_uas])
     deciding = params.pilots_enabled and any(
         getattr(pilots.get(int(lv)), "decides", True) for lv in present)

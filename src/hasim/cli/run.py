@@ -141,7 +141,7 @@ def run(args) -> int:
 
         write_trajectories(args.out, res.recorder, res.traffic, sc.params.dt)
     if args.plot:
-        from ..scenarios.airspace import plot_snapshot
+        from ..plotting import plot_snapshot
 
         t_snap = sc.t_max / 4 if args.snapshot_at is None else args.snapshot_at
         title = (f"{sc.name}: {cfg.framework}, {cfg.saa.method}, {cfg.responsibility}, "

@@ -53,7 +53,7 @@ def random_manned_encounter(rng: np.random.Generator) -> Scenario:
 
 
 class HybridAirspaceParallelEnv(ParallelEnv):
-    metadata = {"name": "hybrid_airspace_v0", "render_modes": []}
+    metadata = {"name": "hybrid_airspace_v0", "render_modes": []}  # noqa: RUF012 (PettingZoo API)
 
     def __init__(self, scenario: Callable[[np.random.Generator], Scenario] | None = None, *,
                  reward: Reward2DConfig | None = None,

@@ -59,131 +59,45 @@ from ..simulation import assign_levels
 from ..traffic import Traffic, make_traffic
 from ..units import DEG, KT, NM, ft_to_m, km_to_m
 from .encounters import Scenario
+from .traffic_pool import (
+    POOLS,
+    SOURCES,
+    AirspaceBox,
+    MannedStates,
+    load_pool,
+    spread_along_track,
+    tile_to_box,
+)
 
-__all__ = ["DEFAULT_COUNTS", "FRAMEWORKS", "SOURCES", "THESIS_LEVEL_MIX", "UAS_SPEED",
-           "Airspace", "AirspaceBox", "AirspaceReport", "MannedStates", "UasPlan",
-           "add_inflow", "build_airspace", "crowded_airspace", "draw_levels", "load_pool", "plot_snapshot",
-           "random_uas_plans", "rng_streams", "spread_along_track", "tile_to_box"]
+__all__ = [
+    "DEFAULT_COUNTS",
+    "FRAMEWORKS",
+    "POOLS",
+    "SOURCES",
+    "THESIS_LEVEL_MIX",
+    "UAS_SPEED",
+    "Airspace",
+    "AirspaceBox",
+    "AirspaceReport",
+    "MannedStates",
+    "UasPlan",
+    "add_inflow",
+    "build_airspace",
+    "crowded_airspace",
+    "draw_levels",
+    "load_pool",
+    "random_uas_plans",
+    "rng_streams",
+    "spread_along_track",
+    "tile_to_box",
+]
 
 FRAMEWORKS = ("2d", "3d")
 DEFAULT_COUNTS = {"2d": (180, 1), "3d": (188, 3)}  # (manned, UAS) of the thesis
 UAS_SPEED = 340.0 * KT  # m/s, RQ-4 Global Hawk (thesis 2.2.4)
 THESIS_LEVEL_MIX = (0.1, 0.6, 0.3)  # level-0/1/2 shares (thesis 2.4.2, Costa-Gomes et al.)
 DEFAULT_DECISION_PERIOD = {"2d": 20.0, "3d": 5.0}  # s
-# name -> shipped file prefix of hasim/data/traffic ("<pool>_<prefix>.csv")
-SOURCES = {"switzerland": "switzerland", "quickstart": "quickstart"}
-POOLS = ("perflight", "snapshot")
 _PITCH_LIMIT = 10.0 * DEG  # rad: flight-path angles beyond the pilots' pitch limit are clipped
-
-
-@dataclass(frozen=True)
-class AirspaceBox:
-    """The simulated airspace, centred on the origin: width (east) x length (north) x ceiling."""
-
-    width: float = km_to_m(600.0)  # m, east-west extent
-    length: float = km_to_m(300.0)  # m, north-south extent
-    ceiling: float = ft_to_m(45000.0)  # m, top of the 3D box (the floor is 0)
-
-    def __post_init__(self):
-        for name in ("width", "length", "ceiling"):
-            if not (math.isfinite(getattr(self, name)) and getattr(self, name) > 0):
-                raise ValueError(f"airspace {name} must be > 0 m; got {getattr(self, name)!r}")
-
-    @property
-    def bounds(self) -> tuple[float, float, float, float]:
-        """(xmin, xmax, ymin, ymax) in m, the engine's ``EngineParams.bounds``."""
-        return (-self.width / 2, self.width / 2, -self.length / 2, self.length / 2)
-
-    def contains(self, pos: np.ndarray, vertical: bool = True, margin: float = 0.0) -> np.ndarray:
-        """Mask of the (..., 3) positions inside the box shrunk by ``margin`` [m]."""
-        pos = np.asarray(pos, dtype=float)
-        xmin, xmax, ymin, ymax = self.bounds
-        ok = ((pos[..., 0] >= xmin + margin) & (pos[..., 0] <= xmax - margin)
-              & (pos[..., 1] >= ymin + margin) & (pos[..., 1] <= ymax - margin))
-        if vertical:
-            ok &= (pos[..., 2] >= 0.0) & (pos[..., 2] <= self.ceiling)
-        return ok
-
-    def exit_distance(self, pos: np.ndarray, direction: np.ndarray,
-                      vertical: bool = True) -> np.ndarray:
-        """Distance [m] along unit ``direction`` (..., 3) from ``pos`` (inside) to the box wall."""
-        pos, direction = np.broadcast_arrays(np.asarray(pos, float), np.asarray(direction, float))
-        xmin, xmax, ymin, ymax = self.bounds
-        lo = np.array([xmin, ymin, 0.0])
-        hi = np.array([xmax, ymax, self.ceiling])
-        dims = 3 if vertical else 2
-        s = np.full(pos.shape[:-1], np.inf)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            for k in range(dims):
-                d = direction[..., k]
-                wall = np.where(d > 0, hi[k], lo[k])
-                sk = np.where(np.abs(d) > 1e-12, (wall - pos[..., k]) / d, np.inf)
-                s = np.minimum(s, sk)
-        return np.maximum(s, 0.0)
-
-
-@dataclass(frozen=True)
-class MannedStates:
-    """Initial states of manned aircraft as explicit arrays (SI, ENU), any source.
-
-    ``pos`` (N, 3) m (z = altitude), ``gs`` (N,) horizontal ground speed m/s, ``track`` (N,)
-    rad clockwise from north, ``vz`` (N,) vertical rate m/s, ``label`` (N,) text (e.g.
-    the flight id), ``time`` (N,) s of the state (unix; NaN if unknown).
-    """
-
-    pos: np.ndarray
-    gs: np.ndarray
-    track: np.ndarray
-    vz: np.ndarray
-    label: np.ndarray = None  # type: ignore[assignment]
-    time: np.ndarray = None  # type: ignore[assignment]
-
-    def __post_init__(self):
-        pos = np.asarray(self.pos, dtype=float)
-        if pos.ndim != 2 or pos.shape[1] != 3:
-            raise ValueError(f"pos must be (N, 3) m; got shape {pos.shape}")
-        n = len(pos)
-        arrays = {"pos": pos}
-        for name in ("gs", "track", "vz"):
-            a = np.asarray(getattr(self, name), dtype=float)
-            if a.shape != (n,):
-                raise ValueError(f"{name} must have shape ({n},); got {a.shape}")
-            arrays[name] = a
-        for name, a in arrays.items():
-            if not np.all(np.isfinite(a)):
-                k = int(np.flatnonzero(~np.isfinite(a.reshape(n, -1)).any(axis=1))[0])
-                raise ValueError(f"{name}[{k}] is not finite: {a[k]!r}")
-        if np.any(arrays["gs"] <= 0):
-            k = int(np.flatnonzero(arrays["gs"] <= 0)[0])
-            raise ValueError(f"gs[{k}] must be > 0 m/s; got {arrays['gs'][k]!r}")
-        arrays["track"] = np.mod(arrays["track"], 2 * np.pi)
-        label = (np.array([f"ac{i}" for i in range(n)]) if self.label is None
-                 else np.asarray(self.label, dtype=str))
-        time = np.full(n, np.nan) if self.time is None else np.asarray(self.time, dtype=float)
-        if label.shape != (n,) or time.shape != (n,):
-            raise ValueError(f"label and time must have shape ({n},)")
-        for name, a in {**arrays, "label": label, "time": time}.items():
-            object.__setattr__(self, name, a)
-
-    def __len__(self) -> int:
-        return len(self.gs)
-
-    @classmethod
-    def from_adsb(cls, traffic) -> MannedStates:
-        """From :class:`hasim.realdata.adsb.AdsbTraffic` (already SI/ENU)."""
-        label = np.char.add(np.char.add(traffic.icao24.astype(str), "_"),
-                            traffic.callsign.astype(str))
-        return cls(pos=traffic.pos, gs=traffic.gs, track=traffic.track, vz=traffic.vz,
-                   label=label, time=traffic.time)
-
-    def take(self, idx) -> MannedStates:
-        return MannedStates(self.pos[idx], self.gs[idx], self.track[idx], self.vz[idx],
-                            self.label[idx], self.time[idx])
-
-    def shifted(self, offset) -> MannedStates:
-        """The same states translated by ``offset`` (3,) m."""
-        return MannedStates(self.pos + np.asarray(offset, float), self.gs, self.track, self.vz,
-                            self.label, self.time)
 
 
 @dataclass(frozen=True)
@@ -312,98 +226,6 @@ def draw_levels(is_uas: np.ndarray, mix: Sequence[float], seed: int) -> np.ndarr
     """Pilot levels (N,) drawn with shares ``mix`` from the ``levels`` stream of ``seed``."""
     is_uas = np.asarray(is_uas, dtype=bool)
     return assign_levels(is_uas[None], mix, rng_streams(seed)["levels"])[0]
-
-
-# ------------------------------------------------------------------------------- sources
-
-def load_pool(source: str = "switzerland", pool: str = "perflight") -> MannedStates:
-    """En-route states of a shipped traffic file (``SOURCES`` x ``POOLS``) or an ADS-B file.
-
-    ``source`` is a shipped name or a path to a CSV/Parquet file in the OpenSky column
-    convention (read by :func:`hasim.realdata.adsb.load_states`, en-route filter on).
-    """
-    from ..realdata import adsb
-
-    if source in SOURCES:
-        if pool not in POOLS:
-            raise ValueError(f"pool must be one of {POOLS}; got {pool!r}")
-        data = adsb.load_shipped(f"{pool}_{SOURCES[source]}")
-    else:
-        from pathlib import Path
-
-        if not Path(source).exists():
-            raise FileNotFoundError(f"traffic source {source!r} is neither a shipped source "
-                                    f"{tuple(SOURCES)} nor an existing file")
-        data = adsb.load_states(source)
-    return MannedStates.from_adsb(data)
-
-
-def _extent(states: MannedStates) -> tuple[float, float, float, float]:
-    lo, hi = states.pos[:, :2].min(axis=0), states.pos[:, :2].max(axis=0)
-    return (float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1]))
-
-
-def spread_along_track(states: MannedStates, spread: float, rng: np.random.Generator,
-                       extent: tuple[float, float, float, float] | None = None
-                       ) -> MannedStates:
-    """Move each state along its track by a uniform time offset in [-spread, spread] s.
-
-    Positions advance by ``gs * dt`` horizontally (altitude kept: en-route aircraft are
-    level to within 1 % of the Swiss states) and wrap periodically into ``extent``
-    (xmin, xmax, ymin, ymax) m, default the states' bounding box; ``time`` moves by dt.
-    ``spread`` = 0 returns the states unchanged.
-    """
-    if spread < 0:
-        raise ValueError(f"spread must be >= 0 s; got {spread}")
-    if spread == 0 or len(states) == 0:
-        return states
-    x0, x1, y0, y1 = _extent(states) if extent is None else extent
-    dt = rng.uniform(-spread, spread, len(states))
-    pos = states.pos.copy()
-    pos[:, 0] = x0 + np.mod(pos[:, 0] + dt * states.gs * np.sin(states.track) - x0, x1 - x0)
-    pos[:, 1] = y0 + np.mod(pos[:, 1] + dt * states.gs * np.cos(states.track) - y0, y1 - y0)
-    return MannedStates(pos, states.gs, states.track, states.vz, states.label,
-                        states.time + dt)
-
-
-def tile_to_box(states: MannedStates, box: AirspaceBox,
-                extent: tuple[float, float, float, float] | None = None
-                ) -> tuple[MannedStates, np.ndarray, dict]:
-    """Repeat ``states`` by translation to cover the box; keep the copies inside it.
-
-    ``extent`` (xmin, xmax, ymin, ymax) m is the area the states were observed in (default:
-    their bounding box). ``ceil(width / extent width) x ceil(length / extent length)``
-    copies are laid edge to edge, centred on the box. Returns the candidates, the tile index
-    of each (copy number, row-major east first) and ``{"tiles", "tile_size"}``.
-    """
-    if len(states) == 0:
-        raise ValueError("no states to tile")
-    if extent is None:
-        extent = _extent(states)
-    w, h = extent[1] - extent[0], extent[3] - extent[2]
-    if not (w > 0 and h > 0):
-        raise ValueError(f"the states' extent must have positive size; got {extent}")
-    nx, ny = math.ceil(box.width / w - 1e-9), math.ceil(box.length / h - 1e-9)
-    cx, cy = 0.5 * (extent[0] + extent[1]), 0.5 * (extent[2] + extent[3])
-    parts, tile = [], []
-    for j in range(ny):
-        for i in range(nx):
-            # centre of copy (i, j) in box coordinates; the nx x ny block is centred on 0
-            ox = (i - (nx - 1) / 2) * w - cx
-            oy = (j - (ny - 1) / 2) * h - cy
-            moved = states.shifted((ox, oy, 0.0))
-            inside = box.contains(moved.pos, vertical=False)
-            part = moved.take(inside)
-            # label copies so that every aircraft of the airspace has a unique name
-            parts.append(MannedStates(part.pos, part.gs, part.track, part.vz,
-                                      np.char.add(part.label, f"@{j * nx + i}"), part.time))
-            tile.append(np.full(int(inside.sum()), j * nx + i))
-    cand = MannedStates(np.vstack([p.pos for p in parts]), np.concatenate([p.gs for p in parts]),
-                        np.concatenate([p.track for p in parts]),
-                        np.concatenate([p.vz for p in parts]),
-                        np.concatenate([p.label for p in parts]),
-                        np.concatenate([p.time for p in parts]))
-    return cand, np.concatenate(tile), {"tiles": (nx, ny), "tile_size": (float(w), float(h))}
 
 
 # ------------------------------------------------------------------------------ building
@@ -720,80 +542,3 @@ def add_inflow(air: Airspace, states: MannedStates, n: int, window: float,
                     theta=np.concatenate([air.theta, theta]),
                     dest=np.vstack([air.dest, dest]), uas=air.uas, levels=levels,
                     seed=air.seed, report=air.report, t_start=np.concatenate([t0, t_in]))
-
-
-# ------------------------------------------------------------------------------- picture
-
-def plot_snapshot(path, recorder, traffic0: Traffic, dt: float, *, t: float | None = None,
-                  box: tuple[float, float, float, float] | None = None, title: str = "",
-                  grid: float | None = 5.0 * NM, episode: int = 0):
-    """Thesis-style snapshot (Fig. 2.9 / 3.6) at time ``t`` [s] (default: the last record).
-
-    Manned aircraft: red squares, UAS: cyan triangles, tracks so far: grey, UAS plans:
-    dashed blue through yellow waypoints; ``grid`` [m] draws the thesis's 5 nm grid. A
-    second panel shows each UAS's horizontal distance to its nearest manned aircraft.
-    Display units: km and nm.
-    """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from ..units import m_to_km, m_to_nm
-
-    d = recorder.data[:, episode]  # (K, N, 8)
-    times = np.arange(d.shape[0]) * recorder.every * dt
-    k = d.shape[0] - 1 if t is None else int(np.clip(round(t / (recorder.every * dt)), 0,
-                                                     d.shape[0] - 1))
-    uas = traffic0.is_uas[episode]
-    fig, (ax, ax2) = plt.subplots(2, 1, figsize=(12, 9), height_ratios=(2.2, 1))
-    if box is not None and grid:
-        for x in np.arange(box[0], box[1] + 1e-6, grid):
-            ax.axvline(m_to_km(x), color="0.92", lw=0.4, zorder=0)
-        for y in np.arange(box[2], box[3] + 1e-6, grid):
-            ax.axhline(m_to_km(y), color="0.92", lw=0.4, zorder=0)
-    n_active = 0
-    for i in range(d.shape[1]):
-        ok = d[: k + 1, i, 6] == 1.0
-        if not ok.any():
-            continue
-        ax.plot(m_to_km(d[: k + 1][ok, i, 0]), m_to_km(d[: k + 1][ok, i, 1]), color="0.6",
-                lw=0.6, zorder=1)
-        if uas[i]:
-            wp = traffic0.waypoints[episode, i, : traffic0.n_wp[episode, i]]
-            pts = np.vstack([traffic0.origin[episode, i][None], wp])
-            ax.plot(m_to_km(pts[:, 0]), m_to_km(pts[:, 1]), "--", color="b", lw=0.8, zorder=1)
-            ax.plot(m_to_km(wp[:, 0]), m_to_km(wp[:, 1]), "o", color="gold", mec="k", ms=6,
-                    zorder=2)
-        if d[k, i, 6] == 1.0:
-            n_active += 1
-            x, y = m_to_km(d[k, i, 0]), m_to_km(d[k, i, 1])
-            if uas[i]:
-                ax.plot(x, y, "^", color="c", mec="k", ms=9, zorder=4)
-            else:
-                ax.plot(x, y, "s", color="red", mec="k", ms=4, zorder=3)
-    if box is not None:
-        ax.set_xlim(m_to_km(box[0]), m_to_km(box[1]))
-        ax.set_ylim(m_to_km(box[2]), m_to_km(box[3]))
-    ax.set_aspect("equal")
-    ax.set_xlabel("east [km]")
-    ax.set_ylabel("north [km]")
-    ax.set_title(f"{title}  t = {times[k]:.0f} s, {n_active} aircraft active".strip())
-    # nearest manned aircraft of each UAS versus time
-    man = ~uas
-    for i in np.flatnonzero(uas):
-        rel = d[:, man, :2] - d[:, i, None, :2]
-        h = np.hypot(rel[..., 0], rel[..., 1])
-        h = np.where((d[:, man, 6] == 1.0) & (d[:, i, None, 6] == 1.0), h, np.inf).min(axis=1)
-        ax2.plot(times, m_to_nm(np.where(np.isfinite(h), h, np.nan)), lw=0.8, label=f"UAS {i}")
-    ax2.axhline(5.0, color="r", ls="--", lw=1, label="5 nm")
-    ax2.set_xlabel("time [s]")
-    ax2.set_ylabel("UAS to nearest manned [nm]")
-    ax2.set_ylim(bottom=0)
-    ax2.grid(alpha=0.3)
-    if uas.any():
-        ax2.legend(loc="upper right", fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
