@@ -52,24 +52,27 @@ def _uas_command(b, i, pos, vel, speed, active, waypoints, n_wp, wp_index, verti
     """Velocity command of UAS i in episode b into out[0:3]; returns False if it just arrived."""
     px, py, pz = pos[b, i, 0], pos[b, i, 1], pos[b, i, 2]
     k = wp_index[b, i]
-    while True:
+    nw = n_wp[b, i]
+    dx = waypoints[b, i, k, 0] - px
+    dy = waypoints[b, i, k, 1] - py
+    dz = waypoints[b, i, k, 2] - pz if vertical else 0.0
+    d2 = dx * dx + dy * dy + dz * dz
+    cap2 = capture * capture
+    while d2 < cap2:  # captured: next waypoint, or arrived after the last one
+        if k + 1 >= nw:
+            return False
+        k += 1
+        wp_index[b, i] = k
         dx = waypoints[b, i, k, 0] - px
         dy = waypoints[b, i, k, 1] - py
         dz = waypoints[b, i, k, 2] - pz if vertical else 0.0
-        dist = math.sqrt(dx * dx + dy * dy + dz * dz)
-        if dist < capture:
-            if k + 1 < n_wp[b, i]:
-                k += 1
-                continue
-            wp_index[b, i] = k
-            return False
-        break
-    wp_index[b, i] = k
-    s = speed[b, i] / dist
+        d2 = dx * dx + dy * dy + dz * dz
+    s = speed[b, i] / math.sqrt(d2)
     # mission velocity; SAA tests and resolves the *planned* velocity, so the command is a
     # continuous function of the state (no chattering between mission and avoidance)
     cx, cy, cz = dx * s, dy * s, dz * s
-    saa_target[b, i] = -1
+    if saa_target[b, i] >= 0:
+        saa_target[b, i] = -1
     if saa_on:
         best = np.inf
         jb = -1
