@@ -25,7 +25,7 @@ episodes_per_repetition: 1
 episodes_per_chunk: 1
 root_seed: 211
 quick:
-  repetitions: 5
+  repetitions: 10
   axes:
     reward_ratio: [1, 10, 100]
     n_manned: [60, 180]

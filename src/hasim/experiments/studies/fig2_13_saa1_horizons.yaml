@@ -20,7 +20,7 @@ episodes_per_repetition: 1
 episodes_per_chunk: 1
 root_seed: 213
 quick:
-  repetitions: 5
+  repetitions: 10
   axes:
     time_horizon_s: [20, 60, 120]
     scan_radius_nm: [5, 10, 20]

@@ -19,6 +19,6 @@ episodes_per_repetition: 1
 episodes_per_chunk: 1
 root_seed: 215
 quick:
-  repetitions: 6
+  repetitions: 12
   axes:
     n_uas: [1, 3, 5]

@@ -20,4 +20,4 @@ episodes_per_repetition: 1
 episodes_per_chunk: 1
 root_seed: 216
 quick:
-  repetitions: 8
+  repetitions: 16

@@ -24,6 +24,6 @@ episodes_per_repetition: 1
 episodes_per_chunk: 1
 root_seed: 318
 quick:
-  repetitions: 4
+  repetitions: 8
   axes:
     n_uas: [3]
