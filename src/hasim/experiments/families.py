@@ -428,9 +428,9 @@ class PilotSet:
 
 
 def _shipped_policy_dir() -> Path:
-    from importlib import resources
+    from ..pilots.registry import shipped_policy_dir
 
-    return Path(str(resources.files("hasim").joinpath("data", "policies")))
+    return shipped_policy_dir()
 
 
 def _policy_ratio(pilot) -> float | None:

@@ -8,6 +8,8 @@ policy has not been trained/shipped yet.
 from __future__ import annotations
 
 from collections.abc import Callable
+from importlib import resources
+from pathlib import Path
 
 from .base import Pilot
 from .level0 import Level0Pilot
@@ -20,6 +22,22 @@ _FACTORIES: dict[tuple[str, str], Callable[[], Pilot]] = {
     ("3d", "level0"): Level0Pilot,
 }
 _LEVEL = {"level0": 0, "level1": 1, "level2": 2}
+
+
+def shipped_policy_dir() -> Path:
+    """Where the shipped policies live (``hasim/data/policies``, plain package data)."""
+    return Path(str(resources.files("hasim").joinpath("data", "policies")))
+
+
+def shipped_stem(framework: str, level: int) -> Path:
+    """Path stem (no suffix) of the shipped level-``level`` policy of a framework."""
+    return shipped_policy_dir() / f"{framework}_level{level}"
+
+
+def regenerate_command(framework: str) -> str:
+    """The documented command that retrains a framework's shipped policies."""
+    return " && ".join(f"hasim train --framework {framework} --level {k} "
+                       f"--out src/hasim/data/policies" for k in (1, 2))
 
 
 def register(framework: str, name: str, factory: Callable[[], Pilot]) -> None:

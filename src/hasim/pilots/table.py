@@ -12,7 +12,6 @@ the ``2d`` framework (files ``hasim/data/policies/2d_level{k}.npz/.json``, loade
 
 from __future__ import annotations
 
-from importlib import resources
 from pathlib import Path
 from typing import Literal
 
@@ -23,17 +22,14 @@ from ..observation.message2d import N_ACTIONS, N_MESSAGES, bda_of
 from ..observation.observe2d import Observation2DConfig, messages_2d
 from ..params import EngineParams
 from ..traffic import Traffic
-from .registry import register
+from .registry import regenerate_command, register, shipped_stem
 
-REGENERATE = ("hasim train --framework 2d --level 1 --out src/hasim/data/policies && "
-              "hasim train --framework 2d --level 2 --out src/hasim/data/policies")
+REGENERATE = regenerate_command("2d")
 
 
 def shipped_policy_path(level: int) -> Path:
     """Path stem (without suffix) of the shipped level-``level`` 2D policy."""
-    # hasim/data is plain package data (no __init__), so resolve it from the hasim package
-    root = resources.files("hasim").joinpath("data", "policies")
-    return Path(str(root.joinpath(f"2d_level{level}")))
+    return shipped_stem("2d", level)
 
 
 class TablePilot:
