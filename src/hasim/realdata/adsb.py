@@ -116,39 +116,44 @@ def _resolve(names: list[str], src: str, where: str) -> dict[str, str]:
     return found
 
 
-def _parse_floats(raw: list, src: str, col: str, rows: np.ndarray, lines) -> np.ndarray:
-    """Strings/None -> float array; '' / None / 'nan' -> NaN, other text -> DataError."""
+def _to_float(s) -> float:
+    return float(s)
+
+
+def _to_unix(s) -> float:
+    """Unix seconds, or ISO 8601 text (naive = UTC)."""
+    try:
+        return float(s)
+    except (TypeError, ValueError):
+        d = datetime.fromisoformat(str(s).strip())
+        return (d if d.tzinfo else d.replace(tzinfo=UTC)).timestamp()
+
+
+def _parse(raw: list, src: str, col: str, rows: np.ndarray, lines, convert, what: str
+           ) -> np.ndarray:
+    """Strings/None -> float array; '' / None -> NaN, text ``convert`` rejects -> DataError."""
     out = np.empty(len(raw))
     for k, s in enumerate(raw):
         if s is None or (isinstance(s, str) and s.strip() == ""):
             out[k] = np.nan
             continue
         try:
-            out[k] = float(s)
+            out[k] = convert(s)
         except (TypeError, ValueError):
-            raise _err(src, int(rows[k]), col, f"value {s!r} is not a number",
+            raise _err(src, int(rows[k]), col, f"value {s!r} is {what}",
                        None if lines is None else int(lines[k])) from None
     return out
 
 
+def _parse_floats(raw: list, src: str, col: str, rows: np.ndarray, lines) -> np.ndarray:
+    """Strings/None -> float array; '' / None / 'nan' -> NaN, other text -> DataError."""
+    return _parse(raw, src, col, rows, lines, _to_float, "not a number")
+
+
 def _parse_times(raw: list, src: str, col: str, rows: np.ndarray, lines) -> np.ndarray:
     """Unix seconds or ISO 8601 text (naive = UTC) -> float seconds."""
-    out = np.empty(len(raw))
-    for k, s in enumerate(raw):
-        if s is None or (isinstance(s, str) and s.strip() == ""):
-            out[k] = np.nan
-            continue
-        try:
-            out[k] = float(s)
-        except (TypeError, ValueError):
-            try:
-                d = datetime.fromisoformat(str(s).strip())
-            except ValueError:
-                raise _err(src, int(rows[k]), col, f"value {s!r} is neither unix seconds "
-                           "nor an ISO 8601 time", None if lines is None else int(lines[k])
-                           ) from None
-            out[k] = (d if d.tzinfo else d.replace(tzinfo=UTC)).timestamp()
-    return out
+    return _parse(raw, src, col, rows, lines, _to_unix,
+                  "neither unix seconds nor an ISO 8601 time")
 
 
 def _read_csv(path: Path):
