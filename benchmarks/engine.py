@@ -42,8 +42,9 @@ def encounters_5000(rng):
     parts = []
     for _ in range(5000):
         ang = rng.uniform(20.0, 180.0)
-        sc = single_encounter_2d(ang, manned_speed=rng.uniform(150, 550) * KT,
-                                 miss=rng.uniform(0, 3) * NM)
+        sc = single_encounter_2d(
+            ang, manned_speed=rng.uniform(150, 550) * KT, miss=rng.uniform(0, 3) * NM
+        )
         parts.append(sc.traffic)
     tr = concat(parts)
     # keep everybody flying for the whole hour (a fair aircraft-steps count): far destinations
@@ -71,8 +72,9 @@ def airspace_191(rng, vertical: bool):
         wps[0, i, :, :2] = rng.uniform(-250e3, 250e3, (4, 2))
         wps[0, i, :, 2] = pos[0, i, 2]
     tr = make_traffic(pos, speed, psi, is_uas=is_uas, dest=dest, waypoints=wps)
-    p = EngineParams(vertical=vertical, decision_period=5.0 if vertical else 20.0,
-                     saa=SAAParams(method="saa1"))
+    p = EngineParams(
+        vertical=vertical, decision_period=5.0 if vertical else 20.0, saa=SAAParams(method="saa1")
+    )
     return tr, p
 
 
@@ -139,8 +141,10 @@ def main():
     for tr, p in cases.values():
         run_episode(tr.select(slice(0, 1)), p, t_max=10.0)
         time_floor(tr.select(slice(0, 1)), 2)
-    print(f"{'case':10s} {'full [s]':>9s} {'floor [s]':>9s} {'ratio':>6s} "
-          f"{'ac-steps/s':>11s} {'ms/step':>8s} {'BlueSky ms/step':>15s} {'speed-up':>9s}")
+    print(
+        f"{'case':10s} {'full [s]':>9s} {'floor [s]':>9s} {'ratio':>6s} "
+        f"{'ac-steps/s':>11s} {'ms/step':>8s} {'BlueSky ms/step':>15s} {'speed-up':>9s}"
+    )
     for name, (tr, p) in cases.items():
         B, N = tr.shape
         full = [time_full(tr, p, t_max)[0] for _ in range(a.repeats)]
@@ -150,8 +154,10 @@ def main():
         ms_step = f / n_steps * 1e3
         # BlueSky steps one scenario at a time: B scenarios cost B times its per-step time
         bs = BLUESKY_MS_PER_STEP[name] * B
-        print(f"{name:10s} {f:9.3f} {fl:9.3f} {f / fl:6.2f} {ac_steps:11.3e} {ms_step:8.4f} "
-              f"{bs:15.1f} {bs / ms_step:8.0f}x")
+        print(
+            f"{name:10s} {f:9.3f} {fl:9.3f} {f / fl:6.2f} {ac_steps:11.3e} {ms_step:8.4f} "
+            f"{bs:15.1f} {bs / ms_step:8.0f}x"
+        )
     print(f"medians of {a.repeats} runs; {a.hours:g} h simulated at dt = 1 s")
 
 

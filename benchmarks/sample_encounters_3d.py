@@ -39,10 +39,19 @@ CASES = (  # name, levels (aircraft 0, aircraft 1), aircraft-0 dynamic
     ("dynamic L1 vs L1", (1, 1), True),
 )
 THESIS = {  # (min horizontal [nm], min vertical [ft]) from thesis 3.3.1
-    1: {"L0 vs L0 (straight)": (0.54, 1000), "L1 vs L0": (2.7, 1825), "L2 vs L1": (4.5, 1471),
-        "L1 vs L1": (0.5, 991), "dynamic L1 vs L1": (3.5, 1051)},
-    2: {"L1 vs L0": (2.8, 1847), "L2 vs L1": (3.0, 2367), "L1 vs L1": (0.56, 966),
-        "dynamic L1 vs L1": (3.3, 1001)},
+    1: {
+        "L0 vs L0 (straight)": (0.54, 1000),
+        "L1 vs L0": (2.7, 1825),
+        "L2 vs L1": (4.5, 1471),
+        "L1 vs L1": (0.5, 991),
+        "dynamic L1 vs L1": (3.5, 1051),
+    },
+    2: {
+        "L1 vs L0": (2.8, 1847),
+        "L2 vs L1": (3.0, 2367),
+        "L1 vs L1": (0.56, 966),
+        "dynamic L1 vs L1": (3.3, 1001),
+    },
 }
 
 
@@ -54,23 +63,26 @@ def run_case(which: int, levels, dynamic: bool, pilots, seed: int = 0):
         mask = np.array([[True, False]])
         dyn = DynamicLevelK(pilots[1].obs_config, dynamic=mask)
         hooks.append(dyn)
-    res = run_episode(sc.traffic, sc.params, t_max=sc.t_max, pilots=pilots, rng=seed,
-                      record_every=1, hooks=hooks)
+    res = run_episode(
+        sc.traffic, sc.params, t_max=sc.t_max, pilots=pilots, rng=seed, record_every=1, hooks=hooks
+    )
     d = res.recorder.data[:, 0]
     both = (d[:, 0, 6] == 1) & (d[:, 1, 6] == 1)
     h = np.where(both, np.hypot(*(d[:, 1, :2] - d[:, 0, :2]).T), np.nan)
     v = np.where(both, np.abs(d[:, 1, 2] - d[:, 0, 2]), np.nan)
     k = int(np.nanargmin(h))
     mv = res.metrics["min_v"][0]  # smallest vertical distance while within 5 nm horizontally
-    out = {"min_h_nm": float(m_to_nm(np.nanmin(h))),
-           "min_v_within_5nm_ft": None if np.isnan(mv) else float(m_to_ft(mv)),
-           "min_v_any_ft": float(m_to_ft(np.nanmin(v))),
-           "v_at_min_h_ft": float(m_to_ft(v[k])), "t_min_h_s": float(k * sc.params.dt),
-           "violation": bool(res.metrics["violations_manned_manned"][0] > 0),
-           "final_levels": res.traffic.level[0].tolist()}
+    out = {
+        "min_h_nm": float(m_to_nm(np.nanmin(h))),
+        "min_v_within_5nm_ft": None if np.isnan(mv) else float(m_to_ft(mv)),
+        "min_v_any_ft": float(m_to_ft(np.nanmin(v))),
+        "v_at_min_h_ft": float(m_to_ft(v[k])),
+        "t_min_h_s": float(k * sc.params.dt),
+        "violation": bool(res.metrics["violations_manned_manned"][0] > 0),
+        "final_levels": res.traffic.level[0].tolist(),
+    }
     if dyn is not None and dyn.state is not None:
-        out["switch_time_s"] = [None if np.isnan(x) else float(x)
-                                for x in dyn.first_switch_time[0]]
+        out["switch_time_s"] = [None if np.isnan(x) else float(x) for x in dyn.first_switch_time[0]]
     return sc, res, out, (np.arange(len(h)) * sc.params.dt, h, v)
 
 
@@ -93,23 +105,36 @@ def main(argv=None) -> int:
         for name, levels, dynamic in CASES:
             sc, res, r, (t, h, v) = run_case(which, levels, dynamic, pilots)
             th = THESIS[which].get(name)
-            row = {"sample": which, "case": name, **r,
-                   "thesis_min_h_nm": th[0] if th else None,
-                   "thesis_min_v_ft": th[1] if th else None}
+            row = {
+                "sample": which,
+                "case": name,
+                **r,
+                "thesis_min_h_nm": th[0] if th else None,
+                "thesis_min_v_ft": th[1] if th else None,
+            }
             table.append(row)
             slug = name.replace(" ", "_").replace("(", "").replace(")", "")
             png = out / f"sample{which}_{slug}.png"
-            plot_episode(png, res.recorder, sc.traffic, sc.params.dt, vertical=True,
-                         colour_by_level=True, title=f"sample {which}: {name}")
+            plot_episode(
+                png,
+                res.recorder,
+                sc.traffic,
+                sc.params.dt,
+                vertical=True,
+                colour_by_level=True,
+                title=f"sample {which}: {name}",
+            )
             ax_h.plot(t, m_to_nm(h), label=name)
             ax_v.plot(t, m_to_ft(v), label=name)
             thesis = f"{th[0]:.2f} nm / {th[1]:.0f} ft" if th else "-"
             mv = r["min_v_within_5nm_ft"]
             mv = "    -" if mv is None else f"{mv:5.0f}"
-            print(f"sample {which}  {name:20s} min h {r['min_h_nm']:5.2f} nm  min v (<5 nm) "
-                  f"{mv} ft  v at min h {r['v_at_min_h_ft']:6.0f} ft  "
-                  f"{'VIOLATION' if r['violation'] else 'ok':9s}  thesis {thesis}"
-                  + (f"  switch at {r['switch_time_s']} s" if "switch_time_s" in r else ""))
+            print(
+                f"sample {which}  {name:20s} min h {r['min_h_nm']:5.2f} nm  min v (<5 nm) "
+                f"{mv} ft  v at min h {r['v_at_min_h_ft']:6.0f} ft  "
+                f"{'VIOLATION' if r['violation'] else 'ok':9s}  thesis {thesis}"
+                + (f"  switch at {r['switch_time_s']} s" if "switch_time_s" in r else "")
+            )
         ax_h.axhline(5.0, color="r", ls="--", lw=1)
         ax_v.axhline(1000.0, color="r", ls="--", lw=1)
         ax_h.set_ylabel("horizontal distance [nm]")

@@ -66,8 +66,10 @@ def test_enu_agrees_with_file_projection():
 def test_si_conversion_and_destinations():
     rows = rows_of("snapshot_switzerland")
     t = adsb.load_shipped("snapshot_switzerland", destination_distance=150e3)
-    f = {k: np.array([float(r[k]) for r in rows]) for k in
-         ("alt_ft", "gs_kt", "track_deg", "vrate_fpm", "t_unix")}
+    f = {
+        k: np.array([float(r[k]) for r in rows])
+        for k in ("alt_ft", "gs_kt", "track_deg", "vrate_fpm", "t_unix")
+    }
     np.testing.assert_allclose(t.pos[:, 2], f["alt_ft"] * FT)
     np.testing.assert_allclose(t.gs, f["gs_kt"] * KT)
     np.testing.assert_allclose(t.track, np.radians(f["track_deg"]))
@@ -133,8 +135,14 @@ def test_lenient_mode_counts_dropped_rows(tmp_path):
         adsb.load_states(p)  # strict by default
     t = adsb.load_states(p, strict=False)
     rep = t.report
-    assert rep.dropped == {"missing_value": 2, "latitude_range": 1, "longitude_range": 1,
-                           "groundspeed_range": 1, "track_range": 1, "duplicate": 1}
+    assert rep.dropped == {
+        "missing_value": 2,
+        "latitude_range": 1,
+        "longitude_range": 1,
+        "groundspeed_range": 1,
+        "track_range": 1,
+        "duplicate": 1,
+    }
     assert rep.filtered == {"outside_speed_band": 1}
     assert rep.examples["duplicate"] == [11] and rep.examples["latitude_range"] == [1]
     assert len(t) == rep.n_kept == 4 == len(rows) - 7 - 1
@@ -147,8 +155,12 @@ def test_parquet_input_matches_csv(tmp_path):
     pq = pytest.importorskip("pyarrow.parquet")
     pcsv = pytest.importorskip("pyarrow.csv")
     src = adsb.shipped_path("perflight_switzerland")
-    table = pcsv.read_csv(str(src), convert_options=pcsv.ConvertOptions(
-        column_types={"icao24": pa.string(), "callsign": pa.string()}))
+    table = pcsv.read_csv(
+        str(src),
+        convert_options=pcsv.ConvertOptions(
+            column_types={"icao24": pa.string(), "callsign": pa.string()}
+        ),
+    )
     pq.write_table(table, tmp_path / "p.parquet")
     a = adsb.load_states(str(src))
     b = adsb.load_states(tmp_path / "p.parquet")
@@ -161,14 +173,21 @@ def test_parquet_opensky_names_timestamps_and_errors(tmp_path):
     pa = pytest.importorskip("pyarrow")
     pq = pytest.importorskip("pyarrow.parquet")
     t0 = 1533123640
-    table = pa.table({
-        "timestamp": pa.array(np.array([t0, t0, t0 + 10], "datetime64[s]")).cast(
-            pa.timestamp("ms", "UTC")),
-        "icao24": ["aaaaaa", "bbbbbb", "aaaaaa"], "callsign": ["A1", None, "A1"],
-        "latitude": [46.8, 47.0, 46.9], "longitude": [8.0, 8.5, 8.1],
-        "altitude": [35000.0, 37000.0, 35000.0], "groundspeed": [450.0, 470.0, 450.0],
-        "track": [90.0, 270.0, 90.0], "vertical_rate": [0.0, -64.0, 0.0],
-    })
+    table = pa.table(
+        {
+            "timestamp": pa.array(np.array([t0, t0, t0 + 10], "datetime64[s]")).cast(
+                pa.timestamp("ms", "UTC")
+            ),
+            "icao24": ["aaaaaa", "bbbbbb", "aaaaaa"],
+            "callsign": ["A1", None, "A1"],
+            "latitude": [46.8, 47.0, 46.9],
+            "longitude": [8.0, 8.5, 8.1],
+            "altitude": [35000.0, 37000.0, 35000.0],
+            "groundspeed": [450.0, 470.0, 450.0],
+            "track": [90.0, 270.0, 90.0],
+            "vertical_rate": [0.0, -64.0, 0.0],
+        }
+    )
     pq.write_table(table, tmp_path / "o.parquet")
     t = adsb.load_states(tmp_path / "o.parquet")
     np.testing.assert_array_equal(t.time, [t0, t0, t0 + 10])
@@ -181,10 +200,20 @@ def test_parquet_opensky_names_timestamps_and_errors(tmp_path):
 
 def test_canonical_csv_with_iso_times(tmp_path):
     rows = rows_of("snapshot_switzerland")[:4]
-    canon = [{"timestamp": r["time_utc"], "icao24": r["icao24"], "callsign": r["callsign"],
-              "latitude": r["lat_deg"], "longitude": r["lon_deg"], "altitude": r["alt_ft"],
-              "groundspeed": r["gs_kt"], "track": r["track_deg"],
-              "vertical_rate": r["vrate_fpm"]} for r in rows]
+    canon = [
+        {
+            "timestamp": r["time_utc"],
+            "icao24": r["icao24"],
+            "callsign": r["callsign"],
+            "latitude": r["lat_deg"],
+            "longitude": r["lon_deg"],
+            "altitude": r["alt_ft"],
+            "groundspeed": r["gs_kt"],
+            "track": r["track_deg"],
+            "vertical_rate": r["vrate_fpm"],
+        }
+        for r in rows
+    ]
     t = adsb.load_states(write_csv(tmp_path / "c.csv", canon))
     np.testing.assert_array_equal(t.time, [float(r["t_unix"]) for r in rows])
     ref = adsb.load_states(write_csv(tmp_path / "r.csv", rows))

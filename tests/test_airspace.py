@@ -116,20 +116,25 @@ def test_level_mix_does_not_move_aircraft():
 def test_report_counts_rejections_and_conflicts(air3d):
     r = air3d.report
     assert r.n_pool == 1243 and r.tiles == (2, 2)
-    assert r.n_visited == r.n_manned + sum(v for k, v in r.rejected.items()
-                                           if k != "uas_initial_los")
+    assert r.n_visited == r.n_manned + sum(
+        v for k, v in r.rejected.items() if k != "uas_initial_los"
+    )
     assert set(r.predicted_conflicts) == {"uas_manned", "manned_manned", "uas_uas"}
     assert "188 manned + 3 UAS" in r.summary()
 
 
 # ----------------------------------------------------------- the steps on hand-made states
 
+
 def _states(xy, track_deg, alt_ft=35000.0, gs_kt=450.0):
     xy = np.asarray(xy, float)
     n = len(xy)
-    return asp.MannedStates(pos=np.column_stack([xy, np.full(n, alt_ft * FT)]),
-                            gs=np.full(n, gs_kt * KT), track=np.radians(track_deg),
-                            vz=np.zeros(n))
+    return asp.MannedStates(
+        pos=np.column_stack([xy, np.full(n, alt_ft * FT)]),
+        gs=np.full(n, gs_kt * KT),
+        track=np.radians(track_deg),
+        vz=np.zeros(n),
+    )
 
 
 def test_build_from_explicit_arrays_rejects_initial_los():
@@ -138,8 +143,9 @@ def test_build_from_explicit_arrays_rejects_initial_los():
     air = asp.build_airspace(st, framework="2d", n_uas=0, seed=1)
     assert len(air.manned) == 2 and air.report.rejected == {"initial_los": 1}
     # in 3D, 2000 ft apart vertically they are separated
-    st3 = asp.MannedStates(st.pos + np.array([[0, 0, 0], [0, 0, 2000 * FT], [0, 0, 0]]),
-                           st.gs, st.track, st.vz)
+    st3 = asp.MannedStates(
+        st.pos + np.array([[0, 0, 0], [0, 0, 2000 * FT], [0, 0, 0]]), st.gs, st.track, st.vz
+    )
     air3 = asp.build_airspace(st3, framework="3d", n_uas=0, seed=1)
     assert len(air3.manned) == 3 and "initial_los" not in air3.report.rejected
     with pytest.raises(ValueError, match="only 2 of the 3"):

@@ -12,8 +12,20 @@ from hasim.cli import main
 
 def test_encounter_json_plot_and_parquet(tmp_path, capsys):
     png, pqf = tmp_path / "e.png", tmp_path / "e.parquet"
-    rc = main(["encounter", "--angle", "135", "--saa", "saa1", "--json", "--plot", str(png),
-               "--out", str(pqf)])
+    rc = main(
+        [
+            "encounter",
+            "--angle",
+            "135",
+            "--saa",
+            "saa1",
+            "--json",
+            "--plot",
+            str(png),
+            "--out",
+            str(pqf),
+        ]
+    )
     assert rc == 0
     out = json.loads(capsys.readouterr().out)
     m = out["metrics_si"]
@@ -49,10 +61,16 @@ def test_bad_angle_is_a_clear_error(capsys):
     assert "approach angle" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("fwd,back,x", [
-    (units.nm_to_m, units.m_to_nm, 5.0), (units.ft_to_m, units.m_to_ft, 1000.0),
-    (units.kt_to_ms, units.ms_to_kt, 340.0), (units.fpm_to_ms, units.ms_to_fpm, 1968.0),
-    (units.deg_to_rad, units.rad_to_deg, 45.0)])
+@pytest.mark.parametrize(
+    "fwd,back,x",
+    [
+        (units.nm_to_m, units.m_to_nm, 5.0),
+        (units.ft_to_m, units.m_to_ft, 1000.0),
+        (units.kt_to_ms, units.ms_to_kt, 340.0),
+        (units.fpm_to_ms, units.ms_to_fpm, 1968.0),
+        (units.deg_to_rad, units.rad_to_deg, 45.0),
+    ],
+)
 def test_units_round_trip(fwd, back, x):
     assert back(fwd(x)) == pytest.approx(x, rel=1e-15)
     np.testing.assert_allclose(back(fwd(np.array([x, 2 * x]))), [x, 2 * x])
@@ -67,8 +85,19 @@ def test_unit_definitions():
 
 def test_3d_dynamic_level_k_option(capsys):
     pytest.importorskip("hasim.pilots.nfq")
-    rc = main(["encounter", "--sample", "1", "--pilot", "level1", "--intruder-pilot", "level1",
-               "--dynamic", "--json"])
+    rc = main(
+        [
+            "encounter",
+            "--sample",
+            "1",
+            "--pilot",
+            "level1",
+            "--intruder-pilot",
+            "level1",
+            "--dynamic",
+            "--json",
+        ]
+    )
     assert rc == 0
     out = json.loads(capsys.readouterr().out)
     assert out["dynamic_level_k"] is True

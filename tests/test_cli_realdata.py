@@ -51,8 +51,9 @@ def test_run_overrides_and_errors(tiny, capsys):
     rc = main(["run", str(tiny), "--json", "--pilots-mix", "0", "1", "0"])
     err = capsys.readouterr().err
     assert rc == 0 or ("level 1 pilots are in the mix" in err and rc == 2)
-    assert main(["run", str(tiny), "--json", "--pilots-mix", "0", "1", "0",
-                 "--fallback-level0"]) == 0
+    assert (
+        main(["run", str(tiny), "--json", "--pilots-mix", "0", "1", "0", "--fallback-level0"]) == 0
+    )
     capsys.readouterr()
     assert main(["run", str(tiny), "--pilots-mix", "0.5", "0.6", "0"]) == 2
     err = capsys.readouterr().err
@@ -61,22 +62,69 @@ def test_run_overrides_and_errors(tiny, capsys):
 
 def test_scenario_build_check_schema(tmp_path, capsys):
     out = tmp_path / "s.yaml"
-    assert main(["scenario", "build", "--framework", "3d", "--n-manned", "30", "--n-uas", "1",
-                 "--seed", "2", "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "scenario",
+                "build",
+                "--framework",
+                "3d",
+                "--n-manned",
+                "30",
+                "--n-uas",
+                "1",
+                "--seed",
+                "2",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     assert main(["scenario", "check", str(out), "--json"]) == 0
     info = json.loads(capsys.readouterr().out.split("\n", 1)[1])
     assert info["n_manned"] == 30 and info["n_uas"] == 1 and info["framework"] == "3d"
     ref = tmp_path / "r.yaml"
-    assert main(["scenario", "build", "--framework", "2d", "--reference", "--n-manned", "20",
-                 "--out", str(ref)]) == 0
+    assert (
+        main(
+            [
+                "scenario",
+                "build",
+                "--framework",
+                "2d",
+                "--reference",
+                "--n-manned",
+                "20",
+                "--out",
+                str(ref),
+            ]
+        )
+        == 0
+    )
     assert "traffic:" in ref.read_text()
     assert main(["scenario", "schema"]) == 0
     assert json.loads(capsys.readouterr().out.split("\n", 1)[1])["title"] == "hasim scenario"
 
 
 def test_validate_mitll_level0(tmp_path, capsys):
-    assert main(["validate", "mitll", "--encounters", "3", "--pairing", "level0-level0",
-                 "--replicates", "2", "--out", str(tmp_path), "--json"]) == 0
+    assert (
+        main(
+            [
+                "validate",
+                "mitll",
+                "--encounters",
+                "3",
+                "--pairing",
+                "level0-level0",
+                "--replicates",
+                "2",
+                "--out",
+                str(tmp_path),
+                "--json",
+            ]
+        )
+        == 0
+    )
     out = json.loads(capsys.readouterr().out)
     assert [r["encounter"] for r in out["rows"]] == [3]
     assert out["summary"][0]["n_encounters"] == 50  # the table covers all 50
@@ -89,8 +137,10 @@ def test_validate_mitll_level0(tmp_path, capsys):
 
 def test_encounters_sample(tmp_path, capsys):
     path = tmp_path / "enc.parquet"
-    assert main(["encounters", "sample", "--n", "50", "--seed", "5", "--out", str(path),
-                 "--json"]) == 0
+    assert (
+        main(["encounters", "sample", "--n", "50", "--seed", "5", "--out", str(path), "--json"])
+        == 0
+    )
     info = json.loads(capsys.readouterr().out)
     assert info["n"] == 50 and abs(sum(info["P(L)"].values()) - 1) < 1e-12
     t = pq.read_table(path)

@@ -180,8 +180,7 @@ def test_config_errors():
     with pytest.raises(ValueError, match="variant"):
         DynamicLevelKConfig(variant="half")
     with pytest.raises(ValueError, match="dynamic has shape"):
-        DynamicLevelK(dynamic=np.ones((3, 3), dtype=bool))(head_on(2), P,
-                                                           np.random.default_rng(0))
+        DynamicLevelK(dynamic=np.ones((3, 3), dtype=bool))(head_on(2), P, np.random.default_rng(0))
     _ = DEG
 
 
@@ -210,8 +209,9 @@ def test_dynamic_pairings_in_the_violation_rate_experiment(tmp_path):
         def act(self, obs, rng):
             return np.where(obs[:, 2] > 0, self.action, HOLD).astype(np.int8)
 
-    cfg = ViolationRatesConfig(n=24, horizons_nm=(10.0,), pairings=("L1-L1", "dyn-L1-L1"),
-                               classify=False)
+    cfg = ViolationRatesConfig(
+        n=24, horizons_nm=(10.0,), pairings=("L1-L1", "dyn-L1-L1"), classify=False
+    )
     pilots = {0: Level0Pilot(), 1: Scripted(RIGHT), 2: Scripted(HOLD)}
     summary, per, _ = run_violation_rates(cfg, pilots, progress=None)
     by = {r["pairing"]: r for r in summary}

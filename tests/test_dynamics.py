@@ -15,8 +15,15 @@ def rk4_manned(p, psi, th, psi_c, th_c, V, T, h=1e-3, tau=10.0):
 
     def f(y):
         ps, t = y[3], y[4]
-        return np.array([V * math.sin(ps) * math.cos(t), V * math.cos(ps) * math.cos(t),
-                         V * math.sin(t), -(ps - psi_c) / tau, -(t - th_c) / tau])
+        return np.array(
+            [
+                V * math.sin(ps) * math.cos(t),
+                V * math.cos(ps) * math.cos(t),
+                V * math.sin(t),
+                -(ps - psi_c) / tau,
+                -(t - th_c) / tau,
+            ]
+        )
 
     for _ in range(round(T / h)):
         k1 = f(y)
@@ -45,8 +52,9 @@ def test_uas_velocity_reaches_63_percent_at_tau():
     cmd = np.array([175.0, 0.0, 5.0])
     for _ in range(10):
         p, v = step_uas(p, v, cmd, 0.1)
-    np.testing.assert_allclose(v, cmd + (np.array([0.0, 175.0, 0.0]) - cmd) * math.exp(-1),
-                               rtol=1e-12)
+    np.testing.assert_allclose(
+        v, cmd + (np.array([0.0, 175.0, 0.0]) - cmd) * math.exp(-1), rtol=1e-12
+    )
 
 
 def test_manned_matches_rk4_reference_and_is_dt_independent():

@@ -60,6 +60,7 @@ def within(p_hat, p, n, k=4.0):
 
 # ------------------------------------------------------------------------------ parser
 
+
 def test_counts_sum_to_training_totals(model):
     for i, Ni in enumerate(model.initial.N):
         assert Ni.sum() == 393077, em.VARS[i]
@@ -74,16 +75,28 @@ def test_counts_sum_to_training_totals(model):
 def test_structure_as_documented(model):
     names = em.VARS
     want = {  # README of the shared data
-        "A": ["L"], "chi": ["beta", "hmd"], "beta": ["v1", "v2"], "C1": ["A", "L"],
-        "C2": ["A", "L", "C1"], "v1": ["L", "C1", "v2", "h1_dot"], "v2": ["L", "C2", "h2_dot"],
-        "v1_dot": ["L", "v1", "h1_dot"], "v2_dot": ["L", "v2", "h2_dot"], "h1_dot": ["L"],
-        "h2_dot": ["L"], "psi1_dot": ["v1", "v1_dot"], "psi2_dot": ["v2", "v2_dot", "psi1_dot"],
-        "hmd": ["L", "v1", "v2", "vmd"], "vmd": ["L", "h1_dot", "h2_dot"], "L": [],
+        "A": ["L"],
+        "chi": ["beta", "hmd"],
+        "beta": ["v1", "v2"],
+        "C1": ["A", "L"],
+        "C2": ["A", "L", "C1"],
+        "v1": ["L", "C1", "v2", "h1_dot"],
+        "v2": ["L", "C2", "h2_dot"],
+        "v1_dot": ["L", "v1", "h1_dot"],
+        "v2_dot": ["L", "v2", "h2_dot"],
+        "h1_dot": ["L"],
+        "h2_dot": ["L"],
+        "psi1_dot": ["v1", "v1_dot"],
+        "psi2_dot": ["v2", "v2_dot", "psi1_dot"],
+        "hmd": ["L", "v1", "v2", "vmd"],
+        "vmd": ["L", "h1_dot", "h2_dot"],
+        "L": [],
     }
     for c, ps in want.items():
         assert sorted(names[p] for p in model.initial.parents[IDX[c]]) == sorted(ps), c
-    np.testing.assert_array_equal(model.initial.r,
-                                  [4, 5, 2, 12, 2, 2, 6, 6, 5, 5, 9, 9, 9, 9, 4, 10])
+    np.testing.assert_array_equal(
+        model.initial.r, [4, 5, 2, 12, 2, 2, 6, 6, 5, 5, 9, 9, 9, 9, 4, 10]
+    )
     tp = model.transition.parents
     assert tp[16] == (1, 10) and tp[17] == (1, 11)
     assert tp[18] == (1, 12, 16) and tp[19] == (1, 13, 17)
@@ -91,8 +104,9 @@ def test_structure_as_documented(model):
     assert model.zero_bins[IDX["h1_dot"]] == 4 and model.zero_bins[IDX["psi2_dot"]] == 4
     assert model.zero_bins[IDX["v1_dot"]] == 2
     assert model.zero_bins[IDX["hmd"]] is None and model.boundaries[IDX["L"]] is None
-    np.testing.assert_allclose(model.resample_rates[10:14], [0.0487462, 0.0505306,
-                                                             0.0794427, 0.0827686])
+    np.testing.assert_allclose(
+        model.resample_rates[10:14], [0.0487462, 0.0505306, 0.0794427, 0.0827686]
+    )
 
 
 def test_column_major_layout(model):
@@ -138,6 +152,7 @@ def test_parse_error_missing_section_and_bad_count(tmp_path):
 
 # ----------------------------------------------------------------------------- sampler
 
+
 def test_marginals_of_L_and_A(model, sample):
     pL = marginal(model.initial, [IDX["L"]])
     pA = marginal(model.initial, [IDX["A"]])
@@ -157,7 +172,7 @@ def test_share_of_level_aircraft(model, sample):
         z = model.zero_bins[hi]
         p0 = cpt(ini, hi)[z, :]  # P(h(0) in zero bin | L)
         stay = cpt(trn, hn)[z, :, z]  # P(zero bin at t+1 | L, zero bin at t)
-        expected = float(np.sum(pL * p0 * stay ** 49))
+        expected = float(np.sum(pL * p0 * stay**49))
         got = float(np.mean(np.all(sample.vz_profile[:, ac] == 0.0, axis=1)))
         assert within(got, expected, N), (ac, got, expected)
     assert 0.6 < expected < 0.7  # README: 65 %
@@ -222,8 +237,13 @@ def test_geometry_at_tca(sample):
     assert np.all(z2_ft <= edges_ft[sample.L] + 1e-6)
     # r_h is perpendicular to the relative horizontal velocity at TCA
     gs, psi = tr[:, :, k, TF["gs"]], tr[:, :, k, TF["psi"]]
-    vr = np.stack([gs[:, 1] * np.sin(psi[:, 1]) - gs[:, 0] * np.sin(psi[:, 0]),
-                   gs[:, 1] * np.cos(psi[:, 1]) - gs[:, 0] * np.cos(psi[:, 0])], -1)
+    vr = np.stack(
+        [
+            gs[:, 1] * np.sin(psi[:, 1]) - gs[:, 0] * np.sin(psi[:, 0]),
+            gs[:, 1] * np.cos(psi[:, 1]) - gs[:, 0] * np.cos(psi[:, 0]),
+        ],
+        -1,
+    )
     dot = (x[:, 1] - x[:, 0]) * vr[:, 0] + (y[:, 1] - y[:, 0]) * vr[:, 1]
     assert np.all(np.abs(dot) <= 1e-6 * (1 + rh * np.hypot(*vr.T)))
 

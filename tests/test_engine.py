@@ -35,8 +35,7 @@ def test_closed_loop_saa_keeps_095R_from_straight_intruder(angle, method, mode):
 def test_mission_referenced_saa1_keeps_095R_with_less_deviation(angle):
     sc = single_encounter_2d(angle)
     cur = run_episode(sc.traffic, with_saa(sc, method="saa1"), t_max=sc.t_max)
-    mis = run_episode(sc.traffic, with_saa(sc, method="saa1", reference="mission"),
-                      t_max=sc.t_max)
+    mis = run_episode(sc.traffic, with_saa(sc, method="saa1", reference="mission"), t_max=sc.t_max)
     assert mis.metrics["min_h"][0] >= 0.95 * sc.params.saa.R
     # projecting the plan (not the current velocity) is the smaller change
     assert mis.metrics["deviation_uas"][0] <= cur.metrics["deviation_uas"][0] * 1.001
@@ -104,8 +103,10 @@ def test_same_seed_same_trajectories():
 
     tr.level[:] = assign_levels(is_uas, [0.5, 0.5], np.random.default_rng(1))
     p = EngineParams(vertical=False)
-    runs = [run_episode(tr, p, t_max=600.0, pilots={1: RandomPilot()}, rng=123, record_every=10)
-            for _ in range(2)]
+    runs = [
+        run_episode(tr, p, t_max=600.0, pilots={1: RandomPilot()}, rng=123, record_every=10)
+        for _ in range(2)
+    ]
     np.testing.assert_array_equal(runs[0].recorder.data, runs[1].recorder.data)
     other = run_episode(tr, p, t_max=600.0, pilots={1: RandomPilot()}, rng=124, record_every=10)
     assert not np.array_equal(runs[0].recorder.data, other.recorder.data)
@@ -113,8 +114,9 @@ def test_same_seed_same_trajectories():
 
 def test_uas_follows_waypoints_and_reports_flight_time():
     wps = np.array([[[[20e3, 0, 0], [20e3, 20e3, 0], [0, 20e3, 0]]]])
-    tr = make_traffic(np.zeros((1, 1, 3)), speed=340 * KT, psi=np.array([[np.pi / 2]]),
-                      is_uas=True, waypoints=wps)
+    tr = make_traffic(
+        np.zeros((1, 1, 3)), speed=340 * KT, psi=np.array([[np.pi / 2]]), is_uas=True, waypoints=wps
+    )
     p = EngineParams(vertical=False, capture_radius=200.0)
     res = run_episode(tr, p, t_max=2000.0, record_every=1)
     ft = res.metrics["uas_flight_time"][0]
@@ -149,6 +151,7 @@ def test_flight_levels_exactly_1000ft_apart_are_separated():
     res = run_episode(tr, EngineParams(vertical=True, decision_period=5.0), t_max=400.0)
     assert res.metrics["violations_total"][0] == 0
     from hasim.geometry import detect_conflict, loss_of_separation
+
     assert not loss_of_separation(np.array([0.0, 0.0, z1 - z0]))
     assert not detect_conflict(np.array([10 * NM, 0, z1 - z0]), np.array([-200.0, 0, 0]), 120)[0]
 

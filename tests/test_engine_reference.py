@@ -49,14 +49,23 @@ def reference_run(tr, p: EngineParams, n_steps: int):
             for j in range(N):
                 if j == i or not active[j]:
                     continue
-                c, tin, _ = detect_conflict(pos[j] - pos[i], vel[j] - mission, s.time_horizon,
-                                            s.scan_radius, p.standard)
+                c, tin, _ = detect_conflict(
+                    pos[j] - pos[i], vel[j] - mission, s.time_horizon, s.scan_radius, p.standard
+                )
                 if c and tin < best:
                     best, jb = tin, j
             if jb >= 0 and p.saa_enabled:
-                cmd, _ = resolution(s.method, pos[i], vel[i], pos[jb], vel[jb], s.R,
-                                    saa2_mode=s.saa2_mode, speed=tr.speed[0, i],
-                                    vertical_scale=s.vertical_scale if p.vertical else 1.0)
+                cmd, _ = resolution(
+                    s.method,
+                    pos[i],
+                    vel[i],
+                    pos[jb],
+                    vel[jb],
+                    s.R,
+                    saa2_mode=s.saa2_mode,
+                    speed=tr.speed[0, i],
+                    vertical_scale=s.vertical_scale if p.vertical else 1.0,
+                )
             if not p.vertical:
                 cmd = cmd.copy()
                 cmd[2] = 0.0
@@ -68,8 +77,17 @@ def reference_run(tr, p: EngineParams, n_steps: int):
                 pos[i], vel[i] = step_uas(pos[i], vel[i], cmds[i], p.dt, p.tau_uas, p.vertical)
             else:
                 pos[i], psi[i], th[i], vel[i] = step_manned(
-                    pos[i], psi[i], th[i], tr.psi_cmd[0, i], tr.theta_cmd[0, i], tr.speed[0, i],
-                    p.dt, p.tau_heading, p.tau_pitch, p.vertical)
+                    pos[i],
+                    psi[i],
+                    th[i],
+                    tr.psi_cmd[0, i],
+                    tr.theta_cmd[0, i],
+                    tr.speed[0, i],
+                    p.dt,
+                    p.tau_heading,
+                    p.tau_pitch,
+                    p.vertical,
+                )
         for i in range(N):
             for j in range(i + 1, N):
                 if active[i] and active[j]:
@@ -92,12 +110,19 @@ def test_fused_step_matches_reference(vertical, method):
     wps = np.full((1, N, 3, 3), np.nan)
     wps[0, :2, :, :2] = rng.uniform(-20 * NM, 20 * NM, (2, 3, 2))
     wps[0, :2, :, 2] = pos[0, :2, 2:3]
-    tr = make_traffic(pos, rng.uniform(150, 450, (1, N)) * KT, psi, theta, is_uas=is_uas,
-                      dest=pos + 1e6 * np.stack([np.sin(psi), np.cos(psi), 0 * psi], -1),
-                      waypoints=wps)
+    tr = make_traffic(
+        pos,
+        rng.uniform(150, 450, (1, N)) * KT,
+        psi,
+        theta,
+        is_uas=is_uas,
+        dest=pos + 1e6 * np.stack([np.sin(psi), np.cos(psi), 0 * psi], -1),
+        waypoints=wps,
+    )
     tr.psi_cmd[:] = tr.psi + rng.uniform(-0.8, 0.8, (1, N))  # some manned aircraft turning
-    p = EngineParams(vertical=vertical, decision_period=300.0,
-                     saa=SAAParams(method=method, scan_radius=12 * NM))
+    p = EngineParams(
+        vertical=vertical, decision_period=300.0, saa=SAAParams(method=method, scan_radius=12 * NM)
+    )
     res = run_episode(tr, p, t_max=300.0, record_every=1)
     assert res.recorder.data[:, 0, :2, 7].sum() > 10  # the SAA path is exercised
     ref_pos, ref_vel, ref_min = reference_run(tr, p, 300)

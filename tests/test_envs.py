@@ -44,4 +44,5 @@ def test_same_seed_same_episode():
             _, rew, *_ = env.step({a: int(rng.integers(3)) for a in env.agents})
             out.append(sorted(rew.items()))
         return out
+
     assert run(5) == run(5)

@@ -26,16 +26,20 @@ from hasim.units import nm_to_m, rad_to_deg
 
 
 def test_encounter_2d_matches_the_engine_single_encounter():
-    b = encounter_2d(Encounter2DScenario(base="encounter_2d"), CellParams(), 300,
-                     np.random.default_rng(3))
+    b = encounter_2d(
+        Encounter2DScenario(base="encounter_2d"), CellParams(), 300, np.random.default_rng(3)
+    )
     tr = b.traffic
     assert tr.shape == (300, 2) and tr.is_uas[:, 0].all() and not tr.is_uas[:, 1].any()
     for i in range(0, 300, 23):
         dv = tr.vel[i, 1] - tr.vel[i, 0]
         nrm = np.array([dv[1], -dv[0], 0.0]) / np.linalg.norm(dv)
         miss = float((tr.pos[i, 1] - tr.pos[i, 0]) @ nrm)
-        ref = single_encounter_2d(float(rad_to_deg(tr.psi[i, 1] - tr.psi[i, 0])),
-                                  manned_speed=float(tr.speed[i, 1]), miss=miss)
+        ref = single_encounter_2d(
+            float(rad_to_deg(tr.psi[i, 1] - tr.psi[i, 0])),
+            manned_speed=float(tr.speed[i, 1]),
+            miss=miss,
+        )
         np.testing.assert_allclose(ref.traffic.pos[0], tr.pos[i], atol=1e-6)
         np.testing.assert_allclose(ref.traffic.dest[0], tr.dest[i], atol=1e-6)
         np.testing.assert_allclose(ref.traffic.vel[0], tr.vel[i], atol=1e-9)
@@ -78,8 +82,9 @@ def test_missing_policy_falls_back_to_labelled_level0(tmp_path, no_shipped_polic
     assert isinstance(ps.pilots[2], Level0Pilot) and 1 not in ps.pilots
     assert ps.fallback_levels == (2,) and "L2: level-0 fallback" in ps.note
     with pytest.raises(ScenarioUnavailable, match="missing_policy: error"):
-        pilots_for("2d", CellParams(level_shares=[0.5, 0.0, 0.5]),
-                   PilotSpec(missing_policy="error"))
+        pilots_for(
+            "2d", CellParams(level_shares=[0.5, 0.0, 0.5]), PilotSpec(missing_policy="error")
+        )
 
 
 def test_reward_ratio_selects_policies_trained_at_r(tmp_path, no_shipped_policies):
@@ -91,13 +96,17 @@ def test_reward_ratio_selects_policies_trained_at_r(tmp_path, no_shipped_policie
     clear_pilot_cache()
     ps = pilots_for("2d", cell, PilotSpec(policy_dir=str(tmp_path)))
     assert ps.reward_ratio_applied is True and "2d_level1_r10" in ps.note
-    ps = pilots_for("2d", cell.model_copy(update={"reward_ratio": 3.0}),
-                    PilotSpec(policy_dir=str(tmp_path)))
+    ps = pilots_for(
+        "2d", cell.model_copy(update={"reward_ratio": 3.0}), PilotSpec(policy_dir=str(tmp_path))
+    )
     assert ps.reward_ratio_applied is False and "training r unknown" in ps.note
 
 
 def test_pilot_horizon_sets_the_outer_ring(tmp_path, no_shipped_policies):
     PolicyTable(N_MESSAGES, N_ACTIONS, {"level": 1}).save(tmp_path / "2d_level1")
-    ps = pilots_for("2d", CellParams(level_shares=[0.0, 1.0], pilot_horizon_nm=7.5),
-                    PilotSpec(policy_dir=str(tmp_path)))
+    ps = pilots_for(
+        "2d",
+        CellParams(level_shares=[0.0, 1.0], pilot_horizon_nm=7.5),
+        PilotSpec(policy_dir=str(tmp_path)),
+    )
     assert ps.pilots[1].obs_config.ring_radii[-1] == pytest.approx(nm_to_m(7.5))

@@ -59,33 +59,48 @@ def test_good_file_and_grid(tmp_path):
     assert len(exp.sha256) == 64
 
 
-@pytest.mark.parametrize("text, key, value", [
-    # unknown keys, top level and nested
-    (GOOD.replace("repetitions: 2", "repetition: 2"), "repetition", "unknown key"),
-    (GOOD.replace("scan_radius_nm: [5, 10]", "scan_radius: [5, 10]"), "axes.scan_radius",
-     "unknown key"),
-    (GOOD.replace("{base: encounter_2d}", "{base: encounter_2d, n_aircraft: 3}"),
-     "scenario.encounter_2d.n_aircraft", "unknown key"),
-    # wrong types: strict, a string is not a number, 2.0 is not a count
-    (GOOD.replace("repetitions: 2", 'repetitions: "ten"'), "repetitions", '"ten"'),
-    (GOOD.replace("[20, 60]", '["20", 60]'), "axes.time_horizon_s[0]", '"20"'),
-    (GOOD.replace("episodes_per_chunk: 4", "episodes_per_chunk: 4.0"), "episodes_per_chunk",
-     "4.0"),
-    (GOOD.replace("saa: saa1", "saa: saa3"), "fixed.saa", '"saa3"'),
-    # impossible values
-    (GOOD.replace("[20, 60]", "[20, -5]"), "axes.time_horizon_s[1]", "-5"),
-    (GOOD.replace("[5, 10]", "[5, 0]"), "axes.scan_radius_nm[1]", "0"),
-    (GOOD.replace("[0.1, 0.6, 0.3]", "[0.2, 0.2, 0.2]"), "fixed.level_shares", "sum to 1"),
-    (GOOD.replace("[0.1, 0.6, 0.3]", "[1.2, -0.2]"), "fixed.level_shares[1]", "-0.2"),
-    (GOOD.replace("repetitions: 2", "repetitions: 0"), "repetitions", "0"),
-    (GOOD.replace("[20, 60]", "[20, 20]"), "axes.time_horizon_s", "distinct"),
-    (GOOD.replace("root_seed: 1", "root_seed: -1"), "root_seed", "-1"),
-    # an axis the base scenario cannot vary
-    (GOOD.replace("scan_radius_nm: [5, 10]", "n_manned: [60, 120]"), "axes.n_manned",
-     "encounter_2d"),
-    # the same key fixed and swept
-    (GOOD.replace("{saa: saa1,", "{time_horizon_s: 30,"), "time_horizon_s", "both"),
-])
+@pytest.mark.parametrize(
+    "text, key, value",
+    [
+        # unknown keys, top level and nested
+        (GOOD.replace("repetitions: 2", "repetition: 2"), "repetition", "unknown key"),
+        (
+            GOOD.replace("scan_radius_nm: [5, 10]", "scan_radius: [5, 10]"),
+            "axes.scan_radius",
+            "unknown key",
+        ),
+        (
+            GOOD.replace("{base: encounter_2d}", "{base: encounter_2d, n_aircraft: 3}"),
+            "scenario.encounter_2d.n_aircraft",
+            "unknown key",
+        ),
+        # wrong types: strict, a string is not a number, 2.0 is not a count
+        (GOOD.replace("repetitions: 2", 'repetitions: "ten"'), "repetitions", '"ten"'),
+        (GOOD.replace("[20, 60]", '["20", 60]'), "axes.time_horizon_s[0]", '"20"'),
+        (
+            GOOD.replace("episodes_per_chunk: 4", "episodes_per_chunk: 4.0"),
+            "episodes_per_chunk",
+            "4.0",
+        ),
+        (GOOD.replace("saa: saa1", "saa: saa3"), "fixed.saa", '"saa3"'),
+        # impossible values
+        (GOOD.replace("[20, 60]", "[20, -5]"), "axes.time_horizon_s[1]", "-5"),
+        (GOOD.replace("[5, 10]", "[5, 0]"), "axes.scan_radius_nm[1]", "0"),
+        (GOOD.replace("[0.1, 0.6, 0.3]", "[0.2, 0.2, 0.2]"), "fixed.level_shares", "sum to 1"),
+        (GOOD.replace("[0.1, 0.6, 0.3]", "[1.2, -0.2]"), "fixed.level_shares[1]", "-0.2"),
+        (GOOD.replace("repetitions: 2", "repetitions: 0"), "repetitions", "0"),
+        (GOOD.replace("[20, 60]", "[20, 20]"), "axes.time_horizon_s", "distinct"),
+        (GOOD.replace("root_seed: 1", "root_seed: -1"), "root_seed", "-1"),
+        # an axis the base scenario cannot vary
+        (
+            GOOD.replace("scan_radius_nm: [5, 10]", "n_manned: [60, 120]"),
+            "axes.n_manned",
+            "encounter_2d",
+        ),
+        # the same key fixed and swept
+        (GOOD.replace("{saa: saa1,", "{time_horizon_s: 30,"), "time_horizon_s", "both"),
+    ],
+)
 def test_rejected_naming_key_value_and_file(tmp_path, text, key, value):
     path = write(tmp_path, text)
     msg = error_of(path)
@@ -95,14 +110,17 @@ def test_rejected_naming_key_value_and_file(tmp_path, text, key, value):
 
 
 def test_quick_variant_is_validated_too(tmp_path):
-    path = write(tmp_path, GOOD.replace("quick: {repetitions: 1}",
-                                        "quick: {axes: {time_horizon_s: [-20]}}"))
+    path = write(
+        tmp_path, GOOD.replace("quick: {repetitions: 1}", "quick: {axes: {time_horizon_s: [-20]}}")
+    )
     msg = error_of(path)  # even when the full variant is asked for
     assert "quick" in msg and "time_horizon_s[0]" in msg and "-20" in msg
 
 
 def test_toml_and_bad_syntax(tmp_path):
-    toml = write(tmp_path, """
+    toml = write(
+        tmp_path,
+        """
 name = "tiny"
 repetitions = 1
 root_seed = 3
@@ -110,7 +128,9 @@ root_seed = 3
 base = "encounter_2d"
 [axes]
 responsibility = ["uas", "shared"]
-""", "exp.toml")
+""",
+        "exp.toml",
+    )
     assert len(load_experiment(toml).spec.cells()) == 2
     bad = write(tmp_path, "name: [unclosed\n")
     assert "not valid YAML" in error_of(bad)
@@ -121,8 +141,21 @@ responsibility = ["uas", "shared"]
 def test_cli_rejects_before_anything_runs(tmp_path):
     path = write(tmp_path, GOOD.replace("[20, 60]", "[20, -60]"))
     store = tmp_path / "store"
-    r = subprocess.run([sys.executable, "-m", "hasim", "sweep", str(path), "--store",
-                        str(store), "--workers", "1"], capture_output=True, text=True)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "hasim",
+            "sweep",
+            str(path),
+            "--store",
+            str(store),
+            "--workers",
+            "1",
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 2
     assert "axes.time_horizon_s[1]" in r.stderr and "-60" in r.stderr and str(path) in r.stderr
     assert not store.exists()  # nothing was created, nothing ran
@@ -131,9 +164,15 @@ def test_cli_rejects_before_anything_runs(tmp_path):
 def test_shipped_studies_validate():
     paths = shipped_studies()
     names = {p.stem for p in paths}
-    for need in ("fig2_11_reward_ratio", "fig2_12_single_encounter_r", "fig2_13_saa1_horizons",
-                 "fig2_14_saa2_horizons", "fig2_15_n_uas", "fig2_16_responsibility_2d",
-                 "fig3_18_21_responsibility_3d"):
+    for need in (
+        "fig2_11_reward_ratio",
+        "fig2_12_single_encounter_r",
+        "fig2_13_saa1_horizons",
+        "fig2_14_saa2_horizons",
+        "fig2_15_n_uas",
+        "fig2_16_responsibility_2d",
+        "fig3_18_21_responsibility_3d",
+    ):
         assert need in names
     for p in paths:
         full = load_experiment(p).spec
@@ -145,7 +184,8 @@ def test_shipped_studies_validate():
         n_quick = len(quick.cells()) * quick.episodes_per_cell
         assert n_quick < n_full
     r_single = load_experiment(
-        next(p for p in paths if p.stem == "fig2_12_single_encounter_r")).spec
+        next(p for p in paths if p.stem == "fig2_12_single_encounter_r")
+    ).spec
     assert r_single.episodes_per_repetition == 5000  # thesis 2.4.2: 5,000 encounters
     assert r_single.axes.reward_ratio == [1, 3, 10, 30, 100]
 
@@ -155,8 +195,7 @@ def test_unavailable_scenario_reported_before_anything_runs(tmp_path, monkeypatc
     from hasim.experiments.runner import run_sweep
 
     monkeypatch.setitem(families._REQUIRES, "crowded_2d", "hasim.scenarios.not_written_yet")
-    path = write(tmp_path, "name: c\nscenario: {base: crowded_2d}\nrepetitions: 1\n"
-                           "root_seed: 0\n")
+    path = write(tmp_path, "name: c\nscenario: {base: crowded_2d}\nrepetitions: 1\nroot_seed: 0\n")
     with pytest.raises(families.ScenarioUnavailable, match="not_written_yet"):
         run_sweep(load_experiment(path), tmp_path / "store", workers=1, progress=False)
     assert not (tmp_path / "store").exists()

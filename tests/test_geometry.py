@@ -42,8 +42,9 @@ def test_cpa_matches_dense_sampling(r, w):
     span = max(abs(t) * 2, 10.0)
     _tb, db = brute_min(r, w, -span, span)
     assert d <= db + 1e-6  # the closed form is never worse than the samples
-    assert d == pytest.approx(db, abs=1e-3 + 1e-6 * np.linalg.norm(r) + np.linalg.norm(w) * span
-                              * 1e-5)
+    assert d == pytest.approx(
+        db, abs=1e-3 + 1e-6 * np.linalg.norm(r) + np.linalg.norm(w) * span * 1e-5
+    )
 
 
 @settings(max_examples=200, deadline=None)
@@ -81,8 +82,9 @@ def test_cpa_batched_shapes_and_2d():
     w = rng.normal(size=(4, 5, 2)) * 100
     t, d = closest_approach(r, w)
     assert t.shape == d.shape == (4, 5)
-    t3, d3 = closest_approach(np.concatenate([r, np.zeros((4, 5, 1))], -1),
-                              np.concatenate([w, np.zeros((4, 5, 1))], -1))
+    t3, d3 = closest_approach(
+        np.concatenate([r, np.zeros((4, 5, 1))], -1), np.concatenate([w, np.zeros((4, 5, 1))], -1)
+    )
     np.testing.assert_allclose(t, t3)
     np.testing.assert_allclose(d, d3)
 
@@ -113,11 +115,13 @@ def test_los_and_collision_volumes():
 
 
 def test_scan_radius_ignores_far_intruders():
-    c, *_ = detect_conflict(np.array([30_000.0, 0, 0]), np.array([-300.0, 0, 0]), 200.0,
-                            scan_radius=20_000.0)
+    c, *_ = detect_conflict(
+        np.array([30_000.0, 0, 0]), np.array([-300.0, 0, 0]), 200.0, scan_radius=20_000.0
+    )
     assert not c
-    c, *_ = detect_conflict(np.array([30_000.0, 0, 0]), np.array([-300.0, 0, 0]), 200.0,
-                            scan_radius=40_000.0)
+    c, *_ = detect_conflict(
+        np.array([30_000.0, 0, 0]), np.array([-300.0, 0, 0]), 200.0, scan_radius=40_000.0
+    )
     assert c
 
 

@@ -19,8 +19,15 @@ def _random_run(rng, n_iter=3, n_ep=3, n_msg=5, n_act=3, max_len=8):
     for i in range(n_iter):
         for e in range(n_ep):
             for _ in range(rng.integers(1, max_len + 1)):
-                rows.append((i, (i, e), int(rng.integers(n_msg)), int(rng.integers(n_act)),
-                             float(rng.normal(1.0, 2.0))))
+                rows.append(
+                    (
+                        i,
+                        (i, e),
+                        int(rng.integers(n_msg)),
+                        int(rng.integers(n_act)),
+                        float(rng.normal(1.0, 2.0)),
+                    )
+                )
     return rows
 
 
@@ -73,8 +80,9 @@ def test_recursive_estimator_equals_explicit_formula(alpha, use_avg):
 def test_beta_cutoff_keeps_active_set_small_and_error_tiny():
     rng = np.random.default_rng(3)
     T = 400
-    rows = [(0, 0, int(rng.integers(1000)), int(rng.integers(3)), float(rng.normal()))
-            for _ in range(T)]
+    rows = [
+        (0, 0, int(rng.integers(1000)), int(rng.integers(3)), float(rng.normal())) for _ in range(T)
+    ]
     est = JSJEstimator(1000, 3, JSJConfig(gamma=0.9, beta_cutoff=1e-6))
     est.start_episode()
     lifetime = math.ceil(math.log(1e-6) / math.log(0.9)) + 1
@@ -98,11 +106,13 @@ def test_batched_episodes_equal_online_updates(use_avg):
             online.start_episode()
         online.observe(m, a, r)
     lengths = np.unique([r[1][1] for r in rows], return_counts=True)[1]
-    batched.observe_episodes([r[2] for r in rows], [r[3] for r in rows], [r[4] for r in rows],
-                             lengths)
+    batched.observe_episodes(
+        [r[2] for r in rows], [r[3] for r in rows], [r[4] for r in rows], lengths
+    )
     for name in ("K_m", "V_m", "K_ma", "Q_ma", "visits"):
-        np.testing.assert_allclose(getattr(batched, name), getattr(online, name), rtol=1e-10,
-                                   atol=1e-12, err_msg=name)
+        np.testing.assert_allclose(
+            getattr(batched, name), getattr(online, name), rtol=1e-10, atol=1e-12, err_msg=name
+        )
     assert batched.reward_mean == pytest.approx(online.reward_mean)
     # traces must not mix: as one long episode the result differs
     merged = JSJEstimator(4, 3, cfg)
@@ -209,8 +219,12 @@ class AliasedPOMDP:
 def test_learner_converges_to_optimal_memoryless_policy_of_aliased_pomdp():
     cfg = JSJConfig(episodes_per_iteration=20, max_iterations=1000, seed=0)
     pol, trace, logs = PolicyTable(2, 3), [], []
-    res = train(AliasedPOMDP(), cfg, policy=pol,
-                progress_callback=lambda log: (trace.append(pol.probs(1)), logs.append(log)))
+    res = train(
+        AliasedPOMDP(),
+        cfg,
+        policy=pol,
+        progress_callback=lambda log: (trace.append(pol.probs(1)), logs.append(log)),
+    )
     assert res.policy is pol and res.converged and logs == res.history
     assert pol.greedy([0, 1]).tolist() == [0, 0]
     p = pol.probs([0, 1])
@@ -227,8 +241,10 @@ def test_same_seed_gives_identical_policy_and_other_seed_differs():
     a, b = train(AliasedPOMDP(), cfg), train(AliasedPOMDP(), cfg)
     c = train(AliasedPOMDP(), JSJConfig(episodes_per_iteration=5, max_iterations=30, seed=9))
     assert a.policy.equals(b.policy) and not a.policy.equals(c.policy)
-    strip = [{k: v for k, v in x.items() if k != "seconds"} for x in
-             (a.policy.metadata["training_curve"][-1], b.policy.metadata["training_curve"][-1])]
+    strip = [
+        {k: v for k, v in x.items() if k != "seconds"}
+        for x in (a.policy.metadata["training_curve"][-1], b.policy.metadata["training_curve"][-1])
+    ]
     assert strip[0] == strip[1] and a.policy.metadata["seed"] == 123
 
 
@@ -297,12 +313,18 @@ def _corrupt(path, field, value):
 
 @pytest.mark.parametrize(
     ("field", "value", "where", "named"),
-    [("n_actions", "3", "json", "n_actions"), ("format", "other", "json", "format"),
-     ("seed", KeyError, "json", "seed"), ("training_curve", KeyError, "json", "training_curve"),
-     ("config", [], "json", "config"), ("n_rows", -1, "json", "n_rows"),
-     # sidecar and arrays disagree: the array file and field are named
-     ("n_actions", 4, "npz", "probs"), ("n_rows", 3, "npz", "messages"),
-     ("n_messages", 3, "npz", "messages")],
+    [
+        ("n_actions", "3", "json", "n_actions"),
+        ("format", "other", "json", "format"),
+        ("seed", KeyError, "json", "seed"),
+        ("training_curve", KeyError, "json", "training_curve"),
+        ("config", [], "json", "config"),
+        ("n_rows", -1, "json", "n_rows"),
+        # sidecar and arrays disagree: the array file and field are named
+        ("n_actions", 4, "npz", "probs"),
+        ("n_rows", 3, "npz", "messages"),
+        ("n_messages", 3, "npz", "messages"),
+    ],
 )
 def test_malformed_sidecar_names_file_and_field(tmp_path, field, value, where, named):
     pol = PolicyTable(10, 3)
@@ -316,10 +338,12 @@ def test_malformed_sidecar_names_file_and_field(tmp_path, field, value, where, n
 
 @pytest.mark.parametrize(
     ("arrays", "field"),
-    [({"messages": np.array([1, 1])}, "probs"),
-     ({"messages": np.array([1, 99]), "probs": np.eye(3)[:2]}, "messages"),
-     ({"messages": np.array([1.0, 2.0]), "probs": np.eye(3)[:2]}, "messages"),
-     ({"messages": np.array([1, 2]), "probs": np.full((2, 3), 0.5)}, "probs")],
+    [
+        ({"messages": np.array([1, 1])}, "probs"),
+        ({"messages": np.array([1, 99]), "probs": np.eye(3)[:2]}, "messages"),
+        ({"messages": np.array([1.0, 2.0]), "probs": np.eye(3)[:2]}, "messages"),
+        ({"messages": np.array([1, 2]), "probs": np.full((2, 3), 0.5)}, "probs"),
+    ],
 )
 def test_malformed_npz_names_file_and_field(tmp_path, arrays, field):
     pol = PolicyTable(10, 3)

@@ -31,15 +31,17 @@ def test_full_grid_is_a_permutation_and_decode_inverts():
     r2, b2, d2, p2 = msg.decode(idx)
     assert np.array_equal(r2, regions)
     assert np.array_equal(b2, bta) and np.array_equal(d2, bda) and np.array_equal(p2, prev)
-    assert np.array_equal(msg.encode(*msg.decode(np.arange(msg.N_MESSAGES))),
-                          np.arange(msg.N_MESSAGES))
+    assert np.array_equal(
+        msg.encode(*msg.decode(np.arange(msg.N_MESSAGES))), np.arange(msg.N_MESSAGES)
+    )
 
 
 def test_formula_on_a_hand_example():
     o = [1, 2, 3, 4, 0, 1]
     bta, bda, prev = 2, 0, 1
-    expected = ((((((((o[0] * 5 + o[1]) * 5 + o[2]) * 5 + o[3]) * 5 + o[4]) * 5 + o[5]) * 3
-                  + bta) * 3 + bda) * 3 + prev)
+    expected = (
+        ((((((o[0] * 5 + o[1]) * 5 + o[2]) * 5 + o[3]) * 5 + o[4]) * 5 + o[5]) * 3 + bta) * 3 + bda
+    ) * 3 + prev
     got = msg.encode(o, bta, bda, prev)
     assert isinstance(got, int) and got == expected
     regions, b, d, p = msg.decode(expected)
@@ -65,8 +67,12 @@ def test_broadcast_and_leading_dims():
     assert np.array_equal(idx, msg.encode(regions, np.ones((4, 7), int), np.full((4, 7), 2), prev))
 
 
-@given(st.lists(st.integers(0, 4), min_size=6, max_size=6), st.integers(0, 2), st.integers(0, 2),
-       st.integers(0, 2))
+@given(
+    st.lists(st.integers(0, 4), min_size=6, max_size=6),
+    st.integers(0, 2),
+    st.integers(0, 2),
+    st.integers(0, 2),
+)
 def test_roundtrip_property(o, bta, bda, prev):
     idx = msg.encode(o, bta, bda, prev)
     assert 0 <= idx < msg.N_MESSAGES

@@ -109,8 +109,9 @@ def test_separation_record_definition(encs):
     np.testing.assert_allclose(r.horizontal, np.hypot(dx, dy))
     np.testing.assert_allclose(r.vertical, np.abs(e.track("z_up")[1] - e.track("z_up")[0]))
     assert r.min_horizontal <= r.horizontal.min() + 1e-9
-    np.testing.assert_array_equal(r.violation_mask,
-                                  (r.horizontal < 5 * NM) & (r.vertical < 1000 * FT))
+    np.testing.assert_array_equal(
+        r.violation_mask, (r.horizontal < 5 * NM) & (r.vertical < 1000 * FT)
+    )
     assert r.violation == bool(r.violation_mask.any())
     # with thresholds far below the recorded separations, there is no violation
     assert not mitll.separation(e, h_sep=1.0, v_sep=1.0).violation
@@ -139,20 +140,23 @@ def _corrupt(path, line: int, col: int, value: str | None):
     lines = path.read_bytes().decode().split("\r\n")
     fields = lines[line - 1].split("\t")
     if value is None:
-        del fields[col - 1:]
+        del fields[col - 1 :]
     else:
         fields[col - 1] = value
     lines[line - 1] = "\t".join(fields)
     path.write_bytes("\r\n".join(lines).encode())
 
 
-@pytest.mark.parametrize(("fname", "line", "col", "value", "words"), [
-    ("cor_ac1.txt", 7, 5, "abc", ["'abc'", "not a number"]),
-    ("cor_ac2.txt", 100, 7, None, ["missing"]),
-    ("cor_ac1.txt", 53, 2, "3", ["expected t = 1"]),
-    ("cor_enc.txt", 4, 2, "x", ["'x'"]),
-    ("cor_enc.txt", 9, 3, "7", ["outside"]),
-])
+@pytest.mark.parametrize(
+    ("fname", "line", "col", "value", "words"),
+    [
+        ("cor_ac1.txt", 7, 5, "abc", ["'abc'", "not a number"]),
+        ("cor_ac2.txt", 100, 7, None, ["missing"]),
+        ("cor_ac1.txt", 53, 2, "3", ["expected t = 1"]),
+        ("cor_enc.txt", 4, 2, "x", ["'x'"]),
+        ("cor_enc.txt", 9, 3, "7", ["outside"]),
+    ],
+)
 def test_parse_errors_name_file_line_column(tmp_path, fname, line, col, value, words):
     d = _copy(tmp_path)
     _corrupt(d / fname, line, col, value)

@@ -67,8 +67,17 @@ def v_star(cell: np.ndarray) -> np.ndarray:
     return -(1 - GAMMA**d) / (1 - GAMMA)
 
 
-SMALL = None if torch is None else NFQConfig(
-    n_episodes=8, max_episode_steps=12, rprop_epochs=25, convergence_window=0, hidden_sizes=(8, 8))
+SMALL = (
+    None
+    if torch is None
+    else NFQConfig(
+        n_episodes=8,
+        max_episode_steps=12,
+        rprop_epochs=25,
+        convergence_window=0,
+        hidden_sizes=(8, 8),
+    )
+)
 
 
 def weights(result: nfq.NFQResult) -> list[np.ndarray]:
@@ -78,8 +87,15 @@ def weights(result: nfq.NFQResult) -> list[np.ndarray]:
 # ---------------------------------------------------------------- (a) known optimal answer
 @needs_torch
 def test_chain_learns_optimal_policy_and_values() -> None:
-    cfg = NFQConfig(gamma=GAMMA, n_episodes=40, max_episode_steps=20, rprop_epochs=200,
-                    rprop_loss_tol=1e-9, epsilon_decay_fraction=0.5, convergence_window=0)
+    cfg = NFQConfig(
+        gamma=GAMMA,
+        n_episodes=40,
+        max_episode_steps=20,
+        rprop_epochs=200,
+        rprop_loss_tol=1e-9,
+        epsilon_decay_fraction=0.5,
+        convergence_window=0,
+    )
     res = train(Chain, cfg, seed=1)
     cells = np.arange(Chain.n_cells)
     q = res.mlp.q_values(np.eye(Chain.n_cells), Chain.action_codes)
@@ -106,8 +122,9 @@ def test_hint_to_goal_patterns_clamp_q() -> None:
     buf = nfq.TransitionBuffer(100)
     eye = np.eye(Chain.n_cells)
     for c in (2, 3, 5):  # steps towards the goal only; the goal itself is never a state s
-        buf.add(eye[c], int(c < Chain.goal), -1.0, eye[c + (1 if c < Chain.goal else -1)],
-                c in (3, 5))
+        buf.add(
+            eye[c], int(c < Chain.goal), -1.0, eye[c + (1 if c < Chain.goal else -1)], c in (3, 5)
+        )
     net = nfq.make_qnet(Chain.n_cells + 2, cfg)
     nfq.init_qnet_(net, seed=0, k=0, init_range=0.5)
     hints = (np.tile(eye[Chain.goal], (6, 1)), np.array([0, 1, 0, 1, 0, 1]))
@@ -120,8 +137,13 @@ def test_hint_to_goal_patterns_clamp_q() -> None:
 
 @needs_torch
 def test_epsilon_schedule_and_convergence_rule() -> None:
-    cfg = NFQConfig(n_episodes=100, epsilon_decay_fraction=0.3, convergence_window=5,
-                    convergence_patience=10, convergence_rtol=0.01)
+    cfg = NFQConfig(
+        n_episodes=100,
+        epsilon_decay_fraction=0.3,
+        convergence_window=5,
+        convergence_patience=10,
+        convergence_rtol=0.01,
+    )
     assert nfq.epsilon_at(0, cfg) == 1.0
     assert nfq.epsilon_at(15, cfg) == pytest.approx(0.525)
     assert nfq.epsilon_at(30, cfg) == nfq.epsilon_at(99, cfg) == pytest.approx(0.05)
@@ -133,17 +155,24 @@ def test_epsilon_schedule_and_convergence_rule() -> None:
 
 @needs_torch
 def test_training_stops_on_convergence() -> None:
-    cfg = NFQConfig(n_episodes=500, max_episode_steps=1, rprop_epochs=1, convergence_window=4,
-                    convergence_patience=6, hidden_sizes=(3,))
+    cfg = NFQConfig(
+        n_episodes=500,
+        max_episode_steps=1,
+        rprop_epochs=1,
+        convergence_window=4,
+        convergence_patience=6,
+        hidden_sizes=(3,),
+    )
     res = train(Chain(), cfg, seed=0)  # one-step episodes: reward is always -1
     assert res.converged and len(res.curve["reward"]) == 10
 
 
 # ---------------------------------------------------------------- (b) torch == numpy export
 @needs_torch
-@pytest.mark.parametrize(("dtype", "out_act", "scale"),
-                         [("float64", "linear", 1.0), ("float32", "linear", 7.5),
-                          ("float64", "sigmoid", 2.0)])
+@pytest.mark.parametrize(
+    ("dtype", "out_act", "scale"),
+    [("float64", "linear", 1.0), ("float32", "linear", 7.5), ("float64", "sigmoid", 2.0)],
+)
 def test_exported_mlp_matches_torch(dtype: str, out_act: str, scale: float) -> None:
     cfg = NFQConfig(dtype=dtype, output_activation=out_act, reward_scale=scale)
     net = nfq.make_qnet(15, cfg)
@@ -173,8 +202,13 @@ def test_mlp_module_does_not_import_torch() -> None:
 
 # ---------------------------------------------------------------- (c) save / load
 def test_save_load_round_trip(tmp_path) -> None:
-    mlp = MLP.random((6, 5, 1), np.random.default_rng(1), output_activation="sigmoid",
-                     output_scale=3.0, metadata={"seed": 4, "curve": [1.5, -2.0]})
+    mlp = MLP.random(
+        (6, 5, 1),
+        np.random.default_rng(1),
+        output_activation="sigmoid",
+        output_scale=3.0,
+        metadata={"seed": 4, "curve": [1.5, -2.0]},
+    )
     npz, js = mlp.save(tmp_path / "q.npz")
     assert (npz.name, js.name) == ("q.npz", "q.json")
     for path in (npz, js, tmp_path / "q"):
@@ -194,21 +228,35 @@ def _broken_json(path, key: str, value: object = None) -> None:
     path.write_text(json.dumps(meta))
 
 
-@pytest.mark.parametrize(("breakage", "pattern"), [
-    (lambda npz, js: _broken_json(js, "layer_sizes"), r"q\.json.*'layer_sizes'"),
-    (lambda npz, js: _broken_json(js, "format_version", 99), r"q\.json.*format_version"),
-    (lambda npz, js: _broken_json(js, "hidden_activation", "swish"), r"q\.json.*swish"),
-    (lambda npz, js: _broken_json(js, "layer_sizes", [6, 4, 1]), r"q\.npz.*'W0'"),
-    (lambda npz, js: js.write_text("{not json"), r"q\.json.*not valid JSON"),
-    (lambda npz, js: js.unlink(), r"q\.json.*not found"),
-    (lambda npz, js: np.savez(npz, W0=np.zeros((6, 5)), b0=np.zeros(5)), r"q\.npz.*'W1'"),
-    (lambda npz, js: np.savez(npz, W0=np.array([None] * 30, dtype=object).reshape(6, 5),
-                              b0=np.zeros(5), W1=np.zeros((5, 1)), b1=np.zeros(1)),
-     r"q\.npz.*(pickle|'W0')"),
-    (lambda npz, js: np.savez(npz, W0=np.full((6, 5), np.nan), b0=np.zeros(5),
-                              W1=np.zeros((5, 1)), b1=np.zeros(1)), r"q\.npz.*'W0'.*non-finite"),
-    (lambda npz, js: npz.write_bytes(b"garbage"), r"q\.npz.*cannot read"),
-])
+@pytest.mark.parametrize(
+    ("breakage", "pattern"),
+    [
+        (lambda npz, js: _broken_json(js, "layer_sizes"), r"q\.json.*'layer_sizes'"),
+        (lambda npz, js: _broken_json(js, "format_version", 99), r"q\.json.*format_version"),
+        (lambda npz, js: _broken_json(js, "hidden_activation", "swish"), r"q\.json.*swish"),
+        (lambda npz, js: _broken_json(js, "layer_sizes", [6, 4, 1]), r"q\.npz.*'W0'"),
+        (lambda npz, js: js.write_text("{not json"), r"q\.json.*not valid JSON"),
+        (lambda npz, js: js.unlink(), r"q\.json.*not found"),
+        (lambda npz, js: np.savez(npz, W0=np.zeros((6, 5)), b0=np.zeros(5)), r"q\.npz.*'W1'"),
+        (
+            lambda npz, js: np.savez(
+                npz,
+                W0=np.array([None] * 30, dtype=object).reshape(6, 5),
+                b0=np.zeros(5),
+                W1=np.zeros((5, 1)),
+                b1=np.zeros(1),
+            ),
+            r"q\.npz.*(pickle|'W0')",
+        ),
+        (
+            lambda npz, js: np.savez(
+                npz, W0=np.full((6, 5), np.nan), b0=np.zeros(5), W1=np.zeros((5, 1)), b1=np.zeros(1)
+            ),
+            r"q\.npz.*'W0'.*non-finite",
+        ),
+        (lambda npz, js: npz.write_bytes(b"garbage"), r"q\.npz.*cannot read"),
+    ],
+)
 def test_malformed_files_raise_clear_errors(tmp_path, breakage, pattern) -> None:
     npz, js = MLP.random((6, 5, 1), np.random.default_rng(1)).save(tmp_path / "q")
     breakage(npz, js)
@@ -243,8 +291,9 @@ class Interrupt(Exception):
 
 @needs_torch
 def test_resume_from_checkpoint_is_identical(tmp_path) -> None:
-    cfg = NFQConfig(**{**SMALL.to_dict(), "max_transitions": 30, "reinit_every": 3,
-                       "hint_to_goal_patterns": 4})
+    cfg = NFQConfig(
+        **{**SMALL.to_dict(), "max_transitions": 30, "reinit_every": 3, "hint_to_goal_patterns": 4}
+    )
     full = train(Noisy, cfg, seed=11)
 
     def stop_at_5(p: nfq.Progress) -> None:
@@ -256,8 +305,13 @@ def test_resume_from_checkpoint_is_identical(tmp_path) -> None:
         train(Noisy, cfg, seed=11, progress_callback=stop_at_5, checkpoint_path=ckpt)
     assert json.loads((tmp_path / "run" / "ckpt.json").read_text())["episode"] == 5
     seen: list[int] = []
-    resumed = train(Noisy, cfg, seed=11, progress_callback=lambda p: seen.append(p.episode),
-                    checkpoint_path=ckpt)
+    resumed = train(
+        Noisy,
+        cfg,
+        seed=11,
+        progress_callback=lambda p: seen.append(p.episode),
+        checkpoint_path=ckpt,
+    )
     assert seen == [6, 7, 8]
     assert len(full.buffer) == 30  # the FIFO cap was hit, so the ring state was resumed too
     for x, y in zip(weights(full), weights(resumed), strict=True):
@@ -274,8 +328,14 @@ def test_resume_from_checkpoint_is_identical(tmp_path) -> None:
 @needs_torch
 def test_callback_can_stop_training(tmp_path) -> None:
     ckpt = tmp_path / "c"
-    res = train(Chain(), SMALL, seed=0, progress_callback=lambda p: p.episode >= 3,
-                checkpoint_path=ckpt, checkpoint_every=100)
+    res = train(
+        Chain(),
+        SMALL,
+        seed=0,
+        progress_callback=lambda p: p.episode >= 3,
+        checkpoint_path=ckpt,
+        checkpoint_every=100,
+    )
     assert len(res.curve["reward"]) == 3 and res.mlp.metadata["seed"] == 0
     assert json.loads((tmp_path / "c.json").read_text())["episode"] == 3  # saved on stop
     assert "episode 3/8" in str(nfq.Progress(3, 8, -1.0, -1.0, 0.5, 10, 0.1, False, 0.0))

@@ -32,9 +32,13 @@ def traffic(xy, psi_deg, speed, is_uas=None, dest=None, origin=None):
     if dest is not None:
         d = pos + 100e3 * np.stack([np.sin(psi), np.cos(psi), 0 * psi], axis=-1)
         d[0, 0, :2] = dest
-    tr = make_traffic(pos, np.asarray(speed, dtype=float)[None], psi,
-                      is_uas=np.zeros((1, n), bool) if is_uas is None else np.array([is_uas]),
-                      dest=d)
+    tr = make_traffic(
+        pos,
+        np.asarray(speed, dtype=float)[None],
+        psi,
+        is_uas=np.zeros((1, n), bool) if is_uas is None else np.array([is_uas]),
+        dest=d,
+    )
     if origin is not None:
         tr.origin[0, 0, :2] = origin
     return tr
@@ -128,8 +132,12 @@ def test_far_intruder_that_will_only_arrive_after_the_window_is_not_seen():
 
 def test_two_intruders_in_one_region_nearest_wins_and_uas_count():
     # both end up in the outer front region; the nearer one is a UAS with quadrant 3
-    tr = traffic([(0, 0), (500, 12e3), (-300, 9000)], [0, 170, 200], [200, 200, 175],
-                 is_uas=[False, False, True])
+    tr = traffic(
+        [(0, 0), (500, 12e3), (-300, 9000)],
+        [0, 170, 200],
+        [200, 200, 175],
+        is_uas=[False, False, True],
+    )
     o = observe(tr)
     orc = oracle_regions(tr)
     assert o.regions[0].tolist() == orc

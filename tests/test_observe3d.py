@@ -62,8 +62,7 @@ def test_head_on_ahead_slightly_right_above():
     assert x[3] == 1.0  # right
     assert x[4] == 1.0  # above
     assert math.isclose(f.phi_h[0], math.atan2(400.0, 8 * NM), rel_tol=1e-9)
-    assert math.isclose(f.phi_v[0], math.atan2(300 * FT, math.hypot(400.0, 8 * NM)),
-                        rel_tol=1e-9)
+    assert math.isclose(f.phi_v[0], math.atan2(300 * FT, math.hypot(400.0, 8 * NM)), rel_tol=1e-9)
     assert x[5] == 1.0  # relative heading 180 deg: C#4
     assert x[6] == 0.5  # above, level (not closing): C#7
     assert x[0] == 0.0 and x[1] == 0.0  # on its ideal trajectory
@@ -178,8 +177,7 @@ def test_previous_action_memory():
 
 def test_earliest_intruder_wins_and_batching():
     # three aircraft: a far head-on one (entry 10 s) and a near crossing one (already inside)
-    pos = np.array([[[0.0, 0.0, ALT], [0.0, 10 * NM + 2 * V * 10.0, ALT],
-                     [6 * NM, 0.0, ALT]]])
+    pos = np.array([[[0.0, 0.0, ALT], [0.0, 10 * NM + 2 * V * 10.0, ALT], [6 * NM, 0.0, ALT]]])
     tr = make_traffic(pos, V, np.array([[0.0, math.pi, 1.5 * math.pi]]))
     f = features_3d(tr, P, np.array([[True, False, False]]), CFG)
     assert f.intruder[0] == 2 and f.t_in[0] == 0.0
@@ -197,8 +195,9 @@ def test_encounter_type_scheme_is_swappable():
 
     ENCOUNTER_TYPE_SCHEMES["test_flat"] = flat
     try:
-        x, _ = own(pair(0.0, 8 * NM, 300 * FT, 180.0),
-                   CFG.replace(encounter_type_scheme="test_flat"))
+        x, _ = own(
+            pair(0.0, 8 * NM, 300 * FT, 180.0), CFG.replace(encounter_type_scheme="test_flat")
+        )
         assert x[5] == 0.25 and x[6] == -0.25
     finally:
         del ENCOUNTER_TYPE_SCHEMES["test_flat"]

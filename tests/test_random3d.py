@@ -42,6 +42,7 @@ def test_conflict_is_20_s_ahead_and_straight_flight_loses_separation(horizon_nm)
     assert (np.hypot(w[:, 0], w[:, 1]) >= 150 * KT - 1e-9).all()
     rel_heading = np.mod(tr.psi[:, 1] - tr.psi[:, 0], 2 * np.pi)
     assert np.histogram(rel_heading, bins=4, range=(0, 2 * np.pi))[0].min() > 50  # all geometries
+
     # the straight-line entry into the (D, 1000 ft) cylinder is exactly `lead` = 20 s ahead
     def inside(t):
         r = np.diff(straight_states(enc, t), axis=1)[:, 0]

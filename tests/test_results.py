@@ -72,8 +72,9 @@ def test_summary_matches_numpy(store):
             assert r.stats[key].mean == pytest.approx(per_rep.mean(), rel=1e-12, abs=1e-12)
             assert r.stats[key].half_width == pytest.approx(expect_hw, rel=1e-9, abs=1e-12)
     # SAA off vs on must make a difference somewhere, or this study tests nothing
-    dev = {(r.params["saa"], r.params["time_horizon_s"]): r.stats["deviation_uas"].mean
-           for r in rows}
+    dev = {
+        (r.params["saa"], r.params["time_horizon_s"]): r.stats["deviation_uas"].mean for r in rows
+    }
     assert dev[("none", 60.0)] == pytest.approx(0.0, abs=1e-9)
     assert dev[("saa1", 60.0)] > 0.0
 
@@ -82,8 +83,9 @@ def test_query(store):
     pytest.importorskip("duckdb")  # the 'results' extra
     t = query(store, "SELECT count(*) AS n, count(DISTINCT (cell, episode)) AS u FROM results")
     assert t.to_pylist() == [{"n": 240, "u": 240}]
-    t = query(store, "SELECT cell, avg(deviation_uas) AS d FROM results GROUP BY cell "
-                     "ORDER BY cell")
+    t = query(
+        store, "SELECT cell, avg(deviation_uas) AS d FROM results GROUP BY cell ORDER BY cell"
+    )
     table = store.read_table()
     cell = table.column("cell").to_numpy()
     dev = table.column("deviation_uas").to_numpy()
@@ -94,18 +96,36 @@ def test_query(store):
 
 
 def test_cli_summary_json_and_query(store):
-    r = subprocess.run([sys.executable, "-m", "hasim", "results", "summary", str(store.root),
-                        "--json"], capture_output=True, text=True, check=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "hasim", "results", "summary", str(store.root), "--json"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     data = json.loads(r.stdout)
     assert data["chunks_done"] == data["chunks_total"] == 4 * 3
     assert len(data["cells"]) == 4
     ref = summarize(store)
     assert data["cells"][1]["metrics"]["deviation_uas"]["mean"] == pytest.approx(
-        ref[1].stats["deviation_uas"].mean)
+        ref[1].stats["deviation_uas"].mean
+    )
     pytest.importorskip("duckdb")
-    r = subprocess.run([sys.executable, "-m", "hasim", "results", "query", str(store.root),
-                        "SELECT count(*) AS n FROM results", "--format", "csv"],
-                       capture_output=True, text=True, check=True)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "hasim",
+            "results",
+            "query",
+            str(store.root),
+            "SELECT count(*) AS n FROM results",
+            "--format",
+            "csv",
+        ],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     assert r.stdout.split() == ['"n"', "240"]
 
 
@@ -116,9 +136,21 @@ def test_figures(store, tmp_path):
     import pyarrow.csv as pacsv
 
     vr = tmp_path / "violation_rates.csv"
-    pacsv.write_csv(pa.Table.from_pylist([
-        {"pairing": p, "horizon_nm": h, "n": 100, "violations": v, "violations_difficult": 3}
-        for p, h, v in (("L1-L0", 5.0, 90), ("L1-L0", 10.0, 12), ("L1-L1", 10.0, 40))]), vr)
+    pacsv.write_csv(
+        pa.Table.from_pylist(
+            [
+                {
+                    "pairing": p,
+                    "horizon_nm": h,
+                    "n": 100,
+                    "violations": v,
+                    "violations_difficult": 3,
+                }
+                for p, h, v in (("L1-L0", 5.0, 90), ("L1-L0", 10.0, 12), ("L1-L1", 10.0, 40))
+            ]
+        ),
+        vr,
+    )
     assert draw_violation_rates(vr, tmp_path).is_file()
     lo, hi = wilson(12, 100)
     assert lo < 0.12 < hi and hi - lo == pytest.approx(0.131, abs=0.01)
@@ -149,13 +181,16 @@ def test_store_refuses_foreign_dirs(tmp_path):
 def test_reproduce_smoke(tmp_path):
     from hasim.experiments.reproduce import reproduce
 
-    runs, findings, report = reproduce(tmp_path, quick=True, workers=1, progress=False,
-                                       only=["fig2_15_n_uas"], say=lambda s: None)
+    runs, findings, report = reproduce(
+        tmp_path, quick=True, workers=1, progress=False, only=["fig2_15_n_uas"], say=lambda s: None
+    )
     assert [r.status for r in runs] == ["ran"]
     text = report.read_text()
     assert "| thesis fig. | thesis finding | ours | verdict | conditions |" in text
-    assert "](figures/fig2_15_n_uas.png)" in text and (tmp_path / "figures" /
-                                                       "fig2_15_n_uas.png").is_file()
+    assert (
+        "](figures/fig2_15_n_uas.png)" in text
+        and (tmp_path / "figures" / "fig2_15_n_uas.png").is_file()
+    )
     by = {f.key: f for f in findings}
     # the study ran, so its findings were judged on numbers; the others say why not
     assert by["2.15-violations_uas_manned"].ours
@@ -163,6 +198,7 @@ def test_reproduce_smoke(tmp_path):
     assert by["2.13-dev-uas-scan"].verdict == "not testable"
     assert json.loads((tmp_path / "report.json").read_text())["mode"] == "quick"
     # running it again resumes the complete store: nothing is recomputed
-    runs2, _, _ = reproduce(tmp_path, quick=True, workers=1, progress=False,
-                            only=["fig2_15_n_uas"], say=lambda s: None)
+    runs2, _, _ = reproduce(
+        tmp_path, quick=True, workers=1, progress=False, only=["fig2_15_n_uas"], say=lambda s: None
+    )
     assert runs2[0].status == "complete" and runs2[0].episodes_run == 0

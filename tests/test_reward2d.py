@@ -119,8 +119,9 @@ def test_weighted_sum_and_signs():
     want = -100 * 1 - 10 * 2 - 1 * 1 + 2 * 0.5 - 1 * 0.25 - 0.5 * 1
     assert t.reward(w)[0] == pytest.approx(want)
     # each weight multiplies only its own term
-    only = Reward2DConfig(w_collision=0, w_separation=0, w_closing=0, w_destination=1,
-                          w_trajectory=0, w_effort=0)
+    only = Reward2DConfig(
+        w_collision=0, w_separation=0, w_closing=0, w_destination=1, w_trajectory=0, w_effort=0
+    )
     assert t.reward(only)[0] == pytest.approx(0.5)
 
 

@@ -111,6 +111,7 @@ def test_saa2_geometric_is_aiming_point_and_keeps_speed():
 
 def test_saa2_literal_uses_knots_and_nm():
     from hasim.units import KT
+
     pa, va = np.array([0.0, 0.0]), np.array([0.0, 340 * KT])
     pb, vb = np.array([0.3 * NM, 12 * NM]), np.array([0.0, -300 * KT])
     vd = resolve("saa2", pa, va, pb, vb, R, saa2_mode="literal")
@@ -130,14 +131,14 @@ def test_never_nan_on_a_million_random_and_degenerate_geometries():
     vb = rng.normal(size=(n, 3)) * 150
     k = n // 8
     pb[:k] = pa[:k]  # coincident
-    vb[k:2 * k] = va[k:2 * k]  # zero relative velocity
+    vb[k : 2 * k] = va[k : 2 * k]  # zero relative velocity
     # exact head-on: intruder on the own velocity line, flying straight back
-    u = va[2 * k:3 * k] / np.linalg.norm(va[2 * k:3 * k], axis=1, keepdims=True)
-    pb[2 * k:3 * k] = pa[2 * k:3 * k] + u * 15_000.0
-    vb[2 * k:3 * k] = -va[2 * k:3 * k]
-    pb[3 * k:4 * k] = pa[3 * k:4 * k] + rng.normal(size=(k, 3)) * 1000  # inside R
-    va[4 * k:5 * k] = 0.0  # own at rest
-    pb[5 * k:6 * k, :2] = pa[5 * k:6 * k, :2]  # vertical line of sight
+    u = va[2 * k : 3 * k] / np.linalg.norm(va[2 * k : 3 * k], axis=1, keepdims=True)
+    pb[2 * k : 3 * k] = pa[2 * k : 3 * k] + u * 15_000.0
+    vb[2 * k : 3 * k] = -va[2 * k : 3 * k]
+    pb[3 * k : 4 * k] = pa[3 * k : 4 * k] + rng.normal(size=(k, 3)) * 1000  # inside R
+    va[4 * k : 5 * k] = 0.0  # own at rest
+    pb[5 * k : 6 * k, :2] = pa[5 * k : 6 * k, :2]  # vertical line of sight
     for method, mode in (("saa1", "geometric"), ("saa2", "geometric"), ("saa2", "literal")):
         for zs in (1.0, 30.38):
             vd = resolve(method, pa, va, pb, vb, R, saa2_mode=mode, vertical_scale=zs)

@@ -22,8 +22,9 @@ def built(request, tmp_path_factory):
     fw = request.param
     air = asp.crowded_airspace(fw, seed=11)
     cfg = cfgmod.config_from_airspace(air, t_max=900.0)
-    path = cfgmod.write_config(cfg, tmp_path_factory.mktemp(fw) / "scenario.yaml",
-                               header=air.report.summary())
+    path = cfgmod.write_config(
+        cfg, tmp_path_factory.mktemp(fw) / "scenario.yaml", header=air.report.summary()
+    )
     return air, path
 
 
@@ -68,8 +69,10 @@ def test_file_is_editable_yaml_with_aviation_units(built):
 
 def test_reference_form_rebuilds_the_airspace(tmp_path):
     path = tmp_path / "ref.yaml"
-    path.write_text("framework: 3d\nt_max_s: 60\nseed: 4\n"
-                    "traffic: {source: switzerland, n_manned: 40, n_uas: 2}\n")
+    path.write_text(
+        "framework: 3d\nt_max_s: 60\nseed: 4\n"
+        "traffic: {source: switzerland, n_manned: 40, n_uas: 2}\n"
+    )
     sc = cfgmod.load_scenario(path)
     air = asp.crowded_airspace("3d", n_manned=40, n_uas=2, seed=4)
     np.testing.assert_array_equal(sc.traffic.pos, air.traffic().pos)
@@ -78,10 +81,12 @@ def test_reference_form_rebuilds_the_airspace(tmp_path):
 
 def test_toml_is_read_too(tmp_path):
     path = tmp_path / "s.toml"
-    path.write_text('framework = "2d"\nt_max_s = 100.0\n\n[[aircraft]]\nkind = "manned"\n'
-                    'east_nm = 0.0\nnorth_nm = 0.0\nspeed_kt = 400.0\nheading_deg = 90.0\n\n'
-                    '[[aircraft]]\nkind = "uas"\neast_nm = -20.0\nnorth_nm = 10.0\n'
-                    'speed_kt = 340.0\nwaypoints = [{east_nm = 20.0, north_nm = 10.0}]\n')
+    path.write_text(
+        'framework = "2d"\nt_max_s = 100.0\n\n[[aircraft]]\nkind = "manned"\n'
+        "east_nm = 0.0\nnorth_nm = 0.0\nspeed_kt = 400.0\nheading_deg = 90.0\n\n"
+        '[[aircraft]]\nkind = "uas"\neast_nm = -20.0\nnorth_nm = 10.0\n'
+        "speed_kt = 340.0\nwaypoints = [{east_nm = 20.0, north_nm = 10.0}]\n"
+    )
     sc = cfgmod.load_scenario(path)
     tr = sc.traffic
     assert tr.shape == (1, 2) and tr.is_uas[0].tolist() == [False, True]
@@ -168,15 +173,26 @@ def test_level_shares_must_sum_to_one(tmp_path):
 
 
 def test_bad_waypoint(tmp_path):
-    msg = _error(tmp_path, GOOD.replace("{east_nm: 30, north_nm: 0, alt_ft: 36000}",
-                                        "{east_nm: 500, north_nm: 0, alt_ft: 36000}"))
+    msg = _error(
+        tmp_path,
+        GOOD.replace(
+            "{east_nm: 30, north_nm: 0, alt_ft: 36000}",
+            "{east_nm: 500, north_nm: 0, alt_ft: 36000}",
+        ),
+    )
     assert "aircraft[1].waypoints[0].east_nm" in msg and "outside the box" in msg
     assert "500" in msg and "bad.yaml:13" in msg
-    msg = _error(tmp_path, GOOD.replace("{east_nm: 30, north_nm: 0, alt_ft: 36000}",
-                                        "{east_nm: 30, north_nm: 0}"))
+    msg = _error(
+        tmp_path,
+        GOOD.replace("{east_nm: 30, north_nm: 0, alt_ft: 36000}", "{east_nm: 30, north_nm: 0}"),
+    )
     assert "aircraft[1].waypoints[0].alt_ft" in msg and "required in the 3d" in msg
-    msg = _error(tmp_path, GOOD.replace("      - {east_nm: 30, north_nm: 0, alt_ft: 36000}\n",
-                                        "").replace("waypoints:", "waypoints: []"))
+    msg = _error(
+        tmp_path,
+        GOOD.replace("      - {east_nm: 30, north_nm: 0, alt_ft: 36000}\n", "").replace(
+            "waypoints:", "waypoints: []"
+        ),
+    )
     assert "aircraft[1].waypoints" in msg and "at least one waypoint" in msg
 
 
@@ -204,20 +220,32 @@ def test_errors_are_value_errors_for_the_cli(tmp_path):
 
 # ------------------------------------------------------------------------------- schema
 
+
 def test_shipped_schema_matches_the_model():
     shipped = json.loads(cfgmod.schema_path().read_text())
     assert shipped == cfgmod.scenario_json_schema()
     assert shipped["additionalProperties"] is False
     props = shipped["properties"]
-    assert {"framework", "aircraft", "traffic", "level_mix", "saa", "seed", "t_max_s",
-            "dt_s", "decision_period_s", "responsibility"} <= set(props)
+    assert {
+        "framework",
+        "aircraft",
+        "traffic",
+        "level_mix",
+        "saa",
+        "seed",
+        "t_max_s",
+        "dt_s",
+        "decision_period_s",
+        "responsibility",
+    } <= set(props)
     assert shipped["$defs"]["Aircraft"]["additionalProperties"] is False
 
 
 def test_inflow_entry_times_survive_the_file(tmp_path):
     air = asp.crowded_airspace("2d", n_manned=40, seed=3, inflow=25, inflow_window=1800.0)
-    path = cfgmod.write_config(cfgmod.config_from_airspace(air, t_max=1800.0),
-                               tmp_path / "inflow.yaml")
+    path = cfgmod.write_config(
+        cfgmod.config_from_airspace(air, t_max=1800.0), tmp_path / "inflow.yaml"
+    )
     sc = cfgmod.load_scenario(path)
     want = air.traffic().t_start
     np.testing.assert_allclose(sc.traffic.t_start, want, atol=1e-9)

@@ -42,7 +42,8 @@ def ipc_bytes(table: pa.Table) -> bytes:
 def experiment(tmp_path_factory):
     d = tmp_path_factory.mktemp("det")
     PolicyTable(N_MESSAGES, N_ACTIONS, {"level": 1, "framework": "2d"}).save(
-        d / "policies" / "2d_level1")
+        d / "policies" / "2d_level1"
+    )
     (d / "exp.yaml").write_text(EXP)
     return load_experiment(d / "exp.yaml"), d
 

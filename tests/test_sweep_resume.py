@@ -41,10 +41,24 @@ def kill_midway(exp_path: Path, store: Path, workers: int, after: int) -> int:
     """Start ``hasim sweep`` in its own process group; SIGKILL all of it once ``after`` chunk
     files exist. Returns how many chunk files were there."""
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
-    p = subprocess.Popen([sys.executable, "-m", "hasim", "sweep", str(exp_path), "--store",
-                          str(store), "--workers", str(workers), "--no-progress"],
-                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env,
-                         start_new_session=True)
+    p = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "hasim",
+            "sweep",
+            str(exp_path),
+            "--store",
+            str(store),
+            "--workers",
+            str(workers),
+            "--no-progress",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        env=env,
+        start_new_session=True,
+    )
     chunks = store / "chunks"
     deadline = time.monotonic() + 60
     try:
@@ -85,8 +99,9 @@ def test_kill_then_resume_gives_exactly_the_rows(setup, workers):
     assert out.chunks_already == n_before and out.chunks_run == N_CHUNKS - n_before
     assert out.cleaned_temp >= 1 and not stray.exists()
     table = out.store.read_table()
-    keys = list(zip(table.column("cell").to_pylist(), table.column("episode").to_pylist(),
-                    strict=True))
+    keys = list(
+        zip(table.column("cell").to_pylist(), table.column("episode").to_pylist(), strict=True)
+    )
     assert len(keys) == len(set(keys)) == reference.num_rows  # none twice, none missing
     assert ipc_bytes(table) == ipc_bytes(reference)
     # finished chunks were not rewritten
@@ -102,11 +117,15 @@ def test_resume_refuses_other_experiment(setup):
     changed = d / "changed.yaml"
     changed.write_text(EXP.replace("root_seed: 9", "root_seed: 10"))
     with pytest.raises(StoreError, match=r"different experiment file.*sha256"):
-        run_sweep(load_experiment(changed), d / "reference", workers=1, resume=True,
-                  progress=False)
+        run_sweep(load_experiment(changed), d / "reference", workers=1, resume=True, progress=False)
     with pytest.raises(StoreError, match="full run"):
-        run_sweep(load_experiment(d / "exp.yaml", quick=True), d / "reference", workers=1,
-                  resume=True, progress=False)
+        run_sweep(
+            load_experiment(d / "exp.yaml", quick=True),
+            d / "reference",
+            workers=1,
+            resume=True,
+            progress=False,
+        )
     with pytest.raises(StoreError, match="--resume"):
         run_sweep(exp, d / "reference", workers=1, progress=False)
 
@@ -118,9 +137,11 @@ def test_resume_refuses_retrained_policies(tmp_path):
     stem = tmp_path / "policies" / "2d_level1"
     PolicyTable(N_MESSAGES, N_ACTIONS, {"level": 1}).save(stem)
     (tmp_path / "exp.yaml").write_text(
-        EXP.replace("root_seed: 9", "root_seed: 9\npilots: {policy_dir: policies}\n"
-                                    "fixed: {level_shares: [0.5, 0.5]}")
-        .replace("repetitions: 60", "repetitions: 2"))
+        EXP.replace(
+            "root_seed: 9",
+            "root_seed: 9\npilots: {policy_dir: policies}\nfixed: {level_shares: [0.5, 0.5]}",
+        ).replace("repetitions: 60", "repetitions: 2")
+    )
     exp = load_experiment(tmp_path / "exp.yaml")
     out = run_sweep(exp, tmp_path / "store", workers=1, progress=False)
     assert list(out.store.manifest["policies"]) == ["2d_level1"]

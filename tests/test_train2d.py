@@ -28,10 +28,15 @@ from hasim.units import KT, NM
 
 
 def tiny(**kw) -> Train2DConfig:
-    base = dict(level=1, seed=3, jsj=JSJConfig(episodes_per_iteration=12, max_iterations=6),
-                t_max=120.0, checkpoint_every=2, log_every=100,
-                scenarios=ScenarioMix(crowded_episodes=1, crowded_t_max=60.0,
-                                      crowded_n_manned=30))
+    base = dict(
+        level=1,
+        seed=3,
+        jsj=JSJConfig(episodes_per_iteration=12, max_iterations=6),
+        t_max=120.0,
+        checkpoint_every=2,
+        log_every=100,
+        scenarios=ScenarioMix(crowded_episodes=1, crowded_t_max=60.0, crowded_n_manned=30),
+    )
     base.update(kw)
     return Train2DConfig(**base)
 
@@ -57,8 +62,16 @@ def test_rollout_one_trainee_per_episode_and_lengths():
     cfg = tiny()
     tr = random_encounters_2d(np.random.default_rng(1), 5, cfg.scenarios, t_max=cfg.t_max)
     pol = PolicyTable(N_MESSAGES, 3)
-    r = rollout(tr, cfg.engine_params(), np.zeros(5, dtype=np.int64), pol, Level0Pilot(), cfg,
-                np.random.default_rng(2), cfg.t_max)
+    r = rollout(
+        tr,
+        cfg.engine_params(),
+        np.zeros(5, dtype=np.int64),
+        pol,
+        Level0Pilot(),
+        cfg,
+        np.random.default_rng(2),
+        cfg.t_max,
+    )
     assert r.lengths.tolist() == [6] * 5  # 120 s / 20 s, nobody arrives
     assert r.messages.shape == r.actions.shape == r.rewards.shape == (30,)
     assert np.allclose(r.returns, r.rewards.reshape(5, 6).sum(axis=1))
@@ -91,18 +104,32 @@ def test_training_runs_end_to_end_and_resume_equals_uninterrupted(tmp_path):
 
 
 def test_learning_beats_the_uniform_policy_on_held_out_encounters(tmp_path):
-    cfg = Train2DConfig(level=1, seed=0, t_max=200.0, log_every=1000,
-                        scenarios=ScenarioMix(crowded_episodes=0),
-                        jsj=JSJConfig(episodes_per_iteration=100, max_iterations=120))
+    cfg = Train2DConfig(
+        level=1,
+        seed=0,
+        t_max=200.0,
+        log_every=1000,
+        scenarios=ScenarioMix(crowded_episodes=0),
+        jsj=JSJConfig(episodes_per_iteration=100, max_iterations=120),
+    )
     out = train_2d(cfg, tmp_path, progress=None)
     trained = out.state.policy
     uniform = PolicyTable(N_MESSAGES, 3)
     means = []
     for pol in (uniform, trained):
-        tr = random_encounters_2d(np.random.default_rng(10_001), 400, cfg.scenarios,
-                                  t_max=cfg.t_max)
-        r = rollout(tr, cfg.engine_params(), np.zeros(400, dtype=np.int64), pol, Level0Pilot(),
-                    cfg, np.random.default_rng(10_002), cfg.t_max)
+        tr = random_encounters_2d(
+            np.random.default_rng(10_001), 400, cfg.scenarios, t_max=cfg.t_max
+        )
+        r = rollout(
+            tr,
+            cfg.engine_params(),
+            np.zeros(400, dtype=np.int64),
+            pol,
+            Level0Pilot(),
+            cfg,
+            np.random.default_rng(10_002),
+            cfg.t_max,
+        )
         means.append(r.returns.mean())
     assert means[1] > means[0] + 5.0, means
 
@@ -144,8 +171,18 @@ def test_cli_train_quick_and_errors(tmp_path, capsys):
     assert meta["opponent"]["level"] == 1 and meta["opponent"]["path"].endswith("2d_level1.npz")
     assert "it " in capsys.readouterr().out  # progress lines
     # level 2 without any level-1 policy available in an empty dir and a bad --opponent
-    code = main(["train", "--level", "2", "--quick", "--out", str(tmp_path / "e"),
-                 "--opponent", str(tmp_path / "nope")])
+    code = main(
+        [
+            "train",
+            "--level",
+            "2",
+            "--quick",
+            "--out",
+            str(tmp_path / "e"),
+            "--opponent",
+            str(tmp_path / "nope"),
+        ]
+    )
     assert code == 2 and "nope.npz" in capsys.readouterr().err
     assert main(["train", "--level", "1", "--resume", "--out", str(tmp_path / "none")]) == 2
 

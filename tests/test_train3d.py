@@ -23,8 +23,9 @@ from hasim.training.train3d import quick_config, train_3d  # noqa: E402
 
 def torch_q(net, states):
     """Q (n, 5) straight from the torch network: input = state ++ action code."""
-    x = np.concatenate([np.repeat(states, 5, axis=0), np.tile(ACTION_CODES, (len(states), 1))],
-                       axis=1)
+    x = np.concatenate(
+        [np.repeat(states, 5, axis=0), np.tile(ACTION_CODES, (len(states), 1))], axis=1
+    )
     with torch.no_grad():
         y = net(torch.as_tensor(x, dtype=next(net.parameters()).dtype)).numpy()
     return y.reshape(len(states), 5).astype(float)
@@ -51,17 +52,23 @@ def test_end_to_end_writes_a_network_matching_torch(trained):
     net = train3d.make_qnet(N_OBS + 4, quick_config().nfq)
     net.load_state_dict({k: torch.from_numpy(v) for k, v in res.state.best.items()})
     scale = quick_config().nfq.reward_scale
-    assert np.allclose(mlp.q_values(states, ACTION_CODES), scale * torch_q(net, states),
-                       rtol=1e-5, atol=1e-5)
+    assert np.allclose(
+        mlp.q_values(states, ACTION_CODES), scale * torch_q(net, states), rtol=1e-5, atol=1e-5
+    )
     # and the last network exports the same function as torch computes
     last = train3d.export_mlp(res.state.net, quick_config().nfq)
-    assert np.allclose(last.q_values(states, ACTION_CODES), scale * torch_q(res.state.net, states),
-                       rtol=1e-5, atol=1e-5)
+    assert np.allclose(
+        last.q_values(states, ACTION_CODES),
+        scale * torch_q(res.state.net, states),
+        rtol=1e-5,
+        atol=1e-5,
+    )
     # the pilot built from the file flies: greedy argmax of those Q values
     pilot = NFQPilot.load(out / "3d_level1")
     assert pilot.level == 1
-    assert np.array_equal(pilot.act(states, rng), np.argmax(mlp.q_values(states, ACTION_CODES),
-                                                            axis=1))
+    assert np.array_equal(
+        pilot.act(states, rng), np.argmax(mlp.q_values(states, ACTION_CODES), axis=1)
+    )
 
 
 def test_resume_is_bit_identical(tmp_path, trained):
@@ -71,12 +78,15 @@ def test_resume_is_bit_identical(tmp_path, trained):
     assert stopped.interrupted and stopped.checkpoint_path.is_file()
     resumed = train_3d(cfg, tmp_path, resume=True, progress=None)
     assert resumed.state.iteration == 3
-    for (k, a), b in zip(full.state.net.state_dict().items(),
-                         resumed.state.net.state_dict().values(), strict=True):
+    for (k, a), b in zip(
+        full.state.net.state_dict().items(), resumed.state.net.state_dict().values(), strict=True
+    ):
         assert torch.equal(a, b), k
     a = MLP.load(tmp_path / "3d_level1")
-    assert all(np.array_equal(x, y) for x, y in zip(a.weights, MLP.load(
-        trained[0] / "3d_level1").weights, strict=True))
+    assert all(
+        np.array_equal(x, y)
+        for x, y in zip(a.weights, MLP.load(trained[0] / "3d_level1").weights, strict=True)
+    )
 
 
 def test_level2_trains_against_the_level1_network(tmp_path, trained):
@@ -86,14 +96,22 @@ def test_level2_trains_against_the_level1_network(tmp_path, trained):
     assert meta["opponent"]["level"] == 1 and meta["opponent"]["kind"] == "nfq"
     assert res.state.iteration == 3
     with pytest.raises(FileNotFoundError, match="level-1 network"):
-        train_3d(quick_config(2), tmp_path / "empty", opponent=tmp_path / "missing",
-                 progress=None)
+        train_3d(quick_config(2), tmp_path / "empty", opponent=tmp_path / "missing", progress=None)
 
 
 def test_run_cli_namespace(tmp_path):
-    args = argparse.Namespace(framework="3d", level=1, out=str(tmp_path), resume=False,
-                              max_iterations=2, episodes_per_iteration=4, crowded_episodes=None,
-                              seed=0, opponent=None, quick=True)
+    args = argparse.Namespace(
+        framework="3d",
+        level=1,
+        out=str(tmp_path),
+        resume=False,
+        max_iterations=2,
+        episodes_per_iteration=4,
+        crowded_episodes=None,
+        seed=0,
+        opponent=None,
+        quick=True,
+    )
     assert train3d.run_cli(args) == 0
     meta = json.loads((tmp_path / "3d_level1.json").read_text())["metadata"]
     assert meta["iterations"] == 2 and meta["config"]["episodes_per_iteration"] == 4
@@ -117,8 +135,9 @@ def test_nfq_pilot_acts_greedily_and_softmax_matches_probabilities():
         mlp = linear_mlp(prefer)
         q = mlp.q_values(states, ACTION_CODES)
         assert (np.argmax(q, axis=1) == prefer).all()
-        assert (NFQPilot(mlp, hold_when_clear=False).act(states, np.random.default_rng(0))
-                == prefer).all()
+        assert (
+            NFQPilot(mlp, hold_when_clear=False).act(states, np.random.default_rng(0)) == prefer
+        ).all()
     mlp = linear_mlp(PITCH_UP)
     pilot = NFQPilot(mlp, temperature=1.0, hold_when_clear=False)
     s = np.zeros((20000, N_OBS))
@@ -160,11 +179,20 @@ def test_reward3d_terms():
 
     def feats(phi_h, phi_v, beta_h, beta_v, status=True, intruder=1):
         n = len(phi_h)
-        return Features3D(np.zeros(n, int), np.zeros(n, int), np.full(n, status),
-                          np.full(n, intruder if status else -1), np.zeros(n),
-                          np.asarray(beta_h, float), np.asarray(beta_v, float),
-                          np.asarray(phi_h, float), np.asarray(phi_v, float), np.zeros(n),
-                          np.zeros(n), np.ones(n, int))
+        return Features3D(
+            np.zeros(n, int),
+            np.zeros(n, int),
+            np.full(n, status),
+            np.full(n, intruder if status else -1),
+            np.zeros(n),
+            np.asarray(beta_h, float),
+            np.asarray(beta_v, float),
+            np.asarray(phi_h, float),
+            np.asarray(phi_v, float),
+            np.zeros(n),
+            np.zeros(n),
+            np.ones(n, int),
+        )
 
     before = feats([0.3, 0.3, 0.3, 0.3], [0.1] * 4, [0.0, 0.2, 0.2, 0.0], [0.0] * 4)
     # row 0: turning toward the intruder (A = 1); row 1: straying from the track (P = 1);

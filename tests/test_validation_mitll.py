@@ -18,8 +18,10 @@ def encs():
 
 @pytest.fixture(scope="module")
 def level0(encs):
-    return {fw: val.simulate(encs, framework=fw, pairing="level0-level0", n_replicates=2,
-                             seed=1) for fw in ("2d", "3d")}
+    return {
+        fw: val.simulate(encs, framework=fw, pairing="level0-level0", n_replicates=2, seed=1)
+        for fw in ("2d", "3d")
+    }
 
 
 def _xyz(tracks):
@@ -54,8 +56,9 @@ def test_level0_flies_the_straight_extrapolation(encs, level0):
     for k, e in enumerate(encs):
         r0 = e.tracks[:, 0, :]
         u = np.stack([np.sin(r0[:, TF["psi"]]), np.cos(r0[:, TF["psi"]])], axis=-1)
-        straight = (_xyz(r0)[:, None, :2] + t[None, :, None] * r0[:, TF["gs"], None, None]
-                    * u[:, None, :])
+        straight = (
+            _xyz(r0)[:, None, :2] + t[None, :, None] * r0[:, TF["gs"], None, None] * u[:, None, :]
+        )
         np.testing.assert_allclose(_xyz(sim.tracks[k, 0])[..., :2], straight, atol=1e-6)
     assert np.all(sim.actions == 1)  # level-0 only ever holds
 

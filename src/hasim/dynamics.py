@@ -38,8 +38,16 @@ def manned_step(x, y, z, psi, theta, psi_cmd, theta_cmd, speed, dt, tau_h, tau_v
         ct = math.cos(th_c)
         sp, cp = math.sin(psi_cmd), math.cos(psi_cmd)
         vz = speed * math.sin(th_c) if vertical else 0.0
-        return (x + speed * sp * ct * dt, y + speed * cp * ct * dt, z + vz * dt, psi_cmd, th_c,
-                speed * sp * ct, speed * cp * ct, vz)
+        return (
+            x + speed * sp * ct * dt,
+            y + speed * cp * ct * dt,
+            z + vz * dt,
+            psi_cmd,
+            th_c,
+            speed * sp * ct,
+            speed * cp * ct,
+            vz,
+        )
     dx = dy = dz = 0.0
     for k in range(3):
         s = _GL_X[k] * dt
@@ -91,15 +99,19 @@ def uas_step_a(x, y, z, vx, vy, vz, cx, cy, cz, dt, a, g, vertical):
     return x + sx, y + sy, z + sz, vx, vy, vz
 
 
-def step_manned(pos, psi, theta, psi_cmd, theta_cmd, speed, dt, tau_h=10.0, tau_v=10.0,
-                vertical=True):
+def step_manned(
+    pos, psi, theta, psi_cmd, theta_cmd, speed, dt, tau_h=10.0, tau_v=10.0, vertical=True
+):
     """Vectorized manned step over any shape of aircraft; returns (pos, psi, theta, vel)."""
     pos = np.asarray(pos, dtype=float)
     shape = pos.shape[:-1]
-    args = [np.broadcast_to(np.asarray(a, dtype=float), shape).ravel() for a in
-            (psi, theta, psi_cmd, theta_cmd, speed)]
-    out = _manned_many(pos.reshape(-1, 3), *args, float(dt), float(tau_h), float(tau_v),
-                       bool(vertical))
+    args = [
+        np.broadcast_to(np.asarray(a, dtype=float), shape).ravel()
+        for a in (psi, theta, psi_cmd, theta_cmd, speed)
+    ]
+    out = _manned_many(
+        pos.reshape(-1, 3), *args, float(dt), float(tau_h), float(tau_v), bool(vertical)
+    )
     p, ps, th, v = out
     return p.reshape(pos.shape), ps.reshape(shape), th.reshape(shape), v.reshape(pos.shape)
 
@@ -112,18 +124,37 @@ def _manned_many(pos, psi, theta, psi_cmd, theta_cmd, speed, dt, tau_h, tau_v, v
     ps = np.empty(n)
     th = np.empty(n)
     for i in range(n):
-        r = manned_step(pos[i, 0], pos[i, 1], pos[i, 2], psi[i], theta[i], psi_cmd[i],
-                        theta_cmd[i], speed[i], dt, tau_h, tau_v, vertical)
+        r = manned_step(
+            pos[i, 0],
+            pos[i, 1],
+            pos[i, 2],
+            psi[i],
+            theta[i],
+            psi_cmd[i],
+            theta_cmd[i],
+            speed[i],
+            dt,
+            tau_h,
+            tau_v,
+            vertical,
+        )
         p[i, 0], p[i, 1], p[i, 2], ps[i], th[i], v[i, 0], v[i, 1], v[i, 2] = r
     return p, ps, th, v
 
 
 def step_uas(pos, vel, vel_cmd, dt, tau=1.0, vertical=True):
     """Vectorized UAS step; returns (pos, vel)."""
-    pos, vel, vel_cmd = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in
-                                              (pos, vel, vel_cmd)))
-    p, v = _uas_many(pos.reshape(-1, 3), vel.reshape(-1, 3), vel_cmd.reshape(-1, 3), float(dt),
-                     float(tau), bool(vertical))
+    pos, vel, vel_cmd = np.broadcast_arrays(
+        *(np.asarray(a, dtype=float) for a in (pos, vel, vel_cmd))
+    )
+    p, v = _uas_many(
+        pos.reshape(-1, 3),
+        vel.reshape(-1, 3),
+        vel_cmd.reshape(-1, 3),
+        float(dt),
+        float(tau),
+        bool(vertical),
+    )
     return p.reshape(pos.shape), v.reshape(pos.shape)
 
 
@@ -133,7 +164,19 @@ def _uas_many(pos, vel, cmd, dt, tau, vertical):
     p = np.empty((n, 3))
     v = np.empty((n, 3))
     for i in range(n):
-        r = uas_step(pos[i, 0], pos[i, 1], pos[i, 2], vel[i, 0], vel[i, 1], vel[i, 2], cmd[i, 0],
-                     cmd[i, 1], cmd[i, 2], dt, tau, vertical)
+        r = uas_step(
+            pos[i, 0],
+            pos[i, 1],
+            pos[i, 2],
+            vel[i, 0],
+            vel[i, 1],
+            vel[i, 2],
+            cmd[i, 0],
+            cmd[i, 1],
+            cmd[i, 2],
+            dt,
+            tau,
+            vertical,
+        )
         p[i, 0], p[i, 1], p[i, 2], v[i, 0], v[i, 1], v[i, 2] = r
     return p, v

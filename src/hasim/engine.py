@@ -46,9 +46,31 @@ def _seg_dist(px, py, pz, ax, ay, az, bx, by, bz):
 
 
 @njit(cache=True, inline="always")
-def _uas_command(b, i, pos, vel, speed, active, waypoints, n_wp, wp_index, vertical, capture,
-                 saa_on, method, mode, from_mission, horizon, scan, R, zscale, sep_h, sep_v, out,
-                 saa_target):
+def _uas_command(
+    b,
+    i,
+    pos,
+    vel,
+    speed,
+    active,
+    waypoints,
+    n_wp,
+    wp_index,
+    vertical,
+    capture,
+    saa_on,
+    method,
+    mode,
+    from_mission,
+    horizon,
+    scan,
+    R,
+    zscale,
+    sep_h,
+    sep_v,
+    out,
+    saa_target,
+):
     """Velocity command of UAS i in episode b into out[0:3]; returns False if it just arrived."""
     px, py, pz = pos[b, i, 0], pos[b, i, 1], pos[b, i, 2]
     k = wp_index[b, i]
@@ -84,8 +106,17 @@ def _uas_command(b, i, pos, vel, speed, active, waypoints, n_wp, wp_index, verti
             if rx * rx + ry * ry > scan * scan:
                 continue
             rz = pos[b, j, 2] - pz
-            ok, tin, _ = conflict_1(rx, ry, rz, vel[b, j, 0] - cx, vel[b, j, 1] - cy,
-                                    vel[b, j, 2] - cz, sep_h, sep_v, horizon)
+            ok, tin, _ = conflict_1(
+                rx,
+                ry,
+                rz,
+                vel[b, j, 0] - cx,
+                vel[b, j, 1] - cy,
+                vel[b, j, 2] - cz,
+                sep_h,
+                sep_v,
+                horizon,
+            )
             if ok and tin < best:
                 best = tin
                 jb = j
@@ -94,9 +125,22 @@ def _uas_command(b, i, pos, vel, speed, active, waypoints, n_wp, wp_index, verti
                 ax, ay, az = cx, cy, cz
             else:  # the thesis's v_A; a clear current velocity is held until the plan is clear
                 ax, ay, az = vel[b, i, 0], vel[b, i, 1], vel[b, i, 2]
-            ok, x, y, z = resolve_1(method, pos[b, jb, 0] - px, pos[b, jb, 1] - py,
-                                    pos[b, jb, 2] - pz, ax, ay, az, vel[b, jb, 0], vel[b, jb, 1],
-                                    vel[b, jb, 2], R, mode, speed[b, i], zscale)
+            ok, x, y, z = resolve_1(
+                method,
+                pos[b, jb, 0] - px,
+                pos[b, jb, 1] - py,
+                pos[b, jb, 2] - pz,
+                ax,
+                ay,
+                az,
+                vel[b, jb, 0],
+                vel[b, jb, 1],
+                vel[b, jb, 2],
+                R,
+                mode,
+                speed[b, i],
+                zscale,
+            )
             cx, cy, cz = x, y, z
             saa_target[b, i] = jb
     out[0], out[1], out[2] = cx, cy, (cz if vertical else 0.0)
@@ -115,10 +159,38 @@ def _far2(b, sep_h2, min_h, cats):
 
 
 @njit(cache=True, inline="always")
-def _metrics(b, k_step, t, dt_weight, pos, is_uas, active, cats, origin, waypoints, n_wp, sep_h,
-             sep_v, col_h, col_v, min_h, t_min_h, min_v, t_min_v, los_ev, col_ev, los_time,
-             los_last,
-             col_last, dev_sum, dev_max, active_time, near_sep, near_col, scratch):
+def _metrics(
+    b,
+    k_step,
+    t,
+    dt_weight,
+    pos,
+    is_uas,
+    active,
+    cats,
+    origin,
+    waypoints,
+    n_wp,
+    sep_h,
+    sep_v,
+    col_h,
+    col_v,
+    min_h,
+    t_min_h,
+    min_v,
+    t_min_v,
+    los_ev,
+    col_ev,
+    los_time,
+    los_last,
+    col_last,
+    dev_sum,
+    dev_max,
+    active_time,
+    near_sep,
+    near_col,
+    scratch,
+):
     """Metrics of episode b at global step k_step (time t); pairs are tested with a far-pair
     fast path whose cost is that of a bare all-pairs distance test."""
     N = pos.shape[1]
@@ -182,14 +254,66 @@ def _metrics(b, k_step, t, dt_weight, pos, is_uas, active, cats, origin, waypoin
 
 
 @njit(cache=True)
-def _advance(n_steps, t0, dt, vertical, tau_h, tau_v, tau_uas, capture, arrival, bounds,
-             saa_on, method, mode, from_mission, horizon, scan, R, zscale, sep_h, sep_v, col_h,
-             col_v,
-             pos, vel, psi, theta, psi_cmd, theta_cmd, speed, is_uas, active, t_start, cats,
-             origin, dest, waypoints, n_wp, wp_index, saa_target,
-             min_h, t_min_h, min_v, t_min_v, los_ev, col_ev, los_time, los_last, col_last,
-             dev_sum, dev_max, active_time, arrival_time, near_sep, near_col, k0, rec, rec_every,
-             rec_offset):
+def _advance(
+    n_steps,
+    t0,
+    dt,
+    vertical,
+    tau_h,
+    tau_v,
+    tau_uas,
+    capture,
+    arrival,
+    bounds,
+    saa_on,
+    method,
+    mode,
+    from_mission,
+    horizon,
+    scan,
+    R,
+    zscale,
+    sep_h,
+    sep_v,
+    col_h,
+    col_v,
+    pos,
+    vel,
+    psi,
+    theta,
+    psi_cmd,
+    theta_cmd,
+    speed,
+    is_uas,
+    active,
+    t_start,
+    cats,
+    origin,
+    dest,
+    waypoints,
+    n_wp,
+    wp_index,
+    saa_target,
+    min_h,
+    t_min_h,
+    min_v,
+    t_min_v,
+    los_ev,
+    col_ev,
+    los_time,
+    los_last,
+    col_last,
+    dev_sum,
+    dev_max,
+    active_time,
+    arrival_time,
+    near_sep,
+    near_col,
+    k0,
+    rec,
+    rec_every,
+    rec_offset,
+):
     B, N = pos.shape[0], pos.shape[1]
     scratch = np.zeros((N, 2), dtype=np.int64)
     a_uas = math.exp(-dt / tau_uas)
@@ -202,9 +326,31 @@ def _advance(n_steps, t0, dt, vertical, tau_h, tau_v, tau_uas, capture, arrival,
             # 1. UAS commands from the state at the start of the step
             for i in range(N):
                 if active[b, i] and is_uas[b, i]:
-                    if _uas_command(b, i, pos, vel, speed, active, waypoints, n_wp, wp_index,
-                                    vertical, capture, saa_on, method, mode, from_mission,
-                                    horizon, scan, R, zscale, sep_h, sep_v, tmp, saa_target):
+                    if _uas_command(
+                        b,
+                        i,
+                        pos,
+                        vel,
+                        speed,
+                        active,
+                        waypoints,
+                        n_wp,
+                        wp_index,
+                        vertical,
+                        capture,
+                        saa_on,
+                        method,
+                        mode,
+                        from_mission,
+                        horizon,
+                        scan,
+                        R,
+                        zscale,
+                        sep_h,
+                        sep_v,
+                        tmp,
+                        saa_target,
+                    ):
                         cmd[i, 0], cmd[i, 1], cmd[i, 2] = tmp[0], tmp[1], tmp[2]
                     else:
                         active[b, i] = False
@@ -214,23 +360,47 @@ def _advance(n_steps, t0, dt, vertical, tau_h, tau_v, tau_uas, capture, arrival,
                 if not active[b, i]:
                     continue
                 if is_uas[b, i]:
-                    r = uas_step_a(pos[b, i, 0], pos[b, i, 1], pos[b, i, 2], vel[b, i, 0],
-                                   vel[b, i, 1], vel[b, i, 2], cmd[i, 0], cmd[i, 1], cmd[i, 2],
-                                   dt, a_uas, g_uas, vertical)
+                    r = uas_step_a(
+                        pos[b, i, 0],
+                        pos[b, i, 1],
+                        pos[b, i, 2],
+                        vel[b, i, 0],
+                        vel[b, i, 1],
+                        vel[b, i, 2],
+                        cmd[i, 0],
+                        cmd[i, 1],
+                        cmd[i, 2],
+                        dt,
+                        a_uas,
+                        g_uas,
+                        vertical,
+                    )
                     # (UAS heading and pitch are derived from vel after the call: _uas_attitude)
                     pos[b, i, 0], pos[b, i, 1], pos[b, i, 2] = r[0], r[1], r[2]
                     vel[b, i, 0], vel[b, i, 1], vel[b, i, 2] = r[3], r[4], r[5]
                 else:
-                    if psi[b, i] == psi_cmd[b, i] and (theta[b, i] == theta_cmd[b, i]
-                                                       or not vertical):
+                    if psi[b, i] == psi_cmd[b, i] and (
+                        theta[b, i] == theta_cmd[b, i] or not vertical
+                    ):
                         # steady flight: the stored velocity is exact (no transcendentals)
                         pos[b, i, 0] += vel[b, i, 0] * dt
                         pos[b, i, 1] += vel[b, i, 1] * dt
                         pos[b, i, 2] += vel[b, i, 2] * dt
                     else:
-                        m = manned_step(pos[b, i, 0], pos[b, i, 1], pos[b, i, 2], psi[b, i],
-                                        theta[b, i], psi_cmd[b, i], theta_cmd[b, i], speed[b, i],
-                                        dt, tau_h, tau_v, vertical)
+                        m = manned_step(
+                            pos[b, i, 0],
+                            pos[b, i, 1],
+                            pos[b, i, 2],
+                            psi[b, i],
+                            theta[b, i],
+                            psi_cmd[b, i],
+                            theta_cmd[b, i],
+                            speed[b, i],
+                            dt,
+                            tau_h,
+                            tau_v,
+                            vertical,
+                        )
                         pos[b, i, 0], pos[b, i, 1], pos[b, i, 2] = m[0], m[1], m[2]
                         psi[b, i], theta[b, i] = m[3], m[4]
                         vel[b, i, 0], vel[b, i, 1], vel[b, i, 2] = m[5], m[6], m[7]
@@ -255,11 +425,38 @@ def _advance(n_steps, t0, dt, vertical, tau_h, tau_v, tau_uas, capture, arrival,
                     # its entry sample, like an episode's initial one, carries no time weight
                     active_time[b, i] -= dt
             # 4. metrics
-            _metrics(b, k0 + s + 1, t, dt, pos, is_uas, active, cats, origin, waypoints, n_wp,
-                     sep_h,
-                     sep_v, col_h, col_v, min_h, t_min_h, min_v, t_min_v, los_ev, col_ev,
-                     los_time, los_last, col_last, dev_sum, dev_max, active_time, near_sep,
-                     near_col, scratch)
+            _metrics(
+                b,
+                k0 + s + 1,
+                t,
+                dt,
+                pos,
+                is_uas,
+                active,
+                cats,
+                origin,
+                waypoints,
+                n_wp,
+                sep_h,
+                sep_v,
+                col_h,
+                col_v,
+                min_h,
+                t_min_h,
+                min_v,
+                t_min_v,
+                los_ev,
+                col_ev,
+                los_time,
+                los_last,
+                col_last,
+                dev_sum,
+                dev_max,
+                active_time,
+                near_sep,
+                near_col,
+                scratch,
+            )
         if rec_every > 0 and (rec_offset + s + 1) % rec_every == 0:
             k = (rec_offset + s + 1) // rec_every
             if k < rec.shape[0]:
@@ -298,32 +495,84 @@ class Recorder:
 _NO_REC = np.zeros((0, 1, 1, 8))
 
 
-def advance(traffic: Traffic, params: EngineParams, metrics: MetricsState, n_steps: int,
-            saa_target: np.ndarray, recorder: Recorder | None = None) -> None:
+def advance(
+    traffic: Traffic,
+    params: EngineParams,
+    metrics: MetricsState,
+    n_steps: int,
+    saa_target: np.ndarray,
+    recorder: Recorder | None = None,
+) -> None:
     """Advance ``traffic`` (in place) by ``n_steps`` steps of ``params.dt``."""
     std = params.standard
     saa = params.saa
-    bounds = np.array(params.bounds if params.bounds is not None else (-np.inf, np.inf, -np.inf,
-                                                                       np.inf), dtype=float)
+    bounds = np.array(
+        params.bounds if params.bounds is not None else (-np.inf, np.inf, -np.inf, np.inf),
+        dtype=float,
+    )
     rec, every, off = _NO_REC, 0, 0
     if recorder is not None:
         rec, every, off = recorder.data, recorder.every, recorder.steps_done
     if not metrics.started:
         _init_metrics(traffic, params, metrics)
     tr = traffic
-    _advance(n_steps, tr.t, params.dt, params.vertical, params.tau_heading, params.tau_pitch,
-             params.tau_uas, params.capture_radius, params.arrival_radius, bounds,
-             params.saa_enabled, SAA_METHODS[saa.method], SAA2_MODES[saa.saa2_mode],
-             saa.reference == "mission", saa.time_horizon, saa.scan_radius, saa.R,
-             saa.vertical_scale if params.vertical else 1.0,
-             *std.limits(),
-             tr.pos, tr.vel, tr.psi, tr.theta, tr.psi_cmd, tr.theta_cmd, tr.speed, tr.is_uas,
-             tr.active, tr.t_start, _categories(tr), tr.origin, tr.dest, tr.waypoints, tr.n_wp,
-             tr.wp_index, saa_target,
-             metrics.min_h, metrics.t_min_h, metrics.min_v, metrics.t_min_v, metrics.los_events,
-             metrics.col_events, metrics.los_time, metrics.los_last, metrics.col_last,
-             metrics.dev_sum, metrics.dev_max, metrics.active_time, metrics.arrival_time,
-             metrics.near_sep, metrics.near_col, metrics.steps, rec, every, off)
+    _advance(
+        n_steps,
+        tr.t,
+        params.dt,
+        params.vertical,
+        params.tau_heading,
+        params.tau_pitch,
+        params.tau_uas,
+        params.capture_radius,
+        params.arrival_radius,
+        bounds,
+        params.saa_enabled,
+        SAA_METHODS[saa.method],
+        SAA2_MODES[saa.saa2_mode],
+        saa.reference == "mission",
+        saa.time_horizon,
+        saa.scan_radius,
+        saa.R,
+        saa.vertical_scale if params.vertical else 1.0,
+        *std.limits(),
+        tr.pos,
+        tr.vel,
+        tr.psi,
+        tr.theta,
+        tr.psi_cmd,
+        tr.theta_cmd,
+        tr.speed,
+        tr.is_uas,
+        tr.active,
+        tr.t_start,
+        _categories(tr),
+        tr.origin,
+        tr.dest,
+        tr.waypoints,
+        tr.n_wp,
+        tr.wp_index,
+        saa_target,
+        metrics.min_h,
+        metrics.t_min_h,
+        metrics.min_v,
+        metrics.t_min_v,
+        metrics.los_events,
+        metrics.col_events,
+        metrics.los_time,
+        metrics.los_last,
+        metrics.col_last,
+        metrics.dev_sum,
+        metrics.dev_max,
+        metrics.active_time,
+        metrics.arrival_time,
+        metrics.near_sep,
+        metrics.near_col,
+        metrics.steps,
+        rec,
+        every,
+        off,
+    )
     metrics.steps += n_steps
     _uas_attitude(traffic)
     traffic.t = tr.t + n_steps * params.dt
@@ -350,22 +599,94 @@ def _categories(tr: Traffic) -> np.ndarray:
 def _init_metrics(traffic: Traffic, params: EngineParams, ms: MetricsState) -> None:
     """Count the initial state (t = 0) with zero time weight: an episode can start in LoS."""
     std = params.standard
-    _metrics_all(traffic.t, traffic.pos, traffic.is_uas, traffic.active, _categories(traffic),
-                 traffic.origin,
-                 traffic.waypoints, traffic.n_wp, *std.limits(),
-                 ms.min_h, ms.t_min_h, ms.min_v, ms.t_min_v, ms.los_events, ms.col_events,
-                 ms.los_time, ms.los_last, ms.col_last, ms.dev_sum, ms.dev_max, ms.active_time,
-                 ms.near_sep, ms.near_col)
+    _metrics_all(
+        traffic.t,
+        traffic.pos,
+        traffic.is_uas,
+        traffic.active,
+        _categories(traffic),
+        traffic.origin,
+        traffic.waypoints,
+        traffic.n_wp,
+        *std.limits(),
+        ms.min_h,
+        ms.t_min_h,
+        ms.min_v,
+        ms.t_min_v,
+        ms.los_events,
+        ms.col_events,
+        ms.los_time,
+        ms.los_last,
+        ms.col_last,
+        ms.dev_sum,
+        ms.dev_max,
+        ms.active_time,
+        ms.near_sep,
+        ms.near_col,
+    )
     ms.started = True
 
 
 @njit(cache=True)
-def _metrics_all(t, pos, is_uas, active, cats, origin, waypoints, n_wp, sep_h, sep_v, col_h, col_v,
-                 min_h, t_min_h, min_v, t_min_v, los_ev, col_ev, los_time, los_last, col_last,
-                 dev_sum, dev_max, active_time, near_sep, near_col):
+def _metrics_all(
+    t,
+    pos,
+    is_uas,
+    active,
+    cats,
+    origin,
+    waypoints,
+    n_wp,
+    sep_h,
+    sep_v,
+    col_h,
+    col_v,
+    min_h,
+    t_min_h,
+    min_v,
+    t_min_v,
+    los_ev,
+    col_ev,
+    los_time,
+    los_last,
+    col_last,
+    dev_sum,
+    dev_max,
+    active_time,
+    near_sep,
+    near_col,
+):
     scratch = np.zeros((pos.shape[1], 2), dtype=np.int64)
     for b in range(pos.shape[0]):
-        _metrics(b, 0, t, 0.0, pos, is_uas, active, cats, origin, waypoints, n_wp, sep_h, sep_v,
-                 col_h,
-                 col_v, min_h, t_min_h, min_v, t_min_v, los_ev, col_ev, los_time, los_last,
-                 col_last, dev_sum, dev_max, active_time, near_sep, near_col, scratch)
+        _metrics(
+            b,
+            0,
+            t,
+            0.0,
+            pos,
+            is_uas,
+            active,
+            cats,
+            origin,
+            waypoints,
+            n_wp,
+            sep_h,
+            sep_v,
+            col_h,
+            col_v,
+            min_h,
+            t_min_h,
+            min_v,
+            t_min_v,
+            los_ev,
+            col_ev,
+            los_time,
+            los_last,
+            col_last,
+            dev_sum,
+            dev_max,
+            active_time,
+            near_sep,
+            near_col,
+            scratch,
+        )

@@ -45,8 +45,12 @@ class SeparationStandard:
 
     def limits(self) -> tuple[float, float, float, float]:
         """(sep_h, sep_v, col_h, col_v) less SEP_TOL: "inside" means strictly closer than these."""
-        return (self.sep_h - SEP_TOL, self.sep_v - SEP_TOL, self.col_h - SEP_TOL,
-                self.col_v - SEP_TOL)
+        return (
+            self.sep_h - SEP_TOL,
+            self.sep_v - SEP_TOL,
+            self.col_h - SEP_TOL,
+            self.col_v - SEP_TOL,
+        )
 
 
 # --------------------------------------------------------------------------- kernels
@@ -213,8 +217,9 @@ def _detect_many(r, w, sep_h, sep_v, horizon, scan):
     for i in range(n):
         if r[i, 0] * r[i, 0] + r[i, 1] * r[i, 1] > scan * scan:
             continue
-        ok, a, b = conflict_1(r[i, 0], r[i, 1], r[i, 2], w[i, 0], w[i, 1], w[i, 2], sep_h, sep_v,
-                              horizon)
+        ok, a, b = conflict_1(
+            r[i, 0], r[i, 1], r[i, 2], w[i, 0], w[i, 1], w[i, 2], sep_h, sep_v, horizon
+        )
         if ok:
             c[i] = True
             tin[i] = a

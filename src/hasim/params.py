@@ -69,8 +69,15 @@ class EngineParams:
                 f"responsibility: unknown value {self.responsibility!r}; "
                 f"expected one of {RESPONSIBILITIES}"
             )
-        for name in ("dt", "tau_heading", "tau_pitch", "tau_uas", "decision_period",
-                     "capture_radius", "arrival_radius"):
+        for name in (
+            "dt",
+            "tau_heading",
+            "tau_pitch",
+            "tau_uas",
+            "decision_period",
+            "capture_radius",
+            "arrival_radius",
+        ):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0; got {getattr(self, name)!r}")
         steps = self.decision_period / self.dt

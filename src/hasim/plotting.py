@@ -50,8 +50,17 @@ def _distance_panel(ax, t, y, limit, ylabel, label):
     ax.grid(alpha=0.3)
 
 
-def plot_episode(path, rec: Recorder, traffic0: Traffic, dt: float, *, episode: int = 0,
-                 title: str = "", vertical: bool = False, colour_by_level: bool = False):
+def plot_episode(
+    path,
+    rec: Recorder,
+    traffic0: Traffic,
+    dt: float,
+    *,
+    episode: int = 0,
+    title: str = "",
+    vertical: bool = False,
+    colour_by_level: bool = False,
+):
     """Snapshot of the tracks plus separation versus time (the closest pair's)."""
     d = rec.data[:, episode]
     t = np.arange(d.shape[0]) * rec.every * dt
@@ -77,21 +86,42 @@ def plot_episode(path, rec: Recorder, traffic0: Traffic, dt: float, *, episode: 
         i, j = pair
         both = (d[:, i, 6] == 1) & (d[:, j, 6] == 1)
         h = np.where(both, np.hypot(*(d[:, j, :2] - d[:, i, :2]).T), np.nan)
-        _distance_panel(fig.add_subplot(n_rows, 1, 2), t, m_to_nm(h), 5.0,
-                        "horizontal distance [nm]", "5 nm separation")
+        _distance_panel(
+            fig.add_subplot(n_rows, 1, 2),
+            t,
+            m_to_nm(h),
+            5.0,
+            "horizontal distance [nm]",
+            "5 nm separation",
+        )
         if vertical:
             v = np.where(both, np.abs(d[:, j, 2] - d[:, i, 2]), np.nan)
-            _distance_panel(fig.add_subplot(n_rows, 1, 3), t, m_to_ft(v), 1000.0,
-                            "vertical distance [ft]", "1000 ft separation")
+            _distance_panel(
+                fig.add_subplot(n_rows, 1, 3),
+                t,
+                m_to_ft(v),
+                1000.0,
+                "vertical distance [ft]",
+                "1000 ft separation",
+            )
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
 
 
-def plot_snapshot(path, recorder, traffic0: Traffic, dt: float, *, t: float | None = None,
-                  box: tuple[float, float, float, float] | None = None, title: str = "",
-                  grid: float | None = 5.0 * NM, episode: int = 0):
+def plot_snapshot(
+    path,
+    recorder,
+    traffic0: Traffic,
+    dt: float,
+    *,
+    t: float | None = None,
+    box: tuple[float, float, float, float] | None = None,
+    title: str = "",
+    grid: float | None = 5.0 * NM,
+    episode: int = 0,
+):
     """Thesis-style snapshot (Fig. 2.9 / 3.6) at time ``t`` [s] (default: the last record).
 
     Manned aircraft: red squares, UAS: cyan triangles, tracks so far: grey, UAS plans:
@@ -108,8 +138,11 @@ def plot_snapshot(path, recorder, traffic0: Traffic, dt: float, *, t: float | No
 
     d = recorder.data[:, episode]  # (K, N, 8)
     times = np.arange(d.shape[0]) * recorder.every * dt
-    k = d.shape[0] - 1 if t is None else int(np.clip(round(t / (recorder.every * dt)), 0,
-                                                     d.shape[0] - 1))
+    k = (
+        d.shape[0] - 1
+        if t is None
+        else int(np.clip(round(t / (recorder.every * dt)), 0, d.shape[0] - 1))
+    )
     uas = traffic0.is_uas[episode]
     fig, (ax, ax2) = plt.subplots(2, 1, figsize=(12, 9), height_ratios=(2.2, 1))
     if box is not None and grid:
@@ -122,14 +155,20 @@ def plot_snapshot(path, recorder, traffic0: Traffic, dt: float, *, t: float | No
         ok = d[: k + 1, i, 6] == 1.0
         if not ok.any():
             continue
-        ax.plot(m_to_km(d[: k + 1][ok, i, 0]), m_to_km(d[: k + 1][ok, i, 1]), color="0.6",
-                lw=0.6, zorder=1)
+        ax.plot(
+            m_to_km(d[: k + 1][ok, i, 0]),
+            m_to_km(d[: k + 1][ok, i, 1]),
+            color="0.6",
+            lw=0.6,
+            zorder=1,
+        )
         if uas[i]:
             wp = traffic0.waypoints[episode, i, : traffic0.n_wp[episode, i]]
             pts = np.vstack([traffic0.origin[episode, i][None], wp])
             ax.plot(m_to_km(pts[:, 0]), m_to_km(pts[:, 1]), "--", color="b", lw=0.8, zorder=1)
-            ax.plot(m_to_km(wp[:, 0]), m_to_km(wp[:, 1]), "o", color="gold", mec="k", ms=6,
-                    zorder=2)
+            ax.plot(
+                m_to_km(wp[:, 0]), m_to_km(wp[:, 1]), "o", color="gold", mec="k", ms=6, zorder=2
+            )
         if d[k, i, 6] == 1.0:
             n_active += 1
             x, y = m_to_km(d[k, i, 0]), m_to_km(d[k, i, 1])

@@ -145,8 +145,9 @@ def resolve_1(method, rx, ry, rz, ax, ay, az, bx, by, bz, R, mode, speed, zscale
     if method == SAA1:
         ok, x, y, z = saa1_1(rx, ry, rz * zscale, ax, ay, az * zscale, bx, by, bz * zscale, R)
     elif method == SAA2:
-        ok, x, y, z = saa2_1(rx, ry, rz * zscale, ax, ay, az * zscale, bx, by, bz * zscale, R,
-                             mode, speed)
+        ok, x, y, z = saa2_1(
+            rx, ry, rz * zscale, ax, ay, az * zscale, bx, by, bz * zscale, R, mode, speed
+        )
     else:
         return False, ax, ay, az
     return ok, x, y, z / zscale
@@ -159,8 +160,22 @@ def _resolve_many(method, r, a, b, R, mode, speed, zscale):
     active = np.zeros(n, dtype=np.bool_)
     for i in range(n):
         s = speed[i]
-        ok, x, y, z = resolve_1(method, r[i, 0], r[i, 1], r[i, 2], a[i, 0], a[i, 1], a[i, 2],
-                                b[i, 0], b[i, 1], b[i, 2], R, mode, s, zscale)
+        ok, x, y, z = resolve_1(
+            method,
+            r[i, 0],
+            r[i, 1],
+            r[i, 2],
+            a[i, 0],
+            a[i, 1],
+            a[i, 2],
+            b[i, 0],
+            b[i, 1],
+            b[i, 2],
+            R,
+            mode,
+            s,
+            zscale,
+        )
         active[i] = ok
         out[i, 0], out[i, 1], out[i, 2] = x, y, z
     return out, active
@@ -200,10 +215,21 @@ def resolution(
     r = (p_b - p_a).reshape(-1, 3)
     a = np.ascontiguousarray(v_a.reshape(-1, 3))
     b = np.ascontiguousarray(v_b.reshape(-1, 3))
-    s = np.linalg.norm(a, axis=1) if speed is None else np.broadcast_to(
-        np.asarray(speed, dtype=float), shape).reshape(-1).copy()
-    out, active = _resolve_many(SAA_METHODS[method], np.ascontiguousarray(r), a, b, float(R),
-                                SAA2_MODES[saa2_mode], s, float(vertical_scale))
+    s = (
+        np.linalg.norm(a, axis=1)
+        if speed is None
+        else np.broadcast_to(np.asarray(speed, dtype=float), shape).reshape(-1).copy()
+    )
+    out, active = _resolve_many(
+        SAA_METHODS[method],
+        np.ascontiguousarray(r),
+        a,
+        b,
+        float(R),
+        SAA2_MODES[saa2_mode],
+        s,
+        float(vertical_scale),
+    )
     return out.reshape(*shape, 3)[..., :dim], active.reshape(shape)
 
 

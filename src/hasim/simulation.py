@@ -33,8 +33,9 @@ class EpisodeResult:
     metrics_state: MetricsState
 
 
-def decide(traffic: Traffic, params: EngineParams, pilots: Mapping[int, Pilot],
-           rng: np.random.Generator) -> None:
+def decide(
+    traffic: Traffic, params: EngineParams, pilots: Mapping[int, Pilot], rng: np.random.Generator
+) -> None:
     """Ask each pilot level for the actions of its active manned aircraft and apply them."""
     manned = traffic.active & (traffic.level != UAS_LEVEL)
     levels = np.unique(traffic.level[manned])
@@ -79,7 +80,8 @@ def run_episode(
     n_total = round(t_max / params.dt)
     present = np.unique(tr.level[~tr.is_uas])
     deciding = params.pilots_enabled and any(
-        getattr(pilots.get(int(lv)), "decides", True) for lv in present)
+        getattr(pilots.get(int(lv)), "decides", True) for lv in present
+    )
     # nobody changes a command (level-0 traffic): no decision ticks, one long advance
     k = params.steps_per_decision if (deciding or hooks) else n_total
     done = 0
@@ -93,12 +95,14 @@ def run_episode(
         done += n
     if not ms.started:  # nothing flew: still report the initial state
         advance(tr, params, ms, 0, saa_target, rec)
-    return EpisodeResult(traffic=tr, metrics=summarize(ms, tr.is_uas), recorder=rec,
-                         metrics_state=ms)
+    return EpisodeResult(
+        traffic=tr, metrics=summarize(ms, tr.is_uas), recorder=rec, metrics_state=ms
+    )
 
 
-def assign_levels(is_uas: np.ndarray, shares: Sequence[float],
-                  rng: np.random.Generator) -> np.ndarray:
+def assign_levels(
+    is_uas: np.ndarray, shares: Sequence[float], rng: np.random.Generator
+) -> np.ndarray:
     """Random pilot levels for manned aircraft with probabilities ``shares`` (level 0, 1, ...).
 
     The default mix of the thesis (2.4.2, after Costa-Gomes et al. 2009) is

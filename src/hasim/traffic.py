@@ -62,11 +62,13 @@ class Traffic:
 
 def velocity(speed, psi, theta):
     """v = V (sin psi cos theta, cos psi cos theta, sin theta), stacked on the last axis."""
-    speed, psi, theta = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (speed, psi,
-                                                                                   theta)))
+    speed, psi, theta = np.broadcast_arrays(
+        *(np.asarray(a, dtype=float) for a in (speed, psi, theta))
+    )
     ct = np.cos(theta)
-    return np.stack([speed * np.sin(psi) * ct, speed * np.cos(psi) * ct, speed * np.sin(theta)],
-                    axis=-1)
+    return np.stack(
+        [speed * np.sin(psi) * ct, speed * np.cos(psi) * ct, speed * np.sin(theta)], axis=-1
+    )
 
 
 def make_traffic(
@@ -111,8 +113,9 @@ def make_traffic(
     n_wp = (~np.isnan(waypoints[..., 0])).sum(axis=2).astype(np.int32)
     n_wp = np.where(is_uas, np.maximum(n_wp, 1), n_wp).astype(np.int32)
     waypoints = np.where(np.isnan(waypoints), 0.0, waypoints)
-    uas_dest = np.take_along_axis(waypoints, np.maximum(n_wp - 1, 0)[..., None, None], axis=2)[:,
-                                                                                             :, 0]
+    uas_dest = np.take_along_axis(waypoints, np.maximum(n_wp - 1, 0)[..., None, None], axis=2)[
+        :, :, 0
+    ]
     dest = np.where(is_uas[..., None], uas_dest, dest)
     level = np.where(is_uas, UAS_LEVEL, bn(level, np.int8)).astype(np.int8)
     return Traffic(

@@ -7,8 +7,19 @@ import importlib
 import sys
 
 # module names under hasim.cli; each defines register(subparsers) and sets func=...
-SUBCOMMANDS = ("encounter", "train", "experiment", "scenario", "run", "validate", "encounters",
-               "sweep", "results", "figures", "reproduce")
+SUBCOMMANDS = (
+    "encounter",
+    "train",
+    "experiment",
+    "scenario",
+    "run",
+    "validate",
+    "encounters",
+    "sweep",
+    "results",
+    "figures",
+    "reproduce",
+)
 
 
 class UsageError(Exception):

@@ -15,18 +15,37 @@ def add_saa_options(p) -> None:
     g = p.add_argument_group("sense and avoid")
     g.add_argument("--saa", choices=["none", "saa1", "saa2"], default="saa1")
     g.add_argument("--saa2-mode", choices=["geometric", "literal"], default="geometric")
-    g.add_argument("--time-horizon", type=float, default=60.0, metavar="S",
-                   help="conflict-detection look-ahead [s] (default 60)")
-    g.add_argument("--scan-radius", type=float, default=10.0, metavar="NM",
-                   help="SAA distance horizon [nm] (default 10)")
-    g.add_argument("--saa-reference", choices=["current", "mission"], default="current",
-                   help="velocity the resolution starts from (default: current, the thesis's v_A)")
+    g.add_argument(
+        "--time-horizon",
+        type=float,
+        default=60.0,
+        metavar="S",
+        help="conflict-detection look-ahead [s] (default 60)",
+    )
+    g.add_argument(
+        "--scan-radius",
+        type=float,
+        default=10.0,
+        metavar="NM",
+        help="SAA distance horizon [nm] (default 10)",
+    )
+    g.add_argument(
+        "--saa-reference",
+        choices=["current", "mission"],
+        default="current",
+        help="velocity the resolution starts from (default: current, the thesis's v_A)",
+    )
     g.add_argument("--responsibility", choices=["manned", "uas", "shared"], default="shared")
 
 
 def saa_params(args) -> SAAParams:
-    return SAAParams(method=args.saa, saa2_mode=args.saa2_mode, time_horizon=args.time_horizon,
-                     scan_radius=args.scan_radius * NM, reference=args.saa_reference)
+    return SAAParams(
+        method=args.saa,
+        saa2_mode=args.saa2_mode,
+        time_horizon=args.time_horizon,
+        scan_radius=args.scan_radius * NM,
+        reference=args.saa_reference,
+    )
 
 
 # metric name -> (display name, converter, unit)

@@ -11,19 +11,38 @@ from ._common import add_saa_options, print_metrics, saa_params
 
 
 def register(sub) -> None:
-    p = sub.add_parser("encounter", help="run one single encounter and print its metrics",
-                       description=__doc__)
+    p = sub.add_parser(
+        "encounter", help="run one single encounter and print its metrics", description=__doc__
+    )
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--angle", type=float, default=None, metavar="DEG",
-                   help="2D UAS-manned encounter at this approach angle [deg] (default 90)")
-    g.add_argument("--sample", type=int, choices=[1, 2], default=None,
-                   help="3D manned-manned sample encounter 1 or 2 of thesis 3.3.1")
-    p.add_argument("--pilot", choices=PILOT_NAMES, default="level0",
-                   help="pilot of the manned aircraft (2D), or of aircraft 0 (3D)")
-    p.add_argument("--intruder-pilot", choices=PILOT_NAMES, default="level0",
-                   help="3D: pilot of aircraft 1")
-    p.add_argument("--dynamic", action="store_true",
-                   help="3D: aircraft 0 uses dynamic level-k (thesis 3.2.1, sample case 4)")
+    g.add_argument(
+        "--angle",
+        type=float,
+        default=None,
+        metavar="DEG",
+        help="2D UAS-manned encounter at this approach angle [deg] (default 90)",
+    )
+    g.add_argument(
+        "--sample",
+        type=int,
+        choices=[1, 2],
+        default=None,
+        help="3D manned-manned sample encounter 1 or 2 of thesis 3.3.1",
+    )
+    p.add_argument(
+        "--pilot",
+        choices=PILOT_NAMES,
+        default="level0",
+        help="pilot of the manned aircraft (2D), or of aircraft 0 (3D)",
+    )
+    p.add_argument(
+        "--intruder-pilot", choices=PILOT_NAMES, default="level0", help="3D: pilot of aircraft 1"
+    )
+    p.add_argument(
+        "--dynamic",
+        action="store_true",
+        help="3D: aircraft 0 uses dynamic level-k (thesis 3.2.1, sample case 4)",
+    )
     p.add_argument("--manned-speed", type=float, default=None, metavar="KT")
     p.add_argument("--uas-speed", type=float, default=340.0, metavar="KT")
     add_saa_options(p)
@@ -38,14 +57,18 @@ def run(args) -> int:
     if args.sample is None:
         angle = 90.0 if args.angle is None else args.angle
         pilots, levels = load_pilots([args.pilot], framework="2d")
-        sc = single_encounter_2d(angle, uas_speed=args.uas_speed * KT,
-                                 manned_speed=(args.manned_speed or 300.0) * KT,
-                                 pilot_level=levels[0])
+        sc = single_encounter_2d(
+            angle,
+            uas_speed=args.uas_speed * KT,
+            manned_speed=(args.manned_speed or 300.0) * KT,
+            pilot_level=levels[0],
+        )
         vertical = False
     else:
         pilots, levels = load_pilots([args.pilot, args.intruder_pilot], framework="3d")
-        sc = sample_encounter_3d(args.sample, speed=(args.manned_speed or 350.0) * KT,
-                                 levels=tuple(levels))
+        sc = sample_encounter_3d(
+            args.sample, speed=(args.manned_speed or 350.0) * KT, levels=tuple(levels)
+        )
         vertical = True
     params = sc.params.replace(saa=saa_params(args), responsibility=args.responsibility)
     hooks = ()
@@ -63,12 +86,23 @@ def run(args) -> int:
         hooks = (DynamicLevelK(pilots[levels[0]].obs_config, dynamic=mask),)
     if not vertical and not 0 < (args.angle or 90.0) <= 180:
         raise UsageError(f"--angle must be in (0, 180]; got {args.angle}")
-    res = run_episode(sc.traffic, params, t_max=sc.t_max, pilots=pilots, rng=args.seed,
-                      record_every=1 if (args.plot or args.out) else None, hooks=hooks)
-    extra = {"scenario": sc.name, "saa": args.saa, "responsibility": args.responsibility,
-             "pilots": [args.pilot] if not vertical else [args.pilot, args.intruder_pilot],
-             "dynamic_level_k": bool(hooks),
-             "seed": args.seed}
+    res = run_episode(
+        sc.traffic,
+        params,
+        t_max=sc.t_max,
+        pilots=pilots,
+        rng=args.seed,
+        record_every=1 if (args.plot or args.out) else None,
+        hooks=hooks,
+    )
+    extra = {
+        "scenario": sc.name,
+        "saa": args.saa,
+        "responsibility": args.responsibility,
+        "pilots": [args.pilot] if not vertical else [args.pilot, args.intruder_pilot],
+        "dynamic_level_k": bool(hooks),
+        "seed": args.seed,
+    }
     print_metrics(res.metrics, as_json=args.json, extra=extra)
     if args.out:
         from ..trajectories import write_trajectories
@@ -78,6 +112,13 @@ def run(args) -> int:
         from ..plotting import plot_episode
 
         title = f"{sc.name}, {args.saa}, {args.responsibility}, pilot {args.pilot}"
-        plot_episode(args.plot, res.recorder, sc.traffic, params.dt, title=title,
-                     vertical=vertical, colour_by_level=vertical)
+        plot_episode(
+            args.plot,
+            res.recorder,
+            sc.traffic,
+            params.dt,
+            title=title,
+            vertical=vertical,
+            colour_by_level=vertical,
+        )
     return 0

@@ -19,21 +19,37 @@ import numpy as np
 from . import UsageError
 
 STATE = ("x_east", "y_north", "z_up", "v", "gs", "vz", "psi", "v_dot", "psi_dot")
-UNITS = {"beta": "rad", "hmd": "m", "vmd": "m", "x_east": "m", "y_north": "m", "z_up": "m",
-         "v": "m/s", "gs": "m/s", "vz": "m/s", "psi": "rad", "v_dot": "m/s^2",
-         "psi_dot": "rad/s", "t_tca": "s"}
+UNITS = {
+    "beta": "rad",
+    "hmd": "m",
+    "vmd": "m",
+    "x_east": "m",
+    "y_north": "m",
+    "z_up": "m",
+    "v": "m/s",
+    "gs": "m/s",
+    "vz": "m/s",
+    "psi": "rad",
+    "v_dot": "m/s^2",
+    "psi_dot": "rad/s",
+    "t_tca": "s",
+}
 
 
 def register(sub) -> None:
-    p = sub.add_parser("encounters", help="sample encounters from the MIT LL model",
-                       description=__doc__)
+    p = sub.add_parser(
+        "encounters", help="sample encounters from the MIT LL model", description=__doc__
+    )
     s = p.add_subparsers(dest="action", required=True)
-    m = s.add_parser("sample", help="draw initial conditions from cor_v1.txt",
-                     description=__doc__)
+    m = s.add_parser("sample", help="draw initial conditions from cor_v1.txt", description=__doc__)
     m.add_argument("--n", type=int, default=5000, help="number of encounters (default 5000)")
     m.add_argument("--seed", type=int, default=0)
-    m.add_argument("--alpha", type=float, default=0.0,
-                   help="Dirichlet prior on the counts (MIT LL 0, default; SISLES 1)")
+    m.add_argument(
+        "--alpha",
+        type=float,
+        default=0.0,
+        help="Dirichlet prior on the counts (MIT LL 0, default; SISLES 1)",
+    )
     m.add_argument("--out", required=True, metavar="FILE.parquet")
     m.add_argument("--json", action="store_true", help="print the summary as JSON")
     m.set_defaults(func=run)
@@ -48,17 +64,31 @@ def encounters_table(s):
         cols[k] = np.asarray(getattr(s, k), dtype=np.int8)
     for k in ("beta", "hmd", "vmd"):
         cols[k] = np.asarray(getattr(s, k), dtype=float)
-    per_ac = {"x_east": s.pos[..., 0], "y_north": s.pos[..., 1], "z_up": s.pos[..., 2],
-              "v": s.v, "gs": s.gs, "vz": s.vz, "psi": s.psi, "v_dot": s.v_dot,
-              "psi_dot": s.psi_dot}
+    per_ac = {
+        "x_east": s.pos[..., 0],
+        "y_north": s.pos[..., 1],
+        "z_up": s.pos[..., 2],
+        "v": s.v,
+        "gs": s.gs,
+        "vz": s.vz,
+        "psi": s.psi,
+        "v_dot": s.v_dot,
+        "psi_dot": s.psi_dot,
+    }
     for a in (0, 1):
         for k in STATE:
             cols[f"ac{a + 1}_{k}"] = np.asarray(per_ac[k][:, a], dtype=float)
-    units = {c: UNITS[c.split("_", 1)[1] if c.startswith("ac") else c] for c in cols
-             if (c.split("_", 1)[1] if c.startswith("ac") else c) in UNITS}
-    meta = {"hasim.units": json.dumps(units), "hasim.frame": "ENU x east, y north, z up",
-            "hasim.t_tca_s": str(s.t_tca),
-            "hasim.source": "MIT LL correlated encounter model v1 (cor_v1.txt, ATC-344)"}
+    units = {
+        c: UNITS[c.split("_", 1)[1] if c.startswith("ac") else c]
+        for c in cols
+        if (c.split("_", 1)[1] if c.startswith("ac") else c) in UNITS
+    }
+    meta = {
+        "hasim.units": json.dumps(units),
+        "hasim.frame": "ENU x east, y north, z up",
+        "hasim.t_tca_s": str(s.t_tca),
+        "hasim.source": "MIT LL correlated encounter model v1 (cor_v1.txt, ATC-344)",
+    }
     return pa.table(cols).replace_schema_metadata(meta)
 
 
@@ -83,8 +113,9 @@ def encounters_traffic(path, framework: str = "2d", levels=(0, 0)):
     from ..validation.mitll import encounter_traffic
 
     d = read_encounters(path)
-    return encounter_traffic(d["pos"], d["gs"], d["psi"], d["vz"], d["v"], framework=framework,
-                             levels=levels)
+    return encounter_traffic(
+        d["pos"], d["gs"], d["psi"], d["vz"], d["v"], framework=framework, levels=levels
+    )
 
 
 def summary(s) -> dict:
@@ -92,11 +123,15 @@ def summary(s) -> dict:
     n = s.n
     level = np.all(s.vz_profile == 0.0, axis=-1)  # (n, 2): level for the whole encounter
     const = s.v_dot == 0.0
-    return {"n": n, "P(L)": {int(k): float(np.mean(s.L == k)) for k in range(1, 6)},
-            "P(A)": {"BCDO"[k - 1]: float(np.mean(s.A == k)) for k in range(1, 5)},
-            "share_level_aircraft": float(level.mean()),
-            "share_constant_speed_aircraft": float(const.mean()),
-            "median_hmd_m": float(np.median(s.hmd)), "median_vmd_m": float(np.median(s.vmd))}
+    return {
+        "n": n,
+        "P(L)": {int(k): float(np.mean(s.L == k)) for k in range(1, 6)},
+        "P(A)": {"BCDO"[k - 1]: float(np.mean(s.A == k)) for k in range(1, 5)},
+        "share_level_aircraft": float(level.mean()),
+        "share_constant_speed_aircraft": float(const.mean()),
+        "median_hmd_m": float(np.median(s.hmd)),
+        "median_vmd_m": float(np.median(s.vmd)),
+    }
 
 
 def run(args) -> int:
@@ -115,7 +150,9 @@ def run(args) -> int:
     else:
         pl = ", ".join(f"L{k}={v:.3f}" for k, v in info["P(L)"].items())
         pa_ = ", ".join(f"{k}={v:.3f}" for k, v in info["P(A)"].items())
-        print(f"wrote {path}: {args.n} encounters (seed {args.seed}); {pl}; {pa_}; "
-              f"level aircraft {info['share_level_aircraft']:.1%}, constant speed "
-              f"{info['share_constant_speed_aircraft']:.1%}")
+        print(
+            f"wrote {path}: {args.n} encounters (seed {args.seed}); {pl}; {pa_}; "
+            f"level aircraft {info['share_level_aircraft']:.1%}, constant speed "
+            f"{info['share_constant_speed_aircraft']:.1%}"
+        )
     return 0

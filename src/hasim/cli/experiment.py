@@ -16,20 +16,41 @@ from . import UsageError
 
 
 def register(sub) -> None:
-    p = sub.add_parser("experiment", help="run one of the thesis's experiments",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = sub.add_parser(
+        "experiment",
+        help="run one of the thesis's experiments",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     esub = p.add_subparsers(dest="experiment", required=True)
-    v = esub.add_parser("violation-rates", help="3D level-k separation-violation rates "
-                        "(thesis Fig. 3.5)")
+    v = esub.add_parser(
+        "violation-rates", help="3D level-k separation-violation rates (thesis Fig. 3.5)"
+    )
     v.add_argument("--n", type=int, default=5000, help="random encounters (default 5000)")
-    v.add_argument("--horizons", type=float, nargs="+", default=[5.0, 7.5, 10.0], metavar="NM",
-                   help="distance horizons [nm] (default 5 7.5 10)")
-    v.add_argument("--pairings", nargs="+", default=None, metavar="NAME",
-                   help="subset of L1-L0 L2-L1 L1-L1 L2-L2 dyn-L1-L1 dyn-L2-L2 (default: all)")
-    v.add_argument("--variant", choices=["random_one", "coin50"], default="random_one",
-                   help="dynamic level-k variant (default random_one, the thesis's)")
-    v.add_argument("--no-classify", action="store_true",
-                   help="skip the difficult-to-resolve search")
+    v.add_argument(
+        "--horizons",
+        type=float,
+        nargs="+",
+        default=[5.0, 7.5, 10.0],
+        metavar="NM",
+        help="distance horizons [nm] (default 5 7.5 10)",
+    )
+    v.add_argument(
+        "--pairings",
+        nargs="+",
+        default=None,
+        metavar="NAME",
+        help="subset of L1-L0 L2-L1 L1-L1 L2-L2 dyn-L1-L1 dyn-L2-L2 (default: all)",
+    )
+    v.add_argument(
+        "--variant",
+        choices=["random_one", "coin50"],
+        default="random_one",
+        help="dynamic level-k variant (default random_one, the thesis's)",
+    )
+    v.add_argument(
+        "--no-classify", action="store_true", help="skip the difficult-to-resolve search"
+    )
     v.add_argument("--seed", type=int, default=0)
     v.add_argument("--out", default="results/violation_rates", metavar="DIR")
     v.set_defaults(func=run_violation_rates)
@@ -53,15 +74,27 @@ def run_violation_rates(args) -> int:
     pairings = tuple(args.pairings) if args.pairings else tuple(PAIRINGS)
     if bad := [p for p in pairings if p not in PAIRINGS]:
         raise UsageError(f"--pairings: unknown {bad}; expected some of {list(PAIRINGS)}")
-    cfg = ViolationRatesConfig(n=args.n, horizons_nm=tuple(args.horizons), seed=args.seed,
-                               pairings=pairings, classify=not args.no_classify)
+    cfg = ViolationRatesConfig(
+        n=args.n,
+        horizons_nm=tuple(args.horizons),
+        seed=args.seed,
+        pairings=pairings,
+        classify=not args.no_classify,
+    )
     cfg = replace(cfg, dynamic=DynamicLevelKConfig(variant=args.variant))
     t0 = time.perf_counter()
     summary, per_enc, timing = run_violation_rates(cfg)
     wall = time.perf_counter() - t0
-    info = {"config": cfg.to_dict(), "wall_time_s": wall, "timing_s": timing,
-            "machine": platform.platform(), "processor": platform.processor()}
+    info = {
+        "config": cfg.to_dict(),
+        "wall_time_s": wall,
+        "timing_s": timing,
+        "machine": platform.platform(),
+        "processor": platform.processor(),
+    }
     paths = write_outputs(args.out, summary, per_enc, info)
-    print(f"[violation-rates] {len(summary)} rows in {wall:.1f} s; wrote "
-          + ", ".join(str(p) for p in paths))
+    print(
+        f"[violation-rates] {len(summary)} rows in {wall:.1f} s; wrote "
+        + ", ".join(str(p) for p in paths)
+    )
     return 0

@@ -15,14 +15,23 @@ import argparse
 
 
 def register(sub) -> None:
-    p = sub.add_parser("figures", help="draw the thesis's figures from results stores",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = sub.add_parser(
+        "figures",
+        help="draw the thesis's figures from results stores",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument("stores", nargs="+", metavar="STORE")
-    p.add_argument("--out", default="figures", metavar="DIR",
-                   help="output directory (default: figures)")
-    p.add_argument("--violation-rates", default="results/violation_rates", metavar="PATH",
-                   help="violation-rate table or its directory, for Fig. 3.5 "
-                        "(default: results/violation_rates, if present)")
+    p.add_argument(
+        "--out", default="figures", metavar="DIR", help="output directory (default: figures)"
+    )
+    p.add_argument(
+        "--violation-rates",
+        default="results/violation_rates",
+        metavar="PATH",
+        help="violation-rate table or its directory, for Fig. 3.5 "
+        "(default: results/violation_rates, if present)",
+    )
     p.set_defaults(func=run)
 
 

@@ -17,18 +17,38 @@ from .sweep import add_execution_options, backend_errors
 
 
 def register(sub) -> None:
-    p = sub.add_parser("reproduce", help="run the thesis's studies and write a findings report",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = sub.add_parser(
+        "reproduce",
+        help="run the thesis's studies and write a findings report",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument("--quick", action="store_true", help="the studies' small variants")
-    p.add_argument("--out", default="reproduction", metavar="DIR",
-                   help="output directory (default: reproduction)")
-    p.add_argument("--only", nargs="+", metavar="STUDY", default=None,
-                   help="run only these shipped studies (see hasim sweep --list)")
-    p.add_argument("--fresh", action="store_true",
-                   help="discard the stores in OUT/stores first instead of continuing them")
-    p.add_argument("--violation-rates", default=None, metavar="PATH",
-                   help="table of hasim experiment violation-rates, for Fig. 3.5 (default: "
-                        "OUT/violation_rates or results/violation_rates, if present)")
+    p.add_argument(
+        "--out",
+        default="reproduction",
+        metavar="DIR",
+        help="output directory (default: reproduction)",
+    )
+    p.add_argument(
+        "--only",
+        nargs="+",
+        metavar="STUDY",
+        default=None,
+        help="run only these shipped studies (see hasim sweep --list)",
+    )
+    p.add_argument(
+        "--fresh",
+        action="store_true",
+        help="discard the stores in OUT/stores first instead of continuing them",
+    )
+    p.add_argument(
+        "--violation-rates",
+        default=None,
+        metavar="PATH",
+        help="table of hasim experiment violation-rates, for Fig. 3.5 (default: "
+        "OUT/violation_rates or results/violation_rates, if present)",
+    )
     add_execution_options(p)
     p.set_defaults(func=run)
 

@@ -16,13 +16,22 @@ import math
 
 
 def register(sub) -> None:
-    p = sub.add_parser("results", help="summaries and SQL queries over a results store",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = sub.add_parser(
+        "results",
+        help="summaries and SQL queries over a results store",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     rs = p.add_subparsers(dest="results_command", required=True)
     s = rs.add_parser("summary", help="per-cell means with 95%% confidence intervals")
     s.add_argument("store", metavar="DIR")
-    s.add_argument("--metric", nargs="+", default=None, metavar="NAME",
-                   help="metrics to show (default: the framework's main metrics)")
+    s.add_argument(
+        "--metric",
+        nargs="+",
+        default=None,
+        metavar="NAME",
+        help="metrics to show (default: the framework's main metrics)",
+    )
     s.add_argument("--json", action="store_true", help="machine-readable output")
     s.set_defaults(func=run_summary)
     q = rs.add_parser("query", help="run DuckDB SQL over the store (view 'results')")
@@ -43,20 +52,43 @@ def run_summary(args) -> int:
     rows = summarize(store, tuple(args.metric) if args.metric else None)
     done, total = len(store.finished()), store.n_chunks_total
     if args.json:
-        print(json.dumps({"store": str(store.root), "chunks_done": done, "chunks_total": total,
-                          "cells": [{"cell": r.index, "label": r.label, "episodes": r.episodes,
-                                     "pilots": r.pilot_note, "metrics": {
-                                         k: {"mean": _num(v.mean), "ci95": _num(v.half_width),
-                                             "n": v.n, "unit": METRICS[k].unit}
-                                         for k, v in r.stats.items()}} for r in rows]},
-                         indent=2))
+        print(
+            json.dumps(
+                {
+                    "store": str(store.root),
+                    "chunks_done": done,
+                    "chunks_total": total,
+                    "cells": [
+                        {
+                            "cell": r.index,
+                            "label": r.label,
+                            "episodes": r.episodes,
+                            "pilots": r.pilot_note,
+                            "metrics": {
+                                k: {
+                                    "mean": _num(v.mean),
+                                    "ci95": _num(v.half_width),
+                                    "n": v.n,
+                                    "unit": METRICS[k].unit,
+                                }
+                                for k, v in r.stats.items()
+                            },
+                        }
+                        for r in rows
+                    ],
+                },
+                indent=2,
+            )
+        )
         return 0
     from rich.markup import escape
     from rich.table import Table
 
     name = store.spec["name"]
-    t = Table(title=f"{name} ({store.manifest['experiment']['mode']}): mean ± 95% CI over "
-                    f"repetitions; {done}/{total} chunks")
+    t = Table(
+        title=f"{name} ({store.manifest['experiment']['mode']}): mean ± 95% CI over "
+        f"repetitions; {done}/{total} chunks"
+    )
     axes = store.manifest["plan"]["axes"]
     t.add_column("cell", justify="right")
     for a in axes:
@@ -70,8 +102,13 @@ def run_summary(args) -> int:
         cells = []
         for k in keys:
             v = r.stats[k]
-            cells.append("-" if v.n == 0 else f"{v.mean:.3g}" if not math.isfinite(v.half_width)
-                         else f"{v.mean:.3g} ± {v.half_width:.2g}")
+            cells.append(
+                "-"
+                if v.n == 0
+                else f"{v.mean:.3g}"
+                if not math.isfinite(v.half_width)
+                else f"{v.mean:.3g} ± {v.half_width:.2g}"
+            )
         t.add_row(str(r.index), *[_value(r.swept[a]) for a in axes], str(r.episodes), *cells)
     _console().print(t)
     notes = sorted({r.pilot_note for r in rows if r.pilot_note})

@@ -19,33 +19,64 @@ from ._common import print_metrics
 def register(sub) -> None:
     p = sub.add_parser("run", help="simulate a scenario file (YAML/TOML)", description=__doc__)
     p.add_argument("scenario", metavar="SCENARIO.yaml")
-    p.add_argument("--pilots-mix", type=float, nargs=3, metavar=("L0", "L1", "L2"),
-                   default=None, help="shares of level-0/1/2 pilots (sum 1), e.g. 0.1 0.6 0.3")
+    p.add_argument(
+        "--pilots-mix",
+        type=float,
+        nargs=3,
+        metavar=("L0", "L1", "L2"),
+        default=None,
+        help="shares of level-0/1/2 pilots (sum 1), e.g. 0.1 0.6 0.3",
+    )
     g = p.add_argument_group("overrides of the file's settings")
     g.add_argument("--saa", choices=["none", "saa1", "saa2"], default=None)
     g.add_argument("--saa2-mode", choices=["geometric", "literal"], default=None)
-    g.add_argument("--time-horizon", type=float, default=None, metavar="S",
-                   help="SAA conflict-detection look-ahead [s]")
-    g.add_argument("--scan-radius", type=float, default=None, metavar="NM",
-                   help="SAA distance horizon [nm]")
+    g.add_argument(
+        "--time-horizon",
+        type=float,
+        default=None,
+        metavar="S",
+        help="SAA conflict-detection look-ahead [s]",
+    )
+    g.add_argument(
+        "--scan-radius", type=float, default=None, metavar="NM", help="SAA distance horizon [nm]"
+    )
     g.add_argument("--responsibility", choices=["manned", "uas", "shared"], default=None)
     g.add_argument("--t-max", type=float, default=None, metavar="S", help="simulated time [s]")
-    g.add_argument("--seed", type=int, default=None,
-                   help="seed of the pilot levels and the stochastic pilots (and the "
-                        "geometry of a traffic reference without its own seed)")
-    p.add_argument("--static-level-k", action="store_true",
-                   help="3D: keep every pilot's level fixed (default: level-1/2 pilots use "
-                        "dynamic level-k, as in thesis 3.3.2)")
-    p.add_argument("--fallback-level0", action="store_true",
-                   help="fly level-0 for any level whose learned policy is not shipped")
+    g.add_argument(
+        "--seed",
+        type=int,
+        default=None,
+        help="seed of the pilot levels and the stochastic pilots (and the "
+        "geometry of a traffic reference without its own seed)",
+    )
+    p.add_argument(
+        "--static-level-k",
+        action="store_true",
+        help="3D: keep every pilot's level fixed (default: level-1/2 pilots use "
+        "dynamic level-k, as in thesis 3.3.2)",
+    )
+    p.add_argument(
+        "--fallback-level0",
+        action="store_true",
+        help="fly level-0 for any level whose learned policy is not shipped",
+    )
     p.add_argument("--json", action="store_true", help="print metrics as JSON (SI units)")
     p.add_argument("--plot", metavar="FILE.png", help="draw the thesis-style snapshot")
-    p.add_argument("--snapshot-at", type=float, default=None, metavar="S",
-                   help="time of the snapshot [s] (default: t_max / 4, when the airspace is "
-                        "still full)")
+    p.add_argument(
+        "--snapshot-at",
+        type=float,
+        default=None,
+        metavar="S",
+        help="time of the snapshot [s] (default: t_max / 4, when the airspace is still full)",
+    )
     p.add_argument("--out", metavar="FILE.parquet", help="write trajectories (SI) as Parquet")
-    p.add_argument("--record-every", type=int, default=1, metavar="N",
-                   help="record every N steps for --plot/--out (default 1)")
+    p.add_argument(
+        "--record-every",
+        type=int,
+        default=1,
+        metavar="N",
+        help="record every N steps for --plot/--out (default 1)",
+    )
     p.set_defaults(func=run)
 
 
@@ -53,13 +84,23 @@ def _overrides(args) -> dict:
     over: dict = {}
     if args.pilots_mix is not None:
         over["level_mix"] = list(args.pilots_mix)
-    saa = {k: v for k, v in (("method", args.saa), ("saa2_mode", args.saa2_mode),
-                             ("time_horizon_s", args.time_horizon),
-                             ("scan_radius_nm", args.scan_radius)) if v is not None}
+    saa = {
+        k: v
+        for k, v in (
+            ("method", args.saa),
+            ("saa2_mode", args.saa2_mode),
+            ("time_horizon_s", args.time_horizon),
+            ("scan_radius_nm", args.scan_radius),
+        )
+        if v is not None
+    }
     if saa:
         over["saa"] = saa
-    for key, val in (("responsibility", args.responsibility), ("t_max_s", args.t_max),
-                     ("seed", args.seed)):
+    for key, val in (
+        ("responsibility", args.responsibility),
+        ("t_max_s", args.t_max),
+        ("seed", args.seed),
+    ):
         if val is not None:
             over[key] = val
     return over
@@ -81,12 +122,17 @@ def level_pilots(levels, framework: str, fallback_level0: bool = False):
             used[k] = f"level{k}"
         except (FileNotFoundError, ValueError) as exc:
             if not fallback_level0:
-                raise UsageError(f"{exc}\n(level {k} pilots are in the mix; ship the policy, "
-                                 "change --pilots-mix, or pass --fallback-level0)") from None
+                raise UsageError(
+                    f"{exc}\n(level {k} pilots are in the mix; ship the policy, "
+                    "change --pilots-mix, or pass --fallback-level0)"
+                ) from None
             pilots[k] = Level0Pilot()
             used[k] = f"level0 (fallback: no level{k} policy for {framework})"
-            print(f"hasim run: warning: level-{k} pilots fly as level-0 "
-                  f"(no shipped {framework} level{k} policy)", file=sys.stderr)
+            print(
+                f"hasim run: warning: level-{k} pilots fly as level-0 "
+                f"(no shipped {framework} level{k} policy)",
+                file=sys.stderr,
+            )
     return pilots, used
 
 
@@ -118,24 +164,41 @@ def run(args) -> int:
                 pilots[k] = get_pilot(f"level{k}", "3d")
         hooks = (DynamicLevelK(),)
     t0 = time.perf_counter()
-    res = run_episode(tr, sc.params, t_max=sc.t_max, pilots=pilots,
-                      rng=rng_streams(cfg.seed)["simulation"], record_every=record, hooks=hooks)
+    res = run_episode(
+        tr,
+        sc.params,
+        t_max=sc.t_max,
+        pilots=pilots,
+        rng=rng_streams(cfg.seed)["simulation"],
+        record_every=record,
+        hooks=hooks,
+    )
     wall = time.perf_counter() - t0
     counts = {f"level{k}": int(((tr.level[0] == k) & manned).sum()) for k in (0, 1, 2)}
     extra = {
-        "scenario": sc.name, "file": args.scenario, "framework": cfg.framework,
-        "n_manned": int(manned.sum()), "n_uas": int((~manned).sum()),
-        "level_mix": cfg.level_mix, "level_counts": counts,
+        "scenario": sc.name,
+        "file": args.scenario,
+        "framework": cfg.framework,
+        "n_manned": int(manned.sum()),
+        "n_uas": int((~manned).sum()),
+        "level_mix": cfg.level_mix,
+        "level_counts": counts,
         "pilots": {f"level{k}": v for k, v in used.items()},
-        "saa": cfg.saa.method, "responsibility": cfg.responsibility, "t_max_s": sc.t_max,
-        "seed": cfg.seed, "wall_time_s": round(wall, 3), "dynamic_level_k": bool(hooks),
+        "saa": cfg.saa.method,
+        "responsibility": cfg.responsibility,
+        "t_max_s": sc.t_max,
+        "seed": cfg.seed,
+        "wall_time_s": round(wall, 3),
+        "dynamic_level_k": bool(hooks),
         "active_at_end": int(res.traffic.active[0].sum()),
     }
     print_metrics(res.metrics, as_json=args.json, extra=extra)
     if not args.json:
-        print(f"{extra['n_manned']} manned ({counts}) + {extra['n_uas']} UAS, pilots "
-              f"{extra['pilots']}, {cfg.saa.method}, {cfg.responsibility}; simulated "
-              f"{sc.t_max:g} s in {wall:.2f} s wall; {extra['active_at_end']} still flying")
+        print(
+            f"{extra['n_manned']} manned ({counts}) + {extra['n_uas']} UAS, pilots "
+            f"{extra['pilots']}, {cfg.saa.method}, {cfg.responsibility}; simulated "
+            f"{sc.t_max:g} s in {wall:.2f} s wall; {extra['active_at_end']} still flying"
+        )
     if args.out:
         from ..trajectories import write_trajectories
 
@@ -144,9 +207,18 @@ def run(args) -> int:
         from ..plotting import plot_snapshot
 
         t_snap = sc.t_max / 4 if args.snapshot_at is None else args.snapshot_at
-        title = (f"{sc.name}: {cfg.framework}, {cfg.saa.method}, {cfg.responsibility}, "
-                 f"mix {'/'.join(f'{x:g}' for x in cfg.level_mix)}")
-        plot_snapshot(args.plot, res.recorder, sc.traffic, sc.params.dt, t=float(t_snap),
-                      box=sc.box, title=title, grid=5.0 * NM if sc.box else None)
+        title = (
+            f"{sc.name}: {cfg.framework}, {cfg.saa.method}, {cfg.responsibility}, "
+            f"mix {'/'.join(f'{x:g}' for x in cfg.level_mix)}"
+        )
+        plot_snapshot(
+            args.plot,
+            res.recorder,
+            sc.traffic,
+            sc.params.dt,
+            t=float(t_snap),
+            box=sc.box,
+            title=title,
+            grid=5.0 * NM if sc.box else None,
+        )
     return 0
-

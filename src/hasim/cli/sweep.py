@@ -21,28 +21,52 @@ from . import UsageError
 
 def add_execution_options(p) -> None:
     g = p.add_argument_group("execution")
-    g.add_argument("--workers", type=int, default=None, metavar="N",
-                   help="worker processes (default: all cores; 1 = in-process)")
+    g.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        metavar="N",
+        help="worker processes (default: all cores; 1 = in-process)",
+    )
     b = g.add_mutually_exclusive_group()
-    b.add_argument("--dask", action="store_true",
-                   help="run on an embedded Dask LocalCluster of --workers processes")
-    b.add_argument("--scheduler", metavar="ADDRESS",
-                   help="run on an existing Dask cluster, e.g. tcp://10.0.0.5:8786")
+    b.add_argument(
+        "--dask",
+        action="store_true",
+        help="run on an embedded Dask LocalCluster of --workers processes",
+    )
+    b.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run on an existing Dask cluster, e.g. tcp://10.0.0.5:8786",
+    )
     g.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
 def register(sub) -> None:
-    p = sub.add_parser("sweep", help="run a parameter sweep (experiment file) into a store",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("experiment", nargs="?", metavar="EXPERIMENT",
-                   help="experiment file (.yaml/.toml) or the name of a shipped study")
-    p.add_argument("--store", metavar="DIR",
-                   help="results directory (default: results/NAME, results/NAME-quick)")
-    p.add_argument("--resume", action="store_true",
-                   help="continue the store: compute only the missing chunks")
+    p = sub.add_parser(
+        "sweep",
+        help="run a parameter sweep (experiment file) into a store",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "experiment",
+        nargs="?",
+        metavar="EXPERIMENT",
+        help="experiment file (.yaml/.toml) or the name of a shipped study",
+    )
+    p.add_argument(
+        "--store",
+        metavar="DIR",
+        help="results directory (default: results/NAME, results/NAME-quick)",
+    )
+    p.add_argument(
+        "--resume", action="store_true", help="continue the store: compute only the missing chunks"
+    )
     p.add_argument("--quick", action="store_true", help="the file's small 'quick' variant")
-    p.add_argument("--check", action="store_true",
-                   help="validate the file and print the plan; run nothing")
+    p.add_argument(
+        "--check", action="store_true", help="validate the file and print the plan; run nothing"
+    )
     p.add_argument("--list", action="store_true", help="list the shipped studies and exit")
     add_execution_options(p)
     p.set_defaults(func=run)
@@ -58,8 +82,9 @@ def find_experiment(name: str) -> Path:
     shipped = studies_dir() / f"{name}.yaml"
     if shipped.is_file():
         return shipped
-    raise FileNotFoundError(f"no experiment file {name!r} (and no shipped study of that name; "
-                            f"see hasim sweep --list)")
+    raise FileNotFoundError(
+        f"no experiment file {name!r} (and no shipped study of that name; see hasim sweep --list)"
+    )
 
 
 def backend_errors():
@@ -86,10 +111,12 @@ def run(args) -> int:
         from ..experiments.families import check_available
 
         cells = spec.cells()
-        print(f"{exp.path}: valid ({exp.mode}); {len(cells)} cells x {spec.repetitions} "
-              f"repetitions x {spec.episodes_per_repetition} episodes = "
-              f"{len(cells) * spec.episodes_per_cell} episodes in "
-              f"{len(cells) * spec.chunks_per_cell} chunks")
+        print(
+            f"{exp.path}: valid ({exp.mode}); {len(cells)} cells x {spec.repetitions} "
+            f"repetitions x {spec.episodes_per_repetition} episodes = "
+            f"{len(cells) * spec.episodes_per_cell} episodes in "
+            f"{len(cells) * spec.chunks_per_cell} chunks"
+        )
         for c in cells:
             print(f"  cell {c.index}: {c.label()}")
         try:
@@ -101,24 +128,35 @@ def run(args) -> int:
     from ..experiments.runner import run_sweep
 
     try:
-        out = run_sweep(exp, store, workers=args.workers, dask=args.dask,
-                        scheduler=args.scheduler, resume=args.resume,
-                        progress=not args.no_progress and sys.stderr.isatty())
+        out = run_sweep(
+            exp,
+            store,
+            workers=args.workers,
+            dask=args.dask,
+            scheduler=args.scheduler,
+            resume=args.resume,
+            progress=not args.no_progress and sys.stderr.isatty(),
+        )
     except backend_errors() as e:
         raise UsageError(str(e)) from None
     except (KeyboardInterrupt, RuntimeError) as e:
         # Ctrl-C, or a chunk that failed / a worker process that died: what is stored stays
         what = "interrupted" if isinstance(e, KeyboardInterrupt) else f"error: {e}"
-        print(f"hasim sweep: {what}\nfinished chunks are kept in {store}; continue with:\n"
-              f"  hasim sweep {args.experiment} --store {store} --resume"
-              f"{' --quick' if args.quick else ''}", file=sys.stderr)
+        print(
+            f"hasim sweep: {what}\nfinished chunks are kept in {store}; continue with:\n"
+            f"  hasim sweep {args.experiment} --store {store} --resume"
+            f"{' --quick' if args.quick else ''}",
+            file=sys.stderr,
+        )
         if isinstance(e, KeyboardInterrupt):
             raise
         return 1
     if out.cleaned_temp:
         print(f"removed {out.cleaned_temp} temporary file(s) of an interrupted write")
-    print(f"{spec.name} ({exp.mode}): {out.chunks_run} chunks run, {out.chunks_already} already "
-          f"stored, of {out.chunks_total}; {out.episodes_run} episodes in {out.elapsed:.1f} s "
-          f"({out.episodes_per_second:,.0f} episodes/s)")
+    print(
+        f"{spec.name} ({exp.mode}): {out.chunks_run} chunks run, {out.chunks_already} already "
+        f"stored, of {out.chunks_total}; {out.episodes_run} episodes in {out.elapsed:.1f} s "
+        f"({out.episodes_per_second:,.0f} episodes/s)"
+    )
     print(f"results in {store}; see: hasim results summary {store}")
     return 0

@@ -22,29 +22,69 @@ FRAMEWORKS = ("2d", "3d")
 
 
 def register(sub) -> None:
-    p = sub.add_parser("train", help="train a level-k pilot policy", description=__doc__,
-                       formatter_class=__import__("argparse").RawDescriptionHelpFormatter)
+    p = sub.add_parser(
+        "train",
+        help="train a level-k pilot policy",
+        description=__doc__,
+        formatter_class=__import__("argparse").RawDescriptionHelpFormatter,
+    )
     p.add_argument("--framework", choices=FRAMEWORKS, default="2d")
-    p.add_argument("--level", type=int, choices=[1, 2], required=True,
-                   help="level to train: 1 against level-0, 2 against level-1")
-    p.add_argument("--out", default="policies", metavar="DIR",
-                   help="output directory of the policy and checkpoints (default: policies)")
-    p.add_argument("--resume", action="store_true",
-                   help="continue the checkpoint in DIR (its config is used)")
-    p.add_argument("--max-iterations", type=int, default=None, metavar="N",
-                   help="iteration budget (2D default 1200)")
-    p.add_argument("--episodes-per-iteration", type=int, default=None, metavar="J",
-                   help="training episodes per policy improvement (2D default 500)")
-    p.add_argument("--crowded-episodes", type=int, default=None, metavar="N",
-                   help="2D: crowded-airspace episodes per iteration (default 4)")
-    p.add_argument("--reward-ratio", type=float, default=None, metavar="R",
-                   help="2D: scale the safety weights w1..w3 so that r = (w1+w2+w3)/(w4+w5+w6) "
-                        "= R (the sensitivity studies of thesis Fig. 2.11-2.12)")
+    p.add_argument(
+        "--level",
+        type=int,
+        choices=[1, 2],
+        required=True,
+        help="level to train: 1 against level-0, 2 against level-1",
+    )
+    p.add_argument(
+        "--out",
+        default="policies",
+        metavar="DIR",
+        help="output directory of the policy and checkpoints (default: policies)",
+    )
+    p.add_argument(
+        "--resume", action="store_true", help="continue the checkpoint in DIR (its config is used)"
+    )
+    p.add_argument(
+        "--max-iterations",
+        type=int,
+        default=None,
+        metavar="N",
+        help="iteration budget (2D default 1200)",
+    )
+    p.add_argument(
+        "--episodes-per-iteration",
+        type=int,
+        default=None,
+        metavar="J",
+        help="training episodes per policy improvement (2D default 500)",
+    )
+    p.add_argument(
+        "--crowded-episodes",
+        type=int,
+        default=None,
+        metavar="N",
+        help="2D: crowded-airspace episodes per iteration (default 4)",
+    )
+    p.add_argument(
+        "--reward-ratio",
+        type=float,
+        default=None,
+        metavar="R",
+        help="2D: scale the safety weights w1..w3 so that r = (w1+w2+w3)/(w4+w5+w6) "
+        "= R (the sensitivity studies of thesis Fig. 2.11-2.12)",
+    )
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--opponent", metavar="PATH",
-                   help="level-(k-1) policy (PATH.npz/.json; default: DIR's, else shipped)")
-    p.add_argument("--quick", action="store_true",
-                   help="a seconds-long smoke-test budget (not a usable policy)")
+    p.add_argument(
+        "--opponent",
+        metavar="PATH",
+        help="level-(k-1) policy (PATH.npz/.json; default: DIR's, else shipped)",
+    )
+    p.add_argument(
+        "--quick",
+        action="store_true",
+        help="a seconds-long smoke-test budget (not a usable policy)",
+    )
     p.set_defaults(func=run)
 
 
@@ -64,8 +104,11 @@ def run(args) -> int:
 def _run_2d(args) -> int:
     from ..training.train2d import Train2DConfig, quick_config, train_2d
 
-    cfg = quick_config(args.level, args.seed) if args.quick else Train2DConfig(
-        level=args.level, seed=args.seed)
+    cfg = (
+        quick_config(args.level, args.seed)
+        if args.quick
+        else Train2DConfig(level=args.level, seed=args.seed)
+    )
     if args.episodes_per_iteration is not None:
         cfg = replace(cfg, jsj=replace(cfg.jsj, episodes_per_iteration=args.episodes_per_iteration))
     if args.reward_ratio is not None:
@@ -75,14 +118,21 @@ def _run_2d(args) -> int:
     if args.crowded_episodes is not None:
         if args.crowded_episodes < 0:
             raise UsageError(f"--crowded-episodes must be >= 0; got {args.crowded_episodes}")
-        cfg = replace(cfg, scenarios=replace(cfg.scenarios,
-                                             crowded_episodes=args.crowded_episodes))
-    if args.resume and (args.episodes_per_iteration is not None or args.quick
-                        or args.crowded_episodes is not None):
-        print("hasim train: note: --resume uses the checkpoint's config; "
-              "--episodes-per-iteration/--crowded-episodes/--quick are ignored")
-    out = train_2d(cfg, args.out, resume=args.resume, opponent=args.opponent,
-                   max_iterations=args.max_iterations)
+        cfg = replace(cfg, scenarios=replace(cfg.scenarios, crowded_episodes=args.crowded_episodes))
+    if args.resume and (
+        args.episodes_per_iteration is not None or args.quick or args.crowded_episodes is not None
+    ):
+        print(
+            "hasim train: note: --resume uses the checkpoint's config; "
+            "--episodes-per-iteration/--crowded-episodes/--quick are ignored"
+        )
+    out = train_2d(
+        cfg,
+        args.out,
+        resume=args.resume,
+        opponent=args.opponent,
+        max_iterations=args.max_iterations,
+    )
     return 130 if out.interrupted else 0
 
 
@@ -94,8 +144,9 @@ def _run_3d(args) -> int:
     except ModuleNotFoundError as e:
         if e.name != name:
             raise
-        raise UsageError("3D training is not available in this version "
-                         f"({name} is missing); use --framework 2d") from None
+        raise UsageError(
+            f"3D training is not available in this version ({name} is missing); use --framework 2d"
+        ) from None
     if not hasattr(mod, "run_cli"):
         raise UsageError(f"{name} has no run_cli(args) entry point")
     return int(mod.run_cli(args) or 0)

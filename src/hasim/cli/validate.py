@@ -16,24 +16,53 @@ from . import UsageError
 
 
 def register(sub) -> None:
-    p = sub.add_parser("validate", help="validate the model against recorded encounters",
-                       description=__doc__)
+    p = sub.add_parser(
+        "validate", help="validate the model against recorded encounters", description=__doc__
+    )
     s = p.add_subparsers(dest="target", required=True)
     m = s.add_parser("mitll", help="MIT LL correlated-encounter samples", description=__doc__)
-    m.add_argument("--encounters", type=int, nargs="+", default=None, metavar="ID",
-                   help="encounters to print and draw (default 3 16 23 34 45)")
-    m.add_argument("--pairing", nargs="+", default=None, metavar="P",
-                   help="e.g. level1-level0 level0-level0 level2-level1 level1-level1 "
-                        "(default: all available)")
-    m.add_argument("--framework", choices=["2d", "3d", "both"], default="2d",
-                   help="2d: horizontal projection, the thesis's validation (default)")
-    m.add_argument("--replicates", type=int, default=10, metavar="N",
-                   help="runs per encounter for stochastic pilots (default 10)")
+    m.add_argument(
+        "--encounters",
+        type=int,
+        nargs="+",
+        default=None,
+        metavar="ID",
+        help="encounters to print and draw (default 3 16 23 34 45)",
+    )
+    m.add_argument(
+        "--pairing",
+        nargs="+",
+        default=None,
+        metavar="P",
+        help="e.g. level1-level0 level0-level0 level2-level1 level1-level1 "
+        "(default: all available)",
+    )
+    m.add_argument(
+        "--framework",
+        choices=["2d", "3d", "both"],
+        default="2d",
+        help="2d: horizontal projection, the thesis's validation (default)",
+    )
+    m.add_argument(
+        "--replicates",
+        type=int,
+        default=10,
+        metavar="N",
+        help="runs per encounter for stochastic pilots (default 10)",
+    )
     m.add_argument("--seed", type=int, default=0)
-    m.add_argument("--data", metavar="DIR", default=None,
-                   help="directory with cor_enc/cor_ac1/cor_ac2.txt (default: packaged)")
-    m.add_argument("--out", metavar="DIR", default=None,
-                   help="write the table (CSV + Parquet) and the pictures here")
+    m.add_argument(
+        "--data",
+        metavar="DIR",
+        default=None,
+        help="directory with cor_enc/cor_ac1/cor_ac2.txt (default: packaged)",
+    )
+    m.add_argument(
+        "--out",
+        metavar="DIR",
+        default=None,
+        help="write the table (CSV + Parquet) and the pictures here",
+    )
     m.add_argument("--no-plots", action="store_true", help="with --out: table only")
     m.add_argument("--json", action="store_true", help="print rows and summary as JSON")
     m.set_defaults(func=run)
@@ -48,8 +77,9 @@ def run(args) -> int:
     show = list(val.THESIS_ENCOUNTERS if args.encounters is None else args.encounters)
     bad = [i for i in show if i not in ids]
     if bad:
-        raise UsageError(f"--encounters: unknown encounter(s) {bad}; the file has {ids[0]}.."
-                         f"{ids[-1]}")
+        raise UsageError(
+            f"--encounters: unknown encounter(s) {bad}; the file has {ids[0]}..{ids[-1]}"
+        )
     if args.replicates < 1:
         raise UsageError(f"--replicates must be >= 1; got {args.replicates}")
     explicit = args.pairing is not None
@@ -61,9 +91,14 @@ def run(args) -> int:
             raise UsageError(str(exc)) from None
     frameworks = ("2d", "3d") if args.framework == "both" else (args.framework,)
     try:
-        res = val.validate(encs, frameworks=frameworks, pairings=pairings,
-                           n_replicates=args.replicates, seed=args.seed,
-                           skip_unavailable=not explicit)
+        res = val.validate(
+            encs,
+            frameworks=frameworks,
+            pairings=pairings,
+            n_replicates=args.replicates,
+            seed=args.seed,
+            skip_unavailable=not explicit,
+        )
     except val.PilotUnavailable as exc:
         raise UsageError(f"{exc}\n(choose an available --pairing, e.g. level0-level0)") from None
     if not res.sims:
@@ -83,9 +118,17 @@ def run(args) -> int:
                     val.plot_comparison(path, by_id[i], sim)
                     written.append(str(path))
     if args.json:
-        print(json.dumps({"rows": shown, "summary": summary,
-                          "skipped": {f"{fw}:{p}": m for (fw, p), m in res.skipped.items()},
-                          "written": written}, indent=2))
+        print(
+            json.dumps(
+                {
+                    "rows": shown,
+                    "summary": summary,
+                    "skipped": {f"{fw}:{p}": m for (fw, p), m in res.skipped.items()},
+                    "written": written,
+                },
+                indent=2,
+            )
+        )
         return 0
     _print(shown, summary, res.skipped)
     for w in written:
@@ -99,28 +142,58 @@ def _print(rows, summary, skipped) -> None:
 
     con = Console(width=150)  # wide tables; rich wraps cells instead of truncating
     t = Table(title="MIT LL encounters: recorded vs simulated (mean +- sd over replicates)")
-    for c in ("enc", "fw", "pairing", "rec min [nm]", "sim min [nm]", "diff [nm]",
-              "rec t [s]", "sim t [s]", "violation rec / sim", "<1 nm rec / sim"):
+    for c in (
+        "enc",
+        "fw",
+        "pairing",
+        "rec min [nm]",
+        "sim min [nm]",
+        "diff [nm]",
+        "rec t [s]",
+        "sim t [s]",
+        "violation rec / sim",
+        "<1 nm rec / sim",
+    ):
         t.add_column(c, justify="right")
     for r in rows:
-        t.add_row(str(r["encounter"]), r["framework"], r["pairing"],
-                  f"{r['rec_min_h_nm']:.3f}",
-                  f"{r['sim_min_h_nm_mean']:.3f} +- {r['sim_min_h_nm_sd']:.3f}",
-                  f"{r['diff_min_h_nm']:+.3f}", f"{r['rec_t_min_s']:.1f}",
-                  f"{r['sim_t_min_s_mean']:.1f} +- {r['sim_t_min_s_sd']:.1f}",
-                  f"{'yes' if r['rec_violation'] else 'no'} / {r['sim_violation_share']:.0%}",
-                  f"{'yes' if r['rec_1nm'] else 'no'} / {r['sim_1nm_share']:.0%}")
+        t.add_row(
+            str(r["encounter"]),
+            r["framework"],
+            r["pairing"],
+            f"{r['rec_min_h_nm']:.3f}",
+            f"{r['sim_min_h_nm_mean']:.3f} +- {r['sim_min_h_nm_sd']:.3f}",
+            f"{r['diff_min_h_nm']:+.3f}",
+            f"{r['rec_t_min_s']:.1f}",
+            f"{r['sim_t_min_s_mean']:.1f} +- {r['sim_t_min_s_sd']:.1f}",
+            f"{'yes' if r['rec_violation'] else 'no'} / {r['sim_violation_share']:.0%}",
+            f"{'yes' if r['rec_1nm'] else 'no'} / {r['sim_1nm_share']:.0%}",
+        )
     con.print(t)
     s = Table(title="all 50 encounters")
-    for c in ("fw", "pairing", "mean |diff min| [nm]", "median", "mean |diff t| [s]", "median",
-              "5 nm status agrees", "1 nm status agrees", "NMAC status agrees"):
+    for c in (
+        "fw",
+        "pairing",
+        "mean |diff min| [nm]",
+        "median",
+        "mean |diff t| [s]",
+        "median",
+        "5 nm status agrees",
+        "1 nm status agrees",
+        "NMAC status agrees",
+    ):
         s.add_column(c, justify="right")
     for r in summary:
-        s.add_row(r["framework"], r["pairing"], f"{r['mean_abs_diff_min_h_nm']:.3f}",
-                  f"{r['median_abs_diff_min_h_nm']:.3f}", f"{r['mean_abs_diff_t_min_s']:.1f}",
-                  f"{r['median_abs_diff_t_min_s']:.1f}",
-                  f"{r['mean_status_agree_share']:.0%}", f"{r['mean_agree_share_1nm']:.0%}",
-                  f"{r['mean_agree_share_nmac']:.0%}")
+        s.add_row(
+            r["framework"],
+            r["pairing"],
+            f"{r['mean_abs_diff_min_h_nm']:.3f}",
+            f"{r['median_abs_diff_min_h_nm']:.3f}",
+            f"{r['mean_abs_diff_t_min_s']:.1f}",
+            f"{r['median_abs_diff_t_min_s']:.1f}",
+            f"{r['mean_status_agree_share']:.0%}",
+            f"{r['mean_agree_share_1nm']:.0%}",
+            f"{r['mean_agree_share_nmac']:.0%}",
+        )
     con.print(s)
     for (fw, p), why in skipped.items():
         print(f"skipped {p} ({fw}): {why.splitlines()[0]}")

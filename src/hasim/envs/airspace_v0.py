@@ -47,17 +47,23 @@ def random_manned_encounter(rng: np.random.Generator) -> Scenario:
     from ..training.train2d import ScenarioMix, Train2DConfig, random_encounters_2d
 
     cfg = Train2DConfig()
-    tr = random_encounters_2d(rng, 1, ScenarioMix(uas_share=0.0), own_level=1,
-                              intruder_level=1, t_max=cfg.t_max)
+    tr = random_encounters_2d(
+        rng, 1, ScenarioMix(uas_share=0.0), own_level=1, intruder_level=1, t_max=cfg.t_max
+    )
     return Scenario(tr, cfg.engine_params(), cfg.t_max, None, "random-manned-encounter")
 
 
 class HybridAirspaceParallelEnv(ParallelEnv):
     metadata = {"name": "hybrid_airspace_v0", "render_modes": []}  # noqa: RUF012 (PettingZoo API)
 
-    def __init__(self, scenario: Callable[[np.random.Generator], Scenario] | None = None, *,
-                 reward: Reward2DConfig | None = None,
-                 observation: Observation2DConfig | None = None, max_cycles: int | None = None):
+    def __init__(
+        self,
+        scenario: Callable[[np.random.Generator], Scenario] | None = None,
+        *,
+        reward: Reward2DConfig | None = None,
+        observation: Observation2DConfig | None = None,
+        max_cycles: int | None = None,
+    ):
         self._make = scenario or random_manned_encounter
         self.reward_config = reward or Reward2DConfig()
         self.obs_config = observation or Observation2DConfig(window=60.0)
@@ -109,8 +115,13 @@ class HybridAirspaceParallelEnv(ParallelEnv):
         apply_actions(self.traffic, mask, a, self.params)
         before = snapshot(self.traffic, obs0.b, obs0.i, obs0.closest)
         self._metrics.reset_window()
-        advance(self.traffic, self.params, self._metrics, self.params.steps_per_decision,
-                self._saa_target)
+        advance(
+            self.traffic,
+            self.params,
+            self._metrics,
+            self.params.steps_per_decision,
+            self._saa_target,
+        )
         self._cycle += 1
         r = reward_terms(before, self.traffic, self._metrics, a).reward(self.reward_config)
         by_index = dict(zip(obs0.i.tolist(), r.tolist(), strict=True))
@@ -120,8 +131,9 @@ class HybridAirspaceParallelEnv(ParallelEnv):
         truncations = {x: trunc for x in agents}
         self.agents = [x for x in agents if not terminations[x] and not trunc]
         obs = self._observe(agents)
-        infos = {x: {"violation": bool(self._metrics.near_sep[0, self._index[x]] > 0)}
-                 for x in agents}
+        infos = {
+            x: {"violation": bool(self._metrics.near_sep[0, self._index[x]] > 0)} for x in agents
+        }
         return obs, rewards, terminations, truncations, infos
 
     # -------------------------------------------------------------------------- helpers

@@ -85,7 +85,8 @@ def _import(module: str, base: str):
             raise
         raise ScenarioUnavailable(
             f"base scenario {base!r} needs {module}, which is not part of this hasim "
-            f"installation yet") from None
+            f"installation yet"
+        ) from None
 
 
 def check_available(spec: ExperimentSpec, base_dir: Path | None = None) -> None:
@@ -100,16 +101,26 @@ def check_available(spec: ExperimentSpec, base_dir: Path | None = None) -> None:
         _scenario_config(spec.scenario, base_dir)
 
 
-def build_batch(spec: ExperimentSpec, cell: CellParams, n: int, rng: np.random.Generator,
-                base_dir: Path | None = None) -> ScenarioBatch:
+def build_batch(
+    spec: ExperimentSpec,
+    cell: CellParams,
+    n: int,
+    rng: np.random.Generator,
+    base_dir: Path | None = None,
+) -> ScenarioBatch:
     """``n`` episodes of ``cell`` as one batch; ``base_dir``: the experiment file's directory."""
     return _FACTORIES[spec.scenario.base](spec.scenario, cell, n, rng, base_dir)
 
 
 def engine_params_2d(cell: CellParams, bounds) -> EngineParams:
     """2D engine constants of a cell: 20 s decisions (thesis 2.2.2), the cell's SAA."""
-    return EngineParams(vertical=False, decision_period=20.0, bounds=bounds,
-                        saa=cell.saa_params(), responsibility=cell.responsibility)
+    return EngineParams(
+        vertical=False,
+        decision_period=20.0,
+        bounds=bounds,
+        saa=cell.saa_params(),
+        responsibility=cell.responsibility,
+    )
 
 
 # ---------------------------------------------------------------------------------------------
@@ -126,8 +137,16 @@ def _exit_along(p: np.ndarray, u: np.ndarray, box) -> np.ndarray:
     return p + s.min(axis=1, keepdims=True) * u
 
 
-def encounter_geometry_2d(angle: np.ndarray, manned_speed: np.ndarray, miss: np.ndarray, *,
-                          uas_speed: float, t_detect: float, R: float, box) -> dict:
+def encounter_geometry_2d(
+    angle: np.ndarray,
+    manned_speed: np.ndarray,
+    miss: np.ndarray,
+    *,
+    uas_speed: float,
+    t_detect: float,
+    R: float,
+    box,
+) -> dict:
     """Start points, velocities and box exits of n encounters (SI; angles in rad).
 
     The same construction as :func:`hasim.scenarios.encounters.single_encounter_2d`, for
@@ -147,14 +166,23 @@ def encounter_geometry_2d(angle: np.ndarray, manned_speed: np.ndarray, miss: np.
     pb = miss[:, None] * nrm - vb * t_cpa[:, None]
     inside = np.ones(n, dtype=bool)
     for p in (pa, pb):
-        inside &= (box[0] <= p[:, 0]) & (p[:, 0] <= box[1]) & (box[2] <= p[:, 1]) & (
-            p[:, 1] <= box[3])
-    return {"pa": pa, "pb": pb, "va": va, "vb": vb, "psi_a": psi_a, "psi_b": psi_b,
-            "inside": inside}
+        inside &= (
+            (box[0] <= p[:, 0]) & (p[:, 0] <= box[1]) & (box[2] <= p[:, 1]) & (p[:, 1] <= box[3])
+        )
+    return {
+        "pa": pa,
+        "pb": pb,
+        "va": va,
+        "vb": vb,
+        "psi_a": psi_a,
+        "psi_b": psi_b,
+        "inside": inside,
+    }
 
 
-def encounter_2d(sc: Encounter2DScenario, cell: CellParams, n: int,
-                 rng: np.random.Generator, base_dir=None) -> ScenarioBatch:
+def encounter_2d(
+    sc: Encounter2DScenario, cell: CellParams, n: int, rng: np.random.Generator, base_dir=None
+) -> ScenarioBatch:
     """``n`` random 2D UAS-manned encounters (see :class:`~.spec.Encounter2DScenario`)."""
     W, H = box_m(sc.box_km)
     box = (-W / 2, W / 2, -H / 2, H / 2)
@@ -172,8 +200,15 @@ def encounter_2d(sc: Encounter2DScenario, cell: CellParams, n: int,
         angle[todo] = deg_to_rad(rng.uniform(lo_a, hi_a, k))
         speed[todo] = rng.uniform(lo_v, hi_v, k)
         miss[todo] = rng.uniform(-miss_max, miss_max, k)
-        g = encounter_geometry_2d(angle[todo], speed[todo], miss[todo], uas_speed=uas_speed,
-                                  t_detect=sc.t_detect_s, R=R, box=box)
+        g = encounter_geometry_2d(
+            angle[todo],
+            speed[todo],
+            miss[todo],
+            uas_speed=uas_speed,
+            t_detect=sc.t_detect_s,
+            R=R,
+            box=box,
+        )
         todo = todo[~g["inside"]]
         if not todo.size:
             break
@@ -181,9 +216,11 @@ def encounter_2d(sc: Encounter2DScenario, cell: CellParams, n: int,
         raise ValueError(
             f"encounter_2d: cannot place encounters inside the {W / 1e3:g} x {H / 1e3:g} km box "
             f"with approach angles {sc.approach_angle_deg} deg and manned speeds "
-            f"{sc.manned_speed_kt} kt; widen the box or narrow the ranges")
-    g = encounter_geometry_2d(angle, speed, miss, uas_speed=uas_speed, t_detect=sc.t_detect_s,
-                              R=R, box=box)
+            f"{sc.manned_speed_kt} kt; widen the box or narrow the ranges"
+        )
+    g = encounter_geometry_2d(
+        angle, speed, miss, uas_speed=uas_speed, t_detect=sc.t_detect_s, R=R, box=box
+    )
     da = _exit_along(g["pa"][:, :2], g["va"][:, :2] / uas_speed, box)
     db = _exit_along(g["pb"][:, :2], g["vb"][:, :2] / speed[:, None], box)
     dest = np.zeros((n, 2, 3))
@@ -252,13 +289,15 @@ def _uas_traffic(plans, uas_speed: float) -> tuple[Traffic, float]:
         psi[0, j] = math.atan2(d0[0], d0[1])
         path = np.concatenate([start[None], wps])
         longest = max(longest, float(np.hypot(*np.diff(path, axis=0).T).sum()))
-    tr = make_traffic(pos, speed=uas_speed, psi=psi, is_uas=True, dest=wp[:, :, -1, :],
-                      waypoints=wp)
+    tr = make_traffic(
+        pos, speed=uas_speed, psi=psi, is_uas=True, dest=wp[:, :, -1, :], waypoints=wp
+    )
     return tr, longest / uas_speed
 
 
-def crowded_2d(sc: Crowded2DScenario, cell: CellParams, n: int,
-               rng: np.random.Generator, base_dir=None) -> ScenarioBatch:
+def crowded_2d(
+    sc: Crowded2DScenario, cell: CellParams, n: int, rng: np.random.Generator, base_dir=None
+) -> ScenarioBatch:
     """``n`` independent crowded 2D airspaces (thesis 2.2) with the cell's density and UAS."""
     mod = _import("hasim.scenarios.crowded2d", "crowded_2d")
     box_size = box_m(sc.box_km)
@@ -272,11 +311,26 @@ def crowded_2d(sc: Crowded2DScenario, cell: CellParams, n: int,
         plans = _uas_plans(mod, rng, box_size, sc.n_waypoints, n_uas, spacing)
         starts = np.stack([s for s, _ in plans])
         pos, spd, psi, dest = mod.synthetic_states(
-            rng, n_manned, box_size, (kt_to_ms(sc.manned_speed_kt[0]),
-                                      kt_to_ms(sc.manned_speed_kt[1])), spacing, avoid=starts)
-        s = mod.crowded_from_states(pos, spd, psi, dest, plans[0][0], plans[0][1],
-                                    level_shares=cell.level_shares, rng=rng, box_size=box_size,
-                                    uas_speed=uas_speed, params=params)
+            rng,
+            n_manned,
+            box_size,
+            (kt_to_ms(sc.manned_speed_kt[0]), kt_to_ms(sc.manned_speed_kt[1])),
+            spacing,
+            avoid=starts,
+        )
+        s = mod.crowded_from_states(
+            pos,
+            spd,
+            psi,
+            dest,
+            plans[0][0],
+            plans[0][1],
+            level_shares=cell.level_shares,
+            rng=rng,
+            box_size=box_size,
+            uas_speed=uas_speed,
+            params=params,
+        )
         tr, t_ep = s.traffic, s.t_max
         if n_uas > 1:
             extra, t_fly = _uas_traffic(plans[1:], uas_speed)
@@ -303,18 +357,24 @@ def _episode_seed(rng: np.random.Generator) -> int:
     return int(rng.integers(0, 2**62))
 
 
-def airspace(sc, cell: CellParams, n: int, rng: np.random.Generator,
-             base_dir=None) -> ScenarioBatch:
+def airspace(
+    sc, cell: CellParams, n: int, rng: np.random.Generator, base_dir=None
+) -> ScenarioBatch:
     """``n`` real-traffic airspaces, each from its own seed (geometry, UAS plans, levels)."""
     mod = _import("hasim.scenarios.airspace", sc.base)
     fw = FRAMEWORK[sc.base]
     parts, params = [], None
     for _ in range(n):
-        air = mod.crowded_airspace(fw, source=sc.source, pool=sc.pool,
-                                   n_manned=cell.n_manned or sc.n_manned,
-                                   n_uas=cell.n_uas or sc.n_uas, seed=_episode_seed(rng),
-                                   level_mix=list(_three(cell.level_shares)),
-                                   uas_options={"n_waypoints": sc.uas_waypoints})
+        air = mod.crowded_airspace(
+            fw,
+            source=sc.source,
+            pool=sc.pool,
+            n_manned=cell.n_manned or sc.n_manned,
+            n_uas=cell.n_uas or sc.n_uas,
+            seed=_episode_seed(rng),
+            level_mix=list(_three(cell.level_shares)),
+            uas_options={"n_waypoints": sc.uas_waypoints},
+        )
         parts.append(air.traffic())
         params = air.params(saa=cell.saa_params(), responsibility=cell.responsibility)
     return ScenarioBatch(concat(parts), params, float(sc.duration_s))
@@ -335,8 +395,9 @@ register_scenario("airspace_3d", airspace, requires="hasim.scenarios.airspace")
 # ---------------------------------------------------------------------------------------------
 
 
-def encounter_3d(sc, cell: CellParams, n: int, rng: np.random.Generator,
-                 base_dir=None) -> ScenarioBatch:
+def encounter_3d(
+    sc, cell: CellParams, n: int, rng: np.random.Generator, base_dir=None
+) -> ScenarioBatch:
     """``n`` random 3D encounters placed for the cell's pilot distance horizon (default 10 nm).
 
     Each episode ends once its pair is past the closest approach and beyond the horizon (the
@@ -347,8 +408,11 @@ def encounter_3d(sc, cell: CellParams, n: int, rng: np.random.Generator,
     enc = mod.random_encounters_3d(n, rng, horizon=horizon)
     levels = assign_levels(np.zeros((n, 2), dtype=bool), cell.level_shares, rng)
     enc.traffic.level[:] = levels
-    t_max = (float(sc.duration_s) if sc.duration_s is not None
-             else float(np.ceil(enc.t_end.max()) + 120.0))
+    t_max = (
+        float(sc.duration_s)
+        if sc.duration_s is not None
+        else float(np.ceil(enc.t_end.max()) + 120.0)
+    )
     end = _EncounterEnd(mod, max(horizon, enc.params.standard.sep_h))
     return ScenarioBatch(enc.traffic, enc.params, t_max, hooks=(end,))
 
@@ -376,28 +440,38 @@ def _scenario_config(sc, base_dir: Path | None):
     path = Path(sc.path) if base_dir is None else resolve_relative(base_dir / "x", sc.path)
     cfg = mod.load_config(path)
     if cfg.framework != sc.framework:
-        raise ValueError(f"{path}: framework is {cfg.framework!r}, the experiment says "
-                         f"{sc.framework!r}")
+        raise ValueError(
+            f"{path}: framework is {cfg.framework!r}, the experiment says {sc.framework!r}"
+        )
     return mod, path, cfg
 
 
-def scenario_file(sc, cell: CellParams, n: int, rng: np.random.Generator,
-                  base_dir: Path | None = None) -> ScenarioBatch:
+def scenario_file(
+    sc, cell: CellParams, n: int, rng: np.random.Generator, base_dir: Path | None = None
+) -> ScenarioBatch:
     mod, path, cfg = _scenario_config(sc, base_dir)
-    saa = {"method": cell.saa, "saa2_mode": cell.saa2_mode,
-           "time_horizon_s": float(cell.time_horizon_s),
-           "scan_radius_nm": float(cell.scan_radius_nm)}
-    over: dict = {"saa": saa, "responsibility": cell.responsibility,
-                  "level_mix": list(_three(cell.level_shares))}
+    saa = {
+        "method": cell.saa,
+        "saa2_mode": cell.saa2_mode,
+        "time_horizon_s": float(cell.time_horizon_s),
+        "scan_radius_nm": float(cell.scan_radius_nm),
+    }
+    over: dict = {
+        "saa": saa,
+        "responsibility": cell.responsibility,
+        "level_mix": list(_three(cell.level_shares)),
+    }
     if cfg.traffic is not None:
-        tr_over = {k: v for k, v in (("n_manned", cell.n_manned), ("n_uas", cell.n_uas))
-                   if v is not None}
+        tr_over = {
+            k: v for k, v in (("n_manned", cell.n_manned), ("n_uas", cell.n_uas)) if v is not None
+        }
         if tr_over:
             over["traffic"] = tr_over
     parts, params, t_max = [], None, 0.0
     for _ in range(n):
-        s = mod.build_scenario(mod.with_overrides(cfg, str(path), seed=_episode_seed(rng) % 2**31,
-                                                  **over))
+        s = mod.build_scenario(
+            mod.with_overrides(cfg, str(path), seed=_episode_seed(rng) % 2**31, **over)
+        )
         parts.append(s.traffic)
         params, t_max = s.params, max(t_max, s.t_max)
     if sc.duration_s is not None:
@@ -451,8 +525,10 @@ def _policy_ratio(pilot) -> float | None:
 
 def _load_policy_file(framework: str, stem: Path, level: int):
     """A learned pilot from ``stem.npz`` + ``stem.json``, or None if the files are absent."""
-    if not (stem.with_name(stem.name + ".npz").is_file()
-            and stem.with_name(stem.name + ".json").is_file()):
+    if not (
+        stem.with_name(stem.name + ".npz").is_file()
+        and stem.with_name(stem.name + ".json").is_file()
+    ):
         return None
     if framework == "2d":
         from ..pilots.table import TablePilot
@@ -474,18 +550,24 @@ def _with_horizon(pilot, horizon: float | None):
     radii = getattr(cfg, "ring_radii", None)
     if radii is not None:  # 2D table pilot: the outer ring is the distance horizon
         if horizon <= radii[0]:
-            raise ValueError(f"pilot_horizon_nm {m_to_nm(horizon):g} must exceed the inner "
-                             f"observation ring ({m_to_nm(radii[0]):g} nm)")
-        new = type(pilot)(pilot.policy, obs_config=replace(cfg, ring_radii=(*radii[:-1],
-                                                                                horizon)),
-                          unvisited=pilot.unvisited, level=pilot.level)
+            raise ValueError(
+                f"pilot_horizon_nm {m_to_nm(horizon):g} must exceed the inner "
+                f"observation ring ({m_to_nm(radii[0]):g} nm)"
+            )
+        new = type(pilot)(
+            pilot.policy,
+            obs_config=replace(cfg, ring_radii=(*radii[:-1], horizon)),
+            unvisited=pilot.unvisited,
+            level=pilot.level,
+        )
         return new, ""
     return pilot, " (distance horizon not settable: pilot default kept)"
 
 
 @lru_cache(maxsize=64)
-def _learned(framework: str, level: int, ratio: float | None, horizon: float | None,
-             policy_dir: str | None) -> tuple[object | None, str, bool | None, str | None]:
+def _learned(
+    framework: str, level: int, ratio: float | None, horizon: float | None, policy_dir: str | None
+) -> tuple[object | None, str, bool | None, str | None]:
     """(pilot or None, description, reward ratio applied?, policy file stem) of one level."""
     from ..pilots.registry import get_pilot
 
@@ -530,8 +612,9 @@ def clear_pilot_cache() -> None:
     _learned.cache_clear()
 
 
-def pilots_for(framework: str, cell: CellParams, spec: PilotSpec,
-               base_dir: Path | None = None) -> PilotSet:
+def pilots_for(
+    framework: str, cell: CellParams, spec: PilotSpec, base_dir: Path | None = None
+) -> PilotSet:
     """The pilots of every level a cell's level mix uses (see the module docstring)."""
     policy_dir = None
     if spec.policy_dir:
@@ -542,14 +625,17 @@ def pilots_for(framework: str, cell: CellParams, spec: PilotSpec,
     for k, share in enumerate(cell.level_shares):
         if k == 0 or share <= 0:
             continue
-        pilot, desc, applied, source = _learned(framework, k, cell.reward_ratio,
-                                                cell.pilot_horizon, policy_dir)
+        pilot, desc, applied, source = _learned(
+            framework, k, cell.reward_ratio, cell.pilot_horizon, policy_dir
+        )
         if source:
             sources.append(source)
         if pilot is None:
             if spec.missing_policy == "error":
-                raise ScenarioUnavailable(f"level-{k} pilots are needed ({desc}) and the "
-                                          f"experiment sets pilots.missing_policy: error")
+                raise ScenarioUnavailable(
+                    f"level-{k} pilots are needed ({desc}) and the "
+                    f"experiment sets pilots.missing_policy: error"
+                )
             pilot = Level0Pilot()
             fallback.append(k)
             desc = f"level-0 fallback ({desc})"
@@ -564,10 +650,15 @@ def pilots_for(framework: str, cell: CellParams, spec: PilotSpec,
     hooks = _dynamic_hooks(framework, spec, pilots, cell.pilot_horizon) if dynamic else ()
     if hooks:
         notes.append("dynamic level-k")
-    ratio_applied = None if cell.reward_ratio is None else (bool(applied_all)
-                                                            and all(applied_all))
-    return PilotSet(pilots, "; ".join(notes) or "level-0 only", tuple(fallback),
-                    ratio_applied, hooks, tuple(sources))
+    ratio_applied = None if cell.reward_ratio is None else (bool(applied_all) and all(applied_all))
+    return PilotSet(
+        pilots,
+        "; ".join(notes) or "level-0 only",
+        tuple(fallback),
+        ratio_applied,
+        hooks,
+        tuple(sources),
+    )
 
 
 def policy_fingerprint(sources) -> dict[str, str]:
@@ -584,8 +675,9 @@ def policy_fingerprint(sources) -> dict[str, str]:
     return out
 
 
-def _dynamic_hooks(framework: str, spec: PilotSpec, pilots,
-                   horizon: float | None) -> tuple[DecisionHook, ...]:
+def _dynamic_hooks(
+    framework: str, spec: PilotSpec, pilots, horizon: float | None
+) -> tuple[DecisionHook, ...]:
     """3D dynamic level-k switching (thesis 3.2.1), one fresh hook per batch (it keeps state)."""
     if not spec.dynamic_level_k:
         return ()
@@ -594,6 +686,7 @@ def _dynamic_hooks(framework: str, spec: PilotSpec, pilots,
         from ..observation.observe3d import Observation3DConfig
     except ModuleNotFoundError:
         return ()
-    obs = Observation3DConfig() if horizon is None else Observation3DConfig().replace(
-        horizon=horizon)
+    obs = (
+        Observation3DConfig() if horizon is None else Observation3DConfig().replace(horizon=horizon)
+    )
     return (mod.DynamicLevelK(obs),)

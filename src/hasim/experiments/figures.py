@@ -45,8 +45,11 @@ AXIS_LABELS = {
     "saa2_mode": "SAA2 reading",
 }
 RESPONSIBILITY_COLOURS = {"manned": "#1f3a93", "shared": "#3a7bd5", "uas": "#00bcd4"}
-RESPONSIBILITY_NAMES = {"manned": "manned responsible", "shared": "shared",
-                        "uas": "UAS responsible"}
+RESPONSIBILITY_NAMES = {
+    "manned": "manned responsible",
+    "shared": "shared",
+    "uas": "UAS responsible",
+}
 
 
 def _plt():
@@ -94,20 +97,30 @@ def _lines(rows: list[CellSummary], x: str, line: str | None, key: str):
     for r in rows:
         lv = r.params.get(line) if line else None
         out.setdefault(_display(lv) if line else "", []).append(
-            (r.params[x], r.stats[key].mean, r.stats[key].half_width))
-    return {k: tuple(np.array(c, dtype=float) for c in zip(*sorted(v), strict=True))
-            for k, v in out.items()}
+            (r.params[x], r.stats[key].mean, r.stats[key].half_width)
+        )
+    return {
+        k: tuple(np.array(c, dtype=float) for c in zip(*sorted(v), strict=True))
+        for k, v in out.items()
+    }
 
 
-def _line_panels(rows, x: str, line: str | None, keys: Sequence[str], title: str, path: Path,
-                 logx: bool = False) -> Path:
+def _line_panels(
+    rows, x: str, line: str | None, keys: Sequence[str], title: str, path: Path, logx: bool = False
+) -> Path:
     plt = _plt()
     fig, axes = plt.subplots(len(keys), 1, figsize=(7.5, 2.6 * len(keys)), squeeze=False)
     for ax, key in zip(axes[:, 0], keys, strict=True):
         for name, (xs, m, hw) in _lines(rows, x, line, key).items():
             label = f"{AXIS_LABELS.get(line, line)} = {name}" if line else None
-            ax.errorbar(xs, _clean(m), yerr=_clean(np.where(np.isfinite(hw), hw, 0.0)),
-                        marker="o", capsize=3, label=label)
+            ax.errorbar(
+                xs,
+                _clean(m),
+                yerr=_clean(np.where(np.isfinite(hw), hw, 0.0)),
+                marker="o",
+                capsize=3,
+                label=label,
+            )
         ax.set_ylabel(_ylabel(key), fontsize=8)
         ax.grid(alpha=0.3)
         if logx:
@@ -126,11 +139,13 @@ def _responsibility_panels(rows, keys: Sequence[str], title: str, path: Path) ->
     plt = _plt()
     saas = sorted({r.params["saa"] for r in rows})
     groups = sorted({r.params.get("n_uas") for r in rows}, key=lambda v: (v is None, v))
-    resp = [k for k in ("manned", "shared", "uas") if any(r.params["responsibility"] == k
-                                                          for r in rows)]
+    resp = [
+        k for k in ("manned", "shared", "uas") if any(r.params["responsibility"] == k for r in rows)
+    ]
     by = {(r.params["saa"], r.params.get("n_uas"), r.params["responsibility"]): r for r in rows}
-    fig, axes = plt.subplots(len(keys), len(saas), figsize=(4.5 * len(saas), 2.6 * len(keys)),
-                             squeeze=False)
+    fig, axes = plt.subplots(
+        len(keys), len(saas), figsize=(4.5 * len(saas), 2.6 * len(keys)), squeeze=False
+    )
     width = 0.8 / max(len(resp), 1)
     for i, key in enumerate(keys):
         for j, saa in enumerate(saas):
@@ -140,10 +155,18 @@ def _responsibility_panels(rows, keys: Sequence[str], title: str, path: Path) ->
                 cells = [by.get((saa, g, res)) for g in groups]
                 m = [c.stats[key].mean if c else np.nan for c in cells]
                 hw = [c.stats[key].half_width if c else np.nan for c in cells]
-                ax.bar(xs, _clean(m), width, yerr=_clean(np.nan_to_num(hw)), capsize=3,
-                       color=RESPONSIBILITY_COLOURS[res], label=RESPONSIBILITY_NAMES[res])
-            ax.set_xticks(np.arange(len(groups)),
-                          [f"{g} UAS" if g is not None else "" for g in groups])
+                ax.bar(
+                    xs,
+                    _clean(m),
+                    width,
+                    yerr=_clean(np.nan_to_num(hw)),
+                    capsize=3,
+                    color=RESPONSIBILITY_COLOURS[res],
+                    label=RESPONSIBILITY_NAMES[res],
+                )
+            ax.set_xticks(
+                np.arange(len(groups)), [f"{g} UAS" if g is not None else "" for g in groups]
+            )
             ax.grid(axis="y", alpha=0.3)
             if j == 0:
                 ax.set_ylabel(_ylabel(key), fontsize=8)
@@ -175,15 +198,27 @@ def draw_store(store: ResultStore | str | Path, out_dir: str | Path) -> list[Pat
     path = out / f"{spec['name']}.png"
     four = ("deviation_manned", "deviation_uas", "uas_flight_time", safety)
     if "reward_ratio" in axes:
-        applied = store.read_table(columns=["reward_ratio_applied"]).column(
-            "reward_ratio_applied").to_pylist()
+        applied = (
+            store.read_table(columns=["reward_ratio_applied"])
+            .column("reward_ratio_applied")
+            .to_pylist()
+        )
         if not all(applied):
             title += "\nr NOT APPLIED: no policies trained at these r, every cell flew the same"
     if family == "reward_ratio" and "reward_ratio" in axes:
         rows = summarize(store, ("deviation_manned", "deviation_uas", safety))
         line = "n_manned" if "n_manned" in axes else None
-        return [_line_panels(rows, "reward_ratio", line,
-                             ("deviation_manned", "deviation_uas", safety), title, path, True)]
+        return [
+            _line_panels(
+                rows,
+                "reward_ratio",
+                line,
+                ("deviation_manned", "deviation_uas", safety),
+                title,
+                path,
+                True,
+            )
+        ]
     if family == "reward_ratio_single" and "reward_ratio" in axes:
         key = "violation_pct_uas_manned" if fw == "2d" else "violation_pct_total"
         rows = summarize(store, (key,))
@@ -204,10 +239,20 @@ def draw_store(store: ResultStore | str | Path, out_dir: str | Path) -> list[Pat
     rows = summarize(store, four)
     numeric = all(isinstance(r.params[axes[0]], int | float) for r in rows)
     if not numeric:
-        raise StoreError(f"{store.root}: cannot draw a non-numeric first axis {axes[0]!r} "
-                         f"without a figure family")
-    return [_line_panels(rows, axes[0], axes[1] if len(axes) > 1 else None, four,
-                         f"{title} ({fig_no or 'no thesis figure'})", path)]
+        raise StoreError(
+            f"{store.root}: cannot draw a non-numeric first axis {axes[0]!r} "
+            f"without a figure family"
+        )
+    return [
+        _line_panels(
+            rows,
+            axes[0],
+            axes[1] if len(axes) > 1 else None,
+            four,
+            f"{title} ({fig_no or 'no thesis figure'})",
+            path,
+        )
+    ]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -284,14 +329,25 @@ def draw_violation_rates(table: str | Path, out_dir: str | Path) -> Path:
             hi_.append(100 * (b - v / n))
         reg = np.array(tot) - np.array(dif)
         ax.bar(xs, reg, width, color=colours[hi % len(colours)], label=f"dst hor {h:g} nm")
-        ax.bar(xs, dif, width, bottom=reg, color="c", yerr=[lo, hi_], capsize=2,
-               label="difficult to resolve" if hi == len(horizons) - 1 else None)
+        ax.bar(
+            xs,
+            dif,
+            width,
+            bottom=reg,
+            color="c",
+            yerr=[lo, hi_],
+            capsize=2,
+            label="difficult to resolve" if hi == len(horizons) - 1 else None,
+        )
     ax.set_xticks(np.arange(len(pairings)), pairings)
     ax.set_xlabel("pilot pairing (aircraft 0 vs aircraft 1)")
     ax.set_ylabel("separation violation rate [%]")
     ax.set_ylim(0, 105)
-    ax.set_title(f"3D single encounters (thesis Fig. 3.5): {rows[0]['n']} encounters per bar; "
-                 f"95% Wilson intervals", fontsize=10)
+    ax.set_title(
+        f"3D single encounters (thesis Fig. 3.5): {rows[0]['n']} encounters per bar; "
+        f"95% Wilson intervals",
+        fontsize=10,
+    )
     ax.legend(fontsize=8)
     ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
@@ -316,8 +372,9 @@ def stores_under(path: str | Path) -> list[Path]:
     return found
 
 
-def draw_all(paths: Sequence[str | Path], out_dir: str | Path,
-             violation_rates: str | Path | None = None) -> tuple[list[Path], list[str]]:
+def draw_all(
+    paths: Sequence[str | Path], out_dir: str | Path, violation_rates: str | Path | None = None
+) -> tuple[list[Path], list[str]]:
     """Every figure for the given stores (or directories of stores); (files, skipped notes)."""
     files, skipped = [], []
     for p in paths:
@@ -331,6 +388,8 @@ def draw_all(paths: Sequence[str | Path], out_dir: str | Path,
     if vr is not None:
         files.append(draw_violation_rates(vr, out_dir))
     else:
-        skipped.append("Fig. 3.5: no violation-rate table (run `hasim experiment "
-                       "violation-rates`, then pass --violation-rates DIR)")
+        skipped.append(
+            "Fig. 3.5: no violation-rate table (run `hasim experiment "
+            "violation-rates`, then pass --violation-rates DIR)"
+        )
     return files, skipped

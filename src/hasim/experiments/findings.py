@@ -56,8 +56,15 @@ class Study:
         self.framework = _framework(store.spec)
         self.params = [c["params"] for c in store.cells]
         self.n_reps = int(store.spec["repetitions"])
-        cols = sorted({"cell", "repetition", "pilot_note", "reward_ratio_applied",
-                       *(m.column for m in METRICS.values())})
+        cols = sorted(
+            {
+                "cell",
+                "repetition",
+                "pilot_note",
+                "reward_ratio_applied",
+                *(m.column for m in METRICS.values()),
+            }
+        )
         self.table = store.read_table(columns=cols)
         self._cache: dict[str, np.ndarray] = {}
         notes = self.table.column("pilot_note").to_pylist()
@@ -68,16 +75,19 @@ class Study:
     @property
     def learned_pilots_flew(self) -> bool:
         """True when every cell had at least one learned level (not a level-0 stand-in)."""
+
         def learned(note: str) -> bool:
-            return any(seg[:1] == "L" and ":" in seg and "fallback" not in seg
-                       for seg in note.split("; "))
+            return any(
+                seg[:1] == "L" and ":" in seg and "fallback" not in seg for seg in note.split("; ")
+            )
 
         return bool(self.pilot_notes) and all(learned(n) for n in self.pilot_notes)
 
     def values(self, metric: str) -> np.ndarray:
         if metric not in self._cache:
-            self._cache[metric] = repetition_values(self.table, METRICS[metric],
-                                                    len(self.params), self.n_reps)
+            self._cache[metric] = repetition_values(
+                self.table, METRICS[metric], len(self.params), self.n_reps
+            )
         return self._cache[metric]
 
     def axis_values(self, key: str, where: dict | None = None) -> list:
@@ -86,8 +96,7 @@ class Study:
 
     def marginal(self, metric: str, x: str, value, where: dict | None = None) -> np.ndarray:
         """Per repetition, the metric averaged over cells with params[x] == value (and where)."""
-        rows = [i for i, p in enumerate(self.params)
-                if p[x] == value and _match(p, where)]
+        rows = [i for i, p in enumerate(self.params) if p[x] == value and _match(p, where)]
         if not rows:
             raise KeyError(f"{self.name}: no cell with {x}={value} and {where}")
         v = self.values(metric)[rows]
@@ -142,10 +151,8 @@ def trend(series: Sequence[np.ndarray], xs: list, x_name: str, unit: str) -> Tre
     levels = [mean_ci(s) for s in series]
     steps = [paired_difference_ci(b, a) for a, b in itertools.pairwise(series)]
     overall = paired_difference_ci(series[-1], series[0])
-    pts = ", ".join(f"{x_name}={_x(x)}: {_fmt(lv, unit)}" for x, lv in
-                    zip(xs, levels, strict=True))
-    return Trend(xs, levels, steps, overall,
-                 f"{pts}; last - first = {_fmt(overall, unit)}")
+    pts = ", ".join(f"{x_name}={_x(x)}: {_fmt(lv, unit)}" for x, lv in zip(xs, levels, strict=True))
+    return Trend(xs, levels, steps, overall, f"{pts}; last - first = {_fmt(overall, unit)}")
 
 
 def _x(v) -> str:
@@ -182,20 +189,39 @@ Check = Callable[[dict[str, Study | None], Finding], None]
 _CHECKS: list[tuple[Finding, Check, tuple[str, ...], dict]] = []
 
 
-def finding(key: str, figure: str, claim: str, *studies: str, needs_pilots: bool = False,
-            needs_ratio: bool = False):
+def finding(
+    key: str,
+    figure: str,
+    claim: str,
+    *studies: str,
+    needs_pilots: bool = False,
+    needs_ratio: bool = False,
+):
     """Register a finding of the thesis with the studies it needs."""
 
     def deco(fn: Check) -> Check:
-        _CHECKS.append((Finding(key, figure, claim), fn, studies,
-                        {"pilots": needs_pilots, "ratio": needs_ratio}))
+        _CHECKS.append(
+            (
+                Finding(key, figure, claim),
+                fn,
+                studies,
+                {"pilots": needs_pilots, "ratio": needs_ratio},
+            )
+        )
         return fn
 
     return deco
 
 
-def _trend_finding(f: Finding, st: Study, metric: str, x: str, direction: int,
-                   where: dict | None = None, over: str | None = None) -> tuple[bool, bool]:
+def _trend_finding(
+    f: Finding,
+    st: Study,
+    metric: str,
+    x: str,
+    direction: int,
+    where: dict | None = None,
+    over: str | None = None,
+) -> tuple[bool, bool]:
     """Append the trend's numbers to ``f``; (pattern holds, opposite is significant)."""
     xs = st.axis_values(x, where)
     series = [st.marginal(metric, x, v, where) for v in xs]
@@ -211,8 +237,15 @@ def _where_text(w: dict) -> str:
     return ", ".join(f"{k}={_x(v)}" for k, v in w.items())
 
 
-def _all_trends(f: Finding, st: Study, metric: str, x: str, direction: int, by: str | None,
-                over: str | None = None) -> None:
+def _all_trends(
+    f: Finding,
+    st: Study,
+    metric: str,
+    x: str,
+    direction: int,
+    by: str | None,
+    over: str | None = None,
+) -> None:
     groups = st.axis_values(by) if by else [None]
     oks, opp = [], []
     for g in groups:
@@ -224,6 +257,7 @@ def _all_trends(f: Finding, st: Study, metric: str, x: str, direction: int, by: 
 
 def _cmp(st: Study, metric: str, a: dict, b: dict) -> tuple[Interval, Interval, Interval]:
     """(A, B, A - B) for the cells matching a and b (marginal over the rest)."""
+
     def val(w):
         rows = [i for i, p in enumerate(st.params) if _match(p, w)]
         with _quiet():
@@ -233,20 +267,26 @@ def _cmp(st: Study, metric: str, a: dict, b: dict) -> tuple[Interval, Interval, 
     return mean_ci(va), mean_ci(vb), paired_difference_ci(va, vb)
 
 
-def _less(f: Finding, st: Study, metric: str, low: dict, highs: Sequence[dict],
-          within: dict | None = None) -> bool:
+def _less(
+    f: Finding, st: Study, metric: str, low: dict, highs: Sequence[dict], within: dict | None = None
+) -> bool:
     """Is ``metric`` at ``low`` significantly below every ``highs`` (inside ``within``)?"""
     unit = METRICS[metric].unit
     ok, opp = True, False
     parts = []
     for h in highs:
         a, b, d = _cmp(st, metric, {**(within or {}), **low}, {**(within or {}), **h})
-        parts.append(f"{_where_text(low)}: {_fmt(a, unit)} vs {_where_text(h)}: "
-                     f"{_fmt(b, unit)} (diff {_fmt(d, unit)})")
+        parts.append(
+            f"{_where_text(low)}: {_fmt(a, unit)} vs {_where_text(h)}: "
+            f"{_fmt(b, unit)} (diff {_fmt(d, unit)})"
+        )
         ok &= _sig(d) == -1
         opp |= _sig(d) == 1
-    f.ours += ("; " if f.ours else "") + (f"[{_where_text(within)}] " if within else "") + \
-        "; ".join(parts)
+    f.ours += (
+        ("; " if f.ours else "")
+        + (f"[{_where_text(within)}] " if within else "")
+        + "; ".join(parts)
+    )
     return ok, opp
 
 
@@ -261,55 +301,90 @@ S13, S14, S15 = "fig2_13_saa1_horizons", "fig2_14_saa2_horizons", "fig2_15_n_uas
 S16, S3D = "fig2_16_responsibility_2d", "fig3_18_21_responsibility_3d"
 
 
-@finding("2.11-dev-manned", "2.11", "As r increases, manned trajectory deviation increases, "
-         "at every traffic density", S11, needs_pilots=True, needs_ratio=True)
+@finding(
+    "2.11-dev-manned",
+    "2.11",
+    "As r increases, manned trajectory deviation increases, at every traffic density",
+    S11,
+    needs_pilots=True,
+    needs_ratio=True,
+)
 def _f211a(s, f):
     _all_trends(f, s[S11], "deviation_manned", "reward_ratio", +1, "n_manned")
 
 
-@finding("2.11-dev-uas", "2.11", "As r increases, UAS trajectory deviation increases, at "
-         "every traffic density", S11, needs_pilots=True, needs_ratio=True)
+@finding(
+    "2.11-dev-uas",
+    "2.11",
+    "As r increases, UAS trajectory deviation increases, at every traffic density",
+    S11,
+    needs_pilots=True,
+    needs_ratio=True,
+)
 def _f211b(s, f):
     _all_trends(f, s[S11], "deviation_uas", "reward_ratio", +1, "n_manned")
 
 
-@finding("2.11-violations-u", "2.11", "In traffic, violations first decrease, then increase "
-         "with r (pilots over-react)", S11, needs_pilots=True, needs_ratio=True)
+@finding(
+    "2.11-violations-u",
+    "2.11",
+    "In traffic, violations first decrease, then increase with r (pilots over-react)",
+    S11,
+    needs_pilots=True,
+    needs_ratio=True,
+)
 def _f211c(s, f):
     st = s[S11]
     oks = []
     for n in st.axis_values("n_manned"):
         xs = st.axis_values("reward_ratio")
-        series = [st.marginal("violations_uas_manned", "reward_ratio", r, {"n_manned": n})
-                  for r in xs]
+        series = [
+            st.marginal("violations_uas_manned", "reward_ratio", r, {"n_manned": n}) for r in xs
+        ]
         ok, txt = u_shaped(series)
-        means = ", ".join(f"r={_x(r)}: {_fmt(mean_ci(v))}" for r, v in zip(xs, series,
-                                                                           strict=True))
+        means = ", ".join(f"r={_x(r)}: {_fmt(mean_ci(v))}" for r, v in zip(xs, series, strict=True))
         f.ours += ("; " if f.ours else "") + f"[n_manned={n}] {means}; {txt}"
         oks.append(ok)
     f.verdict, f.note = _verdict(all(oks))
 
 
-@finding("2.12-monotone", "2.12", "Single encounters: violations decrease monotonically as r "
-         "increases", S12, needs_pilots=True, needs_ratio=True)
+@finding(
+    "2.12-monotone",
+    "2.12",
+    "Single encounters: violations decrease monotonically as r increases",
+    S12,
+    needs_pilots=True,
+    needs_ratio=True,
+)
 def _f212(s, f):
     _all_trends(f, s[S12], "violation_pct_uas_manned", "reward_ratio", -1, None)
 
 
-@finding("2.13-dev-uas-scan", "2.13", "SAA1: a larger distance horizon increases UAS "
-         "trajectory deviation", S13)
+@finding(
+    "2.13-dev-uas-scan",
+    "2.13",
+    "SAA1: a larger distance horizon increases UAS trajectory deviation",
+    S13,
+)
 def _f213a(s, f):
     _all_trends(f, s[S13], "deviation_uas", "scan_radius_nm", +1, None, "time horizons")
 
 
-@finding("2.13-dev-uas-time", "2.13", "SAA1: a larger time horizon increases UAS trajectory "
-         "deviation", S13)
+@finding(
+    "2.13-dev-uas-time",
+    "2.13",
+    "SAA1: a larger time horizon increases UAS trajectory deviation",
+    S13,
+)
 def _f213b(s, f):
     _all_trends(f, s[S13], "deviation_uas", "time_horizon_s", +1, None, "distance horizons")
 
 
-for _x_axis, _over, _what in (("time_horizon_s", "distance horizons", "time"),
-                              ("scan_radius_nm", "time horizons", "distance")):
+for _x_axis, _over, _what in (
+    ("time_horizon_s", "distance horizons", "time"),
+    ("scan_radius_nm", "time horizons", "distance"),
+):
+
     def _make213(x, over):
         def flight(s, f):
             _all_trends(f, s[S13], "uas_flight_time", x, +1, None, over)
@@ -323,37 +398,63 @@ for _x_axis, _over, _what in (("time_horizon_s", "distance horizons", "time"),
         return flight, manned, violations
 
     _fl, _ma, _vi = _make213(_x_axis, _over)
-    finding(f"2.13-flight-time-{_what}", "2.13", f"SAA1: a larger {_what} horizon lengthens the "
-            "UAS flight time", S13)(_fl)
-    finding(f"2.13-dev-manned-{_what}", "2.13", f"SAA1: a larger {_what} horizon reduces manned "
-            "trajectory deviation (the UAS resolves more conflicts)", S13,
-            needs_pilots=True)(_ma)
-    finding(f"2.13-violations-{_what}", "2.13", f"SAA1: a larger {_what} horizon generally "
-            "reduces violations (judged smallest vs largest; the thesis adds that it saturates)",
-            S13)(_vi)
+    finding(
+        f"2.13-flight-time-{_what}",
+        "2.13",
+        f"SAA1: a larger {_what} horizon lengthens the UAS flight time",
+        S13,
+    )(_fl)
+    finding(
+        f"2.13-dev-manned-{_what}",
+        "2.13",
+        f"SAA1: a larger {_what} horizon reduces manned "
+        "trajectory deviation (the UAS resolves more conflicts)",
+        S13,
+        needs_pilots=True,
+    )(_ma)
+    finding(
+        f"2.13-violations-{_what}",
+        "2.13",
+        f"SAA1: a larger {_what} horizon generally "
+        "reduces violations (judged smallest vs largest; the thesis adds that it saturates)",
+        S13,
+    )(_vi)
 
 
-@finding("2.14-time-less", "2.14", "SAA2: the time horizon changes the results less than "
-         "under SAA1 (UAS deviation and violations)", S13, S14)
+@finding(
+    "2.14-time-less",
+    "2.14",
+    "SAA2: the time horizon changes the results less than "
+    "under SAA1 (UAS deviation and violations)",
+    S13,
+    S14,
+)
 def _f214a(s, f):
     oks = []
     for metric in ("deviation_uas", "violations_uas_manned"):
         eff = {}
         for name, st in (("SAA1", s[S13]), ("SAA2", s[S14])):
             xs = st.axis_values("time_horizon_s")
-            d = paired_difference_ci(st.marginal(metric, "time_horizon_s", xs[-1]),
-                                     st.marginal(metric, "time_horizon_s", xs[0]))
+            d = paired_difference_ci(
+                st.marginal(metric, "time_horizon_s", xs[-1]),
+                st.marginal(metric, "time_horizon_s", xs[0]),
+            )
             eff[name] = d
         f.ours += ("; " if f.ours else "") + (
             f"{METRICS[metric].label}, effect of T_h (last - first): SAA1 "
-            f"{_fmt(eff['SAA1'])}, SAA2 {_fmt(eff['SAA2'])}")
+            f"{_fmt(eff['SAA1'])}, SAA2 {_fmt(eff['SAA2'])}"
+        )
         oks.append(abs(eff["SAA2"].mean) < abs(eff["SAA1"].mean))
     f.verdict, f.note = _verdict(all(oks))
     f.note = "point estimates of the effect sizes"
 
 
-@finding("2.14-scan-safety", "2.14", "SAA2: a larger distance horizon consistently improves "
-         "safety (fewer violations)", S14)
+@finding(
+    "2.14-scan-safety",
+    "2.14",
+    "SAA2: a larger distance horizon consistently improves safety (fewer violations)",
+    S14,
+)
 def _f214b(s, f):
     _all_trends(f, s[S14], "violations_uas_manned", "scan_radius_nm", -1, None, "time horizons")
 
@@ -367,95 +468,191 @@ def _pooled(st: Study, metric: str) -> np.ndarray:
 def _f21314a(s, f):
     a, b = _pooled(s[S13], "violations_uas_manned"), _pooled(s[S14], "violations_uas_manned")
     d = paired_difference_ci(a, b)
-    f.ours = (f"violations per episode, mean over all horizon cells: SAA1 {_fmt(mean_ci(a))}, "
-              f"SAA2 {_fmt(mean_ci(b))}; SAA1 - SAA2 = {_fmt(d)}")
+    f.ours = (
+        f"violations per episode, mean over all horizon cells: SAA1 {_fmt(mean_ci(a))}, "
+        f"SAA2 {_fmt(mean_ci(b))}; SAA1 - SAA2 = {_fmt(d)}"
+    )
     f.verdict, f.note = _verdict(_sig(d) == -1, _sig(d) == 1)
 
 
-@finding("2.13/14-deviation", "2.13, 2.14", "SAA1 makes the UAS deviate more than SAA2 (SAA2: "
-         "higher performance)", S13, S14)
+@finding(
+    "2.13/14-deviation",
+    "2.13, 2.14",
+    "SAA1 makes the UAS deviate more than SAA2 (SAA2: higher performance)",
+    S13,
+    S14,
+)
 def _f21314b(s, f):
     a, b = _pooled(s[S13], "deviation_uas"), _pooled(s[S14], "deviation_uas")
     d = paired_difference_ci(a, b)
-    f.ours = (f"UAS deviation, mean over all horizon cells: SAA1 {_fmt(mean_ci(a), 'km')}, "
-              f"SAA2 {_fmt(mean_ci(b), 'km')}; SAA1 - SAA2 = {_fmt(d, 'km')}")
+    f.ours = (
+        f"UAS deviation, mean over all horizon cells: SAA1 {_fmt(mean_ci(a), 'km')}, "
+        f"SAA2 {_fmt(mean_ci(b), 'km')}; SAA1 - SAA2 = {_fmt(d, 'km')}"
+    )
     f.verdict, f.note = _verdict(_sig(d) == 1, _sig(d) == -1)
 
 
-for _metric, _what, _pil in (("deviation_uas", "UAS trajectory deviation", False),
-                             ("deviation_manned", "manned trajectory deviation", True),
-                             ("uas_flight_time", "UAS flight time", False),
-                             ("violations_uas_manned", "separation violations", False)):
+for _metric, _what, _pil in (
+    ("deviation_uas", "UAS trajectory deviation", False),
+    ("deviation_manned", "manned trajectory deviation", True),
+    ("uas_flight_time", "UAS flight time", False),
+    ("violations_uas_manned", "separation violations", False),
+):
+
     def _make(metric):
         def check(s, f):
             _all_trends(f, s[S15], metric, "n_uas", +1, None)
 
         return check
 
-    finding(f"2.15-{_metric}", "2.15", f"More UAS -> more {_what}", S15,
-            needs_pilots=_pil)(_make(_metric))
+    finding(f"2.15-{_metric}", "2.15", f"More UAS -> more {_what}", S15, needs_pilots=_pil)(
+        _make(_metric)
+    )
 
 
-@finding("2.16-dev-manned", "2.16", "2D: manned aircraft deviate more under shared "
-         "responsibility than when only they are responsible (SAA1 and SAA2)", S16,
-         needs_pilots=True)
+@finding(
+    "2.16-dev-manned",
+    "2.16",
+    "2D: manned aircraft deviate more under shared "
+    "responsibility than when only they are responsible (SAA1 and SAA2)",
+    S16,
+    needs_pilots=True,
+)
 def _f216a(s, f):
-    _less_each(f, s[S16], "deviation_manned", {"responsibility": "manned"},
-               [{"responsibility": "shared"}], "saa")
+    _less_each(
+        f,
+        s[S16],
+        "deviation_manned",
+        {"responsibility": "manned"},
+        [{"responsibility": "shared"}],
+        "saa",
+    )
 
 
-@finding("2.16-dev-uas", "2.16", "2D, SAA1: the UAS deviates more when it is responsible than "
-         "under shared responsibility", S16, needs_pilots=True)
+@finding(
+    "2.16-dev-uas",
+    "2.16",
+    "2D, SAA1: the UAS deviates more when it is responsible than under shared responsibility",
+    S16,
+    needs_pilots=True,
+)
 def _f216b(s, f):
-    ok, opp = _less(f, s[S16], "deviation_uas", {"responsibility": "shared"},
-                    [{"responsibility": "uas"}], {"saa": "saa1"})
+    ok, opp = _less(
+        f,
+        s[S16],
+        "deviation_uas",
+        {"responsibility": "shared"},
+        [{"responsibility": "uas"}],
+        {"saa": "saa1"},
+    )
     f.verdict, f.note = _verdict(ok, opp)
 
 
-@finding("2.16-flight-time", "2.16", "2D: UAS flight time is shortest when the manned aircraft "
-         "are responsible (SAA1 and SAA2)", S16)
+@finding(
+    "2.16-flight-time",
+    "2.16",
+    "2D: UAS flight time is shortest when the manned aircraft are responsible (SAA1 and SAA2)",
+    S16,
+)
 def _f216c(s, f):
-    _less_each(f, s[S16], "uas_flight_time", {"responsibility": "manned"},
-               [{"responsibility": "uas"}, {"responsibility": "shared"}], "saa")
+    _less_each(
+        f,
+        s[S16],
+        "uas_flight_time",
+        {"responsibility": "manned"},
+        [{"responsibility": "uas"}, {"responsibility": "shared"}],
+        "saa",
+    )
 
 
-@finding("2.16-safest", "2.16", "2D: the safest assignment is UAS responsible (SAA1 and SAA2)",
-         S16, needs_pilots=True)
+@finding(
+    "2.16-safest",
+    "2.16",
+    "2D: the safest assignment is UAS responsible (SAA1 and SAA2)",
+    S16,
+    needs_pilots=True,
+)
 def _f216d(s, f):
-    _less_each(f, s[S16], "violations_uas_manned", {"responsibility": "uas"},
-               [{"responsibility": "manned"}, {"responsibility": "shared"}], "saa")
+    _less_each(
+        f,
+        s[S16],
+        "violations_uas_manned",
+        {"responsibility": "uas"},
+        [{"responsibility": "manned"}, {"responsibility": "shared"}],
+        "saa",
+    )
 
 
-@finding("3.18-dev-manned", "3.18", "3D: manned aircraft deviate more when only they are "
-         "responsible than under shared responsibility (SAA1 and SAA2)", S3D, needs_pilots=True)
+@finding(
+    "3.18-dev-manned",
+    "3.18",
+    "3D: manned aircraft deviate more when only they are "
+    "responsible than under shared responsibility (SAA1 and SAA2)",
+    S3D,
+    needs_pilots=True,
+)
 def _f318(s, f):
-    _less_each(f, s[S3D], "deviation_manned", {"responsibility": "shared"},
-               [{"responsibility": "manned"}], "saa")
+    _less_each(
+        f,
+        s[S3D],
+        "deviation_manned",
+        {"responsibility": "shared"},
+        [{"responsibility": "manned"}],
+        "saa",
+    )
 
 
-@finding("3.19-dev-uas", "3.19", "3D: the UAS deviate more when responsible than under shared "
-         "responsibility (SAA1 and SAA2)", S3D, needs_pilots=True)
+@finding(
+    "3.19-dev-uas",
+    "3.19",
+    "3D: the UAS deviate more when responsible than under shared responsibility (SAA1 and SAA2)",
+    S3D,
+    needs_pilots=True,
+)
 def _f319(s, f):
-    _less_each(f, s[S3D], "deviation_uas", {"responsibility": "shared"},
-               [{"responsibility": "uas"}], "saa")
+    _less_each(
+        f, s[S3D], "deviation_uas", {"responsibility": "shared"}, [{"responsibility": "uas"}], "saa"
+    )
 
 
-@finding("3.20-flight-time", "3.20", "3D: UAS flight time is shortest when the manned aircraft "
-         "are responsible (SAA1 and SAA2)", S3D)
+@finding(
+    "3.20-flight-time",
+    "3.20",
+    "3D: UAS flight time is shortest when the manned aircraft are responsible (SAA1 and SAA2)",
+    S3D,
+)
 def _f320(s, f):
-    _less_each(f, s[S3D], "uas_flight_time", {"responsibility": "manned"},
-               [{"responsibility": "uas"}, {"responsibility": "shared"}], "saa")
+    _less_each(
+        f,
+        s[S3D],
+        "uas_flight_time",
+        {"responsibility": "manned"},
+        [{"responsibility": "uas"}, {"responsibility": "shared"}],
+        "saa",
+    )
 
 
-@finding("3.21-safest", "3.21", "3D: the safest assignment is shared responsibility (all "
-         "separation violations; SAA1 and SAA2)", S3D, needs_pilots=True)
+@finding(
+    "3.21-safest",
+    "3.21",
+    "3D: the safest assignment is shared responsibility (all separation violations; SAA1 and SAA2)",
+    S3D,
+    needs_pilots=True,
+)
 def _f321(s, f):
-    _less_each(f, s[S3D], "violations_total", {"responsibility": "shared"},
-               [{"responsibility": "manned"}, {"responsibility": "uas"}], "saa")
+    _less_each(
+        f,
+        s[S3D],
+        "violations_total",
+        {"responsibility": "shared"},
+        [{"responsibility": "manned"}, {"responsibility": "uas"}],
+        "saa",
+    )
 
 
-def evaluate(studies: dict[str, Study | None], skipped: dict[str, str] | None = None
-             ) -> list[Finding]:
+def evaluate(
+    studies: dict[str, Study | None], skipped: dict[str, str] | None = None
+) -> list[Finding]:
     """Judge every registered finding on the studies available."""
     out = []
     skipped = skipped or {}
@@ -469,23 +666,36 @@ def evaluate(studies: dict[str, Study | None], skipped: dict[str, str] | None = 
         sts = [studies[n] for n in needs]
         why = ""
         if req["ratio"] and not all(st.ratio_applied for st in sts):
-            why = ("r not applied: no policies trained at the swept r values "
-                   "({framework}_level{k}_r{r}.npz), so every cell flew the same pilots")
+            why = (
+                "r not applied: no policies trained at the swept r values "
+                "({framework}_level{k}_r{r}.npz), so every cell flew the same pilots"
+            )
         elif req["pilots"] and not all(st.learned_pilots_flew for st in sts):
-            why = ("manned pilots were level-0 stand-ins (no learned policy shipped): they never "
-                   "manoeuvre, so what this finding is about did not vary")
+            why = (
+                "manned pilots were level-0 stand-ins (no learned policy shipped): they never "
+                "manoeuvre, so what this finding is about did not vary"
+            )
         try:
             check(studies, f)
         except (KeyError, ValueError, IndexError) as e:
             f.verdict, f.note = NOT_TESTABLE, f"study lacks the cells this needs ({e})"
         if why:  # the numbers stay, for the record; the verdict cannot stand
             f.verdict, f.note = NOT_TESTABLE, why
-        standins = sorted({seg.split(":")[0] for st in sts for n in st.pilot_notes
-                           for seg in n.split("; ") if "fallback" in seg})
+        standins = sorted(
+            {
+                seg.split(":")[0]
+                for st in sts
+                for n in st.pilot_notes
+                for seg in n.split("; ")
+                if "fallback" in seg
+            }
+        )
         if standins and not why and f.verdict != NOT_TESTABLE:
-            who = ("all manned pilots level-0 (UAS-only resolution)"
-                   if not any(st.learned_pilots_flew for st in sts)
-                   else f"{', '.join(standins)} flown by level-0 stand-ins (no policy shipped)")
+            who = (
+                "all manned pilots level-0 (UAS-only resolution)"
+                if not any(st.learned_pilots_flew for st in sts)
+                else f"{', '.join(standins)} flown by level-0 stand-ins (no policy shipped)"
+            )
             f.note = "; ".join(x for x in (f.note, who) if x)
         out.append(f)
     return out
@@ -500,7 +710,8 @@ def _counts(r: dict, regular: bool) -> tuple[int, int]:
     """(violations, encounters), of all encounters or of the regular (not difficult) ones."""
     if regular and "difficult" in r:
         return int(r["violations"]) - int(r["violations_difficult"]), int(r["n"]) - int(
-            r["difficult"])
+            r["difficult"]
+        )
     return int(r["violations"]), int(r["n"])
 
 
@@ -514,12 +725,25 @@ def _rate_diff(a: dict, b: dict, regular: bool = False) -> tuple[float, float, f
 
 def violation_rate_findings(rows: list[dict] | None, source: str = "") -> list[Finding]:
     """Thesis Fig. 3.5's orderings judged on the violation-rate table (or not testable)."""
-    fs = [Finding("3.5-horizon", "3.5", "Level-k vs level-(k-1): a longer pilot distance horizon "
-                  "gives fewer violations (thesis 96.6% at 5 nm -> 11.9% at 10 nm)"),
-          Finding("3.5-k-vs-k", "3.5", "Level-k vs level-k is worse than level-k vs level-(k-1) "
-                  "(thesis 41.2% at 10 nm)"),
-          Finding("3.5-dynamic", "3.5", "Dynamic level-k lowers the violations of k vs k "
-                  "(thesis regular encounters 11.1% -> 2.6%)")]
+    fs = [
+        Finding(
+            "3.5-horizon",
+            "3.5",
+            "Level-k vs level-(k-1): a longer pilot distance horizon "
+            "gives fewer violations (thesis 96.6% at 5 nm -> 11.9% at 10 nm)",
+        ),
+        Finding(
+            "3.5-k-vs-k",
+            "3.5",
+            "Level-k vs level-k is worse than level-k vs level-(k-1) (thesis 41.2% at 10 nm)",
+        ),
+        Finding(
+            "3.5-dynamic",
+            "3.5",
+            "Dynamic level-k lowers the violations of k vs k "
+            "(thesis regular encounters 11.1% -> 2.6%)",
+        ),
+    ]
     if not rows:
         for f in fs:
             f.note = "no violation-rate table (`hasim experiment violation-rates`)"
@@ -541,18 +765,25 @@ def violation_rate_findings(rows: list[dict] | None, source: str = "") -> list[F
         f.ours = "; ".join(parts) + src
         f.verdict, f.note = _verdict(ok_all, opp and not ok_all)
 
-    pairs = [(by[(p, hi)], by[(p, lo)], f"{p} {hi:g} vs {lo:g} nm") for p in ("L1-L0", "L2-L1")
-             if (p, hi) in by and (p, lo) in by]
+    pairs = [
+        (by[(p, hi)], by[(p, lo)], f"{p} {hi:g} vs {lo:g} nm")
+        for p in ("L1-L0", "L2-L1")
+        if (p, hi) in by and (p, lo) in by
+    ]
     if pairs:
         judge(fs[0], pairs)
-    pairs = [(by[(a, hi)], by[(b, hi)], f"{a} vs {b} at {hi:g} nm")
-             for a, b in (("L1-L0", "L1-L1"), ("L2-L1", "L2-L2"))
-             if (a, hi) in by and (b, hi) in by]
+    pairs = [
+        (by[(a, hi)], by[(b, hi)], f"{a} vs {b} at {hi:g} nm")
+        for a, b in (("L1-L0", "L1-L1"), ("L2-L1", "L2-L2"))
+        if (a, hi) in by and (b, hi) in by
+    ]
     if pairs:
         judge(fs[1], pairs)
-    pairs = [(by[(d, hi)], by[(s, hi)], f"{d} vs {s} at {hi:g} nm")
-             for d, s in (("dyn-L1-L1", "L1-L1"), ("dyn-L2-L2", "L2-L2"))
-             if (d, hi) in by and (s, hi) in by]
+    pairs = [
+        (by[(d, hi)], by[(s, hi)], f"{d} vs {s} at {hi:g} nm")
+        for d, s in (("dyn-L1-L1", "L1-L1"), ("dyn-L2-L2", "L2-L2"))
+        if (d, hi) in by and (s, hi) in by
+    ]
     if pairs:
         judge(fs[2], pairs, regular=True)
         fs[2].ours = "regular encounters: " + fs[2].ours

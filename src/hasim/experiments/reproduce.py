@@ -59,8 +59,10 @@ class StudyRun:
 
 def _plan_text(spec) -> str:
     cells = spec.cells()
-    return (f"{len(cells)} cells x {spec.repetitions} reps x {spec.episodes_per_repetition} "
-            f"episodes = {len(cells) * spec.episodes_per_cell:,} episodes")
+    return (
+        f"{len(cells)} cells x {spec.repetitions} reps x {spec.episodes_per_repetition} "
+        f"episodes = {len(cells) * spec.episodes_per_cell:,} episodes"
+    )
 
 
 def _run_violation_rates(out: Path, quick: bool, say) -> Path | None:
@@ -76,18 +78,29 @@ def _run_violation_rates(out: Path, quick: bool, say) -> Path | None:
         say(f"[reproduce] violation rates (Fig. 3.5): skipped: {e}")
         return None
     wall = time.perf_counter() - t0
-    write_outputs(out, summary, per_enc, {"config": cfg.to_dict(), "wall_time_s": wall,
-                                          "timing_s": timing})
-    say(f"[reproduce] violation rates (Fig. 3.5): {cfg.n} encounters x {len(summary)} "
-        f"pairing-horizons in {wall:.1f} s")
+    write_outputs(
+        out, summary, per_enc, {"config": cfg.to_dict(), "wall_time_s": wall, "timing_s": timing}
+    )
+    say(
+        f"[reproduce] violation rates (Fig. 3.5): {cfg.n} encounters x {len(summary)} "
+        f"pairing-horizons in {wall:.1f} s"
+    )
     return find_violation_rates(out)
 
 
-def reproduce(out_dir: str | Path = "reproduction", *, quick: bool = False,
-              workers: int | None = None, dask: bool = False, scheduler: str | None = None,
-              only: Sequence[str] | None = None, progress: bool = True, fresh: bool = False,
-              violation_rates: str | Path | None = None,
-              say: Callable[[str], None] = print) -> tuple[list[StudyRun], list[Finding], Path]:
+def reproduce(
+    out_dir: str | Path = "reproduction",
+    *,
+    quick: bool = False,
+    workers: int | None = None,
+    dask: bool = False,
+    scheduler: str | None = None,
+    only: Sequence[str] | None = None,
+    progress: bool = True,
+    fresh: bool = False,
+    violation_rates: str | Path | None = None,
+    say: Callable[[str], None] = print,
+) -> tuple[list[StudyRun], list[Finding], Path]:
     """Run the shipped studies into ``out_dir``; returns (runs, findings, report path)."""
     out = Path(out_dir)
     t_start = time.perf_counter()
@@ -103,14 +116,20 @@ def reproduce(out_dir: str | Path = "reproduction", *, quick: bool = False,
     skipped: dict[str, str] = {}
     (out / "figures").mkdir(parents=True, exist_ok=True)
     with open_executor(workers, dask=dask, scheduler=scheduler) as backend:
-        say(f"[reproduce] {len(paths)} studies, {'quick' if quick else 'full'} mode, "
-            f"{backend.name}")
+        say(
+            f"[reproduce] {len(paths)} studies, {'quick' if quick else 'full'} mode, {backend.name}"
+        )
         for path in paths:
             exp = load_experiment(path, quick=quick)
             spec = exp.spec
             full = load_experiment(path).spec
-            run = StudyRun(spec.name, spec.title, spec.thesis_figure or "", plan=_plan_text(spec),
-                           full_plan=_plan_text(full))
+            run = StudyRun(
+                spec.name,
+                spec.title,
+                spec.thesis_figure or "",
+                plan=_plan_text(spec),
+                full_plan=_plan_text(full),
+            )
             store_dir = out / "stores" / spec.name
             run.store = str(store_dir)
             if fresh and (store_dir / "manifest.json").is_file():
@@ -126,8 +145,9 @@ def reproduce(out_dir: str | Path = "reproduction", *, quick: bool = False,
                 studies[spec.name] = None
                 continue
             except StoreError as e:
-                raise StoreError(f"{e}\n(hasim reproduce --fresh starts the stores of "
-                                 f"{out} over)") from None
+                raise StoreError(
+                    f"{e}\n(hasim reproduce --fresh starts the stores of {out} over)"
+                ) from None
             except RuntimeError as e:  # a failed chunk: report it, keep going with the others
                 run.status, run.reason = "failed", str(e)
                 skipped[spec.name] = f"failed: {e}"
@@ -142,15 +162,18 @@ def reproduce(out_dir: str | Path = "reproduction", *, quick: bool = False,
             st = Study(res.store)
             studies[spec.name] = st
             run.pilots = st.pilot_notes
-            run.figures = [str(p.relative_to(out)) for p in draw_store(res.store,
-                                                                        out / "figures")]
-            say(f"[reproduce] {spec.name}: {res.episodes_run:,} episodes in {run.wall_s:.1f} s"
-                f" ({res.episodes_per_second:,.0f}/s)" if res.chunks_run else
-                f"[reproduce] {spec.name}: already complete in {store_dir}")
+            run.figures = [str(p.relative_to(out)) for p in draw_store(res.store, out / "figures")]
+            say(
+                f"[reproduce] {spec.name}: {res.episodes_run:,} episodes in {run.wall_s:.1f} s"
+                f" ({res.episodes_per_second:,.0f}/s)"
+                if res.chunks_run
+                else f"[reproduce] {spec.name}: already complete in {store_dir}"
+            )
             runs.append(run)
     findings = evaluate(studies, skipped)
-    vr_path = find_violation_rates(violation_rates, out / "violation_rates",
-                                   Path("results/violation_rates"))
+    vr_path = find_violation_rates(
+        violation_rates, out / "violation_rates", Path("results/violation_rates")
+    )
     if vr_path is None and violation_rates is None and not only:
         vr_path = _run_violation_rates(out / "violation_rates", quick, say)
     vr_fig = None
@@ -160,28 +183,48 @@ def reproduce(out_dir: str | Path = "reproduction", *, quick: bool = False,
         vr_fig = str(draw_violation_rates(vr_path, out / "figures").relative_to(out))
     findings += violation_rate_findings(vr_rows, str(vr_path) if vr_path else "")
     wall = time.perf_counter() - t_start
-    report = write_report(out, runs, findings, quick=quick, wall=wall, backend=backend.name,
-                          vr_path=vr_path, vr_fig=vr_fig)
+    report = write_report(
+        out,
+        runs,
+        findings,
+        quick=quick,
+        wall=wall,
+        backend=backend.name,
+        vr_path=vr_path,
+        vr_fig=vr_fig,
+    )
     say(f"[reproduce] report {report} ({wall:.0f} s)")
     return runs, findings, report
 
 
-_QUICK_NOTE = ("Quick mode runs each study's `quick` variant: fewer repetitions, fewer "
-               "swept values on some axes and smaller encounter batches (table below). "
-               "Confidence intervals are correspondingly wide, so more findings end up "
-               "\"not reproduced\" for lack of a significant difference. `hasim reproduce` "
-               "without `--quick` runs the thesis's scale.")
+_QUICK_NOTE = (
+    "Quick mode runs each study's `quick` variant: fewer repetitions, fewer "
+    "swept values on some axes and smaller encounter batches (table below). "
+    "Confidence intervals are correspondingly wide, so more findings end up "
+    '"not reproduced" for lack of a significant difference. `hasim reproduce` '
+    "without `--quick` runs the thesis's scale."
+)
 
 
 def _md(s: str) -> str:
     return s.replace("|", "\\|").replace("\n", " ")
 
 
-def write_report(out: Path, runs: list[StudyRun], findings: list[Finding], *, quick: bool,
-                 wall: float, backend: str, vr_path: Path | None, vr_fig: str | None) -> Path:
+def write_report(
+    out: Path,
+    runs: list[StudyRun],
+    findings: list[Finding],
+    *,
+    quick: bool,
+    wall: float,
+    backend: str,
+    vr_path: Path | None,
+    vr_fig: str | None,
+) -> Path:
     """``out/report.md`` (and ``report.json``)."""
-    counts = {v: sum(f.verdict == v for f in findings)
-              for v in (REPRODUCED, NOT_REPRODUCED, NOT_TESTABLE)}
+    counts = {
+        v: sum(f.verdict == v for f in findings) for v in (REPRODUCED, NOT_REPRODUCED, NOT_TESTABLE)
+    }
     fallback = sorted({n for r in runs for n in r.pilots if "fallback" in n})
     lines = [
         "# hasim: reproduction of the thesis's experiments",
@@ -199,30 +242,46 @@ def write_report(out: Path, runs: list[StudyRun], findings: list[Finding], *, qu
     if quick:
         lines += [_QUICK_NOTE, ""]
     if fallback:
-        lines += ["> **Level-0 fallback.** Learned pilot policies were missing for: "
-                  + "; ".join(sorted({seg for n in fallback for seg in n.split('; ')
-                                      if 'fallback' in seg}))
-                  + ". Those manned aircraft flew level-0 (hold course) stand-ins, so the "
-                  "pilots never manoeuvre: findings about pilot behaviour or the reward "
-                  "ratio r are marked *not testable*, and the others describe UAS-only "
-                  "conflict resolution.", ""]
-    lines += ["## Findings", "",
-              "How to read: each row is a finding the thesis states; *ours* gives our cell "
-              "means ± 95 % CI over repetitions and the paired difference that decided the "
-              "verdict (rules in `hasim.experiments.findings`).", "",
-              "| thesis fig. | thesis finding | ours | verdict | conditions |",
-              "|---|---|---|---|---|"]
+        lines += [
+            "> **Level-0 fallback.** Learned pilot policies were missing for: "
+            + "; ".join(
+                sorted({seg for n in fallback for seg in n.split("; ") if "fallback" in seg})
+            )
+            + ". Those manned aircraft flew level-0 (hold course) stand-ins, so the "
+            "pilots never manoeuvre: findings about pilot behaviour or the reward "
+            "ratio r are marked *not testable*, and the others describe UAS-only "
+            "conflict resolution.",
+            "",
+        ]
+    lines += [
+        "## Findings",
+        "",
+        "How to read: each row is a finding the thesis states; *ours* gives our cell "
+        "means ± 95 % CI over repetitions and the paired difference that decided the "
+        "verdict (rules in `hasim.experiments.findings`).",
+        "",
+        "| thesis fig. | thesis finding | ours | verdict | conditions |",
+        "|---|---|---|---|---|",
+    ]
     for f in findings:
-        lines.append(f"| {f.figure} | {_md(f.claim)} | {_md(f.ours) or '-'} | **{f.verdict}** |"
-                     f" {_md(f.note) or '-'} |")
-    lines += ["", "## Studies", "",
-              "| study | thesis fig. | status | this run | full scale | wall [s] | episodes/s |",
-              "|---|---|---|---|---|---|---|"]
+        lines.append(
+            f"| {f.figure} | {_md(f.claim)} | {_md(f.ours) or '-'} | **{f.verdict}** |"
+            f" {_md(f.note) or '-'} |"
+        )
+    lines += [
+        "",
+        "## Studies",
+        "",
+        "| study | thesis fig. | status | this run | full scale | wall [s] | episodes/s |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for r in runs:
         rate = f"{r.episodes_per_s:,.0f}" if r.episodes_run else "-"
         status = r.status + (f": {r.reason}" if r.reason else "")
-        lines.append(f"| `{r.name}` | {r.thesis_figure} | {_md(status)} | {r.plan} | "
-                     f"{r.full_plan} | {r.wall_s:.1f} | {rate} |")
+        lines.append(
+            f"| `{r.name}` | {r.thesis_figure} | {_md(status)} | {r.plan} | "
+            f"{r.full_plan} | {r.wall_s:.1f} | {rate} |"
+        )
     lines.append("")
     for r in runs:
         lines += [f"### {r.title or r.name}", ""]
@@ -237,29 +296,53 @@ def write_report(out: Path, runs: list[StudyRun], findings: list[Finding], *, qu
             lines += [f"![{r.name}]({fig})", ""]
     lines += ["### Violation rates by pilot pairing and distance horizon (Fig. 3.5)", ""]
     if vr_path is not None:
-        lines += [f"From `{vr_path}` (written by `hasim experiment violation-rates`).", "",
-                  f"![violation rates]({vr_fig})", ""]
+        lines += [
+            f"From `{vr_path}` (written by `hasim experiment violation-rates`).",
+            "",
+            f"![violation rates]({vr_fig})",
+            "",
+        ]
     else:
-        lines += ["Not drawn: no violation-rate table found. Run `hasim experiment "
-                  "violation-rates --out DIR`, then `hasim reproduce --violation-rates DIR`.",
-                  ""]
+        lines += [
+            "Not drawn: no violation-rate table found. Run `hasim experiment "
+            "violation-rates --out DIR`, then `hasim reproduce --violation-rates DIR`.",
+            "",
+        ]
     text = "\n".join(lines)
     path = out / "report.md"
     path.write_text(text, encoding="utf-8")
-    (out / "report.json").write_text(json.dumps(
-        {"mode": "quick" if quick else "full", "wall_s": wall, "backend": backend,
-         "hasim_version": __version__, "studies": [asdict(r) for r in runs],
-         "findings": [asdict(f) for f in findings]}, indent=1, default=str), encoding="utf-8")
+    (out / "report.json").write_text(
+        json.dumps(
+            {
+                "mode": "quick" if quick else "full",
+                "wall_s": wall,
+                "backend": backend,
+                "hasim_version": __version__,
+                "studies": [asdict(r) for r in runs],
+                "findings": [asdict(f) for f in findings],
+            },
+            indent=1,
+            default=str,
+        ),
+        encoding="utf-8",
+    )
     return path
 
 
 def main_cli(args) -> int:
     """Entry point of ``hasim reproduce`` (see :mod:`hasim.cli.reproduce`)."""
     progress = not args.no_progress and sys.stderr.isatty()
-    _, findings, report = reproduce(args.out, quick=args.quick, workers=args.workers,
-                                    dask=args.dask, scheduler=args.scheduler, only=args.only,
-                                    progress=progress, fresh=args.fresh,
-                                    violation_rates=args.violation_rates)
+    _, findings, report = reproduce(
+        args.out,
+        quick=args.quick,
+        workers=args.workers,
+        dask=args.dask,
+        scheduler=args.scheduler,
+        only=args.only,
+        progress=progress,
+        fresh=args.fresh,
+        violation_rates=args.violation_rates,
+    )
     print(f"report: {report}")
     for f in findings:
         print(f"  {f.verdict:15s} Fig. {f.figure:10s} {f.claim}")

@@ -49,8 +49,14 @@ from .families import (
 from .spec import Cell, Experiment, ExperimentSpec
 from .store import PARAM_UNITS, ResultStore, metric_unit
 
-_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
-                "VECLIB_MAXIMUM_THREADS", "NUMEXPR_NUM_THREADS", "NUMBA_NUM_THREADS")
+_THREAD_VARS = (
+    "OMP_NUM_THREADS",
+    "OPENBLAS_NUM_THREADS",
+    "MKL_NUM_THREADS",
+    "VECLIB_MAXIMUM_THREADS",
+    "NUMEXPR_NUM_THREADS",
+    "NUMBA_NUM_THREADS",
+)
 
 
 _PINNED = False
@@ -106,8 +112,15 @@ def plan_chunks(spec: ExperimentSpec) -> list[ChunkTask]:
 def plan_manifest(spec: ExperimentSpec) -> dict:
     """The chunk plan as stored in ``manifest.json``."""
     return {
-        "cells": [{"index": c.index, "label": c.label(), "swept": c.swept,
-                   "params": c.params.model_dump()} for c in spec.cells()],
+        "cells": [
+            {
+                "index": c.index,
+                "label": c.label(),
+                "swept": c.swept,
+                "params": c.params.model_dump(),
+            }
+            for c in spec.cells()
+        ],
         "axes": list(spec.axes.given()),
         "chunks_per_cell": spec.chunks_per_cell,
         "episodes_per_chunk": spec.episodes_per_chunk,
@@ -116,7 +129,7 @@ def plan_manifest(spec: ExperimentSpec) -> dict:
         "episodes_per_repetition": spec.episodes_per_repetition,
         "common_random_numbers": spec.common_random_numbers,
         "seeding": "numpy.random.SeedSequence(root_seed, spawn_key=(chunk,) with common random "
-                   "numbers else (cell, chunk)).spawn(2) -> (scenario, pilots)",
+        "numbers else (cell, chunk)).spawn(2) -> (scenario, pilots)",
     }
 
 
@@ -134,16 +147,24 @@ def chunk_seeds(spec: ExperimentSpec, cell: int, chunk: int):
 # ---------------------------------------------------------------------------------------------
 
 
-def simulate_chunk(spec: ExperimentSpec, cell: Cell, task: ChunkTask,
-                   base_dir: Path | None = None) -> pa.Table:
+def simulate_chunk(
+    spec: ExperimentSpec, cell: Cell, task: ChunkTask, base_dir: Path | None = None
+) -> pa.Table:
     """Simulate one chunk (one batched engine call) and return its rows."""
     seed_id, ss_scenario, ss_pilots = chunk_seeds(spec, task.cell, task.chunk)
-    batch = build_batch(spec, cell.params, task.n_episodes, np.random.default_rng(ss_scenario),
-                        base_dir)
+    batch = build_batch(
+        spec, cell.params, task.n_episodes, np.random.default_rng(ss_scenario), base_dir
+    )
     ps = pilots_for(spec.framework, cell.params, spec.pilots, base_dir)
-    res = run_episode(batch.traffic, batch.params, t_max=batch.t_max, pilots=ps.pilots,
-                      rng=np.random.default_rng(ss_pilots), hooks=(*batch.hooks, *ps.hooks),
-                      copy=False)
+    res = run_episode(
+        batch.traffic,
+        batch.params,
+        t_max=batch.t_max,
+        pilots=ps.pilots,
+        rng=np.random.default_rng(ss_pilots),
+        hooks=(*batch.hooks, *ps.hooks),
+        copy=False,
+    )
     n = task.n_episodes
     episode = task.first_episode + np.arange(n, dtype=np.int64)
     cols: dict[str, pa.Array] = {
@@ -153,8 +174,12 @@ def simulate_chunk(spec: ExperimentSpec, cell: Cell, task: ChunkTask,
         "repetition": pa.array((episode // spec.episodes_per_repetition).astype(np.int32)),
         "seed": pa.array(np.full(n, seed_id, dtype=np.int64)),
     }
-    param_types = {"n_manned": pa.int32(), "n_uas": pa.int32(), "reward_ratio": pa.float64(),
-                   "pilot_horizon": pa.float64()}
+    param_types = {
+        "n_manned": pa.int32(),
+        "n_uas": pa.int32(),
+        "reward_ratio": pa.float64(),
+        "pilot_horizon": pa.float64(),
+    }
     for k, v in cell.params.columns_si().items():
         cols[k] = pa.array([v] * n, type=param_types.get(k))
     cols["pilot_note"] = pa.array([ps.note] * n, type=pa.string())
@@ -163,8 +188,9 @@ def simulate_chunk(spec: ExperimentSpec, cell: Cell, task: ChunkTask,
         cols[k] = pa.array(np.asarray(v))
     table = pa.table(cols)
     units = {**PARAM_UNITS, **{k: metric_unit(k) for k in res.metrics if metric_unit(k)}}
-    return table.replace_schema_metadata({"hasim.units": json.dumps(units, sort_keys=True),
-                                          "hasim.experiment": spec.name})
+    return table.replace_schema_metadata(
+        {"hasim.units": json.dumps(units, sort_keys=True), "hasim.experiment": spec.name}
+    )
 
 
 @lru_cache(maxsize=8)
@@ -219,8 +245,9 @@ def _distributed():
     try:
         import distributed
     except ImportError:
-        raise BackendError("Dask execution needs the 'dask' extra: "
-                           "pip install 'hasim[dask]'") from None
+        raise BackendError(
+            "Dask execution needs the 'dask' extra: pip install 'hasim[dask]'"
+        ) from None
     return distributed
 
 
@@ -234,8 +261,9 @@ class Backend:
 
 
 @contextmanager
-def open_executor(workers: int | None = None, *, dask: bool = False,
-                  scheduler: str | None = None) -> Iterator[Backend]:
+def open_executor(
+    workers: int | None = None, *, dask: bool = False, scheduler: str | None = None
+) -> Iterator[Backend]:
     """The executor for ``--workers N`` / ``--dask`` / ``--scheduler ADDRESS``."""
     workers = workers or os.cpu_count() or 1
     if workers < 1:
@@ -255,8 +283,13 @@ def open_executor(workers: int | None = None, *, dask: bool = False,
             client.close()
     elif dask:
         d = _distributed()
-        cluster = d.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                 host="127.0.0.1", dashboard_address=None)
+        cluster = d.LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=None,
+        )
         client = d.Client(cluster)
         try:
             yield Backend(client.get_executor(), workers, f"dask LocalCluster ({workers})")
@@ -267,8 +300,9 @@ def open_executor(workers: int | None = None, *, dask: bool = False,
         yield Backend(InlineExecutor(), 1, "in-process")
     else:
         # spawn: no inherited locks or threads (progress bar, numba) from the parent
-        ex = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
-                                 initializer=pin_threads)
+        ex = ProcessPoolExecutor(
+            workers, mp_context=multiprocessing.get_context("spawn"), initializer=pin_threads
+        )
         try:
             yield Backend(ex, workers, f"process pool ({workers})")
         finally:
@@ -299,8 +333,12 @@ class SweepOutcome:
         return self.chunks_already + self.chunks_run == self.chunks_total
 
 
-def open_store(experiment: Experiment, store_dir: str | Path, resume: bool,
-               policies: dict[str, str] | None = None) -> ResultStore:
+def open_store(
+    experiment: Experiment,
+    store_dir: str | Path,
+    resume: bool,
+    policies: dict[str, str] | None = None,
+) -> ResultStore:
     """A new store, or the existing one when resuming (checked against the experiment and
     the policies that fly: resuming with retrained pilots would mix two models)."""
     store_dir = Path(store_dir)
@@ -330,10 +368,17 @@ class _Progress:
         )
 
         self.bar = Progress(
-            TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
+            TextColumn("[bold]{task.description}"),
+            BarColumn(),
+            MofNCompleteColumn(),
             TextColumn("chunks  cells {task.fields[cells]}/" + str(cells_total)),
-            TextColumn("{task.fields[rate]} ep/s"), TimeElapsedColumn(), TextColumn("ETA"),
-            TimeRemainingColumn(), console=Console(stderr=True), transient=False)
+            TextColumn("{task.fields[rate]} ep/s"),
+            TimeElapsedColumn(),
+            TextColumn("ETA"),
+            TimeRemainingColumn(),
+            console=Console(stderr=True),
+            transient=False,
+        )
         self.task = self.bar.add_task(title, total=total, completed=done, cells="0", rate="-")
 
     def __enter__(self):
@@ -343,17 +388,26 @@ class _Progress:
 
     def update(self, done_chunks: int, cells_done: int, rate: float) -> None:
         if self.bar:
-            self.bar.update(self.task, completed=done_chunks, cells=str(cells_done),
-                            rate=f"{rate:,.0f}")
+            self.bar.update(
+                self.task, completed=done_chunks, cells=str(cells_done), rate=f"{rate:,.0f}"
+            )
 
     def __exit__(self, *exc):
         if self.bar:
             self.bar.stop()
 
 
-def run_sweep(experiment: Experiment, store_dir: str | Path, *, workers: int | None = None,
-              dask: bool = False, scheduler: str | None = None, resume: bool = False,
-              progress: bool = True, backend: Backend | None = None) -> SweepOutcome:
+def run_sweep(
+    experiment: Experiment,
+    store_dir: str | Path,
+    *,
+    workers: int | None = None,
+    dask: bool = False,
+    scheduler: str | None = None,
+    resume: bool = False,
+    progress: bool = True,
+    backend: Backend | None = None,
+) -> SweepOutcome:
     """Run (or resume) an experiment into a store; returns what was done.
 
     ``backend`` reuses an executor opened with :func:`open_executor` (several sweeps, one
@@ -386,8 +440,11 @@ def run_sweep(experiment: Experiment, store_dir: str | Path, *, workers: int | N
     t0 = time.perf_counter()
     if todo:
         title = f"{spec.name} ({experiment.mode})"
-        opened = (nullcontext(backend) if backend is not None
-                  else open_executor(workers, dask=dask, scheduler=scheduler))
+        opened = (
+            nullcontext(backend)
+            if backend is not None
+            else open_executor(workers, dask=dask, scheduler=scheduler)
+        )
         with opened as be, _Progress(progress, title, len(tasks), n_done0, len(cells)) as bar:
             bar.update(n_done0, cells_done, 0.0)
             pending: dict[Future, ChunkTask] = {}
@@ -398,8 +455,9 @@ def run_sweep(experiment: Experiment, store_dir: str | Path, *, workers: int | N
             try:
                 while True:
                     for t in queue:
-                        f = be.executor.submit(run_chunk_task, spec_json, str(base_dir), t.cell,
-                                               t.chunk)
+                        f = be.executor.submit(
+                            run_chunk_task, spec_json, str(base_dir), t.cell, t.chunk
+                        )
                         pending[f] = t
                         if len(pending) >= window:
                             break
@@ -420,11 +478,15 @@ def run_sweep(experiment: Experiment, store_dir: str | Path, *, workers: int | N
                         episodes += t.n_episodes
                         per_cell_left[t.cell] -= 1
                         cells_done += per_cell_left[t.cell] == 0
-                        bar.update(n_done0 + chunks, cells_done,
-                                   episodes / max(time.perf_counter() - t0, 1e-9))
+                        bar.update(
+                            n_done0 + chunks,
+                            cells_done,
+                            episodes / max(time.perf_counter() - t0, 1e-9),
+                        )
             except BaseException:
                 for f in pending:
                     f.cancel()
                 raise
-    return SweepOutcome(store, len(tasks), n_done0, chunks, episodes, time.perf_counter() - t0,
-                        cleaned)
+    return SweepOutcome(
+        store, len(tasks), n_done0, chunks, episodes, time.perf_counter() - t0, cleaned
+    )

@@ -86,8 +86,9 @@ Range = Annotated[list[Positive], Field(min_length=2, max_length=2), AfterValida
 Box = Annotated[list[Positive], Field(min_length=2, max_length=2)]
 SAAMethod = Literal["none", "saa1", "saa2"]
 Responsibility = Literal["manned", "uas", "shared"]
-FigureFamily = Literal["reward_ratio", "reward_ratio_single", "saa_horizons", "n_uas",
-                       "responsibility"]
+FigureFamily = Literal[
+    "reward_ratio", "reward_ratio_single", "saa_horizons", "n_uas", "responsibility"
+]
 
 
 class _Model(BaseModel):
@@ -124,10 +125,14 @@ class CellParams(_Model):
     def saa_params(self, base: SAAParams | None = None) -> SAAParams:
         """The UAS sense-and-avoid settings of this cell, SI."""
         base = base or SAAParams()
-        return SAAParams(method=self.saa, saa2_mode=self.saa2_mode,
-                         time_horizon=float(self.time_horizon_s),
-                         scan_radius=float(nm_to_m(self.scan_radius_nm)), R=base.R,
-                         vertical_scale=base.vertical_scale)
+        return SAAParams(
+            method=self.saa,
+            saa2_mode=self.saa2_mode,
+            time_horizon=float(self.time_horizon_s),
+            scan_radius=float(nm_to_m(self.scan_radius_nm)),
+            R=base.R,
+            vertical_scale=base.vertical_scale,
+        )
 
     @property
     def pilot_horizon(self) -> float | None:
@@ -194,8 +199,9 @@ class Axes(_Model):
 
     def given(self) -> dict[str, list]:
         """The swept parameters in grid order (this class's field order)."""
-        return {k: getattr(self, k) for k in type(self).model_fields if getattr(self, k)
-                is not None}
+        return {
+            k: getattr(self, k) for k in type(self).model_fields if getattr(self, k) is not None
+        }
 
 
 # ---------------------------------------------------------------------------------------------
@@ -282,22 +288,32 @@ class FileScenario(_Model):
 
 
 ScenarioSpec = Annotated[
-    Encounter2DScenario | Crowded2DScenario | AirspaceScenario | Encounter3DScenario
-    | FileScenario,
+    Encounter2DScenario | Crowded2DScenario | AirspaceScenario | Encounter3DScenario | FileScenario,
     Field(discriminator="base"),
 ]
 
-FRAMEWORK = {"encounter_2d": "2d", "crowded_2d": "2d", "airspace_2d": "2d",
-             "airspace_3d": "3d", "encounter_3d": "3d"}
+FRAMEWORK = {
+    "encounter_2d": "2d",
+    "crowded_2d": "2d",
+    "airspace_2d": "2d",
+    "airspace_3d": "3d",
+    "encounter_3d": "3d",
+}
 
 # cell parameters a base scenario cannot vary (an axis over them would be silently ignored)
 _UNUSED = {
-    "encounter_2d": {"n_manned": "it has exactly one manned aircraft",
-                     "n_uas": "it has exactly one UAS"},
-    "encounter_3d": {"n_manned": "it has exactly two manned aircraft",
-                     "n_uas": "it has no UAS", "saa": "it has no UAS",
-                     "time_horizon_s": "it has no UAS", "scan_radius_nm": "it has no UAS",
-                     "saa2_mode": "it has no UAS"},
+    "encounter_2d": {
+        "n_manned": "it has exactly one manned aircraft",
+        "n_uas": "it has exactly one UAS",
+    },
+    "encounter_3d": {
+        "n_manned": "it has exactly two manned aircraft",
+        "n_uas": "it has no UAS",
+        "saa": "it has no UAS",
+        "time_horizon_s": "it has no UAS",
+        "scan_radius_nm": "it has no UAS",
+        "saa2_mode": "it has no UAS",
+    },
 }
 
 
@@ -453,8 +469,9 @@ def parse_text(text: str, fmt: str, where: str) -> dict:
     except (yaml.YAMLError, tomllib.TOMLDecodeError) as e:
         raise ExperimentFileError(f"{where}: not valid {fmt.upper()}: {e}") from None
     if not isinstance(data, dict):
-        raise ExperimentFileError(f"{where}: the top level must be a mapping of keys; got "
-                                  f"{type(data).__name__}")
+        raise ExperimentFileError(
+            f"{where}: the top level must be a mapping of keys; got {type(data).__name__}"
+        )
     return data
 
 

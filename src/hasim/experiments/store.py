@@ -101,16 +101,25 @@ class ResultStore:
 
     # -- lifecycle -----------------------------------------------------------------------------
     @classmethod
-    def create(cls, root: str | Path, experiment: Experiment, plan: dict,
-               policies: dict[str, str] | None = None) -> ResultStore:
+    def create(
+        cls,
+        root: str | Path,
+        experiment: Experiment,
+        plan: dict,
+        policies: dict[str, str] | None = None,
+    ) -> ResultStore:
         """A new store for ``experiment``; refuses a directory holding anything else."""
         root = Path(root)
         if (root / MANIFEST).exists():
-            raise StoreError(f"{root} already holds results (manifest.json); pass --resume to "
-                             f"continue that sweep, or choose another --store")
+            raise StoreError(
+                f"{root} already holds results (manifest.json); pass --resume to "
+                f"continue that sweep, or choose another --store"
+            )
         if root.exists() and any(root.iterdir()):
-            raise StoreError(f"{root} is not empty and is not a hasim results store; choose an "
-                             f"empty or new --store directory")
+            raise StoreError(
+                f"{root} is not empty and is not a hasim results store; choose an "
+                f"empty or new --store directory"
+            )
         spec = experiment.spec
         manifest = {
             "format": FORMAT,
@@ -142,8 +151,9 @@ class ResultStore:
         except json.JSONDecodeError as e:
             raise StoreError(f"{path}: not valid JSON ({e})") from None
         if manifest.get("format") != FORMAT:
-            raise StoreError(f"{path}: unknown store format {manifest.get('format')!r}; "
-                             f"expected {FORMAT!r}")
+            raise StoreError(
+                f"{path}: unknown store format {manifest.get('format')!r}; expected {FORMAT!r}"
+            )
         return cls(root, manifest)
 
     def verify(self, experiment: Experiment, policies: dict[str, str] | None = None) -> None:
@@ -154,16 +164,21 @@ class ResultStore:
                 f"{self.root} was written by a different experiment file: its manifest has "
                 f"sha256 {m['sha256'][:12]}... ({m['file']}), {experiment.path} has "
                 f"{experiment.sha256[:12]}...; resuming would mix results. Use a new --store, "
-                f"or restore the original file")
+                f"or restore the original file"
+            )
         if m["mode"] != experiment.mode:
-            raise StoreError(f"{self.root} holds a {m['mode']} run; this is a {experiment.mode} "
-                             f"run ({'drop' if experiment.quick else 'add'} --quick to resume)")
+            raise StoreError(
+                f"{self.root} holds a {m['mode']} run; this is a {experiment.mode} "
+                f"run ({'drop' if experiment.quick else 'add'} --quick to resume)"
+            )
         had = self.manifest.get("policies", {})
         if policies is not None and had != policies:
             changed = sorted(k for k in set(had) | set(policies) if had.get(k) != policies.get(k))
-            raise StoreError(f"{self.root} was started with other pilot policies "
-                             f"({', '.join(changed)} changed since: retrained?); resuming would "
-                             f"mix two pilot models. Use a new --store")
+            raise StoreError(
+                f"{self.root} was started with other pilot policies "
+                f"({', '.join(changed)} changed since: retrained?); resuming would "
+                f"mix two pilot models. Use a new --store"
+            )
 
     def clean_temp(self) -> int:
         """Remove temporary files of interrupted writes; returns how many."""
@@ -267,38 +282,91 @@ class Metric:
         return x * self.scale
 
 
-METRICS = {m.key: m for m in (
-    Metric("violations_uas_manned", "separation violations, UAS-manned", "per episode",
-           "violations_uas_manned", short="LoS UAS-manned"),
-    Metric("violations_total", "separation violations, all pairs", "per episode",
-           "violations_total", short="LoS all"),
-    Metric("violation_pct_uas_manned", "episodes with a UAS-manned violation", "%",
-           "violations_uas_manned", indicator=True, short="ep. w/ LoS UAS-m."),
-    Metric("violation_pct_total", "episodes with a violation", "%", "violations_total",
-           indicator=True, short="ep. w/ LoS"),
-    Metric("collisions_total", "collisions", "per episode", "collisions_total",
-           short="collisions"),
-    Metric("deviation_manned", "manned trajectory deviation", "km", "deviation_manned",
-           float(m_to_km(1.0)),
-           short="dev. manned"),
-    Metric("deviation_uas", "UAS trajectory deviation", "km", "deviation_uas",
-           float(m_to_km(1.0)),
-           short="dev. UAS"),
-    Metric("uas_flight_time", "UAS flight time", "s", "uas_flight_time", short="UAS time"),
-    Metric("min_h", "minimum horizontal separation", "nm", "min_h", float(m_to_nm(1.0)),
-           short="min h-sep"),
-)}
+METRICS = {
+    m.key: m
+    for m in (
+        Metric(
+            "violations_uas_manned",
+            "separation violations, UAS-manned",
+            "per episode",
+            "violations_uas_manned",
+            short="LoS UAS-manned",
+        ),
+        Metric(
+            "violations_total",
+            "separation violations, all pairs",
+            "per episode",
+            "violations_total",
+            short="LoS all",
+        ),
+        Metric(
+            "violation_pct_uas_manned",
+            "episodes with a UAS-manned violation",
+            "%",
+            "violations_uas_manned",
+            indicator=True,
+            short="ep. w/ LoS UAS-m.",
+        ),
+        Metric(
+            "violation_pct_total",
+            "episodes with a violation",
+            "%",
+            "violations_total",
+            indicator=True,
+            short="ep. w/ LoS",
+        ),
+        Metric(
+            "collisions_total", "collisions", "per episode", "collisions_total", short="collisions"
+        ),
+        Metric(
+            "deviation_manned",
+            "manned trajectory deviation",
+            "km",
+            "deviation_manned",
+            float(m_to_km(1.0)),
+            short="dev. manned",
+        ),
+        Metric(
+            "deviation_uas",
+            "UAS trajectory deviation",
+            "km",
+            "deviation_uas",
+            float(m_to_km(1.0)),
+            short="dev. UAS",
+        ),
+        Metric("uas_flight_time", "UAS flight time", "s", "uas_flight_time", short="UAS time"),
+        Metric(
+            "min_h",
+            "minimum horizontal separation",
+            "nm",
+            "min_h",
+            float(m_to_nm(1.0)),
+            short="min h-sep",
+        ),
+    )
+}
 
 MAIN_METRICS = {
-    "2d": ("violations_uas_manned", "violation_pct_uas_manned", "deviation_manned",
-           "deviation_uas", "uas_flight_time", "min_h"),
-    "3d": ("violations_total", "violations_uas_manned", "violation_pct_total",
-           "deviation_manned", "deviation_uas", "uas_flight_time"),
+    "2d": (
+        "violations_uas_manned",
+        "violation_pct_uas_manned",
+        "deviation_manned",
+        "deviation_uas",
+        "uas_flight_time",
+        "min_h",
+    ),
+    "3d": (
+        "violations_total",
+        "violations_uas_manned",
+        "violation_pct_total",
+        "deviation_manned",
+        "deviation_uas",
+        "uas_flight_time",
+    ),
 }
 
 
-def repetition_values(table: pa.Table, metric: Metric, n_cells: int,
-                      n_reps: int) -> np.ndarray:
+def repetition_values(table: pa.Table, metric: Metric, n_cells: int, n_reps: int) -> np.ndarray:
     """(n_cells, n_reps): the metric's mean over each repetition's episodes (display units).
 
     NaN episodes (e.g. a UAS that never arrived has no flight time) are left out of the
@@ -328,8 +396,9 @@ class CellSummary:
     stats: dict[str, Interval]  # metric key -> mean and 95 % CI over repetitions
 
 
-def summarize(store: ResultStore, metrics: tuple[str, ...] | None = None,
-              level: float = 0.95) -> list[CellSummary]:
+def summarize(
+    store: ResultStore, metrics: tuple[str, ...] | None = None, level: float = 0.95
+) -> list[CellSummary]:
     """Per-cell means with t confidence intervals over repetitions (display units)."""
     fw = _framework(store.spec)
     keys = metrics or MAIN_METRICS[fw]
@@ -349,9 +418,17 @@ def summarize(store: ResultStore, metrics: tuple[str, ...] | None = None,
     out = []
     for c in store.cells:
         i = c["index"]
-        out.append(CellSummary(i, c["label"], c["params"], c["swept"], int(counts[i]),
-                               first_note.get(i, ""),
-                               {k: mean_ci(per_rep[k][i], level) for k in keys}))
+        out.append(
+            CellSummary(
+                i,
+                c["label"],
+                c["params"],
+                c["swept"],
+                int(counts[i]),
+                first_note.get(i, ""),
+                {k: mean_ci(per_rep[k][i], level) for k in keys},
+            )
+        )
     return out
 
 

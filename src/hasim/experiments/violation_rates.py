@@ -87,11 +87,11 @@ class ViolationRatesConfig:
         if self.n < 1:
             raise ValueError(f"ViolationRatesConfig.n must be >= 1; got {self.n}")
         if not self.horizons_nm or min(self.horizons_nm) <= 0:
-            raise ValueError(f"ViolationRatesConfig.horizons_nm must be > 0; "
-                             f"got {self.horizons_nm}")
+            raise ValueError(
+                f"ViolationRatesConfig.horizons_nm must be > 0; got {self.horizons_nm}"
+            )
         if bad := [p for p in self.pairings if p not in PAIRINGS]:
-            raise ValueError(f"ViolationRatesConfig.pairings: unknown {bad}; have "
-                             f"{list(PAIRINGS)}")
+            raise ValueError(f"ViolationRatesConfig.pairings: unknown {bad}; have {list(PAIRINGS)}")
 
     def to_dict(self) -> dict[str, Any]:
         return json.loads(json.dumps(dataclasses.asdict(self)))
@@ -115,14 +115,19 @@ def default_pilots() -> dict[int, Pilot]:
     return {0: Level0Pilot(), 1: NFQPilot.shipped(1), 2: NFQPilot.shipped(2)}
 
 
-def run_violation_rates(config: ViolationRatesConfig = ViolationRatesConfig(),
-                        pilots: dict[int, Pilot] | None = None,
-                        progress: Callable[[str], None] | None = print):
+def run_violation_rates(
+    config: ViolationRatesConfig = ViolationRatesConfig(),
+    pilots: dict[int, Pilot] | None = None,
+    progress: Callable[[str], None] | None = print,
+):
     """Fly every pairing at every horizon; returns (summary rows, per-encounter columns, info)."""
     say = progress or (lambda s: None)
     pilots = default_pilots() if pilots is None else dict(pilots)
-    geom = sample_geometry_3d(config.n, np.random.default_rng(
-        np.random.SeedSequence(config.seed, spawn_key=(0,))), config.encounters)
+    geom = sample_geometry_3d(
+        config.n,
+        np.random.default_rng(np.random.SeedSequence(config.seed, spawn_key=(0,))),
+        config.encounters,
+    )
     summary: list[dict] = []
     rows: dict[str, list] = {}
     timing: dict[str, float] = {}
@@ -130,13 +135,15 @@ def run_violation_rates(config: ViolationRatesConfig = ViolationRatesConfig(),
         h = h_nm * NM
         enc = place_encounters_3d(geom, h, config=config.encounters)
         t0 = time.perf_counter()
-        difficult = (difficult_to_resolve(enc) if config.classify
-                     else np.zeros(config.n, dtype=bool))
+        difficult = difficult_to_resolve(enc) if config.classify else np.zeros(config.n, dtype=bool)
         timing[f"classify_{h_nm:g}nm_s"] = time.perf_counter() - t0
-        say(f"[violation-rates] {h_nm:g} nm: {difficult.sum()} of {config.n} encounters "
-            f"difficult to resolve ({timing[f'classify_{h_nm:g}nm_s']:.1f} s)")
-        lv_pilots = {k: (p.with_horizon(h) if hasattr(p, "with_horizon") else p)
-                     for k, p in pilots.items()}
+        say(
+            f"[violation-rates] {h_nm:g} nm: {difficult.sum()} of {config.n} encounters "
+            f"difficult to resolve ({timing[f'classify_{h_nm:g}nm_s']:.1f} s)"
+        )
+        lv_pilots = {
+            k: (p.with_horizon(h) if hasattr(p, "with_horizon") else p) for k, p in pilots.items()
+        }
         t_max = float(min(config.t_max, np.ceil(enc.t_end.max()) + 120.0))
         for pi, name in enumerate(config.pairings):
             k0, k1, dyn = PAIRINGS[name]
@@ -148,40 +155,63 @@ def run_violation_rates(config: ViolationRatesConfig = ViolationRatesConfig(),
                 dyn_hook = DynamicLevelK(Observation3DConfig().replace(horizon=h), config.dynamic)
                 hooks.append(dyn_hook)
             hooks.append(EncounterEnd(max(h, enc.params.standard.sep_h)))
-            rng = np.random.default_rng(np.random.SeedSequence(config.seed,
-                                                               spawn_key=(1, hi, pi)))
+            rng = np.random.default_rng(np.random.SeedSequence(config.seed, spawn_key=(1, hi, pi)))
             t0 = time.perf_counter()
-            res = run_episode(tr, enc.params, t_max=t_max, pilots=lv_pilots, rng=rng,
-                              hooks=hooks)
+            res = run_episode(tr, enc.params, t_max=t_max, pilots=lv_pilots, rng=rng, hooks=hooks)
             wall = time.perf_counter() - t0
             m = res.metrics
             viol = m["violations_manned_manned"] > 0
             coll = m["collisions_manned_manned"] > 0
-            switches = (dyn_hook.n_switches.sum(axis=1) if dyn_hook is not None and
-                        dyn_hook.state is not None else np.zeros(config.n, dtype=np.int64))
+            switches = (
+                dyn_hook.n_switches.sum(axis=1)
+                if dyn_hook is not None and dyn_hook.state is not None
+                else np.zeros(config.n, dtype=np.int64)
+            )
             reg = ~difficult
-            summary.append({
-                "pairing": name, "horizon_nm": h_nm, "n": config.n,
-                "violations": int(viol.sum()), "violation_rate": float(viol.mean()),
-                "difficult": int(difficult.sum()), "difficult_share": float(difficult.mean()),
-                "violations_difficult": int((viol & difficult).sum()),
-                "violation_rate_regular": float(viol[reg].mean()) if reg.any() else float("nan"),
-                "difficult_share_of_violations": (float((viol & difficult).sum() / viol.sum())
-                                                  if viol.any() else float("nan")),
-                "collisions": int(coll.sum()), "collision_rate": float(coll.mean()),
-                "median_min_h_m": float(np.nanmedian(m["min_h"])),
-                "mean_switches": float(switches.mean()), "wall_time_s": wall,
-            })
+            summary.append(
+                {
+                    "pairing": name,
+                    "horizon_nm": h_nm,
+                    "n": config.n,
+                    "violations": int(viol.sum()),
+                    "violation_rate": float(viol.mean()),
+                    "difficult": int(difficult.sum()),
+                    "difficult_share": float(difficult.mean()),
+                    "violations_difficult": int((viol & difficult).sum()),
+                    "violation_rate_regular": float(viol[reg].mean())
+                    if reg.any()
+                    else float("nan"),
+                    "difficult_share_of_violations": (
+                        float((viol & difficult).sum() / viol.sum()) if viol.any() else float("nan")
+                    ),
+                    "collisions": int(coll.sum()),
+                    "collision_rate": float(coll.mean()),
+                    "median_min_h_m": float(np.nanmedian(m["min_h"])),
+                    "mean_switches": float(switches.mean()),
+                    "wall_time_s": wall,
+                }
+            )
             vr = 100 * summary[-1]["violation_rate_regular"]
-            say(f"[violation-rates] {h_nm:g} nm {name:10s} violations "
+            say(
+                f"[violation-rates] {h_nm:g} nm {name:10s} violations "
                 f"{100 * viol.mean():5.1f}% (regular {vr:5.1f}%)"
-                f"  collisions {100 * coll.mean():4.1f}%  ({wall:.1f} s)")
-            cols = {"pairing": np.full(config.n, name), "horizon_nm": np.full(config.n, h_nm),
-                    "encounter": np.arange(config.n), "difficult": difficult, "violation": viol,
-                    "collision": coll, "min_h": m["min_h"], "t_min_h": m["t_min_h"],
-                    "min_v_within_sep_h": m["min_v"], "los_time": m["los_time_manned_manned"],
-                    "switches": switches, "t_start_rel_cpa": enc.t_start,
-                    **enc.geometry.columns()}
+                f"  collisions {100 * coll.mean():4.1f}%  ({wall:.1f} s)"
+            )
+            cols = {
+                "pairing": np.full(config.n, name),
+                "horizon_nm": np.full(config.n, h_nm),
+                "encounter": np.arange(config.n),
+                "difficult": difficult,
+                "violation": viol,
+                "collision": coll,
+                "min_h": m["min_h"],
+                "t_min_h": m["t_min_h"],
+                "min_v_within_sep_h": m["min_v"],
+                "los_time": m["los_time_manned_manned"],
+                "switches": switches,
+                "t_start_rel_cpa": enc.t_start,
+                **enc.geometry.columns(),
+            }
             for k, v in cols.items():
                 rows.setdefault(k, []).append(np.asarray(v))
     per_encounter = {k: np.concatenate(v) for k, v in rows.items()}
@@ -204,12 +234,20 @@ def plot_violation_rates(path: str | Path, summary: list[dict]) -> Path:
     by = {(r["pairing"], r["horizon_nm"]): r for r in summary}
     for hi, h in enumerate(horizons):
         x = np.arange(len(pairings)) + (hi - (len(horizons) - 1) / 2) * width
-        reg = [100 * (by[(p, h)]["violations"] - by[(p, h)]["violations_difficult"])
-               / by[(p, h)]["n"] for p in pairings]
+        reg = [
+            100 * (by[(p, h)]["violations"] - by[(p, h)]["violations_difficult"]) / by[(p, h)]["n"]
+            for p in pairings
+        ]
         dif = [100 * by[(p, h)]["violations_difficult"] / by[(p, h)]["n"] for p in pairings]
         ax.bar(x, reg, width, color=colours[hi % len(colours)], label=f"dst hor {h:g} nm")
-        ax.bar(x, dif, width, bottom=reg, color="c",
-               label="difficult to resolve" if hi == len(horizons) - 1 else None)
+        ax.bar(
+            x,
+            dif,
+            width,
+            bottom=reg,
+            color="c",
+            label="difficult to resolve" if hi == len(horizons) - 1 else None,
+        )
         for xi, r, d in zip(x, reg, dif, strict=True):
             ax.text(xi, r + d + 0.8, f"{r + d:.1f}", ha="center", fontsize=7)
     ax.set_xticks(np.arange(len(pairings)), pairings)
@@ -224,8 +262,9 @@ def plot_violation_rates(path: str | Path, summary: list[dict]) -> Path:
     return Path(path)
 
 
-def write_outputs(out_dir: str | Path, summary: list[dict], per_encounter: dict,
-                  info: dict) -> list[Path]:
+def write_outputs(
+    out_dir: str | Path, summary: list[dict], per_encounter: dict, info: dict
+) -> list[Path]:
     """CSV + Parquet tables, the per-encounter Parquet, the figure and a JSON sidecar."""
     import pyarrow as pa
     import pyarrow.csv as pacsv
@@ -234,9 +273,13 @@ def write_outputs(out_dir: str | Path, summary: list[dict], per_encounter: dict,
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     table = pa.Table.from_pylist(summary)
-    paths = [out / "violation_rates.csv", out / "violation_rates.parquet",
-             out / "violation_rates_encounters.parquet", out / "violation_rates.png",
-             out / "violation_rates.json"]
+    paths = [
+        out / "violation_rates.csv",
+        out / "violation_rates.parquet",
+        out / "violation_rates_encounters.parquet",
+        out / "violation_rates.png",
+        out / "violation_rates.json",
+    ]
     pacsv.write_csv(table, paths[0])
     pq.write_table(table, paths[1])
     pq.write_table(pa.table(per_encounter), paths[2])

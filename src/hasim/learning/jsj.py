@@ -110,8 +110,9 @@ def _trace_step(i, x, gamma, cutoff, K, beta, val, active, n_active):  # pragma:
 
 
 @numba.njit(cache=True)
-def _observe_kernel(m, p, x, gamma, cutoff, K_m, beta_m, V_m, act_m, n_m,
-                    K_p, beta_p, Q_p, act_p, n_p):  # pragma: no cover
+def _observe_kernel(
+    m, p, x, gamma, cutoff, K_m, beta_m, V_m, act_m, n_m, K_p, beta_p, Q_p, act_p, n_p
+):  # pragma: no cover
     n_m = _trace_step(m, x, gamma, cutoff, K_m, beta_m, V_m, act_m, n_m)
     n_p = _trace_step(p, x, gamma, cutoff, K_p, beta_p, Q_p, act_p, n_p)
     return n_m, n_p
@@ -215,8 +216,17 @@ class JSJEstimator:
         self.reward_count, self.reward_mean = float(counts[-1]), float(means[-1])
         x = r - means if self.config.use_average_reward else r
         starts = np.concatenate([[0], np.cumsum(lens)])
-        _episodes_kernel(ms, ms * self.n_actions + acts, x, starts, self.config.gamma,
-                         self.K_m, self.V_m, self._K_p, self._Q_p)
+        _episodes_kernel(
+            ms,
+            ms * self.n_actions + acts,
+            x,
+            starts,
+            self.config.gamma,
+            self.K_m,
+            self.V_m,
+            self._K_p,
+            self._Q_p,
+        )
         np.add.at(self.visits, ms, 1)
         self.steps += int(ms.size)
 

@@ -97,8 +97,10 @@ class MLP:
             if w.ndim != 2 or b.shape != (w.shape[1],):
                 raise ValueError(f"layer {i}: W shape {w.shape} and b shape {b.shape} disagree")
             if i and w.shape[0] != ws[i - 1].shape[1]:
-                raise ValueError(f"layer {i}: expects {w.shape[0]} inputs, previous layer gives "
-                                 f"{ws[i - 1].shape[1]}")
+                raise ValueError(
+                    f"layer {i}: expects {w.shape[0]} inputs, previous layer gives "
+                    f"{ws[i - 1].shape[1]}"
+                )
             if not (np.all(np.isfinite(w)) and np.all(np.isfinite(b))):
                 raise ValueError(f"layer {i}: non-finite weights")
             w.flags.writeable = False
@@ -114,8 +116,13 @@ class MLP:
 
     # ------------------------------------------------------------------ construction
     @classmethod
-    def random(cls, layer_sizes: tuple[int, ...], rng: np.random.Generator, scale: float = 0.5,
-               **kwargs: Any) -> MLP:
+    def random(
+        cls,
+        layer_sizes: tuple[int, ...],
+        rng: np.random.Generator,
+        scale: float = 0.5,
+        **kwargs: Any,
+    ) -> MLP:
         """Weights and biases drawn from ``U[-scale, scale]`` (R05's initialisation)."""
         pairs = list(itertools.pairwise(layer_sizes))
         ws = [rng.uniform(-scale, scale, (i, o)) for i, o in pairs]
@@ -167,11 +174,13 @@ class MLP:
         n, d = s2.shape
         n_act = codes.shape[0]
         if codes.ndim != 2 or d + codes.shape[1] != self.n_inputs or self.layer_sizes[-1] != 1:
-            raise ValueError(f"states {s2.shape} ++ codes {codes.shape} do not fit layer sizes "
-                             f"{self.layer_sizes} (need scalar output)")
+            raise ValueError(
+                f"states {s2.shape} ++ codes {codes.shape} do not fit layer sizes "
+                f"{self.layer_sizes} (need scalar output)"
+            )
         w0 = self.weights[0]
-        hs = s2 @ w0[:d]                       # (n, H)
-        ha = codes @ w0[d:] + self.biases[0]   # (A, H)
+        hs = s2 @ w0[:d]  # (n, H)
+        ha = codes @ w0[d:] + self.biases[0]  # (A, H)
         h = (hs[:, None, :] + ha[None, :, :]).reshape(n * n_act, -1)
         q = self._tail(h, 1).reshape(n, n_act)
         return q[0] if single else q
@@ -179,10 +188,16 @@ class MLP:
     def q_values_numba(self, states: np.ndarray, action_codes: np.ndarray) -> np.ndarray:
         """Same as :meth:`q_values` (2-D ``states`` only), compiled with numba."""
         out = np.empty((states.shape[0], action_codes.shape[0]))
-        q_values_kernel(self.weights, self.biases, _ACT_CODE[self.hidden_activation],
-                        _ACT_CODE[self.output_activation], self.output_scale,
-                        np.ascontiguousarray(states, dtype=np.float64),
-                        np.ascontiguousarray(action_codes, dtype=np.float64), out)
+        q_values_kernel(
+            self.weights,
+            self.biases,
+            _ACT_CODE[self.hidden_activation],
+            _ACT_CODE[self.output_activation],
+            self.output_scale,
+            np.ascontiguousarray(states, dtype=np.float64),
+            np.ascontiguousarray(action_codes, dtype=np.float64),
+            out,
+        )
         return out
 
     # ------------------------------------------------------------------ persistence
@@ -194,11 +209,15 @@ class MLP:
         arrays |= {f"b{i}": b for i, b in enumerate(self.biases)}
         with open(npz, "wb") as fh:
             np.savez(fh, **arrays)
-        meta = {"format": FORMAT, "format_version": FORMAT_VERSION,
-                "layer_sizes": list(self.layer_sizes),
-                "hidden_activation": self.hidden_activation,
-                "output_activation": self.output_activation,
-                "output_scale": self.output_scale, "metadata": dict(self.metadata)}
+        meta = {
+            "format": FORMAT,
+            "format_version": FORMAT_VERSION,
+            "layer_sizes": list(self.layer_sizes),
+            "hidden_activation": self.hidden_activation,
+            "output_activation": self.output_activation,
+            "output_scale": self.output_scale,
+            "metadata": dict(self.metadata),
+        }
         js.write_text(json.dumps(meta, indent=1, allow_nan=False))
         return npz, js
 
@@ -215,18 +234,26 @@ class MLP:
             raise MLPFormatError(f"{js}: not valid JSON ({exc})") from exc
         if not isinstance(meta, dict):
             raise MLPFormatError(f"{js}: top level must be an object")
-        spec = {"format": str, "format_version": int, "layer_sizes": list,
-                "hidden_activation": str, "output_activation": str, "output_scale": (int, float),
-                "metadata": dict}
+        spec = {
+            "format": str,
+            "format_version": int,
+            "layer_sizes": list,
+            "hidden_activation": str,
+            "output_activation": str,
+            "output_scale": (int, float),
+            "metadata": dict,
+        }
         for key, typ in spec.items():
             if key not in meta:
                 raise MLPFormatError(f"{js}: missing field {key!r}")
             if not isinstance(meta[key], typ) or isinstance(meta[key], bool):
                 raise MLPFormatError(f"{js}: field {key!r} has bad type {type(meta[key]).__name__}")
         if meta["format"] != FORMAT or meta["format_version"] != FORMAT_VERSION:
-            raise MLPFormatError(f"{js}: field 'format'/'format_version' is "
-                                 f"{meta['format']!r} v{meta['format_version']}, expected "
-                                 f"{FORMAT!r} v{FORMAT_VERSION}")
+            raise MLPFormatError(
+                f"{js}: field 'format'/'format_version' is "
+                f"{meta['format']!r} v{meta['format_version']}, expected "
+                f"{FORMAT!r} v{FORMAT_VERSION}"
+            )
         sizes = meta["layer_sizes"]
         if len(sizes) < 2 or not all(isinstance(s, int) and s > 0 for s in sizes):
             raise MLPFormatError(f"{js}: field 'layer_sizes' must list >= 2 positive ints")
@@ -242,14 +269,22 @@ class MLP:
                     raise MLPFormatError(f"{npz}: missing array {key!r}")
                 a = arrays[key]
                 if a.shape != shape or a.dtype.kind != "f":
-                    raise MLPFormatError(f"{npz}: array {key!r} is {a.dtype}{list(a.shape)}, "
-                                         f"expected float{list(shape)}")
+                    raise MLPFormatError(
+                        f"{npz}: array {key!r} is {a.dtype}{list(a.shape)}, "
+                        f"expected float{list(shape)}"
+                    )
                 if not np.all(np.isfinite(a)):
                     raise MLPFormatError(f"{npz}: array {key!r} has non-finite values")
                 dest.append(a)
         try:
-            return cls(tuple(ws), tuple(bs), meta["hidden_activation"], meta["output_activation"],
-                       meta["output_scale"], meta["metadata"])
+            return cls(
+                tuple(ws),
+                tuple(bs),
+                meta["hidden_activation"],
+                meta["output_activation"],
+                meta["output_scale"],
+                meta["metadata"],
+            )
         except ValueError as exc:
             raise MLPFormatError(f"{js}: {exc}") from exc
 

@@ -156,8 +156,13 @@ class TransitionBuffer:
     def add(self, s: np.ndarray, a: int, r: float, s2: np.ndarray, terminal: bool) -> None:
         if not self.data:
             d = len(s)
-            self.data = {"s": np.empty((0, d)), "a": np.empty(0, np.int64), "r": np.empty(0),
-                         "s2": np.empty((0, d)), "terminal": np.empty(0, bool)}
+            self.data = {
+                "s": np.empty((0, d)),
+                "a": np.empty(0, np.int64),
+                "r": np.empty(0),
+                "s2": np.empty((0, d)),
+                "terminal": np.empty(0, bool),
+            }
         cap = len(self.data["a"])
         if self.size == cap and cap < self.max_transitions:  # grow by doubling up to the cap
             new = min(max(2 * cap, 256), self.max_transitions)
@@ -200,16 +205,27 @@ def export_mlp(net: nn.Sequential, config: NFQConfig, metadata: dict | None = No
     lins = [m for m in net if isinstance(m, nn.Linear)]
     ws = tuple(m.weight.detach().double().numpy().T for m in lins)
     bs = tuple(m.bias.detach().double().numpy() for m in lins)
-    return MLP(ws, bs, config.hidden_activation, config.output_activation, config.reward_scale,
-               metadata or {})
+    return MLP(
+        ws,
+        bs,
+        config.hidden_activation,
+        config.output_activation,
+        config.reward_scale,
+        metadata or {},
+    )
 
 
 def _inputs(states: torch.Tensor, codes: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
     return torch.cat([states, codes[actions]], dim=1)
 
 
-def fit_q(buffer: TransitionBuffer, net: nn.Sequential, action_codes: np.ndarray,
-          config: NFQConfig, hints: tuple[np.ndarray, np.ndarray] | None = None) -> float:
+def fit_q(
+    buffer: TransitionBuffer,
+    net: nn.Sequential,
+    action_codes: np.ndarray,
+    config: NFQConfig,
+    hints: tuple[np.ndarray, np.ndarray] | None = None,
+) -> float:
     """One NFQ iteration: build the pattern set from ``buffer`` with the current ``net`` (Q_k),
     then Rprop-train ``net`` in place on it (-> Q_{k+1}). ``hints`` = (states, actions) of
     hint-to-goal patterns. Returns the MSE of the last epoch (in scaled units)."""
@@ -219,19 +235,25 @@ def fit_q(buffer: TransitionBuffer, net: nn.Sequential, action_codes: np.ndarray
     s, s2 = d["s"].to(dt), d["s2"].to(dt)
     n, n_act = len(s), len(codes)
     with torch.no_grad():  # targets from the frozen Q_k
-        q_next = torch.stack([net(_inputs(s2, codes, torch.full((n,), b))).squeeze(1)
-                              for b in range(n_act)], dim=1)
+        q_next = torch.stack(
+            [net(_inputs(s2, codes, torch.full((n,), b))).squeeze(1) for b in range(n_act)], dim=1
+        )
         r = d["r"].to(dt) / config.reward_scale
         y = torch.where(d["terminal"], r, r + config.gamma * q_next.max(dim=1).values)
     x = _inputs(s, codes, d["a"])
     if hints is not None:
         hs, ha = torch.as_tensor(hints[0], dtype=dt), torch.as_tensor(hints[1])
         x = torch.cat([x, _inputs(hs, codes, ha)])
-        y = torch.cat([y, torch.full((len(ha),), config.hint_to_goal_target / config.reward_scale,
-                                     dtype=dt)])
+        y = torch.cat(
+            [y, torch.full((len(ha),), config.hint_to_goal_target / config.reward_scale, dtype=dt)]
+        )
     y = y.unsqueeze(1)
-    opt = torch.optim.Rprop(net.parameters(), lr=config.rprop_lr, etas=config.rprop_etas,
-                            step_sizes=config.rprop_step_sizes)
+    opt = torch.optim.Rprop(
+        net.parameters(),
+        lr=config.rprop_lr,
+        etas=config.rprop_etas,
+        step_sizes=config.rprop_step_sizes,
+    )
     loss = torch.zeros(())
     for _ in range(config.rprop_epochs):
         opt.zero_grad()
@@ -261,7 +283,7 @@ def has_converged(rewards: np.ndarray, config: NFQConfig) -> bool:
     w, p = config.convergence_window, config.convergence_patience
     if w == 0 or len(rewards) < w + p:
         return False
-    recent = moving_average(np.asarray(rewards, float), w)[-(p + 1):]
+    recent = moving_average(np.asarray(rewards, float), w)[-(p + 1) :]
     band = config.convergence_rtol * abs(recent[-1]) + config.convergence_atol
     return bool(recent.max() - recent.min() <= band)
 
@@ -281,9 +303,11 @@ class Progress:
     elapsed_s: float
 
     def __str__(self) -> str:
-        return (f"episode {self.episode}/{self.n_episodes}  reward {self.episode_reward:.3f}  "
-                f"mean {self.mean_reward:.3f}  eps {self.epsilon:.3f}  D {self.buffer_size}  "
-                f"loss {self.loss:.3g}" + ("  converged" if self.converged else ""))
+        return (
+            f"episode {self.episode}/{self.n_episodes}  reward {self.episode_reward:.3f}  "
+            f"mean {self.mean_reward:.3f}  eps {self.epsilon:.3f}  D {self.buffer_size}  "
+            f"loss {self.loss:.3g}" + ("  converged" if self.converged else "")
+        )
 
 
 @dataclass
@@ -295,10 +319,16 @@ class NFQResult:
     buffer: TransitionBuffer | None = None
 
 
-def train(env: Environment | Callable[[], Environment], config: NFQConfig, seed: int = 0,
-          progress_callback: Callable[[Progress], bool | None] | None = None,
-          checkpoint_path: str | Path | None = None, checkpoint_every: int = 1,
-          resume: bool = True, num_threads: int = 1) -> NFQResult:
+def train(
+    env: Environment | Callable[[], Environment],
+    config: NFQConfig,
+    seed: int = 0,
+    progress_callback: Callable[[Progress], bool | None] | None = None,
+    checkpoint_path: str | Path | None = None,
+    checkpoint_every: int = 1,
+    resume: bool = True,
+    num_threads: int = 1,
+) -> NFQResult:
     """Growing-batch NFQ. ``env`` is an :class:`Environment` or a zero-argument factory of one.
 
     ``progress_callback(progress)`` runs after every episode (after the checkpoint); a truthy
@@ -347,8 +377,10 @@ def train(env: Environment | Callable[[], Environment], config: NFQConfig, seed:
         hints = None
         if config.hint_to_goal_patterns > 0:
             m = config.hint_to_goal_patterns
-            hints = (np.asarray(env.sample_goal_states(rng, m)),  # type: ignore[attr-defined]
-                     rng.integers(env.n_actions, size=m))
+            hints = (
+                np.asarray(env.sample_goal_states(rng, m)),  # type: ignore[attr-defined]
+                rng.integers(env.n_actions, size=m),
+            )
         if not config.warm_start or (config.reinit_every and k and k % config.reinit_every == 0):
             init_qnet_(net, seed, k, config.init_range)
         loss = fit_q(buffer, net, codes, config, hints)
@@ -362,23 +394,43 @@ def train(env: Environment | Callable[[], Environment], config: NFQConfig, seed:
             _save_checkpoint(ckpt, config, seed, rng, buffer, net, curve, converged)
         if progress_callback is not None:
             w = config.convergence_window or len(curve["reward"])
-            prog = Progress(len(curve["reward"]), config.n_episodes, total,
-                            float(np.mean(curve["reward"][-w:])), eps, len(buffer), loss,
-                            converged, time.perf_counter() - t0)
+            prog = Progress(
+                len(curve["reward"]),
+                config.n_episodes,
+                total,
+                float(np.mean(curve["reward"][-w:])),
+                eps,
+                len(buffer),
+                loss,
+                converged,
+                time.perf_counter() - t0,
+            )
             if progress_callback(prog):  # asked to stop: keep the state resumable
                 if ckpt is not None and not saved:
                     _save_checkpoint(ckpt, config, seed, rng, buffer, net, curve, converged)
                 break
     if net is None:
         raise RuntimeError("no episode was run")
-    meta = {"config": config.to_dict(), "seed": seed, "hasim_version": __version__,
-            "curve": curve, "converged": converged}
+    meta = {
+        "config": config.to_dict(),
+        "seed": seed,
+        "hasim_version": __version__,
+        "curve": curve,
+        "converged": converged,
+    }
     return NFQResult(export_mlp(net, config, meta), net, curve, converged, buffer)
 
 
-def _save_checkpoint(paths: tuple[Path, Path], config: NFQConfig, seed: int,
-                     rng: np.random.Generator, buffer: TransitionBuffer, net: nn.Module,
-                     curve: dict[str, list], converged: bool) -> None:
+def _save_checkpoint(
+    paths: tuple[Path, Path],
+    config: NFQConfig,
+    seed: int,
+    rng: np.random.Generator,
+    buffer: TransitionBuffer,
+    net: nn.Module,
+    curve: dict[str, list],
+    converged: bool,
+) -> None:
     """Atomically write ``.npz`` (weights, buffer) then ``.json`` (everything else)."""
     npz, js = paths
     npz.parent.mkdir(parents=True, exist_ok=True)
@@ -386,20 +438,36 @@ def _save_checkpoint(paths: tuple[Path, Path], config: NFQConfig, seed: int,
     arrays = {f"net/{k}": v.detach().numpy() for k, v in net.state_dict().items()}
     arrays |= {f"buffer/{k}": v for k, v in buffer.arrays().items()}
     arrays["episode"] = np.array(episode)
-    meta = {"format": CHECKPOINT_FORMAT, "format_version": 1, "hasim_version": __version__,
-            "config": config.to_dict(), "seed": seed, "episode": episode,
-            "rng_state": rng.bit_generator.state, "buffer_ptr": buffer.ptr,
-            "curve": curve, "converged": converged}
-    for path, write in ((npz, lambda f: np.savez(f, **arrays)),
-                        (js, lambda f: f.write(json.dumps(meta).encode()))):
+    meta = {
+        "format": CHECKPOINT_FORMAT,
+        "format_version": 1,
+        "hasim_version": __version__,
+        "config": config.to_dict(),
+        "seed": seed,
+        "episode": episode,
+        "rng_state": rng.bit_generator.state,
+        "buffer_ptr": buffer.ptr,
+        "curve": curve,
+        "converged": converged,
+    }
+    for path, write in (
+        (npz, lambda f: np.savez(f, **arrays)),
+        (js, lambda f: f.write(json.dumps(meta).encode())),
+    ):
         tmp = path.with_name(path.name + ".tmp")
         with open(tmp, "wb") as fh:
             write(fh)
         os.replace(tmp, path)
 
 
-def _load_checkpoint(paths: tuple[Path, Path], config: NFQConfig, seed: int,
-                     rng: np.random.Generator, buffer: TransitionBuffer, code_dim: int):
+def _load_checkpoint(
+    paths: tuple[Path, Path],
+    config: NFQConfig,
+    seed: int,
+    rng: np.random.Generator,
+    buffer: TransitionBuffer,
+    code_dim: int,
+):
     """Restore rng and buffer in place; return (net, curve, converged)."""
     npz, js = paths
     try:
@@ -415,8 +483,10 @@ def _load_checkpoint(paths: tuple[Path, Path], config: NFQConfig, seed: int,
         raise ValueError(f"{js}: field 'format' is {meta['format']!r}, not {CHECKPOINT_FORMAT!r}")
     if meta["config"] != config.to_dict() or meta["seed"] != seed:
         diff = [k for k, v in config.to_dict().items() if meta["config"].get(k) != v]
-        raise ValueError(f"{js}: checkpoint was made with another config/seed (differs: {diff}, "
-                         f"seed {meta['seed']} vs {seed})")
+        raise ValueError(
+            f"{js}: checkpoint was made with another config/seed (differs: {diff}, "
+            f"seed {meta['seed']} vs {seed})"
+        )
     if "episode" not in arrays or int(arrays["episode"]) != meta["episode"]:
         raise ValueError(f"{npz}: array 'episode' missing or not matching {js}")
     rng.bit_generator.state = meta["rng_state"]
@@ -424,8 +494,9 @@ def _load_checkpoint(paths: tuple[Path, Path], config: NFQConfig, seed: int,
     if data:
         buffer.data = {k: np.array(v) for k, v in data.items()}
         buffer.size, buffer.ptr = len(data["a"]), int(meta["buffer_ptr"])
-    state = {k.split("/", 1)[1]: torch.from_numpy(v) for k, v in arrays.items()
-             if k.startswith("net/")}
+    state = {
+        k.split("/", 1)[1]: torch.from_numpy(v) for k, v in arrays.items() if k.startswith("net/")
+    }
     net = make_qnet(state["0.weight"].shape[1], config)
     net.load_state_dict(state)
     if net[0].in_features != buffer.data["s"].shape[1] + code_dim:

@@ -108,8 +108,10 @@ class PolicyTable:
         p = np.asarray(probs, dtype=np.float64).reshape(m.size, self.n_actions)
         if np.unique(m).size != m.size:
             raise ValueError("set_rows: duplicate messages")
-        if not np.all(np.isfinite(p)) or np.any(p < 0) or np.any(
-            np.abs(p.sum(axis=1) - 1.0) > _PROB_ATOL
+        if (
+            not np.all(np.isfinite(p))
+            or np.any(p < 0)
+            or np.any(np.abs(p.sum(axis=1) - 1.0) > _PROB_ATOL)
         ):
             raise ValueError("set_rows: every row must be a probability distribution")
         new = m[self._row_of[m] < 0]
@@ -172,8 +174,9 @@ class PolicyTable:
         return np.argmax(self.probs(messages, fallback_actions), axis=-1)
 
     def copy(self) -> PolicyTable:
-        out = PolicyTable(self.n_messages, self.n_actions, json.loads(json.dumps(
-            _jsonable(self.metadata))))
+        out = PolicyTable(
+            self.n_messages, self.n_actions, json.loads(json.dumps(_jsonable(self.metadata)))
+        )
         if self._n_rows:
             out.set_rows(self.visited_messages, self._probs[: self._n_rows])
         return out
@@ -181,7 +184,9 @@ class PolicyTable:
     def equals(self, other: PolicyTable) -> bool:
         """Same shape, same set of stored rows and bit-identical probabilities."""
         if (self.n_messages, self.n_actions, len(self)) != (
-            other.n_messages, other.n_actions, len(other)
+            other.n_messages,
+            other.n_actions,
+            len(other),
         ):
             return False
         a, b = self.visited_messages, other.visited_messages
@@ -254,15 +259,24 @@ class PolicyTable:
                 raise fail(npz, key, "missing array")
         msgs, probs = arrays["messages"], arrays["probs"]
         if not np.issubdtype(msgs.dtype, np.integer) or msgs.shape != (rows,):
-            raise fail(npz, "messages", f"expected int array of shape ({rows},), got "
-                       f"{msgs.dtype} {msgs.shape}")
+            raise fail(
+                npz,
+                "messages",
+                f"expected int array of shape ({rows},), got {msgs.dtype} {msgs.shape}",
+            )
         if rows and (msgs.min() < 0 or msgs.max() >= n or np.unique(msgs).size != rows):
             raise fail(npz, "messages", f"values must be unique and in 0..{n - 1}")
         if not np.issubdtype(probs.dtype, np.floating) or probs.shape != (rows, A):
-            raise fail(npz, "probs", f"expected float array of shape ({rows}, {A}), got "
-                       f"{probs.dtype} {probs.shape}")
-        if rows and (not np.all(np.isfinite(probs)) or probs.min() < 0
-                     or np.abs(probs.sum(axis=1) - 1.0).max() > _PROB_ATOL):
+            raise fail(
+                npz,
+                "probs",
+                f"expected float array of shape ({rows}, {A}), got {probs.dtype} {probs.shape}",
+            )
+        if rows and (
+            not np.all(np.isfinite(probs))
+            or probs.min() < 0
+            or np.abs(probs.sum(axis=1) - 1.0).max() > _PROB_ATOL
+        ):
             raise fail(npz, "probs", "rows must be finite, non-negative and sum to 1")
         keep = ("format", "format_version", "n_messages", "n_actions", "n_rows")
         table = cls(n, A, {k: v for k, v in meta.items() if k not in keep})

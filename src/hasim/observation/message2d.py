@@ -47,9 +47,7 @@ def _check_range(arr: np.ndarray, name: str, n: int) -> None:
         raise ValueError(f"{name} must lie in 0..{n - 1}, got {int(bad)}")
 
 
-def encode(
-    regions: ArrayLike, bta: ArrayLike, bda: ArrayLike, prev: ArrayLike
-) -> int | np.ndarray:
+def encode(regions: ArrayLike, bta: ArrayLike, bda: ArrayLike, prev: ArrayLike) -> int | np.ndarray:
     """Flat message index of ``regions`` (shape ``(..., 6)``, codes 0..4) and BTA/BDA/prev (0..2).
 
     ``bta``, ``bda`` and ``prev`` broadcast against ``regions.shape[:-1]``. Returns a Python

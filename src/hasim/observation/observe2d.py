@@ -79,27 +79,31 @@ class Observation2DConfig:
     def __post_init__(self) -> None:
         radii = tuple(float(r) for r in self.ring_radii)
         object.__setattr__(self, "ring_radii", radii)
-        if not radii or any(r <= 0 for r in radii) or any(
-            b <= a for a, b in itertools.pairwise(radii)
+        if (
+            not radii
+            or any(r <= 0 for r in radii)
+            or any(b <= a for a, b in itertools.pairwise(radii))
         ):
-            raise ValueError(f"Observation2DConfig.ring_radii must be positive and increasing; "
-                             f"got {radii}")
+            raise ValueError(
+                f"Observation2DConfig.ring_radii must be positive and increasing; got {radii}"
+            )
         if self.n_sectors < 1 or len(radii) * self.n_sectors != N_REGIONS:
             raise ValueError(
                 f"Observation2DConfig: len(ring_radii) * n_sectors must be {N_REGIONS} "
-                f"(the message has {N_REGIONS} regions); got {len(radii)} x {self.n_sectors}")
+                f"(the message has {N_REGIONS} regions); got {len(radii)} x {self.n_sectors}"
+            )
         if not 0.0 < self.fov_deg <= 360.0:
-            raise ValueError(f"Observation2DConfig.fov_deg must be in (0, 360]; got "
-                             f"{self.fov_deg}")
+            raise ValueError(f"Observation2DConfig.fov_deg must be in (0, 360]; got {self.fov_deg}")
         if self.window is not None and not self.window > 0:
-            raise ValueError(f"Observation2DConfig.window must be > 0 s or None; got "
-                             f"{self.window}")
+            raise ValueError(f"Observation2DConfig.window must be > 0 s or None; got {self.window}")
         if not 0 <= self.boundary_rtol < 1e-3:
-            raise ValueError(f"Observation2DConfig.boundary_rtol must be in [0, 1e-3); got "
-                             f"{self.boundary_rtol}")
+            raise ValueError(
+                f"Observation2DConfig.boundary_rtol must be in [0, 1e-3); got {self.boundary_rtol}"
+            )
         if not self.bta_substep > 0:
-            raise ValueError(f"Observation2DConfig.bta_substep must be > 0 s; got "
-                             f"{self.bta_substep}")
+            raise ValueError(
+                f"Observation2DConfig.bta_substep must be > 0 s; got {self.bta_substep}"
+            )
         if not self.tie_tol >= 0:
             raise ValueError(f"Observation2DConfig.tie_tol must be >= 0 m; got {self.tie_tol}")
 
@@ -151,8 +155,9 @@ def _seg_dist2(px, py, ax, ay, bx, by):
 @njit(cache=True)
 def _track_distance(pos, origin, dest, out):  # pragma: no cover
     for k in range(pos.shape[0]):
-        out[k] = _seg_dist2(pos[k, 0], pos[k, 1], origin[k, 0], origin[k, 1], dest[k, 0],
-                            dest[k, 1])
+        out[k] = _seg_dist2(
+            pos[k, 0], pos[k, 1], origin[k, 0], origin[k, 1], dest[k, 0], dest[k, 1]
+        )
 
 
 @njit(cache=True)
@@ -167,9 +172,33 @@ def _best_action(d, tie_tol):
 
 
 @njit(cache=True)
-def _observe_kernel(bs, is_, pos, vel, psi, psi_cmd, speed, active, origin, dest, radii,
-                    n_sectors, half_fov, sector_width, window, require_closing, dt, n_steps,
-                    tau_h, heading_step, tie_tol, regions, bta, bda, closest):  # pragma: no cover
+def _observe_kernel(
+    bs,
+    is_,
+    pos,
+    vel,
+    psi,
+    psi_cmd,
+    speed,
+    active,
+    origin,
+    dest,
+    radii,
+    n_sectors,
+    half_fov,
+    sector_width,
+    window,
+    require_closing,
+    dt,
+    n_steps,
+    tau_h,
+    heading_step,
+    tie_tol,
+    regions,
+    bta,
+    bda,
+    closest,
+):  # pragma: no cover
     N = pos.shape[1]
     n_rings = radii.size
     r_max = radii[n_rings - 1]  # radii come in already widened by boundary_rtol
@@ -228,11 +257,11 @@ def _observe_kernel(bs, is_, pos, vel, psi, psi_cmd, speed, active, origin, dest
             cmd = (cmd + math.pi) % TWO_PI - math.pi
             x, y, h = px, py, psi[b, i]
             for _ in range(n_steps):
-                m = manned_step(x, y, 0.0, h, 0.0, cmd, 0.0, speed[b, i], dt, tau_h, tau_h,
-                                False)
+                m = manned_step(x, y, 0.0, h, 0.0, cmd, 0.0, speed[b, i], dt, tau_h, tau_h, False)
                 x, y, h = m[0], m[1], m[3]
-            d_traj[a] = _seg_dist2(x, y, origin[b, i, 0], origin[b, i, 1], dest[b, i, 0],
-                                   dest[b, i, 1])
+            d_traj[a] = _seg_dist2(
+                x, y, origin[b, i, 0], origin[b, i, 1], dest[b, i, 0], dest[b, i, 1]
+            )
             ex, ey = dest[b, i, 0] - x, dest[b, i, 1] - y
             d_dest[a] = math.sqrt(ex * ex + ey * ey)
         bta[k] = _best_action(d_traj, tie_tol)
@@ -242,18 +271,26 @@ def _observe_kernel(bs, is_, pos, vel, psi, psi_cmd, speed, active, origin, dest
 # --------------------------------------------------------------------------- public API
 def distance_to_track(pos: np.ndarray, origin: np.ndarray, dest: np.ndarray) -> np.ndarray:
     """Horizontal distance [m] of points ``pos`` (..., 2+) from segments ``origin``-``dest``."""
-    pos, origin, dest = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in
-                                              (pos, origin, dest)))
+    pos, origin, dest = np.broadcast_arrays(
+        *(np.asarray(a, dtype=float) for a in (pos, origin, dest))
+    )
     shape = pos.shape[:-1]
     out = np.empty(int(np.prod(shape)))
-    _track_distance(np.ascontiguousarray(pos.reshape(-1, pos.shape[-1])),
-                    np.ascontiguousarray(origin.reshape(-1, pos.shape[-1])),
-                    np.ascontiguousarray(dest.reshape(-1, pos.shape[-1])), out)
+    _track_distance(
+        np.ascontiguousarray(pos.reshape(-1, pos.shape[-1])),
+        np.ascontiguousarray(origin.reshape(-1, pos.shape[-1])),
+        np.ascontiguousarray(dest.reshape(-1, pos.shape[-1])),
+        out,
+    )
     return out.reshape(shape)
 
 
-def observe_2d(traffic: Traffic, params: EngineParams, mask: np.ndarray,
-               config: Observation2DConfig | None = None) -> Observation2D:
+def observe_2d(
+    traffic: Traffic,
+    params: EngineParams,
+    mask: np.ndarray,
+    config: Observation2DConfig | None = None,
+) -> Observation2D:
     """The observation of every aircraft where ``mask`` (B, N) is True (row-major order)."""
     config = config or Observation2DConfig()
     mask = np.asarray(mask, dtype=bool)
@@ -274,18 +311,42 @@ def observe_2d(traffic: Traffic, params: EngineParams, mask: np.ndarray,
     radii = np.asarray(config.ring_radii, dtype=float) * (1.0 + config.boundary_rtol)
     n_sub = max(1, math.ceil(params.decision_period / config.bta_substep - 1e-9))
     if n:
-        _observe_kernel(bs.astype(np.int64), is_.astype(np.int64), traffic.pos, traffic.vel,
-                        traffic.psi, traffic.psi_cmd, traffic.speed, traffic.active,
-                        traffic.origin, traffic.dest, radii,
-                        config.n_sectors, 0.5 * fov, fov / config.n_sectors, float(window),
-                        config.require_closing, params.decision_period / n_sub, n_sub,
-                        params.tau_heading, params.heading_step, config.tie_tol, regions, bta,
-                        bda, closest)
+        _observe_kernel(
+            bs.astype(np.int64),
+            is_.astype(np.int64),
+            traffic.pos,
+            traffic.vel,
+            traffic.psi,
+            traffic.psi_cmd,
+            traffic.speed,
+            traffic.active,
+            traffic.origin,
+            traffic.dest,
+            radii,
+            config.n_sectors,
+            0.5 * fov,
+            fov / config.n_sectors,
+            float(window),
+            config.require_closing,
+            params.decision_period / n_sub,
+            n_sub,
+            params.tau_heading,
+            params.heading_step,
+            config.tie_tol,
+            regions,
+            bta,
+            bda,
+            closest,
+        )
     messages = np.asarray(encode(regions, bta, bda, prev), dtype=np.int64).reshape(n)
     return Observation2D(bs, is_, regions, bta, bda, prev, closest, messages)
 
 
-def messages_2d(traffic: Traffic, params: EngineParams, mask: np.ndarray,
-                config: Observation2DConfig | None = None) -> np.ndarray:
+def messages_2d(
+    traffic: Traffic,
+    params: EngineParams,
+    mask: np.ndarray,
+    config: Observation2DConfig | None = None,
+) -> np.ndarray:
     """Message indices (n,) of the masked aircraft; see :func:`observe_2d`."""
     return observe_2d(traffic, params, mask, config).messages

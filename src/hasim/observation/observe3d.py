@@ -104,16 +104,20 @@ class Observation3DConfig:
         for name in ("horizon", "window", "vertical_band", "fov_h", "fov_v"):
             v = getattr(self, name)
             if not (isinstance(v, int | float) and v > 0 and math.isfinite(v)):
-                raise ValueError(f"Observation3DConfig.{name} must be a finite number > 0; "
-                                 f"got {v!r}")
+                raise ValueError(
+                    f"Observation3DConfig.{name} must be a finite number > 0; got {v!r}"
+                )
         for name in ("level_band", "sign_deadband", "phi_deadband"):
             if not getattr(self, name) >= 0:
-                raise ValueError(f"Observation3DConfig.{name} must be >= 0; "
-                                 f"got {getattr(self, name)!r}")
+                raise ValueError(
+                    f"Observation3DConfig.{name} must be >= 0; got {getattr(self, name)!r}"
+                )
         if self.encounter_type_scheme not in ENCOUNTER_TYPE_SCHEMES:
-            raise ValueError(f"Observation3DConfig.encounter_type_scheme: unknown value "
-                             f"{self.encounter_type_scheme!r}; "
-                             f"have {sorted(ENCOUNTER_TYPE_SCHEMES)}")
+            raise ValueError(
+                f"Observation3DConfig.encounter_type_scheme: unknown value "
+                f"{self.encounter_type_scheme!r}; "
+                f"have {sorted(ENCOUNTER_TYPE_SCHEMES)}"
+            )
 
     def replace(self, **kw) -> Observation3DConfig:
         return dataclasses.replace(self, **kw)
@@ -160,16 +164,18 @@ def sign_db(x: np.ndarray, deadband: float) -> np.ndarray:
 
 
 # --------------------------------------------------------------------- encounter types
-EncounterScheme = Callable[[np.ndarray, np.ndarray, np.ndarray, "Observation3DConfig"],
-                           tuple[np.ndarray, np.ndarray]]
+EncounterScheme = Callable[
+    [np.ndarray, np.ndarray, np.ndarray, "Observation3DConfig"], tuple[np.ndarray, np.ndarray]
+]
 
 
 def _musavi_rec(dpsi, dh, dhdot, config):
     """``algorithms.md`` §5 tables (a guess consistent with the coding only; see module doc)."""
     dpsi = wrap_angle(dpsi)
     right = np.pi / 2
-    enc_h = np.where(dpsi >= right, 1.0, np.where(dpsi >= 0.0, 0.5,
-                                                  np.where(dpsi >= -right, -0.5, -1.0)))
+    enc_h = np.where(
+        dpsi >= right, 1.0, np.where(dpsi >= 0.0, 0.5, np.where(dpsi >= -right, -0.5, -1.0))
+    )
     above = dh > 0
     closing = np.where(above, dhdot < 0, dhdot > 0)
     mag = np.where(closing, 1.0, 0.5)
@@ -196,10 +202,14 @@ def _entry_time(rx, ry, rz, wx, wy, wz, radius, band):
     disc = rw * rw - w2 * (r2 - R2)
     sq = np.sqrt(np.maximum(disc, 0.0))
     safe_w2 = np.where(moving, w2, 1.0)
-    h_in = np.where(moving, np.where(disc > 0, (-rw - sq) / safe_w2, np.inf),
-                    np.where(r2 < R2, -np.inf, np.inf))
-    h_out = np.where(moving, np.where(disc > 0, (-rw + sq) / safe_w2, -np.inf),
-                     np.where(r2 < R2, np.inf, -np.inf))
+    h_in = np.where(
+        moving, np.where(disc > 0, (-rw - sq) / safe_w2, np.inf), np.where(r2 < R2, -np.inf, np.inf)
+    )
+    h_out = np.where(
+        moving,
+        np.where(disc > 0, (-rw + sq) / safe_w2, -np.inf),
+        np.where(r2 < R2, np.inf, -np.inf),
+    )
     vmoving = np.abs(wz) > 1e-9
     safe_wz = np.where(vmoving, wz, 1.0)
     a = (-band - rz) / safe_wz
@@ -212,8 +222,13 @@ def _entry_time(rx, ry, rz, wx, wy, wz, radius, band):
     return np.where(t_in <= t_out, t_in, np.inf), t_out
 
 
-def features_3d(traffic: Traffic, params: EngineParams, mask: np.ndarray,
-                config: Observation3DConfig, horizon: np.ndarray | None = None) -> Features3D:
+def features_3d(
+    traffic: Traffic,
+    params: EngineParams,
+    mask: np.ndarray,
+    config: Observation3DConfig,
+    horizon: np.ndarray | None = None,
+) -> Features3D:
     """Raw 3D observation of every aircraft where ``mask`` (B, N) is True, in row-major order.
 
     ``horizon`` (n,) [m] optionally overrides ``config.horizon`` per observed aircraft (used in
@@ -245,8 +260,9 @@ def features_3d(traffic: Traffic, params: EngineParams, mask: np.ndarray,
     N = traffic.shape[1]
     other = traffic.active[b] & (np.arange(N)[None, :] != i[:, None])
     in_fov = (np.abs(bearing) <= config.fov_h) & (np.abs(elev) <= config.fov_v)
-    t_in, _ = _entry_time(rx, ry, rz, w[..., 0], w[..., 1], w[..., 2], D[:, None],
-                          config.vertical_band)
+    t_in, _ = _entry_time(
+        rx, ry, rz, w[..., 0], w[..., 1], w[..., 2], D[:, None], config.vertical_band
+    )
     # (a hair of tolerance: scenarios place the entry exactly `window` s ahead)
     ok = other & in_fov & (t_in <= config.window * (1.0 + 1e-9) + 1e-9)
     if config.require_within_horizon:
@@ -261,11 +277,19 @@ def features_3d(traffic: Traffic, params: EngineParams, mask: np.ndarray,
     enc_h, enc_v = ENCOUNTER_TYPE_SCHEMES[config.encounter_type_scheme](dpsi, dh, dhdot, config)
     zero = np.zeros(n)
     return Features3D(
-        episode=b, aircraft=i, status=status, intruder=np.where(status, j, -1),
-        t_in=np.where(status, t_ok[rows, j], np.inf), beta_h=beta_h, beta_v=beta_v,
-        phi_h=np.where(status, bearing[rows, j], zero), phi_v=np.where(status, elev[rows, j], zero),
-        enc_h=np.where(status, enc_h, zero), enc_v=np.where(status, enc_v, zero),
-        prev_action=traffic.prev_action[b, i].astype(np.int64))
+        episode=b,
+        aircraft=i,
+        status=status,
+        intruder=np.where(status, j, -1),
+        t_in=np.where(status, t_ok[rows, j], np.inf),
+        beta_h=beta_h,
+        beta_v=beta_v,
+        phi_h=np.where(status, bearing[rows, j], zero),
+        phi_v=np.where(status, elev[rows, j], zero),
+        enc_h=np.where(status, enc_h, zero),
+        enc_v=np.where(status, enc_v, zero),
+        prev_action=traffic.prev_action[b, i].astype(np.int64),
+    )
 
 
 def encode_3d(f: Features3D, config: Observation3DConfig) -> np.ndarray:
@@ -283,7 +307,12 @@ def encode_3d(f: Features3D, config: Observation3DConfig) -> np.ndarray:
     return out
 
 
-def observe_3d(traffic: Traffic, params: EngineParams, mask: np.ndarray,
-               config: Observation3DConfig, horizon: np.ndarray | None = None) -> np.ndarray:
+def observe_3d(
+    traffic: Traffic,
+    params: EngineParams,
+    mask: np.ndarray,
+    config: Observation3DConfig,
+    horizon: np.ndarray | None = None,
+) -> np.ndarray:
     """:func:`features_3d` then :func:`encode_3d`: the (n, 11) observation of masked aircraft."""
     return encode_3d(features_3d(traffic, params, mask, config, horizon), config)

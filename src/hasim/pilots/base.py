@@ -39,8 +39,9 @@ class Pilot(Protocol):
         ...
 
 
-def apply_actions(traffic: Traffic, mask: np.ndarray, actions: np.ndarray,
-                  params: EngineParams) -> None:
+def apply_actions(
+    traffic: Traffic, mask: np.ndarray, actions: np.ndarray, params: EngineParams
+) -> None:
     """Turn actions of the masked aircraft into heading/pitch commands (in place)."""
     a = np.asarray(actions)
     n = int(mask.sum())
@@ -60,6 +61,9 @@ def apply_actions(traffic: Traffic, mask: np.ndarray, actions: np.ndarray,
         th = traffic.theta[mask]
         tc = traffic.theta_cmd[mask]
         lim = params.pitch_limit
-        tc = np.where(a == PITCH_UP, np.minimum(th + params.pitch_step, lim),
-                      np.where(a == PITCH_DOWN, np.maximum(th - params.pitch_step, -lim), tc))
+        tc = np.where(
+            a == PITCH_UP,
+            np.minimum(th + params.pitch_step, lim),
+            np.where(a == PITCH_DOWN, np.maximum(th - params.pitch_step, -lim), tc),
+        )
         traffic.theta_cmd[mask] = tc

@@ -51,15 +51,19 @@ class DynamicLevelKConfig:
 
     def __post_init__(self) -> None:
         if self.variant not in VARIANTS:
-            raise ValueError(f"DynamicLevelKConfig.variant: unknown value {self.variant!r}; "
-                             f"expected one of {VARIANTS}")
+            raise ValueError(
+                f"DynamicLevelKConfig.variant: unknown value {self.variant!r}; "
+                f"expected one of {VARIANTS}"
+            )
         for name in ("t_obs", "t_proj"):
             if not getattr(self, name) >= 0:
-                raise ValueError(f"DynamicLevelKConfig.{name} must be >= 0; "
-                                 f"got {getattr(self, name)!r}")
+                raise ValueError(
+                    f"DynamicLevelKConfig.{name} must be >= 0; got {getattr(self, name)!r}"
+                )
         if self.release_ticks < 1:
-            raise ValueError(f"DynamicLevelKConfig.release_ticks must be >= 1; "
-                             f"got {self.release_ticks!r}")
+            raise ValueError(
+                f"DynamicLevelKConfig.release_ticks must be >= 1; got {self.release_ticks!r}"
+            )
 
 
 class DynamicLevelK:
@@ -73,10 +77,13 @@ class DynamicLevelK:
         standard: separation defining a critical conflict (default 5 nm / 1000 ft).
     """
 
-    def __init__(self, obs_config: Observation3DConfig | None = None,
-                 config: DynamicLevelKConfig | None = None,
-                 dynamic: np.ndarray | None = None,
-                 standard: SeparationStandard | None = None):
+    def __init__(
+        self,
+        obs_config: Observation3DConfig | None = None,
+        config: DynamicLevelKConfig | None = None,
+        dynamic: np.ndarray | None = None,
+        standard: SeparationStandard | None = None,
+    ):
         self.obs_config = obs_config or Observation3DConfig()
         self.config = config or DynamicLevelKConfig()
         self.standard = standard or SeparationStandard()
@@ -88,8 +95,9 @@ class DynamicLevelK:
         if self.dynamic is None:
             self.dynamic = ~traffic.is_uas & np.isin(traffic.level, (1, 2))
         if self.dynamic.shape != (B, N):
-            raise ValueError(f"DynamicLevelK.dynamic has shape {self.dynamic.shape}; traffic is "
-                             f"{(B, N)}")
+            raise ValueError(
+                f"DynamicLevelK.dynamic has shape {self.dynamic.shape}; traffic is {(B, N)}"
+            )
         self.state = np.full((B, N), IDLE, dtype=np.int8)
         self.partner = np.full((B, N), -1, dtype=np.int64)
         self.t0 = np.full((B, N), np.nan)
@@ -100,8 +108,12 @@ class DynamicLevelK:
 
     def eligible(self, traffic: Traffic) -> np.ndarray:
         """(B, N) bool: may toggle now (dynamic, active, manned, level 1 or 2)."""
-        return (self.dynamic & traffic.active & (traffic.level != UAS_LEVEL)
-                & np.isin(traffic.level, (1, 2)))
+        return (
+            self.dynamic
+            & traffic.active
+            & (traffic.level != UAS_LEVEL)
+            & np.isin(traffic.level, (1, 2))
+        )
 
     def __call__(self, traffic: Traffic, params: EngineParams, rng: np.random.Generator) -> None:
         if self.state is None:
@@ -130,8 +142,15 @@ class DynamicLevelK:
         # 3. release agents whose encounter is over
         self._release(traffic)
 
-    def _decide_pairs(self, traffic: Traffic, rng: np.random.Generator, b: np.ndarray,
-                      i: np.ndarray, j: np.ndarray, t: float) -> None:
+    def _decide_pairs(
+        self,
+        traffic: Traffic,
+        rng: np.random.Generator,
+        b: np.ndarray,
+        i: np.ndarray,
+        j: np.ndarray,
+        t: float,
+    ) -> None:
         """One switch decision per candidate pair (b, {i, j}); both members get LOCKED."""
         if len(b) == 0:
             return
@@ -158,8 +177,9 @@ class DynamicLevelK:
             self.level_before[bb, xx] = traffic.level[bb, xx]
             traffic.level[bb, xx] = 3 - traffic.level[bb, xx]
             self.n_switches[bb, xx] += 1
-            self.first_switch_time[bb, xx] = np.where(np.isnan(self.first_switch_time[bb, xx]),
-                                                      t, self.first_switch_time[bb, xx])
+            self.first_switch_time[bb, xx] = np.where(
+                np.isnan(self.first_switch_time[bb, xx]), t, self.first_switch_time[bb, xx]
+            )
 
     def _release(self, traffic: Traffic) -> None:
         b, i = np.nonzero(self.dynamic & (self.state == LOCKED))
@@ -178,5 +198,6 @@ class DynamicLevelK:
         self.partner[bb, ii] = -1
         if self.config.revert_after_encounter:
             switched = traffic.level[bb, ii] != self.level_before[bb, ii]
-            traffic.level[bb[switched], ii[switched]] = self.level_before[bb[switched],
-                                                                          ii[switched]]
+            traffic.level[bb[switched], ii[switched]] = self.level_before[
+                bb[switched], ii[switched]
+            ]

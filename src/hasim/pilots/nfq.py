@@ -47,13 +47,20 @@ class NFQPilot:
             in parallel before either has seen the other (thesis 3.3.1 sample encounters).
     """
 
-    def __init__(self, mlp: MLP, obs_config: Observation3DConfig | None = None,
-                 temperature: float | None = None, level: int | None = None,
-                 hold_when_clear: bool = True):
+    def __init__(
+        self,
+        mlp: MLP,
+        obs_config: Observation3DConfig | None = None,
+        temperature: float | None = None,
+        level: int | None = None,
+        hold_when_clear: bool = True,
+    ):
         need = N_OBS + ACTION_CODES.shape[1]
         if mlp.n_inputs != need or mlp.layer_sizes[-1] != 1:
-            raise ValueError(f"NFQPilot: network must map {need} inputs to 1 output; got layer "
-                             f"sizes {mlp.layer_sizes}")
+            raise ValueError(
+                f"NFQPilot: network must map {need} inputs to 1 output; got layer "
+                f"sizes {mlp.layer_sizes}"
+            )
         if temperature is not None and not temperature >= 0:
             raise ValueError(f"NFQPilot.temperature must be >= 0 or None; got {temperature!r}")
         if obs_config is None:
@@ -67,8 +74,13 @@ class NFQPilot:
 
     def with_horizon(self, horizon: float) -> NFQPilot:
         """The same pilot with distance horizon ``horizon`` [m]."""
-        return NFQPilot(self.mlp, self.obs_config.replace(horizon=horizon), self.temperature,
-                        self.level, self.hold_when_clear)
+        return NFQPilot(
+            self.mlp,
+            self.obs_config.replace(horizon=horizon),
+            self.temperature,
+            self.level,
+            self.hold_when_clear,
+        )
 
     def observe(self, traffic: Traffic, params: EngineParams, mask: np.ndarray) -> np.ndarray:
         """(n, 11) observations of the masked aircraft, row-major."""
@@ -76,8 +88,9 @@ class NFQPilot:
 
     def q_values(self, observation: np.ndarray) -> np.ndarray:
         """(n, 5) Q values, columns in action-code order (LEFT, HOLD, RIGHT, UP, DOWN)."""
-        return self.mlp.q_values(np.asarray(observation, dtype=float).reshape(-1, N_OBS),
-                                 ACTION_CODES)
+        return self.mlp.q_values(
+            np.asarray(observation, dtype=float).reshape(-1, N_OBS), ACTION_CODES
+        )
 
     def act(self, observation: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         obs = np.asarray(observation, dtype=float).reshape(-1, N_OBS)
@@ -107,8 +120,9 @@ class NFQPilot:
         stem = shipped_network_path(level)
         npz, js = sidecar_paths(stem)
         if not (npz.is_file() and js.is_file()):
-            raise FileNotFoundError(f"3D level-{level} network not found ({npz} / {js}); train "
-                                    f"it with: {REGENERATE}")
+            raise FileNotFoundError(
+                f"3D level-{level} network not found ({npz} / {js}); train it with: {REGENERATE}"
+            )
         return cls.load(stem, **kw)
 
 

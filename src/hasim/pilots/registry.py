@@ -36,8 +36,10 @@ def shipped_stem(framework: str, level: int) -> Path:
 
 def regenerate_command(framework: str) -> str:
     """The documented command that retrains a framework's shipped policies."""
-    return " && ".join(f"hasim train --framework {framework} --level {k} "
-                       f"--out src/hasim/data/policies" for k in (1, 2))
+    return " && ".join(
+        f"hasim train --framework {framework} --level {k} --out src/hasim/data/policies"
+        for k in (1, 2)
+    )
 
 
 def register(framework: str, name: str, factory: Callable[[], Pilot]) -> None:
@@ -62,8 +64,10 @@ def get_pilot(name: str, framework: str) -> Pilot:
     try:
         return _FACTORIES[(framework, name)]()
     except KeyError:
-        raise ValueError(f"pilot {name!r} is not available for the {framework} framework "
-                         f"(have: {sorted(n for f, n in _FACTORIES if f == framework)})") from None
+        raise ValueError(
+            f"pilot {name!r} is not available for the {framework} framework "
+            f"(have: {sorted(n for f, n in _FACTORIES if f == framework)})"
+        ) from None
 
 
 def load_pilots(names: list[str], framework: str) -> tuple[dict[int, Pilot], list[int]]:

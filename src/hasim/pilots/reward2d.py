@@ -30,8 +30,7 @@ from ..observation.observe2d import distance_to_track
 from ..traffic import Traffic
 from .base import HOLD
 
-_WEIGHTS = ("w_collision", "w_separation", "w_closing", "w_destination", "w_trajectory",
-            "w_effort")
+_WEIGHTS = ("w_collision", "w_separation", "w_closing", "w_destination", "w_trajectory", "w_effort")
 
 
 @dataclass(frozen=True)
@@ -70,8 +69,12 @@ class Reward2DConfig:
         if self.ratio == 0:
             raise ValueError("scaled_to_ratio: w1 + w2 + w3 is 0, nothing to scale")
         k = r / self.ratio
-        return replace(self, w_collision=self.w_collision * k,
-                       w_separation=self.w_separation * k, w_closing=self.w_closing * k)
+        return replace(
+            self,
+            w_collision=self.w_collision * k,
+            w_separation=self.w_separation * k,
+            w_closing=self.w_closing * k,
+        )
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -110,8 +113,9 @@ class RewardTerms:
 
     def reward(self, config: Reward2DConfig | None = None) -> np.ndarray:
         w1, w2, w3, w4, w5, w6 = (config or Reward2DConfig()).weights
-        return (w1 * -self.C + w2 * -self.S + w3 * -self.CA + w4 * self.D + w5 * -self.P
-                + w6 * -self.E)
+        return (
+            w1 * -self.C + w2 * -self.S + w3 * -self.CA + w4 * self.D + w5 * -self.P + w6 * -self.E
+        )
 
 
 def _ranges(traffic: Traffic, b, i, j) -> np.ndarray:
@@ -120,19 +124,22 @@ def _ranges(traffic: Traffic, b, i, j) -> np.ndarray:
     return np.where(j >= 0, np.hypot(d[:, 0], d[:, 1]), np.inf)
 
 
-def snapshot(traffic: Traffic, b: np.ndarray, i: np.ndarray,
-             closest: np.ndarray) -> DecisionSnapshot:
+def snapshot(
+    traffic: Traffic, b: np.ndarray, i: np.ndarray, closest: np.ndarray
+) -> DecisionSnapshot:
     """Record the start of a decision interval for aircraft (b, i); ``closest`` from observe_2d."""
     b, i, closest = (np.asarray(a, dtype=np.int64) for a in (b, i, closest))
     p = traffic.pos[b, i, :2]
     d_dest = np.hypot(*(traffic.dest[b, i, :2] - p).T)
     d_traj = distance_to_track(p, traffic.origin[b, i, :2], traffic.dest[b, i, :2])
-    return DecisionSnapshot(b, i, d_dest, d_traj, closest, _ranges(traffic, b, i, closest),
-                            traffic.t)
+    return DecisionSnapshot(
+        b, i, d_dest, d_traj, closest, _ranges(traffic, b, i, closest), traffic.t
+    )
 
 
-def reward_terms(before: DecisionSnapshot, after: Traffic, metrics: MetricsState,
-                 actions: np.ndarray) -> RewardTerms:
+def reward_terms(
+    before: DecisionSnapshot, after: Traffic, metrics: MetricsState, actions: np.ndarray
+) -> RewardTerms:
     """The terms of the interval that started at ``before`` and ends at ``after``'s state.
 
     ``metrics``' reward window must have been reset at the start of the interval.

@@ -54,20 +54,27 @@ class Reward3DConfig:
 def approach_flag(before: Features3D, after: Features3D, tol: float) -> np.ndarray:
     """A: 1.0 where the same intruder is seen before and after and |phi_H| or |phi_V| shrank."""
     same = before.status & after.status & (before.intruder == after.intruder)
-    closer = ((np.abs(after.phi_h) < np.abs(before.phi_h) - tol)
-              | (np.abs(after.phi_v) < np.abs(before.phi_v) - tol))
+    closer = (np.abs(after.phi_h) < np.abs(before.phi_h) - tol) | (
+        np.abs(after.phi_v) < np.abs(before.phi_v) - tol
+    )
     return (same & closer).astype(float)
 
 
 def path_flag(before: Features3D, after: Features3D, tol: float) -> np.ndarray:
     """P: 1.0 where |beta_H| or |beta_V| grew (turning away from the ideal trajectory)."""
-    away = ((np.abs(after.beta_h) > np.abs(before.beta_h) + tol)
-            | (np.abs(after.beta_v) > np.abs(before.beta_v) + tol))
+    away = (np.abs(after.beta_h) > np.abs(before.beta_h) + tol) | (
+        np.abs(after.beta_v) > np.abs(before.beta_v) + tol
+    )
     return away.astype(float)
 
 
-def reward_3d(near_col: np.ndarray, near_sep: np.ndarray, before: Features3D, after: Features3D,
-              config: Reward3DConfig = Reward3DConfig()) -> np.ndarray:
+def reward_3d(
+    near_col: np.ndarray,
+    near_sep: np.ndarray,
+    before: Features3D,
+    after: Features3D,
+    config: Reward3DConfig = Reward3DConfig(),
+) -> np.ndarray:
     """Reward of one decision step for n pilots (same row order in every argument).
 
     ``near_col`` / ``near_sep`` (n,) are the C and S counts of the step; ``before`` / ``after``
@@ -77,5 +84,6 @@ def reward_3d(near_col: np.ndarray, near_sep: np.ndarray, before: Features3D, af
     S = np.asarray(near_sep, dtype=float)
     A = approach_flag(before, after, config.angle_tol)
     P = path_flag(before, after, config.angle_tol)
-    return -(config.w_collision * C + config.w_separation * S + config.w_approach * A
-             + config.w_path * P)
+    return -(
+        config.w_collision * C + config.w_separation * S + config.w_approach * A + config.w_path * P
+    )

@@ -43,14 +43,22 @@ class TablePilot:
         level: informational level number.
     """
 
-    def __init__(self, policy: PolicyTable, obs_config: Observation2DConfig | None = None,
-                 unvisited: Literal["uniform", "bda"] = "uniform", level: int | None = None):
+    def __init__(
+        self,
+        policy: PolicyTable,
+        obs_config: Observation2DConfig | None = None,
+        unvisited: Literal["uniform", "bda"] = "uniform",
+        level: int | None = None,
+    ):
         if (policy.n_messages, policy.n_actions) != (N_MESSAGES, N_ACTIONS):
-            raise ValueError(f"TablePilot: policy must be {N_MESSAGES} x {N_ACTIONS}; got "
-                             f"{policy.n_messages} x {policy.n_actions}")
+            raise ValueError(
+                f"TablePilot: policy must be {N_MESSAGES} x {N_ACTIONS}; got "
+                f"{policy.n_messages} x {policy.n_actions}"
+            )
         if unvisited not in ("uniform", "bda"):
-            raise ValueError(f"TablePilot.unvisited: expected 'uniform' or 'bda'; got "
-                             f"{unvisited!r}")
+            raise ValueError(
+                f"TablePilot.unvisited: expected 'uniform' or 'bda'; got {unvisited!r}"
+            )
         if obs_config is None:
             meta = policy.metadata.get("observation")
             obs_config = Observation2DConfig.from_dict(meta) if meta else Observation2DConfig()
@@ -84,7 +92,8 @@ class TablePilot:
         if not npz.is_file() or not npz.with_suffix(".json").is_file():
             raise FileNotFoundError(
                 f"no shipped 2D level-{level} policy: {npz} (and its .json) is missing; "
-                f"regenerate the shipped policies with: {REGENERATE}")
+                f"regenerate the shipped policies with: {REGENERATE}"
+            )
         return cls.load(stem, level=level, **kw)
 
 

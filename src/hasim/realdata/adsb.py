@@ -25,23 +25,46 @@ import pymap3d
 from hasim.realdata.mitll import DataError
 from hasim.units import deg_to_rad, fpm_to_ms, ft_to_m, kt_to_ms
 
-__all__ = ["ALIASES", "AdsbReport", "AdsbTraffic", "DataError", "load_shipped", "load_states",
-           "load_traffic_sample", "traffic_available"]
+__all__ = [
+    "ALIASES",
+    "AdsbReport",
+    "AdsbTraffic",
+    "DataError",
+    "load_shipped",
+    "load_states",
+    "load_traffic_sample",
+    "traffic_available",
+]
 
 NUMERIC = ("latitude", "longitude", "altitude", "groundspeed", "track", "vertical_rate")
 REQUIRED = ("timestamp", "icao24", *NUMERIC)
 USED = (*REQUIRED, "callsign", "onground")  # other columns are ignored
 # Explicit aliases only: OpenSky's REST names (baro_altitude [m], velocity [m/s]) have other
 # units and must not be mapped silently.
-ALIASES = {"t_unix": "timestamp", "lat_deg": "latitude", "lon_deg": "longitude",
-           "alt_ft": "altitude", "gs_kt": "groundspeed", "track_deg": "track",
-           "vrate_fpm": "vertical_rate"}
+ALIASES = {
+    "t_unix": "timestamp",
+    "lat_deg": "latitude",
+    "lon_deg": "longitude",
+    "alt_ft": "altitude",
+    "gs_kt": "groundspeed",
+    "track_deg": "track",
+    "vrate_fpm": "vertical_rate",
+}
 # Plausibility limits in the file's units; outside them a value is an error, not traffic.
-LIMITS = {"latitude": (-90.0, 90.0), "longitude": (-180.0, 180.0),
-          "altitude": (-2000.0, 100000.0), "groundspeed": (0.0, 1000.0),
-          "track": (0.0, 360.0), "vertical_rate": (-20000.0, 20000.0)}
-SHIPPED = ("snapshot_switzerland", "perflight_switzerland", "snapshot_quickstart",
-           "perflight_quickstart")
+LIMITS = {
+    "latitude": (-90.0, 90.0),
+    "longitude": (-180.0, 180.0),
+    "altitude": (-2000.0, 100000.0),
+    "groundspeed": (0.0, 1000.0),
+    "track": (0.0, 360.0),
+    "vertical_rate": (-20000.0, 20000.0),
+}
+SHIPPED = (
+    "snapshot_switzerland",
+    "perflight_switzerland",
+    "snapshot_quickstart",
+    "perflight_quickstart",
+)
 EN_ROUTE_BAND = (kt_to_ms(150.0), kt_to_ms(550.0))  # m/s, the thesis's en-route speeds
 EN_ROUTE_FLOOR = ft_to_m(10000.0)  # m
 
@@ -91,6 +114,7 @@ class AdsbTraffic:
 
 # ------------------------------------------------------------------------------ reading
 
+
 def _err(src: str, row: int | None, col: str | None, msg: str, line: int | None = None):
     where = [src]
     if row is not None:
@@ -111,8 +135,10 @@ def _resolve(names: list[str], src: str, where: str) -> dict[str, str]:
     missing = [c for c in REQUIRED if c not in found]
     if missing:
         also = [a for a, v in ALIASES.items() if v == missing[0]]
-        raise DataError(f"{src}, {where}, column {missing[0]!r}: required column missing "
-                        f"(also accepted: {also}); the columns are {list(names)}")
+        raise DataError(
+            f"{src}, {where}, column {missing[0]!r}: required column missing "
+            f"(also accepted: {also}); the columns are {list(names)}"
+        )
     return found
 
 
@@ -129,8 +155,9 @@ def _to_unix(s) -> float:
         return (d if d.tzinfo else d.replace(tzinfo=UTC)).timestamp()
 
 
-def _parse(raw: list, src: str, col: str, rows: np.ndarray, lines, convert, what: str
-           ) -> np.ndarray:
+def _parse(
+    raw: list, src: str, col: str, rows: np.ndarray, lines, convert, what: str
+) -> np.ndarray:
     """Strings/None -> float array; '' / None -> NaN, text ``convert`` rejects -> DataError."""
     out = np.empty(len(raw))
     for k, s in enumerate(raw):
@@ -140,8 +167,13 @@ def _parse(raw: list, src: str, col: str, rows: np.ndarray, lines, convert, what
         try:
             out[k] = convert(s)
         except (TypeError, ValueError):
-            raise _err(src, int(rows[k]), col, f"value {s!r} is {what}",
-                       None if lines is None else int(lines[k])) from None
+            raise _err(
+                src,
+                int(rows[k]),
+                col,
+                f"value {s!r} is {what}",
+                None if lines is None else int(lines[k]),
+            ) from None
     return out
 
 
@@ -152,8 +184,7 @@ def _parse_floats(raw: list, src: str, col: str, rows: np.ndarray, lines) -> np.
 
 def _parse_times(raw: list, src: str, col: str, rows: np.ndarray, lines) -> np.ndarray:
     """Unix seconds or ISO 8601 text (naive = UTC) -> float seconds."""
-    return _parse(raw, src, col, rows, lines, _to_unix,
-                  "neither unix seconds nor an ISO 8601 time")
+    return _parse(raw, src, col, rows, lines, _to_unix, "neither unix seconds nor an ISO 8601 time")
 
 
 def _read_csv(path: Path):
@@ -175,8 +206,13 @@ def _read_csv(path: Path):
             if not any(x.strip() for x in row):
                 continue
             if len(row) != len(header):
-                raise _err(src, len(lines) + 1, None, f"expected {len(header)} fields, found "
-                           f"{len(row)}", reader.line_num)
+                raise _err(
+                    src,
+                    len(lines) + 1,
+                    None,
+                    f"expected {len(header)} fields, found {len(row)}",
+                    reader.line_num,
+                )
             for c, j in pos.items():
                 raw[c].append(row[j])
             lines.append(reader.line_num)
@@ -221,12 +257,14 @@ def _columns(raw: dict, names: dict[str, str], src: str, lines):
         vals = raw.get(c, [""] * n)
         out[c] = np.array(["" if x is None else str(x).strip() for x in vals], dtype=str)
     if "onground" in raw:
-        out["onground"] = np.array([str(x).strip().lower() in ("1", "true", "t", "yes")
-                                    for x in raw["onground"]], bool)
+        out["onground"] = np.array(
+            [str(x).strip().lower() in ("1", "true", "t", "yes") for x in raw["onground"]], bool
+        )
     return out, names, lines
 
 
 # ---------------------------------------------------------------------------- cleaning
+
 
 def _clean(cols, names, lines, src: str, strict: bool, report: AdsbReport) -> np.ndarray:
     """Mask of valid rows; counts bad rows in the report (or raises in strict mode)."""
@@ -243,9 +281,14 @@ def _clean(cols, names, lines, src: str, strict: bool, report: AdsbReport) -> np
         bad = ok & ((cols[c] < lo) | (cols[c] > hi) | ~np.isfinite(cols[c]))
         if strict and bad.any():
             k = int(np.flatnonzero(bad)[0])
-            raise _err(src, int(rows[k]), names[c], f"value {float(cols[c][k])!r} outside "
-                       f"[{lo:g}, {hi:g}] (use strict=False to drop such rows)",
-                       None if lines is None else int(lines[k]))
+            raise _err(
+                src,
+                int(rows[k]),
+                names[c],
+                f"value {float(cols[c][k])!r} outside "
+                f"[{lo:g}, {hi:g}] (use strict=False to drop such rows)",
+                None if lines is None else int(lines[k]),
+            )
         report._add(report.dropped, f"{c}_range", rows[bad])
         ok &= ~bad
     if "onground" in cols:
@@ -262,8 +305,9 @@ def _clean(cols, names, lines, src: str, strict: bool, report: AdsbReport) -> np
     return ok & ~dup
 
 
-def _finish(cols, names, lines, src, *, strict, speed_band, min_altitude, ref,
-            destination_distance) -> AdsbTraffic:
+def _finish(
+    cols, names, lines, src, *, strict, speed_band, min_altitude, ref, destination_distance
+) -> AdsbTraffic:
     report = AdsbReport(source=src, n_rows=len(cols["icao24"]))
     ok = _clean(cols, names, lines, src, strict, report)
     rows = np.arange(1, report.n_rows + 1)
@@ -289,21 +333,37 @@ def _finish(cols, names, lines, src, *, strict, speed_band, min_altitude, ref,
     e, n, _ = pymap3d.geodetic2enu(lat, lon, 0.0, ref[0], ref[1], 0.0)
     pos = np.column_stack([e, n, alt[ok]])
     trk = deg_to_rad(cols["track"][ok])
-    dest = pos + destination_distance * np.column_stack([np.sin(trk), np.cos(trk),
-                                                         np.zeros_like(trk)])
-    return AdsbTraffic(pos=pos, gs=gs[ok], track=trk, vz=fpm_to_ms(cols["vertical_rate"][ok]),
-                       icao24=cols["icao24"][ok], callsign=cols["callsign"][ok],
-                       time=cols["timestamp"][ok], dest=dest, ref_lat_deg=float(ref[0]),
-                       ref_lon_deg=float(ref[1]), report=report)
+    dest = pos + destination_distance * np.column_stack(
+        [np.sin(trk), np.cos(trk), np.zeros_like(trk)]
+    )
+    return AdsbTraffic(
+        pos=pos,
+        gs=gs[ok],
+        track=trk,
+        vz=fpm_to_ms(cols["vertical_rate"][ok]),
+        icao24=cols["icao24"][ok],
+        callsign=cols["callsign"][ok],
+        time=cols["timestamp"][ok],
+        dest=dest,
+        ref_lat_deg=float(ref[0]),
+        ref_lon_deg=float(ref[1]),
+        report=report,
+    )
 
 
 # --------------------------------------------------------------------------- public API
 
-def load_states(path: str | Path, *, strict: bool = True,
-                speed_band: tuple[float, float] | None = EN_ROUTE_BAND,
-                min_altitude: float | None = EN_ROUTE_FLOOR,
-                ref: tuple[float, float] | None = None,
-                destination_distance: float = 200e3, fmt: str | None = None) -> AdsbTraffic:
+
+def load_states(
+    path: str | Path,
+    *,
+    strict: bool = True,
+    speed_band: tuple[float, float] | None = EN_ROUTE_BAND,
+    min_altitude: float | None = EN_ROUTE_FLOOR,
+    ref: tuple[float, float] | None = None,
+    destination_distance: float = 200e3,
+    fmt: str | None = None,
+) -> AdsbTraffic:
     """Load ADS-B states from CSV or Parquet and keep the en-route aircraft.
 
     ``speed_band`` [m/s] (inclusive) and ``min_altitude`` [m] select en-route traffic
@@ -326,8 +386,17 @@ def load_states(path: str | Path, *, strict: bool = True,
         cols, names, lines = _read_arrow(table, str(path))
     else:
         raise ValueError(f"fmt must be 'csv' or 'parquet', got {fmt!r}")
-    return _finish(cols, names, lines, str(path), strict=strict, speed_band=speed_band,
-                   min_altitude=min_altitude, ref=ref, destination_distance=destination_distance)
+    return _finish(
+        cols,
+        names,
+        lines,
+        str(path),
+        strict=strict,
+        speed_band=speed_band,
+        min_altitude=min_altitude,
+        ref=ref,
+        destination_distance=destination_distance,
+    )
 
 
 def shipped_path(name: str = "snapshot_switzerland"):
@@ -369,6 +438,12 @@ def load_traffic_sample(name: str = "switzerland", **kw) -> AdsbTraffic:
     table = pa.Table.from_pandas(data, preserve_index=False)
     src = f"traffic.data.samples.{name}"
     cols, names, lines = _read_arrow(table, src)
-    opts = {"strict": True, "speed_band": EN_ROUTE_BAND, "min_altitude": EN_ROUTE_FLOOR,
-            "ref": None, "destination_distance": 200e3, **kw}
+    opts = {
+        "strict": True,
+        "speed_band": EN_ROUTE_BAND,
+        "min_altitude": EN_ROUTE_FLOOR,
+        "ref": None,
+        "destination_distance": 200e3,
+        **kw,
+    }
     return _finish(cols, names, lines, src, **opts)

@@ -27,17 +27,69 @@ import numpy as np
 from hasim.realdata.mitll import TF, TRACK_FIELDS, data_error
 from hasim.units import deg_to_rad, fpm_to_ms, ft_to_m, kt_to_ms, nm_to_m
 
-VARS = ("A", "L", "chi", "beta", "C1", "C2", "v1", "v2", "v1_dot", "v2_dot",
-        "h1_dot", "h2_dot", "psi1_dot", "psi2_dot", "hmd", "vmd")
+VARS = (
+    "A",
+    "L",
+    "chi",
+    "beta",
+    "C1",
+    "C2",
+    "v1",
+    "v2",
+    "v1_dot",
+    "v2_dot",
+    "h1_dot",
+    "h2_dot",
+    "psi1_dot",
+    "psi2_dot",
+    "hmd",
+    "vmd",
+)
 IDX = {name: i for i, name in enumerate(VARS)}
-FILE_LABELS = ("A", "L", r"\chi", r"\beta", "C_1", "C_2", "v_1", "v_2", r"\dot v_1",
-               r"\dot v_2", r"\dot h_1", r"\dot h_2", r"\dot \psi_1", r"\dot \psi_2", "hmd", "vmd")
-SECTIONS = ("labels_initial", "G_initial", "r_initial", "N_initial", "labels_transition",
-            "G_transition", "r_transition", "N_transition", "boundaries", "resample_rates")
+FILE_LABELS = (
+    "A",
+    "L",
+    r"\chi",
+    r"\beta",
+    "C_1",
+    "C_2",
+    "v_1",
+    "v_2",
+    r"\dot v_1",
+    r"\dot v_2",
+    r"\dot h_1",
+    r"\dot h_2",
+    r"\dot \psi_1",
+    r"\dot \psi_2",
+    "hmd",
+    "vmd",
+)
+SECTIONS = (
+    "labels_initial",
+    "G_initial",
+    "r_initial",
+    "N_initial",
+    "labels_transition",
+    "G_transition",
+    "r_transition",
+    "N_transition",
+    "boundaries",
+    "resample_rates",
+)
 # file unit -> SI for each non-categorical initial variable
-_TO_SI = {"beta": deg_to_rad, "v1": kt_to_ms, "v2": kt_to_ms, "v1_dot": kt_to_ms,
-          "v2_dot": kt_to_ms, "h1_dot": fpm_to_ms, "h2_dot": fpm_to_ms,
-          "psi1_dot": deg_to_rad, "psi2_dot": deg_to_rad, "hmd": nm_to_m, "vmd": ft_to_m}
+_TO_SI = {
+    "beta": deg_to_rad,
+    "v1": kt_to_ms,
+    "v2": kt_to_ms,
+    "v1_dot": kt_to_ms,
+    "v2_dot": kt_to_ms,
+    "h1_dot": fpm_to_ms,
+    "h2_dot": fpm_to_ms,
+    "psi1_dot": deg_to_rad,
+    "psi2_dot": deg_to_rad,
+    "hmd": nm_to_m,
+    "vmd": ft_to_m,
+}
 # Altitude layers of L (ft 1000, 3000, 10000, 18000, 29000, open). The top of layer 5 is
 # not in the model; 50 000 ft is the SISLES choice.
 LAYER_EDGES = ft_to_m(np.array([1000.0, 3000.0, 10000.0, 18000.0, 29000.0, 50000.0]))
@@ -69,6 +121,7 @@ class EncounterModel:
 
 
 # ----------------------------------------------------------------------------- parsing
+
 
 def _sections(path) -> dict[str, list[tuple[int, str]]]:
     try:
@@ -106,8 +159,12 @@ def _numbers(path, rows, kind=float, count: int | None = None) -> tuple[list, li
             where.append((ln, col))
     if count is not None and len(vals) != count:
         ln = rows[-1][0] if rows else None
-        raise data_error(path, ln, str(len(vals) + 1 if len(vals) < count else count + 1),
-                         f"expected {count} values, found {len(vals)}")
+        raise data_error(
+            path,
+            ln,
+            str(len(vals) + 1 if len(vals) < count else count + 1),
+            f"expected {count} values, found {len(vals)}",
+        )
     return vals, where
 
 
@@ -152,7 +209,7 @@ def _net(path, sec, suffix: str, tables_from: int) -> BayesNet:
     N: list[np.ndarray | None] = [None] * tables_from
     k = 0
     for ri, qi in shapes[tables_from:]:
-        N.append(flat[k:k + ri * qi].reshape(ri, qi, order="F"))  # column-major in the file
+        N.append(flat[k : k + ri * qi].reshape(ri, qi, order="F"))  # column-major in the file
         k += ri * qi
     return BayesNet(labels, G, r, tuple(N), parents, _topological(G, path))
 
@@ -164,18 +221,34 @@ def load_model(path: str | Path | None = None) -> EncounterModel:
     ini = _net(path, sec, "initial", 0)
     n0 = len(ini.labels)
     if ini.labels != FILE_LABELS:
-        raise data_error(path, sec["labels_initial"][0][0], None,
-                         f"labels {ini.labels} differ from the expected {FILE_LABELS}")
+        raise data_error(
+            path,
+            sec["labels_initial"][0][0],
+            None,
+            f"labels {ini.labels} differ from the expected {FILE_LABELS}",
+        )
     trn = _net(path, sec, "transition", n0)
-    if trn.labels[:n0] != tuple(lb + "(t)" if i in (10, 11, 12, 13) else lb
-                                for i, lb in enumerate(FILE_LABELS)):
-        raise data_error(path, sec["labels_transition"][0][0], None,
-                         "transition labels do not start with the 16 initial variables")
-    tmap = [(i, trn.labels.index(lb[:-3] + "(t+1)")) for i, lb in enumerate(trn.labels)
-            if lb.endswith("(t)") and lb[:-3] + "(t+1)" in trn.labels]
+    if trn.labels[:n0] != tuple(
+        lb + "(t)" if i in (10, 11, 12, 13) else lb for i, lb in enumerate(FILE_LABELS)
+    ):
+        raise data_error(
+            path,
+            sec["labels_transition"][0][0],
+            None,
+            "transition labels do not start with the 16 initial variables",
+        )
+    tmap = [
+        (i, trn.labels.index(lb[:-3] + "(t+1)"))
+        for i, lb in enumerate(trn.labels)
+        if lb.endswith("(t)") and lb[:-3] + "(t+1)" in trn.labels
+    ]
     if sorted(j for _, j in tmap) != list(range(n0, len(trn.labels))):
-        raise data_error(path, sec["labels_transition"][0][0], None,
-                         "every (t+1) variable needs a matching (t) variable")
+        raise data_error(
+            path,
+            sec["labels_transition"][0][0],
+            None,
+            "every (t+1) variable needs a matching (t) variable",
+        )
     rows = sec["boundaries"]
     if len(rows) != n0:
         raise data_error(path, rows[-1][0], None, f"expected {n0} boundary rows, found {len(rows)}")
@@ -196,11 +269,13 @@ def load_model(path: str | Path | None = None) -> EncounterModel:
     for v, (ln, col) in zip(rates, where, strict=True):
         if not 0.0 <= v <= 1.0:
             raise data_error(path, ln, str(col), f"resample rate {v} outside [0, 1]")
-    return EncounterModel(ini, trn, tuple(bounds), tuple(zero), np.array(rates),
-                          np.array(tmap, np.int64), str(path))
+    return EncounterModel(
+        ini, trn, tuple(bounds), tuple(zero), np.array(rates), np.array(tmap, np.int64), str(path)
+    )
 
 
 # ----------------------------------------------------------------------------- sampling
+
 
 @dataclass(frozen=True)
 class SampledEncounters:
@@ -268,12 +343,19 @@ def _rot(e: np.ndarray, n: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, np.nd
     return e * c + n * s, -e * s + n * c
 
 
-def sample_encounters(n: int, rng: np.random.Generator | int | None = None, *,
-                      model: EncounterModel | None = None, alpha: float = 0.0,
-                      duration: int = 50, t_tca: float = 40.0, trajectories: bool = False,
-                      layer_edges: np.ndarray = LAYER_EDGES,
-                      max_climb_angle: float = deg_to_rad(45.0),
-                      min_speed: float = kt_to_ms(10.0)) -> SampledEncounters:
+def sample_encounters(
+    n: int,
+    rng: np.random.Generator | int | None = None,
+    *,
+    model: EncounterModel | None = None,
+    alpha: float = 0.0,
+    duration: int = 50,
+    t_tca: float = 40.0,
+    trajectories: bool = False,
+    layer_edges: np.ndarray = LAYER_EDGES,
+    max_climb_angle: float = deg_to_rad(45.0),
+    min_speed: float = kt_to_ms(10.0),
+) -> SampledEncounters:
     """Draw n encounters (seeded: the same seed gives bit-identical output).
 
     ``alpha`` is the Dirichlet prior added to every count (MIT LL default 0, SISLES 1).
@@ -285,12 +367,16 @@ def sample_encounters(n: int, rng: np.random.Generator | int | None = None, *,
     rng = np.random.default_rng(rng)
     k_tca = round(t_tca)
     if n < 1 or duration < 1 or k_tca != t_tca or not 0 <= k_tca <= duration:
-        raise ValueError(f"need n >= 1, duration >= 1 and integer t_tca in [0, duration]; "
-                         f"got n={n}, duration={duration}, t_tca={t_tca}")
+        raise ValueError(
+            f"need n >= 1, duration >= 1 and integer t_tca in [0, duration]; "
+            f"got n={n}, duration={duration}, t_tca={t_tca}"
+        )
     bins = _initial_bins(model, n, rng, alpha)  # 1.
     hist = _transition_bins(model, bins, duration, rng, alpha)  # 2.
-    val = {VARS[i]: _dediscretize(model, i, bins[:, i], rng.random(n))  # 3.
-           for i in range(len(VARS))}
+    val = {
+        VARS[i]: _dediscretize(model, i, bins[:, i], rng.random(n))  # 3.
+        for i in range(len(VARS))
+    }
     prof = _rate_profiles(model, hist, val, rng)
     hdot = np.stack([prof["h1_dot"], prof["h2_dot"]], axis=-1)  # (T, n, 2)
     pdot = np.stack([prof["psi1_dot"], prof["psi2_dot"]], axis=-1)
@@ -302,15 +388,26 @@ def sample_encounters(n: int, rng: np.random.Generator | int | None = None, *,
     row0 = tr[:, :, 0, :]
     psi0 = np.mod(row0[..., TF["psi"]], 2 * np.pi)
     return SampledEncounters(
-        A=bins[:, IDX["A"]] + 1, L=L, chi=bins[:, IDX["chi"]] + 1,
-        C1=bins[:, IDX["C1"]] + 1, C2=bins[:, IDX["C2"]] + 1,
-        beta=val["beta"], hmd=val["hmd"], vmd=val["vmd"], initial_bins=bins,
+        A=bins[:, IDX["A"]] + 1,
+        L=L,
+        chi=bins[:, IDX["chi"]] + 1,
+        C1=bins[:, IDX["C1"]] + 1,
+        C2=bins[:, IDX["C2"]] + 1,
+        beta=val["beta"],
+        hmd=val["hmd"],
+        vmd=val["vmd"],
+        initial_bins=bins,
         pos=row0[..., [TF["x_east"], TF["y_north"], TF["z_up"]]].copy(),
-        v=row0[..., TF["v"]].copy(), gs=row0[..., TF["gs"]].copy(),
+        v=row0[..., TF["v"]].copy(),
+        gs=row0[..., TF["gs"]].copy(),
         psi=np.where(psi0 >= 2 * np.pi, 0.0, psi0),  # mod can round up to 2 pi
-        vz=row0[..., TF["vz"]].copy(), v_dot=vdot, psi_dot=row0[..., TF["psi_dot"]].copy(),
-        vz_profile=hdot.transpose(1, 2, 0).copy(), psi_dot_profile=pdot.transpose(1, 2, 0).copy(),
-        t_tca=float(t_tca), tracks=tr if trajectories else None,
+        vz=row0[..., TF["vz"]].copy(),
+        v_dot=vdot,
+        psi_dot=row0[..., TF["psi_dot"]].copy(),
+        vz_profile=hdot.transpose(1, 2, 0).copy(),
+        psi_dot_profile=pdot.transpose(1, 2, 0).copy(),
+        t_tca=float(t_tca),
+        tracks=tr if trajectories else None,
     )
 
 
@@ -334,8 +431,7 @@ def _transition_bins(model: EncounterModel, bins, duration: int, rng, alpha) -> 
     x[:, : bins.shape[1]] = bins
     for t in range(1, duration):
         for i in order:
-            x[:, i] = _draw(net.N[i], _config(x, net.parents[i], net.r), rng.random(len(x)),
-                            alpha)
+            x[:, i] = _draw(net.N[i], _config(x, net.parents[i], net.r), rng.random(len(x)), alpha)
         x[:, now] = x[:, nxt]
         hist[t] = x[:, now]
     return hist
@@ -387,7 +483,7 @@ def _place_at_tca(tr, k, val, L, layer_edges, rng) -> None:
     e, nn, z, psi = (tr[..., TF[f]] for f in ("x_east", "y_north", "z_up", "psi"))
     beta, hmd, chi = val["beta"], val["hmd"], val["chi"]
     turn = np.stack([-psi[:, 0, k], beta - psi[:, 1, k]], axis=-1)[..., None]  # (n, 2, 1)
-    e0, n0 = e[:, :, k:k + 1].copy(), nn[:, :, k:k + 1].copy()
+    e0, n0 = e[:, :, k : k + 1].copy(), nn[:, :, k : k + 1].copy()
     e[...], nn[...] = _rot(e - e0, nn - n0, turn)
     psi += turn
     gs1, gs2 = tr[:, 0, k, TF["gs"]], tr[:, 1, k, TF["gs"]]

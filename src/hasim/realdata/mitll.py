@@ -29,8 +29,26 @@ N_SAMPLES = 51  # rows per aircraft and encounter, t = 0..50 s
 T_TCA = 40.0  # s, time of closest approach in the model's geometry
 AIRSPACE_LETTERS = ("B", "C", "D", "O")  # model codes 1..4
 
-ENC_COLUMNS = ("id", "A", "L", "chi", "beta", "C1", "C2", "v1", "v2", "v1d", "v2d",
-               "h1d", "h2d", "psi1d", "psi2d", "hmd", "vmd", "h")
+ENC_COLUMNS = (
+    "id",
+    "A",
+    "L",
+    "chi",
+    "beta",
+    "C1",
+    "C2",
+    "v1",
+    "v2",
+    "v1d",
+    "v2d",
+    "h1d",
+    "h2d",
+    "psi1d",
+    "psi2d",
+    "hmd",
+    "vmd",
+    "h",
+)
 AC_COLUMNS = ("id", "t", "hdot", "psidot", "vdot", "v", "x", "y", "h", "psi")
 FILES = ("cor_enc.txt", "cor_ac1.txt", "cor_ac2.txt")
 
@@ -125,6 +143,7 @@ class SeparationRecord:
 
 # ----------------------------------------------------------------------------- parsing
 
+
 def _read_rows(path, ncols: int, columns: Sequence[str]) -> list[tuple[int, list[str]]]:
     """Tab/whitespace-separated rows with their 1-based line numbers (blank lines skipped)."""
     try:
@@ -138,11 +157,20 @@ def _read_rows(path, ncols: int, columns: Sequence[str]) -> list[tuple[int, list
             continue
         if len(fields) < ncols:
             j = len(fields)
-            raise data_error(path, ln, f"{j + 1} ({columns[j]})",
-                             f"missing: expected {ncols} fields, found {len(fields)}")
+            raise data_error(
+                path,
+                ln,
+                f"{j + 1} ({columns[j]})",
+                f"missing: expected {ncols} fields, found {len(fields)}",
+            )
         if len(fields) > ncols:
-            raise data_error(path, ln, f"{ncols + 1}", f"unexpected extra value "
-                             f"{fields[ncols]!r}: expected {ncols} fields, found {len(fields)}")
+            raise data_error(
+                path,
+                ln,
+                f"{ncols + 1}",
+                f"unexpected extra value "
+                f"{fields[ncols]!r}: expected {ncols} fields, found {len(fields)}",
+            )
         rows.append((ln, fields))
     if not rows:
         raise data_error(path, None, None, "file holds no data rows")
@@ -153,8 +181,9 @@ def _num(path, ln: int, j: int, columns: Sequence[str], s: str, integer: bool = 
     try:
         x = float(s)
     except ValueError:
-        raise data_error(path, ln, f"{j + 1} ({columns[j]})",
-                         f"value {s!r} is not a number") from None
+        raise data_error(
+            path, ln, f"{j + 1} ({columns[j]})", f"value {s!r} is not a number"
+        ) from None
     if not np.isfinite(x) or (integer and x != round(x)):
         kind = "an integer" if integer else "finite"
         raise data_error(path, ln, f"{j + 1} ({columns[j]})", f"value {s!r} is not {kind}")
@@ -170,16 +199,18 @@ def _parse_enc(path) -> list[dict]:
             if name == "A":
                 letter = f[j].strip().upper()
                 if letter not in AIRSPACE_LETTERS:
-                    raise data_error(path, ln, f"{j + 1} (A)",
-                                     f"value {f[j]!r} is not one of b, c, d, o")
+                    raise data_error(
+                        path, ln, f"{j + 1} (A)", f"value {f[j]!r} is not one of b, c, d, o"
+                    )
                 rec["A"] = AIRSPACE_LETTERS.index(letter) + 1
             else:
                 rec[name] = _num(path, ln, j, ENC_COLUMNS, f[j], integer=name in ints)
         for name, lo, hi in (("L", 1, 5), ("chi", 1, 2), ("C1", 1, 2), ("C2", 1, 2)):
             if not lo <= rec[name] <= hi:
                 j = ENC_COLUMNS.index(name)
-                raise data_error(path, ln, f"{j + 1} ({name})",
-                                 f"value {f[j]!r} outside {lo}..{hi}")
+                raise data_error(
+                    path, ln, f"{j + 1} ({name})", f"value {f[j]!r} outside {lo}..{hi}"
+                )
         rec["_line"] = ln
         out.append(rec)
     return out
@@ -189,8 +220,12 @@ def _parse_ac(path, ids: Sequence[int]) -> np.ndarray:
     """Raw file values, shape (len(ids), 51, 10), checked for id/time layout."""
     rows = _read_rows(path, len(AC_COLUMNS), AC_COLUMNS)
     if len(rows) != N_SAMPLES * len(ids):
-        raise data_error(path, None, None, f"expected {N_SAMPLES * len(ids)} rows "
-                         f"({N_SAMPLES} per encounter), found {len(rows)}")
+        raise data_error(
+            path,
+            None,
+            None,
+            f"expected {N_SAMPLES * len(ids)} rows ({N_SAMPLES} per encounter), found {len(rows)}",
+        )
     raw = np.empty((len(rows), len(AC_COLUMNS)))
     for k, (ln, f) in enumerate(rows):
         raw[k] = [_num(path, ln, j, AC_COLUMNS, s) for j, s in enumerate(f)]
@@ -223,12 +258,27 @@ def _to_tracks(raw: np.ndarray) -> np.ndarray:
 
 
 _SI: dict[str, Callable] = {
-    "beta": deg_to_rad, "v1": kt_to_ms, "v2": kt_to_ms, "v1d": kt_to_ms, "v2d": kt_to_ms,
-    "h1d": fpm_to_ms, "h2d": fpm_to_ms, "psi1d": deg_to_rad, "psi2d": deg_to_rad,
-    "hmd": nm_to_m, "vmd": ft_to_m, "h": ft_to_m,
+    "beta": deg_to_rad,
+    "v1": kt_to_ms,
+    "v2": kt_to_ms,
+    "v1d": kt_to_ms,
+    "v2d": kt_to_ms,
+    "h1d": fpm_to_ms,
+    "h2d": fpm_to_ms,
+    "psi1d": deg_to_rad,
+    "psi2d": deg_to_rad,
+    "hmd": nm_to_m,
+    "vmd": ft_to_m,
+    "h": ft_to_m,
 }
-_FIELD = {"v1d": "v1_dot", "v2d": "v2_dot", "h1d": "h1_dot", "h2d": "h2_dot",
-          "psi1d": "psi1_dot", "psi2d": "psi2_dot"}
+_FIELD = {
+    "v1d": "v1_dot",
+    "v2d": "v2_dot",
+    "h1d": "h1_dot",
+    "h2d": "h2_dot",
+    "psi1d": "psi1_dot",
+    "psi2d": "psi2_dot",
+}
 
 
 def load_encounters(path: str | Path | None = None) -> list[MitllEncounter]:
@@ -261,6 +311,7 @@ def stack_tracks(encounters: Sequence[MitllEncounter]) -> np.ndarray:
 
 # ------------------------------------------------------------------ derived quantities
 
+
 def initial_state(enc: MitllEncounter) -> InitialState:
     """Both aircraft at t = 0, as needed to re-create the encounter in the simulator."""
     row = enc.tracks[:, 0, :]
@@ -275,8 +326,9 @@ def initial_state(enc: MitllEncounter) -> InitialState:
     )
 
 
-def separation(enc: MitllEncounter | np.ndarray, h_sep: float = nm_to_m(5.0),
-               v_sep: float = ft_to_m(1000.0)) -> SeparationRecord:
+def separation(
+    enc: MitllEncounter | np.ndarray, h_sep: float = nm_to_m(5.0), v_sep: float = ft_to_m(1000.0)
+) -> SeparationRecord:
     """Horizontal/vertical separation versus time, its minimum and the violation status.
 
     ``enc`` is an encounter or a tracks array (2, T, len(TRACK_FIELDS)). The minimum
@@ -297,7 +349,13 @@ def separation(enc: MitllEncounter | np.ndarray, h_sep: float = nm_to_m(5.0),
     k = int(np.argmin(seg))
     mask = (horizontal < h_sep) & (vertical < v_sep)
     return SeparationRecord(
-        t=t.copy(), horizontal=horizontal, vertical=vertical,
-        min_horizontal=float(seg[k]), t_min_horizontal=float(t[k] + tau[k] * (t[k + 1] - t[k])),
-        violation_mask=mask, violation=bool(mask.any()), h_sep=float(h_sep), v_sep=float(v_sep),
+        t=t.copy(),
+        horizontal=horizontal,
+        vertical=vertical,
+        min_horizontal=float(seg[k]),
+        t_min_horizontal=float(t[k] + tau[k] * (t[k + 1] - t[k])),
+        violation_mask=mask,
+        violation=bool(mask.any()),
+        h_sep=float(h_sep),
+        v_sep=float(v_sep),
     )

@@ -139,28 +139,43 @@ class AirspaceReport:
     def summary(self) -> str:
         rej = ", ".join(f"{k}={v}" for k, v in self.rejected.items()) or "none"
         pc = ", ".join(f"{k}={v}" for k, v in self.predicted_conflicts.items())
-        return (f"{self.framework} airspace from {self.source} (seed {self.seed}): "
-                f"{self.n_manned} manned + {self.n_uas} UAS; pool {self.n_pool} states over "
-                f"{self.pool_time_span / 3600:.1f} h, spread +-{self.spread:g} s along "
-                f"track, tiles {self.tiles[0]}x{self.tiles[1]} of "
-                f"{self.tile_size[0] / 1e3:.0f} x {self.tile_size[1] / 1e3:.0f} km, "
-                f"{self.n_candidates} candidates, {self.n_visited} visited; rejected: {rej}; "
-                f"pairs predicted to lose separation within {self.conflict_horizon:g} s on "
-                f"straight tracks: {pc}"
-                + (f"; inflow: {self.inflow['n']} more aircraft enter over "
-                   f"{self.inflow['window_s']:g} s" if self.inflow else ""))
+        return (
+            f"{self.framework} airspace from {self.source} (seed {self.seed}): "
+            f"{self.n_manned} manned + {self.n_uas} UAS; pool {self.n_pool} states over "
+            f"{self.pool_time_span / 3600:.1f} h, spread +-{self.spread:g} s along "
+            f"track, tiles {self.tiles[0]}x{self.tiles[1]} of "
+            f"{self.tile_size[0] / 1e3:.0f} x {self.tile_size[1] / 1e3:.0f} km, "
+            f"{self.n_candidates} candidates, {self.n_visited} visited; rejected: {rej}; "
+            f"pairs predicted to lose separation within {self.conflict_horizon:g} s on "
+            f"straight tracks: {pc}"
+            + (
+                f"; inflow: {self.inflow['n']} more aircraft enter over "
+                f"{self.inflow['window_s']:g} s"
+                if self.inflow
+                else ""
+            )
+        )
 
     def as_dict(self) -> dict:
-        return {"source": self.source, "framework": self.framework, "seed": self.seed,
-                "n_pool": self.n_pool, "pool_time_span_s": self.pool_time_span,
-                "spread_s": self.spread,
-                "tiles": list(self.tiles), "tile_size_m": list(self.tile_size),
-                "n_candidates": self.n_candidates, "n_visited": self.n_visited,
-                "rejected": dict(self.rejected), "n_manned": self.n_manned,
-                "n_uas": self.n_uas, "conflict_horizon_s": self.conflict_horizon,
-                "predicted_conflicts": dict(self.predicted_conflicts),
-                "min_initial_separation_m": self.min_initial_separation,
-                "inflow": dict(self.inflow)}
+        return {
+            "source": self.source,
+            "framework": self.framework,
+            "seed": self.seed,
+            "n_pool": self.n_pool,
+            "pool_time_span_s": self.pool_time_span,
+            "spread_s": self.spread,
+            "tiles": list(self.tiles),
+            "tile_size_m": list(self.tile_size),
+            "n_candidates": self.n_candidates,
+            "n_visited": self.n_visited,
+            "rejected": dict(self.rejected),
+            "n_manned": self.n_manned,
+            "n_uas": self.n_uas,
+            "conflict_horizon_s": self.conflict_horizon,
+            "predicted_conflicts": dict(self.predicted_conflicts),
+            "min_initial_separation_m": self.min_initial_separation,
+            "inflow": dict(self.inflow),
+        }
 
 
 @dataclass
@@ -190,23 +205,41 @@ class Airspace:
 
     def traffic(self) -> Traffic:
         """The aircraft as a one-episode :class:`~hasim.traffic.Traffic` (B = 1)."""
-        return airspace_traffic(self.manned.pos, self.speed, self.manned.track, self.theta,
-                                self.dest, self.uas, self.levels, self.t_start)
+        return airspace_traffic(
+            self.manned.pos,
+            self.speed,
+            self.manned.track,
+            self.theta,
+            self.dest,
+            self.uas,
+            self.levels,
+            self.t_start,
+        )
 
     def params(self, **kw) -> EngineParams:
         """Engine parameters of the framework (bounds = the box); ``kw`` overrides."""
-        base = {"vertical": self.vertical, "bounds": self.box.bounds,
-                "decision_period": DEFAULT_DECISION_PERIOD[self.framework]}
+        base = {
+            "vertical": self.vertical,
+            "bounds": self.box.bounds,
+            "decision_period": DEFAULT_DECISION_PERIOD[self.framework],
+        }
         return EngineParams(**{**base, **kw})
 
-    def scenario(self, t_max: float = 3600.0, params: EngineParams | None = None,
-                 name: str = "") -> Scenario:
+    def scenario(
+        self, t_max: float = 3600.0, params: EngineParams | None = None, name: str = ""
+    ) -> Scenario:
         params = params or self.params()
-        return Scenario(self.traffic(), params, float(t_max), self.box.bounds,
-                        name or f"crowded-{self.framework}-{self.report.source}")
+        return Scenario(
+            self.traffic(),
+            params,
+            float(t_max),
+            self.box.bounds,
+            name or f"crowded-{self.framework}-{self.report.source}",
+        )
 
 
 # ------------------------------------------------------------------------- seeds/levels
+
 
 def rng_streams(seed: int) -> dict[str, np.random.Generator]:
     """Independent generators for the parts of a scenario, from one integer seed.
@@ -218,8 +251,12 @@ def rng_streams(seed: int) -> dict[str, np.random.Generator]:
     """
     ss = np.random.SeedSequence(int(seed))
     g, lv, sim, pool = ss.spawn(4)
-    return {"geometry": np.random.default_rng(g), "levels": np.random.default_rng(lv),
-            "simulation": np.random.default_rng(sim), "pool": np.random.default_rng(pool)}
+    return {
+        "geometry": np.random.default_rng(g),
+        "levels": np.random.default_rng(lv),
+        "simulation": np.random.default_rng(sim),
+        "pool": np.random.default_rng(pool),
+    }
 
 
 def draw_levels(is_uas: np.ndarray, mix: Sequence[float], seed: int) -> np.ndarray:
@@ -230,6 +267,7 @@ def draw_levels(is_uas: np.ndarray, mix: Sequence[float], seed: int) -> np.ndarr
 
 # ------------------------------------------------------------------------------ building
 
+
 def _direction(track: np.ndarray, theta: np.ndarray) -> np.ndarray:
     ct = np.cos(theta)
     return np.stack([np.sin(track) * ct, np.cos(track) * ct, np.sin(theta)], axis=-1)
@@ -239,20 +277,29 @@ def _in_los(p: np.ndarray, others: np.ndarray, vertical: bool, std: SeparationSt
     if len(others) == 0:
         return False
     d = others - p
-    near = d[:, 0] ** 2 + d[:, 1] ** 2 < std.sep_h ** 2
+    near = d[:, 0] ** 2 + d[:, 1] ** 2 < std.sep_h**2
     if vertical:
         near &= np.abs(d[:, 2]) < std.sep_v
     return bool(near.any())
 
 
-def random_uas_plans(n: int, box: AirspaceBox, rng: np.random.Generator, *, vertical: bool,
-                     avoid: np.ndarray | None = None, n_waypoints: int = 3,
-                     min_leg: float = km_to_m(80.0), max_leg: float = km_to_m(200.0),
-                     margin: float = km_to_m(20.0),
-                     altitude_band: tuple[float, float] = (ft_to_m(30000.0), ft_to_m(44000.0)),
-                     altitude_2d: float = ft_to_m(35000.0), speed: float = UAS_SPEED,
-                     std: SeparationStandard | None = None,
-                     rejected: dict | None = None) -> list[UasPlan]:
+def random_uas_plans(
+    n: int,
+    box: AirspaceBox,
+    rng: np.random.Generator,
+    *,
+    vertical: bool,
+    avoid: np.ndarray | None = None,
+    n_waypoints: int = 3,
+    min_leg: float = km_to_m(80.0),
+    max_leg: float = km_to_m(200.0),
+    margin: float = km_to_m(20.0),
+    altitude_band: tuple[float, float] = (ft_to_m(30000.0), ft_to_m(44000.0)),
+    altitude_2d: float = ft_to_m(35000.0),
+    speed: float = UAS_SPEED,
+    std: SeparationStandard | None = None,
+    rejected: dict | None = None,
+) -> list[UasPlan]:
     """``n`` seeded random UAS plans: a start and ``n_waypoints`` waypoints inside the box.
 
     Points are uniform in the box shrunk by ``margin`` [m]; consecutive points are
@@ -276,8 +323,13 @@ def random_uas_plans(n: int, box: AirspaceBox, rng: np.random.Generator, *, vert
 
     def point():
         z = rng.uniform(*altitude_band) if vertical else altitude_2d
-        return np.array([rng.uniform(xmin + margin, xmax - margin),
-                         rng.uniform(ymin + margin, ymax - margin), z])
+        return np.array(
+            [
+                rng.uniform(xmin + margin, xmax - margin),
+                rng.uniform(ymin + margin, ymax - margin),
+                z,
+            ]
+        )
 
     placed = np.zeros((0, 3)) if avoid is None else np.asarray(avoid, float).reshape(-1, 3)
     plans = []
@@ -297,16 +349,18 @@ def random_uas_plans(n: int, box: AirspaceBox, rng: np.random.Generator, *, vert
                 if min_leg <= np.hypot(*(q - pts[-1])[:2]) <= max_leg:
                     break
             else:
-                raise ValueError(f"no waypoint {min_leg:g}-{max_leg:g} m from {pts[-1]} fits "
-                                 "in the box")
+                raise ValueError(
+                    f"no waypoint {min_leg:g}-{max_leg:g} m from {pts[-1]} fits in the box"
+                )
             pts.append(q)
         plans.append(UasPlan(start=start, waypoints=np.array(pts[1:]), speed=speed))
         placed = np.vstack([placed, start[None]])
     return plans
 
 
-def airspace_traffic(pos, speed, track, theta, dest, uas: Sequence[UasPlan],
-                     levels, t_start=None) -> Traffic:
+def airspace_traffic(
+    pos, speed, track, theta, dest, uas: Sequence[UasPlan], levels, t_start=None
+) -> Traffic:
     """One-episode Traffic: manned (pos, speed, track, theta, dest) then the UAS plans.
 
     ``t_start`` (M,) [s]: entry times of the manned aircraft (default: all at 0)."""
@@ -329,25 +383,47 @@ def airspace_traffic(pos, speed, track, theta, dest, uas: Sequence[UasPlan],
         th[i] = math.atan2(d[2], math.hypot(d[0], d[1]))
         spd[i] = plan.speed
     is_uas = np.arange(M + U) >= M
-    dest_all = np.vstack([np.asarray(dest, float).reshape(-1, 3),
-                          np.array([p.waypoints[-1] for p in uas]).reshape(-1, 3)])
+    dest_all = np.vstack(
+        [
+            np.asarray(dest, float).reshape(-1, 3),
+            np.array([p.waypoints[-1] for p in uas]).reshape(-1, 3),
+        ]
+    )
     ts = np.zeros(M + U)
     if t_start is not None:
         ts[:M] = t_start
-    return make_traffic(allpos[None], spd[None], psi[None], th[None], is_uas=is_uas[None],
-                        dest=dest_all[None], waypoints=wps[None],
-                        level=np.asarray(levels, np.int8)[None], t_start=ts[None])
+    return make_traffic(
+        allpos[None],
+        spd[None],
+        psi[None],
+        th[None],
+        is_uas=is_uas[None],
+        dest=dest_all[None],
+        waypoints=wps[None],
+        level=np.asarray(levels, np.int8)[None],
+        t_start=ts[None],
+    )
 
 
-def build_airspace(states: MannedStates, *, framework: str = "3d", n_manned: int | None = None,
-                   n_uas: int | None = None, box: AirspaceBox | None = None, seed: int = 0,
-                   level_mix: Sequence[float] = THESIS_LEVEL_MIX,
-                   altitude_2d: float = ft_to_m(35000.0), keep_vertical_rate: bool = True,
-                   min_leg: float = km_to_m(50.0), edge_margin: float = 1.0 * NM,
-                   clear_horizon: float = 0.0, conflict_horizon: float = 300.0,
-                   source: str = "arrays",
-                   uas_options: dict | None = None, _report: AirspaceReport | None = None
-                   ) -> Airspace:
+def build_airspace(
+    states: MannedStates,
+    *,
+    framework: str = "3d",
+    n_manned: int | None = None,
+    n_uas: int | None = None,
+    box: AirspaceBox | None = None,
+    seed: int = 0,
+    level_mix: Sequence[float] = THESIS_LEVEL_MIX,
+    altitude_2d: float = ft_to_m(35000.0),
+    keep_vertical_rate: bool = True,
+    min_leg: float = km_to_m(50.0),
+    edge_margin: float = 1.0 * NM,
+    clear_horizon: float = 0.0,
+    conflict_horizon: float = 300.0,
+    source: str = "arrays",
+    uas_options: dict | None = None,
+    _report: AirspaceReport | None = None,
+) -> Airspace:
     """Choose ``n_manned`` of the candidate ``states`` (seeded, with rejection) and add UAS.
 
     ``states`` are explicit initial states in box coordinates (any source). ``n_manned``
@@ -372,8 +448,9 @@ def build_airspace(states: MannedStates, *, framework: str = "3d", n_manned: int
     std = SeparationStandard()
     streams = rng_streams(seed)
     rng = streams["geometry"]
-    rep = _report or AirspaceReport(source=source, framework=framework, seed=int(seed),
-                                    n_pool=len(states))
+    rep = _report or AirspaceReport(
+        source=source, framework=framework, seed=int(seed), n_pool=len(states)
+    )
     rep.framework, rep.seed, rep.conflict_horizon = framework, int(seed), float(conflict_horizon)
     rep.n_candidates = len(states)
     rejected: dict[str, int] = {}
@@ -411,8 +488,11 @@ def build_airspace(states: MannedStates, *, framework: str = "3d", n_manned: int
             reason = "leaves_box_within_min_leg"
         elif _in_los(pos[k], acc_pos, vertical, std):
             reason = "initial_los"
-        elif clear_horizon > 0 and len(accepted) and detect_conflict(
-                acc_pos - pos[k], acc_vel - vel[k], clear_horizon, std=std)[0].any():
+        elif (
+            clear_horizon > 0
+            and len(accepted)
+            and detect_conflict(acc_pos - pos[k], acc_vel - vel[k], clear_horizon, std=std)[0].any()
+        ):
             reason = "predicted_conflict"
         if reason:
             rejected[reason] = rejected.get(reason, 0) + 1
@@ -422,24 +502,42 @@ def build_airspace(states: MannedStates, *, framework: str = "3d", n_manned: int
         acc_vel = np.vstack([acc_vel, vel[k][None]])
     rep.n_visited = visited
     if n_manned is not None and len(accepted) < target:
-        raise ValueError(f"only {len(accepted)} of the {len(states)} candidate states are "
-                         f"acceptable ({rejected}); asked for n_manned={target}")
+        raise ValueError(
+            f"only {len(accepted)} of the {len(states)} candidate states are "
+            f"acceptable ({rejected}); asked for n_manned={target}"
+        )
     idx = np.array(accepted, dtype=np.int64)
-    placed = MannedStates(pos[idx], states.gs[idx], states.track[idx],
-                          speed[idx] * np.sin(theta[idx]), states.label[idx], states.time[idx])
+    placed = MannedStates(
+        pos[idx],
+        states.gs[idx],
+        states.track[idx],
+        speed[idx] * np.sin(theta[idx]),
+        states.label[idx],
+        states.time[idx],
+    )
     dest = pos[idx] + (exit_d[idx] - edge_margin)[:, None] * direction[idx]
 
     uas_kw = dict(uas_options or {})
     uas_kw.setdefault("altitude_2d", altitude_2d)
-    plans = random_uas_plans(n_uas, box, rng, vertical=vertical, avoid=placed.pos, std=std,
-                             rejected=rejected, **uas_kw)
+    plans = random_uas_plans(
+        n_uas, box, rng, vertical=vertical, avoid=placed.pos, std=std, rejected=rejected, **uas_kw
+    )
     is_uas = np.arange(len(idx) + n_uas) >= len(idx)
     levels = draw_levels(is_uas, level_mix, seed)
     rep.rejected = rejected
     rep.n_manned, rep.n_uas = len(idx), n_uas
-    air = Airspace(framework=framework, box=box, manned=placed, speed=speed[idx],
-                   theta=theta[idx], dest=dest, uas=plans, levels=levels, seed=int(seed),
-                   report=rep)
+    air = Airspace(
+        framework=framework,
+        box=box,
+        manned=placed,
+        speed=speed[idx],
+        theta=theta[idx],
+        dest=dest,
+        uas=plans,
+        levels=levels,
+        seed=int(seed),
+        report=rep,
+    )
     _conflict_stats(air, std)
     return air
 
@@ -452,20 +550,31 @@ def _conflict_stats(air: Airspace, std: SeparationStandard) -> None:
         pos = pos.copy()
         pos[:, 2] = 0.0
     i, j = np.triu_indices(len(pos), k=1)
-    conflict, _, _ = detect_conflict(pos[j] - pos[i], vel[j] - vel[i], air.report.conflict_horizon,
-                                     std=std)
+    conflict, _, _ = detect_conflict(
+        pos[j] - pos[i], vel[j] - vel[i], air.report.conflict_horizon, std=std
+    )
     cat = np.where(uas[i] != uas[j], "uas_manned", np.where(uas[i], "uas_uas", "manned_manned"))
-    air.report.predicted_conflicts = {c: int((conflict & (cat == c)).sum())
-                                      for c in ("uas_manned", "manned_manned", "uas_uas")}
+    air.report.predicted_conflicts = {
+        c: int((conflict & (cat == c)).sum()) for c in ("uas_manned", "manned_manned", "uas_uas")
+    }
     h = np.hypot(*(pos[j] - pos[i])[:, :2].T)
     air.report.min_initial_separation = float(h.min()) if len(h) else float("nan")
 
 
-def crowded_airspace(framework: str = "3d", *, source: str = "switzerland",
-                     pool: str = "perflight", n_manned: int | None = None,
-                     n_uas: int | None = None, seed: int = 0, box: AirspaceBox | None = None,
-                     spread: float | None = None, inflow: int = 0,
-                     inflow_window: float = 3600.0, **kw) -> Airspace:
+def crowded_airspace(
+    framework: str = "3d",
+    *,
+    source: str = "switzerland",
+    pool: str = "perflight",
+    n_manned: int | None = None,
+    n_uas: int | None = None,
+    seed: int = 0,
+    box: AirspaceBox | None = None,
+    spread: float | None = None,
+    inflow: int = 0,
+    inflow_window: float = 3600.0,
+    **kw,
+) -> Airspace:
     """The thesis's crowded airspace of ``framework`` from real traffic (see module docstring).
 
     Defaults: 180 + 1 (2D) or 188 + 3 (3D) aircraft in 600 km x 300 km (x 45,000 ft), from
@@ -484,20 +593,42 @@ def crowded_airspace(framework: str = "3d", *, source: str = "switzerland",
     span = float(np.nanmax(states.time) - np.nanmin(states.time)) if len(states) else np.nan
     states = spread_along_track(states, spread, rng_streams(seed)["pool"])
     cand, _tile, info = tile_to_box(states, box)
-    rep = AirspaceReport(source=f"{source}/{pool}" if source in SOURCES else source,
-                         framework=framework, seed=int(seed), n_pool=len(states),
-                         pool_time_span=span, spread=float(spread), tiles=info["tiles"],
-                         tile_size=info["tile_size"])
-    air = build_airspace(cand, framework=framework, n_manned=n_manned, n_uas=n_uas, box=box,
-                         seed=seed, source=rep.source, _report=rep, **kw)
+    rep = AirspaceReport(
+        source=f"{source}/{pool}" if source in SOURCES else source,
+        framework=framework,
+        seed=int(seed),
+        n_pool=len(states),
+        pool_time_span=span,
+        spread=float(spread),
+        tiles=info["tiles"],
+        tile_size=info["tile_size"],
+    )
+    air = build_airspace(
+        cand,
+        framework=framework,
+        n_manned=n_manned,
+        n_uas=n_uas,
+        box=box,
+        seed=seed,
+        source=rep.source,
+        _report=rep,
+        **kw,
+    )
     if inflow:
-        air = add_inflow(air, cand, inflow, inflow_window, seed,
-                         kw.get("level_mix", THESIS_LEVEL_MIX))
+        air = add_inflow(
+            air, cand, inflow, inflow_window, seed, kw.get("level_mix", THESIS_LEVEL_MIX)
+        )
     return air
 
 
-def add_inflow(air: Airspace, states: MannedStates, n: int, window: float,
-               seed: int, level_mix: Sequence[float] = THESIS_LEVEL_MIX) -> Airspace:
+def add_inflow(
+    air: Airspace,
+    states: MannedStates,
+    n: int,
+    window: float,
+    seed: int,
+    level_mix: Sequence[float] = THESIS_LEVEL_MIX,
+) -> Airspace:
     """``n`` more manned aircraft entering the box at its walls at seeded times in (0, window].
 
     Each is a candidate state moved back along its (horizontal) track to where it enters the
@@ -512,8 +643,11 @@ def add_inflow(air: Airspace, states: MannedStates, n: int, window: float,
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0x1F10]))
     box, vertical = air.box, air.vertical
     k = rng.choice(len(states), size=n, replace=len(states) < n)
-    theta = (np.clip(np.arctan2(states.vz[k], states.gs[k]), -_PITCH_LIMIT, _PITCH_LIMIT)
-             if vertical else np.zeros(n))
+    theta = (
+        np.clip(np.arctan2(states.vz[k], states.gs[k]), -_PITCH_LIMIT, _PITCH_LIMIT)
+        if vertical
+        else np.zeros(n)
+    )
     pos = states.pos[k].copy()
     if not vertical:
         pos[:, 2] = air.manned.pos[0, 2] if len(air.manned) else ft_to_m(35000.0)
@@ -526,19 +660,29 @@ def add_inflow(air: Airspace, states: MannedStates, n: int, window: float,
     speed = states.gs[k] / np.cos(theta)
     t_in = np.sort(rng.uniform(0.0, window, n))
     M0 = len(air.manned)
-    manned = MannedStates(np.vstack([air.manned.pos, entry]),
-                          np.concatenate([air.manned.gs, states.gs[k]]),
-                          np.concatenate([air.manned.track, states.track[k]]),
-                          np.concatenate([air.manned.vz, speed * np.sin(theta)]),
-                          np.concatenate([air.manned.label, states.label[k]]),
-                          np.concatenate([air.manned.time, states.time[k]]))
+    manned = MannedStates(
+        np.vstack([air.manned.pos, entry]),
+        np.concatenate([air.manned.gs, states.gs[k]]),
+        np.concatenate([air.manned.track, states.track[k]]),
+        np.concatenate([air.manned.vz, speed * np.sin(theta)]),
+        np.concatenate([air.manned.label, states.label[k]]),
+        np.concatenate([air.manned.time, states.time[k]]),
+    )
     t0 = air.t_start if air.t_start is not None else np.zeros(M0)
     is_uas = np.arange(M0 + n + len(air.uas)) >= M0 + n
     levels = draw_levels(is_uas, level_mix, seed)
     levels[:M0] = air.levels[:M0]  # the initial aircraft keep theirs
     air.report.inflow = {"n": int(n), "window_s": float(window)}
-    return Airspace(framework=air.framework, box=box, manned=manned,
-                    speed=np.concatenate([air.speed, speed]),
-                    theta=np.concatenate([air.theta, theta]),
-                    dest=np.vstack([air.dest, dest]), uas=air.uas, levels=levels,
-                    seed=air.seed, report=air.report, t_start=np.concatenate([t0, t_in]))
+    return Airspace(
+        framework=air.framework,
+        box=box,
+        manned=manned,
+        speed=np.concatenate([air.speed, speed]),
+        theta=np.concatenate([air.theta, theta]),
+        dest=np.vstack([air.dest, dest]),
+        uas=air.uas,
+        levels=levels,
+        seed=air.seed,
+        report=air.report,
+        t_start=np.concatenate([t0, t_in]),
+    )

@@ -54,10 +54,25 @@ from ..units import (
 from . import airspace as asp
 from .encounters import Scenario
 
-__all__ = ["Aircraft", "AirspaceConfig", "Point", "SAAConfig", "ScenarioConfig",
-           "ScenarioFileError", "TrafficSource", "build_scenario", "config_from_airspace",
-           "dump_config", "load_config", "load_scenario", "parse_config", "scenario_json_schema",
-           "schema_path", "write_config", "write_schema"]
+__all__ = [
+    "Aircraft",
+    "AirspaceConfig",
+    "Point",
+    "SAAConfig",
+    "ScenarioConfig",
+    "ScenarioFileError",
+    "TrafficSource",
+    "build_scenario",
+    "config_from_airspace",
+    "dump_config",
+    "load_config",
+    "load_scenario",
+    "parse_config",
+    "scenario_json_schema",
+    "schema_path",
+    "write_config",
+    "write_schema",
+]
 
 SCHEMA_ID = "https://hasim.invalid/schema/scenario.schema.json"
 MAX_ERRORS = 12  # listed in one message
@@ -81,8 +96,10 @@ class Point(_Model):
 
     east_nm: float
     north_nm: float
-    alt_ft: float | None = Field(default=None, description="required in 3d; in 2d, if given, "
-                                 "it must equal airspace.altitude_2d_ft")
+    alt_ft: float | None = Field(
+        default=None,
+        description="required in 3d; in 2d, if given, it must equal airspace.altitude_2d_ft",
+    )
 
 
 class SAAConfig(_Model):
@@ -101,30 +118,46 @@ class AirspaceConfig(_Model):
     width_km: float = Field(default=600.0, gt=0, description="east-west extent [km]")
     length_km: float = Field(default=300.0, gt=0, description="north-south extent [km]")
     ceiling_ft: float = Field(default=45000.0, gt=0, description="top of the 3d box [ft]")
-    altitude_2d_ft: float = Field(default=35000.0, ge=0,
-                                  description="2d: the one altitude everybody flies at [ft]")
+    altitude_2d_ft: float = Field(
+        default=35000.0, ge=0, description="2d: the one altitude everybody flies at [ft]"
+    )
 
 
 class TrafficSource(_Model):
     """Build the manned traffic (and random UAS) from real ADS-B data, see airspace.py."""
 
-    source: str = Field(default="switzerland", description="'switzerland', 'quickstart' or a "
-                        "path to an ADS-B CSV/Parquet file (OpenSky columns)")
+    source: str = Field(
+        default="switzerland",
+        description="'switzerland', 'quickstart' or a "
+        "path to an ADS-B CSV/Parquet file (OpenSky columns)",
+    )
     pool: Literal["perflight", "snapshot"] = "perflight"
     n_manned: int | None = Field(default=None, ge=0, description="default: 180 (2d), 188 (3d)")
     n_uas: int | None = Field(default=None, ge=0, description="default: 1 (2d), 3 (3d)")
     seed: int | None = Field(default=None, ge=0, description="geometry seed (default: seed)")
     keep_vertical_rate: bool = True
-    spread_s: float | None = Field(default=None, ge=0, description="along-track spreading of "
-                                   "pooled states, +- s (default 1200 per-flight, else 0)")
-    clear_horizon_s: float = Field(default=0.0, ge=0, description="also reject aircraft "
-                                   "predicted to lose separation within this time (0: off)")
+    spread_s: float | None = Field(
+        default=None,
+        ge=0,
+        description="along-track spreading of "
+        "pooled states, +- s (default 1200 per-flight, else 0)",
+    )
+    clear_horizon_s: float = Field(
+        default=0.0,
+        ge=0,
+        description="also reject aircraft predicted to lose separation within this time (0: off)",
+    )
     min_leg_km: float = Field(default=50.0, gt=0, description="reject aircraft leaving sooner")
     uas_waypoints: int = Field(default=3, ge=1)
-    inflow: int = Field(default=0, ge=0, description="more manned aircraft entering at the box "
-                        "walls during the run (keeps a long run's density)")
-    inflow_window_s: float | None = Field(default=None, gt=0, description="entry times are "
-                                          "drawn in (0, this] (default: t_max_s)")
+    inflow: int = Field(
+        default=0,
+        ge=0,
+        description="more manned aircraft entering at the box "
+        "walls during the run (keeps a long run's density)",
+    )
+    inflow_window_s: float | None = Field(
+        default=None, gt=0, description="entry times are drawn in (0, this] (default: t_max_s)"
+    )
 
 
 class Aircraft(_Model):
@@ -136,26 +169,42 @@ class Aircraft(_Model):
     north_nm: float
     alt_ft: float | None = Field(default=None, description="required in 3d")
     speed_kt: float = Field(gt=0, le=1000, description="constant speed along the flight path")
-    heading_deg: float | None = Field(default=None, ge=0, lt=360, description="clockwise from "
-                                      "north; required for manned, UAS default: toward the "
-                                      "first waypoint")
+    heading_deg: float | None = Field(
+        default=None,
+        ge=0,
+        lt=360,
+        description="clockwise from "
+        "north; required for manned, UAS default: toward the "
+        "first waypoint",
+    )
     vrate_fpm: float = Field(default=0.0, description="3d manned: constant flight-path angle")
-    level: Literal[0, 1, 2] | None = Field(default=None, description="manned: fixed pilot "
-                                           "level (default: drawn from level_mix)")
-    dest: Point | None = Field(default=None, description="manned: default where the track "
-                               "leaves the box")
+    level: Literal[0, 1, 2] | None = Field(
+        default=None, description="manned: fixed pilot level (default: drawn from level_mix)"
+    )
+    dest: Point | None = Field(
+        default=None, description="manned: default where the track leaves the box"
+    )
     waypoints: list[Point] | None = Field(default=None, description="UAS: flight plan")
-    t_start_s: float = Field(default=0.0, ge=0, description="manned: time the aircraft enters "
-                             "the scenario (appears in place) [s]")
+    t_start_s: float = Field(
+        default=0.0,
+        ge=0,
+        description="manned: time the aircraft enters the scenario (appears in place) [s]",
+    )
 
 
 class ScenarioConfig(_Model):
     """A scenario file. Units are in the key names; see the module docstring."""
 
-    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False,
-                              title="hasim scenario",
-                              json_schema_extra={"$schema": "https://json-schema.org/draft/"
-                                                 "2020-12/schema", "$id": SCHEMA_ID})
+    model_config = ConfigDict(
+        extra="forbid",
+        strict=True,
+        allow_inf_nan=False,
+        title="hasim scenario",
+        json_schema_extra={
+            "$schema": "https://json-schema.org/draft/2020-12/schema",
+            "$id": SCHEMA_ID,
+        },
+    )
 
     version: Literal[1] = 1
     name: str = ""
@@ -163,11 +212,18 @@ class ScenarioConfig(_Model):
     seed: int = Field(default=0, ge=0)
     t_max_s: float = Field(gt=0, description="simulated time [s]")
     dt_s: float = Field(default=1.0, gt=0, description="integration step [s]")
-    decision_period_s: float | None = Field(default=None, gt=0, description="pilots decide "
-                                            "every this many s (default 20 in 2d, 5 in 3d)")
+    decision_period_s: float | None = Field(
+        default=None,
+        gt=0,
+        description="pilots decide every this many s (default 20 in 2d, 5 in 3d)",
+    )
     responsibility: Literal["manned", "uas", "shared"] = "shared"
-    level_mix: list[float] = Field(default=[0.1, 0.6, 0.3], min_length=3, max_length=3,
-                                   description="shares of level-0/1/2 pilots; sum 1")
+    level_mix: list[float] = Field(
+        default=[0.1, 0.6, 0.3],
+        min_length=3,
+        max_length=3,
+        description="shares of level-0/1/2 pilots; sum 1",
+    )
     saa: SAAConfig = SAAConfig()
     airspace: AirspaceConfig = AirspaceConfig()
     traffic: TrafficSource | None = None
@@ -190,8 +246,11 @@ class ScenarioConfig(_Model):
     @property
     def decision_period(self) -> float:
         """s; the framework default when not given."""
-        return (asp.DEFAULT_DECISION_PERIOD[self.framework] if self.decision_period_s is None
-                else self.decision_period_s)
+        return (
+            asp.DEFAULT_DECISION_PERIOD[self.framework]
+            if self.decision_period_s is None
+            else self.decision_period_s
+        )
 
     def box(self) -> asp.AirspaceBox:
         a = self.airspace
@@ -200,29 +259,45 @@ class ScenarioConfig(_Model):
     def engine_params(self) -> EngineParams:
         s = self.saa
         return EngineParams(
-            dt=self.dt_s, vertical=self.framework == "3d", decision_period=self.decision_period,
-            bounds=self.box().bounds, responsibility=self.responsibility,
-            saa=SAAParams(method=s.method, saa2_mode=s.saa2_mode, time_horizon=s.time_horizon_s,
-                          scan_radius=nm_to_m(s.scan_radius_nm), R=nm_to_m(s.R_nm)))
+            dt=self.dt_s,
+            vertical=self.framework == "3d",
+            decision_period=self.decision_period,
+            bounds=self.box().bounds,
+            responsibility=self.responsibility,
+            saa=SAAParams(
+                method=s.method,
+                saa2_mode=s.saa2_mode,
+                time_horizon=s.time_horizon_s,
+                scan_radius=nm_to_m(s.scan_radius_nm),
+                R=nm_to_m(s.R_nm),
+            ),
+        )
 
 
 class _Problems(ValueError):
     """Cross-field problems found after the per-field validation: (loc, value, message)."""
 
     def __init__(self, items: list[tuple[tuple, Any, str]]):
-        super().__init__("; ".join(f"{_loc_str(loc)}: {msg} (got {val!r})"
-                                   for loc, val, msg in items))
+        super().__init__(
+            "; ".join(f"{_loc_str(loc)}: {msg} (got {val!r})" for loc, val, msg in items)
+        )
         self.items = items
 
 
 # ------------------------------------------------------------------------ cross-field rules
 
+
 def _semantic_problems(cfg: ScenarioConfig) -> list[tuple[tuple, Any, str]]:
     out: list[tuple[tuple, Any, str]] = []
     steps = cfg.decision_period / cfg.dt_s
     if abs(steps - round(steps)) > 1e-9:
-        out.append((("decision_period_s",), cfg.decision_period,
-                    f"must be a multiple of dt_s = {cfg.dt_s:g}"))
+        out.append(
+            (
+                ("decision_period_s",),
+                cfg.decision_period,
+                f"must be a multiple of dt_s = {cfg.dt_s:g}",
+            )
+        )
     if cfg.traffic is None and not cfg.aircraft:
         out.append((("aircraft",), [], "no aircraft: give an aircraft list or a traffic source"))
     a = cfg.airspace
@@ -233,8 +308,7 @@ def _semantic_problems(cfg: ScenarioConfig) -> list[tuple[tuple, Any, str]]:
         if not -half_w <= east <= half_w:
             out.append(((*loc, "east_nm"), east, f"outside the box (|east| <= {half_w:.3f} nm)"))
         if not -half_l <= north <= half_l:
-            out.append(((*loc, "north_nm"), north,
-                        f"outside the box (|north| <= {half_l:.3f} nm)"))
+            out.append(((*loc, "north_nm"), north, f"outside the box (|north| <= {half_l:.3f} nm)"))
         if vertical:
             if alt is None:
                 if need_alt:
@@ -242,9 +316,15 @@ def _semantic_problems(cfg: ScenarioConfig) -> list[tuple[tuple, Any, str]]:
             elif not 0 <= alt <= a.ceiling_ft:
                 out.append(((*loc, "alt_ft"), alt, f"outside 0..{a.ceiling_ft:g} ft"))
         elif alt is not None and alt != a.altitude_2d_ft:
-            out.append(((*loc, "alt_ft"), alt, "the 2d framework projects everybody to "
-                        f"airspace.altitude_2d_ft = {a.altitude_2d_ft:g} ft; omit it or use "
-                        "that value"))
+            out.append(
+                (
+                    (*loc, "alt_ft"),
+                    alt,
+                    "the 2d framework projects everybody to "
+                    f"airspace.altitude_2d_ft = {a.altitude_2d_ft:g} ft; omit it or use "
+                    "that value",
+                )
+            )
 
     for i, ac in enumerate(cfg.aircraft):
         loc = ("aircraft", i)
@@ -253,43 +333,75 @@ def _semantic_problems(cfg: ScenarioConfig) -> list[tuple[tuple, Any, str]]:
             if ac.heading_deg is None:
                 out.append(((*loc, "heading_deg"), None, "required for a manned aircraft"))
             if ac.waypoints is not None:
-                out.append(((*loc, "waypoints"), "[...]", "only a UAS has waypoints (a manned "
-                            "aircraft has a dest)"))
+                out.append(
+                    (
+                        (*loc, "waypoints"),
+                        "[...]",
+                        "only a UAS has waypoints (a manned aircraft has a dest)",
+                    )
+                )
             if ac.dest is not None:
-                check_point((*loc, "dest"), ac.dest.east_nm, ac.dest.north_nm, ac.dest.alt_ft,
-                            False)
+                check_point(
+                    (*loc, "dest"), ac.dest.east_nm, ac.dest.north_nm, ac.dest.alt_ft, False
+                )
                 if ac.dest.east_nm == ac.east_nm and ac.dest.north_nm == ac.north_nm:
-                    out.append(((*loc, "dest"), ac.dest.model_dump(exclude_none=True),
-                                "equals the start position"))
+                    out.append(
+                        (
+                            (*loc, "dest"),
+                            ac.dest.model_dump(exclude_none=True),
+                            "equals the start position",
+                        )
+                    )
             vz, v = fpm_to_ms(ac.vrate_fpm), kt_to_ms(ac.speed_kt)
             if not vertical and ac.vrate_fpm != 0.0:
-                out.append(((*loc, "vrate_fpm"), ac.vrate_fpm,
-                            "must be 0 in the 2d framework (vertical motion is frozen)"))
+                out.append(
+                    (
+                        (*loc, "vrate_fpm"),
+                        ac.vrate_fpm,
+                        "must be 0 in the 2d framework (vertical motion is frozen)",
+                    )
+                )
             elif abs(vz) > v * math.sin(math.radians(PITCH_LIMIT_DEG)):
-                out.append(((*loc, "vrate_fpm"), ac.vrate_fpm, "flight-path angle beyond the "
-                            f"+-{PITCH_LIMIT_DEG:g} deg pitch limit at speed_kt = "
-                            f"{ac.speed_kt:g}"))
+                out.append(
+                    (
+                        (*loc, "vrate_fpm"),
+                        ac.vrate_fpm,
+                        "flight-path angle beyond the "
+                        f"+-{PITCH_LIMIT_DEG:g} deg pitch limit at speed_kt = "
+                        f"{ac.speed_kt:g}",
+                    )
+                )
         else:
             for key in ("level", "dest"):
                 if getattr(ac, key) is not None:
                     out.append(((*loc, key), getattr(ac, key), "not allowed for a UAS"))
             if ac.vrate_fpm != 0.0:
-                out.append(((*loc, "vrate_fpm"), ac.vrate_fpm, "not allowed for a UAS (it "
-                            "climbs toward its waypoints)"))
+                out.append(
+                    (
+                        (*loc, "vrate_fpm"),
+                        ac.vrate_fpm,
+                        "not allowed for a UAS (it climbs toward its waypoints)",
+                    )
+                )
             if not ac.waypoints:
-                out.append(((*loc, "waypoints"), ac.waypoints, "a UAS needs at least one "
-                            "waypoint"))
+                out.append(((*loc, "waypoints"), ac.waypoints, "a UAS needs at least one waypoint"))
             else:
                 prev = (ac.east_nm, ac.north_nm, ac.alt_ft)
                 for k, wp in enumerate(ac.waypoints):
                     check_point((*loc, "waypoints", k), wp.east_nm, wp.north_nm, wp.alt_ft, True)
                     if k == 0 and (wp.east_nm, wp.north_nm, wp.alt_ft) == prev:
-                        out.append(((*loc, "waypoints", 0), wp.model_dump(exclude_none=True),
-                                    "equals the start position (no direction to fly)"))
+                        out.append(
+                            (
+                                (*loc, "waypoints", 0),
+                                wp.model_dump(exclude_none=True),
+                                "equals the start position (no direction to fly)",
+                            )
+                        )
     return out
 
 
 # --------------------------------------------------------------------------- error messages
+
 
 def _loc_str(loc: tuple) -> str:
     s = ""
@@ -353,11 +465,13 @@ def _format(problems: list[dict], source: str, root) -> str:
 
 # ------------------------------------------------------------------------------ reading
 
+
 def parse_config(data: Any, source: str = "<dict>", _yaml_root=None) -> ScenarioConfig:
     """Validate a parsed document (dict); raise ScenarioFileError naming key and value."""
     if not isinstance(data, dict):
-        raise ScenarioFileError(f"{source}: a scenario must be a mapping of keys to values, "
-                                f"got {type(data).__name__}")
+        raise ScenarioFileError(
+            f"{source}: a scenario must be a mapping of keys to values, got {type(data).__name__}"
+        )
     try:
         return ScenarioConfig.model_validate(data)
     except ValidationError as err:
@@ -408,6 +522,7 @@ def with_overrides(cfg: ScenarioConfig, source: str = "<overrides>", **kw) -> Sc
 
 # ----------------------------------------------------------------------------- building
 
+
 def build_scenario(cfg: ScenarioConfig) -> Scenario:
     """The Scenario of a validated config: Traffic (B = 1) + EngineParams + t_max, SI."""
     vertical = cfg.framework == "3d"
@@ -416,15 +531,23 @@ def build_scenario(cfg: ScenarioConfig) -> Scenario:
     pos, speed, track, theta, dest, plans, t_start = [], [], [], [], [], [], []
     if cfg.traffic is not None:
         t = cfg.traffic
-        air = asp.crowded_airspace(cfg.framework, source=t.source, pool=t.pool,
-                                   n_manned=t.n_manned, n_uas=t.n_uas,
-                                   seed=cfg.seed if t.seed is None else t.seed, box=box,
-                                   altitude_2d=alt2d, keep_vertical_rate=t.keep_vertical_rate,
-                                   min_leg=km_to_m(t.min_leg_km), spread=t.spread_s,
-                                   clear_horizon=t.clear_horizon_s,
-                                   uas_options={"n_waypoints": t.uas_waypoints},
-                                   inflow=t.inflow,
-                                   inflow_window=t.inflow_window_s or cfg.t_max_s)
+        air = asp.crowded_airspace(
+            cfg.framework,
+            source=t.source,
+            pool=t.pool,
+            n_manned=t.n_manned,
+            n_uas=t.n_uas,
+            seed=cfg.seed if t.seed is None else t.seed,
+            box=box,
+            altitude_2d=alt2d,
+            keep_vertical_rate=t.keep_vertical_rate,
+            min_leg=km_to_m(t.min_leg_km),
+            spread=t.spread_s,
+            clear_horizon=t.clear_horizon_s,
+            uas_options={"n_waypoints": t.uas_waypoints},
+            inflow=t.inflow,
+            inflow_window=t.inflow_window_s or cfg.t_max_s,
+        )
         pos += list(air.manned.pos)
         speed += list(air.speed)
         track += list(air.manned.track)
@@ -438,19 +561,29 @@ def build_scenario(cfg: ScenarioConfig) -> Scenario:
         p = np.array([nm_to_m(ac.east_nm), nm_to_m(ac.north_nm), z])
         v = kt_to_ms(ac.speed_kt)
         if ac.kind == "uas":
-            wps = np.array([[nm_to_m(w.east_nm), nm_to_m(w.north_nm),
-                             ft_to_m(w.alt_ft) if vertical else alt2d] for w in ac.waypoints])
+            wps = np.array(
+                [
+                    [
+                        nm_to_m(w.east_nm),
+                        nm_to_m(w.north_nm),
+                        ft_to_m(w.alt_ft) if vertical else alt2d,
+                    ]
+                    for w in ac.waypoints
+                ]
+            )
             plans.append(asp.UasPlan(start=p, waypoints=wps, speed=v))
             continue
         psi = deg_to_rad(ac.heading_deg)
         th = math.asin(fpm_to_ms(ac.vrate_fpm) / v) if vertical else 0.0
         if ac.dest is None:
-            u = np.array([math.sin(psi) * math.cos(th), math.cos(psi) * math.cos(th),
-                          math.sin(th)])
+            u = np.array([math.sin(psi) * math.cos(th), math.cos(psi) * math.cos(th), math.sin(th)])
             d = p + max(float(box.exit_distance(p, u, vertical)) - nm_to_m(1.0), 0.0) * u
         else:
-            dz = (ft_to_m(ac.dest.alt_ft) if ac.dest.alt_ft is not None else z) if vertical \
+            dz = (
+                (ft_to_m(ac.dest.alt_ft) if ac.dest.alt_ft is not None else z)
+                if vertical
                 else alt2d
+            )
             d = np.array([nm_to_m(ac.dest.east_nm), nm_to_m(ac.dest.north_nm), dz])
         if ac.level is not None:
             fixed[len(pos)] = ac.level
@@ -466,14 +599,27 @@ def build_scenario(cfg: ScenarioConfig) -> Scenario:
     for i, k in fixed.items():
         levels[i] = k
     levels[is_uas] = UAS_LEVEL
-    tr = asp.airspace_traffic(np.array(pos).reshape(-1, 3), np.array(speed), np.array(track),
-                              np.array(theta), np.array(dest).reshape(-1, 3), plans, levels,
-                              np.array(t_start, dtype=float))
-    return Scenario(tr, cfg.engine_params(), float(cfg.t_max_s), box.bounds,
-                    cfg.name or f"{cfg.framework}-scenario")
+    tr = asp.airspace_traffic(
+        np.array(pos).reshape(-1, 3),
+        np.array(speed),
+        np.array(track),
+        np.array(theta),
+        np.array(dest).reshape(-1, 3),
+        plans,
+        levels,
+        np.array(t_start, dtype=float),
+    )
+    return Scenario(
+        tr,
+        cfg.engine_params(),
+        float(cfg.t_max_s),
+        box.bounds,
+        cfg.name or f"{cfg.framework}-scenario",
+    )
 
 
 # ------------------------------------------------------------------------------ writing
+
 
 def _deg360(rad: float) -> float:
     d = _r(float(rad_to_deg(rad)) % 360.0, "deg")
@@ -490,14 +636,24 @@ def _r(x: float, unit: str) -> float:
 
 
 def _point(p) -> dict:
-    return {"east_nm": _r(m_to_nm(p[0]), "nm"), "north_nm": _r(m_to_nm(p[1]), "nm"),
-            "alt_ft": _r(m_to_ft(p[2]), "ft")}
+    return {
+        "east_nm": _r(m_to_nm(p[0]), "nm"),
+        "north_nm": _r(m_to_nm(p[1]), "nm"),
+        "alt_ft": _r(m_to_ft(p[2]), "ft"),
+    }
 
 
-def config_from_airspace(air: asp.Airspace, *, t_max: float = 3600.0, name: str = "",
-                         level_mix=asp.THESIS_LEVEL_MIX, responsibility: str = "shared",
-                         saa: dict | None = None, dt: float = 1.0,
-                         decision_period: float | None = None) -> ScenarioConfig:
+def config_from_airspace(
+    air: asp.Airspace,
+    *,
+    t_max: float = 3600.0,
+    name: str = "",
+    level_mix=asp.THESIS_LEVEL_MIX,
+    responsibility: str = "shared",
+    saa: dict | None = None,
+    dt: float = 1.0,
+    decision_period: float | None = None,
+) -> ScenarioConfig:
     """An explicit-list config holding the airspace's aircraft (rounded, see ``_DIGITS``).
 
     Levels are not written: they are drawn from ``level_mix`` and the airspace's seed, as
@@ -508,9 +664,13 @@ def config_from_airspace(air: asp.Airspace, *, t_max: float = 3600.0, name: str 
     a = air.box
     aircraft = []
     for i in range(len(air.manned)):
-        ac = {"kind": "manned", "label": str(air.manned.label[i]), **_point(air.manned.pos[i]),
-              "speed_kt": _r(ms_to_kt(air.speed[i]), "kt"),
-              "heading_deg": _deg360(air.manned.track[i])}
+        ac = {
+            "kind": "manned",
+            "label": str(air.manned.label[i]),
+            **_point(air.manned.pos[i]),
+            "speed_kt": _r(ms_to_kt(air.speed[i]), "kt"),
+            "heading_deg": _deg360(air.manned.track[i]),
+        }
         if vertical:
             ac["vrate_fpm"] = _r(ms_to_fpm(air.speed[i] * math.sin(air.theta[i])), "fpm")
         else:
@@ -522,9 +682,13 @@ def config_from_airspace(air: asp.Airspace, *, t_max: float = 3600.0, name: str 
             ac["t_start_s"] = float(air.t_start[i])
         aircraft.append(ac)
     for k, plan in enumerate(air.uas):
-        ac = {"kind": "uas", "label": f"uas{k}", **_point(plan.start),
-              "speed_kt": _r(ms_to_kt(plan.speed), "kt"),
-              "waypoints": [_point(w) for w in plan.waypoints]}
+        ac = {
+            "kind": "uas",
+            "label": f"uas{k}",
+            **_point(plan.start),
+            "speed_kt": _r(ms_to_kt(plan.speed), "kt"),
+            "waypoints": [_point(w) for w in plan.waypoints],
+        }
         if not vertical:
             del ac["alt_ft"]
             for w in ac["waypoints"]:
@@ -537,11 +701,17 @@ def config_from_airspace(air: asp.Airspace, *, t_max: float = 3600.0, name: str 
         alt = air.manned.pos[0, 2] if len(air.manned) else ft_to_m(35000.0)
         box["altitude_2d_ft"] = _r(m_to_ft(alt), "ft")
     data = {
-        "version": 1, "name": name or f"crowded-{air.framework}-{air.report.source}",
-        "framework": air.framework, "seed": air.seed, "t_max_s": float(t_max),
-        "dt_s": float(dt), "responsibility": responsibility,
-        "level_mix": [float(x) for x in level_mix], "saa": saa or {},
-        "airspace": box, "aircraft": aircraft,
+        "version": 1,
+        "name": name or f"crowded-{air.framework}-{air.report.source}",
+        "framework": air.framework,
+        "seed": air.seed,
+        "t_max_s": float(t_max),
+        "dt_s": float(dt),
+        "responsibility": responsibility,
+        "level_mix": [float(x) for x in level_mix],
+        "saa": saa or {},
+        "airspace": box,
+        "aircraft": aircraft,
     }
     if decision_period is not None:
         data["decision_period_s"] = float(decision_period)
@@ -556,8 +726,9 @@ class _Dumper(yaml.SafeDumper):
     pass
 
 
-_Dumper.add_representer(_Flow, lambda d, m: d.represent_mapping("tag:yaml.org,2002:map", m,
-                                                                flow_style=True))
+_Dumper.add_representer(
+    _Flow, lambda d, m: d.represent_mapping("tag:yaml.org,2002:map", m, flow_style=True)
+)
 
 
 def dump_config(cfg: ScenarioConfig, header: str = "") -> str:
@@ -572,15 +743,23 @@ def dump_config(cfg: ScenarioConfig, header: str = "") -> str:
             del ac["vrate_fpm"]
         if ac.get("label") == "":
             del ac["label"]
-    data["aircraft"] = [_Flow({k: ([_Flow(w) for w in v] if k == "waypoints" else
-                                   _Flow(v) if k == "dest" else v) for k, v in ac.items()})
-                        for ac in data.get("aircraft", [])]
+    data["aircraft"] = [
+        _Flow(
+            {
+                k: ([_Flow(w) for w in v] if k == "waypoints" else _Flow(v) if k == "dest" else v)
+                for k, v in ac.items()
+            }
+        )
+        for ac in data.get("aircraft", [])
+    ]
     if not data["aircraft"]:
         del data["aircraft"]
     body = yaml.dump(data, Dumper=_Dumper, sort_keys=False, width=1000, allow_unicode=False)
     lead = "".join(f"# {ln}\n" if ln else "#\n" for ln in header.splitlines())
-    units = ("# Units are in the key names: kt, nm, ft, ft/min, deg, km, s. Positions are\n"
-             "# relative to the box centre (east, north). Schema: scenario.schema.json.\n")
+    units = (
+        "# Units are in the key names: kt, nm, ft, ft/min, deg, km, s. Positions are\n"
+        "# relative to the box centre (east, north). Schema: scenario.schema.json.\n"
+    )
     return lead + units + body
 
 
@@ -595,6 +774,7 @@ def write_config(cfg: ScenarioConfig, path: str | Path, header: str = "") -> Pat
 
 
 # ------------------------------------------------------------------------------- schema
+
 
 def scenario_json_schema() -> dict:
     """JSON schema (2020-12) of the scenario format, generated from :class:`ScenarioConfig`."""
@@ -612,8 +792,11 @@ def schema_path():
 
 def write_schema(path: str | Path | None = None) -> Path:
     """(Re)generate the schema file; default: the shipped copy in the source tree."""
-    path = Path(path) if path is not None else Path(__file__).parent / "schema" \
-        / "scenario.schema.json"
+    path = (
+        Path(path)
+        if path is not None
+        else Path(__file__).parent / "schema" / "scenario.schema.json"
+    )
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(schema_text(), encoding="utf-8")
     return path

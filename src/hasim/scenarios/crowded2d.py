@@ -41,8 +41,9 @@ def _box(box_size) -> tuple[float, float, float, float]:
     return (-W / 2, W / 2, -H / 2, H / 2)
 
 
-def uas_plan(rng: np.random.Generator, box_size=BOX_SIZE,
-             n_waypoints: int = 5) -> tuple[np.ndarray, np.ndarray]:
+def uas_plan(
+    rng: np.random.Generator, box_size=BOX_SIZE, n_waypoints: int = 5
+) -> tuple[np.ndarray, np.ndarray]:
     """UAS start (2,) and waypoints (n_waypoints, 2) [m]: west to east across the box."""
     if not 1 <= n_waypoints <= 20:
         raise ValueError(f"n_waypoints must be in 1..20; got {n_waypoints}")
@@ -53,9 +54,15 @@ def uas_plan(rng: np.random.Generator, box_size=BOX_SIZE,
     return start, np.stack([x, y], axis=1)
 
 
-def synthetic_states(rng: np.random.Generator, n: int, box_size=BOX_SIZE,
-                     speed_range=(150.0 * KT, 550.0 * KT), min_spacing: float = 5.0 * NM,
-                     min_leg: float = 50e3, avoid: np.ndarray | None = None):
+def synthetic_states(
+    rng: np.random.Generator,
+    n: int,
+    box_size=BOX_SIZE,
+    speed_range=(150.0 * KT, 550.0 * KT),
+    min_spacing: float = 5.0 * NM,
+    min_leg: float = 50e3,
+    avoid: np.ndarray | None = None,
+):
     """Seeded manned initial states: pos (n, 2) [m], speed (n,) [m/s], psi (n,) [rad], dest (n, 2).
 
     ``avoid`` (k, 2) are further points (e.g. the UAS start) to keep ``min_spacing`` from.
@@ -72,11 +79,13 @@ def synthetic_states(rng: np.random.Generator, n: int, box_size=BOX_SIZE,
             if not m or np.min(d[:, 0] ** 2 + d[:, 1] ** 2) >= min_spacing**2:
                 break
         else:
-            raise ValueError(f"synthetic_states: cannot place aircraft {k} at least "
-                             f"{min_spacing} m from the others; box too small for {n}")
+            raise ValueError(
+                f"synthetic_states: cannot place aircraft {k} at least "
+                f"{min_spacing} m from the others; box too small for {n}"
+            )
         pts[m] = p
         m += 1
-    pos = pts[fixed.shape[0]:].copy()
+    pos = pts[fixed.shape[0] :].copy()
     speed = rng.uniform(speed_range[0], speed_range[1], n)
     psi = np.empty(n)
     dest = np.empty((n, 2))
@@ -121,11 +130,14 @@ def crowded_from_states(
     pos, dest = np.asarray(pos, dtype=float), np.asarray(dest, dtype=float)
     speed, psi = np.asarray(speed, dtype=float), np.asarray(psi, dtype=float)
     n = pos.shape[0]
-    for name_, a, shape in (("pos", pos, (n, 2)), ("dest", dest, (n, 2)), ("speed", speed, (n,)),
-                            ("psi", psi, (n,))):
+    for name_, a, shape in (
+        ("pos", pos, (n, 2)),
+        ("dest", dest, (n, 2)),
+        ("speed", speed, (n,)),
+        ("psi", psi, (n,)),
+    ):
         if a.shape != shape:
-            raise ValueError(f"crowded_from_states: {name_} must have shape {shape}; got "
-                             f"{a.shape}")
+            raise ValueError(f"crowded_from_states: {name_} must have shape {shape}; got {a.shape}")
     wps = np.asarray(uas_waypoints, dtype=float).reshape(-1, 2)
     start = np.asarray(uas_start, dtype=float).reshape(2)
     box = _box(box_size)
@@ -149,8 +161,15 @@ def crowded_from_states(
         lv = assign_levels(is_uas, level_shares, rng)
     else:
         lv = np.concatenate([[0], np.asarray(levels, dtype=np.int8).reshape(n)])
-    tr = make_traffic(P, speed=np.concatenate([[uas_speed], speed])[None], psi=psi_all[None],
-                      is_uas=is_uas[None], dest=D, waypoints=wp, level=lv[None])
+    tr = make_traffic(
+        P,
+        speed=np.concatenate([[uas_speed], speed])[None],
+        psi=psi_all[None],
+        is_uas=is_uas[None],
+        dest=D,
+        waypoints=wp,
+        level=lv[None],
+    )
     params = params or EngineParams(vertical=False, decision_period=20.0)
     params = params.replace(bounds=box) if params.bounds is None else params
     path = np.concatenate([start[None], wps])
@@ -174,8 +193,20 @@ def crowded_airspace_2d(
     """The synthetic, seeded 2D crowded airspace (see the module docstring)."""
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
     start, wps = uas_plan(rng, box_size, n_waypoints)
-    pos, speed, psi, dest = synthetic_states(rng, n_manned, box_size, speed_range, min_spacing,
-                                             avoid=start[None])
-    return crowded_from_states(pos, speed, psi, dest, start, wps, level_shares=level_shares,
-                               rng=rng, box_size=box_size, uas_speed=uas_speed, params=params,
-                               name=f"2d-crowded-{n_manned}")
+    pos, speed, psi, dest = synthetic_states(
+        rng, n_manned, box_size, speed_range, min_spacing, avoid=start[None]
+    )
+    return crowded_from_states(
+        pos,
+        speed,
+        psi,
+        dest,
+        start,
+        wps,
+        level_shares=level_shares,
+        rng=rng,
+        box_size=box_size,
+        uas_speed=uas_speed,
+        params=params,
+        name=f"2d-crowded-{n_manned}",
+    )

@@ -141,7 +141,8 @@ def sample_encounter_3d(
     span = 2.0 * along
     dest = pos + span * velocity(1.0, psi, theta)[..., :] * np.array([1.0, 1.0, 0.0])
     dest[..., 2] = pos[..., 2] + span * np.tan(theta)
-    tr = make_traffic(pos=pos, speed=speed, psi=psi, theta=theta, dest=dest,
-                      level=np.array([levels]))
+    tr = make_traffic(
+        pos=pos, speed=speed, psi=psi, theta=theta, dest=dest, level=np.array([levels])
+    )
     t_max = float(math.ceil(span / speed))
     return Scenario(tr, params, t_max, None, f"3d-sample{which}")

@@ -93,8 +93,9 @@ class Random3DConfig:
             "dest_distance": self.dest_distance > 0,
         }
         if bad := [k for k, ok in checks.items() if not ok]:
-            raise ValueError(f"Random3DConfig: invalid field(s) {bad}: "
-                             f"{ {k: getattr(self, k) for k in bad} }")
+            raise ValueError(
+                f"Random3DConfig: invalid field(s) {bad}: { {k: getattr(self, k) for k in bad} }"
+            )
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -118,23 +119,31 @@ class EncounterGeometry3D:
         return velocity(self.speed, self.psi, self.theta)
 
     def select(self, idx) -> EncounterGeometry3D:
-        return EncounterGeometry3D(self.speed[idx], self.psi[idx], self.theta[idx],
-                                   self.pos_cpa[idx])
+        return EncounterGeometry3D(
+            self.speed[idx], self.psi[idx], self.theta[idx], self.pos_cpa[idx]
+        )
 
     def columns(self) -> dict[str, np.ndarray]:
         """Per-encounter description (SI) for tables."""
         w = self.vel[:, 1] - self.vel[:, 0]
         r = self.pos_cpa[:, 1] - self.pos_cpa[:, 0]
-        return {"speed0": self.speed[:, 0], "speed1": self.speed[:, 1],
-                "psi0": self.psi[:, 0], "psi1": self.psi[:, 1],
-                "theta0": self.theta[:, 0], "theta1": self.theta[:, 1],
-                "relative_heading": np.mod(self.psi[:, 1] - self.psi[:, 0], 2 * np.pi),
-                "closing_speed_h": np.hypot(w[:, 0], w[:, 1]),
-                "miss_h": np.hypot(r[:, 0], r[:, 1]), "miss_v": r[:, 2]}
+        return {
+            "speed0": self.speed[:, 0],
+            "speed1": self.speed[:, 1],
+            "psi0": self.psi[:, 0],
+            "psi1": self.psi[:, 1],
+            "theta0": self.theta[:, 0],
+            "theta1": self.theta[:, 1],
+            "relative_heading": np.mod(self.psi[:, 1] - self.psi[:, 0], 2 * np.pi),
+            "closing_speed_h": np.hypot(w[:, 0], w[:, 1]),
+            "miss_h": np.hypot(r[:, 0], r[:, 1]),
+            "miss_v": r[:, 2],
+        }
 
 
-def sample_geometry_3d(n: int, rng: np.random.Generator | int,
-                       config: Random3DConfig = Random3DConfig()) -> EncounterGeometry3D:
+def sample_geometry_3d(
+    n: int, rng: np.random.Generator | int, config: Random3DConfig = Random3DConfig()
+) -> EncounterGeometry3D:
     """Draw ``n`` encounter geometries (see module docstring); deterministic for a seed."""
     rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
     c = config
@@ -149,8 +158,7 @@ def sample_geometry_3d(n: int, rng: np.random.Generator | int,
         psi[todo] = np.stack([psi0, psi0 + rng.uniform(0.0, 2 * np.pi, m)], axis=1)
         level = rng.random((m, 2)) < c.p_level
         vz = rng.uniform(-c.vertical_rate_max, c.vertical_rate_max, (m, 2))
-        pitch = np.clip(np.arcsin(np.clip(vz / speed[todo], -1.0, 1.0)), -c.pitch_max,
-                        c.pitch_max)
+        pitch = np.clip(np.arcsin(np.clip(vz / speed[todo], -1.0, 1.0)), -c.pitch_max, c.pitch_max)
         theta[todo] = np.where(level, 0.0, pitch)
         v = velocity(speed[todo], psi[todo], theta[todo])
         wh = np.hypot(*(v[:, 1, :2] - v[:, 0, :2]).T)
@@ -201,16 +209,22 @@ class Encounters3D:
     t_end: np.ndarray  # (B,) s after the start: straight-line "past CPA, beyond D_h and 5 nm"
 
 
-def place_encounters_3d(geom: EncounterGeometry3D, horizon, levels=(0, 0),
-                        config: Random3DConfig = Random3DConfig(),
-                        params: EngineParams | None = None, lead=None) -> Encounters3D:
+def place_encounters_3d(
+    geom: EncounterGeometry3D,
+    horizon,
+    levels=(0, 0),
+    config: Random3DConfig = Random3DConfig(),
+    params: EngineParams | None = None,
+    lead=None,
+) -> Encounters3D:
     """Start each encounter ``lead`` (default ``config.lead``; scalar or (B,)) s before its
     straight-line entry into the cylinder (``horizon`` [m] scalar or (B,),
     ``vertical_band``); ``levels`` (k0, k1) or (B, 2)."""
     params = params or encounter_params_3d()
     horizon = np.broadcast_to(np.asarray(horizon, dtype=float), (geom.n,)).copy()
-    lead = config.lead if lead is None else np.broadcast_to(np.asarray(lead, dtype=float),
-                                                            (geom.n,))
+    lead = (
+        config.lead if lead is None else np.broadcast_to(np.asarray(lead, dtype=float), (geom.n,))
+    )
     t_in, _ = cylinder_interval(geom, horizon, config.vertical_band)
     t_start = t_in - lead
     vel = geom.vel
@@ -218,20 +232,27 @@ def place_encounters_3d(geom: EncounterGeometry3D, horizon, levels=(0, 0),
     unit = vel / geom.speed[..., None]
     dest = pos + config.dest_distance * unit
     lv = np.broadcast_to(np.asarray(levels, dtype=np.int8), (geom.n, 2))
-    tr = make_traffic(pos=pos, speed=geom.speed, psi=geom.psi, theta=geom.theta, dest=dest,
-                      level=lv)
+    tr = make_traffic(
+        pos=pos, speed=geom.speed, psi=geom.psi, theta=geom.theta, dest=dest, level=lv
+    )
     w = vel[:, 1] - vel[:, 0]
     r = geom.pos_cpa[:, 1] - geom.pos_cpa[:, 0]
     wh = np.hypot(w[:, 0], w[:, 1])
     m = np.hypot(r[:, 0], r[:, 1])
     out_r = np.maximum(horizon, params.standard.sep_h)
     t_exit = np.sqrt(np.maximum(out_r**2 - m**2, 0.0)) / wh
-    return Encounters3D(tr, params, geom, horizon, t_start, t_in - t_start, -t_start,
-                        t_exit - t_start)
+    return Encounters3D(
+        tr, params, geom, horizon, t_start, t_in - t_start, -t_start, t_exit - t_start
+    )
 
 
-def random_encounters_3d(n: int, rng: np.random.Generator | int, horizon: float = 10.0 * NM,
-                         levels=(0, 0), config: Random3DConfig = Random3DConfig()) -> Encounters3D:
+def random_encounters_3d(
+    n: int,
+    rng: np.random.Generator | int,
+    horizon: float = 10.0 * NM,
+    levels=(0, 0),
+    config: Random3DConfig = Random3DConfig(),
+) -> Encounters3D:
     """:func:`sample_geometry_3d` then :func:`place_encounters_3d`."""
     return place_encounters_3d(sample_geometry_3d(n, rng, config), horizon, levels, config)
 
@@ -284,15 +305,25 @@ def _count_resolving(rec, n_seq, t_last, sep_h, sep_v, stop_at_first):
 
 def _repeat(tr: Traffic, k: int) -> Traffic:
     """Each episode repeated k times consecutively along B."""
-    kw = {f.name: (np.repeat(getattr(tr, f.name), k, axis=0)
-                   if isinstance(getattr(tr, f.name), np.ndarray) else getattr(tr, f.name))
-          for f in dataclasses.fields(Traffic)}
+    kw = {
+        f.name: (
+            np.repeat(getattr(tr, f.name), k, axis=0)
+            if isinstance(getattr(tr, f.name), np.ndarray)
+            else getattr(tr, f.name)
+        )
+        for f in dataclasses.fields(Traffic)
+    }
     return Traffic(**kw)
 
 
-def resolving_joint_sequences(traffic: Traffic, params: EngineParams, t_window: np.ndarray,
-                              tree: np.ndarray = TWO_DECISION_TREE, chunk: int = 200,
-                              count_all: bool = False) -> np.ndarray:
+def resolving_joint_sequences(
+    traffic: Traffic,
+    params: EngineParams,
+    t_window: np.ndarray,
+    tree: np.ndarray = TWO_DECISION_TREE,
+    chunk: int = 200,
+    count_all: bool = False,
+) -> np.ndarray:
     """(B,) number of joint action sequences (tree x tree) of the two pilots that fly the whole
     window [0, t_window] s without loss of separation (``count_all=False``: stop at the first,
     so the result is 0 or 1).
@@ -311,7 +342,7 @@ def resolving_joint_sequences(traffic: Traffic, params: EngineParams, t_window: 
     out = np.zeros(B, dtype=np.int64)
     order = np.argsort(t_last, kind="stable")  # chunks of similar length waste fewer steps
     for lo in range(0, B, chunk):
-        idx = order[lo:lo + chunk]
+        idx = order[lo : lo + chunk]
         tr = _repeat(traffic.select(idx), S)
         T = int(t_last[idx].max())
         rec = np.empty((T + 1, len(idx) * S, 2, 3))
@@ -325,7 +356,7 @@ def resolving_joint_sequences(traffic: Traffic, params: EngineParams, t_window: 
                 mask = tr.active.copy()
                 acts = np.stack([seq[:, d], seq[:, d]], axis=1)[mask]
                 apply_actions(tr, mask, acts, params)
-            n = (k if d < depth else T - step)
+            n = k if d < depth else T - step
             for _ in range(max(min(n, T - step), 0)):
                 advance(tr, params, ms, 1, target)
                 step += 1
@@ -339,9 +370,11 @@ def classification_window(enc: Encounters3D, margin: float = 60.0) -> np.ndarray
     return enc.t_end + margin
 
 
-def difficult_to_resolve(enc: Encounters3D, tree: np.ndarray = TWO_DECISION_TREE,
-                         margin: float = 60.0, chunk: int = 200) -> np.ndarray:
+def difficult_to_resolve(
+    enc: Encounters3D, tree: np.ndarray = TWO_DECISION_TREE, margin: float = 60.0, chunk: int = 200
+) -> np.ndarray:
     """(B,) bool: no joint sequence of the two-decision tree avoids a loss of separation."""
-    n = resolving_joint_sequences(enc.traffic, enc.params, classification_window(enc, margin),
-                                  tree, chunk)
+    n = resolving_joint_sequences(
+        enc.traffic, enc.params, classification_window(enc, margin), tree, chunk
+    )
     return n == 0

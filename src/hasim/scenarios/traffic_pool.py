@@ -41,14 +41,19 @@ class AirspaceBox:
         """Mask of the (..., 3) positions inside the box shrunk by ``margin`` [m]."""
         pos = np.asarray(pos, dtype=float)
         xmin, xmax, ymin, ymax = self.bounds
-        ok = ((pos[..., 0] >= xmin + margin) & (pos[..., 0] <= xmax - margin)
-              & (pos[..., 1] >= ymin + margin) & (pos[..., 1] <= ymax - margin))
+        ok = (
+            (pos[..., 0] >= xmin + margin)
+            & (pos[..., 0] <= xmax - margin)
+            & (pos[..., 1] >= ymin + margin)
+            & (pos[..., 1] <= ymax - margin)
+        )
         if vertical:
             ok &= (pos[..., 2] >= 0.0) & (pos[..., 2] <= self.ceiling)
         return ok
 
-    def exit_distance(self, pos: np.ndarray, direction: np.ndarray,
-                      vertical: bool = True) -> np.ndarray:
+    def exit_distance(
+        self, pos: np.ndarray, direction: np.ndarray, vertical: bool = True
+    ) -> np.ndarray:
         """Distance [m] along unit ``direction`` (..., 3) from ``pos`` (inside) to the box wall."""
         pos, direction = np.broadcast_arrays(np.asarray(pos, float), np.asarray(direction, float))
         xmin, xmax, ymin, ymax = self.bounds
@@ -100,8 +105,11 @@ class MannedStates:
             k = int(np.flatnonzero(arrays["gs"] <= 0)[0])
             raise ValueError(f"gs[{k}] must be > 0 m/s; got {arrays['gs'][k]!r}")
         arrays["track"] = np.mod(arrays["track"], 2 * np.pi)
-        label = (np.array([f"ac{i}" for i in range(n)]) if self.label is None
-                 else np.asarray(self.label, dtype=str))
+        label = (
+            np.array([f"ac{i}" for i in range(n)])
+            if self.label is None
+            else np.asarray(self.label, dtype=str)
+        )
         time = np.full(n, np.nan) if self.time is None else np.asarray(self.time, dtype=float)
         if label.shape != (n,) or time.shape != (n,):
             raise ValueError(f"label and time must have shape ({n},)")
@@ -114,19 +122,38 @@ class MannedStates:
     @classmethod
     def from_adsb(cls, traffic) -> MannedStates:
         """From :class:`hasim.realdata.adsb.AdsbTraffic` (already SI/ENU)."""
-        label = np.char.add(np.char.add(traffic.icao24.astype(str), "_"),
-                            traffic.callsign.astype(str))
-        return cls(pos=traffic.pos, gs=traffic.gs, track=traffic.track, vz=traffic.vz,
-                   label=label, time=traffic.time)
+        label = np.char.add(
+            np.char.add(traffic.icao24.astype(str), "_"), traffic.callsign.astype(str)
+        )
+        return cls(
+            pos=traffic.pos,
+            gs=traffic.gs,
+            track=traffic.track,
+            vz=traffic.vz,
+            label=label,
+            time=traffic.time,
+        )
 
     def take(self, idx) -> MannedStates:
-        return MannedStates(self.pos[idx], self.gs[idx], self.track[idx], self.vz[idx],
-                            self.label[idx], self.time[idx])
+        return MannedStates(
+            self.pos[idx],
+            self.gs[idx],
+            self.track[idx],
+            self.vz[idx],
+            self.label[idx],
+            self.time[idx],
+        )
 
     def shifted(self, offset) -> MannedStates:
         """The same states translated by ``offset`` (3,) m."""
-        return MannedStates(self.pos + np.asarray(offset, float), self.gs, self.track, self.vz,
-                            self.label, self.time)
+        return MannedStates(
+            self.pos + np.asarray(offset, float),
+            self.gs,
+            self.track,
+            self.vz,
+            self.label,
+            self.time,
+        )
 
 
 def load_pool(source: str = "switzerland", pool: str = "perflight") -> MannedStates:
@@ -145,8 +172,10 @@ def load_pool(source: str = "switzerland", pool: str = "perflight") -> MannedSta
         from pathlib import Path
 
         if not Path(source).exists():
-            raise FileNotFoundError(f"traffic source {source!r} is neither a shipped source "
-                                    f"{tuple(SOURCES)} nor an existing file")
+            raise FileNotFoundError(
+                f"traffic source {source!r} is neither a shipped source "
+                f"{tuple(SOURCES)} nor an existing file"
+            )
         data = adsb.load_states(source)
     return MannedStates.from_adsb(data)
 
@@ -156,9 +185,12 @@ def _extent(states: MannedStates) -> tuple[float, float, float, float]:
     return (float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1]))
 
 
-def spread_along_track(states: MannedStates, spread: float, rng: np.random.Generator,
-                       extent: tuple[float, float, float, float] | None = None
-                       ) -> MannedStates:
+def spread_along_track(
+    states: MannedStates,
+    spread: float,
+    rng: np.random.Generator,
+    extent: tuple[float, float, float, float] | None = None,
+) -> MannedStates:
     """Move each state along its track by a uniform time offset in [-spread, spread] s.
 
     Positions advance by ``gs * dt`` horizontally (altitude kept: en-route aircraft are
@@ -175,13 +207,12 @@ def spread_along_track(states: MannedStates, spread: float, rng: np.random.Gener
     pos = states.pos.copy()
     pos[:, 0] = x0 + np.mod(pos[:, 0] + dt * states.gs * np.sin(states.track) - x0, x1 - x0)
     pos[:, 1] = y0 + np.mod(pos[:, 1] + dt * states.gs * np.cos(states.track) - y0, y1 - y0)
-    return MannedStates(pos, states.gs, states.track, states.vz, states.label,
-                        states.time + dt)
+    return MannedStates(pos, states.gs, states.track, states.vz, states.label, states.time + dt)
 
 
-def tile_to_box(states: MannedStates, box: AirspaceBox,
-                extent: tuple[float, float, float, float] | None = None
-                ) -> tuple[MannedStates, np.ndarray, dict]:
+def tile_to_box(
+    states: MannedStates, box: AirspaceBox, extent: tuple[float, float, float, float] | None = None
+) -> tuple[MannedStates, np.ndarray, dict]:
     """Repeat ``states`` by translation to cover the box; keep the copies inside it.
 
     ``extent`` (xmin, xmax, ymin, ymax) m is the area the states were observed in (default:
@@ -208,12 +239,23 @@ def tile_to_box(states: MannedStates, box: AirspaceBox,
             inside = box.contains(moved.pos, vertical=False)
             part = moved.take(inside)
             # label copies so that every aircraft of the airspace has a unique name
-            parts.append(MannedStates(part.pos, part.gs, part.track, part.vz,
-                                      np.char.add(part.label, f"@{j * nx + i}"), part.time))
+            parts.append(
+                MannedStates(
+                    part.pos,
+                    part.gs,
+                    part.track,
+                    part.vz,
+                    np.char.add(part.label, f"@{j * nx + i}"),
+                    part.time,
+                )
+            )
             tile.append(np.full(int(inside.sum()), j * nx + i))
-    cand = MannedStates(np.vstack([p.pos for p in parts]), np.concatenate([p.gs for p in parts]),
-                        np.concatenate([p.track for p in parts]),
-                        np.concatenate([p.vz for p in parts]),
-                        np.concatenate([p.label for p in parts]),
-                        np.concatenate([p.time for p in parts]))
+    cand = MannedStates(
+        np.vstack([p.pos for p in parts]),
+        np.concatenate([p.gs for p in parts]),
+        np.concatenate([p.track for p in parts]),
+        np.concatenate([p.vz for p in parts]),
+        np.concatenate([p.label for p in parts]),
+        np.concatenate([p.time for p in parts]),
+    )
     return cand, np.concatenate(tile), {"tiles": (nx, ny), "tile_size": (float(w), float(h))}

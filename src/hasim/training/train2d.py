@@ -83,8 +83,7 @@ class ScenarioMix:
     crowded_n_manned: int = 180
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "manned_speed_range", tuple(map(float,
-                                                                 self.manned_speed_range)))
+        object.__setattr__(self, "manned_speed_range", tuple(map(float, self.manned_speed_range)))
         lo, hi = self.manned_speed_range
         checks = {
             "uas_share": 0.0 <= self.uas_share <= 1.0,
@@ -110,11 +109,13 @@ class Train2DConfig:
     level: int = 1
     seed: int = 0
     # budget: ~0.4 s per iteration on 2 cores -> a level trains in ~8 min
-    jsj: JSJConfig = field(default_factory=lambda: JSJConfig(episodes_per_iteration=500,
-                                                             max_iterations=1200))
+    jsj: JSJConfig = field(
+        default_factory=lambda: JSJConfig(episodes_per_iteration=500, max_iterations=1200)
+    )
     reward: Reward2DConfig = field(default_factory=Reward2DConfig)
     observation: Observation2DConfig = field(
-        default_factory=lambda: Observation2DConfig(window=60.0))
+        default_factory=lambda: Observation2DConfig(window=60.0)
+    )
     """Look-ahead window 60 s (see ScenarioMix.t_detect); the thesis gives no value."""
     scenarios: ScenarioMix = field(default_factory=ScenarioMix)
     t_max: float = 400.0
@@ -140,22 +141,34 @@ class Train2DConfig:
                 raise ValueError(f"Train2DConfig.{name} must be > 0; got {getattr(self, name)!r}")
         for name in ("checkpoint_every", "log_every"):
             if getattr(self, name) < 1:
-                raise ValueError(f"Train2DConfig.{name} must be >= 1; got "
-                                 f"{getattr(self, name)!r}")
+                raise ValueError(f"Train2DConfig.{name} must be >= 1; got {getattr(self, name)!r}")
         self.engine_params()  # validates decision_period vs dt and saa_method
 
     def engine_params(self) -> EngineParams:
-        return EngineParams(vertical=False, dt=self.dt, decision_period=self.decision_period,
-                            responsibility="shared", saa=SAAParams(method=self.saa_method))
+        return EngineParams(
+            vertical=False,
+            dt=self.dt,
+            decision_period=self.decision_period,
+            responsibility="shared",
+            saa=SAAParams(method=self.saa_method),
+        )
 
     def to_dict(self) -> dict:
         return {
-            "level": self.level, "seed": self.seed, "jsj": asdict(self.jsj),
-            "reward": self.reward.to_dict(), "observation": self.observation.to_dict(),
-            "scenarios": {**asdict(self.scenarios),
-                          "manned_speed_range": list(self.scenarios.manned_speed_range)},
-            **{f.name: getattr(self, f.name) for f in fields(self)
-               if f.name not in ("level", "seed", "jsj", "reward", "observation", "scenarios")},
+            "level": self.level,
+            "seed": self.seed,
+            "jsj": asdict(self.jsj),
+            "reward": self.reward.to_dict(),
+            "observation": self.observation.to_dict(),
+            "scenarios": {
+                **asdict(self.scenarios),
+                "manned_speed_range": list(self.scenarios.manned_speed_range),
+            },
+            **{
+                f.name: getattr(self, f.name)
+                for f in fields(self)
+                if f.name not in ("level", "seed", "jsj", "reward", "observation", "scenarios")
+            },
         }
 
     @classmethod
@@ -178,17 +191,28 @@ class Train2DConfig:
 
 def quick_config(level: int = 1, seed: int = 0) -> Train2DConfig:
     """A seconds-long budget for smoke tests (``hasim train --quick``)."""
-    return Train2DConfig(level=level, seed=seed,
-                         jsj=JSJConfig(episodes_per_iteration=16, max_iterations=4),
-                         scenarios=ScenarioMix(crowded_episodes=1, crowded_t_max=100.0,
-                                               crowded_n_manned=40),
-                         t_max=160.0, checkpoint_every=2, log_every=1)
+    return Train2DConfig(
+        level=level,
+        seed=seed,
+        jsj=JSJConfig(episodes_per_iteration=16, max_iterations=4),
+        scenarios=ScenarioMix(crowded_episodes=1, crowded_t_max=100.0, crowded_n_manned=40),
+        t_max=160.0,
+        checkpoint_every=2,
+        log_every=1,
+    )
 
 
 # =========================================================================== 2. scenarios
-def random_encounters_2d(rng: np.random.Generator, n: int, mix: ScenarioMix | None = None, *,
-                         own_level: int = 1, intruder_level: int = 0, t_max: float = 400.0,
-                         sep_h: float = 5.0 * NM) -> Traffic:
+def random_encounters_2d(
+    rng: np.random.Generator,
+    n: int,
+    mix: ScenarioMix | None = None,
+    *,
+    own_level: int = 1,
+    intruder_level: int = 0,
+    t_max: float = 400.0,
+    sep_h: float = 5.0 * NM,
+) -> Traffic:
     """``n`` random two-aircraft encounters (B = n, N = 2), SI.
 
     Aircraft 0 (the trainee, level ``own_level``) flies at a uniform manned speed on a uniform
@@ -232,12 +256,14 @@ def random_encounters_2d(rng: np.random.Generator, n: int, mix: ScenarioMix | No
     dest = pos + 1.5 * t_max * velocity(speed, psi, 0.0)
     is_uas = np.stack([np.zeros(n, dtype=bool), uas], axis=1)
     level = np.stack([np.full(n, own_level), np.full(n, intruder_level)], axis=1)
-    return make_traffic(pos, speed, psi, is_uas=is_uas, dest=dest,
-                        waypoints=dest[:, :, None, :], level=level)
+    return make_traffic(
+        pos, speed, psi, is_uas=is_uas, dest=dest, waypoints=dest[:, :, None, :], level=level
+    )
 
 
-def crowded_snapshots_2d(rng: np.random.Generator, n: int, mix: ScenarioMix, *,
-                         own_level: int) -> tuple[Traffic, np.ndarray, EngineParams]:
+def crowded_snapshots_2d(
+    rng: np.random.Generator, n: int, mix: ScenarioMix, *, own_level: int
+) -> tuple[Traffic, np.ndarray, EngineParams]:
     """``n`` seeded crowded airspaces (B = n), each with one random manned trainee.
 
     Every other manned aircraft is level ``own_level - 1``. Returns (traffic, trainee index per
@@ -245,8 +271,9 @@ def crowded_snapshots_2d(rng: np.random.Generator, n: int, mix: ScenarioMix, *,
     """
     parts, trainee, params = [], np.empty(n, dtype=np.int64), None
     for b in range(n):
-        sc = crowded_airspace_2d(int(rng.integers(2**63)), n_manned=mix.crowded_n_manned,
-                                 level_shares=(1.0,))
+        sc = crowded_airspace_2d(
+            int(rng.integers(2**63)), n_manned=mix.crowded_n_manned, level_shares=(1.0,)
+        )
         tr = sc.traffic
         manned = np.flatnonzero(~tr.is_uas[0])
         trainee[b] = manned[rng.integers(manned.size)]
@@ -270,9 +297,16 @@ class Rollout:
     violation: np.ndarray  # (B,) bool: the trainee lost 5 nm separation to anyone
 
 
-def rollout(traffic: Traffic, params: EngineParams, trainee: np.ndarray, policy: PolicyTable,
-            opponent: Pilot, config: Train2DConfig, rng: np.random.Generator,
-            t_max: float) -> Rollout:
+def rollout(
+    traffic: Traffic,
+    params: EngineParams,
+    trainee: np.ndarray,
+    policy: PolicyTable,
+    opponent: Pilot,
+    config: Train2DConfig,
+    rng: np.random.Generator,
+    t_max: float,
+) -> Rollout:
     """Simulate ``traffic`` (modified in place) for ``t_max`` s with decisions every period.
 
     At each decision: the trainees observe and sample from ``policy``, then every other active
@@ -303,8 +337,12 @@ def rollout(traffic: Traffic, params: EngineParams, trainee: np.ndarray, policy:
         apply_actions(tr, alive, a, params)
         others = tr.active & ~tr.is_uas & ~tmask
         if others.any():
-            apply_actions(tr, others, np.asarray(opponent.act(
-                opponent.observe(tr, params, others), rng)), params)
+            apply_actions(
+                tr,
+                others,
+                np.asarray(opponent.act(opponent.observe(tr, params, others), rng)),
+                params,
+            )
         before = snapshot(tr, obs.b, obs.i, obs.closest)
         ms.reset_window()
         n = min(k, n_total - done)
@@ -317,8 +355,14 @@ def rollout(traffic: Traffic, params: EngineParams, trainee: np.ndarray, policy:
         violation[obs.b] |= terms.S > 0
     # a trainee flies from the start until it stops, so `valid` is a prefix of every row and
     # row-major boolean indexing concatenates the episodes in order
-    return Rollout(msgs[valid], acts[valid], rews[valid], valid.sum(axis=1),
-                   np.where(valid, rews, 0.0).sum(axis=1), violation)
+    return Rollout(
+        msgs[valid],
+        acts[valid],
+        rews[valid],
+        valid.sum(axis=1),
+        np.where(valid, rews, 0.0).sum(axis=1),
+        violation,
+    )
 
 
 # =========================================================================== 4. training
@@ -337,9 +381,11 @@ class TrainState:
 
     @classmethod
     def fresh(cls, config: Train2DConfig) -> TrainState:
-        return cls(PolicyTable(N_MESSAGES, N_ACTIONS),
-                   JSJEstimator(N_MESSAGES, N_ACTIONS, config.jsj),
-                   np.random.default_rng(config.seed))
+        return cls(
+            PolicyTable(N_MESSAGES, N_ACTIONS),
+            JSJEstimator(N_MESSAGES, N_ACTIONS, config.jsj),
+            np.random.default_rng(config.seed),
+        )
 
 
 @dataclass
@@ -362,8 +408,9 @@ def _sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-def load_opponent(level: int, opponent: str | Path | None, out_dir: str | Path | None
-                  ) -> tuple[Pilot, dict]:
+def load_opponent(
+    level: int, opponent: str | Path | None, out_dir: str | Path | None
+) -> tuple[Pilot, dict]:
     """The level-(level-1) pilot every non-trainee flies, and a description for the metadata.
 
     Level 1 trains against level-0. Otherwise ``opponent`` (a policy path), else
@@ -383,9 +430,11 @@ def load_opponent(level: int, opponent: str | Path | None, out_dir: str | Path |
     stem = stem.with_suffix("") if stem.suffix in (".npz", ".json") else stem
     npz = stem.with_name(stem.name + ".npz")
     if not npz.is_file():
-        raise FileNotFoundError(f"level-{level} training needs the level-{level - 1} policy: "
-                                f"{npz} not found (train level {level - 1} first, or pass "
-                                f"--opponent PATH)")
+        raise FileNotFoundError(
+            f"level-{level} training needs the level-{level - 1} policy: "
+            f"{npz} not found (train level {level - 1} first, or pass "
+            f"--opponent PATH)"
+        )
     pilot = TablePilot.load(stem, level=level - 1)
     return pilot, {"level": level - 1, "kind": "table", "path": str(npz), "sha256": _sha256(npz)}
 
@@ -395,18 +444,37 @@ def run_iteration(state: TrainState, config: Train2DConfig, opponent: Pilot) -> 
     t0 = time.perf_counter()
     rng, mix, J = state.rng, config.scenarios, config.jsj.episodes_per_iteration
     params = config.engine_params()
-    tr = random_encounters_2d(rng, J, mix, own_level=config.level,
-                              intruder_level=config.level - 1, t_max=config.t_max,
-                              sep_h=params.standard.sep_h)
-    rolls = [rollout(tr, params, np.zeros(J, dtype=np.int64), state.policy, opponent, config,
-                     rng, config.t_max)]
+    tr = random_encounters_2d(
+        rng,
+        J,
+        mix,
+        own_level=config.level,
+        intruder_level=config.level - 1,
+        t_max=config.t_max,
+        sep_h=params.standard.sep_h,
+    )
+    rolls = [
+        rollout(
+            tr,
+            params,
+            np.zeros(J, dtype=np.int64),
+            state.policy,
+            opponent,
+            config,
+            rng,
+            config.t_max,
+        )
+    ]
     if mix.crowded_episodes:
-        ctr, trainee, cparams = crowded_snapshots_2d(rng, mix.crowded_episodes, mix,
-                                                     own_level=config.level)
-        cparams = replace(cparams, dt=config.dt, decision_period=config.decision_period,
-                          saa=params.saa)
-        rolls.append(rollout(ctr, cparams, trainee, state.policy, opponent, config, rng,
-                             mix.crowded_t_max))
+        ctr, trainee, cparams = crowded_snapshots_2d(
+            rng, mix.crowded_episodes, mix, own_level=config.level
+        )
+        cparams = replace(
+            cparams, dt=config.dt, decision_period=config.decision_period, saa=params.saa
+        )
+        rolls.append(
+            rollout(ctr, cparams, trainee, state.policy, opponent, config, rng, mix.crowded_t_max)
+        )
     est = state.estimator
     for r in rolls:
         est.observe_episodes(r.messages, r.actions, r.rewards, r.lengths)
@@ -421,7 +489,7 @@ def run_iteration(state: TrainState, config: Train2DConfig, opponent: Pilot) -> 
         "episodes": state.episodes,
         "steps": int(sum(r.messages.size for r in rolls)),
         "mean_reward": means[-1],
-        "reward_ma": float(np.mean(means[-config.jsj.reward_window:])),
+        "reward_ma": float(np.mean(means[-config.jsj.reward_window :])),
         "policy_change": change,
         "entropy": entropy,
         "violation_rate": float(np.concatenate([r.violation for r in rolls]).mean()),
@@ -431,7 +499,8 @@ def run_iteration(state: TrainState, config: Train2DConfig, opponent: Pilot) -> 
     }
     state.curve.append(log)
     state.converged = change < config.jsj.policy_change_tol and _plateau(
-        means, config.jsj.reward_window, config.jsj.reward_plateau_tol)
+        means, config.jsj.reward_window, config.jsj.reward_plateau_tol
+    )
     return log
 
 
@@ -439,8 +508,9 @@ def run_iteration(state: TrainState, config: Train2DConfig, opponent: Pilot) -> 
 CHECKPOINT_FORMAT = "hasim.train2d.checkpoint"
 
 
-def save_checkpoint(stem: str | Path, state: TrainState, config: Train2DConfig,
-                    opponent_info: dict) -> Path:
+def save_checkpoint(
+    stem: str | Path, state: TrainState, config: Train2DConfig, opponent_info: dict
+) -> Path:
     """``STEM.npz`` (policy rows; K, V, Q of visited entries) + ``STEM.json`` (the rest)."""
     stem = Path(stem)
     stem.parent.mkdir(parents=True, exist_ok=True)
@@ -454,16 +524,33 @@ def save_checkpoint(stem: str | Path, state: TrainState, config: Train2DConfig,
     npz = stem.with_name(stem.name + ".npz")
     tmp = npz.with_name(npz.name + ".tmp")
     with open(tmp, "wb") as fh:
-        np.savez(fh, policy_messages=rows, policy_probs=pol.probs(rows), m_index=m_idx,
-                 K_m=est.K_m[m_idx], V_m=est.V_m[m_idx], ma_index=p_idx, K_ma=Kp[p_idx],
-                 Q_ma=Qp[p_idx])
+        np.savez(
+            fh,
+            policy_messages=rows,
+            policy_probs=pol.probs(rows),
+            m_index=m_idx,
+            K_m=est.K_m[m_idx],
+            V_m=est.V_m[m_idx],
+            ma_index=p_idx,
+            K_ma=Kp[p_idx],
+            Q_ma=Qp[p_idx],
+        )
     meta = {
-        "format": CHECKPOINT_FORMAT, "hasim_version": __version__, "config": config.to_dict(),
-        "opponent": opponent_info, "iteration": state.iteration, "episodes": state.episodes,
-        "converged": state.converged, "wall_time": state.wall_time, "curve": state.curve,
+        "format": CHECKPOINT_FORMAT,
+        "hasim_version": __version__,
+        "config": config.to_dict(),
+        "opponent": opponent_info,
+        "iteration": state.iteration,
+        "episodes": state.episodes,
+        "converged": state.converged,
+        "wall_time": state.wall_time,
+        "curve": state.curve,
         "rng_state": state.rng.bit_generator.state,
-        "estimator": {"reward_mean": est.reward_mean, "reward_count": est.reward_count,
-                      "steps": est.steps},
+        "estimator": {
+            "reward_mean": est.reward_mean,
+            "reward_count": est.reward_count,
+            "steps": est.steps,
+        },
     }
     side = npz.with_suffix(".json")
     side_tmp = side.with_name(side.name + ".tmp")
@@ -482,8 +569,9 @@ def load_checkpoint(stem: str | Path) -> tuple[TrainState, Train2DConfig, dict]:
     except (OSError, json.JSONDecodeError) as e:
         raise FileNotFoundError(f"{side}: cannot read the checkpoint ({e})") from e
     if meta.get("format") != CHECKPOINT_FORMAT:
-        raise ValueError(f"{side}: field 'format': expected {CHECKPOINT_FORMAT!r}, got "
-                         f"{meta.get('format')!r}")
+        raise ValueError(
+            f"{side}: field 'format': expected {CHECKPOINT_FORMAT!r}, got {meta.get('format')!r}"
+        )
     config = Train2DConfig.from_dict(meta["config"])
     state = TrainState.fresh(config)
     try:
@@ -491,8 +579,16 @@ def load_checkpoint(stem: str | Path) -> tuple[TrainState, Train2DConfig, dict]:
             a = {k: z[k] for k in z.files}
     except (OSError, ValueError) as e:
         raise FileNotFoundError(f"{npz}: cannot read the checkpoint ({e})") from e
-    for key in ("policy_messages", "policy_probs", "m_index", "K_m", "V_m", "ma_index", "K_ma",
-                "Q_ma"):
+    for key in (
+        "policy_messages",
+        "policy_probs",
+        "m_index",
+        "K_m",
+        "V_m",
+        "ma_index",
+        "K_ma",
+        "Q_ma",
+    ):
         if key not in a:
             raise ValueError(f"{npz}: field {key!r}: missing array")
     if a["policy_messages"].size:
@@ -503,8 +599,11 @@ def load_checkpoint(stem: str | Path) -> tuple[TrainState, Train2DConfig, dict]:
     est.K_ma[i // N_ACTIONS, i % N_ACTIONS] = a["K_ma"]
     est.Q_ma[i // N_ACTIONS, i % N_ACTIONS] = a["Q_ma"]
     e = meta["estimator"]
-    est.reward_mean, est.reward_count, est.steps = (float(e["reward_mean"]),
-                                                    float(e["reward_count"]), int(e["steps"]))
+    est.reward_mean, est.reward_count, est.steps = (
+        float(e["reward_mean"]),
+        float(e["reward_count"]),
+        int(e["steps"]),
+    )
     state.rng.bit_generator.state = meta["rng_state"]
     state.iteration, state.episodes = int(meta["iteration"]), int(meta["episodes"])
     state.curve, state.converged = list(meta["curve"]), bool(meta["converged"])
@@ -514,11 +613,13 @@ def load_checkpoint(stem: str | Path) -> tuple[TrainState, Train2DConfig, dict]:
 
 # --------------------------------------------------------------------------- the loop
 def format_log(log: dict, elapsed: float) -> str:
-    return (f"it {log['iteration']:5d}  episodes {log['episodes']:8d}  "
-            f"reward {log['mean_reward']:9.3f} (ma {log['reward_ma']:9.3f})  "
-            f"change {log['policy_change']:.2e}  entropy {log['entropy']:.3f} bit  "
-            f"violations {100 * log['violation_rate']:5.1f}%  rows {log['n_rows']:6d}  "
-            f"elapsed {elapsed:7.1f} s")
+    return (
+        f"it {log['iteration']:5d}  episodes {log['episodes']:8d}  "
+        f"reward {log['mean_reward']:9.3f} (ma {log['reward_ma']:9.3f})  "
+        f"change {log['policy_change']:.2e}  entropy {log['entropy']:.3f} bit  "
+        f"violations {100 * log['violation_rate']:5.1f}%  rows {log['n_rows']:6d}  "
+        f"elapsed {elapsed:7.1f} s"
+    )
 
 
 def train_2d(
@@ -550,17 +651,22 @@ def train_2d(
         state, opp_info = TrainState.fresh(config), None
     if max_iterations is not None:
         config = replace(config, jsj=replace(config.jsj, max_iterations=int(max_iterations)))
-    opp, info = load_opponent(config.level, opponent if opp_info is None else
-                              opp_info.get("path"), out_dir)
+    opp, info = load_opponent(
+        config.level, opponent if opp_info is None else opp_info.get("path"), out_dir
+    )
     if opp_info is not None and opp_info.get("sha256") != info.get("sha256"):
-        raise ValueError(f"cannot resume: the level-{config.level - 1} opponent "
-                         f"{info.get('path')} differs from the checkpoint's")
+        raise ValueError(
+            f"cannot resume: the level-{config.level - 1} opponent "
+            f"{info.get('path')} differs from the checkpoint's"
+        )
     opp_info = info
     ck = checkpoint_stem(out_dir, config.level)
-    say(f"[train] 2D level-{config.level}: J = {config.jsj.episodes_per_iteration} encounters "
+    say(
+        f"[train] 2D level-{config.level}: J = {config.jsj.episodes_per_iteration} encounters "
         f"+ {config.scenarios.crowded_episodes} crowded per iteration, up to "
         f"{config.jsj.max_iterations} iterations, opponent level-{opp_info['level']}, "
-        f"seed {config.seed}")
+        f"seed {config.seed}"
+    )
     t_start = time.perf_counter()
     wall0 = state.wall_time
     interrupted = False
@@ -577,21 +683,36 @@ def train_2d(
                 save_checkpoint(ck, state, config, opp_info)
     if interrupted and not state.converged and state.iteration < config.jsj.max_iterations:
         path = save_checkpoint(ck, state, config, opp_info)
-        say(f"[train] interrupted at iteration {state.iteration}; checkpoint {path}; "
-            f"continue with --resume")
+        say(
+            f"[train] interrupted at iteration {state.iteration}; checkpoint {path}; "
+            f"continue with --resume"
+        )
         return TrainOutcome(state, None, path, True)
     stem = policy_stem(out_dir, config.level)
-    state.policy.save(stem, metadata={
-        "level": config.level, "framework": "2d", "algorithm": "JSJ",
-        "config": config.to_dict(), "seed": config.seed, "observation":
-        config.observation.to_dict(), "reward": config.reward.to_dict(), "opponent": opp_info,
-        "iterations": state.iteration, "episodes": state.episodes,
-        "converged": state.converged, "wall_time_s": state.wall_time,
-        "training_curve": state.curve, "hasim_version": __version__,
-    })
+    state.policy.save(
+        stem,
+        metadata={
+            "level": config.level,
+            "framework": "2d",
+            "algorithm": "JSJ",
+            "config": config.to_dict(),
+            "seed": config.seed,
+            "observation": config.observation.to_dict(),
+            "reward": config.reward.to_dict(),
+            "opponent": opp_info,
+            "iterations": state.iteration,
+            "episodes": state.episodes,
+            "converged": state.converged,
+            "wall_time_s": state.wall_time,
+            "training_curve": state.curve,
+            "hasim_version": __version__,
+        },
+    )
     for suffix in (".npz", ".json"):
         ck.with_name(ck.name + suffix).unlink(missing_ok=True)
-    say(f"[train] {'converged' if state.converged else 'iteration budget reached'} after "
+    say(
+        f"[train] {'converged' if state.converged else 'iteration budget reached'} after "
         f"{state.iteration} iterations ({state.episodes} episodes, {state.wall_time:.1f} s); "
-        f"policy {stem}.npz ({len(state.policy)} rows)")
+        f"policy {stem}.npz ({len(state.policy)} rows)"
+    )
     return TrainOutcome(state, stem, None, False)

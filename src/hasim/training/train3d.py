@@ -166,8 +166,9 @@ class Train3DConfig:
             "checkpoint_every": self.checkpoint_every >= 1,
         }
         if bad := [k for k, ok in checks.items() if not ok]:
-            raise ValueError(f"Train3DConfig: invalid field(s) "
-                             f"{ {k: getattr(self, k) for k in bad} }")
+            raise ValueError(
+                f"Train3DConfig: invalid field(s) { {k: getattr(self, k) for k in bad} }"
+            )
 
     def to_dict(self) -> dict[str, Any]:
         return json.loads(json.dumps(dataclasses.asdict(self)))
@@ -184,9 +185,16 @@ class Train3DConfig:
 
 def quick_config(level: int = 1, seed: int = 0) -> Train3DConfig:
     """A seconds-long smoke-test budget (not a usable policy)."""
-    return Train3DConfig(level=level, seed=seed, iterations=3, episodes_per_iteration=8,
-                         checkpoint_every=1, eval_every=2, eval_episodes=6,
-                         nfq=replace(DEFAULT_NFQ, rprop_epochs=10, max_transitions=5_000))
+    return Train3DConfig(
+        level=level,
+        seed=seed,
+        iterations=3,
+        episodes_per_iteration=8,
+        checkpoint_every=1,
+        eval_every=2,
+        eval_episodes=6,
+        nfq=replace(DEFAULT_NFQ, rprop_epochs=10, max_transitions=5_000),
+    )
 
 
 # --------------------------------------------------------------------------- the environment
@@ -205,8 +213,9 @@ class Batch:
     length: np.ndarray  # (E,) decisions
 
 
-def make_harmless(geom: EncounterGeometry3D, which: np.ndarray,
-                  miss: np.ndarray) -> EncounterGeometry3D:
+def make_harmless(
+    geom: EncounterGeometry3D, which: np.ndarray, miss: np.ndarray
+) -> EncounterGeometry3D:
     """The geometries with the intruder's CPA moved sideways to a horizontal miss ``miss`` [m]
     where ``which`` (the encounter stays a straight-line fly-by, now without conflict)."""
     w = geom.vel[:, 1] - geom.vel[:, 0]
@@ -225,9 +234,16 @@ def epsilon_at(iteration: int, config: Train3DConfig) -> float:
     return n.epsilon_start + frac * (n.epsilon_end - n.epsilon_start)
 
 
-def run_episodes(config: Train3DConfig, q: MLP, epsilon: float, opponent: NFQPilot | None,
-                 rng: np.random.Generator, geom: EncounterGeometry3D | None = None,
-                 horizon: np.ndarray | None = None, lead: np.ndarray | None = None) -> Batch:
+def run_episodes(
+    config: Train3DConfig,
+    q: MLP,
+    epsilon: float,
+    opponent: NFQPilot | None,
+    rng: np.random.Generator,
+    geom: EncounterGeometry3D | None = None,
+    horizon: np.ndarray | None = None,
+    lead: np.ndarray | None = None,
+) -> Batch:
     """Fly a batch of encounters at once (the trainee is aircraft 0), epsilon-greedy in ``q``.
 
     Default: ``episodes_per_iteration`` new encounters with random horizons and leads drawn
@@ -238,11 +254,13 @@ def run_episodes(config: Train3DConfig, q: MLP, epsilon: float, opponent: NFQPil
         geom = sample_geometry_3d(E, rng, config.encounters)
         horizon = rng.choice(np.asarray(config.horizons_nm) * NM, E)
         lead = config.encounters.lead + rng.uniform(0.0, config.extra_lead_max, E)
-        geom = make_harmless(geom, rng.random(E) < config.p_harmless,
-                             horizon * rng.uniform(1.2, 2.0, E))
+        geom = make_harmless(
+            geom, rng.random(E) < config.p_harmless, horizon * rng.uniform(1.2, 2.0, E)
+        )
     E = geom.n
-    enc = place_encounters_3d(geom, horizon, levels=(config.level, config.level - 1),
-                              config=config.encounters, lead=lead)
+    enc = place_encounters_3d(
+        geom, horizon, levels=(config.level, config.level - 1), config=config.encounters, lead=lead
+    )
     tr, params = enc.traffic, enc.params
     obs = config.observation
     ms = MetricsState.zeros(E, 2)
@@ -288,8 +306,17 @@ def run_episodes(config: Train3DConfig, q: MLP, epsilon: float, opponent: NFQPil
         running[ended] = False
         tr.active[ended] = False  # the engine skips finished episodes
     cat = {key: np.concatenate(v) for key, v in out.items()}
-    return Batch(cat["s"], cat["a"].astype(np.int64), cat["r"], cat["s2"], cat["terminal"],
-                 ep_reward, ms.los_events[:, 1] > 0, ms.col_events[:, 1] > 0, length)
+    return Batch(
+        cat["s"],
+        cat["a"].astype(np.int64),
+        cat["r"],
+        cat["s2"],
+        cat["terminal"],
+        ep_reward,
+        ms.los_events[:, 1] > 0,
+        ms.col_events[:, 1] > 0,
+        length,
+    )
 
 
 # --------------------------------------------------------------------------- training state
@@ -313,11 +340,23 @@ class TrainState:
         net = make_qnet(ACTION_CODES.shape[1] + 11, config.nfq)
         init_qnet_(net, config.seed, 0, config.nfq.init_range)
         rng = np.random.default_rng(np.random.SeedSequence(config.seed, spawn_key=(3,)))
-        keys = ("mean_reward", "violation_rate", "collision_rate", "mean_length", "epsilon",
-                "loss", "buffer", "wall_time")
-        return cls(rng, TransitionBuffer(config.nfq.max_transitions), net,
-                   curve={k: [] for k in keys},
-                   evals={k: [] for k in ("iteration", "mean_reward", "violation_rate")})
+        keys = (
+            "mean_reward",
+            "violation_rate",
+            "collision_rate",
+            "mean_length",
+            "epsilon",
+            "loss",
+            "buffer",
+            "wall_time",
+        )
+        return cls(
+            rng,
+            TransitionBuffer(config.nfq.max_transitions),
+            net,
+            curve={k: [] for k in keys},
+            evals={k: [] for k in ("iteration", "mean_reward", "violation_rate")},
+        )
 
 
 def validation_set(config: Train3DConfig) -> tuple[EncounterGeometry3D, np.ndarray, np.ndarray]:
@@ -355,15 +394,21 @@ def run_iteration(state: TrainState, config: Train3DConfig, opponent: NFQPilot |
     q = export_mlp(state.net, config.nfq)
     batch = run_episodes(config, q, eps, opponent, state.rng)
     for t in range(len(batch.a)):
-        state.buffer.add(batch.s[t], int(batch.a[t]), float(batch.r[t]), batch.s2[t],
-                         bool(batch.terminal[t]))
+        state.buffer.add(
+            batch.s[t], int(batch.a[t]), float(batch.r[t]), batch.s2[t], bool(batch.terminal[t])
+        )
     loss = fit_q(state.buffer, state.net, np.array(ACTION_CODES), config.nfq)
     state.iteration += 1
-    log = {"iteration": state.iteration, "mean_reward": float(batch.episode_reward.mean()),
-           "violation_rate": float(batch.violation.mean()),
-           "collision_rate": float(batch.collision.mean()),
-           "mean_length": float(batch.length.mean()), "epsilon": eps, "loss": loss,
-           "buffer": len(state.buffer)}
+    log = {
+        "iteration": state.iteration,
+        "mean_reward": float(batch.episode_reward.mean()),
+        "violation_rate": float(batch.violation.mean()),
+        "collision_rate": float(batch.collision.mean()),
+        "mean_length": float(batch.length.mean()),
+        "epsilon": eps,
+        "loss": loss,
+        "buffer": len(state.buffer),
+    }
     for key, v in log.items():
         if key in state.curve:
             state.curve[key].append(v)
@@ -372,8 +417,11 @@ def run_iteration(state: TrainState, config: Train3DConfig, opponent: NFQPilot |
         reward = float(ev.episode_reward.mean())
         if state.best is None or reward > max(state.evals["mean_reward"]):
             state.best = {k: v.detach().numpy().copy() for k, v in state.net.state_dict().items()}
-        for key, v in (("iteration", state.iteration), ("mean_reward", reward),
-                       ("violation_rate", float(ev.violation.mean()))):
+        for key, v in (
+            ("iteration", state.iteration),
+            ("mean_reward", reward),
+            ("violation_rate", float(ev.violation.mean())),
+        ):
             state.evals[key].append(v)
         log["eval_reward"], log["eval_violation_rate"] = reward, float(ev.violation.mean())
         state.converged = has_converged(state.evals, config, eps)
@@ -393,22 +441,34 @@ def _sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-def save_checkpoint(stem: Path, state: TrainState, config: Train3DConfig,
-                    opponent_info: dict) -> Path:
+def save_checkpoint(
+    stem: Path, state: TrainState, config: Train3DConfig, opponent_info: dict
+) -> Path:
     """Atomically write ``STEM.npz`` (weights, buffer) then ``STEM.json`` (the rest)."""
     npz, js = sidecar_paths(stem)
     npz.parent.mkdir(parents=True, exist_ok=True)
     arrays = {f"net/{k}": v.detach().numpy() for k, v in state.net.state_dict().items()}
     arrays |= {f"buffer/{k}": v for k, v in state.buffer.arrays().items()}
     arrays |= {f"best/{k}": v for k, v in (state.best or {}).items()}
-    meta = {"format": CHECKPOINT_FORMAT, "format_version": 1, "hasim_version": __version__,
-            "config": config.to_dict(), "iteration": state.iteration,
-            "rng_state": state.rng.bit_generator.state, "buffer_ptr": state.buffer.ptr,
-            "buffer_size": state.buffer.size, "curve": state.curve, "evals": state.evals,
-            "converged": state.converged, "wall_time": state.wall_time,
-            "opponent": opponent_info}
-    for path, write in ((npz, lambda fh: np.savez(fh, **arrays)),
-                        (js, lambda fh: fh.write(json.dumps(meta).encode()))):
+    meta = {
+        "format": CHECKPOINT_FORMAT,
+        "format_version": 1,
+        "hasim_version": __version__,
+        "config": config.to_dict(),
+        "iteration": state.iteration,
+        "rng_state": state.rng.bit_generator.state,
+        "buffer_ptr": state.buffer.ptr,
+        "buffer_size": state.buffer.size,
+        "curve": state.curve,
+        "evals": state.evals,
+        "converged": state.converged,
+        "wall_time": state.wall_time,
+        "opponent": opponent_info,
+    }
+    for path, write in (
+        (npz, lambda fh: np.savez(fh, **arrays)),
+        (js, lambda fh: fh.write(json.dumps(meta).encode())),
+    ):
         tmp = path.with_name(path.name + ".tmp")
         with open(tmp, "wb") as fh:
             write(fh)
@@ -424,15 +484,26 @@ def load_checkpoint(stem: Path) -> tuple[TrainState, Train3DConfig, dict]:
         with np.load(npz, allow_pickle=False) as f:
             arrays = {k: f[k] for k in f.files}
     except (OSError, ValueError) as e:
-        raise FileNotFoundError(f"{js} / {npz}: cannot read the 3D training checkpoint "
-                                f"({e})") from e
-    for key in ("format", "config", "iteration", "rng_state", "buffer_ptr", "buffer_size",
-                "curve", "evals", "converged", "wall_time", "opponent"):
+        raise FileNotFoundError(
+            f"{js} / {npz}: cannot read the 3D training checkpoint ({e})"
+        ) from e
+    for key in (
+        "format",
+        "config",
+        "iteration",
+        "rng_state",
+        "buffer_ptr",
+        "buffer_size",
+        "curve",
+        "evals",
+        "converged",
+        "wall_time",
+        "opponent",
+    ):
         if key not in meta:
             raise ValueError(f"{js}: missing field {key!r}")
     if meta["format"] != CHECKPOINT_FORMAT:
-        raise ValueError(f"{js}: field 'format' is {meta['format']!r}, not "
-                         f"{CHECKPOINT_FORMAT!r}")
+        raise ValueError(f"{js}: field 'format' is {meta['format']!r}, not {CHECKPOINT_FORMAT!r}")
     config = Train3DConfig.from_dict(meta["config"])
     state = TrainState.fresh(config)
     state.rng.bit_generator.state = meta["rng_state"]
@@ -440,8 +511,9 @@ def load_checkpoint(stem: Path) -> tuple[TrainState, Train3DConfig, dict]:
     if data:
         state.buffer.data = {k: np.array(v) for k, v in data.items()}
         state.buffer.size, state.buffer.ptr = int(meta["buffer_size"]), int(meta["buffer_ptr"])
-    net_state = {k.split("/", 1)[1]: torch.from_numpy(v) for k, v in arrays.items()
-                 if k.startswith("net/")}
+    net_state = {
+        k.split("/", 1)[1]: torch.from_numpy(v) for k, v in arrays.items() if k.startswith("net/")
+    }
     try:
         state.net.load_state_dict(net_state)
     except RuntimeError as e:
@@ -456,9 +528,13 @@ def load_checkpoint(stem: Path) -> tuple[TrainState, Train3DConfig, dict]:
     return state, config, meta["opponent"]
 
 
-def load_opponent(level: int, opponent: str | Path | None, out_dir: str | Path | None,
-                  obs: Observation3DConfig, temperature: float | None
-                  ) -> tuple[NFQPilot | None, dict]:
+def load_opponent(
+    level: int,
+    opponent: str | Path | None,
+    out_dir: str | Path | None,
+    obs: Observation3DConfig,
+    temperature: float | None,
+) -> tuple[NFQPilot | None, dict]:
     """The level-(k-1) intruder and a description for the metadata.
 
     Level 1 flies against level-0 (None: it holds). Otherwise ``opponent`` (a network path),
@@ -470,25 +546,36 @@ def load_opponent(level: int, opponent: str | Path | None, out_dir: str | Path |
         return None, {"level": 0, "kind": "level0"}
     if opponent is None:
         cand = policy_stem(out_dir, level - 1) if out_dir is not None else None
-        opponent = cand if cand is not None and sidecar_paths(cand)[0].is_file() else \
-            shipped_network_path(level - 1)
+        opponent = (
+            cand
+            if cand is not None and sidecar_paths(cand)[0].is_file()
+            else shipped_network_path(level - 1)
+        )
     npz, js = sidecar_paths(opponent)
     if not (npz.is_file() and js.is_file()):
-        raise FileNotFoundError(f"level-{level} training needs the level-{level - 1} network: "
-                                f"{npz} / {js} not found (train level {level - 1} first, or "
-                                f"pass --opponent PATH)")
+        raise FileNotFoundError(
+            f"level-{level} training needs the level-{level - 1} network: "
+            f"{npz} / {js} not found (train level {level - 1} first, or "
+            f"pass --opponent PATH)"
+        )
     pilot = NFQPilot(MLP.load(npz), obs_config=obs, temperature=temperature, level=level - 1)
     return pilot, {"level": level - 1, "kind": "nfq", "path": str(npz), "sha256": _sha256(npz)}
 
 
 # --------------------------------------------------------------------------- the loop
 def format_log(log: dict, elapsed: float) -> str:
-    return (f"it {log['iteration']:4d}  eps {log['epsilon']:.3f}  "
-            f"reward {log['mean_reward']:8.2f}  violations {100 * log['violation_rate']:5.1f}%  "
-            f"collisions {100 * log['collision_rate']:4.1f}%  length {log['mean_length']:5.1f}  "
-            f"D {log['buffer']:6d}  loss {log['loss']:.3g}  elapsed {elapsed:7.1f} s"
-            + (f"\n      validation: reward {log['eval_reward']:8.2f}  violations "
-               f"{100 * log['eval_violation_rate']:5.1f}%" if "eval_reward" in log else ""))
+    return (
+        f"it {log['iteration']:4d}  eps {log['epsilon']:.3f}  "
+        f"reward {log['mean_reward']:8.2f}  violations {100 * log['violation_rate']:5.1f}%  "
+        f"collisions {100 * log['collision_rate']:4.1f}%  length {log['mean_length']:5.1f}  "
+        f"D {log['buffer']:6d}  loss {log['loss']:.3g}  elapsed {elapsed:7.1f} s"
+        + (
+            f"\n      validation: reward {log['eval_reward']:8.2f}  violations "
+            f"{100 * log['eval_violation_rate']:5.1f}%"
+            if "eval_reward" in log
+            else ""
+        )
+    )
 
 
 @dataclass
@@ -499,11 +586,16 @@ class TrainOutcome:
     interrupted: bool
 
 
-def train_3d(config: Train3DConfig | None = None, out_dir: str | Path = ".", *,
-             resume: bool = False, opponent: str | Path | None = None,
-             max_iterations: int | None = None,
-             progress: Callable[[str], None] | None = print,
-             stop: Callable[[TrainState], bool] | None = None) -> TrainOutcome:
+def train_3d(
+    config: Train3DConfig | None = None,
+    out_dir: str | Path = ".",
+    *,
+    resume: bool = False,
+    opponent: str | Path | None = None,
+    max_iterations: int | None = None,
+    progress: Callable[[str], None] | None = print,
+    stop: Callable[[TrainState], bool] | None = None,
+) -> TrainOutcome:
     """Train (or, with ``resume``, continue) the level-``config.level`` 3D network.
 
     Writes ``OUT/3d_level{k}.npz/.json`` at the end (converged or out of iterations), and the
@@ -524,17 +616,25 @@ def train_3d(config: Train3DConfig | None = None, out_dir: str | Path = ".", *,
         state, opp_info = TrainState.fresh(config), None
     if max_iterations is not None:
         config = replace(config, iterations=int(max_iterations))
-    opp, info = load_opponent(config.level, opponent if opp_info is None else
-                              opp_info.get("path"), out_dir, config.observation,
-                              config.opponent_temperature)
+    opp, info = load_opponent(
+        config.level,
+        opponent if opp_info is None else opp_info.get("path"),
+        out_dir,
+        config.observation,
+        config.opponent_temperature,
+    )
     if opp_info is not None and opp_info.get("sha256") != info.get("sha256"):
-        raise ValueError(f"cannot resume: the level-{config.level - 1} opponent "
-                         f"{info.get('path')} differs from the checkpoint's")
+        raise ValueError(
+            f"cannot resume: the level-{config.level - 1} opponent "
+            f"{info.get('path')} differs from the checkpoint's"
+        )
     opp_info = info
     ck = checkpoint_stem(out_dir, config.level)
-    say(f"[train3d] 3D level-{config.level} NFQ: {config.episodes_per_iteration} encounters per "
+    say(
+        f"[train3d] 3D level-{config.level} NFQ: {config.episodes_per_iteration} encounters per "
         f"iteration, up to {config.iterations} iterations, horizons {config.horizons_nm} nm, "
-        f"opponent level-{opp_info['level']}, seed {config.seed}")
+        f"opponent level-{opp_info['level']}, seed {config.seed}"
+    )
     t_start = time.perf_counter()
     wall0 = state.wall_time
     interrupted = False
@@ -551,29 +651,50 @@ def train_3d(config: Train3DConfig | None = None, out_dir: str | Path = ".", *,
                 save_checkpoint(ck, state, config, opp_info)
     if interrupted and not state.converged and state.iteration < config.iterations:
         path = save_checkpoint(ck, state, config, opp_info)
-        say(f"[train3d] interrupted at iteration {state.iteration}; checkpoint {path}; "
-            f"continue with --resume")
+        say(
+            f"[train3d] interrupted at iteration {state.iteration}; checkpoint {path}; "
+            f"continue with --resume"
+        )
         return TrainOutcome(state, None, path, True)
     stem = policy_stem(out_dir, config.level)
-    meta = {"level": config.level, "framework": "3d", "algorithm": "NFQ",
-            "config": config.to_dict(), "seed": config.seed,
-            "observation": config.observation.to_dict(), "reward": config.reward.to_dict(),
-            "opponent": opp_info, "iterations": state.iteration,
-            "episodes": state.iteration * config.episodes_per_iteration,
-            "converged": state.converged, "wall_time_s": state.wall_time,
-            "training_curve": state.curve, "hasim_version": __version__}
+    meta = {
+        "level": config.level,
+        "framework": "3d",
+        "algorithm": "NFQ",
+        "config": config.to_dict(),
+        "seed": config.seed,
+        "observation": config.observation.to_dict(),
+        "reward": config.reward.to_dict(),
+        "opponent": opp_info,
+        "iterations": state.iteration,
+        "episodes": state.iteration * config.episodes_per_iteration,
+        "converged": state.converged,
+        "wall_time_s": state.wall_time,
+        "training_curve": state.curve,
+        "hasim_version": __version__,
+    }
     net = make_qnet(state.net[0].in_features, config.nfq)
-    net.load_state_dict({k: torch.from_numpy(v) for k, v in (state.best or {
-        k: v.detach().numpy() for k, v in state.net.state_dict().items()}).items()})
+    net.load_state_dict(
+        {
+            k: torch.from_numpy(v)
+            for k, v in (
+                state.best or {k: v.detach().numpy() for k, v in state.net.state_dict().items()}
+            ).items()
+        }
+    )
     best_i = int(np.argmax(state.evals["mean_reward"])) if state.evals["mean_reward"] else -1
-    meta["validation"] = {**state.evals, "best_iteration": (state.evals["iteration"][best_i]
-                                                           if best_i >= 0 else None)}
+    meta["validation"] = {
+        **state.evals,
+        "best_iteration": (state.evals["iteration"][best_i] if best_i >= 0 else None),
+    }
     export_mlp(net, config.nfq, meta).save(stem)
     for suffix in (".npz", ".json"):
         ck.with_name(ck.name + suffix).unlink(missing_ok=True)
-    say(f"[train3d] {'converged' if state.converged else 'iteration budget reached'} after "
+    say(
+        f"[train3d] {'converged' if state.converged else 'iteration budget reached'} after "
         f"{state.iteration} iterations ({state.iteration * config.episodes_per_iteration} "
-        f"episodes, {state.wall_time:.1f} s); network {stem}.npz")
+        f"episodes, {state.wall_time:.1f} s); network {stem}.npz"
+    )
     return TrainOutcome(state, stem, None, False)
 
 
@@ -589,17 +710,25 @@ def run_cli(args) -> int:
     if getattr(args, "crowded_episodes", None):
         print("hasim train: note: --crowded-episodes is 2D only; ignored for --framework 3d")
     if args.resume and (epi is not None or quick):
-        print("hasim train: note: --resume uses the checkpoint's config; "
-              "--episodes-per-iteration/--quick are ignored")
-    out = train_3d(cfg, getattr(args, "out", "policies"), resume=bool(args.resume),
-                   opponent=getattr(args, "opponent", None),
-                   max_iterations=getattr(args, "max_iterations", None))
+        print(
+            "hasim train: note: --resume uses the checkpoint's config; "
+            "--episodes-per-iteration/--quick are ignored"
+        )
+    out = train_3d(
+        cfg,
+        getattr(args, "out", "policies"),
+        resume=bool(args.resume),
+        opponent=getattr(args, "opponent", None),
+        max_iterations=getattr(args, "max_iterations", None),
+    )
     return 130 if out.interrupted else 0
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m hasim.training.train3d",
-                                description="train a 3D level-k NFQ pilot (see module doc)")
+    p = argparse.ArgumentParser(
+        prog="python -m hasim.training.train3d",
+        description="train a 3D level-k NFQ pilot (see module doc)",
+    )
     p.add_argument("--level", type=int, choices=[1, 2], required=True)
     p.add_argument("--out", default="policies", metavar="DIR")
     p.add_argument("--resume", action="store_true")
@@ -613,4 +742,3 @@ def main(argv: list[str] | None = None) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
-

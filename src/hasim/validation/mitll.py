@@ -46,10 +46,23 @@ from ..realdata.mitll import TF, TRACK_FIELDS, MitllEncounter, load_encounters, 
 from ..traffic import Traffic, make_traffic, velocity
 from ..units import FT, NM, m_to_ft, m_to_nm, rad_to_deg
 
-__all__ = ["PAIRINGS", "THESIS_ENCOUNTERS", "PilotUnavailable", "SimulatedEncounters",
-           "ValidationResult", "compare", "encounter_traffic", "parse_pairing",
-           "plot_comparison", "recreate", "simulate", "straight_line_deviation", "summarize",
-           "validate", "write_table"]
+__all__ = [
+    "PAIRINGS",
+    "THESIS_ENCOUNTERS",
+    "PilotUnavailable",
+    "SimulatedEncounters",
+    "ValidationResult",
+    "compare",
+    "encounter_traffic",
+    "parse_pairing",
+    "plot_comparison",
+    "recreate",
+    "simulate",
+    "straight_line_deviation",
+    "summarize",
+    "validate",
+    "write_table",
+]
 
 PAIRINGS = ("level1-level0", "level0-level0", "level2-level1", "level1-level1")
 THESIS_ENCOUNTERS = (3, 16, 23, 34, 45)
@@ -67,15 +80,19 @@ def parse_pairing(text: str) -> tuple[str, str]:
     parts = text.split("-")
     ok = {"level0", "level1", "level2"}
     if len(parts) != 2 or not set(parts) <= ok:
-        raise ValueError(f"pairing {text!r} must be '<pilot AC1>-<pilot AC2>' with pilots "
-                         f"level0, level1 or level2 (e.g. 'level1-level0')")
+        raise ValueError(
+            f"pairing {text!r} must be '<pilot AC1>-<pilot AC2>' with pilots "
+            f"level0, level1 or level2 (e.g. 'level1-level0')"
+        )
     return parts[0], parts[1]
 
 
 # ----------------------------------------------------------------------------- re-creation
 
-def encounter_traffic(pos, gs, psi, vz, v, *, framework: str = "2d", levels=(0, 0),
-                      dest_horizon: float = 2 * DURATION) -> Traffic:
+
+def encounter_traffic(
+    pos, gs, psi, vz, v, *, framework: str = "2d", levels=(0, 0), dest_horizon: float = 2 * DURATION
+) -> Traffic:
     """Two-aircraft Traffic (B, 2) from t = 0 states, for recorded or sampled encounters.
 
     ``pos`` (B, 2, 3) m ENU; ``gs`` horizontal ground speed, ``v`` speed along the path,
@@ -99,17 +116,25 @@ def encounter_traffic(pos, gs, psi, vz, v, *, framework: str = "2d", levels=(0, 
     return make_traffic(pos, speed, psi, theta, dest=dest, level=lv)
 
 
-def recreate(encs: Sequence[MitllEncounter], framework: str = "2d", levels=(0, 0),
-             n_replicates: int = 1) -> Traffic:
+def recreate(
+    encs: Sequence[MitllEncounter], framework: str = "2d", levels=(0, 0), n_replicates: int = 1
+) -> Traffic:
     """Traffic of the encounters' t = 0 states; episode b = encounter b // R, replicate b % R."""
     row = np.stack([e.tracks[:, 0, :] for e in encs])  # (E, 2, F)
     row = np.repeat(row, n_replicates, axis=0)
-    return encounter_traffic(row[..., [TF["x_east"], TF["y_north"], TF["z_up"]]],
-                             row[..., TF["gs"]], row[..., TF["psi"]], row[..., TF["vz"]],
-                             row[..., TF["v"]], framework=framework, levels=levels)
+    return encounter_traffic(
+        row[..., [TF["x_east"], TF["y_north"], TF["z_up"]]],
+        row[..., TF["gs"]],
+        row[..., TF["psi"]],
+        row[..., TF["vz"]],
+        row[..., TF["v"]],
+        framework=framework,
+        levels=levels,
+    )
 
 
 # ------------------------------------------------------------------------------ simulation
+
 
 @dataclass
 class SimulatedEncounters:
@@ -144,9 +169,15 @@ def _pilots(pairing: str, framework: str):
         raise
 
 
-def simulate(encs: Sequence[MitllEncounter], *, framework: str = "2d",
-             pairing: str = "level1-level0", n_replicates: int = 10, seed: int = 0,
-             params: EngineParams | None = None) -> SimulatedEncounters:
+def simulate(
+    encs: Sequence[MitllEncounter],
+    *,
+    framework: str = "2d",
+    pairing: str = "level1-level0",
+    n_replicates: int = 10,
+    seed: int = 0,
+    params: EngineParams | None = None,
+) -> SimulatedEncounters:
     """Fly every encounter ``n_replicates`` times with the pairing's pilots (one batch).
 
     Raises :class:`PilotUnavailable` if a pilot of the pairing has no policy (learned
@@ -158,15 +189,17 @@ def simulate(encs: Sequence[MitllEncounter], *, framework: str = "2d",
         raise ValueError(f"n_replicates must be >= 1; got {n_replicates}")
     pilots, levels = _pilots(pairing, framework)
     tr = recreate(encs, framework, levels, n_replicates)
-    params = params or EngineParams(vertical=framework == "3d",
-                                    decision_period=DECISION_PERIOD[framework])
+    params = params or EngineParams(
+        vertical=framework == "3d", decision_period=DECISION_PERIOD[framework]
+    )
     log: list[np.ndarray] = []
 
     def record_actions(traffic, _params, _rng):  # runs right after the pilots decided
         log.append(traffic.prev_action.copy())
 
-    res = run_episode(tr, params, t_max=DURATION, pilots=pilots, rng=seed, record_every=1,
-                      hooks=[record_actions])
+    res = run_episode(
+        tr, params, t_max=DURATION, pilots=pilots, rng=seed, record_every=1, hooks=[record_actions]
+    )
     d = res.recorder.data  # (51, B, 2, 8)
     if not np.all(d[..., 6] == 1.0):  # an arrival would freeze a track and fake separations
         raise RuntimeError("an aircraft stopped flying during a re-created encounter")
@@ -176,20 +209,29 @@ def simulate(encs: Sequence[MitllEncounter], *, framework: str = "2d",
     dd = d.transpose(1, 2, 0, 3)  # (B, 2, K, 8)
     out[..., TF["t"]] = np.arange(K) * params.dt
     out[..., TF["x_east"]], out[..., TF["y_north"]], out[..., TF["z_up"]] = (
-        dd[..., 0], dd[..., 1], dd[..., 2])
+        dd[..., 0],
+        dd[..., 1],
+        dd[..., 2],
+    )
     gs = np.hypot(dd[..., 3], dd[..., 4])
     out[..., TF["gs"]] = gs
-    out[..., TF["v"]] = np.sqrt(gs ** 2 + dd[..., 5] ** 2)
+    out[..., TF["v"]] = np.sqrt(gs**2 + dd[..., 5] ** 2)
     out[..., TF["vz"]] = dd[..., 5]
     out[..., TF["psi"]] = np.unwrap(np.arctan2(dd[..., 3], dd[..., 4]), axis=-1)
     acts = (np.stack(log, axis=-1) if log else np.full((E * R, 2, 0), HOLD)).astype(np.int8)
-    return SimulatedEncounters(ids=tuple(e.id for e in encs), framework=framework,
-                               pairing=pairing, n_replicates=R, seed=int(seed),
-                               tracks=out.reshape(E, R, 2, K, -1),
-                               actions=acts.reshape(E, R, 2, -1))
+    return SimulatedEncounters(
+        ids=tuple(e.id for e in encs),
+        framework=framework,
+        pairing=pairing,
+        n_replicates=R,
+        seed=int(seed),
+        tracks=out.reshape(E, R, 2, K, -1),
+        actions=acts.reshape(E, R, 2, -1),
+    )
 
 
 # ------------------------------------------------------------------------------ comparison
+
 
 def _v_sep(framework: str) -> float:
     # 2D: horizontal projection, so the vertical criterion is always met
@@ -207,8 +249,10 @@ def straight_line_deviation(enc: MitllEncounter) -> np.ndarray:
     r0 = tr[:, 0, :]
     u = np.stack([np.sin(r0[:, TF["psi"]]), np.cos(r0[:, TF["psi"]])], axis=-1)  # (2, 2)
     t = tr[0, :, TF["t"]]
-    straight = (r0[:, None, [TF["x_east"], TF["y_north"]]]
-                + t[None, :, None] * r0[:, TF["gs"], None, None] * u[:, None, :])
+    straight = (
+        r0[:, None, [TF["x_east"], TF["y_north"]]]
+        + t[None, :, None] * r0[:, TF["gs"], None, None] * u[:, None, :]
+    )
     return np.linalg.norm(tr[..., [TF["x_east"], TF["y_north"]]] - straight, axis=-1)
 
 
@@ -235,14 +279,19 @@ def compare(encs: Sequence[MitllEncounter], sim: SimulatedEncounters) -> list[di
         turns = (sim.actions[k] != HOLD).sum(axis=-1)  # (R, 2)
         straight_rec = bool(np.all(e.track("vz") == 0) and np.all(e.track("v_dot") == 0))
         row = {
-            "encounter": e.id, "framework": sim.framework, "pairing": sim.pairing,
-            "pilot_ac1": p1, "pilot_ac2": p2, "n_replicates": sim.n_replicates,
+            "encounter": e.id,
+            "framework": sim.framework,
+            "pairing": sim.pairing,
+            "pilot_ac1": p1,
+            "pilot_ac2": p2,
+            "n_replicates": sim.n_replicates,
             "seed": sim.seed,
             "rec_level_constant_speed": straight_rec,
             # how far the recorded aircraft leave their t = 0 straight lines (see
             # straight_line_deviation): the level-0 |diff_min_h| is at most this
-            "rec_straight_line_bound_nm": float(m_to_nm(
-                straight_line_deviation(e).sum(axis=0).max())),
+            "rec_straight_line_bound_nm": float(
+                m_to_nm(straight_line_deviation(e).sum(axis=0).max())
+            ),
             "rec_min_h_nm": float(m_to_nm(rec.min_horizontal)),
             "rec_t_min_s": rec.t_min_horizontal,
             "sim_min_h_nm_mean": float(m_to_nm(mins.mean())),
@@ -265,8 +314,9 @@ def compare(encs: Sequence[MitllEncounter], sim: SimulatedEncounters) -> list[di
         for name, (h, v) in STATUSES.items():
             v = np.inf if sim.framework == "2d" else v
             r_st = separation(e, h, v).violation
-            s_st = np.array([separation(sim.tracks[k, r], h, v).violation
-                             for r in range(sim.n_replicates)])
+            s_st = np.array(
+                [separation(sim.tracks[k, r], h, v).violation for r in range(sim.n_replicates)]
+            )
             row[f"rec_{name}"] = r_st
             row[f"sim_{name}_share"] = float(s_st.mean())
             row[f"agree_{name}_share"] = float((s_st == r_st).mean())
@@ -282,33 +332,49 @@ def compare(encs: Sequence[MitllEncounter], sim: SimulatedEncounters) -> list[di
 def summarize(rows: Sequence[dict]) -> list[dict]:
     """Per (framework, pairing): how close minimum separations and times are, agreement."""
     out = []
-    keys = sorted({(r["framework"], r["pairing"]) for r in rows},
-                  key=lambda k: (k[0], PAIRINGS.index(k[1]) if k[1] in PAIRINGS else 99))
+    keys = sorted(
+        {(r["framework"], r["pairing"]) for r in rows},
+        key=lambda k: (k[0], PAIRINGS.index(k[1]) if k[1] in PAIRINGS else 99),
+    )
     for fw, pr in keys:
         sel = [r for r in rows if r["framework"] == fw and r["pairing"] == pr]
         dh = np.array([r["diff_min_h_nm"] for r in sel])
         adh = np.array([r["abs_diff_min_h_nm_mean"] for r in sel])
         dt = np.array([r["diff_t_min_s"] for r in sel])
         agree = np.array([r["status_agree_share"] for r in sel])
-        out.append({
-            "framework": fw, "pairing": pr, "n_encounters": len(sel),
-            "n_replicates": sel[0]["n_replicates"],
-            "mean_abs_diff_min_h_nm": float(np.abs(dh).mean()),
-            "median_abs_diff_min_h_nm": float(np.median(np.abs(dh))),
-            "max_abs_diff_min_h_nm": float(np.abs(dh).max()),
-            "mean_replicate_abs_diff_min_h_nm": float(adh.mean()),
-            "mean_abs_diff_t_min_s": float(np.abs(dt).mean()),
-            "median_abs_diff_t_min_s": float(np.median(np.abs(dt))),
-            "max_abs_diff_t_min_s": float(np.abs(dt).max()),
-            "encounters_status_always_agrees": int((agree == 1.0).sum()),
-            "mean_status_agree_share": float(agree.mean()),
-            "rec_violations": int(sum(r["rec_violation"] for r in sel)),
-            **{f"{k}_{name}": v for name in STATUSES for k, v in (
-                ("rec", int(sum(r[f"rec_{name}"] for r in sel))),
-                ("mean_agree_share", float(np.mean([r[f"agree_{name}_share"] for r in sel]))),
-                ("encounters_always_agree", int(sum(r[f"agree_{name}_share"] == 1.0
-                                                    for r in sel))))},
-        })
+        out.append(
+            {
+                "framework": fw,
+                "pairing": pr,
+                "n_encounters": len(sel),
+                "n_replicates": sel[0]["n_replicates"],
+                "mean_abs_diff_min_h_nm": float(np.abs(dh).mean()),
+                "median_abs_diff_min_h_nm": float(np.median(np.abs(dh))),
+                "max_abs_diff_min_h_nm": float(np.abs(dh).max()),
+                "mean_replicate_abs_diff_min_h_nm": float(adh.mean()),
+                "mean_abs_diff_t_min_s": float(np.abs(dt).mean()),
+                "median_abs_diff_t_min_s": float(np.median(np.abs(dt))),
+                "max_abs_diff_t_min_s": float(np.abs(dt).max()),
+                "encounters_status_always_agrees": int((agree == 1.0).sum()),
+                "mean_status_agree_share": float(agree.mean()),
+                "rec_violations": int(sum(r["rec_violation"] for r in sel)),
+                **{
+                    f"{k}_{name}": v
+                    for name in STATUSES
+                    for k, v in (
+                        ("rec", int(sum(r[f"rec_{name}"] for r in sel))),
+                        (
+                            "mean_agree_share",
+                            float(np.mean([r[f"agree_{name}_share"] for r in sel])),
+                        ),
+                        (
+                            "encounters_always_agree",
+                            int(sum(r[f"agree_{name}_share"] == 1.0 for r in sel)),
+                        ),
+                    )
+                },
+            }
+        )
     return out
 
 
@@ -323,10 +389,15 @@ class ValidationResult:
         return summarize(self.rows)
 
 
-def validate(encs: Sequence[MitllEncounter] | None = None, *,
-             frameworks: Sequence[str] = ("2d",), pairings: Sequence[str] = PAIRINGS,
-             n_replicates: int = 10, seed: int = 0,
-             skip_unavailable: bool = True) -> ValidationResult:
+def validate(
+    encs: Sequence[MitllEncounter] | None = None,
+    *,
+    frameworks: Sequence[str] = ("2d",),
+    pairings: Sequence[str] = PAIRINGS,
+    n_replicates: int = 10,
+    seed: int = 0,
+    skip_unavailable: bool = True,
+) -> ValidationResult:
     """Simulate and compare every encounter (default: all 50) for each framework x pairing.
 
     A pairing whose pilots are not available (learned policies not shipped yet) is skipped
@@ -339,8 +410,7 @@ def validate(encs: Sequence[MitllEncounter] | None = None, *,
     for fw in frameworks:
         for p in pairings:
             try:
-                sim = simulate(encs, framework=fw, pairing=p, n_replicates=n_replicates,
-                               seed=seed)
+                sim = simulate(encs, framework=fw, pairing=p, n_replicates=n_replicates, seed=seed)
             except PilotUnavailable as exc:
                 if not skip_unavailable:
                     raise
@@ -351,8 +421,9 @@ def validate(encs: Sequence[MitllEncounter] | None = None, *,
     return ValidationResult(rows=rows, sims=sims, skipped=skipped, encounters=encs)
 
 
-def write_table(rows: Sequence[dict], out_dir: str | Path, stem: str = "mitll_validation"
-                ) -> tuple[Path, Path]:
+def write_table(
+    rows: Sequence[dict], out_dir: str | Path, stem: str = "mitll_validation"
+) -> tuple[Path, Path]:
     """The rows as CSV and Parquet (``stem``.csv / .parquet) in ``out_dir``."""
     import csv
 
@@ -374,14 +445,18 @@ def write_table(rows: Sequence[dict], out_dir: str | Path, stem: str = "mitll_va
         for r in rows:
             w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
     table = pa.table({c: [r.get(c) for r in rows] for c in cols})
-    table = table.replace_schema_metadata({
-        "hasim.description": "MIT LL encounters: recorded vs simulated (hasim validate mitll)",
-        "hasim.units": "columns carry their unit in the name (nm, ft, s, deg)"})
+    table = table.replace_schema_metadata(
+        {
+            "hasim.description": "MIT LL encounters: recorded vs simulated (hasim validate mitll)",
+            "hasim.units": "columns carry their unit in the name (nm, ft, s, deg)",
+        }
+    )
     pq_path = write_parquet_atomic(table, out_dir / f"{stem}.parquet")
     return csv_path, pq_path
 
 
 # --------------------------------------------------------------------------------- picture
+
 
 def plot_comparison(path, enc: MitllEncounter, sim: SimulatedEncounters, *, title: str = ""):
     """Thesis Fig. 2.4-2.8 for one encounter: recorded and simulated trajectories side by
@@ -404,8 +479,9 @@ def plot_comparison(path, enc: MitllEncounter, sim: SimulatedEncounters, *, titl
     rep = int(np.argsort(mins)[len(mins) // 2])
     vertical = sim.framework == "3d"
     fig = plt.figure(figsize=(11, 9.5 if vertical else 7.8))
-    gs = fig.add_gridspec(3 if vertical else 2, 2, height_ratios=(1.4, 1, 1)[: 3 if vertical
-                                                                             else 2])
+    gs = fig.add_gridspec(
+        3 if vertical else 2, 2, height_ratios=(1.4, 1, 1)[: 3 if vertical else 2]
+    )
     ax_r, ax_s = fig.add_subplot(gs[0, 0]), fig.add_subplot(gs[0, 1])
     styles = (dict(color="tab:blue", ls="-"), dict(color="tab:red", ls="--"))
     p1, p2 = parse_pairing(sim.pairing)
@@ -443,13 +519,22 @@ def plot_comparison(path, enc: MitllEncounter, sim: SimulatedEncounters, *, titl
     ax = fig.add_subplot(gs[1, :])
     t = enc.t
     hs = np.array([m_to_nm(s.horizontal) for s in sims])
-    ax.plot(t, m_to_nm(rec.horizontal), color="k", lw=1.8,
-            label=f"recorded: min {m_to_nm(rec.min_horizontal):.3f} nm at "
-                  f"{rec.t_min_horizontal:.1f} s")
+    ax.plot(
+        t,
+        m_to_nm(rec.horizontal),
+        color="k",
+        lw=1.8,
+        label=f"recorded: min {m_to_nm(rec.min_horizontal):.3f} nm at {rec.t_min_horizontal:.1f} s",
+    )
     mu, sd = hs.mean(axis=0), hs.std(axis=0)
-    ax.plot(t, mu, color="tab:blue", lw=1.6,
-            label=f"simulated mean: min {m_to_nm(mins.mean()):.3f} nm at "
-                  f"{np.mean([s.t_min_horizontal for s in sims]):.1f} s")
+    ax.plot(
+        t,
+        mu,
+        color="tab:blue",
+        lw=1.6,
+        label=f"simulated mean: min {m_to_nm(mins.mean()):.3f} nm at "
+        f"{np.mean([s.t_min_horizontal for s in sims]):.1f} s",
+    )
     ax.fill_between(t, mu - sd, mu + sd, color="tab:blue", alpha=0.2, label="+-1 sd")
     ax.axhline(5.0, color="r", ls=":", lw=1, label="5 nm")
     ax.set_xlabel("time [s]")
@@ -467,8 +552,7 @@ def plot_comparison(path, enc: MitllEncounter, sim: SimulatedEncounters, *, titl
         ax.set_ylabel("vertical separation [ft]")
         ax.grid(alpha=0.3)
         ax.legend(loc="upper right", fontsize=8)
-    fig.suptitle(title or f"MIT LL encounter {enc.id}: recorded vs {sim.pairing} "
-                 f"({sim.framework})")
+    fig.suptitle(title or f"MIT LL encounter {enc.id}: recorded vs {sim.pairing} ({sim.framework})")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
