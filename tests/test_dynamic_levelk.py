@@ -193,10 +193,10 @@ def test_dynamic_pairings_in_the_violation_rate_experiment(tmp_path):
         write_outputs,
     )
     from hasim.observation.observe3d import observe_3d
-    from hasim.pilots.base import HOLD, RIGHT
+    from hasim.pilots.base import HOLD, RIGHT, Pilot
     from hasim.pilots.level0 import Level0Pilot
 
-    class Scripted:
+    class Scripted(Pilot):
         def __init__(self, action, horizon=10 * NM):
             self.action, self.obs_config = action, Observation3DConfig(horizon=horizon)
 

@@ -94,7 +94,9 @@ def test_same_seed_same_trajectories():
     is_uas[:, 0] = True
     tr = make_traffic(pos, speed=rng.uniform(150, 550, (B, N)) * KT, psi=psi, is_uas=is_uas)
 
-    class RandomPilot:  # exercises the rng path
+    from hasim.pilots.base import Pilot
+
+    class RandomPilot(Pilot):  # exercises the rng path
         def observe(self, traffic, params, mask):
             return int(mask.sum())
 

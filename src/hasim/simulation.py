@@ -1,4 +1,5 @@
-"""Episodes: pilots decide every ``decision_period``, the engine advances in between.
+"""Episodes: pilots decide every ``decision_period``, the engine advances in between
+(through :func:`hasim.step.decision_step`).
 
 >>> from hasim.scenarios.encounters import single_encounter_2d
 >>> sc = single_encounter_2d(90.0)
@@ -14,11 +15,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .engine import Recorder, advance
+from .actions import apply_actions
+from .engine import Recorder
 from .metrics import MetricsState, summarize
 from .params import EngineParams
-from .pilots.base import Pilot, apply_actions
+from .pilots.base import Pilot
 from .pilots.level0 import Level0Pilot
+from .step import SimState, decision_step, pilot_commands
 from .traffic import UAS_LEVEL, Traffic
 
 # A hook runs after the pilots at every decision tick, e.g. dynamic level-k switching.
@@ -34,21 +37,14 @@ class EpisodeResult:
 
 
 def decide(
-    traffic: Traffic, params: EngineParams, pilots: Mapping[int, Pilot], rng: np.random.Generator
+    traffic: Traffic,
+    params: EngineParams,
+    pilots: Mapping[int, Pilot],
+    rng: np.random.Generator,
 ) -> None:
     """Ask each pilot level for the actions of its active manned aircraft and apply them."""
-    manned = traffic.active & (traffic.level != UAS_LEVEL)
-    levels = np.unique(traffic.level[manned])
-    missing = [int(k) for k in levels if int(k) not in pilots]
-    if missing:
-        raise ValueError(f"no pilot model for level(s) {missing}; have {sorted(pilots)}")
-    for k in sorted(pilots):
-        mask = manned & (traffic.level == k)
-        if not mask.any():
-            continue
-        pilot = pilots[k]
-        actions = pilot.act(pilot.observe(traffic, params, mask), rng)
-        apply_actions(traffic, mask, np.asarray(actions), params)
+    for mask, actions in pilot_commands(traffic, params, pilots, rng):
+        apply_actions(traffic, mask, actions, params)
 
 
 def run_episode(
@@ -69,34 +65,34 @@ def run_episode(
     every manned aircraft holds its heading and pitch (it acts as level-0).
     ``record_every`` (steps) keeps trajectories in the result's recorder.
     """
-    tr = traffic.copy() if copy else traffic
+    state = SimState.start(traffic, copy=copy, record_every=record_every, t_max=t_max,
+                           dt=params.dt)  # fmt: skip
+    tr = state.traffic
     rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
     pilots = {0: Level0Pilot()} if pilots is None else dict(pilots)
     pilots.setdefault(0, Level0Pilot())
-    B, N = tr.shape
-    ms = MetricsState.zeros(B, N)
-    saa_target = np.full((B, N), -1, dtype=np.int64)
-    rec = Recorder.for_duration(tr, t_max, params.dt, record_every) if record_every else None
     n_total = round(t_max / params.dt)
     present = np.unique(tr.level[~tr.is_uas])
     deciding = params.pilots_enabled and any(
-        getattr(pilots.get(int(lv)), "decides", True) for lv in present
+        pilots[int(lv)].decides for lv in present if int(lv) in pilots
     )
     # nobody changes a command (level-0 traffic): no decision ticks, one long advance
     k = params.steps_per_decision if (deciding or hooks) else n_total
     done = 0
-    while done < n_total and (tr.active.any() or (tr.t_start > tr.t).any()):
-        if params.pilots_enabled:
-            decide(tr, params, pilots, rng)
+    while done < n_total and state.flying:
+        commands = pilot_commands(tr, params, pilots, rng) if params.pilots_enabled else []
         for hook in hooks:
             hook(tr, params, rng)
         n = min(k, n_total - done)
-        advance(tr, params, ms, n, saa_target, rec)
+        decision_step(state, params, commands, n)
         done += n
-    if not ms.started:  # nothing flew: still report the initial state
-        advance(tr, params, ms, 0, saa_target, rec)
+    if not state.metrics.started:  # nothing flew: still report the initial state
+        decision_step(state, params, (), 0)
     return EpisodeResult(
-        traffic=tr, metrics=summarize(ms, tr.is_uas), recorder=rec, metrics_state=ms
+        traffic=tr,
+        metrics=summarize(state.metrics, tr.is_uas),
+        recorder=state.recorder,
+        metrics_state=state.metrics,
     )
 
 

@@ -32,13 +32,11 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
-from ..engine import advance
-from ..metrics import MetricsState
 from ..observation.message2d import N_MESSAGES
 from ..observation.observe2d import Observation2DConfig, observe_2d
-from ..pilots.base import apply_actions
 from ..pilots.reward2d import Reward2DConfig, reward_terms, snapshot
 from ..scenarios.encounters import Scenario
+from ..step import SimState, decision_step
 from ..traffic import Traffic
 
 
@@ -95,9 +93,7 @@ class HybridAirspaceParallelEnv(ParallelEnv):
         self._check(sc)
         self.traffic: Traffic = sc.traffic.copy()
         self.params = sc.params
-        B, N = self.traffic.shape
-        self._metrics = MetricsState.zeros(B, N)
-        self._saa_target = np.full((B, N), -1, dtype=np.int64)
+        self._state = SimState.start(self.traffic)
         self._cycle = 0
         self.agents = [a for a in self.possible_agents if self.traffic.active[0, self._index[a]]]
         obs = self._observe(self.agents)
@@ -112,18 +108,11 @@ class HybridAirspaceParallelEnv(ParallelEnv):
             raise ValueError(f"actions must be 0, 1 or 2; got {sorted(set(a.tolist()))}")
         # snapshot before the interval, in the row-major order the observation uses
         obs0 = observe_2d(self.traffic, self.params, mask, self.obs_config)
-        apply_actions(self.traffic, mask, a, self.params)
         before = snapshot(self.traffic, obs0.b, obs0.i, obs0.closest)
-        self._metrics.reset_window()
-        advance(
-            self.traffic,
-            self.params,
-            self._metrics,
-            self.params.steps_per_decision,
-            self._saa_target,
-        )
+        decision_step(self._state, self.params, [(mask, a)])
         self._cycle += 1
-        r = reward_terms(before, self.traffic, self._metrics, a).reward(self.reward_config)
+        metrics = self._state.metrics
+        r = reward_terms(before, self.traffic, metrics, a).reward(self.reward_config)
         by_index = dict(zip(obs0.i.tolist(), r.tolist(), strict=True))
         rewards = {x: float(by_index[self._index[x]]) for x in agents}
         terminations = {x: not bool(self.traffic.active[0, self._index[x]]) for x in agents}
@@ -131,9 +120,7 @@ class HybridAirspaceParallelEnv(ParallelEnv):
         truncations = {x: trunc for x in agents}
         self.agents = [x for x in agents if not terminations[x] and not trunc]
         obs = self._observe(agents)
-        infos = {
-            x: {"violation": bool(self._metrics.near_sep[0, self._index[x]] > 0)} for x in agents
-        }
+        infos = {x: {"violation": bool(metrics.near_sep[0, self._index[x]] > 0)} for x in agents}
         return obs, rewards, terminations, truncations, infos
 
     # -------------------------------------------------------------------------- helpers

@@ -26,7 +26,7 @@ from __future__ import annotations
 import importlib
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, fields
 from functools import lru_cache
 from pathlib import Path
 
@@ -541,27 +541,14 @@ def _load_policy_file(framework: str, stem: Path, level: int):
 
 def _with_horizon(pilot, horizon: float | None):
     """The pilot with its distance horizon set to ``horizon`` [m] (None: unchanged)."""
-    if horizon is None or isinstance(pilot, Level0Pilot):
+    if horizon is None:
         return pilot, ""
-    setter = getattr(pilot, "with_horizon", None)  # 3D NFQ pilots
-    if callable(setter):
-        return setter(horizon), ""
-    cfg = getattr(pilot, "obs_config", None)
-    radii = getattr(cfg, "ring_radii", None)
-    if radii is not None:  # 2D table pilot: the outer ring is the distance horizon
-        if horizon <= radii[0]:
-            raise ValueError(
-                f"pilot_horizon_nm {m_to_nm(horizon):g} must exceed the inner "
-                f"observation ring ({m_to_nm(radii[0]):g} nm)"
-            )
-        new = type(pilot)(
-            pilot.policy,
-            obs_config=replace(cfg, ring_radii=(*radii[:-1], horizon)),
-            unvisited=pilot.unvisited,
-            level=pilot.level,
-        )
-        return new, ""
-    return pilot, " (distance horizon not settable: pilot default kept)"
+    try:
+        return pilot.with_horizon(horizon), ""
+    except NotImplementedError:
+        return pilot, " (distance horizon not settable: pilot default kept)"
+    except ValueError as e:
+        raise ValueError(f"pilot_horizon_nm {m_to_nm(horizon):g}: {e}") from None
 
 
 @lru_cache(maxsize=64)

@@ -141,9 +141,7 @@ def run_violation_rates(
             f"[violation-rates] {h_nm:g} nm: {difficult.sum()} of {config.n} encounters "
             f"difficult to resolve ({timing[f'classify_{h_nm:g}nm_s']:.1f} s)"
         )
-        lv_pilots = {
-            k: (p.with_horizon(h) if hasattr(p, "with_horizon") else p) for k, p in pilots.items()
-        }
+        lv_pilots = {k: p.with_horizon(h) for k, p in pilots.items()}
         t_max = float(min(config.t_max, np.ceil(enc.t_end.max()) + 120.0))
         for pi, name in enumerate(config.pairings):
             k0, k1, dyn = PAIRINGS[name]

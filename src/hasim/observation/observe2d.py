@@ -24,7 +24,7 @@ Default (a) of §1.5, full 360 deg:
 With ``fov_deg < 360`` (layout (b): 180) intruders outside ``[-fov/2, fov/2)`` are invisible.
 
 **BTA / BDA.** Each candidate action (left: psi_cmd = psi - 45 deg, straight: keep psi_cmd,
-right: psi + 45 deg -- exactly what :func:`hasim.pilots.base.apply_actions` would command) is
+right: psi + 45 deg -- exactly what :func:`hasim.actions.apply_actions` would command) is
 propagated for one decision period with the engine's own manned kinematics
 (:func:`hasim.dynamics.manned_step`: exact heading lag tau = 10 s, Gauss-Legendre position) on
 sub-steps of at most ``bta_substep`` (5 s; within 1 mm of the engine's 1 s steps, 4x cheaper).

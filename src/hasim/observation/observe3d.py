@@ -53,15 +53,15 @@ from typing import Any
 
 import numpy as np
 
+from ..actions import HOLD, LEFT, PITCH_DOWN, PITCH_UP, RIGHT
 from ..params import EngineParams
-from ..pilots.base import HOLD, LEFT, PITCH_DOWN, PITCH_UP, RIGHT
 from ..traffic import Traffic
 from ..units import DEG, FT, NM
 
 N_OBS = 11
 """Observation numbers per aircraft (the network input without the candidate action)."""
 
-# Thesis 3.2.2 action codes, indexed by the action constants of hasim.pilots.base.
+# Thesis 3.2.2 action codes, indexed by the action constants of hasim.actions.
 ACTION_CODES = np.zeros((5, 4))
 ACTION_CODES[LEFT] = (0, 0, 0, 1)
 ACTION_CODES[HOLD] = (0, 0, 1, 0)  # "go straight"

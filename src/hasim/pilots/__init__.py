@@ -1,6 +1,7 @@
 """Pilot models behind one interface (:class:`hasim.pilots.base.Pilot`)."""
 
-from .base import ACTION_NAMES, HOLD, LEFT, PITCH_DOWN, PITCH_UP, RIGHT, Pilot, apply_actions
+from ..actions import ACTION_NAMES, HOLD, LEFT, PITCH_DOWN, PITCH_UP, RIGHT, apply_actions
+from .base import Pilot
 from .level0 import Level0Pilot
 
 __all__ = [

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..actions import HOLD
 from ..params import EngineParams
 from ..traffic import Traffic
-from .base import HOLD
 
 
 class Level0Pilot:
@@ -20,3 +20,7 @@ class Level0Pilot:
 
     def act(self, observation: int, rng: np.random.Generator) -> np.ndarray:
         return np.full(observation, HOLD, dtype=np.int8)
+
+    def with_horizon(self, horizon: float) -> Level0Pilot:
+        """Level-0 observes nothing: the horizon changes nothing."""
+        return self

@@ -16,11 +16,11 @@ from pathlib import Path
 
 import numpy as np
 
+from ..actions import HOLD
 from ..learning.mlp import MLP, sidecar_paths
 from ..observation.observe3d import ACTION_CODES, N_OBS, Observation3DConfig, observe_3d
 from ..params import EngineParams
 from ..traffic import Traffic
-from .base import HOLD
 from .registry import regenerate_command, register, shipped_stem
 
 REGENERATE = regenerate_command("3d")
@@ -46,6 +46,8 @@ class NFQPilot:
             which NFQ does not resolve), so without this two pilots 21 nm apart turn away
             in parallel before either has seen the other (thesis 3.3.1 sample encounters).
     """
+
+    decides = True
 
     def __init__(
         self,

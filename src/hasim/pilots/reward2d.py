@@ -25,10 +25,10 @@ from dataclasses import asdict, dataclass, fields, replace
 
 import numpy as np
 
+from ..actions import HOLD
 from ..metrics import MetricsState
 from ..observation.observe2d import distance_to_track
 from ..traffic import Traffic
-from .base import HOLD
 
 _WEIGHTS = ("w_collision", "w_separation", "w_closing", "w_destination", "w_trajectory", "w_effort")
 

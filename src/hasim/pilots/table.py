@@ -12,6 +12,7 @@ the ``2d`` framework (files ``hasim/data/policies/2d_level{k}.npz/.json``, loade
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 from typing import Literal
 
@@ -43,6 +44,8 @@ class TablePilot:
         level: informational level number.
     """
 
+    decides = True
+
     def __init__(
         self,
         policy: PolicyTable,
@@ -66,6 +69,18 @@ class TablePilot:
         self.obs_config = obs_config
         self.unvisited = unvisited
         self.level = level
+
+    def with_horizon(self, horizon: float) -> TablePilot:
+        """The same table with the outer observation ring at ``horizon`` [m] (the 2D pilot's
+        distance horizon; it must exceed the inner ring)."""
+        radii = self.obs_config.ring_radii
+        if not horizon > radii[0]:
+            raise ValueError(
+                f"distance horizon {horizon:g} m must exceed the inner observation ring "
+                f"({radii[0]:g} m)"
+            )
+        cfg = dataclasses.replace(self.obs_config, ring_radii=(*radii[:-1], float(horizon)))
+        return TablePilot(self.policy, obs_config=cfg, unvisited=self.unvisited, level=self.level)
 
     def observe(self, traffic: Traffic, params: EngineParams, mask: np.ndarray) -> np.ndarray:
         """Message indices (n,) of the masked aircraft, row-major."""

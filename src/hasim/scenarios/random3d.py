@@ -43,11 +43,11 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-from ..engine import advance
+from ..actions import HOLD, LEFT, PITCH_DOWN, PITCH_UP, RIGHT
+from ..engine import Recorder
 from ..geometry import SeparationStandard
-from ..metrics import MetricsState
 from ..params import EngineParams, SAAParams
-from ..pilots.base import HOLD, LEFT, PITCH_DOWN, PITCH_UP, RIGHT, apply_actions
+from ..step import SimState, decision_step
 from ..traffic import Traffic, make_traffic, velocity
 from ..units import DEG, FPM, FT, KT, NM
 
@@ -343,24 +343,20 @@ def resolving_joint_sequences(
     order = np.argsort(t_last, kind="stable")  # chunks of similar length waste fewer steps
     for lo in range(0, B, chunk):
         idx = order[lo : lo + chunk]
-        tr = _repeat(traffic.select(idx), S)
         T = int(t_last[idx].max())
-        rec = np.empty((T + 1, len(idx) * S, 2, 3))
-        rec[0] = tr.pos
-        ms = MetricsState.zeros(*tr.shape)
-        target = np.full(tr.shape, -1, dtype=np.int64)
+        state = SimState.start(_repeat(traffic.select(idx), S))
+        state.recorder = Recorder.for_duration(state.traffic, T * params.dt, params.dt, 1, True)
         seq = np.tile(tree, (len(idx), 1))  # row e*S + s -> sequence s, for both aircraft
         step = 0
         for d in range(depth + 1):
+            commands = []
             if d < depth and step < T:
-                mask = tr.active.copy()
-                acts = np.stack([seq[:, d], seq[:, d]], axis=1)[mask]
-                apply_actions(tr, mask, acts, params)
-            n = k if d < depth else T - step
-            for _ in range(max(min(n, T - step), 0)):
-                advance(tr, params, ms, 1, target)
-                step += 1
-                rec[step] = tr.pos
+                mask = state.traffic.active.copy()
+                commands = [(mask, np.stack([seq[:, d], seq[:, d]], axis=1)[mask])]
+            n = max(min(k if d < depth else T - step, T - step), 0)
+            decision_step(state, params, commands, n)
+            step += n
+        rec = state.recorder.data
         out[idx] = _count_resolving(rec, S, t_last[idx], std.sep_h, std.sep_v, not count_all)
     return out
 

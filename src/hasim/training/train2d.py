@@ -37,18 +37,17 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
-from ..engine import advance
 from ..learning.jsj import JSJConfig, JSJEstimator, _plateau
 from ..learning.policy_table import PolicyTable
-from ..metrics import MetricsState
 from ..observation.message2d import N_ACTIONS, N_MESSAGES
 from ..observation.observe2d import Observation2DConfig, observe_2d
 from ..params import EngineParams, SAAParams
-from ..pilots.base import Pilot, apply_actions
+from ..pilots.base import Pilot
 from ..pilots.level0 import Level0Pilot
 from ..pilots.reward2d import Reward2DConfig, reward_terms, snapshot
 from ..pilots.table import TablePilot, shipped_policy_path
 from ..scenarios.crowded2d import crowded_airspace_2d
+from ..step import SimState, decision_step
 from ..traffic import Traffic, concat, make_traffic, velocity
 from ..units import KT, NM
 from .interrupt import StopRequest
@@ -325,8 +324,7 @@ def rollout(
     rews = np.zeros((B, D))
     valid = np.zeros((B, D), dtype=bool)
     violation = np.zeros(B, dtype=bool)
-    ms = MetricsState.zeros(B, N)
-    saa_target = np.full((B, N), -1, dtype=np.int64)
+    state = SimState.start(tr)
     done = 0
     for d in range(D):
         alive = tmask & tr.active
@@ -334,21 +332,17 @@ def rollout(
             break
         obs = observe_2d(tr, params, alive, config.observation)
         a = policy.sample(obs.messages, rng)
-        apply_actions(tr, alive, a, params)
+        commands = [(alive, a)]
         others = tr.active & ~tr.is_uas & ~tmask
         if others.any():
-            apply_actions(
-                tr,
-                others,
-                np.asarray(opponent.act(opponent.observe(tr, params, others), rng)),
-                params,
+            commands.append(
+                (others, np.asarray(opponent.act(opponent.observe(tr, params, others), rng)))
             )
         before = snapshot(tr, obs.b, obs.i, obs.closest)
-        ms.reset_window()
         n = min(k, n_total - done)
-        advance(tr, params, ms, n, saa_target)
+        decision_step(state, params, commands, n)
         done += n
-        terms = reward_terms(before, tr, ms, a)
+        terms = reward_terms(before, tr, state.metrics, a)
         msgs[obs.b, d], acts[obs.b, d] = obs.messages, a
         rews[obs.b, d] = terms.reward(config.reward)
         valid[obs.b, d] = True

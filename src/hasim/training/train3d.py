@@ -63,7 +63,6 @@ import numpy as np
 import torch
 
 from .. import __version__
-from ..engine import advance
 from ..learning.mlp import MLP, sidecar_paths
 from ..learning.nfq import (
     NFQConfig,
@@ -73,7 +72,6 @@ from ..learning.nfq import (
     init_qnet_,
     make_qnet,
 )
-from ..metrics import MetricsState
 from ..observation.observe3d import (
     ACTION_CODES,
     DISTANCE_HORIZONS_NM,
@@ -81,7 +79,6 @@ from ..observation.observe3d import (
     encode_3d,
     features_3d,
 )
-from ..pilots.base import apply_actions
 from ..pilots.nfq import NFQPilot, shipped_network_path
 from ..pilots.reward3d import Reward3DConfig, reward_3d
 from ..scenarios.random3d import (
@@ -91,6 +88,7 @@ from ..scenarios.random3d import (
     place_encounters_3d,
     sample_geometry_3d,
 )
+from ..step import SimState, decision_step
 from ..units import NM
 from .interrupt import StopRequest
 
@@ -263,9 +261,8 @@ def run_episodes(
     )
     tr, params = enc.traffic, enc.params
     obs = config.observation
-    ms = MetricsState.zeros(E, 2)
-    saa_target = np.full((E, 2), -1, dtype=np.int64)
-    k = params.steps_per_decision
+    state = SimState.start(tr)
+    ms = state.metrics
     n_ticks = round(config.max_episode_time / params.decision_period)
     running = np.ones(E, dtype=bool)
     ep_reward = np.zeros(E)
@@ -286,15 +283,14 @@ def run_episodes(
         greedy = np.argmax(q.q_values(s, ACTION_CODES), axis=1)
         u, rand_a = rng.random(len(rows)), rng.integers(0, len(ACTION_CODES), len(rows))
         a = np.where(u < epsilon, rand_a, greedy).astype(np.int8)
-        apply_actions(tr, m0, a, params)
+        commands = [(m0, a)]
         if opponent is not None:  # the level-(k-1) intruder (level-0 simply holds)
             m1 = np.zeros((E, 2), dtype=bool)
             m1[rows, 1] = True
             oc = opponent.obs_config
             o = encode_3d(features_3d(tr, params, m1, oc, horizon=horizon[rows]), oc)
-            apply_actions(tr, m1, opponent.act(o, rng), params)
-        ms.reset_window()
-        advance(tr, params, ms, k, saa_target)
+            commands.append((m1, opponent.act(o, rng)))
+        decision_step(state, params, commands)
         _, f2 = trainee_features(rows)
         r = reward_3d(ms.near_col[rows, 0], ms.near_sep[rows, 0], f, f2, config.reward)
         terminal = (ms.near_col[rows, 0] > 0) | encounter_over(tr, horizon)[rows]

@@ -40,8 +40,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..actions import HOLD
 from ..params import EngineParams
-from ..pilots.base import HOLD
 from ..realdata.mitll import TF, TRACK_FIELDS, MitllEncounter, load_encounters, separation
 from ..traffic import Traffic, make_traffic, velocity
 from ..units import FT, NM, m_to_ft, m_to_nm, rad_to_deg

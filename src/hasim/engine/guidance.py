@@ -1,0 +1,94 @@
+"""UAS guidance inside the kernel: waypoint following, and the SAA resolution on a conflict."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..geometry import conflict_1
+from ..saa import resolve_1
+
+
+@njit(cache=True, inline="always")
+def uas_command(b, i, cfg, pos, vel, speed, active, waypoints, n_wp, wp_index, saa_target, out):
+    """Velocity command of UAS i of episode b into out[0:3]; False if it has just arrived.
+
+    The mission velocity points at the next waypoint (captured within ``cfg.capture``). With
+    SAA on, the mission velocity is tested against every active aircraft inside the scan
+    radius; on a predicted loss of separation the command is the SAA resolution against the
+    intruder whose loss is predicted earliest (from the mission velocity, or from the current
+    velocity: ``cfg.from_mission``). ``saa_target[b, i]`` records that intruder (-1: none).
+    """
+    px, py, pz = pos[b, i, 0], pos[b, i, 1], pos[b, i, 2]
+    vertical = cfg.vertical
+    k = wp_index[b, i]
+    nw = n_wp[b, i]
+    dx = waypoints[b, i, k, 0] - px
+    dy = waypoints[b, i, k, 1] - py
+    dz = waypoints[b, i, k, 2] - pz if vertical else 0.0
+    d2 = dx * dx + dy * dy + dz * dz
+    cap2 = cfg.capture * cfg.capture
+    while d2 < cap2:  # captured: next waypoint, or arrived after the last one
+        if k + 1 >= nw:
+            return False
+        k += 1
+        wp_index[b, i] = k
+        dx = waypoints[b, i, k, 0] - px
+        dy = waypoints[b, i, k, 1] - py
+        dz = waypoints[b, i, k, 2] - pz if vertical else 0.0
+        d2 = dx * dx + dy * dy + dz * dz
+    s = speed[b, i] / math.sqrt(d2)
+    # mission velocity; SAA tests the *planned* velocity, so the command is a continuous
+    # function of the state (no chattering between mission and avoidance)
+    cx, cy, cz = dx * s, dy * s, dz * s
+    saa_target[b, i] = -1
+    if cfg.saa_on:
+        best = np.inf
+        jb = -1
+        scan2 = cfg.scan * cfg.scan
+        for j in range(pos.shape[1]):
+            if j == i or not active[b, j]:
+                continue
+            rx, ry = pos[b, j, 0] - px, pos[b, j, 1] - py
+            if rx * rx + ry * ry > scan2:
+                continue
+            ok, tin, _ = conflict_1(
+                rx,
+                ry,
+                pos[b, j, 2] - pz,
+                vel[b, j, 0] - cx,
+                vel[b, j, 1] - cy,
+                vel[b, j, 2] - cz,
+                cfg.sep_h,
+                cfg.sep_v,
+                cfg.horizon,
+            )
+            if ok and tin < best:
+                best = tin
+                jb = j
+        if jb >= 0:
+            if cfg.from_mission:  # the smallest change to the plan
+                ax, ay, az = cx, cy, cz
+            else:  # the thesis's v_A; a clear current velocity is held until the plan is clear
+                ax, ay, az = vel[b, i, 0], vel[b, i, 1], vel[b, i, 2]
+            _, cx, cy, cz = resolve_1(
+                cfg.method,
+                pos[b, jb, 0] - px,
+                pos[b, jb, 1] - py,
+                pos[b, jb, 2] - pz,
+                ax,
+                ay,
+                az,
+                vel[b, jb, 0],
+                vel[b, jb, 1],
+                vel[b, jb, 2],
+                cfg.R,
+                cfg.mode,
+                speed[b, i],
+                cfg.zscale,
+            )
+            saa_target[b, i] = jb
+    out[0], out[1], out[2] = cx, cy, (cz if vertical else 0.0)
+    return True

@@ -1,0 +1,41 @@
+"""Trajectory recording: the state every ``every`` steps, written by the kernel."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..traffic import Traffic
+
+NO_RECORDING = np.zeros((0, 1, 1, 8))
+"""The kernel's ``rec`` argument when nothing is recorded."""
+
+
+@dataclass
+class Recorder:
+    """Trajectory buffer: rec[k] is the state at t = k * every * dt (k = 0 is the start)."""
+
+    every: int
+    data: np.ndarray  # (K, B, N, 8): x, y, z, vx, vy, vz, active, saa_active (or (K, B, N, 3))
+    steps_done: int = 0
+
+    @classmethod
+    def for_duration(
+        cls, traffic: Traffic, t_max: float, dt: float, every: int = 1, positions_only=False
+    ) -> Recorder:
+        """A buffer for ``t_max`` s at steps of ``dt``, every ``every`` steps; with
+        ``positions_only`` only x, y, z are kept (3 instead of 8 numbers per sample)."""
+        K = round(t_max / dt) // every + 1
+        B, N = traffic.shape
+        data = np.full((K, B, N, 3 if positions_only else 8), np.nan)
+        data[0, :, :, 0:3] = traffic.pos
+        if not positions_only:
+            data[0, :, :, 3:6] = traffic.vel
+            data[0, :, :, 6] = traffic.active
+            data[0, :, :, 7] = 0.0
+        return cls(every=every, data=data)
+
+    @property
+    def times(self) -> np.ndarray:
+        return np.arange(self.data.shape[0]) * self.every

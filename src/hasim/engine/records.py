@@ -1,0 +1,166 @@
+"""The engine kernel's arguments, packed into a few typed records (numba-compatible tuples).
+
+:class:`KernelConfig` holds scalars only, so it can be passed into every inlined helper at no
+cost (numba reference-counts arrays taken out of tuples).
+
+:class:`KernelConfig` holds the constants of a run (from :class:`~hasim.params.EngineParams`),
+:class:`TrafficArrays` the aircraft state the kernel reads and writes (views of
+:class:`~hasim.traffic.Traffic`, plus the SAA targets), :class:`MetricArrays` the accumulators of
+:class:`~hasim.metrics.MetricsState`. The builders below are the only place that maps the
+Python objects onto kernel arguments. All quantities SI.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from ..metrics import MetricsState
+from ..params import EngineParams
+from ..saa import SAA2_MODES, SAA_METHODS
+from ..traffic import Traffic
+
+
+class KernelConfig(NamedTuple):
+    dt: float  # s
+    vertical: bool  # False: 2D (vertical motion frozen)
+    tau_h: float  # s: manned heading lag
+    tau_v: float  # s: manned pitch lag
+    tau_uas: float  # s: UAS velocity lag
+    capture: float  # m: UAS waypoint capture radius
+    arrival: float  # m: manned arrival radius
+    xmin: float  # m: the airspace's horizontal bounds (inf: unbounded); a manned aircraft
+    xmax: float  # that leaves them ends its flight
+    ymin: float
+    ymax: float
+    saa_on: bool
+    method: int  # hasim.saa.SAA_METHODS value
+    mode: int  # hasim.saa.SAA2_MODES value
+    from_mission: bool  # resolve from the mission velocity (else the current one)
+    horizon: float  # s: SAA look-ahead
+    scan: float  # m: SAA scan radius
+    R: float  # m: SAA resolution distance
+    zscale: float  # vertical scaling of the 3D resolution
+    sep_h: float  # m, less SEP_TOL ("inside" is strictly closer)
+    sep_v: float
+    col_h: float
+    col_v: float
+
+
+class TrafficArrays(NamedTuple):
+    pos: np.ndarray  # (B, N, 3) m
+    vel: np.ndarray  # (B, N, 3) m/s
+    psi: np.ndarray  # (B, N) rad
+    theta: np.ndarray  # (B, N) rad
+    psi_cmd: np.ndarray
+    theta_cmd: np.ndarray
+    speed: np.ndarray  # (B, N) m/s
+    is_uas: np.ndarray  # (B, N) bool
+    active: np.ndarray  # (B, N) bool
+    t_start: np.ndarray  # (B, N) s
+    categories: np.ndarray  # (B, 3) bool: the episode has UAS-manned / manned-manned / UAS-UAS
+    origin: np.ndarray  # (B, N, 3) m
+    dest: np.ndarray  # (B, N, 3) m
+    waypoints: np.ndarray  # (B, N, W, 3) m
+    n_wp: np.ndarray  # (B, N) int32
+    wp_index: np.ndarray  # (B, N) int32
+    saa_target: np.ndarray  # (B, N) int64: intruder the UAS resolves against, -1 if none
+
+
+class MetricArrays(NamedTuple):
+    min_h: np.ndarray
+    t_min_h: np.ndarray
+    min_v: np.ndarray
+    t_min_v: np.ndarray
+    los_events: np.ndarray
+    col_events: np.ndarray
+    los_time: np.ndarray
+    los_last: np.ndarray
+    col_last: np.ndarray
+    dev_sum: np.ndarray
+    dev_max: np.ndarray
+    active_time: np.ndarray
+    arrival_time: np.ndarray
+    near_sep: np.ndarray
+    near_col: np.ndarray
+
+
+def kernel_config(params: EngineParams) -> KernelConfig:
+    saa = params.saa
+    bounds = params.bounds if params.bounds is not None else (-np.inf, np.inf, -np.inf, np.inf)
+    sep_h, sep_v, col_h, col_v = params.standard.limits()
+    return KernelConfig(
+        dt=float(params.dt),
+        vertical=bool(params.vertical),
+        tau_h=float(params.tau_heading),
+        tau_v=float(params.tau_pitch),
+        tau_uas=float(params.tau_uas),
+        capture=float(params.capture_radius),
+        arrival=float(params.arrival_radius),
+        xmin=float(bounds[0]),
+        xmax=float(bounds[1]),
+        ymin=float(bounds[2]),
+        ymax=float(bounds[3]),
+        saa_on=bool(params.saa_enabled),
+        method=int(SAA_METHODS[saa.method]),
+        mode=int(SAA2_MODES[saa.saa2_mode]),
+        from_mission=saa.reference == "mission",
+        horizon=float(saa.time_horizon),
+        scan=float(saa.scan_radius),
+        R=float(saa.R),
+        zscale=float(saa.vertical_scale if params.vertical else 1.0),
+        sep_h=float(sep_h),
+        sep_v=float(sep_v),
+        col_h=float(col_h),
+        col_v=float(col_v),
+    )
+
+
+def pair_categories(tr: Traffic) -> np.ndarray:
+    """(B, 3) bool: which pair categories (UAS-manned, manned-manned, UAS-UAS) exist."""
+    n_uas = tr.is_uas.sum(axis=1)
+    n_man = tr.is_uas.shape[1] - n_uas
+    return np.stack([(n_uas > 0) & (n_man > 0), n_man > 1, n_uas > 1], axis=1)
+
+
+def traffic_arrays(tr: Traffic, saa_target: np.ndarray) -> TrafficArrays:
+    return TrafficArrays(
+        tr.pos,
+        tr.vel,
+        tr.psi,
+        tr.theta,
+        tr.psi_cmd,
+        tr.theta_cmd,
+        tr.speed,
+        tr.is_uas,
+        tr.active,
+        tr.t_start,
+        pair_categories(tr),
+        tr.origin,
+        tr.dest,
+        tr.waypoints,
+        tr.n_wp,
+        tr.wp_index,
+        saa_target,
+    )
+
+
+def metric_arrays(ms: MetricsState) -> MetricArrays:
+    return MetricArrays(
+        ms.min_h,
+        ms.t_min_h,
+        ms.min_v,
+        ms.t_min_v,
+        ms.los_events,
+        ms.col_events,
+        ms.los_time,
+        ms.los_last,
+        ms.col_last,
+        ms.dev_sum,
+        ms.dev_max,
+        ms.active_time,
+        ms.arrival_time,
+        ms.near_sep,
+        ms.near_col,
+    )

@@ -1,0 +1,109 @@
+"""The simulation state and the one decision step every driver uses (gymnax's State / step).
+
+:class:`SimState` is everything that changes during a simulation: the traffic, the metrics
+accumulators, each UAS's SAA target and (optionally) the trajectory recorder. Constants live in
+:class:`~hasim.params.EngineParams`. :func:`decision_step` is the only way the engine is driven:
+the episode loop (:func:`hasim.simulation.run_episode`), both trainers, the PettingZoo
+environment and the 3D encounter search all call it.
+
+>>> from hasim.scenarios.encounters import single_encounter_2d
+>>> sc = single_encounter_2d(90.0)
+>>> state = SimState.start(sc.traffic)
+>>> decision_step(state, sc.params)  # one decision period (20 s) with nobody manoeuvring
+>>> state.t
+20.0
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from .actions import apply_actions
+from .engine import Recorder, advance
+from .metrics import MetricsState
+from .params import EngineParams
+from .pilots.base import Pilot
+from .traffic import UAS_LEVEL, Traffic
+
+Command = tuple[np.ndarray, np.ndarray]
+"""(mask (B, N) bool, action codes (n,)): actions of the masked aircraft, row-major."""
+
+
+@dataclass
+class SimState:
+    traffic: Traffic
+    metrics: MetricsState
+    saa_target: np.ndarray  # (B, N) int64: intruder each UAS resolves against, -1 if none
+    recorder: Recorder | None = None
+
+    @classmethod
+    def start(
+        cls,
+        traffic: Traffic,
+        *,
+        copy: bool = False,
+        record_every: int | None = None,
+        t_max: float | None = None,
+        dt: float = 1.0,
+    ) -> SimState:
+        """A fresh state around ``traffic`` (copied if ``copy``); ``record_every`` steps of
+        ``dt`` over ``t_max`` s keeps trajectories in ``recorder``."""
+        tr = traffic.copy() if copy else traffic
+        B, N = tr.shape
+        rec = None
+        if record_every:
+            if t_max is None:
+                raise ValueError("SimState.start: record_every needs t_max")
+            rec = Recorder.for_duration(tr, t_max, dt, record_every)
+        return cls(tr, MetricsState.zeros(B, N), np.full((B, N), -1, dtype=np.int64), rec)
+
+    @property
+    def t(self) -> float:
+        """Simulation time [s]."""
+        return self.traffic.t
+
+    @property
+    def flying(self) -> bool:
+        """Anybody still flying, or still to enter."""
+        tr = self.traffic
+        return bool(tr.active.any() or (tr.t_start > tr.t).any())
+
+
+def decision_step(
+    state: SimState,
+    params: EngineParams,
+    commands: Iterable[Command] = (),
+    n_steps: int | None = None,
+) -> None:
+    """One decision period, in place: apply the pilots' ``commands``, open a new reward window
+    (:meth:`MetricsState.reset_window`), advance ``n_steps`` engine steps (default: one
+    decision period, ``params.steps_per_decision``)."""
+    for mask, actions in commands:
+        apply_actions(state.traffic, mask, actions, params)
+    state.metrics.reset_window()
+    n = params.steps_per_decision if n_steps is None else int(n_steps)
+    advance(state.traffic, params, state.metrics, n, state.saa_target, state.recorder)
+
+
+def pilot_commands(
+    traffic: Traffic,
+    params: EngineParams,
+    pilots: Mapping[int, Pilot],
+    rng: np.random.Generator,
+) -> list[Command]:
+    """Every pilot level's actions for its active manned aircraft (levels in ascending order)."""
+    manned = traffic.active & (traffic.level != UAS_LEVEL)
+    levels = np.unique(traffic.level[manned])
+    missing = [int(k) for k in levels if int(k) not in pilots]
+    if missing:
+        raise ValueError(f"no pilot model for level(s) {missing}; have {sorted(pilots)}")
+    out = []
+    for k in sorted(pilots):
+        mask = manned & (traffic.level == k)
+        if mask.any():
+            pilot = pilots[k]
+            out.append((mask, np.asarray(pilot.act(pilot.observe(traffic, params, mask), rng))))
+    return out
