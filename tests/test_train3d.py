@@ -95,7 +95,7 @@ def test_level2_trains_against_the_level1_network(tmp_path, trained):
     meta = json.loads((tmp_path / "3d_level2.json").read_text())["metadata"]
     assert meta["opponent"]["level"] == 1 and meta["opponent"]["kind"] == "nfq"
     assert res.state.iteration == 3
-    with pytest.raises(FileNotFoundError, match="level-1 network"):
+    with pytest.raises(FileNotFoundError, match="needs the level-1 policy"):
         train_3d(quick_config(2), tmp_path / "empty", opponent=tmp_path / "missing", progress=None)
 
 

@@ -8,11 +8,12 @@
    episode samples from the current table, every other manned aircraft flies level-(k-1)
    (level-0 holds its heading; level-1 is the frozen level-1 table), UAS fly SAA1. Decisions
    every 20 s; per episode the trainee's (message, action, reward) of each decision.
-4. :func:`train_2d` -- per iteration: build the scenarios, roll out, feed the episodes to
+4. :func:`run_iteration` -- build the scenarios, roll out, feed the episodes to
    :meth:`JSJEstimator.observe_episodes` and take the policy step :meth:`JSJEstimator.improve`.
-   Stops on JSJ's convergence rule or after ``jsj.max_iterations``. Checkpoints (npz + JSON, no
-   pickle) every ``checkpoint_every`` iterations and on Ctrl-C; ``resume=True`` continues one
-   and gives bit-for-bit the result of an uninterrupted run.
+5. :class:`JSJTraining` -- the algorithm as the shared loop of :mod:`hasim.training.runner` sees
+   it (checkpoint arrays, policy export); :func:`train_2d` runs it: stops on the convergence
+   rule or after ``jsj.max_iterations``, checkpoints every ``checkpoint_every`` iterations and
+   on Ctrl-C, and ``resume=True`` gives bit-for-bit the result of an uninterrupted run.
 
 **Convergence rule** (the one of :func:`hasim.learning.jsj.train`): after an iteration, stop if
 the visit-weighted mean total-variation policy change is below ``jsj.policy_change_tol`` *and*
@@ -26,8 +27,6 @@ order; its state is part of every checkpoint.
 
 from __future__ import annotations
 
-import hashlib
-import json
 import math
 import time
 from collections.abc import Callable
@@ -36,7 +35,6 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import __version__
 from ..learning.jsj import JSJConfig, JSJEstimator, _plateau
 from ..learning.policy_table import PolicyTable
 from ..observation.message2d import N_ACTIONS, N_MESSAGES
@@ -45,12 +43,13 @@ from ..params import EngineParams, SAAParams
 from ..pilots.base import Pilot
 from ..pilots.level0 import Level0Pilot
 from ..pilots.reward2d import Reward2DConfig, reward_terms, snapshot
-from ..pilots.table import TablePilot, shipped_policy_path
+from ..pilots.table import TablePilot
 from ..scenarios.crowded2d import crowded_airspace_2d
 from ..step import SimState, decision_step
 from ..traffic import Traffic, concat, make_traffic, velocity
 from ..units import KT, NM
-from .interrupt import StopRequest
+from . import runner
+from .runner import TrainOutcome
 
 
 # =========================================================================== 1. configuration
@@ -382,60 +381,10 @@ class TrainState:
         )
 
 
-@dataclass
-class TrainOutcome:
-    state: TrainState
-    policy_path: Path | None  # written policy (None when interrupted)
-    checkpoint_path: Path | None
-    interrupted: bool
-
-
-def policy_stem(out_dir: str | Path, level: int) -> Path:
-    return Path(out_dir) / f"2d_level{level}"
-
-
-def checkpoint_stem(out_dir: str | Path, level: int) -> Path:
-    return Path(out_dir) / f"2d_level{level}.checkpoint"
-
-
-def _sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
-
-
-def load_opponent(
-    level: int, opponent: str | Path | None, out_dir: str | Path | None
-) -> tuple[Pilot, dict]:
-    """The level-(level-1) pilot every non-trainee flies, and a description for the metadata.
-
-    Level 1 trains against level-0. Otherwise ``opponent`` (a policy path), else
-    ``OUT/2d_level{k-1}`` if it exists, else the shipped level-(k-1) policy.
-    """
-    if level == 1:
-        if opponent is not None:
-            raise ValueError("level-1 training flies against level-0; do not pass an opponent")
-        return Level0Pilot(), {"level": 0, "kind": "level0"}
-    if opponent is None:
-        cand = policy_stem(out_dir, level - 1) if out_dir is not None else None
-        if cand is not None and cand.with_suffix(".npz").is_file():
-            opponent = cand
-        else:
-            opponent = shipped_policy_path(level - 1)
-    stem = Path(opponent)
-    stem = stem.with_suffix("") if stem.suffix in (".npz", ".json") else stem
-    npz = stem.with_name(stem.name + ".npz")
-    if not npz.is_file():
-        raise FileNotFoundError(
-            f"level-{level} training needs the level-{level - 1} policy: "
-            f"{npz} not found (train level {level - 1} first, or pass "
-            f"--opponent PATH)"
-        )
-    pilot = TablePilot.load(stem, level=level - 1)
-    return pilot, {"level": level - 1, "kind": "table", "path": str(npz), "sha256": _sha256(npz)}
-
-
-def run_iteration(state: TrainState, config: Train2DConfig, opponent: Pilot) -> dict:
+def run_iteration(state: TrainState, config: Train2DConfig, opponent: Pilot | None) -> dict:
     """One iteration: J encounters (+ crowded episodes), estimator update, policy step."""
     t0 = time.perf_counter()
+    opponent = opponent or Level0Pilot()
     rng, mix, J = state.rng, config.scenarios, config.jsj.episodes_per_iteration
     params = config.engine_params()
     tr = random_encounters_2d(
@@ -498,28 +447,61 @@ def run_iteration(state: TrainState, config: Train2DConfig, opponent: Pilot) -> 
     return log
 
 
-# --------------------------------------------------------------------------- checkpoints
+# =========================================================================== 5. the runner
 CHECKPOINT_FORMAT = "hasim.train2d.checkpoint"
+_ESTIMATOR_ARRAYS = ("policy_messages", "policy_probs", "m_index", "K_m", "V_m", "ma_index",
+                     "K_ma", "Q_ma")  # fmt: skip
 
 
-def save_checkpoint(
-    stem: str | Path, state: TrainState, config: Train2DConfig, opponent_info: dict
-) -> Path:
-    """``STEM.npz`` (policy rows; K, V, Q of visited entries) + ``STEM.json`` (the rest)."""
-    stem = Path(stem)
-    stem.parent.mkdir(parents=True, exist_ok=True)
-    est, pol = state.estimator, state.policy
-    if est.visits.any():
-        raise RuntimeError("save_checkpoint: only between iterations (visits not cleared)")
-    m_idx = np.flatnonzero((est.K_m != 0) | (est.V_m != 0))
-    Kp, Qp = est.K_ma.reshape(-1), est.Q_ma.reshape(-1)
-    p_idx = np.flatnonzero((Kp != 0) | (Qp != 0))
-    rows = pol.visited_messages
-    npz = stem.with_name(stem.name + ".npz")
-    tmp = npz.with_name(npz.name + ".tmp")
-    with open(tmp, "wb") as fh:
-        np.savez(
-            fh,
+class JSJTraining:
+    """The 2D algorithm as :func:`hasim.training.runner.train` drives it."""
+
+    framework, name, policy_kind = "2d", "JSJ", "table"
+    checkpoint_format = CHECKPOINT_FORMAT
+
+    def level(self, config: Train2DConfig) -> int:
+        return config.level
+
+    def budget(self, config: Train2DConfig) -> int:
+        return config.jsj.max_iterations
+
+    def with_budget(self, config: Train2DConfig, iterations: int) -> Train2DConfig:
+        return replace(config, jsj=replace(config.jsj, max_iterations=iterations))
+
+    def checkpoint_every(self, config: Train2DConfig) -> int:
+        return config.checkpoint_every
+
+    def fresh(self, config: Train2DConfig) -> TrainState:
+        return TrainState.fresh(config)
+
+    def load_opponent(self, stem: Path, config: Train2DConfig) -> Pilot:
+        return TablePilot.load(stem, level=config.level - 1)
+
+    def iterate(self, state: TrainState, config: Train2DConfig, opponent) -> dict:
+        return run_iteration(state, config, opponent)
+
+    def after_iteration(self, log: dict, state: TrainState, config: Train2DConfig) -> str | None:
+        if state.iteration % config.log_every and not state.converged:
+            return None
+        return format_log(log, state.wall_time)
+
+    def describe(self, config: Train2DConfig) -> str:
+        return (
+            f"2D level-{config.level}: J = {config.jsj.episodes_per_iteration} encounters "
+            f"+ {config.scenarios.crowded_episodes} crowded per iteration, up to "
+            f"{config.jsj.max_iterations} iterations, seed {config.seed}"
+        )
+
+    def to_checkpoint(self, state: TrainState, config: Train2DConfig):
+        """Policy rows and the visited entries of K, V, Q; the rest as JSON."""
+        est, pol = state.estimator, state.policy
+        if est.visits.any():
+            raise RuntimeError("checkpoint: only between iterations (visits not cleared)")
+        m_idx = np.flatnonzero((est.K_m != 0) | (est.V_m != 0))
+        Kp, Qp = est.K_ma.reshape(-1), est.Q_ma.reshape(-1)
+        p_idx = np.flatnonzero((Kp != 0) | (Qp != 0))
+        rows = pol.visited_messages
+        arrays = dict(
             policy_messages=rows,
             policy_probs=pol.probs(rows),
             m_index=m_idx,
@@ -529,83 +511,69 @@ def save_checkpoint(
             K_ma=Kp[p_idx],
             Q_ma=Qp[p_idx],
         )
-    meta = {
-        "format": CHECKPOINT_FORMAT,
-        "hasim_version": __version__,
-        "config": config.to_dict(),
-        "opponent": opponent_info,
-        "iteration": state.iteration,
-        "episodes": state.episodes,
-        "converged": state.converged,
-        "wall_time": state.wall_time,
-        "curve": state.curve,
-        "rng_state": state.rng.bit_generator.state,
-        "estimator": {
-            "reward_mean": est.reward_mean,
-            "reward_count": est.reward_count,
-            "steps": est.steps,
-        },
-    }
-    side = npz.with_suffix(".json")
-    side_tmp = side.with_name(side.name + ".tmp")
-    side_tmp.write_text(json.dumps(meta, indent=1))
-    tmp.replace(npz)  # both renames after both writes: a Ctrl-C mid-write keeps the old pair
-    side_tmp.replace(side)
-    return npz
+        fields = {
+            "config": config.to_dict(),
+            "episodes": state.episodes,
+            "curve": state.curve,
+            "rng_state": state.rng.bit_generator.state,
+            "estimator": {
+                "reward_mean": est.reward_mean,
+                "reward_count": est.reward_count,
+                "steps": est.steps,
+            },
+        }
+        return arrays, fields
 
+    def from_checkpoint(self, a: dict, meta: dict, path: Path):
+        for key in ("config", "episodes", "curve", "rng_state", "estimator"):
+            if key not in meta:
+                raise ValueError(f"{path}: missing field {key!r}")
+        for key in _ESTIMATOR_ARRAYS:
+            if key not in a:
+                raise ValueError(f"{path.with_suffix('.npz')}: field {key!r}: missing array")
+        config = Train2DConfig.from_dict(meta["config"])
+        state = TrainState.fresh(config)
+        if a["policy_messages"].size:
+            state.policy.set_rows(a["policy_messages"], a["policy_probs"])
+        est = state.estimator
+        est.K_m[a["m_index"]], est.V_m[a["m_index"]] = a["K_m"], a["V_m"]
+        i = a["ma_index"]
+        est.K_ma[i // N_ACTIONS, i % N_ACTIONS] = a["K_ma"]
+        est.Q_ma[i // N_ACTIONS, i % N_ACTIONS] = a["Q_ma"]
+        e = meta["estimator"]
+        est.reward_mean, est.reward_count = float(e["reward_mean"]), float(e["reward_count"])
+        est.steps = int(e["steps"])
+        state.rng.bit_generator.state = meta["rng_state"]
+        state.episodes, state.curve = int(meta["episodes"]), list(meta["curve"])
+        return state, config
 
-def load_checkpoint(stem: str | Path) -> tuple[TrainState, Train2DConfig, dict]:
-    """Inverse of :func:`save_checkpoint`; errors name the file and field."""
-    stem = Path(stem)
-    npz, side = stem.with_name(stem.name + ".npz"), stem.with_name(stem.name + ".json")
-    try:
-        meta = json.loads(side.read_text())
-    except (OSError, json.JSONDecodeError) as e:
-        raise FileNotFoundError(f"{side}: cannot read the checkpoint ({e})") from e
-    if meta.get("format") != CHECKPOINT_FORMAT:
-        raise ValueError(
-            f"{side}: field 'format': expected {CHECKPOINT_FORMAT!r}, got {meta.get('format')!r}"
+    def export(self, stem: Path, state: TrainState, config: Train2DConfig, metadata: dict):
+        state.policy.save(
+            stem,
+            metadata={
+                **metadata,
+                "config": config.to_dict(),
+                "seed": config.seed,
+                "observation": config.observation.to_dict(),
+                "reward": config.reward.to_dict(),
+                "episodes": state.episodes,
+                "training_curve": state.curve,
+            },
         )
-    config = Train2DConfig.from_dict(meta["config"])
-    state = TrainState.fresh(config)
-    try:
-        with np.load(npz, allow_pickle=False) as z:
-            a = {k: z[k] for k in z.files}
-    except (OSError, ValueError) as e:
-        raise FileNotFoundError(f"{npz}: cannot read the checkpoint ({e})") from e
-    for key in (
-        "policy_messages",
-        "policy_probs",
-        "m_index",
-        "K_m",
-        "V_m",
-        "ma_index",
-        "K_ma",
-        "Q_ma",
-    ):
-        if key not in a:
-            raise ValueError(f"{npz}: field {key!r}: missing array")
-    if a["policy_messages"].size:
-        state.policy.set_rows(a["policy_messages"], a["policy_probs"])
-    est = state.estimator
-    est.K_m[a["m_index"]], est.V_m[a["m_index"]] = a["K_m"], a["V_m"]
-    i = a["ma_index"]
-    est.K_ma[i // N_ACTIONS, i % N_ACTIONS] = a["K_ma"]
-    est.Q_ma[i // N_ACTIONS, i % N_ACTIONS] = a["Q_ma"]
-    e = meta["estimator"]
-    est.reward_mean, est.reward_count, est.steps = (
-        float(e["reward_mean"]),
-        float(e["reward_count"]),
-        int(e["steps"]),
-    )
-    state.rng.bit_generator.state = meta["rng_state"]
-    state.iteration, state.episodes = int(meta["iteration"]), int(meta["episodes"])
-    state.curve, state.converged = list(meta["curve"]), bool(meta["converged"])
-    state.wall_time = float(meta["wall_time"])
-    return state, config, meta["opponent"]
+        return f"policy ({len(state.policy)} rows, {state.episodes} episodes)"
 
 
-# --------------------------------------------------------------------------- the loop
+ALGORITHM = JSJTraining()
+
+
+def policy_stem(out_dir: str | Path, level: int) -> Path:
+    return runner.policy_stem(out_dir, "2d", level)
+
+
+def checkpoint_stem(out_dir: str | Path, level: int) -> Path:
+    return runner.checkpoint_stem(out_dir, "2d", level)
+
+
 def format_log(log: dict, elapsed: float) -> str:
     return (
         f"it {log['iteration']:5d}  episodes {log['episodes']:8d}  "
@@ -634,79 +602,14 @@ def train_2d(
     is removed once the policy is written. On resume the checkpoint's config is used;
     ``max_iterations`` overrides ``jsj.max_iterations`` in both cases.
     """
-    out_dir = Path(out_dir)
-    say = progress or (lambda s: None)
-    if resume:
-        ck = checkpoint_stem(out_dir, (config or Train2DConfig()).level)
-        state, config, opp_info = load_checkpoint(ck)
-        say(f"[train] resuming {ck}.npz at iteration {state.iteration}")
-    else:
-        config = config or Train2DConfig()
-        state, opp_info = TrainState.fresh(config), None
-    if max_iterations is not None:
-        config = replace(config, jsj=replace(config.jsj, max_iterations=int(max_iterations)))
-    opp, info = load_opponent(
-        config.level, opponent if opp_info is None else opp_info.get("path"), out_dir
+    return runner.train(
+        ALGORITHM,
+        config,
+        out_dir,
+        resume=resume,
+        opponent=opponent,
+        max_iterations=max_iterations,
+        progress=progress,
+        stop=stop,
+        default_config=Train2DConfig,
     )
-    if opp_info is not None and opp_info.get("sha256") != info.get("sha256"):
-        raise ValueError(
-            f"cannot resume: the level-{config.level - 1} opponent "
-            f"{info.get('path')} differs from the checkpoint's"
-        )
-    opp_info = info
-    ck = checkpoint_stem(out_dir, config.level)
-    say(
-        f"[train] 2D level-{config.level}: J = {config.jsj.episodes_per_iteration} encounters "
-        f"+ {config.scenarios.crowded_episodes} crowded per iteration, up to "
-        f"{config.jsj.max_iterations} iterations, opponent level-{opp_info['level']}, "
-        f"seed {config.seed}"
-    )
-    t_start = time.perf_counter()
-    wall0 = state.wall_time
-    interrupted = False
-    with StopRequest() as sig:
-        while not state.converged and state.iteration < config.jsj.max_iterations:
-            log = run_iteration(state, config, opp)
-            state.wall_time = wall0 + time.perf_counter() - t_start
-            if state.iteration % config.log_every == 0 or state.converged:
-                say(format_log(log, state.wall_time))
-            if sig.requested or (stop is not None and stop(state)):
-                interrupted = True
-                break
-            if state.iteration % config.checkpoint_every == 0:
-                save_checkpoint(ck, state, config, opp_info)
-    if interrupted and not state.converged and state.iteration < config.jsj.max_iterations:
-        path = save_checkpoint(ck, state, config, opp_info)
-        say(
-            f"[train] interrupted at iteration {state.iteration}; checkpoint {path}; "
-            f"continue with --resume"
-        )
-        return TrainOutcome(state, None, path, True)
-    stem = policy_stem(out_dir, config.level)
-    state.policy.save(
-        stem,
-        metadata={
-            "level": config.level,
-            "framework": "2d",
-            "algorithm": "JSJ",
-            "config": config.to_dict(),
-            "seed": config.seed,
-            "observation": config.observation.to_dict(),
-            "reward": config.reward.to_dict(),
-            "opponent": opp_info,
-            "iterations": state.iteration,
-            "episodes": state.episodes,
-            "converged": state.converged,
-            "wall_time_s": state.wall_time,
-            "training_curve": state.curve,
-            "hasim_version": __version__,
-        },
-    )
-    for suffix in (".npz", ".json"):
-        ck.with_name(ck.name + suffix).unlink(missing_ok=True)
-    say(
-        f"[train] {'converged' if state.converged else 'iteration budget reached'} after "
-        f"{state.iteration} iterations ({state.episodes} episodes, {state.wall_time:.1f} s); "
-        f"policy {stem}.npz ({len(state.policy)} rows)"
-    )
-    return TrainOutcome(state, stem, None, False)

@@ -49,11 +49,8 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import hashlib
 import json
-import os
 import sys
-import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -62,8 +59,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from .. import __version__
-from ..learning.mlp import MLP, sidecar_paths
+from ..learning.mlp import MLP
 from ..learning.nfq import (
     NFQConfig,
     TransitionBuffer,
@@ -79,7 +75,7 @@ from ..observation.observe3d import (
     encode_3d,
     features_3d,
 )
-from ..pilots.nfq import NFQPilot, shipped_network_path
+from ..pilots.nfq import NFQPilot
 from ..pilots.reward3d import Reward3DConfig, reward_3d
 from ..scenarios.random3d import (
     EncounterGeometry3D,
@@ -90,7 +86,8 @@ from ..scenarios.random3d import (
 )
 from ..step import SimState, decision_step
 from ..units import NM
-from .interrupt import StopRequest
+from . import runner
+from .runner import TrainOutcome
 
 CHECKPOINT_FORMAT = "hasim.train3d.checkpoint"
 
@@ -424,141 +421,131 @@ def run_iteration(state: TrainState, config: Train3DConfig, opponent: NFQPilot |
     return log
 
 
-# --------------------------------------------------------------------------- checkpoints
+# --------------------------------------------------------------------------- the runner
+class NFQTraining:
+    """The 3D algorithm as :func:`hasim.training.runner.train` drives it."""
+
+    framework, name, policy_kind = "3d", "NFQ", "nfq"
+    checkpoint_format = CHECKPOINT_FORMAT
+
+    def level(self, config: Train3DConfig) -> int:
+        return config.level
+
+    def budget(self, config: Train3DConfig) -> int:
+        return config.iterations
+
+    def with_budget(self, config: Train3DConfig, iterations: int) -> Train3DConfig:
+        return replace(config, iterations=iterations)
+
+    def checkpoint_every(self, config: Train3DConfig) -> int:
+        return config.checkpoint_every
+
+    def fresh(self, config: Train3DConfig) -> TrainState:
+        torch.set_num_threads(1)  # 2-core machines; also part of bit-for-bit determinism
+        return TrainState.fresh(config)
+
+    def load_opponent(self, stem: Path, config: Train3DConfig) -> NFQPilot:
+        return NFQPilot(
+            MLP.load(stem),
+            obs_config=config.observation,
+            temperature=config.opponent_temperature,
+            level=config.level - 1,
+        )
+
+    def iterate(self, state: TrainState, config: Train3DConfig, opponent) -> dict:
+        torch.set_num_threads(1)
+        log = run_iteration(state, config, opponent)
+        return log
+
+    def after_iteration(self, log: dict, state: TrainState, config: Train3DConfig) -> str:
+        state.curve["wall_time"].append(state.wall_time)
+        return format_log(log, state.wall_time)
+
+    def describe(self, config: Train3DConfig) -> str:
+        return (
+            f"3D level-{config.level} NFQ: {config.episodes_per_iteration} encounters per "
+            f"iteration, up to {config.iterations} iterations, horizons {config.horizons_nm} "
+            f"nm, seed {config.seed}"
+        )
+
+    def to_checkpoint(self, state: TrainState, config: Train3DConfig):
+        """Weights, the transition buffer and the best net as arrays; the rest as JSON."""
+        arrays = {f"net/{k}": v.detach().numpy() for k, v in state.net.state_dict().items()}
+        arrays |= {f"buffer/{k}": v for k, v in state.buffer.arrays().items()}
+        arrays |= {f"best/{k}": v for k, v in (state.best or {}).items()}
+        fields = {
+            "format_version": 1,
+            "config": config.to_dict(),
+            "rng_state": state.rng.bit_generator.state,
+            "buffer_ptr": state.buffer.ptr,
+            "buffer_size": state.buffer.size,
+            "curve": state.curve,
+            "evals": state.evals,
+        }
+        return arrays, fields
+
+    def from_checkpoint(self, arrays: dict, meta: dict, path: Path):
+        for key in ("config", "rng_state", "buffer_ptr", "buffer_size", "curve", "evals"):
+            if key not in meta:
+                raise ValueError(f"{path}: missing field {key!r}")
+        config = Train3DConfig.from_dict(meta["config"])
+        state = TrainState.fresh(config)
+        state.rng.bit_generator.state = meta["rng_state"]
+        data = {k.split("/", 1)[1]: v for k, v in arrays.items() if k.startswith("buffer/")}
+        if data:
+            state.buffer.data = {k: np.array(v) for k, v in data.items()}
+            state.buffer.size, state.buffer.ptr = int(meta["buffer_size"]), int(meta["buffer_ptr"])
+        net_state = {
+            k.split("/", 1)[1]: torch.from_numpy(v)
+            for k, v in arrays.items()
+            if k.startswith("net/")
+        }
+        try:
+            state.net.load_state_dict(net_state)
+        except RuntimeError as e:
+            raise ValueError(
+                f"{path.with_suffix('.npz')}: network arrays do not fit the config ({e})"
+            ) from e
+        state.curve = {k: list(v) for k, v in meta["curve"].items()}
+        state.evals = {k: list(v) for k, v in meta["evals"].items()}
+        best = {k.split("/", 1)[1]: v for k, v in arrays.items() if k.startswith("best/")}
+        state.best = best or None
+        return state, config
+
+    def export(self, stem: Path, state: TrainState, config: Train3DConfig, metadata: dict):
+        """The best-validated network (NFQ fits oscillate), as numpy npz + JSON."""
+        meta = {
+            **metadata,
+            "config": config.to_dict(),
+            "seed": config.seed,
+            "observation": config.observation.to_dict(),
+            "reward": config.reward.to_dict(),
+            "episodes": state.iteration * config.episodes_per_iteration,
+            "training_curve": state.curve,
+        }
+        weights = state.best or {k: v.detach().numpy() for k, v in state.net.state_dict().items()}
+        net = make_qnet(state.net[0].in_features, config.nfq)
+        net.load_state_dict({k: torch.from_numpy(v) for k, v in weights.items()})
+        best_i = int(np.argmax(state.evals["mean_reward"])) if state.evals["mean_reward"] else -1
+        meta["validation"] = {
+            **state.evals,
+            "best_iteration": (state.evals["iteration"][best_i] if best_i >= 0 else None),
+        }
+        export_mlp(net, config.nfq, meta).save(stem)
+        return f"network ({meta['episodes']} episodes)"
+
+
+ALGORITHM = NFQTraining()
+
+
 def policy_stem(out_dir: str | Path, level: int) -> Path:
-    return Path(out_dir) / f"3d_level{level}"
+    return runner.policy_stem(out_dir, "3d", level)
 
 
 def checkpoint_stem(out_dir: str | Path, level: int) -> Path:
-    return Path(out_dir) / f"3d_level{level}.checkpoint"
+    return runner.checkpoint_stem(out_dir, "3d", level)
 
 
-def _sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
-
-
-def save_checkpoint(
-    stem: Path, state: TrainState, config: Train3DConfig, opponent_info: dict
-) -> Path:
-    """Atomically write ``STEM.npz`` (weights, buffer) then ``STEM.json`` (the rest)."""
-    npz, js = sidecar_paths(stem)
-    npz.parent.mkdir(parents=True, exist_ok=True)
-    arrays = {f"net/{k}": v.detach().numpy() for k, v in state.net.state_dict().items()}
-    arrays |= {f"buffer/{k}": v for k, v in state.buffer.arrays().items()}
-    arrays |= {f"best/{k}": v for k, v in (state.best or {}).items()}
-    meta = {
-        "format": CHECKPOINT_FORMAT,
-        "format_version": 1,
-        "hasim_version": __version__,
-        "config": config.to_dict(),
-        "iteration": state.iteration,
-        "rng_state": state.rng.bit_generator.state,
-        "buffer_ptr": state.buffer.ptr,
-        "buffer_size": state.buffer.size,
-        "curve": state.curve,
-        "evals": state.evals,
-        "converged": state.converged,
-        "wall_time": state.wall_time,
-        "opponent": opponent_info,
-    }
-    for path, write in (
-        (npz, lambda fh: np.savez(fh, **arrays)),
-        (js, lambda fh: fh.write(json.dumps(meta).encode())),
-    ):
-        tmp = path.with_name(path.name + ".tmp")
-        with open(tmp, "wb") as fh:
-            write(fh)
-        os.replace(tmp, path)
-    return npz
-
-
-def load_checkpoint(stem: Path) -> tuple[TrainState, Train3DConfig, dict]:
-    """Inverse of :func:`save_checkpoint`; errors name the file and field."""
-    npz, js = sidecar_paths(stem)
-    try:
-        meta = json.loads(js.read_text())
-        with np.load(npz, allow_pickle=False) as f:
-            arrays = {k: f[k] for k in f.files}
-    except (OSError, ValueError) as e:
-        raise FileNotFoundError(
-            f"{js} / {npz}: cannot read the 3D training checkpoint ({e})"
-        ) from e
-    for key in (
-        "format",
-        "config",
-        "iteration",
-        "rng_state",
-        "buffer_ptr",
-        "buffer_size",
-        "curve",
-        "evals",
-        "converged",
-        "wall_time",
-        "opponent",
-    ):
-        if key not in meta:
-            raise ValueError(f"{js}: missing field {key!r}")
-    if meta["format"] != CHECKPOINT_FORMAT:
-        raise ValueError(f"{js}: field 'format' is {meta['format']!r}, not {CHECKPOINT_FORMAT!r}")
-    config = Train3DConfig.from_dict(meta["config"])
-    state = TrainState.fresh(config)
-    state.rng.bit_generator.state = meta["rng_state"]
-    data = {k.split("/", 1)[1]: v for k, v in arrays.items() if k.startswith("buffer/")}
-    if data:
-        state.buffer.data = {k: np.array(v) for k, v in data.items()}
-        state.buffer.size, state.buffer.ptr = int(meta["buffer_size"]), int(meta["buffer_ptr"])
-    net_state = {
-        k.split("/", 1)[1]: torch.from_numpy(v) for k, v in arrays.items() if k.startswith("net/")
-    }
-    try:
-        state.net.load_state_dict(net_state)
-    except RuntimeError as e:
-        raise ValueError(f"{npz}: network arrays do not fit the config ({e})") from e
-    state.iteration = int(meta["iteration"])
-    state.curve = {k: list(v) for k, v in meta["curve"].items()}
-    state.evals = {k: list(v) for k, v in meta["evals"].items()}
-    best = {k.split("/", 1)[1]: v for k, v in arrays.items() if k.startswith("best/")}
-    state.best = best or None
-    state.converged = bool(meta["converged"])
-    state.wall_time = float(meta["wall_time"])
-    return state, config, meta["opponent"]
-
-
-def load_opponent(
-    level: int,
-    opponent: str | Path | None,
-    out_dir: str | Path | None,
-    obs: Observation3DConfig,
-    temperature: float | None,
-) -> tuple[NFQPilot | None, dict]:
-    """The level-(k-1) intruder and a description for the metadata.
-
-    Level 1 flies against level-0 (None: it holds). Otherwise ``opponent`` (a network path),
-    else ``OUT/3d_level{k-1}`` if it exists, else the shipped level-(k-1) network.
-    """
-    if level == 1:
-        if opponent is not None:
-            raise ValueError("level-1 training flies against level-0; do not pass an opponent")
-        return None, {"level": 0, "kind": "level0"}
-    if opponent is None:
-        cand = policy_stem(out_dir, level - 1) if out_dir is not None else None
-        opponent = (
-            cand
-            if cand is not None and sidecar_paths(cand)[0].is_file()
-            else shipped_network_path(level - 1)
-        )
-    npz, js = sidecar_paths(opponent)
-    if not (npz.is_file() and js.is_file()):
-        raise FileNotFoundError(
-            f"level-{level} training needs the level-{level - 1} network: "
-            f"{npz} / {js} not found (train level {level - 1} first, or "
-            f"pass --opponent PATH)"
-        )
-    pilot = NFQPilot(MLP.load(npz), obs_config=obs, temperature=temperature, level=level - 1)
-    return pilot, {"level": level - 1, "kind": "nfq", "path": str(npz), "sha256": _sha256(npz)}
-
-
-# --------------------------------------------------------------------------- the loop
 def format_log(log: dict, elapsed: float) -> str:
     return (
         f"it {log['iteration']:4d}  eps {log['epsilon']:.3f}  "
@@ -572,14 +559,6 @@ def format_log(log: dict, elapsed: float) -> str:
             else ""
         )
     )
-
-
-@dataclass
-class TrainOutcome:
-    state: TrainState
-    policy_path: Path | None  # the network stem, None if interrupted
-    checkpoint_path: Path | None
-    interrupted: bool
 
 
 def train_3d(
@@ -600,98 +579,17 @@ def train_3d(
     removed once the network is written. On resume the checkpoint's config is used;
     ``max_iterations`` overrides ``iterations`` in both cases.
     """
-    torch.set_num_threads(1)  # 2-core machines; also part of bit-for-bit determinism
-    out_dir = Path(out_dir)
-    say = progress or (lambda s: None)
-    if resume:
-        ck = checkpoint_stem(out_dir, (config or Train3DConfig()).level)
-        state, config, opp_info = load_checkpoint(ck)
-        say(f"[train3d] resuming {ck}.npz at iteration {state.iteration}")
-    else:
-        config = config or Train3DConfig()
-        state, opp_info = TrainState.fresh(config), None
-    if max_iterations is not None:
-        config = replace(config, iterations=int(max_iterations))
-    opp, info = load_opponent(
-        config.level,
-        opponent if opp_info is None else opp_info.get("path"),
+    return runner.train(
+        ALGORITHM,
+        config,
         out_dir,
-        config.observation,
-        config.opponent_temperature,
+        resume=resume,
+        opponent=opponent,
+        max_iterations=max_iterations,
+        progress=progress,
+        stop=stop,
+        default_config=Train3DConfig,
     )
-    if opp_info is not None and opp_info.get("sha256") != info.get("sha256"):
-        raise ValueError(
-            f"cannot resume: the level-{config.level - 1} opponent "
-            f"{info.get('path')} differs from the checkpoint's"
-        )
-    opp_info = info
-    ck = checkpoint_stem(out_dir, config.level)
-    say(
-        f"[train3d] 3D level-{config.level} NFQ: {config.episodes_per_iteration} encounters per "
-        f"iteration, up to {config.iterations} iterations, horizons {config.horizons_nm} nm, "
-        f"opponent level-{opp_info['level']}, seed {config.seed}"
-    )
-    t_start = time.perf_counter()
-    wall0 = state.wall_time
-    interrupted = False
-    with StopRequest() as sig:
-        while not state.converged and state.iteration < config.iterations:
-            log = run_iteration(state, config, opp)
-            state.wall_time = wall0 + time.perf_counter() - t_start
-            state.curve["wall_time"].append(state.wall_time)
-            say(format_log(log, state.wall_time))
-            if sig.requested or (stop is not None and stop(state)):
-                interrupted = True
-                break
-            if state.iteration % config.checkpoint_every == 0:
-                save_checkpoint(ck, state, config, opp_info)
-    if interrupted and not state.converged and state.iteration < config.iterations:
-        path = save_checkpoint(ck, state, config, opp_info)
-        say(
-            f"[train3d] interrupted at iteration {state.iteration}; checkpoint {path}; "
-            f"continue with --resume"
-        )
-        return TrainOutcome(state, None, path, True)
-    stem = policy_stem(out_dir, config.level)
-    meta = {
-        "level": config.level,
-        "framework": "3d",
-        "algorithm": "NFQ",
-        "config": config.to_dict(),
-        "seed": config.seed,
-        "observation": config.observation.to_dict(),
-        "reward": config.reward.to_dict(),
-        "opponent": opp_info,
-        "iterations": state.iteration,
-        "episodes": state.iteration * config.episodes_per_iteration,
-        "converged": state.converged,
-        "wall_time_s": state.wall_time,
-        "training_curve": state.curve,
-        "hasim_version": __version__,
-    }
-    net = make_qnet(state.net[0].in_features, config.nfq)
-    net.load_state_dict(
-        {
-            k: torch.from_numpy(v)
-            for k, v in (
-                state.best or {k: v.detach().numpy() for k, v in state.net.state_dict().items()}
-            ).items()
-        }
-    )
-    best_i = int(np.argmax(state.evals["mean_reward"])) if state.evals["mean_reward"] else -1
-    meta["validation"] = {
-        **state.evals,
-        "best_iteration": (state.evals["iteration"][best_i] if best_i >= 0 else None),
-    }
-    export_mlp(net, config.nfq, meta).save(stem)
-    for suffix in (".npz", ".json"):
-        ck.with_name(ck.name + suffix).unlink(missing_ok=True)
-    say(
-        f"[train3d] {'converged' if state.converged else 'iteration budget reached'} after "
-        f"{state.iteration} iterations ({state.iteration * config.episodes_per_iteration} "
-        f"episodes, {state.wall_time:.1f} s); network {stem}.npz"
-    )
-    return TrainOutcome(state, stem, None, False)
 
 
 # --------------------------------------------------------------------------- CLI entry
