@@ -86,7 +86,7 @@ def test_no_switch_without_a_critical_conflict():
 def test_critical_only_within_the_projection_window():
     # 30 nm head-on at 600 kt closing: LoS (5 nm) after 150 s, far beyond the 20 s projection.
     # Detected with a 360 deg, long-window observation, yet the check finds no critical conflict
-    obs = Observation3DConfig(horizon=10 * NM, window=200.0)
+    obs = Observation3DConfig(horizon=10 * NM, window=200.0, require_within_horizon=False)
     tr = head_on(20, gap=30 * NM)
     hook = DynamicLevelK(obs)
     rng = np.random.default_rng(2)

@@ -122,21 +122,32 @@ def test_astern_bearing_codes_as_plus_one():
     assert f.phi_h[0] == pytest.approx(math.pi) and x[3] == 1.0
 
 
-def test_beyond_the_horizon_and_the_window():
+def test_detected_once_within_the_horizon():
+    # thesis 3.2.1 (the default): an intruder is detected once it is within D_h, not before
+    closing = 2 * V  # head-on
+    for gap, seen in ((10 * NM + 1.0, 0.0), (10 * NM, 1.0), (10 * NM - 1.0, 1.0)):
+        x, f = own(pair(0.0, gap, 0.0, 180.0))
+        assert x[2] == seen
+        if seen:
+            assert f.t_in[0] == 0.0
+    # 15 s of closing outside the horizon: still unseen (the other reading sees it)
+    d = 10 * NM + closing * 15.0
+    assert own(pair(0.0, d, 0.0, 180.0))[0][2] == 0.0
+
+
+def test_before_entry_reading_sees_the_window_ahead():
+    cfg = CFG.replace(require_within_horizon=False)
     closing = 2 * V  # head-on
     # entry into 10 nm after (d - 10 nm) / closing: 25 s -> not yet; 15 s -> detected
     for t_entry, seen in ((25.0, 0.0), (15.0, 1.0)):
         d = 10 * NM + closing * t_entry
-        x, f = own(pair(0.0, d, 0.0, 180.0))
+        x, f = own(pair(0.0, d, 0.0, 180.0), cfg)
         assert x[2] == seen
         if seen:
             assert f.t_in[0] == pytest.approx(t_entry, rel=1e-9)
     # the same geometry at a 5 nm horizon: entry (d - 5 nm)/closing > 20 s
     d = 10 * NM + closing * 15.0
-    x, _ = own(pair(0.0, d, 0.0, 180.0), CFG.replace(horizon=5 * NM))
-    assert x[2] == 0.0
-    # the literal reading (i): must already be within D_h
-    x, _ = own(pair(0.0, d, 0.0, 180.0), CFG.replace(require_within_horizon=True))
+    x, _ = own(pair(0.0, d, 0.0, 180.0), cfg.replace(horizon=5 * NM))
     assert x[2] == 0.0
 
 
@@ -177,16 +188,46 @@ def test_previous_action_memory():
 
 def test_earliest_intruder_wins_and_batching():
     # three aircraft: a far head-on one (entry 10 s) and a near crossing one (already inside)
+    cfg = CFG.replace(require_within_horizon=False)
     pos = np.array([[[0.0, 0.0, ALT], [0.0, 10 * NM + 2 * V * 10.0, ALT], [6 * NM, 0.0, ALT]]])
     tr = make_traffic(pos, V, np.array([[0.0, math.pi, 1.5 * math.pi]]))
-    f = features_3d(tr, P, np.array([[True, False, False]]), CFG)
+    f = features_3d(tr, P, np.array([[True, False, False]]), cfg)
     assert f.intruder[0] == 2 and f.t_in[0] == 0.0
     tr.active[0, 2] = False  # inactive aircraft are not observed
-    f = features_3d(tr, P, np.array([[True, False, False]]), CFG)
+    f = features_3d(tr, P, np.array([[True, False, False]]), cfg)
     assert f.intruder[0] == 1 and f.t_in[0] == pytest.approx(10.0)
     # all masked aircraft at once, row-major
-    x = observe_3d(tr, P, np.ones(tr.shape, dtype=bool), CFG)
+    x = observe_3d(tr, P, np.ones(tr.shape, dtype=bool), cfg)
     assert x.shape == (3, 11)
+
+
+def test_among_intruders_inside_the_nearest_wins():
+    # both inside the horizon (entry time 0): the nearer one (horizontally) is the intruder,
+    # whatever the index order
+    for near, far in ((1, 2), (2, 1)):
+        pos = np.zeros((1, 3, 3))
+        pos[0, :, 2] = ALT
+        pos[0, near] = (3 * NM, 4 * NM, ALT)  # 5 nm
+        pos[0, far] = (0.0, 8 * NM, ALT)  # 8 nm
+        tr = make_traffic(pos, V, np.array([[0.0, math.pi, math.pi]]))
+        f = features_3d(tr, P, np.array([[True, False, False]]), CFG)
+        assert f.intruder[0] == near
+
+
+def test_beta_points_back_to_a_displaced_track():
+    # the aircraft flies parallel to its ideal trajectory, 2 nm right of it and 2000 ft above:
+    # the aim point 10 nm ahead on the track lies left and below
+    dest = np.array([[[-2 * NM, 300e3, ALT - 2000 * FT], [0.0, -300e3, ALT]]])
+    tr = pair(0.0, 40 * NM, 0.0, 180.0, dest=dest)
+    tr.origin[0, 0] = (-2 * NM, -10e3, ALT - 2000 * FT)
+    x, f = own(tr)
+    assert f.beta_h[0] == pytest.approx(math.atan2(2, 10), rel=1e-9)  # pointing right of it
+    assert f.beta_v[0] == pytest.approx(math.atan2(2000 * FT, math.hypot(2, 10) * NM), rel=1e-9)
+    assert x[0] == 1.0 and x[1] == 1.0
+    # measured against the destination itself (the old reading), 2000 ft off the altitude falls
+    # in the dead band and 2 nm off track is under a degree
+    x, f = own(tr, CFG.replace(ideal_reference="destination"))
+    assert x[1] == 0.0 and abs(f.beta_h[0]) < 1.0 * DEG
 
 
 def test_encounter_type_scheme_is_swappable():

@@ -28,9 +28,26 @@ def straight_states(enc, t):
 
 
 @pytest.mark.parametrize("horizon_nm", [5.0, 10.0])
-def test_conflict_is_20_s_ahead_and_straight_flight_loses_separation(horizon_nm):
+def test_encounters_start_at_the_horizon_entry(horizon_nm):
     D = horizon_nm * NM
     enc = random_encounters_3d(400, 7, horizon=D)
+    # at t = 0 the intruder is exactly at the distance horizon (3D range), a moment later
+    # inside it
+
+    def rng3(t):
+        return np.linalg.norm(np.diff(straight_states(enc, t), axis=1)[:, 0], axis=1)
+
+    assert np.allclose(rng3(0.0), D, rtol=1e-9)
+    assert (rng3(0.5) < D).all()
+    # level-0 pilots (straight flight) lose separation in every encounter
+    res = run_episode(enc.traffic, enc.params, t_max=float(enc.t_end.max()) + 5)
+    assert (res.metrics["violations_manned_manned"] > 0).all()
+
+
+@pytest.mark.parametrize("horizon_nm", [5.0, 10.0])
+def test_conflict_is_20_s_ahead_and_straight_flight_loses_separation(horizon_nm):
+    D = horizon_nm * NM
+    enc = random_encounters_3d(400, 7, horizon=D, config=Random3DConfig(start="before_entry"))
     tr = enc.traffic
     # ranges and limits of the draw
     assert (tr.speed >= 150 * KT - 1e-9).all() and (tr.speed <= 550 * KT + 1e-9).all()

@@ -13,21 +13,24 @@ the 4-number code of each candidate action (:data:`ACTION_CODES`) when it evalua
 Definitions (the thesis's figures are missing; these are ``algorithms.md`` §5's recommendations,
 flagged there as reconstructions):
 
-* **intruder status** = 1 when some other active aircraft j is inside the field of view and is
-  predicted, at constant velocity, to come within D_h horizontally and ``vertical_band`` (1000 ft)
-  vertically within the next ``window`` (20 s) -- "the pilot oversees a 20 s window prior to a
-  probable miss separation", a miss separation being any distance below D_h (thesis 3.3.1).
-  An intruder already inside that cylinder qualifies (predicted entry time 0). The vertical test is
-  inclusive (|dz| <= 1000 ft): an intruder exactly at the separation minimum is a threat to a
-  pilot (thesis sample encounter 1 starts at exactly 1000 ft). When several qualify, the one with
-  the earliest predicted entry is the intruder (ties: lower index). ``require_within_horizon``
-  adds the literal reading "(i) already within D_h" of §5 (off by default: with it, a 5 nm
-  horizon pilot would only see intruders once separation is already lost, and the 20 s window
-  would be void horizontally).
+* **intruder status** = 1 when some other active aircraft j inside the field of view is within
+  the distance horizon D_h (3D range, inclusive) -- thesis 3.2.1: "an intruder is detected once
+  it is within the distance horizon" -- and is predicted, at constant velocity, to be within
+  D_h horizontally and ``vertical_band`` (1000 ft) vertically within the next ``window``
+  (20 s): "the pilot oversees a 20 s window prior to a probable miss separation", a miss
+  separation being any distance below D_h (thesis 3.3.1). The vertical test is inclusive
+  (|dz| <= 1000 ft: thesis sample encounter 1 starts at exactly 1000 ft). When several
+  qualify, the intruder is the one with the earliest predicted entry, then the nearest
+  horizontally, then the lowest index. ``require_within_horizon=False`` drops the "within
+  D_h now" part (the reading before 2026-12: intruders were seen up to 20 s before they
+  reached the horizon).
 * **phi_H**: signed relative bearing of the line of sight, from the own heading, positive to the
   right; **phi_V**: elevation of the line of sight minus the own flight-path angle, positive up.
-* **beta_H**: signed angle from the ideal direction (own position -> destination, horizontal) to
-  the own heading, positive clockwise (right); **beta_V** = theta - theta_ideal.
+* **beta_H**: signed angle from the ideal direction to the own heading, positive clockwise
+  (right); **beta_V** = theta - (flight-path angle of the ideal direction). The ideal
+  direction points at the aim point ``aim_distance`` (10 nm) ahead on the ideal trajectory
+  (the segment origin -> destination), so a pilot displaced from its track or its altitude sees
+  which way it lies (``ideal_reference="destination"``: at the destination itself).
 * **encounter types** (``encounter_type_scheme="musavi_rec"``, the default): horizontal from the
   relative heading dpsi = wrap(psi_j - psi_i) in (-180, 180] deg: C#1 (-180, -90) -> -1,
   C#2 [-90, 0) -> -0.5, C#3 [0, 90) -> +0.5, C#4 [90, 180] -> +1; vertical from
@@ -73,6 +76,8 @@ ACTION_CODES.flags.writeable = False
 DISTANCE_HORIZONS_NM = (5.0, 7.5, 10.0)
 """The thesis's three distance horizons [nm]."""
 
+IDEAL_REFERENCES = ("aim_point", "destination")
+
 
 @dataclass(frozen=True)
 class Observation3DConfig:
@@ -95,13 +100,32 @@ class Observation3DConfig:
     phi_deadband: float = 1e-6
     """|phi| at or below this [rad] has sign 0 (only exactly symmetric geometries: a distant
     intruder is often well under 1 deg off the nose, and its side matters)."""
-    require_within_horizon: bool = False
-    """Also require the intruder to be within D_h (3D range) now (§5's literal item (i))."""
+    require_within_horizon: bool = True
+    """Detect an intruder only once it is within D_h (3D range, inclusive) -- thesis 3.2.1: "an
+    intruder is detected once it is within the distance horizon" -- and then only if it is
+    predicted within the vertical band inside the window. False: also detect intruders still
+    outside D_h that are predicted to enter the D_h cylinder within the window (the reading
+    before 2026-12: it sees them ``window`` s earlier)."""
+    ideal_reference: str = "aim_point"
+    """What beta measures the orientation against: ``"aim_point"`` (default) the direction to
+    the point ``aim_distance`` ahead on the ideal trajectory (the straight segment origin ->
+    destination), so an aircraft displaced from its track, or off its altitude, sees a
+    non-zero beta pointing back to it; ``"destination"`` the direction to the destination
+    itself (before 2026-12: a pilot 2,000 ft above a destination 300 km away had
+    beta_V = 0.1 deg, inside the dead band, and never came back)."""
+    aim_distance: float = 10.0 * NM
+    """Look-ahead [m] of the aim point along the ideal trajectory (an offset d from the track
+    shows as beta = atan(d / aim_distance): 0.5 deg dead band = 160 m)."""
     encounter_type_scheme: str = "musavi_rec"
     """Key of :data:`ENCOUNTER_TYPE_SCHEMES`."""
 
     def __post_init__(self) -> None:
-        for name in ("horizon", "window", "vertical_band", "fov_h", "fov_v"):
+        if self.ideal_reference not in IDEAL_REFERENCES:
+            raise ValueError(
+                f"Observation3DConfig.ideal_reference: unknown value {self.ideal_reference!r}; "
+                f"expected one of {IDEAL_REFERENCES}"
+            )
+        for name in ("horizon", "window", "vertical_band", "fov_h", "fov_v", "aim_distance"):
             v = getattr(self, name)
             if not (isinstance(v, int | float) and v > 0 and math.isfinite(v)):
                 raise ValueError(
@@ -222,6 +246,22 @@ def _entry_time(rx, ry, rz, wx, wy, wz, radius, band):
     return np.where(t_in <= t_out, t_in, np.inf), t_out
 
 
+def ideal_reference_point(
+    origin: np.ndarray, dest: np.ndarray, pos: np.ndarray, aim_distance: float, reference: str
+) -> np.ndarray:
+    """(n, 3) point beta is measured against: the destination, or the aim point
+    ``aim_distance`` [m] ahead (horizontally) of the position's projection on the segment
+    origin -> destination, clamped to the segment (its altitude is the segment's there)."""
+    if reference == "destination":
+        return dest
+    u = dest - origin
+    L = np.hypot(u[:, 0], u[:, 1])
+    safe = np.where(L > 0, L, 1.0)
+    along = ((pos[:, 0] - origin[:, 0]) * u[:, 0] + (pos[:, 1] - origin[:, 1]) * u[:, 1]) / safe
+    frac = np.clip((along + aim_distance) / safe, 0.0, 1.0)
+    return np.where(L[:, None] > 0, origin + frac[:, None] * u, dest)
+
+
 def features_3d(
     traffic: Traffic,
     params: EngineParams,
@@ -245,11 +285,14 @@ def features_3d(
         raise ValueError(f"horizon must have shape ({n},); got {D.shape}")
     pos_i, vel_i = traffic.pos[b, i], traffic.vel[b, i]  # (n, 3)
     psi_i, th_i = traffic.psi[b, i], traffic.theta[b, i]
-    # own orientation relative to the ideal trajectory (own position -> destination)
-    to_dest = traffic.dest[b, i] - pos_i
-    hd = np.hypot(to_dest[:, 0], to_dest[:, 1])
-    beta_h = wrap_angle(psi_i - np.arctan2(to_dest[:, 0], to_dest[:, 1]))
-    beta_v = th_i - np.arctan2(to_dest[:, 2], hd)
+    # own orientation relative to the ideal trajectory
+    ref = ideal_reference_point(
+        traffic.origin[b, i], traffic.dest[b, i], pos_i, config.aim_distance,
+        config.ideal_reference,
+    )  # fmt: skip
+    to_ref = ref - pos_i
+    beta_h = wrap_angle(psi_i - np.arctan2(to_ref[:, 0], to_ref[:, 1]))
+    beta_v = th_i - np.arctan2(to_ref[:, 2], np.hypot(to_ref[:, 0], to_ref[:, 1]))
     # every other aircraft of the same episode: (n, N)
     rel = traffic.pos[b] - pos_i[:, None, :]
     w = traffic.vel[b] - vel_i[:, None, :]
@@ -265,12 +308,19 @@ def features_3d(
     )
     # (a hair of tolerance: scenarios place the entry exactly `window` s ahead)
     ok = other & in_fov & (t_in <= config.window * (1.0 + 1e-9) + 1e-9)
-    if config.require_within_horizon:
-        ok &= np.sqrt(rh * rh + rz * rz) < D[:, None]
+    if config.require_within_horizon:  # inclusive: encounters start exactly at the entry
+        ok &= np.sqrt(rh * rh + rz * rz) <= D[:, None] * (1.0 + 1e-9)
     t_ok = np.where(ok, t_in, np.inf)
-    j = np.argmin(t_ok, axis=1) if N else np.zeros(n, dtype=int)
     rows = np.arange(n)
-    status = np.isfinite(t_ok[rows, j]) if N else np.zeros(n, dtype=bool)
+    if N:
+        # the intruder: earliest predicted entry; among equals (all already inside: t = 0)
+        # the nearest horizontally, then the lowest index
+        first = ok & (t_ok <= t_ok.min(axis=1, keepdims=True))
+        j = np.argmin(np.where(first, rh, np.inf), axis=1)
+        status = ok[rows, j]
+    else:
+        j = np.zeros(n, dtype=int)
+        status = np.zeros(n, dtype=bool)
     dpsi = traffic.psi[b, j] - psi_i
     dh = rz[rows, j]
     dhdot = w[rows, j, 2]

@@ -13,9 +13,12 @@ range, so the rest are named parameters of :class:`Random3DConfig`). Per encount
 * a collision path: at the straight-line horizontal closest approach (CPA) the horizontal miss is
   ~ U[0, 0.5 nm] (random side) and the vertical offset ~ U[-500, 500] ft, so flying straight
   always loses separation; the CPA altitude of aircraft 0 ~ U[10,000, 40,000] ft;
-* the start: ``lead`` (20 s) before the straight-line entry into the pilots' observation cylinder
-  (distance horizon D_h horizontally, 1000 ft vertically), i.e. the "probable miss separation" is
-  20 s ahead and the pilots detect each other at once (if in their field of view). The same
+* the start (``start="horizon_entry"``, thesis 3.2.1): the straight-line entry of the intruder
+  into the distance horizon D_h (3D range = D_h), where the pilots may detect each other (if in
+  their field of view and predicted within 1000 ft vertically in the 20 s window, see
+  :mod:`hasim.observation.observe3d`); ``start="before_entry"`` starts ``lead`` (20 s)
+  before the entry into the D_h x 1000 ft cylinder instead, so pilots see the intruder while it
+  is still outside the horizon (the reading used before 2026-12). The same
   geometry placed at another D_h starts at another point of the same straight lines
   (:func:`place_encounters_3d`), so horizons are compared on identical encounters.
 
@@ -52,6 +55,7 @@ from ..traffic import Traffic, make_traffic, velocity
 from ..units import DEG, FPM, FT, KT, NM
 
 ACTIONS = (LEFT, HOLD, RIGHT, PITCH_UP, PITCH_DOWN)
+ENCOUNTER_STARTS = ("horizon_entry", "before_entry")
 TWO_DECISION_TREE = np.array([(a, b) for a in ACTIONS for b in ACTIONS], dtype=np.int8)
 """(25, 2): every pilot's action at the first two decisions (then HOLD)."""
 
@@ -75,7 +79,13 @@ class Random3DConfig:
     miss_v_max: float = 500.0 * FT  # vertical offset at the CPA ~ U[-this, this]
     altitude_min: float = 10_000.0 * FT
     altitude_max: float = 40_000.0 * FT
-    lead: float = 20.0  # s before the straight-line entry into the observation cylinder
+    start: str = "horizon_entry"
+    """When an encounter starts: ``"horizon_entry"`` (thesis 3.2.1) when the intruder enters
+    the distance horizon (the straight-line entry into the pilots' observation sphere within
+    the vertical band), so it is detected at the first decision; ``"before_entry"`` ``lead`` s
+    before the straight-line entry into the D_h x ``vertical_band`` cylinder (the default
+    before 2026-12: pilots saw the intruder 20 s before it reached the horizon)."""
+    lead: float = 20.0  # s before the entry, for start="before_entry"
     vertical_band: float = 1000.0 * FT  # half-height of that cylinder
     dest_distance: float = 300e3  # m ahead along the initial track
 
@@ -90,6 +100,7 @@ class Random3DConfig:
             "miss_v_max": 0 <= self.miss_v_max < self.vertical_band,
             "altitude_min": self.altitude_min <= self.altitude_max,
             "lead": self.lead >= 0,
+            "start": self.start in ENCOUNTER_STARTS,
             "dest_distance": self.dest_distance > 0,
         }
         if bad := [k for k, ok in checks.items() if not ok]:
@@ -195,6 +206,24 @@ def cylinder_interval(geom: EncounterGeometry3D, radius, band: float):
     return np.maximum(-half, v_in), np.minimum(half, v_out)
 
 
+def default_lead(config: Random3DConfig) -> float:
+    """Seconds before the reference entry at which an encounter starts by default."""
+    return 0.0 if config.start == "horizon_entry" else config.lead
+
+
+def sphere_entry(geom: EncounterGeometry3D, radius) -> np.ndarray:
+    """Straight-line time [s, relative to the CPA] at which the intruder enters the distance
+    horizon: 3D range = ``radius`` (the start of a "horizon_entry" encounter)."""
+    w = geom.vel[:, 1] - geom.vel[:, 0]
+    r = geom.pos_cpa[:, 1] - geom.pos_cpa[:, 0]
+    radius = np.broadcast_to(np.asarray(radius, dtype=float), (geom.n,))
+    w2 = np.einsum("ij,ij->i", w, w)
+    rw = np.einsum("ij,ij->i", r, w)
+    r2 = np.einsum("ij,ij->i", r, r)
+    disc = np.maximum(rw * rw - w2 * (r2 - radius**2), 0.0)
+    return (-rw - np.sqrt(disc)) / w2
+
+
 @dataclass
 class Encounters3D:
     """B placed encounters ready to fly."""
@@ -217,16 +246,18 @@ def place_encounters_3d(
     params: EngineParams | None = None,
     lead=None,
 ) -> Encounters3D:
-    """Start each encounter ``lead`` (default ``config.lead``; scalar or (B,)) s before its
-    straight-line entry into the cylinder (``horizon`` [m] scalar or (B,),
-    ``vertical_band``); ``levels`` (k0, k1) or (B, 2)."""
+    """Start each encounter ``lead`` s (scalar or (B,)) before its straight-line entry into
+    the distance horizon (``config.start="horizon_entry"``: :func:`sphere_entry`; default lead
+    0) or into the D_h x ``vertical_band`` cylinder (``"before_entry"``; default lead
+    ``config.lead``). ``horizon`` [m] scalar or (B,); ``levels`` (k0, k1) or (B, 2)."""
     params = params or encounter_params_3d()
     horizon = np.broadcast_to(np.asarray(horizon, dtype=float), (geom.n,)).copy()
-    lead = (
-        config.lead if lead is None else np.broadcast_to(np.asarray(lead, dtype=float), (geom.n,))
-    )
+    if lead is None:
+        lead = default_lead(config)
+    lead = np.broadcast_to(np.asarray(lead, dtype=float), (geom.n,))
     t_in, _ = cylinder_interval(geom, horizon, config.vertical_band)
-    t_start = t_in - lead
+    entry = sphere_entry(geom, horizon)
+    t_start = (entry if config.start == "horizon_entry" else t_in) - lead
     vel = geom.vel
     pos = geom.pos_cpa + vel * t_start[:, None, None]
     unit = vel / geom.speed[..., None]

@@ -80,6 +80,7 @@ from ..pilots.reward3d import Reward3DConfig, reward_3d
 from ..scenarios.random3d import (
     EncounterGeometry3D,
     Random3DConfig,
+    default_lead,
     encounter_over,
     place_encounters_3d,
     sample_geometry_3d,
@@ -248,7 +249,7 @@ def run_episodes(
         E = config.episodes_per_iteration
         geom = sample_geometry_3d(E, rng, config.encounters)
         horizon = rng.choice(np.asarray(config.horizons_nm) * NM, E)
-        lead = config.encounters.lead + rng.uniform(0.0, config.extra_lead_max, E)
+        lead = default_lead(config.encounters) + rng.uniform(0.0, config.extra_lead_max, E)
         geom = make_harmless(
             geom, rng.random(E) < config.p_harmless, horizon * rng.uniform(1.2, 2.0, E)
         )
@@ -358,7 +359,7 @@ def validation_set(config: Train3DConfig) -> tuple[EncounterGeometry3D, np.ndarr
     geom = sample_geometry_3d(config.eval_episodes, rng, config.encounters)
     h = np.resize(np.asarray(config.horizons_nm) * NM, config.eval_episodes)
     n = config.eval_episodes
-    lead = config.encounters.lead + rng.uniform(0.0, config.extra_lead_max, n)
+    lead = default_lead(config.encounters) + rng.uniform(0.0, config.extra_lead_max, n)
     geom = make_harmless(geom, rng.random(n) < config.p_harmless, h * rng.uniform(1.2, 2.0, n))
     return geom, h, lead
 
