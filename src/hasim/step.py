@@ -104,6 +104,5 @@ def pilot_commands(
     for k in sorted(pilots):
         mask = manned & (traffic.level == k)
         if mask.any():
-            pilot = pilots[k]
-            out.append((mask, np.asarray(pilot.act(pilot.observe(traffic, params, mask), rng))))
+            out.append((mask, np.asarray(pilots[k].decide(traffic, params, mask, rng))))
     return out

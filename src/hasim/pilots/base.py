@@ -34,8 +34,8 @@ class Pilot(Protocol):
     """Maps observations of the masked aircraft to one action each.
 
     Subclass it (``class MyPilot(Pilot): ...``) to inherit the defaults of the optional
-    members (``decides = True``, ``with_horizon`` unsupported); any object with the same
-    members works too.
+    members (``decides = True``, ``decide`` = act after observe, ``with_horizon``
+    unsupported); any object with the same members works too.
     """
 
     decides: bool = True
@@ -49,6 +49,15 @@ class Pilot(Protocol):
     def act(self, observation: Any, rng: np.random.Generator) -> np.ndarray:
         """One action code per observed aircraft (int array)."""
         ...
+
+    def decide(
+        self, traffic: Traffic, params: EngineParams, mask: np.ndarray, rng: np.random.Generator
+    ) -> np.ndarray:
+        """``act(observe(...))``: the action codes of the masked aircraft, in one call. The
+        simulation calls this; a pilot with a compiled decision (observation and policy in one
+        kernel) overrides it and keeps ``observe`` / ``act`` as its reference, with the same
+        actions and the same draws from ``rng``."""
+        return np.asarray(self.act(self.observe(traffic, params, mask), rng))
 
     def with_horizon(self, horizon: float) -> Pilot:
         """The same pilot with distance horizon ``horizon`` [m]: the radius of its observation

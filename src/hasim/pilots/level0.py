@@ -7,9 +7,10 @@ import numpy as np
 from ..actions import HOLD
 from ..params import EngineParams
 from ..traffic import Traffic
+from .base import Pilot
 
 
-class Level0Pilot:
+class Level0Pilot(Pilot):
     """Flies at constant heading and pitch; scenarios put the destination on that track."""
 
     level = 0

@@ -4,6 +4,9 @@
 ``act`` evaluates Q(s, a) for the five actions with the exported numpy :class:`~hasim.learning.
 mlp.MLP` (no torch) and takes the argmax, or samples from softmax(Q / T) when a temperature T
 is given (bounded rationality, ``algorithms.md`` §2.4 REC; one uniform draw per pilot).
+``decide``, what the simulation calls, does both in one compiled pass: the observation code
+(:mod:`hasim.observation.observe3d_kernel`) and a lookup in the network tabulated once over every
+observation (:mod:`hasim.pilots.nfq_table`); ``observe`` and ``act`` are its reference.
 
 Importing this module registers the shipped networks as pilots ``level1`` and ``level2`` of the
 ``3d`` framework: files ``hasim/data/policies/3d_level{k}.npz/.json``, loaded lazily. They are
@@ -19,8 +22,11 @@ import numpy as np
 from ..actions import HOLD
 from ..learning.mlp import MLP, sidecar_paths
 from ..observation.observe3d import ACTION_CODES, N_OBS, Observation3DConfig, observe_3d
+from ..observation.observe3d_kernel import observation_codes_3d
 from ..params import EngineParams
 from ..traffic import Traffic
+from .base import Pilot
+from .nfq_table import NFQTable
 from .registry import regenerate_command, register, shipped_stem
 
 REGENERATE = regenerate_command("3d")
@@ -31,7 +37,7 @@ def shipped_network_path(level: int) -> Path:
     return shipped_stem("3d", level)
 
 
-class NFQPilot:
+class NFQPilot(Pilot):
     """A 3D pilot acting on a Q-network ``Q(obs ++ action code)``.
 
     Args:
@@ -73,16 +79,39 @@ class NFQPilot:
         self.temperature = temperature or None
         self.level = level
         self.hold_when_clear = hold_when_clear
+        self._table: NFQTable | None = None
 
     def with_horizon(self, horizon: float) -> NFQPilot:
-        """The same pilot with distance horizon ``horizon`` [m]."""
-        return NFQPilot(
+        """The same pilot with distance horizon ``horizon`` [m] (sharing its table)."""
+        p = NFQPilot(
             self.mlp,
             self.obs_config.replace(horizon=horizon),
             self.temperature,
             self.level,
             self.hold_when_clear,
         )
+        p._table = self._table
+        return p
+
+    @property
+    def table(self) -> NFQTable:
+        """The network tabulated over every observation (built on first use)."""
+        if self._table is None:
+            self._table = NFQTable(self.mlp, self.temperature, self.hold_when_clear)
+        return self._table
+
+    def decide(
+        self,
+        traffic: Traffic,
+        params: EngineParams,
+        mask: np.ndarray,
+        rng: np.random.Generator,
+        horizon: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """``act(observe(...))`` compiled: the same actions and draws. ``horizon`` (n,) [m]
+        optionally overrides the distance horizon per observed aircraft (training)."""
+        codes = observation_codes_3d(traffic, params, mask, self.obs_config, horizon)
+        return self.table.actions(codes, rng)
 
     def observe(self, traffic: Traffic, params: EngineParams, mask: np.ndarray) -> np.ndarray:
         """(n, 11) observations of the masked aircraft, row-major."""

@@ -23,6 +23,7 @@ from ..observation.message2d import N_ACTIONS, N_MESSAGES, bda_of
 from ..observation.observe2d import Observation2DConfig, messages_2d
 from ..params import EngineParams
 from ..traffic import Traffic
+from .base import Pilot
 from .registry import regenerate_command, register, shipped_stem
 
 REGENERATE = regenerate_command("2d")
@@ -33,7 +34,7 @@ def shipped_policy_path(level: int) -> Path:
     return shipped_stem("2d", level)
 
 
-class TablePilot:
+class TablePilot(Pilot):
     """A 2D pilot that samples its actions from a :class:`PolicyTable`.
 
     Args:

@@ -1,0 +1,442 @@
+"""The 3D observation compiled: one numba pass over (B, N), the same numbers as the numpy
+reference :func:`hasim.observation.observe3d.features_3d`.
+
+Per observed aircraft the kernel runs the reference's definitions (module doc of
+:mod:`~hasim.observation.observe3d`) pair by pair, with an exact pre-filter: a pair farther
+apart horizontally than the intruder could come within the window (``reach``) cannot be
+detected, so its angles are never computed. No (n, N) temporaries.
+
+**Exactness.** Every operation is the reference's, in its order, so the results are bit-for-bit
+the same, with one exception: ``arctan2``. numpy's (SIMD, on AVX-512 machines) and the C
+library's (numba's) differ by up to one unit in the last place. Angles therefore agree to
+~1e-15 rad, and a discrete output can differ only where an angle lies within
+:data:`SUSPECT_EPS` (1e-12 rad) of a threshold of the coding: the field-of-view limits, the sign
+dead bands, +-pi. The kernel flags such rows (``suspect``), and the wrappers below hand exactly
+those rows to the numpy reference, so :func:`features_3d_compiled` equals ``features_3d`` and
+:func:`observation_codes_3d` equals the coded ``observe_3d``, bit for bit, on every input.
+
+**Observation codes.** The 11 numbers take finitely many values (signs, status, encounter
+codes, the previous action), so an observation is also one integer ``code`` in
+``[0, N_CODES)``: mixed radix over (sign beta_H, sign beta_V, status, sign phi_H, sign phi_V,
+enc_H, enc_V, previous action) with 3, 3, 2, 3, 3, 5, 5, 5 values. :func:`code_observations`
+lists the 11 numbers of every code; a policy over observations can be tabulated once
+(:mod:`hasim.pilots.nfq_table`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from ..params import EngineParams
+from ..traffic import Traffic
+from .observe3d import (
+    ACTION_CODES,
+    N_OBS,
+    Features3D,
+    Observation3DConfig,
+    features_3d,
+    observe_3d,
+    wrap_angle,
+)
+
+SUSPECT_EPS = 1e-12
+"""rad: an angle this close to a threshold of the coding is re-done by the numpy reference."""
+
+SIGNS = (-1.0, 0.0, 1.0)
+ENCOUNTER_CODES = (-1.0, -0.5, 0.0, 0.5, 1.0)
+RADICES = (3, 3, 2, 3, 3, 5, 5, 5)
+N_CODES = math.prod(RADICES)
+"""Number of distinct 3D observations (20,250)."""
+
+COMPILED_SCHEMES = {"musavi_rec": 0}
+"""Encounter-type schemes the kernel implements (others: the numpy reference only)."""
+
+_FIELDS_HANDLED = {
+    "horizon",
+    "window",
+    "vertical_band",
+    "fov_h",
+    "fov_v",
+    "level_band",
+    "sign_deadband",
+    "phi_deadband",
+    "require_within_horizon",
+    "ideal_reference",
+    "aim_distance",
+    "encounter_type_scheme",
+}
+"""The Observation3DConfig fields :func:`kernel_config_3d` translates (a test checks that this
+is every field, so a new option cannot be silently ignored by the compiled path)."""
+
+
+class KernelObs3D(NamedTuple):
+    """Scalars of an :class:`Observation3DConfig`, as the kernel reads them (SI)."""
+
+    horizon: float
+    window_tol: float  # the reference's window * (1 + 1e-9) + 1e-9
+    band: float
+    fov_h: float
+    fov_v: float
+    level_band: float
+    sign_deadband: float
+    phi_deadband: float
+    within: bool
+    aim_point: bool
+    aim_distance: float
+    scheme: int
+
+
+def kernel_config_3d(config: Observation3DConfig) -> KernelObs3D | None:
+    """The kernel's record of ``config``, or None if the kernel cannot compute it (an encounter
+    type scheme registered at run time)."""
+    scheme = COMPILED_SCHEMES.get(config.encounter_type_scheme)
+    if scheme is None:
+        return None
+    return KernelObs3D(
+        horizon=float(config.horizon),
+        window_tol=config.window * (1.0 + 1e-9) + 1e-9,
+        band=float(config.vertical_band),
+        fov_h=float(config.fov_h),
+        fov_v=float(config.fov_v),
+        level_band=float(config.level_band),
+        sign_deadband=float(config.sign_deadband),
+        phi_deadband=float(config.phi_deadband),
+        within=bool(config.require_within_horizon),
+        aim_point=config.ideal_reference == "aim_point",
+        aim_distance=float(config.aim_distance),
+        scheme=scheme,
+    )
+
+
+# ----------------------------------------------------------------------- observation codes
+def code_observations() -> np.ndarray:
+    """(N_CODES, 11): the observation numbers of every code, in code order."""
+    digits = np.indices(RADICES).reshape(len(RADICES), -1)  # row-major: the code order
+    rows = np.empty((N_CODES, N_OBS))
+    for k, values in enumerate((SIGNS, SIGNS, (0.0, 1.0), SIGNS, SIGNS)):
+        rows[:, k] = np.asarray(values)[digits[k]]
+    rows[:, 5] = np.asarray(ENCOUNTER_CODES)[digits[5]]
+    rows[:, 6] = np.asarray(ENCOUNTER_CODES)[digits[6]]
+    rows[:, 7:] = ACTION_CODES[digits[7]]
+    return rows
+
+
+def compiled_codes() -> np.ndarray:
+    """The codes the kernel can produce (8,145 of them): without an intruder the phi signs and
+    encounter types are 0; with one, the horizontal encounter type is never 0 (scheme
+    ``musavi_rec``)."""
+    obs = code_observations()
+    none = (obs[:, 2] == 0) & ~np.any(obs[:, 3:7] != 0, axis=1)
+    some = (obs[:, 2] == 1) & (obs[:, 5] != 0)
+    return np.nonzero(none | some)[0]
+
+
+def observation_code(obs: np.ndarray) -> np.ndarray:
+    """(n,) codes of (n, 11) observations (the inverse of :func:`code_observations`)."""
+    obs = np.asarray(obs, dtype=float).reshape(-1, N_OBS)
+    prev = np.argmax((obs[:, None, 7:] == ACTION_CODES[None]).all(axis=2), axis=1)
+    digits = [
+        obs[:, 0] + 1,
+        obs[:, 1] + 1,
+        obs[:, 2],
+        obs[:, 3] + 1,
+        obs[:, 4] + 1,
+        2 * obs[:, 5] + 2,
+        2 * obs[:, 6] + 2,
+        prev,
+    ]
+    code = np.zeros(len(obs), dtype=np.int64)
+    for d, radix in zip(digits, RADICES, strict=True):
+        code = code * radix + d.astype(np.int64)
+    return code
+
+
+# ----------------------------------------------------------------------- scalar pieces
+@njit(cache=True, inline="always")
+def _wrap(a):
+    """The reference's wrap_angle: np.mod(a + pi, 2 pi) - pi, then -pi -> pi."""
+    w = (a + np.pi) % (2.0 * np.pi) - np.pi
+    return np.pi if w == -np.pi else w
+
+
+@njit(cache=True, inline="always")
+def _sign(x, deadband):
+    return 1 if x > deadband else (-1 if x < -deadband else 0)
+
+
+@njit(cache=True, inline="always")
+def _near(x, threshold):
+    """|x| within SUSPECT_EPS of threshold (an ulp of arctan2 might move it across)."""
+    return abs(abs(x) - threshold) <= 1e-12
+
+
+@njit(cache=True, inline="always")
+def _entry_time(rx, ry, rz, wx, wy, wz, radius, band):
+    """The reference's _entry_time for one pair (same operations, same order)."""
+    r2 = rx * rx + ry * ry
+    rw = rx * wx + ry * wy
+    w2 = wx * wx + wy * wy
+    R2 = radius * radius
+    disc = rw * rw - w2 * (r2 - R2)
+    sq = math.sqrt(max(disc, 0.0))
+    if w2 > 1e-12:
+        if disc > 0:
+            h_in, h_out = (-rw - sq) / w2, (-rw + sq) / w2
+        else:
+            h_in, h_out = np.inf, -np.inf
+    elif r2 < R2:
+        h_in, h_out = -np.inf, np.inf
+    else:
+        h_in, h_out = np.inf, -np.inf
+    if abs(wz) > 1e-9:
+        a = (-band - rz) / wz
+        b = (band - rz) / wz
+        v_in, v_out = min(a, b), max(a, b)
+    elif abs(rz) <= band * (1.0 + 1e-9):
+        v_in, v_out = -np.inf, np.inf
+    else:
+        v_in, v_out = np.inf, -np.inf
+    t_in = max(max(h_in, v_in), 0.0)
+    t_out = min(h_out, v_out)
+    return t_in if t_in <= t_out else np.inf
+
+
+@njit(cache=True, inline="always")
+def _musavi_rec(dpsi, dh, dhdot, level_band):
+    """The reference's encounter types (scheme 0) for one pair."""
+    dpsi = _wrap(dpsi)
+    right = np.pi / 2
+    if dpsi >= right:
+        enc_h = 1.0
+    elif dpsi >= 0.0:
+        enc_h = 0.5
+    elif dpsi >= -right:
+        enc_h = -0.5
+    else:
+        enc_h = -1.0
+    above = dh > 0
+    closing = dhdot < 0 if above else dhdot > 0
+    mag = 1.0 if closing else 0.5
+    if abs(dh) < level_band:
+        enc_v = 0.0
+    else:
+        enc_v = mag if above else -mag
+    return enc_h, enc_v
+
+
+@njit(cache=True, inline="always")
+def _reference_vector(b, i, pos, origin, dest, aim_point, aim_distance):
+    """Vector from aircraft (b, i) to the point its beta is measured against (the reference's
+    ideal_reference_point)."""
+    px, py, pz = pos[b, i, 0], pos[b, i, 1], pos[b, i, 2]
+    if not aim_point:
+        return dest[b, i, 0] - px, dest[b, i, 1] - py, dest[b, i, 2] - pz
+    ox, oy, oz = origin[b, i, 0], origin[b, i, 1], origin[b, i, 2]
+    ux, uy, uz = dest[b, i, 0] - ox, dest[b, i, 1] - oy, dest[b, i, 2] - oz
+    L = math.hypot(ux, uy)
+    if not L > 0:
+        return dest[b, i, 0] - px, dest[b, i, 1] - py, dest[b, i, 2] - pz
+    along = ((px - ox) * ux + (py - oy) * uy) / L
+    frac = min(max((along + aim_distance) / L, 0.0), 1.0)
+    return ox + frac * ux - px, oy + frac * uy - py, oz + frac * uz - pz
+
+
+# ----------------------------------------------------------------------- the kernel
+@njit(cache=True)
+def observe_kernel(mask, pos, vel, psi, theta, active, origin, dest, prev_action, horizon, cfg):
+    """The 3D observation of every aircraft where ``mask`` (B, N), row-major.
+
+    ``horizon`` (n,) per observed aircraft [m], or empty for ``cfg.horizon``. Returns three
+    arrays (few objects to hand back to Python):
+
+    * ``ints`` (n, 4): episode, aircraft, intruder (-1: none), observation code;
+    * ``reals`` (n, 14): t_in (inf: none), enc_h, enc_v, the intruder's relative position
+      (x, y, z) and horizontal range, the vector to the reference point (x, y, z), and
+      beta_H, beta_V, phi_H, phi_V (with the C library's arctan2);
+    * ``flags`` (n, 3): status, and the two suspect flags (``fov``: a field-of-view test within
+      SUSPECT_EPS of its limit; ``sign``: an angle within it of a sign threshold or of +-pi).
+    """
+    B, N = mask.shape
+    n = 0
+    for b in range(B):
+        for i in range(N):
+            if mask[b, i]:
+                n += 1
+    ints = np.full((n, 4), -1, dtype=np.int64)
+    reals = np.zeros((n, 14))
+    flags = np.zeros((n, 3), dtype=np.bool_)
+    # the fastest horizontal speed: bounds the closing speed of every pair
+    vmax = 0.0
+    for b in range(B):
+        for j in range(N):
+            if active[b, j]:
+                vmax = max(vmax, math.hypot(vel[b, j, 0], vel[b, j, 1]))
+    per_row = horizon.shape[0] > 0
+    sdb, pdb = cfg.sign_deadband, cfg.phi_deadband
+    r = 0
+    for b in range(B):
+        for i in range(N):
+            if not mask[b, i]:
+                continue
+            ints[r, 0], ints[r, 1] = b, i
+            D = horizon[r] if per_row else cfg.horizon
+            D_tol = D * (1.0 + 1e-9)
+            px, py, pz = pos[b, i, 0], pos[b, i, 1], pos[b, i, 2]
+            vx, vy, vz = vel[b, i, 0], vel[b, i, 1], vel[b, i, 2]
+            psi_i, th_i = psi[b, i], theta[b, i]
+            # exact pre-filter: beyond `reach` horizontally no pair can be detected
+            if cfg.within:
+                reach = D * (1.0 + 1e-6)
+            else:
+                reach = (D + (math.hypot(vx, vy) + vmax) * cfg.window_tol) * (1.0 + 1e-6) + 1.0
+            reach2 = reach * reach
+            best_t, best_rh, jb = np.inf, np.inf, -1
+            for j in range(N):
+                if j == i or not active[b, j]:
+                    continue
+                rx, ry = pos[b, j, 0] - px, pos[b, j, 1] - py
+                if rx * rx + ry * ry > reach2:
+                    continue
+                rz = pos[b, j, 2] - pz
+                rh = math.hypot(rx, ry)
+                if cfg.within and not math.sqrt(rh * rh + rz * rz) <= D_tol:
+                    continue
+                t = _entry_time(
+                    rx, ry, rz, vel[b, j, 0] - vx, vel[b, j, 1] - vy, vel[b, j, 2] - vz, D, cfg.band
+                )
+                if not t <= cfg.window_tol:
+                    continue
+                if t > best_t or (t == best_t and rh >= best_rh):
+                    continue  # cannot win: skip its angles (ties keep the lower index)
+                bearing = _wrap(math.atan2(rx, ry) - psi_i)
+                elev = math.atan2(rz, rh) - th_i
+                if _near(bearing, cfg.fov_h) or _near(elev, cfg.fov_v):
+                    flags[r, 1] = True
+                if abs(bearing) <= cfg.fov_h and abs(elev) <= cfg.fov_v:
+                    best_t, best_rh, jb = t, rh, j
+            tx, ty, tz = _reference_vector(b, i, pos, origin, dest, cfg.aim_point, cfg.aim_distance)
+            beta_h = _wrap(psi_i - math.atan2(tx, ty))
+            beta_v = th_i - math.atan2(tz, math.hypot(tx, ty))
+            reals[r, 0] = np.inf
+            reals[r, 7], reals[r, 8], reals[r, 9] = tx, ty, tz
+            reals[r, 10], reals[r, 11] = beta_h, beta_v
+            sbh, sbv = _sign(beta_h, sdb), _sign(beta_v, sdb)
+            sph, spv, eh, ev = 0, 0, 0.0, 0.0
+            bad = _near(beta_h, sdb) or _near(beta_v, sdb) or _near(beta_h, np.pi)
+            if jb >= 0:
+                rx, ry = pos[b, jb, 0] - px, pos[b, jb, 1] - py
+                rz = pos[b, jb, 2] - pz
+                rh = math.hypot(rx, ry)
+                phi_h = _wrap(math.atan2(rx, ry) - psi_i)
+                phi_v = math.atan2(rz, rh) - th_i
+                eh, ev = _musavi_rec(psi[b, jb] - psi_i, rz, vel[b, jb, 2] - vz, cfg.level_band)
+                flags[r, 0], ints[r, 2] = True, jb
+                reals[r, 0], reals[r, 1], reals[r, 2] = best_t, eh, ev
+                reals[r, 3], reals[r, 4], reals[r, 5], reals[r, 6] = rx, ry, rz, rh
+                reals[r, 12], reals[r, 13] = phi_h, phi_v
+                sph, spv = _sign(phi_h, pdb), _sign(phi_v, pdb)
+                bad = bad or _near(phi_h, pdb) or _near(phi_v, pdb) or _near(phi_h, np.pi)
+            flags[r, 2] = bad
+            c = (sbh + 1) * 3 + (sbv + 1)
+            c = c * 2 + (1 if jb >= 0 else 0)
+            c = c * 3 + (sph + 1)
+            c = c * 3 + (spv + 1)
+            c = c * 5 + int(2.0 * eh + 2.0)
+            c = c * 5 + int(2.0 * ev + 2.0)
+            ints[r, 3] = c * 5 + prev_action[b, i]
+            r += 1
+    return ints, reals, flags
+
+
+# ----------------------------------------------------------------------- wrappers
+def _run(traffic: Traffic, mask: np.ndarray, cfg: KernelObs3D, horizon):
+    mask = np.asarray(mask, dtype=bool)
+    if mask.shape != traffic.shape:
+        raise ValueError(f"mask shape {mask.shape} does not match traffic {traffic.shape}")
+    h = np.empty(0) if horizon is None else np.ascontiguousarray(horizon, dtype=float)
+    if horizon is not None and h.shape != (int(mask.sum()),):
+        raise ValueError(f"horizon must have shape ({int(mask.sum())},); got {h.shape}")
+    t = traffic
+    out = observe_kernel(
+        mask, t.pos, t.vel, t.psi, t.theta, t.active, t.origin, t.dest, t.prev_action, h, cfg
+    )
+    return mask, h, out
+
+
+def _rows_mask(shape, episode, aircraft, rows) -> np.ndarray:
+    m = np.zeros(shape, dtype=bool)
+    m[episode[rows], aircraft[rows]] = True
+    return m
+
+
+def features_3d_compiled(
+    traffic: Traffic,
+    params: EngineParams,
+    mask: np.ndarray,
+    config: Observation3DConfig,
+    horizon: np.ndarray | None = None,
+) -> Features3D:
+    """:func:`~hasim.observation.observe3d.features_3d`, compiled; bit-for-bit the same."""
+    cfg = kernel_config_3d(config)
+    if cfg is None:
+        return features_3d(traffic, params, mask, config, horizon)
+    mask, h, (ints, reals, flags) = _run(traffic, mask, cfg, horizon)
+    ep, ac = ints[:, 0].copy(), ints[:, 1].copy()
+    status, suspect = flags[:, 0].copy(), flags[:, 1]
+    t = traffic
+    psi_i, th_i = t.psi[ep, ac], t.theta[ep, ac]
+    # the angles with numpy's arctan2, from the same vectors (the reference's expressions)
+    rx, ry, rz, rh, tx, ty, tz = reals[:, 3:10].T
+    beta_h = wrap_angle(psi_i - np.arctan2(tx, ty))
+    beta_v = th_i - np.arctan2(tz, np.hypot(tx, ty))
+    zero = np.zeros(len(ep))
+    phi_h = np.where(status, wrap_angle(np.arctan2(rx, ry) - psi_i), zero)
+    phi_v = np.where(status, np.arctan2(rz, rh) - th_i, zero)
+    f = Features3D(
+        episode=ep,
+        aircraft=ac,
+        status=status,
+        intruder=ints[:, 2].copy(),
+        t_in=reals[:, 0].copy(),
+        beta_h=beta_h,
+        beta_v=beta_v,
+        phi_h=phi_h,
+        phi_v=phi_v,
+        enc_h=reals[:, 1].copy(),
+        enc_v=reals[:, 2].copy(),
+        prev_action=t.prev_action[ep, ac].astype(np.int64),
+    )
+    if suspect.any():  # a field-of-view test too close to call: the reference decides
+        rows = np.nonzero(suspect)[0]
+        sub = _rows_mask(mask.shape, ep, ac, rows)
+        ref = features_3d(t, params, sub, config, h[rows] if h.size else None)
+        for name in ("status", "intruder", "t_in", "phi_h", "phi_v", "enc_h", "enc_v"):
+            getattr(f, name)[rows] = getattr(ref, name)
+    return f
+
+
+def observation_codes_3d(
+    traffic: Traffic,
+    params: EngineParams,
+    mask: np.ndarray,
+    config: Observation3DConfig,
+    horizon: np.ndarray | None = None,
+) -> np.ndarray:
+    """(n,) codes of the masked aircraft's observations: ``observation_code(observe_3d(...))``,
+    bit-for-bit, in one compiled pass (the numpy reference only for suspect rows)."""
+    cfg = kernel_config_3d(config)
+    if cfg is None:
+        return observation_code(observe_3d(traffic, params, mask, config, horizon))
+    mask, h, (ints, _, flags) = _run(traffic, mask, cfg, horizon)
+    ep, ac, code = ints[:, 0], ints[:, 1], ints[:, 3].copy()
+    suspect = flags[:, 1] | flags[:, 2]
+    if suspect.any():
+        rows = np.nonzero(suspect)[0]
+        sub = _rows_mask(mask.shape, ep, ac, rows)
+        obs = observe_3d(traffic, params, sub, config, h[rows] if h.size else None)
+        code[rows] = observation_code(obs)
+    return code

@@ -1,0 +1,61 @@
+"""An NFQ network tabulated over every 3D observation: the decision becomes a table lookup.
+
+The 11 observation numbers take :data:`~hasim.observation.observe3d_kernel.N_CODES` (20,250)
+distinct values, of which the compiled observation produces 8,145
+(:func:`~hasim.observation.observe3d_kernel.compiled_codes`), so Q(s, a) is evaluated once per
+network for all of these
+(:meth:`~hasim.learning.mlp.MLP.q_values` on the whole list, the same numpy code
+:meth:`NFQPilot.act <hasim.pilots.nfq.NFQPilot.act>` runs) and :class:`NFQTable` stores, per
+observation code, the greedy action and, for a temperature T, the cumulative softmax weights
+that ``act`` would compute. :meth:`NFQTable.actions` then reproduces ``act``: the argmax (first
+maximum), or one uniform draw per pilot compared against the same cumulative weights, and the
+``hold_when_clear`` rule. Codes the kernel never produces hold the invalid action -1, which
+:func:`~hasim.actions.apply_actions` rejects.
+
+Exact by construction up to one caveat of the reference itself: numpy's matrix product (BLAS)
+may round a row's Q values differently depending on which other rows share its batch (by up to
+~1e-13 on the shipped networks), so ``act`` could in principle change its argmax between
+batches where two Q values lie that close. The tests check the table against ``act`` on every
+observation and on many random batches, greedy and softmax.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..actions import HOLD
+from ..learning.mlp import MLP
+from ..observation.observe3d import ACTION_CODES
+from ..observation.observe3d_kernel import N_CODES, code_observations, compiled_codes
+
+
+class NFQTable:
+    """Greedy actions and softmax weights of ``mlp`` for every observation code."""
+
+    def __init__(self, mlp: MLP, temperature: float | None, hold_when_clear: bool):
+        codes = compiled_codes()
+        obs = code_observations()[codes]
+        q = mlp.q_values(obs, ACTION_CODES)
+        self.temperature = temperature
+        self.clear = np.zeros(N_CODES, dtype=bool)
+        if hold_when_clear:
+            self.clear[codes] = ~np.any(obs[:, :7] != 0.0, axis=1)
+        self.greedy = np.full(N_CODES, -1, dtype=np.int8)
+        self.greedy[codes] = np.argmax(q, axis=1)
+        self.greedy[self.clear] = HOLD
+        self.cdf = None
+        if temperature is not None:
+            z = (q - q.max(axis=1, keepdims=True)) / temperature
+            self.cdf = np.full((N_CODES, q.shape[1]), np.nan)
+            self.cdf[codes] = np.cumsum(np.exp(z), axis=1)
+
+    def actions(self, codes: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """The action of each code; a softmax table draws ``rng.random(n)`` like ``act``."""
+        if self.cdf is None:
+            return self.greedy[codes]
+        cdf = self.cdf[codes]
+        u = rng.random(len(codes))[:, None] * cdf[:, -1:]
+        a = np.minimum((cdf < u).sum(axis=1), cdf.shape[1] - 1).astype(np.int8)
+        a[self.clear[codes]] = HOLD
+        a[np.isnan(cdf[:, -1])] = -1  # a code the kernel never produces
+        return a

@@ -1,0 +1,141 @@
+"""The tabulated NFQ pilot (pilots/nfq_table.py) decides exactly as NFQPilot.act.
+
+Exactness of the table: on every one of the 8,145 observations the compiled observation can
+produce, in one batch and in many
+random batches (the reference's own Q values depend on its batch at the 1e-14 level, so batches
+are mixed on purpose, with the observations whose best two actions are nearly tied), greedy and
+softmax with the same generator. Then the whole compiled decision (observation codes + table)
+against ``act(observe(...))`` on random degenerate traffic.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from states3d import random_states
+
+from hasim.learning.mlp import MLP
+from hasim.observation.observe3d import Observation3DConfig
+from hasim.observation.observe3d_kernel import (
+    N_CODES,
+    code_observations,
+    compiled_codes,
+    observation_code,
+)
+from hasim.params import EngineParams
+from hasim.pilots.nfq import NFQPilot
+from hasim.units import NM
+
+P = EngineParams(vertical=True, decision_period=5.0)
+OBS = code_observations()[compiled_codes()]
+
+
+def networks():
+    rng = np.random.default_rng(7)
+    yield "shipped1", NFQPilot.shipped(1).mlp
+    yield "shipped2", NFQPilot.shipped(2).mlp
+    yield "random_tanh", MLP.random((15, 20, 20, 1), rng, scale=1.5)
+    yield "random_relu", MLP.random((15, 8, 1), rng, hidden_activation="relu")
+    # saturated: many exact ties between actions (argmax must take the first)
+    yield "saturated", MLP.random((15, 6, 1), rng, scale=30.0)
+
+
+NETS = dict(networks())
+_PILOTS: dict = {}
+
+
+def pilot_of(net: str, **kw) -> NFQPilot:
+    """One pilot (and table) per network and options for the whole module."""
+    key = (net, *sorted(kw.items()))
+    if key not in _PILOTS:
+        _PILOTS[key] = NFQPilot(NETS[net], **kw)
+    return _PILOTS[key]
+
+
+def batches(rng, n_batches=25):
+    """Row indices into OBS: the whole list, then random batches of 1..500 rows."""
+    yield np.arange(len(OBS))
+    for _ in range(n_batches):
+        yield rng.integers(0, len(OBS), int(rng.integers(1, 500)))
+
+
+@pytest.mark.parametrize("net", sorted(NETS))
+@pytest.mark.parametrize("hold", [True, False])
+def test_greedy_table_equals_act_on_every_observation(net, hold):
+    pilot = pilot_of(net, hold_when_clear=hold)
+    rng = np.random.default_rng(0)
+    q = pilot.q_values(OBS)
+    gap = np.sort(q, axis=1)[:, -1] - np.sort(q, axis=1)[:, -2]
+    near_ties = np.nonzero(gap < 1e-9)[0]
+    for rows in batches(rng):
+        if len(near_ties):
+            rows[: min(len(rows), 3)] = rng.choice(near_ties, min(len(rows), 3))
+        ref = pilot.act(OBS[rows], rng)
+        got = pilot.table.actions(observation_code(OBS[rows]), rng)
+        assert got.dtype == ref.dtype and np.array_equal(got, ref)
+
+
+@pytest.mark.parametrize("net", ["shipped1", "shipped2", "saturated"])
+@pytest.mark.parametrize("temperature", [0.05, 1.0, 20.0])
+def test_softmax_table_draws_like_act(net, temperature):
+    pilot = pilot_of(net, temperature=temperature)
+    seeds = np.random.default_rng(1)
+    for rows in batches(seeds, 15):
+        s = int(seeds.integers(1 << 30))
+        r_ref, r_got = np.random.default_rng(s), np.random.default_rng(s)
+        ref = pilot.act(OBS[rows], r_ref)
+        got = pilot.table.actions(observation_code(OBS[rows]), r_got)
+        assert np.array_equal(got, ref)
+        assert r_ref.random() == r_got.random()  # the same number of draws
+
+
+def test_codes_the_kernel_never_produces_are_invalid_actions():
+    others = np.setdiff1d(np.arange(N_CODES), compiled_codes())
+    assert len(others) == N_CODES - 8145
+    for kw in ({}, {"temperature": 1.0}):
+        a = pilot_of("shipped1", **kw).table.actions(others, np.random.default_rng(0))
+        assert (a == -1).all()
+
+
+CONFIGS = [
+    Observation3DConfig(),
+    Observation3DConfig(require_within_horizon=False),
+    Observation3DConfig(horizon=5 * NM, sign_deadband=0.0, ideal_reference="destination"),
+]
+
+
+@pytest.mark.parametrize("ci", range(len(CONFIGS)))
+@pytest.mark.parametrize("temperature", [None, 0.5])
+def test_decide_equals_act_of_observe_on_random_states(ci, temperature):
+    cfg = CONFIGS[ci]
+    pilot = pilot_of("shipped1", obs_config=cfg, temperature=temperature)
+    rng = np.random.default_rng(3)
+    acted = 0
+    for seed in range(10):
+        tr = random_states(np.random.default_rng(seed), 5, 8, cfg.horizon, cfg.vertical_band)
+        for mask in (np.ones(tr.shape, dtype=bool), rng.random(tr.shape) < 0.4):
+            s = int(rng.integers(1 << 30))
+            r_ref, r_got = np.random.default_rng(s), np.random.default_rng(s)
+            ref = pilot.act(pilot.observe(tr, P, mask), r_ref)
+            got = pilot.decide(tr, P, mask, r_got)
+            assert np.array_equal(got, ref)
+            assert r_ref.random() == r_got.random()
+            acted += int((ref != 1).sum())
+    assert acted > 20  # the pilots do manoeuvre in these states
+
+
+def test_decide_with_per_aircraft_horizons_and_with_horizon():
+    pilot = NFQPilot(NETS["shipped2"], obs_config=CONFIGS[1])
+    rng = np.random.default_rng(5)
+    tr = random_states(rng, 8, 6)
+    mask = np.ones(tr.shape, dtype=bool)
+    h = rng.choice([5 * NM, 7.5 * NM, 10 * NM], mask.sum())
+    obs = pilot.observe(tr, P, mask)
+    from hasim.observation.observe3d import observe_3d
+
+    ref = pilot.act(observe_3d(tr, P, mask, pilot.obs_config, h), rng)
+    assert np.array_equal(pilot.decide(tr, P, mask, rng, horizon=h), ref)
+    p5 = pilot.with_horizon(5 * NM)
+    assert p5.table is pilot.table  # tabulated once per network
+    assert np.array_equal(p5.decide(tr, P, mask, rng), p5.act(p5.observe(tr, P, mask), rng))
+    assert not np.array_equal(obs, p5.observe(tr, P, mask))  # the horizon did change things

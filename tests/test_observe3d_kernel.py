@@ -1,0 +1,161 @@
+"""The compiled 3D observation equals the numpy reference bit for bit (observe3d_kernel).
+
+Random states packed with degenerate geometry (tests/states3d.py), over many configurations;
+every field of the features and every observation code must be identical, including the rows
+the kernel hands to the reference (angles within 1e-12 of a threshold).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from states3d import random_states
+
+from hasim.observation import observe3d_kernel as k3
+from hasim.observation.observe3d import Observation3DConfig, features_3d, observe_3d
+from hasim.params import EngineParams
+from hasim.units import DEG, FT, NM
+
+P = EngineParams(vertical=True, decision_period=5.0)
+BASE = Observation3DConfig()
+
+CONFIGS = {
+    "default": BASE,
+    "before_entry": BASE.replace(require_within_horizon=False),
+    "destination": BASE.replace(ideal_reference="destination"),
+    "5nm_short_aim": BASE.replace(horizon=5 * NM, aim_distance=2 * NM),
+    "all_around": BASE.replace(fov_h=math.pi, fov_v=math.pi / 2),
+    "narrow": BASE.replace(fov_h=30 * DEG, fov_v=3 * DEG, window=5.0),
+    "no_deadbands": BASE.replace(sign_deadband=0.0, phi_deadband=0.0, level_band=0.0),
+    "wide_deadbands": BASE.replace(sign_deadband=5 * DEG, phi_deadband=2 * DEG),
+    "thin_band": BASE.replace(vertical_band=100 * FT, level_band=300 * FT),
+    "long_window": BASE.replace(window=120.0, require_within_horizon=False),
+}
+
+FIELDS = [f.name for f in dataclasses.fields(k3.Features3D)]
+
+
+def states(seed: int, cfg: Observation3DConfig, B=6, N=9):
+    rng = np.random.default_rng(seed)
+    return random_states(rng, B, N, cfg.horizon, cfg.vertical_band, cfg.fov_h, cfg.fov_v)
+
+
+def masks(tr, rng):
+    yield np.ones(tr.shape, dtype=bool)
+    yield rng.random(tr.shape) < 0.5
+    yield np.zeros(tr.shape, dtype=bool)
+
+
+def assert_same_features(got, ref):
+    for name in FIELDS:
+        a, b = getattr(got, name), getattr(ref, name)
+        assert a.dtype == b.dtype, name
+        assert np.array_equal(a, b), (name, np.nonzero(a != b))
+
+
+def test_every_config_field_is_handled():
+    # a new observation option must be taught to the kernel (or it would silently differ)
+    assert {f.name for f in dataclasses.fields(Observation3DConfig)} == k3._FIELDS_HANDLED
+
+
+@pytest.mark.parametrize("name", sorted(CONFIGS))
+def test_features_identical_on_random_degenerate_states(name):
+    cfg = CONFIGS[name]
+    rng = np.random.default_rng(1)
+    seen = suspects = 0
+    for seed in range(12):
+        tr = states(seed, cfg)
+        for mask in masks(tr, rng):
+            ref = features_3d(tr, P, mask, cfg)
+            assert_same_features(k3.features_3d_compiled(tr, P, mask, cfg), ref)
+            codes = k3.observation_codes_3d(tr, P, mask, cfg)
+            assert np.array_equal(codes, k3.observation_code(observe_3d(tr, P, mask, cfg)))
+            assert np.isin(codes, k3.compiled_codes()).all()
+            seen += int(ref.status.sum())
+            h = np.empty(0)
+            _, _, flags = k3.observe_kernel(
+                mask, tr.pos, tr.vel, tr.psi, tr.theta, tr.active, tr.origin, tr.dest,
+                tr.prev_action, h, k3.kernel_config_3d(cfg),
+            )  # fmt: skip
+            suspects += int(flags[:, 1:].any(axis=1).sum())
+    assert seen > 50  # the states are crowded: many observers have an intruder
+    if name in ("default", "before_entry"):
+        assert suspects > 0  # and the boundary cases reach the reference fallback
+
+
+def test_per_aircraft_horizons():
+    cfg = CONFIGS["before_entry"]
+    for seed in range(6):
+        tr = states(seed, cfg)
+        mask = np.ones(tr.shape, dtype=bool)
+        rng = np.random.default_rng(seed)
+        h = rng.choice([5 * NM, 7.5 * NM, 10 * NM], mask.sum())
+        ref = features_3d(tr, P, mask, cfg, horizon=h)
+        assert_same_features(k3.features_3d_compiled(tr, P, mask, cfg, horizon=h), ref)
+        codes = k3.observation_codes_3d(tr, P, mask, cfg, horizon=h)
+        assert np.array_equal(codes, k3.observation_code(observe_3d(tr, P, mask, cfg, h)))
+    with pytest.raises(ValueError, match="horizon must have shape"):
+        k3.features_3d_compiled(tr, P, mask, cfg, horizon=h[:-1])
+
+
+def test_single_aircraft_and_far_apart_traffic():
+    tr = states(0, BASE, B=3, N=1)
+    mask = np.ones(tr.shape, dtype=bool)
+    assert_same_features(k3.features_3d_compiled(tr, P, mask, BASE), features_3d(tr, P, mask, BASE))
+    near = states(1, BASE)
+    far = near.copy()
+    far.pos[..., :2] *= 100.0  # (coincident aircraft stay coincident)
+    mask = np.ones(far.shape, dtype=bool)
+    f = k3.features_3d_compiled(far, P, mask, BASE)
+    assert f.status.sum() < features_3d(near, P, mask, BASE).status.sum()
+    assert_same_features(f, features_3d(far, P, mask, BASE))
+
+
+def test_codes_enumerate_every_observation_once():
+    obs = k3.code_observations()
+    assert obs.shape == (k3.N_CODES, 11) and k3.N_CODES == 20_250
+    assert np.array_equal(k3.observation_code(obs), np.arange(k3.N_CODES))
+    assert len(np.unique(obs, axis=0)) == k3.N_CODES
+
+
+def test_unknown_encounter_scheme_uses_the_reference(monkeypatch):
+    from hasim.observation import observe3d as o3
+
+    def mirrored(dpsi, dh, dhdot, config):
+        enc_h, enc_v = o3._musavi_rec(dpsi, dh, dhdot, config)
+        return -enc_h, -enc_v
+
+    monkeypatch.setitem(o3.ENCOUNTER_TYPE_SCHEMES, "mirrored", mirrored)
+    cfg = BASE.replace(encounter_type_scheme="mirrored")
+    assert k3.kernel_config_3d(cfg) is None
+    tr = states(3, cfg)
+    mask = np.ones(tr.shape, dtype=bool)
+    assert_same_features(k3.features_3d_compiled(tr, P, mask, cfg), features_3d(tr, P, mask, cfg))
+
+
+def test_pinned_degenerate_pairs():
+    from hasim.traffic import make_traffic
+
+    cfg = BASE.replace(require_within_horizon=False)
+    D = cfg.horizon
+    # (intruder position, intruder speed, heading [rad]); own: origin, 150 m/s north, level
+    cases = {
+        # grazes the D_h circle exactly (discriminant 0) 10 s ahead: never strictly inside
+        "tangent": ((D, 100.0, 0.0), 140.0, 0.0, False),
+        # the same 1 m further in: enters
+        "just_inside": ((D - 1.0, 100.0, 0.0), 140.0, 0.0, True),
+        "coincident_same_velocity": ((0.0, 0.0, 0.0), 150.0, 0.0, True),
+        "same_velocity_ahead": ((0.0, 0.5 * D, 0.0), 150.0, 0.0, True),
+        "on_the_band_level": ((0.0, 0.5 * D, cfg.vertical_band), 150.0, 0.0, True),
+        "above_the_band_level": ((0.0, 0.5 * D, cfg.vertical_band + 0.01), 150.0, 0.0, False),
+    }
+    for name, ((x, y, dz), v, psi, seen) in cases.items():
+        pos = np.array([[[0.0, 0.0, 6000.0], [x, y, 6000.0 + dz]]])
+        tr = make_traffic(pos, np.array([[150.0, v]]), np.array([[0.0, psi]]), 0.0)
+        mask = np.array([[True, False]])
+        ref = features_3d(tr, P, mask, cfg)
+        assert bool(ref.status[0]) == seen, name
+        assert_same_features(k3.features_3d_compiled(tr, P, mask, cfg), ref)
