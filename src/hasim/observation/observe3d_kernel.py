@@ -440,3 +440,26 @@ def observation_codes_3d(
         obs = observe_3d(traffic, params, sub, config, h[rows] if h.size else None)
         code[rows] = observation_code(obs)
     return code
+
+
+def intruders_3d(
+    traffic: Traffic,
+    params: EngineParams,
+    mask: np.ndarray,
+    config: Observation3DConfig,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(episode, aircraft, status, intruder) of the masked aircraft, row-major: the detection
+    part of :func:`features_3d_compiled` (bit-for-bit the reference's), without the angles."""
+    cfg = kernel_config_3d(config)
+    if cfg is None:
+        f = features_3d(traffic, params, mask, config)
+        return f.episode, f.aircraft, f.status, f.intruder
+    mask, _, (ints, _, flags) = _run(traffic, mask, cfg, None)
+    ep, ac, intruder = ints[:, 0], ints[:, 1], ints[:, 2]
+    status = flags[:, 0]
+    suspect = flags[:, 1]
+    if suspect.any():
+        rows = np.nonzero(suspect)[0]
+        ref = features_3d(traffic, params, _rows_mask(mask.shape, ep, ac, rows), config)
+        status[rows], intruder[rows] = ref.status, ref.intruder
+    return ep, ac, status, intruder

@@ -20,7 +20,9 @@ it keeps the new level, the closer reading of "update beliefs").
 Use it as a decision hook: ``run_episode(..., hooks=[DynamicLevelK(...)])``; it runs after the
 pilots at every decision tick, so a new level acts from the next tick on. Per-agent state lives
 in (B, N) arrays, so one hook object serves a whole batch of episodes (and is tied to it: make a
-new one per batch).
+new one per batch). A tick runs compiled (:mod:`hasim.pilots.dynamic_kernel`, the detection by
+:func:`~hasim.observation.observe3d_kernel.intruders_3d`); ``compiled=False`` runs the numpy
+reference, with the same results and draws.
 """
 
 from __future__ import annotations
@@ -32,8 +34,10 @@ import numpy as np
 
 from ..geometry import SeparationStandard, detect_conflict
 from ..observation.observe3d import Observation3DConfig, features_3d
+from ..observation.observe3d_kernel import intruders_3d
 from ..params import EngineParams
 from ..traffic import UAS_LEVEL, Traffic
+from . import dynamic_kernel as kernel
 
 IDLE, OBSERVING, LOCKED = 0, 1, 2
 VARIANTS = ("random_one", "coin50")
@@ -75,6 +79,7 @@ class DynamicLevelK:
         dynamic: (B, N) bool, which aircraft are dynamic agents; default: every manned aircraft
             at level 1 or 2 when the hook first runs.
         standard: separation defining a critical conflict (default 5 nm / 1000 ft).
+        compiled: run the compiled tick (default) or the numpy reference.
     """
 
     def __init__(
@@ -83,11 +88,13 @@ class DynamicLevelK:
         config: DynamicLevelKConfig | None = None,
         dynamic: np.ndarray | None = None,
         standard: SeparationStandard | None = None,
+        compiled: bool = True,
     ):
         self.obs_config = obs_config or Observation3DConfig()
         self.config = config or DynamicLevelKConfig()
         self.standard = standard or SeparationStandard()
         self.dynamic = None if dynamic is None else np.asarray(dynamic, dtype=bool).copy()
+        self.compiled = compiled
         self.state: np.ndarray | None = None
 
     def _init(self, traffic: Traffic) -> None:
@@ -118,6 +125,37 @@ class DynamicLevelK:
     def __call__(self, traffic: Traffic, params: EngineParams, rng: np.random.Generator) -> None:
         if self.state is None:
             self._init(traffic)
+        if self.compiled:
+            self._tick_compiled(traffic, params, rng)
+        else:
+            self._tick_reference(traffic, params, rng)
+
+    def _tick_compiled(
+        self, traffic: Traffic, params: EngineParams, rng: np.random.Generator
+    ) -> None:
+        t, cfg, tr = float(traffic.t), self.config, traffic
+        watch = self.dynamic & traffic.active
+        b, i, status, j = intruders_3d(tr, params, watch & (self.state == IDLE), self.obs_config)
+        sep_h, sep_v, _, _ = self.standard.limits()
+        keys = kernel.observe_and_project(
+            t, b, i, j, status, watch, self.state, self.partner, self.t0, self.release_count,
+            tr.pos, tr.vel, tr.active, float(cfg.t_obs), float(cfg.t_proj), sep_h, sep_v,
+        )  # fmt: skip
+        random_one = cfg.variant == "random_one"
+        if len(keys) == 0:
+            u = np.empty((0, 2))
+        else:  # the reference's draws: one per pair (random_one) or two (coin50)
+            u = rng.random(len(keys)).reshape(-1, 1) if random_one else rng.random((len(keys), 2))
+        kernel.decide_and_release(
+            t, keys, u, random_one, self.dynamic, self.state, self.partner, self.release_count,
+            self.level_before, self.n_switches, self.first_switch_time, tr.level, tr.pos,
+            tr.vel, tr.active, float(self.obs_config.horizon), int(cfg.release_ticks),
+            bool(cfg.revert_after_encounter),
+        )  # fmt: skip
+
+    def _tick_reference(
+        self, traffic: Traffic, params: EngineParams, rng: np.random.Generator
+    ) -> None:
         t = traffic.t
         cfg = self.config
         watch = self.dynamic & traffic.active

@@ -292,17 +292,30 @@ def encounter_over(traffic: Traffic, horizon) -> np.ndarray:
     """(B,) True where every pair of active aircraft is diverging horizontally and farther
     apart than ``horizon`` [m, scalar or (B,)] -- the end of an encounter (``algorithms.md``
     §2.4 REC: past CPA and beyond the distance horizon). Episodes with < 2 active are over."""
-    rel = traffic.pos[:, None, :, :] - traffic.pos[:, :, None, :]
-    w = traffic.vel[:, None, :, :] - traffic.vel[:, :, None, :]
-    rh2 = rel[..., 0] ** 2 + rel[..., 1] ** 2
-    div = rel[..., 0] * w[..., 0] + rel[..., 1] * w[..., 1] > 0
-    R = np.broadcast_to(np.asarray(horizon, dtype=float), (traffic.shape[0],))[:, None, None]
-    act = traffic.active
-    both = act[:, :, None] & act[:, None, :]
-    N = traffic.shape[1]
-    both &= ~np.eye(N, dtype=bool)[None]
-    ok = ~both | (div & (rh2 > R * R))
-    return ok.all(axis=(1, 2))
+    R = np.ascontiguousarray(np.broadcast_to(np.asarray(horizon, dtype=float), traffic.shape[:1]))
+    return _encounter_over(traffic.pos, traffic.vel, traffic.active, R)
+
+
+@njit(cache=True)
+def _encounter_over(pos, vel, active, horizon):
+    B, N = active.shape
+    over = np.ones(B, dtype=np.bool_)
+    for b in range(B):
+        R2 = horizon[b] * horizon[b]
+        for i in range(N):
+            if not active[b, i]:
+                continue
+            for j in range(i + 1, N):  # (the test is symmetric in i, j)
+                if not active[b, j]:
+                    continue
+                rx, ry = pos[b, j, 0] - pos[b, i, 0], pos[b, j, 1] - pos[b, i, 1]
+                wx, wy = vel[b, j, 0] - vel[b, i, 0], vel[b, j, 1] - vel[b, i, 1]
+                if not (rx * wx + ry * wy > 0 and rx * rx + ry * ry > R2):
+                    over[b] = False
+                    break
+            if not over[b]:
+                break
+    return over
 
 
 # ------------------------------------------------------------------ difficult to resolve

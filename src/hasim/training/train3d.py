@@ -73,8 +73,8 @@ from ..observation.observe3d import (
     DISTANCE_HORIZONS_NM,
     Observation3DConfig,
     encode_3d,
-    features_3d,
 )
+from ..observation.observe3d_kernel import features_3d_compiled
 from ..pilots.nfq import NFQPilot
 from ..pilots.reward3d import Reward3DConfig, reward_3d
 from ..scenarios.random3d import (
@@ -270,7 +270,7 @@ def run_episodes(
     def trainee_features(rows):
         m = np.zeros((E, 2), dtype=bool)
         m[rows, 0] = True
-        return m, features_3d(tr, params, m, obs, horizon=horizon[rows])
+        return m, features_3d_compiled(tr, params, m, obs, horizon=horizon[rows])
 
     for tick in range(n_ticks):
         rows = np.nonzero(running)[0]
@@ -285,9 +285,7 @@ def run_episodes(
         if opponent is not None:  # the level-(k-1) intruder (level-0 simply holds)
             m1 = np.zeros((E, 2), dtype=bool)
             m1[rows, 1] = True
-            oc = opponent.obs_config
-            o = encode_3d(features_3d(tr, params, m1, oc, horizon=horizon[rows]), oc)
-            commands.append((m1, opponent.act(o, rng)))
+            commands.append((m1, opponent.decide(tr, params, m1, rng, horizon=horizon[rows])))
         decision_step(state, params, commands)
         _, f2 = trainee_features(rows)
         r = reward_3d(ms.near_col[rows, 0], ms.near_sep[rows, 0], f, f2, config.reward)
