@@ -16,7 +16,7 @@ def test_encounter_json_plot_and_parquet(tmp_path, capsys):
         [
             "encounter",
             "--angle",
-            "135",
+            "45",
             "--saa",
             "saa1",
             "--json",

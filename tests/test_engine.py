@@ -18,11 +18,16 @@ def with_saa(sc, **kw):
     return sc.params.replace(saa=SAAParams(**kw))
 
 
+def thesis_dynamics(sc, **kw):
+    """The thesis's UAS (a 1 s velocity lag, no speed or turn limits): the SAA geometry alone."""
+    return with_saa(sc, **kw).replace(flight_envelope=False)
+
+
 @pytest.mark.parametrize("angle", APPROACH_ANGLES_DEG)
 @pytest.mark.parametrize("method,mode", [("saa1", "geometric"), ("saa2", "geometric")])
 def test_closed_loop_saa_keeps_095R_from_straight_intruder(angle, method, mode):
     sc = single_encounter_2d(angle)
-    p = with_saa(sc, method=method, saa2_mode=mode)
+    p = thesis_dynamics(sc, method=method, saa2_mode=mode)
     res = run_episode(sc.traffic, p, t_max=sc.t_max)
     assert res.metrics["min_h"][0] >= 0.95 * p.saa.R
     # and without SAA the same encounter is a near-collision (so the test can fail)
@@ -34,8 +39,10 @@ def test_closed_loop_saa_keeps_095R_from_straight_intruder(angle, method, mode):
 @pytest.mark.parametrize("angle", APPROACH_ANGLES_DEG)
 def test_mission_referenced_saa1_keeps_095R_with_less_deviation(angle):
     sc = single_encounter_2d(angle)
-    cur = run_episode(sc.traffic, with_saa(sc, method="saa1"), t_max=sc.t_max)
-    mis = run_episode(sc.traffic, with_saa(sc, method="saa1", reference="mission"), t_max=sc.t_max)
+    cur = run_episode(sc.traffic, thesis_dynamics(sc, method="saa1"), t_max=sc.t_max)
+    mis = run_episode(
+        sc.traffic, thesis_dynamics(sc, method="saa1", reference="mission"), t_max=sc.t_max
+    )
     assert mis.metrics["min_h"][0] >= 0.95 * sc.params.saa.R
     # projecting the plan (not the current velocity) is the smaller change
     assert mis.metrics["deviation_uas"][0] <= cur.metrics["deviation_uas"][0] * 1.001
@@ -119,12 +126,20 @@ def test_uas_follows_waypoints_and_reports_flight_time():
     tr = make_traffic(
         np.zeros((1, 1, 3)), speed=340 * KT, psi=np.array([[np.pi / 2]]), is_uas=True, waypoints=wps
     )
-    p = EngineParams(vertical=False, capture_radius=200.0)
+    p = EngineParams(vertical=False, capture_radius=200.0, flight_envelope=False)
     res = run_episode(tr, p, t_max=2000.0, record_every=1)
     ft = res.metrics["uas_flight_time"][0]
     assert res.metrics["uas_arrived"][0]
     assert 60e3 / (340 * KT) * 0.95 < ft < 60e3 / (340 * KT) * 1.1
     assert res.metrics["max_deviation_uas"][0] < 2000.0
+    # inside its envelope (3 deg/s turns) the UAS flies the corners by: it turns onto the next
+    # leg a turn radius r early and cuts each 90 deg corner by r (sec 45 deg - 1) = 0.41 r
+    env = run_episode(tr, p.replace(flight_envelope=True), t_max=2000.0, record_every=1)
+    r = 340 * KT / p.uas_envelope.turn_rate
+    assert env.metrics["uas_arrived"][0]
+    path = 60e3 - 2 * (2 - np.pi / 2) * r  # two quarter circles instead of two corners
+    assert path / (340 * KT) * 0.97 < env.metrics["uas_flight_time"][0] < path / (340 * KT) * 1.05
+    assert 0.3 * r < env.metrics["max_deviation_uas"][0] < 0.7 * r
 
 
 def test_responsibility_modes():

@@ -120,8 +120,12 @@ def test_fused_step_matches_reference(vertical, method):
         waypoints=wps,
     )
     tr.psi_cmd[:] = tr.psi + rng.uniform(-0.8, 0.8, (1, N))  # some manned aircraft turning
+    # the reference is the thesis's dynamics: no flight envelope (tested in test_envelope.py)
     p = EngineParams(
-        vertical=vertical, decision_period=300.0, saa=SAAParams(method=method, scan_radius=12 * NM)
+        vertical=vertical,
+        decision_period=300.0,
+        saa=SAAParams(method=method, scan_radius=12 * NM),
+        flight_envelope=False,
     )
     res = run_episode(tr, p, t_max=300.0, record_every=1)
     assert res.recorder.data[:, 0, :2, 7].sum() > 10  # the SAA path is exercised

@@ -31,9 +31,22 @@ def wrap_pi(a):
 @njit(cache=True)
 def manned_step(x, y, z, psi, theta, psi_cmd, theta_cmd, speed, dt, tau_h, tau_v, vertical):
     """Advance one manned aircraft by dt; returns (x, y, z, psi, theta, vx, vy, vz)."""
+    return manned_step_bounded(
+        x, y, z, psi, theta, psi_cmd, theta_cmd, speed, dt, tau_h, tau_v, vertical,
+        -math.inf, math.inf,
+    )  # fmt: skip
+
+
+@njit(cache=True)
+def manned_step_bounded(
+    x, y, z, psi, theta, psi_cmd, theta_cmd, speed, dt, tau_h, tau_v, vertical, th_lo, th_hi
+):
+    """:func:`manned_step` inside a flight-path envelope: the pitch command is clamped to
+    [th_lo, th_hi] and so is the pitch along the step (an aircraft cannot climb or descend
+    faster than its performance allows; hasim.performance.envelope)."""
     e_psi = wrap_pi(psi - psi_cmd)
-    e_th = theta - theta_cmd if vertical else 0.0
-    th_c = theta_cmd if vertical else 0.0
+    th_c = min(max(theta_cmd, th_lo), th_hi) if vertical else 0.0
+    e_th = theta - th_c if vertical else 0.0
     if e_psi == 0.0 and e_th == 0.0:  # steady flight (most aircraft most of the time)
         ct = math.cos(th_c)
         sp, cp = math.sin(psi_cmd), math.cos(psi_cmd)
@@ -52,14 +65,14 @@ def manned_step(x, y, z, psi, theta, psi_cmd, theta_cmd, speed, dt, tau_h, tau_v
     for k in range(3):
         s = _GL_X[k] * dt
         p = psi_cmd + e_psi * math.exp(-s / tau_h)
-        th = th_c + e_th * math.exp(-s / tau_v)
+        th = min(max(th_c + e_th * math.exp(-s / tau_v), th_lo), th_hi)
         ct = math.cos(th)
         dx += _GL_W[k] * math.sin(p) * ct
         dy += _GL_W[k] * math.cos(p) * ct
         dz += _GL_W[k] * math.sin(th)
     vdt = speed * dt
     psi_n = wrap_pi(psi_cmd + e_psi * math.exp(-dt / tau_h))
-    th_n = th_c + e_th * math.exp(-dt / tau_v)
+    th_n = min(max(th_c + e_th * math.exp(-dt / tau_v), th_lo), th_hi)
     ct = math.cos(th_n)
     return (
         x + vdt * dx,

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field, replace
 from typing import Literal
 
 from .geometry import SeparationStandard
+from .performance.uas import UASEnvelope
 from .units import DEG, FT, NM
 
 Responsibility = Literal["manned", "uas", "shared"]
@@ -53,7 +54,7 @@ class EngineParams:
     tau_pitch: float = 10.0  # s
     tau_uas: float = 1.0  # s: UAS velocity-vector lag
     heading_step: float = 45.0 * DEG  # rad: a pilot's turn command
-    pitch_step: float = 10.0 * DEG  # rad: a pilot's pitch command
+    pitch_step: float = 10.0 * DEG  # rad: a pilot's climb / descent command (flight-path angle)
     pitch_limit: float = 10.0 * DEG  # rad: |theta_cmd| bound
     decision_period: float = 20.0  # s: pilots decide every this many seconds (3D: 5 s)
     capture_radius: float = 1.0 * NM  # m: UAS waypoint acceptance radius
@@ -62,6 +63,13 @@ class EngineParams:
     responsibility: Responsibility = "shared"
     saa: SAAParams = field(default_factory=SAAParams)
     standard: SeparationStandard = field(default_factory=SeparationStandard)
+    # the flight envelope (3D): airspace floor and ceiling [m], every manned aircraft's
+    # vertical performance (Traffic.envelope, hasim.performance.envelope) capped by
+    # vertical_rate_limit [m/s] (None: the aircraft's own), and the UAS envelope
+    altitude_limits: tuple[float, float] = (0.0, 45_000.0 * FT)
+    vertical_rate_limit: float | None = None
+    uas_envelope: UASEnvelope = field(default_factory=UASEnvelope)
+    flight_envelope: bool = True  # False: the thesis's unlimited dynamics (for comparison)
 
     def __post_init__(self):
         if self.responsibility not in RESPONSIBILITIES:
@@ -80,6 +88,13 @@ class EngineParams:
         ):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0; got {getattr(self, name)!r}")
+        lo, hi = self.altitude_limits
+        if not lo < hi:
+            raise ValueError(f"altitude_limits: floor must be below ceiling; got {lo!r}, {hi!r}")
+        if self.vertical_rate_limit is not None and not self.vertical_rate_limit > 0:
+            raise ValueError(
+                f"vertical_rate_limit must be > 0 m/s or None; got {self.vertical_rate_limit!r}"
+            )
         steps = self.decision_period / self.dt
         if abs(steps - round(steps)) > 1e-9:
             raise ValueError(

@@ -12,6 +12,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from .performance.envelope import UNLIMITED, envelope_rows
 from .units import DEG
 
 UAS_LEVEL = -1  # ``level`` of an unmanned aircraft (it has no pilot)
@@ -36,6 +37,7 @@ class Traffic:
     level: np.ndarray  # (B, N) int8 pilot level (0, 1, 2); UAS_LEVEL for UAS
     prev_action: np.ndarray  # (B, N) int8 last pilot action (pilot memory)
     t_start: np.ndarray  # (B, N) time [s] the aircraft enters the scenario (0: at the start)
+    envelope: np.ndarray  # (B, N, 12) vertical performance (hasim.performance.envelope.FIELDS)
     t: float = 0.0  # simulation time [s], common to all episodes
 
     @property
@@ -82,6 +84,7 @@ def make_traffic(
     waypoints=None,
     level=0,
     t_start=0.0,
+    aircraft_type=None,
 ) -> Traffic:
     """Build a :class:`Traffic` from (B, N) arrays (scalars broadcast).
 
@@ -90,6 +93,8 @@ def make_traffic(
     ``waypoints`` (B, N, W, 3) is the UAS plan (NaN rows pad shorter plans);
     when omitted a UAS flies to its ``dest``. ``t_start`` [s] delays an
     aircraft's entry (traffic inflow): it appears at ``pos`` at that time.
+    ``aircraft_type`` (str or (B, N) of str / None) selects each manned aircraft's vertical
+    performance (:mod:`hasim.performance.envelope`; default and unknown types: A320).
     """
     pos = np.array(pos, dtype=float)
     if pos.ndim != 3 or pos.shape[-1] != 3:
@@ -118,6 +123,9 @@ def make_traffic(
     ]
     dest = np.where(is_uas[..., None], uas_dest, dest)
     level = np.where(is_uas, UAS_LEVEL, bn(level, np.int8)).astype(np.int8)
+    types = np.broadcast_to(np.asarray(aircraft_type, dtype=object), (B, N))
+    envelope = envelope_rows(types)
+    envelope[is_uas] = UNLIMITED  # a UAS flies hasim.params.EngineParams.uas_envelope
     return Traffic(
         pos=pos,
         vel=vel,
@@ -136,6 +144,7 @@ def make_traffic(
         level=level,
         prev_action=np.ones((B, N), dtype=np.int8),
         t_start=bn(t_start),
+        envelope=envelope,
     )
 
 

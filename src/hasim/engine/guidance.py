@@ -8,6 +8,7 @@ import numpy as np
 from numba import njit
 
 from ..geometry import conflict_1
+from ..performance.uas import limit_turn, project_command
 from ..saa import resolve_1
 
 
@@ -20,6 +21,10 @@ def uas_command(b, i, cfg, pos, vel, speed, active, waypoints, n_wp, wp_index, s
     radius; on a predicted loss of separation the command is the SAA resolution against the
     intruder whose loss is predicted earliest (from the mission velocity, or from the current
     velocity: ``cfg.from_mission``). ``saa_target[b, i]`` records that intruder (-1: none).
+    The command is then brought inside the UAS envelope (:mod:`hasim.performance.uas`:
+    speed and vertical-rate limits, resolution-preserving projection, the floor and ceiling
+    approach, the turn-rate limit). Waypoints are flown by (the switch comes a turn
+    anticipation distance early); the last one is captured within ``cfg.capture``.
     """
     px, py, pz = pos[b, i, 0], pos[b, i, 1], pos[b, i, 2]
     vertical = cfg.vertical
@@ -30,7 +35,23 @@ def uas_command(b, i, cfg, pos, vel, speed, active, waypoints, n_wp, wp_index, s
     dz = waypoints[b, i, k, 2] - pz if vertical else 0.0
     d2 = dx * dx + dy * dy + dz * dz
     cap2 = cfg.capture * cfg.capture
-    while d2 < cap2:  # captured: next waypoint, or arrived after the last one
+    r_turn = speed[b, i] / cfg.uas_turn_rate  # m (0 without a turn-rate limit)
+    vx0, vy0 = vel[b, i, 0], vel[b, i, 1]
+    while True:
+        # fly-by: with a next leg, switch once within the turn anticipation distance
+        # r_turn tan(dchi / 2) (the turn onto the next leg then starts in time); the last
+        # waypoint is captured within the capture radius, or once passed (behind, within two
+        # turn radii: it could not be reached any more)
+        lead2 = cap2
+        if k + 1 < nw and r_turn > 0.0:
+            ox = waypoints[b, i, k + 1, 0] - waypoints[b, i, k, 0]
+            oy = waypoints[b, i, k + 1, 1] - waypoints[b, i, k, 1]
+            chi = abs(math.atan2(vx0 * oy - vy0 * ox, vx0 * ox + vy0 * oy))
+            lead = r_turn * math.tan(0.5 * min(chi, 150.0 * math.pi / 180.0))
+            lead2 = max(lead2, lead * lead)
+        passed = dx * vx0 + dy * vy0 < 0.0 and d2 < 4.0 * r_turn * r_turn
+        if not (d2 < lead2 or passed):
+            break
         if k + 1 >= nw:
             return False
         k += 1
@@ -44,6 +65,7 @@ def uas_command(b, i, cfg, pos, vel, speed, active, waypoints, n_wp, wp_index, s
     # function of the state (no chattering between mission and avoidance)
     cx, cy, cz = dx * s, dy * s, dz * s
     saa_target[b, i] = -1
+    jb = -1
     if cfg.saa_on:
         best = np.inf
         jb = -1
@@ -90,5 +112,20 @@ def uas_command(b, i, cfg, pos, vel, speed, active, waypoints, n_wp, wp_index, s
                 cfg.zscale,
             )
             saa_target[b, i] = jb
-    out[0], out[1], out[2] = cx, cy, (cz if vertical else 0.0)
+    if not vertical:
+        cz = 0.0
+    # the envelope: resolution-preserving projection, altitude limits, turn rate
+    R = cfg.R if jb >= 0 else 0.0
+    jj = max(jb, 0)
+    cx, cy, cz = project_command(
+        cx, cy, cz,
+        pos[b, jj, 0] - px, pos[b, jj, 1] - py, pos[b, jj, 2] - pz,
+        vel[b, jj, 0], vel[b, jj, 1], vel[b, jj, 2],
+        R, cfg.zscale, cfg.uas_vmin, cfg.uas_vmax, cfg.uas_vs, cfg.uas_vs, vx0, vy0, vertical,
+    )  # fmt: skip
+    if vertical and cfg.limits:
+        cz = min(cz, (cfg.ceiling - pz) / (4.0 * cfg.tau_uas_v))
+        cz = max(cz, -(pz - cfg.floor) / (4.0 * cfg.tau_uas_v))
+    cx, cy = limit_turn(cx, cy, vx0, vy0, cfg.uas_turn)
+    out[0], out[1], out[2] = cx, cy, cz
     return True

@@ -22,7 +22,8 @@ import math
 import numpy as np
 from numba import njit
 
-from ..dynamics import manned_step, uas_step_a
+from ..dynamics import manned_step_bounded, uas_step_a
+from .envelope_kernel import pitch_bounds
 from .guidance import uas_command
 from .metrics_kernel import update_metrics
 
@@ -40,7 +41,7 @@ def advance_kernel(n_steps, t0, k0, cfg, ta, ma, rec, rec_every, rec_offset):
     psi_cmd, theta_cmd, speed = ta.psi_cmd, ta.theta_cmd, ta.speed
     is_uas, active, t_start, cats = ta.is_uas, ta.active, ta.t_start, ta.categories
     origin, dest, waypoints, n_wp = ta.origin, ta.dest, ta.waypoints, ta.n_wp
-    wp_index, saa_target = ta.wp_index, ta.saa_target
+    wp_index, saa_target, envelope = ta.wp_index, ta.saa_target, ta.envelope
     min_h, t_min_h, min_v, t_min_v = ma.min_h, ma.t_min_h, ma.min_v, ma.t_min_v
     los_ev, col_ev, los_time = ma.los_events, ma.col_events, ma.los_time
     los_last, col_last = ma.los_last, ma.col_last
@@ -50,6 +51,7 @@ def advance_kernel(n_steps, t0, k0, cfg, ta, ma, rec, rec_every, rec_offset):
     dt, vert, tau_h, tau_v = cfg.dt, cfg.vertical, cfg.tau_h, cfg.tau_v
     arrival2 = cfg.arrival * cfg.arrival
     xmin, xmax, ymin, ymax = cfg.xmin, cfg.xmax, cfg.ymin, cfg.ymax
+    limits, floor, ceiling, vs_cap = cfg.limits, cfg.floor, cfg.ceiling, cfg.vs_cap
     scratch = np.zeros((N, 2), dtype=np.int64)
     a_uas = math.exp(-dt / cfg.tau_uas)
     g_uas = cfg.tau_uas * (1.0 - a_uas)
@@ -84,17 +86,25 @@ def advance_kernel(n_steps, t0, k0, cfg, ta, ma, rec, rec_every, rec_offset):
                     pos[b, i, 0], pos[b, i, 1], pos[b, i, 2] = r[0], r[1], r[2]
                     vel[b, i, 0], vel[b, i, 1], vel[b, i, 2] = r[3], r[4], r[5]
                 else:
-                    # manned: exact heading/pitch lags (steady flight: the stored velocity is
-                    # exact, no transcendentals). Written out here rather than in a helper:
-                    # a per-aircraft call costs this loop ~1.5x (measured, numba 0.61)
-                    if psi[b, i] == psi_cmd[b, i] and (theta[b, i] == theta_cmd[b, i] or not vert):
+                    # manned: exact heading/pitch lags inside the flight envelope (steady
+                    # flight: the stored velocity is exact, no transcendentals). Written out
+                    # here rather than in a helper: a per-aircraft call costs this loop ~1.5x
+                    th_lo, th_hi = -math.inf, math.inf
+                    if limits:
+                        th_lo, th_hi = pitch_bounds(
+                            envelope, b, i, pos[b, i, 2], speed[b, i], theta[b, i],
+                            theta_cmd[b, i], floor, ceiling, vs_cap, tau_v,
+                        )  # fmt: skip
+                    th_eff = min(max(theta_cmd[b, i], th_lo), th_hi)
+                    if psi[b, i] == psi_cmd[b, i] and (theta[b, i] == th_eff or not vert):
                         pos[b, i, 0] += vel[b, i, 0] * dt
                         pos[b, i, 1] += vel[b, i, 1] * dt
                         pos[b, i, 2] += vel[b, i, 2] * dt
                     else:
-                        m = manned_step(
+                        m = manned_step_bounded(
                             pos[b, i, 0], pos[b, i, 1], pos[b, i, 2], psi[b, i], theta[b, i],
                             psi_cmd[b, i], theta_cmd[b, i], speed[b, i], dt, tau_h, tau_v, vert,
+                            th_lo, th_hi,
                         )  # fmt: skip
                         pos[b, i, 0], pos[b, i, 1], pos[b, i, 2] = m[0], m[1], m[2]
                         psi[b, i], theta[b, i] = m[3], m[4]

@@ -12,6 +12,7 @@ Python objects onto kernel arguments. All quantities SI.
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -46,6 +47,16 @@ class KernelConfig(NamedTuple):
     sep_v: float
     col_h: float
     col_v: float
+    limits: bool  # the flight envelope applies (3D with flight_envelope)
+    floor: float  # m: airspace floor and ceiling
+    ceiling: float
+    vs_cap: float  # m/s: vertical-rate cap over every aircraft's own (inf: none)
+    uas_vmin: float  # m/s: UAS horizontal speed range
+    uas_vmax: float
+    uas_vs: float  # m/s: UAS vertical rate limit
+    uas_turn: float  # rad: largest angle between a UAS command and its velocity (turn rate)
+    uas_turn_rate: float  # rad/s (inf: no limit)
+    tau_uas_v: float  # s: the UAS's vertical approach constant near the floor / ceiling
 
 
 class TrafficArrays(NamedTuple):
@@ -66,6 +77,7 @@ class TrafficArrays(NamedTuple):
     n_wp: np.ndarray  # (B, N) int32
     wp_index: np.ndarray  # (B, N) int32
     saa_target: np.ndarray  # (B, N) int64: intruder the UAS resolves against, -1 if none
+    envelope: np.ndarray  # (B, N, 12) manned vertical performance
 
 
 class MetricArrays(NamedTuple):
@@ -88,6 +100,7 @@ class MetricArrays(NamedTuple):
 
 def kernel_config(params: EngineParams) -> KernelConfig:
     saa = params.saa
+    ue = params.uas_envelope
     bounds = params.bounds if params.bounds is not None else (-np.inf, np.inf, -np.inf, np.inf)
     sep_h, sep_v, col_h, col_v = params.standard.limits()
     return KernelConfig(
@@ -114,6 +127,20 @@ def kernel_config(params: EngineParams) -> KernelConfig:
         sep_v=float(sep_v),
         col_h=float(col_h),
         col_v=float(col_v),
+        limits=bool(params.vertical and params.flight_envelope),
+        floor=float(params.altitude_limits[0]),
+        ceiling=float(params.altitude_limits[1]),
+        vs_cap=float(np.inf if params.vertical_rate_limit is None else params.vertical_rate_limit),
+        uas_vmin=float(ue.speed_min if params.flight_envelope else 0.0),
+        uas_vmax=float(ue.speed_max if params.flight_envelope else np.inf),
+        uas_vs=float(ue.vertical_rate if params.flight_envelope else np.inf),
+        uas_turn=float(
+            math.asin(min(1.0, ue.turn_rate * params.tau_uas))
+            if params.flight_envelope
+            else math.pi
+        ),
+        uas_turn_rate=float(ue.turn_rate if params.flight_envelope else np.inf),
+        tau_uas_v=float(params.tau_uas),
     )
 
 
@@ -143,6 +170,7 @@ def traffic_arrays(tr: Traffic, saa_target: np.ndarray) -> TrafficArrays:
         tr.n_wp,
         tr.wp_index,
         saa_target,
+        tr.envelope,
     )
 
 

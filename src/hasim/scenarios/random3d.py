@@ -50,6 +50,7 @@ from ..actions import HOLD, LEFT, PITCH_DOWN, PITCH_UP, RIGHT
 from ..engine import Recorder
 from ..geometry import SeparationStandard
 from ..params import EngineParams, SAAParams
+from ..performance.envelope import FIELDS, envelope_row, feasible_vertical_rate
 from ..step import SimState, decision_step
 from ..traffic import Traffic, make_traffic, velocity
 from ..units import DEG, FPM, FT, KT, NM
@@ -87,7 +88,9 @@ class Random3DConfig:
     before 2026-12: pilots saw the intruder 20 s before it reached the horizon)."""
     lead: float = 20.0  # s before the entry, for start="before_entry"
     vertical_band: float = 1000.0 * FT  # half-height of that cylinder
-    dest_distance: float = 300e3  # m ahead along the initial track
+    dest_distance: float = 300e3  # m ahead along the initial track (the ideal trajectory ends
+    # sooner where that track reaches the airspace floor / ceiling or the type's ceiling)
+    aircraft_type: str = "A320"  # vertical performance of both aircraft (the flight envelope)
 
     def __post_init__(self) -> None:
         checks = {
@@ -175,13 +178,21 @@ def sample_geometry_3d(
         wh = np.hypot(*(v[:, 1, :2] - v[:, 0, :2]).T)
         todo = todo[wh < c.min_closing_speed]
     psi = np.mod(psi, 2 * np.pi)
+    # the draws of the CPA frame (the order of the generator's draws is part of the seed)
+    u_miss = rng.uniform(0.0, c.miss_h_max, n)
+    side = np.where(rng.random(n) < 0.5, -1.0, 1.0)
+    dz = rng.uniform(-c.miss_v_max, c.miss_v_max, n)
+    z0 = rng.uniform(c.altitude_min, c.altitude_max, n)
+    # a climb or descent the aircraft can fly around its CPA altitude (the flight envelope)
+    env = envelope_row(c.aircraft_type)
+    z_cpa = np.stack([z0, z0 + dz], axis=1)
+    vz = feasible_vertical_rate(env, z_cpa, speed * np.sin(theta))
+    theta = np.arcsin(np.clip(vz / speed, -1.0, 1.0))
     v = velocity(speed, psi, theta)
     w = v[:, 1] - v[:, 0]
     wh = np.hypot(w[:, 0], w[:, 1])
     normal = np.stack([w[:, 1] / wh, -w[:, 0] / wh, np.zeros(n)], axis=1)  # horizontal, _|_ w
-    miss = rng.uniform(0.0, c.miss_h_max, n) * np.where(rng.random(n) < 0.5, -1.0, 1.0)
-    dz = rng.uniform(-c.miss_v_max, c.miss_v_max, n)
-    z0 = rng.uniform(c.altitude_min, c.altitude_max, n)
+    miss = u_miss * side
     pos = np.zeros((n, 2, 3))
     pos[:, 0, 2] = z0
     pos[:, 1] = pos[:, 0] + miss[:, None] * normal
@@ -261,11 +272,16 @@ def place_encounters_3d(
     vel = geom.vel
     pos = geom.pos_cpa + vel * t_start[:, None, None]
     unit = vel / geom.speed[..., None]
-    dest = pos + config.dest_distance * unit
+    dest = (
+        pos
+        + track_length(pos, unit, config.dest_distance, params, config.aircraft_type)[..., None]
+        * unit
+    )
     lv = np.broadcast_to(np.asarray(levels, dtype=np.int8), (geom.n, 2))
     tr = make_traffic(
-        pos=pos, speed=geom.speed, psi=geom.psi, theta=geom.theta, dest=dest, level=lv
-    )
+        pos=pos, speed=geom.speed, psi=geom.psi, theta=geom.theta, dest=dest, level=lv,
+        aircraft_type=config.aircraft_type,
+    )  # fmt: skip
     w = vel[:, 1] - vel[:, 0]
     r = geom.pos_cpa[:, 1] - geom.pos_cpa[:, 0]
     wh = np.hypot(w[:, 0], w[:, 1])
@@ -275,6 +291,18 @@ def place_encounters_3d(
     return Encounters3D(
         tr, params, geom, horizon, t_start, t_in - t_start, -t_start, t_exit - t_start
     )
+
+
+def track_length(pos, unit, length, params: EngineParams, aircraft_type: str) -> np.ndarray:
+    """Length [m] of the ideal trajectory from ``pos`` along ``unit``: ``length``, or less where
+    the track reaches the airspace floor / ceiling or the aircraft type's ceiling."""
+    floor, ceiling = params.altitude_limits
+    ceiling = min(ceiling, float(envelope_row(aircraft_type)[FIELDS.index("ceiling")]))
+    uz = unit[..., 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        to_limit = np.where(uz > 0, (ceiling - pos[..., 2]) / uz,
+                            np.where(uz < 0, (pos[..., 2] - floor) / -uz, np.inf))  # fmt: skip
+    return np.clip(np.minimum(length, to_limit), 0.0, length)
 
 
 def random_encounters_3d(

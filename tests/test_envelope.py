@@ -1,0 +1,246 @@
+"""The flight envelope: manned vertical performance (OpenAP), airspace limits, the UAS envelope
+and the projection of SAA commands onto it. Expected values come from OpenAP's data (the table
+is checked against the openap package itself) and from geometry worked out by hand."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from hasim.actions import HOLD, PITCH_DOWN, PITCH_UP, apply_actions
+from hasim.params import EngineParams, SAAParams
+from hasim.performance import envelope as pe
+from hasim.performance.uas import UASEnvelope, limit_turn, project_command, resolves
+from hasim.scenarios.encounters import single_encounter_2d
+from hasim.simulation import run_episode
+from hasim.step import SimState, decision_step
+from hasim.traffic import make_traffic
+from hasim.units import DEG, FPM, FT, KT, NM
+
+P3 = EngineParams(vertical=True, decision_period=5.0, saa=SAAParams(method="none"))
+
+
+# ------------------------------------------------------------------ the OpenAP table
+def test_shipped_table_is_openap():
+    openap_table = pytest.importorskip("hasim.performance.openap_table")
+    pytest.importorskip("openap")
+    shipped = json.loads(pe.TABLE_PATH.read_text())["types"]
+    assert shipped == openap_table.openap_envelopes()
+    assert len(shipped) > 30 and pe.DEFAULT_TYPE in shipped
+
+
+def test_a320_rates_by_altitude():
+    # A320 (OpenAP WRAP maxima): climb 12.87 / 10.6 / 6.97 m/s with cross-overs at 3.7 and
+    # 8.8 km, tapering from 11.06 km to the 12.5 km ceiling; descent 7.88 / 14.68 / 13.45 m/s
+    # with cross-overs at 5.7 and 9.6 km
+    env = pe.envelope_row("a320")
+    h = np.array([1000.0, 3700.0, 6000.0, 10000.0, 12000.0, 12500.0, 13000.0])
+    up, _ = pe.vertical_rates(env, h)
+    exp_up = [12.87, (12.87 + 10.6) / 2, 10.6, 6.97, 6.97 * 0.5 / 1.44, 0.0, 0.0]
+    np.testing.assert_allclose(up, exp_up, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(pe.vertical_rates(env, [2000.0, 7000.0, 11000.0])[1],
+                               [7.88, 14.68, 13.45])  # fmt: skip
+    # unknown and missing types fly as the default; case does not matter
+    assert np.array_equal(pe.envelope_row("ZZZZ"), pe.envelope_row(None))
+    assert np.array_equal(pe.envelope_row("b738"), pe.envelope_row("B738"))
+    assert not np.array_equal(pe.envelope_row("B738"), pe.envelope_row("A320"))
+
+
+# ------------------------------------------------------------------ manned dynamics
+def climb_then_descend(alts_ft, speeds_kt, params=P3, t=900):
+    """Aircraft level at alts, commanded to climb for t s, then to descend for t s."""
+    N = len(alts_ft)
+    pos = np.zeros((1, N, 3))
+    pos[0, :, 0] = np.arange(N) * 50e3
+    pos[0, :, 2] = np.asarray(alts_ft) * FT
+    tr = make_traffic(pos, np.asarray([speeds_kt]) * KT, 0.0, dest=pos + np.array([0.0, 5e6, 0.0]))
+    state = SimState.start(tr, record_every=1, t_max=2 * t, dt=1.0)
+    m = np.ones((1, N), bool)
+    decision_step(state, params, [(m, np.full(N, PITCH_UP))], t)
+    decision_step(state, params, [(m, np.full(N, PITCH_DOWN))], 0)  # climb -> level
+    decision_step(state, params, [(m, np.full(N, PITCH_DOWN))], t)  # level -> descend
+    d = state.recorder.data[:, 0]
+    return tr, d[..., 2], d[..., 5]
+
+
+def test_climbs_and_descents_stay_inside_the_envelope():
+    tr, z, vz = climb_then_descend([5000, 20000, 35000, 44000], [250, 300, 450, 450])
+    # over each step the rate is bounded by the envelope at the altitude the step starts at
+    up, dn = pe.vertical_rates(tr.envelope[0][None].repeat(len(z) - 1, 0), z[:-1])
+    assert (vz[1:] <= up + 1e-9).all() and (-vz[1:] <= dn + 1e-9).all()
+    # ... and it is flown: the best climb from FL050 at 250 kt is 12.87 m/s (2,533 ft/min)
+    assert vz[:, 0].max() == pytest.approx(12.87, rel=1e-6)
+    # nobody above the A320's 12.5 km ceiling (the one starting at 44,000 ft cannot climb)
+    assert z[:, :3].max() <= 12500.0 and z[:, 3].max() == pytest.approx(44000 * FT)
+    assert (vz[:, 3][:900] == 0).all()
+    # the ±10 deg of the thesis would be 7,800 ft/min at 450 kt: the pilots get far less
+    assert vz.max() < 3000 * FPM and vz.min() > -3000 * FPM
+
+
+def test_airspace_floor_and_ceiling_are_not_crossed():
+    # a lower ceiling than the aircraft's and a high floor: level-offs without overshoot
+    p = P3.replace(altitude_limits=(3000 * FT, 30000 * FT))
+    _, z, _ = climb_then_descend([29000, 12000, 4000], [450, 300, 250], p, t=1800)
+    assert z.max() <= 30000 * FT and z.min() >= 3000 * FT
+    assert z[:1800, 0].max() > 29990 * FT  # it did climb to the ceiling ...
+    assert z[1800:, 2].min() < 3010 * FT  # ... and descend to the floor
+
+
+def test_vertical_rate_limit_is_a_cap():
+    p = P3.replace(vertical_rate_limit=2000 * FPM)
+    _, _, vz = climb_then_descend([5000, 20000], [250, 450], p)
+    assert vz.max() == pytest.approx(2000 * FPM, rel=1e-9)  # 2,533 ft/min capped
+    assert vz.min() == pytest.approx(-2000 * FPM, rel=1e-9)
+    with pytest.raises(ValueError, match="vertical_rate_limit"):
+        P3.replace(vertical_rate_limit=0.0)
+
+
+def test_without_the_envelope_the_thesis_dynamics_return():
+    _, _, vz = climb_then_descend([20000], [450], P3.replace(flight_envelope=False), t=200)
+    assert vz.max() == pytest.approx(450 * KT * math.sin(10 * DEG), rel=1e-6)
+
+
+def test_pitch_actions_move_one_notch():
+    tr = make_traffic(np.zeros((1, 3, 3)), 200.0, 0.0, theta=[[-0.1, 0.0, 0.1]])
+    m = np.ones((1, 3), bool)
+    apply_actions(tr, m, np.full(3, PITCH_UP), P3)
+    np.testing.assert_allclose(tr.theta_cmd[0], [0.0, 10 * DEG, 10 * DEG])
+    apply_actions(tr, m, np.array([PITCH_DOWN, PITCH_DOWN, HOLD]), P3)
+    np.testing.assert_allclose(tr.theta_cmd[0], [-10 * DEG, 0.0, 10 * DEG])
+
+
+# ------------------------------------------------------------------ the UAS
+def test_uas_flies_inside_its_envelope_in_the_single_encounters():
+    env = UASEnvelope()
+    for angle in (45.0, 90.0, 135.0, 180.0):
+        sc = single_encounter_2d(angle)
+        res = run_episode(sc.traffic, sc.params, t_max=sc.t_max, record_every=1)
+        v = res.recorder.data[:, 0, 0, 3:5]
+        ok = res.recorder.data[:, 0, 0, 6] > 0
+        speed = np.hypot(v[ok, 0], v[ok, 1])
+        assert speed.max() <= env.speed_max * (1 + 1e-9)
+        heading = np.unwrap(np.arctan2(v[ok, 0], v[ok, 1]))
+        assert np.abs(np.diff(heading)).max() <= env.turn_rate * 1.001
+        # the thesis's UAS (no envelope) speeds up to resolve: 396-456 kt in these encounters
+        free = run_episode(sc.traffic, sc.params.replace(flight_envelope=False), t_max=sc.t_max,
+                           record_every=1)  # fmt: skip
+        vf = free.recorder.data[:, 0, 0, 3:5]
+        if angle < 180:
+            assert np.nanmax(np.hypot(vf[:, 0], vf[:, 1])) > 380 * KT
+
+
+def test_saa1_resolves_inside_the_envelope_when_detected_early_enough():
+    # detected 60 s ahead (20 nm scan, 120 s look-ahead): 5 nm kept at every approach angle;
+    # detected 20 s ahead, a UAS turning at 3 deg/s cannot open 5 nm at 135 and 180 deg
+    for angle in (45.0, 90.0, 135.0, 180.0):
+        sc = single_encounter_2d(angle, t_detect=60.0)
+        p = sc.params.replace(saa=SAAParams(scan_radius=20 * NM, time_horizon=120.0))
+        assert run_episode(sc.traffic, p, t_max=sc.t_max).metrics["min_h"][0] >= 0.99 * 5 * NM
+    sc = single_encounter_2d(180.0)
+    assert run_episode(sc.traffic, sc.params, t_max=sc.t_max).metrics["min_h"][0] < 4.5 * NM
+
+
+def test_limit_turn():
+    c = limit_turn(0.0, 100.0, 100.0, 0.0, 3 * DEG)  # 90 deg left of the velocity
+    assert math.atan2(c[1], c[0]) == pytest.approx(3 * DEG)
+    assert math.hypot(*c) == pytest.approx(100.0)
+    assert limit_turn(99.0, 5.0, 100.0, 0.0, 3 * DEG) == (99.0, 5.0)  # within: unchanged
+
+
+# ------------------------------------------------------------------ the projection
+VMIN, VMAX, VS = 250 * KT, 340 * KT, 3000 * FPM
+R = 5 * NM
+
+
+def feasible_samples(vertical):
+    """A dense sample of the feasible set F."""
+    psi = np.linspace(0, 2 * np.pi, 720, endpoint=False)
+    s = np.linspace(VMIN, VMAX, 7)
+    vz = np.linspace(-VS, VS, 7) if vertical else np.zeros(1)
+    P, S, Z = np.meshgrid(psi, s, vz, indexing="ij")
+    return np.stack([S * np.sin(P), S * np.cos(P), Z], axis=-1).reshape(-1, 3)
+
+
+def resolves_all(cands, r, vb, zscale):
+    w = cands - vb
+    ws = w * [1, 1, zscale]
+    rs = np.asarray(r) * [1, 1, zscale]
+    wr = ws @ rs
+    w2 = (ws * ws).sum(1)
+    miss2 = rs @ rs - np.where(w2 > 0, wr * wr / np.maximum(w2, 1e-300), 0.0)
+    return (wr <= 0) | (miss2 >= R * R * (1 - 1e-9))
+
+
+def saa1_like(r, vb, v_own, zscale):
+    """The cone-edge command from v_own: the smallest change of the relative velocity."""
+    from hasim.saa import resolve_1
+
+    _, x, y, z = resolve_1(1, *r, *v_own, *vb, R, 0, float(np.linalg.norm(v_own)), zscale)
+    return np.array([x, y, z])
+
+
+geom2 = st.tuples(
+    st.floats(5.5 * NM, 15 * NM),  # range
+    st.floats(0, 2 * np.pi),  # bearing
+    st.floats(100 * KT, 550 * KT),  # intruder speed
+    st.floats(0, 2 * np.pi),  # intruder heading
+    st.floats(0, 2 * np.pi),  # own heading
+)
+
+
+@settings(max_examples=300, deadline=None)
+@given(geom2)
+def test_projected_saa1_command_resolves_whenever_a_feasible_one_does_2d(g):
+    rng_, brg, vb_s, vb_h, own_h = g
+    r = np.array([rng_ * math.sin(brg), rng_ * math.cos(brg), 0.0])
+    vb = np.array([vb_s * math.sin(vb_h), vb_s * math.cos(vb_h), 0.0])
+    v_own = np.array([VMAX * math.sin(own_h), VMAX * math.cos(own_h), 0.0])
+    vd = saa1_like(r, vb, v_own, 1.0)
+    out = np.array(project_command(*vd, *r, *vb, R, 1.0, VMIN, VMAX, VS, VS, *v_own[:2], False))
+    s = math.hypot(out[0], out[1])
+    assert VMIN * (1 - 1e-9) <= s <= VMAX * (1 + 1e-9)
+    F = feasible_samples(False)
+    ok = resolves_all(F, r, vb, 1.0)
+    if ok.any():
+        assert resolves(*(out - vb), *r, R)
+        # and nothing feasible that resolves is (much) nearer to the SAA command
+        best = np.linalg.norm(F[ok] - vd, axis=1).min()
+        assert np.linalg.norm(out - vd) <= best + 1e-6 * VMAX
+
+
+geom3 = st.tuples(geom2, st.floats(-2000 * FT, 2000 * FT), st.floats(-3000 * FPM, 3000 * FPM))
+
+
+@settings(max_examples=150, deadline=None)
+@given(geom3)
+def test_projected_saa1_command_resolves_whenever_a_feasible_one_does_3d(g):
+    (rng_, brg, vb_s, vb_h, own_h), dz, vbz = g
+    k = (5 * NM) / (1000 * FT)
+    r = np.array([rng_ * math.sin(brg), rng_ * math.cos(brg), dz])
+    vb = np.array([vb_s * math.sin(vb_h), vb_s * math.cos(vb_h), vbz])
+    v_own = np.array([VMAX * math.sin(own_h), VMAX * math.cos(own_h), 0.0])
+    vd = saa1_like(r, vb, v_own, k)
+    out = np.array(project_command(*vd, *r, *vb, R, k, VMIN, VMAX, VS, VS, *v_own[:2], True))
+    assert VMIN * (1 - 1e-9) <= math.hypot(out[0], out[1]) <= VMAX * (1 + 1e-9)
+    assert abs(out[2]) <= VS * (1 + 1e-9)
+    F = feasible_samples(True)
+    ok = resolves_all(F, r, vb, k)
+    if ok.any():
+        assert resolves(*(out - vb) * [1, 1, k], *r * [1, 1, k], R)
+        best = np.linalg.norm(F[ok] - vd, axis=1).min()
+        assert np.linalg.norm(out - vd) <= best + 1e-3 * VMAX
+
+
+def test_feasible_commands_pass_unchanged_and_non_resolving_ones_are_only_clamped():
+    r = np.array([0.0, 8 * NM, 0.0])
+    vb = np.array([0.0, -200.0, 0.0])
+    inside = (0.0, 160.0, 0.0)
+    assert project_command(*inside, *r, *vb, R, 1.0, VMIN, VMAX, VS, VS, 0.0, 1.0, False) == inside
+    # straight at the intruder at 400 m/s: no resolution, so just the speed limit
+    out = project_command(0.0, 400.0, 0.0, *r, *vb, R, 1.0, VMIN, VMAX, VS, VS, 0.0, 1.0, False)
+    np.testing.assert_allclose(out, (0.0, VMAX, 0.0))
