@@ -177,7 +177,7 @@ def test_reward3d_terms():
     from hasim.observation.observe3d import Features3D
     from hasim.pilots.reward3d import Reward3DConfig, reward_3d
 
-    def feats(phi_h, phi_v, beta_h, beta_v, status=True, intruder=1):
+    def feats(phi_h, phi_v, track_h, track_v, status=True, intruder=1):
         n = len(phi_h)
         return Features3D(
             np.zeros(n, int),
@@ -185,19 +185,22 @@ def test_reward3d_terms():
             np.full(n, status),
             np.full(n, intruder if status else -1),
             np.zeros(n),
-            np.asarray(beta_h, float),
-            np.asarray(beta_v, float),
+            np.zeros(n),
+            np.zeros(n),
             np.asarray(phi_h, float),
             np.asarray(phi_v, float),
             np.zeros(n),
             np.zeros(n),
             np.ones(n, int),
+            np.asarray(track_h, float),
+            np.asarray(track_v, float),
         )
 
-    before = feats([0.3, 0.3, 0.3, 0.3], [0.1] * 4, [0.0, 0.2, 0.2, 0.0], [0.0] * 4)
+    nm, ft = 1852.0, 0.3048
+    before = feats([0.3, 0.3, 0.3, 0.3], [0.1] * 4, [0.0, 0.5 * nm, 0.5 * nm, 0.0], [0.0] * 4)
     # row 0: turning toward the intruder (A = 1); row 1: straying from the track (P = 1);
     # row 2: both; row 3: neither
-    after = feats([0.2, 0.4, 0.2, 0.35], [0.1] * 4, [0.0, 0.3, 0.3, 0.0], [0.0] * 4)
+    after = feats([0.2, 0.4, 0.2, 0.35], [0.1] * 4, [0.0, 0.6 * nm, 0.6 * nm, 0.0], [0.0] * 4)
     C = np.array([0, 0, 1, 0])
     S = np.array([1, 0, 1, 0])
     r = reward_3d(C, S, before, after)
@@ -207,5 +210,13 @@ def test_reward3d_terms():
     # A needs the same intruder before and after
     other = feats([0.2] * 4, [0.1] * 4, [0.0] * 4, [0.0] * 4, intruder=2)
     assert reward_3d(np.zeros(4), np.zeros(4), before, other).tolist() == [0, 0, 0, 0]
+    # P: off the track and not getting back (horizontally or vertically) costs, whether the
+    # pilot moves away or flies parallel; getting back, or being on the track, does not
+    z = np.zeros(5)
+    b = feats([0.0] * 5, [0.0] * 5, [1 * nm, 1 * nm, 1 * nm, 0.0, 0.05 * nm],
+              [0.0, 0.0, 0.0, 2000 * ft, 50 * ft], status=False)  # fmt: skip
+    a = feats([0.0] * 5, [0.0] * 5, [1.2 * nm, 1 * nm, 0.8 * nm, 0.0, 0.06 * nm],
+              [0.0, 0.0, 0.0, 2000 * ft, 60 * ft], status=False)  # fmt: skip
+    assert reward_3d(z, z, b, a).tolist() == [-1, -1, 0, -1, 0]
     with pytest.raises(ValueError, match="w_path"):
         Reward3DConfig(w_path=-1)

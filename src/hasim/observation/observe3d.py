@@ -173,6 +173,8 @@ class Features3D:
     enc_h: np.ndarray  # (n,) code in {-1, -0.5, 0, 0.5, 1}
     enc_v: np.ndarray  # (n,)
     prev_action: np.ndarray  # (n,) int action code 0..4
+    track_h: np.ndarray  # (n,) m: horizontal distance from the ideal trajectory (the segment)
+    track_v: np.ndarray  # (n,) m: |altitude - the ideal trajectory's altitude abeam|
 
 
 def wrap_angle(a: np.ndarray) -> np.ndarray:
@@ -246,6 +248,20 @@ def _entry_time(rx, ry, rz, wx, wy, wz, radius, band):
     return np.where(t_in <= t_out, t_in, np.inf), t_out
 
 
+def track_offsets(
+    origin: np.ndarray, dest: np.ndarray, pos: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """(n,) horizontal and vertical distance [m] of pos from the ideal trajectory (the segment
+    origin -> destination; the vertical one abeam of the position, clamped to the segment)."""
+    u = dest - origin
+    L2 = u[:, 0] ** 2 + u[:, 1] ** 2
+    safe = np.where(L2 > 0, L2, 1.0)
+    s = ((pos[:, 0] - origin[:, 0]) * u[:, 0] + (pos[:, 1] - origin[:, 1]) * u[:, 1]) / safe
+    s = np.where(L2 > 0, np.clip(s, 0.0, 1.0), 1.0)
+    foot = origin + s[:, None] * u
+    return np.hypot(pos[:, 0] - foot[:, 0], pos[:, 1] - foot[:, 1]), np.abs(pos[:, 2] - foot[:, 2])
+
+
 def ideal_reference_point(
     origin: np.ndarray, dest: np.ndarray, pos: np.ndarray, aim_distance: float, reference: str
 ) -> np.ndarray:
@@ -291,6 +307,7 @@ def features_3d(
         config.ideal_reference,
     )  # fmt: skip
     to_ref = ref - pos_i
+    track_h, track_v = track_offsets(traffic.origin[b, i], traffic.dest[b, i], pos_i)
     beta_h = wrap_angle(psi_i - np.arctan2(to_ref[:, 0], to_ref[:, 1]))
     beta_v = th_i - np.arctan2(to_ref[:, 2], np.hypot(to_ref[:, 0], to_ref[:, 1]))
     # every other aircraft of the same episode: (n, N)
@@ -339,6 +356,8 @@ def features_3d(
         enc_h=np.where(status, enc_h, zero),
         enc_v=np.where(status, enc_v, zero),
         prev_action=traffic.prev_action[b, i].astype(np.int64),
+        track_h=track_h,
+        track_v=track_v,
     )
 
 

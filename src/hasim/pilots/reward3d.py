@@ -8,8 +8,13 @@ Per decision step (5 s) and pilot (``algorithms.md`` §6.2):
 * **A** = 1 when the pilot is "getting closer to the intruder in terms of approach angle": the
   same intruder is observed before and after the step and |phi_H| or |phi_V| decreased by more
   than ``angle_tol`` (the nose turns toward it; §6.2 REC reading); else 0;
-* **P** = 1 when the pilot "goes away from its trajectory vector in terms of angle": |beta_H| or
-  |beta_V| increased by more than ``angle_tol``; else 0.
+* **P** = 1 when the pilot is off its ideal trajectory (the segment start -> destination) and
+  not getting back to it: in the horizontal plane, or vertically, its distance from the
+  trajectory is above ``track_tol_h`` (0.1 nm) / ``track_tol_v`` (100 ft) at the end of the
+  step and did not shrink during it; else 0. (The thesis: "whether the aircraft gets closer to
+  or goes away from its trajectory vector"; until 2026-12 P was "|beta| grew", under which a
+  pilot that had climbed away and flew level, or parallel to its track, paid nothing and never
+  came back.)
 
 Default weights (100, 10, 1, 1) are §6.2's recommendation (the thesis publishes none).
 """
@@ -23,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from ..observation.observe3d import Features3D
-from ..units import DEG
+from ..units import DEG, FT, NM
 
 
 @dataclass(frozen=True)
@@ -35,7 +40,13 @@ class Reward3DConfig:
     w_approach: float = 1.0
     w_path: float = 1.0
     angle_tol: float = 0.1 * DEG
-    """Changes of |phi| or |beta| below this [rad] count as "no change" (numerical noise)."""
+    """Changes of |phi| below this [rad] count as "no change" (numerical noise)."""
+    track_tol_h: float = 0.1 * NM
+    """m: horizontal distance from the ideal trajectory that counts as on it."""
+    track_tol_v: float = 100.0 * FT
+    """m: vertical distance from the ideal trajectory that counts as on it."""
+    track_eps: float = 1.0
+    """m: a distance that shrank by less than this did not shrink."""
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -60,12 +71,16 @@ def approach_flag(before: Features3D, after: Features3D, tol: float) -> np.ndarr
     return (same & closer).astype(float)
 
 
-def path_flag(before: Features3D, after: Features3D, tol: float) -> np.ndarray:
-    """P: 1.0 where |beta_H| or |beta_V| grew (turning away from the ideal trajectory)."""
-    away = (np.abs(after.beta_h) > np.abs(before.beta_h) + tol) | (
-        np.abs(after.beta_v) > np.abs(before.beta_v) + tol
+def path_flag(before: Features3D, after: Features3D, config: Reward3DConfig) -> np.ndarray:
+    """P: 1.0 where the pilot is off its trajectory (horizontally or vertically) and the
+    distance did not shrink over the step."""
+    off_h = (after.track_h > config.track_tol_h) & (
+        after.track_h > before.track_h - config.track_eps
     )
-    return away.astype(float)
+    off_v = (after.track_v > config.track_tol_v) & (
+        after.track_v > before.track_v - config.track_eps
+    )
+    return (off_h | off_v).astype(float)
 
 
 def reward_3d(
@@ -83,7 +98,7 @@ def reward_3d(
     C = np.asarray(near_col, dtype=float)
     S = np.asarray(near_sep, dtype=float)
     A = approach_flag(before, after, config.angle_tol)
-    P = path_flag(before, after, config.angle_tol)
+    P = path_flag(before, after, config)
     return -(
         config.w_collision * C + config.w_separation * S + config.w_approach * A + config.w_path * P
     )

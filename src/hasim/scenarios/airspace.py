@@ -55,6 +55,7 @@ import numpy as np
 
 from ..geometry import SeparationStandard, detect_conflict
 from ..params import EngineParams
+from ..performance.envelope import FIELDS, envelope_rows, feasible_vertical_rate
 from ..simulation import assign_levels
 from ..traffic import Traffic, make_traffic
 from ..units import DEG, KT, NM, ft_to_m, km_to_m
@@ -100,6 +101,30 @@ DEFAULT_DECISION_PERIOD = {"2d": 20.0, "3d": 5.0}  # s
 _PITCH_LIMIT = 10.0 * DEG  # rad: flight-path angles beyond the pilots' pitch limit are clipped
 
 
+def flight_path(states: MannedStates, idx, vertical: bool, keep_vertical_rate: bool = True):
+    """(theta, clipped) of states[idx]: the constant flight-path angle [rad] of each, its
+    vertical rate first clipped to what its type can fly around its altitude (the flight
+    envelope, :func:`hasim.performance.envelope.feasible_vertical_rate`) and to the pilots'
+    10 deg; ``clipped`` counts the states whose rate was reduced."""
+    n = len(states.gs[idx])
+    if not vertical:
+        return np.zeros(n), 0
+    vz = states.vz[idx] if keep_vertical_rate else np.zeros(n)
+    ok = feasible_vertical_rate(envelope_rows(states.typecode[idx]), states.pos[idx, 2], vz)
+    theta = np.clip(np.arctan2(ok, states.gs[idx]), -_PITCH_LIMIT, _PITCH_LIMIT)
+    return theta, int(np.count_nonzero(np.abs(ok) < np.abs(vz) - 1e-9))
+
+
+def ideal_length(pos, direction, exit_d, typecodes) -> np.ndarray:
+    """Length [m] of each manned aircraft's ideal trajectory from ``pos`` along ``direction``:
+    to the box exit ``exit_d``, or less where a climb reaches the type's ceiling."""
+    ceiling = envelope_rows(typecodes)[:, FIELDS.index("ceiling")]
+    uz = direction[:, 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        to_ceiling = np.where(uz > 0, (ceiling - pos[:, 2]) / uz, np.inf)
+    return np.minimum(exit_d, np.maximum(to_ceiling, 0.0))
+
+
 @dataclass(frozen=True)
 class UasPlan:
     """One UAS: start (3,) m, waypoints (W, 3) m (the last one is its destination), speed m/s."""
@@ -135,6 +160,7 @@ class AirspaceReport:
     predicted_conflicts: dict[str, int] = field(default_factory=dict)  # per pair category
     min_initial_separation: float = float("nan")  # m, horizontal, over all pairs
     inflow: dict = field(default_factory=dict)  # aircraft entering later (add_inflow)
+    vertical_rate_clipped: int = 0  # 3D: states whose climb / descent exceeds their envelope
 
     def summary(self) -> str:
         rej = ", ".join(f"{k}={v}" for k, v in self.rejected.items()) or "none"
@@ -152,6 +178,11 @@ class AirspaceReport:
                 f"; inflow: {self.inflow['n']} more aircraft enter over "
                 f"{self.inflow['window_s']:g} s"
                 if self.inflow
+                else ""
+            )
+            + (
+                f"; {self.vertical_rate_clipped} climbs/descents clipped to the aircraft's envelope"
+                if self.vertical_rate_clipped
                 else ""
             )
         )
@@ -214,6 +245,7 @@ class Airspace:
             self.uas,
             self.levels,
             self.t_start,
+            self.manned.typecode,
         )
 
     def params(self, **kw) -> EngineParams:
@@ -359,11 +391,12 @@ def random_uas_plans(
 
 
 def airspace_traffic(
-    pos, speed, track, theta, dest, uas: Sequence[UasPlan], levels, t_start=None
+    pos, speed, track, theta, dest, uas: Sequence[UasPlan], levels, t_start=None, typecode=None
 ) -> Traffic:
     """One-episode Traffic: manned (pos, speed, track, theta, dest) then the UAS plans.
 
-    ``t_start`` (M,) [s]: entry times of the manned aircraft (default: all at 0)."""
+    ``t_start`` (M,) [s]: entry times of the manned aircraft (default: all at 0);
+    ``typecode`` (M,): their aircraft types ("" or None: the default type)."""
     pos = np.asarray(pos, float).reshape(-1, 3)
     M, U = len(pos), len(uas)
     W = max([len(p.waypoints) for p in uas] + [1])
@@ -392,6 +425,9 @@ def airspace_traffic(
     ts = np.zeros(M + U)
     if t_start is not None:
         ts[:M] = t_start
+    types = np.full(M + U, None, dtype=object)
+    if typecode is not None:
+        types[:M] = [c or None for c in np.asarray(typecode, dtype=str)]
     return make_traffic(
         allpos[None],
         spd[None],
@@ -402,6 +438,7 @@ def airspace_traffic(
         waypoints=wps[None],
         level=np.asarray(levels, np.int8)[None],
         t_start=ts[None],
+        aircraft_type=types[None],
     )
 
 
@@ -456,12 +493,9 @@ def build_airspace(
     rejected: dict[str, int] = {}
 
     pos = states.pos.copy()
-    if vertical:
-        vz = states.vz if keep_vertical_rate else np.zeros(len(states))
-        theta = np.clip(np.arctan2(vz, states.gs), -_PITCH_LIMIT, _PITCH_LIMIT)
-    else:
+    theta, _ = flight_path(states, slice(None), vertical, keep_vertical_rate)
+    if not vertical:
         pos[:, 2] = altitude_2d  # thesis 2.2: everybody projected to one altitude
-        theta = np.zeros(len(states))
     speed = states.gs / np.cos(theta)  # constant speed along the path; horizontal part = gs
     direction = _direction(states.track, theta)
     exit_d = box.exit_distance(pos, direction, vertical)
@@ -514,8 +548,12 @@ def build_airspace(
         speed[idx] * np.sin(theta[idx]),
         states.label[idx],
         states.time[idx],
+        states.typecode[idx],
     )
-    dest = pos[idx] + (exit_d[idx] - edge_margin)[:, None] * direction[idx]
+    ahead = ideal_length(pos[idx], direction[idx], exit_d[idx] - edge_margin, placed.typecode)
+    dest = pos[idx] + ahead[:, None] * direction[idx]
+    if vertical:
+        rep.vertical_rate_clipped = flight_path(states, idx, True, keep_vertical_rate)[1]
 
     uas_kw = dict(uas_options or {})
     uas_kw.setdefault("altitude_2d", altitude_2d)
@@ -643,11 +681,7 @@ def add_inflow(
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0x1F10]))
     box, vertical = air.box, air.vertical
     k = rng.choice(len(states), size=n, replace=len(states) < n)
-    theta = (
-        np.clip(np.arctan2(states.vz[k], states.gs[k]), -_PITCH_LIMIT, _PITCH_LIMIT)
-        if vertical
-        else np.zeros(n)
-    )
+    theta, _ = flight_path(states, k, vertical)
     pos = states.pos[k].copy()
     if not vertical:
         pos[:, 2] = air.manned.pos[0, 2] if len(air.manned) else ft_to_m(35000.0)
@@ -656,7 +690,8 @@ def add_inflow(
     entry = pos - np.maximum(back - NM, 0.0)[:, None] * horiz
     direction = _direction(states.track[k], theta)
     ahead = box.exit_distance(entry, direction, vertical)
-    dest = entry + np.maximum(ahead - NM, 0.0)[:, None] * direction
+    ahead = ideal_length(entry, direction, np.maximum(ahead - NM, 0.0), states.typecode[k])
+    dest = entry + ahead[:, None] * direction
     speed = states.gs[k] / np.cos(theta)
     t_in = np.sort(rng.uniform(0.0, window, n))
     M0 = len(air.manned)
@@ -667,6 +702,7 @@ def add_inflow(
         np.concatenate([air.manned.vz, speed * np.sin(theta)]),
         np.concatenate([air.manned.label, states.label[k]]),
         np.concatenate([air.manned.time, states.time[k]]),
+        np.concatenate([air.manned.typecode, states.typecode[k]]),
     )
     t0 = air.t_start if air.t_start is not None else np.zeros(M0)
     is_uas = np.arange(M0 + n + len(air.uas)) >= M0 + n

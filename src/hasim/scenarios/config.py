@@ -36,6 +36,13 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from ..params import EngineParams, SAAParams
+from ..performance.envelope import (
+    DEFAULT_TYPE,
+    envelope_row,
+    envelope_table,
+    known_types,
+    vertical_rates,
+)
 from ..traffic import UAS_LEVEL
 from ..units import (
     deg_to_rad,
@@ -118,6 +125,15 @@ class AirspaceConfig(_Model):
     width_km: float = Field(default=600.0, gt=0, description="east-west extent [km]")
     length_km: float = Field(default=300.0, gt=0, description="north-south extent [km]")
     ceiling_ft: float = Field(default=45000.0, gt=0, description="top of the 3d box [ft]")
+    floor_ft: float = Field(
+        default=0.0, ge=0, description="3d: bottom of the box [ft]; aircraft level off above it"
+    )
+    vertical_rate_limit_fpm: float | None = Field(
+        default=None,
+        gt=0,
+        description="3d: cap on every manned aircraft's climb and descent rate [ft/min] "
+        "(default: each aircraft's own performance)",
+    )
     altitude_2d_ft: float = Field(
         default=35000.0, ge=0, description="2d: the one altitude everybody flies at [ft]"
     )
@@ -178,6 +194,11 @@ class Aircraft(_Model):
         "first waypoint",
     )
     vrate_fpm: float = Field(default=0.0, description="3d manned: constant flight-path angle")
+    type: str | None = Field(
+        default=None,
+        description="manned: ICAO aircraft type (e.g. A320, B738) for its vertical "
+        "performance (OpenAP); default A320",
+    )
     level: Literal[0, 1, 2] | None = Field(
         default=None, description="manned: fixed pilot level (default: drawn from level_mix)"
     )
@@ -264,6 +285,12 @@ class ScenarioConfig(_Model):
             decision_period=self.decision_period,
             bounds=self.box().bounds,
             responsibility=self.responsibility,
+            altitude_limits=(ft_to_m(self.airspace.floor_ft), ft_to_m(self.airspace.ceiling_ft)),
+            vertical_rate_limit=(
+                None
+                if self.airspace.vertical_rate_limit_fpm is None
+                else fpm_to_ms(self.airspace.vertical_rate_limit_fpm)
+            ),
             saa=SAAParams(
                 method=s.method,
                 saa2_mode=s.saa2_mode,
@@ -302,6 +329,8 @@ def _semantic_problems(cfg: ScenarioConfig) -> list[tuple[tuple, Any, str]]:
         out.append((("aircraft",), [], "no aircraft: give an aircraft list or a traffic source"))
     a = cfg.airspace
     vertical = cfg.framework == "3d"
+    if not a.floor_ft < a.ceiling_ft:
+        out.append(((*("airspace",), "floor_ft"), a.floor_ft, "must be below ceiling_ft"))
     half_w, half_l = m_to_nm(km_to_m(a.width_km)) / 2, m_to_nm(km_to_m(a.length_km)) / 2
 
     def check_point(loc, east, north, alt, need_alt):
@@ -313,8 +342,8 @@ def _semantic_problems(cfg: ScenarioConfig) -> list[tuple[tuple, Any, str]]:
             if alt is None:
                 if need_alt:
                     out.append(((*loc, "alt_ft"), None, "required in the 3d framework"))
-            elif not 0 <= alt <= a.ceiling_ft:
-                out.append(((*loc, "alt_ft"), alt, f"outside 0..{a.ceiling_ft:g} ft"))
+            elif not a.floor_ft <= alt <= a.ceiling_ft:
+                out.append(((*loc, "alt_ft"), alt, f"outside {a.floor_ft:g}..{a.ceiling_ft:g} ft"))
         elif alt is not None and alt != a.altitude_2d_ft:
             out.append(
                 (
@@ -369,6 +398,27 @@ def _semantic_problems(cfg: ScenarioConfig) -> list[tuple[tuple, Any, str]]:
                         "flight-path angle beyond the "
                         f"+-{PITCH_LIMIT_DEG:g} deg pitch limit at speed_kt = "
                         f"{ac.speed_kt:g}",
+                    )
+                )
+            elif vertical and ac.alt_ft is not None:
+                up, dn = vertical_rates(envelope_row(ac.type), ft_to_m(ac.alt_ft))
+                if not -float(dn) - 1e-6 <= vz <= float(up) + 1e-6:
+                    out.append(
+                        (
+                            (*loc, "vrate_fpm"),
+                            ac.vrate_fpm,
+                            f"beyond what a {ac.type or DEFAULT_TYPE} can fly at "
+                            f"{ac.alt_ft:g} ft ({-ms_to_fpm(float(dn)):.0f} to "
+                            f"{ms_to_fpm(float(up)):.0f} ft/min)",
+                        )
+                    )
+            if ac.type is not None and ac.type.strip().upper() not in envelope_table():
+                out.append(
+                    (
+                        (*loc, "type"),
+                        ac.type,
+                        f"unknown aircraft type (known: {', '.join(known_types())}; omit "
+                        f"for the default {DEFAULT_TYPE})",
                     )
                 )
         else:
@@ -528,7 +578,7 @@ def build_scenario(cfg: ScenarioConfig) -> Scenario:
     vertical = cfg.framework == "3d"
     box = cfg.box()
     alt2d = ft_to_m(cfg.airspace.altitude_2d_ft)
-    pos, speed, track, theta, dest, plans, t_start = [], [], [], [], [], [], []
+    pos, speed, track, theta, dest, plans, t_start, types = [], [], [], [], [], [], [], []
     if cfg.traffic is not None:
         t = cfg.traffic
         air = asp.crowded_airspace(
@@ -555,6 +605,7 @@ def build_scenario(cfg: ScenarioConfig) -> Scenario:
         dest += list(air.dest)
         plans += air.uas
         t_start += list(air.t_start if air.t_start is not None else np.zeros(len(air.dest)))
+        types += list(air.manned.typecode)
     fixed: dict[int, int] = {}  # manned index -> explicit level
     for ac in cfg.aircraft:
         z = alt2d if not vertical else ft_to_m(ac.alt_ft)
@@ -577,7 +628,9 @@ def build_scenario(cfg: ScenarioConfig) -> Scenario:
         th = math.asin(fpm_to_ms(ac.vrate_fpm) / v) if vertical else 0.0
         if ac.dest is None:
             u = np.array([math.sin(psi) * math.cos(th), math.cos(psi) * math.cos(th), math.sin(th)])
-            d = p + max(float(box.exit_distance(p, u, vertical)) - nm_to_m(1.0), 0.0) * u
+            ahead = max(float(box.exit_distance(p, u, vertical)) - nm_to_m(1.0), 0.0)
+            ahead = float(asp.ideal_length(p[None], u[None], np.array([ahead]), [ac.type or ""])[0])
+            d = p + ahead * u
         else:
             dz = (
                 (ft_to_m(ac.dest.alt_ft) if ac.dest.alt_ft is not None else z)
@@ -593,6 +646,7 @@ def build_scenario(cfg: ScenarioConfig) -> Scenario:
         track.append(psi)
         theta.append(th)
         dest.append(d)
+        types.append(ac.type or "")
     M, U = len(pos), len(plans)
     is_uas = np.arange(M + U) >= M
     levels = asp.draw_levels(is_uas, cfg.level_mix, cfg.seed)
@@ -608,6 +662,7 @@ def build_scenario(cfg: ScenarioConfig) -> Scenario:
         plans,
         levels,
         np.array(t_start, dtype=float),
+        np.array(types, dtype=str) if types else None,
     )
     return Scenario(
         tr,
@@ -673,6 +728,8 @@ def config_from_airspace(
         }
         if vertical:
             ac["vrate_fpm"] = _r(ms_to_fpm(air.speed[i] * math.sin(air.theta[i])), "fpm")
+            if air.manned.typecode[i]:
+                ac["type"] = str(air.manned.typecode[i])
         else:
             del ac["alt_ft"]  # 2d: everybody at airspace.altitude_2d_ft
         ac["dest"] = _point(air.dest[i])

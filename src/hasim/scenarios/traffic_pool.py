@@ -76,7 +76,8 @@ class MannedStates:
 
     ``pos`` (N, 3) m (z = altitude), ``gs`` (N,) horizontal ground speed m/s, ``track`` (N,)
     rad clockwise from north, ``vz`` (N,) vertical rate m/s, ``label`` (N,) text (e.g.
-    the flight id), ``time`` (N,) s of the state (unix; NaN if unknown).
+    the flight id), ``time`` (N,) s of the state (unix; NaN if unknown), ``typecode`` (N,)
+    ICAO aircraft type designator ("" if unknown: the default type's performance).
     """
 
     pos: np.ndarray
@@ -85,6 +86,7 @@ class MannedStates:
     vz: np.ndarray
     label: np.ndarray = None  # type: ignore[assignment]
     time: np.ndarray = None  # type: ignore[assignment]
+    typecode: np.ndarray = None  # type: ignore[assignment]
 
     def __post_init__(self):
         pos = np.asarray(self.pos, dtype=float)
@@ -111,9 +113,14 @@ class MannedStates:
             else np.asarray(self.label, dtype=str)
         )
         time = np.full(n, np.nan) if self.time is None else np.asarray(self.time, dtype=float)
-        if label.shape != (n,) or time.shape != (n,):
-            raise ValueError(f"label and time must have shape ({n},)")
-        for name, a in {**arrays, "label": label, "time": time}.items():
+        typecode = (
+            np.full(n, "", dtype="<U8")
+            if self.typecode is None
+            else np.asarray(self.typecode, dtype=str)
+        )
+        if label.shape != (n,) or time.shape != (n,) or typecode.shape != (n,):
+            raise ValueError(f"label, time and typecode must have shape ({n},)")
+        for name, a in {**arrays, "label": label, "time": time, "typecode": typecode}.items():
             object.__setattr__(self, name, a)
 
     def __len__(self) -> int:
@@ -132,6 +139,7 @@ class MannedStates:
             vz=traffic.vz,
             label=label,
             time=traffic.time,
+            typecode=getattr(traffic, "typecode", None),  # ADS-B sources may name the type
         )
 
     def take(self, idx) -> MannedStates:
@@ -142,6 +150,7 @@ class MannedStates:
             self.vz[idx],
             self.label[idx],
             self.time[idx],
+            self.typecode[idx],
         )
 
     def shifted(self, offset) -> MannedStates:
@@ -153,6 +162,7 @@ class MannedStates:
             self.vz,
             self.label,
             self.time,
+            self.typecode,
         )
 
 
@@ -207,7 +217,9 @@ def spread_along_track(
     pos = states.pos.copy()
     pos[:, 0] = x0 + np.mod(pos[:, 0] + dt * states.gs * np.sin(states.track) - x0, x1 - x0)
     pos[:, 1] = y0 + np.mod(pos[:, 1] + dt * states.gs * np.cos(states.track) - y0, y1 - y0)
-    return MannedStates(pos, states.gs, states.track, states.vz, states.label, states.time + dt)
+    return MannedStates(
+        pos, states.gs, states.track, states.vz, states.label, states.time + dt, states.typecode
+    )
 
 
 def tile_to_box(
@@ -247,6 +259,7 @@ def tile_to_box(
                     part.vz,
                     np.char.add(part.label, f"@{j * nx + i}"),
                     part.time,
+                    part.typecode,
                 )
             )
             tile.append(np.full(int(inside.sum()), j * nx + i))
@@ -257,5 +270,6 @@ def tile_to_box(
         np.concatenate([p.vz for p in parts]),
         np.concatenate([p.label for p in parts]),
         np.concatenate([p.time for p in parts]),
+        np.concatenate([p.typecode for p in parts]),
     )
     return cand, np.concatenate(tile), {"tiles": (nx, ny), "tile_size": (float(w), float(h))}

@@ -9,17 +9,9 @@ against the level-1 network just written to the same directory)::
 
 (equivalently ``python -m hasim.training.train3d --level 1 --out ...``).
 
-**Episode** (``algorithms.md`` §2.4 REC; the thesis's definition is truncated): one random 3D
-encounter (:mod:`hasim.scenarios.random3d`) of the trainee (aircraft 0) and one level-(k-1)
-intruder, started 20 s before the straight-line entry into the trainee's observation cylinder
-(so the pilot detects it at once, as in the experiments); in a share ``p_harmless`` (50 %) of
-the episodes the intruder's track is moved aside so that it passes harmlessly (quiet flight:
-if every episode held a threat, "nothing in view" would be no evidence of safety and the pilot
-would learn to climb or descend blindly whenever it sees nothing);
-the distance horizon of each episode is drawn from (5, 7.5, 10) nm, so one network serves all
-three horizons (the observation does not contain the horizon). The trainee decides every 5 s;
-the episode ends when the pair is past CPA and beyond the distance horizon (terminal), on a
-collision (terminal), or after 300 s (a time-out: not terminal, its target still bootstraps).
+**Episodes**: :mod:`hasim.training.episodes3d` (random encounters starting at the horizon
+entry, harmless intruders, displaced trainees; each episode runs through the recovery to the
+track).
 
 **NFQ loop** (growing batch, Riedmiller 2005; ``hasim.learning.nfq`` provides the pieces). One
 *iteration* = run ``episodes_per_iteration`` epsilon-greedy episodes with the current Q_k at
@@ -72,22 +64,15 @@ from ..observation.observe3d import (
     ACTION_CODES,
     DISTANCE_HORIZONS_NM,
     Observation3DConfig,
-    encode_3d,
-    features_3d,
 )
 from ..pilots.nfq import NFQPilot
-from ..pilots.reward3d import Reward3DConfig, reward_3d
+from ..pilots.reward3d import Reward3DConfig
 from ..scenarios.random3d import (
-    EncounterGeometry3D,
     Random3DConfig,
-    default_lead,
-    encounter_over,
-    place_encounters_3d,
-    sample_geometry_3d,
 )
-from ..step import SimState, decision_step
-from ..units import NM
+from ..units import FT, NM
 from . import runner
+from .episodes3d import Batch, TrainingEncounters, run_episodes, sample_training_encounters
 from .runner import TrainOutcome
 
 CHECKPOINT_FORMAT = "hasim.train3d.checkpoint"
@@ -97,7 +82,7 @@ DEFAULT_NFQ = NFQConfig(
     gamma=0.9,  # per 5 s decision
     rprop_epochs=150,
     reward_scale=10.0,  # per-step rewards are -111..0; targets then stay ~|10|
-    max_transitions=40_000,
+    max_transitions=120_000,  # ~20 iterations of episodes that run through the recovery
     epsilon_start=1.0,
     epsilon_end=0.05,
     epsilon_decay_fraction=0.4,
@@ -118,8 +103,9 @@ class Train3DConfig:
     """Encounters flown (batched) with the current Q before each fit."""
     horizons_nm: tuple[float, ...] = DISTANCE_HORIZONS_NM
     """Distance horizons [nm] the episodes draw from (uniformly)."""
-    max_episode_time: float = 300.0
-    """s: episode time-out (60 decisions at 5 s)."""
+    max_episode_time: float = 600.0
+    """s: episode time-out (120 decisions at 5 s): long enough for the recovery to the track
+    after the encounter, which is part of the episode."""
     extra_lead_max: float = 0.0
     """s: training episodes start U[0, this] s earlier than the experiments' 20 s lead. Off by
     default: quiet flight before a *threat* teaches the pilot that "nothing in view" precedes a
@@ -130,6 +116,13 @@ class Train3DConfig:
     moved out to U[1.2, 2] x D_h, so it never enters the observation cylinder. Without such
     traffic every training episode holds a threat, and seeing nothing is no evidence of
     safety: the pilot learns to climb or descend blindly when no intruder is in view."""
+    p_displaced: float = 0.3
+    """Share of training episodes whose trainee starts off its ideal trajectory (flying
+    parallel to it, U[0.3, ``displace_h_max``] to either side and U[200 ft,
+    ``displace_v_max``] above or below): the return to the track is learned also without a
+    conflict before it."""
+    displace_h_max: float = 3.0 * NM
+    displace_v_max: float = 3000.0 * FT
     opponent_temperature: float | None = None
     """None: the level-(k-1) network acts greedily; T > 0: softmax(Q/T)."""
     eval_every: int = 10
@@ -156,6 +149,9 @@ class Train3DConfig:
             "max_episode_time": self.max_episode_time > 0,
             "extra_lead_max": self.extra_lead_max >= 0,
             "p_harmless": 0 <= self.p_harmless <= 1,
+            "p_displaced": 0 <= self.p_displaced <= 1,
+            "displace_h_max": self.displace_h_max >= 0.3 * NM,
+            "displace_v_max": self.displace_v_max >= 200.0 * FT,
             "eval_every": self.eval_every >= 1,
             "eval_episodes": self.eval_episodes >= 1,
             "convergence_patience": self.convergence_patience >= 1,
@@ -190,126 +186,6 @@ def quick_config(level: int = 1, seed: int = 0) -> Train3DConfig:
         eval_every=2,
         eval_episodes=6,
         nfq=replace(DEFAULT_NFQ, rprop_epochs=10, max_transitions=5_000),
-    )
-
-
-# --------------------------------------------------------------------------- the environment
-@dataclass
-class Batch:
-    """Transitions and per-episode statistics of one iteration's episodes."""
-
-    s: np.ndarray
-    a: np.ndarray
-    r: np.ndarray
-    s2: np.ndarray
-    terminal: np.ndarray
-    episode_reward: np.ndarray  # (E,)
-    violation: np.ndarray  # (E,) bool: the pair lost separation
-    collision: np.ndarray  # (E,) bool
-    length: np.ndarray  # (E,) decisions
-
-
-def make_harmless(
-    geom: EncounterGeometry3D, which: np.ndarray, miss: np.ndarray
-) -> EncounterGeometry3D:
-    """The geometries with the intruder's CPA moved sideways to a horizontal miss ``miss`` [m]
-    where ``which`` (the encounter stays a straight-line fly-by, now without conflict)."""
-    w = geom.vel[:, 1] - geom.vel[:, 0]
-    wh = np.hypot(w[:, 0], w[:, 1])
-    normal = np.stack([w[:, 1] / wh, -w[:, 0] / wh], axis=1)
-    pos = geom.pos_cpa.copy()
-    pos[which, 1, :2] = pos[which, 0, :2] + miss[which, None] * normal[which]
-    return EncounterGeometry3D(geom.speed, geom.psi, geom.theta, pos)
-
-
-def epsilon_at(iteration: int, config: Train3DConfig) -> float:
-    """Linear decay over the first ``nfq.epsilon_decay_fraction`` of the iterations."""
-    n = config.nfq
-    span = n.epsilon_decay_fraction * config.iterations
-    frac = 1.0 if span <= 0 else min(iteration / span, 1.0)
-    return n.epsilon_start + frac * (n.epsilon_end - n.epsilon_start)
-
-
-def run_episodes(
-    config: Train3DConfig,
-    q: MLP,
-    epsilon: float,
-    opponent: NFQPilot | None,
-    rng: np.random.Generator,
-    geom: EncounterGeometry3D | None = None,
-    horizon: np.ndarray | None = None,
-    lead: np.ndarray | None = None,
-) -> Batch:
-    """Fly a batch of encounters at once (the trainee is aircraft 0), epsilon-greedy in ``q``.
-
-    Default: ``episodes_per_iteration`` new encounters with random horizons and leads drawn
-    from ``rng``; or the given geometries, horizons [m] and leads [s] (the validation set).
-    """
-    if geom is None:
-        E = config.episodes_per_iteration
-        geom = sample_geometry_3d(E, rng, config.encounters)
-        horizon = rng.choice(np.asarray(config.horizons_nm) * NM, E)
-        lead = default_lead(config.encounters) + rng.uniform(0.0, config.extra_lead_max, E)
-        geom = make_harmless(
-            geom, rng.random(E) < config.p_harmless, horizon * rng.uniform(1.2, 2.0, E)
-        )
-    E = geom.n
-    enc = place_encounters_3d(
-        geom, horizon, levels=(config.level, config.level - 1), config=config.encounters, lead=lead
-    )
-    tr, params = enc.traffic, enc.params
-    obs = config.observation
-    state = SimState.start(tr)
-    ms = state.metrics
-    n_ticks = round(config.max_episode_time / params.decision_period)
-    running = np.ones(E, dtype=bool)
-    ep_reward = np.zeros(E)
-    length = np.zeros(E, dtype=np.int64)
-    out: dict[str, list] = {key: [] for key in ("s", "a", "r", "s2", "terminal")}
-
-    def trainee_features(rows):
-        m = np.zeros((E, 2), dtype=bool)
-        m[rows, 0] = True
-        return m, features_3d(tr, params, m, obs, horizon=horizon[rows])
-
-    for tick in range(n_ticks):
-        rows = np.nonzero(running)[0]
-        if len(rows) == 0:
-            break
-        m0, f = trainee_features(rows)
-        s = encode_3d(f, obs)
-        greedy = np.argmax(q.q_values(s, ACTION_CODES), axis=1)
-        u, rand_a = rng.random(len(rows)), rng.integers(0, len(ACTION_CODES), len(rows))
-        a = np.where(u < epsilon, rand_a, greedy).astype(np.int8)
-        commands = [(m0, a)]
-        if opponent is not None:  # the level-(k-1) intruder (level-0 simply holds)
-            m1 = np.zeros((E, 2), dtype=bool)
-            m1[rows, 1] = True
-            oc = opponent.obs_config
-            o = encode_3d(features_3d(tr, params, m1, oc, horizon=horizon[rows]), oc)
-            commands.append((m1, opponent.act(o, rng)))
-        decision_step(state, params, commands)
-        _, f2 = trainee_features(rows)
-        r = reward_3d(ms.near_col[rows, 0], ms.near_sep[rows, 0], f, f2, config.reward)
-        terminal = (ms.near_col[rows, 0] > 0) | encounter_over(tr, horizon)[rows]
-        for key, v in zip(out, (s, a, r, encode_3d(f2, obs), terminal), strict=True):
-            out[key].append(v)
-        ep_reward[rows] += r
-        length[rows] += 1
-        ended = rows[terminal | (tick == n_ticks - 1)]
-        running[ended] = False
-        tr.active[ended] = False  # the engine skips finished episodes
-    cat = {key: np.concatenate(v) for key, v in out.items()}
-    return Batch(
-        cat["s"],
-        cat["a"].astype(np.int64),
-        cat["r"],
-        cat["s2"],
-        cat["terminal"],
-        ep_reward,
-        ms.los_events[:, 1] > 0,
-        ms.col_events[:, 1] > 0,
-        length,
     )
 
 
@@ -353,22 +229,16 @@ class TrainState:
         )
 
 
-def validation_set(config: Train3DConfig) -> tuple[EncounterGeometry3D, np.ndarray, np.ndarray]:
-    """The fixed validation encounters, horizons [m] (equal shares) and leads [s] (own seed)."""
+def validation_set(config: Train3DConfig) -> TrainingEncounters:
+    """The fixed validation encounters (own seed; the horizons in equal shares)."""
     rng = np.random.default_rng(np.random.SeedSequence(config.seed, spawn_key=(4,)))
-    geom = sample_geometry_3d(config.eval_episodes, rng, config.encounters)
-    h = np.resize(np.asarray(config.horizons_nm) * NM, config.eval_episodes)
-    n = config.eval_episodes
-    lead = default_lead(config.encounters) + rng.uniform(0.0, config.extra_lead_max, n)
-    geom = make_harmless(geom, rng.random(n) < config.p_harmless, h * rng.uniform(1.2, 2.0, n))
-    return geom, h, lead
+    return sample_training_encounters(config, config.eval_episodes, rng, equal_horizons=True)
 
 
 def evaluate(config: Train3DConfig, q: MLP, opponent: NFQPilot | None) -> Batch:
     """Greedy episodes on the validation set (a fixed generator: same draws every time)."""
-    geom, h, lead = validation_set(config)
     rng = np.random.default_rng(np.random.SeedSequence(config.seed, spawn_key=(5,)))
-    return run_episodes(config, q, 0.0, opponent, rng, geom, h, lead)
+    return run_episodes(config, q, 0.0, opponent, rng, validation_set(config))
 
 
 def has_converged(evals: dict[str, list], config: Train3DConfig, epsilon: float) -> bool:
@@ -382,11 +252,20 @@ def has_converged(evals: dict[str, list], config: Train3DConfig, epsilon: float)
     return bool(r[-p:].max() <= best_before + tol)
 
 
+def epsilon_at(iteration: int, config: Train3DConfig) -> float:
+    """Linear decay over the first ``nfq.epsilon_decay_fraction`` of the iterations."""
+    n = config.nfq
+    span = n.epsilon_decay_fraction * config.iterations
+    frac = 1.0 if span <= 0 else min(iteration / span, 1.0)
+    return n.epsilon_start + frac * (n.epsilon_end - n.epsilon_start)
+
+
 def run_iteration(state: TrainState, config: Train3DConfig, opponent: NFQPilot | None) -> dict:
     """Episodes with the current Q, one NFQ fit over the whole buffer, maybe an evaluation."""
     eps = epsilon_at(state.iteration, config)
     q = export_mlp(state.net, config.nfq)
-    batch = run_episodes(config, q, eps, opponent, state.rng)
+    enc = sample_training_encounters(config, config.episodes_per_iteration, state.rng)
+    batch = run_episodes(config, q, eps, opponent, state.rng, enc)
     for t in range(len(batch.a)):
         state.buffer.add(
             batch.s[t], int(batch.a[t]), float(batch.r[t]), batch.s2[t], bool(batch.terminal[t])

@@ -1,0 +1,182 @@
+"""The 3D training environment: which encounters a trainee flies, and how one batch is flown.
+
+**An episode** (``algorithms.md`` §2.4 REC; the thesis's definition is truncated): one random
+3D encounter (:mod:`hasim.scenarios.random3d`) of the trainee (aircraft 0) and one
+level-(k-1) intruder, starting where the intruder enters the distance horizon (thesis 3.2.1).
+Two kinds of variation make the trainee see what it must learn beyond the conflict itself:
+
+* in a share ``p_harmless`` of the episodes the intruder's track is moved aside so that it
+  passes harmlessly (quiet flight: if every episode held a threat, "nothing in view" would be
+  no evidence of safety and the pilot would learn to climb or descend blindly);
+* in a share ``p_displaced`` the trainee starts off its ideal trajectory, flying parallel to
+  it: getting back is learned also without a conflict before it.
+
+The distance horizon of each episode is drawn from (5, 7.5, 10) nm, so one network serves all
+three (the observation does not contain the horizon). The trainee decides every 5 s. The
+episode ends (terminal) on a collision, or once the encounter is over (the pair past CPA and
+beyond the horizon) *and* the trainee is back on its trajectory (within the reward's on-track
+tolerances): the recovery is part of the episode. Otherwise it is cut at ``max_episode_time``
+(a time-out, not terminal: its target still bootstraps).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..learning.mlp import MLP
+from ..observation.observe3d import ACTION_CODES, encode_3d, features_3d
+from ..pilots.nfq import NFQPilot
+from ..pilots.reward3d import reward_3d
+from ..scenarios.random3d import (
+    EncounterGeometry3D,
+    default_lead,
+    encounter_over,
+    place_encounters_3d,
+    sample_geometry_3d,
+)
+from ..step import SimState, decision_step
+from ..units import NM
+
+if TYPE_CHECKING:
+    from .train3d import Train3DConfig
+
+
+@dataclass
+class TrainingEncounters:
+    """E training encounters: geometry, horizon [m], lead [s], trainee displacement [m]."""
+
+    geometry: EncounterGeometry3D
+    horizon: np.ndarray  # (E,)
+    lead: np.ndarray  # (E,)
+    displacement: np.ndarray  # (E, 3): trainee position minus its ideal trajectory
+
+
+@dataclass
+class Batch:
+    """Transitions and per-episode statistics of one batch of episodes."""
+
+    s: np.ndarray
+    a: np.ndarray
+    r: np.ndarray
+    s2: np.ndarray
+    terminal: np.ndarray
+    episode_reward: np.ndarray  # (E,)
+    violation: np.ndarray  # (E,) bool: the pair lost separation
+    collision: np.ndarray  # (E,) bool
+    length: np.ndarray  # (E,) decisions
+
+
+def make_harmless(
+    geom: EncounterGeometry3D, which: np.ndarray, miss: np.ndarray
+) -> EncounterGeometry3D:
+    """The geometries with the intruder's CPA moved sideways to a horizontal miss ``miss`` [m]
+    where ``which`` (the encounter stays a straight-line fly-by, now without conflict)."""
+    w = geom.vel[:, 1] - geom.vel[:, 0]
+    wh = np.hypot(w[:, 0], w[:, 1])
+    normal = np.stack([w[:, 1] / wh, -w[:, 0] / wh], axis=1)
+    pos = geom.pos_cpa.copy()
+    pos[which, 1, :2] = pos[which, 0, :2] + miss[which, None] * normal[which]
+    return EncounterGeometry3D(geom.speed, geom.psi, geom.theta, pos)
+
+
+def sample_training_encounters(
+    config: Train3DConfig, n: int, rng: np.random.Generator, equal_horizons: bool = False
+) -> TrainingEncounters:
+    """``n`` episodes drawn from ``rng`` (module docstring); horizons uniform, or in equal
+    shares (the validation set)."""
+    geom = sample_geometry_3d(n, rng, config.encounters)
+    hz = np.asarray(config.horizons_nm) * NM
+    horizon = np.resize(hz, n) if equal_horizons else rng.choice(hz, n)
+    lead = default_lead(config.encounters) + rng.uniform(0.0, config.extra_lead_max, n)
+    geom = make_harmless(geom, rng.random(n) < config.p_harmless, horizon * rng.uniform(1.2, 2, n))
+    # displaced trainees: a lateral and a vertical offset from the ideal trajectory
+    displaced = rng.random(n) < config.p_displaced
+    side = np.where(rng.random((n, 2)) < 0.5, -1.0, 1.0)
+    dh = side[:, 0] * rng.uniform(0.3 * NM, config.displace_h_max, n)
+    dv = side[:, 1] * rng.uniform(200 * 0.3048, config.displace_v_max, n)
+    psi = geom.psi[:, 0]
+    lateral = np.stack([np.cos(psi), -np.sin(psi)], axis=1)  # right of the track
+    disp = np.zeros((n, 3))
+    disp[:, :2] = dh[:, None] * lateral
+    disp[:, 2] = dv
+    disp[~displaced] = 0.0
+    return TrainingEncounters(geom, horizon, lead, disp)
+
+
+def run_episodes(
+    config: Train3DConfig,
+    q: MLP,
+    epsilon: float,
+    opponent: NFQPilot | None,
+    rng: np.random.Generator,
+    episodes: TrainingEncounters,
+) -> Batch:
+    """Fly a batch of episodes at once (the trainee is aircraft 0), epsilon-greedy in ``q``."""
+    horizon = episodes.horizon
+    E = episodes.geometry.n
+    enc = place_encounters_3d(
+        episodes.geometry, horizon, levels=(config.level, config.level - 1),
+        config=config.encounters, lead=episodes.lead,
+    )  # fmt: skip
+    tr, params = enc.traffic, enc.params
+    # a displaced trainee: its ideal trajectory (origin -> destination) moved off its position
+    tr.origin[:, 0] -= episodes.displacement
+    tr.dest[:, 0] -= episodes.displacement
+    obs, rew = config.observation, config.reward
+    state = SimState.start(tr)
+    ms = state.metrics
+    n_ticks = round(config.max_episode_time / params.decision_period)
+    running = np.ones(E, dtype=bool)
+    ep_reward = np.zeros(E)
+    length = np.zeros(E, dtype=np.int64)
+    out: dict[str, list] = {key: [] for key in ("s", "a", "r", "s2", "terminal")}
+
+    def trainee_features(rows):
+        m = np.zeros((E, 2), dtype=bool)
+        m[rows, 0] = True
+        return m, features_3d(tr, params, m, obs, horizon=horizon[rows])
+
+    for tick in range(n_ticks):
+        rows = np.nonzero(running)[0]
+        if len(rows) == 0:
+            break
+        m0, f = trainee_features(rows)
+        s = encode_3d(f, obs)
+        greedy = np.argmax(q.q_values(s, ACTION_CODES), axis=1)
+        u, rand_a = rng.random(len(rows)), rng.integers(0, len(ACTION_CODES), len(rows))
+        a = np.where(u < epsilon, rand_a, greedy).astype(np.int8)
+        commands = [(m0, a)]
+        if opponent is not None:  # the level-(k-1) intruder (level-0 simply holds)
+            m1 = np.zeros((E, 2), dtype=bool)
+            m1[rows, 1] = True
+            oc = opponent.obs_config
+            o = encode_3d(features_3d(tr, params, m1, oc, horizon=horizon[rows]), oc)
+            commands.append((m1, opponent.act(o, rng)))
+        decision_step(state, params, commands)
+        _, f2 = trainee_features(rows)
+        r = reward_3d(ms.near_col[rows, 0], ms.near_sep[rows, 0], f, f2, rew)
+        on_track = (f2.track_h <= rew.track_tol_h) & (f2.track_v <= rew.track_tol_v)
+        over = encounter_over(tr, horizon)[rows] & on_track
+        terminal = (ms.near_col[rows, 0] > 0) | over
+        for key, v in zip(out, (s, a, r, encode_3d(f2, obs), terminal), strict=True):
+            out[key].append(v)
+        ep_reward[rows] += r
+        length[rows] += 1
+        ended = rows[terminal | (tick == n_ticks - 1)]
+        running[ended] = False
+        tr.active[ended] = False  # the engine skips finished episodes
+    cat = {key: np.concatenate(v) for key, v in out.items()}
+    return Batch(
+        cat["s"],
+        cat["a"].astype(np.int64),
+        cat["r"],
+        cat["s2"],
+        cat["terminal"],
+        ep_reward,
+        ms.los_events[:, 1] > 0,
+        ms.col_events[:, 1] > 0,
+        length,
+    )
