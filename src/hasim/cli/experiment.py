@@ -51,6 +51,21 @@ def register(sub) -> None:
     v.add_argument(
         "--no-classify", action="store_true", help="skip the difficult-to-resolve search"
     )
+    v.add_argument(
+        "--vertical-rate-limit",
+        type=float,
+        default=None,
+        metavar="FPM",
+        help="cap on every aircraft's climb and descent rate [ft/min] (default: each "
+        "aircraft's own performance envelope, OpenAP)",
+    )
+    v.add_argument(
+        "--start",
+        choices=["horizon_entry", "before_entry"],
+        default="horizon_entry",
+        help="encounter start: when the intruder enters the distance horizon (default, thesis "
+        "3.2.1), or 20 s before it enters it (pilots see it earlier)",
+    )
     v.add_argument("--seed", type=int, default=0)
     v.add_argument("--out", default="results/violation_rates", metavar="DIR")
     v.set_defaults(func=run_violation_rates)
@@ -71,6 +86,10 @@ def run_violation_rates(args) -> int:
         raise UsageError(f"--n must be >= 1; got {args.n}")
     if any(h <= 0 for h in args.horizons):
         raise UsageError(f"--horizons must be > 0 nm; got {args.horizons}")
+    if args.vertical_rate_limit is not None and not args.vertical_rate_limit > 0:
+        raise UsageError(
+            f"--vertical-rate-limit must be > 0 ft/min; got {args.vertical_rate_limit}"
+        )
     pairings = tuple(args.pairings) if args.pairings else tuple(PAIRINGS)
     if bad := [p for p in pairings if p not in PAIRINGS]:
         raise UsageError(f"--pairings: unknown {bad}; expected some of {list(PAIRINGS)}")
@@ -80,8 +99,13 @@ def run_violation_rates(args) -> int:
         seed=args.seed,
         pairings=pairings,
         classify=not args.no_classify,
+        vertical_rate_limit_fpm=args.vertical_rate_limit,
     )
-    cfg = replace(cfg, dynamic=DynamicLevelKConfig(variant=args.variant))
+    cfg = replace(
+        cfg,
+        dynamic=DynamicLevelKConfig(variant=args.variant),
+        encounters=replace(cfg.encounters, start=args.start),
+    )
     t0 = time.perf_counter()
     summary, per_enc, timing = run_violation_rates(cfg)
     wall = time.perf_counter() - t0

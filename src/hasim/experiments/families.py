@@ -376,7 +376,11 @@ def airspace(
             uas_options={"n_waypoints": sc.uas_waypoints},
         )
         parts.append(air.traffic())
-        params = air.params(saa=cell.saa_params(), responsibility=cell.responsibility)
+        params = air.params(
+            saa=cell.saa_params(),
+            responsibility=cell.responsibility,
+            vertical_rate_limit=cell.vertical_rate_limit if air.vertical else None,
+        )
     return ScenarioBatch(concat(parts), params, float(sc.duration_s))
 
 
@@ -414,7 +418,8 @@ def encounter_3d(
         else float(np.ceil(enc.t_end.max()) + 120.0)
     )
     end = _EncounterEnd(mod, max(horizon, enc.params.standard.sep_h))
-    return ScenarioBatch(enc.traffic, enc.params, t_max, hooks=(end,))
+    params = enc.params.replace(vertical_rate_limit=cell.vertical_rate_limit)
+    return ScenarioBatch(enc.traffic, params, t_max, hooks=(end,))
 
 
 class _EncounterEnd:

@@ -50,7 +50,7 @@ from pydantic import (
 )
 
 from ..params import SAAParams
-from ..units import km_to_m, nm_to_m
+from ..units import fpm_to_ms, km_to_m, nm_to_m
 
 
 class ExperimentFileError(ValueError):
@@ -120,6 +120,9 @@ class CellParams(_Model):
     """r = (w1+w2+w3)/(w4+w5+w6) of the pilots' reward: selects policies trained at that r."""
     pilot_horizon_nm: Positive | None = None
     """Pilots' distance horizon (2D: outer observation ring; 3D: observation radius) [nm]."""
+    vertical_rate_limit_fpm: Positive | None = None
+    """3D vertical authority: cap on every manned aircraft's climb and descent rate [ft/min];
+    None = each aircraft's own performance envelope."""
 
     # -- SI ------------------------------------------------------------------------------------
     def saa_params(self, base: SAAParams | None = None) -> SAAParams:
@@ -133,6 +136,12 @@ class CellParams(_Model):
             R=base.R,
             vertical_scale=base.vertical_scale,
         )
+
+    @property
+    def vertical_rate_limit(self) -> float | None:
+        """The vertical-rate cap [m/s], or None."""
+        v = self.vertical_rate_limit_fpm
+        return None if v is None else float(fpm_to_ms(v))
 
     @property
     def pilot_horizon(self) -> float | None:
@@ -152,6 +161,7 @@ class CellParams(_Model):
             "level_shares": "/".join(f"{s:g}" for s in self.level_shares),
             "reward_ratio": self.reward_ratio,
             "pilot_horizon": self.pilot_horizon,
+            "vertical_rate_limit": self.vertical_rate_limit,
         }
 
 
@@ -167,6 +177,7 @@ CELL_COLUMNS = {
     "level_shares": ("level_shares", ""),
     "reward_ratio": ("reward_ratio", ""),
     "pilot_horizon_nm": ("pilot_horizon", "m"),
+    "vertical_rate_limit_fpm": ("vertical_rate_limit", "m/s"),
 }
 
 
@@ -196,6 +207,7 @@ class Axes(_Model):
     n_uas: _axis(Count) = None
     level_shares: _axis(Shares) = None
     pilot_horizon_nm: _axis(Positive) = None
+    vertical_rate_limit_fpm: _axis(Positive) = None
 
     def given(self) -> dict[str, list]:
         """The swept parameters in grid order (this class's field order)."""
@@ -301,11 +313,15 @@ FRAMEWORK = {
 }
 
 # cell parameters a base scenario cannot vary (an axis over them would be silently ignored)
+_NO_VERTICAL = "it is 2D (no vertical motion)"
 _UNUSED = {
     "encounter_2d": {
         "n_manned": "it has exactly one manned aircraft",
         "n_uas": "it has exactly one UAS",
+        "vertical_rate_limit_fpm": _NO_VERTICAL,
     },
+    "crowded_2d": {"vertical_rate_limit_fpm": _NO_VERTICAL},
+    "airspace_2d": {"vertical_rate_limit_fpm": _NO_VERTICAL},
     "encounter_3d": {
         "n_manned": "it has exactly two manned aircraft",
         "n_uas": "it has no UAS",

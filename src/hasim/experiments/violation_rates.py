@@ -51,7 +51,7 @@ from ..scenarios.random3d import (
 )
 from ..simulation import run_episode
 from ..traffic import Traffic
-from ..units import NM
+from ..units import NM, fpm_to_ms
 
 # name -> (level of aircraft 0, level of aircraft 1, dynamic)
 PAIRINGS: dict[str, tuple[int, int, bool]] = {
@@ -78,6 +78,7 @@ class ViolationRatesConfig:
     pairings: tuple[str, ...] = tuple(PAIRINGS)
     t_max: float = 900.0  # s: hard cap of an episode
     classify: bool = True  # run the difficult-to-resolve search
+    vertical_rate_limit_fpm: float | None = None  # cap on the climb/descent rates (None: envelope)
     encounters: Random3DConfig = field(default_factory=Random3DConfig)
     dynamic: DynamicLevelKConfig = field(default_factory=DynamicLevelKConfig)
 
@@ -134,6 +135,10 @@ def run_violation_rates(
     for hi, h_nm in enumerate(config.horizons_nm):
         h = h_nm * NM
         enc = place_encounters_3d(geom, h, config=config.encounters)
+        if config.vertical_rate_limit_fpm is not None:
+            enc.params = enc.params.replace(
+                vertical_rate_limit=fpm_to_ms(config.vertical_rate_limit_fpm)
+            )
         t0 = time.perf_counter()
         difficult = difficult_to_resolve(enc) if config.classify else np.zeros(config.n, dtype=bool)
         timing[f"classify_{h_nm:g}nm_s"] = time.perf_counter() - t0
