@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hasim.observation.observe3d import track_offsets
 from hasim.pilots.dynamic import DynamicLevelK
 from hasim.pilots.level0 import Level0Pilot
 from hasim.pilots.nfq import NFQPilot
@@ -72,6 +73,15 @@ def run_case(which: int, levels, dynamic: bool, pilots, seed: int = 0):
     v = np.where(both, np.abs(d[:, 1, 2] - d[:, 0, 2]), np.nan)
     k = int(np.nanargmin(h))
     mv = res.metrics["min_v"][0]  # smallest vertical distance while within 5 nm horizontally
+    # each aircraft's distance from its ideal trajectory over time (vertical and horizontal)
+    tr0 = sc.traffic
+    off_v, off_h = np.zeros((len(d), 2)), np.zeros((len(d), 2))
+    for a in range(2):
+        off_h[:, a], off_v[:, a] = track_offsets(
+            np.repeat(tr0.origin[0, a][None], len(d), 0),
+            np.repeat(tr0.dest[0, a][None], len(d), 0),
+            d[:, a, :3],
+        )
     out = {
         "min_h_nm": float(m_to_nm(np.nanmin(h))),
         "min_v_within_5nm_ft": None if np.isnan(mv) else float(m_to_ft(mv)),
@@ -79,6 +89,9 @@ def run_case(which: int, levels, dynamic: bool, pilots, seed: int = 0):
         "v_at_min_h_ft": float(m_to_ft(v[k])),
         "t_min_h_s": float(k * sc.params.dt),
         "violation": bool(res.metrics["violations_manned_manned"][0] > 0),
+        "max_altitude_excursion_ft": float(m_to_ft(off_v.max())),
+        "final_altitude_offset_ft": float(m_to_ft(off_v[-1].max())),
+        "final_track_offset_nm": float(m_to_nm(off_h[-1].max())),
         "final_levels": res.traffic.level[0].tolist(),
     }
     if dyn is not None and dyn.state is not None:
@@ -89,10 +102,17 @@ def run_case(which: int, levels, dynamic: bool, pilots, seed: int = 0):
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--out", default="results/samples3d")
+    p.add_argument("--policy-dir", default=None, help="networks 3d_level1/2 (default: shipped)")
     args = p.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    l1, l2 = NFQPilot.shipped(1), NFQPilot.shipped(2)
+    if args.policy_dir:
+        d = Path(args.policy_dir)
+        l1 = NFQPilot.load(d / "3d_level1", hold_when_clear=False)
+        l2 = NFQPilot.load(d / "3d_level2", hold_when_clear=False)
+    else:
+        l1 = NFQPilot.shipped(1, hold_when_clear=False)
+        l2 = NFQPilot.shipped(2, hold_when_clear=False)
     pilots = {0: Level0Pilot(), 1: l1.with_horizon(10 * NM), 2: l2.with_horizon(10 * NM)}
     import matplotlib
 
@@ -131,7 +151,9 @@ def main(argv=None) -> int:
             mv = "    -" if mv is None else f"{mv:5.0f}"
             print(
                 f"sample {which}  {name:20s} min h {r['min_h_nm']:5.2f} nm  min v (<5 nm) "
-                f"{mv} ft  v at min h {r['v_at_min_h_ft']:6.0f} ft  "
+                f"{mv} ft  v at min h {r['v_at_min_h_ft']:6.0f} ft  max alt excursion "
+                f"{r['max_altitude_excursion_ft']:6.0f} ft (end "
+                f"{r['final_altitude_offset_ft']:5.0f} ft, {r['final_track_offset_nm']:4.2f} nm)  "
                 f"{'VIOLATION' if r['violation'] else 'ok':9s}  thesis {thesis}"
                 + (f"  switch at {r['switch_time_s']} s" if "switch_time_s" in r else "")
             )

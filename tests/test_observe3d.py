@@ -216,13 +216,13 @@ def test_among_intruders_inside_the_nearest_wins():
 
 def test_beta_points_back_to_a_displaced_track():
     # the aircraft flies parallel to its ideal trajectory, 2 nm right of it and 2000 ft above:
-    # the aim point 10 nm ahead on the track lies left and below
+    # the aim points on the track (10 nm ahead horizontally, 2 nm vertically) lie left and below
     dest = np.array([[[-2 * NM, 300e3, ALT - 2000 * FT], [0.0, -300e3, ALT]]])
     tr = pair(0.0, 40 * NM, 0.0, 180.0, dest=dest)
     tr.origin[0, 0] = (-2 * NM, -10e3, ALT - 2000 * FT)
     x, f = own(tr)
     assert f.beta_h[0] == pytest.approx(math.atan2(2, 10), rel=1e-9)  # pointing right of it
-    assert f.beta_v[0] == pytest.approx(math.atan2(2000 * FT, math.hypot(2, 10) * NM), rel=1e-9)
+    assert f.beta_v[0] == pytest.approx(math.atan2(2000 * FT, math.hypot(2, 2) * NM), rel=1e-9)
     assert x[0] == 1.0 and x[1] == 1.0
     # measured against the destination itself (the old reading), 2000 ft off the altitude falls
     # in the dead band and 2 nm off track is under a degree

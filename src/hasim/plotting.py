@@ -50,6 +50,26 @@ def _distance_panel(ax, t, y, limit, ylabel, label):
     ax.grid(alpha=0.3)
 
 
+def _altitude_panel(ax, t, d, traffic0: Traffic, b: int, colour_by_level: bool):
+    """Altitude of every aircraft over time, with its ideal trajectory's start and end level."""
+    for i in range(d.shape[1]):
+        ok = d[:, i, 6] == 1.0
+        if not ok.any():
+            continue
+        uas = bool(traffic0.is_uas[b, i])
+        c = (
+            "c"
+            if uas
+            else (LEVEL_COLOURS.get(int(traffic0.level[b, i]), "red") if colour_by_level else "red")
+        )
+        ax.plot(t[ok], m_to_ft(d[ok, i, 2]), color=c, lw=1.2,
+                label=f"{'UAS' if uas else 'aircraft'} {i}")  # fmt: skip
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("altitude [ft]")
+    ax.legend(loc="best", fontsize=8)
+    ax.grid(alpha=0.3)
+
+
 def plot_episode(
     path,
     rec: Recorder,
@@ -61,10 +81,11 @@ def plot_episode(
     vertical: bool = False,
     colour_by_level: bool = False,
 ):
-    """Snapshot of the tracks plus separation versus time (the closest pair's)."""
+    """Snapshot of the tracks plus separation versus time (the closest pair's); in 3D also the
+    vertical distance and every aircraft's altitude."""
     d = rec.data[:, episode]
     t = np.arange(d.shape[0]) * rec.every * dt
-    n_rows = 3 if vertical else 2
+    n_rows = 4 if vertical else 2
     fig = plt.figure(figsize=(8, 3.2 * n_rows))
     ax = fig.add_subplot(n_rows, 1, 1)
     _tracks(ax, rec, traffic0, episode, colour_by_level)
@@ -104,6 +125,9 @@ def plot_episode(
                 "vertical distance [ft]",
                 "1000 ft separation",
             )
+    if vertical:
+        _altitude_panel(fig.add_subplot(n_rows, 1, n_rows), t, d, traffic0, episode,
+                        colour_by_level)  # fmt: skip
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -28,9 +28,10 @@ flagged there as reconstructions):
   right; **phi_V**: elevation of the line of sight minus the own flight-path angle, positive up.
 * **beta_H**: signed angle from the ideal direction to the own heading, positive clockwise
   (right); **beta_V** = theta - (flight-path angle of the ideal direction). The ideal
-  direction points at the aim point ``aim_distance`` (10 nm) ahead on the ideal trajectory
-  (the segment origin -> destination), so a pilot displaced from its track or its altitude sees
-  which way it lies (``ideal_reference="destination"``: at the destination itself).
+  direction points at an aim point on the ideal trajectory (the segment origin -> destination):
+  ``aim_distance`` (10 nm) ahead for beta_H, ``aim_distance_v`` (2 nm) ahead for beta_V, so a
+  pilot displaced from its track or its altitude sees which way it lies
+  (``ideal_reference="destination"``: the destination itself, for both).
 * **encounter types** (``encounter_type_scheme="musavi_rec"``, the default): horizontal from the
   relative heading dpsi = wrap(psi_j - psi_i) in (-180, 180] deg: C#1 (-180, -90) -> -1,
   C#2 [-90, 0) -> -0.5, C#3 [0, 90) -> +0.5, C#4 [90, 180] -> +1; vertical from
@@ -114,8 +115,13 @@ class Observation3DConfig:
     itself (before 2026-12: a pilot 2,000 ft above a destination 300 km away had
     beta_V = 0.1 deg, inside the dead band, and never came back)."""
     aim_distance: float = 10.0 * NM
-    """Look-ahead [m] of the aim point along the ideal trajectory (an offset d from the track
-    shows as beta = atan(d / aim_distance): 0.5 deg dead band = 160 m)."""
+    """Look-ahead [m] of the horizontal aim point along the ideal trajectory: a lateral offset
+    d shows as beta_H = atan(d / aim_distance) (the 0.5 deg dead band is 160 m)."""
+    aim_distance_v: float = 2.0 * NM
+    """Look-ahead [m] of the vertical aim point: an altitude offset dz shows as beta_V =
+    atan(dz / aim_distance_v) (dead band 32 m = 106 ft); a descent or climb toward the track
+    sees beta_V change sign aim_distance_v * tan(theta) before reaching it (700 ft at 3.3 deg),
+    about the overshoot of a level-off under the 10 s pitch lag."""
     encounter_type_scheme: str = "musavi_rec"
     """Key of :data:`ENCOUNTER_TYPE_SCHEMES`."""
 
@@ -125,7 +131,10 @@ class Observation3DConfig:
                 f"Observation3DConfig.ideal_reference: unknown value {self.ideal_reference!r}; "
                 f"expected one of {IDEAL_REFERENCES}"
             )
-        for name in ("horizon", "window", "vertical_band", "fov_h", "fov_v", "aim_distance"):
+        for name in (
+            "horizon", "window", "vertical_band", "fov_h", "fov_v", "aim_distance",
+            "aim_distance_v",
+        ):  # fmt: skip
             v = getattr(self, name)
             if not (isinstance(v, int | float) and v > 0 and math.isfinite(v)):
                 raise ValueError(
@@ -302,14 +311,15 @@ def features_3d(
     pos_i, vel_i = traffic.pos[b, i], traffic.vel[b, i]  # (n, 3)
     psi_i, th_i = traffic.psi[b, i], traffic.theta[b, i]
     # own orientation relative to the ideal trajectory
-    ref = ideal_reference_point(
-        traffic.origin[b, i], traffic.dest[b, i], pos_i, config.aim_distance,
-        config.ideal_reference,
-    )  # fmt: skip
-    to_ref = ref - pos_i
-    track_h, track_v = track_offsets(traffic.origin[b, i], traffic.dest[b, i], pos_i)
-    beta_h = wrap_angle(psi_i - np.arctan2(to_ref[:, 0], to_ref[:, 1]))
-    beta_v = th_i - np.arctan2(to_ref[:, 2], np.hypot(to_ref[:, 0], to_ref[:, 1]))
+    origin, dest = traffic.origin[b, i], traffic.dest[b, i]
+    ref_h = ideal_reference_point(origin, dest, pos_i, config.aim_distance, config.ideal_reference)
+    ref_v = ideal_reference_point(
+        origin, dest, pos_i, config.aim_distance_v, config.ideal_reference
+    )
+    track_h, track_v = track_offsets(origin, dest, pos_i)
+    to_h, to_v = ref_h - pos_i, ref_v - pos_i
+    beta_h = wrap_angle(psi_i - np.arctan2(to_h[:, 0], to_h[:, 1]))
+    beta_v = th_i - np.arctan2(to_v[:, 2], np.hypot(to_v[:, 0], to_v[:, 1]))
     # every other aircraft of the same episode: (n, N)
     rel = traffic.pos[b] - pos_i[:, None, :]
     w = traffic.vel[b] - vel_i[:, None, :]

@@ -1,0 +1,92 @@
+"""Is the 3D crowded airspace flown like aircraft fly? Invariants of a Swiss-traffic run.
+
+Builds the 3D airspace of ``hasim scenario build --framework 3d --seed SEED`` (real Swiss
+ADS-B traffic, 188 manned + 3 UAS), flies it for ``--minutes`` with the thesis's pilot mix
+0.1/0.6/0.3 (level-1/2 with dynamic level-k) and SAA1, records every second, and reports:
+
+* altitudes: min / max over every manned aircraft (the airspace is 0 - 45,000 ft);
+* vertical rates: the largest excess over each aircraft's envelope at the altitude where the
+  step starts (0 when inside);
+* returns: of the aircraft that left their flight level (were initially level) by more than
+  500 ft, the share back within 1,000 ft of it at the end (or at their last active sample);
+* UAS: the largest speed (the envelope's maximum is 340 kt).
+
+Run: ``python benchmarks/credible_flight_3d.py [--seed 1] [--minutes 40] [--policy-dir DIR]
+[--plot altitude.png]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+from hasim.pilots.dynamic import DynamicLevelK
+from hasim.pilots.level0 import Level0Pilot
+from hasim.pilots.nfq import NFQPilot
+from hasim.scenarios import config as cfgmod
+from hasim.scenarios.airspace import crowded_airspace, rng_streams
+from hasim.simulation import run_episode
+from hasim.units import FPM, FT
+from hasim.validation.invariants import flight_invariants
+
+
+def swiss_3d_run(seed: int = 1, minutes: float = 40.0, policy_dir: str | None = None,
+                 saa: str = "saa1"):  # fmt: skip
+    air = crowded_airspace("3d", source="switzerland", seed=seed)
+    cfg = cfgmod.config_from_airspace(air, t_max=60.0 * minutes)
+    cfg = cfgmod.parse_config({**cfg.model_dump(exclude_none=True), "saa": {"method": saa}})
+    sc = cfgmod.build_scenario(cfg)
+    if policy_dir:
+        d = Path(policy_dir)
+        l1, l2 = (NFQPilot.load(d / f"3d_level{k}") for k in (1, 2))
+    else:
+        l1, l2 = NFQPilot.shipped(1), NFQPilot.shipped(2)
+    pilots = {0: Level0Pilot(), 1: l1, 2: l2}
+    res = run_episode(sc.traffic, sc.params, t_max=sc.t_max, pilots=pilots,
+                      rng=rng_streams(cfg.seed)["simulation"], record_every=1,
+                      hooks=(DynamicLevelK(),))  # fmt: skip
+    return sc, res
+
+
+def plot_altitudes(path, sc, res):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    d = res.recorder.data[:, 0]
+    t = np.arange(len(d)) / 60.0
+    fig, ax = plt.subplots(2, 1, figsize=(9, 7), sharex=True)
+    for i in np.flatnonzero(~sc.traffic.is_uas[0]):
+        ok = d[:, i, 6] > 0
+        ax[0].plot(t[ok], d[ok, i, 2] / FT, lw=0.6)
+        ax[1].plot(t[ok], d[ok, i, 5] / FPM, lw=0.6)
+    ax[0].axhline(45000, color="k", ls=":", lw=1)
+    ax[0].set_ylabel("altitude [ft]")
+    ax[1].set_ylabel("vertical rate [ft/min]")
+    ax[1].set_xlabel("time [min]")
+    ax[0].set_title("3D Swiss airspace: every manned aircraft")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--minutes", type=float, default=40.0)
+    ap.add_argument("--policy-dir", default=None)
+    ap.add_argument("--plot", default=None)
+    a = ap.parse_args(argv)
+    sc, res = swiss_3d_run(a.seed, a.minutes, a.policy_dir)
+    print(json.dumps(flight_invariants(sc.traffic, res), indent=1))
+    if a.plot:
+        plot_altitudes(a.plot, sc, res)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

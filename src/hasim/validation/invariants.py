@@ -1,0 +1,65 @@
+"""Physical invariants of a simulated run: are the aircraft flown like aircraft?
+
+:func:`flight_invariants` takes a run recorded every step (``run_episode(...,
+record_every=1)``) and reports, for the manned aircraft: the altitude range; the largest excess
+of the vertical rate over each aircraft's envelope at the altitude where the step starts (0
+inside); of the aircraft that started level and left their flight level by more than 500 ft,
+how many are back within 1,000 ft of it at their last sample; and the largest UAS speed. Units
+in the keys (ft, ft/min, kt, km) -- this is a report for people.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..performance.envelope import vertical_rates
+from ..units import FPM, FT, KT
+
+
+def flight_invariants(traffic0, res) -> dict:
+    """The invariants of episode 0 of ``res`` (recorded every step) started from ``traffic0``."""
+    d = res.recorder.data[:, 0]  # (T, N, 8)
+    tr0 = traffic0
+    manned = ~tr0.is_uas[0]
+    act = d[..., 6] > 0
+    z, vz = d[..., 2], d[..., 5]
+    zm = np.where(act[:, manned], z[:, manned], np.nan)
+    # envelope at the altitude each step starts at
+    env = tr0.envelope[0][manned]
+    T = len(d)
+    up, dn = vertical_rates(
+        np.broadcast_to(env, (T - 1, *env.shape)), np.nan_to_num(z[:-1, manned])
+    )
+    both = act[1:, manned] & act[:-1, manned]
+    excess_up = np.where(both, vz[1:, manned] - up, -np.inf).max()
+    excess_dn = np.where(both, -vz[1:, manned] - dn, -np.inf).max()
+    # returns to the flight level (aircraft that started level)
+    level0 = np.abs(tr0.vel[0, manned, 2]) < 1e-9
+    z0 = tr0.pos[0, manned, 2]
+    dev = np.abs(zm - z0)
+    left = level0 & (np.nanmax(dev, axis=0) > 500 * FT)
+    last = np.array([dev[np.flatnonzero(~np.isnan(dev[:, k]))[-1], k] if left[k] else np.nan
+                     for k in range(dev.shape[1])])  # fmt: skip
+    back = left & (last < 1000 * FT)
+    uas = tr0.is_uas[0]
+    vu = np.where(act[:, uas, None], d[:, uas, 3:5], np.nan)
+    uas_speed = np.nanmax(np.hypot(vu[..., 0], vu[..., 1])) if uas.any() else np.nan
+    m = res.metrics
+    return {
+        "altitude_ft": [float(np.nanmin(zm) / FT), float(np.nanmax(zm) / FT)],
+        "vertical_rate_excess_fpm": [
+            float(max(excess_up, 0) / FPM),
+            float(max(excess_dn, 0) / FPM),
+        ],
+        "max_vertical_rate_fpm": float(
+            np.nanmax(np.abs(np.where(act[:, manned], vz[:, manned], 0))) / FPM
+        ),
+        "left_level": int(left.sum()),
+        "back_within_1000ft": int(back.sum()),
+        "back_share": float(back.sum() / max(left.sum(), 1)),
+        "max_uas_speed_kt": float(uas_speed / KT),
+        "violations_total": int(m["violations_total"][0]),
+        "violations_uas_manned": int(m["violations_uas_manned"][0]),
+        "collisions_total": int(m["collisions_total"][0]),
+        "deviation_manned_km": float(m["deviation_manned"][0] / 1e3),
+    }
