@@ -2,8 +2,12 @@
 
 Actions (shared by 2D and 3D; 2D pilots use the first three):
 ``LEFT`` turn 45 deg left, ``HOLD`` keep the commanded heading and pitch,
-``RIGHT`` turn 45 deg right, ``PITCH_UP`` / ``PITCH_DOWN`` change pitch by
-10 deg (clamped to +-10 deg). Turns are relative to the current heading.
+``RIGHT`` turn 45 deg right (turns are relative to the current heading);
+``PITCH_UP`` / ``PITCH_DOWN`` move the vertical command one notch up / down among
+descend (-10 deg), level (0) and climb (+10 deg): from a climb, ``PITCH_DOWN`` levels off, from
+level it starts a descent (thesis 3.1.2: "change the pitch angle for +-10 deg"). The aircraft
+flies the commanded angle only as far as its flight envelope allows at its altitude and speed
+(:mod:`hasim.engine.envelope_kernel`): "climb" means its best climb up to 10 deg.
 
 This module sits below observations and pilots: both use the codes, neither owns them.
 """
@@ -21,26 +25,27 @@ LEFT, HOLD, RIGHT, PITCH_UP, PITCH_DOWN = 0, 1, 2, 3, 4
 ACTION_NAMES = ("left", "hold", "right", "pitch_up", "pitch_down")
 N_ACTIONS_2D = 3
 N_ACTIONS_3D = 5
+PITCH_EPS = 1e-9  # rad: a pitch command within this of 0 counts as level
 
 
 def apply_actions(
     traffic: Traffic, mask: np.ndarray, actions: np.ndarray, params: EngineParams
 ) -> None:
-    """Turn actions of the masked aircraft (row-major order) into heading/pitch commands."""
+    """Turn actions of the masked aircraft (row-major order) into heading/pitch commands
+    (compiled; :func:`apply_actions_reference` is the same in numpy)."""
     a = np.asarray(actions)
     if a.ndim != 1:
         n = int(np.count_nonzero(mask))
         raise ValueError(f"pilot returned {a.shape} actions for {n} aircraft")
     t = traffic
     status = _apply_kernel(
-        np.asarray(mask, dtype=bool), a.astype(np.int64, copy=False), t.psi, t.theta,
-        t.psi_cmd, t.theta_cmd, t.prev_action, float(params.heading_step),
-        float(params.pitch_step), float(params.pitch_limit), bool(params.vertical),
+        np.asarray(mask, dtype=bool), a.astype(np.int64, copy=False), t.psi, t.psi_cmd,
+        t.theta_cmd, t.prev_action, float(params.heading_step),
+        float(min(params.pitch_step, params.pitch_limit)), bool(params.vertical),
     )  # fmt: skip
     if status == _WRONG_COUNT:
-        raise ValueError(
-            f"pilot returned {a.shape} actions for {int(np.count_nonzero(mask))} aircraft"
-        )
+        n = int(np.count_nonzero(mask))
+        raise ValueError(f"pilot returned {a.shape} actions for {n} aircraft")
     if status == _BAD_CODE:
         raise ValueError(f"action codes must be 0..{PITCH_DOWN}; got {sorted(set(a.tolist()))}")
 
@@ -48,10 +53,15 @@ def apply_actions(
 def apply_actions_reference(
     traffic: Traffic, mask: np.ndarray, actions: np.ndarray, params: EngineParams
 ) -> None:
-    """:func:`apply_actions` in numpy (the differential tests' reference)."""
+    """:func:`apply_actions` in numpy (the reference of its differential test)."""
     a = np.asarray(actions)
+    n = int(mask.sum())
+    if a.shape != (n,):
+        raise ValueError(f"pilot returned {a.shape} actions for {n} aircraft")
+    if a.size and (a.min() < 0 or a.max() > PITCH_DOWN):
+        raise ValueError(f"action codes must be 0..{PITCH_DOWN}; got {sorted(set(a.tolist()))}")
     traffic.prev_action[mask] = a.astype(np.int8)
-    if not (a != HOLD).any():  # nothing to command (level-0 traffic)
+    if not (a != HOLD).any():  # nothing to command (level-0 traffic): skip the array work
         return
     psi = traffic.psi[mask]
     step = params.heading_step
@@ -59,27 +69,23 @@ def apply_actions_reference(
     cmd = np.where(a == LEFT, psi - step, np.where(a == RIGHT, psi + step, cmd))
     traffic.psi_cmd[mask] = (cmd + np.pi) % TWO_PI - np.pi
     if params.vertical:
-        th = traffic.theta[mask]
         tc = traffic.theta_cmd[mask]
-        lim = params.pitch_limit
-        tc = np.where(
-            a == PITCH_UP,
-            np.minimum(th + params.pitch_step, lim),
-            np.where(a == PITCH_DOWN, np.maximum(th - params.pitch_step, -lim), tc),
-        )
-        traffic.theta_cmd[mask] = tc
+        step = min(params.pitch_step, params.pitch_limit)
+        up = np.where(tc < -PITCH_EPS, 0.0, step)  # descending -> level, else climb
+        down = np.where(tc > PITCH_EPS, 0.0, -step)  # climbing -> level, else descend
+        traffic.theta_cmd[mask] = np.where(a == PITCH_UP, up, np.where(a == PITCH_DOWN, down, tc))
 
 
 _OK, _WRONG_COUNT, _BAD_CODE = 0, 1, 2
 
 
 @njit(cache=True)
-def _apply_kernel(mask, a, psi, theta, psi_cmd, theta_cmd, prev, step, pstep, lim, vertical):
+def _apply_kernel(mask, a, psi, psi_cmd, theta_cmd, prev, step, pitch, vertical):
     """apply_actions over (B, N) in place; returns _OK, or an error code before writing.
 
-    The same arithmetic as numpy would do: the commanded heading of every masked aircraft is
-    re-wrapped to [-pi, pi) once any of them turns or changes pitch (nothing at all is
-    commanded when every action is HOLD).
+    The same arithmetic as the numpy reference: once any masked aircraft turns or changes
+    pitch, the commanded heading of every masked aircraft is re-wrapped to [-pi, pi) (when
+    every action is HOLD, nothing is commanded at all).
     """
     B, N = mask.shape
     n = 0
@@ -111,9 +117,10 @@ def _apply_kernel(mask, a, psi, theta, psi_cmd, theta_cmd, prev, step, pstep, li
             elif act == RIGHT:
                 c = psi[b, i] + step
             psi_cmd[b, i] = (c + np.pi) % TWO_PI - np.pi
-            if vertical:
+            if vertical:  # one notch among descend, level, climb
+                tc = theta_cmd[b, i]
                 if act == PITCH_UP:
-                    theta_cmd[b, i] = min(theta[b, i] + pstep, lim)
+                    theta_cmd[b, i] = 0.0 if tc < -PITCH_EPS else pitch
                 elif act == PITCH_DOWN:
-                    theta_cmd[b, i] = max(theta[b, i] - pstep, -lim)
+                    theta_cmd[b, i] = 0.0 if tc > PITCH_EPS else -pitch
     return _OK

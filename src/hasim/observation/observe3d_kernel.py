@@ -40,6 +40,7 @@ from .observe3d import (
     Observation3DConfig,
     features_3d,
     observe_3d,
+    track_offsets,
     wrap_angle,
 )
 
@@ -67,6 +68,7 @@ _FIELDS_HANDLED = {
     "require_within_horizon",
     "ideal_reference",
     "aim_distance",
+    "aim_distance_v",
     "encounter_type_scheme",
 }
 """The Observation3DConfig fields :func:`kernel_config_3d` translates (a test checks that this
@@ -87,6 +89,7 @@ class KernelObs3D(NamedTuple):
     within: bool
     aim_point: bool
     aim_distance: float
+    aim_distance_v: float
     scheme: int
 
 
@@ -108,6 +111,7 @@ def kernel_config_3d(config: Observation3DConfig) -> KernelObs3D | None:
         within=bool(config.require_within_horizon),
         aim_point=config.ideal_reference == "aim_point",
         aim_distance=float(config.aim_distance),
+        aim_distance_v=float(config.aim_distance_v),
         scheme=scheme,
     )
 
@@ -254,9 +258,10 @@ def observe_kernel(mask, pos, vel, psi, theta, active, origin, dest, prev_action
     arrays (few objects to hand back to Python):
 
     * ``ints`` (n, 4): episode, aircraft, intruder (-1: none), observation code;
-    * ``reals`` (n, 14): t_in (inf: none), enc_h, enc_v, the intruder's relative position
-      (x, y, z) and horizontal range, the vector to the reference point (x, y, z), and
-      beta_H, beta_V, phi_H, phi_V (with the C library's arctan2);
+    * ``reals`` (n, 17): t_in (inf: none), enc_h, enc_v, the intruder's relative position
+      (x, y, z) and horizontal range, the vectors to the horizontal and to the vertical
+      reference points (x, y, z each), and beta_H, beta_V, phi_H, phi_V (with the C
+      library's arctan2);
     * ``flags`` (n, 3): status, and the two suspect flags (``fov``: a field-of-view test within
       SUSPECT_EPS of its limit; ``sign``: an angle within it of a sign threshold or of +-pi).
     """
@@ -267,7 +272,7 @@ def observe_kernel(mask, pos, vel, psi, theta, active, origin, dest, prev_action
             if mask[b, i]:
                 n += 1
     ints = np.full((n, 4), -1, dtype=np.int64)
-    reals = np.zeros((n, 14))
+    reals = np.zeros((n, 17))
     flags = np.zeros((n, 3), dtype=np.bool_)
     # the fastest horizontal speed: bounds the closing speed of every pair
     vmax = 0.0
@@ -318,12 +323,16 @@ def observe_kernel(mask, pos, vel, psi, theta, active, origin, dest, prev_action
                     flags[r, 1] = True
                 if abs(bearing) <= cfg.fov_h and abs(elev) <= cfg.fov_v:
                     best_t, best_rh, jb = t, rh, j
-            tx, ty, tz = _reference_vector(b, i, pos, origin, dest, cfg.aim_point, cfg.aim_distance)
-            beta_h = _wrap(psi_i - math.atan2(tx, ty))
-            beta_v = th_i - math.atan2(tz, math.hypot(tx, ty))
+            hx, hy, hz = _reference_vector(b, i, pos, origin, dest, cfg.aim_point, cfg.aim_distance)
+            qx, qy, qz = _reference_vector(
+                b, i, pos, origin, dest, cfg.aim_point, cfg.aim_distance_v
+            )
+            beta_h = _wrap(psi_i - math.atan2(hx, hy))
+            beta_v = th_i - math.atan2(qz, math.hypot(qx, qy))
             reals[r, 0] = np.inf
-            reals[r, 7], reals[r, 8], reals[r, 9] = tx, ty, tz
-            reals[r, 10], reals[r, 11] = beta_h, beta_v
+            reals[r, 7], reals[r, 8], reals[r, 9] = hx, hy, hz
+            reals[r, 10], reals[r, 11], reals[r, 12] = qx, qy, qz
+            reals[r, 13], reals[r, 14] = beta_h, beta_v
             sbh, sbv = _sign(beta_h, sdb), _sign(beta_v, sdb)
             sph, spv, eh, ev = 0, 0, 0.0, 0.0
             bad = _near(beta_h, sdb) or _near(beta_v, sdb) or _near(beta_h, np.pi)
@@ -337,7 +346,7 @@ def observe_kernel(mask, pos, vel, psi, theta, active, origin, dest, prev_action
                 flags[r, 0], ints[r, 2] = True, jb
                 reals[r, 0], reals[r, 1], reals[r, 2] = best_t, eh, ev
                 reals[r, 3], reals[r, 4], reals[r, 5], reals[r, 6] = rx, ry, rz, rh
-                reals[r, 12], reals[r, 13] = phi_h, phi_v
+                reals[r, 15], reals[r, 16] = phi_h, phi_v
                 sph, spv = _sign(phi_h, pdb), _sign(phi_v, pdb)
                 bad = bad or _near(phi_h, pdb) or _near(phi_v, pdb) or _near(phi_h, np.pi)
             flags[r, 2] = bad
@@ -390,9 +399,10 @@ def features_3d_compiled(
     t = traffic
     psi_i, th_i = t.psi[ep, ac], t.theta[ep, ac]
     # the angles with numpy's arctan2, from the same vectors (the reference's expressions)
-    rx, ry, rz, rh, tx, ty, tz = reals[:, 3:10].T
-    beta_h = wrap_angle(psi_i - np.arctan2(tx, ty))
-    beta_v = th_i - np.arctan2(tz, np.hypot(tx, ty))
+    rx, ry, rz, rh, hx, hy, _, vx, vy, vz = reals[:, 3:13].T
+    beta_h = wrap_angle(psi_i - np.arctan2(hx, hy))
+    beta_v = th_i - np.arctan2(vz, np.hypot(vx, vy))
+    track_h, track_v = track_offsets(t.origin[ep, ac], t.dest[ep, ac], t.pos[ep, ac])
     zero = np.zeros(len(ep))
     phi_h = np.where(status, wrap_angle(np.arctan2(rx, ry) - psi_i), zero)
     phi_v = np.where(status, np.arctan2(rz, rh) - th_i, zero)
@@ -409,6 +419,8 @@ def features_3d_compiled(
         enc_h=reals[:, 1].copy(),
         enc_v=reals[:, 2].copy(),
         prev_action=t.prev_action[ep, ac].astype(np.int64),
+        track_h=track_h,
+        track_v=track_v,
     )
     if suspect.any():  # a field-of-view test too close to call: the reference decides
         rows = np.nonzero(suspect)[0]
