@@ -11,8 +11,9 @@ state-based conflict detection (``CSTATEBASED``) and MVP resolution for every ai
 5 nm / 1000 ft protected zone and a 300 s look-ahead, conflict detection every second, and no
 performance envelope (a bare ``PerfBase``: kinematic, like hasim).
 
-Prints one line ``RESULT {json}``: ``ms_per_step`` (wall time of the stepping loop divided by
-the steps taken), steps, conflicts seen, BlueSky's version.
+Prints one line ``RESULT {json}``: ``ms_per_step`` (CPU time of the stepping loop, this
+process, divided by the steps taken; ``wall_ms_per_step`` the same in wall time), steps,
+conflicts seen, BlueSky's version.
 """
 
 from __future__ import annotations
@@ -116,14 +117,14 @@ def main(argv=None) -> int:
     bs.sim.step()  # first step outside the timing (lazy set-up inside BlueSky)
     steps, conflicts = 0, 0
     n_steps = round(a.tsim / a.dt)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     while steps < n_steps:
         bs.sim.step()  # unlike sim.update(), never sleeps
         steps += 1
         conflicts += len(bs.traf.cd.confpairs_unique)
         if a.max_wall is not None and time.perf_counter() - t0 > a.max_wall:
             break
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     from importlib.metadata import version
 
     result = {
@@ -132,7 +133,9 @@ def main(argv=None) -> int:
         "n": n,
         "steps": steps,
         "wall_s": wall,
-        "ms_per_step": 1e3 * wall / max(steps, 1),
+        "cpu_s": cpu,
+        "ms_per_step": 1e3 * cpu / max(steps, 1),
+        "wall_ms_per_step": 1e3 * wall / max(steps, 1),
         "conflict_pair_steps": conflicts,
         "setup": setup,
         "errors": errors,

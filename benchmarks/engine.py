@@ -111,17 +111,17 @@ def floor_kernel(n_steps, dt, pos, psi, psi_cmd, vel, vel_cmd, speed, is_uas, se
 
 
 def time_full(tr, p, t_max):
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     res = run_episode(tr, p, t_max=t_max, rng=0)
-    return time.perf_counter() - t0, res
+    return time.process_time() - t0, res
 
 
 def time_floor(tr, n_steps):
     t = tr.copy()
     args = (t.pos, t.psi, t.psi_cmd, t.vel, t.vel.copy(), t.speed, t.is_uas, 5 * NM, 1000 * FT)
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     floor_kernel(n_steps, 1.0, *args)
-    return time.perf_counter() - t0
+    return time.process_time() - t0
 
 
 def main():

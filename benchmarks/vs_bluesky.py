@@ -18,8 +18,11 @@ BlueSky comes from the optional extra ``pip install -e ".[bench]"`` (``bluesky-s
 from any interpreter that has it (``--bluesky-python``, e.g. a separate venv: its dependencies
 need not fit hasim's). Without it the BlueSky columns are skipped and hasim is still timed.
 
-Each number is the median of ``--repeats`` runs; the ratio is BlueSky ms/step over hasim
-ms/step from this one invocation (the machine is shared: compare within a run).
+Times are CPU time of the simulating process (``time.process_time``; both simulators are
+single-threaded here, so on an idle machine this is the wall time, and on a shared one it does
+not count the time other processes held the CPU); the wall times are printed too. Each number
+is the median of ``--repeats`` runs; the ratio is BlueSky ms/step over hasim ms/step from this
+one invocation.
 
     python benchmarks/vs_bluesky.py --bluesky-python /path/to/venv-bluesky/bin/python
     python benchmarks/vs_bluesky.py --cases 191-3d-mix 191-2d-mix --repeats 5
@@ -132,13 +135,18 @@ def time_hasim(case: Case, traffic: dict, repeats: int) -> dict:
     tr, params = hasim_traffic(traffic, case)
     pilots, hooks = hasim_pilots(case)
     run_episode(tr, params, t_max=20.0, pilots=pilots, rng=0, hooks=hooks())  # compile
-    walls = []
+    cpus, walls = [], []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         run_episode(tr, params, t_max=case.tsim, pilots=pilots, rng=0, hooks=hooks())
+        cpus.append(time.process_time() - c0)
         walls.append(time.perf_counter() - t0)
     steps = round(case.tsim / params.dt)
-    return {"ms_per_step": 1e3 * statistics.median(walls) / steps, "runs": len(walls)}
+    return {
+        "ms_per_step": 1e3 * statistics.median(cpus) / steps,
+        "wall_ms_per_step": 1e3 * statistics.median(walls) / steps,
+        "runs": len(cpus),
+    }
 
 
 # ------------------------------------------------------------------------------ BlueSky
@@ -183,6 +191,7 @@ def time_bluesky(python: str, traffic: dict, tsim: float, repeats: int, max_wall
         raise RuntimeError(f"BlueSky reported: {errors}")
     return {
         "ms_per_step": statistics.median(r["ms_per_step"] for r in runs),
+        "wall_ms_per_step": statistics.median(r["wall_ms_per_step"] for r in runs),
         "steps": runs[0]["steps"],
         "runs": len(runs),
         "version": runs[0]["version"],
@@ -230,8 +239,9 @@ def main(argv=None) -> int:
         print_row(row, header=len(results) == 1)
     load1 = os.getloadavg()
     print(
-        f"medians of {a.repeats} run(s); load average (1/5/15 min) {fmt_load(load0)} at the "
-        f"start, {fmt_load(load1)} at the end, on {os.cpu_count()} CPUs"
+        f"ms/step: CPU time (and wall time); medians of {a.repeats} run(s); load average "
+        f"(1/5/15 min) {fmt_load(load0)} at the start, {fmt_load(load1)} at the end, on "
+        f"{os.cpu_count()} CPUs"
     )
     if a.json:
         info = {"cases": results, "load_start": load0, "load_end": load1, "seed": a.seed}
@@ -246,15 +256,17 @@ def fmt_load(load) -> str:
 def print_row(row: dict, header: bool) -> None:
     if header:
         print(
-            f"{'case':15s} {'hasim ms/step':>13s} {'x real time':>11s} "
-            f"{'BlueSky ms/step':>15s} {'BlueSky steps':>13s} {'speed-up':>9s}"
+            f"{'case':15s} {'hasim ms/step':>13s} {'(wall)':>9s} {'x real time':>11s} "
+            f"{'BlueSky ms/step':>15s} {'(wall)':>9s} {'BlueSky steps':>13s} {'speed-up':>9s}"
         )
-    h = row["hasim"]["ms_per_step"]
+    h, hw = row["hasim"]["ms_per_step"], row["hasim"]["wall_ms_per_step"]
     bs = row.get("bluesky")
-    b_ms = f"{bs['ms_per_step']:15.3f}" if bs else f"{'-':>15s}"
+    b_ms = f"{bs['ms_per_step']:15.3f} {bs['wall_ms_per_step']:9.3f}" if bs else f"{'-':>25s}"
     b_n = f"{bs['steps']:13d}" if bs else f"{'-':>13s}"
     ratio = f"{bs['ms_per_step'] / h:8.1f}x" if bs else f"{'-':>9s}"
-    print(f"{row['case']:15s} {h:13.3f} {1e3 / h:10.0f}x {b_ms} {b_n} {ratio}", flush=True)
+    print(
+        f"{row['case']:15s} {h:13.3f} {hw:9.3f} {1e3 / h:10.0f}x {b_ms} {b_n} {ratio}", flush=True
+    )
 
 
 if __name__ == "__main__":

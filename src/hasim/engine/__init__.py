@@ -18,7 +18,7 @@ import numpy as np
 from ..metrics import MetricsState
 from ..params import EngineParams
 from ..traffic import Traffic
-from .kernel import advance_kernel
+from .kernel import advance_kernel, kernel_scratch
 from .metrics_kernel import initial_metrics
 from .recorder import NO_RECORDING, Recorder
 from .records import kernel_config, metric_arrays, traffic_arrays
@@ -43,7 +43,7 @@ def advance(
     ta = traffic_arrays(traffic, saa_target)
     ma = metric_arrays(metrics)
     if not metrics.started:
-        initial_metrics(traffic.t, cfg, ta, ma)
+        initial_metrics(traffic.t, cfg, ta, ma, *kernel_scratch(traffic.shape[1]))
         metrics.started = True
     rec, every, off = NO_RECORDING, 0, 0
     if recorder is not None:

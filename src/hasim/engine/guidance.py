@@ -8,19 +8,25 @@ import numpy as np
 from numba import njit
 
 from ..geometry import conflict_1
-from ..performance.uas import limit_turn, project_command
+from ..performance.uas import in_envelope, limit_turn, project_command
 from ..saa import resolve_1
 
 
 @njit(cache=True, inline="always")
-def uas_command(b, i, cfg, pos, vel, speed, active, waypoints, n_wp, wp_index, saa_target, out):
+def uas_command(
+    b, i, cfg, pos, vel, speed, active, waypoints, n_wp, wp_index, saa_target, out,
+    nx, ny, gx, gy, gstart, gitems,
+):  # fmt: skip
     """Velocity command of UAS i of episode b into out[0:3]; False if it has just arrived.
 
     The mission velocity points at the next waypoint (captured within ``cfg.capture``). With
     SAA on, the mission velocity is tested against every active aircraft inside the scan
     radius; on a predicted loss of separation the command is the SAA resolution against the
     intruder whose loss is predicted earliest (from the mission velocity, or from the current
-    velocity: ``cfg.from_mission``). ``saa_target[b, i]`` records that intruder (-1: none).
+    velocity: ``cfg.from_mission``; among equal times the lowest index).
+    ``saa_target[b, i]`` records that intruder (-1: none). With ``nx > 0`` the intruders are
+    taken from the grid of :func:`hasim.grid.build_grid` (cells >= the scan radius) instead of
+    all N.
     The command is then brought inside the UAS envelope (:mod:`hasim.performance.uas`:
     speed and vertical-rate limits, resolution-preserving projection, the floor and ceiling
     approach, the turn-rate limit). Waypoints are flown by (the switch comes a turn
@@ -70,26 +76,36 @@ def uas_command(b, i, cfg, pos, vel, speed, active, waypoints, n_wp, wp_index, s
         best = np.inf
         jb = -1
         scan2 = cfg.scan * cfg.scan
-        for j in range(pos.shape[1]):
-            if j == i or not active[b, j]:
-                continue
-            rx, ry = pos[b, j, 0] - px, pos[b, j, 1] - py
-            if rx * rx + ry * ry > scan2:
-                continue
-            ok, tin, _ = conflict_1(
-                rx,
-                ry,
-                pos[b, j, 2] - pz,
-                vel[b, j, 0] - cx,
-                vel[b, j, 1] - cy,
-                vel[b, j, 2] - cz,
-                cfg.sep_h,
-                cfg.sep_v,
-                cfg.horizon,
-            )
-            if ok and tin < best:
-                best = tin
-                jb = j
+        n_cells = 1 if nx == 0 else 9
+        for q in range(n_cells):  # all aircraft, or the 3 x 3 cells around the UAS
+            if nx == 0:
+                lo, hi = 0, pos.shape[1]
+            else:
+                qx, qy = gx[i] + q % 3 - 1, gy[i] + q // 3 - 1
+                if qx < 0 or qx >= nx or qy < 0 or qy >= ny:
+                    continue
+                lo, hi = gstart[qy * nx + qx], gstart[qy * nx + qx + 1]
+            for m in range(lo, hi):
+                j = m if nx == 0 else gitems[m]
+                if j == i or not active[b, j]:
+                    continue
+                rx, ry = pos[b, j, 0] - px, pos[b, j, 1] - py
+                if rx * rx + ry * ry > scan2:
+                    continue
+                ok, tin, _ = conflict_1(
+                    rx,
+                    ry,
+                    pos[b, j, 2] - pz,
+                    vel[b, j, 0] - cx,
+                    vel[b, j, 1] - cy,
+                    vel[b, j, 2] - cz,
+                    cfg.sep_h,
+                    cfg.sep_v,
+                    cfg.horizon,
+                )
+                if ok and (tin < best or (tin == best and j < jb)):
+                    best = tin
+                    jb = j
         if jb >= 0:
             if cfg.from_mission:  # the smallest change to the plan
                 ax, ay, az = cx, cy, cz
@@ -117,12 +133,15 @@ def uas_command(b, i, cfg, pos, vel, speed, active, waypoints, n_wp, wp_index, s
     # the envelope: resolution-preserving projection, altitude limits, turn rate
     R = cfg.R if jb >= 0 else 0.0
     jj = max(jb, 0)
-    cx, cy, cz = project_command(
-        cx, cy, cz,
-        pos[b, jj, 0] - px, pos[b, jj, 1] - py, pos[b, jj, 2] - pz,
-        vel[b, jj, 0], vel[b, jj, 1], vel[b, jj, 2],
-        R, cfg.zscale, cfg.uas_vmin, cfg.uas_vmax, cfg.uas_vs, cfg.uas_vs, vx0, vy0, vertical,
-    )  # fmt: skip
+    if not in_envelope(cx, cy, cz, cfg.uas_vmin, cfg.uas_vmax, cfg.uas_vs, cfg.uas_vs):
+        # (inside, project_command returns the command as it is: the call is skipped)
+        cx, cy, cz = project_command(
+            cx, cy, cz,
+            pos[b, jj, 0] - px, pos[b, jj, 1] - py, pos[b, jj, 2] - pz,
+            vel[b, jj, 0], vel[b, jj, 1], vel[b, jj, 2],
+            R, cfg.zscale, cfg.uas_vmin, cfg.uas_vmax, cfg.uas_vs, cfg.uas_vs, vx0, vy0,
+            vertical,
+        )  # fmt: skip
     if vertical and cfg.limits:
         cz = min(cz, (cfg.ceiling - pz) / (4.0 * cfg.tau_uas_v))
         cz = max(cz, -(pz - cfg.floor) / (4.0 * cfg.tau_uas_v))

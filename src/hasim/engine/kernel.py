@@ -23,6 +23,7 @@ import numpy as np
 from numba import njit
 
 from ..dynamics import manned_step_bounded, uas_step_a
+from ..grid import build_grid, grid_cells
 from .envelope_kernel import pitch_bounds
 from .guidance import uas_command
 from .metrics_kernel import update_metrics
@@ -37,35 +38,62 @@ def advance_kernel(n_steps, t0, k0, cfg, ta, ma, rec, rec_every, rec_offset):
     ``rec`` (K, B, N, 8) receives the state every ``rec_every`` steps (0: no recording),
     ``rec_offset`` being the steps already recorded before this call.
     """
+    N = ta.pos.shape[1]
+    cmd = np.empty((N, 3))
+    tmp = np.empty(3)
+    scratch, grid = kernel_scratch(N)
+    _advance(n_steps, t0, k0, cfg, ta, ma, rec, rec_every, rec_offset, cmd, tmp, scratch, grid)
+
+
+@njit(cache=True)
+def kernel_scratch(N):
+    """Work arrays of the metrics: neighbour counts (N, 2) and the grid (:mod:`hasim.grid`)."""
+    scratch = np.zeros((N, 2), dtype=np.int64)
+    grid = (
+        np.zeros(N, dtype=np.int64),
+        np.zeros(N, dtype=np.int64),
+        np.zeros(grid_cells(N), dtype=np.int64),
+        np.zeros(N, dtype=np.int64),
+    )
+    return scratch, grid
+
+
+@njit(cache=True, _nrt=False)
+def _advance(n_steps, t0, k0, cfg, ta, ma, rec, rec_every, rec_offset, cmd, tmp, scratch, grid):
+    """The steps of :func:`advance_kernel`, with work arrays from the caller. Compiled without
+    numba's reference counting (``_nrt=False``): the arrays handed to the inlined helpers would
+    otherwise be reference-counted at every call wherever a helper reads an array under a
+    condition, which was most of the cost of a step of small episodes."""
     pos, vel, psi, theta = ta.pos, ta.vel, ta.psi, ta.theta
     psi_cmd, theta_cmd, speed = ta.psi_cmd, ta.theta_cmd, ta.speed
-    is_uas, active, t_start, cats = ta.is_uas, ta.active, ta.t_start, ta.categories
+    is_uas, active, t_start = ta.is_uas, ta.active, ta.t_start
     origin, dest, waypoints, n_wp = ta.origin, ta.dest, ta.waypoints, ta.n_wp
     wp_index, saa_target, envelope = ta.wp_index, ta.saa_target, ta.envelope
-    min_h, t_min_h, min_v, t_min_v = ma.min_h, ma.t_min_h, ma.min_v, ma.t_min_v
-    los_ev, col_ev, los_time = ma.los_events, ma.col_events, ma.los_time
-    los_last, col_last = ma.los_last, ma.col_last
-    dev_sum, dev_max, active_time = ma.dev_sum, ma.dev_max, ma.active_time
-    arrival_time, near_sep, near_col = ma.arrival_time, ma.near_sep, ma.near_col
+    arrival_time, active_time = ma.arrival_time, ma.active_time
     B, N = pos.shape[0], pos.shape[1]
     dt, vert, tau_h, tau_v = cfg.dt, cfg.vertical, cfg.tau_h, cfg.tau_v
     arrival2 = cfg.arrival * cfg.arrival
     xmin, xmax, ymin, ymax = cfg.xmin, cfg.xmax, cfg.ymin, cfg.ymax
     limits, floor, ceiling, vs_cap = cfg.limits, cfg.floor, cfg.ceiling, cfg.vs_cap
-    scratch = np.zeros((N, 2), dtype=np.int64)
     a_uas = math.exp(-dt / cfg.tau_uas)
     g_uas = cfg.tau_uas * (1.0 - a_uas)
-    cmd = np.empty((N, 3))
-    tmp = np.empty(3)
+    gx, gy, gstart, gitems = grid
     for s in range(n_steps):
         t = t0 + (s + 1) * dt
         for b in range(B):
-            # 1. UAS commands from the state at the start of the step
+            # 1. UAS commands from the state at the start of the step (large episodes: the SAA
+            # scans the grid of cells >= its scan radius)
+            nx = ny = 0
+            if cfg.saa_on and N >= cfg.grid_from and cfg.scan <= cfg.grid_radius:
+                for i in range(N):
+                    if active[b, i] and is_uas[b, i]:
+                        nx, ny = build_grid(b, pos, active, cfg.grid_radius, gx, gy, gstart, gitems)
+                        break
             for i in range(N):
                 if active[b, i] and is_uas[b, i]:
                     if uas_command(
                         b, i, cfg, pos, vel, speed, active, waypoints, n_wp, wp_index,
-                        saa_target, tmp,
+                        saa_target, tmp, nx, ny, gx, gy, gstart, gitems,
                     ):  # fmt: skip
                         cmd[i, 0], cmd[i, 1], cmd[i, 2] = tmp[0], tmp[1], tmp[2]
                     else:
@@ -130,19 +158,16 @@ def advance_kernel(n_steps, t0, k0, cfg, ta, ma, rec, rec_every, rec_offset):
                     # its entry sample, like an episode's initial one, carries no time weight
                     active_time[b, i] -= dt
             # 4. metrics
-            update_metrics(
-                b, k0 + s + 1, t, dt, cfg.sep_h, cfg.sep_v, cfg.col_h, cfg.col_v,
-                pos, is_uas, active, cats, origin, waypoints, n_wp,
-                min_h, t_min_h, min_v, t_min_v, los_ev, col_ev, los_time, los_last, col_last,
-                dev_sum, dev_max, active_time, near_sep, near_col, scratch,
-            )  # fmt: skip
+            update_metrics(b, k0 + s + 1, t, dt, cfg, ta, ma, scratch, grid)
         if rec_every > 0 and (rec_offset + s + 1) % rec_every == 0:
             k = (rec_offset + s + 1) // rec_every
             if k < rec.shape[0]:
                 for b in range(B):
                     for i in range(N):
-                        rec[k, b, i, 0:3] = pos[b, i]
+                        for c in range(3):  # (element by element: no views without NRT)
+                            rec[k, b, i, c] = pos[b, i, c]
                         if rec.shape[3] == 8:  # (else positions only)
-                            rec[k, b, i, 3:6] = vel[b, i]
+                            for c in range(3):
+                                rec[k, b, i, 3 + c] = vel[b, i, c]
                             rec[k, b, i, 6] = 1.0 if active[b, i] else 0.0
                             rec[k, b, i, 7] = 1.0 if saa_target[b, i] >= 0 else 0.0

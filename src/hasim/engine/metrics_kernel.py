@@ -1,4 +1,15 @@
-"""Episode metrics inside the kernel (definitions in :mod:`hasim.metrics`)."""
+"""Episode metrics inside the kernel (definitions in :mod:`hasim.metrics`).
+
+Every pair of active aircraft counts, but only pairs closer than ``sep_h`` (losses of
+separation, vertical minima) or than the minimum so far of their category (the minimum
+horizontal distance per category) can change a metric. Large episodes therefore take their
+candidate pairs from a uniform grid (:mod:`hasim.grid`) of cell ``cfg.grid_radius`` >= sep_h: a
+category whose minimum so far is within the grid radius needs no other pairs; a category whose
+minimum is still farther (say the UAS of a small fleet, kilometres apart) is checked over all of
+its pairs, and if that category is manned-manned the step falls back to all pairs. The results
+are those of the all-pairs loop bit for bit (every metric is a minimum, a count or a sum of
+equal weights, so the order of the pairs does not matter).
+"""
 
 from __future__ import annotations
 
@@ -6,6 +17,8 @@ import math
 
 import numpy as np
 from numba import njit
+
+from ..grid import build_grid
 
 
 @njit(cache=True, inline="always")
@@ -33,139 +46,144 @@ def _far2(b, sep_h2, min_h, cats):
 
 
 @njit(cache=True, inline="always")
-def update_metrics(
-    b,
-    k_step,
-    t,
-    dt_weight,
-    sep_h,
-    sep_v,
-    col_h,
-    col_v,
-    pos,
-    is_uas,
-    active,
-    cats,
-    origin,
-    waypoints,
-    n_wp,
-    min_h,
-    t_min_h,
-    min_v,
-    t_min_v,
-    los_ev,
-    col_ev,
-    los_time,
-    los_last,
-    col_last,
-    dev_sum,
-    dev_max,
-    active_time,
-    near_sep,
-    near_col,
-    scratch,
-):
-    """Metrics of episode b at global step k_step (time t, weight dt_weight); pairs are tested
-    with a far-pair fast path whose cost is that of a bare all-pairs distance test.
+def _category(b, i, j, is_uas):
+    if is_uas[b, i] != is_uas[b, j]:
+        return 0  # UAS-manned
+    return 2 if is_uas[b, i] else 1  # UAS-UAS, manned-manned
 
-    (Arrays are passed one by one, not as the records of :mod:`~hasim.engine.records`:
-    numba reference-counts an array taken out of a tuple, which costs ~2x in this loop.)
+
+@njit(cache=True, inline="always")
+def _pair(b, i, j, h2, c, k_step, t, dt_weight, cfg, pos, ma, scratch):
+    """The metrics of pair (i < j) of category c at squared horizontal distance h2; returns
+    True when it lowered the category's minimum."""
+    min_h = ma.min_h
+    m2 = min_h[b, c] * min_h[b, c]
+    sep_h2 = cfg.sep_h * cfg.sep_h
+    if h2 >= m2 and h2 >= sep_h2:
+        return False
+    lowered = h2 < m2
+    if lowered:
+        min_h[b, c] = math.sqrt(h2)
+        ma.t_min_h[b, c] = t
+    if h2 >= sep_h2:
+        return lowered
+    v = abs(pos[b, j, 2] - pos[b, i, 2])
+    if v < ma.min_v[b, c]:
+        ma.min_v[b, c] = v
+        ma.t_min_v[b, c] = t
+    if v < cfg.sep_v:  # loss of separation; an event if the pair was not in it last step
+        ma.los_time[b, c] += dt_weight
+        if ma.los_last[b, i, j] != k_step - 1:
+            ma.los_events[b, c] += 1
+        ma.los_last[b, i, j] = k_step
+        scratch[i, 0] += 1
+        scratch[j, 0] += 1
+        if h2 < cfg.col_h * cfg.col_h and v < cfg.col_v:
+            if ma.col_last[b, i, j] != k_step - 1:
+                ma.col_events[b, c] += 1
+            ma.col_last[b, i, j] = k_step
+            scratch[i, 1] += 1
+            scratch[j, 1] += 1
+    return lowered
+
+
+@njit(cache=True, inline="always")
+def update_metrics(b, k_step, t, dt_weight, cfg, ta, ma, scratch, grid):
+    """Metrics of episode b at global step k_step (time t, weight dt_weight).
+
+    ``cfg``, ``ta``, ``ma``: the kernel's records; ``scratch`` (N, 2) int64; ``grid`` the
+    arrays of :func:`hasim.grid.build_grid` (gx, gy, start, items), used from ``cfg.grid_from``
+    aircraft on. (Called from kernels compiled without reference counting, where records and
+    helpers cost nothing extra.)
     """
+    pos, active, is_uas, cats = ta.pos, ta.active, ta.is_uas, ta.categories
+    origin, waypoints, n_wp = ta.origin, ta.waypoints, ta.n_wp
+    min_h = ma.min_h
     N = pos.shape[1]
-    scratch[:, :] = 0  # per-aircraft neighbour counts at this instant: [within sep, within col]
-    sep_h2 = sep_h * sep_h
-    col_h2 = col_h * col_h
-    far2 = _far2(b, sep_h2, min_h, cats)
-    for i in range(N):
+    for i in range(N):  # per-aircraft neighbour counts at this instant: [within sep, col]
+        scratch[i, 0] = 0
+        scratch[i, 1] = 0
+    for i in range(N):  # deviation from the ideal trajectory (manned: start -> destination)
         if not active[b, i]:
             continue
         px, py, pz = pos[b, i, 0], pos[b, i, 1], pos[b, i, 2]
-        # deviation from the ideal trajectory (manned: start -> destination, waypoints[0])
         ax, ay, az = origin[b, i, 0], origin[b, i, 1], origin[b, i, 2]
         d = np.inf
         for k in range(max(n_wp[b, i], 1)):
             bx, by, bz = waypoints[b, i, k, 0], waypoints[b, i, k, 1], waypoints[b, i, k, 2]
             d = min(d, _seg_dist(px, py, pz, ax, ay, az, bx, by, bz))
             ax, ay, az = bx, by, bz
-        dev_sum[b, i] += d * dt_weight
-        active_time[b, i] += dt_weight
-        if d > dev_max[b, i]:
-            dev_max[b, i] = d
-        for j in range(i + 1, N):
-            dx, dy = pos[b, j, 0] - px, pos[b, j, 1] - py
-            h2 = dx * dx + dy * dy
-            if h2 >= far2 or not active[b, j]:
+        ma.dev_sum[b, i] += d * dt_weight
+        ma.active_time[b, i] += dt_weight
+        if d > ma.dev_max[b, i]:
+            ma.dev_max[b, i] = d
+    sep_h2 = cfg.sep_h * cfg.sep_h
+    far2 = _far2(b, sep_h2, min_h, cats)
+    R = cfg.grid_radius
+    R2 = R * R
+    # a category is on the grid when no pair farther than R can lower its minimum
+    off0 = cats[b, 0] and min_h[b, 0] * min_h[b, 0] > R2
+    off1 = cats[b, 1] and min_h[b, 1] * min_h[b, 1] > R2
+    off2 = cats[b, 2] and min_h[b, 2] * min_h[b, 2] > R2
+    if N < cfg.grid_from or off1 or not R2 < np.inf:
+        for i in range(N):  # all pairs
+            if not active[b, i]:
                 continue
-            if is_uas[b, i] != is_uas[b, j]:
-                c = 0  # UAS-manned
-            elif is_uas[b, i]:
-                c = 2  # UAS-UAS
-            else:
-                c = 1  # manned-manned
-            if h2 < min_h[b, c] * min_h[b, c]:
-                min_h[b, c] = math.sqrt(h2)
-                t_min_h[b, c] = t
-                far2 = _far2(b, sep_h2, min_h, cats)
-            if h2 >= sep_h2:
+            px, py = pos[b, i, 0], pos[b, i, 1]
+            for j in range(i + 1, N):
+                dx, dy = pos[b, j, 0] - px, pos[b, j, 1] - py
+                h2 = dx * dx + dy * dy
+                if h2 >= far2 or not active[b, j]:
+                    continue
+                c = _category(b, i, j, is_uas)
+                if _pair(b, i, j, h2, c, k_step, t, dt_weight, cfg, pos, ma, scratch):
+                    far2 = _far2(b, sep_h2, min_h, cats)
+    else:
+        gx, gy, start, items = grid
+        nx, ny = build_grid(b, pos, active, R, gx, gy, start, items)
+        for i in range(N):
+            if not active[b, i]:
                 continue
-            v = abs(pos[b, j, 2] - pz)
-            if v < min_v[b, c]:
-                min_v[b, c] = v
-                t_min_v[b, c] = t
-            if v < sep_v:  # loss of separation; an event if the pair was not in it last step
-                los_time[b, c] += dt_weight
-                if los_last[b, i, j] != k_step - 1:
-                    los_ev[b, c] += 1
-                los_last[b, i, j] = k_step
-                scratch[i, 0] += 1
-                scratch[j, 0] += 1
-                if h2 < col_h2 and v < col_v:
-                    if col_last[b, i, j] != k_step - 1:
-                        col_ev[b, c] += 1
-                    col_last[b, i, j] = k_step
-                    scratch[i, 1] += 1
-                    scratch[j, 1] += 1
+            px, py = pos[b, i, 0], pos[b, i, 1]
+            for cy in range(max(gy[i] - 1, 0), min(gy[i] + 2, ny)):
+                for cx in range(max(gx[i] - 1, 0), min(gx[i] + 2, nx)):
+                    cell = cy * nx + cx
+                    for m in range(start[cell], start[cell + 1]):
+                        j = items[m]
+                        if j <= i:
+                            continue
+                        dx, dy = pos[b, j, 0] - px, pos[b, j, 1] - py
+                        h2 = dx * dx + dy * dy
+                        if h2 >= far2:
+                            continue
+                        c = _category(b, i, j, is_uas)
+                        if (c == 0 and off0) or (c == 2 and off2):
+                            continue  # all of its pairs below
+                        if _pair(b, i, j, h2, c, k_step, t, dt_weight, cfg, pos, ma, scratch):
+                            far2 = _far2(b, sep_h2, min_h, cats)
+        if off0 or off2:  # the categories still farther apart than R: all their pairs
+            for u in range(N):
+                if not (active[b, u] and is_uas[b, u]):
+                    continue
+                for o in range(N):
+                    if o == u or not active[b, o] or (is_uas[b, o] and o < u):
+                        continue
+                    c = 2 if is_uas[b, o] else 0
+                    if not ((c == 0 and off0) or (c == 2 and off2)):
+                        continue
+                    i, j = min(u, o), max(u, o)
+                    dx, dy = pos[b, j, 0] - pos[b, i, 0], pos[b, j, 1] - pos[b, i, 1]
+                    _pair(b, i, j, dx * dx + dy * dy, c, k_step, t, dt_weight, cfg, pos, ma,
+                          scratch)  # fmt: skip
     for i in range(N):
-        if scratch[i, 0] > near_sep[b, i]:
-            near_sep[b, i] = scratch[i, 0]
-        if scratch[i, 1] > near_col[b, i]:
-            near_col[b, i] = scratch[i, 1]
+        if scratch[i, 0] > ma.near_sep[b, i]:
+            ma.near_sep[b, i] = scratch[i, 0]
+        if scratch[i, 1] > ma.near_col[b, i]:
+            ma.near_col[b, i] = scratch[i, 1]
 
 
 @njit(cache=True)
-def initial_metrics(t, cfg, ta, ma):
+def initial_metrics(t, cfg, ta, ma, scratch, grid):
     """The initial state (step 0) of every episode, with zero time weight."""
-    scratch = np.zeros((ta.pos.shape[1], 2), dtype=np.int64)
     for b in range(ta.pos.shape[0]):
-        update_metrics(
-            b,
-            0,
-            t,
-            0.0,
-            cfg.sep_h,
-            cfg.sep_v,
-            cfg.col_h,
-            cfg.col_v,
-            ta.pos,
-            ta.is_uas,
-            ta.active,
-            ta.categories,
-            ta.origin,
-            ta.waypoints,
-            ta.n_wp,
-            ma.min_h,
-            ma.t_min_h,
-            ma.min_v,
-            ma.t_min_v,
-            ma.los_events,
-            ma.col_events,
-            ma.los_time,
-            ma.los_last,
-            ma.col_last,
-            ma.dev_sum,
-            ma.dev_max,
-            ma.active_time,
-            ma.near_sep,
-            ma.near_col,
-            scratch,
-        )
+        update_metrics(b, 0, t, 0.0, cfg, ta, ma, scratch, grid)

@@ -22,6 +22,10 @@ from ..params import EngineParams
 from ..saa import SAA2_MODES, SAA_METHODS
 from ..traffic import Traffic
 
+GRID_FROM = 48
+"""Episodes of at least this many aircraft use the pair grid (hasim.grid); below, all pairs are
+cheaper than sorting them into cells. Either way the results are the same."""
+
 
 class KernelConfig(NamedTuple):
     dt: float  # s
@@ -57,6 +61,8 @@ class KernelConfig(NamedTuple):
     uas_turn: float  # rad: largest angle between a UAS command and its velocity (turn rate)
     uas_turn_rate: float  # rad/s (inf: no limit)
     tau_uas_v: float  # s: the UAS's vertical approach constant near the floor / ceiling
+    grid_radius: float  # m: cell of the pair grid (>= sep_h and the SAA scan radius; inf: none)
+    grid_from: int  # episodes of this many aircraft or more take their pairs from the grid
 
 
 class TrafficArrays(NamedTuple):
@@ -141,6 +147,8 @@ def kernel_config(params: EngineParams) -> KernelConfig:
         ),
         uas_turn_rate=float(ue.turn_rate if params.flight_envelope else np.inf),
         tau_uas_v=float(params.tau_uas),
+        grid_radius=float(max(sep_h, saa.scan_radius if params.saa_enabled else 0.0)),
+        grid_from=GRID_FROM,
     )
 
 

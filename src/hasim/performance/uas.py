@@ -92,7 +92,7 @@ def clamp_to_envelope(cx, cy, cz, vmin, vmax, vs_up, vs_dn, hx, hy):
 
 
 @njit(cache=True, inline="always")
-def _in_envelope(cx, cy, cz, vmin, vmax, vs_up, vs_dn):
+def in_envelope(cx, cy, cz, vmin, vmax, vs_up, vs_dn):
     s2 = cx * cx + cy * cy
     tol = 1e-9
     return (
@@ -233,7 +233,7 @@ def project_command(
     in scaled coordinates; (hx, hy) the current horizontal velocity (the direction kept by a
     command with no horizontal part). Without an intruder pass R = 0.
     """
-    if _in_envelope(cx, cy, cz, vmin, vmax, vs_up, vs_dn):
+    if in_envelope(cx, cy, cz, vmin, vmax, vs_up, vs_dn):
         return cx, cy, cz
     fx, fy, fz = clamp_to_envelope(cx, cy, cz, vmin, vmax, vs_up, vs_dn, hx, hy)
     if R <= 0.0:
@@ -253,12 +253,16 @@ def project_command(
 def limit_turn(cx, cy, vx, vy, max_angle):
     """The horizontal command (cx, cy) turned toward the current velocity (vx, vy) so that the
     angle between them is at most ``max_angle`` (its magnitude kept)."""
+    cross = vx * cy - vy * cx
+    dot = vx * cx + vy * cy
+    if abs(cross) <= 0.999 * max_angle * dot:
+        # clearly within the limit (atan(|cross| / dot) <= |cross| / dot): unchanged, as
+        # below, without the square roots and the arctangent
+        return cx, cy
     sc = math.sqrt(cx * cx + cy * cy)
     sv = math.sqrt(vx * vx + vy * vy)
     if sc < 1e-9 or sv < 1e-9:
         return cx, cy
-    cross = vx * cy - vy * cx
-    dot = vx * cx + vy * cy
     ang = math.atan2(cross, dot)  # from v to c, counter-clockwise positive
     if abs(ang) <= max_angle:
         return cx, cy
