@@ -41,7 +41,7 @@ def uas_command(
     dz = waypoints[b, i, k, 2] - pz if vertical else 0.0
     d2 = dx * dx + dy * dy + dz * dz
     cap2 = cfg.capture * cfg.capture
-    r_turn = speed[b, i] / cfg.uas_turn_rate  # m (0 without a turn-rate limit)
+    r_turn = -1.0  # m: the turn radius, worked out when needed (0 without a turn-rate limit)
     vx0, vy0 = vel[b, i, 0], vel[b, i, 1]
     while True:
         # fly-by: with a next leg, switch once within the turn anticipation distance
@@ -49,13 +49,16 @@ def uas_command(
         # waypoint is captured within the capture radius, or once passed (behind, within two
         # turn radii: it could not be reached any more)
         lead2 = cap2
+        behind = dx * vx0 + dy * vy0 < 0.0
+        if r_turn < 0.0 and (k + 1 < nw or behind):
+            r_turn = speed[b, i] / cfg.uas_turn_rate
         if k + 1 < nw and r_turn > 0.0:
             ox = waypoints[b, i, k + 1, 0] - waypoints[b, i, k, 0]
             oy = waypoints[b, i, k + 1, 1] - waypoints[b, i, k, 1]
             chi = abs(math.atan2(vx0 * oy - vy0 * ox, vx0 * ox + vy0 * oy))
             lead = r_turn * math.tan(0.5 * min(chi, 150.0 * math.pi / 180.0))
             lead2 = max(lead2, lead * lead)
-        passed = dx * vx0 + dy * vy0 < 0.0 and d2 < 4.0 * r_turn * r_turn
+        passed = behind and d2 < 4.0 * r_turn * r_turn
         if not (d2 < lead2 or passed):
             break
         if k + 1 >= nw:

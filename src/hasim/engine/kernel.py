@@ -26,7 +26,11 @@ from ..dynamics import manned_step_bounded, uas_step_a
 from ..grid import build_grid, grid_cells
 from .envelope_kernel import pitch_bounds
 from .guidance import uas_command
-from .metrics_kernel import update_metrics
+from .metrics_kernel import deviation, update_metrics
+
+CHUNK = 32
+"""Episodes advanced together through all the steps of a call (their state stays in cache;
+episodes are independent, so the order changes nothing)."""
 
 
 @njit(cache=True)
@@ -78,96 +82,105 @@ def _advance(n_steps, t0, k0, cfg, ta, ma, rec, rec_every, rec_offset, cmd, tmp,
     a_uas = math.exp(-dt / cfg.tau_uas)
     g_uas = cfg.tau_uas * (1.0 - a_uas)
     gx, gy, gstart, gitems = grid
-    for s in range(n_steps):
-        t = t0 + (s + 1) * dt
-        for b in range(B):
-            # 1. UAS commands from the state at the start of the step (large episodes: the SAA
-            # scans the grid of cells >= its scan radius)
-            nx = ny = 0
-            if cfg.saa_on and N >= cfg.grid_from and cfg.scan <= cfg.grid_radius:
+    for b0 in range(0, B, CHUNK):  # a few episodes at a time, all steps: they stay in cache
+        for s in range(n_steps):
+            t = t0 + (s + 1) * dt
+            for b in range(b0, min(b0 + CHUNK, B)):
+                # 1. UAS commands from the state at the start of the step (large episodes: the SAA
+                # scans the grid of cells >= its scan radius)
+                nx = ny = 0
+                if cfg.saa_on and N >= cfg.grid_from and cfg.scan <= cfg.grid_radius:
+                    for i in range(N):
+                        if active[b, i] and is_uas[b, i]:
+                            nx, ny = build_grid(
+                                b, pos, active, cfg.grid_radius, gx, gy, gstart, gitems
+                            )
+                            break
                 for i in range(N):
                     if active[b, i] and is_uas[b, i]:
-                        nx, ny = build_grid(b, pos, active, cfg.grid_radius, gx, gy, gstart, gitems)
-                        break
-            for i in range(N):
-                if active[b, i] and is_uas[b, i]:
-                    if uas_command(
-                        b, i, cfg, pos, vel, speed, active, waypoints, n_wp, wp_index,
-                        saa_target, tmp, nx, ny, gx, gy, gstart, gitems,
-                    ):  # fmt: skip
-                        cmd[i, 0], cmd[i, 1], cmd[i, 2] = tmp[0], tmp[1], tmp[2]
-                    else:
-                        active[b, i] = False
-                        arrival_time[b, i] = t - dt
-            # 2. kinematics, and 3. manned arrivals and exits
-            for i in range(N):
-                if not active[b, i]:
-                    continue
-                if is_uas[b, i]:
-                    r = uas_step_a(
-                        pos[b, i, 0], pos[b, i, 1], pos[b, i, 2],
-                        vel[b, i, 0], vel[b, i, 1], vel[b, i, 2],
-                        cmd[i, 0], cmd[i, 1], cmd[i, 2],
-                        dt, a_uas, g_uas, vert,
-                    )  # fmt: skip
-                    # (UAS heading and pitch are derived from vel after the call)
-                    pos[b, i, 0], pos[b, i, 1], pos[b, i, 2] = r[0], r[1], r[2]
-                    vel[b, i, 0], vel[b, i, 1], vel[b, i, 2] = r[3], r[4], r[5]
-                else:
-                    # manned: exact heading/pitch lags inside the flight envelope (steady
-                    # flight: the stored velocity is exact, no transcendentals). Written out
-                    # here rather than in a helper: a per-aircraft call costs this loop ~1.5x
-                    th_lo, th_hi = -math.inf, math.inf
-                    if limits:
-                        th_lo, th_hi = pitch_bounds(
-                            envelope, b, i, pos[b, i, 2], speed[b, i], theta[b, i],
-                            theta_cmd[b, i], floor, ceiling, vs_cap, tau_v,
+                        if uas_command(
+                            b, i, cfg, pos, vel, speed, active, waypoints, n_wp, wp_index,
+                            saa_target, tmp, nx, ny, gx, gy, gstart, gitems,
+                        ):  # fmt: skip
+                            cmd[i, 0], cmd[i, 1], cmd[i, 2] = tmp[0], tmp[1], tmp[2]
+                        else:
+                            active[b, i] = False
+                            arrival_time[b, i] = t - dt
+                # 2. kinematics, and 3. manned arrivals and exits
+                for i in range(N):
+                    if not active[b, i]:
+                        continue
+                    if is_uas[b, i]:
+                        r = uas_step_a(
+                            pos[b, i, 0], pos[b, i, 1], pos[b, i, 2],
+                            vel[b, i, 0], vel[b, i, 1], vel[b, i, 2],
+                            cmd[i, 0], cmd[i, 1], cmd[i, 2],
+                            dt, a_uas, g_uas, vert,
                         )  # fmt: skip
-                    th_eff = min(max(theta_cmd[b, i], th_lo), th_hi)
-                    if psi[b, i] == psi_cmd[b, i] and (theta[b, i] == th_eff or not vert):
-                        pos[b, i, 0] += vel[b, i, 0] * dt
-                        pos[b, i, 1] += vel[b, i, 1] * dt
-                        pos[b, i, 2] += vel[b, i, 2] * dt
+                        # (UAS heading and pitch are derived from vel after the call)
+                        pos[b, i, 0], pos[b, i, 1], pos[b, i, 2] = r[0], r[1], r[2]
+                        vel[b, i, 0], vel[b, i, 1], vel[b, i, 2] = r[3], r[4], r[5]
                     else:
-                        m = manned_step_bounded(
-                            pos[b, i, 0], pos[b, i, 1], pos[b, i, 2], psi[b, i], theta[b, i],
-                            psi_cmd[b, i], theta_cmd[b, i], speed[b, i], dt, tau_h, tau_v, vert,
-                            th_lo, th_hi,
-                        )  # fmt: skip
-                        pos[b, i, 0], pos[b, i, 1], pos[b, i, 2] = m[0], m[1], m[2]
-                        psi[b, i], theta[b, i] = m[3], m[4]
-                        vel[b, i, 0], vel[b, i, 1], vel[b, i, 2] = m[5], m[6], m[7]
-                    # 3. arrival (near the destination, or abeam of it) or exit from the
-                    # airspace's bounds ends a manned flight; a UAS flies its whole plan
-                    x, y = pos[b, i, 0], pos[b, i, 1]
-                    ox, oy = origin[b, i, 0], origin[b, i, 1]
-                    ux, uy = dest[b, i, 0] - ox, dest[b, i, 1] - oy
-                    ex, ey = dest[b, i, 0] - x, dest[b, i, 1] - y
-                    L2 = ux * ux + uy * uy
-                    along = ((x - ox) * ux + (y - oy) * uy) / L2 if L2 > 0 else 1.0
-                    if ex * ex + ey * ey < arrival2 or along >= 1.0:
-                        active[b, i] = False
-                        arrival_time[b, i] = t
-                    if x < xmin or x > xmax or y < ymin or y > ymax:
-                        active[b, i] = False
-            # 3b. traffic inflow: aircraft whose entry time falls in this step appear (at rest
-            # in place until now, they fly from the next step on)
-            for i in range(N):
-                if not active[b, i] and t - dt < t_start[b, i] <= t:
-                    active[b, i] = True
-                    # its entry sample, like an episode's initial one, carries no time weight
-                    active_time[b, i] -= dt
-            # 4. metrics
-            update_metrics(b, k0 + s + 1, t, dt, cfg, ta, ma, scratch, grid)
-        if rec_every > 0 and (rec_offset + s + 1) % rec_every == 0:
-            k = (rec_offset + s + 1) // rec_every
-            if k < rec.shape[0]:
-                for b in range(B):
-                    for i in range(N):
-                        for c in range(3):  # (element by element: no views without NRT)
-                            rec[k, b, i, c] = pos[b, i, c]
-                        if rec.shape[3] == 8:  # (else positions only)
-                            for c in range(3):
-                                rec[k, b, i, 3 + c] = vel[b, i, c]
-                            rec[k, b, i, 6] = 1.0 if active[b, i] else 0.0
-                            rec[k, b, i, 7] = 1.0 if saa_target[b, i] >= 0 else 0.0
+                        # manned: exact heading/pitch lags inside the flight envelope (steady
+                        # flight: the stored velocity is exact, no transcendentals). Written out
+                        # here rather than in a helper: a per-aircraft call costs this loop ~1.5x
+                        th_lo, th_hi = -math.inf, math.inf
+                        if limits:
+                            th_lo, th_hi = pitch_bounds(
+                                envelope, b, i, pos[b, i, 2], speed[b, i], theta[b, i],
+                                theta_cmd[b, i], floor, ceiling, vs_cap, tau_v,
+                            )  # fmt: skip
+                        th_eff = min(max(theta_cmd[b, i], th_lo), th_hi)
+                        if psi[b, i] == psi_cmd[b, i] and (theta[b, i] == th_eff or not vert):
+                            pos[b, i, 0] += vel[b, i, 0] * dt
+                            pos[b, i, 1] += vel[b, i, 1] * dt
+                            pos[b, i, 2] += vel[b, i, 2] * dt
+                        else:
+                            m = manned_step_bounded(
+                                pos[b, i, 0], pos[b, i, 1], pos[b, i, 2], psi[b, i], theta[b, i],
+                                psi_cmd[b, i], theta_cmd[b, i], speed[b, i], dt, tau_h, tau_v, vert,
+                                th_lo, th_hi,
+                            )  # fmt: skip
+                            pos[b, i, 0], pos[b, i, 1], pos[b, i, 2] = m[0], m[1], m[2]
+                            psi[b, i], theta[b, i] = m[3], m[4]
+                            vel[b, i, 0], vel[b, i, 1], vel[b, i, 2] = m[5], m[6], m[7]
+                        # 3. arrival (near the destination, or abeam of it) or exit from the
+                        # airspace's bounds ends a manned flight; a UAS flies its whole plan
+                        x, y = pos[b, i, 0], pos[b, i, 1]
+                        ox, oy = origin[b, i, 0], origin[b, i, 1]
+                        ux, uy = dest[b, i, 0] - ox, dest[b, i, 1] - oy
+                        ex, ey = dest[b, i, 0] - x, dest[b, i, 1] - y
+                        L2 = ux * ux + uy * uy
+                        if ex * ex + ey * ey < arrival2:
+                            arrived = True
+                        elif not (L2 > 0 and L2 < math.inf):
+                            arrived = not L2 > 0 or ((x - ox) * ux + (y - oy) * uy) / L2 >= 1.0
+                        else:  # along-track fraction >= 1 (the division only where it is close)
+                            a = (x - ox) * ux + (y - oy) * uy
+                            arrived = a >= L2 or (a >= L2 * (1.0 - 1e-15) and a / L2 >= 1.0)
+                        if arrived:
+                            active[b, i] = False
+                            arrival_time[b, i] = t
+                        if x < xmin or x > xmax or y < ymin or y > ymax:
+                            active[b, i] = False
+                # 3b. traffic inflow: aircraft whose entry time falls in this step appear (at rest
+                # in place until now, they fly from the next step on)
+                for i in range(N):
+                    if not active[b, i] and t - dt < t_start[b, i] <= t:
+                        active[b, i] = True
+                        # its entry sample, like an episode's initial one, carries no time weight
+                        active_time[b, i] -= dt
+                # 4. metrics
+                update_metrics(b, k0 + s + 1, t, dt, cfg, ta, ma, scratch, grid)
+                deviation(b, dt, ta, ma)
+                if rec_every > 0 and (rec_offset + s + 1) % rec_every == 0:
+                    k = (rec_offset + s + 1) // rec_every
+                    if k < rec.shape[0]:
+                        for i in range(N):
+                            for c in range(3):  # (element by element: no views without NRT)
+                                rec[k, b, i, c] = pos[b, i, c]
+                            if rec.shape[3] == 8:  # (else positions only)
+                                for c in range(3):
+                                    rec[k, b, i, 3 + c] = vel[b, i, c]
+                                rec[k, b, i, 6] = 1.0 if active[b, i] else 0.0
+                                rec[k, b, i, 7] = 1.0 if saa_target[b, i] >= 0 else 0.0

@@ -55,23 +55,24 @@ def _category(b, i, j, is_uas):
 @njit(cache=True, inline="always")
 def _pair(b, i, j, h2, c, k_step, t, dt_weight, cfg, pos, ma, scratch):
     """The metrics of pair (i < j) of category c at squared horizontal distance h2; returns
-    True when it lowered the category's minimum."""
+    (it lowered the category's minimum, it is a loss of separation)."""
     min_h = ma.min_h
     m2 = min_h[b, c] * min_h[b, c]
     sep_h2 = cfg.sep_h * cfg.sep_h
     if h2 >= m2 and h2 >= sep_h2:
-        return False
+        return False, False
     lowered = h2 < m2
     if lowered:
         min_h[b, c] = math.sqrt(h2)
         ma.t_min_h[b, c] = t
     if h2 >= sep_h2:
-        return lowered
+        return lowered, False
     v = abs(pos[b, j, 2] - pos[b, i, 2])
     if v < ma.min_v[b, c]:
         ma.min_v[b, c] = v
         ma.t_min_v[b, c] = t
-    if v < cfg.sep_v:  # loss of separation; an event if the pair was not in it last step
+    los = v < cfg.sep_v
+    if los:  # loss of separation; an event if the pair was not in it last step
         ma.los_time[b, c] += dt_weight
         if ma.los_last[b, i, j] != k_step - 1:
             ma.los_events[b, c] += 1
@@ -84,26 +85,17 @@ def _pair(b, i, j, h2, c, k_step, t, dt_weight, cfg, pos, ma, scratch):
             ma.col_last[b, i, j] = k_step
             scratch[i, 1] += 1
             scratch[j, 1] += 1
-    return lowered
+    return lowered, los
 
 
 @njit(cache=True, inline="always")
-def update_metrics(b, k_step, t, dt_weight, cfg, ta, ma, scratch, grid):
-    """Metrics of episode b at global step k_step (time t, weight dt_weight).
-
-    ``cfg``, ``ta``, ``ma``: the kernel's records; ``scratch`` (N, 2) int64; ``grid`` the
-    arrays of :func:`hasim.grid.build_grid` (gx, gy, start, items), used from ``cfg.grid_from``
-    aircraft on. (Called from kernels compiled without reference counting, where records and
-    helpers cost nothing extra.)
-    """
-    pos, active, is_uas, cats = ta.pos, ta.active, ta.is_uas, ta.categories
-    origin, waypoints, n_wp = ta.origin, ta.waypoints, ta.n_wp
-    min_h = ma.min_h
-    N = pos.shape[1]
-    for i in range(N):  # per-aircraft neighbour counts at this instant: [within sep, col]
-        scratch[i, 0] = 0
-        scratch[i, 1] = 0
-    for i in range(N):  # deviation from the ideal trajectory (manned: start -> destination)
+def deviation(b, dt_weight, ta, ma):
+    """Distance of every active aircraft of episode b from its ideal trajectory (manned:
+    origin -> destination; UAS: origin -> its waypoints), added to the deviation metrics with
+    weight ``dt_weight``."""
+    pos, active, origin, waypoints, n_wp = ta.pos, ta.active, ta.origin, ta.waypoints, ta.n_wp
+    dev_sum, dev_max, active_time = ma.dev_sum, ma.dev_max, ma.active_time
+    for i in range(pos.shape[1]):
         if not active[b, i]:
             continue
         px, py, pz = pos[b, i, 0], pos[b, i, 1], pos[b, i, 2]
@@ -113,18 +105,38 @@ def update_metrics(b, k_step, t, dt_weight, cfg, ta, ma, scratch, grid):
             bx, by, bz = waypoints[b, i, k, 0], waypoints[b, i, k, 1], waypoints[b, i, k, 2]
             d = min(d, _seg_dist(px, py, pz, ax, ay, az, bx, by, bz))
             ax, ay, az = bx, by, bz
-        ma.dev_sum[b, i] += d * dt_weight
-        ma.active_time[b, i] += dt_weight
-        if d > ma.dev_max[b, i]:
-            ma.dev_max[b, i] = d
+        dev_sum[b, i] += d * dt_weight
+        active_time[b, i] += dt_weight
+        if d > dev_max[b, i]:
+            dev_max[b, i] = d
+
+
+@njit(cache=True, inline="always")
+def update_metrics(b, k_step, t, dt_weight, cfg, ta, ma, scratch, grid):
+    """Pair metrics of episode b at global step k_step (time t, weight dt_weight); the
+    deviations are :func:`deviation`.
+
+    ``cfg``, ``ta``, ``ma``: the kernel's records; ``scratch`` (N, 2) int64; ``grid`` the
+    arrays of :func:`hasim.grid.build_grid` (gx, gy, start, items), used from ``cfg.grid_from``
+    aircraft on. (Called from kernels compiled without reference counting, where records and
+    helpers cost nothing extra.)
+    """
+    pos, active, is_uas, cats = ta.pos, ta.active, ta.is_uas, ta.categories
+    min_h = ma.min_h
+    N = pos.shape[1]
+    # scratch (N, 2): per-aircraft neighbour counts at this instant [within sep, within col],
+    # all zero on entry (and left so)
     sep_h2 = cfg.sep_h * cfg.sep_h
     far2 = _far2(b, sep_h2, min_h, cats)
+    los = False
     R = cfg.grid_radius
     R2 = R * R
-    # a category is on the grid when no pair farther than R can lower its minimum
-    off0 = cats[b, 0] and min_h[b, 0] * min_h[b, 0] > R2
-    off1 = cats[b, 1] and min_h[b, 1] * min_h[b, 1] > R2
-    off2 = cats[b, 2] and min_h[b, 2] * min_h[b, 2] > R2
+    off0 = off1 = off2 = False
+    if N >= cfg.grid_from:
+        # a category is on the grid when no pair farther than R can lower its minimum
+        off0 = cats[b, 0] and min_h[b, 0] * min_h[b, 0] > R2
+        off1 = cats[b, 1] and min_h[b, 1] * min_h[b, 1] > R2
+        off2 = cats[b, 2] and min_h[b, 2] * min_h[b, 2] > R2
     if N < cfg.grid_from or off1 or not R2 < np.inf:
         for i in range(N):  # all pairs
             if not active[b, i]:
@@ -136,7 +148,9 @@ def update_metrics(b, k_step, t, dt_weight, cfg, ta, ma, scratch, grid):
                 if h2 >= far2 or not active[b, j]:
                     continue
                 c = _category(b, i, j, is_uas)
-                if _pair(b, i, j, h2, c, k_step, t, dt_weight, cfg, pos, ma, scratch):
+                lowered, lost = _pair(b, i, j, h2, c, k_step, t, dt_weight, cfg, pos, ma, scratch)
+                los |= lost
+                if lowered:
                     far2 = _far2(b, sep_h2, min_h, cats)
     else:
         gx, gy, start, items = grid
@@ -159,7 +173,11 @@ def update_metrics(b, k_step, t, dt_weight, cfg, ta, ma, scratch, grid):
                         c = _category(b, i, j, is_uas)
                         if (c == 0 and off0) or (c == 2 and off2):
                             continue  # all of its pairs below
-                        if _pair(b, i, j, h2, c, k_step, t, dt_weight, cfg, pos, ma, scratch):
+                        lowered, lost = _pair(
+                            b, i, j, h2, c, k_step, t, dt_weight, cfg, pos, ma, scratch
+                        )
+                        los |= lost
+                        if lowered:
                             far2 = _far2(b, sep_h2, min_h, cats)
         if off0 or off2:  # the categories still farther apart than R: all their pairs
             for u in range(N):
@@ -173,13 +191,17 @@ def update_metrics(b, k_step, t, dt_weight, cfg, ta, ma, scratch, grid):
                         continue
                     i, j = min(u, o), max(u, o)
                     dx, dy = pos[b, j, 0] - pos[b, i, 0], pos[b, j, 1] - pos[b, i, 1]
-                    _pair(b, i, j, dx * dx + dy * dy, c, k_step, t, dt_weight, cfg, pos, ma,
-                          scratch)  # fmt: skip
-    for i in range(N):
-        if scratch[i, 0] > ma.near_sep[b, i]:
-            ma.near_sep[b, i] = scratch[i, 0]
-        if scratch[i, 1] > ma.near_col[b, i]:
-            ma.near_col[b, i] = scratch[i, 1]
+                    h2 = dx * dx + dy * dy
+                    _, lost = _pair(b, i, j, h2, c, k_step, t, dt_weight, cfg, pos, ma, scratch)
+                    los |= lost
+    if los:
+        for i in range(N):
+            if scratch[i, 0] > ma.near_sep[b, i]:
+                ma.near_sep[b, i] = scratch[i, 0]
+            if scratch[i, 1] > ma.near_col[b, i]:
+                ma.near_col[b, i] = scratch[i, 1]
+            scratch[i, 0] = 0
+            scratch[i, 1] = 0
 
 
 @njit(cache=True)
@@ -187,3 +209,4 @@ def initial_metrics(t, cfg, ta, ma, scratch, grid):
     """The initial state (step 0) of every episode, with zero time weight."""
     for b in range(ta.pos.shape[0]):
         update_metrics(b, 0, t, 0.0, cfg, ta, ma, scratch, grid)
+        deviation(b, 0.0, ta, ma)
