@@ -4,7 +4,7 @@ testing all N^2 of them.
 :func:`build_grid` sorts the active aircraft of episode b into square cells of side at least
 ``radius`` (a counting sort: O(N + cells)); two aircraft closer than ``radius`` horizontally lie
 in the same or in adjacent cells, so the candidates of aircraft i are the members of the 3 x 3
-cells around its own (:func:`cell_range`). Kernels loop over them inline::
+cells around its own. Kernels loop over them inline::
 
     nx, ny = build_grid(b, pos, active, radius, gx, gy, start, items)
     for cy in range(max(gy[i] - 1, 0), min(gy[i] + 2, ny)):
@@ -27,6 +27,11 @@ import math
 
 import numpy as np
 from numba import njit
+
+GRID_FROM = 48
+"""Episodes of at least this many aircraft take their pairs from the grid (engine metrics, SAA
+scan, 3D observation); below, all pairs are cheaper than sorting them into cells. Either way
+the results are the same."""
 
 
 @njit(cache=True)

@@ -17,14 +17,11 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..grid import GRID_FROM
 from ..metrics import MetricsState
 from ..params import EngineParams
 from ..saa import SAA2_MODES, SAA_METHODS
 from ..traffic import Traffic
-
-GRID_FROM = 48
-"""Episodes of at least this many aircraft use the pair grid (hasim.grid); below, all pairs are
-cheaper than sorting them into cells. Either way the results are the same."""
 
 
 class KernelConfig(NamedTuple):

@@ -4,7 +4,8 @@ reference :func:`hasim.observation.observe3d.features_3d`.
 Per observed aircraft the kernel runs the reference's definitions (module doc of
 :mod:`~hasim.observation.observe3d`) pair by pair, with an exact pre-filter: a pair farther
 apart horizontally than the intruder could come within the window (``reach``) cannot be
-detected, so its angles are never computed. No (n, N) temporaries.
+detected, so its angles are never computed. Large episodes take the candidates from a uniform
+grid (:mod:`hasim.grid`) of cells at least the largest reach. No (n, N) temporaries.
 
 **Exactness.** Every operation is the reference's, in its order, so the results are bit-for-bit
 the same, with one exception: ``arctan2``. numpy's (SIMD, on AVX-512 machines) and the C
@@ -31,6 +32,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from ..grid import GRID_FROM, build_grid, grid_cells
 from ..params import EngineParams
 from ..traffic import Traffic
 from .observe3d import (
@@ -281,9 +283,27 @@ def observe_kernel(mask, pos, vel, psi, theta, active, origin, dest, prev_action
             if active[b, j]:
                 vmax = max(vmax, math.hypot(vel[b, j, 0], vel[b, j, 1]))
     per_row = horizon.shape[0] > 0
+    D_max = cfg.horizon
+    if per_row:
+        D_max = 0.0
+        for r in range(n):
+            D_max = max(D_max, horizon[r])
+    # large episodes: candidates from a grid of cells >= the largest reach (see below)
+    if cfg.within:
+        reach_max = D_max * (1.0 + 1e-6)
+    else:
+        reach_max = (D_max + 2.0 * vmax * cfg.window_tol) * (1.0 + 1e-6) + 1.0
+    use_grid = N >= GRID_FROM and reach_max < np.inf
+    gx = np.zeros(N if use_grid else 0, dtype=np.int64)
+    gy = np.zeros(N if use_grid else 0, dtype=np.int64)
+    gstart = np.zeros(grid_cells(N) if use_grid else 0, dtype=np.int64)
+    gitems = np.zeros(N if use_grid else 0, dtype=np.int64)
+    nx = ny = 0
     sdb, pdb = cfg.sign_deadband, cfg.phi_deadband
     r = 0
     for b in range(B):
+        if use_grid:
+            nx, ny = build_grid(b, pos, active, reach_max, gx, gy, gstart, gitems)
         for i in range(N):
             if not mask[b, i]:
                 continue
@@ -300,29 +320,42 @@ def observe_kernel(mask, pos, vel, psi, theta, active, origin, dest, prev_action
                 reach = (D + (math.hypot(vx, vy) + vmax) * cfg.window_tol) * (1.0 + 1e-6) + 1.0
             reach2 = reach * reach
             best_t, best_rh, jb = np.inf, np.inf, -1
-            for j in range(N):
-                if j == i or not active[b, j]:
-                    continue
-                rx, ry = pos[b, j, 0] - px, pos[b, j, 1] - py
-                if rx * rx + ry * ry > reach2:
-                    continue
-                rz = pos[b, j, 2] - pz
-                rh = math.hypot(rx, ry)
-                if cfg.within and not math.sqrt(rh * rh + rz * rz) <= D_tol:
-                    continue
-                t = _entry_time(
-                    rx, ry, rz, vel[b, j, 0] - vx, vel[b, j, 1] - vy, vel[b, j, 2] - vz, D, cfg.band
-                )
-                if not t <= cfg.window_tol:
-                    continue
-                if t > best_t or (t == best_t and rh >= best_rh):
-                    continue  # cannot win: skip its angles (ties keep the lower index)
-                bearing = _wrap(math.atan2(rx, ry) - psi_i)
-                elev = math.atan2(rz, rh) - th_i
-                if _near(bearing, cfg.fov_h) or _near(elev, cfg.fov_v):
-                    flags[r, 1] = True
-                if abs(bearing) <= cfg.fov_h and abs(elev) <= cfg.fov_v:
-                    best_t, best_rh, jb = t, rh, j
+            # the candidates: all aircraft, or the 3 x 3 grid cells around an active observer
+            cells = 9 if use_grid and active[b, i] else 1
+            for q in range(cells):
+                if cells == 1:
+                    lo, hi = 0, N
+                else:
+                    qx, qy = gx[i] + q % 3 - 1, gy[i] + q // 3 - 1
+                    if qx < 0 or qx >= nx or qy < 0 or qy >= ny:
+                        continue
+                    lo, hi = gstart[qy * nx + qx], gstart[qy * nx + qx + 1]
+                for m in range(lo, hi):
+                    j = m if cells == 1 else gitems[m]
+                    if j == i or not active[b, j]:
+                        continue
+                    rx, ry = pos[b, j, 0] - px, pos[b, j, 1] - py
+                    if rx * rx + ry * ry > reach2:
+                        continue
+                    rz = pos[b, j, 2] - pz
+                    rh = math.hypot(rx, ry)
+                    if cfg.within and not math.sqrt(rh * rh + rz * rz) <= D_tol:
+                        continue
+                    t = _entry_time(
+                        rx, ry, rz, vel[b, j, 0] - vx, vel[b, j, 1] - vy, vel[b, j, 2] - vz,
+                        D, cfg.band,
+                    )  # fmt: skip
+                    if not t <= cfg.window_tol:
+                        continue
+                    # cannot win (earliest entry, then nearest, then lowest index): no angles
+                    if t > best_t or (t == best_t and (rh > best_rh or (rh == best_rh and j > jb))):
+                        continue
+                    bearing = _wrap(math.atan2(rx, ry) - psi_i)
+                    elev = math.atan2(rz, rh) - th_i
+                    if _near(bearing, cfg.fov_h) or _near(elev, cfg.fov_v):
+                        flags[r, 1] = True
+                    if abs(bearing) <= cfg.fov_h and abs(elev) <= cfg.fov_v:
+                        best_t, best_rh, jb = t, rh, j
             hx, hy, hz = _reference_vector(b, i, pos, origin, dest, cfg.aim_point, cfg.aim_distance)
             qx, qy, qz = _reference_vector(
                 b, i, pos, origin, dest, cfg.aim_point, cfg.aim_distance_v
