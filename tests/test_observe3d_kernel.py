@@ -78,7 +78,7 @@ def test_features_identical_on_random_degenerate_states(name):
             h = np.empty(0)
             _, _, flags = k3.observe_kernel(
                 mask, tr.pos, tr.vel, tr.psi, tr.theta, tr.active, tr.origin, tr.dest,
-                tr.prev_action, h, k3.kernel_config_3d(cfg),
+                tr.prev_action, h, k3.kernel_config_3d(cfg), True,
             )  # fmt: skip
             suspects += int(flags[:, 1:].any(axis=1).sum())
     assert seen > 50  # the states are crowded: many observers have an intruder

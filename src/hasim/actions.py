@@ -39,7 +39,8 @@ def apply_actions(
         raise ValueError(f"pilot returned {a.shape} actions for {n} aircraft")
     t = traffic
     status = _apply_kernel(
-        np.asarray(mask, dtype=bool), a.astype(np.int64, copy=False), t.psi, t.psi_cmd,
+        np.asarray(mask, dtype=bool), a if a.dtype.kind in "iu" else a.astype(np.int64),
+        t.psi, t.psi_cmd,
         t.theta_cmd, t.prev_action, float(params.heading_step),
         float(min(params.pitch_step, params.pitch_limit)), bool(params.vertical),
     )  # fmt: skip

@@ -61,18 +61,31 @@ def manned_step_bounded(
             speed * cp * ct,
             vz,
         )
+    # a turn at constant pitch (or a pitch change on a steady heading): the settled axis has
+    # the same angle at every quadrature point (its error times the lag factor is +0.0)
+    turning, pitching = e_psi != 0.0, e_th != 0.0
+    sp0 = cp0 = ct0 = st0 = 0.0
+    if not turning:
+        sp0, cp0 = math.sin(psi_cmd + 0.0), math.cos(psi_cmd + 0.0)
+    if not pitching:
+        th0 = min(max(th_c + 0.0, th_lo), th_hi)
+        ct0, st0 = math.cos(th0), math.sin(th0)
     dx = dy = dz = 0.0
     for k in range(3):
         s = _GL_X[k] * dt
-        p = psi_cmd + e_psi * math.exp(-s / tau_h)
-        th = min(max(th_c + e_th * math.exp(-s / tau_v), th_lo), th_hi)
-        ct = math.cos(th)
-        dx += _GL_W[k] * math.sin(p) * ct
-        dy += _GL_W[k] * math.cos(p) * ct
-        dz += _GL_W[k] * math.sin(th)
+        sp, cp, ct, st = sp0, cp0, ct0, st0
+        if turning:
+            p = psi_cmd + e_psi * math.exp(-s / tau_h)
+            sp, cp = math.sin(p), math.cos(p)
+        if pitching:
+            th = min(max(th_c + e_th * math.exp(-s / tau_v), th_lo), th_hi)
+            ct, st = math.cos(th), math.sin(th)
+        dx += _GL_W[k] * sp * ct
+        dy += _GL_W[k] * cp * ct
+        dz += _GL_W[k] * st
     vdt = speed * dt
-    psi_n = wrap_pi(psi_cmd + e_psi * math.exp(-dt / tau_h))
-    th_n = min(max(th_c + e_th * math.exp(-dt / tau_v), th_lo), th_hi)
+    psi_n = wrap_pi(psi_cmd + (e_psi * math.exp(-dt / tau_h) if turning else 0.0))
+    th_n = min(max(th_c + (e_th * math.exp(-dt / tau_v) if pitching else 0.0), th_lo), th_hi)
     ct = math.cos(th_n)
     return (
         x + vdt * dx,

@@ -17,12 +17,12 @@ environment and the 3D encounter search all call it.
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from .actions import apply_actions
-from .engine import Recorder, advance
+from .engine import EngineCache, Recorder, advance
 from .metrics import MetricsState
 from .params import EngineParams
 from .pilots.base import Pilot
@@ -38,6 +38,7 @@ class SimState:
     metrics: MetricsState
     saa_target: np.ndarray  # (B, N) int64: intruder each UAS resolves against, -1 if none
     recorder: Recorder | None = None
+    engine: EngineCache = field(default_factory=EngineCache)  # the engine's set-up, kept
 
     @classmethod
     def start(
@@ -85,7 +86,7 @@ def decision_step(
         apply_actions(state.traffic, mask, actions, params)
     state.metrics.reset_window()
     n = params.steps_per_decision if n_steps is None else int(n_steps)
-    advance(state.traffic, params, state.metrics, n, state.saa_target, state.recorder)
+    advance(state.traffic, params, state.metrics, n, state.saa_target, state.recorder, state.engine)
 
 
 def pilot_commands(
@@ -96,13 +97,15 @@ def pilot_commands(
 ) -> list[Command]:
     """Every pilot level's actions for its active manned aircraft (levels in ascending order)."""
     manned = traffic.active & (traffic.level != UAS_LEVEL)
-    levels = np.unique(traffic.level[manned])
-    missing = [int(k) for k in levels if int(k) not in pilots]
-    if missing:
-        raise ValueError(f"no pilot model for level(s) {missing}; have {sorted(pilots)}")
     out = []
+    served = 0
     for k in sorted(pilots):
         mask = manned & (traffic.level == k)
-        if mask.any():
+        n = np.count_nonzero(mask)
+        if n:
             out.append((mask, np.asarray(pilots[k].decide(traffic, params, mask, rng))))
+            served += n
+    if served != np.count_nonzero(manned):
+        missing = sorted({int(k) for k in np.unique(traffic.level[manned])} - set(pilots))
+        raise ValueError(f"no pilot model for level(s) {missing}; have {sorted(pilots)}")
     return out

@@ -13,6 +13,8 @@ loop that alternates the two is :func:`hasim.step.decision_step`, which every ca
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from ..metrics import MetricsState
@@ -21,9 +23,25 @@ from ..traffic import Traffic
 from .kernel import advance_kernel, kernel_scratch
 from .metrics_kernel import initial_metrics
 from .recorder import NO_RECORDING, Recorder
-from .records import kernel_config, metric_arrays, traffic_arrays
+from .records import KernelConfig, kernel_config, metric_arrays, pair_categories, traffic_arrays
 
-__all__ = ["Recorder", "advance"]
+__all__ = ["EngineCache", "Recorder", "advance"]
+
+
+@dataclass
+class EngineCache:
+    """What :func:`advance` derives from the constants and from who is a UAS, kept between the
+    calls of one simulation (the aircraft's roles do not change during it)."""
+
+    params: EngineParams | None = None
+    config: KernelConfig | None = None
+    categories: np.ndarray | None = None  # (B, 3) bool, hasim.engine.records.pair_categories
+    uas: tuple[np.ndarray, np.ndarray] | None = None  # (episode, aircraft) of every UAS
+
+    def config_for(self, params: EngineParams) -> KernelConfig:
+        if params is not self.params:
+            self.params, self.config = params, kernel_config(params)
+        return self.config
 
 
 def advance(
@@ -33,14 +51,20 @@ def advance(
     n_steps: int,
     saa_target: np.ndarray,
     recorder: Recorder | None = None,
+    cache: EngineCache | None = None,
 ) -> None:
     """Advance ``traffic`` (in place) by ``n_steps`` steps of ``params.dt``.
 
     ``metrics`` accumulates the episode metrics (the initial state is counted on the first
-    call); ``saa_target`` (B, N) receives each UAS's current SAA intruder (-1: none).
+    call); ``saa_target`` (B, N) receives each UAS's current SAA intruder (-1: none). ``cache``
+    (one per simulation) spares the set-up of every call after the first.
     """
-    cfg = kernel_config(params)
-    ta = traffic_arrays(traffic, saa_target)
+    cache = EngineCache() if cache is None else cache
+    cfg = cache.config_for(params)
+    if cache.categories is None:
+        cache.categories = pair_categories(traffic)
+        cache.uas = np.nonzero(traffic.is_uas)
+    ta = traffic_arrays(traffic, saa_target, cache.categories)
     ma = metric_arrays(metrics)
     if not metrics.started:
         initial_metrics(traffic.t, cfg, ta, ma, *kernel_scratch(traffic.shape[1]))
@@ -50,16 +74,16 @@ def advance(
         rec, every, off = recorder.data, recorder.every, recorder.steps_done
     advance_kernel(n_steps, traffic.t, metrics.steps, cfg, ta, ma, rec, every, off)
     metrics.steps += n_steps
-    _uas_attitude(traffic)
+    _uas_attitude(traffic, cache.uas)
     traffic.t = traffic.t + n_steps * params.dt
     if recorder is not None:
         recorder.steps_done += n_steps
 
 
-def _uas_attitude(tr: Traffic) -> None:
+def _uas_attitude(tr: Traffic, uas: tuple[np.ndarray, np.ndarray]) -> None:
     """Heading and pitch of the UAS from their velocity (the kernel only tracks velocity)."""
-    u = tr.is_uas
-    if u.any():
-        v = tr.vel[u]
-        tr.psi[u] = np.arctan2(v[:, 0], v[:, 1])
-        tr.theta[u] = np.arctan2(v[:, 2], np.hypot(v[:, 0], v[:, 1]))
+    b, i = uas
+    if len(b):
+        v = tr.vel[b, i]
+        tr.psi[b, i] = np.arctan2(v[:, 0], v[:, 1])
+        tr.theta[b, i] = np.arctan2(v[:, 2], np.hypot(v[:, 0], v[:, 1]))

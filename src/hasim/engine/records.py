@@ -156,7 +156,11 @@ def pair_categories(tr: Traffic) -> np.ndarray:
     return np.stack([(n_uas > 0) & (n_man > 0), n_man > 1, n_uas > 1], axis=1)
 
 
-def traffic_arrays(tr: Traffic, saa_target: np.ndarray) -> TrafficArrays:
+def traffic_arrays(
+    tr: Traffic, saa_target: np.ndarray, categories: np.ndarray | None = None
+) -> TrafficArrays:
+    """The kernel's view of ``tr`` (``categories``: :func:`pair_categories`, computed if not
+    given)."""
     return TrafficArrays(
         tr.pos,
         tr.vel,
@@ -168,7 +172,7 @@ def traffic_arrays(tr: Traffic, saa_target: np.ndarray) -> TrafficArrays:
         tr.is_uas,
         tr.active,
         tr.t_start,
-        pair_categories(tr),
+        pair_categories(tr) if categories is None else categories,
         tr.origin,
         tr.dest,
         tr.waypoints,

@@ -235,29 +235,37 @@ def _musavi_rec(dpsi, dh, dhdot, level_band):
 
 
 @njit(cache=True, inline="always")
-def _reference_vector(b, i, pos, origin, dest, aim_point, aim_distance):
-    """Vector from aircraft (b, i) to the point its beta is measured against (the reference's
-    ideal_reference_point)."""
+def _reference_vectors(b, i, pos, origin, dest, aim_point, aim_h, aim_v):
+    """Vectors from aircraft (b, i) to the points its beta_H and beta_V are measured against:
+    the reference's ideal_reference_point at look-aheads aim_h and aim_v."""
     px, py, pz = pos[b, i, 0], pos[b, i, 1], pos[b, i, 2]
+    tx, ty, tz = dest[b, i, 0] - px, dest[b, i, 1] - py, dest[b, i, 2] - pz
     if not aim_point:
-        return dest[b, i, 0] - px, dest[b, i, 1] - py, dest[b, i, 2] - pz
+        return tx, ty, tz, tx, ty, tz
     ox, oy, oz = origin[b, i, 0], origin[b, i, 1], origin[b, i, 2]
     ux, uy, uz = dest[b, i, 0] - ox, dest[b, i, 1] - oy, dest[b, i, 2] - oz
     L = math.hypot(ux, uy)
     if not L > 0:
-        return dest[b, i, 0] - px, dest[b, i, 1] - py, dest[b, i, 2] - pz
+        return tx, ty, tz, tx, ty, tz
     along = ((px - ox) * ux + (py - oy) * uy) / L
-    frac = min(max((along + aim_distance) / L, 0.0), 1.0)
-    return ox + frac * ux - px, oy + frac * uy - py, oz + frac * uz - pz
+    fh = min(max((along + aim_h) / L, 0.0), 1.0)
+    fv = min(max((along + aim_v) / L, 0.0), 1.0)
+    return (
+        ox + fh * ux - px, oy + fh * uy - py, oz + fh * uz - pz,
+        ox + fv * ux - px, oy + fv * uy - py, oz + fv * uz - pz,
+    )  # fmt: skip
 
 
 # ----------------------------------------------------------------------- the kernel
 @njit(cache=True)
-def observe_kernel(mask, pos, vel, psi, theta, active, origin, dest, prev_action, horizon, cfg):
+def observe_kernel(
+    mask, pos, vel, psi, theta, active, origin, dest, prev_action, horizon, cfg, angles
+):
     """The 3D observation of every aircraft where ``mask`` (B, N), row-major.
 
-    ``horizon`` (n,) per observed aircraft [m], or empty for ``cfg.horizon``. Returns three
-    arrays (few objects to hand back to Python):
+    ``horizon`` (n,) per observed aircraft [m], or empty for ``cfg.horizon``; ``angles``
+    False: the detection only (status, intruder, t_in, the fov flag). Returns three arrays
+    (few objects to hand back to Python):
 
     * ``ints`` (n, 4): episode, aircraft, intruder (-1: none), observation code;
     * ``reals`` (n, 17): t_in (inf: none), enc_h, enc_v, the intruder's relative position
@@ -356,9 +364,15 @@ def observe_kernel(mask, pos, vel, psi, theta, active, origin, dest, prev_action
                         flags[r, 1] = True
                     if abs(bearing) <= cfg.fov_h and abs(elev) <= cfg.fov_v:
                         best_t, best_rh, jb = t, rh, j
-            hx, hy, hz = _reference_vector(b, i, pos, origin, dest, cfg.aim_point, cfg.aim_distance)
-            qx, qy, qz = _reference_vector(
-                b, i, pos, origin, dest, cfg.aim_point, cfg.aim_distance_v
+            if not angles:
+                if jb >= 0:
+                    flags[r, 0], ints[r, 2], reals[r, 0] = True, jb, best_t
+                else:
+                    reals[r, 0] = np.inf
+                r += 1
+                continue
+            hx, hy, hz, qx, qy, qz = _reference_vectors(
+                b, i, pos, origin, dest, cfg.aim_point, cfg.aim_distance, cfg.aim_distance_v
             )
             beta_h = _wrap(psi_i - math.atan2(hx, hy))
             beta_v = th_i - math.atan2(qz, math.hypot(qx, qy))
@@ -395,7 +409,7 @@ def observe_kernel(mask, pos, vel, psi, theta, active, origin, dest, prev_action
 
 
 # ----------------------------------------------------------------------- wrappers
-def _run(traffic: Traffic, mask: np.ndarray, cfg: KernelObs3D, horizon):
+def _run(traffic: Traffic, mask: np.ndarray, cfg: KernelObs3D, horizon, angles: bool = True):
     mask = np.asarray(mask, dtype=bool)
     if mask.shape != traffic.shape:
         raise ValueError(f"mask shape {mask.shape} does not match traffic {traffic.shape}")
@@ -404,8 +418,9 @@ def _run(traffic: Traffic, mask: np.ndarray, cfg: KernelObs3D, horizon):
         raise ValueError(f"horizon must have shape ({int(mask.sum())},); got {h.shape}")
     t = traffic
     out = observe_kernel(
-        mask, t.pos, t.vel, t.psi, t.theta, t.active, t.origin, t.dest, t.prev_action, h, cfg
-    )
+        mask, t.pos, t.vel, t.psi, t.theta, t.active, t.origin, t.dest, t.prev_action, h, cfg,
+        angles,
+    )  # fmt: skip
     return mask, h, out
 
 
@@ -499,7 +514,7 @@ def intruders_3d(
     if cfg is None:
         f = features_3d(traffic, params, mask, config)
         return f.episode, f.aircraft, f.status, f.intruder
-    mask, _, (ints, _, flags) = _run(traffic, mask, cfg, None)
+    mask, _, (ints, _, flags) = _run(traffic, mask, cfg, None, angles=False)
     ep, ac, intruder = ints[:, 0], ints[:, 1], ints[:, 2]
     status = flags[:, 0]
     suspect = flags[:, 1]
