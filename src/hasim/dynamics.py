@@ -47,6 +47,37 @@ def manned_step_bounded(
     e_psi = wrap_pi(psi - psi_cmd)
     th_c = min(max(theta_cmd, th_lo), th_hi) if vertical else 0.0
     e_th = theta - th_c if vertical else 0.0
+    fh = lag_factors(dt, tau_h) if e_psi != 0.0 else NO_LAG
+    fv = lag_factors(dt, tau_v) if e_th != 0.0 else NO_LAG
+    return manned_step_lagged(
+        x, y, z, psi, theta, psi_cmd, theta_cmd, speed, dt, vertical, th_lo, th_hi, fh, fv
+    )
+
+
+NO_LAG = (0.0, 0.0, 0.0, 0.0)  # the lag factors of a settled axis (never read)
+
+
+@njit(cache=True, inline="always")
+def lag_factors(dt, tau):
+    """exp(-s / tau) at the three quadrature nodes s = x_k dt and at s = dt: the lag's decay
+    over a step, the same for every aircraft (a kernel works them out once)."""
+    return (
+        math.exp(-(_GL_X[0] * dt) / tau),
+        math.exp(-(_GL_X[1] * dt) / tau),
+        math.exp(-(_GL_X[2] * dt) / tau),
+        math.exp(-dt / tau),
+    )
+
+
+@njit(cache=True)
+def manned_step_lagged(
+    x, y, z, psi, theta, psi_cmd, theta_cmd, speed, dt, vertical, th_lo, th_hi, fh, fv
+):
+    """:func:`manned_step_bounded` with the heading and pitch lag factors ``fh``, ``fv``
+    (:func:`lag_factors`) given."""
+    e_psi = wrap_pi(psi - psi_cmd)
+    th_c = min(max(theta_cmd, th_lo), th_hi) if vertical else 0.0
+    e_th = theta - th_c if vertical else 0.0
     if e_psi == 0.0 and e_th == 0.0:  # steady flight (most aircraft most of the time)
         ct = math.cos(th_c)
         sp, cp = math.sin(psi_cmd), math.cos(psi_cmd)
@@ -72,20 +103,19 @@ def manned_step_bounded(
         ct0, st0 = math.cos(th0), math.sin(th0)
     dx = dy = dz = 0.0
     for k in range(3):
-        s = _GL_X[k] * dt
         sp, cp, ct, st = sp0, cp0, ct0, st0
         if turning:
-            p = psi_cmd + e_psi * math.exp(-s / tau_h)
+            p = psi_cmd + e_psi * fh[k]
             sp, cp = math.sin(p), math.cos(p)
         if pitching:
-            th = min(max(th_c + e_th * math.exp(-s / tau_v), th_lo), th_hi)
+            th = min(max(th_c + e_th * fv[k], th_lo), th_hi)
             ct, st = math.cos(th), math.sin(th)
         dx += _GL_W[k] * sp * ct
         dy += _GL_W[k] * cp * ct
         dz += _GL_W[k] * st
     vdt = speed * dt
-    psi_n = wrap_pi(psi_cmd + (e_psi * math.exp(-dt / tau_h) if turning else 0.0))
-    th_n = min(max(th_c + (e_th * math.exp(-dt / tau_v) if pitching else 0.0), th_lo), th_hi)
+    psi_n = wrap_pi(psi_cmd + (e_psi * fh[3] if turning else 0.0))
+    th_n = min(max(th_c + (e_th * fv[3] if pitching else 0.0), th_lo), th_hi)
     ct = math.cos(th_n)
     return (
         x + vdt * dx,

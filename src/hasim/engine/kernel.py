@@ -22,7 +22,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..dynamics import manned_step_bounded, uas_step_a
+from ..dynamics import lag_factors, manned_step_lagged, uas_step_a
 from ..grid import build_grid, grid_cells
 from .envelope_kernel import pitch_bounds
 from .guidance import uas_command
@@ -79,6 +79,7 @@ def _advance(n_steps, t0, k0, cfg, ta, ma, rec, rec_every, rec_offset, cmd, tmp,
     arrival2 = cfg.arrival * cfg.arrival
     xmin, xmax, ymin, ymax = cfg.xmin, cfg.xmax, cfg.ymin, cfg.ymax
     limits, floor, ceiling, vs_cap = cfg.limits, cfg.floor, cfg.ceiling, cfg.vs_cap
+    fh, fv = lag_factors(dt, tau_h), lag_factors(dt, tau_v)  # the same for every aircraft
     a_uas = math.exp(-dt / cfg.tau_uas)
     g_uas = cfg.tau_uas * (1.0 - a_uas)
     gx, gy, gstart, gitems = grid
@@ -136,10 +137,10 @@ def _advance(n_steps, t0, k0, cfg, ta, ma, rec, rec_every, rec_offset, cmd, tmp,
                             pos[b, i, 1] += vel[b, i, 1] * dt
                             pos[b, i, 2] += vel[b, i, 2] * dt
                         else:
-                            m = manned_step_bounded(
+                            m = manned_step_lagged(
                                 pos[b, i, 0], pos[b, i, 1], pos[b, i, 2], psi[b, i], theta[b, i],
-                                psi_cmd[b, i], theta_cmd[b, i], speed[b, i], dt, tau_h, tau_v, vert,
-                                th_lo, th_hi,
+                                psi_cmd[b, i], theta_cmd[b, i], speed[b, i], dt, vert,
+                                th_lo, th_hi, fh, fv,
                             )  # fmt: skip
                             pos[b, i, 0], pos[b, i, 1], pos[b, i, 2] = m[0], m[1], m[2]
                             psi[b, i], theta[b, i] = m[3], m[4]
