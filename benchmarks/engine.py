@@ -10,7 +10,9 @@ pilots deciding every 20 s (2D) / 5 s (3D)):
 
 The floor is a bare numba loop doing only the kinematics (exact heading lag
 for manned, velocity lag for UAS) and an all-pairs distance/LoS test, with
-no SAA, no metrics bookkeeping and no pilots. Ratio = full time / floor time.
+no SAA, no metrics bookkeeping and no pilots. Ratio = full time / floor time. Times are CPU
+time of this process (a shared machine's other load is not counted), full and floor runs
+interleaved, medians of ``--repeats``.
 
 BlueSky reference (TU Delft; measured on this machine class by the team with
 its C++ conflict detection and MVP resolution, dt = 1 s): 2 aircraft
@@ -147,8 +149,10 @@ def main():
     )
     for name, (tr, p) in cases.items():
         B, N = tr.shape
-        full = [time_full(tr, p, t_max)[0] for _ in range(a.repeats)]
-        floor = [time_floor(tr, n_steps) for _ in range(a.repeats)]
+        full, floor = [], []
+        for _ in range(a.repeats):  # interleaved: both see the same load on a shared machine
+            full.append(time_full(tr, p, t_max)[0])
+            floor.append(time_floor(tr, n_steps))
         f, fl = statistics.median(full), statistics.median(floor)
         ac_steps = B * N * n_steps / f
         ms_step = f / n_steps * 1e3

@@ -138,6 +138,8 @@ def test_engine_grid_equals_all_pairs(vertical):
     assert (a_ms.los_events > 0).any() and (a_t >= 0).any()  # losses and SAA manoeuvres happened
     # the UAS of episode 1 stay far apart: that category is checked over all its pairs
     assert a_ms.min_h[1, 2] > kernel_config(params).grid_radius
+    # and so do the UAS and the manned aircraft of episode 1
+    assert a_ms.min_h[1, 0] > kernel_config(params).grid_radius
 
 
 def test_observation_grid_equals_reference():
@@ -162,9 +164,6 @@ def test_observation_grid_equals_reference():
             assert np.array_equal(codes, k3.observation_code(k3.observe_3d(tr, P, mask, cfg)))
 
 
-def test_grid_radius_covers_the_scan_and_the_separation():
-    p = EngineParams(saa=SAAParams(method="saa1", scan_radius=12 * NM))
-    cfg = kernel_config(p)
-    assert cfg.grid_radius >= cfg.scan and cfg.grid_radius >= cfg.sep_h
-    assert kernel_config(p.replace(saa=SAAParams(method="none"))).grid_radius == cfg.sep_h
-    assert math.isfinite(cfg.grid_radius)
+def test_grid_radius_covers_the_separation():
+    cfg = kernel_config(EngineParams(saa=SAAParams(method="saa1", scan_radius=12 * NM)))
+    assert cfg.grid_radius >= cfg.sep_h and math.isfinite(cfg.grid_radius)

@@ -90,12 +90,10 @@ def _advance(n_steps, t0, k0, cfg, ta, ma, rec, rec_every, rec_offset, cmd, tmp,
                 # 1. UAS commands from the state at the start of the step (large episodes: the SAA
                 # scans the grid of cells >= its scan radius)
                 nx = ny = 0
-                if cfg.saa_on and N >= cfg.grid_from and cfg.scan <= cfg.grid_radius:
+                if cfg.saa_on and N >= cfg.grid_from and cfg.scan < math.inf:
                     for i in range(N):
                         if active[b, i] and is_uas[b, i]:
-                            nx, ny = build_grid(
-                                b, pos, active, cfg.grid_radius, gx, gy, gstart, gitems
-                            )
+                            nx, ny = build_grid(b, pos, active, cfg.scan, gx, gy, gstart, gitems)
                             break
                 for i in range(N):
                     if active[b, i] and is_uas[b, i]:

@@ -3,7 +3,7 @@
 Every pair of active aircraft counts, but only pairs closer than ``sep_h`` (losses of
 separation, vertical minima) or than the minimum so far of their category (the minimum
 horizontal distance per category) can change a metric. Large episodes therefore take their
-candidate pairs from a uniform grid (:mod:`hasim.grid`) of cell ``cfg.grid_radius`` >= sep_h: a
+candidate pairs from a uniform grid (:mod:`hasim.grid`) of cell ``cfg.grid_radius`` = sep_h: a
 category whose minimum so far is within the grid radius needs no other pairs; a category whose
 minimum is still farther (say the UAS of a small fleet, kilometres apart) is checked over all of
 its pairs, and if that category is manned-manned the step falls back to all pairs. The results
@@ -43,6 +43,10 @@ def _far2(b, sep_h2, min_h, cats):
         if cats[b, c]:
             m = max(m, min_h[b, c] * min_h[b, c])
     return m
+
+
+_HALF_DX = (0, 1, -1, 0, 1)  # the own cell, then east, north-west, north, north-east
+_HALF_DY = (0, 0, 1, 1, 1)
 
 
 @njit(cache=True, inline="always")
@@ -159,26 +163,31 @@ def update_metrics(b, k_step, t, dt_weight, cfg, ta, ma, scratch, grid):
             if not active[b, i]:
                 continue
             px, py = pos[b, i, 0], pos[b, i, 1]
-            for cy in range(max(gy[i] - 1, 0), min(gy[i] + 2, ny)):
-                for cx in range(max(gx[i] - 1, 0), min(gx[i] + 2, nx)):
-                    cell = cy * nx + cx
-                    for m in range(start[cell], start[cell + 1]):
-                        j = items[m]
-                        if j <= i:
-                            continue
-                        dx, dy = pos[b, j, 0] - px, pos[b, j, 1] - py
-                        h2 = dx * dx + dy * dy
-                        if h2 >= far2:
-                            continue
-                        c = _category(b, i, j, is_uas)
-                        if (c == 0 and off0) or (c == 2 and off2):
-                            continue  # all of its pairs below
-                        lowered, lost = _pair(
-                            b, i, j, h2, c, k_step, t, dt_weight, cfg, pos, ma, scratch
-                        )
-                        los |= lost
-                        if lowered:
-                            far2 = _far2(b, sep_h2, min_h, cats)
+            # each pair once: the own cell (partners of higher index) and 4 of the 8
+            # neighbours (east, and the three to the north), all their members
+            for q in range(5):
+                qx, qy = gx[i] + _HALF_DX[q], gy[i] + _HALF_DY[q]
+                if qx < 0 or qx >= nx or qy >= ny:
+                    continue
+                cell = qy * nx + qx
+                for m in range(start[cell], start[cell + 1]):
+                    j = items[m]
+                    if q == 0 and j <= i:
+                        continue
+                    dx, dy = pos[b, j, 0] - px, pos[b, j, 1] - py
+                    h2 = dx * dx + dy * dy  # (the same for either order of the pair)
+                    if h2 >= far2:
+                        continue
+                    c = _category(b, i, j, is_uas)
+                    if (c == 0 and off0) or (c == 2 and off2):
+                        continue  # all of its pairs below
+                    lo, hi = min(i, j), max(i, j)
+                    lowered, lost = _pair(
+                        b, lo, hi, h2, c, k_step, t, dt_weight, cfg, pos, ma, scratch
+                    )
+                    los |= lost
+                    if lowered:
+                        far2 = _far2(b, sep_h2, min_h, cats)
         if off0 or off2:  # the categories still farther apart than R: all their pairs
             for u in range(N):
                 if not (active[b, u] and is_uas[b, u]):

@@ -58,7 +58,7 @@ class KernelConfig(NamedTuple):
     uas_turn: float  # rad: largest angle between a UAS command and its velocity (turn rate)
     uas_turn_rate: float  # rad/s (inf: no limit)
     tau_uas_v: float  # s: the UAS's vertical approach constant near the floor / ceiling
-    grid_radius: float  # m: cell of the pair grid (>= sep_h and the SAA scan radius; inf: none)
+    grid_radius: float  # m: cell of the metrics' pair grid (sep_h; the SAA's grid: scan)
     grid_from: int  # episodes of this many aircraft or more take their pairs from the grid
 
 
@@ -144,7 +144,7 @@ def kernel_config(params: EngineParams) -> KernelConfig:
         ),
         uas_turn_rate=float(ue.turn_rate if params.flight_envelope else np.inf),
         tau_uas_v=float(params.tau_uas),
-        grid_radius=float(max(sep_h, saa.scan_radius if params.saa_enabled else 0.0)),
+        grid_radius=float(sep_h),
         grid_from=GRID_FROM,
     )
 
