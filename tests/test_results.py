@@ -12,10 +12,12 @@ import pytest
 
 from hasim.experiments.figures import draw_store, draw_violation_rates, wilson
 from hasim.experiments.findings import monotone, trend, u_shaped
+from hasim.experiments.query import query
 from hasim.experiments.runner import run_sweep
 from hasim.experiments.spec import load_experiment
 from hasim.experiments.stats import mean_ci, t_cdf, t_ppf
-from hasim.experiments.store import METRICS, ResultStore, query, summarize
+from hasim.experiments.store import ResultStore
+from hasim.experiments.summary import METRICS, summarize
 
 EXP = """\
 name: tiny_results

@@ -13,6 +13,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from .engine import Recorder
+from .io.safe_write import save_figure
 from .traffic import Traffic
 from .units import NM, m_to_ft, m_to_km, m_to_nm
 
@@ -105,7 +106,7 @@ def plot_episode(
                 "1000 ft separation",
             )
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
     return path
 
@@ -198,6 +199,6 @@ def plot_snapshot(
     if uas.any():
         ax2.legend(loc="upper right", fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
     return path

@@ -8,14 +8,13 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
-import pyarrow.parquet as pq
 
 from .engine import Recorder
+from .io.safe_write import write_parquet
 from .traffic import Traffic
 
 UNITS = {"t": "s", "x": "m", "y": "m", "z": "m", "vx": "m/s", "vy": "m/s", "vz": "m/s"}
@@ -50,18 +49,8 @@ def to_table(recorder: Recorder, traffic: Traffic, dt: float) -> pa.Table:
 
 
 def write_parquet_atomic(table: pa.Table, path: str | os.PathLike) -> Path:
-    """Write to a temporary file beside ``path`` and rename: readers never see half a file."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        pq.write_table(table, tmp)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return path
+    """Write through :func:`hasim.io.safe_write.write_parquet`: readers never see half a file."""
+    return write_parquet(path, table)
 
 
 def write_trajectories(path, recorder: Recorder, traffic: Traffic, dt: float) -> Path:

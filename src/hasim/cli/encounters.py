@@ -135,15 +135,16 @@ def summary(s) -> dict:
 
 
 def run(args) -> int:
+    from ..io.safe_write import check_output_path, write_parquet
     from ..realdata.encounter_model import sample_encounters
-    from ..trajectories import write_parquet_atomic
 
     if args.n < 1:
         raise UsageError(f"--n must be >= 1; got {args.n}")
     if args.alpha < 0:
         raise UsageError(f"--alpha must be >= 0; got {args.alpha}")
+    check_output_path(args.out)
     s = sample_encounters(args.n, args.seed, alpha=args.alpha)
-    path = write_parquet_atomic(encounters_table(s), Path(args.out))
+    path = write_parquet(Path(args.out), encounters_table(s))
     info = {**summary(s), "seed": args.seed, "alpha": args.alpha, "out": str(path)}
     if args.json:
         print(json.dumps(info, indent=2))

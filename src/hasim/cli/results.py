@@ -46,7 +46,8 @@ def _num(x: float) -> float | None:
 
 
 def run_summary(args) -> int:
-    from ..experiments.store import METRICS, ResultStore, summarize
+    from ..experiments.store import ResultStore
+    from ..experiments.summary import METRICS, summarize
 
     store = ResultStore.open(args.store)
     rows = summarize(store, tuple(args.metric) if args.metric else None)
@@ -135,7 +136,8 @@ def _console():
 
 
 def run_query(args) -> int:
-    from ..experiments.store import ResultStore, query
+    from ..experiments.query import query
+    from ..experiments.store import ResultStore
 
     table = query(ResultStore.open(args.store), args.sql)
     if args.format == "csv":

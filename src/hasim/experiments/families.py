@@ -18,7 +18,9 @@ level 0 is built in; learned levels come from a policy trained at the cell's rew
 (``{framework}_level{k}_r{r:g}`` in the experiment's ``policy_dir`` or the shipped policies),
 else the shipped policy of that level. When no learned policy exists, a level-0 pilot flies
 in its place and the cell's ``pilot_note`` says so (it lands in every result row and the
-report), unless the experiment asks for ``missing_policy: error``.
+report), unless the experiment asks for ``missing_policy: error``. A policy file that exists
+but does not load (damaged, non-finite) stops the sweep with an error naming the file, unless
+the experiment asks for ``corrupt_policy: level0``.
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..io.bounded import CorruptFileError
 from ..params import EngineParams
 from ..pilots.base import Pilot
 from ..pilots.level0 import Level0Pilot
@@ -594,7 +597,9 @@ def _learned(
             source = str(_shipped_policy_dir() / f"{framework}_level{level}")
         except FileNotFoundError:
             return None, f"no {framework} level-{level} policy", applied, None
-        except ValueError as e:  # not registered, or a policy file that does not load
+        except CorruptFileError:
+            raise  # a damaged policy is not a missing one: pilots_for decides
+        except ValueError as e:  # not registered
             return None, f"no usable {framework} level-{level} policy: {e}", applied, None
     if ratio is not None and not applied:
         r0 = _policy_ratio(pilot)
@@ -625,9 +630,17 @@ def pilots_for(
     for k, share in enumerate(cell.level_shares):
         if k == 0 or share <= 0:
             continue
-        pilot, desc, applied, source = _learned(
-            framework, k, cell.reward_ratio, cell.pilot_horizon, policy_dir
-        )
+        try:
+            pilot, desc, applied, source = _learned(
+                framework, k, cell.reward_ratio, cell.pilot_horizon, policy_dir
+            )
+        except CorruptFileError as e:
+            if spec.corrupt_policy != "level0":
+                raise ScenarioUnavailable(
+                    f"the level-{k} pilot's policy does not load: {e}; regenerate or restore "
+                    f"it, or set pilots.corrupt_policy: level0 to fly level-0 in its place"
+                ) from None
+            pilot, desc, applied, source = None, f"corrupt policy: {e}", None, None
         if source:
             sources.append(source)
         if pilot is None:

@@ -29,7 +29,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .store import METRICS, CellSummary, ResultStore, StoreError, summarize
+from ..io.names import safe_name
+from ..io.safe_write import save_figure
+from .store import ResultStore, StoreError
+from .summary import METRICS, CellSummary, summarize
 
 # axis parameter -> label with units (display units, as in the experiment file)
 AXIS_LABELS = {
@@ -67,7 +70,7 @@ def _safety_metric(framework: str) -> str:
 
 
 def _framework(store: ResultStore) -> str:
-    from .store import _framework as fw
+    from .summary import _framework as fw
 
     return fw(store.spec)
 
@@ -130,7 +133,7 @@ def _line_panels(
     axes[-1, 0].set_xlabel(AXIS_LABELS.get(x, x))
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
     return path
 
@@ -175,7 +178,7 @@ def _responsibility_panels(rows, keys: Sequence[str], title: str, path: Path) ->
     axes[0, -1].legend(fontsize=7)
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
     return path
 
@@ -184,7 +187,6 @@ def draw_store(store: ResultStore | str | Path, out_dir: str | Path) -> list[Pat
     """The figure of one store's family into ``out_dir``; returns the files written."""
     store = store if isinstance(store, ResultStore) else ResultStore.open(store)
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     spec = store.spec
     fw = _framework(store)
     safety = _safety_metric(fw)
@@ -195,7 +197,10 @@ def draw_store(store: ResultStore | str | Path, out_dir: str | Path) -> list[Pat
     mode = store.manifest["experiment"]["mode"]
     done, total = len(store.finished()), store.n_chunks_total
     title += f"\n{mode} run, {done}/{total} chunks; bars: 95% CI over repetitions"
-    path = out / f"{spec['name']}.png"
+    try:  # the name comes from a file on disk: it must not lead out of out_dir
+        path = out / f"{safe_name(spec.get('name'), 'experiment name')}.png"
+    except ValueError as e:
+        raise StoreError(f"{store.root / 'manifest.json'}: {e}") from None
     four = ("deviation_manned", "deviation_uas", "uas_flight_time", safety)
     if "reward_ratio" in axes:
         applied = (
@@ -351,10 +356,8 @@ def draw_violation_rates(table: str | Path, out_dir: str | Path) -> Path:
     ax.legend(fontsize=8)
     ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    path = out / "fig3_5_violation_rates.png"
-    fig.savefig(path, dpi=110)
+    path = Path(out_dir) / "fig3_5_violation_rates.png"
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
     return path
 

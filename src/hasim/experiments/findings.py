@@ -32,7 +32,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .stats import Interval, mean_ci, paired_difference_ci
-from .store import METRICS, ResultStore, _framework, repetition_values
+from .store import ResultStore
+from .summary import METRICS, _framework, repetition_values
 
 REPRODUCED, NOT_REPRODUCED, NOT_TESTABLE = "reproduced", "not reproduced", "not testable"
 

@@ -24,6 +24,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from .. import __version__
+from ..io.safe_write import write_text
 from .families import ScenarioUnavailable
 from .figures import draw_store, draw_violation_rates, find_violation_rates, read_violation_rates
 from .findings import (
@@ -310,8 +311,9 @@ def write_report(
         ]
     text = "\n".join(lines)
     path = out / "report.md"
-    path.write_text(text, encoding="utf-8")
-    (out / "report.json").write_text(
+    write_text(path, text)
+    write_text(
+        out / "report.json",
         json.dumps(
             {
                 "mode": "quick" if quick else "full",
@@ -324,7 +326,6 @@ def write_report(
             indent=1,
             default=str,
         ),
-        encoding="utf-8",
     )
     return path
 

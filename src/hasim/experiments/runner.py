@@ -26,6 +26,7 @@ from __future__ import annotations
 import json
 import multiprocessing
 import os
+import signal
 import sys
 import time
 from collections.abc import Iterator
@@ -39,6 +40,7 @@ import numpy as np
 import pyarrow as pa
 
 from ..simulation import run_episode
+from . import integrity
 from .families import (
     build_batch,
     check_available,
@@ -83,6 +85,12 @@ def pin_threads() -> None:
         pass
     if "torch" in sys.modules:
         sys.modules["torch"].set_num_threads(1)
+
+
+def _pool_worker_init() -> None:
+    """Pool workers leave Ctrl-C to the parent, which stops the sweep and reports once."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    pin_threads()
 
 
 # ---------------------------------------------------------------------------------------------
@@ -265,7 +273,8 @@ def open_executor(
     workers: int | None = None, *, dask: bool = False, scheduler: str | None = None
 ) -> Iterator[Backend]:
     """The executor for ``--workers N`` / ``--dask`` / ``--scheduler ADDRESS``."""
-    workers = workers or os.cpu_count() or 1
+    if workers is None:
+        workers = os.cpu_count() or 1
     if workers < 1:
         raise ValueError(f"--workers must be >= 1; got {workers}")
     for var in _THREAD_VARS:  # inherited by every worker process started below
@@ -301,7 +310,9 @@ def open_executor(
     else:
         # spawn: no inherited locks or threads (progress bar, numba) from the parent
         ex = ProcessPoolExecutor(
-            workers, mp_context=multiprocessing.get_context("spawn"), initializer=pin_threads
+            workers,
+            mp_context=multiprocessing.get_context("spawn"),
+            initializer=_pool_worker_init,
         )
         try:
             yield Backend(ex, workers, f"process pool ({workers})")
@@ -323,6 +334,7 @@ class SweepOutcome:
     episodes_run: int
     elapsed: float  # s, simulation wall time of this run
     cleaned_temp: int = 0
+    repaired: tuple[str, ...] = ()  # chunks found corrupt or foreign: quarantined, re-run
 
     @property
     def episodes_per_second(self) -> float:
@@ -338,6 +350,7 @@ def open_store(
     store_dir: str | Path,
     resume: bool,
     policies: dict[str, str] | None = None,
+    pilots: dict[str, str] | None = None,
 ) -> ResultStore:
     """A new store, or the existing one when resuming (checked against the experiment and
     the policies that fly: resuming with retrained pilots would mix two models)."""
@@ -346,7 +359,18 @@ def open_store(
         store = ResultStore.open(store_dir)
         store.verify(experiment, policies)
         return store
-    return ResultStore.create(store_dir, experiment, plan_manifest(experiment.spec), policies)
+    return ResultStore.create(
+        store_dir, experiment, plan_manifest(experiment.spec), policies, pilots
+    )
+
+
+def _usable_chunks(store: ResultStore) -> tuple[set[tuple[int, int]], tuple[str, ...]]:
+    """The stored chunks that pass their check; the others are quarantined (and re-run)."""
+    a = store.audit()
+    integrity.quarantine(store.root, a.problems)
+    for name, sha in a.unrecorded.items():  # killed between rename and checksum line
+        integrity.record(store.root, name, sha)
+    return set(a.good), tuple(str(p) for p in a.problems)
 
 
 class _Progress:
@@ -422,13 +446,16 @@ def run_sweep(
     cells = spec.cells()
     clear_pilot_cache()
     sources: list[str] = []
-    for c in {c.params.model_dump_json(): c for c in cells}.values():
+    flown: dict[str, str] = {}
+    for c in cells:
         # resolve every cell's pilots here: a missing policy fails now, not in a worker
-        sources += pilots_for(spec.framework, c.params, spec.pilots, base_dir).sources
-    store = open_store(experiment, store_dir, resume, policy_fingerprint(sources))
+        ps = pilots_for(spec.framework, c.params, spec.pilots, base_dir)
+        sources += ps.sources
+        flown[str(c.index)] = ps.note
+    store = open_store(experiment, store_dir, resume, policy_fingerprint(sources), flown)
     cleaned = store.clean_temp()
     tasks = plan_chunks(spec)
-    done = store.finished()
+    done, repaired = _usable_chunks(store)
     todo = [t for t in tasks if (t.cell, t.chunk) not in done]
     per_cell_left = {c.index: 0 for c in cells}
     for t in todo:
@@ -487,6 +514,10 @@ def run_sweep(
                 for f in pending:
                     f.cancel()
                 raise
+            finally:
+                store.seal()
+    else:
+        store.seal()
     return SweepOutcome(
-        store, len(tasks), n_done0, chunks, episodes, time.perf_counter() - t0, cleaned
+        store, len(tasks), n_done0, chunks, episodes, time.perf_counter() - t0, cleaned, repaired
     )

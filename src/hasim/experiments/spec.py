@@ -49,6 +49,7 @@ from pydantic import (
     model_validator,
 )
 
+from ..io.names import NAME_PATTERN
 from ..params import SAAParams
 from ..units import km_to_m, nm_to_m
 
@@ -327,6 +328,10 @@ class PilotSpec(_Model):
     missing_policy: Literal["level0", "error"] = "level0"
     """``level0``: fly a level-0 pilot in place of a missing learned one (labelled in every
     result row and in the report); ``error``: refuse to run."""
+    corrupt_policy: Literal["error", "level0"] = "error"
+    """A policy file that exists but does not load (damaged, non-finite numbers): ``error``
+    refuses to run, naming the file; ``level0`` flies a level-0 pilot in its place, labelled
+    like a missing one."""
     dynamic_level_k: bool = True
     """3D: level-1/2 pilots use dynamic level-k (thesis 3.2.1) when it is available."""
 
@@ -345,7 +350,8 @@ class QuickVariant(_Model):
 class ExperimentSpec(_Model):
     """A validated experiment (see the module docstring)."""
 
-    name: Annotated[str, Field(pattern=r"^[A-Za-z0-9_.-]+$", min_length=1, max_length=80)]
+    name: Annotated[str, Field(pattern=NAME_PATTERN)]
+    """Names the default store (``results/NAME``) and the figure file: one path component."""
     title: str = ""
     description: str = ""
     figure: FigureFamily | None = None

@@ -38,6 +38,7 @@ from typing import Any
 
 import numpy as np
 
+from ..io.safe_write import save_figure, write_atomic, write_parquet, write_text
 from ..observation.observe3d import DISTANCE_HORIZONS_NM, Observation3DConfig
 from ..pilots.base import Pilot
 from ..pilots.dynamic import DynamicLevelK, DynamicLevelKConfig
@@ -257,7 +258,7 @@ def plot_violation_rates(path: str | Path, summary: list[dict]) -> Path:
     ax.legend(fontsize=8)
     ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
     return Path(path)
 
@@ -268,10 +269,8 @@ def write_outputs(
     """CSV + Parquet tables, the per-encounter Parquet, the figure and a JSON sidecar."""
     import pyarrow as pa
     import pyarrow.csv as pacsv
-    import pyarrow.parquet as pq
 
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     table = pa.Table.from_pylist(summary)
     paths = [
         out / "violation_rates.csv",
@@ -280,9 +279,9 @@ def write_outputs(
         out / "violation_rates.png",
         out / "violation_rates.json",
     ]
-    pacsv.write_csv(table, paths[0])
-    pq.write_table(table, paths[1])
-    pq.write_table(pa.table(per_encounter), paths[2])
+    write_atomic(paths[0], lambda fh: pacsv.write_csv(table, fh))
+    write_parquet(paths[1], table)
+    write_parquet(paths[2], pa.table(per_encounter))
     plot_violation_rates(paths[3], summary)
-    paths[4].write_text(json.dumps(info, indent=1, default=str))
+    write_text(paths[4], json.dumps(info, indent=1, default=str))
     return paths

@@ -38,6 +38,9 @@ from typing import Any
 import numba
 import numpy as np
 
+from ..io.bounded import CorruptFileError, reject_constant
+from ..io.safe_write import write_atomic, write_json
+
 __all__ = ["ACTIVATIONS", "FORMAT", "FORMAT_VERSION", "MLP", "MLPFormatError", "sidecar_paths"]
 
 FORMAT = "hasim.mlp"
@@ -46,7 +49,7 @@ ACTIVATIONS = ("linear", "tanh", "sigmoid", "relu")
 _ACT_CODE = {name: i for i, name in enumerate(ACTIVATIONS)}
 
 
-class MLPFormatError(ValueError):
+class MLPFormatError(CorruptFileError):
     """A saved model is missing, malformed or inconsistent; the message names file and field."""
 
 
@@ -204,11 +207,9 @@ class MLP:
     def save(self, path: str | Path) -> tuple[Path, Path]:
         """Write ``<stem>.npz`` and ``<stem>.json``; returns both paths."""
         npz, js = sidecar_paths(path)
-        npz.parent.mkdir(parents=True, exist_ok=True)
         arrays = {f"W{i}": w for i, w in enumerate(self.weights)}
         arrays |= {f"b{i}": b for i, b in enumerate(self.biases)}
-        with open(npz, "wb") as fh:
-            np.savez(fh, **arrays)
+        write_atomic(npz, lambda fh: np.savez(fh, **arrays))
         meta = {
             "format": FORMAT,
             "format_version": FORMAT_VERSION,
@@ -218,7 +219,7 @@ class MLP:
             "output_scale": self.output_scale,
             "metadata": dict(self.metadata),
         }
-        js.write_text(json.dumps(meta, indent=1, allow_nan=False))
+        write_json(js, meta, indent=1)
         return npz, js
 
     @classmethod
@@ -229,9 +230,9 @@ class MLP:
             if not p.is_file():
                 raise MLPFormatError(f"{p}: file not found")
         try:
-            meta = json.loads(js.read_text())
-        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-            raise MLPFormatError(f"{js}: not valid JSON ({exc})") from exc
+            meta = json.loads(js.read_text(encoding="utf-8"), parse_constant=reject_constant)
+        except (OSError, ValueError) as exc:
+            raise MLPFormatError(f"{js}: not valid JSON ({exc})") from None
         if not isinstance(meta, dict):
             raise MLPFormatError(f"{js}: top level must be an object")
         spec = {
@@ -254,6 +255,8 @@ class MLP:
                 f"{meta['format']!r} v{meta['format_version']}, expected "
                 f"{FORMAT!r} v{FORMAT_VERSION}"
             )
+        if not math.isfinite(meta["output_scale"]):
+            raise MLPFormatError(f"{js}: field 'output_scale' is not finite")
         sizes = meta["layer_sizes"]
         if len(sizes) < 2 or not all(isinstance(s, int) and s > 0 for s in sizes):
             raise MLPFormatError(f"{js}: field 'layer_sizes' must list >= 2 positive ints")
@@ -261,7 +264,9 @@ class MLP:
             with np.load(npz, allow_pickle=False) as data:
                 arrays = {k: data[k] for k in data.files}
         except Exception as exc:  # zipfile/format errors, object arrays
-            raise MLPFormatError(f"{npz}: cannot read as .npz without pickle ({exc})") from exc
+            raise MLPFormatError(
+                f"{npz}: cannot read as .npz without pickle ({type(exc).__name__})"
+            ) from None
         ws, bs = [], []
         for i, (n_in, n_out) in enumerate(itertools.pairwise(sizes)):
             for key, shape, dest in ((f"W{i}", (n_in, n_out), ws), (f"b{i}", (n_out,), bs)):

@@ -20,13 +20,16 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..io.bounded import CorruptFileError, reject_constant
+from ..io.safe_write import write_atomic, write_json
+
 FORMAT = "hasim.policy_table"
 FORMAT_VERSION = 1
 _PROB_ATOL = 1e-6
 
 
-class PolicyFileError(ValueError):
-    """A policy file is missing, unreadable or malformed; the message names file and field."""
+class PolicyFileError(CorruptFileError):
+    """A policy file is unreadable or malformed (a ValueError); the message names file and field."""
 
 
 def _package_version() -> str:
@@ -210,14 +213,12 @@ class PolicyTable:
             n_rows=self._n_rows,
         )
         order = np.argsort(self.visited_messages, kind="stable")
-        npz.parent.mkdir(parents=True, exist_ok=True)
-        with open(npz, "wb") as fh:
-            np.savez(
-                fh,
-                messages=self.visited_messages[order],
-                probs=self._probs[: self._n_rows][order],
-            )
-        side.write_text(json.dumps(_jsonable(meta), indent=1, allow_nan=False))
+        arrays = {
+            "messages": self.visited_messages[order],
+            "probs": self._probs[: self._n_rows][order],
+        }
+        write_atomic(npz, lambda fh: np.savez(fh, **arrays))
+        write_json(side, _jsonable(meta), indent=1)
         return npz, side
 
     @classmethod
@@ -229,8 +230,8 @@ class PolicyTable:
             return PolicyFileError(f"{file}: field '{field}': {why}")
 
         try:
-            meta = json.loads(side.read_text())
-        except (OSError, json.JSONDecodeError) as exc:
+            meta = json.loads(side.read_text(encoding="utf-8"), parse_constant=reject_constant)
+        except (OSError, ValueError) as exc:
             raise fail(side, "<file>", f"cannot read JSON sidecar ({exc})") from exc
         if not isinstance(meta, dict):
             raise fail(side, "<root>", "expected a JSON object")
@@ -251,8 +252,8 @@ class PolicyTable:
         try:
             with np.load(npz, allow_pickle=False) as data:
                 arrays = {k: data[k] for k in data.files}
-        except (OSError, ValueError, EOFError) as exc:
-            raise fail(npz, "<file>", f"cannot read npz ({exc})") from exc
+        except Exception as exc:  # zipfile.BadZipFile, EOFError, object arrays, ...
+            raise fail(npz, "<file>", f"cannot read npz ({type(exc).__name__})") from None
         n, A, rows = meta["n_messages"], meta["n_actions"], meta["n_rows"]
         for key in ("messages", "probs"):
             if key not in arrays:

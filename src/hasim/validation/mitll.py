@@ -40,6 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..io.safe_write import save_figure
 from ..params import EngineParams
 from ..pilots.base import HOLD
 from ..realdata.mitll import TF, TRACK_FIELDS, MitllEncounter, load_encounters, separation
@@ -426,24 +427,25 @@ def write_table(
 ) -> tuple[Path, Path]:
     """The rows as CSV and Parquet (``stem``.csv / .parquet) in ``out_dir``."""
     import csv
+    import io
 
     import pyarrow as pa
 
-    from ..trajectories import write_parquet_atomic
+    from ..io.safe_write import write_parquet, write_text
 
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     if not rows:
         raise ValueError("no rows to write")
     cols = list(rows[0])
     for r in rows[1:]:
         cols += [c for c in r if c not in cols]
     csv_path = out_dir / f"{stem}.csv"
-    with csv_path.open("w", newline="", encoding="utf-8") as fh:
-        w = csv.DictWriter(fh, fieldnames=cols, restval="")
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
+    buf = io.StringIO(newline="")
+    w = csv.DictWriter(buf, fieldnames=cols, restval="")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
+    write_text(csv_path, buf.getvalue())
     table = pa.table({c: [r.get(c) for r in rows] for c in cols})
     table = table.replace_schema_metadata(
         {
@@ -451,7 +453,7 @@ def write_table(
             "hasim.units": "columns carry their unit in the name (nm, ft, s, deg)",
         }
     )
-    pq_path = write_parquet_atomic(table, out_dir / f"{stem}.parquet")
+    pq_path = write_parquet(out_dir / f"{stem}.parquet", table)
     return csv_path, pq_path
 
 
@@ -554,6 +556,6 @@ def plot_comparison(path, enc: MitllEncounter, sim: SimulatedEncounters, *, titl
         ax.legend(loc="upper right", fontsize=8)
     fig.suptitle(title or f"MIT LL encounter {enc.id}: recorded vs {sim.pairing} ({sim.framework})")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
     return path
