@@ -39,7 +39,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-import yaml
 from pydantic import (
     AfterValidator,
     BaseModel,
@@ -49,6 +48,7 @@ from pydantic import (
     model_validator,
 )
 
+from ..io.bounded import InputError, load_yaml, read_text, shorten
 from ..io.names import NAME_PATTERN
 from ..params import SAAParams
 from ..units import km_to_m, nm_to_m
@@ -379,6 +379,11 @@ class ExperimentSpec(_Model):
         for k, why in _UNUSED.get(base, {}).items():
             if k in self.axes.given():
                 raise ValueError(f"axes.{k}: base scenario {base!r} cannot vary it ({why})")
+        from .sizes import size_problems
+
+        problems = size_problems(self)
+        if problems:
+            raise ValueError("; ".join(problems))
         return self
 
     # -- derived -------------------------------------------------------------------------------
@@ -449,6 +454,9 @@ def _loc(loc: tuple) -> str:
     return s or "(top level)"
 
 
+_MAX_LISTED = 12  # problems listed in one message
+
+
 def _format_errors(e: ValidationError, where: str, prefix: str = "") -> str:
     lines = []
     for err in e.errors():
@@ -463,17 +471,21 @@ def _format_errors(e: ValidationError, where: str, prefix: str = "") -> str:
         if err["type"] == "missing" or not err["loc"] or isinstance(err.get("input"), dict):
             shown = ""  # a whole section is no help; the message names the key
         else:
-            shown = f" = {json.dumps(err.get('input'), default=str)}"
-        lines.append(f"{where}: {loc}{shown}: {msg}")
+            shown = f" = {shorten(json.dumps(err.get('input'), default=str))}"
+        lines.append(f"{where}: {loc}{shown}: {shorten(msg)}")
+    if len(lines) > _MAX_LISTED:
+        lines[_MAX_LISTED:] = [f"{where}: ... and {len(lines) - _MAX_LISTED} more problem(s)"]
     return "\n".join(lines)
 
 
 def parse_text(text: str, fmt: str, where: str) -> dict:
     """YAML or TOML text -> mapping, with parse errors naming the file and line."""
     try:
-        data = tomllib.loads(text) if fmt == "toml" else yaml.safe_load(text)
-    except (yaml.YAMLError, tomllib.TOMLDecodeError) as e:
-        raise ExperimentFileError(f"{where}: not valid {fmt.upper()}: {e}") from None
+        data = tomllib.loads(text) if fmt == "toml" else load_yaml(text, where)[0]
+    except InputError as e:
+        raise ExperimentFileError(str(e)) from None
+    except tomllib.TOMLDecodeError as e:
+        raise ExperimentFileError(f"{where}: not valid TOML: {shorten(str(e))}") from None
     if not isinstance(data, dict):
         raise ExperimentFileError(
             f"{where}: the top level must be a mapping of keys; got {type(data).__name__}"
@@ -544,13 +556,12 @@ def load_experiment(path: str | Path, quick: bool = False) -> Experiment:
     if not path.is_file():
         raise FileNotFoundError(f"experiment file not found: {path}")
     fmt = _format_of(path)
-    raw = path.read_bytes()
     try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as e:
-        raise ExperimentFileError(f"{path}: not UTF-8 text ({e})") from None
+        text = read_text(path, "experiment file")
+    except InputError as e:
+        raise ExperimentFileError(str(e)) from None
     spec = validate_data(parse_text(text, fmt, str(path)), str(path), quick)
-    return Experiment(path, text, hashlib.sha256(raw).hexdigest(), spec, quick)
+    return Experiment(path, text, hashlib.sha256(text.encode("utf-8")).hexdigest(), spec, quick)
 
 
 def resolve_relative(exp_path: Path, p: str | None) -> Path | None:

@@ -11,6 +11,7 @@
 
 from __future__ import annotations
 
+import gc
 import os
 from pathlib import Path
 
@@ -110,11 +111,14 @@ def load_yaml(text: str, where: str):
     Parse errors quote the parser's position, not the text.
     """
     loader = _Loader(text)
+    collecting = gc.isenabled()
+    gc.disable()  # millions of new nodes, no cycles: the collector would only slow it down
     try:
         root = loader.get_single_node()
         if root is None:
             return None, None
-        _check_tree(root, where)
+        if "&" in text or "*" in text:  # no anchor or alias without these characters
+            _check_tree(root, where)
         return loader.construct_document(root), root
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
@@ -126,3 +130,5 @@ def load_yaml(text: str, where: str):
         raise InputError(f"{where}: YAML nested too deeply") from None
     finally:
         loader.dispose()
+        if collecting:
+            gc.enable()

@@ -33,6 +33,7 @@ __all__ = [
     "save_figure",
     "write_atomic",
     "write_bytes",
+    "write_group",
     "write_json",
     "write_parquet",
     "write_text",
@@ -128,13 +129,41 @@ def _fsync_dir(directory: Path) -> None:
         os.close(fd)
 
 
-def write_atomic(path: str | os.PathLike, write: Callable[[IO[bytes]], Any]) -> Path:
+Writer = Callable[[IO[bytes]], Any]
+
+
+def write_atomic(path: str | os.PathLike, write: Writer) -> Path:
     """Write ``path`` by calling ``write(binary file)``; see the module docstring.
 
     Returns ``path``. Raises :class:`OutputError` (one line) when the target is refused or
     the write fails; the temporary file is removed and an existing file is left unchanged.
     """
-    path = Path(path)
+    return write_group([(path, write)])[0]
+
+
+def write_group(items: list[tuple[str | os.PathLike, Writer]]) -> list[Path]:
+    """Several files that belong together (a policy's .npz and .json): every temporary file
+    is written and fsync'ed before the first rename, so a failure while writing leaves all
+    the old files. (A crash between two renames can still mix one new and one old file.)"""
+    staged = []  # (path, target, tmp)
+    try:
+        for path, write in items:
+            staged.append(_stage(Path(path), write))
+        for path, target, tmp, kept in staged:
+            try:
+                os.replace(tmp, target)
+            except OSError as exc:
+                raise OutputError(f"{path}: cannot write ({_why(exc)}); {kept}") from None
+    finally:
+        for _, _, tmp, _ in staged:
+            _remove(tmp)
+    for d in {t.parent for _, t, _, _ in staged}:
+        _fsync_dir(d)
+    return [p for p, _, _, _ in staged]
+
+
+def _stage(path: Path, write: Writer) -> tuple[Path, Path, Path, str]:
+    """Write the temporary file of ``path`` (fsync'ed); (path, target, temp, what is kept)."""
     if path.name in ("", ".", ".."):
         raise OutputError(f"{path}: not a file name")
     target, old = _target(path)
@@ -153,20 +182,20 @@ def write_atomic(path: str | os.PathLike, write: Callable[[IO[bytes]], Any]) -> 
             os.fsync(fh.fileno())
         if old is not None:
             os.chmod(tmp, stat.S_IMODE(old.st_mode))
-        os.replace(tmp, target)
     except OSError as exc:
         _remove(tmp)
         raise OutputError(f"{path}: cannot write ({_why(exc)}); {kept}") from None
     except BaseException:
         _remove(tmp)
         raise
-    _fsync_dir(target.parent)
-    return path
+    return path, target, tmp, kept
 
 
 def _remove(tmp: Path) -> None:
     try:
         os.unlink(tmp)
+    except FileNotFoundError:
+        pass  # renamed into place
     except OSError:
         pass
 

@@ -39,7 +39,7 @@ import numba
 import numpy as np
 
 from ..io.bounded import CorruptFileError, reject_constant
-from ..io.safe_write import write_atomic, write_json
+from ..io.safe_write import write_group
 
 __all__ = ["ACTIVATIONS", "FORMAT", "FORMAT_VERSION", "MLP", "MLPFormatError", "sidecar_paths"]
 
@@ -209,7 +209,6 @@ class MLP:
         npz, js = sidecar_paths(path)
         arrays = {f"W{i}": w for i, w in enumerate(self.weights)}
         arrays |= {f"b{i}": b for i, b in enumerate(self.biases)}
-        write_atomic(npz, lambda fh: np.savez(fh, **arrays))
         meta = {
             "format": FORMAT,
             "format_version": FORMAT_VERSION,
@@ -219,7 +218,10 @@ class MLP:
             "output_scale": self.output_scale,
             "metadata": dict(self.metadata),
         }
-        write_json(js, meta, indent=1)
+        text = json.dumps(meta, indent=1, allow_nan=False)
+        write_group(
+            [(npz, lambda fh: np.savez(fh, **arrays)), (js, lambda fh: fh.write(text.encode()))]
+        )
         return npz, js
 
     @classmethod

@@ -26,7 +26,6 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import json
-import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -38,6 +37,7 @@ import torch
 from torch import nn
 
 from hasim import __version__
+from hasim.io.safe_write import write_group
 from hasim.learning.mlp import MLP, sidecar_paths
 
 CHECKPOINT_FORMAT = "hasim.nfq-checkpoint"
@@ -450,14 +450,12 @@ def _save_checkpoint(
         "curve": curve,
         "converged": converged,
     }
-    for path, write in (
-        (npz, lambda f: np.savez(f, **arrays)),
-        (js, lambda f: f.write(json.dumps(meta).encode())),
-    ):
-        tmp = path.with_name(path.name + ".tmp")
-        with open(tmp, "wb") as fh:
-            write(fh)
-        os.replace(tmp, path)
+    write_group(
+        [
+            (npz, lambda f: np.savez(f, **arrays)),
+            (js, lambda f: f.write(json.dumps(meta).encode())),
+        ]
+    )
 
 
 def _load_checkpoint(

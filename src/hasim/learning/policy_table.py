@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..io.bounded import CorruptFileError, reject_constant
-from ..io.safe_write import write_atomic, write_json
+from ..io.safe_write import write_group
 
 FORMAT = "hasim.policy_table"
 FORMAT_VERSION = 1
@@ -217,8 +217,10 @@ class PolicyTable:
             "messages": self.visited_messages[order],
             "probs": self._probs[: self._n_rows][order],
         }
-        write_atomic(npz, lambda fh: np.savez(fh, **arrays))
-        write_json(side, _jsonable(meta), indent=1)
+        text = json.dumps(_jsonable(meta), indent=1, allow_nan=False)
+        write_group(
+            [(npz, lambda fh: np.savez(fh, **arrays)), (side, lambda fh: fh.write(text.encode()))]
+        )
         return npz, side
 
     @classmethod

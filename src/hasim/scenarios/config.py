@@ -35,6 +35,9 @@ import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from ..io.bounded import InputError, load_yaml, read_text, shorten
+from ..io.safe_write import write_text
+from ..limits import MAX_AIRCRAFT, MAX_INFLOW
 from ..params import EngineParams, SAAParams
 from ..traffic import UAS_LEVEL
 from ..units import (
@@ -132,8 +135,12 @@ class TrafficSource(_Model):
         "path to an ADS-B CSV/Parquet file (OpenSky columns)",
     )
     pool: Literal["perflight", "snapshot"] = "perflight"
-    n_manned: int | None = Field(default=None, ge=0, description="default: 180 (2d), 188 (3d)")
-    n_uas: int | None = Field(default=None, ge=0, description="default: 1 (2d), 3 (3d)")
+    n_manned: int | None = Field(
+        default=None, ge=0, le=MAX_AIRCRAFT, description="default: 180 (2d), 188 (3d)"
+    )
+    n_uas: int | None = Field(
+        default=None, ge=0, le=MAX_AIRCRAFT, description="default: 1 (2d), 3 (3d)"
+    )
     seed: int | None = Field(default=None, ge=0, description="geometry seed (default: seed)")
     keep_vertical_rate: bool = True
     spread_s: float | None = Field(
@@ -152,6 +159,7 @@ class TrafficSource(_Model):
     inflow: int = Field(
         default=0,
         ge=0,
+        le=MAX_INFLOW,
         description="more manned aircraft entering at the box "
         "walls during the run (keeps a long run's density)",
     )
@@ -227,7 +235,7 @@ class ScenarioConfig(_Model):
     saa: SAAConfig = SAAConfig()
     airspace: AirspaceConfig = AirspaceConfig()
     traffic: TrafficSource | None = None
-    aircraft: list[Aircraft] = []
+    aircraft: list[Aircraft] = Field(default=[], max_length=MAX_AIRCRAFT)
 
     @field_validator("level_mix")
     @classmethod
@@ -279,7 +287,7 @@ class _Problems(ValueError):
 
     def __init__(self, items: list[tuple[tuple, Any, str]]):
         super().__init__(
-            "; ".join(f"{_loc_str(loc)}: {msg} (got {val!r})" for loc, val, msg in items)
+            "; ".join(f"{_loc_str(loc)}: {msg} (got {shorten(val)})" for loc, val, msg in items)
         )
         self.items = items
 
@@ -455,7 +463,7 @@ def _format(problems: list[dict], source: str, root) -> str:
         ln = _yaml_line(root, p["loc"]) if root is not None else None
         where = f"{source}:{ln}" if ln else source
         val = p["input"]
-        shown = "{...}" if isinstance(val, dict) else repr(val)
+        shown = "{...}" if isinstance(val, dict) else shorten(val if val is None else repr(val))
         lines.append(f"{where}: key {_loc_str(p['loc'])!r}: {p['msg']} (got {shown})")
     if len(problems) > MAX_ERRORS:
         lines.append(f"... and {len(problems) - MAX_ERRORS} more")
@@ -483,21 +491,17 @@ def load_config(path: str | Path) -> ScenarioConfig:
     """Read and validate a YAML (.yaml/.yml) or TOML (.toml) scenario file."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise FileNotFoundError(f"{path}: cannot read scenario file ({exc.strerror})") from None
-    root = None
-    if path.suffix.lower() == ".toml":
-        try:
-            data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as exc:
-            raise ScenarioFileError(f"{path}: not valid TOML ({exc})") from None
-    else:
-        try:
-            root = yaml.compose(text, Loader=yaml.SafeLoader)
-            data = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            raise ScenarioFileError(f"{path}: not valid YAML ({exc})") from None
+        text = read_text(path, "scenario file")
+        root = None
+        if path.suffix.lower() == ".toml":
+            try:
+                data = tomllib.loads(text)
+            except tomllib.TOMLDecodeError as exc:
+                raise ScenarioFileError(f"{path}: not valid TOML ({shorten(str(exc))})") from None
+        else:  # parsed once, by libyaml when available; no aliases
+            data, root = load_yaml(text, str(path))
+    except InputError as exc:
+        raise ScenarioFileError(str(exc)) from None
     return parse_config(data, str(path), root)
 
 
@@ -768,9 +772,7 @@ def write_config(cfg: ScenarioConfig, path: str | Path, header: str = "") -> Pat
     path = Path(path)
     if path.suffix.lower() not in (".yaml", ".yml"):
         raise ValueError(f"{path}: scenario files are written as YAML (.yaml or .yml)")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(dump_config(cfg, header), encoding="utf-8")
-    return path
+    return write_text(path, dump_config(cfg, header))
 
 
 # ------------------------------------------------------------------------------- schema
@@ -797,6 +799,4 @@ def write_schema(path: str | Path | None = None) -> Path:
         if path is not None
         else Path(__file__).parent / "schema" / "scenario.schema.json"
     )
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(schema_text(), encoding="utf-8")
-    return path
+    return write_text(path, schema_text())

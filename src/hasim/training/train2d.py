@@ -38,6 +38,7 @@ import numpy as np
 
 from .. import __version__
 from ..engine import advance
+from ..io.safe_write import write_group
 from ..learning.jsj import JSJConfig, JSJEstimator, _plateau
 from ..learning.policy_table import PolicyTable
 from ..metrics import MetricsState
@@ -522,19 +523,16 @@ def save_checkpoint(
     p_idx = np.flatnonzero((Kp != 0) | (Qp != 0))
     rows = pol.visited_messages
     npz = stem.with_name(stem.name + ".npz")
-    tmp = npz.with_name(npz.name + ".tmp")
-    with open(tmp, "wb") as fh:
-        np.savez(
-            fh,
-            policy_messages=rows,
-            policy_probs=pol.probs(rows),
-            m_index=m_idx,
-            K_m=est.K_m[m_idx],
-            V_m=est.V_m[m_idx],
-            ma_index=p_idx,
-            K_ma=Kp[p_idx],
-            Q_ma=Qp[p_idx],
-        )
+    arrays = dict(
+        policy_messages=rows,
+        policy_probs=pol.probs(rows),
+        m_index=m_idx,
+        K_m=est.K_m[m_idx],
+        V_m=est.V_m[m_idx],
+        ma_index=p_idx,
+        K_ma=Kp[p_idx],
+        Q_ma=Qp[p_idx],
+    )
     meta = {
         "format": CHECKPOINT_FORMAT,
         "hasim_version": __version__,
@@ -553,10 +551,13 @@ def save_checkpoint(
         },
     }
     side = npz.with_suffix(".json")
-    side_tmp = side.with_name(side.name + ".tmp")
-    side_tmp.write_text(json.dumps(meta, indent=1))
-    tmp.replace(npz)  # both renames after both writes: a Ctrl-C mid-write keeps the old pair
-    side_tmp.replace(side)
+    # both renames after both writes: a Ctrl-C mid-write keeps the old pair
+    write_group(
+        [
+            (npz, lambda fh: np.savez(fh, **arrays)),
+            (side, lambda fh: fh.write(json.dumps(meta, indent=1).encode())),
+        ]
+    )
     return npz
 
 

@@ -51,7 +51,6 @@ import argparse
 import dataclasses
 import hashlib
 import json
-import os
 import sys
 import time
 from collections.abc import Callable
@@ -64,6 +63,7 @@ import torch
 
 from .. import __version__
 from ..engine import advance
+from ..io.safe_write import write_group
 from ..learning.mlp import MLP, sidecar_paths
 from ..learning.nfq import (
     NFQConfig,
@@ -465,14 +465,12 @@ def save_checkpoint(
         "wall_time": state.wall_time,
         "opponent": opponent_info,
     }
-    for path, write in (
-        (npz, lambda fh: np.savez(fh, **arrays)),
-        (js, lambda fh: fh.write(json.dumps(meta).encode())),
-    ):
-        tmp = path.with_name(path.name + ".tmp")
-        with open(tmp, "wb") as fh:
-            write(fh)
-        os.replace(tmp, path)
+    write_group(
+        [
+            (npz, lambda fh: np.savez(fh, **arrays)),
+            (js, lambda fh: fh.write(json.dumps(meta).encode())),
+        ]
+    )
     return npz
 
 
