@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from .checks import finite_array, finite_scalar, vectors
 from .units import FT, NM
 
 EPS_VEL2 = 1e-12  # (m/s)^2 below which two aircraft are treated as relatively at rest
@@ -42,6 +43,10 @@ class SeparationStandard:
     sep_v: float = 1000.0 * FT
     col_h: float = 500.0 * FT
     col_v: float = 100.0 * FT
+
+    def __post_init__(self):
+        for name in ("sep_h", "sep_v", "col_h", "col_v"):
+            finite_scalar(f"SeparationStandard.{name}", getattr(self, name), positive=True)
 
     def limits(self) -> tuple[float, float, float, float]:
         """(sep_h, sep_v, col_h, col_v) less SEP_TOL: "inside" means strictly closer than these."""
@@ -115,10 +120,8 @@ def conflict_1(rx, ry, rz, wx, wy, wz, sep_h, sep_v, horizon):
 # --------------------------------------------------------------------- public API
 
 
-def _split(a):
-    a = np.asarray(a, dtype=float)
-    if a.shape[-1] not in (2, 3):
-        raise ValueError(f"last dimension must be 2 or 3 (x, y[, z]); got shape {a.shape}")
+def _split(a, name: str = "rel_pos"):
+    a = vectors(name, a)
     if a.shape[-1] == 2:
         a = np.concatenate([a, np.zeros((*a.shape[:-1], 1))], axis=-1)
     return a
@@ -131,37 +134,47 @@ def closest_approach(rel_pos, rel_vel):
     The time is unclipped (negative when the pair is diverging); a pair at
     relative rest gets t = 0 and d = |rel_pos|. Never NaN for finite input.
     """
-    r, w = np.broadcast_arrays(_split(rel_pos), _split(rel_vel))
-    w2 = np.einsum("...i,...i->...", w, w)
-    rw = np.einsum("...i,...i->...", r, w)
-    moving = w2 >= EPS_VEL2
-    t = np.where(moving, -rw / np.where(moving, w2, 1.0), 0.0)
+    r, w = np.broadcast_arrays(_split(rel_pos), _split(rel_vel, "rel_vel"))
+    return _cpa(r, w)
+
+
+def _cpa(r: np.ndarray, w: np.ndarray):
+    """(t, d) of finite (..., 3) arrays. The velocity is scaled by a power of two first, so
+    |w|^2 cannot overflow (1e200 m/s) and ordinary values round exactly as unscaled."""
+    big = np.max(np.abs(w), axis=-1)
+    e = np.where(big > 1e100, np.frexp(big)[1], 0)
+    ws = np.ldexp(w, -e[..., None])
+    w2 = np.einsum("...i,...i->...", ws, ws)
+    rw = np.einsum("...i,...i->...", r, ws)
+    moving = (w2 >= EPS_VEL2) | (e > 0)
+    t = np.where(moving, np.ldexp(-rw / np.where(moving, w2, 1.0), -e), 0.0)
     d = np.linalg.norm(r + w * t[..., None], axis=-1)
     return t, d
 
 
 def closest_approach_within(rel_pos, rel_vel, horizon):
     """Like :func:`closest_approach`, with the time clipped to [0, horizon] s."""
-    t, _ = closest_approach(rel_pos, rel_vel)
-    r, w = np.broadcast_arrays(_split(rel_pos), _split(rel_vel))
+    horizon = finite_scalar("horizon", horizon, nonnegative=True)
+    r, w = np.broadcast_arrays(_split(rel_pos), _split(rel_vel, "rel_vel"))
+    t, _ = _cpa(r, w)
     t = np.clip(t, 0.0, horizon)
     return t, np.linalg.norm(r + w * t[..., None], axis=-1)
 
 
 def horizontal_closest_approach(rel_pos, rel_vel):
     """Horizontal CPA: (t_cpa [s], horizontal miss [m], vertical separation at t_cpa [m])."""
-    r, w = np.broadcast_arrays(_split(rel_pos), _split(rel_vel))
+    r, w = np.broadcast_arrays(_split(rel_pos), _split(rel_vel, "rel_vel"))
     rh, wh = r.copy(), w.copy()
     rh[..., 2] = 0.0
     wh[..., 2] = 0.0
-    t, d = closest_approach(rh, wh)
+    t, d = _cpa(rh, wh)
     dz = np.abs(r[..., 2] + w[..., 2] * t)
     return t, d, dz
 
 
 def vertical_closest_approach(rel_pos, rel_vel):
     """Vertical CPA: (t [s] at which |dz| is smallest, |dz| then [m]); t = 0 if level."""
-    r, w = np.broadcast_arrays(_split(rel_pos), _split(rel_vel))
+    r, w = np.broadcast_arrays(_split(rel_pos), _split(rel_vel, "rel_vel"))
     dz, wz = r[..., 2], w[..., 2]
     moving = wz * wz >= EPS_VEL2
     t = np.where(moving, -dz / np.where(moving, wz, 1.0), 0.0)
@@ -200,11 +213,13 @@ def detect_conflict(
     Returns (conflict, t_in, t_out) arrays; t_in is the predicted time of loss
     of separation (0 when already lost). The scan radius is horizontal range.
     """
-    r, w = np.broadcast_arrays(_split(rel_pos), _split(rel_vel))
+    horizon = finite_scalar("horizon", horizon, nonnegative=True)
+    scan_radius = finite_scalar("scan_radius", scan_radius, positive=True, allow_inf=True)
+    r, w = np.broadcast_arrays(_split(rel_pos), _split(rel_vel, "rel_vel"))
     shape = r.shape[:-1]
     rf, wf = r.reshape(-1, 3), w.reshape(-1, 3)
     sh, sv, _, _ = std.limits()
-    c, tin, tout = _detect_many(rf, wf, sh, sv, float(horizon), float(scan_radius))
+    c, tin, tout = _detect_many(rf, wf, sh, sv, horizon, scan_radius)
     return c.reshape(shape), tin.reshape(shape), tout.reshape(shape)
 
 
@@ -229,6 +244,6 @@ def _detect_many(r, w, sep_h, sep_v, horizon, scan):
 
 def pairwise(pos, vel):
     """All-pairs relative positions and velocities: (..., N, N, 3) with [i, j] = j - i."""
-    pos = np.asarray(pos, dtype=float)
-    vel = np.asarray(vel, dtype=float)
+    pos = finite_array("pos", pos)
+    vel = finite_array("vel", vel)
     return pos[..., None, :, :] - pos[..., :, None, :], vel[..., None, :, :] - vel[..., :, None, :]

@@ -28,6 +28,7 @@ from typing import Literal
 import numpy as np
 from numba import njit
 
+from .checks import finite_array, finite_scalar, vectors
 from .units import KT, NM
 
 SAA_NONE, SAA1, SAA2 = 0, 1, 2
@@ -204,10 +205,19 @@ def resolution(
         raise ValueError(f"unknown SAA method {method!r}; expected 'saa1' or 'saa2'")
     if saa2_mode not in SAA2_MODES:
         raise ValueError(f"unknown saa2_mode {saa2_mode!r}; expected one of {list(SAA2_MODES)}")
-    arrs = [np.asarray(x, dtype=float) for x in (own_pos, own_vel, intruder_pos, intruder_vel)]
+    arrs = [
+        vectors("own_pos", own_pos),
+        vectors("own_vel", own_vel),
+        vectors("intruder_pos", intruder_pos),
+        vectors("intruder_vel", intruder_vel),
+    ]
     dim = arrs[0].shape[-1]
-    if any(x.shape[-1] != dim or dim not in (2, 3) for x in arrs):
+    if any(x.shape[-1] != dim for x in arrs):
         raise ValueError("positions and velocities must all end in dimension 2 or all in 3")
+    R = finite_scalar("R", R, positive=True)
+    vertical_scale = finite_scalar("vertical_scale", vertical_scale, positive=True)
+    if speed is not None:
+        speed = finite_array("speed", speed, nonnegative=True)
     if dim == 2:
         arrs = [np.concatenate([x, np.zeros((*x.shape[:-1], 1))], axis=-1) for x in arrs]
     p_a, v_a, p_b, v_b = np.broadcast_arrays(*arrs)
@@ -225,10 +235,10 @@ def resolution(
         np.ascontiguousarray(r),
         a,
         b,
-        float(R),
+        R,
         SAA2_MODES[saa2_mode],
         s,
-        float(vertical_scale),
+        vertical_scale,
     )
     return out.reshape(*shape, 3)[..., :dim], active.reshape(shape)
 

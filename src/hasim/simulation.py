@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .checks import episode_inputs
 from .engine import Recorder, advance
 from .metrics import MetricsState, summarize
 from .params import EngineParams
@@ -69,6 +70,7 @@ def run_episode(
     every manned aircraft holds its heading and pitch (it acts as level-0).
     ``record_every`` (steps) keeps trajectories in the result's recorder.
     """
+    episode_inputs(traffic, t_max, record_every)
     tr = traffic.copy() if copy else traffic
     rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
     pilots = {0: Level0Pilot()} if pilots is None else dict(pilots)
