@@ -37,12 +37,21 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _message(e: BaseException) -> str:
+    """An error as text; an OSError as ``FILE: reason`` (what the system said, not a repr)."""
+    if isinstance(e, OSError) and e.strerror and not str(e).startswith(str(e.filename)):
+        return f"{e.filename}: {e.strerror}" if e.filename else e.strerror
+    return str(e) or type(e).__name__
+
+
 def main(argv: list[str] | None = None) -> int:
+    """Run one command; bad input, a refused or failed file, an unavailable scenario: one
+    ``hasim CMD: error: ...`` message on stderr and exit status 2, never a traceback."""
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args) or 0)
-    except (UsageError, ValueError, FileNotFoundError) as e:
-        print(f"hasim {args.command}: error: {e}", file=sys.stderr)
+    except (UsageError, ValueError, OSError) as e:
+        print(f"hasim {args.command}: error: {_message(e)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"hasim {args.command}: interrupted", file=sys.stderr)

@@ -9,6 +9,7 @@ import numpy as np
 
 from ..params import SAAParams
 from ..units import NM, m_to_ft, m_to_km, m_to_nm
+from .argtypes import positive_float
 
 
 def add_saa_options(p) -> None:
@@ -17,14 +18,14 @@ def add_saa_options(p) -> None:
     g.add_argument("--saa2-mode", choices=["geometric", "literal"], default="geometric")
     g.add_argument(
         "--time-horizon",
-        type=float,
+        type=positive_float,
         default=60.0,
         metavar="S",
         help="conflict-detection look-ahead [s] (default 60)",
     )
     g.add_argument(
         "--scan-radius",
-        type=float,
+        type=positive_float,
         default=10.0,
         metavar="NM",
         help="SAA distance horizon [nm] (default 10)",

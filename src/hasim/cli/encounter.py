@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+from ..io.safe_write import check_output_path
 from ..pilots.registry import PILOT_NAMES, load_pilots
 from ..scenarios.encounters import sample_encounter_3d, single_encounter_2d
 from ..simulation import run_episode
 from ..units import KT
 from . import UsageError
 from ._common import add_saa_options, print_metrics, saa_params
+from .argtypes import finite_float, positive_float, seed
 
 
 def register(sub) -> None:
@@ -17,7 +19,7 @@ def register(sub) -> None:
     g = p.add_mutually_exclusive_group()
     g.add_argument(
         "--angle",
-        type=float,
+        type=finite_float,
         default=None,
         metavar="DEG",
         help="2D UAS-manned encounter at this approach angle [deg] (default 90)",
@@ -43,10 +45,10 @@ def register(sub) -> None:
         action="store_true",
         help="3D: aircraft 0 uses dynamic level-k (thesis 3.2.1, sample case 4)",
     )
-    p.add_argument("--manned-speed", type=float, default=None, metavar="KT")
-    p.add_argument("--uas-speed", type=float, default=340.0, metavar="KT")
+    p.add_argument("--manned-speed", type=positive_float, default=None, metavar="KT")
+    p.add_argument("--uas-speed", type=positive_float, default=340.0, metavar="KT")
     add_saa_options(p)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=seed, default=0)
     p.add_argument("--json", action="store_true", help="print metrics as JSON (SI units)")
     p.add_argument("--plot", metavar="FILE.png", help="draw the thesis-style picture")
     p.add_argument("--out", metavar="FILE.parquet", help="write trajectories (SI) as Parquet")
@@ -54,20 +56,25 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
+    for path in (args.plot, args.out):  # refused now, not after the simulation
+        if path:
+            check_output_path(path)
     if args.sample is None:
         angle = 90.0 if args.angle is None else args.angle
         pilots, levels = load_pilots([args.pilot], framework="2d")
         sc = single_encounter_2d(
             angle,
             uas_speed=args.uas_speed * KT,
-            manned_speed=(args.manned_speed or 300.0) * KT,
+            manned_speed=(300.0 if args.manned_speed is None else args.manned_speed) * KT,
             pilot_level=levels[0],
         )
         vertical = False
     else:
         pilots, levels = load_pilots([args.pilot, args.intruder_pilot], framework="3d")
         sc = sample_encounter_3d(
-            args.sample, speed=(args.manned_speed or 350.0) * KT, levels=tuple(levels)
+            args.sample,
+            speed=(350.0 if args.manned_speed is None else args.manned_speed) * KT,
+            levels=tuple(levels),
         )
         vertical = True
     params = sc.params.replace(saa=saa_params(args), responsibility=args.responsibility)

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from . import UsageError
+from .argtypes import nonnegative_float, seed
 
 STATE = ("x_east", "y_north", "z_up", "v", "gs", "vz", "psi", "v_dot", "psi_dot")
 UNITS = {
@@ -43,10 +44,10 @@ def register(sub) -> None:
     s = p.add_subparsers(dest="action", required=True)
     m = s.add_parser("sample", help="draw initial conditions from cor_v1.txt", description=__doc__)
     m.add_argument("--n", type=int, default=5000, help="number of encounters (default 5000)")
-    m.add_argument("--seed", type=int, default=0)
+    m.add_argument("--seed", type=seed, default=0)
     m.add_argument(
         "--alpha",
-        type=float,
+        type=nonnegative_float,
         default=0.0,
         help="Dirichlet prior on the counts (MIT LL 0, default; SISLES 1)",
     )

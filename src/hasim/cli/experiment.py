@@ -13,6 +13,7 @@ import platform
 import time
 
 from . import UsageError
+from .argtypes import finite_float, seed
 
 
 def register(sub) -> None:
@@ -29,7 +30,7 @@ def register(sub) -> None:
     v.add_argument("--n", type=int, default=5000, help="random encounters (default 5000)")
     v.add_argument(
         "--horizons",
-        type=float,
+        type=finite_float,
         nargs="+",
         default=[5.0, 7.5, 10.0],
         metavar="NM",
@@ -51,7 +52,7 @@ def register(sub) -> None:
     v.add_argument(
         "--no-classify", action="store_true", help="skip the difficult-to-resolve search"
     )
-    v.add_argument("--seed", type=int, default=0)
+    v.add_argument("--seed", type=seed, default=0)
     v.add_argument("--out", default="results/violation_rates", metavar="DIR")
     v.set_defaults(func=run_violation_rates)
 

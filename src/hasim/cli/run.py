@@ -11,9 +11,12 @@ from __future__ import annotations
 import sys
 import time
 
+from ..io.safe_write import check_output_path
+from ..limits import check_pair_state
 from ..units import NM
 from . import UsageError
 from ._common import print_metrics
+from .argtypes import finite_float, nonnegative_float, positive_float, seed
 
 
 def register(sub) -> None:
@@ -21,7 +24,7 @@ def register(sub) -> None:
     p.add_argument("scenario", metavar="SCENARIO.yaml")
     p.add_argument(
         "--pilots-mix",
-        type=float,
+        type=finite_float,
         nargs=3,
         metavar=("L0", "L1", "L2"),
         default=None,
@@ -32,19 +35,25 @@ def register(sub) -> None:
     g.add_argument("--saa2-mode", choices=["geometric", "literal"], default=None)
     g.add_argument(
         "--time-horizon",
-        type=float,
+        type=positive_float,
         default=None,
         metavar="S",
         help="SAA conflict-detection look-ahead [s]",
     )
     g.add_argument(
-        "--scan-radius", type=float, default=None, metavar="NM", help="SAA distance horizon [nm]"
+        "--scan-radius",
+        type=positive_float,
+        default=None,
+        metavar="NM",
+        help="SAA distance horizon [nm]",
     )
     g.add_argument("--responsibility", choices=["manned", "uas", "shared"], default=None)
-    g.add_argument("--t-max", type=float, default=None, metavar="S", help="simulated time [s]")
+    g.add_argument(
+        "--t-max", type=positive_float, default=None, metavar="S", help="simulated time [s]"
+    )
     g.add_argument(
         "--seed",
-        type=int,
+        type=seed,
         default=None,
         help="seed of the pilot levels and the stochastic pilots (and the "
         "geometry of a traffic reference without its own seed)",
@@ -64,7 +73,7 @@ def register(sub) -> None:
     p.add_argument("--plot", metavar="FILE.png", help="draw the thesis-style snapshot")
     p.add_argument(
         "--snapshot-at",
-        type=float,
+        type=nonnegative_float,
         default=None,
         metavar="S",
         help="time of the snapshot [s] (default: t_max / 4, when the airspace is still full)",
@@ -127,12 +136,9 @@ def level_pilots(levels, framework: str, fallback_level0: bool = False):
                     "change --pilots-mix, or pass --fallback-level0)"
                 ) from None
             pilots[k] = Level0Pilot()
-            used[k] = f"level0 (fallback: no level{k} policy for {framework})"
-            print(
-                f"hasim run: warning: level-{k} pilots fly as level-0 "
-                f"(no shipped {framework} level{k} policy)",
-                file=sys.stderr,
-            )
+            why = "no shipped policy" if isinstance(exc, FileNotFoundError) else str(exc)
+            used[k] = f"level0 (fallback: {framework} level{k}: {why})"
+            print(f"hasim run: warning: level-{k} pilots fly as level-0 ({why})", file=sys.stderr)
     return pilots, used
 
 
@@ -144,12 +150,16 @@ def run(args) -> int:
 
     if args.record_every < 1:
         raise UsageError(f"--record-every must be >= 1; got {args.record_every}")
+    for path in (args.plot, args.out):  # refused now, not after the simulation
+        if path:
+            check_output_path(path)
     cfg = cfgmod.load_config(args.scenario)
     over = _overrides(args)
     if over:
         cfg = cfgmod.with_overrides(cfg, args.scenario, **over)
     sc = cfgmod.build_scenario(cfg)
     tr = sc.traffic
+    check_pair_state(1, tr.shape[1], args.scenario)
     manned = tr.level[0] != UAS_LEVEL
     pilots, used = level_pilots(tr.level[0][manned], cfg.framework, args.fallback_level0)
     record = args.record_every if (args.plot or args.out) else None

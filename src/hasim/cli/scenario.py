@@ -11,7 +11,9 @@ from __future__ import annotations
 import json
 import sys
 
+from ..io.safe_write import check_output_path
 from . import UsageError
+from .argtypes import nonnegative_float, positive_float, seed
 
 
 def register(sub) -> None:
@@ -37,10 +39,10 @@ def register(sub) -> None:
     )
     b.add_argument("--n-manned", type=int, default=None, help="default 180 (2d) / 188 (3d)")
     b.add_argument("--n-uas", type=int, default=None, help="default 1 (2d) / 3 (3d)")
-    b.add_argument("--seed", type=int, default=0)
+    b.add_argument("--seed", type=seed, default=0)
     b.add_argument(
         "--spread",
-        type=float,
+        type=nonnegative_float,
         default=None,
         metavar="S",
         help="move pooled states along track by up to +-S seconds (default 1200 "
@@ -48,7 +50,7 @@ def register(sub) -> None:
     )
     b.add_argument(
         "--clear-horizon",
-        type=float,
+        type=nonnegative_float,
         default=0.0,
         metavar="S",
         help="also reject aircraft predicted to lose separation within S seconds "
@@ -63,7 +65,7 @@ def register(sub) -> None:
     )
     b.add_argument(
         "--t-max",
-        type=float,
+        type=positive_float,
         default=3600.0,
         metavar="S",
         help="simulated time written to the file [s] (default 3600)",
@@ -101,6 +103,9 @@ def run_build(args) -> int:
         v = getattr(args, name)
         if v is not None and v < 0:
             raise UsageError(f"--{name.replace('_', '-')} must be >= 0; got {v}")
+    if not args.out.lower().endswith((".yaml", ".yml")):
+        raise UsageError(f"--out {args.out}: scenario files are written as YAML (.yaml or .yml)")
+    check_output_path(args.out)
     if args.reference:
         traffic = {
             "source": args.source,

@@ -17,13 +17,14 @@ import sys
 from pathlib import Path
 
 from . import UsageError
+from .argtypes import positive_int
 
 
 def add_execution_options(p) -> None:
     g = p.add_argument_group("execution")
     g.add_argument(
         "--workers",
-        type=int,
+        type=positive_int,
         default=None,
         metavar="N",
         help="worker processes (default: all cores; 1 = in-process)",
@@ -96,6 +97,7 @@ def backend_errors():
 
 def run(args) -> int:
     from ..experiments.spec import load_experiment, shipped_studies
+    from ..io.safe_write import OutputError
 
     if args.list:
         for p in shipped_studies():
@@ -139,8 +141,9 @@ def run(args) -> int:
         )
     except backend_errors() as e:
         raise UsageError(str(e)) from None
-    except (KeyboardInterrupt, RuntimeError) as e:
-        # Ctrl-C, or a chunk that failed / a worker process that died: what is stored stays
+    except (KeyboardInterrupt, RuntimeError, OutputError) as e:
+        # Ctrl-C, a chunk that failed / a worker process that died, a full disk: what is
+        # stored stays
         what = "interrupted" if isinstance(e, KeyboardInterrupt) else f"error: {e}"
         print(
             f"hasim sweep: {what}\nfinished chunks are kept in {store}; continue with:\n"
@@ -150,7 +153,13 @@ def run(args) -> int:
         )
         if isinstance(e, KeyboardInterrupt):
             raise
-        return 1
+        return 2 if isinstance(e, OutputError) else 1
+    if out.repaired:
+        print(
+            f"recomputed {len(out.repaired)} chunk(s) that failed their check (the old files "
+            f"are in {store}/quarantine): {', '.join(out.repaired[:5])}"
+            + (f" and {len(out.repaired) - 5} more" if len(out.repaired) > 5 else "")
+        )
     if out.cleaned_temp:
         print(f"removed {out.cleaned_temp} temporary file(s) of an interrupted write")
     print(

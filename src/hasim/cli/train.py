@@ -17,6 +17,7 @@ import importlib
 from dataclasses import replace
 
 from . import UsageError
+from .argtypes import finite_float, seed
 
 FRAMEWORKS = ("2d", "3d")
 
@@ -68,13 +69,13 @@ def register(sub) -> None:
     )
     p.add_argument(
         "--reward-ratio",
-        type=float,
+        type=finite_float,
         default=None,
         metavar="R",
         help="2D: scale the safety weights w1..w3 so that r = (w1+w2+w3)/(w4+w5+w6) "
         "= R (the sensitivity studies of thesis Fig. 2.11-2.12)",
     )
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=seed, default=0)
     p.add_argument(
         "--opponent",
         metavar="PATH",

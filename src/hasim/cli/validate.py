@@ -13,6 +13,7 @@ import json
 from pathlib import Path
 
 from . import UsageError
+from .argtypes import seed
 
 
 def register(sub) -> None:
@@ -50,7 +51,7 @@ def register(sub) -> None:
         metavar="N",
         help="runs per encounter for stochastic pilots (default 10)",
     )
-    m.add_argument("--seed", type=int, default=0)
+    m.add_argument("--seed", type=seed, default=0)
     m.add_argument(
         "--data",
         metavar="DIR",

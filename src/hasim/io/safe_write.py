@@ -103,16 +103,24 @@ def _parent(path: Path, target: Path) -> None:
 def check_output_path(path: str | os.PathLike) -> Path:
     """Refuse, before any work is done, an output that :func:`write_atomic` would refuse.
 
-    Creates the missing parent directories and checks that the directory is writable, so
-    that a long simulation is not run only to fail at its last step.
+    Checks the target and that its nearest existing directory is writable (so that a long
+    simulation is not run only to fail at its last step); creates nothing.
     """
     path = Path(path)
     if path.name in ("", ".", ".."):
         raise OutputError(f"{path}: not a file name")
     target, _ = _target(path)
-    _parent(path, target)
-    if not os.access(target.parent, os.W_OK | os.X_OK):
-        raise OutputError(f"{path}: directory {target.parent} is not writable")
+    d = target.parent
+    while not os.path.lexists(d) and d != d.parent:
+        d = d.parent
+    if not d.is_dir():
+        raise OutputError(f"{path}: a parent of this path is a file, not a directory")
+    probe = d / f".hasim-write-check.{secrets.token_hex(4)}{TEMP_SUFFIX}"
+    try:  # os.access says yes to root everywhere; creating a file is the real test
+        os.close(os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600))
+    except OSError as exc:
+        raise OutputError(f"{path}: cannot write in {d} ({_why(exc)})") from None
+    _remove(probe)
     return path
 
 

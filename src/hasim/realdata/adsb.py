@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 import pymap3d
 
+from hasim.io.bounded import shorten
 from hasim.realdata.mitll import DataError
 from hasim.units import deg_to_rad, fpm_to_ms, ft_to_m, kt_to_ms
 
@@ -133,11 +134,16 @@ def _resolve(names: list[str], src: str, where: str) -> dict[str, str]:
             raise DataError(f"{src}, {where}, column {name!r}: duplicate of {found[canon]!r}")
         found[canon] = name
     missing = [c for c in REQUIRED if c not in found]
+    if len(missing) == len(REQUIRED):  # not this format: quote nothing of the file
+        raise DataError(
+            f"{src}: not an ADS-B state table ({where} names none of the required columns "
+            f"{', '.join(REQUIRED)})"
+        )
     if missing:
         also = [a for a, v in ALIASES.items() if v == missing[0]]
         raise DataError(
             f"{src}, {where}, column {missing[0]!r}: required column missing "
-            f"(also accepted: {also}); the columns are {list(names)}"
+            f"(also accepted: {also}); the columns are {shorten(list(names))}"
         )
     return found
 
@@ -171,7 +177,7 @@ def _parse(
                 src,
                 int(rows[k]),
                 col,
-                f"value {s!r} is {what}",
+                f"value {shorten(repr(s), 60)} is {what}",
                 None if lines is None else int(lines[k]),
             ) from None
     return out
@@ -193,29 +199,38 @@ def _read_csv(path: Path):
         fh = path.open(newline="", encoding="utf-8")
     except OSError as exc:
         raise _err(src, None, None, f"cannot open ({exc})") from exc
-    with fh:
-        reader = csv.reader(fh)
-        header = next(reader, None)
-        if header is None:
-            raise _err(src, None, None, "empty file (no header)")
-        names = _resolve(header, src, "header row (line 1)")
-        pos = {c: header.index(n) for c, n in names.items() if c in USED}
-        raw: dict[str, list] = {c: [] for c in pos}
-        lines = []
-        for row in reader:
-            if not any(x.strip() for x in row):
-                continue
-            if len(row) != len(header):
-                raise _err(
-                    src,
-                    len(lines) + 1,
-                    None,
-                    f"expected {len(header)} fields, found {len(row)}",
-                    reader.line_num,
-                )
-            for c, j in pos.items():
-                raw[c].append(row[j])
-            lines.append(reader.line_num)
+    try:
+        with fh:
+            return _read_csv_rows(fh, src)
+    except UnicodeDecodeError as exc:
+        raise _err(src, None, None, f"not UTF-8 text ({exc.reason})") from None
+    except csv.Error as exc:
+        raise _err(src, None, None, f"not a CSV file ({shorten(str(exc), 80)})") from None
+
+
+def _read_csv_rows(fh, src: str):
+    reader = csv.reader(fh)
+    header = next(reader, None)
+    if header is None:
+        raise _err(src, None, None, "empty file (no header)")
+    names = _resolve(header, src, "header row (line 1)")
+    pos = {c: header.index(n) for c, n in names.items() if c in USED}
+    raw: dict[str, list] = {c: [] for c in pos}
+    lines = []
+    for row in reader:
+        if not any(x.strip() for x in row):
+            continue
+        if len(row) != len(header):
+            raise _err(
+                src,
+                len(lines) + 1,
+                None,
+                f"expected {len(header)} fields, found {len(row)}",
+                reader.line_num,
+            )
+        for c, j in pos.items():
+            raw[c].append(row[j])
+        lines.append(reader.line_num)
     lines = np.array(lines, np.int64)
     return _columns(raw, names, src, lines)
 
@@ -305,6 +320,18 @@ def _clean(cols, names, lines, src: str, strict: bool, report: AdsbReport) -> np
     return ok & ~dup
 
 
+def longitude_centre(lon: np.ndarray) -> float:
+    """Centre [deg, in [-180, 180)] of the smallest arc holding every longitude: data that
+    straddles the antimeridian (179.9 E and 179.9 W) is centred near 180, not near 0."""
+    x = np.sort(np.mod(np.asarray(lon, dtype=float), 360.0))
+    gaps = np.diff(np.append(x, x[0] + 360.0))
+    k = int(np.argmax(gaps))  # the arc is everything but the largest empty gap
+    start, end = x[(k + 1) % len(x)], x[k]
+    if end < start:
+        end += 360.0
+    return float(np.mod(0.5 * (start + end) + 180.0, 360.0) - 180.0)
+
+
 def _finish(
     cols, names, lines, src, *, strict, speed_band, min_altitude, ref, destination_distance
 ) -> AdsbTraffic:
@@ -325,8 +352,8 @@ def _finish(
     if report.n_kept == 0:
         raise DataError(f"{src}: no aircraft left ({report.summary()})")
     lat, lon = cols["latitude"][ok], cols["longitude"][ok]
-    if ref is None:  # centre of the kept aircraft's bounding box
-        ref = (0.5 * (lat.min() + lat.max()), 0.5 * (lon.min() + lon.max()))
+    if ref is None:  # centre of the kept aircraft's bounding box (the shorter way round)
+        ref = (0.5 * (lat.min() + lat.max()), longitude_centre(lon))
     # Flat-earth simulator: horizontal ENU on the ellipsoid (h = 0) and z = altitude, so
     # that vertical separations are not distorted by the earth's curvature (ENU "up" drops
     # about 2 km at 170 km from the origin).
