@@ -26,10 +26,20 @@ class UsageError(Exception):
     """A user error: printed without a traceback, exit status 2."""
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse, except that ``--option=--`` is "expected one argument" (argparse would drop
+    the ``--`` and hand the command an empty list instead of calling the option's type)."""
+
+    def _get_values(self, action, arg_strings):
+        if action.nargs is None and arg_strings == ["--"] and action.option_strings:
+            raise argparse.ArgumentError(action, "expected one argument")
+        return super()._get_values(action, arg_strings)
+
+
 def build_parser() -> argparse.ArgumentParser:
     from .. import __version__
 
-    p = argparse.ArgumentParser(prog="hasim", description="Hybrid Airspace SIMulator")
+    p = _Parser(prog="hasim", description="Hybrid Airspace SIMulator")
     p.add_argument("--version", action="version", version=f"hasim {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
     for name in SUBCOMMANDS:

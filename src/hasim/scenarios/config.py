@@ -467,7 +467,9 @@ def _format(problems: list[dict], source: str, root) -> str:
         lines.append(f"{where}: key {_loc_str(p['loc'])!r}: {p['msg']} (got {shown})")
     if len(problems) > MAX_ERRORS:
         lines.append(f"... and {len(problems) - MAX_ERRORS} more")
-    head = f"{source}: invalid scenario ({len(problems)} problem{'s' * (len(problems) > 1)})"
+    if len(problems) == 1:  # one problem, one line
+        return lines[0]
+    head = f"{source}: invalid scenario ({len(problems)} problems)"
     return head + "\n  " + "\n  ".join(lines)
 
 
