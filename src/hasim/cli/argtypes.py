@@ -58,3 +58,14 @@ def nonnegative_int(text: str) -> int:
     if v < 0:
         raise argparse.ArgumentTypeError(f"must be an integer >= 0; got {text[:40]!r}")
     return v
+
+
+MAX_WORKERS = 4096
+
+
+def worker_count(text: str) -> int:
+    """Worker processes: 1 to MAX_WORKERS."""
+    v = positive_int(text)
+    if v > MAX_WORKERS:
+        raise argparse.ArgumentTypeError(f"must be at most {MAX_WORKERS}; got {text[:40]!r}")
+    return v

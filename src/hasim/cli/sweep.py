@@ -17,14 +17,14 @@ import sys
 from pathlib import Path
 
 from . import UsageError
-from .argtypes import positive_int
+from .argtypes import worker_count
 
 
 def add_execution_options(p) -> None:
     g = p.add_argument_group("execution")
     g.add_argument(
         "--workers",
-        type=positive_int,
+        type=worker_count,
         default=None,
         metavar="N",
         help="worker processes (default: all cores; 1 = in-process)",
