@@ -198,3 +198,16 @@ def test_trajectories_are_0644_and_written_through_a_symlink(cli, in_tmp):
     assert (in_tmp / "e.parquet").is_symlink()
     assert real.read_bytes()[:4] == b"PAR1"
     assert stat.S_IMODE((in_tmp / "new.parquet").stat().st_mode) == 0o644
+
+
+def test_any_os_error_is_one_line_naming_the_file(cli, monkeypatch):
+    from hasim.experiments import store
+
+    def denied(root):
+        raise PermissionError(13, "Permission denied", f"{root}/manifest.json")
+
+    monkeypatch.setattr(store.ResultStore, "open", staticmethod(denied))
+    res = cli("results", "summary", "/somewhere/s")
+    assert res.assert_one_line_error() == (
+        "hasim results: error: /somewhere/s/manifest.json: Permission denied"
+    )
