@@ -12,7 +12,7 @@ from hasim.io import bounded
 
 from .conftest import snapshot
 
-# 441 bytes that expand to 9**9 list items: 60 s and 2.7 GB before the fix
+# 378 bytes that expand to 9**9 list items (the 441-byte file: 60 s, 2.7 GB)
 BOMB = (
     "a: &a [x, x, x, x, x, x, x, x, x]\n"
     "b: &b [*a, *a, *a, *a, *a, *a, *a, *a, *a]\n"

@@ -4,15 +4,11 @@ manifests; the SIGKILL + corruption + resume run that must end byte-identical.""
 from __future__ import annotations
 
 import json
-import os
 import shutil
-import signal
-import subprocess
-import sys
-import time
 from pathlib import Path
 
 import pytest
+from test_sweep_resume import kill_midway  # tests/ is on sys.path (pytest rootdir-less)
 
 from hasim.experiments import integrity
 from hasim.experiments.runner import run_sweep
@@ -189,40 +185,8 @@ def test_sigkill_truncate_foreign_then_resume_is_byte_identical(tmp_path):
     other = write_exp(tmp_path, name="other", reps=30, seed=99)
     foreign = run_sweep(load_experiment(other), tmp_path / "other", workers=1, progress=False)
     store = tmp_path / "killed"
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
-    p = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "hasim",
-            "sweep",
-            str(exp_path),
-            "--store",
-            str(store),
-            "--workers",
-            "2",
-            "--no-progress",
-        ],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-        env=env,
-        start_new_session=True,
-    )
-    deadline = time.monotonic() + 120
-    try:
-        while time.monotonic() < deadline and p.poll() is None:
-            if len(list((store / "chunks").glob("*.parquet"))) >= 6:
-                break
-            time.sleep(0.005)
-        assert p.poll() is None, p.stderr.read()
-    finally:
-        try:
-            os.killpg(p.pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
-        p.wait()
+    assert 6 <= kill_midway(exp_path, store, workers=2, after=6) < 60
     have = sorted((store / "chunks").glob("*.parquet"))
-    assert 6 <= len(have) < 60
     have[0].write_bytes(have[0].read_bytes()[:-40])  # truncated
     missing = sorted(set(chunk_bytes(ref)) - {h.name for h in have})[0]
     shutil.copy(foreign.store.chunks_dir / missing, store / "chunks" / missing)  # foreign

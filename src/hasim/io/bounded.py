@@ -17,17 +17,6 @@ from pathlib import Path
 
 import yaml
 
-__all__ = [
-    "ECHO_LIMIT",
-    "MAX_INPUT_BYTES",
-    "CorruptFileError",
-    "InputError",
-    "load_yaml",
-    "read_text",
-    "reject_constant",
-    "shorten",
-]
-
 ECHO_LIMIT = 200  # characters of a value quoted in an error message
 MAX_INPUT_BYTES = 256 * 1024 * 1024  # a 100,000-aircraft scenario file is ~10 MB
 

@@ -6,8 +6,6 @@ import re
 
 from .bounded import shorten
 
-__all__ = ["NAME_PATTERN", "safe_name"]
-
 # one path component: starts with a letter or digit, so never "", ".", ".." or a hidden file
 NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,79}$"
 _NAME_RE = re.compile(NAME_PATTERN)

@@ -27,18 +27,6 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import IO, Any
 
-__all__ = [
-    "OutputError",
-    "check_output_path",
-    "save_figure",
-    "write_atomic",
-    "write_bytes",
-    "write_group",
-    "write_json",
-    "write_parquet",
-    "write_text",
-]
-
 TEMP_SUFFIX = ".tmp"  # temporary files are ".NAME.<random>.tmp" beside the target
 
 
