@@ -1,5 +1,6 @@
 """Loading a 100,000-aircraft scenario file: write it, then time ``load_config`` (parse once
-with libyaml, alias check, validation) and ``build_scenario`` (SI traffic arrays).
+with libyaml, alias check, validation) and ``build_scenario`` (SI traffic arrays). The CPU
+time of the load is printed too: on a shared machine the wall time depends on the others.
 
 The file is the format ``hasim scenario build`` writes (one flow-style mapping per
 aircraft), 100,000 manned aircraft spread over a 6000 km x 3000 km box. The target
@@ -62,19 +63,21 @@ def main() -> None:
         path = Path(d) / "big.yaml"
         size = make_file(path, args.n)
         print(f"{args.n:,} aircraft, {size / 1e6:.1f} MB")
-        loads, builds = [], []
+        loads, cpus, builds = [], [], []
         for _ in range(args.repeats):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             cfg = cfgmod.load_config(path)
-            t1 = time.perf_counter()
+            t1, c1 = time.perf_counter(), time.process_time()
             sc = cfgmod.build_scenario(cfg)
             t2 = time.perf_counter()
             loads.append(t1 - t0)
+            cpus.append(c1 - c0)
             builds.append(t2 - t1)
         assert sc.traffic.shape == (1, args.n)
         print(
             f"load_config: median {statistics.median(loads):.2f} s "
-            f"(min {min(loads):.2f}, max {max(loads):.2f}); build_scenario: median "
+            f"(min {min(loads):.2f}, max {max(loads):.2f}; CPU {statistics.median(cpus):.2f} s); "
+            f"build_scenario: median "
             f"{statistics.median(builds):.2f} s; target <= 20 s for the load"
         )
 

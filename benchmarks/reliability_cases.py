@@ -135,37 +135,25 @@ def _umount(d: Path) -> None:
 
 @case("data loss", "scenario build --out base.yaml on a full disk", 300)
 def full_disk_build(e: Env):
+    """An existing small file (a --reference scenario) is rebuilt as the full aircraft list,
+    which does not fit on the 16 KB disk."""
     if os.geteuid() != 0:
         return None
-    first = e.run(
-        "scenario", "build", "--framework", "2d", "--source", "quickstart", "--out", "b.yaml"
-    )
-    size = (e.work / "b.yaml").stat().st_size
     disk = e.work / "disk"
-    if not _mount_tmpfs(disk, (size // 4096 + 2) * 4096):
+    if not _mount_tmpfs(disk, 16 * 1024):
         return None
     try:
-        shutil.copy(e.work / "b.yaml", disk / "base.yaml")
+        build = ("scenario", "build", "--framework", "2d", "--source", "quickstart")
+        first = e.run(*build, "--reference", "--out", disk / "base.yaml")
+        assert first["code"] == 0, first["err"]
         old = (disk / "base.yaml").read_bytes()
-        r = e.run(
-            "scenario",
-            "build",
-            "--framework",
-            "2d",
-            "--source",
-            "quickstart",
-            "--seed",
-            "1",
-            "--out",
-            disk / "base.yaml",
-        )
+        r = e.run(*build, "--out", disk / "base.yaml")
         now = (disk / "base.yaml").read_bytes() if (disk / "base.yaml").exists() else b""
         res = (
             "old file intact"
             if now == old
-            else f"old file LOST ({len(now)} bytes left of {len(old)})"
+            else f"old file LOST ({len(now)} bytes of a new file left, the old had {len(old)})"
         )
-        del first
         return verdict(r, res)
     finally:
         _umount(disk)
@@ -371,18 +359,21 @@ def manned_negative(e: Env):
 @case("silent wrong", "ADS-B straddling +-180 deg: north-south extent")
 def dateline(e: Env):
     rows = ["timestamp,icao24,callsign,latitude,longitude,altitude,groundspeed,track,vertical_rate"]
-    for i, (lo, la) in enumerate([(179.0, -1.0), (-179.0, 1.0), (179.5, 0.0), (-179.5, 0.5)]):
+    for i, (lo, la) in enumerate(
+        [(179.0, -18.0), (-179.0, -16.0), (179.5, -17.0), (-179.5, -17.5)]
+    ):
         rows.append(f"1.5e9,a{i:05x},T{i},{la},{lo},35000,450,90,0")
     (e.work / "d.csv").write_text("\n".join(rows) + "\n")
     r = e.py(
         """
         from hasim.realdata.adsb import load_states
         t = load_states("d.csv")
-        print(round((t.pos[:, 1].max() - t.pos[:, 1].min()) / 1000, 1), t.ref_lon_deg)
+        ext = [round(float(t.pos[:, k].max() - t.pos[:, k].min()) / 1000, 1) for k in (0, 1)]
+        print(*ext, t.ref_lon_deg)
         """
     )
-    km, lon = r["out"].split() if r["code"] == 0 else ("?", "?")
-    return verdict(r, f"extent {km} km (true ~221), origin lon {lon}")
+    ew, ns, lon = r["out"].split() if r["code"] == 0 else ("?", "?", "?")
+    return verdict(r, f"E-W {ew} km (true ~212), N-S {ns} km (true ~221), origin lon {lon}")
 
 
 @case("silent wrong", "experiment named '..': where the default store goes")
@@ -570,7 +561,11 @@ def workers0(e):
 
 @case("traceback", "Ctrl-C during sweep --workers 2: tracebacks printed", 300)
 def ctrl_c(e: Env):
-    (e.work / "e.yaml").write_text(EXP.format(name="cc", reps=400, seed=1))
+    (e.work / "e.yaml").write_text(
+        EXP.format(name="cc", reps=100, seed=1)
+        .replace("{base: encounter_2d}", "{base: crowded_2d}")
+        .replace("episodes_per_repetition: 5\nepisodes_per_chunk: 5", "episodes_per_chunk: 1")
+    )
     p = subprocess.Popen(
         [
             sys.executable,
@@ -592,7 +587,7 @@ def ctrl_c(e: Env):
         start_new_session=True,
     )
     t0 = time.perf_counter()
-    while time.perf_counter() - t0 < 120 and len(list((e.work / "s" / "chunks").glob("*"))) < 3:
+    while time.perf_counter() - t0 < 300 and len(list((e.work / "s" / "chunks").glob("*"))) < 2:
         time.sleep(0.05)
     os.killpg(p.pid, signal.SIGINT)  # the terminal sends SIGINT to the whole group
     try:
