@@ -189,12 +189,12 @@ def test_options_are_named_when_wrong(cli, in_tmp, args, option):
 def test_pool_workers_ignore_ctrl_c(monkeypatch):
     import signal
 
-    from hasim.experiments import runner
+    from hasim.experiments import executors
 
     seen = []
-    monkeypatch.setattr(runner.signal, "signal", lambda s, h: seen.append((s, h)))
-    monkeypatch.setattr(runner, "pin_threads", lambda: None)
-    runner._pool_worker_init()
+    monkeypatch.setattr(executors.signal, "signal", lambda s, h: seen.append((s, h)))
+    monkeypatch.setattr(executors, "pin_threads", lambda: None)
+    executors._pool_worker_init()
     assert seen == [(signal.SIGINT, signal.SIG_IGN)]
 
 

@@ -89,8 +89,8 @@ def find_experiment(name: str) -> Path:
 
 
 def backend_errors():
+    from ..experiments.executors import BackendError
     from ..experiments.families import ScenarioUnavailable
-    from ..experiments.runner import BackendError
 
     return (ScenarioUnavailable, BackendError)
 

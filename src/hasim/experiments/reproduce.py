@@ -25,6 +25,7 @@ from pathlib import Path
 
 from .. import __version__
 from ..io.safe_write import write_text
+from .executors import open_executor
 from .families import ScenarioUnavailable
 from .figures import draw_store, draw_violation_rates, find_violation_rates, read_violation_rates
 from .findings import (
@@ -36,7 +37,7 @@ from .findings import (
     evaluate,
     violation_rate_findings,
 )
-from .runner import open_executor, run_sweep
+from .runner import run_sweep
 from .spec import load_experiment, shipped_studies
 from .store import StoreError
 
