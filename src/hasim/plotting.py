@@ -13,6 +13,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from .engine import Recorder
+from .io.safe_write import save_figure
 from .traffic import Traffic
 from .units import NM, m_to_ft, m_to_km, m_to_nm
 
@@ -129,7 +130,7 @@ def plot_episode(
         _altitude_panel(fig.add_subplot(n_rows, 1, n_rows), t, d, traffic0, episode,
                         colour_by_level)  # fmt: skip
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
     return path
 
@@ -222,6 +223,6 @@ def plot_snapshot(
     if uas.any():
         ax2.legend(loc="upper right", fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
     return path

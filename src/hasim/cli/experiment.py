@@ -13,6 +13,7 @@ import platform
 import time
 
 from . import UsageError
+from .argtypes import finite_float, seed
 
 
 def register(sub) -> None:
@@ -29,7 +30,7 @@ def register(sub) -> None:
     v.add_argument("--n", type=int, default=5000, help="random encounters (default 5000)")
     v.add_argument(
         "--horizons",
-        type=float,
+        type=finite_float,
         nargs="+",
         default=[5.0, 7.5, 10.0],
         metavar="NM",
@@ -66,7 +67,7 @@ def register(sub) -> None:
         help="encounter start: when the intruder enters the distance horizon (default, thesis "
         "3.2.1), or 20 s before it enters it (pilots see it earlier)",
     )
-    v.add_argument("--seed", type=int, default=0)
+    v.add_argument("--seed", type=seed, default=0)
     v.add_argument("--out", default="results/violation_rates", metavar="DIR")
     v.set_defaults(func=run_violation_rates)
 

@@ -39,7 +39,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-import yaml
 from pydantic import (
     AfterValidator,
     BaseModel,
@@ -49,6 +48,8 @@ from pydantic import (
     model_validator,
 )
 
+from ..io.bounded import InputError, load_yaml, read_text, shorten
+from ..io.names import NAME_PATTERN
 from ..params import SAAParams
 from ..units import fpm_to_ms, km_to_m, nm_to_m
 
@@ -343,6 +344,10 @@ class PilotSpec(_Model):
     missing_policy: Literal["level0", "error"] = "level0"
     """``level0``: fly a level-0 pilot in place of a missing learned one (labelled in every
     result row and in the report); ``error``: refuse to run."""
+    corrupt_policy: Literal["error", "level0"] = "error"
+    """A policy file that exists but does not load (damaged, non-finite numbers): ``error``
+    refuses to run, naming the file; ``level0`` flies a level-0 pilot in its place, labelled
+    like a missing one."""
     dynamic_level_k: bool = True
     """3D: level-1/2 pilots use dynamic level-k (thesis 3.2.1) when it is available."""
 
@@ -361,7 +366,8 @@ class QuickVariant(_Model):
 class ExperimentSpec(_Model):
     """A validated experiment (see the module docstring)."""
 
-    name: Annotated[str, Field(pattern=r"^[A-Za-z0-9_.-]+$", min_length=1, max_length=80)]
+    name: Annotated[str, Field(pattern=NAME_PATTERN)]
+    """Names the default store (``results/NAME``) and the figure file: one path component."""
     title: str = ""
     description: str = ""
     figure: FigureFamily | None = None
@@ -389,6 +395,11 @@ class ExperimentSpec(_Model):
         for k, why in _UNUSED.get(base, {}).items():
             if k in self.axes.given():
                 raise ValueError(f"axes.{k}: base scenario {base!r} cannot vary it ({why})")
+        from .sizes import size_problems
+
+        problems = size_problems(self)
+        if problems:
+            raise ValueError("; ".join(problems))
         return self
 
     # -- derived -------------------------------------------------------------------------------
@@ -459,6 +470,9 @@ def _loc(loc: tuple) -> str:
     return s or "(top level)"
 
 
+_MAX_LISTED = 12  # problems listed in one message
+
+
 def _format_errors(e: ValidationError, where: str, prefix: str = "") -> str:
     lines = []
     for err in e.errors():
@@ -473,17 +487,21 @@ def _format_errors(e: ValidationError, where: str, prefix: str = "") -> str:
         if err["type"] == "missing" or not err["loc"] or isinstance(err.get("input"), dict):
             shown = ""  # a whole section is no help; the message names the key
         else:
-            shown = f" = {json.dumps(err.get('input'), default=str)}"
-        lines.append(f"{where}: {loc}{shown}: {msg}")
+            shown = f" = {shorten(json.dumps(err.get('input'), default=str))}"
+        lines.append(f"{where}: {loc}{shown}: {shorten(msg)}")
+    if len(lines) > _MAX_LISTED:
+        lines[_MAX_LISTED:] = [f"{where}: ... and {len(lines) - _MAX_LISTED} more problem(s)"]
     return "\n".join(lines)
 
 
 def parse_text(text: str, fmt: str, where: str) -> dict:
     """YAML or TOML text -> mapping, with parse errors naming the file and line."""
     try:
-        data = tomllib.loads(text) if fmt == "toml" else yaml.safe_load(text)
-    except (yaml.YAMLError, tomllib.TOMLDecodeError) as e:
-        raise ExperimentFileError(f"{where}: not valid {fmt.upper()}: {e}") from None
+        data = tomllib.loads(text) if fmt == "toml" else load_yaml(text, where)[0]
+    except InputError as e:
+        raise ExperimentFileError(str(e)) from None
+    except tomllib.TOMLDecodeError as e:
+        raise ExperimentFileError(f"{where}: not valid TOML: {shorten(str(e))}") from None
     if not isinstance(data, dict):
         raise ExperimentFileError(
             f"{where}: the top level must be a mapping of keys; got {type(data).__name__}"
@@ -554,13 +572,12 @@ def load_experiment(path: str | Path, quick: bool = False) -> Experiment:
     if not path.is_file():
         raise FileNotFoundError(f"experiment file not found: {path}")
     fmt = _format_of(path)
-    raw = path.read_bytes()
     try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as e:
-        raise ExperimentFileError(f"{path}: not UTF-8 text ({e})") from None
+        text = read_text(path, "experiment file")
+    except InputError as e:
+        raise ExperimentFileError(str(e)) from None
     spec = validate_data(parse_text(text, fmt, str(path)), str(path), quick)
-    return Experiment(path, text, hashlib.sha256(raw).hexdigest(), spec, quick)
+    return Experiment(path, text, hashlib.sha256(text.encode("utf-8")).hexdigest(), spec, quick)
 
 
 def resolve_relative(exp_path: Path, p: str | None) -> Path | None:
