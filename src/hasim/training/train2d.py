@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 
@@ -585,14 +584,7 @@ def format_log(log: dict, elapsed: float) -> str:
 
 
 def train_2d(
-    config: Train2DConfig | None = None,
-    out_dir: str | Path = ".",
-    *,
-    resume: bool = False,
-    opponent: str | Path | None = None,
-    max_iterations: int | None = None,
-    progress: Callable[[str], None] | None = print,
-    stop: Callable[[TrainState], bool] | None = None,
+    config: Train2DConfig | None = None, out_dir: str | Path = ".", **options
 ) -> TrainOutcome:
     """Train (or, with ``resume``, continue) the level-``config.level`` 2D table policy.
 
@@ -601,15 +593,8 @@ def train_2d(
     interruption (Ctrl-C, or ``stop(state)`` returning True after an iteration); the checkpoint
     is removed once the policy is written. On resume the checkpoint's config is used;
     ``max_iterations`` overrides ``jsj.max_iterations`` in both cases.
+
+    (``options``: ``resume``, ``opponent``, ``max_iterations``, ``progress``, ``stop`` of
+    :func:`hasim.training.runner.train`.)
     """
-    return runner.train(
-        ALGORITHM,
-        config,
-        out_dir,
-        resume=resume,
-        opponent=opponent,
-        max_iterations=max_iterations,
-        progress=progress,
-        stop=stop,
-        default_config=Train2DConfig,
-    )
+    return runner.train(ALGORITHM, config, out_dir, default_config=Train2DConfig, **options)

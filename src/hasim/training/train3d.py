@@ -43,7 +43,6 @@ import argparse
 import dataclasses
 import json
 import sys
-from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -442,14 +441,7 @@ def format_log(log: dict, elapsed: float) -> str:
 
 
 def train_3d(
-    config: Train3DConfig | None = None,
-    out_dir: str | Path = ".",
-    *,
-    resume: bool = False,
-    opponent: str | Path | None = None,
-    max_iterations: int | None = None,
-    progress: Callable[[str], None] | None = print,
-    stop: Callable[[TrainState], bool] | None = None,
+    config: Train3DConfig | None = None, out_dir: str | Path = ".", **options
 ) -> TrainOutcome:
     """Train (or, with ``resume``, continue) the level-``config.level`` 3D network.
 
@@ -458,18 +450,11 @@ def train_3d(
     and on interruption (Ctrl-C, or ``stop(state)`` True after an iteration); the checkpoint is
     removed once the network is written. On resume the checkpoint's config is used;
     ``max_iterations`` overrides ``iterations`` in both cases.
+
+    (``options``: ``resume``, ``opponent``, ``max_iterations``, ``progress``, ``stop`` of
+    :func:`hasim.training.runner.train`.)
     """
-    return runner.train(
-        ALGORITHM,
-        config,
-        out_dir,
-        resume=resume,
-        opponent=opponent,
-        max_iterations=max_iterations,
-        progress=progress,
-        stop=stop,
-        default_config=Train3DConfig,
-    )
+    return runner.train(ALGORITHM, config, out_dir, default_config=Train3DConfig, **options)
 
 
 # --------------------------------------------------------------------------- CLI entry
