@@ -97,16 +97,18 @@ def test_below_and_climbing_is_closing():
 
 
 def test_out_of_the_field_of_view():
-    # overtaking from behind: 3 nm south, faster, same track -> in conflict but not visible
+    # overtaking from behind: 3 nm south, faster, same track -> in conflict; the default
+    # all-around (ADS-B) view sees it, a +-110 deg cockpit view does not
     tr = pair(0.0, -3 * NM, 0.0, 0.0, speed=2 * V)
-    x, _ = own(tr)
+    window = CFG.replace(fov_h=110 * DEG)
+    x, _ = own(tr, window)
     assert x[2] == 0.0 and x[3:7].tolist() == [0, 0, 0, 0]
-    x, _ = own(tr, CFG.replace(fov_h=math.pi))  # a 360 deg view sees it
+    x, _ = own(tr)
     assert x[2] == 1.0 and x[3] == 1.0  # dead astern: phi_H = +180 deg
     # the FOV limit itself: 109 deg right is visible, 111 deg is not
     for deg, seen in ((109.0, 1.0), (111.0, 0.0)):
         b = deg * DEG
-        x, _ = own(pair(4 * NM * math.sin(b), 4 * NM * math.cos(b), 0.0, 0.0, speed=V / 2))
+        x, _ = own(pair(4 * NM * math.sin(b), 4 * NM * math.cos(b), 0.0, 0.0, speed=V / 2), window)
         assert x[2] == seen, deg
     # vertical FOV: 20 deg above the nose at 1 nm is outside +-15 deg
     d = 1 * NM

@@ -90,8 +90,12 @@ class Observation3DConfig:
     """Look-ahead [s] of the intruder test (thesis: 20 s window before a probable miss sep.)."""
     vertical_band: float = 1000.0 * FT
     """Vertical half-height [m] of the predicted-conflict cylinder (inclusive)."""
-    fov_h: float = 110.0 * DEG
-    """Horizontal half field of view [rad] about the own heading (pi: all around)."""
+    fov_h: float = math.pi
+    """Horizontal half field of view [rad] about the own heading (pi, the default: all around,
+    as an ADS-B traffic display shows it -- thesis 3.1: every aircraft receives the surrounding
+    traffic by ADS-B). With a cockpit-window +-110 deg (the default before 2026-12) an intruder
+    overtaking from behind, or one just passed and still inside 5 nm / 1000 ft, is unseen while
+    it costs separation: the networks then learned to climb whenever they saw nothing."""
     fov_v: float = 15.0 * DEG
     """Vertical half field of view [rad] about the own flight-path angle (pi/2: all)."""
     level_band: float = 100.0 * FT
