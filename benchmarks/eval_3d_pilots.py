@@ -54,13 +54,17 @@ def alone(pilot: NFQPilot, n: int, minutes: float, seed: int = 12345) -> dict:
     back = (h < 0.5 * NM) & (v < 1000 * FT)
     # greedy action with nothing in view, for each beta sign combination
     table = {}
-    for bh in (-1.0, 0.0, 1.0):
-        for bv in (-1.0, 0.0, 1.0):
+    if getattr(pilot, "mlp", None) is None:  # a scripted pilot: no Q-values to show
+        bh = bv = ()
+    else:
+        bh = bv = (-1.0, 0.0, 1.0)
+    for bh_ in bh:
+        for bv_ in bv:
             obs = np.zeros((1, N_OBS))
-            obs[0, 0], obs[0, 1] = bh, bv
+            obs[0, 0], obs[0, 1] = bh_, bv_
             obs[0, 7:11] = ACTION_CODES[1]
             q = pilot.mlp.q_values(obs, ACTION_CODES)[0]
-            table[f"beta_h={bh:+.0f} beta_v={bv:+.0f}"] = ACTION_NAMES[int(np.argmax(q))]
+            table[f"beta_h={bh_:+.0f} beta_v={bv_:+.0f}"] = ACTION_NAMES[int(np.argmax(q))]
     return {
         "n": n,
         "minutes": minutes,

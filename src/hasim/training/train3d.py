@@ -50,6 +50,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from ..actions import HOLD
 from ..learning.mlp import MLP
 from ..learning.nfq import (
     NFQConfig,
@@ -62,6 +63,7 @@ from ..learning.nfq import (
 from ..observation.observe3d import (
     ACTION_CODES,
     DISTANCE_HORIZONS_NM,
+    N_OBS,
     Observation3DConfig,
 )
 from ..pilots.nfq import NFQPilot
@@ -84,7 +86,8 @@ DEFAULT_NFQ = NFQConfig(
     max_transitions=120_000,  # ~20 iterations of episodes that run through the recovery
     epsilon_start=1.0,
     epsilon_end=0.05,
-    epsilon_decay_fraction=0.4,
+    epsilon_decay_fraction=0.3,
+    hint_to_goal_patterns=6000,  # 5 % of a full buffer: the goal state's value is 0
     convergence_window=0,  # the per-episode rule of hasim.learning.nfq is not used here
 )
 
@@ -96,8 +99,8 @@ class Train3DConfig:
     level: int = 1
     """Level to train: 1 (against level-0) or 2 (against level-1)."""
     seed: int = 0
-    iterations: int = 240
-    """Iteration budget (NFQ fits): about 10 min per level on 2 cores (~2.5 s an iteration)."""
+    iterations: int = 200
+    """Iteration budget (NFQ fits): ~8-12 s an iteration on a quiet 2-core machine."""
     episodes_per_iteration: int = 64
     """Encounters flown (batched) with the current Q before each fit."""
     horizons_nm: tuple[float, ...] = DISTANCE_HORIZONS_NM
@@ -251,6 +254,20 @@ def has_converged(evals: dict[str, list], config: Train3DConfig, epsilon: float)
     return bool(r[-p:].max() <= best_before + tol)
 
 
+def goal_hints(config: Train3DConfig) -> tuple[np.ndarray, np.ndarray] | None:
+    """Hint-to-goal patterns (Riedmiller 2005; ``algorithms.md`` §2.4): the goal state -- on
+    the ideal trajectory, nothing in view -- holding has the value 0, which is exact here: the
+    reward of such a step is 0 and, the encounter being over, the episode ends there. The
+    ``nfq.hint_to_goal_patterns`` patterns (every previous action equally often) anchor the
+    value scale that the penalties of the conflicts would otherwise drag down everywhere."""
+    m = config.nfq.hint_to_goal_patterns
+    if m <= 0:
+        return None
+    s = np.zeros((m, N_OBS))
+    s[:, 7:11] = ACTION_CODES[np.arange(m) % len(ACTION_CODES)]
+    return s, np.full(m, HOLD, dtype=np.int64)
+
+
 def epsilon_at(iteration: int, config: Train3DConfig) -> float:
     """Linear decay over the first ``nfq.epsilon_decay_fraction`` of the iterations."""
     n = config.nfq
@@ -269,7 +286,7 @@ def run_iteration(state: TrainState, config: Train3DConfig, opponent: NFQPilot |
         state.buffer.add(
             batch.s[t], int(batch.a[t]), float(batch.r[t]), batch.s2[t], bool(batch.terminal[t])
         )
-    loss = fit_q(state.buffer, state.net, np.array(ACTION_CODES), config.nfq)
+    loss = fit_q(state.buffer, state.net, np.array(ACTION_CODES), config.nfq, goal_hints(config))
     state.iteration += 1
     log = {
         "iteration": state.iteration,
