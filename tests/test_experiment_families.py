@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -62,7 +64,6 @@ def test_crowded_2d_density_and_extra_uas():
 @pytest.fixture
 def no_shipped_policies(monkeypatch):
     """As on a fresh install before any policy is trained: the registry has none."""
-    from hasim.experiments import families
     from hasim.pilots import registry
 
     def missing(name, framework):
@@ -71,7 +72,7 @@ def no_shipped_policies(monkeypatch):
         raise FileNotFoundError(f"no shipped {framework} {name}")
 
     monkeypatch.setattr(registry, "get_pilot", missing)
-    monkeypatch.setattr(families, "_shipped_policy_dir", lambda: families.Path("/nonexistent"))
+    monkeypatch.setattr(registry, "shipped_policy_dir", lambda: Path("/nonexistent"))
     clear_pilot_cache()
     yield
     clear_pilot_cache()

@@ -21,19 +21,36 @@ from .traffic import Traffic
 UNITS = {"t": "s", "x": "m", "y": "m", "z": "m", "vx": "m/s", "vy": "m/s", "vz": "m/s"}
 
 
-def to_table(recorder: Recorder, traffic: Traffic, dt: float) -> pa.Table:
-    """Recorder -> Arrow table (rows where the aircraft was active)."""
+def to_table(
+    recorder: Recorder,
+    traffic: Traffic,
+    dt: float,
+    labels=None,
+    meta: dict[str, str] | None = None,
+) -> pa.Table:
+    """Recorder -> Arrow table (rows where the aircraft was active).
+
+    ``level`` is each aircraft's pilot level in ``traffic`` (pass the initial traffic;
+    ``UAS_LEVEL`` for a UAS), ``label`` its name from ``labels`` (one per aircraft, default
+    ``ac{i}``); ``meta`` adds schema metadata entries.
+    """
     d = recorder.data  # (K, B, N, 8)
     K, B, N, _ = d.shape
     t = (np.arange(K) * recorder.every * dt)[:, None, None] * np.ones((1, B, N))
     ep = np.broadcast_to(np.arange(B)[None, :, None], (K, B, N))
     ac = np.broadcast_to(np.arange(N)[None, None, :], (K, B, N))
     uas = np.broadcast_to(traffic.is_uas[None], (K, B, N))
+    level = np.broadcast_to(traffic.level[None], (K, B, N))
+    names = np.array([f"ac{i}" for i in range(N)] if labels is None else list(labels), dtype=str)
+    if names.shape != (N,):
+        raise ValueError(f"labels: expected {N} names, got {names.shape[0]}")
     keep = d[..., 6] == 1.0
     cols = {
         "episode": ep[keep].astype(np.int32),
         "aircraft": ac[keep].astype(np.int32),
         "is_uas": uas[keep],
+        "level": level[keep].astype(np.int8),
+        "label": names[ac[keep]],
         "t": t[keep],
         "x": d[..., 0][keep],
         "y": d[..., 1][keep],
@@ -45,7 +62,11 @@ def to_table(recorder: Recorder, traffic: Traffic, dt: float) -> pa.Table:
     }
     order = np.lexsort((cols["t"], cols["aircraft"], cols["episode"]))
     table = pa.table({k: v[order] for k, v in cols.items()})
-    meta = {"hasim.units": json.dumps(UNITS), "hasim.frame": "ENU x east, y north, z up"}
+    meta = {
+        "hasim.units": json.dumps(UNITS),
+        "hasim.frame": "ENU x east, y north, z up",
+        **(meta or {}),
+    }
     return table.replace_schema_metadata(meta)
 
 

@@ -26,10 +26,35 @@ class UsageError(Exception):
     """A user error: printed without a traceback, exit status 2."""
 
 
+class HelpFormatter(argparse.RawDescriptionHelpFormatter):
+    """Descriptions as written; every option with a value shows its default."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        if (
+            "default" in text
+            or action.default in (None, argparse.SUPPRESS, False)
+            or not action.option_strings
+            or action.required
+        ):
+            return text
+        if isinstance(action.default, list | tuple):
+            return f"{text} (default: {' '.join(str(x) for x in action.default)})"
+        return f"{text} (default: %(default)s)"
+
+
+class Parser(argparse.ArgumentParser):
+    """The ``hasim`` parser and all its subcommand parsers: one help layout."""
+
+    def __init__(self, *args, **kwargs):
+        kwargs["formatter_class"] = HelpFormatter
+        super().__init__(*args, **kwargs)
+
+
 def build_parser() -> argparse.ArgumentParser:
     from .. import __version__
 
-    p = argparse.ArgumentParser(prog="hasim", description="Hybrid Airspace SIMulator")
+    p = Parser(prog="hasim", description="Hybrid Airspace SIMulator")
     p.add_argument("--version", action="version", version=f"hasim {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
     for name in SUBCOMMANDS:
@@ -41,7 +66,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args) or 0)
-    except (UsageError, ValueError, FileNotFoundError) as e:
+    except (UsageError, ValueError, FileNotFoundError, LookupError) as e:
         print(f"hasim {args.command}: error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

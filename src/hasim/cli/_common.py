@@ -3,39 +3,106 @@
 from __future__ import annotations
 
 import json
-import math
-
-import numpy as np
 
 from ..params import SAAParams
 from ..units import NM, m_to_ft, m_to_km, m_to_nm
+from . import UsageError
 
 
 def add_saa_options(p) -> None:
-    g = p.add_argument_group("sense and avoid")
-    g.add_argument("--saa", choices=["none", "saa1", "saa2"], default="saa1")
-    g.add_argument("--saa2-mode", choices=["geometric", "literal"], default="geometric")
+    g = p.add_argument_group("sense and avoid (UAS)")
+    g.add_argument(
+        "--saa",
+        choices=["none", "saa1", "saa2"],
+        default="saa1",
+        help="UAS sense-and-avoid: saa1 (Fasano et al., minimum-deviation velocity change), "
+        "saa2 (Mujumdar & Padhi, aiming point) or none",
+    )
+    g.add_argument(
+        "--saa2-mode",
+        choices=["geometric", "literal"],
+        default="geometric",
+        help="saa2 reading: geometric (steers the relative velocity to the aiming point, "
+        "keeps the UAS speed) or literal (the thesis formula in kt and nm)",
+    )
     g.add_argument(
         "--time-horizon",
         type=float,
         default=60.0,
         metavar="S",
-        help="conflict-detection look-ahead [s] (default 60)",
+        help="conflict-detection look-ahead [s]",
     )
     g.add_argument(
         "--scan-radius",
         type=float,
         default=10.0,
         metavar="NM",
-        help="SAA distance horizon [nm] (default 10)",
+        help="SAA distance horizon: intruders farther away are ignored [nm]",
     )
     g.add_argument(
         "--saa-reference",
         choices=["current", "mission"],
         default="current",
-        help="velocity the resolution starts from (default: current, the thesis's v_A)",
+        help="velocity the resolution starts from: current (the thesis's v_A) or mission "
+        "(the planned velocity)",
     )
-    g.add_argument("--responsibility", choices=["manned", "uas", "shared"], default="shared")
+    g.add_argument(
+        "--responsibility",
+        choices=["manned", "uas", "shared"],
+        default="shared",
+        help=RESPONSIBILITY_HELP,
+    )
+
+
+RESPONSIBILITY_HELP = (
+    "who avoids: manned (only pilots; the UAS ignores SAA), uas (only the UAS; pilots hold "
+    "heading and pitch) or shared (both)"
+)
+
+
+def check_suffix(option: str, path: str | None, allowed: tuple[str, ...], what: str) -> None:
+    """Refuse an output name whose extension names a format the option does not write."""
+    if path is None:
+        return
+    from pathlib import Path
+
+    if Path(path).suffix.lower() not in allowed:
+        raise UsageError(
+            f"{option} {path}: writes {what}; the file name must end in {' or '.join(allowed)}"
+        )
+
+
+PLOT_SUFFIXES = (".png", ".pdf", ".svg")
+
+
+def warm_up_kernels(delay: float = 1.0) -> None:
+    """Compile (or load from numba's cache) the simulation kernels on a tiny episode.
+
+    If that takes longer than ``delay`` s -- numba compiles on the first run after install
+    and caches the result -- a one-line notice says so while it happens.
+    """
+    import sys
+    import threading
+
+    import numpy as np
+
+    from ..observation.observe2d import messages_2d
+    from ..scenarios.encounters import single_encounter_2d
+    from ..simulation import run_episode
+
+    def notice() -> None:
+        print("hasim: compiling kernels (first run only) ...", file=sys.stderr, flush=True)
+
+    timer = threading.Timer(delay, notice)
+    timer.daemon = True
+    timer.start()
+    try:
+        sc = single_encounter_2d(90.0)
+        res = run_episode(sc.traffic, sc.params, t_max=2 * sc.params.dt, rng=0)
+        messages_2d(res.traffic, sc.params, ~res.traffic.is_uas, None)
+        np.asarray(res.metrics["min_h"])
+    finally:
+        timer.cancel()
 
 
 def saa_params(args) -> SAAParams:
@@ -66,18 +133,9 @@ _DISPLAY = {
 }
 
 
-def episode_record(metrics: dict, b: int = 0) -> dict:
-    """One episode's metrics as plain JSON-able numbers (SI), NaN as None."""
-    out = {}
-    for k, v in metrics.items():
-        x = v[b].item() if isinstance(v, np.ndarray) else v
-        if isinstance(x, float) and math.isnan(x):
-            x = None
-        out[k] = x
-    return out
-
-
 def print_metrics(metrics: dict, b: int = 0, as_json: bool = False, extra: dict | None = None):
+    from ..result import episode_record
+
     rec = episode_record(metrics, b)
     if as_json:
         print(json.dumps({**(extra or {}), "metrics_si": rec}, indent=2))

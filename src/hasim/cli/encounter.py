@@ -1,13 +1,17 @@
-"""``hasim encounter``: one single encounter (thesis 2.4.1 in 2D, 3.3.1 in 3D)."""
+"""``hasim encounter``: one single encounter (thesis 2.4.1 in 2D, 3.3.1 in 3D).
+
+2D: one UAS and one manned aircraft in a 100 km x 50 km box at an approach angle (the
+relative heading; 180 deg = head-on), started 20 s before the predicted loss of 5 nm
+separation. 3D: the two manned-manned sample encounters of thesis 3.3.1.
+The same run from Python: ``hasim.encounter(angle=..., ...)``.
+"""
 
 from __future__ import annotations
 
-from ..pilots.registry import PILOT_NAMES, load_pilots
-from ..scenarios.encounters import sample_encounter_3d, single_encounter_2d
-from ..simulation import run_episode
-from ..units import KT
+from ..pilots.registry import PILOT_NAMES
 from . import UsageError
-from ._common import add_saa_options, print_metrics, saa_params
+from ._common import add_saa_options, print_metrics
+from .run import check_outputs, write_outputs
 
 
 def register(sub) -> None:
@@ -20,14 +24,16 @@ def register(sub) -> None:
         type=float,
         default=None,
         metavar="DEG",
-        help="2D UAS-manned encounter at this approach angle [deg] (default 90)",
+        help="2D UAS-manned encounter at this approach angle, in (0, 180] [deg] (default 90 "
+        "when --sample is not given)",
     )
     g.add_argument(
         "--sample",
         type=int,
         choices=[1, 2],
         default=None,
-        help="3D manned-manned sample encounter 1 or 2 of thesis 3.3.1",
+        help="3D manned-manned sample encounter 1 (level) or 2 (one climbing) of thesis "
+        "3.3.1 (default: the 2D encounter)",
     )
     p.add_argument(
         "--pilot",
@@ -41,84 +47,60 @@ def register(sub) -> None:
     p.add_argument(
         "--dynamic",
         action="store_true",
-        help="3D: aircraft 0 uses dynamic level-k (thesis 3.2.1, sample case 4)",
+        help="3D: aircraft 0 uses dynamic level-k (thesis 3.2.1, sample case 4) (default: off)",
     )
-    p.add_argument("--manned-speed", type=float, default=None, metavar="KT")
-    p.add_argument("--uas-speed", type=float, default=340.0, metavar="KT")
+    p.add_argument(
+        "--policy-dir",
+        metavar="DIR",
+        default=None,
+        help="trained policies (what hasim train --out DIR writes), searched before the "
+        "shipped ones (default: only the shipped policies)",
+    )
+    p.add_argument(
+        "--manned-speed",
+        type=float,
+        default=None,
+        metavar="KT",
+        help="manned speed [kt] (default 300 in 2D, 350 in 3D)",
+    )
+    p.add_argument("--uas-speed", type=float, default=340.0, metavar="KT", help="UAS speed [kt]")
     add_saa_options(p)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--seed", type=int, default=0, help="seed of the stochastic pilots' random draws"
+    )
     p.add_argument("--json", action="store_true", help="print metrics as JSON (SI units)")
-    p.add_argument("--plot", metavar="FILE.png", help="draw the thesis-style picture")
+    p.add_argument("--plot", metavar="FILE.png", help="draw the thesis-style picture (png/pdf/svg)")
     p.add_argument("--out", metavar="FILE.parquet", help="write trajectories (SI) as Parquet")
-    p.set_defaults(func=run)
+    p.add_argument(
+        "--view", metavar="FILE.html", help="write the browser replay (self-contained HTML)"
+    )
+    p.set_defaults(func=run, record_every=1)
 
 
 def run(args) -> int:
-    if args.sample is None:
-        angle = 90.0 if args.angle is None else args.angle
-        pilots, levels = load_pilots([args.pilot], framework="2d")
-        sc = single_encounter_2d(
-            angle,
-            uas_speed=args.uas_speed * KT,
-            manned_speed=(args.manned_speed or 300.0) * KT,
-            pilot_level=levels[0],
-        )
-        vertical = False
-    else:
-        pilots, levels = load_pilots([args.pilot, args.intruder_pilot], framework="3d")
-        sc = sample_encounter_3d(
-            args.sample, speed=(args.manned_speed or 350.0) * KT, levels=tuple(levels)
-        )
-        vertical = True
-    params = sc.params.replace(saa=saa_params(args), responsibility=args.responsibility)
-    hooks = ()
-    if args.dynamic:
-        if not vertical or levels[0] not in (1, 2):
-            raise UsageError("--dynamic needs --sample and a level-1 or level-2 --pilot")
-        import numpy as np
+    from ..api import encounter
 
-        from ..pilots.dynamic import DynamicLevelK
-        from ..pilots.registry import get_pilot
-
-        for k in (1, 2):  # a switch toggles 1 <-> 2
-            pilots.setdefault(k, get_pilot(f"level{k}", "3d"))
-        mask = np.array([[True, False]])
-        hooks = (DynamicLevelK(pilots[levels[0]].obs_config, dynamic=mask),)
-    if not vertical and not 0 < (args.angle or 90.0) <= 180:
-        raise UsageError(f"--angle must be in (0, 180]; got {args.angle}")
-    res = run_episode(
-        sc.traffic,
-        params,
-        t_max=sc.t_max,
-        pilots=pilots,
-        rng=args.seed,
-        record_every=1 if (args.plot or args.out) else None,
-        hooks=hooks,
+    check_outputs(args)
+    if args.dynamic and (args.sample is None or args.pilot == "level0"):
+        raise UsageError("--dynamic needs --sample and a level-1 or level-2 --pilot")
+    res = encounter(
+        angle=args.angle,
+        sample=args.sample,
+        pilot=args.pilot,
+        intruder_pilot=args.intruder_pilot,
+        dynamic=args.dynamic,
+        manned_speed_kt=args.manned_speed,
+        uas_speed_kt=args.uas_speed,
+        saa=args.saa,
+        saa2_mode=args.saa2_mode,
+        time_horizon_s=args.time_horizon,
+        scan_radius_nm=args.scan_radius,
+        saa_reference=args.saa_reference,
+        responsibility=args.responsibility,
+        seed=args.seed,
+        policy_dir=args.policy_dir,
+        record_every=1 if (args.plot or args.out or args.view) else None,
     )
-    extra = {
-        "scenario": sc.name,
-        "saa": args.saa,
-        "responsibility": args.responsibility,
-        "pilots": [args.pilot] if not vertical else [args.pilot, args.intruder_pilot],
-        "dynamic_level_k": bool(hooks),
-        "seed": args.seed,
-    }
-    print_metrics(res.metrics, as_json=args.json, extra=extra)
-    if args.out:
-        from ..trajectories import write_trajectories
-
-        write_trajectories(args.out, res.recorder, res.traffic, params.dt)
-    if args.plot:
-        from ..plotting import plot_episode
-
-        title = f"{sc.name}, {args.saa}, {args.responsibility}, pilot {args.pilot}"
-        plot_episode(
-            args.plot,
-            res.recorder,
-            sc.traffic,
-            params.dt,
-            title=title,
-            vertical=vertical,
-            colour_by_level=vertical,
-        )
+    print_metrics(res.episode.metrics, as_json=args.json, extra=res.info)
+    write_outputs(res, args)
     return 0

@@ -2,52 +2,82 @@
 
 Options override the file: the pilot level mix (re-drawn from the file's seed; positions
 do not move), SAA settings, responsibility, t_max and seed. Learned pilots (level-1/2)
-come from the shipped policies via hasim.pilots.registry; if one is missing the run
-stops, unless ``--fallback-level0`` lets level-0 fly for it (reported in the output).
+come from --policy-dir (or the file's policy_dir), else the shipped policies; if one is
+missing the run stops, unless --fallback-level0 lets level-0 fly for it (reported).
+The same run from Python: ``hasim.run_scenario(path, **overrides)``.
 """
 
 from __future__ import annotations
 
-import sys
-import time
-
-from ..units import NM
 from . import UsageError
-from ._common import print_metrics
+from ._common import PLOT_SUFFIXES, RESPONSIBILITY_HELP, check_suffix, print_metrics
 
 
 def register(sub) -> None:
     p = sub.add_parser("run", help="simulate a scenario file (YAML/TOML)", description=__doc__)
-    p.add_argument("scenario", metavar="SCENARIO.yaml")
+    p.add_argument("scenario", metavar="SCENARIO.yaml", help="scenario file (YAML or TOML)")
     p.add_argument(
         "--pilots-mix",
         type=float,
         nargs=3,
         metavar=("L0", "L1", "L2"),
         default=None,
-        help="shares of level-0/1/2 pilots (sum 1), e.g. 0.1 0.6 0.3",
+        help="shares of level-0/1/2 pilots (sum 1), e.g. 0.1 0.6 0.3 (default: the file's "
+        "level_mix)",
     )
-    g = p.add_argument_group("overrides of the file's settings")
-    g.add_argument("--saa", choices=["none", "saa1", "saa2"], default=None)
-    g.add_argument("--saa2-mode", choices=["geometric", "literal"], default=None)
+    g = p.add_argument_group("overrides of the file's settings (default: the file's value)")
+    g.add_argument(
+        "--saa",
+        choices=["none", "saa1", "saa2"],
+        default=None,
+        help="UAS sense-and-avoid method (default: the file's saa.method)",
+    )
+    g.add_argument(
+        "--saa2-mode",
+        choices=["geometric", "literal"],
+        default=None,
+        help="saa2 reading (default: the file's saa.saa2_mode)",
+    )
     g.add_argument(
         "--time-horizon",
         type=float,
         default=None,
         metavar="S",
-        help="SAA conflict-detection look-ahead [s]",
+        help="SAA conflict-detection look-ahead [s] (default: the file's saa.time_horizon_s)",
     )
     g.add_argument(
-        "--scan-radius", type=float, default=None, metavar="NM", help="SAA distance horizon [nm]"
+        "--scan-radius",
+        type=float,
+        default=None,
+        metavar="NM",
+        help="SAA distance horizon [nm] (default: the file's saa.scan_radius_nm)",
     )
-    g.add_argument("--responsibility", choices=["manned", "uas", "shared"], default=None)
-    g.add_argument("--t-max", type=float, default=None, metavar="S", help="simulated time [s]")
+    g.add_argument(
+        "--responsibility",
+        choices=["manned", "uas", "shared"],
+        default=None,
+        help=RESPONSIBILITY_HELP + " (default: the file's responsibility)",
+    )
+    g.add_argument(
+        "--t-max",
+        type=float,
+        default=None,
+        metavar="S",
+        help="simulated time [s] (default: the file's t_max_s)",
+    )
     g.add_argument(
         "--seed",
         type=int,
         default=None,
-        help="seed of the pilot levels and the stochastic pilots (and the "
-        "geometry of a traffic reference without its own seed)",
+        help="seed of the pilot levels and the stochastic pilots, and the geometry of a "
+        "traffic reference without its own seed (default: the file's seed)",
+    )
+    p.add_argument(
+        "--policy-dir",
+        metavar="DIR",
+        default=None,
+        help="trained policies (what hasim train --out DIR writes), searched before the "
+        "shipped ones (default: the file's policy_dir, else only the shipped policies)",
     )
     p.add_argument(
         "--static-level-k",
@@ -58,10 +88,12 @@ def register(sub) -> None:
     p.add_argument(
         "--fallback-level0",
         action="store_true",
-        help="fly level-0 for any level whose learned policy is not shipped",
+        help="fly level-0 for any level whose learned policy is missing (default: stop)",
     )
     p.add_argument("--json", action="store_true", help="print metrics as JSON (SI units)")
-    p.add_argument("--plot", metavar="FILE.png", help="draw the thesis-style snapshot")
+    p.add_argument(
+        "--plot", metavar="FILE.png", help="draw the thesis-style snapshot (png/pdf/svg)"
+    )
     p.add_argument(
         "--snapshot-at",
         type=float,
@@ -71,11 +103,14 @@ def register(sub) -> None:
     )
     p.add_argument("--out", metavar="FILE.parquet", help="write trajectories (SI) as Parquet")
     p.add_argument(
+        "--view", metavar="FILE.html", help="write the browser replay (self-contained HTML)"
+    )
+    p.add_argument(
         "--record-every",
         type=int,
         default=1,
         metavar="N",
-        help="record every N steps for --plot/--out (default 1)",
+        help="record every N steps of 1 s for --plot/--out/--view",
     )
     p.set_defaults(func=run)
 
@@ -106,119 +141,57 @@ def _overrides(args) -> dict:
     return over
 
 
-def level_pilots(levels, framework: str, fallback_level0: bool = False):
-    """{level: Pilot} for the given levels and a {level: description} of what flies.
+def check_outputs(args) -> None:
+    """Output names are checked before anything runs (a long run is not lost to a typo)."""
+    if args.record_every < 1:
+        raise UsageError(f"--record-every must be >= 1; got {args.record_every}")
+    check_suffix("--plot", args.plot, PLOT_SUFFIXES, "a picture")
+    check_suffix("--out", args.out, (".parquet",), "trajectories as Parquet")
+    check_suffix("--view", args.view, (".html",), "an HTML replay")
 
-    A level whose learned policy is missing raises UsageError, or flies level-0 with
-    ``fallback_level0`` (reported in the description).
-    """
-    from ..pilots.level0 import Level0Pilot
-    from ..pilots.registry import get_pilot
 
-    pilots, used = {}, {}
-    for k in sorted({int(x) for x in levels}):
-        try:
-            pilots[k] = get_pilot(f"level{k}", framework)
-            used[k] = f"level{k}"
-        except (FileNotFoundError, ValueError) as exc:
-            if not fallback_level0:
-                raise UsageError(
-                    f"{exc}\n(level {k} pilots are in the mix; ship the policy, "
-                    "change --pilots-mix, or pass --fallback-level0)"
-                ) from None
-            pilots[k] = Level0Pilot()
-            used[k] = f"level0 (fallback: no level{k} policy for {framework})"
-            print(
-                f"hasim run: warning: level-{k} pilots fly as level-0 "
-                f"(no shipped {framework} level{k} policy)",
-                file=sys.stderr,
-            )
-    return pilots, used
+def write_outputs(res, args, plot_at: float | None = None) -> None:
+    """Trajectories, picture and replay as asked (``wrote`` lines unless --json)."""
+    written = []
+    if args.out:
+        written.append(res.write_trajectories(args.out))
+    if args.plot:
+        written.append(res.plot(args.plot, at=plot_at))
+    if args.view:
+        written.append(res.view(args.view))
+    if not args.json:
+        for path in written:
+            print(f"wrote {path}")
 
 
 def run(args) -> int:
-    from ..scenarios import config as cfgmod
-    from ..scenarios.airspace import rng_streams
-    from ..simulation import run_episode
-    from ..traffic import UAS_LEVEL
+    import sys
 
-    if args.record_every < 1:
-        raise UsageError(f"--record-every must be >= 1; got {args.record_every}")
-    cfg = cfgmod.load_config(args.scenario)
-    over = _overrides(args)
-    if over:
-        cfg = cfgmod.with_overrides(cfg, args.scenario, **over)
-    sc = cfgmod.build_scenario(cfg)
-    tr = sc.traffic
-    manned = tr.level[0] != UAS_LEVEL
-    pilots, used = level_pilots(tr.level[0][manned], cfg.framework, args.fallback_level0)
-    record = args.record_every if (args.plot or args.out) else None
-    hooks = ()
-    learned = [k for k, v in used.items() if v in ("level1", "level2")]
-    if cfg.framework == "3d" and not args.static_level_k and learned:
-        from ..pilots.dynamic import DynamicLevelK
-        from ..pilots.registry import get_pilot
+    from ..api import run_scenario
 
-        for k in (1, 2):  # a switch toggles 1 <-> 2: both must be able to fly
-            if k not in pilots:
-                pilots[k] = get_pilot(f"level{k}", "3d")
-        hooks = (DynamicLevelK(),)
-    t0 = time.perf_counter()
-    res = run_episode(
-        tr,
-        sc.params,
-        t_max=sc.t_max,
-        pilots=pilots,
-        rng=rng_streams(cfg.seed)["simulation"],
+    check_outputs(args)
+    record = args.record_every if (args.plot or args.out or args.view) else None
+    res = run_scenario(
+        args.scenario,
+        policy_dir=args.policy_dir,
+        dynamic_level_k=False if args.static_level_k else None,
+        fallback_level0=args.fallback_level0,
         record_every=record,
-        hooks=hooks,
+        **_overrides(args),
     )
-    wall = time.perf_counter() - t0
-    counts = {f"level{k}": int(((tr.level[0] == k) & manned).sum()) for k in (0, 1, 2)}
-    extra = {
-        "scenario": sc.name,
-        "file": args.scenario,
-        "framework": cfg.framework,
-        "n_manned": int(manned.sum()),
-        "n_uas": int((~manned).sum()),
-        "level_mix": cfg.level_mix,
-        "level_counts": counts,
-        "pilots": {f"level{k}": v for k, v in used.items()},
-        "saa": cfg.saa.method,
-        "responsibility": cfg.responsibility,
-        "t_max_s": sc.t_max,
-        "seed": cfg.seed,
-        "wall_time_s": round(wall, 3),
-        "dynamic_level_k": bool(hooks),
-        "active_at_end": int(res.traffic.active[0].sum()),
-    }
-    print_metrics(res.metrics, as_json=args.json, extra=extra)
+    for k in res.pilots.fallback_levels:
+        print(
+            f"hasim run: warning: level-{k} pilots fly as level-0 ({res.pilots.descriptions[k]})",
+            file=sys.stderr,
+        )
+    info = res.info
+    print_metrics(res.episode.metrics, as_json=args.json, extra=info)
     if not args.json:
         print(
-            f"{extra['n_manned']} manned ({counts}) + {extra['n_uas']} UAS, pilots "
-            f"{extra['pilots']}, {cfg.saa.method}, {cfg.responsibility}; simulated "
-            f"{sc.t_max:g} s in {wall:.2f} s wall; {extra['active_at_end']} still flying"
+            f"{info['n_manned']} manned ({info['level_counts']}) + {info['n_uas']} UAS, pilots "
+            f"{info['pilots']}, {info['saa']}, {info['responsibility']}; simulated "
+            f"{info['t_max_s']:g} s in {info['wall_time_s']:.2f} s wall; "
+            f"{info['active_at_end']} still flying"
         )
-    if args.out:
-        from ..trajectories import write_trajectories
-
-        write_trajectories(args.out, res.recorder, res.traffic, sc.params.dt)
-    if args.plot:
-        from ..plotting import plot_snapshot
-
-        t_snap = sc.t_max / 4 if args.snapshot_at is None else args.snapshot_at
-        title = (
-            f"{sc.name}: {cfg.framework}, {cfg.saa.method}, {cfg.responsibility}, "
-            f"mix {'/'.join(f'{x:g}' for x in cfg.level_mix)}"
-        )
-        plot_snapshot(
-            args.plot,
-            res.recorder,
-            sc.traffic,
-            sc.params.dt,
-            t=float(t_snap),
-            box=sc.box,
-            title=title,
-            grid=5.0 * NM if sc.box else None,
-        )
+    write_outputs(res, args, args.snapshot_at)
     return 0

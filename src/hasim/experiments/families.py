@@ -26,7 +26,7 @@ from __future__ import annotations
 import importlib
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, fields
 from functools import lru_cache
 from pathlib import Path
 
@@ -34,10 +34,10 @@ import numpy as np
 
 from ..params import EngineParams
 from ..pilots.base import Pilot
-from ..pilots.level0 import Level0Pilot
+from ..pilots.resolve import PolicyUnavailable, find_policy, resolve_pilots
 from ..simulation import DecisionHook, assign_levels
 from ..traffic import Traffic, concat, make_traffic, velocity
-from ..units import deg_to_rad, kt_to_ms, m_to_nm, nm_to_m
+from ..units import deg_to_rad, kt_to_ms, nm_to_m
 from .spec import (
     FRAMEWORK,
     CellParams,
@@ -501,110 +501,8 @@ class PilotSet:
     sources: tuple[str, ...] = ()  # policy file stems (.npz + .json) of the learned pilots
 
 
-def _shipped_policy_dir() -> Path:
-    from ..pilots.registry import shipped_policy_dir
-
-    return shipped_policy_dir()
-
-
-def _policy_ratio(pilot) -> float | None:
-    """Reward ratio r a learned pilot was trained with (from its policy metadata), if known."""
-    meta = getattr(getattr(pilot, "policy", None), "metadata", None) or {}
-    reward = meta.get("reward")
-    if not isinstance(reward, dict):
-        return None
-    if meta.get("framework", "2d") != "2d":
-        return None  # the thesis defines r for the 2D reward only (thesis 2.4.2)
-    try:
-        from ..pilots.reward2d import Reward2DConfig
-
-        return float(Reward2DConfig.from_dict(reward).ratio)
-    except (ValueError, TypeError):
-        return None
-
-
-def _load_policy_file(framework: str, stem: Path, level: int):
-    """A learned pilot from ``stem.npz`` + ``stem.json``, or None if the files are absent."""
-    if not (
-        stem.with_name(stem.name + ".npz").is_file()
-        and stem.with_name(stem.name + ".json").is_file()
-    ):
-        return None
-    if framework == "2d":
-        from ..pilots.table import TablePilot
-
-        return TablePilot.load(stem, level=level)
-    from ..pilots.nfq import NFQPilot
-
-    return NFQPilot.load(stem, level=level)
-
-
-def _with_horizon(pilot, horizon: float | None):
-    """The pilot with its distance horizon set to ``horizon`` [m] (None: unchanged)."""
-    if horizon is None or isinstance(pilot, Level0Pilot):
-        return pilot, ""
-    setter = getattr(pilot, "with_horizon", None)  # 3D NFQ pilots
-    if callable(setter):
-        return setter(horizon), ""
-    cfg = getattr(pilot, "obs_config", None)
-    radii = getattr(cfg, "ring_radii", None)
-    if radii is not None:  # 2D table pilot: the outer ring is the distance horizon
-        if horizon <= radii[0]:
-            raise ValueError(
-                f"pilot_horizon_nm {m_to_nm(horizon):g} must exceed the inner "
-                f"observation ring ({m_to_nm(radii[0]):g} nm)"
-            )
-        new = type(pilot)(
-            pilot.policy,
-            obs_config=replace(cfg, ring_radii=(*radii[:-1], horizon)),
-            unvisited=pilot.unvisited,
-            level=pilot.level,
-        )
-        return new, ""
-    return pilot, " (distance horizon not settable: pilot default kept)"
-
-
-@lru_cache(maxsize=64)
-def _learned(
-    framework: str, level: int, ratio: float | None, horizon: float | None, policy_dir: str | None
-) -> tuple[object | None, str, bool | None, str | None]:
-    """(pilot or None, description, reward ratio applied?, policy file stem) of one level."""
-    from ..pilots.registry import get_pilot
-
-    dirs = [Path(policy_dir)] if policy_dir else []
-    dirs.append(_shipped_policy_dir())
-    pilot, desc, source = None, "", None
-    if ratio is not None:
-        for d in dirs:
-            stem = d / f"{framework}_level{level}_r{ratio:g}"
-            pilot = _load_policy_file(framework, stem, level)
-            if pilot is not None:
-                desc, source = f"{stem.name} (r={ratio:g})", str(stem)
-                break
-    applied: bool | None = None if ratio is None else pilot is not None
-    if pilot is None and policy_dir:
-        stem = Path(policy_dir) / f"{framework}_level{level}"
-        pilot = _load_policy_file(framework, stem, level)
-        if pilot is not None:
-            desc, source = stem.name, str(stem)
-    if pilot is None:
-        try:
-            pilot = get_pilot(f"level{level}", framework)
-            desc = f"shipped {framework}_level{level}"
-            source = str(_shipped_policy_dir() / f"{framework}_level{level}")
-        except FileNotFoundError:
-            return None, f"no {framework} level-{level} policy", applied, None
-        except ValueError as e:  # not registered, or a policy file that does not load
-            return None, f"no usable {framework} level-{level} policy: {e}", applied, None
-    if ratio is not None and not applied:
-        r0 = _policy_ratio(pilot)
-        applied = r0 is not None and math.isclose(r0, ratio, rel_tol=1e-6)
-        desc += f" (trained at r={r0:.3g})" if r0 is not None else " (training r unknown)"
-    elif ratio is None:
-        r0 = _policy_ratio(pilot)
-        desc += f" (r={r0:.3g})" if r0 is not None and "r=" not in desc else ""
-    pilot, extra = _with_horizon(pilot, horizon)
-    return pilot, desc + extra, applied, source
+# a sweep resolves the same (framework, level, r, horizon, dir) for many cells: load each once
+_learned = lru_cache(maxsize=64)(find_policy)
 
 
 def clear_pilot_cache() -> None:
@@ -620,44 +518,35 @@ def pilots_for(
     if spec.policy_dir:
         p = Path(spec.policy_dir).expanduser()
         policy_dir = str(p if p.is_absolute() or base_dir is None else base_dir / p)
-    pilots: dict[int, Pilot] = {0: Level0Pilot()}
-    notes, fallback, applied_all, sources = [], [], [], []
-    for k, share in enumerate(cell.level_shares):
-        if k == 0 or share <= 0:
-            continue
-        pilot, desc, applied, source = _learned(
-            framework, k, cell.reward_ratio, cell.pilot_horizon, policy_dir
+    levels = [k for k, share in enumerate(cell.level_shares) if share > 0]
+    try:
+        res = resolve_pilots(
+            framework,
+            levels,
+            policy_dir=policy_dir if policy_dir and Path(policy_dir).is_dir() else None,
+            missing="level0" if spec.missing_policy == "level0" else "error",
+            reward_ratio=cell.reward_ratio,
+            horizon=cell.pilot_horizon,
+            dynamic_level_k=spec.dynamic_level_k,
+            lookup=_learned,
         )
-        if source:
-            sources.append(source)
-        if pilot is None:
-            if spec.missing_policy == "error":
-                raise ScenarioUnavailable(
-                    f"level-{k} pilots are needed ({desc}) and the "
-                    f"experiment sets pilots.missing_policy: error"
-                )
-            pilot = Level0Pilot()
-            fallback.append(k)
-            desc = f"level-0 fallback ({desc})"
-        pilots[k] = pilot
-        notes.append(f"L{k}: {desc}")
-        if applied is not None:
-            applied_all.append(applied and pilot is not None and k not in fallback)
+    except PolicyUnavailable as exc:
+        raise ScenarioUnavailable(
+            f"{exc}; the experiment sets pilots.missing_policy: error"
+        ) from None
+    notes = [f"L{k}: {d}" for k, d in sorted(res.descriptions.items()) if k > 0]
     if cell.responsibility == "uas":
         notes.append("pilots hold course (UAS responsible)")
-    # dynamic level-k toggles levels 1 <-> 2; pointless when either is a level-0 stand-in
-    dynamic = framework == "3d" and not fallback and any(k in pilots for k in (1, 2))
-    hooks = _dynamic_hooks(framework, spec, pilots, cell.pilot_horizon) if dynamic else ()
+    hooks = res.hooks()
     if hooks:
         notes.append("dynamic level-k")
-    ratio_applied = None if cell.reward_ratio is None else (bool(applied_all) and all(applied_all))
     return PilotSet(
-        pilots,
+        res.pilots,
         "; ".join(notes) or "level-0 only",
-        tuple(fallback),
-        ratio_applied,
+        res.fallback_levels,
+        res.ratio_applied,
         hooks,
-        tuple(sources),
+        res.sources,
     )
 
 
@@ -673,20 +562,3 @@ def policy_fingerprint(sources) -> dict[str, str]:
             h.update(p.read_bytes() if p.is_file() else b"")
         out[Path(stem).name] = h.hexdigest()
     return out
-
-
-def _dynamic_hooks(
-    framework: str, spec: PilotSpec, pilots, horizon: float | None
-) -> tuple[DecisionHook, ...]:
-    """3D dynamic level-k switching (thesis 3.2.1), one fresh hook per batch (it keeps state)."""
-    if not spec.dynamic_level_k:
-        return ()
-    try:
-        mod = importlib.import_module("hasim.pilots.dynamic")
-        from ..observation.observe3d import Observation3DConfig
-    except ModuleNotFoundError:
-        return ()
-    obs = (
-        Observation3DConfig() if horizon is None else Observation3DConfig().replace(horizon=horizon)
-    )
-    return (mod.DynamicLevelK(obs),)

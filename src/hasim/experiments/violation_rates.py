@@ -41,7 +41,6 @@ import numpy as np
 from ..observation.observe3d import DISTANCE_HORIZONS_NM, Observation3DConfig
 from ..pilots.base import Pilot
 from ..pilots.dynamic import DynamicLevelK, DynamicLevelKConfig
-from ..pilots.level0 import Level0Pilot
 from ..scenarios.random3d import (
     Random3DConfig,
     difficult_to_resolve,
@@ -110,9 +109,9 @@ class EncounterEnd:
 
 def default_pilots() -> dict[int, Pilot]:
     """Level 0 and the shipped level-1/2 networks."""
-    from ..pilots.nfq import NFQPilot
+    from ..pilots.resolve import resolve_pilots
 
-    return {0: Level0Pilot(), 1: NFQPilot.shipped(1), 2: NFQPilot.shipped(2)}
+    return resolve_pilots("3d", (0, 1, 2)).pilots
 
 
 def run_violation_rates(

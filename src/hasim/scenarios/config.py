@@ -228,6 +228,11 @@ class ScenarioConfig(_Model):
     airspace: AirspaceConfig = AirspaceConfig()
     traffic: TrafficSource | None = None
     aircraft: list[Aircraft] = []
+    policy_dir: str | None = Field(
+        default=None,
+        description="directory of trained policies (what hasim train --out DIR writes), "
+        "searched before the shipped ones; relative to this file",
+    )
 
     @field_validator("level_mix")
     @classmethod
@@ -529,6 +534,7 @@ def build_scenario(cfg: ScenarioConfig) -> Scenario:
     box = cfg.box()
     alt2d = ft_to_m(cfg.airspace.altitude_2d_ft)
     pos, speed, track, theta, dest, plans, t_start = [], [], [], [], [], [], []
+    manned_labels, uas_labels = [], []
     if cfg.traffic is not None:
         t = cfg.traffic
         air = asp.crowded_airspace(
@@ -554,6 +560,8 @@ def build_scenario(cfg: ScenarioConfig) -> Scenario:
         theta += list(air.theta)
         dest += list(air.dest)
         plans += air.uas
+        manned_labels += [str(x) for x in air.manned.label]
+        uas_labels += [f"uas{k}" for k in range(len(air.uas))]
         t_start += list(air.t_start if air.t_start is not None else np.zeros(len(air.dest)))
     fixed: dict[int, int] = {}  # manned index -> explicit level
     for ac in cfg.aircraft:
@@ -572,6 +580,7 @@ def build_scenario(cfg: ScenarioConfig) -> Scenario:
                 ]
             )
             plans.append(asp.UasPlan(start=p, waypoints=wps, speed=v))
+            uas_labels.append(ac.label or f"uas{len(uas_labels)}")
             continue
         psi = deg_to_rad(ac.heading_deg)
         th = math.asin(fpm_to_ms(ac.vrate_fpm) / v) if vertical else 0.0
@@ -587,6 +596,7 @@ def build_scenario(cfg: ScenarioConfig) -> Scenario:
             d = np.array([nm_to_m(ac.dest.east_nm), nm_to_m(ac.dest.north_nm), dz])
         if ac.level is not None:
             fixed[len(pos)] = ac.level
+        manned_labels.append(ac.label or f"ac{len(pos)}")
         pos.append(p)
         t_start.append(ac.t_start_s)
         speed.append(v)
@@ -615,6 +625,7 @@ def build_scenario(cfg: ScenarioConfig) -> Scenario:
         float(cfg.t_max_s),
         box.bounds,
         cfg.name or f"{cfg.framework}-scenario",
+        tuple(manned_labels + uas_labels),
     )
 
 

@@ -38,6 +38,7 @@ class Scenario:
     t_max: float  # s
     box: tuple[float, float, float, float] | None = None  # (xmin, xmax, ymin, ymax) m
     name: str = ""
+    labels: tuple[str, ...] = ()  # one name (e.g. callsign) per aircraft, if known
 
 
 def box_exit(p, u, box):

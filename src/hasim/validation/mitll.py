@@ -157,16 +157,14 @@ class PilotUnavailable(ValueError):
 
 
 def _pilots(pairing: str, framework: str):
-    from ..pilots.registry import load_pilots
+    from ..pilots.resolve import PolicyUnavailable, level_of, resolve_pilots
 
+    names = parse_pairing(pairing)
     try:
-        return load_pilots(list(parse_pairing(pairing)), framework)
-    except FileNotFoundError as exc:  # a learned module is present but its policy is not
+        res = resolve_pilots(framework, names)
+    except PolicyUnavailable as exc:
         raise PilotUnavailable(f"{pairing} ({framework}): {exc}") from None
-    except ValueError as exc:
-        if "not available" in str(exc):
-            raise PilotUnavailable(f"{pairing} ({framework}): {exc}") from None
-        raise
+    return res.pilots, [level_of(n) for n in names]
 
 
 def simulate(
@@ -181,7 +179,7 @@ def simulate(
     """Fly every encounter ``n_replicates`` times with the pairing's pilots (one batch).
 
     Raises :class:`PilotUnavailable` if a pilot of the pairing has no policy (learned
-    policies are found through :mod:`hasim.pilots.registry`).
+    policies are found through :func:`hasim.pilots.resolve.resolve_pilots`).
     """
     from ..simulation import run_episode
 
