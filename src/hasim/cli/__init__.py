@@ -19,6 +19,7 @@ SUBCOMMANDS = (
     "results",
     "figures",
     "reproduce",
+    "view",
 )
 
 
@@ -63,10 +64,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from ..extras import MissingExtra
+
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args) or 0)
-    except (UsageError, ValueError, FileNotFoundError, LookupError) as e:
+    except (UsageError, ValueError, FileNotFoundError, LookupError, MissingExtra) as e:
         print(f"hasim {args.command}: error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
