@@ -20,6 +20,7 @@ SUBCOMMANDS = (
     "figures",
     "reproduce",
     "view",
+    "export",
 )
 
 

@@ -82,6 +82,47 @@ def register(sub) -> None:
     c.add_argument("--json", action="store_true")
     c.set_defaults(func=run_check)
 
+    i = s.add_parser(
+        "import-bluesky",
+        help="turn a BlueSky scenario file (.scn) into a scenario file",
+        description=__import__("hasim.interop.bluesky_import", fromlist=["x"]).__doc__,
+    )
+    i.add_argument("scn", metavar="FILE.scn", help="BlueSky scenario file")
+    i.add_argument(
+        "--out", metavar="FILE.yaml", default=None, help="scenario to write (default: FILE.yaml)"
+    )
+    i.add_argument(
+        "--ref",
+        type=float,
+        nargs=2,
+        default=None,
+        metavar=("LAT", "LON"),
+        help="geodetic position of the box centre [deg] (default: the one hasim exported, "
+        "else the centre of the aircraft)",
+    )
+    i.add_argument(
+        "--uas-types",
+        nargs="+",
+        default=["GLHK"],
+        metavar="TYPE",
+        help="aircraft types that become UAS flying their ADDWPT plan",
+    )
+    i.add_argument(
+        "--framework",
+        choices=["2d", "3d"],
+        default=None,
+        help="(default: the exported one, else 3d)",
+    )
+    i.add_argument(
+        "--t-max",
+        type=float,
+        default=None,
+        metavar="S",
+        help="simulated time [s] (default: the exported one, else 600 s past the last "
+        "entry and at least 3600)",
+    )
+    i.set_defaults(func=run_import_bluesky)
+
     j = s.add_parser("schema", help="print (or write) the JSON schema of scenario files")
     j.add_argument("--out", metavar="FILE.json", default=None)
     j.set_defaults(func=run_schema)
@@ -192,6 +233,35 @@ def run_check(args) -> int:
         print(
             f"{args.file}: valid. " + ", ".join(f"{k}={v}" for k, v in info.items() if k != "file")
         )
+    return 0
+
+
+def run_import_bluesky(args) -> int:
+    from pathlib import Path
+
+    from ..interop.bluesky_import import import_scn
+    from ..scenarios import config as cfgmod
+
+    out = args.out or str(Path(args.scn).with_suffix(".yaml"))
+    if Path(out).suffix.lower() not in (".yaml", ".yml"):
+        raise UsageError(
+            f"--out {out}: writes a scenario as YAML; the name must end in .yaml or .yml"
+        )
+    if args.t_max is not None and not args.t_max > 0:
+        raise UsageError(f"--t-max must be > 0; got {args.t_max}")
+    data, report = import_scn(
+        args.scn,
+        ref=None if args.ref is None else tuple(args.ref),
+        uas_types=tuple(args.uas_types),
+        framework=args.framework,
+        t_max=args.t_max,
+    )
+    cfg = cfgmod.parse_config(data, f"{args.scn} (as a hasim scenario)")
+    cfgmod.build_scenario(cfg)  # fails now, not at run time
+    header = f"hasim scenario import-bluesky {args.scn}\n{report.summary()}"
+    path = cfgmod.write_config(cfg, out, header=header)
+    print(report.summary(), file=sys.stderr)
+    print(f"wrote {path} ({report.n_manned} manned + {report.n_uas} UAS)")
     return 0
 
 

@@ -1,0 +1,1 @@
+"""Interoperability with other air-traffic tools (BlueSky scenario files)."""
