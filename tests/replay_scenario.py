@@ -22,5 +22,7 @@ aircraft:
     north_nm: -70
     alt_ft: 25000
     speed_kt: 340
-    waypoints: [{east_nm: 20, north_nm: -20, alt_ft: 26000}, {east_nm: 0, north_nm: 40, alt_ft: 26000}]
+    waypoints:
+      - {east_nm: 20, north_nm: -20, alt_ft: 26000}
+      - {east_nm: 0, north_nm: 40, alt_ft: 26000}
 """

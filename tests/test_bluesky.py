@@ -198,7 +198,7 @@ def test_import_of_a_foreign_file(tmp_path):
 def test_import_errors_name_file_line_and_value(tmp_path, capsys, line, what):
     scn = tmp_path / "bad.scn"
     scn.write_text("# first line\n" + line + "\n")
-    with pytest.raises(ScnError, match="bad.scn:2"):
+    with pytest.raises(ScnError, match=r"bad\.scn:2"):
         import_scn(scn)
     assert main(["scenario", "import-bluesky", str(scn)]) == 2
     err = capsys.readouterr().err

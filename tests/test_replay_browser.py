@@ -166,7 +166,7 @@ def test_hover_names_altitude_and_speed(page, replay):
     page.mouse.move(box["x"] + p["px"], box["y"] + p["py"])
     page.wait_for_selector("#plot .hoverlayer .hovertext", timeout=5000)
     text = page.evaluate("document.querySelector('#plot .hoverlayer').textContent")
-    row = [r for r in replay[1].to_pylist() if r["t"] == 150.0 and r["aircraft"] == 2][0]
+    row = next(r for r in replay[1].to_pylist() if r["t"] == 150.0 and r["aircraft"] == 2)
     assert "CLIMB" in text
     alt = re.search(r"altitude (-?\d+) ft", text)
     assert alt and abs(int(alt.group(1)) - row["z"] / FT) <= 1

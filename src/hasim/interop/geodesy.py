@@ -3,9 +3,10 @@
 hasim places real traffic with ``pymap3d.geodetic2enu(lat, lon, 0, lat0, lon0, 0)`` and keeps
 the east/north part (altitude is separate; :mod:`hasim.realdata.adsb`). :func:`to_geodetic` is
 the exact inverse of that map (a fixed-point iteration; each step cuts the error ~20 times),
-so positions survive a round trip through latitude/longitude to well below a millimetre. A heading in the box (clockwise from the box's
-north) is turned into a true heading at the aircraft's own position -- they differ by the
-convergence of the meridians, ~1.6 deg at 160 nm east of a reference at 47 deg N.
+so positions survive a round trip through latitude/longitude to well below a millimetre. A
+heading in the box (clockwise from the box's north) is turned into a true heading at the
+aircraft's own position -- they differ by the convergence of the meridians, ~1.6 deg at
+160 nm east of a reference at 47 deg N.
 """
 
 from __future__ import annotations
