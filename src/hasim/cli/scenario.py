@@ -9,7 +9,9 @@ the JSON schema of the format.
 from __future__ import annotations
 
 import json
+import shlex
 import sys
+from pathlib import Path
 
 from . import UsageError
 
@@ -20,39 +22,60 @@ def register(sub) -> None:
     )
     s = p.add_subparsers(dest="action", required=True)
 
-    b = s.add_parser("build", help="build a crowded airspace from real traffic into a file")
-    b.add_argument("--framework", choices=["2d", "3d"], default="3d")
+    b = s.add_parser(
+        "build",
+        help="build a crowded airspace from real traffic into a file",
+        description="Build the thesis's crowded airspace from real ADS-B traffic and write it "
+        "as an editable YAML scenario; line 1 of the file is the command that rebuilds it.",
+    )
+    b.add_argument(
+        "--framework",
+        choices=["2d", "3d"],
+        default="3d",
+        help="2d: one altitude, 180 manned + 1 UAS; 3d: 188 manned + 3 UAS up to 45,000 ft",
+    )
     b.add_argument(
         "--source",
         default="switzerland",
-        help="'switzerland', 'quickstart' or an ADS-B CSV/Parquet file "
-        "(OpenSky columns); default switzerland",
+        help="'switzerland', 'quickstart' (shipped) or an ADS-B CSV/Parquet file with the "
+        "traffic package's or OpenSky's state-vector columns",
     )
     b.add_argument(
         "--pool",
         choices=["perflight", "snapshot"],
         default="perflight",
-        help="shipped sources: one state per flight of the day (default) or the "
-        "single busiest instant",
+        help="shipped sources: one state per flight of the day, or the single busiest instant",
     )
-    b.add_argument("--n-manned", type=int, default=None, help="default 180 (2d) / 188 (3d)")
-    b.add_argument("--n-uas", type=int, default=None, help="default 1 (2d) / 3 (3d)")
-    b.add_argument("--seed", type=int, default=0)
+    b.add_argument(
+        "--window",
+        nargs=2,
+        default=None,
+        metavar=("START", "END"),
+        help="use only the source's states with START <= time < END (unix seconds or ISO "
+        "8601, e.g. 2018-08-01T10:00Z), one per aircraft (default: all states)",
+    )
+    b.add_argument(
+        "--n-manned", type=int, default=None, help="manned aircraft (default 180 in 2d, 188 in 3d)"
+    )
+    b.add_argument("--n-uas", type=int, default=None, help="UAS (default 1 in 2d, 3 in 3d)")
+    b.add_argument(
+        "--seed", type=int, default=0, help="seed of the geometry (which states, where) and levels"
+    )
     b.add_argument(
         "--spread",
         type=float,
         default=None,
         metavar="S",
-        help="move pooled states along track by up to +-S seconds (default 1200 "
-        "for the per-flight pools, 0 otherwise)",
+        help="move pooled states along track by up to +-S [s] (default 1200 for the shipped "
+        "per-flight pools, 0 otherwise)",
     )
     b.add_argument(
         "--clear-horizon",
         type=float,
         default=0.0,
         metavar="S",
-        help="also reject aircraft predicted to lose separation within S seconds "
-        "(default 0: only initial loss of separation)",
+        help="also reject aircraft predicted to lose separation within S [s] (0: only an "
+        "initial loss of separation is rejected)",
     )
     b.add_argument(
         "--inflow",
@@ -62,19 +85,15 @@ def register(sub) -> None:
         help="N more manned aircraft enter at the box walls during the run",
     )
     b.add_argument(
-        "--t-max",
-        type=float,
-        default=3600.0,
-        metavar="S",
-        help="simulated time written to the file [s] (default 3600)",
+        "--t-max", type=float, default=3600.0, metavar="S", help="simulated time written [s]"
     )
     b.add_argument(
         "--reference",
         action="store_true",
-        help="write only the traffic reference and build options (the aircraft "
-        "are rebuilt on load) instead of the explicit aircraft list",
+        help="write only the traffic reference and build options (the aircraft are rebuilt "
+        "on load) instead of the explicit aircraft list (default: the list)",
     )
-    b.add_argument("--out", required=True, metavar="FILE.yaml")
+    b.add_argument("--out", required=True, metavar="FILE.yaml", help="scenario file to write")
     b.set_defaults(func=run_build)
 
     c = s.add_parser("check", help="validate a scenario file and describe it")
@@ -128,11 +147,46 @@ def register(sub) -> None:
     j.set_defaults(func=run_schema)
 
 
+def _arg_text(v) -> str:
+    if isinstance(v, list):
+        return " ".join(_arg_text(x) for x in v)
+    if isinstance(v, float):
+        return f"{v:g}" if float(f"{v:g}") == v else repr(v)
+    return shlex.quote(str(v))
+
+
+def reproduce_line(args) -> str:
+    """The ``hasim scenario build`` command with every option of this run (not --out)."""
+    parts = ["hasim scenario build"]
+    for name in BUILD_OPTIONS:
+        v = getattr(args, name)
+        if v is not None:
+            parts.append(f"--{name.replace('_', '-')} {_arg_text(v)}")
+    if args.reference:
+        parts.append("--reference")
+    return " ".join(parts)
+
+
+BUILD_OPTIONS = (
+    "framework",
+    "source",
+    "pool",
+    "window",
+    "n_manned",
+    "n_uas",
+    "seed",
+    "spread",
+    "clear_horizon",
+    "inflow",
+    "t_max",
+)
+
+
 def run_build(args) -> int:
     from ..scenarios import config as cfgmod
     from ..scenarios.airspace import crowded_airspace
 
-    for name in ("n_manned", "n_uas"):
+    for name in ("n_manned", "n_uas", "inflow"):
         v = getattr(args, name)
         if v is not None and v < 0:
             raise UsageError(f"--{name.replace('_', '-')} must be >= 0; got {v}")
@@ -142,6 +196,19 @@ def run_build(args) -> int:
         v = getattr(args, name)
         if v is not None and v < 0:
             raise UsageError(f"--{name.replace('_', '-')} must be >= 0; got {v}")
+    if Path(args.out).suffix.lower() not in (".yaml", ".yml"):
+        raise UsageError(
+            f"--out {args.out}: writes a scenario as YAML; the name must end in .yaml or .yml"
+        )
+    window = None
+    if args.window is not None:
+        from ..realdata.adsb import _window
+
+        try:
+            window = list(_window(args.window))
+        except ValueError as exc:
+            raise UsageError(f"--window: {exc}") from None
+    command = reproduce_line(args)
     if args.reference:
         traffic = {
             "source": args.source,
@@ -150,6 +217,8 @@ def run_build(args) -> int:
             "clear_horizon_s": args.clear_horizon,
             "inflow": args.inflow,
         }
+        if window is not None:
+            traffic["window"] = window
         if args.spread is not None:
             traffic["spread_s"] = args.spread
         for k in ("n_manned", "n_uas"):
@@ -161,14 +230,13 @@ def run_build(args) -> int:
                 "seed": args.seed,
                 "t_max_s": args.t_max,
                 "traffic": traffic,
-                "name": f"crowded-{args.framework}-{args.source}",
+                "name": f"crowded-{args.framework}-{Path(args.source).stem}",
             }
         )
         sc = cfgmod.build_scenario(cfg)  # build once: fails now, not at run time
         header = (
-            f"hasim scenario build --framework {args.framework} --source {args.source} "
-            f"--seed {args.seed} --reference\n{sc.traffic.shape[1]} aircraft are "
-            "rebuilt from the source when the file is loaded."
+            f"{command}\n{sc.traffic.shape[1]} aircraft are rebuilt from the source when the "
+            "file is loaded."
         )
         n_air = sc.traffic.shape[1]
     else:
@@ -183,12 +251,11 @@ def run_build(args) -> int:
             clear_horizon=args.clear_horizon,
             inflow=args.inflow,
             inflow_window=args.t_max,
+            window=window,
         )
         cfg = cfgmod.config_from_airspace(air, t_max=args.t_max)
         header = (
-            f"hasim scenario build --framework {args.framework} --source {args.source} "
-            f"--pool {args.pool} --seed {args.seed} --spread {air.report.spread:g} "
-            f"--clear-horizon {args.clear_horizon:g}\n{air.report.summary()}\n"
+            f"{command}\n{air.report.summary()}\n"
             "Traffic: traffic 2.13 (X. Olive, MIT) / OpenSky Network, research use "
             "(hasim/data/traffic/README.md)."
         )

@@ -1,9 +1,14 @@
-"""Import of ADS-B state vectors (OpenSky/traffic column convention) as SI/ENU arrays.
+"""Import of ADS-B state vectors as SI/ENU arrays.
 
-Input columns: timestamp [s or ISO 8601], icao24, callsign, latitude, longitude [deg],
-altitude [ft], groundspeed [kt], track [deg], vertical_rate [ft/min]; the shipped files'
-names (t_unix, lat_deg, ...) are accepted through ``ALIASES``. Sources are CSV (stdlib csv)
-or Parquet (pyarrow), or the ``traffic`` package's bundled samples when it is installed.
+Input columns (the ``traffic`` package's convention): timestamp [s or ISO 8601], icao24,
+callsign, latitude, longitude [deg], altitude [ft], groundspeed [kt], track [deg],
+vertical_rate [ft/min]; the shipped files' names (t_unix, lat_deg, ...) are accepted through
+``ALIASES`` (:mod:`hasim.realdata.adsb_read`). OpenSky state vectors as they come (time, lat,
+lon, velocity [m/s], heading, vertrate [m/s], baroaltitude [m], ...) are recognised by their
+``velocity`` column and converted (:mod:`hasim.realdata.opensky`). Sources are CSV (stdlib
+csv) or Parquet (pyarrow), or ``traffic`` objects and samples when that package is installed
+(:mod:`hasim.realdata.traffic_library`). ``window`` selects a time span of a long collection
+and keeps one state per aircraft (its first usable one in the span).
 
 Bad rows (missing values, out-of-range values, duplicate (icao24, timestamp)) are never
 used: they are counted per reason in ``AdsbReport``. Structural errors (missing column,
@@ -13,16 +18,23 @@ mode (the default) and are dropped and counted in lenient mode.
 
 from __future__ import annotations
 
-import csv
 from dataclasses import dataclass, field
-from datetime import UTC, datetime
 from importlib.resources import files
 from pathlib import Path
 
 import numpy as np
 import pymap3d
 
+from hasim.realdata.adsb_read import (
+    ALIASES,
+    NUMERIC,
+    _err,
+    _read_arrow,
+    _read_csv,
+    _to_unix,
+)
 from hasim.realdata.mitll import DataError
+from hasim.realdata.opensky import UNITS as OPENSKY_UNITS
 from hasim.units import deg_to_rad, fpm_to_ms, ft_to_m, kt_to_ms
 
 __all__ = [
@@ -32,24 +44,11 @@ __all__ = [
     "DataError",
     "load_shipped",
     "load_states",
+    "load_traffic",
     "load_traffic_sample",
     "traffic_available",
 ]
 
-NUMERIC = ("latitude", "longitude", "altitude", "groundspeed", "track", "vertical_rate")
-REQUIRED = ("timestamp", "icao24", *NUMERIC)
-USED = (*REQUIRED, "callsign", "onground")  # other columns are ignored
-# Explicit aliases only: OpenSky's REST names (baro_altitude [m], velocity [m/s]) have other
-# units and must not be mapped silently.
-ALIASES = {
-    "t_unix": "timestamp",
-    "lat_deg": "latitude",
-    "lon_deg": "longitude",
-    "alt_ft": "altitude",
-    "gs_kt": "groundspeed",
-    "track_deg": "track",
-    "vrate_fpm": "vertical_rate",
-}
 # Plausibility limits in the file's units; outside them a value is an error, not traffic.
 LIMITS = {
     "latitude": (-90.0, 90.0),
@@ -112,157 +111,6 @@ class AdsbTraffic:
         return len(self.gs)
 
 
-# ------------------------------------------------------------------------------ reading
-
-
-def _err(src: str, row: int | None, col: str | None, msg: str, line: int | None = None):
-    where = [src]
-    if row is not None:
-        where.append(f"row {row}" + (f" (line {line})" if line is not None else ""))
-    if col is not None:
-        where.append(f"column {col!r}")
-    return DataError(", ".join(where) + ": " + msg)
-
-
-def _resolve(names: list[str], src: str, where: str) -> dict[str, str]:
-    """Canonical name -> name in the file; ``where`` locates the header in messages."""
-    found: dict[str, str] = {}
-    for name in names:
-        canon = ALIASES.get(name.strip(), name.strip())
-        if canon in found:
-            raise DataError(f"{src}, {where}, column {name!r}: duplicate of {found[canon]!r}")
-        found[canon] = name
-    missing = [c for c in REQUIRED if c not in found]
-    if missing:
-        also = [a for a, v in ALIASES.items() if v == missing[0]]
-        raise DataError(
-            f"{src}, {where}, column {missing[0]!r}: required column missing "
-            f"(also accepted: {also}); the columns are {list(names)}"
-        )
-    return found
-
-
-def _to_float(s) -> float:
-    return float(s)
-
-
-def _to_unix(s) -> float:
-    """Unix seconds, or ISO 8601 text (naive = UTC)."""
-    try:
-        return float(s)
-    except (TypeError, ValueError):
-        d = datetime.fromisoformat(str(s).strip())
-        return (d if d.tzinfo else d.replace(tzinfo=UTC)).timestamp()
-
-
-def _parse(
-    raw: list, src: str, col: str, rows: np.ndarray, lines, convert, what: str
-) -> np.ndarray:
-    """Strings/None -> float array; '' / None -> NaN, text ``convert`` rejects -> DataError."""
-    out = np.empty(len(raw))
-    for k, s in enumerate(raw):
-        if s is None or (isinstance(s, str) and s.strip() == ""):
-            out[k] = np.nan
-            continue
-        try:
-            out[k] = convert(s)
-        except (TypeError, ValueError):
-            raise _err(
-                src,
-                int(rows[k]),
-                col,
-                f"value {s!r} is {what}",
-                None if lines is None else int(lines[k]),
-            ) from None
-    return out
-
-
-def _parse_floats(raw: list, src: str, col: str, rows: np.ndarray, lines) -> np.ndarray:
-    """Strings/None -> float array; '' / None / 'nan' -> NaN, other text -> DataError."""
-    return _parse(raw, src, col, rows, lines, _to_float, "not a number")
-
-
-def _parse_times(raw: list, src: str, col: str, rows: np.ndarray, lines) -> np.ndarray:
-    """Unix seconds or ISO 8601 text (naive = UTC) -> float seconds."""
-    return _parse(raw, src, col, rows, lines, _to_unix, "neither unix seconds nor an ISO 8601 time")
-
-
-def _read_csv(path: Path):
-    src = str(path)
-    try:
-        fh = path.open(newline="", encoding="utf-8")
-    except OSError as exc:
-        raise _err(src, None, None, f"cannot open ({exc})") from exc
-    with fh:
-        reader = csv.reader(fh)
-        header = next(reader, None)
-        if header is None:
-            raise _err(src, None, None, "empty file (no header)")
-        names = _resolve(header, src, "header row (line 1)")
-        pos = {c: header.index(n) for c, n in names.items() if c in USED}
-        raw: dict[str, list] = {c: [] for c in pos}
-        lines = []
-        for row in reader:
-            if not any(x.strip() for x in row):
-                continue
-            if len(row) != len(header):
-                raise _err(
-                    src,
-                    len(lines) + 1,
-                    None,
-                    f"expected {len(header)} fields, found {len(row)}",
-                    reader.line_num,
-                )
-            for c, j in pos.items():
-                raw[c].append(row[j])
-            lines.append(reader.line_num)
-    lines = np.array(lines, np.int64)
-    return _columns(raw, names, src, lines)
-
-
-def _read_arrow(table, src: str):
-    import pyarrow as pa
-    import pyarrow.compute as pc
-
-    names = _resolve(table.column_names, src, "schema")
-    raw: dict[str, object] = {}
-    for c, n in names.items():
-        if c not in USED:
-            continue
-        col = table.column(n)
-        if pa.types.is_timestamp(col.type):
-            ns = pc.cast(col, pa.timestamp("ns", col.type.tz)).cast(pa.int64())
-            # float64 holds unix ns to ~0.3 us, enough for 1-s ADS-B states
-            secs = pc.cast(ns, pa.float64(), safe=False)
-            raw[c] = pc.fill_null(secs, np.nan).to_numpy() / 1e9
-        elif (pa.types.is_integer(col.type) or pa.types.is_floating(col.type)) and c != "icao24":
-            raw[c] = pc.fill_null(col.cast(pa.float64()), np.nan).to_numpy()
-        else:
-            raw[c] = col.to_pylist()
-    return _columns(raw, names, src, None)
-
-
-def _columns(raw: dict, names: dict[str, str], src: str, lines):
-    n = len(raw["icao24"])
-    rows = np.arange(1, n + 1)
-    out: dict[str, np.ndarray] = {}
-    for c in (*NUMERIC, "timestamp"):
-        v = raw[c]
-        if isinstance(v, np.ndarray):
-            out[c] = v.astype(float)
-        else:
-            parse = _parse_times if c == "timestamp" else _parse_floats
-            out[c] = parse(v, src, names[c], rows, lines)
-    for c in ("icao24", "callsign"):
-        vals = raw.get(c, [""] * n)
-        out[c] = np.array(["" if x is None else str(x).strip() for x in vals], dtype=str)
-    if "onground" in raw:
-        out["onground"] = np.array(
-            [str(x).strip().lower() in ("1", "true", "t", "yes") for x in raw["onground"]], bool
-        )
-    return out, names, lines
-
-
 # ---------------------------------------------------------------------------- cleaning
 
 
@@ -281,12 +129,14 @@ def _clean(cols, names, lines, src: str, strict: bool, report: AdsbReport) -> np
         bad = ok & ((cols[c] < lo) | (cols[c] > hi) | ~np.isfinite(cols[c]))
         if strict and bad.any():
             k = int(np.flatnonzero(bad)[0])
+            f = names.scales.get(c, 1.0)  # report in the file's own unit
+            unit = f" {OPENSKY_UNITS[c]}" if c in names.scales else ""
             raise _err(
                 src,
                 int(rows[k]),
                 names[c],
-                f"value {float(cols[c][k])!r} outside "
-                f"[{lo:g}, {hi:g}] (use strict=False to drop such rows)",
+                f"value {round(float(cols[c][k]) / f, 6)!r}{unit} outside "
+                f"[{lo / f:g}, {hi / f:g}]{unit} (use strict=False to drop such rows)",
                 None if lines is None else int(lines[k]),
             )
         report._add(report.dropped, f"{c}_range", rows[bad])
@@ -305,12 +155,44 @@ def _clean(cols, names, lines, src: str, strict: bool, report: AdsbReport) -> np
     return ok & ~dup
 
 
+def _window(window) -> tuple[float, float] | None:
+    """(start, end) unix seconds from numbers or ISO 8601 texts; ValueError naming the value."""
+    if window is None:
+        return None
+    if len(window) != 2:
+        raise ValueError(f"window must be (start, end); got {window!r}")
+    try:
+        t0, t1 = (_to_unix(w) for w in window)
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"window {list(window)!r}: expected unix seconds or ISO 8601 times"
+        ) from None
+    if not t1 > t0:
+        raise ValueError(f"window {list(window)!r}: the end must be after the start")
+    return t0, t1
+
+
 def _finish(
-    cols, names, lines, src, *, strict, speed_band, min_altitude, ref, destination_distance
+    cols,
+    names,
+    lines,
+    src,
+    *,
+    strict,
+    speed_band,
+    min_altitude,
+    ref,
+    destination_distance,
+    window=None,
 ) -> AdsbTraffic:
     report = AdsbReport(source=src, n_rows=len(cols["icao24"]))
     ok = _clean(cols, names, lines, src, strict, report)
     rows = np.arange(1, report.n_rows + 1)
+    span = _window(window)
+    if span is not None:
+        out = ok & ~((cols["timestamp"] >= span[0]) & (cols["timestamp"] < span[1]))
+        report._add(report.filtered, "outside_window", rows[out])
+        ok &= ~out
     gs = kt_to_ms(cols["groundspeed"])
     alt = ft_to_m(cols["altitude"])
     if speed_band is not None:
@@ -321,6 +203,15 @@ def _finish(
         low = ok & (alt < min_altitude)
         report._add(report.filtered, "below_altitude_floor", rows[low])
         ok &= ~low
+    if span is not None:  # one state per aircraft: its first usable one in the window
+        idx = np.flatnonzero(ok)
+        idx = idx[np.lexsort((idx, cols["timestamp"][idx]))]
+        _, first = np.unique(cols["icao24"][idx], return_index=True)
+        later = np.zeros_like(ok)
+        later[idx] = True
+        later[idx[first]] = False
+        report._add(report.filtered, "later_state_in_window", rows[later])
+        ok &= ~later
     report.n_kept = int(ok.sum())
     if report.n_kept == 0:
         raise DataError(f"{src}: no aircraft left ({report.summary()})")
@@ -363,6 +254,8 @@ def load_states(
     ref: tuple[float, float] | None = None,
     destination_distance: float = 200e3,
     fmt: str | None = None,
+    window=None,
+    altitude: str = "baro",
 ) -> AdsbTraffic:
     """Load ADS-B states from CSV or Parquet and keep the en-route aircraft.
 
@@ -370,12 +263,15 @@ def load_states(
     (None disables). ``ref`` = (lat_deg, lon_deg) of the ENU origin, default the centre of
     the kept aircraft's bounding box. Each aircraft gets a destination
     ``destination_distance`` [m] ahead along its track, at its altitude. ``fmt`` is
-    'csv' or 'parquet' (default from the suffix).
+    'csv' or 'parquet' (default from the suffix). ``window`` = (start, end), unix seconds or
+    ISO 8601 texts, keeps the states with start <= time < end, one per aircraft (its first
+    that passes the filters). ``altitude``: OpenSky files only, ``"baro"`` (default) or
+    ``"geo"`` altitude.
     """
     path = Path(path)
     fmt = fmt or ("parquet" if path.suffix.lower() in (".parquet", ".pq") else "csv")
     if fmt == "csv":
-        cols, names, lines = _read_csv(path)
+        cols, names, lines = _read_csv(path, altitude)
     elif fmt == "parquet":
         import pyarrow.parquet as pq
 
@@ -383,7 +279,7 @@ def load_states(
             table = pq.read_table(path)
         except (OSError, ValueError) as exc:
             raise DataError(f"{path}: cannot read Parquet ({exc})") from exc
-        cols, names, lines = _read_arrow(table, str(path))
+        cols, names, lines = _read_arrow(table, str(path), altitude)
     else:
         raise ValueError(f"fmt must be 'csv' or 'parquet', got {fmt!r}")
     return _finish(
@@ -396,6 +292,7 @@ def load_states(
         min_altitude=min_altitude,
         ref=ref,
         destination_distance=destination_distance,
+        window=window,
     )
 
 
@@ -414,36 +311,9 @@ def load_shipped(name: str = "snapshot_switzerland", **kw) -> AdsbTraffic:
         return load_states(p, **kw)
 
 
-def traffic_available() -> bool:
-    """True when the optional ``traffic`` package can be imported."""
-    try:
-        import traffic  # noqa: F401
-    except ImportError:
-        return False
-    return True
-
-
-def load_traffic_sample(name: str = "switzerland", **kw) -> AdsbTraffic:
-    """``load_states`` semantics on ``traffic.data.samples.<name>`` (needs ``traffic``).
-
-    A collection holds many states per aircraft over hours; select a time window
-    upstream if a simultaneous snapshot is wanted.
-    """
-    if not traffic_available():
-        raise ImportError("load_traffic_sample needs the optional 'traffic' package")
-    import pyarrow as pa
-    from traffic.data import samples
-
-    data = getattr(samples, name).data
-    table = pa.Table.from_pandas(data, preserve_index=False)
-    src = f"traffic.data.samples.{name}"
-    cols, names, lines = _read_arrow(table, src)
-    opts = {
-        "strict": True,
-        "speed_band": EN_ROUTE_BAND,
-        "min_altitude": EN_ROUTE_FLOOR,
-        "ref": None,
-        "destination_distance": 200e3,
-        **kw,
-    }
-    return _finish(cols, names, lines, src, **opts)
+# the traffic package's objects and samples (optional dependency)
+from hasim.realdata.traffic_library import (  # noqa: E402
+    load_traffic,
+    load_traffic_sample,
+    traffic_available,
+)

@@ -573,6 +573,7 @@ def crowded_airspace(
     spread: float | None = None,
     inflow: int = 0,
     inflow_window: float = 3600.0,
+    window=None,
     **kw,
 ) -> Airspace:
     """The thesis's crowded airspace of ``framework`` from real traffic (see module docstring).
@@ -581,13 +582,14 @@ def crowded_airspace(
     the day's per-flight states over Switzerland, spread along track (``spread`` [s],
     default 1200 for a per-flight pool, 0 for a snapshot or a file) and tiled 2 x 2;
     ``inflow`` more aircraft enter over ``inflow_window`` s (:func:`add_inflow`). ``kw``
-    go to :func:`build_airspace`. The same arguments give the same airspace.
+    go to :func:`build_airspace`; ``window`` (start, end) selects a time span of the source
+    (:func:`load_pool`). The same arguments give the same airspace.
     """
     if framework not in FRAMEWORKS:
         raise ValueError(f"framework must be one of {FRAMEWORKS}; got {framework!r}")
     box = box or AirspaceBox()
     n_manned = DEFAULT_COUNTS[framework][0] if n_manned is None else n_manned
-    states = load_pool(source, pool)
+    states = load_pool(source, pool, window)
     if spread is None:
         spread = 1200.0 if (source in SOURCES and pool == "perflight") else 0.0
     span = float(np.nanmax(states.time) - np.nanmin(states.time)) if len(states) else np.nan
@@ -616,9 +618,36 @@ def crowded_airspace(
     )
     if inflow:
         air = add_inflow(
-            air, cand, inflow, inflow_window, seed, kw.get("level_mix", THESIS_LEVEL_MIX)
+            air,
+            cand,
+            inflow,
+            inflow_window,
+            seed,
+            kw.get("level_mix", THESIS_LEVEL_MIX),
+            kw.get("min_leg", km_to_m(50.0)),
         )
     return air
+
+
+def _entries(states: MannedStates, k: np.ndarray, box, vertical: bool, alt2d: float):
+    """Entry point at the wall (1 nm inside), destination, flight-path angle and speed of
+    the states ``k`` moved back along their horizontal track."""
+    n = len(k)
+    theta = (
+        np.clip(np.arctan2(states.vz[k], states.gs[k]), -_PITCH_LIMIT, _PITCH_LIMIT)
+        if vertical
+        else np.zeros(n)
+    )
+    pos = states.pos[k].copy()
+    if not vertical:
+        pos[:, 2] = alt2d
+    horiz = _direction(states.track[k], np.zeros(n))
+    back = box.exit_distance(pos, -horiz, vertical=False)
+    entry = pos - np.maximum(back - NM, 0.0)[:, None] * horiz
+    direction = _direction(states.track[k], theta)
+    ahead = box.exit_distance(entry, direction, vertical)
+    dest = entry + np.maximum(ahead - NM, 0.0)[:, None] * direction
+    return entry, dest, theta, states.gs[k] / np.cos(theta)
 
 
 def add_inflow(
@@ -628,6 +657,7 @@ def add_inflow(
     window: float,
     seed: int,
     level_mix: Sequence[float] = THESIS_LEVEL_MIX,
+    min_leg: float = km_to_m(50.0),
 ) -> Airspace:
     """``n`` more manned aircraft entering the box at its walls at seeded times in (0, window].
 
@@ -636,28 +666,30 @@ def add_inflow(
     it appears there at its entry time and flies to where its track leaves the box. This
     keeps the density of a long run roughly steady (without it the airspace empties in
     ~40 min). Entering aircraft are not deconflicted against the others (their meeting
-    geometry depends on the dynamics); counted in ``report.inflow``.
+    geometry depends on the dynamics); counted in ``report.inflow``. A drawn state whose
+    track would leave the box within ``min_leg`` [m] of its entry (across a corner) is
+    replaced by another draw.
     """
     if n < 0 or not window > 0:
         raise ValueError(f"inflow must be >= 0 and window > 0; got inflow={n}, window={window}")
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0x1F10]))
     box, vertical = air.box, air.vertical
+    alt2d = air.manned.pos[0, 2] if len(air.manned) else ft_to_m(35000.0)
     k = rng.choice(len(states), size=n, replace=len(states) < n)
-    theta = (
-        np.clip(np.arctan2(states.vz[k], states.gs[k]), -_PITCH_LIMIT, _PITCH_LIMIT)
-        if vertical
-        else np.zeros(n)
-    )
-    pos = states.pos[k].copy()
-    if not vertical:
-        pos[:, 2] = air.manned.pos[0, 2] if len(air.manned) else ft_to_m(35000.0)
-    horiz = _direction(states.track[k], np.zeros(n))
-    back = box.exit_distance(pos, -horiz, vertical=False)
-    entry = pos - np.maximum(back - NM, 0.0)[:, None] * horiz
-    direction = _direction(states.track[k], theta)
-    ahead = box.exit_distance(entry, direction, vertical)
-    dest = entry + np.maximum(ahead - NM, 0.0)[:, None] * direction
-    speed = states.gs[k] / np.cos(theta)
+    entry, dest, theta, speed = _entries(states, k, box, vertical, alt2d)
+    # an entry whose track leaves the box again within min_leg (a corner) is drawn again
+    for attempt in range(101):
+        short = np.flatnonzero(np.linalg.norm(dest - entry, axis=1) < min_leg)
+        if len(short) == 0:
+            break
+        if attempt == 100:
+            raise ValueError(
+                f"inflow: too few states of the pool cross the box for {min_leg / 1e3:g} km"
+            )
+        k[short] = rng.choice(len(states), size=len(short))
+        entry[short], dest[short], theta[short], speed[short] = _entries(
+            states, k[short], box, vertical, alt2d
+        )
     t_in = np.sort(rng.uniform(0.0, window, n))
     M0 = len(air.manned)
     manned = MannedStates(

@@ -158,6 +158,13 @@ class TrafficSource(_Model):
     inflow_window_s: float | None = Field(
         default=None, gt=0, description="entry times are drawn in (0, this] (default: t_max_s)"
     )
+    window: list[float | str] | None = Field(
+        default=None,
+        min_length=2,
+        max_length=2,
+        description="[start, end] of the states used, unix seconds or ISO 8601 times; "
+        "one state per aircraft (its first in the span)",
+    )
 
 
 class Aircraft(_Model):
@@ -553,6 +560,7 @@ def build_scenario(cfg: ScenarioConfig) -> Scenario:
             uas_options={"n_waypoints": t.uas_waypoints},
             inflow=t.inflow,
             inflow_window=t.inflow_window_s or cfg.t_max_s,
+            window=t.window,
         )
         pos += list(air.manned.pos)
         speed += list(air.speed)

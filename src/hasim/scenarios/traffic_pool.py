@@ -156,18 +156,19 @@ class MannedStates:
         )
 
 
-def load_pool(source: str = "switzerland", pool: str = "perflight") -> MannedStates:
+def load_pool(source: str = "switzerland", pool: str = "perflight", window=None) -> MannedStates:
     """En-route states of a shipped traffic file (``SOURCES`` x ``POOLS``) or an ADS-B file.
 
-    ``source`` is a shipped name or a path to a CSV/Parquet file in the OpenSky column
-    convention (read by :func:`hasim.realdata.adsb.load_states`, en-route filter on).
+    ``source`` is a shipped name or a path to a CSV/Parquet file (``traffic``-package or
+    OpenSky state-vector columns, read by :func:`hasim.realdata.adsb.load_states`, en-route
+    filter on); ``window`` (start, end) selects a time span of it, one state per aircraft.
     """
     from ..realdata import adsb
 
     if source in SOURCES:
         if pool not in POOLS:
             raise ValueError(f"pool must be one of {POOLS}; got {pool!r}")
-        data = adsb.load_shipped(f"{pool}_{SOURCES[source]}")
+        data = adsb.load_shipped(f"{pool}_{SOURCES[source]}", window=window)
     else:
         from pathlib import Path
 
@@ -176,7 +177,7 @@ def load_pool(source: str = "switzerland", pool: str = "perflight") -> MannedSta
                 f"traffic source {source!r} is neither a shipped source "
                 f"{tuple(SOURCES)} nor an existing file"
             )
-        data = adsb.load_states(source)
+        data = adsb.load_states(source, window=window)
     return MannedStates.from_adsb(data)
 
 
