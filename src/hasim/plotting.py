@@ -1,7 +1,10 @@
-"""Thesis-style pictures (matplotlib, headless). Units of display: km, nm, ft.
+"""Thesis-style pictures (matplotlib, headless). Display units: nm for every horizontal
+distance, ft for altitudes, s for time (one unit per quantity in a picture).
 
-Manned aircraft are red squares, UAS cyan triangles, tracks grey, circles
-mark starts and destinations (thesis Fig. 2.9, 3.6).
+Manned aircraft are squares coloured by pilot level (level 0 black, 1 red, 2 green; red when
+levels are not shown), UAS cyan triangles, tracks grey, open circles mark starts and
+destinations, gold dots UAS waypoints (thesis Fig. 2.9, 3.6); every picture has a legend.
+3D pictures add an altitude panel.
 """
 
 from __future__ import annotations
@@ -11,12 +14,41 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.lines import Line2D
 
 from .engine import Recorder
 from .traffic import Traffic
-from .units import NM, m_to_ft, m_to_km, m_to_nm
+from .units import NM, m_to_ft, m_to_nm
 
 LEVEL_COLOURS = {0: "black", 1: "red", 2: "green"}
+UAS_STYLE = {"marker": "^", "color": "c", "mec": "k"}
+
+
+def _manned_colour(traffic0: Traffic, b: int, i: int, colour_by_level: bool) -> str:
+    return LEVEL_COLOURS.get(int(traffic0.level[b, i]), "red") if colour_by_level else "red"
+
+
+def _legend(
+    ax, traffic0: Traffic, b: int, colour_by_level: bool, extra=(), plan=True, **kw
+) -> None:
+    """Proxy entries for the markers drawn: pilot levels present, UAS, and with ``plan``
+    tracks and waypoints."""
+    uas = traffic0.is_uas[b]
+    handles = [Line2D([], [], color="0.6", lw=1, label="track")] if plan else []
+    if colour_by_level:
+        for k in sorted({int(x) for x in traffic0.level[b][~uas]}):
+            c = LEVEL_COLOURS.get(k, "red")
+            handles.append(Line2D([], [], ls="", marker="s", color=c, mec="k", label=f"level-{k}"))
+    elif (~uas).any():
+        handles.append(Line2D([], [], ls="", marker="s", color="red", mec="k", label="manned"))
+    if uas.any():
+        handles.append(Line2D([], [], ls="", ms=8, label="UAS", **UAS_STYLE))
+        if plan:
+            handles.append(
+                Line2D([], [], ls="", marker="o", color="gold", mec="k", label="waypoint")
+            )
+    handles += list(extra)
+    ax.legend(handles=handles, fontsize=8, **kw)
 
 
 def _tracks(ax, rec: Recorder, traffic0: Traffic, b: int, colour_by_level: bool):
@@ -25,29 +57,40 @@ def _tracks(ax, rec: Recorder, traffic0: Traffic, b: int, colour_by_level: bool)
         ok = d[:, i, 6] == 1.0
         if not ok.any():
             continue
-        x, y = m_to_km(d[ok, i, 0]), m_to_km(d[ok, i, 1])
+        x, y = m_to_nm(d[ok, i, 0]), m_to_nm(d[ok, i, 1])
         ax.plot(x, y, color="0.6", lw=1.0, zorder=1)
-        uas = bool(traffic0.is_uas[b, i])
-        o, dest = m_to_km(traffic0.origin[b, i]), m_to_km(traffic0.dest[b, i])
+        o, dest = m_to_nm(traffic0.origin[b, i]), m_to_nm(traffic0.dest[b, i])
         ax.plot(*o[:2], "o", mfc="none", mec="0.3", ms=7, zorder=2)
         ax.plot(*dest[:2], "o", mfc="none", mec="0.3", ms=7, zorder=2)
-        if uas:
-            wp = m_to_km(traffic0.waypoints[b, i, : traffic0.n_wp[b, i]])
-            if len(wp) > 1:
-                ax.plot(wp[:, 0], wp[:, 1], "o", color="gold", ms=5, zorder=2)
-            ax.plot(x[-1], y[-1], "^", color="c", mec="k", ms=9, zorder=3)
+        if traffic0.is_uas[b, i]:
+            wp = m_to_nm(traffic0.waypoints[b, i, : traffic0.n_wp[b, i]])
+            ax.plot(wp[:, 0], wp[:, 1], "o", color="gold", mec="k", ms=5, zorder=2)
+            ax.plot(x[-1], y[-1], ms=9, zorder=3, ls="", **UAS_STYLE)
         else:
-            c = LEVEL_COLOURS.get(int(traffic0.level[b, i]), "red") if colour_by_level else "red"
+            c = _manned_colour(traffic0, b, i, colour_by_level)
             ax.plot(x[-1], y[-1], "s", color=c, mec="k", ms=7, zorder=3)
 
 
 def _distance_panel(ax, t, y, limit, ylabel, label):
-    ax.plot(t, y, color="b")
+    ax.plot(t, y, color="b", label="closest pair")
     ax.axhline(limit, color="r", ls="--", lw=1, label=label)
     ax.set_xlabel("time [s]")
     ax.set_ylabel(ylabel)
-    ax.legend(loc="upper right")
+    ax.legend(loc="upper right", fontsize=8)
     ax.grid(alpha=0.3)
+
+
+def _closest_pair(d: np.ndarray) -> tuple[int, int]:
+    best, pair = np.inf, (0, 1)
+    for i in range(d.shape[1]):
+        for j in range(i + 1, d.shape[1]):
+            both = (d[:, i, 6] == 1) & (d[:, j, 6] == 1)
+            if not both.any():
+                continue
+            h = np.where(both, np.hypot(*(d[:, j, :2] - d[:, i, :2]).T), np.inf).min()
+            if h < best:
+                best, pair = h, (i, j)
+    return pair
 
 
 def plot_episode(
@@ -61,29 +104,23 @@ def plot_episode(
     vertical: bool = False,
     colour_by_level: bool = False,
 ):
-    """Snapshot of the tracks plus separation versus time (the closest pair's)."""
+    """The tracks, the closest pair's separation versus time, and in 3D its vertical
+    separation and every aircraft's altitude versus time."""
     d = rec.data[:, episode]
     t = np.arange(d.shape[0]) * rec.every * dt
-    n_rows = 3 if vertical else 2
-    fig = plt.figure(figsize=(8, 3.2 * n_rows))
+    n_rows = 4 if vertical else 2
+    fig = plt.figure(figsize=(8, 3.0 * n_rows))
     ax = fig.add_subplot(n_rows, 1, 1)
     _tracks(ax, rec, traffic0, episode, colour_by_level)
     ax.set_aspect("equal", adjustable="datalim")
-    ax.set_xlabel("east [km]")
-    ax.set_ylabel("north [km]")
-    ax.set_title(title)
+    ax.set_xlabel("east [nm]")
+    ax.set_ylabel("north [nm]")
+    ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.3)
-    # separation of the pair that came closest
-    N = d.shape[1]
-    if N >= 2:
-        best, pair = np.inf, (0, 1)
-        for i in range(N):
-            for j in range(i + 1, N):
-                h = np.hypot(*(d[:, j, :2] - d[:, i, :2]).T)
-                both = (d[:, i, 6] == 1) & (d[:, j, 6] == 1)
-                if both.any() and np.nanmin(np.where(both, h, np.inf)) < best:
-                    best, pair = np.nanmin(np.where(both, h, np.inf)), (i, j)
-        i, j = pair
+    start = Line2D([], [], ls="", marker="o", mfc="none", mec="0.3", label="start / destination")
+    _legend(ax, traffic0, episode, colour_by_level, extra=[start], loc="best")
+    if d.shape[1] >= 2:
+        i, j = _closest_pair(d)
         both = (d[:, i, 6] == 1) & (d[:, j, 6] == 1)
         h = np.where(both, np.hypot(*(d[:, j, :2] - d[:, i, :2]).T), np.nan)
         _distance_panel(
@@ -91,7 +128,7 @@ def plot_episode(
             t,
             m_to_nm(h),
             5.0,
-            "horizontal distance [nm]",
+            "horizontal separation [nm]",
             "5 nm separation",
         )
         if vertical:
@@ -101,9 +138,22 @@ def plot_episode(
                 t,
                 m_to_ft(v),
                 1000.0,
-                "vertical distance [ft]",
+                "vertical separation [ft]",
                 "1000 ft separation",
             )
+    if vertical:
+        ax4 = fig.add_subplot(n_rows, 1, 4)
+        for i in range(d.shape[1]):
+            ok = d[:, i, 6] == 1.0
+            uas = bool(traffic0.is_uas[episode, i])
+            c = "c" if uas else _manned_colour(traffic0, episode, i, colour_by_level)
+            name = "UAS" if uas else f"level-{int(traffic0.level[episode, i])}"
+            ls = ("-", "--", ":", "-.")[i % 4]
+            ax4.plot(t[ok], m_to_ft(d[ok, i, 2]), color=c, ls=ls, label=f"aircraft {i} ({name})")
+        ax4.set_xlabel("time [s]")
+        ax4.set_ylabel("altitude [ft]")
+        ax4.grid(alpha=0.3)
+        ax4.legend(loc="best", fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -121,21 +171,16 @@ def plot_snapshot(
     title: str = "",
     grid: float | None = 5.0 * NM,
     episode: int = 0,
+    vertical: bool | None = None,
 ):
     """Thesis-style snapshot (Fig. 2.9 / 3.6) at time ``t`` [s] (default: the last record).
 
-    Manned aircraft: red squares, UAS: cyan triangles, tracks so far: grey, UAS plans:
-    dashed blue through yellow waypoints; ``grid`` [m] draws the thesis's 5 nm grid. A
-    second panel shows each UAS's horizontal distance to its nearest manned aircraft.
-    Display units: km and nm.
+    Manned aircraft: squares coloured by pilot level, UAS: cyan triangles, tracks so far:
+    grey, UAS plans: dashed blue through gold waypoints; ``grid`` [m] draws the thesis's
+    5 nm grid. A panel shows each UAS's horizontal distance to its nearest manned aircraft;
+    in 3D (``vertical``, default: when altitudes differ) another shows altitude versus east
+    at ``t``. Display units: nm and ft.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from .units import m_to_km, m_to_nm
-
     d = recorder.data[:, episode]  # (K, N, 8)
     times = np.arange(d.shape[0]) * recorder.every * dt
     k = (
@@ -144,20 +189,26 @@ def plot_snapshot(
         else int(np.clip(round(t / (recorder.every * dt)), 0, d.shape[0] - 1))
     )
     uas = traffic0.is_uas[episode]
-    fig, (ax, ax2) = plt.subplots(2, 1, figsize=(12, 9), height_ratios=(2.2, 1))
+    if vertical is None:
+        z = d[..., 2][d[..., 6] == 1.0]
+        vertical = bool(z.size and np.ptp(z) > 1.0)
+    heights = (6.0, 3.0, 3.0) if vertical else (6.0, 3.0)
+    fig, axes = plt.subplots(len(heights), 1, figsize=(12, sum(heights)), height_ratios=heights)
+    ax, ax2 = axes[0], axes[1]
     if box is not None and grid:
         for x in np.arange(box[0], box[1] + 1e-6, grid):
-            ax.axvline(m_to_km(x), color="0.92", lw=0.4, zorder=0)
+            ax.axvline(m_to_nm(x), color="0.92", lw=0.4, zorder=0)
         for y in np.arange(box[2], box[3] + 1e-6, grid):
-            ax.axhline(m_to_km(y), color="0.92", lw=0.4, zorder=0)
+            ax.axhline(m_to_nm(y), color="0.92", lw=0.4, zorder=0)
     n_active = 0
+    now = d[k, :, 6] == 1.0
     for i in range(d.shape[1]):
         ok = d[: k + 1, i, 6] == 1.0
         if not ok.any():
             continue
         ax.plot(
-            m_to_km(d[: k + 1][ok, i, 0]),
-            m_to_km(d[: k + 1][ok, i, 1]),
+            m_to_nm(d[: k + 1][ok, i, 0]),
+            m_to_nm(d[: k + 1][ok, i, 1]),
             color="0.6",
             lw=0.6,
             zorder=1,
@@ -165,24 +216,27 @@ def plot_snapshot(
         if uas[i]:
             wp = traffic0.waypoints[episode, i, : traffic0.n_wp[episode, i]]
             pts = np.vstack([traffic0.origin[episode, i][None], wp])
-            ax.plot(m_to_km(pts[:, 0]), m_to_km(pts[:, 1]), "--", color="b", lw=0.8, zorder=1)
+            ax.plot(m_to_nm(pts[:, 0]), m_to_nm(pts[:, 1]), "--", color="b", lw=0.8, zorder=1)
             ax.plot(
-                m_to_km(wp[:, 0]), m_to_km(wp[:, 1]), "o", color="gold", mec="k", ms=6, zorder=2
+                m_to_nm(wp[:, 0]), m_to_nm(wp[:, 1]), "o", color="gold", mec="k", ms=6, zorder=2
             )
-        if d[k, i, 6] == 1.0:
+        if now[i]:
             n_active += 1
-            x, y = m_to_km(d[k, i, 0]), m_to_km(d[k, i, 1])
+            x, y = m_to_nm(d[k, i, 0]), m_to_nm(d[k, i, 1])
             if uas[i]:
-                ax.plot(x, y, "^", color="c", mec="k", ms=9, zorder=4)
+                ax.plot(x, y, ms=9, zorder=4, ls="", **UAS_STYLE)
             else:
-                ax.plot(x, y, "s", color="red", mec="k", ms=4, zorder=3)
+                c = _manned_colour(traffic0, episode, i, True)
+                ax.plot(x, y, "s", color=c, mec="k", ms=4, zorder=3)
     if box is not None:
-        ax.set_xlim(m_to_km(box[0]), m_to_km(box[1]))
-        ax.set_ylim(m_to_km(box[2]), m_to_km(box[3]))
+        ax.set_xlim(m_to_nm(box[0]), m_to_nm(box[1]))
+        ax.set_ylim(m_to_nm(box[2]), m_to_nm(box[3]))
     ax.set_aspect("equal")
-    ax.set_xlabel("east [km]")
-    ax.set_ylabel("north [km]")
-    ax.set_title(f"{title}  t = {times[k]:.0f} s, {n_active} aircraft active".strip())
+    ax.set_xlabel("east [nm]")
+    ax.set_ylabel("north [nm]")
+    ax.set_title(f"{title}  t = {times[k]:.0f} s, {n_active} aircraft active".strip(), fontsize=10)
+    plan = Line2D([], [], color="b", ls="--", lw=0.8, label="UAS plan")
+    _legend(ax, traffic0, episode, True, extra=[plan] if uas.any() else [], loc="upper right")
     # nearest manned aircraft of each UAS versus time
     man = ~uas
     for i in np.flatnonzero(uas):
@@ -190,13 +244,29 @@ def plot_snapshot(
         h = np.hypot(rel[..., 0], rel[..., 1])
         h = np.where((d[:, man, 6] == 1.0) & (d[:, i, None, 6] == 1.0), h, np.inf).min(axis=1)
         ax2.plot(times, m_to_nm(np.where(np.isfinite(h), h, np.nan)), lw=0.8, label=f"UAS {i}")
-    ax2.axhline(5.0, color="r", ls="--", lw=1, label="5 nm")
+    ax2.axhline(5.0, color="r", ls="--", lw=1, label="5 nm separation")
+    ax2.axvline(times[k], color="0.5", lw=0.8, label="snapshot time")
     ax2.set_xlabel("time [s]")
     ax2.set_ylabel("UAS to nearest manned [nm]")
     ax2.set_ylim(bottom=0)
     ax2.grid(alpha=0.3)
-    if uas.any():
-        ax2.legend(loc="upper right", fontsize=8)
+    ax2.legend(loc="upper right", fontsize=8)
+    if vertical:
+        ax3 = axes[2]
+        for i in np.flatnonzero(now):
+            x, z = m_to_nm(d[k, i, 0]), m_to_ft(d[k, i, 2])
+            if uas[i]:
+                ax3.plot(x, z, ms=8, zorder=4, ls="", **UAS_STYLE)
+            else:
+                c = _manned_colour(traffic0, episode, i, True)
+                ax3.plot(x, z, "s", color=c, mec="k", ms=4, zorder=3)
+        if box is not None:
+            ax3.set_xlim(m_to_nm(box[0]), m_to_nm(box[1]))
+        ax3.set_xlabel("east [nm]")
+        ax3.set_ylabel("altitude [ft]")
+        ax3.set_title(f"altitude profile at t = {times[k]:.0f} s", fontsize=10)
+        ax3.grid(alpha=0.3)
+        _legend(ax3, traffic0, episode, True, plan=False, loc="upper right")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -142,6 +142,7 @@ class RunResult:
                 box=sc.box,
                 title=self.title(),
                 grid=5.0 * NM if sc.box else None,
+                vertical=self.vertical,
             )
         else:
             plot_episode(

@@ -24,6 +24,12 @@ SUBCOMMANDS = (
 )
 
 
+# subcommands that simulate: the kernels are compiled (first run) or loaded before they start
+SIMULATING = frozenset(
+    {"encounter", "train", "experiment", "run", "validate", "sweep", "reproduce"}
+)
+
+
 class UsageError(Exception):
     """A user error: printed without a traceback, exit status 2."""
 
@@ -35,7 +41,9 @@ class HelpFormatter(argparse.RawDescriptionHelpFormatter):
         text = action.help or ""
         if (
             "default" in text
-            or action.default in (None, argparse.SUPPRESS, False)
+            or action.default is None
+            or action.default is argparse.SUPPRESS
+            or action.default is False
             or not action.option_strings
             or action.required
         ):
@@ -69,6 +77,10 @@ def main(argv: list[str] | None = None) -> int:
 
     args = build_parser().parse_args(argv)
     try:
+        if args.command in SIMULATING:
+            from ._common import warm_up_kernels
+
+            warm_up_kernels()
         return int(args.func(args) or 0)
     except (UsageError, ValueError, FileNotFoundError, LookupError, MissingExtra) as e:
         print(f"hasim {args.command}: error: {e}", file=sys.stderr)

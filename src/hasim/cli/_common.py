@@ -75,34 +75,53 @@ def check_suffix(option: str, path: str | None, allowed: tuple[str, ...], what: 
 PLOT_SUFFIXES = (".png", ".pdf", ".svg")
 
 
-def warm_up_kernels(delay: float = 1.0) -> None:
+def _kernels_cached(kernels) -> bool | None:
+    """Whether numba's on-disk cache holds valid entries for every kernel (None: unknown)."""
+    try:
+        return all(bool(k._cache._cache_file._load_index()) for k in kernels)
+    except Exception:  # numba internals differ: say nothing rather than guess
+        return None
+
+
+def warm_up_kernels(delay: float = 2.0) -> None:
     """Compile (or load from numba's cache) the simulation kernels on a tiny episode.
 
-    If that takes longer than ``delay`` s -- numba compiles on the first run after install
-    and caches the result -- a one-line notice says so while it happens.
+    numba compiles them on the first run after an install and caches the result; when the
+    cache has none, a one-line notice says so while it happens (if the cache cannot be
+    inspected, the notice comes when the warm-up takes longer than ``delay`` s).
     """
     import sys
     import threading
 
     import numpy as np
 
-    from ..observation.observe2d import messages_2d
+    from ..engine import _advance
+    from ..observation.observe2d import _observe_kernel, messages_2d
     from ..scenarios.encounters import single_encounter_2d
     from ..simulation import run_episode
+
+    kernels = (_advance, _observe_kernel)
+    if all(k.signatures for k in kernels):
+        return  # already compiled or loaded in this process
 
     def notice() -> None:
         print("hasim: compiling kernels (first run only) ...", file=sys.stderr, flush=True)
 
-    timer = threading.Timer(delay, notice)
-    timer.daemon = True
-    timer.start()
+    cached = _kernels_cached(kernels)
+    timer = threading.Timer(delay, notice) if cached is None else None
+    if cached is False:
+        notice()
+    if timer is not None:
+        timer.daemon = True
+        timer.start()
     try:
         sc = single_encounter_2d(90.0)
         res = run_episode(sc.traffic, sc.params, t_max=2 * sc.params.dt, rng=0)
         messages_2d(res.traffic, sc.params, ~res.traffic.is_uas, None)
         np.asarray(res.metrics["min_h"])
     finally:
-        timer.cancel()
+        if timer is not None:
+            timer.cancel()
 
 
 def saa_params(args) -> SAAParams:

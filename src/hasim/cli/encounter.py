@@ -69,10 +69,18 @@ def register(sub) -> None:
         "--seed", type=int, default=0, help="seed of the stochastic pilots' random draws"
     )
     p.add_argument("--json", action="store_true", help="print metrics as JSON (SI units)")
-    p.add_argument("--plot", metavar="FILE.png", help="draw the thesis-style picture (png/pdf/svg)")
-    p.add_argument("--out", metavar="FILE.parquet", help="write trajectories (SI) as Parquet")
     p.add_argument(
-        "--view", metavar="FILE.html", help="write the browser replay (self-contained HTML)"
+        "--plot",
+        metavar="FILE.png",
+        help="draw the thesis-style picture as png, pdf or svg (default: none)",
+    )
+    p.add_argument(
+        "--out", metavar="FILE.parquet", help="write trajectories (SI) as Parquet (default: none)"
+    )
+    p.add_argument(
+        "--view",
+        metavar="FILE.html",
+        help="write the browser replay, self-contained HTML (default: none)",
     )
     p.set_defaults(func=run, record_every=1)
 

@@ -43,14 +43,16 @@ def register(sub) -> None:
     s = p.add_subparsers(dest="action", required=True)
     m = s.add_parser("sample", help="draw initial conditions from cor_v1.txt", description=__doc__)
     m.add_argument("--n", type=int, default=5000, help="number of encounters (default 5000)")
-    m.add_argument("--seed", type=int, default=0)
+    m.add_argument("--seed", type=int, default=0, help="seed of the samples")
     m.add_argument(
         "--alpha",
         type=float,
         default=0.0,
-        help="Dirichlet prior on the counts (MIT LL 0, default; SISLES 1)",
+        help="Dirichlet prior on the counts [pseudo-counts]: 0 as MIT LL, 1 as SISLES",
     )
-    m.add_argument("--out", required=True, metavar="FILE.parquet")
+    m.add_argument(
+        "--out", required=True, metavar="FILE.parquet", help="initial conditions to write (SI)"
+    )
     m.add_argument("--json", action="store_true", help="print the summary as JSON")
     m.set_defaults(func=run)
 
@@ -137,7 +139,9 @@ def summary(s) -> dict:
 def run(args) -> int:
     from ..realdata.encounter_model import sample_encounters
     from ..trajectories import write_parquet_atomic
+    from ._common import check_suffix
 
+    check_suffix("--out", args.out, (".parquet",), "initial conditions as Parquet")
     if args.n < 1:
         raise UsageError(f"--n must be >= 1; got {args.n}")
     if args.alpha < 0:

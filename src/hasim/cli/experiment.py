@@ -51,8 +51,13 @@ def register(sub) -> None:
     v.add_argument(
         "--no-classify", action="store_true", help="skip the difficult-to-resolve search"
     )
-    v.add_argument("--seed", type=int, default=0)
-    v.add_argument("--out", default="results/violation_rates", metavar="DIR")
+    v.add_argument("--seed", type=int, default=0, help="seed of the encounters and the pilots")
+    v.add_argument(
+        "--out",
+        default="results/violation_rates",
+        metavar="DIR",
+        help="directory of the table (CSV + Parquet) and the run's JSON",
+    )
     v.set_defaults(func=run_violation_rates)
 
 

@@ -21,7 +21,7 @@ def register(sub) -> None:
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("stores", nargs="+", metavar="STORE")
+    p.add_argument("stores", nargs="+", metavar="STORE", help="results stores of hasim sweep")
     p.add_argument(
         "--out", default="figures", metavar="DIR", help="output directory (default: figures)"
     )

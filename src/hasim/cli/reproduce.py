@@ -35,7 +35,7 @@ def register(sub) -> None:
         nargs="+",
         metavar="STUDY",
         default=None,
-        help="run only these shipped studies (see hasim sweep --list)",
+        help="run only these shipped studies (see hasim sweep --list; default: all)",
     )
     p.add_argument(
         "--fresh",

@@ -24,7 +24,7 @@ def register(sub) -> None:
     )
     rs = p.add_subparsers(dest="results_command", required=True)
     s = rs.add_parser("summary", help="per-cell means with 95%% confidence intervals")
-    s.add_argument("store", metavar="DIR")
+    s.add_argument("store", metavar="DIR", help="results store (hasim sweep --store DIR)")
     s.add_argument(
         "--metric",
         nargs="+",
@@ -35,9 +35,11 @@ def register(sub) -> None:
     s.add_argument("--json", action="store_true", help="machine-readable output")
     s.set_defaults(func=run_summary)
     q = rs.add_parser("query", help="run DuckDB SQL over the store (view 'results')")
-    q.add_argument("store", metavar="DIR")
-    q.add_argument("sql", metavar="SQL")
-    q.add_argument("--format", choices=["table", "csv", "json"], default="table")
+    q.add_argument("store", metavar="DIR", help="results store (hasim sweep --store DIR)")
+    q.add_argument("sql", metavar="SQL", help="DuckDB SQL over the view 'results'")
+    q.add_argument(
+        "--format", choices=["table", "csv", "json"], default="table", help="output format"
+    )
     q.set_defaults(func=run_query)
 
 

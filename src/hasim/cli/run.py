@@ -22,8 +22,8 @@ def register(sub) -> None:
         nargs=3,
         metavar=("L0", "L1", "L2"),
         default=None,
-        help="shares of level-0/1/2 pilots (sum 1), e.g. 0.1 0.6 0.3 (default: the file's "
-        "level_mix)",
+        help="shares of level-0/1/2 pilots [fractions, sum 1], e.g. 0.1 0.6 0.3 "
+        "(default: the file's level_mix)",
     )
     g = p.add_argument_group("overrides of the file's settings (default: the file's value)")
     g.add_argument(
@@ -92,7 +92,9 @@ def register(sub) -> None:
     )
     p.add_argument("--json", action="store_true", help="print metrics as JSON (SI units)")
     p.add_argument(
-        "--plot", metavar="FILE.png", help="draw the thesis-style snapshot (png/pdf/svg)"
+        "--plot",
+        metavar="FILE.png",
+        help="draw the thesis-style snapshot as png, pdf or svg (default: none)",
     )
     p.add_argument(
         "--snapshot-at",
@@ -101,9 +103,13 @@ def register(sub) -> None:
         metavar="S",
         help="time of the snapshot [s] (default: t_max / 4, when the airspace is still full)",
     )
-    p.add_argument("--out", metavar="FILE.parquet", help="write trajectories (SI) as Parquet")
     p.add_argument(
-        "--view", metavar="FILE.html", help="write the browser replay (self-contained HTML)"
+        "--out", metavar="FILE.parquet", help="write trajectories (SI) as Parquet (default: none)"
+    )
+    p.add_argument(
+        "--view",
+        metavar="FILE.html",
+        help="write the browser replay, self-contained HTML (default: none)",
     )
     p.add_argument(
         "--record-every",

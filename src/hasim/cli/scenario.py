@@ -97,8 +97,8 @@ def register(sub) -> None:
     b.set_defaults(func=run_build)
 
     c = s.add_parser("check", help="validate a scenario file and describe it")
-    c.add_argument("file", metavar="SCENARIO.yaml")
-    c.add_argument("--json", action="store_true")
+    c.add_argument("file", metavar="SCENARIO.yaml", help="scenario file (YAML or TOML)")
+    c.add_argument("--json", action="store_true", help="print the description as JSON")
     c.set_defaults(func=run_check)
 
     i = s.add_parser(
@@ -143,7 +143,9 @@ def register(sub) -> None:
     i.set_defaults(func=run_import_bluesky)
 
     j = s.add_parser("schema", help="print (or write) the JSON schema of scenario files")
-    j.add_argument("--out", metavar="FILE.json", default=None)
+    j.add_argument(
+        "--out", metavar="FILE.json", default=None, help="write it here (default: print it)"
+    )
     j.set_defaults(func=run_schema)
 
 
@@ -336,6 +338,9 @@ def run_schema(args) -> int:
     from ..scenarios import config as cfgmod
 
     if args.out:
+        from ._common import check_suffix
+
+        check_suffix("--out", args.out, (".json",), "the JSON schema")
         print(f"wrote {cfgmod.write_schema(args.out)}")
     else:
         sys.stdout.write(cfgmod.schema_text())

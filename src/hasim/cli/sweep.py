@@ -37,7 +37,7 @@ def add_execution_options(p) -> None:
     b.add_argument(
         "--scheduler",
         metavar="ADDRESS",
-        help="run on an existing Dask cluster, e.g. tcp://10.0.0.5:8786",
+        help="run on an existing Dask cluster, e.g. tcp://10.0.0.5:8786 (default: local)",
     )
     g.add_argument("--no-progress", action="store_true", help="no progress bar")
 

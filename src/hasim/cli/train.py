@@ -1,10 +1,13 @@
 """``hasim train``: train a level-k pilot policy (2D: JSJ tables; 3D: hasim.training.train3d).
 
-Regenerate the shipped 2D policies (from the repository root; level 2 trains against the
-level-1 policy just written to the same directory)::
+Train your own level-1 and level-2 pilots into a directory (level 2 trains against the
+level-1 policy just written there) and fly them with ``--policy-dir``::
 
-    hasim train --framework 2d --level 1 --out src/hasim/data/policies && \\
-    hasim train --framework 2d --level 2 --out src/hasim/data/policies
+    hasim train --framework 2d --level 1 --out my_policies && \\
+    hasim train --framework 2d --level 2 --out my_policies
+    hasim encounter --angle 90 --pilot level1 --policy-dir my_policies
+
+(In a development checkout, ``--out src/hasim/data/policies`` replaces the shipped ones.)
 
 Progress is printed every few iterations; Ctrl-C finishes the current iteration, writes
 ``OUT/2d_level{k}.checkpoint.npz/.json`` and stops; ``--resume`` continues it and ends with the
@@ -28,7 +31,12 @@ def register(sub) -> None:
         description=__doc__,
         formatter_class=__import__("argparse").RawDescriptionHelpFormatter,
     )
-    p.add_argument("--framework", choices=FRAMEWORKS, default="2d")
+    p.add_argument(
+        "--framework",
+        choices=FRAMEWORKS,
+        default="2d",
+        help="2d: JSJ policy tables (numpy); 3d: NFQ networks (needs PyTorch, the nfq extra)",
+    )
     p.add_argument(
         "--level",
         type=int,
@@ -72,9 +80,10 @@ def register(sub) -> None:
         default=None,
         metavar="R",
         help="2D: scale the safety weights w1..w3 so that r = (w1+w2+w3)/(w4+w5+w6) "
-        "= R (the sensitivity studies of thesis Fig. 2.11-2.12)",
+        "= R [-] (the sensitivity studies of thesis Fig. 2.11-2.12; default: the reward's "
+        "own weights, r = 31)",
     )
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, help="seed of the training encounters")
     p.add_argument(
         "--opponent",
         metavar="PATH",
@@ -137,11 +146,18 @@ def _run_2d(args) -> int:
 
 
 def _run_3d(args) -> int:
-    """Delegate to ``hasim.training.train3d.run_cli(args)`` once that module exists."""
+    """Delegate to ``hasim.training.train3d.run_cli(args)`` (needs PyTorch)."""
+    from ..extras import MissingExtra
+
     name = "hasim.training.train3d"
     try:
         mod = importlib.import_module(name)
     except ModuleNotFoundError as e:
+        if e.name == "torch":
+            raise MissingExtra(
+                '3D training needs PyTorch: pip install "hasim[nfq]" (it trains the NFQ '
+                "networks; simulating with trained pilots never needs it)"
+            ) from None
         if e.name != name:
             raise
         raise UsageError(

@@ -50,7 +50,7 @@ def register(sub) -> None:
         metavar="N",
         help="runs per encounter for stochastic pilots (default 10)",
     )
-    m.add_argument("--seed", type=int, default=0)
+    m.add_argument("--seed", type=int, default=0, help="seed of the stochastic pilots")
     m.add_argument(
         "--data",
         metavar="DIR",
@@ -61,7 +61,7 @@ def register(sub) -> None:
         "--out",
         metavar="DIR",
         default=None,
-        help="write the table (CSV + Parquet) and the pictures here",
+        help="write the table (CSV + Parquet) and the pictures here (default: print only)",
     )
     m.add_argument("--no-plots", action="store_true", help="with --out: table only")
     m.add_argument("--json", action="store_true", help="print rows and summary as JSON")

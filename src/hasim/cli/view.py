@@ -27,7 +27,12 @@ def register(sub) -> None:
         default=None,
         help="replay page to write (default: TRAJ.html beside the input)",
     )
-    p.add_argument("--episode", type=int, default=0, help="episode of a batched table to show")
+    p.add_argument(
+        "--episode",
+        type=int,
+        default=0,
+        help="episode of a batched table to show (numbered from 0)",
+    )
     p.add_argument(
         "--max-frames",
         type=int,

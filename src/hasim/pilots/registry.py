@@ -34,12 +34,14 @@ def shipped_stem(framework: str, level: int) -> Path:
     return shipped_policy_dir() / f"{framework}_level{level}"
 
 
-def regenerate_command(framework: str) -> str:
-    """The documented command that retrains a framework's shipped policies."""
-    return " && ".join(
-        f"hasim train --framework {framework} --level {k} --out src/hasim/data/policies"
-        for k in (1, 2)
+def regenerate_command(framework: str, out: str = "my_policies") -> str:
+    """The documented commands that train a framework's level-1/2 policies into ``out``,
+    and how to fly them (an installed package reads its shipped policies from its own
+    data directory, so new ones are passed with ``--policy-dir``)."""
+    train = " && ".join(
+        f"hasim train --framework {framework} --level {k} --out {out}" for k in (1, 2)
     )
+    return f"{train}, then pass --policy-dir {out}"
 
 
 def register(framework: str, name: str, factory: Callable[[], Pilot]) -> None:
