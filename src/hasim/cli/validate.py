@@ -151,8 +151,8 @@ def _print(rows, summary, skipped) -> None:
         "diff [nm]",
         "rec t [s]",
         "sim t [s]",
-        "violation rec / sim",
-        "<1 nm rec / sim",
+        "5 nm violation rec / sim [%]",
+        "<1 nm rec / sim [%]",
     ):
         t.add_column(c, justify="right")
     for r in rows:
@@ -174,12 +174,12 @@ def _print(rows, summary, skipped) -> None:
         "fw",
         "pairing",
         "mean |diff min| [nm]",
-        "median",
+        "median [nm]",
         "mean |diff t| [s]",
-        "median",
-        "5 nm status agrees",
-        "1 nm status agrees",
-        "NMAC status agrees",
+        "median [s]",
+        "5 nm status agrees [%]",
+        "1 nm status agrees [%]",
+        "NMAC status agrees [%]",
     ):
         s.add_column(c, justify="right")
     for r in summary:
