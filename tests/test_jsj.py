@@ -1,4 +1,4 @@
-"""JSJ estimator, policy step, training loop, and the table policy (algorithms.md §1.2–§1.4)."""
+"""JSJ estimator, policy step, training loop, and table policy (docs/algorithms.md §1.2–§1.4)."""
 
 import json
 import math

@@ -1,4 +1,4 @@
-"""The 2D message index (algorithms.md §1.5) is a range-checked bijection onto 0..421874."""
+"""The 2D message index (docs/algorithms.md §1.5) is a range-checked bijection onto 0..421874."""
 
 import itertools
 

@@ -1,4 +1,4 @@
-"""The 2D observation on hand-built geometries (thesis 2.2.1, algorithms.md §1.5).
+"""The 2D observation on hand-built geometries (thesis 2.2.1, docs/algorithms.md §1.5).
 
 Expected region codes come from hand geometry or from an independent oracle (dense time
 sampling of the straight-line relative motion, sectors computed in degrees), never from the

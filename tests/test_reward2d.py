@@ -1,4 +1,4 @@
-"""The 2D reward terms on hand-built states (thesis eq. 2.5, algorithms.md §6.1)."""
+"""The 2D reward terms on hand-built states (thesis eq. 2.5, docs/algorithms.md §6.1)."""
 
 import math
 

@@ -101,6 +101,7 @@ def run_scenario(
         "level_mix": cfg.level_mix,
         "level_counts": counts,
         "pilots": {f"level{k}": v for k, v in pilots.descriptions.items()},
+        "policy_files": {f"level{k}": v for k, v in pilots.files.items()},
         "fallback_levels": list(pilots.fallback_levels),
         "saa": cfg.saa.method,
         "responsibility": cfg.responsibility,
@@ -197,6 +198,7 @@ def encounter(
         "responsibility": responsibility,
         "pilots": names,
         "pilot_sources": {f"level{k}": v for k, v in pilots.descriptions.items()},
+        "policy_files": {f"level{k}": v for k, v in pilots.files.items()},
         "dynamic_level_k": pilots.dynamic_level_k,
         "seed": seed,
     }

@@ -45,7 +45,7 @@ class SAAParams:
 
 @dataclass(frozen=True)
 class EngineParams:
-    """Constants of one simulation; defaults follow the thesis and ``algorithms.md`` §7."""
+    """Constants of one simulation; defaults follow the thesis and ``docs/algorithms.md`` §7."""
 
     dt: float = 1.0  # s: integration step
     vertical: bool = True  # False: the 2D framework (vertical motion frozen)

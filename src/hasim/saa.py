@@ -2,7 +2,7 @@
 
 Both share the detection of :func:`hasim.geometry.conflict_1` (cylinder test
 within a time horizon and a scan radius; the earliest predicted loss of
-separation is resolved first). Resolution, per ``algorithms.md`` §4:
+separation is resolved first). Resolution, per ``docs/algorithms.md`` §4:
 
 * **SAA1** projects the UAS-relative velocity onto the nearer edge of the
   collision cone of half-angle eta = asin(R/|r|) around the line of sight:

@@ -110,5 +110,11 @@ def run(args) -> int:
         record_every=1 if (args.plot or args.out or args.view) else None,
     )
     print_metrics(res.episode.metrics, as_json=args.json, extra=res.info)
+    if not args.json:
+        flown = ", ".join(f"{k}: {v}" for k, v in res.info["pilot_sources"].items())
+        print(
+            f"pilots {flown}"
+            + "".join(f"; {k} from {v}" for k, v in res.info["policy_files"].items())
+        )
     write_outputs(res, args)
     return 0

@@ -15,7 +15,7 @@ For each distance horizon (5, 7.5, 10 nm) the same ``n`` random encounters
 =============  =========================================================================
 
 An episode ends when the pair is past CPA and beyond max(D_h, 5 nm) horizontally (the training
-episode's end, ``algorithms.md`` §2.4) or at ``t_max``. A *violation* is a loss of the 5 nm /
+episode's end, ``docs/algorithms.md`` §2.4) or at ``t_max``. A *violation* is a loss of the 5 nm /
 1000 ft separation at any step (metrics ``violations_manned_manned > 0``). Each encounter is
 classified once per horizon as *difficult to resolve* (no joint action sequence of the
 two-decision tree avoids a violation, :func:`~hasim.scenarios.random3d.difficult_to_resolve`);

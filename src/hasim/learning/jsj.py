@@ -1,6 +1,6 @@
 """Jaakkola–Singh–Jordan (1995) Monte-Carlo POMDP learner for table policies.
 
-Reads top to bottom (algorithms.md §1.2–§1.4):
+Reads top to bottom (docs/algorithms.md §1.2–§1.4):
 
 1. :class:`JSJConfig`  -- every knob, with its default and source.
 2. Numba kernels        -- the recursive every-visit discounted estimator of §1.2.

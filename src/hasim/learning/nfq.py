@@ -1,6 +1,6 @@
 """Neural Fitted Q Iteration (Riedmiller 2005), growing-batch variant, in one readable file.
 
-The loop (spec ``algorithms.md`` §2.1, §2.4): the MLP ``Q(s ++ code(a)) -> scalar`` is initialised
+The loop (``docs/algorithms.md`` §2.1, §2.4): the MLP ``Q(s ++ code(a)) -> scalar`` is initialised
 ONCE from U[-0.5, 0.5]; then per episode
 
 1. run one ε-greedy episode with the current Q_k and append its transitions (s, a, r, s', terminal)

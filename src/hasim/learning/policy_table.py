@@ -1,4 +1,4 @@
-"""A stochastic table policy pi(a|m) stored sparsely (algorithms.md §1.1, §1.3).
+"""A stochastic table policy pi(a|m) stored sparsely (docs/algorithms.md §1.1, §1.3).
 
 Only rows that were set (the messages visited in training) are stored; every other row is
 implicitly uniform. At query time an optional ``fallback_actions`` (an int or one action per

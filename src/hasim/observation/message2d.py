@@ -1,4 +1,4 @@
-"""The discrete 2D pilot message (algorithms.md §1.5).
+"""The discrete 2D pilot message (docs/algorithms.md §1.5).
 
 A message is what a 2D pilot "sees" at a decision step:
 

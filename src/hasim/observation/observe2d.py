@@ -1,4 +1,4 @@
-"""The 2D pilot observation (thesis 2.2.1, algorithms.md §1.5): traffic state -> message index.
+"""The 2D pilot observation (thesis 2.2.1, docs/algorithms.md §1.5): traffic state -> message index.
 
 For every observed (masked) manned aircraft A of a :class:`~hasim.traffic.Traffic`, in
 row-major (B, N) order:

@@ -1,4 +1,4 @@
-"""The 3D pilot observation (thesis 3.2.2, ``algorithms.md`` §5), vectorized over a Traffic.
+"""The 3D pilot observation (thesis 3.2.2, ``docs/algorithms.md`` §5), vectorized over a Traffic.
 
 A 3D pilot sees a portion of a sphere around itself: radius = its **distance horizon** D_h
 (5, 7.5 or 10 nm), half-angles ``fov_h`` (horizontal, about the own heading) and ``fov_v``
@@ -10,8 +10,8 @@ A 3D pilot sees a portion of a sphere around itself: radius = its **distance hor
 :func:`observe_3d` returns the first 11 (everything but the candidate action); the pilot appends
 the 4-number code of each candidate action (:data:`ACTION_CODES`) when it evaluates Q.
 
-Definitions (the thesis's figures are missing; these are ``algorithms.md`` §5's recommendations,
-flagged there as reconstructions):
+Definitions (the thesis's figures are missing; these are ``docs/algorithms.md`` §5's
+recommendations, flagged there as reconstructions):
 
 * **intruder status** = 1 when some other active aircraft j is inside the field of view and is
   predicted, at constant velocity, to come within D_h horizontally and ``vertical_band`` (1000 ft)
@@ -170,7 +170,7 @@ EncounterScheme = Callable[
 
 
 def _musavi_rec(dpsi, dh, dhdot, config):
-    """``algorithms.md`` §5 tables (a guess consistent with the coding only; see module doc)."""
+    """``docs/algorithms.md`` §5 tables (a guess consistent with the coding only; see above)."""
     dpsi = wrap_angle(dpsi)
     right = np.pi / 2
     enc_h = np.where(

@@ -1,4 +1,4 @@
-"""Dynamic level-k reasoning (thesis 3.2.1, reconstructed in ``algorithms.md`` §3.2).
+"""Dynamic level-k reasoning (thesis 3.2.1, reconstructed in ``docs/algorithms.md`` §3.2).
 
 A level-1 or level-2 manned pilot who detects a conflict watches its intruder for ``t_obs``
 (10 s), then projects both trajectories at their current velocities over ``t_proj`` (20 s); on a

@@ -3,7 +3,7 @@
 ``NFQPilot.observe`` builds the 11-number 3D observation (:mod:`hasim.observation.observe3d`);
 ``act`` evaluates Q(s, a) for the five actions with the exported numpy :class:`~hasim.learning.
 mlp.MLP` (no torch) and takes the argmax, or samples from softmax(Q / T) when a temperature T
-is given (bounded rationality, ``algorithms.md`` §2.4 REC; one uniform draw per pilot).
+is given (bounded rationality, ``docs/algorithms.md`` §2.4 REC; one uniform draw per pilot).
 
 Importing this module registers the shipped networks as pilots ``level1`` and ``level2`` of the
 ``3d`` framework: files ``hasim/data/policies/3d_level{k}.npz/.json``, loaded lazily. They are

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -186,6 +186,7 @@ class PilotResolution:
     sources: tuple[str, ...]  # policy file stems of the learned pilots
     dynamic_level_k: bool  # 3D dynamic level-k switching applies
     horizon: float | None = None  # m, the pilots' distance horizon (None: their default)
+    files: dict[int, str] = field(default_factory=dict)  # level -> policy file stem flown
 
     @property
     def note(self) -> str:
@@ -247,6 +248,7 @@ def resolve_pilots(
     pilots: dict[int, Pilot] = {0: Level0Pilot()}
     descriptions: dict[int, str] = {0: "level0"}
     fallback: list[int] = []
+    files: dict[int, str] = {}
     applied_all: list[bool] = []
     sources: list[str] = []
 
@@ -272,6 +274,7 @@ def resolve_pilots(
             continue
         pilots[k] = found.pilot
         descriptions[k] = found.description
+        files[k] = found.source or ""
         if found.ratio_applied is not None:
             applied_all.append(found.ratio_applied)
     # toggling between a learned level and a level-0 stand-in is moot: no dynamic level-k then
@@ -285,6 +288,7 @@ def resolve_pilots(
             else:
                 pilots[k] = found.pilot
                 descriptions[k] = f"{found.description} (reached by switching only)"
+                files[k] = found.source or ""
     ratio_applied = (
         None if reward_ratio is None else (bool(applied_all) and all(applied_all) and not fallback)
     )
@@ -297,4 +301,5 @@ def resolve_pilots(
         sources=tuple(sources),
         dynamic_level_k=dynamic,
         horizon=horizon,
+        files=files,
     )

@@ -1,4 +1,4 @@
-"""The 2D pilot reward (thesis eq. 2.5, algorithms.md §6.1), per decision interval.
+"""The 2D pilot reward (thesis eq. 2.5, docs/algorithms.md §6.1), per decision interval.
 
     r = w1 (-C) + w2 (-S) + w3 (-CA) + w4 D + w5 (-P) + w6 (-E)
 
@@ -16,7 +16,7 @@ over one decision interval [t, t + dt] of an aircraft A (dt = decision period, S
 * ``E``  -- 1 if the action of the interval is not "straight" (a new move), else 0.
 
 V is the aircraft's (constant) speed and dt the interval's duration, so V dt is the most it can
-fly in the interval. Default weights (100, 10, 1, 2, 1, 0.5) are algorithms.md §6.3's [REC].
+fly in the interval. Default weights (100, 10, 1, 2, 1, 0.5) are docs/algorithms.md §6.3's [REC].
 """
 
 from __future__ import annotations

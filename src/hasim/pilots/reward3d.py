@@ -1,6 +1,6 @@
 """The 3D pilot reward of thesis 3.2.2: r = w1 (-C) + w2 (-S) + w3 (-A) + w4 (-P).
 
-Per decision step (5 s) and pilot (``algorithms.md`` §6.2):
+Per decision step (5 s) and pilot (``docs/algorithms.md`` §6.2):
 
 * **C**: the most aircraft inside the pilot's collision cylinder (500 ft horizontal, 100 ft
   vertical) at any integration step of the decision step (``MetricsState.near_col``);

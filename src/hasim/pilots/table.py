@@ -3,7 +3,7 @@
 ``TablePilot.observe`` turns the traffic into message indices (:mod:`hasim.observation.observe2d`)
 and ``act`` samples one action per message from the table (one uniform draw each, so runs are
 reproducible for a given generator). Messages never visited in training are uniform (the
-algorithm's own default, algorithms.md §1.3) or, with ``unvisited="bda"``, the best destination
+algorithm's own default, docs/algorithms.md §1.3) or, with ``unvisited="bda"``, the best destination
 action.
 
 Importing this module registers the shipped policies as pilots ``level1`` and ``level2`` of

@@ -6,7 +6,7 @@ range, so the rest are named parameters of :class:`Random3DConfig`). Per encount
 * speeds V0, V1 ~ U[150, 550] kt; own heading ~ U[0, 360) deg; relative heading ~ U[0, 360)
   (every approach geometry: head-on, crossing, overtaking), redrawn while the horizontal closing
   speed is below ``min_closing_speed`` (150 kt) -- slower pairs would not even reach each other
-  within the 300 s episode of ``algorithms.md`` §2.4;
+  within the 300 s episode of ``docs/algorithms.md`` §2.4;
 * each aircraft level with probability ``p_level`` (1/2), else climbing/descending at a
   vertical rate ~ U[-3000, 3000] ft/min, its pitch asin(vz / V) clipped to the pilots' 10 deg
   pitch limit (thesis sample 2 climbs at 1968 ft/min);
@@ -259,7 +259,7 @@ def random_encounters_3d(
 
 def encounter_over(traffic: Traffic, horizon) -> np.ndarray:
     """(B,) True where every pair of active aircraft is diverging horizontally and farther
-    apart than ``horizon`` [m, scalar or (B,)] -- the end of an encounter (``algorithms.md``
+    apart than ``horizon`` [m, scalar or (B,)] -- the end of an encounter (``docs/algorithms.md``
     §2.4 REC: past CPA and beyond the distance horizon). Episodes with < 2 active are over."""
     rel = traffic.pos[:, None, :, :] - traffic.pos[:, :, None, :]
     w = traffic.vel[:, None, :, :] - traffic.vel[:, :, None, :]

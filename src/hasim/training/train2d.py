@@ -1,4 +1,4 @@
-"""Level-k training of the 2D table pilots (thesis 2.1.3, algorithms.md §1.4), top to bottom.
+"""Level-k training of the 2D table pilots (thesis 2.1.3, docs/algorithms.md §1.4), top to bottom.
 
 1. :class:`Train2DConfig` -- every knob in one typed, JSON-able dataclass.
 2. Training scenarios -- :func:`random_encounters_2d` (two aircraft, conflict detected

@@ -9,7 +9,7 @@ against the level-1 network just written to the same directory)::
 
 (equivalently ``python -m hasim.training.train3d --level 1 --out ...``).
 
-**Episode** (``algorithms.md`` §2.4 REC; the thesis's definition is truncated): one random 3D
+**Episode** (``docs/algorithms.md`` §2.4 REC; the thesis's definition is truncated): one random 3D
 encounter (:mod:`hasim.scenarios.random3d`) of the trainee (aircraft 0) and one level-(k-1)
 intruder, started 20 s before the straight-line entry into the trainee's observation cylinder
 (so the pilot detects it at once, as in the experiments); in a share ``p_harmless`` (50 %) of
@@ -97,7 +97,7 @@ from .interrupt import StopRequest
 CHECKPOINT_FORMAT = "hasim.train3d.checkpoint"
 
 DEFAULT_NFQ = NFQConfig(
-    hidden_sizes=(20, 20),  # 15-20-20-1, tanh, linear output (algorithms.md §2.4 REC)
+    hidden_sizes=(20, 20),  # 15-20-20-1, tanh, linear output (docs/algorithms.md §2.4 REC)
     gamma=0.9,  # per 5 s decision
     rprop_epochs=150,
     reward_scale=10.0,  # per-step rewards are -111..0; targets then stay ~|10|

@@ -5,7 +5,7 @@
 # first fall, then rise again (pilots over-react).
 # r is applied by flying policies trained at that r: {2d_level1_r10, ...}.npz in
 # pilots.policy_dir or the shipped policies; without them every cell flies the same shipped
-# policy and the report says the axis was not applied. r values: algorithms.md §6.3 [REC].
+# policy and the report says the axis was not applied. r values: docs/algorithms.md §6.3 [REC].
 name: fig2_11_reward_ratio
 title: "Sensitivity to the reward-weight ratio r at several traffic densities (Fig. 2.11)"
 figure: reward_ratio

@@ -1,6 +1,6 @@
 # Thesis Fig. 2.13 (2.4.2): SAA1 time horizon x distance horizon (scan radius) in the crowded
 # 2D airspace. Thesis: larger horizons -> more UAS deviation and flight time, less manned
-# deviation, generally fewer violations up to a point. Sweep values: algorithms.md §7 [REC].
+# deviation, generally fewer violations up to a point. Sweep values: docs/algorithms.md §7 [REC].
 name: fig2_13_saa1_horizons
 title: "SAA1: time and distance horizons (Fig. 2.13)"
 figure: saa_horizons

@@ -24,5 +24,5 @@ quick:
   axes:
     time_horizon_s: [20, 60, 120]
     scan_radius_nm: [5, 10, 20]
-# SAA2 in its geometric reading (algorithms.md §4.3); set fixed.saa2_mode: literal for the other.
+# SAA2 in its geometric reading (docs/algorithms.md §4.3); set fixed.saa2_mode: literal for the other.
 # root_seed equals Fig. 2.13's on purpose: SAA1 and SAA2 fly identical traffic, compared pairwise.
