@@ -95,12 +95,12 @@ def warm_up_kernels(delay: float = 2.0) -> None:
 
     import numpy as np
 
-    from ..engine import _advance
+    from ..engine.kernel import advance_kernel
     from ..observation.observe2d import _observe_kernel, messages_2d
     from ..scenarios.encounters import single_encounter_2d
     from ..simulation import run_episode
 
-    kernels = (_advance, _observe_kernel)
+    kernels = (advance_kernel, _observe_kernel)
     if all(k.signatures for k in kernels):
         return  # already compiled or loaded in this process
 
