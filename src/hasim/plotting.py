@@ -71,6 +71,14 @@ def _tracks(ax, rec: Recorder, traffic0: Traffic, b: int, colour_by_level: bool)
             ax.plot(x[-1], y[-1], "s", color=c, mec="k", ms=7, zorder=3)
 
 
+def _aircraft(ax, traffic0: Traffic, b: int, i: int, x: float, y: float) -> None:
+    """One aircraft's marker in a snapshot: a cyan triangle (UAS) or a level-coloured square."""
+    if traffic0.is_uas[b, i]:
+        ax.plot(x, y, ms=9, zorder=4, ls="", **UAS_STYLE)
+    else:
+        ax.plot(x, y, "s", color=_manned_colour(traffic0, b, i, True), mec="k", ms=4, zorder=3)
+
+
 def _distance_panel(ax, t, y, limit, ylabel, label):
     ax.plot(t, y, color="b", label="closest pair")
     ax.axhline(limit, color="r", ls="--", lw=1, label=label)
@@ -222,12 +230,7 @@ def plot_snapshot(
             )
         if now[i]:
             n_active += 1
-            x, y = m_to_nm(d[k, i, 0]), m_to_nm(d[k, i, 1])
-            if uas[i]:
-                ax.plot(x, y, ms=9, zorder=4, ls="", **UAS_STYLE)
-            else:
-                c = _manned_colour(traffic0, episode, i, True)
-                ax.plot(x, y, "s", color=c, mec="k", ms=4, zorder=3)
+            _aircraft(ax, traffic0, episode, i, m_to_nm(d[k, i, 0]), m_to_nm(d[k, i, 1]))
     if box is not None:
         ax.set_xlim(m_to_nm(box[0]), m_to_nm(box[1]))
         ax.set_ylim(m_to_nm(box[2]), m_to_nm(box[3]))
@@ -254,12 +257,7 @@ def plot_snapshot(
     if vertical:
         ax3 = axes[2]
         for i in np.flatnonzero(now):
-            x, z = m_to_nm(d[k, i, 0]), m_to_ft(d[k, i, 2])
-            if uas[i]:
-                ax3.plot(x, z, ms=8, zorder=4, ls="", **UAS_STYLE)
-            else:
-                c = _manned_colour(traffic0, episode, i, True)
-                ax3.plot(x, z, "s", color=c, mec="k", ms=4, zorder=3)
+            _aircraft(ax3, traffic0, episode, i, m_to_nm(d[k, i, 0]), m_to_ft(d[k, i, 2]))
         if box is not None:
             ax3.set_xlim(m_to_nm(box[0]), m_to_nm(box[1]))
         ax3.set_xlabel("east [nm]")

@@ -75,6 +75,24 @@ def check_suffix(option: str, path: str | None, allowed: tuple[str, ...], what: 
 PLOT_SUFFIXES = (".png", ".pdf", ".svg")
 
 
+def add_output_options(p, picture: str) -> None:
+    """--json, --plot, --out and --view of a command that simulates one episode."""
+    p.add_argument("--json", action="store_true", help="print metrics as JSON (SI units)")
+    p.add_argument(
+        "--plot",
+        metavar="FILE.png",
+        help=f"draw the thesis-style {picture} as png, pdf or svg (default: none)",
+    )
+    p.add_argument(
+        "--out", metavar="FILE.parquet", help="write trajectories (SI) as Parquet (default: none)"
+    )
+    p.add_argument(
+        "--view",
+        metavar="FILE.html",
+        help="write the browser replay, self-contained HTML (default: none)",
+    )
+
+
 def _kernels_cached(kernels) -> bool | None:
     """Whether numba's on-disk cache holds valid entries for every kernel (None: unknown)."""
     try:

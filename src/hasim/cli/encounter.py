@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from ..pilots.registry import PILOT_NAMES
 from . import UsageError
-from ._common import add_saa_options, print_metrics
+from ._common import add_output_options, add_saa_options, print_metrics
 from .run import check_outputs, write_outputs
 
 
@@ -68,20 +68,7 @@ def register(sub) -> None:
     p.add_argument(
         "--seed", type=int, default=0, help="seed of the stochastic pilots' random draws"
     )
-    p.add_argument("--json", action="store_true", help="print metrics as JSON (SI units)")
-    p.add_argument(
-        "--plot",
-        metavar="FILE.png",
-        help="draw the thesis-style picture as png, pdf or svg (default: none)",
-    )
-    p.add_argument(
-        "--out", metavar="FILE.parquet", help="write trajectories (SI) as Parquet (default: none)"
-    )
-    p.add_argument(
-        "--view",
-        metavar="FILE.html",
-        help="write the browser replay, self-contained HTML (default: none)",
-    )
+    add_output_options(p, "picture")
     p.set_defaults(func=run, record_every=1)
 
 

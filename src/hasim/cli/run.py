@@ -10,7 +10,13 @@ The same run from Python: ``hasim.run_scenario(path, **overrides)``.
 from __future__ import annotations
 
 from . import UsageError
-from ._common import PLOT_SUFFIXES, RESPONSIBILITY_HELP, check_suffix, print_metrics
+from ._common import (
+    PLOT_SUFFIXES,
+    RESPONSIBILITY_HELP,
+    add_output_options,
+    check_suffix,
+    print_metrics,
+)
 
 
 def register(sub) -> None:
@@ -90,26 +96,13 @@ def register(sub) -> None:
         action="store_true",
         help="fly level-0 for any level whose learned policy is missing (default: stop)",
     )
-    p.add_argument("--json", action="store_true", help="print metrics as JSON (SI units)")
-    p.add_argument(
-        "--plot",
-        metavar="FILE.png",
-        help="draw the thesis-style snapshot as png, pdf or svg (default: none)",
-    )
+    add_output_options(p, "snapshot")
     p.add_argument(
         "--snapshot-at",
         type=float,
         default=None,
         metavar="S",
         help="time of the snapshot [s] (default: t_max / 4, when the airspace is still full)",
-    )
-    p.add_argument(
-        "--out", metavar="FILE.parquet", help="write trajectories (SI) as Parquet (default: none)"
-    )
-    p.add_argument(
-        "--view",
-        metavar="FILE.html",
-        help="write the browser replay, self-contained HTML (default: none)",
     )
     p.add_argument(
         "--record-every",
