@@ -192,5 +192,8 @@ def run(args) -> int:
             f"{info['t_max_s']:g} s in {info['wall_time_s']:.2f} s wall; "
             f"{info['active_at_end']} still flying"
         )
+        files = res.info["policy_files"]
+        if any("data/policies" not in v for v in files.values()):
+            print(f"policy files: {res.info['policy_files']}")
     write_outputs(res, args, args.snapshot_at)
     return 0
