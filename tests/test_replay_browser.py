@@ -58,8 +58,10 @@ def replay(tmp_path_factory):
     return res.view(d / "replay.html"), res.trajectories
 
 
-@pytest.fixture()
+@pytest.fixture(scope="module")
 def page(browser, replay):
+    """One page for the module (loading 5 MB of inlined plotly.js takes seconds); every test
+    sets the time it looks at, and console errors accumulate over all of them."""
     pg = browser.new_page(viewport={"width": 1200, "height": 1000})
     errors, requests = [], []
     pg.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
@@ -103,6 +105,7 @@ def _set_time(page, k: int) -> None:
 def test_page_loads_offline_without_console_errors(page):
     assert page.errors == []
     assert all(u.startswith("file:") for u in page.requests), page.requests
+    _set_time(page, 0)
     assert "t = 0 s" in page.inner_text("#clock")
     legend = page.evaluate("document.querySelector('#plot .legend').textContent")
     for name in ("level-0 pilot", "UAS", "loss of separation"):
@@ -110,6 +113,7 @@ def test_page_loads_offline_without_console_errors(page):
 
 
 def test_moving_the_slider_moves_the_aircraft(page):
+    _set_time(page, 0)
     before = page.evaluate(DRAWN, ["x", "y"])
     _set_time(page, 40)
     after = page.evaluate(DRAWN, ["x", "y"])
