@@ -21,7 +21,6 @@ _FACTORIES: dict[tuple[str, str], Callable[[], Pilot]] = {
     ("2d", "level0"): Level0Pilot,
     ("3d", "level0"): Level0Pilot,
 }
-_LEVEL = {"level0": 0, "level1": 1, "level2": 2}
 
 
 def shipped_policy_dir() -> Path:
@@ -70,17 +69,3 @@ def get_pilot(name: str, framework: str) -> Pilot:
             f"pilot {name!r} is not available for the {framework} framework "
             f"(have: {sorted(n for f, n in _FACTORIES if f == framework)})"
         ) from None
-
-
-def load_pilots(names: list[str], framework: str) -> tuple[dict[int, Pilot], list[int]]:
-    """Pilots keyed by level, and the level of each named pilot."""
-    pilots: dict[int, Pilot] = {}
-    levels = []
-    for n in names:
-        if n not in _LEVEL:
-            raise ValueError(f"unknown pilot {n!r}; expected one of {PILOT_NAMES}")
-        k = _LEVEL[n]
-        levels.append(k)
-        if k not in pilots:
-            pilots[k] = get_pilot(n, framework)
-    return pilots, levels
