@@ -1,0 +1,47 @@
+"""The one pilot resolver: search order, fallbacks, dynamic level-k."""
+
+from __future__ import annotations
+
+import pytest
+
+from hasim.learning.policy_table import PolicyTable
+from hasim.observation.message2d import N_ACTIONS, N_MESSAGES
+from hasim.pilots import registry
+from hasim.pilots.dynamic import DynamicLevelK
+from hasim.pilots.level0 import Level0Pilot
+from hasim.pilots.resolve import PolicyUnavailable, level_of, resolve_pilots
+
+
+def test_levels_by_name_or_number():
+    assert [level_of(x) for x in ("level0", "level2", 1)] == [0, 2, 1]
+    with pytest.raises(ValueError, match="level3"):
+        level_of("level3")
+
+
+def test_3d_dynamic_level_k_brings_the_level_a_switch_leads_to():
+    res = resolve_pilots("3d", [0, 1], dynamic_level_k=True)
+    assert set(res.pilots) == {0, 1, 2} and res.dynamic_level_k
+    assert "reached by switching only" in res.descriptions[2]
+    (hook,) = res.hooks()
+    assert isinstance(hook, DynamicLevelK) and res.hooks()[0] is not hook  # fresh per batch
+    assert resolve_pilots("2d", [1], dynamic_level_k=True).dynamic_level_k is False
+
+
+def test_missing_policies_error_or_fly_level0(monkeypatch, tmp_path):
+    def none_shipped(name, framework):
+        if name == "level0":
+            return Level0Pilot()
+        raise FileNotFoundError(name)
+
+    monkeypatch.setattr(registry, "get_pilot", none_shipped)
+    monkeypatch.setattr(registry, "shipped_policy_dir", lambda: tmp_path / "nothing")
+    with pytest.raises(PolicyUnavailable, match=str(tmp_path)):
+        resolve_pilots("2d", ["level1"], policy_dir=tmp_path)
+    res = resolve_pilots("3d", [1, 2], missing="level0", dynamic_level_k=True)
+    assert res.fallback_levels == (1, 2) and not res.dynamic_level_k
+    assert all(isinstance(res.pilots[k], Level0Pilot) for k in (1, 2))
+    PolicyTable(N_MESSAGES, N_ACTIONS, {"level": 1}).save(tmp_path / "2d_level1")
+    res = resolve_pilots("2d", [1], policy_dir=tmp_path)
+    assert res.files == {1: str(tmp_path / "2d_level1")} and res.fallback_levels == ()
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        resolve_pilots("2d", [1], policy_dir=tmp_path / "typo")
