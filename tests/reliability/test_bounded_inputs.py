@@ -147,9 +147,6 @@ def test_scenario_aircraft_cap(in_tmp):
 
 
 def test_run_refuses_a_scenario_too_large_to_simulate(cli, in_tmp, monkeypatch):
-    from hasim.cli import run as runmod
-
-    monkeypatch.setattr(runmod, "check_pair_state", runmod.check_pair_state)
     monkeypatch.setattr(limits, "MAX_PAIR_STATE_BYTES", 1000)
     (in_tmp / "s.yaml").write_text(
         "framework: 2d\nt_max_s: 10\nlevel_mix: [1, 0, 0]\naircraft:\n"

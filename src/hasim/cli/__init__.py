@@ -19,6 +19,14 @@ SUBCOMMANDS = (
     "results",
     "figures",
     "reproduce",
+    "view",
+    "export",
+)
+
+
+# subcommands that simulate: the kernels are compiled (first run) or loaded before they start
+SIMULATING = frozenset(
+    {"encounter", "train", "experiment", "run", "validate", "sweep", "reproduce"}
 )
 
 
@@ -26,9 +34,33 @@ class UsageError(Exception):
     """A user error: printed without a traceback, exit status 2."""
 
 
-class _Parser(argparse.ArgumentParser):
-    """argparse, except that ``--option=--`` is "expected one argument" (argparse would drop
-    the ``--`` and hand the command an empty list instead of calling the option's type)."""
+class HelpFormatter(argparse.RawDescriptionHelpFormatter):
+    """Descriptions as written; every option with a value shows its default."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        if (
+            "default" in text
+            or action.default is None
+            or action.default is argparse.SUPPRESS
+            or action.default is False
+            or not action.option_strings
+            or action.required
+        ):
+            return text
+        if isinstance(action.default, list | tuple):
+            return f"{text} (default: {' '.join(str(x) for x in action.default)})"
+        return f"{text} (default: %(default)s)"
+
+
+class Parser(argparse.ArgumentParser):
+    """The ``hasim`` parser and all its subcommand parsers: one help layout; ``--option=--``
+    is "expected one argument" (argparse would drop the ``--`` and hand the command an empty
+    list instead of calling the option's type)."""
+
+    def __init__(self, *args, **kwargs):
+        kwargs["formatter_class"] = HelpFormatter
+        super().__init__(*args, **kwargs)
 
     def _get_values(self, action, arg_strings):
         if action.nargs is None and arg_strings == ["--"] and action.option_strings:
@@ -39,7 +71,7 @@ class _Parser(argparse.ArgumentParser):
 def build_parser() -> argparse.ArgumentParser:
     from .. import __version__
 
-    p = _Parser(prog="hasim", description="Hybrid Airspace SIMulator")
+    p = Parser(prog="hasim", description="Hybrid Airspace SIMulator")
     p.add_argument("--version", action="version", version=f"hasim {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
     for name in SUBCOMMANDS:
@@ -55,12 +87,19 @@ def _message(e: BaseException) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run one command; bad input, a refused or failed file, an unavailable scenario: one
-    ``hasim CMD: error: ...`` message on stderr and exit status 2, never a traceback."""
+    """Run one command; bad input, a refused or failed file, an unavailable scenario, a
+    missing extra: one ``hasim CMD: error: ...`` message on stderr and exit status 2, never a
+    traceback."""
+    from ..extras import MissingExtra
+
     args = build_parser().parse_args(argv)
     try:
+        if args.command in SIMULATING:
+            from ._common import warm_up_kernels
+
+            warm_up_kernels()
         return int(args.func(args) or 0)
-    except (UsageError, ValueError, OSError) as e:
+    except (UsageError, ValueError, OSError, LookupError, MissingExtra) as e:
         print(f"hasim {args.command}: error: {_message(e)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -1,6 +1,6 @@
 """The 3D training environment: which encounters a trainee flies, and how one batch is flown.
 
-**An episode** (``algorithms.md`` §2.4 REC; the thesis's definition is truncated): one random
+**An episode** (``docs/algorithms.md`` §2.4 REC; the thesis's definition is truncated): one random
 3D encounter (:mod:`hasim.scenarios.random3d`) of the trainee (aircraft 0) and one
 level-(k-1) intruder, starting where the intruder enters the distance horizon (thesis 3.2.1).
 Two kinds of variation make the trainee see what it must learn beyond the conflict itself:

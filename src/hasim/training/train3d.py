@@ -79,7 +79,7 @@ from .runner import TrainOutcome
 CHECKPOINT_FORMAT = "hasim.train3d.checkpoint"
 
 DEFAULT_NFQ = NFQConfig(
-    hidden_sizes=(20, 20),  # 15-20-20-1, tanh, linear output (algorithms.md §2.4 REC)
+    hidden_sizes=(20, 20),  # 15-20-20-1, tanh, linear output (docs/algorithms.md §2.4 REC)
     gamma=0.9,  # per 5 s decision
     rprop_epochs=150,
     reward_scale=10.0,  # per-step rewards are -111..0; targets then stay ~|10|
@@ -255,7 +255,7 @@ def has_converged(evals: dict[str, list], config: Train3DConfig, epsilon: float)
 
 
 def goal_hints(config: Train3DConfig) -> tuple[np.ndarray, np.ndarray] | None:
-    """Hint-to-goal patterns (Riedmiller 2005; ``algorithms.md`` §2.4): the goal state -- on
+    """Hint-to-goal patterns (Riedmiller 2005; ``docs/algorithms.md`` §2.4): the goal state -- on
     the ideal trajectory, nothing in view -- holding has the value 0, which is exact here: the
     reward of such a step is 0 and, the encounter being over, the episode ends there. The
     ``nfq.hint_to_goal_patterns`` patterns (every previous action equally often) anchor the
