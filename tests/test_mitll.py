@@ -17,11 +17,6 @@ NM = 1852.0
 
 
 @pytest.fixture(scope="module")
-def encs():
-    return mitll.load_encounters()
-
-
-@pytest.fixture(scope="module")
 def raw():
     base = mitll.default_dir()
     return [np.loadtxt(str(base / f)).reshape(50, 51, 10) for f in ("cor_ac1.txt", "cor_ac2.txt")]
@@ -43,16 +38,16 @@ def test_packaged_copies_are_the_documented_files():
         assert (base.parent / "LICENSES" / lic).is_file()
 
 
-def test_shapes_and_ids(encs):
-    assert [e.id for e in encs] == list(range(1, 51))
-    for e in encs:
+def test_shapes_and_ids(mitll_encounters):
+    assert [e.id for e in mitll_encounters] == list(range(1, 51))
+    for e in mitll_encounters:
         assert e.tracks.shape == (2, 51, len(mitll.TRACK_FIELDS))
         np.testing.assert_array_equal(e.t, np.arange(51.0))
         assert e.airspace in "BCDO" and 1 <= e.L <= 5 and e.chi in (1, 2)
 
 
-def test_enu_swap_and_si_conversion(encs, raw):
-    tr = mitll.stack_tracks(encs)  # (50, 2, 51, F)
+def test_enu_swap_and_si_conversion(mitll_encounters, raw):
+    tr = mitll.stack_tracks(mitll_encounters)  # (50, 2, 51, F)
     for k in range(2):
         r = raw[k]
         np.testing.assert_allclose(tr[:, k, :, TF["x_east"]], r[..., 7] * FT)  # file y = east
@@ -64,8 +59,8 @@ def test_enu_swap_and_si_conversion(encs, raw):
         np.testing.assert_allclose(tr[:, k, :, TF["psi_dot"]], np.radians(r[..., 3]))
 
 
-def test_enc_variables_match_tracks_at_t0(encs):
-    for e in encs:
+def test_enc_variables_match_tracks_at_t0(mitll_encounters):
+    for e in mitll_encounters:
         s = mitll.initial_state(e)
         np.testing.assert_allclose(s.v, [e.v1, e.v2], rtol=1e-9)
         np.testing.assert_allclose(s.vz, [e.h1_dot, e.h2_dot], atol=1e-9)
@@ -76,8 +71,8 @@ def test_enc_variables_match_tracks_at_t0(encs):
         np.testing.assert_array_equal(s.pos[:, 2], e.track("z_up")[:, 0])
 
 
-def test_geometry_at_tca(encs):
-    for e in encs:
+def test_geometry_at_tca(mitll_encounters):
+    for e in mitll_encounters:
         x, y, z, psi = (e.track(f)[:, 40] for f in ("x_east", "y_north", "z_up", "psi"))
         rh = np.hypot(x[1] - x[0], y[1] - y[0])
         assert abs(rh - e.hmd) < 10.0, e.id  # m; hmd is given to 1e-4 nm
@@ -91,18 +86,18 @@ def test_geometry_at_tca(encs):
         assert ((y[1] - y[0]) > 0) == (e.chi == 1), e.id
 
 
-def test_minimum_separation_at_tca(encs):
-    recs = {e.id: mitll.separation(e) for e in encs}
+def test_minimum_separation_at_tca(mitll_encounters):
+    recs = {e.id: mitll.separation(e) for e in mitll_encounters}
     at_tca = [i for i, r in recs.items() if abs(r.t_min_horizontal - 40.0) <= 0.25]
     assert len(at_tca) == 49
     assert set(recs) - set(at_tca) == {6}
     assert recs[6].t_min_horizontal == pytest.approx(0.0)
     for i in at_tca:
-        assert recs[i].min_horizontal == pytest.approx(encs[i - 1].hmd, abs=15.0)
+        assert recs[i].min_horizontal == pytest.approx(mitll_encounters[i - 1].hmd, abs=15.0)
 
 
-def test_separation_record_definition(encs):
-    e = encs[2]
+def test_separation_record_definition(mitll_encounters):
+    e = mitll_encounters[2]
     r = mitll.separation(e)
     dx = e.track("x_east")[1] - e.track("x_east")[0]
     dy = e.track("y_north")[1] - e.track("y_north")[0]
@@ -117,8 +112,8 @@ def test_separation_record_definition(encs):
     assert not mitll.separation(e, h_sep=1.0, v_sep=1.0).violation
 
 
-def test_kinematic_consistency_enu(encs):
-    tr = mitll.stack_tracks(encs)
+def test_kinematic_consistency_enu(mitll_encounters):
+    tr = mitll.stack_tracks(mitll_encounters)
     gs = tr[..., :-1, TF["gs"]]
     psi = tr[..., TF["psi"]]
     mid = 0.5 * (psi[..., :-1] + psi[..., 1:])  # heading lags the turn command

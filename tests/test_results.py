@@ -178,6 +178,7 @@ def test_store_refuses_foreign_dirs(tmp_path):
         ResultStore.open(tmp_path)
 
 
+@pytest.mark.slow
 def test_reproduce_smoke(tmp_path):
     from hasim.experiments.reproduce import reproduce
 

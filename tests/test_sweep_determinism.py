@@ -5,7 +5,6 @@ from __future__ import annotations
 import importlib.util
 
 import numpy as np
-import pyarrow as pa
 import pytest
 
 from hasim.experiments.runner import chunk_seeds, run_sweep
@@ -28,14 +27,6 @@ episodes_per_repetition: 10
 episodes_per_chunk: 12
 root_seed: 42
 """
-
-
-def ipc_bytes(table: pa.Table) -> bytes:
-    """Canonical bytes of a table (NaN-safe, unlike Table.equals)."""
-    sink = pa.BufferOutputStream()
-    with pa.ipc.new_stream(sink, table.schema) as w:
-        w.write_table(table.combine_chunks())
-    return sink.getvalue().to_pybytes()
 
 
 @pytest.fixture(scope="module")
@@ -70,13 +61,13 @@ def test_pilots_are_stochastic_and_learned(reference):
     assert np.nanmax(table.column("deviation_manned").to_numpy()) > 100.0
 
 
-def test_two_workers_identical(experiment, reference):
+def test_two_workers_identical(experiment, reference, ipc_bytes):
     table, files = run(experiment, "w2", workers=2)
     assert ipc_bytes(table) == ipc_bytes(reference[0])
     assert files == reference[1]  # the Parquet files themselves, byte for byte
 
 
-def test_dask_identical(experiment, reference):
+def test_dask_identical(experiment, reference, ipc_bytes):
     if importlib.util.find_spec("distributed") is None:
         pytest.skip("dask[distributed] not installed")
     table, files = run(experiment, "dask", workers=2, dask=True)

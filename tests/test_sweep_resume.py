@@ -9,7 +9,6 @@ import sys
 import time
 from pathlib import Path
 
-import pyarrow as pa
 import pytest
 
 from hasim.experiments.runner import run_sweep
@@ -28,13 +27,6 @@ root_seed: 9
 quick: {repetitions: 2}
 """
 N_CHUNKS = 2 * 60
-
-
-def ipc_bytes(table: pa.Table) -> bytes:
-    sink = pa.BufferOutputStream()
-    with pa.ipc.new_stream(sink, table.schema) as w:
-        w.write_table(table.combine_chunks())
-    return sink.getvalue().to_pybytes()
 
 
 def kill_midway(exp_path: Path, store: Path, workers: int, after: int) -> int:
@@ -86,7 +78,7 @@ def setup(tmp_path_factory):
 
 
 @pytest.mark.parametrize("workers", [1, 2])
-def test_kill_then_resume_gives_exactly_the_rows(setup, workers):
+def test_kill_then_resume_gives_exactly_the_rows(setup, workers, ipc_bytes):
     d, exp, reference = setup
     store = d / f"killed{workers}"
     n_before = kill_midway(d / "exp.yaml", store, workers, after=5)

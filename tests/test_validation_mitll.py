@@ -5,21 +5,18 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hasim.realdata.mitll import TF, load_encounters, separation
+from hasim.realdata.mitll import TF, separation
 from hasim.validation import mitll as val
 
 NM = 1852.0
 
 
 @pytest.fixture(scope="module")
-def encs():
-    return load_encounters()
-
-
-@pytest.fixture(scope="module")
-def level0(encs):
+def level0(mitll_encounters):
     return {
-        fw: val.simulate(encs, framework=fw, pairing="level0-level0", n_replicates=2, seed=1)
+        fw: val.simulate(
+            mitll_encounters, framework=fw, pairing="level0-level0", n_replicates=2, seed=1
+        )
         for fw in ("2d", "3d")
     }
 
@@ -29,10 +26,12 @@ def _xyz(tracks):
 
 
 @pytest.mark.parametrize("fw", ["2d", "3d"])
-def test_recreated_initial_state_equals_recorded(encs, fw):
-    tr = val.recreate(encs, fw, levels=(1, 0), n_replicates=3)
+def test_recreated_initial_state_equals_recorded(mitll_encounters, fw):
+    tr = val.recreate(mitll_encounters, fw, levels=(1, 0), n_replicates=3)
     assert tr.shape == (150, 2)
-    row0 = np.repeat(np.stack([e.tracks[:, 0, :] for e in encs]), 3, axis=0)  # (150, 2, F)
+    row0 = np.repeat(
+        np.stack([e.tracks[:, 0, :] for e in mitll_encounters]), 3, axis=0
+    )  # (150, 2, F)
     np.testing.assert_allclose(tr.pos[..., :2], _xyz(row0)[..., :2], rtol=0, atol=1e-9)
     np.testing.assert_allclose(tr.psi, row0[..., TF["psi"]])
     gs = np.hypot(tr.vel[..., 0], tr.vel[..., 1])
@@ -50,10 +49,10 @@ def test_recreated_initial_state_equals_recorded(encs, fw):
     assert np.all(ahead > tr.speed * 50.0 + NM)
 
 
-def test_level0_flies_the_straight_extrapolation(encs, level0):
+def test_level0_flies_the_straight_extrapolation(mitll_encounters, level0):
     sim = level0["2d"]
     t = np.arange(51.0)
-    for k, e in enumerate(encs):
+    for k, e in enumerate(mitll_encounters):
         r0 = e.tracks[:, 0, :]
         u = np.stack([np.sin(r0[:, TF["psi"]]), np.cos(r0[:, TF["psi"]])], axis=-1)
         straight = (
@@ -63,15 +62,15 @@ def test_level0_flies_the_straight_extrapolation(encs, level0):
     assert np.all(sim.actions == 1)  # level-0 only ever holds
 
 
-def test_nearly_straight_encounter_reproduces_the_recorded_minimum(encs, level0):
+def test_nearly_straight_encounter_reproduces_the_recorded_minimum(mitll_encounters, level0):
     # Pick the encounter whose recorded pilots turn least: the smallest total turn-rate
     # command integral(|psi_dot| dt) of its busier aircraft. That is encounter 34 (AC1 never
     # turns, AC2 turns 5.6 deg in its first 15 s, both level at constant speed).
-    turn = [max(np.abs(e.track("psi_dot")).sum(axis=1)) for e in encs]
-    e = encs[int(np.argmin(turn))]
+    turn = [max(np.abs(e.track("psi_dot")).sum(axis=1)) for e in mitll_encounters]
+    e = mitll_encounters[int(np.argmin(turn))]
     assert e.id == 34
     assert np.all(e.track("vz") == 0) and np.all(e.track("v_dot") == 0)
-    rows = {r["encounter"]: r for r in val.compare(encs, level0["2d"])}
+    rows = {r["encounter"]: r for r in val.compare(mitll_encounters, level0["2d"])}
     r = rows[34]
     # A level-0 pilot flies the t = 0 straight line; the recorded minimum can differ by at
     # most the largest sum of both aircraft's distances from those lines (triangle
@@ -81,11 +80,11 @@ def test_nearly_straight_encounter_reproduces_the_recorded_minimum(encs, level0)
     assert r["rec_violation"] and r["sim_violation_share"] == 1.0
 
 
-def test_separation_difference_is_bounded_by_the_recorded_manoeuvres(encs, level0):
+def test_separation_difference_is_bounded_by_the_recorded_manoeuvres(mitll_encounters, level0):
     # holds for every encounter: |min_sim - min_rec| <= max_t (|d1(t)| + |d2(t)|)
     sim = level0["2d"]
-    rows = val.compare(encs, sim)
-    for k, e in enumerate(encs):
+    rows = val.compare(mitll_encounters, sim)
+    for k, e in enumerate(mitll_encounters):
         dev = np.linalg.norm(_xyz(e.tracks)[..., :2] - _xyz(sim.tracks[k, 0])[..., :2], axis=-1)
         np.testing.assert_allclose(dev, val.straight_line_deviation(e), atol=1e-6)
         rec = separation(e).min_horizontal
@@ -94,8 +93,8 @@ def test_separation_difference_is_bounded_by_the_recorded_manoeuvres(encs, level
         assert abs(rows[k]["diff_min_h_nm"]) <= rows[k]["rec_straight_line_bound_nm"] + 1e-9
 
 
-def test_compare_table_and_summary(encs, level0, tmp_path):
-    rows = val.compare(encs, level0["3d"])
+def test_compare_table_and_summary(mitll_encounters, level0, tmp_path):
+    rows = val.compare(mitll_encounters, level0["3d"])
     assert len(rows) == 50 and {r["encounter"] for r in rows} == set(range(1, 51))
     r3 = next(r for r in rows if r["encounter"] == 3)
     assert r3["rec_min_h_nm"] == pytest.approx(0.890, abs=5e-4)
@@ -111,25 +110,27 @@ def test_compare_table_and_summary(encs, level0, tmp_path):
     assert csv_path.read_text().count("\n") == 51
 
 
-def test_pictures(encs, level0, tmp_path):
+def test_pictures(mitll_encounters, level0, tmp_path):
     sim = level0["3d"]
-    p = val.plot_comparison(tmp_path / "enc3.png", encs[2], sim)
+    p = val.plot_comparison(tmp_path / "enc3.png", mitll_encounters[2], sim)
     assert p.stat().st_size > 10_000
 
 
-def test_pairings_and_unavailable_pilots(encs):
+def test_pairings_and_unavailable_pilots(mitll_encounters):
     assert val.parse_pairing("level1-level0") == ("level1", "level0")
     with pytest.raises(ValueError, match="pairing"):
         val.parse_pairing("level3-level0")
-    res = val.validate(encs[:2], frameworks=("2d",), n_replicates=1)
+    res = val.validate(mitll_encounters[:2], frameworks=("2d",), n_replicates=1)
     assert ("2d", "level0-level0") in res.sims
     # learned pairings run when their policies are shipped, else they are listed as skipped
     assert set(res.sims) | set(res.skipped) == {("2d", p) for p in val.PAIRINGS}
 
 
-def test_learned_pairing_if_shipped(encs):
+def test_learned_pairing_if_shipped(mitll_encounters):
     try:
-        sim = val.simulate(encs[:3], framework="2d", pairing="level1-level0", n_replicates=3)
+        sim = val.simulate(
+            mitll_encounters[:3], framework="2d", pairing="level1-level0", n_replicates=3
+        )
     except val.PilotUnavailable:
         pytest.skip("no shipped 2D level-1 policy yet")
     assert sim.tracks.shape[:3] == (3, 3, 2)
