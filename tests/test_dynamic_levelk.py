@@ -142,6 +142,27 @@ def test_only_manned_level_1_2_dynamic_agents_switch():
     assert (tr.level[:, 0] == 1).all()
 
 
+@pytest.mark.parametrize("levels,dynamic_1_only", [((0, 1), False), ((1, 1), True)])
+def test_random_one_switches_the_only_eligible_member_whichever_its_index(levels, dynamic_1_only):
+    # "exactly one eligible member of the pair, chosen uniformly, toggles": with one eligible
+    # member (here always aircraft 1: the other is level-0, or a static level-1) it is chosen
+    # with probability 1
+    B = 200
+    tr = head_on(B, levels=levels)
+    dyn = None
+    if dynamic_1_only:
+        dyn = np.zeros((B, 2), dtype=bool)
+        dyn[:, 1] = True
+    hook = DynamicLevelK(dynamic=dyn)
+    rng = np.random.default_rng(7)
+    tick(hook, tr, 0.0, rng)
+    move(tr, 10.0)
+    tick(hook, tr, 10.0, rng)
+    assert (tr.level[:, 1] == 2).all()
+    assert (tr.level[:, 0] == levels[0]).all()
+    assert (hook.n_switches[:, 1] == 1).all() and (hook.n_switches[:, 0] == 0).all()
+
+
 def test_coin50_statistics():
     B = 4000
     tr = head_on(B)

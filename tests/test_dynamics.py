@@ -9,8 +9,10 @@ from hasim.dynamics import step_manned, step_uas
 from hasim.units import DEG, KT
 
 
-def rk4_manned(p, psi, th, psi_c, th_c, V, T, h=1e-3, tau=10.0):
-    """Independent reference: fine RK4 on the full ODE (position, heading, pitch)."""
+def rk4_manned(p, psi, th, psi_c, th_c, V, T, h=1e-3, tau=10.0, tau_v=None):
+    """Independent reference: fine RK4 on the full ODE (position, heading, pitch); the pitch
+    lag has its own time constant ``tau_v`` (default: the heading's ``tau``)."""
+    tau_v = tau if tau_v is None else tau_v
     y = np.array([*p, psi, th], dtype=float)
 
     def f(y):
@@ -21,7 +23,7 @@ def rk4_manned(p, psi, th, psi_c, th_c, V, T, h=1e-3, tau=10.0):
                 V * math.cos(ps) * math.cos(t),
                 V * math.sin(t),
                 -(ps - psi_c) / tau,
-                -(t - th_c) / tau,
+                -(t - th_c) / tau_v,
             ]
         )
 
@@ -34,10 +36,10 @@ def rk4_manned(p, psi, th, psi_c, th_c, V, T, h=1e-3, tau=10.0):
     return y
 
 
-def run_manned(dt, T, psi_c=45 * DEG, th_c=10 * DEG, V=300 * KT):
+def run_manned(dt, T, psi_c=45 * DEG, th_c=10 * DEG, V=300 * KT, **taus):
     p, psi, th = np.zeros(3), 0.0, 0.0
     for _ in range(round(T / dt)):
-        p, psi, th, v = step_manned(p, psi, th, psi_c, th_c, V, dt)
+        p, psi, th, v = step_manned(p, psi, th, psi_c, th_c, V, dt, **taus)
     return p, float(psi), float(th), v
 
 
@@ -45,6 +47,24 @@ def test_heading_and_pitch_reach_63_percent_at_tau():
     _, psi, th, _ = run_manned(1.0, 10.0)
     assert psi == pytest.approx((1 - math.exp(-1)) * 45 * DEG, rel=1e-12)
     assert th == pytest.approx((1 - math.exp(-1)) * 10 * DEG, rel=1e-12)
+
+
+@pytest.mark.parametrize("tau_h,tau_v", [(10.0, 4.0), (3.0, 12.0)])
+def test_heading_and_pitch_lags_have_their_own_time_constants(tau_h, tau_v):
+    # psi' = -(psi - psi_d)/tau_h and theta' = -(theta - theta_d)/tau_v (thesis 3.1.2)
+    T = 8.0
+    p, psi, th, v = run_manned(1.0, T, tau_h=tau_h, tau_v=tau_v)
+    assert psi == pytest.approx((1 - math.exp(-T / tau_h)) * 45 * DEG, rel=1e-12)
+    assert th == pytest.approx((1 - math.exp(-T / tau_v)) * 10 * DEG, rel=1e-12)
+    ref = rk4_manned(np.zeros(3), 0.0, 0.0, 45 * DEG, 10 * DEG, 300 * KT, T, tau=tau_h, tau_v=tau_v)
+    np.testing.assert_allclose(p, ref[:3], atol=1e-6)
+    np.testing.assert_allclose(
+        v,
+        300
+        * KT
+        * np.array([math.sin(psi) * math.cos(th), math.cos(psi) * math.cos(th), math.sin(th)]),
+        rtol=1e-12,
+    )
 
 
 def test_uas_velocity_reaches_63_percent_at_tau():

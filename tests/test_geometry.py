@@ -2,11 +2,12 @@
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from hasim.geometry import (
     EPS_VEL2,
+    SEP_TOL,
     SeparationStandard,
     closest_approach,
     closest_approach_within,
@@ -60,6 +61,11 @@ def test_cpa_within_horizon_matches_sampling(r, w, T):
 
 @settings(max_examples=200, deadline=None)
 @given(vec3, vel3, st.floats(1, 300))
+# pinned: a relative-velocity sign flip in the kernel passed 7 of 8 random runs; here the
+# intruder 6 nm east closes at 200 m/s (inside 5 nm after 9.3 s); the flipped sign opens
+@example((6 * NM, 0.0, 0.0), (-200.0, 0.0, 0.0), 60.0)
+# and a vertical-only approach: 2000 ft above, descending through the 1000 ft band
+@example((1000.0, 0.0, 2000 * FT), (0.0, 0.0, -20.0), 120.0)
 def test_cylinder_conflict_matches_sampling(r, w, T):
     std = SeparationStandard()
     c, tin, tout = detect_conflict(np.array(r), np.array(w), T, std=std)
@@ -133,3 +139,33 @@ def test_pairwise_antisymmetric():
     np.testing.assert_allclose(r, -np.swapaxes(r, -2, -3))
     _t, d = closest_approach(r, w)
     np.testing.assert_allclose(d, np.swapaxes(d, -1, -2))
+
+
+def test_separation_minima_are_met_at_the_tolerance_boundary():
+    # "inside" means strictly closer than the minimum less SEP_TOL (geometry.SeparationStandard
+    # .limits): a pair exactly SEP_TOL short of a minimum meets it, a pair further in does not
+    std = SeparationStandard()
+    h_edge, v_edge = std.sep_h - SEP_TOL, std.sep_v - SEP_TOL
+    assert not loss_of_separation(np.array([0.0, 0.0, v_edge]))
+    assert not loss_of_separation(np.array([h_edge, 0.0, 0.0]))
+    assert not loss_of_separation(np.array([0.0, h_edge, v_edge]))
+    assert loss_of_separation(np.array([0.0, 0.0, v_edge - 1e-6]))
+    assert loss_of_separation(np.array([h_edge - 1e-6, 0.0, 0.0]))
+    c_h, c_v = std.col_h - SEP_TOL, std.col_v - SEP_TOL
+    assert not collision(np.array([0.0, 0.0, c_v]))
+    assert not collision(np.array([c_h, 0.0, 0.0]))
+    assert collision(np.array([c_h - 1e-6, 0.0, c_v - 1e-6]))
+
+
+def test_pairwise_is_j_minus_i_for_positions_and_velocities():
+    pos = np.array([[0.0, 0.0, 0.0], [100.0, 20.0, 3.0], [-50.0, 7.0, 1.0]])
+    vel = np.array([[10.0, 0.0, 0.0], [0.0, -30.0, 2.0], [5.0, 5.0, -1.0]])
+    r, w = pairwise(pos, vel)
+    assert r.shape == w.shape == (3, 3, 3)
+    for i in range(3):
+        for j in range(3):
+            np.testing.assert_array_equal(r[i, j], pos[j] - pos[i])
+            np.testing.assert_array_equal(w[i, j], vel[j] - vel[i])
+    # so that closest_approach(r[i, j], w[i, j]) is j as seen from i: 1 closes on 0 here
+    t, _ = closest_approach(r[0, 1], w[0, 1])
+    assert t > 0

@@ -220,3 +220,36 @@ def test_config_errors_name_the_field():
         Observation2DConfig(fov_deg=0.0)
     cfg = Observation2DConfig(fov_deg=180.0)
     assert Observation2DConfig.from_dict(cfg.to_dict()) == cfg
+
+
+@pytest.mark.parametrize("ring,radius", [(0, 1 * NM), (1, 5 * NM)])
+def test_intruder_exactly_at_a_ring_radius_is_inside_that_ring(ring, radius):
+    # the ring is the first radius >= |r(t*)|, inclusive up to boundary_rtol (the encounters
+    # start exactly T_w before the predicted loss of separation, |r(t*)| = 5 nm analytically).
+    # Same velocity as the observer: the relative position is fixed, t* = 0, |r| = radius
+    for factor in (1.0, 1.0 + 0.5e-9):
+        tr = traffic([(0, 0), (0, radius * factor)], [0, 0], [200, 200])
+        want = [0] * 6
+        want[ring * 3 + 1] = 1  # front sector, same heading: approach quadrant 1
+        assert observe(tr).regions[0].tolist() == want, factor
+    # clearly beyond the tolerance it is the next ring out (or unseen beyond 5 nm)
+    tr = traffic([(0, 0), (0, radius * (1.0 + 1e-6))], [0, 0], [200, 200])
+    want = [0] * 6
+    if ring == 0:
+        want[OUTER_FRONT] = 1
+    assert observe(tr).regions[0].tolist() == want
+
+
+def test_message_fields_in_their_documented_places_when_bta_differs_from_bda():
+    # 3 km right of a north-south track heading north (see the hand-built BTA/BDA cases):
+    # BTA = left, BDA = straight; an intruder dead ahead, almost head-on: outer front, code 2
+    tr = traffic(
+        [(3000, 0), (3000, 12e3)], [0, 170], [200, 200], dest=(0, 100e3), origin=(0, -50e3)
+    )
+    tr.prev_action[0, 0] = RIGHT
+    o = observe(tr)
+    assert (o.bta[0], o.bda[0], o.prev[0]) == (LEFT, STRAIGHT, RIGHT)
+    assert o.regions[0].tolist() == [0, 0, 0, 0, 2, 0]
+    # idx = ((((((o1*5+o2)*5+o3)*5+o4)*5+o5)*5+o6)*3+BTA)*3+BDA)*3+prev (message2d docstring)
+    want = ((((((0 * 5 + 0) * 5 + 0) * 5 + 0) * 5 + 2) * 5 + 0) * 3 + LEFT) * 3 + STRAIGHT
+    assert o.messages[0] == want * 3 + RIGHT

@@ -151,3 +151,23 @@ def test_never_nan_on_a_million_random_and_degenerate_geometries():
 def test_bad_method_is_rejected():
     with pytest.raises(ValueError, match="saa3"):
         resolve("saa3", [0, 0], [1, 0], [1, 1], [0, 1], R)
+
+
+@pytest.mark.parametrize("heading_deg", [90.0, 270.0, 225.0, 135.0])
+def test_saa1_intruder_straight_above_turns_right_of_own_track(heading_deg):
+    # exact collision course along a vertical line of sight: the intruder, 2R straight above,
+    # flies the UAS's horizontal velocity and descends onto it. Right of the line of sight is
+    # undefined, so the documented convention (turn right) is taken from the own track
+    psi = np.radians(heading_deg)
+    v_h = 150.0 * np.array([np.sin(psi), np.cos(psi), 0.0])
+    right = np.array([np.cos(psi), -np.sin(psi), 0.0])  # right of a track clockwise from north
+    pa, pb = np.zeros(3), np.array([0.0, 0.0, 2 * R])
+    va, vb = v_h, v_h + np.array([0.0, 0.0, -20.0])
+    vd, active = resolution("saa1", pa, va, pb, vb, R)
+    assert active
+    turn = (vd - va)[:2]
+    assert np.linalg.norm(turn) > 1.0
+    np.testing.assert_allclose(turn / np.linalg.norm(turn), right[:2], atol=1e-9)
+    # and the manoeuvre resolves: the new relative track misses by R (SAA1's cone edge)
+    _, miss = closest_approach(pb - pa, vb - vd)
+    assert miss == pytest.approx(R, rel=1e-9)

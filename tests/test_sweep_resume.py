@@ -142,3 +142,24 @@ def test_resume_refuses_retrained_policies(tmp_path):
     PolicyTable(N_MESSAGES, N_ACTIONS, {"level": 1, "retrained": True}).save(stem)
     with pytest.raises(StoreError, match="other pilot policies"):
         run_sweep(exp, tmp_path / "store", workers=1, resume=True, progress=False)
+
+
+def test_resume_fills_gaps_in_the_middle(setup, ipc_bytes):
+    # the store's chunk files are its state: whichever chunks are missing -- not only the last
+    # ones -- are the ones recomputed (a pool finishes chunks out of order)
+    import shutil
+
+    d, exp, reference = setup
+    store = d / "gaps"
+    shutil.copytree(d / "reference", store)
+    files = ResultStore.open(store).chunk_files()
+    missing = [files[1], files[57], files[58], files[90]]
+    for p in missing:
+        p.unlink()
+    kept = {p.name: p.read_bytes() for p in ResultStore.open(store).chunk_files()}
+    out = run_sweep(exp, store, workers=1, resume=True, progress=False)
+    assert (out.chunks_already, out.chunks_run) == (N_CHUNKS - 4, 4) and out.complete
+    assert sorted(p.name for p in out.store.chunk_files()) == sorted(p.name for p in files)
+    assert ipc_bytes(out.store.read_table()) == ipc_bytes(reference)
+    after = {p.name: p.read_bytes() for p in out.store.chunk_files()}
+    assert all(after[k] == v for k, v in kept.items())
