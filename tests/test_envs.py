@@ -34,15 +34,18 @@ def test_straight_flight_collides_and_turning_away_is_rewarded_differently():
     assert min(total.values()) < -5.0
 
 
-def test_same_seed_same_episode():
+def test_same_seed_same_episode_other_seed_other_episode():
     def run(seed):
         env = parallel_env()
-        env.reset(seed=seed)
-        rng = np.random.default_rng(0)
-        out = []
+        obs, _ = env.reset(seed=seed)
+        rng = np.random.default_rng(0)  # the same actions whatever the environment's seed
+        out = [sorted(obs.items())]
         while env.agents:
-            _, rew, *_ = env.step({a: int(rng.integers(3)) for a in env.agents})
-            out.append(sorted(rew.items()))
+            obs, rew, *_ = env.step({a: int(rng.integers(3)) for a in env.agents})
+            out.append((sorted(obs.items()), sorted(rew.items())))
         return out
 
     assert run(5) == run(5)
+    # the seed draws the encounter: other seeds give other episodes (not one fixed scenario)
+    others = [run(seed) for seed in (6, 7)]
+    assert all(o != run(5) for o in others) and others[0] != others[1]
