@@ -7,6 +7,8 @@ decrease; Fig. 3.5's orderings by a normal-approximation difference of proportio
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -150,3 +152,157 @@ def test_violation_rate_findings_without_a_table():
     fs = violation_rate_findings(rate_rows(only_horizon))
     assert fs[0].verdict == REPRODUCED
     assert all(f.verdict == NOT_TESTABLE and "lacks" in f.note for f in fs[1:])
+
+
+# --------------------------------------------------------------------------------------------
+# every registered finding, judged on hand-made studies with the shipped studies' cells
+# --------------------------------------------------------------------------------------------
+S11, S12, S13, S14 = (
+    "fig2_11_reward_ratio",
+    "fig2_12_single_encounter_r",
+    "fig2_13_saa1_horizons",
+    "fig2_14_saa2_horizons",
+)
+S15, S16, S3D = "fig2_15_n_uas", "fig2_16_responsibility_2d", "fig3_18_21_responsibility_3d"
+
+# The thesis's stated patterns as effects on each metric: ``i`` is a cell's index along each
+# numeric axis (sorted), ``p`` its parameters. A finding's claim text says which pattern it
+# reads; these numbers are built from those texts, not from the checks.
+THESIS_WORLD = {
+    S11: {
+        "deviation_manned": lambda i, p: i["reward_ratio"],
+        "deviation_uas": lambda i, p: i["reward_ratio"],
+        "violations_uas_manned": lambda i, p: (i["reward_ratio"] - 1) ** 2,  # falls, then rises
+    },
+    S12: {"violation_pct_uas_manned": lambda i, p: -i["reward_ratio"]},
+    S13: {
+        "deviation_uas": lambda i, p: i["time_horizon_s"] + i["scan_radius_nm"],
+        "uas_flight_time": lambda i, p: i["time_horizon_s"] + i["scan_radius_nm"],
+        "deviation_manned": lambda i, p: -(i["time_horizon_s"] + i["scan_radius_nm"]),
+        "violations_uas_manned": lambda i, p: -(i["time_horizon_s"] + i["scan_radius_nm"]),
+    },
+    # SAA2: more violations and less deviation than SAA1, a smaller time-horizon effect,
+    # and fewer violations with a larger distance horizon
+    S14: {
+        "violations_uas_manned": lambda i, p: 10 - i["scan_radius_nm"],
+        "deviation_uas": lambda i, p: 0.5 * i["time_horizon_s"] - 5,
+    },
+    S15: {
+        m: (lambda i, p: i["n_uas"])
+        for m in ("deviation_uas", "deviation_manned", "uas_flight_time", "violations_uas_manned")
+    },
+    S16: {
+        "deviation_manned": lambda i, p: {"manned": 0, "uas": 0, "shared": 1}[p["responsibility"]],
+        "deviation_uas": lambda i, p: {"manned": 0, "shared": 0, "uas": 1}[p["responsibility"]],
+        "uas_flight_time": lambda i, p: {"manned": 0, "uas": 1, "shared": 1}[p["responsibility"]],
+        "violations_uas_manned": lambda i, p: {"uas": 0, "manned": 1, "shared": 1}[
+            p["responsibility"]
+        ],
+    },
+    S3D: {
+        "deviation_manned": lambda i, p: {"shared": 0, "manned": 1, "uas": 0}[p["responsibility"]],
+        "deviation_uas": lambda i, p: {"shared": 0, "uas": 1, "manned": 0}[p["responsibility"]],
+        "uas_flight_time": lambda i, p: {"manned": 0, "uas": 1, "shared": 1}[p["responsibility"]],
+        "violations_total": lambda i, p: {"shared": 0, "manned": 1, "uas": 1}[p["responsibility"]],
+    },
+}
+
+
+def world_studies(
+    sign=1.0, notes=("L1: 2d_level1", "L2: 2d_level2"), ratio_applied=True, world=THESIS_WORLD
+):
+    """One hand-made Study per shipped study (quick cells), values = sign * THESIS_WORLD effect
+    + a repetition effect common to all cells and studies + zero-mean noise."""
+    from hasim.experiments import spec as spec_mod
+
+    common = np.random.default_rng(11).normal(20.0, 3.0, N_REPS)
+    out = {}
+    for name, effects in world.items():
+        path = Path(spec_mod.__file__).parent / "studies" / f"{name}.yaml"
+        cells = spec_mod.load_experiment(path, quick=True).spec.cells()
+        params = [c.params.model_dump() for c in cells]
+        index = {
+            k: {v: n for n, v in enumerate(sorted({p[k] for p in params if p[k] is not None}))}
+            for k in ("reward_ratio", "time_horizon_s", "scan_radius_nm", "n_uas", "n_manned")
+        }
+        values = {}
+        for metric, effect in effects.items():
+            rows = []
+            for c, p in enumerate(params):
+                i = {k: index[k].get(p[k]) for k in index}
+                rows.append(common + sign * effect(i, p) + np.roll(WOBBLE, c))
+            values[metric] = np.stack(rows)
+        st = study(params, np.zeros((len(params), N_REPS)))
+        st.name, st._cache = name, values
+        st.pilot_notes, st.ratio_applied = list(notes), ratio_applied
+        out[name] = st
+    return out
+
+
+def test_every_finding_is_reproduced_in_the_thesis_world():
+    from hasim.experiments.findings import evaluate
+
+    fs = evaluate(world_studies())
+    assert len(fs) >= 25
+    wrong = {f.key: (f.verdict, f.note, f.ours) for f in fs if f.verdict != REPRODUCED}
+    assert not wrong
+    assert all(f.ours for f in fs)  # every verdict carries its numbers
+
+
+def test_every_finding_fails_in_the_reversed_world():
+    from hasim.experiments.findings import evaluate
+
+    fs = evaluate(world_studies(sign=-1.0))
+    verdicts = {f.key: f.verdict for f in fs}
+    # the size of the time-horizon effect does not change sign with its direction
+    assert verdicts.pop("2.14-time-less") == REPRODUCED
+    assert set(verdicts.values()) == {NOT_REPRODUCED}
+    notes = {f.key: f.note for f in fs}
+    assert notes["2.11-violations-u"] == ""  # an inverted U is not the opposite of a U
+    opposite = [k for k, n in notes.items() if n == "opposite, significant"]
+    assert len(opposite) == len(verdicts) - 1
+
+
+def test_findings_not_testable_when_the_swept_variable_did_not_act():
+    from hasim.experiments.findings import _CHECKS, evaluate
+
+    needs = {proto.key: req for proto, _, _, req in _CHECKS}
+    fs = evaluate(world_studies(ratio_applied=False))
+    for f in fs:
+        if needs[f.key]["ratio"]:
+            assert f.verdict == NOT_TESTABLE and f.note.startswith("r not applied"), f.key
+            assert f.ours  # the numbers stay for the record
+        else:
+            assert f.verdict == REPRODUCED, f.key
+    fs = evaluate(world_studies(notes=("L1: fallback level-0", "L2: fallback level-0")))
+    for f in fs:
+        if needs[f.key]["pilots"]:
+            assert f.verdict == NOT_TESTABLE and "level-0 stand-ins" in f.note, f.key
+        else:
+            assert f.verdict == REPRODUCED, f.key
+            assert "all manned pilots level-0" in f.note, f.key
+    studies = world_studies()
+    del studies[S13]
+    fs = evaluate({**studies, S13: None}, skipped={S13: "no scenario here"})
+    for f in fs:
+        if S13 in [n for proto, _, ns, _ in _CHECKS if proto.key == f.key for n in ns]:
+            assert f.verdict == NOT_TESTABLE and f"{S13}: no scenario here" in f.note
+        else:
+            assert f.verdict == REPRODUCED
+
+
+def test_a_trend_at_every_density_means_in_every_density_group():
+    from hasim.experiments.findings import evaluate
+
+    # manned deviation grows with r at 60 aircraft, shrinks (less) at 180: the marginal over
+    # densities grows, but "at every traffic density" does not hold
+    def mixed(i, p):
+        return i["reward_ratio"] * (1.0 if i["n_manned"] == 0 else -0.5)
+
+    world = {**THESIS_WORLD, S11: {**THESIS_WORLD[S11], "deviation_manned": mixed}}
+    fs = {f.key: f for f in evaluate(world_studies(world=world))}
+    f = fs["2.11-dev-manned"]
+    assert (f.verdict, f.note) == (NOT_REPRODUCED, "")
+    assert "[n_manned=60]" in f.ours and "[n_manned=180]" in f.ours
+    # a finding read on a single trend carries no group label
+    assert "[" not in fs["2.12-monotone"].ours
