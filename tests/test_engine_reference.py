@@ -471,18 +471,20 @@ def test_saa_episodes_match_reference(vertical, method, mode, reference):
 
 
 def test_head_on_uas_encounter_exercises_the_collision_course_limit():
-    # a UAS and a manned aircraft exactly head-on on the UAS's plan (sin(zeta) = 0 at first)
-    pos = np.array([[[0.0, 0.0, 0.0], [0.0, 9 * NM, 0.0]]])
-    wps = np.array([[[[0.0, 60 * NM, 0.0]], [[np.nan] * 3]]])
+    # a manned aircraft exactly head-on on the plan of a UAS (sin(zeta) = 0 at first); the
+    # manned aircraft is aircraft 0, so the UAS's SAA target is index 0
+    pos = np.array([[[0.0, 9 * NM, 0.0], [0.0, 0.0, 0.0]]])
+    wps = np.array([[[[np.nan] * 3], [[0.0, 60 * NM, 0.0]]]])
     tr = make_traffic(
         pos,
-        np.array([[340 * KT, 300 * KT]]),
-        np.array([[0.0, np.pi]]),
-        is_uas=np.array([[True, False]]),
+        np.array([[300 * KT, 340 * KT]]),
+        np.array([[np.pi, 0.0]]),
+        is_uas=np.array([[False, True]]),
         waypoints=wps,
     )
     for method in ("saa1", "saa2"):
         p = EngineParams(vertical=False, decision_period=200.0, saa=SAAParams(method=method))
         got = compare(tr, p, t_max=200.0)
-        assert got[:, 0, 7].sum() > 5
-        assert got[:, 0, 0].max() > 1 * NM  # turned right (east), away from the intruder
+        assert got[:, 1, 7].sum() > 5
+        assert got[:, 1, 0].max() > 1 * NM  # turned right (east), away from the intruder
+        assert got[-1, 1, 7] == 0  # and back on its mission once the conflict is over

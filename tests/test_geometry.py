@@ -12,10 +12,12 @@ from hasim.geometry import (
     closest_approach,
     closest_approach_within,
     collision,
+    cpa_1,
     detect_conflict,
     horizontal_closest_approach,
     loss_of_separation,
     pairwise,
+    separation,
     vertical_closest_approach,
 )
 from hasim.units import FT, NM
@@ -169,3 +171,44 @@ def test_pairwise_is_j_minus_i_for_positions_and_velocities():
     # so that closest_approach(r[i, j], w[i, j]) is j as seen from i: 1 closes on 0 here
     t, _ = closest_approach(r[0, 1], w[0, 1])
     assert t > 0
+
+
+def test_cpa_within_horizon_batched_by_hand():
+    # (..., 3) arrays: one row per pair, each worked by hand
+    r = np.array([[1000.0, 0, 0], [0, 5000.0, 0], [300.0, 400.0, 0], [0, 0, 900.0]])
+    w = np.array([[-10.0, 0, 0], [0, 10.0, 0], [0, 0, 0], [0, 0, -30.0]])
+    t, d = closest_approach_within(r, w, 60.0)
+    # closing at 10 m/s: clipped at the horizon, 400 m left; opening: now; at rest: now;
+    # descending 30 m/s onto it: contact at 30 s
+    np.testing.assert_allclose(t, [60.0, 0.0, 0.0, 30.0])
+    np.testing.assert_allclose(d, [400.0, 5000.0, 500.0, 0.0], atol=1e-9)
+    t2, d2 = closest_approach_within(r.reshape(2, 2, 3), w.reshape(2, 2, 3), 60.0)
+    np.testing.assert_array_equal(t2, t.reshape(2, 2))
+    np.testing.assert_array_equal(d2, d.reshape(2, 2))
+
+
+def test_two_dimensional_input_is_level_flight():
+    # (..., 2) arrays are horizontal positions and velocities at one level (docstrings)
+    r2, w2 = np.array([[6 * NM, 0.0], [0.0, 8 * NM]]), np.array([[-200.0, 0.0], [0.0, 50.0]])
+    r3 = np.concatenate([r2, np.zeros((2, 1))], axis=1)
+    w3 = np.concatenate([w2, np.zeros((2, 1))], axis=1)
+    c, tin, tout = detect_conflict(r2, w2, 60.0)
+    assert c.tolist() == [True, False]
+    for got, want in zip((c, tin, tout), detect_conflict(r3, w3, 60.0), strict=True):
+        np.testing.assert_array_equal(got, want)
+    for f in (horizontal_closest_approach, vertical_closest_approach):
+        for got, want in zip(f(r2, w2), f(r3, w3), strict=True):
+            np.testing.assert_array_equal(got, want)
+    h, v = separation(r2)
+    np.testing.assert_array_equal(h, [6 * NM, 8 * NM])
+    np.testing.assert_array_equal(v, [0.0, 0.0])
+    with pytest.raises(ValueError, match="last dimension must be 2 or 3"):
+        closest_approach(np.zeros(4), np.zeros(4))
+
+
+def test_scalar_cpa_kernel_by_hand():
+    # cpa_1 (r, w component-wise): unclipped time and miss distance, like closest_approach
+    assert cpa_1(1000.0, 0.0, 0.0, -10.0, 0.0, 0.0) == (100.0, 0.0)
+    t, d = cpa_1(0.0, 300.0, 400.0, 0.0, 0.0, 10.0)  # diverging upward: CPA 40 s ago
+    assert t == pytest.approx(-40.0) and d == pytest.approx(300.0)
+    assert cpa_1(3.0, 4.0, 0.0, 0.0, 0.0, 0.0) == (0.0, 5.0)  # relative rest

@@ -2,6 +2,7 @@
 
     pip install cosmic-ray
     python tools/mutate.py run [--per-module 40] [--seed 15] [--lanes 2] [--out mutation-out]
+    python tools/mutate.py rerun [--out mutation-out]     # the survivors again, tests changed
     python tools/mutate.py report [--out mutation-out]
 
 For every module of ``MODULES`` cosmic-ray lists every mutant its operators can make; the
@@ -268,20 +269,90 @@ def run_module(key: str, lane: Path, out: Path, per_module: int, seed: int) -> d
     }
 
 
-def cmd_run(a) -> None:
-    out = a.out.resolve()
-    keys = a.modules or list(MODULES)
-    lanes = [out / "lanes" / f"lane{k}" for k in range(a.lanes)]
+def _survivor_ids(session: Path) -> list[str]:
+    import sqlite3
+
+    with sqlite3.connect(session) as c:
+        rows = c.execute(
+            "SELECT job_id FROM work_results WHERE worker_outcome = 'NORMAL' "
+            "AND test_outcome = 'SURVIVED' OR worker_outcome NOT IN ('NORMAL', 'SKIPPED')"
+        )
+        return [r[0] for r in rows]
+
+
+def rerun_module(key: str, lane: Path, out: Path) -> dict:
+    """Run the survivors of a finished session again, on the tree as it is now."""
+    import sqlite3
+
+    session = out / "sessions" / f"{key}.sqlite"
+    ids = _survivor_ids(session)
+    with sqlite3.connect(session) as c:
+        c.executemany("DELETE FROM work_results WHERE job_id = ?", [(i,) for i in ids])
+    cfg = out / "sessions" / f"{key}.toml"
+    warm = out / "warm" / lane.name / key
+    log = out / "logs" / f"{key}.rerun.log"
+    t0 = time.perf_counter()
+    shutil.rmtree(warm, ignore_errors=True)
+    with log.open("w") as fh:
+        rc = subprocess.call(
+            _test_command(lane, warm, key, build=True), cwd=lane, stdout=fh, stderr=fh
+        )
+        if rc != 0:
+            raise RuntimeError(f"{key}: the unmutated tests fail (exit {rc}); see {log}")
+        timeout = float(cfg.read_text().split("timeout = ")[1].split()[0])
+        cfg.write_text(_config(key, _test_command(lane, warm, key), timeout))
+        stamps = {p: p.stat() for p in _files(lane / MODULES[key][0])}
+        try:
+            subprocess.run(
+                [*_cr(), "exec", str(cfg), str(session)], cwd=lane, check=True, stderr=fh
+            )
+        finally:
+            for p, st in stamps.items():
+                os.utime(p, ns=(st.st_atime_ns, st.st_mtime_ns))
+    return {"module": key, "rerun": len(ids), "wall_s": round(time.perf_counter() - t0, 1)}
+
+
+def _lanes(out: Path, n: int, keys: list[str]) -> tuple[list[Path], list[list[str]]]:
+    """Fresh copies of the tree, and the modules of each lane (longest first, emptiest lane)."""
+    lanes = [out / "lanes" / f"lane{k}" for k in range(n)]
     for lane in lanes:
         copy_tree(lane)
-    # longest first onto the emptiest lane (weights: rough seconds per mutant, measured)
-    weight = {"geometry": 3, "saa": 2, "dynamics": 2, "engine": 3, "pilots": 3, "learning": 3}
+    # rough seconds per mutant, relative: the jit modules recompile the engine kernel
+    weight = {"geometry": 3, "saa": 3, "dynamics": 3, "engine": 3, "pilots": 2, "learning": 2}
     share: list[list[str]] = [[] for _ in lanes]
     load = [0.0] * len(lanes)
     for key in sorted(keys, key=lambda k: -weight.get(k, 1)):
         i = load.index(min(load))
         share[i].append(key)
         load[i] += weight.get(key, 1)
+    return lanes, share
+
+
+def cmd_rerun(a) -> None:
+    out = a.out.resolve()
+    keys = [k for k in (a.modules or list(MODULES)) if (out / "sessions" / f"{k}.sqlite").exists()]
+    lanes, share = _lanes(out, a.lanes, keys)
+    t0 = time.perf_counter()
+    with ThreadPoolExecutor(len(lanes)) as ex:
+        done = [
+            r
+            for rs in ex.map(
+                lambda i: [rerun_module(k, lanes[i], out) for k in share[i]], range(len(lanes))
+            )
+            for r in rs
+        ]
+    meta = json.loads((out / "run.json").read_text())
+    meta.setdefault("reruns", []).append(
+        {"wall_s": round(time.perf_counter() - t0, 1), "modules": done}
+    )
+    (out / "run.json").write_text(json.dumps(meta, indent=2) + "\n")
+    cmd_report(a)
+
+
+def cmd_run(a) -> None:
+    out = a.out.resolve()
+    keys = a.modules or list(MODULES)
+    lanes, share = _lanes(out, a.lanes, keys)
     t0 = time.perf_counter()
 
     def lane_job(i: int) -> list[dict]:
@@ -387,6 +458,11 @@ def main(argv: list[str] | None = None) -> None:
     r.add_argument("--modules", nargs="*", choices=list(MODULES), help="default: all")
     r.add_argument("--out", type=Path, default=ROOT / "mutation-out")
     r.set_defaults(func=cmd_run)
+    rr = sub.add_parser("rerun", help="run a finished run's survivors again (tests changed)")
+    rr.add_argument("--lanes", type=int, default=2)
+    rr.add_argument("--modules", nargs="*", choices=list(MODULES), help="default: all")
+    rr.add_argument("--out", type=Path, default=ROOT / "mutation-out")
+    rr.set_defaults(func=cmd_rerun)
     p = sub.add_parser("report", help="the table and the survivors of a finished run")
     p.add_argument("--out", type=Path, default=ROOT / "mutation-out")
     p.set_defaults(func=cmd_report)

@@ -14,6 +14,7 @@ imports from it, directly or through other jit modules. Those recompile; the res
 from the baseline build are the mutated ones.
 
 Run from the root of the tree under test (the tree's ``src`` goes first on PYTHONPATH).
+Kernels run with ``NUMBA_BOUNDSCHECK=1`` (baseline and mutants alike).
 Exit code: pytest's (0 = the mutant survived).
 """
 
@@ -125,6 +126,8 @@ def main(argv: list[str] | None = None) -> int:
         ),
         "PYTHONDONTWRITEBYTECODE": "1",
         "MPLBACKEND": "Agg",
+        # an index off by one is an IndexError, not a silent write next to the array
+        "NUMBA_BOUNDSCHECK": "1",
     }
     cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *a.pytest_args]
     if a.build:
