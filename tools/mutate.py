@@ -66,7 +66,7 @@ MODULES: dict[str, tuple[str, list[str]]] = {
         ],
     ),
     "engine": (
-        "src/hasim/engine.py",
+        "src/hasim/engine",
         ["tests/test_engine.py", "tests/test_engine_reference.py", "src/hasim/simulation.py"],
     ),
     "observation": (
