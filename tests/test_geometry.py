@@ -1,5 +1,7 @@
 """Closest approach and conflict detection against brute-force dense time sampling."""
 
+import math
+
 import numpy as np
 import pytest
 from hypothesis import example, given, settings
@@ -212,3 +214,6 @@ def test_scalar_cpa_kernel_by_hand():
     t, d = cpa_1(0.0, 300.0, 400.0, 0.0, 0.0, 10.0)  # diverging upward: CPA 40 s ago
     assert t == pytest.approx(-40.0) and d == pytest.approx(300.0)
     assert cpa_1(3.0, 4.0, 0.0, 0.0, 0.0, 0.0) == (0.0, 5.0)  # relative rest
+    # general: r = (100, 200, 50), w = (-1, -2, 1): t = 450/6 = 75, miss = |(25, 50, 125)|
+    t, d = cpa_1(100.0, 200.0, 50.0, -1.0, -2.0, 1.0)
+    assert t == pytest.approx(75.0) and d == pytest.approx(math.sqrt(25**2 + 50**2 + 125**2))

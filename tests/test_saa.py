@@ -171,3 +171,12 @@ def test_saa1_intruder_straight_above_turns_right_of_own_track(heading_deg):
     # and the manoeuvre resolves: the new relative track misses by R (SAA1's cone edge)
     _, miss = closest_approach(pb - pa, vb - vd)
     assert miss == pytest.approx(R, rel=1e-9)
+
+
+@pytest.mark.parametrize("method", ["saa1", "saa2"])
+def test_no_relative_motion_is_no_manoeuvre(method):
+    # same velocity, 3 nm apart (inside R): nothing will change, so no action (saa docstring)
+    va = np.array([0.0, 150.0, 0.0])
+    vd, active = resolution(method, [0.0, 0.0, 0.0], va, [3 * NM, 0.0, 0.0], va, R)
+    assert not active
+    np.testing.assert_array_equal(vd, va)
