@@ -172,3 +172,43 @@ def test_traffic_inflow_aircraft_enter_at_their_start_time():
     tr2 = make_traffic(pos[:, :1], speed=200 * KT, psi=np.array([[0.0]]), t_start=[[50.0]])
     r2 = run_episode(tr2, EngineParams(vertical=False), t_max=100.0)
     assert r2.traffic.pos[0, 0, 1] == pytest.approx(50 * 200 * KT)
+
+
+def test_an_episode_starting_in_loss_of_separation_counts_one_event():
+    # 1 nm apart side by side, same heading and speed: in LoS from t = 0 to the end. The
+    # initial state is counted (metrics: "an episode can start in LoS"), and as one event
+    pos = np.array([[[0.0, 0.0, 0.0], [1 * NM, 0.0, 0.0]]])
+    tr = make_traffic(pos, speed=250 * KT, psi=0.0)
+    for decision_period in (20.0, 300.0):  # several engine calls, or one
+        p = EngineParams(vertical=False, decision_period=decision_period)
+        m = run_episode(tr, p, t_max=300.0).metrics
+        assert m["violations_manned_manned"][0] == 1
+        assert m["los_time_manned_manned"][0] == pytest.approx(300.0)
+    # the same for a collision (100 ft apart, co-altitude)
+    pos = np.array([[[0.0, 0.0, 0.0], [100 * FT, 0.0, 0.0]]])
+    m = run_episode(make_traffic(pos, 250 * KT, 0.0), EngineParams(vertical=False), t_max=60.0)
+    assert m.metrics["collisions_manned_manned"][0] == 1
+
+
+def test_recording_every_k_steps_keeps_the_state_at_k_step_multiples():
+    # Recorder: rec[k] is the state at t = k * every * dt (k = 0 the start)
+    sc = single_encounter_2d(90.0)
+    p = with_saa(sc, method="saa1")
+    every1 = run_episode(sc.traffic, p, t_max=200.0, record_every=1).recorder.data
+    every5 = run_episode(sc.traffic, p, t_max=200.0, record_every=5).recorder.data
+    assert every5.shape[0] == 200 // 5 + 1
+    np.testing.assert_array_equal(every5, every1[::5])
+
+
+def test_uas_heading_and_pitch_follow_their_velocity():
+    # a 3D plan toward a waypoint at bearing 60 deg, 3 deg above the horizon, flown from
+    # the start: heading 60 deg and pitch (flight-path angle) 3 deg
+    bearing, climb = np.radians(60.0), np.radians(3.0)
+    u = np.array([np.sin(bearing) * np.cos(climb), np.cos(bearing) * np.cos(climb), np.sin(climb)])
+    pos = np.array([[[0.0, 0.0, 3000.0]]])
+    wps = (pos[0, 0] + 100e3 * u)[None, None, None, :]
+    tr = make_traffic(pos, 340 * KT, bearing, climb, is_uas=True, waypoints=wps)
+    tr.psi[:], tr.theta[:] = 0.0, 0.0  # derived from the velocity by the engine
+    res = run_episode(tr, EngineParams(vertical=True, decision_period=5.0), t_max=60.0)
+    assert res.traffic.psi[0, 0] == pytest.approx(bearing, abs=1e-9)
+    assert res.traffic.theta[0, 0] == pytest.approx(climb, abs=1e-9)

@@ -217,3 +217,13 @@ def test_scalar_cpa_kernel_by_hand():
     # general: r = (100, 200, 50), w = (-1, -2, 1): t = 450/6 = 75, miss = |(25, 50, 125)|
     t, d = cpa_1(100.0, 200.0, 50.0, -1.0, -2.0, 1.0)
     assert t == pytest.approx(75.0) and d == pytest.approx(math.sqrt(25**2 + 50**2 + 125**2))
+
+
+def test_separation_standard_is_an_immutable_parameter():
+    # parameters are frozen dataclasses (README design rules): shared safely between episodes
+    import dataclasses
+
+    std = SeparationStandard(sep_h=3 * NM)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        std.sep_h = 5 * NM
+    assert hash(std) == hash(SeparationStandard(sep_h=3 * NM))
