@@ -104,3 +104,34 @@ def test_2d_freezes_vertical_motion():
     assert p[2] == 0 and th == 0 and v[2] == 0
     p, v = step_uas(np.zeros(3), np.zeros(3), np.array([0, 0, 10.0]), 1.0, vertical=False)
     assert p[2] == 0 and v[2] == 0
+
+
+def test_steady_flight_is_a_straight_line_at_constant_velocity():
+    psi, th, V = 30 * DEG, 4 * DEG, 250 * KT
+    v_want = V * np.array(
+        [math.sin(psi) * math.cos(th), math.cos(psi) * math.cos(th), math.sin(th)]
+    )
+    p, psi1, th1, v = step_manned(np.array([1.0, 2.0, 3.0]), psi, th, psi, th, V, 7.0)
+    np.testing.assert_allclose(v, v_want, rtol=1e-12)
+    np.testing.assert_allclose(p, np.array([1.0, 2.0, 3.0]) + 7.0 * v_want, rtol=1e-12)
+    assert (psi1, th1) == (psi, th)
+
+
+def test_vectorized_steps_equal_one_aircraft_at_a_time():
+    rng = np.random.default_rng(2)
+    pos = rng.normal(size=(2, 3, 3)) * 1000
+    psi, th = rng.uniform(-3, 3, (2, 3)), rng.uniform(-0.1, 0.1, (2, 3))
+    psi_c, th_c = psi + rng.uniform(-0.5, 0.5, (2, 3)), th + rng.uniform(-0.1, 0.1, (2, 3))
+    V = rng.uniform(80, 250, (2, 3))
+    p, ps, t, v = step_manned(pos, psi, th, psi_c, th_c, V, 2.0)
+    assert p.shape == v.shape == (2, 3, 3) and ps.shape == t.shape == (2, 3)
+    vel, cmd = rng.normal(size=(2, 3, 3)) * 100, rng.normal(size=(2, 3, 3)) * 100
+    pu, vu = step_uas(pos, vel, cmd, 2.0)
+    for b in range(2):
+        for i in range(3):
+            one = step_manned(pos[b, i], psi[b, i], th[b, i], psi_c[b, i], th_c[b, i], V[b, i], 2.0)
+            for got, want in zip((p[b, i], ps[b, i], t[b, i], v[b, i]), one, strict=True):
+                np.testing.assert_array_equal(got, want)
+            pu1, vu1 = step_uas(pos[b, i], vel[b, i], cmd[b, i], 2.0)
+            np.testing.assert_array_equal(pu[b, i], pu1)
+            np.testing.assert_array_equal(vu[b, i], vu1)
