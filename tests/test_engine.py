@@ -212,3 +212,13 @@ def test_uas_heading_and_pitch_follow_their_velocity():
     res = run_episode(tr, EngineParams(vertical=True, decision_period=5.0), t_max=60.0)
     assert res.traffic.psi[0, 0] == pytest.approx(bearing, abs=1e-9)
     assert res.traffic.theta[0, 0] == pytest.approx(climb, abs=1e-9)
+
+
+def test_neighbour_counts_of_the_reward_terms():
+    # MetricsState.near_sep / near_col: the most aircraft inside an aircraft's separation /
+    # collision cylinder at any one step (the S and C of the 2D reward). A formation flying
+    # north: B 1 nm east of A, C 200 ft east of A (inside A's 500 ft collision cylinder)
+    pos = np.array([[[0.0, 0.0, 0.0], [1 * NM, 0.0, 0.0], [200 * FT, 0.0, 0.0]]])
+    res = run_episode(make_traffic(pos, 250 * KT, 0.0), EngineParams(vertical=False), t_max=60.0)
+    assert res.metrics_state.near_sep[0].tolist() == [2, 2, 2]
+    assert res.metrics_state.near_col[0].tolist() == [1, 0, 1]

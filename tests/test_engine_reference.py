@@ -380,7 +380,7 @@ def reference_run(tr, p: EngineParams, n_steps: int):
 def random_traffic(seed, vertical, n=8, n_uas=2, turning=0.8, pitching=0.0, plan=20 * NM):
     """n aircraft within 15 nm, the first n_uas are UAS at 340 kt on level plans of 3 waypoints
     within ``plan`` of the origin;
-    manned at 150-450 kt, some turning (and, in 3D, pitching) toward new commands."""
+    manned at 150-450 kt, every other one turning (and, in 3D, pitching) toward new commands."""
     rng = np.random.default_rng(seed)
     pos = np.zeros((1, n, 3))
     pos[0, :, :2] = rng.uniform(-15 * NM, 15 * NM, (n, 2))
@@ -404,9 +404,10 @@ def random_traffic(seed, vertical, n=8, n_uas=2, turning=0.8, pitching=0.0, plan
         dest=pos + 1e6 * np.stack([np.sin(psi), np.cos(psi), 0 * psi], -1),
         waypoints=wps,
     )
-    tr.psi_cmd[:] = tr.psi + rng.uniform(-turning, turning, (1, n))
+    steady = (np.arange(n) % 2 == 0)[None]  # every other aircraft holds its heading and pitch
+    tr.psi_cmd[:] = tr.psi + np.where(steady, 0.0, rng.uniform(-turning, turning, (1, n)))
     if vertical:
-        tr.theta_cmd[:] = tr.theta + rng.uniform(-pitching, pitching, (1, n))
+        tr.theta_cmd[:] = tr.theta + np.where(steady, 0.0, rng.uniform(-pitching, pitching, (1, n)))
     tr.psi_cmd[is_uas], tr.theta_cmd[is_uas] = tr.psi[is_uas], tr.theta[is_uas]
     return tr
 
@@ -488,3 +489,14 @@ def test_head_on_uas_encounter_exercises_the_collision_course_limit():
         assert got[:, 1, 7].sum() > 5
         assert got[:, 1, 0].max() > 1 * NM  # turned right (east), away from the intruder
         assert got[-1, 1, 7] == 0  # and back on its mission once the conflict is over
+
+
+@pytest.mark.parametrize("vertical", [False, True])
+def test_a_longer_step_matches_reference(vertical):
+    # dt = 2 s: every rate is integrated over the step, not per unit time
+    tr = random_traffic(5, vertical, pitching=2 * DEG)
+    p = EngineParams(
+        vertical=vertical, dt=2.0, decision_period=300.0, saa=SAAParams(scan_radius=12 * NM)
+    )
+    got = compare(tr, p)
+    assert got[:, :2, 7].sum() > 5
