@@ -244,3 +244,28 @@ def test_dynamic_pairings_in_the_violation_rate_experiment(tmp_path):
     import pyarrow.parquet as pq
 
     assert pq.read_table(paths[2]).num_rows == 2 * 24
+
+
+def test_a_partner_alongside_beyond_the_horizon_is_not_released():
+    # IDLE again needs the partner *diverging* (range rate > 0) beyond the distance horizon:
+    # one flying alongside, 12 nm abeam at the same velocity, is neither closing nor leaving
+    tr = head_on(1, levels=(1, 0))
+    hook = DynamicLevelK()
+    rng = np.random.default_rng(8)
+    tick(hook, tr, 0.0, rng)
+    move(tr, 10.0)
+    tick(hook, tr, 10.0, rng)
+    assert hook.state[0, 0] == LOCKED
+    tr.pos[0, 1] = tr.pos[0, 0] + np.array([12 * NM, 0.0, 0.0])
+    tr.vel[0, 1] = tr.vel[0, 0]
+    tr.psi[0, 1], tr.psi_cmd[0, 1] = tr.psi[0, 0], tr.psi_cmd[0, 0]
+    for t in (15.0, 20.0, 25.0, 30.0):
+        move(tr, 5.0)
+        tick(hook, tr, t, rng)
+    assert hook.state[0, 0] == LOCKED
+    # once it turns away it is released after release_ticks (2) ticks
+    tr.vel[0, 1] = [V, 0.0, 0.0]  # heading east, away
+    for t in (35.0, 40.0):
+        move(tr, 5.0)
+        tick(hook, tr, t, rng)
+    assert hook.state[0, 0] == IDLE

@@ -364,3 +364,22 @@ def test_missing_or_garbage_files(tmp_path):
     side.write_text("{broken")
     with pytest.raises(PolicyFileError, match=r"g\.json"):
         PolicyTable.load(npz)
+
+
+def test_entropy_of_deterministic_rows_is_zero():
+    # 0 log 0 = 0: a visited message whose policy stays deterministic adds no entropy
+    est, pol = JSJEstimator(4, 3, JSJConfig()), PolicyTable(4, 3)
+    pol.set_rows([0], [[0.0, 1.0, 0.0]])
+    _one_step_data(est, {(0, 1): [3.0], (0, 0): [1.0]})  # a* = 1, the action it already takes
+    change, entropy = est.improve(pol, np.random.default_rng(0))
+    np.testing.assert_array_equal(pol.probs(0), [0.0, 1.0, 0.0])
+    assert change == 0.0 and entropy == 0.0
+
+
+def test_documented_defaults():
+    # algorithms.md §1.2-1.4 [REC]: gamma 0.9 per decision, eps = 0.01/1.01 (the group's
+    # +0.01, /1.01), forgetting alpha 0.5, J = 50 episodes per policy improvement
+    cfg = JSJConfig()
+    assert (cfg.gamma, cfg.forgetting, cfg.episodes_per_iteration) == (0.9, 0.5, 50)
+    assert cfg.epsilon == pytest.approx(0.01 / 1.01)
+    assert cfg.policy_change_tol == 1e-3 and not cfg.use_average_reward

@@ -339,3 +339,21 @@ def test_callback_can_stop_training(tmp_path) -> None:
     assert len(res.curve["reward"]) == 3 and res.mlp.metadata["seed"] == 0
     assert json.loads((tmp_path / "c.json").read_text())["episode"] == 3  # saved on stop
     assert "episode 3/8" in str(nfq.Progress(3, 8, -1.0, -1.0, 0.5, 10, 0.1, False, 0.0))
+
+
+@needs_torch
+def test_an_episode_ends_at_its_terminal_transition() -> None:
+    # every action of this Chain ends the episode: episodes are one transition long, and the
+    # buffer holds exactly those (nothing is stepped after a terminal state)
+    class EveryStepTerminal(Chain):
+        def step(self, action: int) -> tuple[np.ndarray, float, bool]:
+            s2, r, _ = super().step(action)
+            return s2, r, True
+
+    cfg = NFQConfig(
+        n_episodes=4, max_episode_steps=12, rprop_epochs=2, convergence_window=0, hidden_sizes=(4,)
+    )
+    res = train(EveryStepTerminal(), cfg, seed=1)
+    assert res.curve["length"] == [1, 1, 1, 1]
+    assert res.curve["buffer"] == [1, 2, 3, 4]
+    assert res.curve["reward"] == [-1.0] * 4
