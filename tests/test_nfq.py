@@ -357,3 +357,10 @@ def test_an_episode_ends_at_its_terminal_transition() -> None:
     assert res.curve["length"] == [1, 1, 1, 1]
     assert res.curve["buffer"] == [1, 2, 3, 4]
     assert res.curve["reward"] == [-1.0] * 4
+
+
+def test_mlp_needs_one_bias_vector_per_weight_matrix() -> None:
+    with pytest.raises(ValueError, match="one bias vector per weight matrix, got 2/1"):
+        MLP(weights=(np.zeros((2, 3)), np.zeros((3, 1))), biases=(np.zeros(3),))
+    with pytest.raises(ValueError, match="one bias vector per weight matrix, got 0/0"):
+        MLP(weights=(), biases=())

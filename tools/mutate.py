@@ -84,6 +84,7 @@ MODULES: dict[str, tuple[str, list[str]]] = {
         [
             "tests/test_dynamic_levelk.py",
             "tests/test_reward2d.py",
+            "tests/test_reward3d.py",
             "tests/test_observe3d.py",
             "tests/test_train2d.py",
             "tests/test_train3d.py",

@@ -1,0 +1,70 @@
+"""The 3D reward (thesis 3.2.2, algorithms.md §6.2) on hand-made features."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hasim.observation.observe3d import Features3D
+from hasim.pilots.reward3d import Reward3DConfig, approach_flag, path_flag, reward_3d
+from hasim.units import DEG
+
+
+def features(phi_h, phi_v, beta_h=0.0, beta_v=0.0, status=True, intruder=1):
+    """Features of n pilots (one per entry of phi_h)."""
+    n = len(phi_h)
+
+    def col(x, dtype=float):
+        return np.broadcast_to(np.asarray(x, dtype=dtype), (n,)).copy()
+
+    return Features3D(
+        episode=np.zeros(n, int),
+        aircraft=np.arange(n),
+        status=col(status, bool),
+        intruder=col(intruder, int),
+        t_in=col(0.0),
+        beta_h=col(beta_h),
+        beta_v=col(beta_v),
+        phi_h=col(phi_h),
+        phi_v=col(phi_v),
+        enc_h=col(0.0),
+        enc_v=col(0.0),
+        prev_action=col(0, int),
+    )
+
+
+def test_approach_flag_needs_the_same_intruder_and_a_strictly_smaller_angle():
+    tol = 0.1 * DEG
+    before = features([10 * DEG, -10 * DEG, 10 * DEG, 0.0], [0.0, 5 * DEG, 0.0, 0.0])
+    after = features([5 * DEG, -10 * DEG, 12 * DEG, 0.0], [0.0, -2 * DEG, 0.0, 0.0])
+    # 1: |phi_H| 10 -> 5 deg; 2: |phi_V| 5 -> 2 deg; 3: turning away; 4: unchanged (dead ahead)
+    assert approach_flag(before, after, tol).tolist() == [1.0, 1.0, 0.0, 0.0]
+    assert approach_flag(before, after, 0.0).tolist() == [1.0, 1.0, 0.0, 0.0]
+    # a change within the tolerance is no change
+    almost = features([10 * DEG - 0.05 * DEG], [0.0])
+    assert approach_flag(features([10 * DEG], [0.0]), almost, tol).tolist() == [0.0]
+    # another intruder after the step, or none: no approach
+    other = features([5 * DEG], [0.0], intruder=2)
+    assert approach_flag(features([10 * DEG], [0.0]), other, tol).tolist() == [0.0]
+    gone = features([0.0], [0.0], status=False, intruder=-1)
+    assert approach_flag(features([10 * DEG], [0.0]), gone, tol).tolist() == [0.0]
+
+
+def test_path_flag_when_beta_grows():
+    tol = 0.1 * DEG
+    before = features([0.0] * 4, [0.0] * 4, beta_h=[5 * DEG, 0.0, -5 * DEG, 0.0], beta_v=0.0)
+    after = features(
+        [0.0] * 4, [0.0] * 4, beta_h=[8 * DEG, 0.0, -2 * DEG, 0.0], beta_v=[0, -3 * DEG, 0, 0]
+    )
+    assert path_flag(before, after, tol).tolist() == [1.0, 1.0, 0.0, 0.0]
+
+
+def test_reward_combines_the_four_terms_with_their_weights():
+    cfg = Reward3DConfig(w_collision=100.0, w_separation=10.0, w_approach=1.0, w_path=3.0)
+    before = features([10 * DEG, 0.0], [0.0, 0.0], beta_h=[0.0, 0.0])
+    after = features([5 * DEG, 0.0], [0.0, 0.0], beta_h=[0.0, 4 * DEG])
+    r = reward_3d(np.array([1, 0]), np.array([2, 1]), before, after, cfg)
+    # pilot 0: C = 1, S = 2, A = 1, P = 0; pilot 1: C = 0, S = 1, A = 0, P = 1
+    assert r.tolist() == [-(100 + 20 + 1), -(10 + 3)]
+    with pytest.raises(ValueError, match="w_path"):
+        Reward3DConfig(w_path=-1.0)
