@@ -265,7 +265,9 @@ def test_a_partner_alongside_beyond_the_horizon_is_not_released():
     assert hook.state[0, 0] == LOCKED
     # once it turns away it is released after release_ticks (2) ticks
     tr.vel[0, 1] = [V, 0.0, 0.0]  # heading east, away
-    for t in (35.0, 40.0):
-        move(tr, 5.0)
-        tick(hook, tr, t, rng)
+    move(tr, 5.0)
+    tick(hook, tr, 35.0, rng)
+    assert hook.state[0, 0] == LOCKED  # one tick of "over" is not yet two
+    move(tr, 5.0)
+    tick(hook, tr, 40.0, rng)
     assert hook.state[0, 0] == IDLE

@@ -364,3 +364,19 @@ def test_mlp_needs_one_bias_vector_per_weight_matrix() -> None:
         MLP(weights=(np.zeros((2, 3)), np.zeros((3, 1))), biases=(np.zeros(3),))
     with pytest.raises(ValueError, match="one bias vector per weight matrix, got 0/0"):
         MLP(weights=(), biases=())
+
+
+@needs_torch
+def test_an_environment_without_goal_states_trains_without_hints() -> None:
+    # hint-to-goal is off by default (algorithms.md §2.4), and sample_goal_states is optional
+    class NoGoal:
+        n_actions, action_codes = 2, np.eye(2)
+
+        def reset(self, rng):
+            return np.zeros(3)
+
+        def step(self, action):
+            return np.ones(3), 1.0, True
+
+    res = train(NoGoal(), NFQConfig(n_episodes=2, rprop_epochs=2, convergence_window=0), seed=0)
+    assert res.curve["length"] == [1, 1]

@@ -136,3 +136,16 @@ def test_ratio_and_scaling():
     with pytest.raises(ValueError, match="w_effort"):
         Reward2DConfig(w_effort=-1.0)
     assert Reward2DConfig.from_dict(s.to_dict()) == s
+    for bad in (0.0, -1.0, math.nan):  # r is a ratio of positive weight sums
+        with pytest.raises(ValueError, match="r must be > 0"):
+            w.scaled_to_ratio(bad)
+
+
+@pytest.mark.parametrize("level", [1, 2])
+def test_the_shipped_2d_policies_load_as_table_pilots(level):
+    from hasim.observation.message2d import N_ACTIONS, N_MESSAGES
+    from hasim.pilots.table import TablePilot
+
+    pilot = TablePilot.shipped(level)
+    assert pilot.policy.metadata["level"] == level
+    assert (pilot.policy.n_messages, pilot.policy.n_actions) == (N_MESSAGES, N_ACTIONS)
