@@ -361,13 +361,13 @@ def cmd_run(a) -> None:
 
     with ThreadPoolExecutor(len(lanes)) as ex:
         done = [r for rs in ex.map(lane_job, range(len(lanes))) for r in rs]
-    meta = {
-        "per_module": a.per_module,
-        "seed": a.seed,
-        "lanes": a.lanes,
-        "wall_s": round(time.perf_counter() - t0, 1),
-        "modules": done,
-    }
+    for r in done:
+        r["per_module"], r["seed"] = a.per_module, a.seed
+    # runs into one --out add up (e.g. a module run again with other settings)
+    meta = json.loads((out / "run.json").read_text()) if (out / "run.json").exists() else {}
+    runs = [*meta.get("runs", []), {"lanes": a.lanes, "wall_s": round(time.perf_counter() - t0, 1)}]
+    kept = [m for m in meta.get("modules", []) if m["module"] not in keys]
+    meta = {**meta, "runs": runs, "modules": [*kept, *done]}
     (out / "run.json").write_text(json.dumps(meta, indent=2) + "\n")
     cmd_report(a)
 
@@ -404,12 +404,21 @@ def results(session: Path) -> list[dict]:
     return rows
 
 
+def population(session: Path) -> int:
+    """How many mutants of the kept OPERATORS the module has (the sample is drawn from them)."""
+    import sqlite3
+
+    with sqlite3.connect(session) as c:
+        ops = [r[0] for r in c.execute("SELECT operator_name FROM mutation_specs")]
+    return sum(op in OPERATORS for op in ops)
+
+
 def cmd_report(a) -> None:
     out = a.out.resolve()
     meta = json.loads((out / "run.json").read_text()) if (out / "run.json").exists() else {}
     info = {m["module"]: m for m in meta.get("modules", [])}
     lines = [
-        "| module | population | run | killed | timeout | survived | error | score |",
+        "| module | population | sampled (seed) | killed | timeout | survived | error | score |",
         "|---|---|---|---|---|---|---|---|",
     ]
     survivors, tot = [], [0, 0, 0, 0, 0]
@@ -422,9 +431,10 @@ def cmd_report(a) -> None:
         err = len(rows) - sum(n)
         tot = [t + x for t, x in zip(tot, [len(rows), *n, err], strict=True)]
         score = (n[0] + n[1]) / max(len(rows) - err, 1)
-        pop = info.get(key, {}).get("population", "?")
+        pop = population(session)
+        seed = info.get(key, {}).get("seed", "?")
         lines.append(
-            f"| {key} | {pop} | {len(rows)} | {n[0]} | {n[1]} | {n[2]} | {err} | "
+            f"| {key} | {pop} | {len(rows)} ({seed}) | {n[0]} | {n[1]} | {n[2]} | {err} | "
             f"{100 * score:.0f} % |"
         )
         survivors += [(key, r) for r in rows if r["outcome"] in ("survived", "error")]
@@ -434,12 +444,11 @@ def cmd_report(a) -> None:
         f"**{100 * score:.0f} %** |"
     )
     text = ["# Mutation run", ""]
-    if meta:
-        text += [
-            f"per module: {meta['per_module']} sampled (seed {meta['seed']}), "
-            f"{meta['lanes']} lanes, wall time {meta['wall_s'] / 60:.1f} min",
-            "",
-        ]
+    for run in meta.get("runs", []):
+        text.append(f"run: {run['lanes']} lanes, wall time {run['wall_s'] / 60:.1f} min")
+    for run in meta.get("reruns", []):
+        text.append(f"rerun of the survivors: wall time {run['wall_s'] / 60:.1f} min")
+    text.append("")
     text += [*lines, "", "## Survivors", ""]
     for key, r in survivors:
         text += [f"### {key}: {r['file']}:{r['line']} {r['operator']} ({r['outcome']})", ""]
