@@ -383,3 +383,12 @@ def test_documented_defaults():
     assert (cfg.gamma, cfg.forgetting, cfg.episodes_per_iteration) == (0.9, 0.5, 50)
     assert cfg.epsilon == pytest.approx(0.01 / 1.01)
     assert cfg.policy_change_tol == 1e-3 and not cfg.use_average_reward
+
+
+@pytest.mark.parametrize(
+    "field,value",
+    [("max_episode_steps", 0), ("episodes_per_iteration", 0), ("gamma", 1.5), ("epsilon", 0.0)],
+)
+def test_config_rejects_out_of_range_values_naming_the_field(field, value):
+    with pytest.raises(ValueError, match=field):
+        JSJConfig(**{field: value})

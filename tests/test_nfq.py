@@ -380,3 +380,15 @@ def test_an_environment_without_goal_states_trains_without_hints() -> None:
 
     res = train(NoGoal(), NFQConfig(n_episodes=2, rprop_epochs=2, convergence_window=0), seed=0)
     assert res.curve["length"] == [1, 1]
+
+
+@pytest.mark.parametrize("level", [1, 2])
+def test_the_shipped_3d_networks_load(level) -> None:
+    # format hasim-mlp version 1 on disk; a reader of another version would refuse them
+    from hasim.observation.observe3d import N_OBS
+    from hasim.pilots.registry import shipped_stem
+
+    stem = shipped_stem("3d", level)
+    assert json.loads(stem.with_suffix(".json").read_text())["format_version"] == 1
+    net = MLP.load(stem)
+    assert net.forward(np.zeros((2, N_OBS + 4))).shape == (2, 1)
