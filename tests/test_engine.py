@@ -222,3 +222,13 @@ def test_neighbour_counts_of_the_reward_terms():
     res = run_episode(make_traffic(pos, 250 * KT, 0.0), EngineParams(vertical=False), t_max=60.0)
     assert res.metrics_state.near_sep[0].tolist() == [2, 2, 2]
     assert res.metrics_state.near_col[0].tolist() == [1, 0, 1]
+
+
+def test_a_flight_whose_destination_is_its_start_has_arrived():
+    # a zero-length ideal track: already at (and so abeam of) the destination, whatever the
+    # arrival radius; it lands at the first step
+    pos = np.array([[[0.0, 0.0, 0.0], [20 * NM, 0.0, 0.0]]])
+    tr = make_traffic(pos, 250 * KT, 0.0, dest=pos)
+    res = run_episode(tr, EngineParams(vertical=False, arrival_radius=1.0), t_max=60.0)
+    assert not res.traffic.active.any()
+    np.testing.assert_array_equal(res.metrics_state.arrival_time[0], [1.0, 1.0])
