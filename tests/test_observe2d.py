@@ -220,6 +220,9 @@ def test_config_errors_name_the_field():
         Observation2DConfig(fov_deg=0.0)
     cfg = Observation2DConfig(fov_deg=180.0)
     assert Observation2DConfig.from_dict(cfg.to_dict()) == cfg
+    for window in (0.0, -20.0):  # a look-ahead window is a positive duration (or None)
+        with pytest.raises(ValueError, match="window"):
+            Observation2DConfig(window=window)
 
 
 @pytest.mark.parametrize("ring,radius", [(0, 1 * NM), (1, 5 * NM)])
@@ -253,3 +256,22 @@ def test_message_fields_in_their_documented_places_when_bta_differs_from_bda():
     # idx = ((((((o1*5+o2)*5+o3)*5+o4)*5+o5)*5+o6)*3+BTA)*3+BDA)*3+prev (message2d docstring)
     want = ((((((0 * 5 + 0) * 5 + 0) * 5 + 0) * 5 + 2) * 5 + 0) * 3 + LEFT) * 3 + STRAIGHT
     assert o.messages[0] == want * 3 + RIGHT
+
+
+def test_bda_points_at_a_destination_abeam():
+    # heading north, destination 100 km due east (or west): turning toward it is best
+    o = observe(traffic([(0, 0)], [0], [200], dest=(100e3, 0.0), origin=(0, -50e3)))
+    assert o.bda[0] == RIGHT
+    o = observe(traffic([(0, 0)], [0], [200], dest=(-100e3, 0.0), origin=(0, -50e3)))
+    assert o.bda[0] == LEFT
+
+
+def test_distance_to_a_short_track_segment():
+    from hasim.observation.observe2d import distance_to_track
+
+    # segment (0, 0)-(0.5, 0) [m]: the point (0.25, 1) is 1 m from its middle, (2, 0) 1.5 m
+    # beyond its end, (-3, 4) 5 m from its start
+    d = distance_to_track(np.array([[0.25, 1.0], [2.0, 0.0], [-3.0, 4.0]]), [0.0, 0.0], [0.5, 0.0])
+    np.testing.assert_allclose(d, [1.0, 1.5, 5.0], rtol=1e-12)
+    # a zero-length track is its point
+    assert distance_to_track(np.array([3.0, 4.0]), [0.0, 0.0], [0.0, 0.0]) == pytest.approx(5.0)

@@ -252,3 +252,13 @@ def test_config_errors_name_the_field():
     with pytest.raises(ValueError, match="unknown field"):
         Observation3DConfig.from_dict({"horizon": 1.0, "radius": 2.0})
     assert o3.wrap_angle(np.array([-math.pi]))[0] == math.pi
+
+
+def test_the_level_band_is_100_ft():
+    # |dh| < 100 ft codes 0 (co-altitude); just outside it the vertical type is coded
+    x, _ = own(pair(0.0, 8 * NM, 99.5 * FT, 180.0))
+    assert x[6] == 0.0
+    x, _ = own(pair(0.0, 8 * NM, 100.5 * FT, 180.0))
+    assert x[6] == 0.5  # above, level: C#7
+    x, _ = own(pair(0.0, 8 * NM, -100.5 * FT, 180.0))
+    assert x[6] == -0.5  # below, level: C#6
