@@ -262,3 +262,36 @@ def test_the_level_band_is_100_ft():
     assert x[6] == 0.5  # above, level: C#7
     x, _ = own(pair(0.0, 8 * NM, -100.5 * FT, 180.0))
     assert x[6] == -0.5  # below, level: C#6
+
+
+@pytest.mark.parametrize("alpha", [90.0, -135.0, 200.0])
+def test_features_do_not_depend_on_where_north_is(alpha):
+    # the coding is relative to the own aircraft: turning the whole scene about it (headings
+    # + alpha, positions rotated clockwise by alpha) changes no feature
+    a = math.radians(alpha)
+
+    def rot(x, y):
+        return x * math.cos(a) + y * math.sin(a), y * math.cos(a) - x * math.sin(a)
+
+    climb = math.asin(1968 * FPM / V)
+    cases = [
+        (400.0, 8 * NM, 300 * FT, 180.0, 0.0, V),
+        (6 * NM, 0.0, 0.0, 270.0, 0.0, V),
+        (-2 * NM, 2 * NM, 0.0, 45.0, 0.0, V / 2),
+        (2 * NM, 5 * NM, 0.0, 225.0, 0.0, V),
+        (0.0, 8 * NM, -800 * FT, 180.0, climb, V),
+    ]
+    fields = ("status", "intruder", "phi_h", "phi_v", "beta_h", "beta_v", "enc_h", "enc_v")
+    for x, y, dz, psi, theta, speed in cases:
+        dest = np.array([[[0.0, 300e3, ALT], [x, y - 300e3, ALT + dz]]])
+        _, f0 = own(pair(x, y, dz, psi, theta, speed, own_psi_deg=10.0, dest=dest))
+        turned = dest.copy()
+        for k in range(2):
+            turned[0, k, :2] = rot(*dest[0, k, :2])
+        tr = pair(*rot(x, y), dz, psi + alpha, theta, speed, 10.0 + alpha, dest=turned)
+        _, f1 = own(tr)
+        assert f0.status[0]
+        for name in fields:
+            np.testing.assert_allclose(
+                getattr(f1, name), getattr(f0, name), atol=1e-9, err_msg=name
+            )

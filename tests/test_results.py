@@ -203,3 +203,20 @@ def test_reproduce_smoke(tmp_path):
         tmp_path, quick=True, workers=1, progress=False, only=["fig2_15_n_uas"], say=lambda s: None
     )
     assert runs2[0].status == "complete" and runs2[0].episodes_run == 0
+
+
+def test_sweep_with_a_progress_bar(tmp_path, store, ipc_bytes, monkeypatch):
+    # the progress bar (on stderr) shows chunks and cells, and changes nothing in the results
+    import io
+
+    import rich.console
+
+    buf, console = io.StringIO(), rich.console.Console
+    monkeypatch.setattr(
+        rich.console, "Console", lambda **kw: console(file=buf, force_terminal=False, width=200)
+    )
+    (tmp_path / "exp.yaml").write_text(EXP)
+    out = run_sweep(load_experiment(tmp_path / "exp.yaml"), tmp_path / "s", workers=1)
+    assert out.complete
+    assert ipc_bytes(out.store.read_table()) == ipc_bytes(store.read_table())
+    assert "tiny_results" in buf.getvalue() and "cells 4/4" in buf.getvalue()
