@@ -220,3 +220,21 @@ def test_sweep_with_a_progress_bar(tmp_path, store, ipc_bytes, monkeypatch):
     assert out.complete
     assert ipc_bytes(out.store.read_table()) == ipc_bytes(store.read_table())
     assert "tiny_results" in buf.getvalue() and "cells 4/4" in buf.getvalue()
+
+
+def test_one_worker_runs_the_chunks_in_this_process(tmp_path, monkeypatch):
+    # runner docstring: workers=1 runs in-process (no pool, no Dask cluster unless asked)
+    from hasim.experiments import runner
+
+    ran, real = [], runner.run_chunk_task
+
+    def spy(*args):
+        ran.append(args[2:])
+        return real(*args)
+
+    monkeypatch.setattr(runner, "run_chunk_task", spy)
+    (tmp_path / "exp.yaml").write_text(EXP)
+    out = run_sweep(
+        load_experiment(tmp_path / "exp.yaml"), tmp_path / "s", workers=1, progress=False
+    )
+    assert out.complete and len(ran) == out.chunks_total == out.chunks_run
