@@ -238,3 +238,24 @@ def test_one_worker_runs_the_chunks_in_this_process(tmp_path, monkeypatch):
         load_experiment(tmp_path / "exp.yaml"), tmp_path / "s", workers=1, progress=False
     )
     assert out.complete and len(ran) == out.chunks_total == out.chunks_run
+
+
+def test_units_of_the_stored_columns():
+    # SI units in the Parquet metadata (store docstring): m, s, events; none for the rest
+    from hasim.experiments.store import metric_unit
+
+    assert [metric_unit(c) for c in ("min_h", "deviation_uas", "max_deviation_manned")] == ["m"] * 3
+    assert [metric_unit(c) for c in ("t_min_h", "los_time_total", "uas_flight_time")] == ["s"] * 3
+    assert metric_unit("violations_total") == metric_unit("collisions_uas_manned") == "events"
+    assert metric_unit("uas_arrived") == metric_unit("seed") == ""
+
+
+def test_stored_chunks_carry_their_units(store):
+    import json
+
+    import pyarrow.parquet as pq
+
+    meta = pq.read_schema(store.chunk_files()[0]).metadata
+    units = json.loads(meta[b"hasim.units"])
+    assert units["min_h"] == "m" and units["time_horizon"] == "s"
+    assert units["violations_total"] == "events" and "cell" not in units

@@ -140,7 +140,7 @@ def test_resume_refuses_retrained_policies(tmp_path):
     for p in out.store.chunk_files()[2:]:
         p.unlink()  # as if interrupted
     PolicyTable(N_MESSAGES, N_ACTIONS, {"level": 1, "retrained": True}).save(stem)
-    with pytest.raises(StoreError, match="other pilot policies"):
+    with pytest.raises(StoreError, match=r"other pilot policies \(2d_level1 changed since"):
         run_sweep(exp, tmp_path / "store", workers=1, resume=True, progress=False)
 
 
@@ -157,8 +157,11 @@ def test_resume_fills_gaps_in_the_middle(setup, ipc_bytes):
     for p in missing:
         p.unlink()
     kept = {p.name: p.read_bytes() for p in ResultStore.open(store).chunk_files()}
+    (store / "chunks" / ".cell00001-chunk000003.parquet.abc.tmp").write_bytes(b"cut short")
+    (store / ".manifest.json.def.tmp").write_bytes(b"cut short")
     out = run_sweep(exp, store, workers=1, resume=True, progress=False)
     assert (out.chunks_already, out.chunks_run) == (N_CHUNKS - 4, 4) and out.complete
+    assert out.cleaned_temp == 2  # both stray temporary files, counted once each
     assert sorted(p.name for p in out.store.chunk_files()) == sorted(p.name for p in files)
     assert ipc_bytes(out.store.read_table()) == ipc_bytes(reference)
     after = {p.name: p.read_bytes() for p in out.store.chunk_files()}
