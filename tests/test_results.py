@@ -259,3 +259,11 @@ def test_stored_chunks_carry_their_units(store):
     units = json.loads(meta[b"hasim.units"])
     assert units["min_h"] == "m" and units["time_horizon"] == "s"
     assert units["violations_total"] == "events" and "cell" not in units
+
+
+def test_metric_definitions_are_immutable():
+    import dataclasses
+
+    m = METRICS["violations_total"]
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        m.scale = 2.0

@@ -108,7 +108,7 @@ def test_resume_refuses_other_experiment(setup):
     d, exp, _ = setup
     changed = d / "changed.yaml"
     changed.write_text(EXP.replace("root_seed: 9", "root_seed: 10"))
-    with pytest.raises(StoreError, match=r"different experiment file.*sha256"):
+    with pytest.raises(StoreError, match=r"different experiment file.*sha256 [0-9a-f]{12}\.\.\. "):
         run_sweep(load_experiment(changed), d / "reference", workers=1, resume=True, progress=False)
     with pytest.raises(StoreError, match="full run"):
         run_sweep(
