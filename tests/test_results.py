@@ -267,3 +267,20 @@ def test_metric_definitions_are_immutable():
     m = METRICS["violations_total"]
     with pytest.raises(dataclasses.FrozenInstanceError):
         m.scale = 2.0
+
+
+def test_progress_counts_chunks_and_finished_cells(tmp_path, monkeypatch):
+    # the bar's counters: chunks done so far, and cells whose every chunk is done
+    from hasim.experiments import runner
+
+    seen = []
+    monkeypatch.setattr(
+        runner._Progress, "update", lambda self, c, cells, rate: seen.append((c, cells))
+    )
+    (tmp_path / "exp.yaml").write_text(EXP)
+    out = run_sweep(
+        load_experiment(tmp_path / "exp.yaml"), tmp_path / "s", workers=1, progress=False
+    )
+    per_cell = out.chunks_total // 4  # 4 cells, cell-major plan
+    want = [(0, 0)] + [(k, k // per_cell) for k in range(1, out.chunks_total + 1)]
+    assert seen == want
