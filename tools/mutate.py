@@ -313,9 +313,11 @@ def rerun_module(key: str, lane: Path, out: Path) -> dict:
     return {"module": key, "rerun": len(ids), "wall_s": round(time.perf_counter() - t0, 1)}
 
 
-def _lanes(out: Path, n: int, keys: list[str]) -> tuple[list[Path], list[list[str]]]:
+def _lanes(
+    out: Path, n: int, keys: list[str], prefix: str = "lane"
+) -> tuple[list[Path], list[list[str]]]:
     """Fresh copies of the tree, and the modules of each lane (longest first, emptiest lane)."""
-    lanes = [out / "lanes" / f"lane{k}" for k in range(n)]
+    lanes = [out / "lanes" / f"{prefix}{k}" for k in range(n)]
     for lane in lanes:
         copy_tree(lane)
     # rough seconds per mutant, relative: the jit modules recompile the engine kernel
@@ -332,7 +334,8 @@ def _lanes(out: Path, n: int, keys: list[str]) -> tuple[list[Path], list[list[st
 def cmd_rerun(a) -> None:
     out = a.out.resolve()
     keys = [k for k in (a.modules or list(MODULES)) if (out / "sessions" / f"{k}.sqlite").exists()]
-    lanes, share = _lanes(out, a.lanes, keys)
+    # lanes of their own: a rerun may go on beside a run that is still busy
+    lanes, share = _lanes(out, a.lanes, keys, prefix=f"rerun{os.getpid()}-")
     t0 = time.perf_counter()
     with ThreadPoolExecutor(len(lanes)) as ex:
         done = [
