@@ -306,3 +306,19 @@ def test_a_trend_at_every_density_means_in_every_density_group():
     assert "[n_manned=60]" in f.ours and "[n_manned=180]" in f.ours
     # a finding read on a single trend carries no group label
     assert "[" not in fs["2.12-monotone"].ours
+
+
+def test_numbers_are_printed_with_their_interval():
+    from hasim.experiments.findings import _fmt
+    from hasim.experiments.stats import Interval
+
+    assert _fmt(Interval(1.5, 0.25, 10)) == "1.5 ± 0.25"
+    assert _fmt(Interval(1234.5, 12.0, 10), "m") == "1.23e+03 ± 12 m"
+    assert _fmt(Interval(2.0, 1e-12, 10)) == "2 ± 0"  # float noise of a straight flight
+    assert _fmt(Interval(2.0, float("nan"), 1)) == "2" and _fmt(Interval(0.0, 0.0, 0)) == "n/a"
+
+
+def test_violation_rates_of_single_encounter_tables():
+    # one encounter per cell: a rate is 0 % or 100 %, never a half
+    rows = rate_rows({("L1-L0", 5.0): (1, 1), ("L1-L0", 10.0): (0, 1)})
+    assert "L1-L0 10 vs 5 nm: 0.0% vs 100.0%" in violation_rate_findings(rows)[0].ours
