@@ -320,5 +320,7 @@ def test_numbers_are_printed_with_their_interval():
 
 def test_violation_rates_of_single_encounter_tables():
     # one encounter per cell: a rate is 0 % or 100 %, never a half
-    rows = rate_rows({("L1-L0", 5.0): (1, 1), ("L1-L0", 10.0): (0, 1)})
-    assert "L1-L0 10 vs 5 nm: 0.0% vs 100.0%" in violation_rate_findings(rows)[0].ours
+    for k10, k5 in ((0, 1), (1, 0)):
+        rows = rate_rows({("L1-L0", 5.0): (k5, 1), ("L1-L0", 10.0): (k10, 1)})
+        text = f"L1-L0 10 vs 5 nm: {100 * k10:.1f}% vs {100 * k5:.1f}%"
+        assert text in violation_rate_findings(rows)[0].ours
