@@ -180,3 +180,15 @@ def test_no_relative_motion_is_no_manoeuvre(method):
     vd, active = resolution(method, [0.0, 0.0, 0.0], va, [3 * NM, 0.0, 0.0], va, R)
     assert not active
     np.testing.assert_array_equal(vd, va)
+
+
+@pytest.mark.parametrize("method", ["saa1", "saa2"])
+def test_closing_outside_the_protected_zone_is_no_manoeuvre(method):
+    # head-on tracks 8 nm apart (> R = 5 nm): closing, but the predicted miss is 8 nm
+    va, vb = np.array([0.0, 150.0]), np.array([0.0, -150.0])
+    vd, active = resolution(method, [0.0, 0.0], va, [8 * NM, 20 * NM], vb, R)
+    assert not active
+    np.testing.assert_array_equal(vd, va)
+    # 3 nm apart it is a conflict, and resolved
+    vd, active = resolution(method, [0.0, 0.0], va, [3 * NM, 20 * NM], vb, R)
+    assert active and vd[0] < -1.0  # away from the intruder (west)
