@@ -395,7 +395,7 @@ def results(session: Path) -> list[dict]:
                 outcome = "incompetent"
             rows.append(
                 {
-                    "file": m.module_path,
+                    "file": str(m.module_path),
                     "line": m.start_pos[0],
                     "operator": m.operator_name.removeprefix("core/"),
                     "occurrence": m.occurrence,
@@ -416,35 +416,51 @@ def population(session: Path) -> int:
     return sum(op in OPERATORS for op in ops)
 
 
+def argued() -> dict[tuple[str, int, str], str]:
+    """(file, line, operator) -> the argument of tools/mutation_equivalent.txt."""
+    out = {}
+    for line in (ROOT / "tools" / "mutation_equivalent.txt").read_text().splitlines():
+        if line.strip() and not line.startswith("#"):
+            where, op, reason = line.split(maxsplit=2)
+            file, n = where.rsplit(":", 1)
+            out[(file, int(n), op)] = reason
+    return out
+
+
 def cmd_report(a) -> None:
     out = a.out.resolve()
     meta = json.loads((out / "run.json").read_text()) if (out / "run.json").exists() else {}
     info = {m["module"]: m for m in meta.get("modules", [])}
     lines = [
-        "| module | population | sampled (seed) | killed | timeout | survived | error | score |",
+        "| module | population | run (seed) | killed | survived | of which argued equivalent "
+        "| left | score (killed / non-equivalent) |",
         "|---|---|---|---|---|---|---|---|",
     ]
+    notes = argued()
     survivors, tot = [], [0, 0, 0, 0, 0]
     for key in MODULES:
         session = out / "sessions" / f"{key}.sqlite"
         if not session.exists():
             continue
         rows = results(session)
-        n = [sum(r["outcome"] == o for r in rows) for o in ("killed", "timeout", "survived")]
-        err = len(rows) - sum(n)
-        tot = [t + x for t, x in zip(tot, [len(rows), *n, err], strict=True)]
-        score = (n[0] + n[1]) / max(len(rows) - err, 1)
-        pop = population(session)
+        for r in rows:
+            r["argued"] = notes.get((r["file"], r["line"], r["operator"]), "")
+        killed = sum(r["outcome"] in ("killed", "timeout") for r in rows)
+        alive = [r for r in rows if r["outcome"] not in ("killed", "timeout")]
+        equiv = sum(r["argued"].startswith("equivalent") for r in alive)
+        n = [len(rows), killed, len(alive), equiv, len(alive) - equiv]
+        tot = [t + x for t, x in zip(tot, n, strict=True)]
+        score = killed / max(len(rows) - equiv, 1)
         seed = info.get(key, {}).get("seed", "?")
         lines.append(
-            f"| {key} | {pop} | {len(rows)} ({seed}) | {n[0]} | {n[1]} | {n[2]} | {err} | "
-            f"{100 * score:.0f} % |"
+            f"| {key} | {population(session)} | {len(rows)} ({seed}) | {killed} | {len(alive)} "
+            f"| {equiv} | {len(alive) - equiv} | {100 * score:.0f} % |"
         )
-        survivors += [(key, r) for r in rows if r["outcome"] in ("survived", "error")]
-    score = (tot[1] + tot[2]) / max(tot[0] - tot[4], 1)
+        survivors += [(key, r) for r in alive]
+    score = tot[1] / max(tot[0] - tot[3], 1)
     lines.append(
         f"| **all** | | {tot[0]} | {tot[1]} | {tot[2]} | {tot[3]} | {tot[4]} | "
-        f"**{100 * score:.0f} %** |"
+        f"**{100 * score:.1f} %** |"
     )
     text = ["# Mutation run", ""]
     for run in meta.get("runs", []):
@@ -455,6 +471,7 @@ def cmd_report(a) -> None:
     text += [*lines, "", "## Survivors", ""]
     for key, r in survivors:
         text += [f"### {key}: {r['file']}:{r['line']} {r['operator']} ({r['outcome']})", ""]
+        text += [f"*{r['argued']}*", ""] if r["argued"] else ["**not argued**", ""]
         text += ["```diff", r["diff"].strip(), "```", ""]
     (out / "report.md").write_text("\n".join(text))
     print("\n".join(lines))
