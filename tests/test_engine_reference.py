@@ -331,6 +331,8 @@ def fleet_of(tr, b=0):
 
 
 def step(fleet, p: EngineParams):
+    """One step in the engine's order: UAS commands (from the state at the start of the
+    step; a UAS that captured its last waypoint stops), kinematics, manned arrivals."""
     cmds = {}
     for i, ac in enumerate(fleet):
         if ac.active and ac.is_uas:
