@@ -415,6 +415,9 @@ def random_traffic(seed, vertical, n=8, n_uas=2, turning=0.8, pitching=0.0, plan
 
 
 def compare(tr, p: EngineParams, t_max=300.0):
+    # the reference is the thesis's dynamics: no flight envelope (its limits are tested in
+    # test_envelope.py; comparing them here is one function per limit in the reference)
+    p = p.replace(flight_envelope=False)
     res = run_episode(tr, p, t_max=t_max, record_every=1)
     got = res.recorder.data[:, 0]
     want, want_min_h = reference_run(tr, p, round(t_max / p.dt))

@@ -97,16 +97,18 @@ def test_below_and_climbing_is_closing():
 
 
 def test_out_of_the_field_of_view():
-    # overtaking from behind: 3 nm south, faster, same track -> in conflict but not visible
+    # overtaking from behind: 3 nm south, faster, same track -> in conflict; the default
+    # all-around (ADS-B) view sees it, a +-110 deg cockpit view does not
     tr = pair(0.0, -3 * NM, 0.0, 0.0, speed=2 * V)
-    x, _ = own(tr)
+    window = CFG.replace(fov_h=110 * DEG)
+    x, _ = own(tr, window)
     assert x[2] == 0.0 and x[3:7].tolist() == [0, 0, 0, 0]
-    x, _ = own(tr, CFG.replace(fov_h=math.pi))  # a 360 deg view sees it
+    x, _ = own(tr)
     assert x[2] == 1.0 and x[3] == 1.0  # dead astern: phi_H = +180 deg
     # the FOV limit itself: 109 deg right is visible, 111 deg is not
     for deg, seen in ((109.0, 1.0), (111.0, 0.0)):
         b = deg * DEG
-        x, _ = own(pair(4 * NM * math.sin(b), 4 * NM * math.cos(b), 0.0, 0.0, speed=V / 2))
+        x, _ = own(pair(4 * NM * math.sin(b), 4 * NM * math.cos(b), 0.0, 0.0, speed=V / 2), window)
         assert x[2] == seen, deg
     # vertical FOV: 20 deg above the nose at 1 nm is outside +-15 deg
     d = 1 * NM
@@ -216,13 +218,13 @@ def test_among_intruders_inside_the_nearest_wins():
 
 def test_beta_points_back_to_a_displaced_track():
     # the aircraft flies parallel to its ideal trajectory, 2 nm right of it and 2000 ft above:
-    # the aim point 10 nm ahead on the track lies left and below
+    # the aim points on the track (10 nm ahead horizontally, 2 nm vertically) lie left and below
     dest = np.array([[[-2 * NM, 300e3, ALT - 2000 * FT], [0.0, -300e3, ALT]]])
     tr = pair(0.0, 40 * NM, 0.0, 180.0, dest=dest)
     tr.origin[0, 0] = (-2 * NM, -10e3, ALT - 2000 * FT)
     x, f = own(tr)
     assert f.beta_h[0] == pytest.approx(math.atan2(2, 10), rel=1e-9)  # pointing right of it
-    assert f.beta_v[0] == pytest.approx(math.atan2(2000 * FT, math.hypot(2, 10) * NM), rel=1e-9)
+    assert f.beta_v[0] == pytest.approx(math.atan2(2000 * FT, math.hypot(2, 2) * NM), rel=1e-9)
     assert x[0] == 1.0 and x[1] == 1.0
     # measured against the destination itself (the old reading), 2000 ft off the altitude falls
     # in the dead band and 2 nm off track is under a degree

@@ -24,6 +24,8 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from .. import __version__
+from ..io.safe_write import write_text
+from .executors import open_executor
 from .families import ScenarioUnavailable
 from .figures import draw_store, draw_violation_rates, find_violation_rates, read_violation_rates
 from .findings import (
@@ -35,7 +37,7 @@ from .findings import (
     evaluate,
     violation_rate_findings,
 )
-from .runner import open_executor, run_sweep
+from .runner import run_sweep
 from .spec import load_experiment, shipped_studies
 from .store import StoreError
 
@@ -310,8 +312,9 @@ def write_report(
         ]
     text = "\n".join(lines)
     path = out / "report.md"
-    path.write_text(text, encoding="utf-8")
-    (out / "report.json").write_text(
+    write_text(path, text)
+    write_text(
+        out / "report.json",
         json.dumps(
             {
                 "mode": "quick" if quick else "full",
@@ -324,7 +327,6 @@ def write_report(
             indent=1,
             default=str,
         ),
-        encoding="utf-8",
     )
     return path
 

@@ -38,6 +38,7 @@ from typing import Any
 
 import numpy as np
 
+from ..io.safe_write import save_figure, write_atomic, write_parquet, write_text
 from ..observation.observe3d import DISTANCE_HORIZONS_NM, Observation3DConfig
 from ..pilots.base import Pilot
 from ..pilots.dynamic import DynamicLevelK, DynamicLevelKConfig
@@ -51,7 +52,7 @@ from ..scenarios.random3d import (
 )
 from ..simulation import run_episode
 from ..traffic import Traffic
-from ..units import NM
+from ..units import NM, fpm_to_ms
 
 # name -> (level of aircraft 0, level of aircraft 1, dynamic)
 PAIRINGS: dict[str, tuple[int, int, bool]] = {
@@ -78,6 +79,7 @@ class ViolationRatesConfig:
     pairings: tuple[str, ...] = tuple(PAIRINGS)
     t_max: float = 900.0  # s: hard cap of an episode
     classify: bool = True  # run the difficult-to-resolve search
+    vertical_rate_limit_fpm: float | None = None  # cap on the climb/descent rates (None: envelope)
     encounters: Random3DConfig = field(default_factory=Random3DConfig)
     dynamic: DynamicLevelKConfig = field(default_factory=DynamicLevelKConfig)
 
@@ -134,6 +136,10 @@ def run_violation_rates(
     for hi, h_nm in enumerate(config.horizons_nm):
         h = h_nm * NM
         enc = place_encounters_3d(geom, h, config=config.encounters)
+        if config.vertical_rate_limit_fpm is not None:
+            enc.params = enc.params.replace(
+                vertical_rate_limit=fpm_to_ms(config.vertical_rate_limit_fpm)
+            )
         t0 = time.perf_counter()
         difficult = difficult_to_resolve(enc) if config.classify else np.zeros(config.n, dtype=bool)
         timing[f"classify_{h_nm:g}nm_s"] = time.perf_counter() - t0
@@ -255,7 +261,7 @@ def plot_violation_rates(path: str | Path, summary: list[dict]) -> Path:
     ax.legend(fontsize=8)
     ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
     return Path(path)
 
@@ -266,10 +272,8 @@ def write_outputs(
     """CSV + Parquet tables, the per-encounter Parquet, the figure and a JSON sidecar."""
     import pyarrow as pa
     import pyarrow.csv as pacsv
-    import pyarrow.parquet as pq
 
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     table = pa.Table.from_pylist(summary)
     paths = [
         out / "violation_rates.csv",
@@ -278,9 +282,9 @@ def write_outputs(
         out / "violation_rates.png",
         out / "violation_rates.json",
     ]
-    pacsv.write_csv(table, paths[0])
-    pq.write_table(table, paths[1])
-    pq.write_table(pa.table(per_encounter), paths[2])
+    write_atomic(paths[0], lambda fh: pacsv.write_csv(table, fh))
+    write_parquet(paths[1], table)
+    write_parquet(paths[2], pa.table(per_encounter))
     plot_violation_rates(paths[3], summary)
-    paths[4].write_text(json.dumps(info, indent=1, default=str))
+    write_text(paths[4], json.dumps(info, indent=1, default=str))
     return paths
