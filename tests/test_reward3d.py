@@ -7,10 +7,10 @@ import pytest
 
 from hasim.observation.observe3d import Features3D
 from hasim.pilots.reward3d import Reward3DConfig, approach_flag, path_flag, reward_3d
-from hasim.units import DEG
+from hasim.units import DEG, FT
 
 
-def features(phi_h, phi_v, beta_h=0.0, beta_v=0.0, status=True, intruder=1):
+def features(phi_h, phi_v, track_h=0.0, track_v=0.0, status=True, intruder=1):
     """Features of n pilots (one per entry of phi_h)."""
     n = len(phi_h)
 
@@ -23,13 +23,15 @@ def features(phi_h, phi_v, beta_h=0.0, beta_v=0.0, status=True, intruder=1):
         status=col(status, bool),
         intruder=col(intruder, int),
         t_in=col(0.0),
-        beta_h=col(beta_h),
-        beta_v=col(beta_v),
+        beta_h=col(0.0),
+        beta_v=col(0.0),
         phi_h=col(phi_h),
         phi_v=col(phi_v),
         enc_h=col(0.0),
         enc_v=col(0.0),
         prev_action=col(0, int),
+        track_h=col(track_h),
+        track_v=col(track_v),
     )
 
 
@@ -50,19 +52,33 @@ def test_approach_flag_needs_the_same_intruder_and_a_strictly_smaller_angle():
     assert approach_flag(features([10 * DEG], [0.0]), gone, tol).tolist() == [0.0]
 
 
-def test_path_flag_when_beta_grows():
-    tol = 0.1 * DEG
-    before = features([0.0] * 4, [0.0] * 4, beta_h=[5 * DEG, 0.0, -5 * DEG, 0.0], beta_v=0.0)
-    after = features(
-        [0.0] * 4, [0.0] * 4, beta_h=[8 * DEG, 0.0, -2 * DEG, 0.0], beta_v=[0, -3 * DEG, 0, 0]
+def test_path_flag_when_off_the_track_and_not_getting_back():
+    # P: off the ideal trajectory (> 0.1 nm horizontally or > 100 ft vertically) at the end of
+    # the step, and the distance did not shrink (by more than track_eps = 1 m) over it
+    cfg = Reward3DConfig()
+    before = features(
+        [0.0] * 5,
+        [0.0] * 5,
+        track_h=[500.0, 500.0, 50.0, 0.0, 0.0],
+        track_v=[0.0, 0.0, 0.0, 20 * FT, 300 * FT],
     )
-    assert path_flag(before, after, tol).tolist() == [1.0, 1.0, 0.0, 0.0]
+    after = features(
+        [0.0] * 5,
+        [0.0] * 5,
+        track_h=[600.0, 400.0, 150.0, 0.0, 0.0],
+        track_v=[0.0, 0.0, 0.0, 50 * FT, 200 * FT],
+    )
+    # drifting off; getting back; 150 m is within 0.1 nm (185 m); within the 100 ft band
+    # vertically; 200 ft off but closing
+    assert path_flag(before, after, cfg).tolist() == [1.0, 0.0, 0.0, 0.0, 0.0]
+    after_v = features([0.0], [0.0], track_v=[300 * FT])
+    assert path_flag(features([0.0], [0.0], track_v=[300 * FT]), after_v, cfg).tolist() == [1.0]
 
 
 def test_reward_combines_the_four_terms_with_their_weights():
     cfg = Reward3DConfig(w_collision=100.0, w_separation=10.0, w_approach=1.0, w_path=3.0)
-    before = features([10 * DEG, 0.0], [0.0, 0.0], beta_h=[0.0, 0.0])
-    after = features([5 * DEG, 0.0], [0.0, 0.0], beta_h=[0.0, 4 * DEG])
+    before = features([10 * DEG, 0.0], [0.0, 0.0], track_h=[0.0, 500.0])
+    after = features([5 * DEG, 0.0], [0.0, 0.0], track_h=[0.0, 600.0])
     r = reward_3d(np.array([1, 0]), np.array([2, 1]), before, after, cfg)
     # pilot 0: C = 1, S = 2, A = 1, P = 0; pilot 1: C = 0, S = 1, A = 0, P = 1
     assert r.tolist() == [-(100 + 20 + 1), -(10 + 3)]
