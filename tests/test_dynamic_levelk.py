@@ -142,6 +142,27 @@ def test_only_manned_level_1_2_dynamic_agents_switch():
     assert (tr.level[:, 0] == 1).all()
 
 
+@pytest.mark.parametrize("levels,dynamic_1_only", [((0, 1), False), ((1, 1), True)])
+def test_random_one_switches_the_only_eligible_member_whichever_its_index(levels, dynamic_1_only):
+    # "exactly one eligible member of the pair, chosen uniformly, toggles": with one eligible
+    # member (here always aircraft 1: the other is level-0, or a static level-1) it is chosen
+    # with probability 1
+    B = 200
+    tr = head_on(B, levels=levels)
+    dyn = None
+    if dynamic_1_only:
+        dyn = np.zeros((B, 2), dtype=bool)
+        dyn[:, 1] = True
+    hook = DynamicLevelK(dynamic=dyn)
+    rng = np.random.default_rng(7)
+    tick(hook, tr, 0.0, rng)
+    move(tr, 10.0)
+    tick(hook, tr, 10.0, rng)
+    assert (tr.level[:, 1] == 2).all()
+    assert (tr.level[:, 0] == levels[0]).all()
+    assert (hook.n_switches[:, 1] == 1).all() and (hook.n_switches[:, 0] == 0).all()
+
+
 def test_coin50_statistics():
     B = 4000
     tr = head_on(B)
@@ -223,3 +244,30 @@ def test_dynamic_pairings_in_the_violation_rate_experiment(tmp_path):
     import pyarrow.parquet as pq
 
     assert pq.read_table(paths[2]).num_rows == 2 * 24
+
+
+def test_a_partner_alongside_beyond_the_horizon_is_not_released():
+    # IDLE again needs the partner *diverging* (range rate > 0) beyond the distance horizon:
+    # one flying alongside, 12 nm abeam at the same velocity, is neither closing nor leaving
+    tr = head_on(1, levels=(1, 0))
+    hook = DynamicLevelK()
+    rng = np.random.default_rng(8)
+    tick(hook, tr, 0.0, rng)
+    move(tr, 10.0)
+    tick(hook, tr, 10.0, rng)
+    assert hook.state[0, 0] == LOCKED
+    tr.pos[0, 1] = tr.pos[0, 0] + np.array([12 * NM, 0.0, 0.0])
+    tr.vel[0, 1] = tr.vel[0, 0]
+    tr.psi[0, 1], tr.psi_cmd[0, 1] = tr.psi[0, 0], tr.psi_cmd[0, 0]
+    for t in (15.0, 20.0, 25.0, 30.0):
+        move(tr, 5.0)
+        tick(hook, tr, t, rng)
+    assert hook.state[0, 0] == LOCKED
+    # once it turns away it is released after release_ticks (2) ticks
+    tr.vel[0, 1] = [V, 0.0, 0.0]  # heading east, away
+    move(tr, 5.0)
+    tick(hook, tr, 35.0, rng)
+    assert hook.state[0, 0] == LOCKED  # one tick of "over" is not yet two
+    move(tr, 5.0)
+    tick(hook, tr, 40.0, rng)
+    assert hook.state[0, 0] == IDLE

@@ -9,7 +9,6 @@ import sys
 import time
 from pathlib import Path
 
-import pyarrow as pa
 import pytest
 
 from hasim.experiments.runner import run_sweep
@@ -28,13 +27,6 @@ root_seed: 9
 quick: {repetitions: 2}
 """
 N_CHUNKS = 2 * 60
-
-
-def ipc_bytes(table: pa.Table) -> bytes:
-    sink = pa.BufferOutputStream()
-    with pa.ipc.new_stream(sink, table.schema) as w:
-        w.write_table(table.combine_chunks())
-    return sink.getvalue().to_pybytes()
 
 
 def kill_midway(exp_path: Path, store: Path, workers: int, after: int) -> int:
@@ -86,7 +78,7 @@ def setup(tmp_path_factory):
 
 
 @pytest.mark.parametrize("workers", [1, 2])
-def test_kill_then_resume_gives_exactly_the_rows(setup, workers):
+def test_kill_then_resume_gives_exactly_the_rows(setup, workers, ipc_bytes):
     d, exp, reference = setup
     store = d / f"killed{workers}"
     n_before = kill_midway(d / "exp.yaml", store, workers, after=5)
@@ -116,7 +108,7 @@ def test_resume_refuses_other_experiment(setup):
     d, exp, _ = setup
     changed = d / "changed.yaml"
     changed.write_text(EXP.replace("root_seed: 9", "root_seed: 10"))
-    with pytest.raises(StoreError, match=r"different experiment file.*sha256"):
+    with pytest.raises(StoreError, match=r"different experiment file.*sha256 [0-9a-f]{12}\.\.\. "):
         run_sweep(load_experiment(changed), d / "reference", workers=1, resume=True, progress=False)
     with pytest.raises(StoreError, match="full run"):
         run_sweep(
@@ -148,5 +140,29 @@ def test_resume_refuses_retrained_policies(tmp_path):
     for p in out.store.chunk_files()[2:]:
         p.unlink()  # as if interrupted
     PolicyTable(N_MESSAGES, N_ACTIONS, {"level": 1, "retrained": True}).save(stem)
-    with pytest.raises(StoreError, match="other pilot policies"):
+    with pytest.raises(StoreError, match=r"other pilot policies \(2d_level1 changed since"):
         run_sweep(exp, tmp_path / "store", workers=1, resume=True, progress=False)
+
+
+def test_resume_fills_gaps_in_the_middle(setup, ipc_bytes):
+    # the store's chunk files are its state: whichever chunks are missing -- not only the last
+    # ones -- are the ones recomputed (a pool finishes chunks out of order)
+    import shutil
+
+    d, exp, reference = setup
+    store = d / "gaps"
+    shutil.copytree(d / "reference", store)
+    files = ResultStore.open(store).chunk_files()
+    missing = [files[1], files[57], files[58], files[90]]
+    for p in missing:
+        p.unlink()
+    kept = {p.name: p.read_bytes() for p in ResultStore.open(store).chunk_files()}
+    (store / "chunks" / ".cell00001-chunk000003.parquet.abc.tmp").write_bytes(b"cut short")
+    (store / ".manifest.json.def.tmp").write_bytes(b"cut short")
+    out = run_sweep(exp, store, workers=1, resume=True, progress=False)
+    assert (out.chunks_already, out.chunks_run) == (N_CHUNKS - 4, 4) and out.complete
+    assert out.cleaned_temp == 2  # both stray temporary files, counted once each
+    assert sorted(p.name for p in out.store.chunk_files()) == sorted(p.name for p in files)
+    assert ipc_bytes(out.store.read_table()) == ipc_bytes(reference)
+    after = {p.name: p.read_bytes() for p in out.store.chunk_files()}
+    assert all(after[k] == v for k, v in kept.items())
