@@ -4,7 +4,7 @@ The reference shares no function with the engine. Its geometry (cylinder conflic
 closest approach), SAA1 (the thesis formula with sin(zeta) in the denominator), SAA2 (the
 thesis bracket with the unit relative velocity; geometric and literal) and kinematics
 (closed-form lags; manned position by composite Simpson quadrature) are written here in plain
-Python floats from the formulas of the thesis and ``algorithms.md`` §4 (conventions
+Python floats from the formulas of the thesis and ``docs/algorithms.md`` §4 (conventions
 r = p_B - p_A, v_AB = v_A - v_B). The engine is driven only through its public API
 (``make_traffic``, ``EngineParams``, ``run_episode``) and the *trajectories* are compared:
 position, velocity, active flag and SAA flag of every aircraft at every step.
@@ -102,7 +102,7 @@ def cylinder_conflict(r, w, sep_h, sep_v, horizon):
 
 
 def saa1(r, va, vb, R):
-    """Fasano et al. (thesis eq., algorithms.md §4.2): command or None (no conflict).
+    """Fasano et al. (thesis eq., docs/algorithms.md §4.2): command or None (no conflict).
 
     v_A^d = |v_AB| cos(eta - zeta) / sin(zeta) (sin(eta) v_AB^ - sin(eta - zeta) r^) + v_B,
     zeta = angle(r, v_AB), eta = asin(R/|r|) capped at 89 deg (89 deg inside R).
@@ -129,7 +129,7 @@ def saa1(r, va, vb, R):
 
 
 def saa2(r, va, vb, R, speed, literal):
-    """Mujumdar-Padhi aiming point (algorithms.md §4.3): command or None (no conflict).
+    """Mujumdar-Padhi aiming point (docs/algorithms.md §4.3): command or None (no conflict).
 
     u = -v (r0 . v_AB^) - (R - |r_m|) r_m^, normalised; r0 = p_A - p_B, r_m the intruder seen
     from the UAS at closest approach. Geometric: v = v_AB^, and v_A^d = v_B + lam u keeps the

@@ -377,7 +377,7 @@ def test_entropy_of_deterministic_rows_is_zero():
 
 
 def test_documented_defaults():
-    # algorithms.md §1.2-1.4 [REC]: gamma 0.9 per decision, eps = 0.01/1.01 (the group's
+    # docs/algorithms.md §1.2-1.4 [REC]: gamma 0.9 per decision, eps = 0.01/1.01 (the group's
     # +0.01, /1.01), forgetting alpha 0.5, J = 50 episodes per policy improvement
     cfg = JSJConfig()
     assert (cfg.gamma, cfg.forgetting, cfg.episodes_per_iteration) == (0.9, 0.5, 50)

@@ -368,7 +368,7 @@ def test_mlp_needs_one_bias_vector_per_weight_matrix() -> None:
 
 @needs_torch
 def test_an_environment_without_goal_states_trains_without_hints() -> None:
-    # hint-to-goal is off by default (algorithms.md §2.4), and sample_goal_states is optional
+    # hint-to-goal is off by default (docs/algorithms.md §2.4), and sample_goal_states is optional
     class NoGoal:
         n_actions, action_codes = 2, np.eye(2)
 

@@ -1,4 +1,4 @@
-"""The 3D reward (thesis 3.2.2, algorithms.md §6.2) on hand-made features."""
+"""The 3D reward (thesis 3.2.2, docs/algorithms.md §6.2) on hand-made features."""
 
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 """The result of one simulated scenario or encounter (what :mod:`hasim.api` returns).
 
 >>> import hasim
->>> res = hasim.encounter(angle=90, saa="saa1")
+>>> res = hasim.encounter(angle=45, saa="saa1")
 >>> round(res.metrics["min_h"] / 1852, 1)  # metrics are SI: metres -> nm
 5.0
 >>> res.trajectories.num_rows > 0  # one row per (aircraft, recorded time), SI
