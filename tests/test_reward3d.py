@@ -53,8 +53,9 @@ def test_approach_flag_needs_the_same_intruder_and_a_strictly_smaller_angle():
 
 
 def test_path_flag_when_off_the_track_and_not_getting_back():
-    # P: off the ideal trajectory (> 0.1 nm horizontally or > 100 ft vertically) at the end of
-    # the step, and the distance did not shrink (by more than track_eps = 1 m) over it
+    # P, per plane (1/2 each): off the ideal trajectory (> 0.1 nm horizontally, > 100 ft
+    # vertically) at the end of the step, and the distance did not shrink (by more than
+    # track_eps = 1 m) over it
     cfg = Reward3DConfig()
     before = features(
         [0.0] * 5,
@@ -70,9 +71,13 @@ def test_path_flag_when_off_the_track_and_not_getting_back():
     )
     # drifting off; getting back; 150 m is within 0.1 nm (185 m); within the 100 ft band
     # vertically; 200 ft off but closing
-    assert path_flag(before, after, cfg).tolist() == [1.0, 0.0, 0.0, 0.0, 0.0]
+    assert path_flag(before, after, cfg).tolist() == [0.5, 0.0, 0.0, 0.0, 0.0]
     after_v = features([0.0], [0.0], track_v=[300 * FT])
-    assert path_flag(features([0.0], [0.0], track_v=[300 * FT]), after_v, cfg).tolist() == [1.0]
+    assert path_flag(features([0.0], [0.0], track_v=[300 * FT]), after_v, cfg).tolist() == [0.5]
+    # off in both planes and returning in neither: 1; returning in one of them: 1/2
+    both = features([0.0] * 2, [0.0] * 2, track_h=[500.0, 500.0], track_v=[300 * FT] * 2)
+    later = features([0.0] * 2, [0.0] * 2, track_h=[500.0, 400.0], track_v=[300 * FT] * 2)
+    assert path_flag(both, later, cfg).tolist() == [1.0, 0.5]
 
 
 def test_reward_combines_the_four_terms_with_their_weights():
@@ -80,7 +85,7 @@ def test_reward_combines_the_four_terms_with_their_weights():
     before = features([10 * DEG, 0.0], [0.0, 0.0], track_h=[0.0, 500.0])
     after = features([5 * DEG, 0.0], [0.0, 0.0], track_h=[0.0, 600.0])
     r = reward_3d(np.array([1, 0]), np.array([2, 1]), before, after, cfg)
-    # pilot 0: C = 1, S = 2, A = 1, P = 0; pilot 1: C = 0, S = 1, A = 0, P = 1
-    assert r.tolist() == [-(100 + 20 + 1), -(10 + 3)]
+    # pilot 0: C = 1, S = 2, A = 1, P = 0; pilot 1: C = 0, S = 1, A = 0, P = 1/2
+    assert r.tolist() == [-(100 + 20 + 1), -(10 + 1.5)]
     with pytest.raises(ValueError, match="w_path"):
         Reward3DConfig(w_path=-1.0)

@@ -204,19 +204,23 @@ def test_reward3d_terms():
     C = np.array([0, 0, 1, 0])
     S = np.array([1, 0, 1, 0])
     r = reward_3d(C, S, before, after)
-    assert r.tolist() == [-10 - 1, -1, -100 - 10 - 1 - 1, 0]
+    assert r.tolist() == [-10 - 1, -0.5, -100 - 10 - 1 - 0.5, 0]  # P = 1/2: off horizontally
     w = Reward3DConfig(w_collision=7, w_separation=3, w_approach=0.5, w_path=0.25)
-    assert reward_3d(C, S, before, after, w).tolist() == [-3.5, -0.25, -10.75, 0]
+    assert reward_3d(C, S, before, after, w).tolist() == [-3.5, -0.125, -10.625, 0]
     # A needs the same intruder before and after
     other = feats([0.2] * 4, [0.1] * 4, [0.0] * 4, [0.0] * 4, intruder=2)
     assert reward_3d(np.zeros(4), np.zeros(4), before, other).tolist() == [0, 0, 0, 0]
-    # P: off the track and not getting back (horizontally or vertically) costs, whether the
-    # pilot moves away or flies parallel; getting back, or being on the track, does not
+    # P: off the track and not getting back costs 1/2 per plane, whether the pilot moves away
+    # or flies parallel; getting back, or being on the track, does not
     z = np.zeros(5)
     b = feats([0.0] * 5, [0.0] * 5, [1 * nm, 1 * nm, 1 * nm, 0.0, 0.05 * nm],
               [0.0, 0.0, 0.0, 2000 * ft, 50 * ft], status=False)  # fmt: skip
     a = feats([0.0] * 5, [0.0] * 5, [1.2 * nm, 1 * nm, 0.8 * nm, 0.0, 0.06 * nm],
               [0.0, 0.0, 0.0, 2000 * ft, 60 * ft], status=False)  # fmt: skip
-    assert reward_3d(z, z, b, a).tolist() == [-1, -1, 0, -1, 0]
+    assert reward_3d(z, z, b, a).tolist() == [-0.5, -0.5, 0, -0.5, 0]
+    # off in both planes: 1/2 each
+    b2 = feats([0.0], [0.0], [1 * nm], [2000 * ft], status=False)
+    a2 = feats([0.0], [0.0], [1 * nm], [2000 * ft], status=False)
+    assert reward_3d(np.zeros(1), np.zeros(1), b2, a2).tolist() == [-1.0]
     with pytest.raises(ValueError, match="w_path"):
         Reward3DConfig(w_path=-1)

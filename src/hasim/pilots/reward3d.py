@@ -8,13 +8,13 @@ Per decision step (5 s) and pilot (``docs/algorithms.md`` §6.2):
 * **A** = 1 when the pilot is "getting closer to the intruder in terms of approach angle": the
   same intruder is observed before and after the step and |phi_H| or |phi_V| decreased by more
   than ``angle_tol`` (the nose turns toward it; §6.2 REC reading); else 0;
-* **P** = 1 when the pilot is off its ideal trajectory (the segment start -> destination) and
-  not getting back to it: in the horizontal plane, or vertically, its distance from the
-  trajectory is above ``track_tol_h`` (0.1 nm) / ``track_tol_v`` (100 ft) at the end of the
-  step and did not shrink during it; else 0. (The thesis: "whether the aircraft gets closer to
-  or goes away from its trajectory vector"; until 2026-12 P was "|beta| grew", under which a
-  pilot that had climbed away and flew level, or parallel to its track, paid nothing and never
-  came back.)
+* **P** = "goes away from its trajectory" in heading *and* altitude: the mean of two flags, one
+  per plane -- 1 when the pilot's horizontal (vertical) distance from its ideal trajectory (the
+  segment start -> destination) is above ``track_tol_h`` 0.1 nm (``track_tol_v`` 100 ft) at
+  the end of the step and did not shrink during it, else 0 -- so P is 0, 1/2 or 1. (Until
+  2026-12 P was "|beta| grew", under which a pilot that had climbed away and flew level, or
+  parallel to its track, paid nothing and never came back; a single flag for both planes gave
+  no credit for fixing one of them, since one action turns *or* pitches.)
 
 Default weights (100, 10, 1, 1) are §6.2's recommendation (the thesis publishes none).
 """
@@ -72,15 +72,15 @@ def approach_flag(before: Features3D, after: Features3D, tol: float) -> np.ndarr
 
 
 def path_flag(before: Features3D, after: Features3D, config: Reward3DConfig) -> np.ndarray:
-    """P: 1.0 where the pilot is off its trajectory (horizontally or vertically) and the
-    distance did not shrink over the step."""
+    """P in {0, 1/2, 1}: per plane, 1/2 where the pilot is off its trajectory in that plane
+    and the distance did not shrink over the step."""
     off_h = (after.track_h > config.track_tol_h) & (
         after.track_h > before.track_h - config.track_eps
     )
     off_v = (after.track_v > config.track_tol_v) & (
         after.track_v > before.track_v - config.track_eps
     )
-    return (off_h | off_v).astype(float)
+    return 0.5 * (off_h.astype(float) + off_v.astype(float))
 
 
 def reward_3d(
