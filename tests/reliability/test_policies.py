@@ -112,8 +112,7 @@ def test_run_with_a_truncated_2d_policy(shipped, cli, in_tmp):
         "  - {kind: manned, east_nm: 0, north_nm: 0, speed_kt: 300, heading_deg: 90}\n"
     )
     res = cli("run", in_tmp / "s.yaml")
-    assert res.code == 2 and "Traceback" not in res.err
-    assert "2d_level1.npz" in res.error_lines[0] and "cannot read npz" in res.error_lines[0]
+    res.assert_one_line_error("2d_level1.npz", "cannot read npz")
 
 
 @pytest.mark.parametrize("how", ["nan_weight", "nan_scale", "truncated"])

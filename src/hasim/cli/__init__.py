@@ -94,7 +94,8 @@ def main(argv: list[str] | None = None) -> int:
 
     args = build_parser().parse_args(argv)
     try:
-        if args.command in SIMULATING:
+        if args.command in SIMULATING and not getattr(args, "check", False):
+            # a --check validates files only: it must not wait for the kernels
             from ._common import warm_up_kernels
 
             warm_up_kernels()
