@@ -1,20 +1,25 @@
 """Closest approach and conflict detection against brute-force dense time sampling."""
 
+import math
+
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from hasim.geometry import (
     EPS_VEL2,
+    SEP_TOL,
     SeparationStandard,
     closest_approach,
     closest_approach_within,
     collision,
+    cpa_1,
     detect_conflict,
     horizontal_closest_approach,
     loss_of_separation,
     pairwise,
+    separation,
     vertical_closest_approach,
 )
 from hasim.units import FT, NM
@@ -60,6 +65,11 @@ def test_cpa_within_horizon_matches_sampling(r, w, T):
 
 @settings(max_examples=200, deadline=None)
 @given(vec3, vel3, st.floats(1, 300))
+# pinned: a relative-velocity sign flip in the kernel passed 7 of 8 random runs; here the
+# intruder 6 nm east closes at 200 m/s (inside 5 nm after 9.3 s); the flipped sign opens
+@example((6 * NM, 0.0, 0.0), (-200.0, 0.0, 0.0), 60.0)
+# and a vertical-only approach: 2000 ft above, descending through the 1000 ft band
+@example((1000.0, 0.0, 2000 * FT), (0.0, 0.0, -20.0), 120.0)
 def test_cylinder_conflict_matches_sampling(r, w, T):
     std = SeparationStandard()
     c, tin, tout = detect_conflict(np.array(r), np.array(w), T, std=std)
@@ -133,3 +143,87 @@ def test_pairwise_antisymmetric():
     np.testing.assert_allclose(r, -np.swapaxes(r, -2, -3))
     _t, d = closest_approach(r, w)
     np.testing.assert_allclose(d, np.swapaxes(d, -1, -2))
+
+
+def test_separation_minima_are_met_at_the_tolerance_boundary():
+    # "inside" means strictly closer than the minimum less SEP_TOL (geometry.SeparationStandard
+    # .limits): a pair exactly SEP_TOL short of a minimum meets it, a pair further in does not
+    std = SeparationStandard()
+    h_edge, v_edge = std.sep_h - SEP_TOL, std.sep_v - SEP_TOL
+    assert not loss_of_separation(np.array([0.0, 0.0, v_edge]))
+    assert not loss_of_separation(np.array([h_edge, 0.0, 0.0]))
+    assert not loss_of_separation(np.array([0.0, h_edge, v_edge]))
+    assert loss_of_separation(np.array([0.0, 0.0, v_edge - 1e-6]))
+    assert loss_of_separation(np.array([h_edge - 1e-6, 0.0, 0.0]))
+    c_h, c_v = std.col_h - SEP_TOL, std.col_v - SEP_TOL
+    assert not collision(np.array([0.0, 0.0, c_v]))
+    assert not collision(np.array([c_h, 0.0, 0.0]))
+    assert collision(np.array([c_h - 1e-6, 0.0, c_v - 1e-6]))
+
+
+def test_pairwise_is_j_minus_i_for_positions_and_velocities():
+    pos = np.array([[0.0, 0.0, 0.0], [100.0, 20.0, 3.0], [-50.0, 7.0, 1.0]])
+    vel = np.array([[10.0, 0.0, 0.0], [0.0, -30.0, 2.0], [5.0, 5.0, -1.0]])
+    r, w = pairwise(pos, vel)
+    assert r.shape == w.shape == (3, 3, 3)
+    for i in range(3):
+        for j in range(3):
+            np.testing.assert_array_equal(r[i, j], pos[j] - pos[i])
+            np.testing.assert_array_equal(w[i, j], vel[j] - vel[i])
+    # so that closest_approach(r[i, j], w[i, j]) is j as seen from i: 1 closes on 0 here
+    t, _ = closest_approach(r[0, 1], w[0, 1])
+    assert t > 0
+
+
+def test_cpa_within_horizon_batched_by_hand():
+    # (..., 3) arrays: one row per pair, each worked by hand
+    r = np.array([[1000.0, 0, 0], [0, 5000.0, 0], [300.0, 400.0, 0], [0, 0, 900.0]])
+    w = np.array([[-10.0, 0, 0], [0, 10.0, 0], [0, 0, 0], [0, 0, -30.0]])
+    t, d = closest_approach_within(r, w, 60.0)
+    # closing at 10 m/s: clipped at the horizon, 400 m left; opening: now; at rest: now;
+    # descending 30 m/s onto it: contact at 30 s
+    np.testing.assert_allclose(t, [60.0, 0.0, 0.0, 30.0])
+    np.testing.assert_allclose(d, [400.0, 5000.0, 500.0, 0.0], atol=1e-9)
+    t2, d2 = closest_approach_within(r.reshape(2, 2, 3), w.reshape(2, 2, 3), 60.0)
+    np.testing.assert_array_equal(t2, t.reshape(2, 2))
+    np.testing.assert_array_equal(d2, d.reshape(2, 2))
+
+
+def test_two_dimensional_input_is_level_flight():
+    # (..., 2) arrays are horizontal positions and velocities at one level (docstrings)
+    r2, w2 = np.array([[6 * NM, 0.0], [0.0, 8 * NM]]), np.array([[-200.0, 0.0], [0.0, 50.0]])
+    r3 = np.concatenate([r2, np.zeros((2, 1))], axis=1)
+    w3 = np.concatenate([w2, np.zeros((2, 1))], axis=1)
+    c, tin, tout = detect_conflict(r2, w2, 60.0)
+    assert c.tolist() == [True, False]
+    for got, want in zip((c, tin, tout), detect_conflict(r3, w3, 60.0), strict=True):
+        np.testing.assert_array_equal(got, want)
+    for f in (horizontal_closest_approach, vertical_closest_approach):
+        for got, want in zip(f(r2, w2), f(r3, w3), strict=True):
+            np.testing.assert_array_equal(got, want)
+    h, v = separation(r2)
+    np.testing.assert_array_equal(h, [6 * NM, 8 * NM])
+    np.testing.assert_array_equal(v, [0.0, 0.0])
+    with pytest.raises(ValueError, match="last dimension must be 2 or 3"):
+        closest_approach(np.zeros(4), np.zeros(4))
+
+
+def test_scalar_cpa_kernel_by_hand():
+    # cpa_1 (r, w component-wise): unclipped time and miss distance, like closest_approach
+    assert cpa_1(1000.0, 0.0, 0.0, -10.0, 0.0, 0.0) == (100.0, 0.0)
+    t, d = cpa_1(0.0, 300.0, 400.0, 0.0, 0.0, 10.0)  # diverging upward: CPA 40 s ago
+    assert t == pytest.approx(-40.0) and d == pytest.approx(300.0)
+    assert cpa_1(3.0, 4.0, 0.0, 0.0, 0.0, 0.0) == (0.0, 5.0)  # relative rest
+    # general: r = (100, 200, 50), w = (-1, -2, 1): t = 450/6 = 75, miss = |(25, 50, 125)|
+    t, d = cpa_1(100.0, 200.0, 50.0, -1.0, -2.0, 1.0)
+    assert t == pytest.approx(75.0) and d == pytest.approx(math.sqrt(25**2 + 50**2 + 125**2))
+
+
+def test_separation_standard_is_an_immutable_parameter():
+    # parameters are frozen dataclasses (README design rules): shared safely between episodes
+    import dataclasses
+
+    std = SeparationStandard(sep_h=3 * NM)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        std.sep_h = 5 * NM
+    assert hash(std) == hash(SeparationStandard(sep_h=3 * NM))

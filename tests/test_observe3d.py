@@ -97,16 +97,18 @@ def test_below_and_climbing_is_closing():
 
 
 def test_out_of_the_field_of_view():
-    # overtaking from behind: 3 nm south, faster, same track -> in conflict but not visible
+    # overtaking from behind: 3 nm south, faster, same track -> in conflict; the default
+    # all-around (ADS-B) view sees it, a +-110 deg cockpit view does not
     tr = pair(0.0, -3 * NM, 0.0, 0.0, speed=2 * V)
-    x, _ = own(tr)
+    window = CFG.replace(fov_h=110 * DEG)
+    x, _ = own(tr, window)
     assert x[2] == 0.0 and x[3:7].tolist() == [0, 0, 0, 0]
-    x, _ = own(tr, CFG.replace(fov_h=math.pi))  # a 360 deg view sees it
+    x, _ = own(tr)
     assert x[2] == 1.0 and x[3] == 1.0  # dead astern: phi_H = +180 deg
     # the FOV limit itself: 109 deg right is visible, 111 deg is not
     for deg, seen in ((109.0, 1.0), (111.0, 0.0)):
         b = deg * DEG
-        x, _ = own(pair(4 * NM * math.sin(b), 4 * NM * math.cos(b), 0.0, 0.0, speed=V / 2))
+        x, _ = own(pair(4 * NM * math.sin(b), 4 * NM * math.cos(b), 0.0, 0.0, speed=V / 2), window)
         assert x[2] == seen, deg
     # vertical FOV: 20 deg above the nose at 1 nm is outside +-15 deg
     d = 1 * NM
@@ -252,3 +254,46 @@ def test_config_errors_name_the_field():
     with pytest.raises(ValueError, match="unknown field"):
         Observation3DConfig.from_dict({"horizon": 1.0, "radius": 2.0})
     assert o3.wrap_angle(np.array([-math.pi]))[0] == math.pi
+
+
+def test_the_level_band_is_100_ft():
+    # |dh| < 100 ft codes 0 (co-altitude); just outside it the vertical type is coded
+    x, _ = own(pair(0.0, 8 * NM, 99.5 * FT, 180.0))
+    assert x[6] == 0.0
+    x, _ = own(pair(0.0, 8 * NM, 100.5 * FT, 180.0))
+    assert x[6] == 0.5  # above, level: C#7
+    x, _ = own(pair(0.0, 8 * NM, -100.5 * FT, 180.0))
+    assert x[6] == -0.5  # below, level: C#6
+
+
+@pytest.mark.parametrize("alpha", [90.0, -135.0, 200.0])
+def test_features_do_not_depend_on_where_north_is(alpha):
+    # the coding is relative to the own aircraft: turning the whole scene about it (headings
+    # + alpha, positions rotated clockwise by alpha) changes no feature
+    a = math.radians(alpha)
+
+    def rot(x, y):
+        return x * math.cos(a) + y * math.sin(a), y * math.cos(a) - x * math.sin(a)
+
+    climb = math.asin(1968 * FPM / V)
+    cases = [
+        (400.0, 8 * NM, 300 * FT, 180.0, 0.0, V),
+        (6 * NM, 0.0, 0.0, 270.0, 0.0, V),
+        (-2 * NM, 2 * NM, 0.0, 45.0, 0.0, V / 2),
+        (2 * NM, 5 * NM, 0.0, 225.0, 0.0, V),
+        (0.0, 8 * NM, -800 * FT, 180.0, climb, V),
+    ]
+    fields = ("status", "intruder", "phi_h", "phi_v", "beta_h", "beta_v", "enc_h", "enc_v")
+    for x, y, dz, psi, theta, speed in cases:
+        dest = np.array([[[0.0, 300e3, ALT], [x, y - 300e3, ALT + dz]]])
+        _, f0 = own(pair(x, y, dz, psi, theta, speed, own_psi_deg=10.0, dest=dest))
+        turned = dest.copy()
+        for k in range(2):
+            turned[0, k, :2] = rot(*dest[0, k, :2])
+        tr = pair(*rot(x, y), dz, psi + alpha, theta, speed, 10.0 + alpha, dest=turned)
+        _, f1 = own(tr)
+        assert f0.status[0]
+        for name in fields:
+            np.testing.assert_allclose(
+                getattr(f1, name), getattr(f0, name), atol=1e-9, err_msg=name
+            )

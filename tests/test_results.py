@@ -12,10 +12,12 @@ import pytest
 
 from hasim.experiments.figures import draw_store, draw_violation_rates, wilson
 from hasim.experiments.findings import monotone, trend, u_shaped
+from hasim.experiments.query import query
 from hasim.experiments.runner import run_sweep
 from hasim.experiments.spec import load_experiment
 from hasim.experiments.stats import mean_ci, t_cdf, t_ppf
-from hasim.experiments.store import METRICS, ResultStore, query, summarize
+from hasim.experiments.store import ResultStore
+from hasim.experiments.summary import METRICS, summarize
 
 EXP = """\
 name: tiny_results
@@ -178,6 +180,7 @@ def test_store_refuses_foreign_dirs(tmp_path):
         ResultStore.open(tmp_path)
 
 
+@pytest.mark.slow
 def test_reproduce_smoke(tmp_path):
     from hasim.experiments.reproduce import reproduce
 
@@ -202,3 +205,84 @@ def test_reproduce_smoke(tmp_path):
         tmp_path, quick=True, workers=1, progress=False, only=["fig2_15_n_uas"], say=lambda s: None
     )
     assert runs2[0].status == "complete" and runs2[0].episodes_run == 0
+
+
+def test_sweep_with_a_progress_bar(tmp_path, store, ipc_bytes, monkeypatch):
+    # the progress bar (on stderr) shows chunks and cells, and changes nothing in the results
+    import io
+
+    import rich.console
+
+    buf, console = io.StringIO(), rich.console.Console
+    monkeypatch.setattr(
+        rich.console, "Console", lambda **kw: console(file=buf, force_terminal=False, width=200)
+    )
+    (tmp_path / "exp.yaml").write_text(EXP)
+    out = run_sweep(load_experiment(tmp_path / "exp.yaml"), tmp_path / "s", workers=1)
+    assert out.complete
+    assert ipc_bytes(out.store.read_table()) == ipc_bytes(store.read_table())
+    assert "tiny_results" in buf.getvalue() and "cells 4/4" in buf.getvalue()
+
+
+def test_one_worker_runs_the_chunks_in_this_process(tmp_path, monkeypatch):
+    # runner docstring: workers=1 runs in-process (no pool, no Dask cluster unless asked)
+    from hasim.experiments import runner
+
+    ran, real = [], runner.run_chunk_task
+
+    def spy(*args):
+        ran.append(args[2:])
+        return real(*args)
+
+    monkeypatch.setattr(runner, "run_chunk_task", spy)
+    (tmp_path / "exp.yaml").write_text(EXP)
+    out = run_sweep(
+        load_experiment(tmp_path / "exp.yaml"), tmp_path / "s", workers=1, progress=False
+    )
+    assert out.complete and len(ran) == out.chunks_total == out.chunks_run
+
+
+def test_units_of_the_stored_columns():
+    # SI units in the Parquet metadata (store docstring): m, s, events; none for the rest
+    from hasim.experiments.store import metric_unit
+
+    assert [metric_unit(c) for c in ("min_h", "deviation_uas", "max_deviation_manned")] == ["m"] * 3
+    assert [metric_unit(c) for c in ("t_min_h", "los_time_total", "uas_flight_time")] == ["s"] * 3
+    assert metric_unit("violations_total") == metric_unit("collisions_uas_manned") == "events"
+    assert metric_unit("uas_arrived") == metric_unit("seed") == ""
+
+
+def test_stored_chunks_carry_their_units(store):
+    import json
+
+    import pyarrow.parquet as pq
+
+    meta = pq.read_schema(store.chunk_files()[0]).metadata
+    units = json.loads(meta[b"hasim.units"])
+    assert units["min_h"] == "m" and units["time_horizon"] == "s"
+    assert units["violations_total"] == "events" and "cell" not in units
+
+
+def test_metric_definitions_are_immutable():
+    import dataclasses
+
+    m = METRICS["violations_total"]
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        m.scale = 2.0
+
+
+def test_progress_counts_chunks_and_finished_cells(tmp_path, monkeypatch):
+    # the bar's counters: chunks done so far, and cells whose every chunk is done
+    from hasim.experiments import runner
+
+    seen = []
+    monkeypatch.setattr(
+        runner._Progress, "update", lambda self, c, cells, rate: seen.append((c, cells))
+    )
+    (tmp_path / "exp.yaml").write_text(EXP)
+    out = run_sweep(
+        load_experiment(tmp_path / "exp.yaml"), tmp_path / "s", workers=1, progress=False
+    )
+    per_cell = out.chunks_total // 4  # 4 cells, cell-major plan
+    want = [(0, 0)] + [(k, k // per_cell) for k in range(1, out.chunks_total + 1)]
+    assert seen == want

@@ -13,6 +13,7 @@ import platform
 import time
 
 from . import UsageError
+from .argtypes import finite_float, positive_float, seed
 
 
 def register(sub) -> None:
@@ -29,7 +30,7 @@ def register(sub) -> None:
     v.add_argument("--n", type=int, default=5000, help="random encounters (default 5000)")
     v.add_argument(
         "--horizons",
-        type=float,
+        type=finite_float,
         nargs="+",
         default=[5.0, 7.5, 10.0],
         metavar="NM",
@@ -53,7 +54,7 @@ def register(sub) -> None:
     )
     v.add_argument(
         "--vertical-rate-limit",
-        type=float,
+        type=positive_float,
         default=None,
         metavar="FPM",
         help="cap on every aircraft's climb and descent rate [ft/min] (default: each "
@@ -66,8 +67,13 @@ def register(sub) -> None:
         help="encounter start: when the intruder enters the distance horizon (default, thesis "
         "3.2.1), or 20 s before it enters it (pilots see it earlier)",
     )
-    v.add_argument("--seed", type=int, default=0)
-    v.add_argument("--out", default="results/violation_rates", metavar="DIR")
+    v.add_argument("--seed", type=seed, default=0, help="seed of the encounters and the pilots")
+    v.add_argument(
+        "--out",
+        default="results/violation_rates",
+        metavar="DIR",
+        help="directory of the table (CSV + Parquet) and the run's JSON",
+    )
     v.set_defaults(func=run_violation_rates)
 
 

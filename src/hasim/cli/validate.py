@@ -13,6 +13,7 @@ import json
 from pathlib import Path
 
 from . import UsageError
+from .argtypes import seed
 
 
 def register(sub) -> None:
@@ -50,7 +51,7 @@ def register(sub) -> None:
         metavar="N",
         help="runs per encounter for stochastic pilots (default 10)",
     )
-    m.add_argument("--seed", type=int, default=0)
+    m.add_argument("--seed", type=seed, default=0, help="seed of the stochastic pilots")
     m.add_argument(
         "--data",
         metavar="DIR",
@@ -61,7 +62,7 @@ def register(sub) -> None:
         "--out",
         metavar="DIR",
         default=None,
-        help="write the table (CSV + Parquet) and the pictures here",
+        help="write the table (CSV + Parquet) and the pictures here (default: print only)",
     )
     m.add_argument("--no-plots", action="store_true", help="with --out: table only")
     m.add_argument("--json", action="store_true", help="print rows and summary as JSON")
@@ -151,8 +152,8 @@ def _print(rows, summary, skipped) -> None:
         "diff [nm]",
         "rec t [s]",
         "sim t [s]",
-        "violation rec / sim",
-        "<1 nm rec / sim",
+        "5 nm violation rec / sim [%]",
+        "<1 nm rec / sim [%]",
     ):
         t.add_column(c, justify="right")
     for r in rows:
@@ -174,12 +175,12 @@ def _print(rows, summary, skipped) -> None:
         "fw",
         "pairing",
         "mean |diff min| [nm]",
-        "median",
+        "median [nm]",
         "mean |diff t| [s]",
-        "median",
-        "5 nm status agrees",
-        "1 nm status agrees",
-        "NMAC status agrees",
+        "median [s]",
+        "5 nm status agrees [%]",
+        "1 nm status agrees [%]",
+        "NMAC status agrees [%]",
     ):
         s.add_column(c, justify="right")
     for r in summary:

@@ -11,26 +11,16 @@ is swept), ``(cell, chunk)`` without. Two child sequences drive the scenario dra
 pilots' action sampling. Nothing depends on which worker runs a chunk or when, so a sweep
 gives byte-identical chunk tables with 1 worker, N workers or a Dask cluster.
 
-**Executors.** Everything goes through :class:`concurrent.futures.Executor`: ``workers=1``
-runs in-process, ``workers=N`` a :class:`~concurrent.futures.ProcessPoolExecutor` (spawned
-processes), ``dask=True`` an embedded ``distributed.LocalCluster`` on loopback, and
-``scheduler="tcp://host:port"`` an existing Dask cluster via ``Client.get_executor()``.
-Workers return a chunk as Arrow IPC bytes; only the parent writes the store, so it needs no
-shared filesystem and has a single writer. Worker BLAS/OpenMP/numba/torch threads are pinned
-to 1: each chunk is serial and parallelism comes from running chunks side by side
-(oversubscription made torch 40x slower in ecosystem.md's benchmarks).
+**Executors** (:mod:`.executors`): in-process, a process pool or Dask; workers return a
+chunk as Arrow IPC bytes and only the parent writes the store.
 """
 
 from __future__ import annotations
 
 import json
-import multiprocessing
-import os
-import sys
 import time
-from collections.abc import Iterator
-from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
-from contextlib import contextmanager, nullcontext
+from concurrent.futures import FIRST_COMPLETED, Future, wait
+from contextlib import nullcontext
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -39,6 +29,8 @@ import numpy as np
 import pyarrow as pa
 
 from ..simulation import run_episode
+from . import integrity
+from .executors import Backend, InlineExecutor, open_executor, pin_threads
 from .families import (
     build_batch,
     check_available,
@@ -48,42 +40,6 @@ from .families import (
 )
 from .spec import Cell, Experiment, ExperimentSpec
 from .store import PARAM_UNITS, ResultStore, metric_unit
-
-_THREAD_VARS = (
-    "OMP_NUM_THREADS",
-    "OPENBLAS_NUM_THREADS",
-    "MKL_NUM_THREADS",
-    "VECLIB_MAXIMUM_THREADS",
-    "NUMEXPR_NUM_THREADS",
-    "NUMBA_NUM_THREADS",
-)
-
-
-_PINNED = False
-
-
-def pin_threads() -> None:
-    """One thread per worker for BLAS, OpenMP, numba and torch (once per process).
-
-    The environment variables reach libraries loaded after this call (spawned pool workers,
-    Dask worker processes inherit them); threadpoolctl and torch are limited directly when
-    present, for workers of a remote cluster whose environment we do not control.
-    """
-    global _PINNED
-    if _PINNED and "torch" not in sys.modules:
-        return
-    _PINNED = True
-    for var in _THREAD_VARS:
-        os.environ.setdefault(var, "1")
-    try:
-        from threadpoolctl import threadpool_limits
-
-        threadpool_limits(1)
-    except ImportError:
-        pass
-    if "torch" in sys.modules:
-        sys.modules["torch"].set_num_threads(1)
-
 
 # ---------------------------------------------------------------------------------------------
 # the plan
@@ -221,95 +177,6 @@ def table_from_ipc(data: bytes) -> pa.Table:
 
 
 # ---------------------------------------------------------------------------------------------
-# executors
-# ---------------------------------------------------------------------------------------------
-
-
-class InlineExecutor(Executor):
-    """Runs each task in the calling process at submission (``--workers 1``)."""
-
-    def submit(self, fn, /, *args, **kwargs) -> Future:
-        f: Future = Future()
-        try:
-            f.set_result(fn(*args, **kwargs))
-        except Exception as e:  # delivered through the future, as a pool would
-            f.set_exception(e)
-        return f
-
-
-class BackendError(RuntimeError):
-    """An execution backend that cannot start (e.g. Dask not installed)."""
-
-
-def _distributed():
-    try:
-        import distributed
-    except ImportError:
-        raise BackendError(
-            "Dask execution needs the 'dask' extra: pip install 'hasim[dask]'"
-        ) from None
-    return distributed
-
-
-@dataclass
-class Backend:
-    """An executor and how many chunks it can run at once."""
-
-    executor: Executor
-    slots: int
-    name: str
-
-
-@contextmanager
-def open_executor(
-    workers: int | None = None, *, dask: bool = False, scheduler: str | None = None
-) -> Iterator[Backend]:
-    """The executor for ``--workers N`` / ``--dask`` / ``--scheduler ADDRESS``."""
-    workers = workers or os.cpu_count() or 1
-    if workers < 1:
-        raise ValueError(f"--workers must be >= 1; got {workers}")
-    for var in _THREAD_VARS:  # inherited by every worker process started below
-        os.environ.setdefault(var, "1")
-    if scheduler:
-        d = _distributed()
-        try:
-            client = d.Client(scheduler, timeout="20s")
-        except OSError as e:
-            raise BackendError(f"cannot reach the Dask scheduler at {scheduler}: {e}") from None
-        try:
-            slots = max(1, sum(client.nthreads().values()))
-            yield Backend(client.get_executor(), slots, f"dask {scheduler} ({slots} threads)")
-        finally:
-            client.close()
-    elif dask:
-        d = _distributed()
-        cluster = d.LocalCluster(
-            n_workers=workers,
-            threads_per_worker=1,
-            processes=True,
-            host="127.0.0.1",
-            dashboard_address=None,
-        )
-        client = d.Client(cluster)
-        try:
-            yield Backend(client.get_executor(), workers, f"dask LocalCluster ({workers})")
-        finally:
-            client.close()
-            cluster.close()
-    elif workers == 1:
-        yield Backend(InlineExecutor(), 1, "in-process")
-    else:
-        # spawn: no inherited locks or threads (progress bar, numba) from the parent
-        ex = ProcessPoolExecutor(
-            workers, mp_context=multiprocessing.get_context("spawn"), initializer=pin_threads
-        )
-        try:
-            yield Backend(ex, workers, f"process pool ({workers})")
-        finally:
-            ex.shutdown(wait=True, cancel_futures=True)
-
-
-# ---------------------------------------------------------------------------------------------
 # the sweep
 # ---------------------------------------------------------------------------------------------
 
@@ -323,6 +190,7 @@ class SweepOutcome:
     episodes_run: int
     elapsed: float  # s, simulation wall time of this run
     cleaned_temp: int = 0
+    repaired: tuple[str, ...] = ()  # chunks found corrupt or foreign: quarantined, re-run
 
     @property
     def episodes_per_second(self) -> float:
@@ -338,6 +206,7 @@ def open_store(
     store_dir: str | Path,
     resume: bool,
     policies: dict[str, str] | None = None,
+    pilots: dict[str, str] | None = None,
 ) -> ResultStore:
     """A new store, or the existing one when resuming (checked against the experiment and
     the policies that fly: resuming with retrained pilots would mix two models)."""
@@ -346,7 +215,18 @@ def open_store(
         store = ResultStore.open(store_dir)
         store.verify(experiment, policies)
         return store
-    return ResultStore.create(store_dir, experiment, plan_manifest(experiment.spec), policies)
+    return ResultStore.create(
+        store_dir, experiment, plan_manifest(experiment.spec), policies, pilots
+    )
+
+
+def _usable_chunks(store: ResultStore) -> tuple[set[tuple[int, int]], tuple[str, ...]]:
+    """The stored chunks that pass their check; the others are quarantined (and re-run)."""
+    a = store.audit()
+    integrity.quarantine(store.root, a.problems)
+    for name, sha in a.unrecorded.items():  # killed between rename and checksum line
+        integrity.record(store.root, name, sha)
+    return set(a.good), tuple(str(p) for p in a.problems)
 
 
 class _Progress:
@@ -422,13 +302,16 @@ def run_sweep(
     cells = spec.cells()
     clear_pilot_cache()
     sources: list[str] = []
-    for c in {c.params.model_dump_json(): c for c in cells}.values():
+    flown: dict[str, str] = {}
+    for c in cells:
         # resolve every cell's pilots here: a missing policy fails now, not in a worker
-        sources += pilots_for(spec.framework, c.params, spec.pilots, base_dir).sources
-    store = open_store(experiment, store_dir, resume, policy_fingerprint(sources))
+        ps = pilots_for(spec.framework, c.params, spec.pilots, base_dir)
+        sources += ps.sources
+        flown[str(c.index)] = ps.note
+    store = open_store(experiment, store_dir, resume, policy_fingerprint(sources), flown)
     cleaned = store.clean_temp()
     tasks = plan_chunks(spec)
-    done = store.finished()
+    done, repaired = _usable_chunks(store)
     todo = [t for t in tasks if (t.cell, t.chunk) not in done]
     per_cell_left = {c.index: 0 for c in cells}
     for t in todo:
@@ -487,6 +370,10 @@ def run_sweep(
                 for f in pending:
                     f.cancel()
                 raise
+            finally:
+                store.seal()
+    else:
+        store.seal()
     return SweepOutcome(
-        store, len(tasks), n_done0, chunks, episodes, time.perf_counter() - t0, cleaned
+        store, len(tasks), n_done0, chunks, episodes, time.perf_counter() - t0, cleaned, repaired
     )

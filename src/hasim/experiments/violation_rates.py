@@ -15,7 +15,7 @@ For each distance horizon (5, 7.5, 10 nm) the same ``n`` random encounters
 =============  =========================================================================
 
 An episode ends when the pair is past CPA and beyond max(D_h, 5 nm) horizontally (the training
-episode's end, ``algorithms.md`` §2.4) or at ``t_max``. A *violation* is a loss of the 5 nm /
+episode's end, ``docs/algorithms.md`` §2.4) or at ``t_max``. A *violation* is a loss of the 5 nm /
 1000 ft separation at any step (metrics ``violations_manned_manned > 0``). Each encounter is
 classified once per horizon as *difficult to resolve* (no joint action sequence of the
 two-decision tree avoids a violation, :func:`~hasim.scenarios.random3d.difficult_to_resolve`);
@@ -38,10 +38,10 @@ from typing import Any
 
 import numpy as np
 
+from ..io.safe_write import save_figure, write_atomic, write_parquet, write_text
 from ..observation.observe3d import DISTANCE_HORIZONS_NM, Observation3DConfig
 from ..pilots.base import Pilot
 from ..pilots.dynamic import DynamicLevelK, DynamicLevelKConfig
-from ..pilots.level0 import Level0Pilot
 from ..scenarios.random3d import (
     Random3DConfig,
     difficult_to_resolve,
@@ -111,9 +111,9 @@ class EncounterEnd:
 
 def default_pilots() -> dict[int, Pilot]:
     """Level 0 and the shipped level-1/2 networks."""
-    from ..pilots.nfq import NFQPilot
+    from ..pilots.resolve import resolve_pilots
 
-    return {0: Level0Pilot(), 1: NFQPilot.shipped(1), 2: NFQPilot.shipped(2)}
+    return resolve_pilots("3d", (0, 1, 2)).pilots
 
 
 def run_violation_rates(
@@ -260,7 +260,7 @@ def plot_violation_rates(path: str | Path, summary: list[dict]) -> Path:
     ax.legend(fontsize=8)
     ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
     return Path(path)
 
@@ -271,10 +271,8 @@ def write_outputs(
     """CSV + Parquet tables, the per-encounter Parquet, the figure and a JSON sidecar."""
     import pyarrow as pa
     import pyarrow.csv as pacsv
-    import pyarrow.parquet as pq
 
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     table = pa.Table.from_pylist(summary)
     paths = [
         out / "violation_rates.csv",
@@ -283,9 +281,9 @@ def write_outputs(
         out / "violation_rates.png",
         out / "violation_rates.json",
     ]
-    pacsv.write_csv(table, paths[0])
-    pq.write_table(table, paths[1])
-    pq.write_table(pa.table(per_encounter), paths[2])
+    write_atomic(paths[0], lambda fh: pacsv.write_csv(table, fh))
+    write_parquet(paths[1], table)
+    write_parquet(paths[2], pa.table(per_encounter))
     plot_violation_rates(paths[3], summary)
-    paths[4].write_text(json.dumps(info, indent=1, default=str))
+    write_text(paths[4], json.dumps(info, indent=1, default=str))
     return paths

@@ -1,6 +1,6 @@
 """Neural Fitted Q Iteration (Riedmiller 2005), growing-batch variant, in one readable file.
 
-The loop (spec ``algorithms.md`` §2.1, §2.4): the MLP ``Q(s ++ code(a)) -> scalar`` is initialised
+The loop (``docs/algorithms.md`` §2.1, §2.4): the MLP ``Q(s ++ code(a)) -> scalar`` is initialised
 ONCE from U[-0.5, 0.5]; then per episode
 
 1. run one ε-greedy episode with the current Q_k and append its transitions (s, a, r, s', terminal)
@@ -26,7 +26,6 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import json
-import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -38,6 +37,7 @@ import torch
 from torch import nn
 
 from hasim import __version__
+from hasim.io.safe_write import write_group
 from hasim.learning.mlp import MLP, sidecar_paths
 
 CHECKPOINT_FORMAT = "hasim.nfq-checkpoint"
@@ -450,14 +450,12 @@ def _save_checkpoint(
         "curve": curve,
         "converged": converged,
     }
-    for path, write in (
-        (npz, lambda f: np.savez(f, **arrays)),
-        (js, lambda f: f.write(json.dumps(meta).encode())),
-    ):
-        tmp = path.with_name(path.name + ".tmp")
-        with open(tmp, "wb") as fh:
-            write(fh)
-        os.replace(tmp, path)
+    write_group(
+        [
+            (npz, lambda f: np.savez(f, **arrays)),
+            (js, lambda f: f.write(json.dumps(meta).encode())),
+        ]
+    )
 
 
 def _load_checkpoint(

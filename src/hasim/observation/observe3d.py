@@ -1,4 +1,4 @@
-"""The 3D pilot observation (thesis 3.2.2, ``algorithms.md`` §5), vectorized over a Traffic.
+"""The 3D pilot observation (thesis 3.2.2, ``docs/algorithms.md`` §5), vectorized over a Traffic.
 
 A 3D pilot sees a portion of a sphere around itself: radius = its **distance horizon** D_h
 (5, 7.5 or 10 nm), half-angles ``fov_h`` (horizontal, about the own heading) and ``fov_v``
@@ -10,8 +10,8 @@ A 3D pilot sees a portion of a sphere around itself: radius = its **distance hor
 :func:`observe_3d` returns the first 11 (everything but the candidate action); the pilot appends
 the 4-number code of each candidate action (:data:`ACTION_CODES`) when it evaluates Q.
 
-Definitions (the thesis's figures are missing; these are ``algorithms.md`` §5's recommendations,
-flagged there as reconstructions):
+Definitions (the thesis's figures are missing; these are ``docs/algorithms.md`` §5's
+recommendations, flagged there as reconstructions):
 
 * **intruder status** = 1 when some other active aircraft j inside the field of view is within
   the distance horizon D_h (3D range, inclusive) -- thesis 3.2.1: "an intruder is detected once
@@ -90,8 +90,12 @@ class Observation3DConfig:
     """Look-ahead [s] of the intruder test (thesis: 20 s window before a probable miss sep.)."""
     vertical_band: float = 1000.0 * FT
     """Vertical half-height [m] of the predicted-conflict cylinder (inclusive)."""
-    fov_h: float = 110.0 * DEG
-    """Horizontal half field of view [rad] about the own heading (pi: all around)."""
+    fov_h: float = math.pi
+    """Horizontal half field of view [rad] about the own heading (pi, the default: all around,
+    as an ADS-B traffic display shows it -- thesis 3.1: every aircraft receives the surrounding
+    traffic by ADS-B). With a cockpit-window +-110 deg (the default before 2026-12) an intruder
+    overtaking from behind, or one just passed and still inside 5 nm / 1000 ft, is unseen while
+    it costs separation: the networks then learned to climb whenever they saw nothing."""
     fov_v: float = 15.0 * DEG
     """Vertical half field of view [rad] about the own flight-path angle (pi/2: all)."""
     level_band: float = 100.0 * FT
@@ -205,7 +209,7 @@ EncounterScheme = Callable[
 
 
 def _musavi_rec(dpsi, dh, dhdot, config):
-    """``algorithms.md`` §5 tables (a guess consistent with the coding only; see module doc)."""
+    """``docs/algorithms.md`` §5 tables (a guess consistent with the coding only; see above)."""
     dpsi = wrap_angle(dpsi)
     right = np.pi / 2
     enc_h = np.where(

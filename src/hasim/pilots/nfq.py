@@ -3,7 +3,7 @@
 ``NFQPilot.observe`` builds the 11-number 3D observation (:mod:`hasim.observation.observe3d`);
 ``act`` evaluates Q(s, a) for the five actions with the exported numpy :class:`~hasim.learning.
 mlp.MLP` (no torch) and takes the argmax, or samples from softmax(Q / T) when a temperature T
-is given (bounded rationality, ``algorithms.md`` §2.4 REC; one uniform draw per pilot).
+is given (bounded rationality, ``docs/algorithms.md`` §2.4 REC; one uniform draw per pilot).
 ``decide``, what the simulation calls, does both in one compiled pass: the observation code
 (:mod:`hasim.observation.observe3d_kernel`) and a lookup in the network tabulated once over every
 observation (:mod:`hasim.pilots.nfq_table`); ``observe`` and ``act`` are its reference.

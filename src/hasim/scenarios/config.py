@@ -35,6 +35,9 @@ import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from ..io.bounded import InputError, load_yaml, read_text, shorten
+from ..io.safe_write import write_text
+from ..limits import MAX_AIRCRAFT, MAX_INFLOW
 from ..params import EngineParams, SAAParams
 from ..performance.envelope import (
     DEFAULT_TYPE,
@@ -148,8 +151,12 @@ class TrafficSource(_Model):
         "path to an ADS-B CSV/Parquet file (OpenSky columns)",
     )
     pool: Literal["perflight", "snapshot"] = "perflight"
-    n_manned: int | None = Field(default=None, ge=0, description="default: 180 (2d), 188 (3d)")
-    n_uas: int | None = Field(default=None, ge=0, description="default: 1 (2d), 3 (3d)")
+    n_manned: int | None = Field(
+        default=None, ge=0, le=MAX_AIRCRAFT, description="default: 180 (2d), 188 (3d)"
+    )
+    n_uas: int | None = Field(
+        default=None, ge=0, le=MAX_AIRCRAFT, description="default: 1 (2d), 3 (3d)"
+    )
     seed: int | None = Field(default=None, ge=0, description="geometry seed (default: seed)")
     keep_vertical_rate: bool = True
     spread_s: float | None = Field(
@@ -168,11 +175,19 @@ class TrafficSource(_Model):
     inflow: int = Field(
         default=0,
         ge=0,
+        le=MAX_INFLOW,
         description="more manned aircraft entering at the box "
         "walls during the run (keeps a long run's density)",
     )
     inflow_window_s: float | None = Field(
         default=None, gt=0, description="entry times are drawn in (0, this] (default: t_max_s)"
+    )
+    window: list[float | str] | None = Field(
+        default=None,
+        min_length=2,
+        max_length=2,
+        description="[start, end] of the states used, unix seconds or ISO 8601 times; "
+        "one state per aircraft (its first in the span)",
     )
 
 
@@ -248,7 +263,12 @@ class ScenarioConfig(_Model):
     saa: SAAConfig = SAAConfig()
     airspace: AirspaceConfig = AirspaceConfig()
     traffic: TrafficSource | None = None
-    aircraft: list[Aircraft] = []
+    aircraft: list[Aircraft] = Field(default=[], max_length=MAX_AIRCRAFT)
+    policy_dir: str | None = Field(
+        default=None,
+        description="directory of trained policies (what hasim train --out DIR writes), "
+        "searched before the shipped ones; relative to this file",
+    )
 
     @field_validator("level_mix")
     @classmethod
@@ -306,7 +326,7 @@ class _Problems(ValueError):
 
     def __init__(self, items: list[tuple[tuple, Any, str]]):
         super().__init__(
-            "; ".join(f"{_loc_str(loc)}: {msg} (got {val!r})" for loc, val, msg in items)
+            "; ".join(f"{_loc_str(loc)}: {msg} (got {shorten(val)})" for loc, val, msg in items)
         )
         self.items = items
 
@@ -505,11 +525,13 @@ def _format(problems: list[dict], source: str, root) -> str:
         ln = _yaml_line(root, p["loc"]) if root is not None else None
         where = f"{source}:{ln}" if ln else source
         val = p["input"]
-        shown = "{...}" if isinstance(val, dict) else repr(val)
+        shown = "{...}" if isinstance(val, dict) else shorten(val if val is None else repr(val))
         lines.append(f"{where}: key {_loc_str(p['loc'])!r}: {p['msg']} (got {shown})")
     if len(problems) > MAX_ERRORS:
         lines.append(f"... and {len(problems) - MAX_ERRORS} more")
-    head = f"{source}: invalid scenario ({len(problems)} problem{'s' * (len(problems) > 1)})"
+    if len(problems) == 1:  # one problem, one line
+        return lines[0]
+    head = f"{source}: invalid scenario ({len(problems)} problems)"
     return head + "\n  " + "\n  ".join(lines)
 
 
@@ -533,21 +555,17 @@ def load_config(path: str | Path) -> ScenarioConfig:
     """Read and validate a YAML (.yaml/.yml) or TOML (.toml) scenario file."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise FileNotFoundError(f"{path}: cannot read scenario file ({exc.strerror})") from None
-    root = None
-    if path.suffix.lower() == ".toml":
-        try:
-            data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as exc:
-            raise ScenarioFileError(f"{path}: not valid TOML ({exc})") from None
-    else:
-        try:
-            root = yaml.compose(text, Loader=yaml.SafeLoader)
-            data = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            raise ScenarioFileError(f"{path}: not valid YAML ({exc})") from None
+        text = read_text(path, "scenario file")
+        root = None
+        if path.suffix.lower() == ".toml":
+            try:
+                data = tomllib.loads(text)
+            except tomllib.TOMLDecodeError as exc:
+                raise ScenarioFileError(f"{path}: not valid TOML ({shorten(str(exc))})") from None
+        else:  # parsed once, by libyaml when available; no aliases
+            data, root = load_yaml(text, str(path))
+    except InputError as exc:
+        raise ScenarioFileError(str(exc)) from None
     return parse_config(data, str(path), root)
 
 
@@ -579,6 +597,7 @@ def build_scenario(cfg: ScenarioConfig) -> Scenario:
     box = cfg.box()
     alt2d = ft_to_m(cfg.airspace.altitude_2d_ft)
     pos, speed, track, theta, dest, plans, t_start, types = [], [], [], [], [], [], [], []
+    manned_labels, uas_labels = [], []
     if cfg.traffic is not None:
         t = cfg.traffic
         air = asp.crowded_airspace(
@@ -597,6 +616,7 @@ def build_scenario(cfg: ScenarioConfig) -> Scenario:
             uas_options={"n_waypoints": t.uas_waypoints},
             inflow=t.inflow,
             inflow_window=t.inflow_window_s or cfg.t_max_s,
+            window=t.window,
         )
         pos += list(air.manned.pos)
         speed += list(air.speed)
@@ -604,6 +624,8 @@ def build_scenario(cfg: ScenarioConfig) -> Scenario:
         theta += list(air.theta)
         dest += list(air.dest)
         plans += air.uas
+        manned_labels += [str(x) for x in air.manned.label]
+        uas_labels += [f"uas{k}" for k in range(len(air.uas))]
         t_start += list(air.t_start if air.t_start is not None else np.zeros(len(air.dest)))
         types += list(air.manned.typecode)
     fixed: dict[int, int] = {}  # manned index -> explicit level
@@ -623,6 +645,7 @@ def build_scenario(cfg: ScenarioConfig) -> Scenario:
                 ]
             )
             plans.append(asp.UasPlan(start=p, waypoints=wps, speed=v))
+            uas_labels.append(ac.label or f"uas{len(uas_labels)}")
             continue
         psi = deg_to_rad(ac.heading_deg)
         th = math.asin(fpm_to_ms(ac.vrate_fpm) / v) if vertical else 0.0
@@ -640,6 +663,7 @@ def build_scenario(cfg: ScenarioConfig) -> Scenario:
             d = np.array([nm_to_m(ac.dest.east_nm), nm_to_m(ac.dest.north_nm), dz])
         if ac.level is not None:
             fixed[len(pos)] = ac.level
+        manned_labels.append(ac.label or f"ac{len(pos)}")
         pos.append(p)
         t_start.append(ac.t_start_s)
         speed.append(v)
@@ -670,6 +694,7 @@ def build_scenario(cfg: ScenarioConfig) -> Scenario:
         float(cfg.t_max_s),
         box.bounds,
         cfg.name or f"{cfg.framework}-scenario",
+        tuple(manned_labels + uas_labels),
     )
 
 
@@ -825,9 +850,7 @@ def write_config(cfg: ScenarioConfig, path: str | Path, header: str = "") -> Pat
     path = Path(path)
     if path.suffix.lower() not in (".yaml", ".yml"):
         raise ValueError(f"{path}: scenario files are written as YAML (.yaml or .yml)")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(dump_config(cfg, header), encoding="utf-8")
-    return path
+    return write_text(path, dump_config(cfg, header))
 
 
 # ------------------------------------------------------------------------------- schema
@@ -854,6 +877,4 @@ def write_schema(path: str | Path | None = None) -> Path:
         if path is not None
         else Path(__file__).parent / "schema" / "scenario.schema.json"
     )
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(schema_text(), encoding="utf-8")
-    return path
+    return write_text(path, schema_text())

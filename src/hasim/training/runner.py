@@ -16,15 +16,15 @@ it with an :class:`Algorithm`. :func:`train` then runs it:
    iterations, convergence, wall time, training curve) plus the algorithm's own; the checkpoint
    is then removed.
 
-Checkpoints are npz + JSON (no pickle); both files are written to temporaries first and
-renamed only when both are complete, so an interruption keeps the previous pair.
+Checkpoints are npz + JSON (no pickle) through the safe writer: both files are written to
+temporaries first and renamed only when both are complete, so an interruption keeps the
+previous pair.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
-import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -34,6 +34,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from .. import __version__
+from ..io.safe_write import write_group
 from ..pilots.base import Pilot
 from ..pilots.registry import shipped_stem
 from .interrupt import StopRequest
@@ -125,15 +126,16 @@ def sha256(path: Path) -> str:
 
 
 def write_pair(stem: Path, arrays: dict[str, np.ndarray], meta: dict) -> Path:
-    """Write ``STEM.npz`` and ``STEM.json``: both to temporaries, then both renamed."""
+    """Write ``STEM.npz`` and ``STEM.json`` with the safe writer: both temporaries written and
+    fsync'ed before either is renamed (:func:`hasim.io.safe_write.write_group`)."""
     npz, js = pair_paths(stem)
     npz.parent.mkdir(parents=True, exist_ok=True)
-    tmp_npz, tmp_js = npz.with_name(npz.name + ".tmp"), js.with_name(js.name + ".tmp")
-    with open(tmp_npz, "wb") as fh:
-        np.savez(fh, **arrays)
-    tmp_js.write_text(json.dumps(meta))
-    os.replace(tmp_npz, npz)
-    os.replace(tmp_js, js)
+    write_group(
+        [
+            (npz, lambda fh: np.savez(fh, **arrays)),
+            (js, lambda fh: fh.write(json.dumps(meta).encode())),
+        ]
+    )
     return npz
 
 
