@@ -12,6 +12,22 @@ import pytest
 from hasim.cli import main
 
 
+@pytest.fixture
+def no_simulation(monkeypatch):
+    """Any simulation fails the test (an output must be refused before one runs). The kernel
+    warm-up, which flies a tiny episode when the kernels are not yet compiled in this worker,
+    is skipped: it is not the command's simulation, and whether it runs depends on which
+    tests ran before in the same process."""
+    import hasim.cli._common as common
+    import hasim.simulation as sim
+
+    def simulated(*a, **k):
+        pytest.fail("simulated although the output is refused")
+
+    monkeypatch.setattr(common, "warm_up_kernels", lambda *a, **k: None)
+    monkeypatch.setattr(sim, "run_episode", simulated)
+
+
 class Result:
     def __init__(self, code: int, out: str, err: str):
         self.code, self.out, self.err = code, out, err

@@ -255,5 +255,8 @@ def test_fuzz_command_lines(workdir, data, monkeypatch):
 
     # an output refused after the simulation would be a failure of this test too
     monkeypatch.setattr(enc, "run_episode", lambda *a, **k: pytest.fail("simulated"))
+    import hasim.cli._common as common  # the warm-up's tiny episode is not the command's
+
+    monkeypatch.setattr(common, "warm_up_kernels", lambda *a, **k: None)
     args = data.draw(bad_command_line(str(fifo), str(workdir / "FILE")))
     _check_failed_cleanly(args, workdir)

@@ -149,25 +149,16 @@ def test_scenario_build_on_a_full_disk_keeps_the_old_file(cli, in_tmp, monkeypat
     assert sorted(p.name for p in in_tmp.iterdir()) == ["base.yaml"]
 
 
-def test_encounter_out_fifo_is_refused_before_the_run(cli, in_tmp, monkeypatch):
+def test_encounter_out_fifo_is_refused_before_the_run(cli, in_tmp, no_simulation):
     os.mkfifo(in_tmp / "pipe.parquet")
-    import hasim.simulation as enc  # the CLI simulates through hasim.api -> run_episode
-
-    def boom(*a, **k):
-        raise AssertionError("simulated although the output is refused")
-
-    monkeypatch.setattr(enc, "run_episode", boom)
     res = cli("encounter", "--angle", "90", "--out", in_tmp / "pipe.parquet")
     res.assert_one_line_error("pipe", "FIFO")
     assert stat.S_ISFIFO((in_tmp / "pipe.parquet").lstat().st_mode)
 
 
 @pytest.mark.parametrize("opt", ["--out", "--plot"])
-def test_bad_output_paths_fail_first_in_one_line(cli, in_tmp, monkeypatch, opt):
+def test_bad_output_paths_fail_first_in_one_line(cli, in_tmp, no_simulation, opt):
     (in_tmp / "FILE").write_text("keep")
-    import hasim.simulation as enc  # the CLI simulates through hasim.api -> run_episode
-
-    monkeypatch.setattr(enc, "run_episode", lambda *a, **k: 1 / 0)
     before = snapshot(in_tmp)
     name = "x.parquet" if opt == "--out" else "x.png"
     res = cli("encounter", "--angle", "90", opt, in_tmp / "FILE" / name)
@@ -175,10 +166,7 @@ def test_bad_output_paths_fail_first_in_one_line(cli, in_tmp, monkeypatch, opt):
     assert snapshot(in_tmp) == before
 
 
-def test_unwritable_directory(cli, in_tmp, monkeypatch):
-    import hasim.simulation as enc  # the CLI simulates through hasim.api -> run_episode
-
-    monkeypatch.setattr(enc, "run_episode", lambda *a, **k: 1 / 0)
+def test_unwritable_directory(cli, in_tmp, no_simulation):
     res = cli("encounter", "--angle", "90", "--out", "/proc/hasim-test/e.parquet")
     res.assert_one_line_error("/proc/hasim-test/e.parquet", "cannot write")
 
