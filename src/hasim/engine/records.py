@@ -17,6 +17,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..grid import GRID_FROM
 from ..metrics import MetricsState
 from ..params import EngineParams
 from ..saa import SAA2_MODES, SAA_METHODS
@@ -57,6 +58,8 @@ class KernelConfig(NamedTuple):
     uas_turn: float  # rad: largest angle between a UAS command and its velocity (turn rate)
     uas_turn_rate: float  # rad/s (inf: no limit)
     tau_uas_v: float  # s: the UAS's vertical approach constant near the floor / ceiling
+    grid_radius: float  # m: cell of the metrics' pair grid (sep_h; the SAA's grid: scan)
+    grid_from: int  # episodes of this many aircraft or more take their pairs from the grid
 
 
 class TrafficArrays(NamedTuple):
@@ -141,6 +144,8 @@ def kernel_config(params: EngineParams) -> KernelConfig:
         ),
         uas_turn_rate=float(ue.turn_rate if params.flight_envelope else np.inf),
         tau_uas_v=float(params.tau_uas),
+        grid_radius=float(sep_h),
+        grid_from=GRID_FROM,
     )
 
 
@@ -151,7 +156,11 @@ def pair_categories(tr: Traffic) -> np.ndarray:
     return np.stack([(n_uas > 0) & (n_man > 0), n_man > 1, n_uas > 1], axis=1)
 
 
-def traffic_arrays(tr: Traffic, saa_target: np.ndarray) -> TrafficArrays:
+def traffic_arrays(
+    tr: Traffic, saa_target: np.ndarray, categories: np.ndarray | None = None
+) -> TrafficArrays:
+    """The kernel's view of ``tr`` (``categories``: :func:`pair_categories`, computed if not
+    given)."""
     return TrafficArrays(
         tr.pos,
         tr.vel,
@@ -163,7 +172,7 @@ def traffic_arrays(tr: Traffic, saa_target: np.ndarray) -> TrafficArrays:
         tr.is_uas,
         tr.active,
         tr.t_start,
-        pair_categories(tr),
+        pair_categories(tr) if categories is None else categories,
         tr.origin,
         tr.dest,
         tr.waypoints,
