@@ -55,15 +55,57 @@ def test_sample_encounters_inside_the_envelope_and_back(which):
             assert inv["back_share"] == 1.0, (levels, inv)
 
 
-def test_alone_the_networks_hold_their_track():
-    # no intruder, on the ideal trajectory: the greedy action is HOLD (no special case in the
-    # pilot: NFQPilot(hold_when_clear=False))
-    from hasim.actions import HOLD
+def test_with_nothing_in_view_the_pilots_resume_their_flight_plan():
+    # the shipped pilots decide RESUME whenever no intruder is in view, whatever beta and the
+    # previous action say; with an intruder detected the network decides
+    from hasim.actions import RESUME
     from hasim.observation.observe3d import ACTION_CODES, N_OBS
 
+    obs = np.zeros((45, N_OBS))
+    grid = np.array([(bh, bv, p) for bh in (-1, 0, 1) for bv in (-1, 0, 1) for p in range(5)])
+    obs[:, 0], obs[:, 1] = grid[:, 0], grid[:, 1]
+    obs[:, 7:11] = ACTION_CODES[grid[:, 2]]
+    busy = obs.copy()
+    busy[:, 2] = 1.0  # an intruder detected
     for k in (1, 2):
-        net = NFQPilot.shipped(k, hold_when_clear=False)
-        for prev in range(5):
-            obs = np.zeros((1, N_OBS))
-            obs[0, 7:11] = ACTION_CODES[prev]
-            assert net.act(obs, np.random.default_rng(0))[0] == HOLD, (k, prev)
+        pilot = NFQPilot.shipped(k)
+        assert (pilot.act(obs, np.random.default_rng(0)) == RESUME).all(), k
+        assert (pilot.act(busy, np.random.default_rng(0)) < RESUME).all(), k
+
+
+def test_displaced_and_alone_the_shipped_pilots_are_back_on_track_within_10_min():
+    # 24 lone aircraft 0.5-3 nm beside and 500-3000 ft above/below their ideal trajectory,
+    # flying parallel to it: after 10 min every one is within 0.1 nm and 100 ft of it, and none
+    # overshot to the other side by more than 0.1 nm on the way (pure pursuit, no weaving)
+    from hasim.observation.observe3d import track_offsets
+    from hasim.params import EngineParams, SAAParams
+    from hasim.traffic import make_traffic
+    from hasim.units import FT, KT
+
+    rng = np.random.default_rng(8)
+    n = 24
+    psi = rng.uniform(0, 2 * np.pi, n)
+    pos = np.zeros((n, 1, 3))
+    pos[:, 0, 2] = rng.uniform(20000, 35000, n) * FT
+    u = np.stack([np.sin(psi), np.cos(psi), np.zeros(n)], axis=1)
+    right = np.stack([np.cos(psi), -np.sin(psi), np.zeros(n)], axis=1)
+    side = np.where(rng.random((n, 2)) < 0.5, -1.0, 1.0)
+    d_h = side[:, 0] * rng.uniform(0.5, 3.0, n) * NM
+    d_v = side[:, 1] * rng.uniform(500, 3000, n) * FT
+    origin = pos[:, 0] - right * d_h[:, None] - np.array([0, 0, 1.0]) * d_v[:, None] - 5e3 * u
+    tr = make_traffic(
+        pos, rng.uniform(250, 450, n)[:, None] * KT, psi[:, None],
+        dest=(origin + 600e3 * u)[:, None], level=1,
+    )  # fmt: skip
+    tr.origin[:, 0] = origin
+    params = EngineParams(vertical=True, decision_period=5.0, saa=SAAParams(method="none"))
+    res = run_episode(tr, params, t_max=600.0, pilots={1: NFQPilot.shipped(1)}, rng=0,
+                      record_every=5)  # fmt: skip
+    fin = res.traffic
+    h, v = track_offsets(fin.origin[:, 0], fin.dest[:, 0], fin.pos[:, 0])
+    assert h.max() < 0.1 * NM and v.max() < 100 * FT, (h.max(), v.max() / FT)
+    # signed lateral offset over time: it shrinks toward 0 without crossing far to the other side
+    xy = res.recorder.data[:, :, 0, :2]  # (samples, n, 2)
+    lat = np.einsum("tnk,nk->tn", xy - origin[None, :, :2], right[:, :2])
+    assert np.allclose(lat[0], d_h)
+    assert (lat * np.sign(d_h)[None] > -0.1 * NM).all()

@@ -43,7 +43,7 @@ def test_apply_actions_equals_reference(params):
         if trial % 5 == 0:
             a = np.full(n, 1, dtype=np.int8)  # every pilot holds: nothing is re-commanded
         else:
-            a = rng.integers(0, 5, n).astype(rng.choice([np.int8, np.int64]))
+            a = rng.integers(0, 6, n).astype(rng.choice([np.int8, np.int64]))  # RESUME too
         ref = tr.copy()
         apply_actions(tr, mask, a, params)
         apply_actions_reference(ref, mask, a, params)
@@ -57,7 +57,7 @@ def test_apply_actions_rejects_bad_commands_before_writing():
     mask = np.ones(tr.shape, dtype=bool)
     with pytest.raises(ValueError, match=r"pilot returned \(5,\) actions for 6 aircraft"):
         apply_actions(tr, mask, np.zeros(5, dtype=int), P3)
-    with pytest.raises(ValueError, match=r"action codes must be 0..4; got \[0, 7\]"):
+    with pytest.raises(ValueError, match=r"action codes must be 0..5; got \[0, 7\]"):
         apply_actions(tr, mask, np.array([0, 0, 0, 7, 0, 0]), P3)
     for name in COMMAND:
         assert np.array_equal(getattr(tr, name), getattr(before, name))

@@ -60,9 +60,9 @@ def batches(rng, n_batches=25):
 
 
 @pytest.mark.parametrize("net", sorted(NETS))
-@pytest.mark.parametrize("hold", [True, False])
-def test_greedy_table_equals_act_on_every_observation(net, hold):
-    pilot = pilot_of(net, hold_when_clear=hold)
+@pytest.mark.parametrize("when_clear", ["return", "hold", "network"])
+def test_greedy_table_equals_act_on_every_observation(net, when_clear):
+    pilot = pilot_of(net, when_clear=when_clear)
     rng = np.random.default_rng(0)
     q = pilot.q_values(OBS)
     gap = np.sort(q, axis=1)[:, -1] - np.sort(q, axis=1)[:, -2]

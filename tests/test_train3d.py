@@ -8,6 +8,7 @@ import json
 import numpy as np
 import pytest
 
+from hasim.actions import RESUME
 from hasim.learning.mlp import MLP
 from hasim.observation.observe3d import ACTION_CODES, N_OBS
 from hasim.pilots import nfq as nfq_pilots
@@ -136,10 +137,10 @@ def test_nfq_pilot_acts_greedily_and_softmax_matches_probabilities():
         q = mlp.q_values(states, ACTION_CODES)
         assert (np.argmax(q, axis=1) == prefer).all()
         assert (
-            NFQPilot(mlp, hold_when_clear=False).act(states, np.random.default_rng(0)) == prefer
+            NFQPilot(mlp, when_clear="network").act(states, np.random.default_rng(0)) == prefer
         ).all()
     mlp = linear_mlp(PITCH_UP)
-    pilot = NFQPilot(mlp, temperature=1.0, hold_when_clear=False)
+    pilot = NFQPilot(mlp, temperature=1.0, when_clear="network")
     s = np.zeros((20000, N_OBS))
     a = pilot.act(s, np.random.default_rng(2))
     q = mlp.q_values(s[:1], ACTION_CODES)[0]
@@ -148,15 +149,53 @@ def test_nfq_pilot_acts_greedily_and_softmax_matches_probabilities():
     assert np.bincount(a, minlength=5) / len(a) == pytest.approx(p, abs=0.015)
 
 
-def test_clear_and_on_track_pilot_holds():
+def test_clear_sky_rule_decides_only_without_an_intruder():
     from hasim.pilots.base import HOLD
+    from hasim.pilots.nfq_table import clear_sky_actions
 
-    states = np.random.default_rng(4).choice([-1.0, 0.0, 1.0], size=(300, N_OBS))
-    states[:100, :7] = 0.0  # on track, nothing detected (previous action may be anything)
-    a = NFQPilot(linear_mlp(RIGHT)).act(states, np.random.default_rng(0))
-    assert (a[:100] == HOLD).all()
-    busy = np.any(states[100:, :7] != 0, axis=1)
-    assert (a[100:][busy] == RIGHT).all()
+    states = np.random.default_rng(4).choice([-1.0, 0.0, 1.0], size=(600, N_OBS))
+    states[:200, 2:7] = 0.0  # nothing detected (beta and previous action anything)
+    states[:50, :2] = 0.0  # ... and on the ideal trajectory
+    busy = np.any(states[:, 2:7] != 0, axis=1)
+    assert not busy[:200].any() and busy[200:].sum() > 350
+    for when_clear in ("return", "hold", "network"):
+        a = NFQPilot(linear_mlp(RIGHT), when_clear=when_clear).act(states, np.random.default_rng(0))
+        assert (a[busy] == RIGHT).all(), when_clear  # the network decides every intruder
+        clear, rule = clear_sky_actions(states, when_clear)
+        assert not clear[busy].any()
+        on_track = (states[:, 0] == 0) & (states[:, 1] == 0)
+        want = {"return": ~busy, "hold": ~busy & on_track, "network": np.zeros(600, bool)}
+        assert np.array_equal(clear, want[when_clear]), when_clear
+        assert (a[clear] == rule[clear]).all() and (a[~busy & ~clear] == RIGHT).all()
+    _, rule = clear_sky_actions(states, "return")
+    assert (rule[~busy] == RESUME).all()
+    _, rule = clear_sky_actions(states, "hold")
+    assert (rule[:50] == HOLD).all()
+    with pytest.raises(ValueError, match="when_clear"):
+        NFQPilot(linear_mlp(RIGHT), when_clear="sometimes")
+
+
+def test_fit_bootstraps_on_the_rule_action_where_it_flies():
+    # one transition, gamma 0.9, reward 0: the target is gamma * Q(s', b) with b the rule's
+    # action where next_action says so, the max over actions otherwise
+    import torch
+
+    from hasim.learning.nfq import NFQConfig, TransitionBuffer, fit_q, make_qnet
+
+    cfg = NFQConfig(rprop_epochs=400, reward_scale=1.0, gamma=0.9)
+    s = np.zeros(N_OBS)
+    s2 = np.full(N_OBS, 0.5)
+    for fixed in (-1, 3):
+        net = make_qnet(N_OBS + 4, cfg)
+        torch.manual_seed(0)
+        with torch.no_grad():
+            q0 = torch_q(net, s2[None])[0]
+        buf = TransitionBuffer(10)
+        buf.add(s, 1, 0.0, s2, False)
+        fit_q(buf, net, np.array(ACTION_CODES), cfg, next_action=np.array([fixed]))
+        want = 0.9 * (q0.max() if fixed < 0 else q0[fixed])
+        assert torch_q(net, s[None])[0, 1] == pytest.approx(want, abs=2e-3), fixed
+    assert q0.max() - q0[3] > 0.01  # the two targets differ
 
 
 def test_nfq_pilot_errors(monkeypatch, tmp_path):

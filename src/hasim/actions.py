@@ -9,20 +9,30 @@ level it starts a descent (thesis 3.1.2: "change the pitch angle for +-10 deg").
 flies the commanded angle only as far as its flight envelope allows at its altitude and speed
 (:mod:`hasim.engine.envelope_kernel`): "climb" means its best climb up to 10 deg.
 
+``RESUME`` is not a pilot's strategic choice but its flight-plan guidance (LNAV/VNAV): the
+heading command points at the aim point ``EngineParams.resume_aim_distance`` (10 nm) ahead on
+the ideal trajectory and the pitch command at the one ``resume_aim_distance_v`` (2 nm) ahead,
+clipped to +-10 deg (:mod:`hasim.flightplan`); applied at every decision, this flies a
+displaced aircraft back onto its trajectory (pure pursuit). It is recorded as ``HOLD`` in
+``Traffic.prev_action`` (the observation's previous-action code: following the plan).
+
 This module sits below observations and pilots: both use the codes, neither owns them.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
 from .dynamics import TWO_PI
+from .flightplan import aim_vectors, ideal_reference_point
 from .params import EngineParams
 from .traffic import Traffic
 
-LEFT, HOLD, RIGHT, PITCH_UP, PITCH_DOWN = 0, 1, 2, 3, 4
-ACTION_NAMES = ("left", "hold", "right", "pitch_up", "pitch_down")
+LEFT, HOLD, RIGHT, PITCH_UP, PITCH_DOWN, RESUME = 0, 1, 2, 3, 4, 5
+ACTION_NAMES = ("left", "hold", "right", "pitch_up", "pitch_down", "resume")
 N_ACTIONS_2D = 3
 N_ACTIONS_3D = 5
 PITCH_EPS = 1e-9  # rad: a pitch command within this of 0 counts as level
@@ -43,12 +53,14 @@ def apply_actions(
         t.psi, t.psi_cmd,
         t.theta_cmd, t.prev_action, float(params.heading_step),
         float(min(params.pitch_step, params.pitch_limit)), bool(params.vertical),
+        t.pos, t.origin, t.dest,
+        float(params.resume_aim_distance), float(params.resume_aim_distance_v),
     )  # fmt: skip
     if status == _WRONG_COUNT:
         n = int(np.count_nonzero(mask))
         raise ValueError(f"pilot returned {a.shape} actions for {n} aircraft")
     if status == _BAD_CODE:
-        raise ValueError(f"action codes must be 0..{PITCH_DOWN}; got {sorted(set(a.tolist()))}")
+        raise ValueError(f"action codes must be 0..{RESUME}; got {sorted(set(a.tolist()))}")
 
 
 def apply_actions_reference(
@@ -59,29 +71,38 @@ def apply_actions_reference(
     n = int(mask.sum())
     if a.shape != (n,):
         raise ValueError(f"pilot returned {a.shape} actions for {n} aircraft")
-    if a.size and (a.min() < 0 or a.max() > PITCH_DOWN):
-        raise ValueError(f"action codes must be 0..{PITCH_DOWN}; got {sorted(set(a.tolist()))}")
-    traffic.prev_action[mask] = a.astype(np.int8)
+    if a.size and (a.min() < 0 or a.max() > RESUME):
+        raise ValueError(f"action codes must be 0..{RESUME}; got {sorted(set(a.tolist()))}")
+    traffic.prev_action[mask] = np.where(a == RESUME, HOLD, a).astype(np.int8)
     if not (a != HOLD).any():  # nothing to command (level-0 traffic): skip the array work
         return
     psi = traffic.psi[mask]
     step = params.heading_step
     cmd = traffic.psi_cmd[mask]
+    pos, origin, dest = traffic.pos[mask], traffic.origin[mask], traffic.dest[mask]
+    to_h = ideal_reference_point(origin, dest, pos, params.resume_aim_distance, "aim_point") - pos
+    to_v = ideal_reference_point(origin, dest, pos, params.resume_aim_distance_v, "aim_point") - pos
+    nav_h = np.where(np.hypot(to_h[:, 0], to_h[:, 1]) > 0, np.arctan2(to_h[:, 0], to_h[:, 1]), cmd)
     cmd = np.where(a == LEFT, psi - step, np.where(a == RIGHT, psi + step, cmd))
+    cmd = np.where(a == RESUME, nav_h, cmd)
     traffic.psi_cmd[mask] = (cmd + np.pi) % TWO_PI - np.pi
     if params.vertical:
         tc = traffic.theta_cmd[mask]
         step = min(params.pitch_step, params.pitch_limit)
         up = np.where(tc < -PITCH_EPS, 0.0, step)  # descending -> level, else climb
         down = np.where(tc > PITCH_EPS, 0.0, -step)  # climbing -> level, else descend
-        traffic.theta_cmd[mask] = np.where(a == PITCH_UP, up, np.where(a == PITCH_DOWN, down, tc))
+        nav_v = np.clip(np.arctan2(to_v[:, 2], np.hypot(to_v[:, 0], to_v[:, 1])), -step, step)
+        tc = np.where(a == PITCH_UP, up, np.where(a == PITCH_DOWN, down, tc))
+        traffic.theta_cmd[mask] = np.where(a == RESUME, nav_v, tc)
 
 
 _OK, _WRONG_COUNT, _BAD_CODE = 0, 1, 2
 
 
 @njit(cache=True)
-def _apply_kernel(mask, a, psi, psi_cmd, theta_cmd, prev, step, pitch, vertical):
+def _apply_kernel(
+    mask, a, psi, psi_cmd, theta_cmd, prev, step, pitch, vertical, pos, origin, dest, aim_h, aim_v
+):
     """apply_actions over (B, N) in place; returns _OK, or an error code before writing.
 
     The same arithmetic as the numpy reference: once any masked aircraft turns or changes
@@ -96,7 +117,7 @@ def _apply_kernel(mask, a, psi, psi_cmd, theta_cmd, prev, step, pitch, vertical)
             if mask[b, i]:
                 if n >= a.shape[0]:
                     return _WRONG_COUNT
-                if a[n] < 0 or a[n] > PITCH_DOWN:
+                if a[n] < 0 or a[n] > RESUME:
                     return _BAD_CODE
                 turning |= a[n] != HOLD
                 n += 1
@@ -109,14 +130,19 @@ def _apply_kernel(mask, a, psi, psi_cmd, theta_cmd, prev, step, pitch, vertical)
                 continue
             act = a[k]
             k += 1
-            prev[b, i] = act
+            prev[b, i] = HOLD if act == RESUME else act
             if not turning:
                 continue
             c = psi_cmd[b, i]
+            qx = qy = qz = 0.0
             if act == LEFT:
                 c = psi[b, i] - step
             elif act == RIGHT:
                 c = psi[b, i] + step
+            elif act == RESUME:
+                hx, hy, _, qx, qy, qz = aim_vectors(b, i, pos, origin, dest, True, aim_h, aim_v)
+                if math.hypot(hx, hy) > 0:
+                    c = math.atan2(hx, hy)
             psi_cmd[b, i] = (c + np.pi) % TWO_PI - np.pi
             if vertical:  # one notch among descend, level, climb
                 tc = theta_cmd[b, i]
@@ -124,4 +150,7 @@ def _apply_kernel(mask, a, psi, psi_cmd, theta_cmd, prev, step, pitch, vertical)
                     theta_cmd[b, i] = 0.0 if tc < -PITCH_EPS else pitch
                 elif act == PITCH_DOWN:
                     theta_cmd[b, i] = 0.0 if tc > PITCH_EPS else -pitch
+                elif act == RESUME:
+                    tv = math.atan2(qz, math.hypot(qx, qy))
+                    theta_cmd[b, i] = min(max(tv, -pitch), pitch)
     return _OK

@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 from typing import Literal
 
+from .flightplan import AIM_DISTANCE, AIM_DISTANCE_V
 from .geometry import SeparationStandard
 from .performance.uas import UASEnvelope
 from .units import DEG, FT, NM
@@ -70,6 +71,9 @@ class EngineParams:
     vertical_rate_limit: float | None = None
     uas_envelope: UASEnvelope = field(default_factory=UASEnvelope)
     flight_envelope: bool = True  # False: the thesis's unlimited dynamics (for comparison)
+    # the RESUME action's flight-plan guidance (hasim.actions): look-aheads [m] of its aim points
+    resume_aim_distance: float = AIM_DISTANCE
+    resume_aim_distance_v: float = AIM_DISTANCE_V
 
     def __post_init__(self):
         if self.responsibility not in RESPONSIBILITIES:
@@ -85,6 +89,8 @@ class EngineParams:
             "decision_period",
             "capture_radius",
             "arrival_radius",
+            "resume_aim_distance",
+            "resume_aim_distance_v",
         ):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0; got {getattr(self, name)!r}")

@@ -225,10 +225,13 @@ def fit_q(
     action_codes: np.ndarray,
     config: NFQConfig,
     hints: tuple[np.ndarray, np.ndarray] | None = None,
+    next_action: np.ndarray | None = None,
 ) -> float:
     """One NFQ iteration: build the pattern set from ``buffer`` with the current ``net`` (Q_k),
     then Rprop-train ``net`` in place on it (-> Q_{k+1}). ``hints`` = (states, actions) of
-    hint-to-goal patterns. Returns the MSE of the last epoch (in scaled units)."""
+    hint-to-goal patterns. ``next_action`` (one per stored transition, storage order): the
+    action a fixed rule takes in s' (its target bootstraps on Q_k(s', that action)), or -1
+    for the greedy max. Returns the MSE of the last epoch (in scaled units)."""
     dt = next(net.parameters()).dtype
     d = {k: torch.from_numpy(v) for k, v in buffer.arrays().items()}
     codes = torch.as_tensor(action_codes, dtype=dt)
@@ -239,7 +242,12 @@ def fit_q(
             [net(_inputs(s2, codes, torch.full((n,), b))).squeeze(1) for b in range(n_act)], dim=1
         )
         r = d["r"].to(dt) / config.reward_scale
-        y = torch.where(d["terminal"], r, r + config.gamma * q_next.max(dim=1).values)
+        v_next = q_next.max(dim=1).values
+        if next_action is not None:
+            fixed = torch.as_tensor(np.asarray(next_action, dtype=np.int64))
+            ruled = q_next.gather(1, fixed.clamp(min=0).unsqueeze(1)).squeeze(1)
+            v_next = torch.where(fixed >= 0, ruled, v_next)
+        y = torch.where(d["terminal"], r, r + config.gamma * v_next)
     x = _inputs(s, codes, d["a"])
     if hints is not None:
         hs, ha = torch.as_tensor(hints[0], dtype=dt), torch.as_tensor(hints[1])

@@ -58,6 +58,7 @@ from typing import Any
 import numpy as np
 
 from ..actions import HOLD, LEFT, PITCH_DOWN, PITCH_UP, RIGHT
+from ..flightplan import AIM_DISTANCE, AIM_DISTANCE_V, ideal_reference_point
 from ..params import EngineParams
 from ..traffic import Traffic
 from ..units import DEG, FT, NM
@@ -118,10 +119,10 @@ class Observation3DConfig:
     non-zero beta pointing back to it; ``"destination"`` the direction to the destination
     itself (before 2026-12: a pilot 2,000 ft above a destination 300 km away had
     beta_V = 0.1 deg, inside the dead band, and never came back)."""
-    aim_distance: float = 10.0 * NM
+    aim_distance: float = AIM_DISTANCE
     """Look-ahead [m] of the horizontal aim point along the ideal trajectory: a lateral offset
     d shows as beta_H = atan(d / aim_distance) (the 0.5 deg dead band is 160 m)."""
-    aim_distance_v: float = 2.0 * NM
+    aim_distance_v: float = AIM_DISTANCE_V
     """Look-ahead [m] of the vertical aim point: an altitude offset dz shows as beta_V =
     atan(dz / aim_distance_v) (dead band 32 m = 106 ft); a descent or climb toward the track
     sees beta_V change sign aim_distance_v * tan(theta) before reaching it (700 ft at 3.3 deg),
@@ -273,22 +274,6 @@ def track_offsets(
     s = np.where(L2 > 0, np.clip(s, 0.0, 1.0), 1.0)
     foot = origin + s[:, None] * u
     return np.hypot(pos[:, 0] - foot[:, 0], pos[:, 1] - foot[:, 1]), np.abs(pos[:, 2] - foot[:, 2])
-
-
-def ideal_reference_point(
-    origin: np.ndarray, dest: np.ndarray, pos: np.ndarray, aim_distance: float, reference: str
-) -> np.ndarray:
-    """(n, 3) point beta is measured against: the destination, or the aim point
-    ``aim_distance`` [m] ahead (horizontally) of the position's projection on the segment
-    origin -> destination, clamped to the segment (its altitude is the segment's there)."""
-    if reference == "destination":
-        return dest
-    u = dest - origin
-    L = np.hypot(u[:, 0], u[:, 1])
-    safe = np.where(L > 0, L, 1.0)
-    along = ((pos[:, 0] - origin[:, 0]) * u[:, 0] + (pos[:, 1] - origin[:, 1]) * u[:, 1]) / safe
-    frac = np.clip((along + aim_distance) / safe, 0.0, 1.0)
-    return np.where(L[:, None] > 0, origin + frac[:, None] * u, dest)
 
 
 def features_3d(

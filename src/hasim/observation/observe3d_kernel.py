@@ -32,6 +32,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from ..flightplan import aim_vectors
 from ..grid import GRID_FROM, build_grid, grid_cells
 from ..params import EngineParams
 from ..traffic import Traffic
@@ -234,28 +235,6 @@ def _musavi_rec(dpsi, dh, dhdot, level_band):
     return enc_h, enc_v
 
 
-@njit(cache=True, inline="always")
-def _reference_vectors(b, i, pos, origin, dest, aim_point, aim_h, aim_v):
-    """Vectors from aircraft (b, i) to the points its beta_H and beta_V are measured against:
-    the reference's ideal_reference_point at look-aheads aim_h and aim_v."""
-    px, py, pz = pos[b, i, 0], pos[b, i, 1], pos[b, i, 2]
-    tx, ty, tz = dest[b, i, 0] - px, dest[b, i, 1] - py, dest[b, i, 2] - pz
-    if not aim_point:
-        return tx, ty, tz, tx, ty, tz
-    ox, oy, oz = origin[b, i, 0], origin[b, i, 1], origin[b, i, 2]
-    ux, uy, uz = dest[b, i, 0] - ox, dest[b, i, 1] - oy, dest[b, i, 2] - oz
-    L = math.hypot(ux, uy)
-    if not L > 0:
-        return tx, ty, tz, tx, ty, tz
-    along = ((px - ox) * ux + (py - oy) * uy) / L
-    fh = min(max((along + aim_h) / L, 0.0), 1.0)
-    fv = min(max((along + aim_v) / L, 0.0), 1.0)
-    return (
-        ox + fh * ux - px, oy + fh * uy - py, oz + fh * uz - pz,
-        ox + fv * ux - px, oy + fv * uy - py, oz + fv * uz - pz,
-    )  # fmt: skip
-
-
 # ----------------------------------------------------------------------- the kernel
 @njit(cache=True)
 def observe_kernel(
@@ -371,7 +350,7 @@ def observe_kernel(
                     reals[r, 0] = np.inf
                 r += 1
                 continue
-            hx, hy, hz, qx, qy, qz = _reference_vectors(
+            hx, hy, hz, qx, qy, qz = aim_vectors(
                 b, i, pos, origin, dest, cfg.aim_point, cfg.aim_distance, cfg.aim_distance_v
             )
             beta_h = _wrap(psi_i - math.atan2(hx, hy))

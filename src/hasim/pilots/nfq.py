@@ -19,14 +19,13 @@ from pathlib import Path
 
 import numpy as np
 
-from ..actions import HOLD
 from ..learning.mlp import MLP, sidecar_paths
 from ..observation.observe3d import ACTION_CODES, N_OBS, Observation3DConfig, observe_3d
 from ..observation.observe3d_kernel import observation_codes_3d
 from ..params import EngineParams
 from ..traffic import Traffic
 from .base import Pilot
-from .nfq_table import NFQTable
+from .nfq_table import WHEN_CLEAR, NFQTable, clear_sky_actions
 from .registry import regenerate_command, register, shipped_stem
 
 REGENERATE = regenerate_command("3d")
@@ -46,11 +45,13 @@ class NFQPilot(Pilot):
             ``observation``, else :class:`Observation3DConfig` defaults).
         temperature: None or 0 for greedy argmax; T > 0 samples softmax(Q / T) [Q units].
         level: informational level number.
-        hold_when_clear: a pilot on its ideal trajectory (sign beta = 0) with no intruder
-            detected holds (flies as level-0) instead of asking the network. The trained
-            networks rank a turn marginally above holding in that state (within ~0.5 in Q,
-            which NFQ does not resolve), so without this two pilots 21 nm apart turn away
-            in parallel before either has seen the other (thesis 3.3.1 sample encounters).
+        when_clear: who decides when no intruder is in view
+            (:func:`~hasim.pilots.nfq_table.clear_sky_actions`): ``"return"`` (default) the
+            flight-plan guidance (``RESUME``) flies back to the ideal trajectory,
+            ``"hold"`` holds when on the trajectory and asks the network otherwise,
+            ``"network"`` always asks the network. The default is a model choice, not the
+            learner's: the networks trained so far do not learn to return on their own
+            (README, "Model choices"); the network decides every message with an intruder.
     """
 
     decides = True
@@ -61,7 +62,7 @@ class NFQPilot(Pilot):
         obs_config: Observation3DConfig | None = None,
         temperature: float | None = None,
         level: int | None = None,
-        hold_when_clear: bool = True,
+        when_clear: str = "return",
     ):
         need = N_OBS + ACTION_CODES.shape[1]
         if mlp.n_inputs != need or mlp.layer_sizes[-1] != 1:
@@ -78,7 +79,9 @@ class NFQPilot(Pilot):
         self.obs_config = obs_config
         self.temperature = temperature or None
         self.level = level
-        self.hold_when_clear = hold_when_clear
+        if when_clear not in WHEN_CLEAR:
+            raise ValueError(f"NFQPilot.when_clear must be one of {WHEN_CLEAR}; got {when_clear!r}")
+        self.when_clear = when_clear
         self._table: NFQTable | None = None
 
     def with_horizon(self, horizon: float) -> NFQPilot:
@@ -88,7 +91,7 @@ class NFQPilot(Pilot):
             self.obs_config.replace(horizon=horizon),
             self.temperature,
             self.level,
-            self.hold_when_clear,
+            self.when_clear,
         )
         p._table = self._table
         return p
@@ -97,7 +100,7 @@ class NFQPilot(Pilot):
     def table(self) -> NFQTable:
         """The network tabulated over every observation (built on first use)."""
         if self._table is None:
-            self._table = NFQTable(self.mlp, self.temperature, self.hold_when_clear)
+            self._table = NFQTable(self.mlp, self.temperature, self.when_clear)
         return self._table
 
     def decide(
@@ -133,9 +136,8 @@ class NFQPilot(Pilot):
             cdf = np.cumsum(np.exp(z), axis=1)
             u = rng.random(len(q))[:, None] * cdf[:, -1:]
             a = np.minimum((cdf < u).sum(axis=1), q.shape[1] - 1).astype(np.int8)
-        if self.hold_when_clear:
-            # beta signs, intruder status, phi signs, encounter types all zero
-            a[~np.any(obs[:, :7] != 0.0, axis=1)] = HOLD
+        clear, rule = clear_sky_actions(obs, self.when_clear)
+        a[clear] = rule[clear]
         return a
 
     @classmethod
@@ -143,6 +145,8 @@ class NFQPilot(Pilot):
         """Load ``PATH.npz`` + ``PATH.json`` (:meth:`MLP.load`)."""
         mlp = MLP.load(path)
         kw.setdefault("level", dict(mlp.metadata).get("level"))
+        # a network trained with the network deciding everywhere is flown that way
+        kw.setdefault("when_clear", dict(mlp.metadata).get("when_clear", "return"))
         return cls(mlp, **kw)
 
     @classmethod

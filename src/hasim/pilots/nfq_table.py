@@ -9,8 +9,8 @@ network for all of these
 observation code, the greedy action and, for a temperature T, the cumulative softmax weights
 that ``act`` would compute. :meth:`NFQTable.actions` then reproduces ``act``: the argmax (first
 maximum), or one uniform draw per pilot compared against the same cumulative weights, and the
-``hold_when_clear`` rule. Codes the kernel never produces hold the invalid action -1, which
-:func:`~hasim.actions.apply_actions` rejects.
+``when_clear`` rule (:func:`clear_sky_actions`). Codes the kernel never produces hold the
+invalid action -1, which :func:`~hasim.actions.apply_actions` rejects.
 
 Exact by construction up to one caveat of the reference itself: numpy's matrix product (BLAS)
 may round a row's Q values differently depending on which other rows share its batch (by up to
@@ -23,26 +23,51 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..actions import HOLD
+from ..actions import HOLD, RESUME
 from ..learning.mlp import MLP
 from ..observation.observe3d import ACTION_CODES
 from ..observation.observe3d_kernel import N_CODES, code_observations, compiled_codes
+
+WHEN_CLEAR = ("return", "hold", "network")
+"""What a learned 3D pilot does with no intruder in view (:func:`clear_sky_actions`)."""
+
+
+def clear_sky_actions(obs: np.ndarray, when_clear: str) -> tuple[np.ndarray, np.ndarray]:
+    """(mask, actions) of the observations (n, 11) that ``when_clear`` decides instead of the
+    network; actions are meaningful where mask is True.
+
+    ``"network"``: none. ``"hold"``: no intruder and on the ideal trajectory (both beta
+    signs 0) -> HOLD. ``"return"``: no intruder -> ``RESUME``, the flight-plan guidance back
+    to the ideal trajectory (:mod:`hasim.actions`).
+    """
+    obs = np.asarray(obs, dtype=float)
+    n = obs.shape[0]
+    if when_clear == "network":
+        return np.zeros(n, dtype=bool), np.full(n, HOLD, dtype=np.int8)
+    no_intruder = ~np.any(obs[:, 2:7] != 0.0, axis=1)
+    if when_clear == "hold":
+        on_track = (obs[:, 0] == 0) & (obs[:, 1] == 0)
+        return no_intruder & on_track, np.full(n, HOLD, dtype=np.int8)
+    return no_intruder, np.full(n, RESUME, dtype=np.int8)
 
 
 class NFQTable:
     """Greedy actions and softmax weights of ``mlp`` for every observation code."""
 
-    def __init__(self, mlp: MLP, temperature: float | None, hold_when_clear: bool):
+    def __init__(self, mlp: MLP, temperature: float | None, when_clear: str):
+        if when_clear not in WHEN_CLEAR:
+            raise ValueError(f"when_clear must be one of {WHEN_CLEAR}; got {when_clear!r}")
         codes = compiled_codes()
         obs = code_observations()[codes]
         q = mlp.q_values(obs, ACTION_CODES)
         self.temperature = temperature
+        clear, rule = clear_sky_actions(obs, when_clear)
         self.clear = np.zeros(N_CODES, dtype=bool)
-        if hold_when_clear:
-            self.clear[codes] = ~np.any(obs[:, :7] != 0.0, axis=1)
+        self.clear[codes] = clear
+        self.rule = np.full(N_CODES, HOLD, dtype=np.int8)
+        self.rule[codes] = rule
         self.greedy = np.full(N_CODES, -1, dtype=np.int8)
-        self.greedy[codes] = np.argmax(q, axis=1)
-        self.greedy[self.clear] = HOLD
+        self.greedy[codes] = np.where(clear, rule, np.argmax(q, axis=1))
         self.cdf = None
         if temperature is not None:
             z = (q - q.max(axis=1, keepdims=True)) / temperature
@@ -56,6 +81,7 @@ class NFQTable:
         cdf = self.cdf[codes]
         u = rng.random(len(codes))[:, None] * cdf[:, -1:]
         a = np.minimum((cdf < u).sum(axis=1), cdf.shape[1] - 1).astype(np.int8)
-        a[self.clear[codes]] = HOLD
+        clear = self.clear[codes]
+        a[clear] = self.rule[codes][clear]
         a[np.isnan(cdf[:, -1])] = -1  # a code the kernel never produces
         return a

@@ -11,6 +11,10 @@ Two kinds of variation make the trainee see what it must learn beyond the confli
 * in a share ``p_displaced`` the trainee starts off its ideal trajectory, flying parallel to
   it: getting back is learned also without a conflict before it.
 
+With nothing in view the trainee is flown by the pilot's clear-sky rule
+(``Train3DConfig.when_clear``, as the shipped pilot), so the network learns the decisions with
+an intruder in view.
+
 The distance horizon of each episode is drawn from (5, 7.5, 10) nm, so one network serves all
 three (the observation does not contain the horizon). The trainee decides every 5 s. The
 episode ends (terminal) on a collision, or once the encounter is over (the pair past CPA and
@@ -26,10 +30,12 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..actions import HOLD
 from ..learning.mlp import MLP
 from ..observation.observe3d import ACTION_CODES, encode_3d
 from ..observation.observe3d_kernel import features_3d_compiled
 from ..pilots.nfq import NFQPilot
+from ..pilots.nfq_table import clear_sky_actions
 from ..pilots.reward3d import reward_3d
 from ..scenarios.random3d import (
     EncounterGeometry3D,
@@ -148,8 +154,11 @@ def run_episodes(
         s = encode_3d(f, obs)
         greedy = np.argmax(q.q_values(s, ACTION_CODES), axis=1)
         u, rand_a = rng.random(len(rows)), rng.integers(0, len(ACTION_CODES), len(rows))
-        a = np.where(u < epsilon, rand_a, greedy).astype(np.int8)
-        commands = [(m0, a)]
+        # nothing in view: the clear-sky rule flies (RESUME); the network's vocabulary has no
+        # RESUME code, so the step is stored as HOLD ("follow the plan", as prev_action shows)
+        clear, rule = clear_sky_actions(s, config.when_clear)
+        a = np.where(clear, HOLD, np.where(u < epsilon, rand_a, greedy)).astype(np.int8)
+        commands = [(m0, np.where(clear, rule, a).astype(np.int8))]
         if opponent is not None:  # the level-(k-1) intruder (level-0 simply holds)
             m1 = np.zeros((E, 2), dtype=bool)
             m1[rows, 1] = True

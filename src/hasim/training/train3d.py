@@ -67,6 +67,7 @@ from ..observation.observe3d import (
     Observation3DConfig,
 )
 from ..pilots.nfq import NFQPilot
+from ..pilots.nfq_table import clear_sky_actions
 from ..pilots.reward3d import Reward3DConfig
 from ..scenarios.random3d import (
     Random3DConfig,
@@ -127,6 +128,12 @@ class Train3DConfig:
     displace_v_max: float = 3000.0 * FT
     opponent_temperature: float | None = None
     """None: the level-(k-1) network acts greedily; T > 0: softmax(Q/T)."""
+    when_clear: str = "return"
+    """Who flies the trainee when no intruder is in view, as the shipped pilot does
+    (:func:`hasim.pilots.nfq_table.clear_sky_actions`): ``"return"`` the fixed rule back to the
+    ideal trajectory -- its steps are stored and their targets bootstrap on the rule's action,
+    not the max, so Q evaluates the pilot as flown -- or ``"network"`` (the network
+    everywhere, epsilon-greedy, as before 2026-12-15)."""
     eval_every: int = 10
     """Iterations between greedy evaluations on the fixed validation set."""
     eval_episodes: int = 240
@@ -158,6 +165,7 @@ class Train3DConfig:
             "eval_episodes": self.eval_episodes >= 1,
             "convergence_patience": self.convergence_patience >= 1,
             "checkpoint_every": self.checkpoint_every >= 1,
+            "when_clear": self.when_clear in ("return", "network"),
         }
         if bad := [k for k, ok in checks.items() if not ok]:
             raise ValueError(
@@ -286,7 +294,13 @@ def run_iteration(state: TrainState, config: Train3DConfig, opponent: NFQPilot |
         state.buffer.add(
             batch.s[t], int(batch.a[t]), float(batch.r[t]), batch.s2[t], bool(batch.terminal[t])
         )
-    loss = fit_q(state.buffer, state.net, np.array(ACTION_CODES), config.nfq, goal_hints(config))
+    # where the rule flies s' (nothing in view), the target bootstraps on its step, stored as
+    # HOLD (episodes3d), not on the max over the network's actions
+    clear, _ = clear_sky_actions(state.buffer.arrays()["s2"], config.when_clear)
+    loss = fit_q(
+        state.buffer, state.net, np.array(ACTION_CODES), config.nfq, goal_hints(config),
+        next_action=np.where(clear, HOLD, -1),
+    )  # fmt: skip
     state.iteration += 1
     log = {
         "iteration": state.iteration,
@@ -416,6 +430,7 @@ class NFQTraining:
             "seed": config.seed,
             "observation": config.observation.to_dict(),
             "reward": config.reward.to_dict(),
+            "when_clear": config.when_clear,
             "episodes": state.iteration * config.episodes_per_iteration,
             "training_curve": state.curve,
         }
