@@ -107,8 +107,8 @@ def main(argv=None) -> int:
     ap.add_argument("--minutes", type=float, default=15.0)
     ap.add_argument("--encounters", type=int, default=400)
     a = ap.parse_args(argv)
-    pilot = NFQPilot.load(a.network, when_clear="network")
-    opp = NFQPilot.load(a.opponent, when_clear="network") if a.opponent else None
+    pilot = NFQPilot.load(a.network)
+    opp = NFQPilot.load(a.opponent) if a.opponent else None
     res = {
         "alone": alone(pilot, a.n, a.minutes),
         "violations": encounters(pilot, opp, a.encounters),

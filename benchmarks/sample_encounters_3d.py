@@ -108,11 +108,11 @@ def main(argv=None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     if args.policy_dir:
         d = Path(args.policy_dir)
-        l1 = NFQPilot.load(d / "3d_level1", when_clear="network")
-        l2 = NFQPilot.load(d / "3d_level2", when_clear="network")
+        l1 = NFQPilot.load(d / "3d_level1")
+        l2 = NFQPilot.load(d / "3d_level2")
     else:
-        l1 = NFQPilot.shipped(1, when_clear="network")
-        l2 = NFQPilot.shipped(2, when_clear="network")
+        l1 = NFQPilot.shipped(1)
+        l2 = NFQPilot.shipped(2)
     pilots = {0: Level0Pilot(), 1: l1.with_horizon(10 * NM), 2: l2.with_horizon(10 * NM)}
     import matplotlib
 
