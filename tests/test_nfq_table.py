@@ -132,8 +132,10 @@ def test_decide_with_per_aircraft_horizons_and_with_horizon():
     h = rng.choice([5 * NM, 7.5 * NM, 10 * NM], mask.sum())
     obs = pilot.observe(tr, P, mask)
     from hasim.observation.observe3d import observe_3d
+    from hasim.observation.proximity import closing_traffic
 
-    ref = pilot.act(observe_3d(tr, P, mask, pilot.obs_config, h), rng)
+    o = observe_3d(tr, P, mask, pilot.obs_config, h)
+    ref = pilot.act(np.column_stack([o, closing_traffic(tr, mask, h)]), rng)
     assert np.array_equal(pilot.decide(tr, P, mask, rng, horizon=h), ref)
     p5 = pilot.with_horizon(5 * NM)
     assert p5.table is pilot.table  # tabulated once per network

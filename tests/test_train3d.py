@@ -177,7 +177,7 @@ def test_clear_sky_rule_decides_only_without_an_intruder():
 
 def test_fit_bootstraps_on_the_rule_action_where_it_flies():
     # one transition, gamma 0.9, reward 0: the target is gamma * Q(s', b) with b the rule's
-    # action where next_action says so, the max over actions otherwise
+    # action where the transition stores one (next_action), the max over actions otherwise
     import torch
 
     from hasim.learning.nfq import NFQConfig, TransitionBuffer, fit_q, make_qnet
@@ -191,8 +191,8 @@ def test_fit_bootstraps_on_the_rule_action_where_it_flies():
         with torch.no_grad():
             q0 = torch_q(net, s2[None])[0]
         buf = TransitionBuffer(10)
-        buf.add(s, 1, 0.0, s2, False)
-        fit_q(buf, net, np.array(ACTION_CODES), cfg, next_action=np.array([fixed]))
+        buf.add(s, 1, 0.0, s2, False, next_action=fixed)
+        fit_q(buf, net, np.array(ACTION_CODES), cfg)
         want = 0.9 * (q0.max() if fixed < 0 else q0[fixed])
         assert torch_q(net, s[None])[0, 1] == pytest.approx(want, abs=2e-3), fixed
     assert q0.max() - q0[3] > 0.01  # the two targets differ

@@ -153,7 +153,11 @@ class TransitionBuffer:
     def __len__(self) -> int:
         return self.size
 
-    def add(self, s: np.ndarray, a: int, r: float, s2: np.ndarray, terminal: bool) -> None:
+    def add(
+        self, s: np.ndarray, a: int, r: float, s2: np.ndarray, terminal: bool, next_action: int = -1
+    ) -> None:
+        """One transition; ``next_action``: the action a fixed rule takes in s' (its target
+        bootstraps on it, :func:`fit_q`), -1 for the greedy max."""
         if not self.data:
             d = len(s)
             self.data = {
@@ -162,6 +166,7 @@ class TransitionBuffer:
                 "r": np.empty(0),
                 "s2": np.empty((0, d)),
                 "terminal": np.empty(0, bool),
+                "next_action": np.empty(0, np.int64),
             }
         cap = len(self.data["a"])
         if self.size == cap and cap < self.max_transitions:  # grow by doubling up to the cap
@@ -169,7 +174,8 @@ class TransitionBuffer:
             for k, v in self.data.items():
                 self.data[k] = np.concatenate([v, np.zeros((new - cap, *v.shape[1:]), v.dtype)])
         i = self.ptr
-        for k, v in zip(("s", "a", "r", "s2", "terminal"), (s, a, r, s2, terminal), strict=True):
+        row = (s, a, r, s2, terminal, next_action)
+        for k, v in zip(("s", "a", "r", "s2", "terminal", "next_action"), row, strict=True):
             self.data[k][i] = v
         self.ptr = (i + 1) % self.max_transitions
         self.size = min(self.size + 1, self.max_transitions)
@@ -225,13 +231,12 @@ def fit_q(
     action_codes: np.ndarray,
     config: NFQConfig,
     hints: tuple[np.ndarray, np.ndarray] | None = None,
-    next_action: np.ndarray | None = None,
 ) -> float:
     """One NFQ iteration: build the pattern set from ``buffer`` with the current ``net`` (Q_k),
     then Rprop-train ``net`` in place on it (-> Q_{k+1}). ``hints`` = (states, actions) of
-    hint-to-goal patterns. ``next_action`` (one per stored transition, storage order): the
-    action a fixed rule takes in s' (its target bootstraps on Q_k(s', that action)), or -1
-    for the greedy max. Returns the MSE of the last epoch (in scaled units)."""
+    hint-to-goal patterns. A transition stored with a ``next_action`` >= 0 (a fixed rule flies
+    s') bootstraps on Q_k(s', that action), the others on the max. Returns the MSE of the
+    last epoch (in scaled units)."""
     dt = next(net.parameters()).dtype
     d = {k: torch.from_numpy(v) for k, v in buffer.arrays().items()}
     codes = torch.as_tensor(action_codes, dtype=dt)
@@ -243,8 +248,8 @@ def fit_q(
         )
         r = d["r"].to(dt) / config.reward_scale
         v_next = q_next.max(dim=1).values
-        if next_action is not None:
-            fixed = torch.as_tensor(np.asarray(next_action, dtype=np.int64))
+        if "next_action" in d:
+            fixed = d["next_action"]
             ruled = q_next.gather(1, fixed.clamp(min=0).unsqueeze(1)).squeeze(1)
             v_next = torch.where(fixed >= 0, ruled, v_next)
         y = torch.where(d["terminal"], r, r + config.gamma * v_next)

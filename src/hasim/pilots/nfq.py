@@ -22,6 +22,7 @@ import numpy as np
 from ..learning.mlp import MLP, sidecar_paths
 from ..observation.observe3d import ACTION_CODES, N_OBS, Observation3DConfig, observe_3d
 from ..observation.observe3d_kernel import observation_codes_3d
+from ..observation.proximity import closing_traffic
 from ..params import EngineParams
 from ..traffic import Traffic
 from .base import Pilot
@@ -114,11 +115,23 @@ class NFQPilot(Pilot):
         """``act(observe(...))`` compiled: the same actions and draws. ``horizon`` (n,) [m]
         optionally overrides the distance horizon per observed aircraft (training)."""
         codes = observation_codes_3d(traffic, params, mask, self.obs_config, horizon)
-        return self.table.actions(codes, rng)
+        return self.table.actions(codes, rng, self._closing(traffic, mask, horizon))
+
+    def _closing(self, traffic, mask, horizon=None) -> np.ndarray | None:
+        if self.when_clear == "network":
+            return None
+        return closing_traffic(
+            traffic, mask, self.obs_config.horizon if horizon is None else horizon
+        )
 
     def observe(self, traffic: Traffic, params: EngineParams, mask: np.ndarray) -> np.ndarray:
-        """(n, 11) observations of the masked aircraft, row-major."""
-        return observe_3d(traffic, params, mask, self.obs_config)
+        """(n, 12) rows of the masked aircraft, row-major: the 11 observation numbers
+        (:func:`~hasim.observation.observe3d.observe_3d`) and 1.0 where traffic within the
+        distance horizon is still closing (the clear-sky rule waits for it)."""
+        obs = observe_3d(traffic, params, mask, self.obs_config)
+        closing = self._closing(traffic, mask)
+        flag = np.zeros(len(obs)) if closing is None else closing.astype(float)
+        return np.concatenate([obs, flag[:, None]], axis=1)
 
     def q_values(self, observation: np.ndarray) -> np.ndarray:
         """(n, 5) Q values, columns in action-code order (LEFT, HOLD, RIGHT, UP, DOWN)."""
@@ -127,7 +140,14 @@ class NFQPilot(Pilot):
         )
 
     def act(self, observation: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        obs = np.asarray(observation, dtype=float).reshape(-1, N_OBS)
+        """Actions of (n, 11) observations, or of (n, 12) rows from :meth:`observe` (the last
+        column: traffic still closing)."""
+        obs = np.asarray(observation, dtype=float)
+        obs = obs.reshape(
+            -1, obs.shape[-1] if obs.ndim > 1 and obs.shape[-1] == N_OBS + 1 else N_OBS
+        )
+        closing = obs[:, N_OBS] > 0 if obs.shape[1] > N_OBS else None
+        obs = obs[:, :N_OBS]
         q = self.q_values(obs)
         if self.temperature is None:
             a = np.argmax(q, axis=1).astype(np.int8)
@@ -136,7 +156,7 @@ class NFQPilot(Pilot):
             cdf = np.cumsum(np.exp(z), axis=1)
             u = rng.random(len(q))[:, None] * cdf[:, -1:]
             a = np.minimum((cdf < u).sum(axis=1), q.shape[1] - 1).astype(np.int8)
-        clear, rule = clear_sky_actions(obs, self.when_clear)
+        clear, rule = clear_sky_actions(obs, self.when_clear, closing)
         a[clear] = rule[clear]
         return a
 

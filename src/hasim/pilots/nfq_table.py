@@ -32,9 +32,13 @@ WHEN_CLEAR = ("return", "hold", "network")
 """What a learned 3D pilot does with no intruder in view (:func:`clear_sky_actions`)."""
 
 
-def clear_sky_actions(obs: np.ndarray, when_clear: str) -> tuple[np.ndarray, np.ndarray]:
+def clear_sky_actions(
+    obs: np.ndarray, when_clear: str, closing: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """(mask, actions) of the observations (n, 11) that ``when_clear`` decides instead of the
-    network; actions are meaningful where mask is True.
+    network; actions are meaningful where mask is True. ``closing`` (n,) bool: traffic within
+    the distance horizon is still closing (:func:`hasim.observation.proximity.closing_traffic`);
+    such a pilot is not clear whatever its observation says (None: nobody is).
 
     ``"network"``: none. ``"hold"``: no intruder and on the ideal trajectory (both beta
     signs 0) -> HOLD. ``"return"``: no intruder -> ``RESUME``, the flight-plan guidance back
@@ -45,6 +49,8 @@ def clear_sky_actions(obs: np.ndarray, when_clear: str) -> tuple[np.ndarray, np.
     if when_clear == "network":
         return np.zeros(n, dtype=bool), np.full(n, HOLD, dtype=np.int8)
     no_intruder = ~np.any(obs[:, 2:7] != 0.0, axis=1)
+    if closing is not None:
+        no_intruder &= ~np.asarray(closing, dtype=bool)
     if when_clear == "hold":
         on_track = (obs[:, 0] == 0) & (obs[:, 1] == 0)
         return no_intruder & on_track, np.full(n, HOLD, dtype=np.int8)
@@ -66,22 +72,28 @@ class NFQTable:
         self.clear[codes] = clear
         self.rule = np.full(N_CODES, HOLD, dtype=np.int8)
         self.rule[codes] = rule
-        self.greedy = np.full(N_CODES, -1, dtype=np.int8)
-        self.greedy[codes] = np.where(clear, rule, np.argmax(q, axis=1))
+        self.network = np.full(N_CODES, -1, dtype=np.int8)  # the network's own greedy action
+        self.network[codes] = np.argmax(q, axis=1)
+        self.greedy = np.where(self.clear, self.rule, self.network).astype(np.int8)
         self.cdf = None
         if temperature is not None:
             z = (q - q.max(axis=1, keepdims=True)) / temperature
             self.cdf = np.full((N_CODES, q.shape[1]), np.nan)
             self.cdf[codes] = np.cumsum(np.exp(z), axis=1)
 
-    def actions(self, codes: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """The action of each code; a softmax table draws ``rng.random(n)`` like ``act``."""
+    def actions(
+        self, codes: np.ndarray, rng: np.random.Generator, closing: np.ndarray | None = None
+    ) -> np.ndarray:
+        """The action of each code; a softmax table draws ``rng.random(n)`` like ``act``;
+        ``closing`` as in :func:`clear_sky_actions`."""
+        clear = self.clear[codes]
+        if closing is not None:
+            clear = clear & ~np.asarray(closing, dtype=bool)
         if self.cdf is None:
-            return self.greedy[codes]
+            return np.where(clear, self.rule[codes], self.network[codes]).astype(np.int8)
         cdf = self.cdf[codes]
         u = rng.random(len(codes))[:, None] * cdf[:, -1:]
         a = np.minimum((cdf < u).sum(axis=1), cdf.shape[1] - 1).astype(np.int8)
-        clear = self.clear[codes]
         a[clear] = self.rule[codes][clear]
         a[np.isnan(cdf[:, -1])] = -1  # a code the kernel never produces
         return a

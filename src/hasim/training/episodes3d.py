@@ -34,6 +34,7 @@ from ..actions import HOLD
 from ..learning.mlp import MLP
 from ..observation.observe3d import ACTION_CODES, encode_3d
 from ..observation.observe3d_kernel import features_3d_compiled
+from ..observation.proximity import closing_traffic
 from ..pilots.nfq import NFQPilot
 from ..pilots.nfq_table import clear_sky_actions
 from ..pilots.reward3d import reward_3d
@@ -70,6 +71,7 @@ class Batch:
     r: np.ndarray
     s2: np.ndarray
     terminal: np.ndarray
+    next_action: np.ndarray  # the rule's action in s' (stored code), -1: the network decides
     episode_reward: np.ndarray  # (E,)
     violation: np.ndarray  # (E,) bool: the pair lost separation
     collision: np.ndarray  # (E,) bool
@@ -139,7 +141,7 @@ def run_episodes(
     running = np.ones(E, dtype=bool)
     ep_reward = np.zeros(E)
     length = np.zeros(E, dtype=np.int64)
-    out: dict[str, list] = {key: [] for key in ("s", "a", "r", "s2", "terminal")}
+    out: dict[str, list] = {key: [] for key in ("s", "a", "r", "s2", "terminal", "next_action")}
 
     def trainee_features(rows):
         m = np.zeros((E, 2), dtype=bool)
@@ -152,11 +154,12 @@ def run_episodes(
             break
         m0, f = trainee_features(rows)
         s = encode_3d(f, obs)
+        closing = closing_traffic(tr, m0, horizon[rows])
         greedy = np.argmax(q.q_values(s, ACTION_CODES), axis=1)
         u, rand_a = rng.random(len(rows)), rng.integers(0, len(ACTION_CODES), len(rows))
         # nothing in view: the clear-sky rule flies (RESUME); the network's vocabulary has no
         # RESUME code, so the step is stored as HOLD ("follow the plan", as prev_action shows)
-        clear, rule = clear_sky_actions(s, config.when_clear)
+        clear, rule = clear_sky_actions(s, config.when_clear, closing)
         a = np.where(clear, HOLD, np.where(u < epsilon, rand_a, greedy)).astype(np.int8)
         commands = [(m0, np.where(clear, rule, a).astype(np.int8))]
         if opponent is not None:  # the level-(k-1) intruder (level-0 simply holds)
@@ -165,11 +168,15 @@ def run_episodes(
             commands.append((m1, opponent.decide(tr, params, m1, rng, horizon=horizon[rows])))
         decision_step(state, params, commands)
         _, f2 = trainee_features(rows)
+        s2 = encode_3d(f2, obs)
+        clear2, _ = clear_sky_actions(s2, config.when_clear, closing_traffic(tr, m0, horizon[rows]))
         r = reward_3d(ms.near_col[rows, 0], ms.near_sep[rows, 0], f, f2, rew)
         on_track = (f2.track_h <= rew.track_tol_h) & (f2.track_v <= rew.track_tol_v)
         over = encounter_over(tr, horizon)[rows] & on_track
         terminal = (ms.near_col[rows, 0] > 0) | over
-        for key, v in zip(out, (s, a, r, encode_3d(f2, obs), terminal), strict=True):
+        # where the rule will fly s', its target bootstraps on the rule's step (stored as HOLD)
+        nxt = np.where(clear2, HOLD, -1)
+        for key, v in zip(out, (s, a, r, s2, terminal, nxt), strict=True):
             out[key].append(v)
         ep_reward[rows] += r
         length[rows] += 1
@@ -183,6 +190,7 @@ def run_episodes(
         cat["r"],
         cat["s2"],
         cat["terminal"],
+        cat["next_action"].astype(np.int64),
         ep_reward,
         ms.los_events[:, 1] > 0,
         ms.col_events[:, 1] > 0,

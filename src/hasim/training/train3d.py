@@ -67,7 +67,6 @@ from ..observation.observe3d import (
     Observation3DConfig,
 )
 from ..pilots.nfq import NFQPilot
-from ..pilots.nfq_table import clear_sky_actions
 from ..pilots.reward3d import Reward3DConfig
 from ..scenarios.random3d import (
     Random3DConfig,
@@ -292,15 +291,10 @@ def run_iteration(state: TrainState, config: Train3DConfig, opponent: NFQPilot |
     batch = run_episodes(config, q, eps, opponent, state.rng, enc)
     for t in range(len(batch.a)):
         state.buffer.add(
-            batch.s[t], int(batch.a[t]), float(batch.r[t]), batch.s2[t], bool(batch.terminal[t])
-        )
-    # where the rule flies s' (nothing in view), the target bootstraps on its step, stored as
-    # HOLD (episodes3d), not on the max over the network's actions
-    clear, _ = clear_sky_actions(state.buffer.arrays()["s2"], config.when_clear)
-    loss = fit_q(
-        state.buffer, state.net, np.array(ACTION_CODES), config.nfq, goal_hints(config),
-        next_action=np.where(clear, HOLD, -1),
-    )  # fmt: skip
+            batch.s[t], int(batch.a[t]), float(batch.r[t]), batch.s2[t], bool(batch.terminal[t]),
+            int(batch.next_action[t]),
+        )  # fmt: skip
+    loss = fit_q(state.buffer, state.net, np.array(ACTION_CODES), config.nfq, goal_hints(config))
     state.iteration += 1
     log = {
         "iteration": state.iteration,
