@@ -50,8 +50,16 @@ def test_crowded_2d_density_and_extra_uas():
     sc = Crowded2DScenario(base="crowded_2d", n_manned=40)
     b = crowded_2d(sc, CellParams(n_uas=3, n_manned=30), 2, np.random.default_rng(0))
     tr = b.traffic
-    assert tr.shape == (2, 33)
+    assert tr.active.sum(axis=1).tolist() == [33, 33]  # 30 manned + 3 UAS fly from the start
     assert (tr.is_uas.sum(axis=1) == 3).all()
+    # the others enter at the walls later (or never: placeholders that pad the batch)
+    later = ~tr.active & ~tr.is_uas
+    assert later.sum(axis=1).min() > 20 and (tr.t_start[later] > 0).all()
+    no_inflow = crowded_2d(
+        sc.model_copy(update={"inflow": False}), CellParams(n_manned=30), 2,
+        np.random.default_rng(0),
+    ).traffic  # fmt: skip
+    assert no_inflow.shape == (2, 31)
     for e in range(2):
         starts = tr.pos[e, tr.is_uas[e], :2]
         d = np.hypot(*(starts[:, None] - starts[None]).transpose(2, 0, 1))

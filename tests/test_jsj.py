@@ -159,7 +159,8 @@ def test_policy_update_is_convex_step_toward_greedy():
     # message 0: Q = (1, 2, -) -> a* = 1; message 1: only action 2 tried (Q=-5 < untried 0)
     _one_step_data(est, {(0, 0): [1.0, 1.0], (0, 1): [2.0], (1, 2): [-5.0, -5.0, -5.0]})
     K_before = est.K_ma.copy()
-    change, entropy = est.improve(pol, np.random.default_rng(0))
+    imp = est.improve(pol, np.random.default_rng(0))
+    change, entropy = imp.change, imp.entropy
     e1, e2 = np.eye(3)[1], np.eye(3)[2]
     new0 = (1 - EPS) * np.array([0.2, 0.3, 0.5]) + EPS * e1
     new1 = (1 - EPS) * np.full(3, 1 / 3) + EPS * e2
@@ -173,7 +174,38 @@ def test_policy_update_is_convex_step_toward_greedy():
     np.testing.assert_allclose(est.K_ma, 0.5 * K_before)  # forgetting
     assert est.visits.sum() == 0
     # next iteration without visits changes nothing
-    assert est.improve(pol, np.random.default_rng(0))[0] == 0.0
+    assert est.improve(pol, np.random.default_rng(0)).change == 0.0
+
+
+def test_decaying_step_focus_statistics_and_minimum_counts():
+    cfg = JSJConfig(epsilon=0.1, epsilon_final=0.01, epsilon_decay=10.0, min_action_count=2.0)
+    assert cfg.epsilon_at(0) == pytest.approx(0.1)
+    assert cfg.epsilon_at(10) == pytest.approx(0.055)  # halfway after tau improvements
+    assert cfg.epsilon_at(10**9) == pytest.approx(0.01, abs=1e-9)
+    assert JSJConfig().epsilon_at(500) == JSJConfig().epsilon  # constant by default
+    est, pol = JSJEstimator(3, 3, cfg), PolicyTable(3, 3)
+    # message 0: every action twice -> improved toward a* = 2; message 1: action 1 only once
+    # -> not ready, stays uniform; message 2: every action twice, a* = 0
+    _one_step_data(
+        est,
+        {
+            (0, 0): [0.0, 0.0], (0, 1): [1.0, 1.0], (0, 2): [3.0, 3.0],
+            (1, 1): [9.0],
+            (2, 0): [5.0, 5.0], (2, 1): [1.0, 1.0], (2, 2): [1.0, 1.0],
+        },
+    )  # fmt: skip
+    imp = est.improve(pol, np.random.default_rng(0), 0.3, focus=np.array([False, True, True]))
+    u = np.full(3, 1 / 3)
+    new0, new2 = 0.7 * u + 0.3 * np.eye(3)[2], 0.7 * u + 0.3 * np.eye(3)[0]
+    np.testing.assert_allclose(pol.probs([0, 1, 2]), [new0, u, new2], rtol=1e-12)
+    assert imp.improved == 2 and len(pol) == 2  # message 1 not stored
+    tv = 0.5 * np.abs(new0 - u).sum()
+    h_u, h_n = np.log2(3), -(new0 * np.log2(new0)).sum()
+    w = np.array([6.0, 1.0, 6.0])
+    assert imp.change == pytest.approx((6 * tv + 0 + 6 * tv) / w.sum())
+    assert imp.focus_change == pytest.approx(6 * tv / 7)
+    assert imp.focus_entropy == pytest.approx((h_u + 6 * h_n) / 7)
+    assert imp.entropy == pytest.approx((12 * h_n + h_u) / 13)
 
 
 def test_ties_are_broken_at_random_among_tried_actions():

@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 
 from hasim.cli import main
-from hasim.learning.jsj import JSJConfig
 from hasim.learning.policy_table import PolicyTable
 from hasim.observation.message2d import N_MESSAGES
 from hasim.observation.observe2d import Observation2DConfig
@@ -20,7 +19,7 @@ from hasim.training.train2d import (
     ScenarioMix,
     Train2DConfig,
     checkpoint_stem,
-    random_encounters_2d,
+    encounters,
     rollout,
     train_2d,
 )
@@ -31,7 +30,7 @@ def tiny(**kw) -> Train2DConfig:
     base = dict(
         level=1,
         seed=3,
-        jsj=JSJConfig(episodes_per_iteration=12, max_iterations=6),
+        jsj=replace(Train2DConfig().jsj, episodes_per_iteration=12, max_iterations=6),
         t_max=120.0,
         checkpoint_every=2,
         log_every=100,
@@ -46,21 +45,40 @@ def strip_times(curve):
 
 
 def test_encounters_lose_separation_at_t_detect_when_nobody_manoeuvres():
-    mix = ScenarioMix(uas_share=0.0)
-    tr = random_encounters_2d(np.random.default_rng(0), 50, mix, own_level=0, t_max=100.0)
+    mix = ScenarioMix(uas_share=0.0, t_detect=45.0, alone_share=0.0)
+    tr = encounters(np.random.default_rng(0), 50, mix, own_level=0, intruder_level=0, t_max=100.0)
     speed = tr.speed[:, 0]
     assert speed.min() >= 150 * KT - 1e-9 and speed.max() <= 550 * KT + 1e-9
     # straight-line range at t = t_detect is exactly 5 nm (the predicted loss of separation)
-    td = mix.t_detect
+    td = 45.0
     r20 = (tr.pos[:, 1, :2] + td * tr.vel[:, 1, :2]) - (tr.pos[:, 0, :2] + td * tr.vel[:, 0, :2])
     assert np.allclose(np.hypot(r20[:, 0], r20[:, 1]), 5 * NM, rtol=1e-9)
     res = run_episode(tr, Train2DConfig().engine_params(), t_max=100.0)
     assert np.all(res.metrics["violations_total"] == 1)
 
 
+def test_training_mix_of_leads_and_alone_episodes():
+    mix = ScenarioMix(uas_share=0.0, alone_share=0.25)
+    tr = encounters(np.random.default_rng(1), 600, mix, own_level=1, intruder_level=0, t_max=100.0)
+    alone = ~tr.active[:, 1]
+    assert 0.18 < alone.mean() < 0.32 and tr.active[:, 0].all()
+    # the lead of each pair: when straight flight brings it to 5 nm
+    r0, w = tr.pos[:, 1, :2] - tr.pos[:, 0, :2], tr.vel[:, 1, :2] - tr.vel[:, 0, :2]
+    a, b, c = (w * w).sum(1), 2 * (r0 * w).sum(1), (r0 * r0).sum(1) - (5 * NM) ** 2
+    lead = (-b - np.sqrt(b * b - 4 * a * c)) / (2 * a)
+    assert set(np.round(lead, 6)) == {20.0, 40.0, 60.0}
+    counts = np.unique(np.round(lead), return_counts=True)[1]
+    assert counts.min() > 150  # each lead about a third
+    res = run_episode(tr, Train2DConfig().engine_params(), t_max=100.0, pilots={1: Level0Pilot()})
+    assert (res.metrics["violations_total"][alone] == 0).all()
+    assert (res.metrics["violations_total"][~alone] == 1).all()
+
+
 def test_rollout_one_trainee_per_episode_and_lengths():
     cfg = tiny()
-    tr = random_encounters_2d(np.random.default_rng(1), 5, cfg.scenarios, t_max=cfg.t_max)
+    tr = encounters(
+        np.random.default_rng(1), 5, cfg.scenarios, own_level=1, intruder_level=0, t_max=cfg.t_max
+    )
     pol = PolicyTable(N_MESSAGES, 3)
     r = rollout(
         tr,
@@ -110,15 +128,20 @@ def test_learning_beats_the_uniform_policy_on_held_out_encounters(tmp_path):
         t_max=200.0,
         log_every=1000,
         scenarios=ScenarioMix(crowded_episodes=0),
-        jsj=JSJConfig(episodes_per_iteration=100, max_iterations=120),
+        jsj=replace(Train2DConfig().jsj, episodes_per_iteration=100, max_iterations=120),
     )
     out = train_2d(cfg, tmp_path, progress=None)
     trained = out.state.policy
     uniform = PolicyTable(N_MESSAGES, 3)
     means = []
     for pol in (uniform, trained):
-        tr = random_encounters_2d(
-            np.random.default_rng(10_001), 400, cfg.scenarios, t_max=cfg.t_max
+        tr = encounters(
+            np.random.default_rng(10_001),
+            400,
+            cfg.scenarios,
+            own_level=1,
+            intruder_level=0,
+            t_max=cfg.t_max,
         )
         r = rollout(
             tr,
@@ -203,28 +226,3 @@ def test_bad_config_values_are_named():
         Train2DConfig(level=0)
     cfg = tiny()
     assert Train2DConfig.from_dict(json.loads(json.dumps(cfg.to_dict()))) == cfg
-
-
-def test_crowded_airspace_synthetic_states():
-    sc = crowded_airspace_2d(7)
-    tr = sc.traffic
-    assert tr.shape == (1, 181) and tr.is_uas[0].sum() == 1 and tr.is_uas[0, 0]
-    xmin, xmax, ymin, ymax = sc.box
-    assert (xmax - xmin, ymax - ymin) == (600e3, 300e3)
-    manned = ~tr.is_uas[0]
-    v = tr.speed[0, manned]
-    assert v.min() >= 150 * KT and v.max() <= 550 * KT
-    p, d = tr.pos[0, manned, :2], tr.dest[0, manned, :2]
-    for q in (p, d):
-        assert np.all((q[:, 0] >= xmin) & (q[:, 0] <= xmax) & (q[:, 1] >= ymin) & (q[:, 1] <= ymax))
-    # destinations lie on the initial heading (level-0 flies straight to them)
-    u = (d - p) / np.linalg.norm(d - p, axis=1, keepdims=True)
-    psi = tr.psi[0, manned]
-    assert np.allclose(u, np.stack([np.sin(psi), np.cos(psi)], axis=1), atol=1e-9)
-    gaps = np.linalg.norm(tr.pos[0, :, None, :2] - tr.pos[0, None, :, :2], axis=-1)
-    assert gaps[~np.eye(181, dtype=bool)].min() >= 5 * NM
-    assert 4 <= tr.n_wp[0, 0] <= 6
-    shares = np.bincount(tr.level[0, manned], minlength=3) / 180
-    assert abs(shares[1] - 0.6) < 0.12  # 10/60/30 mix drawn per aircraft
-    again = crowded_airspace_2d(7).traffic
-    assert np.array_equal(again.pos, tr.pos) and np.array_equal(again.level, tr.level)

@@ -94,7 +94,8 @@ def pilot_commands(
     pilots: Mapping[int, Pilot],
     rng: np.random.Generator,
 ) -> list[Command]:
-    """Every pilot level's actions for its active manned aircraft (levels in ascending order)."""
+    """Every pilot level's actions for its active manned aircraft (levels in ascending order,
+    each through :func:`pilot_actions`)."""
     manned = traffic.active & (traffic.level != UAS_LEVEL)
     levels = np.unique(traffic.level[manned])
     missing = [int(k) for k in levels if int(k) not in pilots]
@@ -104,6 +105,17 @@ def pilot_commands(
     for k in sorted(pilots):
         mask = manned & (traffic.level == k)
         if mask.any():
-            pilot = pilots[k]
-            out.append((mask, np.asarray(pilot.act(pilot.observe(traffic, params, mask), rng))))
+            out.append((mask, pilot_actions(pilots[k], traffic, params, mask, rng)))
     return out
+
+
+def pilot_actions(
+    pilot: Pilot, traffic: Traffic, params: EngineParams, mask: np.ndarray, rng: np.random.Generator
+) -> np.ndarray:
+    """The actions of ``pilot`` for the masked aircraft: ``decide`` when the pilot has it
+    (observe and act fused, e.g. :class:`~hasim.pilots.table.TablePilot`), else ``act`` of
+    ``observe``."""
+    decide = getattr(pilot, "decide", None)
+    if decide is not None:
+        return np.asarray(decide(traffic, params, mask, rng))
+    return np.asarray(pilot.act(pilot.observe(traffic, params, mask), rng))

@@ -11,8 +11,8 @@ engine advances, and each agent receives
 * ``terminations[agent] = True`` once the aircraft has arrived or left the airspace;
   ``truncations`` when ``max_cycles`` decisions have passed.
 
-The default scenario is a random two-aircraft manned encounter (the training distribution
-of :func:`hasim.training.train2d.random_encounters_2d`), redrawn from the reset seed;
+The default scenario is a random two-aircraft manned encounter
+(:func:`hasim.scenarios.random2d.random_encounters_2d`), redrawn from the reset seed;
 pass ``scenario`` to use any other one (a callable ``rng -> Scenario`` with B = 1).
 
     from hasim.envs import parallel_env
@@ -34,21 +34,35 @@ from pettingzoo import ParallelEnv
 
 from ..observation.message2d import N_MESSAGES
 from ..observation.observe2d import Observation2DConfig, observe_2d
+from ..params import EngineParams
 from ..pilots.reward2d import Reward2DConfig, reward_terms, snapshot
 from ..scenarios.encounters import Scenario
+from ..scenarios.random2d import random_encounters_2d
 from ..step import SimState, decision_step
 from ..traffic import Traffic
+from ..units import KT, NM
 
 
 def random_manned_encounter(rng: np.random.Generator) -> Scenario:
-    """Two manned aircraft on a random collision course (both are agents)."""
-    from ..training.train2d import ScenarioMix, Train2DConfig, random_encounters_2d
-
-    cfg = Train2DConfig()
+    """Two manned aircraft on a random collision course (both are agents), the conflict
+    detected 60 s ahead; a 400 s episode with 20 s decisions."""
+    params = EngineParams(vertical=False, decision_period=20.0)
+    t_max = 400.0
     tr = random_encounters_2d(
-        rng, 1, ScenarioMix(uas_share=0.0), own_level=1, intruder_level=1, t_max=cfg.t_max
+        rng,
+        1,
+        uas_share=0.0,
+        manned_speed_range=(150.0 * KT, 550.0 * KT),
+        uas_speed=340.0 * KT,
+        t_detect=60.0,
+        max_miss=2.5 * NM,
+        min_relative_speed=10.0,
+        sep_h=params.standard.sep_h,
+        t_max=t_max,
+        own_level=1,
+        intruder_level=1,
     )
-    return Scenario(tr, cfg.engine_params(), cfg.t_max, None, "random-manned-encounter")
+    return Scenario(tr, params, t_max, None, "random-manned-encounter")
 
 
 class HybridAirspaceParallelEnv(ParallelEnv):

@@ -26,7 +26,7 @@ from __future__ import annotations
 import importlib
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
@@ -36,8 +36,8 @@ from ..params import EngineParams
 from ..pilots.base import Pilot
 from ..pilots.level0 import Level0Pilot
 from ..simulation import DecisionHook, assign_levels
-from ..traffic import Traffic, concat, make_traffic, velocity
-from ..units import deg_to_rad, kt_to_ms, m_to_nm, nm_to_m
+from ..traffic import Traffic, concat
+from ..units import kt_to_ms, m_to_nm, nm_to_m
 from .spec import (
     FRAMEWORK,
     CellParams,
@@ -128,121 +128,34 @@ def engine_params_2d(cell: CellParams, bounds) -> EngineParams:
 # ---------------------------------------------------------------------------------------------
 
 
-def _exit_along(p: np.ndarray, u: np.ndarray, box) -> np.ndarray:
-    """Where rays p + s u (s > 0) from inside the box leave it; p, u (n, 2)."""
-    lo = np.array([box[0], box[2]])
-    hi = np.array([box[1], box[3]])
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s = np.where(u > 1e-12, (hi - p) / u, np.where(u < -1e-12, (lo - p) / u, np.inf))
-    return p + s.min(axis=1, keepdims=True) * u
-
-
-def encounter_geometry_2d(
-    angle: np.ndarray,
-    manned_speed: np.ndarray,
-    miss: np.ndarray,
-    *,
-    uas_speed: float,
-    t_detect: float,
-    R: float,
-    box,
-) -> dict:
-    """Start points, velocities and box exits of n encounters (SI; angles in rad).
-
-    The same construction as :func:`hasim.scenarios.encounters.single_encounter_2d`, for
-    arrays: the UAS flies east through the origin at its closest approach; both start
-    ``t_detect`` before the predicted loss of separation R.
-    """
-    n = angle.shape[0]
-    psi_a = np.full(n, deg_to_rad(90.0))
-    psi_b = psi_a + angle
-    va = velocity(np.full(n, uas_speed), psi_a, 0.0)
-    vb = velocity(manned_speed, psi_b, 0.0)
-    dv = vb - va
-    w = np.linalg.norm(dv, axis=1)
-    t_cpa = t_detect + np.sqrt(R * R - miss * miss) / w
-    nrm = np.stack([dv[:, 1], -dv[:, 0], np.zeros(n)], axis=1) / w[:, None]
-    pa = -va * t_cpa[:, None]
-    pb = miss[:, None] * nrm - vb * t_cpa[:, None]
-    inside = np.ones(n, dtype=bool)
-    for p in (pa, pb):
-        inside &= (
-            (box[0] <= p[:, 0]) & (p[:, 0] <= box[1]) & (box[2] <= p[:, 1]) & (p[:, 1] <= box[3])
-        )
-    return {
-        "pa": pa,
-        "pb": pb,
-        "va": va,
-        "vb": vb,
-        "psi_a": psi_a,
-        "psi_b": psi_b,
-        "inside": inside,
-    }
-
-
 def encounter_2d(
     sc: Encounter2DScenario, cell: CellParams, n: int, rng: np.random.Generator, base_dir=None
 ) -> ScenarioBatch:
     """``n`` random 2D UAS-manned encounters (see :class:`~.spec.Encounter2DScenario`)."""
+    from ..scenarios.random2d import box_encounters_2d
+
     W, H = box_m(sc.box_km)
     box = (-W / 2, W / 2, -H / 2, H / 2)
     params = engine_params_2d(cell, box)
-    R = params.standard.sep_h
-    uas_speed = float(kt_to_ms(sc.uas_speed_kt))
-    lo_a, hi_a = sc.approach_angle_deg
-    lo_v, hi_v = kt_to_ms(sc.manned_speed_kt[0]), kt_to_ms(sc.manned_speed_kt[1])
-    miss_max = float(nm_to_m(sc.miss_max_nm))
-    angle, speed, miss = np.empty(n), np.empty(n), np.empty(n)
-    todo = np.arange(n)
-    # rejection sampling: slow closures start far away, possibly outside the box; redraw those
-    for _ in range(200):
-        k = todo.size
-        angle[todo] = deg_to_rad(rng.uniform(lo_a, hi_a, k))
-        speed[todo] = rng.uniform(lo_v, hi_v, k)
-        miss[todo] = rng.uniform(-miss_max, miss_max, k)
-        g = encounter_geometry_2d(
-            angle[todo],
-            speed[todo],
-            miss[todo],
-            uas_speed=uas_speed,
+    try:
+        tr, crossing = box_encounters_2d(
+            rng,
+            n,
+            approach_range_deg=tuple(sc.approach_angle_deg),
+            manned_speed_range=(kt_to_ms(sc.manned_speed_kt[0]), kt_to_ms(sc.manned_speed_kt[1])),
+            uas_speed=float(kt_to_ms(sc.uas_speed_kt)),
+            max_miss=float(nm_to_m(sc.miss_max_nm)),
             t_detect=sc.t_detect_s,
-            R=R,
             box=box,
+            sep_h=params.standard.sep_h,
         )
-        todo = todo[~g["inside"]]
-        if not todo.size:
-            break
-    else:
-        raise ValueError(
-            f"encounter_2d: cannot place encounters inside the {W / 1e3:g} x {H / 1e3:g} km box "
-            f"with approach angles {sc.approach_angle_deg} deg and manned speeds "
-            f"{sc.manned_speed_kt} kt; widen the box or narrow the ranges"
-        )
-    g = encounter_geometry_2d(
-        angle, speed, miss, uas_speed=uas_speed, t_detect=sc.t_detect_s, R=R, box=box
-    )
-    da = _exit_along(g["pa"][:, :2], g["va"][:, :2] / uas_speed, box)
-    db = _exit_along(g["pb"][:, :2], g["vb"][:, :2] / speed[:, None], box)
-    dest = np.zeros((n, 2, 3))
-    dest[:, 0, :2], dest[:, 1, :2] = da, db
-    is_uas = np.zeros((n, 2), dtype=bool)
-    is_uas[:, 0] = True
-    levels = assign_levels(is_uas, cell.level_shares, rng)
-    tr = make_traffic(
-        pos=np.stack([g["pa"], g["pb"]], axis=1),
-        speed=np.stack([np.full(n, uas_speed), speed], axis=1),
-        psi=np.stack([g["psi_a"], g["psi_b"]], axis=1),
-        is_uas=is_uas,
-        dest=dest,
-        waypoints=dest[:, :, None, :],
-        level=np.where(is_uas, 0, levels),
-    )
+    except ValueError as e:
+        raise ValueError(f"encounter_2d: {e}") from None
+    tr.level[:] = np.where(tr.is_uas, tr.level, assign_levels(tr.is_uas, cell.level_shares, rng))
     if sc.duration_s is not None:
         t_max = float(sc.duration_s)
     else:
-        la = np.linalg.norm(da - g["pa"][:, :2], axis=1) / uas_speed
-        lb = np.linalg.norm(db - g["pb"][:, :2], axis=1) / speed
-        t_max = float(math.ceil(1.5 * max(la.max(), lb.max())))
+        t_max = float(math.ceil(1.5 * crossing.max()))
     return ScenarioBatch(tr, params, t_max)
 
 
@@ -254,94 +167,35 @@ register_scenario("encounter_2d", encounter_2d)
 # ---------------------------------------------------------------------------------------------
 
 
-def _append_aircraft(a: Traffic, b: Traffic) -> Traffic:
-    """Aircraft of ``b`` appended after those of ``a`` (same B and waypoint capacity W)."""
-    kw = {}
-    for f in fields(Traffic):
-        x, y = getattr(a, f.name), getattr(b, f.name)
-        kw[f.name] = np.concatenate([x, y], axis=1) if isinstance(x, np.ndarray) else x
-    return Traffic(**kw)
-
-
-def _uas_plans(mod, rng, box_size, n_wp: int, n_uas: int, spacing: float):
-    """``n_uas`` UAS plans whose starts are at least ``spacing`` apart (redrawn until so)."""
-    plans: list[tuple[np.ndarray, np.ndarray]] = []
-    for _ in range(n_uas):
-        for _attempt in range(200):
-            start, wps = mod.uas_plan(rng, box_size, n_wp)
-            if all(np.hypot(*(start - s)) >= spacing for s, _ in plans):
-                break
-        plans.append((start, wps))
-    return plans
-
-
-def _uas_traffic(plans, uas_speed: float) -> tuple[Traffic, float]:
-    """Extra UAS (B = 1) flying the given plans, and the longest plan's flight time [s]."""
-    k, W = len(plans), plans[0][1].shape[0]
-    pos = np.zeros((1, k, 3))
-    wp = np.zeros((1, k, W, 3))
-    psi = np.empty((1, k))
-    longest = 0.0
-    for j, (start, wps) in enumerate(plans):
-        pos[0, j, :2] = start
-        wp[0, j, :, :2] = wps
-        d0 = wps[0] - start
-        psi[0, j] = math.atan2(d0[0], d0[1])
-        path = np.concatenate([start[None], wps])
-        longest = max(longest, float(np.hypot(*np.diff(path, axis=0).T).sum()))
-    tr = make_traffic(
-        pos, speed=uas_speed, psi=psi, is_uas=True, dest=wp[:, :, -1, :], waypoints=wp
-    )
-    return tr, longest / uas_speed
-
-
 def crowded_2d(
     sc: Crowded2DScenario, cell: CellParams, n: int, rng: np.random.Generator, base_dir=None
 ) -> ScenarioBatch:
-    """``n`` independent crowded 2D airspaces (thesis 2.2) with the cell's density and UAS."""
+    """``n`` independent crowded 2D airspaces (thesis 2.2) with the cell's density and UAS,
+    kept crowded by inflow at the walls unless the scenario sets ``inflow: false``."""
     mod = _import("hasim.scenarios.crowded2d", "crowded_2d")
-    box_size = box_m(sc.box_km)
-    n_manned = cell.n_manned or sc.n_manned
-    n_uas = cell.n_uas or sc.n_uas
-    uas_speed = float(kt_to_ms(sc.uas_speed_kt))
     params = engine_params_2d(cell, None)
-    spacing = nm_to_m(5.0)
     parts, t_max = [], 0.0
     for _ in range(n):
-        plans = _uas_plans(mod, rng, box_size, sc.n_waypoints, n_uas, spacing)
-        starts = np.stack([s for s, _ in plans])
-        pos, spd, psi, dest = mod.synthetic_states(
+        s = mod.crowded_airspace_2d(
             rng,
-            n_manned,
-            box_size,
-            (kt_to_ms(sc.manned_speed_kt[0]), kt_to_ms(sc.manned_speed_kt[1])),
-            spacing,
-            avoid=starts,
-        )
-        s = mod.crowded_from_states(
-            pos,
-            spd,
-            psi,
-            dest,
-            plans[0][0],
-            plans[0][1],
+            n_manned=cell.n_manned or sc.n_manned,
+            n_uas=cell.n_uas or sc.n_uas,
+            box_size=box_m(sc.box_km),
+            speed_range=(kt_to_ms(sc.manned_speed_kt[0]), kt_to_ms(sc.manned_speed_kt[1])),
             level_shares=cell.level_shares,
-            rng=rng,
-            box_size=box_size,
-            uas_speed=uas_speed,
+            n_waypoints=sc.n_waypoints,
+            uas_speed=float(kt_to_ms(sc.uas_speed_kt)),
+            inflow=sc.inflow,
+            inflow_window=sc.duration_s,
             params=params,
         )
-        tr, t_ep = s.traffic, s.t_max
-        if n_uas > 1:
-            extra, t_fly = _uas_traffic(plans[1:], uas_speed)
-            tr = _append_aircraft(tr, extra)
-            t_ep = max(t_ep, float(math.ceil(1.3 * t_fly)))
-        parts.append(tr)
-        t_max = max(t_max, t_ep)
+        parts.append(s.traffic)
+        t_max = max(t_max, s.t_max)
         params = s.params
     if sc.duration_s is not None:
         t_max = float(sc.duration_s)
-    return ScenarioBatch(concat(parts), params, t_max)
+    size = max(p.shape[1] for p in parts)
+    return ScenarioBatch(concat([mod.pad_to(p, size) for p in parts]), params, t_max)
 
 
 register_scenario("crowded_2d", crowded_2d, requires="hasim.scenarios.crowded2d")

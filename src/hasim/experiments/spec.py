@@ -246,6 +246,9 @@ class Crowded2DScenario(_Model):
     box_km: Box = Field(default_factory=lambda: [600.0, 300.0])
     manned_speed_kt: Range = Field(default_factory=lambda: [150.0, 550.0])
     uas_speed_kt: Positive = 340.0
+    inflow: bool = True
+    """Manned aircraft enter at the walls at the rate that keeps the density steady
+    (:mod:`hasim.scenarios.crowded2d`); false: the initial aircraft only (the box empties)."""
     duration_s: Positive | None = None
     """Episode length t_max [s]; None = the builder's (1.3 x the UAS plan at cruise speed)."""
 

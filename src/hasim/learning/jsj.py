@@ -41,9 +41,18 @@ class JSJConfig:
     gamma: float = 0.9
     """Discount per decision step (20 s in the 2D model) [REC]."""
     epsilon: float = 0.01 / 1.01
-    """Policy step pi <- (1-eps) pi + eps e_{a*}; 0.01/1.01 = Yildiz-group ``+0.01, /1.01``."""
+    """Policy step pi <- (1-eps) pi + eps e_{a*}; 0.01/1.01 = Yildiz-group ``+0.01, /1.01``.
+    With ``epsilon_final`` set, the step of the first improvement (see :meth:`epsilon_at`)."""
+    epsilon_final: float | None = None
+    """None: a constant step ``epsilon``. Else the step decays harmonically from ``epsilon``
+    toward this floor: eps_t = final + (epsilon - final) tau / (tau + t)."""
+    epsilon_decay: float = 100.0
+    """tau of the decay [improvements]: the step is halfway to its floor after tau of them."""
     forgetting: float = 0.5
     """alpha: K <- alpha K after each policy improvement, so older policies' samples fade."""
+    min_action_count: float = 0.0
+    """Improve a message only once every action has a (forgotten) count K(m,a) >= this; 0 =
+    as soon as any action was tried (the argmax then runs over the tried actions only)."""
     use_average_reward: bool = False
     """Subtract the running average reward R_hat (JSJ's average-reward form). Off by default:
     with finite episodes and gamma < 1 it mostly shifts Q and V alike, and PyNFG omits it."""
@@ -55,6 +64,9 @@ class JSJConfig:
     """Hard cap on policy-improvement iterations."""
     policy_change_tol: float = 1e-3
     """Converged only if the visit-weighted mean total-variation policy change is below this."""
+    entropy_tol: float | None = None
+    """None: no entropy condition. Else converged also needs the visit-weighted mean entropy
+    of the visited rows [bits] at most this."""
     reward_window: int = 10
     """Moving-average window (iterations) for the episode-reward plateau test."""
     reward_plateau_tol: float = 0.02
@@ -68,7 +80,12 @@ class JSJConfig:
         checks = {
             "gamma": 0.0 <= self.gamma <= 1.0,
             "epsilon": 0.0 < self.epsilon <= 1.0,
+            "epsilon_final": self.epsilon_final is None
+            or 0.0 < self.epsilon_final <= self.epsilon,
+            "epsilon_decay": self.epsilon_decay > 0.0,
             "forgetting": 0.0 <= self.forgetting <= 1.0,
+            "min_action_count": self.min_action_count >= 0.0,
+            "entropy_tol": self.entropy_tol is None or self.entropy_tol >= 0.0,
             "beta_cutoff": 0.0 <= self.beta_cutoff < 1.0,
             "episodes_per_iteration": self.episodes_per_iteration >= 1,
             "max_iterations": self.max_iterations >= 1,
@@ -80,6 +97,13 @@ class JSJConfig:
         bad = [k for k, ok in checks.items() if not ok]
         if bad:
             raise ValueError(f"JSJConfig: invalid {', '.join(bad)}: {self}")
+
+    def epsilon_at(self, t: int) -> float:
+        """The policy step of improvement t (0 = the first)."""
+        if self.epsilon_final is None:
+            return self.epsilon
+        f, tau = self.epsilon_final, self.epsilon_decay
+        return f + (self.epsilon - f) * tau / (tau + t)
 
 
 # --------------------------------------------------------------------------- kernels
@@ -230,41 +254,74 @@ class JSJEstimator:
         np.add.at(self.visits, ms, 1)
         self.steps += int(ms.size)
 
-    def improve(self, policy: PolicyTable, rng: np.random.Generator) -> tuple[float, float]:
-        """Policy step of §1.3 for every message visited this iteration, then K <- alpha K.
+    def improve(
+        self,
+        policy: PolicyTable,
+        rng: np.random.Generator,
+        epsilon: float | None = None,
+        focus: np.ndarray | None = None,
+    ) -> Improvement:
+        """Policy step of §1.3 for the messages visited this iteration, then K <- alpha K.
 
-        a* = argmax_a Q(m,a) over actions with K(m,a) > 0 (exact ties broken at random by
-        ``rng``); pi(.|m) <- (1-eps) pi(.|m) + eps e_{a*}. Returns the visit-weighted mean
-        total-variation change 1/2 sum_a |pi_new - pi_old| and the visit-weighted mean entropy
-        (bits) of the new rows. Ends any online episode and resets the iteration visit counts.
+        A visited message is improved once every action has K(m,a) >= ``min_action_count``
+        (with 0: once any was tried). a* = argmax_a Q(m,a) over actions with K(m,a) > 0 (exact
+        ties broken at random by ``rng``); pi(.|m) <- (1-eps) pi(.|m) + eps e_{a*}, eps =
+        ``epsilon`` (default: the config's constant step). Returns the visit-weighted mean
+        total-variation change 1/2 sum_a |pi_new - pi_old| and mean entropy (bits) over the
+        visited messages, and the same over those where the boolean array ``focus``
+        (n_messages,) is True. Ends any online episode and resets the iteration visit counts.
         """
         if (policy.n_messages, policy.n_actions) != (self.n_messages, self.n_actions):
             raise ValueError("improve: policy and estimator shapes differ")
         self.start_episode()
+        eps = self.config.epsilon if epsilon is None else float(epsilon)
         ms = np.flatnonzero(self.visits)
-        change, entropy = 0.0, math.nan
+        out = Improvement()
         if ms.size:
             w = self.visits[ms].astype(np.float64)
-            tried = self.K_ma[ms] > 0.0
+            K = self.K_ma[ms]
+            tried = K > 0.0
+            ready = (
+                tried.any(axis=1)
+                if self.config.min_action_count <= 0.0
+                else (K >= self.config.min_action_count).all(axis=1)
+            )
             q = np.where(tried, self.Q_ma[ms], -np.inf)
             best = tried & (q == q.max(axis=1, keepdims=True))
             a_star = np.where(best, rng.random(best.shape), -1.0).argmax(axis=1)
             old = policy.probs(ms)
-            eps = self.config.epsilon
-            new = (1.0 - eps) * old
-            new[np.arange(ms.size), a_star] += eps
-            new /= new.sum(axis=1, keepdims=True)
-            policy.set_rows(ms, new)
-            change = float(w @ (0.5 * np.abs(new - old).sum(axis=1)) / w.sum())
+            new = old.copy()
+            r = np.flatnonzero(ready)
+            new[r] = (1.0 - eps) * old[r]
+            new[r, a_star[r]] += eps
+            new[r] /= new[r].sum(axis=1, keepdims=True)
+            policy.set_rows(ms[r], new[r])
+            tv = 0.5 * np.abs(new - old).sum(axis=1)
             with np.errstate(divide="ignore", invalid="ignore"):
                 h = -np.where(new > 0.0, new * np.log2(new), 0.0).sum(axis=1)
-            entropy = float(w @ h / w.sum())
+            out = Improvement(float(w @ tv / w.sum()), float(w @ h / w.sum()), int(r.size))
+            if focus is not None:
+                f = np.asarray(focus, dtype=bool)[ms]
+                if f.any():
+                    out.focus_change = float(w[f] @ tv[f] / w[f].sum())
+                    out.focus_entropy = float(w[f] @ h[f] / w[f].sum())
             self.visits[ms] = 0
         alpha = self.config.forgetting
         self.K_m *= alpha
         self._K_p *= alpha
         self.reward_count *= alpha
-        return change, entropy
+        return out
+
+
+@dataclass
+class Improvement:
+    """What one policy step did (visit-weighted over the messages visited in the iteration)."""
+
+    change: float = 0.0  # mean total-variation change of pi(.|m)
+    entropy: float = math.nan  # mean entropy of the new rows [bits]
+    improved: int = 0  # messages whose row moved
+    focus_change: float = math.nan  # the same two over the ``focus`` messages
+    focus_entropy: float = math.nan
 
 
 # --------------------------------------------------------------------------- training
@@ -352,7 +409,8 @@ def train(
                 m = int(m_next)
         episodes += config.episodes_per_iteration
         n_visited = int(np.count_nonzero(est.visits))
-        change, entropy = est.improve(policy, rng)
+        imp = est.improve(policy, rng, config.epsilon_at(it - 1))
+        change, entropy = imp.change, imp.entropy
         means.append(float(totals.mean()))
         log = IterationLog(it, episodes, steps, means[-1],
                            float(np.mean(means[-config.reward_window:])), change, entropy,
@@ -360,8 +418,10 @@ def train(
         result.history.append(log)
         if progress_callback is not None:
             progress_callback(log)
-        if change < config.policy_change_tol and _plateau(
-            means, config.reward_window, config.reward_plateau_tol
+        if (
+            change < config.policy_change_tol
+            and (config.entropy_tol is None or entropy <= config.entropy_tol)
+            and _plateau(means, config.reward_window, config.reward_plateau_tol)
         ):
             result.converged = True
             break

@@ -125,6 +125,11 @@ class PolicyTable:
         self._n_rows = need
         self._probs[self._row_of[m]] = p
 
+    def lookup_arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """(row of each message (n_messages,) int64, -1 = never visited; rows (R, n_actions))
+        -- the table as compiled kernels read it (views, not copies: do not modify)."""
+        return self._row_of, self._probs
+
     # --------------------------------------------------------------- queries
     def probs(self, messages: ArrayLike, fallback_actions: ArrayLike | None = None) -> np.ndarray:
         """pi(.|m) for ``messages`` of shape ``(...)`` -> array ``(..., n_actions)``.

@@ -171,101 +171,112 @@ def _best_action(d, tie_tol):
     return ACTION_RIGHT
 
 
-@njit(cache=True)
-def _observe_kernel(
-    bs,
-    is_,
-    pos,
-    vel,
-    psi,
-    psi_cmd,
-    speed,
-    active,
-    origin,
-    dest,
-    radii,
-    n_sectors,
-    half_fov,
-    sector_width,
-    window,
-    require_closing,
-    dt,
-    n_steps,
-    tau_h,
-    heading_step,
-    tie_tol,
-    regions,
-    bta,
-    bda,
-    closest,
-):  # pragma: no cover
+@njit(cache=True, inline="always")
+def observe_one(
+    b, i, pos, vel, psi, psi_cmd, speed, active, origin, dest, radii, n_sectors, half_fov,
+    sector_width, window, require_closing, dt, n_steps, tau_h, heading_step, tie_tol,
+    regions, best_r, d_traj, d_dest,
+):  # fmt: skip  # pragma: no cover
+    """Observation of aircraft (b, i): fills ``regions`` (6,) and returns (BTA, BDA, index of
+    the nearest intruder in any region or -1). ``best_r`` (6,), ``d_traj``, ``d_dest`` (3,)
+    are scratch. Shared by :func:`observe_2d` and the fused decision kernel."""
     N = pos.shape[1]
     n_rings = radii.size
     r_max = radii[n_rings - 1]  # radii come in already widened by boundary_rtol
-    best_r = np.empty(n_rings * n_sectors)
+    px, py = pos[b, i, 0], pos[b, i, 1]
+    vx, vy = vel[b, i, 0], vel[b, i, 1]
+    best_r[:] = np.inf
+    regions[:] = 0
+    closest = -1
+    c_range = np.inf
+    # ---- regions: where do I expect each intruder within the window?
+    for j in range(N):
+        if j == i or not active[b, j]:
+            continue
+        rx, ry = pos[b, j, 0] - px, pos[b, j, 1] - py
+        wx, wy = vel[b, j, 0] - vx, vel[b, j, 1] - vy
+        rw = rx * wx + ry * wy
+        if require_closing and rw >= 0.0:
+            continue
+        w2 = wx * wx + wy * wy
+        t = 0.0
+        if w2 > 1e-12:
+            t = min(max(-rw / w2, 0.0), window)
+        qx, qy = rx + wx * t, ry + wy * t
+        q = math.sqrt(qx * qx + qy * qy)
+        if q > r_max:
+            continue
+        bearing = (math.atan2(qx, qy) - psi[b, i] + math.pi) % TWO_PI - math.pi
+        if bearing < -half_fov or bearing >= half_fov:
+            continue
+        sector = min(int((bearing + half_fov) / sector_width), n_sectors - 1)
+        ring = 0
+        while radii[ring] < q:
+            ring += 1
+        reg = ring * n_sectors + sector
+        if q < best_r[reg]:
+            best_r[reg] = q
+            rel = (psi[b, j] - psi[b, i]) % TWO_PI
+            regions[reg] = min(1 + int(rel / (0.5 * math.pi)), 4)
+        r_now = math.sqrt(rx * rx + ry * ry)
+        if r_now < c_range:
+            c_range = r_now
+            closest = j
+    # ---- BTA / BDA: one decision step of each candidate action with the heading lag
+    for a in range(N_ACTIONS):
+        if a == ACTION_LEFT:
+            cmd = psi[b, i] - heading_step
+        elif a == ACTION_RIGHT:
+            cmd = psi[b, i] + heading_step
+        else:
+            cmd = psi_cmd[b, i]
+        cmd = (cmd + math.pi) % TWO_PI - math.pi
+        x, y, h = px, py, psi[b, i]
+        for _ in range(n_steps):
+            m = manned_step(x, y, 0.0, h, 0.0, cmd, 0.0, speed[b, i], dt, tau_h, tau_h, False)
+            x, y, h = m[0], m[1], m[3]
+        d_traj[a] = _seg_dist2(x, y, origin[b, i, 0], origin[b, i, 1], dest[b, i, 0], dest[b, i, 1])
+        ex, ey = dest[b, i, 0] - x, dest[b, i, 1] - y
+        d_dest[a] = math.sqrt(ex * ex + ey * ey)
+    return _best_action(d_traj, tie_tol), _best_action(d_dest, tie_tol), closest
+
+
+@njit(cache=True)
+def _observe_kernel(
+    bs, is_, pos, vel, psi, psi_cmd, speed, active, origin, dest, radii, n_sectors, half_fov,
+    sector_width, window, require_closing, dt, n_steps, tau_h, heading_step, tie_tol,
+    regions, bta, bda, closest,
+):  # fmt: skip  # pragma: no cover
+    best_r = np.empty(regions.shape[1])
     d_traj = np.empty(3)
     d_dest = np.empty(3)
     for k in range(bs.size):
-        b, i = bs[k], is_[k]
-        px, py = pos[b, i, 0], pos[b, i, 1]
-        vx, vy = vel[b, i, 0], vel[b, i, 1]
-        best_r[:] = np.inf
-        regions[k, :] = 0
-        closest[k] = -1
-        c_range = np.inf
-        # ---- regions: where do I expect each intruder within the window?
-        for j in range(N):
-            if j == i or not active[b, j]:
-                continue
-            rx, ry = pos[b, j, 0] - px, pos[b, j, 1] - py
-            wx, wy = vel[b, j, 0] - vx, vel[b, j, 1] - vy
-            rw = rx * wx + ry * wy
-            if require_closing and rw >= 0.0:
-                continue
-            w2 = wx * wx + wy * wy
-            t = 0.0
-            if w2 > 1e-12:
-                t = min(max(-rw / w2, 0.0), window)
-            qx, qy = rx + wx * t, ry + wy * t
-            q = math.sqrt(qx * qx + qy * qy)
-            if q > r_max:
-                continue
-            bearing = (math.atan2(qx, qy) - psi[b, i] + math.pi) % TWO_PI - math.pi
-            if bearing < -half_fov or bearing >= half_fov:
-                continue
-            sector = min(int((bearing + half_fov) / sector_width), n_sectors - 1)
-            ring = 0
-            while radii[ring] < q:
-                ring += 1
-            reg = ring * n_sectors + sector
-            if q < best_r[reg]:
-                best_r[reg] = q
-                rel = (psi[b, j] - psi[b, i]) % TWO_PI
-                regions[k, reg] = min(1 + int(rel / (0.5 * math.pi)), 4)
-            r_now = math.sqrt(rx * rx + ry * ry)
-            if r_now < c_range:
-                c_range = r_now
-                closest[k] = j
-        # ---- BTA / BDA: one decision step of each candidate action with the heading lag
-        for a in range(N_ACTIONS):
-            if a == ACTION_LEFT:
-                cmd = psi[b, i] - heading_step
-            elif a == ACTION_RIGHT:
-                cmd = psi[b, i] + heading_step
-            else:
-                cmd = psi_cmd[b, i]
-            cmd = (cmd + math.pi) % TWO_PI - math.pi
-            x, y, h = px, py, psi[b, i]
-            for _ in range(n_steps):
-                m = manned_step(x, y, 0.0, h, 0.0, cmd, 0.0, speed[b, i], dt, tau_h, tau_h, False)
-                x, y, h = m[0], m[1], m[3]
-            d_traj[a] = _seg_dist2(
-                x, y, origin[b, i, 0], origin[b, i, 1], dest[b, i, 0], dest[b, i, 1]
-            )
-            ex, ey = dest[b, i, 0] - x, dest[b, i, 1] - y
-            d_dest[a] = math.sqrt(ex * ex + ey * ey)
-        bta[k] = _best_action(d_traj, tie_tol)
-        bda[k] = _best_action(d_dest, tie_tol)
+        bta[k], bda[k], closest[k] = observe_one(
+            bs[k], is_[k], pos, vel, psi, psi_cmd, speed, active, origin, dest, radii,
+            n_sectors, half_fov, sector_width, window, require_closing, dt, n_steps, tau_h,
+            heading_step, tie_tol, regions[k], best_r, d_traj, d_dest,
+        )  # fmt: skip
+
+
+def kernel_settings(params: EngineParams, config: Observation2DConfig) -> tuple:
+    """The observation's scalar kernel arguments (radii .. tie_tol) for ``params``."""
+    fov = config.fov_deg * DEG
+    window = params.decision_period if config.window is None else config.window
+    radii = np.asarray(config.ring_radii, dtype=float) * (1.0 + config.boundary_rtol)
+    n_sub = max(1, math.ceil(params.decision_period / config.bta_substep - 1e-9))
+    return (
+        radii,
+        config.n_sectors,
+        0.5 * fov,
+        fov / config.n_sectors,
+        float(window),
+        config.require_closing,
+        params.decision_period / n_sub,
+        n_sub,
+        params.tau_heading,
+        params.heading_step,
+        config.tie_tol,
+    )
 
 
 # --------------------------------------------------------------------------- public API
@@ -306,38 +317,13 @@ def observe_2d(
     bta = np.empty(n, dtype=np.int64)
     bda = np.empty(n, dtype=np.int64)
     closest = np.empty(n, dtype=np.int64)
-    fov = config.fov_deg * DEG
-    window = params.decision_period if config.window is None else config.window
-    radii = np.asarray(config.ring_radii, dtype=float) * (1.0 + config.boundary_rtol)
-    n_sub = max(1, math.ceil(params.decision_period / config.bta_substep - 1e-9))
     if n:
+        tr = traffic
         _observe_kernel(
-            bs.astype(np.int64),
-            is_.astype(np.int64),
-            traffic.pos,
-            traffic.vel,
-            traffic.psi,
-            traffic.psi_cmd,
-            traffic.speed,
-            traffic.active,
-            traffic.origin,
-            traffic.dest,
-            radii,
-            config.n_sectors,
-            0.5 * fov,
-            fov / config.n_sectors,
-            float(window),
-            config.require_closing,
-            params.decision_period / n_sub,
-            n_sub,
-            params.tau_heading,
-            params.heading_step,
-            config.tie_tol,
-            regions,
-            bta,
-            bda,
-            closest,
-        )
+            bs.astype(np.int64), is_.astype(np.int64), tr.pos, tr.vel, tr.psi, tr.psi_cmd,
+            tr.speed, tr.active, tr.origin, tr.dest, *kernel_settings(params, config),
+            regions, bta, bda, closest,
+        )  # fmt: skip
     messages = np.asarray(encode(regions, bta, bda, prev), dtype=np.int64).reshape(n)
     return Observation2D(bs, is_, regions, bta, bda, prev, closest, messages)
 

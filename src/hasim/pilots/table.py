@@ -2,9 +2,10 @@
 
 ``TablePilot.observe`` turns the traffic into message indices (:mod:`hasim.observation.observe2d`)
 and ``act`` samples one action per message from the table (one uniform draw each, so runs are
-reproducible for a given generator). Messages never visited in training are uniform (the
-algorithm's own default, algorithms.md §1.3) or, with ``unvisited="bda"``, the best destination
-action.
+reproducible for a given generator); ``decide`` does both in one compiled call
+(:mod:`hasim.pilots.decide2d`), bit for bit, and is what the simulation uses. Messages never
+visited in training are uniform (the algorithm's own default, algorithms.md §1.3) or, with
+``unvisited="bda"``, the best destination action.
 
 Importing this module registers the shipped policies as pilots ``level1`` and ``level2`` of
 the ``2d`` framework (files ``hasim/data/policies/2d_level{k}.npz/.json``, loaded lazily).
@@ -23,6 +24,7 @@ from ..observation.message2d import N_ACTIONS, N_MESSAGES, bda_of
 from ..observation.observe2d import Observation2DConfig, messages_2d
 from ..params import EngineParams
 from ..traffic import Traffic
+from .decide2d import decide_2d
 from .registry import regenerate_command, register, shipped_stem
 
 REGENERATE = regenerate_command("2d")
@@ -85,6 +87,16 @@ class TablePilot:
     def observe(self, traffic: Traffic, params: EngineParams, mask: np.ndarray) -> np.ndarray:
         """Message indices (n,) of the masked aircraft, row-major."""
         return messages_2d(traffic, params, mask, self.obs_config)
+
+    def decide(
+        self, traffic: Traffic, params: EngineParams, mask: np.ndarray, rng: np.random.Generator
+    ) -> np.ndarray:
+        """``act(observe(...))`` in one compiled call (:func:`hasim.pilots.decide2d.decide_2d`),
+        bit for bit, drawing the same uniforms: the actions (n,) of the masked aircraft."""
+        return decide_2d(
+            traffic, params, mask, self.policy, rng, self.obs_config,
+            fallback_bda=self.unvisited == "bda",
+        ).actions  # fmt: skip
 
     def act(self, observation: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """One sampled action (0 left, 1 straight, 2 right) per message."""

@@ -38,25 +38,65 @@ class Scenario:
     t_max: float  # s
     box: tuple[float, float, float, float] | None = None  # (xmin, xmax, ymin, ymax) m
     name: str = ""
+    report: dict | None = None  # how the builder made it (JSON-able), if it says
 
 
-def box_exit(p, u, box):
-    """First point where the ray p + s u (s > 0) leaves the box (xmin, xmax, ymin, ymax)."""
-    xmin, xmax, ymin, ymax = box
-    s_best = np.inf
-    for k, lo, hi in ((0, xmin, xmax), (1, ymin, ymax)):
-        if abs(u[k]) > 1e-12:
-            for edge in (lo, hi):
-                s = (edge - p[k]) / u[k]
-                if s > 1e-9:
-                    q = p + s * u
-                    other = 1 - k
-                    lo_o, hi_o = (ymin, ymax) if other == 1 else (xmin, xmax)
-                    if lo_o - 1e-6 <= q[other] <= hi_o + 1e-6:
-                        s_best = min(s_best, s)
-    if not np.isfinite(s_best):
-        raise ValueError("point is outside the box or direction is zero")
-    return p + s_best * u
+def box_exits(p: np.ndarray, u: np.ndarray, box) -> np.ndarray:
+    """Where the rays p + s u (s > 0) leave the box (xmin, xmax, ymin, ymax); p, u (..., 2+).
+
+    Only the first two coordinates are used (the result is (..., 2)). Raises ValueError for a
+    point outside the box or a zero direction (no exit ahead)."""
+    p = np.asarray(p, dtype=float)[..., :2]
+    u = np.asarray(u, dtype=float)[..., :2]
+    lo = np.array([box[0], box[2]])
+    hi = np.array([box[1], box[3]])
+    tol = 1e-6
+    if np.any((p < lo - tol) | (p > hi + tol)):
+        raise ValueError("box_exits: a point is outside the box")
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = np.where(u > 1e-12, (hi - p) / u, np.where(u < -1e-12, (lo - p) / u, np.inf))
+    s = s.min(axis=-1, keepdims=True)
+    if not np.all(np.isfinite(s)):
+        raise ValueError("box_exits: a direction is zero")
+    return p + s * u
+
+
+def encounter_pairs_2d(
+    psi_own: np.ndarray,
+    approach: np.ndarray,
+    speed_own: np.ndarray,
+    speed_intruder: np.ndarray,
+    miss: np.ndarray,
+    t_detect: np.ndarray | float,
+    sep_h: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Initial states of n two-aircraft 2D encounters on straight tracks, SI, vectorized.
+
+    Aircraft 0 flies heading ``psi_own`` [rad] and passes the origin at its closest approach;
+    aircraft 1 flies ``psi_own + approach`` (the approach angle is the relative heading, pi =
+    head-on, not wrapped) and passes ``miss`` [m] (signed, |miss| < sep_h) to the side of the
+    relative track. Flying straight, they lose ``sep_h`` exactly ``t_detect`` s after the
+    start. Every argument broadcasts to (n,). Returns positions (n, 2, 3) [m], headings (n, 2)
+    [rad] and velocities (n, 2, 3) [m/s].
+    """
+    psi_own, approach, speed_own, speed_intruder, miss, t_detect = np.broadcast_arrays(
+        *(np.asarray(a, dtype=float) for a in (psi_own, approach, speed_own, speed_intruder,
+                                                miss, t_detect))
+    )  # fmt: skip
+    if np.any(np.abs(miss) >= sep_h):
+        raise ValueError(f"miss distances must be below the separation {sep_h} m")
+    n = psi_own.shape[0]
+    psi_b = psi_own + approach
+    va = velocity(speed_own, psi_own, 0.0)
+    vb = velocity(speed_intruder, psi_b, 0.0)
+    w = vb - va
+    wn = np.hypot(w[:, 0], w[:, 1])
+    # along the relative track: range^2 = miss^2 + (w (t_cpa - t))^2; LoS when range = sep_h
+    t_cpa = t_detect + np.sqrt(sep_h * sep_h - miss * miss) / wn
+    normal = np.stack([w[:, 1], -w[:, 0], np.zeros(n)], axis=1) / wn[:, None]
+    pa = -va * t_cpa[:, None]
+    pb = miss[:, None] * normal - vb * t_cpa[:, None]
+    return np.stack([pa, pb], axis=1), np.stack([psi_own, psi_b], axis=1), np.stack([va, vb], 1)
 
 
 def single_encounter_2d(
@@ -77,32 +117,25 @@ def single_encounter_2d(
     R = params.standard.sep_h
     W, H = box_size
     box = (-W / 2, W / 2, -H / 2, H / 2)
-    psi_a = 90.0 * DEG
-    psi_b = psi_a + angle_deg * DEG
-    va = velocity(uas_speed, psi_a, 0.0)
-    vb = velocity(manned_speed, psi_b, 0.0)
-    w = np.linalg.norm(vb - va)
     if miss >= R:
         raise ValueError(f"miss distance {miss} m must be below the separation {R} m")
-    # along the relative track: range^2 = miss^2 + (w (t_cpa - t))^2; LoS when range = R
-    t_cpa = t_detect + math.sqrt(R * R - miss * miss) / w
-    p_cpa = np.zeros(3)
-    # UAS passes p_cpa at t_cpa; the intruder passes p_cpa + miss * n (n normal to w)
-    n = np.array([(vb - va)[1], -(vb - va)[0], 0.0]) / w
-    pa = p_cpa - va * t_cpa
-    pb = p_cpa + miss * n - vb * t_cpa
+    pos, psi, vel = encounter_pairs_2d(
+        np.array([90.0 * DEG]), angle_deg * DEG, uas_speed, manned_speed, miss, t_detect, R
+    )
+    pa, pb = pos[0]
     for p, who in ((pa, "UAS"), (pb, "manned aircraft")):
         if not (box[0] <= p[0] <= box[1] and box[2] <= p[1] <= box[3]):
             raise ValueError(f"{who} would start outside the {W / 1e3:g} x {H / 1e3:g} km box")
-    da = box_exit(pa, va / np.linalg.norm(va), box)
-    db = box_exit(pb, vb / np.linalg.norm(vb), box)
+    dest = np.zeros((1, 2, 3))
+    dest[0, :, :2] = box_exits(pos[0], vel[0] / np.array([uas_speed, manned_speed])[:, None], box)
+    da, db = dest[0]
     tr = make_traffic(
-        pos=np.stack([pa, pb])[None],
+        pos=pos,
         speed=np.array([[uas_speed, manned_speed]]),
-        psi=np.array([[psi_a, psi_b]]),
+        psi=psi,
         is_uas=np.array([[True, False]]),
-        dest=np.stack([da, db])[None],
-        waypoints=np.stack([da, db])[None, :, None, :],
+        dest=dest,
+        waypoints=dest[:, :, None, :],
         level=np.array([[0, pilot_level]]),
     )
     t_max = 1.5 * max(np.linalg.norm(da - pa) / uas_speed, np.linalg.norm(db - pb) / manned_speed)

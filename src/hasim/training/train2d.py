@@ -1,24 +1,30 @@
 """Level-k training of the 2D table pilots (thesis 2.1.3, algorithms.md §1.4), top to bottom.
 
 1. :class:`Train2DConfig` -- every knob in one typed, JSON-able dataclass.
-2. Training scenarios -- :func:`random_encounters_2d` (two aircraft, conflict detected
-   ``t_detect`` = 60 s before the predicted loss of 5 nm separation) and, optionally,
+2. Training scenarios -- :func:`encounters` (two aircraft, the conflict detected 20, 40 or 60 s
+   before the predicted loss of 5 nm separation; a share of them with the trainee alone in
+   empty sky) from :func:`hasim.scenarios.random2d.random_encounters_2d`, and
    :func:`crowded_snapshots_2d` (the 2D crowded airspace of :mod:`hasim.scenarios.crowded2d`).
 3. :func:`rollout` -- J episodes at once on the batched engine (B = J): exactly one trainee per
-   episode samples from the current table, every other manned aircraft flies level-(k-1)
-   (level-0 holds its heading; level-1 is the frozen level-1 table), UAS fly SAA1. Decisions
-   every 20 s; per episode the trainee's (message, action, reward) of each decision.
+   episode samples from the current table (the fused decision step of
+   :mod:`hasim.pilots.decide2d`), every other manned aircraft flies level-(k-1) (level-0 holds
+   its heading; level-1 is the frozen level-1 table), UAS fly SAA1. Decisions every 20 s; per
+   episode the trainee's (message, action, reward) of each decision.
 4. :func:`run_iteration` -- build the scenarios, roll out, feed the episodes to
-   :meth:`JSJEstimator.observe_episodes` and take the policy step :meth:`JSJEstimator.improve`.
+   :meth:`JSJEstimator.observe_episodes` and take the policy step :meth:`JSJEstimator.improve`
+   with the decaying step eps_t of :meth:`JSJConfig.epsilon_at`.
 5. :class:`JSJTraining` -- the algorithm as the shared loop of :mod:`hasim.training.runner` sees
    it (checkpoint arrays, policy export); :func:`train_2d` runs it: stops on the convergence
    rule or after ``jsj.max_iterations``, checkpoints every ``checkpoint_every`` iterations and
    on Ctrl-C, and ``resume=True`` gives bit-for-bit the result of an uninterrupted run.
 
-**Convergence rule** (the one of :func:`hasim.learning.jsj.train`): after an iteration, stop if
-the visit-weighted mean total-variation policy change is below ``jsj.policy_change_tol`` *and*
-the moving average of the mean episode reward over the last ``jsj.reward_window`` iterations
-differs from the one over the window before by at most ``jsj.reward_plateau_tol`` (relative).
+**Convergence rule** (:func:`converged`), on the messages with an intruder in view (at least
+one observation region full: the rows that decide conflicts; empty-sky messages are visited
+far more often and would dominate any average): over the last ``jsj.reward_window``
+iterations, the mean of the visit-weighted total-variation policy change of those rows is
+below ``jsj.policy_change_tol``, the mean of their visit-weighted entropy is at most
+``jsj.entropy_tol`` bits, and the moving average of the mean episode reward differs from the
+one over the window before by at most ``jsj.reward_plateau_tol`` (relative).
 
 A single ``numpy.random.Generator`` (PCG64, seeded by ``seed``) drives scenario sampling, the
 trainee's and the opponents' action draws and the tie breaks of the policy step, in a fixed
@@ -27,7 +33,6 @@ order; its state is part of every checkpoint.
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, fields, replace
@@ -37,19 +42,26 @@ import numpy as np
 
 from ..learning.jsj import JSJConfig, JSJEstimator, _plateau
 from ..learning.policy_table import PolicyTable
-from ..observation.message2d import N_ACTIONS, N_MESSAGES
-from ..observation.observe2d import Observation2DConfig, observe_2d
+from ..observation.message2d import N_ACTIONS, N_MESSAGES, N_REGION_CODES, N_REGIONS
+from ..observation.observe2d import Observation2DConfig
 from ..params import EngineParams, SAAParams
 from ..pilots.base import Pilot
+from ..pilots.decide2d import decide_2d
 from ..pilots.level0 import Level0Pilot
 from ..pilots.reward2d import Reward2DConfig, reward_terms, snapshot
 from ..pilots.table import TablePilot
 from ..scenarios.crowded2d import crowded_airspace_2d
-from ..step import SimState, decision_step
-from ..traffic import Traffic, concat, make_traffic, velocity
+from ..scenarios.random2d import random_encounters_2d
+from ..step import SimState, decision_step, pilot_actions
+from ..traffic import Traffic, concat
 from ..units import KT, NM
 from . import runner
 from .runner import TrainOutcome
+
+N_EMPTY_SKY = N_MESSAGES // N_REGION_CODES**N_REGIONS
+"""Messages 0..26 have every region empty (the regions are the leading digits)."""
+IN_VIEW = np.arange(N_MESSAGES) >= N_EMPTY_SKY
+"""(n_messages,) bool: the message has an intruder in view (the convergence rule's rows)."""
 
 
 # =========================================================================== 1. configuration
@@ -63,16 +75,18 @@ class ScenarioMix:
     """Manned speeds, uniform [m/s] (thesis 2.2.3)."""
     uas_speed: float = 340.0 * KT
     """RQ-4 speed [m/s] (thesis 2.2.4)."""
-    t_detect: float = 60.0
-    """The episode starts this long [s] before the predicted loss of separation. 60 s, not
-    the 20 s of the thesis's single encounters: with 20 s decisions a pilot then gets three
-    decisions before the loss instead of one (measured: a level-1 trained on 20 s encounters
-    with a 20 s window avoids 4 % of violations against level-0, one trained on 60 s
-    encounters with a 60 s window 48 %)."""
+    t_detect: tuple[float, ...] = (20.0, 40.0, 60.0)
+    """Detection leads [s], one drawn uniformly per encounter: the episode starts this long
+    before the predicted loss of separation. 20 s is the thesis's single encounters (one
+    decision before the loss); 60 s equals the observation window (three decisions). One
+    policy then serves both the single-encounter and the crowded evaluations."""
     max_miss: float = 2.5 * NM
     """Predicted miss distance (no manoeuvres) uniform in [-max_miss, max_miss] [m]; < 5 nm."""
     min_relative_speed: float = 10.0
     """Redraw geometries whose relative speed is below this [m/s] (near-parallel, same speed)."""
+    alone_share: float = 0.1
+    """Share of the J episodes flown alone (the intruder removed): the trainee on its track in
+    empty sky, so the rows with nothing in view learn from returns without conflicts."""
     crowded_episodes: int = 4
     """Crowded-airspace episodes per iteration, each with one random manned trainee (they
     bring the multi-intruder messages that two-aircraft encounters never show)."""
@@ -82,14 +96,17 @@ class ScenarioMix:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "manned_speed_range", tuple(map(float, self.manned_speed_range)))
+        leads = (self.t_detect,) if np.ndim(self.t_detect) == 0 else self.t_detect
+        object.__setattr__(self, "t_detect", tuple(map(float, leads)))
         lo, hi = self.manned_speed_range
         checks = {
             "uas_share": 0.0 <= self.uas_share <= 1.0,
             "manned_speed_range": 0 < lo <= hi,
             "uas_speed": self.uas_speed > 0,
-            "t_detect": self.t_detect >= 0,
+            "t_detect": len(self.t_detect) >= 1 and min(self.t_detect) >= 0,
             "max_miss": 0 <= self.max_miss < 5.0 * NM,
             "min_relative_speed": self.min_relative_speed > 0,
+            "alone_share": 0.0 <= self.alone_share <= 1.0,
             "crowded_episodes": self.crowded_episodes >= 0,
             "crowded_t_max": self.crowded_t_max > 0,
             "crowded_n_manned": self.crowded_n_manned >= 2,
@@ -97,6 +114,27 @@ class ScenarioMix:
         bad = [f"{k}={getattr(self, k)!r}" for k, ok in checks.items() if not ok]
         if bad:
             raise ValueError(f"ScenarioMix: invalid {', '.join(bad)}")
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["manned_speed_range"], d["t_detect"] = list(self.manned_speed_range), list(self.t_detect)
+        return d
+
+
+DEFAULT_JSJ = JSJConfig(
+    episodes_per_iteration=500,
+    max_iterations=1500,
+    epsilon=0.1,
+    epsilon_final=0.01,
+    epsilon_decay=100.0,
+    forgetting=0.9,
+    min_action_count=1.0,
+    policy_change_tol=2e-3,
+    entropy_tol=0.5,
+)
+"""The 2D learner settings: the step, forgetting and convergence rule chosen by the measured
+comparison of ``benchmarks/jsj_settings.py`` (README, "Model choices"); one budget and one
+rule for every shipped 2D policy."""
 
 
 @dataclass(frozen=True)
@@ -106,15 +144,12 @@ class Train2DConfig:
 
     level: int = 1
     seed: int = 0
-    # budget: ~0.4 s per iteration on 2 cores -> a level trains in ~8 min
-    jsj: JSJConfig = field(
-        default_factory=lambda: JSJConfig(episodes_per_iteration=500, max_iterations=1200)
-    )
+    jsj: JSJConfig = DEFAULT_JSJ
     reward: Reward2DConfig = field(default_factory=Reward2DConfig)
     observation: Observation2DConfig = field(
         default_factory=lambda: Observation2DConfig(window=60.0)
     )
-    """Look-ahead window 60 s (see ScenarioMix.t_detect); the thesis gives no value."""
+    """Look-ahead window 60 s (the longest detection lead); the thesis gives no value."""
     scenarios: ScenarioMix = field(default_factory=ScenarioMix)
     t_max: float = 400.0
     """Length of an encounter training episode [s] (20 decisions)."""
@@ -152,21 +187,15 @@ class Train2DConfig:
         )
 
     def to_dict(self) -> dict:
+        nested = ("level", "seed", "jsj", "reward", "observation", "scenarios")
         return {
             "level": self.level,
             "seed": self.seed,
             "jsj": asdict(self.jsj),
             "reward": self.reward.to_dict(),
             "observation": self.observation.to_dict(),
-            "scenarios": {
-                **asdict(self.scenarios),
-                "manned_speed_range": list(self.scenarios.manned_speed_range),
-            },
-            **{
-                f.name: getattr(self, f.name)
-                for f in fields(self)
-                if f.name not in ("level", "seed", "jsj", "reward", "observation", "scenarios")
-            },
+            "scenarios": self.scenarios.to_dict(),
+            **{f.name: getattr(self, f.name) for f in fields(self) if f.name not in nested},
         }
 
     @classmethod
@@ -192,7 +221,7 @@ def quick_config(level: int = 1, seed: int = 0) -> Train2DConfig:
     return Train2DConfig(
         level=level,
         seed=seed,
-        jsj=JSJConfig(episodes_per_iteration=16, max_iterations=4),
+        jsj=replace(DEFAULT_JSJ, episodes_per_iteration=16, max_iterations=4),
         scenarios=ScenarioMix(crowded_episodes=1, crowded_t_max=100.0, crowded_n_manned=40),
         t_max=160.0,
         checkpoint_every=2,
@@ -201,62 +230,36 @@ def quick_config(level: int = 1, seed: int = 0) -> Train2DConfig:
 
 
 # =========================================================================== 2. scenarios
-def random_encounters_2d(
+def encounters(
     rng: np.random.Generator,
     n: int,
-    mix: ScenarioMix | None = None,
+    mix: ScenarioMix,
     *,
-    own_level: int = 1,
-    intruder_level: int = 0,
-    t_max: float = 400.0,
+    own_level: int,
+    intruder_level: int,
+    t_max: float,
     sep_h: float = 5.0 * NM,
 ) -> Traffic:
-    """``n`` random two-aircraft encounters (B = n, N = 2), SI.
-
-    Aircraft 0 (the trainee, level ``own_level``) flies at a uniform manned speed on a uniform
-    heading; aircraft 1 approaches at a uniform approach angle psi_1 - psi_0 in [0, 360) deg.
-    It is a UAS (340 kt, SAA) with probability ``mix.uas_share``, else a manned aircraft of
-    level ``intruder_level`` and uniform speed. Straight flight would bring them to a closest
-    approach of ``miss`` (uniform in +-max_miss) at t_cpa, with the loss of ``sep_h`` at
-    ``mix.t_detect`` s. Destinations are on the initial tracks, ``1.5 V t_max`` away.
-    """
-    mix = mix or ScenarioMix()
-    lo, hi = mix.manned_speed_range
-    psi0 = rng.uniform(0.0, 2.0 * math.pi, n)
-    approach = rng.uniform(0.0, 2.0 * math.pi, n)
-    uas = rng.random(n) < mix.uas_share
-    v0 = rng.uniform(lo, hi, n)
-    v1 = np.where(uas, mix.uas_speed, rng.uniform(lo, hi, n))
-    # near-parallel flights at nearly the same speed never meet within an episode: redraw them
-    for _ in range(100):
-        w = velocity(v1, psi0 + approach, 0.0) - velocity(v0, psi0, 0.0)
-        slow = np.hypot(w[:, 0], w[:, 1]) < mix.min_relative_speed
-        if not slow.any():
-            break
-        k = int(slow.sum())
-        approach[slow] = rng.uniform(0.0, 2.0 * math.pi, k)
-        v0[slow] = rng.uniform(lo, hi, k)
-        v1[slow] = np.where(uas[slow], mix.uas_speed, rng.uniform(lo, hi, k))
-    else:
-        raise RuntimeError("random_encounters_2d: could not draw fast-enough geometries")
-    miss = rng.uniform(-mix.max_miss, mix.max_miss, n)
-    psi1 = psi0 + approach
-    va, vb = velocity(v0, psi0, 0.0), velocity(v1, psi1, 0.0)
-    w = vb - va
-    wn = np.hypot(w[:, 0], w[:, 1])
-    t_cpa = mix.t_detect + np.sqrt(sep_h**2 - miss**2) / wn
-    normal = np.stack([w[:, 1], -w[:, 0], np.zeros(n)], axis=1) / wn[:, None]
-    pa = -va * t_cpa[:, None]
-    pb = miss[:, None] * normal - vb * t_cpa[:, None]
-    pos = np.stack([pa, pb], axis=1)
-    speed = np.stack([v0, v1], axis=1)
-    psi = (np.stack([psi0, psi1], axis=1) + math.pi) % (2 * math.pi) - math.pi
-    dest = pos + 1.5 * t_max * velocity(speed, psi, 0.0)
-    is_uas = np.stack([np.zeros(n, dtype=bool), uas], axis=1)
-    level = np.stack([np.full(n, own_level), np.full(n, intruder_level)], axis=1)
-    return make_traffic(
-        pos, speed, psi, is_uas=is_uas, dest=dest, waypoints=dest[:, :, None, :], level=level
+    """``n`` training encounters (B = n, N = 2; the trainee is aircraft 0): the random pairs of
+    :func:`~hasim.scenarios.random2d.random_encounters_2d` with ``mix``'s ranges and leads, and
+    in a share ``mix.alone_share`` of them the intruder removed (the trainee alone)."""
+    tr = random_encounters_2d(
+        rng,
+        n,
+        uas_share=mix.uas_share,
+        manned_speed_range=mix.manned_speed_range,
+        uas_speed=mix.uas_speed,
+        t_detect=mix.t_detect,
+        max_miss=mix.max_miss,
+        min_relative_speed=mix.min_relative_speed,
+        sep_h=sep_h,
+        t_max=t_max,
+        own_level=own_level,
+        intruder_level=intruder_level,
     )
+    if mix.alone_share > 0:
+        tr.active[rng.random(n) < mix.alone_share, 1] = False
+    return tr
 
 
 def crowded_snapshots_2d(
@@ -273,9 +276,9 @@ def crowded_snapshots_2d(
             int(rng.integers(2**63)), n_manned=mix.crowded_n_manned, level_shares=(1.0,)
         )
         tr = sc.traffic
-        manned = np.flatnonzero(~tr.is_uas[0])
+        manned = np.flatnonzero(~tr.is_uas[0] & tr.active[0])
         trainee[b] = manned[rng.integers(manned.size)]
-        tr.level[0, manned] = own_level - 1
+        tr.level[0, ~tr.is_uas[0]] = own_level - 1
         tr.level[0, trainee[b]] = own_level
         parts.append(tr)
         params = sc.params
@@ -307,9 +310,9 @@ def rollout(
 ) -> Rollout:
     """Simulate ``traffic`` (modified in place) for ``t_max`` s with decisions every period.
 
-    At each decision: the trainees observe and sample from ``policy``, then every other active
-    manned aircraft acts with ``opponent``; the engine advances one period; the trainees'
-    rewards of that interval are computed from the metrics' reward window.
+    At each decision: the trainees observe, sample from ``policy`` and act (one fused kernel
+    call), then every other active manned aircraft acts with ``opponent``; the engine advances
+    one period; the trainees' rewards of that interval come from the metrics' reward window.
     """
     tr = traffic
     B, N = tr.shape
@@ -329,23 +332,20 @@ def rollout(
         alive = tmask & tr.active
         if not alive.any():
             break
-        obs = observe_2d(tr, params, alive, config.observation)
-        a = policy.sample(obs.messages, rng)
-        commands = [(alive, a)]
+        dec = decide_2d(tr, params, alive, policy, rng, config.observation, apply=True)
+        commands = []
         others = tr.active & ~tr.is_uas & ~tmask
-        if others.any():
-            commands.append(
-                (others, np.asarray(opponent.act(opponent.observe(tr, params, others), rng)))
-            )
-        before = snapshot(tr, obs.b, obs.i, obs.closest)
+        if opponent.decides and others.any():
+            commands.append((others, pilot_actions(opponent, tr, params, others, rng)))
+        before = snapshot(tr, dec.b, dec.i, dec.closest)
         n = min(k, n_total - done)
         decision_step(state, params, commands, n)
         done += n
-        terms = reward_terms(before, tr, state.metrics, a)
-        msgs[obs.b, d], acts[obs.b, d] = obs.messages, a
-        rews[obs.b, d] = terms.reward(config.reward)
-        valid[obs.b, d] = True
-        violation[obs.b] |= terms.S > 0
+        terms = reward_terms(before, tr, state.metrics, dec.actions)
+        msgs[dec.b, d], acts[dec.b, d] = dec.messages, dec.actions
+        rews[dec.b, d] = terms.reward(config.reward)
+        valid[dec.b, d] = True
+        violation[dec.b] |= terms.S > 0
     # a trainee flies from the start until it stops, so `valid` is a prefix of every row and
     # row-major boolean indexing concatenates the episodes in order
     return Rollout(
@@ -381,13 +381,30 @@ class TrainState:
         )
 
 
+def converged(curve: list[dict], jsj: JSJConfig) -> bool:
+    """The convergence rule of the module docstring on the training curve so far."""
+    w = jsj.reward_window
+    if len(curve) < 2 * w:
+        return False
+    last = curve[-w:]
+    change = [c["conflict_change"] for c in last]
+    entropy = [c["conflict_entropy"] for c in last]
+    if any(x is None or not np.isfinite(x) for x in change + entropy):
+        return False
+    return bool(
+        np.mean(change) < jsj.policy_change_tol
+        and (jsj.entropy_tol is None or np.mean(entropy) <= jsj.entropy_tol)
+        and _plateau([c["mean_reward"] for c in curve], w, jsj.reward_plateau_tol)
+    )
+
+
 def run_iteration(state: TrainState, config: Train2DConfig, opponent: Pilot | None) -> dict:
     """One iteration: J encounters (+ crowded episodes), estimator update, policy step."""
     t0 = time.perf_counter()
     opponent = opponent or Level0Pilot()
     rng, mix, J = state.rng, config.scenarios, config.jsj.episodes_per_iteration
     params = config.engine_params()
-    tr = random_encounters_2d(
+    tr = encounters(
         rng,
         J,
         mix,
@@ -396,18 +413,8 @@ def run_iteration(state: TrainState, config: Train2DConfig, opponent: Pilot | No
         t_max=config.t_max,
         sep_h=params.standard.sep_h,
     )
-    rolls = [
-        rollout(
-            tr,
-            params,
-            np.zeros(J, dtype=np.int64),
-            state.policy,
-            opponent,
-            config,
-            rng,
-            config.t_max,
-        )
-    ]
+    trainee = np.zeros(J, dtype=np.int64)
+    rolls = [rollout(tr, params, trainee, state.policy, opponent, config, rng, config.t_max)]
     if mix.crowded_episodes:
         ctr, trainee, cparams = crowded_snapshots_2d(
             rng, mix.crowded_episodes, mix, own_level=config.level
@@ -422,7 +429,8 @@ def run_iteration(state: TrainState, config: Train2DConfig, opponent: Pilot | No
     for r in rolls:
         est.observe_episodes(r.messages, r.actions, r.rewards, r.lengths)
     n_visited = int(np.count_nonzero(est.visits))
-    change, entropy = est.improve(state.policy, rng)
+    eps = config.jsj.epsilon_at(state.iteration)
+    imp = est.improve(state.policy, rng, eps, focus=IN_VIEW)
     returns = np.concatenate([r.returns for r in rolls])
     state.iteration += 1
     state.episodes += returns.size
@@ -433,17 +441,18 @@ def run_iteration(state: TrainState, config: Train2DConfig, opponent: Pilot | No
         "steps": int(sum(r.messages.size for r in rolls)),
         "mean_reward": means[-1],
         "reward_ma": float(np.mean(means[-config.jsj.reward_window :])),
-        "policy_change": change,
-        "entropy": entropy,
+        "epsilon": eps,
+        "policy_change": imp.change,
+        "entropy": imp.entropy,
+        "conflict_change": imp.focus_change,
+        "conflict_entropy": imp.focus_entropy,
         "violation_rate": float(np.concatenate([r.violation for r in rolls]).mean()),
         "n_visited": n_visited,
         "n_rows": len(state.policy),
         "seconds": time.perf_counter() - t0,
     }
     state.curve.append(log)
-    state.converged = change < config.jsj.policy_change_tol and _plateau(
-        means, config.jsj.reward_window, config.jsj.reward_plateau_tol
-    )
+    state.converged = converged(state.curve, config.jsj)
     return log
 
 
@@ -576,10 +585,10 @@ def checkpoint_stem(out_dir: str | Path, level: int) -> Path:
 
 def format_log(log: dict, elapsed: float) -> str:
     return (
-        f"it {log['iteration']:5d}  episodes {log['episodes']:8d}  "
-        f"reward {log['mean_reward']:9.3f} (ma {log['reward_ma']:9.3f})  "
-        f"change {log['policy_change']:.2e}  entropy {log['entropy']:.3f} bit  "
-        f"violations {100 * log['violation_rate']:5.1f}%  rows {log['n_rows']:6d}  "
+        f"it {log['iteration']:5d}  episodes {log['episodes']:8d}  eps {log['epsilon']:.3f}  "
+        f"reward {log['mean_reward']:8.3f} (ma {log['reward_ma']:8.3f})  "
+        f"in view: change {log['conflict_change']:.2e} entropy {log['conflict_entropy']:.3f} "
+        f"bit  violations {100 * log['violation_rate']:5.1f}%  rows {log['n_rows']:6d}  "
         f"elapsed {elapsed:7.1f} s"
     )
 
