@@ -1,203 +1,158 @@
-"""Evaluate the trained 2D level-k pilots (prints figures; not a test).
+"""Evaluate a set of trained 2D level-k pilots (prints markdown tables; not a test).
 
-(a) Held-out random encounters (generator seed never used in training, which seeds 0..):
-    the *subject* (aircraft 0: level-0, level-1 or level-2) meets an intruder that is a
-    level-0 or a level-1 manned aircraft, or a UAS on SAA1 -- the training distribution of
-    :func:`hasim.training.train2d.random_encounters_2d`. Same encounters for every pairing.
-    Reported per pairing: separation-violation rate (the pair lost 5 nm), collision rate
-    (500 ft), mean minimum separation [nm] and the subject's mean trajectory deviation [km]
-    (time-averaged distance from its origin-destination segment over the episode).
-(b) The four 2D single encounters with a UAS on SAA1 (thesis 2.4.1, Fig. 2.9-2.10): minimum
-    separation [nm] and the manned aircraft's trajectory deviation [km] per approach angle,
-    mean +- sd over seeds (the pilots are stochastic); one picture per case drawn by
-    ``hasim encounter --angle A --pilot levelK --seed 0 --plot OUT/encounter_levelK_A.png``.
+(a) Held-out random encounters (2,000 per pairing, generator seed 987654321, never used in
+    training), detected 20 s and 60 s ahead: subject vs intruder, both manned, for L0-L0,
+    L1-L0, L0-L1, L2-L1, L1-L1, L2-L2; the same encounters for every pairing. Violation and
+    collision rates (95 % intervals), mean minimum separation [nm], the subject's mean
+    trajectory deviation [km] (:func:`hasim.training.evaluate2d.held_out_encounters`).
+(b) The four 2D single encounters with a UAS on SAA1 (thesis 2.4.1): minimum separation [nm]
+    and the manned aircraft's deviation [km] per approach angle and pilot level, mean and 95 %
+    t-interval over ``--seeds`` runs (the pilots are stochastic), beside the thesis's
+    statement: level-1 keeps more separation than level-2 except at 90 deg, and deviates more.
+(c) Every policy of the directory alone in empty sky for 30 min (64 aircraft): mean
+    deviation [km]; 10 km off its track: distance after 20 min [km]; training iterations,
+    convergence and wall time from its metadata.
 
-    PYTHONPATH=src python benchmarks/eval_2d_pilots.py [--policies DIR] [--n 2000] [--out DIR]
+    PYTHONPATH=src python benchmarks/eval_2d_pilots.py [--policies DIR] [--n 2000] [--seeds 200]
 """
 
 from __future__ import annotations
 
 import argparse
-import os
-import subprocess
+import json
+import math
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
+from hasim.experiments.stats import mean_ci
 from hasim.pilots.level0 import Level0Pilot
-from hasim.pilots.table import TablePilot, shipped_policy_path
+from hasim.pilots.registry import shipped_policy_dir
+from hasim.pilots.table import TablePilot
 from hasim.scenarios.encounters import APPROACH_ANGLES_DEG, single_encounter_2d
 from hasim.simulation import run_episode
-from hasim.training.train2d import ScenarioMix, Train2DConfig, random_encounters_2d
+from hasim.traffic import concat
+from hasim.training.evaluate2d import alone_in_empty_sky, back_to_track, held_out_encounters
 from hasim.units import m_to_km, m_to_nm
 
-HELD_OUT_SEED = 987_654_321  # training uses seeds 0, 1, ... (one generator per run)
+PAIRINGS = (("L0", "L0"), ("L1", "L0"), ("L0", "L1"), ("L2", "L1"), ("L1", "L1"), ("L2", "L2"))
 
 
-def load_pilots(policies: Path | None) -> dict:
-    pilots = {0: Level0Pilot()}
-    for k in (1, 2):
-        stem = (policies / f"2d_level{k}") if policies else shipped_policy_path(k)
-        pilots[k] = TablePilot.load(stem, level=k)
-    return pilots
-
-
-def held_out(pilots: dict, n: int, t_max: float, seed: int, t_detect: float | None) -> None:
-    cfg = Train2DConfig()
-    params = cfg.engine_params()
-    print(
-        f"\n(a) {n} held-out random encounters (generator seed {seed}), t_max {t_max:g} s, "
-        f"SAA1, decisions every {params.decision_period:g} s"
-    )
-    print(
-        f"{'subject':>8} {'intruder':>9} {'n':>5} {'violations':>10} {'collisions':>10} "
-        f"{'min sep nm':>10} {'deviation km':>12}"
-    )
-    for intr in ("L0", "L1", "UAS"):
-        share = 1.0 if intr == "UAS" else 0.0
-        k_int = 0 if intr != "L1" else 1
-        mix = (
-            ScenarioMix(uas_share=share)
-            if t_detect is None
-            else ScenarioMix(uas_share=share, t_detect=t_detect)
-        )
-        for subj in (0, 1, 2):
-            tr = random_encounters_2d(
-                np.random.default_rng(seed),
-                n,
-                mix,
-                own_level=subj,
-                intruder_level=k_int,
-                t_max=t_max,
-                sep_h=params.standard.sep_h,
-            )
-            res = run_episode(
-                tr, params, t_max=t_max, pilots=pilots, rng=np.random.default_rng(seed + 1)
-            )
-            m, ms = res.metrics, res.metrics_state
-            dev = ms.dev_sum[:, 0] / np.maximum(ms.active_time[:, 0], 1e-9)
+def held_out(pilots: dict, n: int) -> list[dict]:
+    print(f"\n## (a) {n} held-out encounters per pairing (both manned), SAA off\n")
+    print("| lead | subject-intruder | violations | collisions | min sep [nm] | deviation [km] |")
+    print("|---|---|---|---|---|---|")
+    rows = []
+    for lead in (20.0, 60.0):
+        for subj, intr in PAIRINGS:
+            r = held_out_encounters(pilots, subj, intr, n=n, lead=lead)
+            rows.append(r.__dict__)
             print(
-                f"{'L' + str(subj):>8} {intr:>9} {n:>5} "
-                f"{100 * np.mean(m['violations_total'] > 0):9.1f}% "
-                f"{100 * np.mean(m['collisions_total'] > 0):9.1f}% "
-                f"{m_to_nm(np.nanmean(m['min_h'])):10.2f} {m_to_km(dev.mean()):12.2f}"
+                f"| {lead:g} s | {subj}-{intr} | {100 * r.violations:.1f} ± "
+                f"{100 * r.ci(r.violations):.1f} % | {100 * r.collisions:.2f} ± "
+                f"{100 * r.ci(r.collisions):.2f} % | {m_to_nm(r.min_separation):.2f} | "
+                f"{m_to_km(r.deviation):.2f} |"
             )
+    return rows
+
+
+def _fmt(iv) -> str:
+    return f"{iv.mean:.2f} [{iv.low:.2f}, {iv.high:.2f}]"
 
 
 def four_encounters(pilots: dict, seeds: int) -> dict:
     print(
-        f"\n(b) four 2D single encounters, UAS on SAA1, {seeds} seeds per case: "
-        "min separation [nm] / manned trajectory deviation [km], mean +- sd"
+        f"\n## (b) four single encounters, UAS on SAA1, {seeds} runs each: mean and 95 % "
+        "interval\n"
     )
-    print(
-        f"{'angle':>6} "
-        + " ".join(
-            f"{'L' + str(k) + ' min sep':>16} {'L' + str(k) + ' dev':>14}" for k in (0, 1, 2)
-        )
-    )
+    print("| angle | L1 min sep [nm] | L2 min sep [nm] | L1 dev [km] | L2 dev [km] | thesis |")
+    print("|---|---|---|---|---|---|")
     out = {}
     for a in APPROACH_ANGLES_DEG:
-        row = []
-        for k in (0, 1, 2):
+        cells = {}
+        for k in (1, 2):
             sc = single_encounter_2d(a, pilot_level=k)
-            from hasim.traffic import concat
-
             tr = concat([sc.traffic] * seeds)  # one batch: every episode its own draws
             res = run_episode(
-                tr,
-                sc.params,
-                t_max=sc.t_max,
-                pilots=pilots,
-                rng=np.random.default_rng(int(a) * 10 + k),
+                tr, sc.params, t_max=sc.t_max, pilots=pilots, rng=np.random.default_rng(int(a) + k)
             )
-            sep = m_to_nm(res.metrics["min_h"])
-            dev = m_to_km(res.metrics["deviation_manned"])
-            out[(a, k)] = (sep.mean(), sep.std(ddof=1), dev.mean(), dev.std(ddof=1))
-            row.append(
-                f"{sep.mean():8.2f} +- {sep.std(ddof=1):4.2f} "
-                f"{dev.mean():7.2f} +- {dev.std(ddof=1):4.2f}"
+            cells[k] = (
+                mean_ci(m_to_nm(res.metrics["min_h"])),
+                mean_ci(m_to_km(res.metrics["deviation_manned"])),
             )
-        print(f"{a:6.0f} " + " ".join(row))
-    holds_sep = [out[(a, 1)][0] > out[(a, 2)][0] for a in APPROACH_ANGLES_DEG]
-    holds_dev = [out[(a, 1)][2] > out[(a, 2)][2] for a in APPROACH_ANGLES_DEG]
-    print(
-        "level-1 keeps more separation than level-2 at "
-        f"{[a for a, h in zip(APPROACH_ANGLES_DEG, holds_sep, strict=True) if h]} deg; "
-        "deviates more at "
-        f"{[a for a, h in zip(APPROACH_ANGLES_DEG, holds_dev, strict=True) if h]} deg"
-    )
+        (s1, d1), (s2, d2) = cells[1], cells[2]
+        thesis = (
+            "L1 sep < L2 (90 deg), L1 dev > L2" if a == 90.0 else "L1 sep > L2, L1 dev > L2"
+        )
+        print(f"| {a:g} | {_fmt(s1)} | {_fmt(s2)} | {_fmt(d1)} | {_fmt(d2)} | {thesis} |")
+        out[a] = {
+            "sep_l1": s1.__dict__,
+            "sep_l2": s2.__dict__,
+            "dev_l1": d1.__dict__,
+            "dev_l2": d2.__dict__,
+        }
     return out
 
 
-def pictures(out: Path) -> None:
-    out.mkdir(parents=True, exist_ok=True)
-    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1] / "src")}
-    for k in (1, 2):
-        for a in APPROACH_ANGLES_DEG:
-            png = out / f"encounter_level{k}_{a:g}.png"
-            cmd = [
-                sys.executable,
-                "-m",
-                "hasim",
-                "encounter",
-                "--angle",
-                f"{a:g}",
-                "--pilot",
-                f"level{k}",
-                "--seed",
-                "0",
-                "--json",
-                "--plot",
-                str(png),
-            ]
-            subprocess.run(cmd, check=True, env=env, stdout=subprocess.DEVNULL)
-            print(f"wrote {png}  ({' '.join(cmd[2:])})")
+def policies_alone(directory: Path) -> list[dict]:
+    print(f"\n## (c) every policy in {directory}: alone, back to the track, training\n")
+    print(
+        "| policy | alone 30 min: mean dev [km] | 10 km off: after 20 min [km] | iterations "
+        "| converged | training wall [s] |"
+    )
+    print("|---|---|---|---|---|---|")
+    rows = []
+    for npz in sorted(directory.glob("2d_level*.npz")):
+        if ".checkpoint" in npz.name:
+            continue
+        p = TablePilot.load(npz.with_suffix(""))
+        meta = p.policy.metadata
+        dev = float(alone_in_empty_sky(p).mean())
+        back = float(back_to_track(p, 10e3).mean())
+        row = {
+            "policy": npz.stem,
+            "alone_deviation_km": m_to_km(dev),
+            "off_10km_after_20min_km": m_to_km(back),
+            "iterations": meta.get("iterations"),
+            "converged": meta.get("converged"),
+            "wall_time_s": meta.get("wall_time_s", math.nan),
+        }
+        rows.append(row)
+        print(
+            f"| {row['policy']} | {row['alone_deviation_km']:.3f} | "
+            f"{row['off_10km_after_20min_km']:.2f} | {row['iterations']} | {row['converged']} | "
+            f"{row['wall_time_s']:.0f} |"
+        )
+    total = sum(r["wall_time_s"] for r in rows)
+    print(f"\ntotal training wall time: {total:.0f} s ({total / 3600:.2f} h)")
+    return rows
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    ap.add_argument(
-        "--policies",
-        type=Path,
-        default=None,
-        help="directory with 2d_level1/2 .npz/.json (default: the shipped ones)",
-    )
+    ap.add_argument("--policies", type=Path, default=None, help="default: the shipped ones")
     ap.add_argument("--n", type=int, default=2000, help="held-out encounters per pairing")
-    ap.add_argument("--t-max", type=float, default=400.0)
-    ap.add_argument(
-        "--t-detect",
-        type=float,
-        default=None,
-        metavar="S",
-        help="held-out encounters start this long before the predicted LoS "
-        "(default: the training default)",
-    )
-    ap.add_argument("--seeds", type=int, default=50, help="seeds per single encounter")
-    ap.add_argument(
-        "--out", type=Path, default=Path("out/eval_2d"), help="directory of the pictures"
-    )
-    ap.add_argument("--no-pictures", action="store_true")
+    ap.add_argument("--seeds", type=int, default=200, help="runs per single encounter")
+    ap.add_argument("--json", type=Path, default=None, help="also write the numbers here")
+    ap.add_argument("--skip", action="append", default=[], choices=["a", "b", "c"])
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
-    pilots = load_pilots(args.policies)
-    for k in (1, 2):
-        meta = pilots[k].policy.metadata
-        print(
-            f"level-{k}: {len(pilots[k].policy)} rows, {meta.get('iterations')} iterations, "
-            f"{meta.get('episodes')} episodes, converged {meta.get('converged')}, "
-            f"training wall time {meta.get('wall_time_s', float('nan')):.0f} s"
-        )
-    held_out(pilots, args.n, args.t_max, HELD_OUT_SEED, args.t_detect)
-    four_encounters(pilots, args.seeds)
-    if not args.no_pictures:
-        if args.policies is not None:
-            print("(pictures use the shipped policies, as `hasim encounter` does)")
-        pictures(args.out)
-    print(f"\ntotal {time.perf_counter() - t0:.0f} s")
+    d = args.policies or shipped_policy_dir()
+    pilots = {0: Level0Pilot(), **{k: TablePilot.load(d / f"2d_level{k}") for k in (1, 2)}}
+    out = {"policies": str(d)}
+    if "a" not in args.skip:
+        out["held_out"] = held_out(pilots, args.n)
+    if "b" not in args.skip:
+        out["four_encounters"] = four_encounters(pilots, args.seeds)
+    if "c" not in args.skip:
+        out["policies_alone"] = policies_alone(d)
+    if args.json:
+        args.json.write_text(json.dumps(out, indent=1, default=float))
+    print(f"\n(total {time.perf_counter() - t0:.0f} s)")
     return 0
 
 

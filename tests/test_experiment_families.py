@@ -5,13 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hasim.experiments.families import (
-    ScenarioUnavailable,
-    clear_pilot_cache,
-    crowded_2d,
-    encounter_2d,
-    pilots_for,
-)
+from hasim.experiments.batches import ScenarioUnavailable, crowded_2d, encounter_2d
+from hasim.experiments.families import clear_pilot_cache, pilots_for
 from hasim.experiments.spec import (
     CellParams,
     Crowded2DScenario,

@@ -190,12 +190,44 @@ def test_shipped_studies_validate():
     assert r_single.axes.reward_ratio == [1, 3, 10, 30, 100]
 
 
+def test_extremes_must_be_swept_values(tmp_path):
+    base = "name: x\nscenario: {base: crowded_2d}\nrepetitions: 1\nroot_seed: 0\n"
+    ok = write(
+        tmp_path, base + "axes: {scan_radius_nm: [5, 10]}\nextremes: {scan_radius_nm: [5]}\n"
+    )
+    spec = load_experiment(ok).spec
+    assert [spec.is_extreme(c) for c in spec.cells()] == [True, False]
+    bad = write(
+        tmp_path, base + "axes: {scan_radius_nm: [5, 10]}\nextremes: {scan_radius_nm: [7]}\n"
+    )
+    with pytest.raises(
+        ExperimentFileError, match=r"extremes.scan_radius_nm = \[7(\.0)?\]: not among"
+    ):
+        load_experiment(bad)
+    unswept = write(tmp_path, base + "extremes: {scan_radius_nm: [5]}\n")
+    with pytest.raises(ExperimentFileError, match=r"extremes.scan_radius_nm.*not a swept axis"):
+        load_experiment(unswept)
+
+
+def test_shipped_saa_studies_mark_5nm_as_an_extreme_and_fly_both_saa2_readings():
+    paths = {p.stem: p for p in shipped_studies()}
+    for name in ("fig2_13_saa1_horizons", "fig2_14_saa2_horizons"):
+        full = load_experiment(paths[name]).spec
+        assert full.axes.scan_radius_nm == [5, 7.5, 10, 15, 20]
+        assert full.extremes.scan_radius_nm == [5]
+        quick = load_experiment(paths[name], quick=True).spec
+        assert 5 not in quick.axes.scan_radius_nm and min(quick.axes.scan_radius_nm) == 7.5
+    for quick in (False, True):
+        s14 = load_experiment(paths["fig2_14_saa2_horizons"], quick=quick).spec
+        assert s14.axes.saa2_mode == ["geometric", "literal"]
+
+
 def test_unavailable_scenario_reported_before_anything_runs(tmp_path, monkeypatch):
-    from hasim.experiments import families
+    from hasim.experiments import batches
     from hasim.experiments.runner import run_sweep
 
-    monkeypatch.setitem(families._REQUIRES, "crowded_2d", "hasim.scenarios.not_written_yet")
+    monkeypatch.setitem(batches._REQUIRES, "crowded_2d", "hasim.scenarios.not_written_yet")
     path = write(tmp_path, "name: c\nscenario: {base: crowded_2d}\nrepetitions: 1\nroot_seed: 0\n")
-    with pytest.raises(families.ScenarioUnavailable, match="not_written_yet"):
+    with pytest.raises(batches.ScenarioUnavailable, match="not_written_yet"):
         run_sweep(load_experiment(path), tmp_path / "store", workers=1, progress=False)
     assert not (tmp_path / "store").exists()

@@ -202,3 +202,22 @@ def test_reproduce_smoke(tmp_path):
         tmp_path, quick=True, workers=1, progress=False, only=["fig2_15_n_uas"], say=lambda s: None
     )
     assert runs2[0].status == "complete" and runs2[0].episodes_run == 0
+
+
+def test_findings_leave_out_the_cells_marked_as_extremes(store):
+    from hasim.experiments.findings import Study
+
+    spec = store.manifest["experiment"]["spec"]
+    full = Study(store)
+    assert full.axis_values("time_horizon_s") == [10.0, 60.0]
+    spec["extremes"] = {"time_horizon_s": [10.0]}
+    try:
+        st = Study(store)
+    finally:
+        spec["extremes"] = None
+    assert st.axis_values("time_horizon_s") == [60.0]
+    keep = [i for i, p in enumerate(full.params) if p["time_horizon_s"] == 60.0]
+    np.testing.assert_array_equal(st.values("deviation_uas"), full.values("deviation_uas")[keep])
+    assert st.marginal("deviation_uas", "saa", "saa1").tolist() == (
+        full.marginal("deviation_uas", "saa", "saa1", {"time_horizon_s": 60.0}).tolist()
+    )

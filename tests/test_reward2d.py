@@ -115,8 +115,8 @@ def test_weighted_sum_and_signs():
     one = np.array([1.0])
     t = RewardTerms(C=one, S=2 * one, CA=one, D=0.5 * one, P=0.25 * one, E=one)
     w = Reward2DConfig()
-    assert w.weights == (100.0, 10.0, 1.0, 2.0, 1.0, 0.5)
-    want = -100 * 1 - 10 * 2 - 1 * 1 + 2 * 0.5 - 1 * 0.25 - 0.5 * 1
+    assert w.weights == (100.0, 10.0, 1.0, 1.0, 2.0, 0.5)
+    want = -100 * 1 - 10 * 2 - 1 * 1 + 1 * 0.5 - 2 * 0.25 - 0.5 * 1
     assert t.reward(w)[0] == pytest.approx(want)
     # each weight multiplies only its own term
     only = Reward2DConfig(

@@ -41,7 +41,7 @@ def tiny(**kw) -> Train2DConfig:
 
 
 def strip_times(curve):
-    return [{k: v for k, v in c.items() if k != "seconds"} for c in curve]
+    return [{k: v for k, v in c.items() if k not in ("seconds", "cpu_seconds")} for c in curve]
 
 
 def test_encounters_lose_separation_at_t_detect_when_nobody_manoeuvres():
@@ -214,7 +214,7 @@ def test_registry_loads_or_explains_missing_policies():
     try:
         p = get_pilot("level1", "2d")
     except FileNotFoundError as e:
-        assert "hasim train --framework 2d --level 1" in str(e)
+        assert "hasim train --framework 2d --shipped" in str(e)
     else:
         assert isinstance(p, TablePilot)
 

@@ -88,7 +88,7 @@ def find_experiment(name: str) -> Path:
 
 
 def backend_errors():
-    from ..experiments.families import ScenarioUnavailable
+    from ..experiments.batches import ScenarioUnavailable
     from ..experiments.runner import BackendError
 
     return (ScenarioUnavailable, BackendError)
@@ -108,7 +108,7 @@ def run(args) -> int:
     spec = exp.spec
     store = Path(args.store or f"results/{spec.name}{'-quick' if args.quick else ''}")
     if args.check:
-        from ..experiments.families import check_available
+        from ..experiments.batches import check_available
 
         cells = spec.cells()
         print(

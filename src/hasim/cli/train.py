@@ -1,10 +1,15 @@
 """``hasim train``: train a level-k pilot policy (2D: JSJ tables; 3D: hasim.training.train3d).
 
-Regenerate the shipped 2D policies (from the repository root; level 2 trains against the
-level-1 policy just written to the same directory)::
+Regenerate all twelve shipped 2D policies (levels 1 and 2, at the default reward and at the
+reward ratios r = 1, 3, 10, 30, 100 of thesis Fig. 2.11-2.12; each level 2 trains against the
+level 1 of its variant just written to the same directory; resumable: policies already
+trained with the current settings are kept, an interrupted one continues from its
+checkpoint)::
 
-    hasim train --framework 2d --level 1 --out src/hasim/data/policies && \\
-    hasim train --framework 2d --level 2 --out src/hasim/data/policies
+    hasim train --framework 2d --shipped --out src/hasim/data/policies
+
+One policy: ``hasim train --framework 2d --level 1 [--reward-ratio R] --out DIR`` writes
+``DIR/2d_level1.npz/.json`` (``DIR/2d_level1_rR...`` at a reward ratio).
 
 Progress is printed every few iterations; Ctrl-C finishes the current iteration, writes
 ``OUT/2d_level{k}.checkpoint.npz/.json`` and stops; ``--resume`` continues it and ends with the
@@ -33,8 +38,14 @@ def register(sub) -> None:
         "--level",
         type=int,
         choices=[1, 2],
-        required=True,
+        default=None,
         help="level to train: 1 against level-0, 2 against level-1",
+    )
+    p.add_argument(
+        "--shipped",
+        action="store_true",
+        help="2D: (re)train all twelve shipped policies in order (levels 1-2, default r and "
+        "r = 1, 3, 10, 30, 100), keeping those already up to date",
     )
     p.add_argument(
         "--out",
@@ -72,7 +83,8 @@ def register(sub) -> None:
         default=None,
         metavar="R",
         help="2D: scale the safety weights w1..w3 so that r = (w1+w2+w3)/(w4+w5+w6) "
-        "= R (the sensitivity studies of thesis Fig. 2.11-2.12)",
+        "= R (the sensitivity studies of thesis Fig. 2.11-2.12); the policy is "
+        "DIR/2d_level{k}_r{R}",
     )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument(
@@ -93,16 +105,78 @@ def _positive(name: str, v: int | None) -> None:
         raise UsageError(f"{name} must be >= 1; got {v}")
 
 
+SHIPPED_RATIOS = (None, 1.0, 3.0, 10.0, 30.0, 100.0)
+"""The shipped 2D variants: the default reward, then the r values of thesis Fig. 2.11-2.12."""
+
+
 def run(args) -> int:
     _positive("--max-iterations", args.max_iterations)
     _positive("--episodes-per-iteration", args.episodes_per_iteration)
+    if args.shipped:
+        if args.framework != "2d" or args.level is not None or args.reward_ratio is not None:
+            raise UsageError("--shipped trains every 2D level and ratio: drop --level/--reward-ratio")
+        return _run_shipped_2d(args)
+    if args.level is None:
+        raise UsageError("--level is required (or --shipped for all shipped 2D policies)")
     if args.framework == "3d":
         return _run_3d(args)
     return _run_2d(args)
 
 
+def _up_to_date(stem, cfg, opponent_npz) -> bool:
+    """A policy exists at ``stem`` trained with ``cfg`` (and, for level 2, against the
+    current ``opponent_npz``)."""
+    import json
+
+    from ..training.runner import pair_paths, sha256
+
+    npz, js = pair_paths(stem)
+    if not (npz.is_file() and js.is_file()):
+        return False
+    meta = json.loads(js.read_text())
+    same = json.dumps(meta.get("config"), sort_keys=True) == json.dumps(
+        json.loads(json.dumps(cfg.to_dict())), sort_keys=True
+    )
+    if opponent_npz is not None:
+        same &= (meta.get("opponent") or {}).get("sha256") == sha256(opponent_npz)
+    return same
+
+
+def _run_shipped_2d(args) -> int:
+    from pathlib import Path
+
+    from ..training.train2d import (
+        Train2DConfig,
+        checkpoint_stem,
+        policy_stem,
+        ratio_suffix,
+        train_2d,
+    )
+
+    out = Path(args.out)
+    for ratio in SHIPPED_RATIOS:
+        suffix = ratio_suffix(ratio)
+        for level in (1, 2):
+            cfg = Train2DConfig(level=level, seed=args.seed)
+            if ratio is not None:
+                cfg = replace(cfg, reward=cfg.reward.scaled_to_ratio(ratio))
+            stem = policy_stem(out, level, suffix)
+            opp = out / f"2d_level1{suffix}.npz" if level == 2 else None
+            if _up_to_date(stem, cfg, opp):
+                print(f"hasim train: {stem}.npz is up to date")
+                continue
+            ck = checkpoint_stem(out, level, suffix)
+            resume = ck.with_name(ck.name + ".json").is_file()
+            res = train_2d(
+                cfg, out, resume=resume, max_iterations=args.max_iterations, suffix=suffix
+            )
+            if res.interrupted:
+                return 130
+    return 0
+
+
 def _run_2d(args) -> int:
-    from ..training.train2d import Train2DConfig, quick_config, train_2d
+    from ..training.train2d import Train2DConfig, quick_config, ratio_suffix, train_2d
 
     cfg = (
         quick_config(args.level, args.seed)
@@ -132,6 +206,7 @@ def _run_2d(args) -> int:
         resume=args.resume,
         opponent=args.opponent,
         max_iterations=args.max_iterations,
+        suffix=ratio_suffix(args.reward_ratio),
     )
     return 130 if out.interrupted else 0
 

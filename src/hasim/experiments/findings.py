@@ -54,7 +54,15 @@ class Study:
         self.store = store
         self.name = store.spec["name"]
         self.framework = _framework(store.spec)
-        self.params = [c["params"] for c in store.cells]
+        # cells with a value the experiment marks as an extreme are left out of every finding
+        extremes = {k: v for k, v in (store.spec.get("extremes") or {}).items() if v}
+        self._keep = [
+            i
+            for i, c in enumerate(store.cells)
+            if not any(c["params"].get(k) in v for k, v in extremes.items())
+        ]
+        self.n_cells = len(store.cells)
+        self.params = [store.cells[i]["params"] for i in self._keep]
         self.n_reps = int(store.spec["repetitions"])
         cols = sorted(
             {
@@ -86,8 +94,8 @@ class Study:
     def values(self, metric: str) -> np.ndarray:
         if metric not in self._cache:
             self._cache[metric] = repetition_values(
-                self.table, METRICS[metric], len(self.params), self.n_reps
-            )
+                self.table, METRICS[metric], self.n_cells, self.n_reps
+            )[self._keep]
         return self._cache[metric]
 
     def axis_values(self, key: str, where: dict | None = None) -> list:
@@ -425,26 +433,29 @@ for _x_axis, _over, _what in (
     "2.14-time-less",
     "2.14",
     "SAA2: the time horizon changes the results less than "
-    "under SAA1 (UAS deviation and violations)",
+    "under SAA1 (UAS deviation and violations; each SAA2 reading)",
     S13,
     S14,
 )
 def _f214a(s, f):
     oks = []
-    for metric in ("deviation_uas", "violations_uas_manned"):
-        eff = {}
-        for name, st in (("SAA1", s[S13]), ("SAA2", s[S14])):
-            xs = st.axis_values("time_horizon_s")
-            d = paired_difference_ci(
-                st.marginal(metric, "time_horizon_s", xs[-1]),
-                st.marginal(metric, "time_horizon_s", xs[0]),
+    for mode in s[S14].axis_values("saa2_mode"):
+        for metric in ("deviation_uas", "violations_uas_manned"):
+            eff = {}
+            for name, st, where in (
+                ("SAA1", s[S13], None),
+                (f"SAA2 {mode}", s[S14], {"saa2_mode": mode}),
+            ):
+                xs = st.axis_values("time_horizon_s", where)
+                eff[name] = paired_difference_ci(
+                    st.marginal(metric, "time_horizon_s", xs[-1], where),
+                    st.marginal(metric, "time_horizon_s", xs[0], where),
+                )
+            f.ours += ("; " if f.ours else "") + (
+                f"{METRICS[metric].label}, effect of T_h (last - first): SAA1 "
+                f"{_fmt(eff['SAA1'])}, SAA2 {mode} {_fmt(eff[f'SAA2 {mode}'])}"
             )
-            eff[name] = d
-        f.ours += ("; " if f.ours else "") + (
-            f"{METRICS[metric].label}, effect of T_h (last - first): SAA1 "
-            f"{_fmt(eff['SAA1'])}, SAA2 {_fmt(eff['SAA2'])}"
-        )
-        oks.append(abs(eff["SAA2"].mean) < abs(eff["SAA1"].mean))
+            oks.append(abs(eff[f"SAA2 {mode}"].mean) < abs(eff["SAA1"].mean))
     f.verdict, f.note = _verdict(all(oks))
     f.note = "point estimates of the effect sizes"
 
@@ -456,40 +467,56 @@ def _f214a(s, f):
     S14,
 )
 def _f214b(s, f):
-    _all_trends(f, s[S14], "violations_uas_manned", "scan_radius_nm", -1, None, "time horizons")
-
-
-def _pooled(st: Study, metric: str) -> np.ndarray:
-    with _quiet():
-        return np.nanmean(st.values(metric), axis=0)
-
-
-@finding("2.13/14-safer", "2.13, 2.14", "SAA1 gives fewer violations than SAA2", S13, S14)
-def _f21314a(s, f):
-    a, b = _pooled(s[S13], "violations_uas_manned"), _pooled(s[S14], "violations_uas_manned")
-    d = paired_difference_ci(a, b)
-    f.ours = (
-        f"violations per episode, mean over all horizon cells: SAA1 {_fmt(mean_ci(a))}, "
-        f"SAA2 {_fmt(mean_ci(b))}; SAA1 - SAA2 = {_fmt(d)}"
+    _all_trends(
+        f, s[S14], "violations_uas_manned", "scan_radius_nm", -1, "saa2_mode", "time horizons"
     )
-    f.verdict, f.note = _verdict(_sig(d) == -1, _sig(d) == 1)
+
+
+def _pooled(st: Study, metric: str, where: dict | None = None) -> np.ndarray:
+    rows = [i for i, p in enumerate(st.params) if _match(p, where)]
+    with _quiet():
+        return np.nanmean(st.values(metric)[rows], axis=0)
+
+
+def _saa1_vs_saa2(s, f, metric: str, unit: str, direction: int) -> None:
+    """SAA1 - SAA2 pooled over the horizon cells, for each SAA2 reading (geometric, literal):
+    reproduced when ``direction`` (+1: SAA1 higher) holds significantly for every reading."""
+    a = _pooled(s[S13], metric)
+    parts, signs = [], []
+    for mode in s[S14].axis_values("saa2_mode"):
+        b = _pooled(s[S14], metric, {"saa2_mode": mode})
+        d = paired_difference_ci(a, b)
+        parts.append(f"SAA2 {mode} {_fmt(mean_ci(b), unit)}; SAA1 - SAA2 {mode} = {_fmt(d, unit)}")
+        signs.append(_sig(d))
+    f.ours = (
+        f"{METRICS[metric].label}, mean over all horizon cells: SAA1 {_fmt(mean_ci(a), unit)}; "
+        + "; ".join(parts)
+    )
+    f.verdict, f.note = _verdict(
+        all(g == direction for g in signs), all(g == -direction for g in signs)
+    )
+
+
+@finding(
+    "2.13/14-safer",
+    "2.13, 2.14",
+    "SAA1 gives fewer violations than SAA2 (each SAA2 reading)",
+    S13,
+    S14,
+)
+def _f21314a(s, f):
+    _saa1_vs_saa2(s, f, "violations_uas_manned", "", -1)
 
 
 @finding(
     "2.13/14-deviation",
     "2.13, 2.14",
-    "SAA1 makes the UAS deviate more than SAA2 (SAA2: higher performance)",
+    "SAA1 makes the UAS deviate more than SAA2 (SAA2: higher performance; each SAA2 reading)",
     S13,
     S14,
 )
 def _f21314b(s, f):
-    a, b = _pooled(s[S13], "deviation_uas"), _pooled(s[S14], "deviation_uas")
-    d = paired_difference_ci(a, b)
-    f.ours = (
-        f"UAS deviation, mean over all horizon cells: SAA1 {_fmt(mean_ci(a), 'km')}, "
-        f"SAA2 {_fmt(mean_ci(b), 'km')}; SAA1 - SAA2 = {_fmt(d, 'km')}"
-    )
-    f.verdict, f.note = _verdict(_sig(d) == 1, _sig(d) == -1)
+    _saa1_vs_saa2(s, f, "deviation_uas", "km", +1)
 
 
 for _metric, _what, _pil in (

@@ -24,7 +24,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from .. import __version__
-from .families import ScenarioUnavailable
+from .batches import ScenarioUnavailable
 from .figures import draw_store, draw_violation_rates, find_violation_rates, read_violation_rates
 from .findings import (
     NOT_REPRODUCED,

@@ -39,9 +39,8 @@ import numpy as np
 import pyarrow as pa
 
 from ..simulation import run_episode
+from .batches import build_batch, check_available
 from .families import (
-    build_batch,
-    check_available,
     clear_pilot_cache,
     pilots_for,
     policy_fingerprint,
@@ -412,7 +411,7 @@ def run_sweep(
 
     ``backend`` reuses an executor opened with :func:`open_executor` (several sweeps, one
     pool); otherwise one is opened from ``workers`` / ``dask`` / ``scheduler``. Raises
-    :class:`~hasim.experiments.families.ScenarioUnavailable` before creating anything when
+    :class:`~hasim.experiments.batches.ScenarioUnavailable` before creating anything when
     the base scenario cannot be built. On Ctrl-C the finished chunks stay in the store and
     ``resume=True`` continues from them.
     """

@@ -12,6 +12,7 @@ boxes -- converted to SI with :mod:`hasim.units` when a cell is built. Example (
     axes:
       time_horizon_s: [20, 40, 60, 90, 120]
       scan_radius_nm: [5, 7.5, 10, 15, 20]
+    extremes: {scan_radius_nm: [5]}  # swept and drawn, left out of the findings
     repetitions: 20            # independent repetitions per cell (the confidence intervals)
     episodes_per_repetition: 1 # episodes averaged into one repetition value
     episodes_per_chunk: 1      # episodes simulated in one batched engine call
@@ -205,7 +206,7 @@ class Axes(_Model):
 
 
 # ---------------------------------------------------------------------------------------------
-# base scenarios (the factories live in hasim.experiments.families, imported lazily)
+# base scenarios (the factories live in hasim.experiments.batches, imported lazily)
 # ---------------------------------------------------------------------------------------------
 
 
@@ -357,6 +358,10 @@ class ExperimentSpec(_Model):
     pilots: PilotSpec = Field(default_factory=PilotSpec)
     fixed: CellParams = Field(default_factory=CellParams)
     axes: Axes = Field(default_factory=Axes)
+    extremes: Axes = Field(default_factory=Axes)
+    """Axis values that are swept (and drawn) but marked as extremes: the findings judge the
+    thesis's statements without them (e.g. a 5 nm scan radius, equal to the separation R:
+    the SAA cannot see an intruder before separation is lost)."""
     repetitions: Count
     episodes_per_repetition: Count = 1
     episodes_per_chunk: Count = 1
@@ -376,7 +381,14 @@ class ExperimentSpec(_Model):
         for k, why in _UNUSED.get(base, {}).items():
             if k in self.axes.given():
                 raise ValueError(f"axes.{k}: base scenario {base!r} cannot vary it ({why})")
+        for k in self.extremes.given():
+            if k not in self.axes.given():
+                raise ValueError(f"extremes.{k}: not a swept axis")
         return self
+
+    def is_extreme(self, cell: Cell) -> bool:
+        """The cell has a value marked in ``extremes``."""
+        return any(cell.swept.get(k) in v for k, v in self.extremes.given().items())
 
     # -- derived -------------------------------------------------------------------------------
     @property
@@ -527,6 +539,12 @@ def validate_data(data: dict, where: str, quick: bool = False) -> ExperimentSpec
         full = ExperimentSpec.model_validate(data)
     except ValidationError as e:
         raise ExperimentFileError(_format_errors(e, where)) from None
+    for k, vals in full.extremes.given().items():
+        unknown = [v for v in vals if v not in getattr(full.axes, k)]
+        if unknown:  # (the quick variant may drop them from its axis)
+            raise ExperimentFileError(
+                f"{where}: extremes.{k} = {json.dumps(unknown)}: not among the axis values"
+            )
     qdata = _quick_data(data)
     try:
         q = ExperimentSpec.model_validate(qdata)

@@ -80,8 +80,7 @@ class JSJConfig:
         checks = {
             "gamma": 0.0 <= self.gamma <= 1.0,
             "epsilon": 0.0 < self.epsilon <= 1.0,
-            "epsilon_final": self.epsilon_final is None
-            or 0.0 < self.epsilon_final <= self.epsilon,
+            "epsilon_final": self.epsilon_final is None or 0.0 < self.epsilon_final <= self.epsilon,
             "epsilon_decay": self.epsilon_decay > 0.0,
             "forgetting": 0.0 <= self.forgetting <= 1.0,
             "min_action_count": self.min_action_count >= 0.0,

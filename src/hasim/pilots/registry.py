@@ -36,6 +36,8 @@ def shipped_stem(framework: str, level: int) -> Path:
 
 def regenerate_command(framework: str) -> str:
     """The documented command that retrains a framework's shipped policies."""
+    if framework == "2d":
+        return "hasim train --framework 2d --shipped --out src/hasim/data/policies"
     return " && ".join(
         f"hasim train --framework {framework} --level {k} --out src/hasim/data/policies"
         for k in (1, 2)

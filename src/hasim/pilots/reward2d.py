@@ -16,7 +16,15 @@ over one decision interval [t, t + dt] of an aircraft A (dt = decision period, S
 * ``E``  -- 1 if the action of the interval is not "straight" (a new move), else 0.
 
 V is the aircraft's (constant) speed and dt the interval's duration, so V dt is the most it can
-fly in the interval. Default weights (100, 10, 1, 2, 1, 0.5) are algorithms.md §6.3's [REC].
+fly in the interval. Default weights (100, 10, 1, 1, 2, 0.5): algorithms.md §6.3's [REC]
+(100, 10, 1, 2, 1, 0.5) with w4 and w5 swapped (same sums, so the same r = 31.7). D and P are
+differences, so over an episode they only count net progress and the net change of the
+distance from the track: an aircraft displaced by an avoidance and flying parallel to its
+track loses nothing. Going back costs progress (1 - cos 45 deg per interval flown at 45 deg)
+and effort, and gains track distance (sin 45 deg per interval): with w4 = 2 > w5 = 1 the best
+action sequence from 2, 5 or 10 km off the track is to fly straight for ever (measured over
+all 3^8 sequences of eight decisions), so every deviation is permanent; with w5 = 2 > w4 = 1
+going back pays from ~5 km on (benchmarks/return_to_track.py).
 """
 
 from __future__ import annotations
@@ -40,8 +48,8 @@ class Reward2DConfig:
     w_collision: float = 100.0  # w1, on C
     w_separation: float = 10.0  # w2, on S
     w_closing: float = 1.0  # w3, on CA
-    w_destination: float = 2.0  # w4, on D
-    w_trajectory: float = 1.0  # w5, on P
+    w_destination: float = 1.0  # w4, on D
+    w_trajectory: float = 2.0  # w5, on P (> w4: returning to the track pays, see below)
     w_effort: float = 0.5  # w6, on E
 
     def __post_init__(self) -> None:

@@ -104,12 +104,13 @@ class TrainOutcome:
 
 
 # ----------------------------------------------------------------------------- files
-def policy_stem(out_dir: str | Path, framework: str, level: int) -> Path:
-    return Path(out_dir) / f"{framework}_level{level}"
+def policy_stem(out_dir: str | Path, framework: str, level: int, suffix: str = "") -> Path:
+    """``OUT/{framework}_level{k}{suffix}`` (``suffix`` names a variant, e.g. ``_r30``)."""
+    return Path(out_dir) / f"{framework}_level{level}{suffix}"
 
 
-def checkpoint_stem(out_dir: str | Path, framework: str, level: int) -> Path:
-    return Path(out_dir) / f"{framework}_level{level}.checkpoint"
+def checkpoint_stem(out_dir: str | Path, framework: str, level: int, suffix: str = "") -> Path:
+    return Path(out_dir) / f"{framework}_level{level}{suffix}.checkpoint"
 
 
 def pair_paths(stem: str | Path) -> tuple[Path, Path]:
@@ -184,20 +185,21 @@ def load_checkpoint(algo: Algorithm, stem: Path):
 
 # ----------------------------------------------------------------------------- opponent
 def resolve_opponent(
-    algo: Algorithm, config, opponent: str | Path | None, out_dir: Path | None
+    algo: Algorithm, config, opponent: str | Path | None, out_dir: Path | None, suffix: str = ""
 ) -> tuple[Pilot | None, dict]:
-    """The level-(k-1) opponent (None: level-0) and its description for the metadata."""
+    """The level-(k-1) opponent (None: level-0) and its description for the metadata; by
+    default ``OUT/{fw}_level{k-1}{suffix}``, else the shipped one of the same variant."""
     level, fw = algo.level(config), algo.framework
     if level == 1:
         if opponent is not None:
             raise ValueError("level-1 training flies against level-0; do not pass an opponent")
         return None, {"level": 0, "kind": "level0"}
     if opponent is None:
-        cand = policy_stem(out_dir, fw, level - 1) if out_dir is not None else None
+        cand = policy_stem(out_dir, fw, level - 1, suffix) if out_dir is not None else None
         if cand is not None and pair_paths(cand)[0].is_file():
             opponent = cand
         else:
-            opponent = shipped_stem(fw, level - 1)
+            opponent = shipped_stem(fw, level - 1).with_name(f"{fw}_level{level - 1}{suffix}")
     npz, js = pair_paths(opponent)
     if not (npz.is_file() and js.is_file()):
         raise FileNotFoundError(
@@ -221,12 +223,14 @@ def train(
     progress: Callable[[str], None] | None = print,
     stop: Callable[[Any], bool] | None = None,
     default_config: Callable[[], Any] | None = None,
+    suffix: str = "",
 ) -> TrainOutcome:
     """Train (or, with ``resume``, continue) ``algo`` at ``config``'s level (module docstring).
 
     On resume the checkpoint's config is used (``config`` only gives the level);
     ``max_iterations`` overrides the budget in both cases; ``stop(state)`` True after an
-    iteration interrupts like Ctrl-C.
+    iteration interrupts like Ctrl-C. ``suffix`` names a variant in the file stems
+    (``OUT/{fw}_level{k}{suffix}``, its checkpoint and default opponent).
     """
     out_dir = Path(out_dir)
     say = progress or (lambda s: None)
@@ -234,7 +238,7 @@ def train(
     if config is None:
         config = default_config() if default_config is not None else None
     if resume:
-        ck = checkpoint_stem(out_dir, algo.framework, algo.level(config))
+        ck = checkpoint_stem(out_dir, algo.framework, algo.level(config), suffix)
         state, config, opp_info = load_checkpoint(algo, ck)
         say(f"{tag} resuming {ck}.npz at iteration {state.iteration}")
     else:
@@ -242,7 +246,7 @@ def train(
     if max_iterations is not None:
         config = algo.with_budget(config, int(max_iterations))
     opp, info = resolve_opponent(
-        algo, config, opponent if opp_info is None else opp_info.get("path"), out_dir
+        algo, config, opponent if opp_info is None else opp_info.get("path"), out_dir, suffix
     )
     if opp_info is not None and opp_info.get("sha256") != info.get("sha256"):
         raise ValueError(
@@ -251,7 +255,7 @@ def train(
         )
     opp_info = info
     level = algo.level(config)
-    ck = checkpoint_stem(out_dir, algo.framework, level)
+    ck = checkpoint_stem(out_dir, algo.framework, level, suffix)
     say(f"{tag} {algo.describe(config)}, opponent level-{opp_info['level']}")
     t_start, wall0 = time.perf_counter(), state.wall_time
     interrupted = False
@@ -274,7 +278,7 @@ def train(
             f"continue with --resume"
         )
         return TrainOutcome(state, None, path, True)
-    stem = policy_stem(out_dir, algo.framework, level)
+    stem = policy_stem(out_dir, algo.framework, level, suffix)
     metadata = {
         "level": level,
         "framework": algo.framework,

@@ -50,7 +50,7 @@ from ..pilots.decide2d import decide_2d
 from ..pilots.level0 import Level0Pilot
 from ..pilots.reward2d import Reward2DConfig, reward_terms, snapshot
 from ..pilots.table import TablePilot
-from ..scenarios.crowded2d import crowded_airspace_2d
+from ..scenarios.crowded2d import crowded_airspace_2d, pad_to
 from ..scenarios.random2d import random_encounters_2d
 from ..step import SimState, decision_step, pilot_actions
 from ..traffic import Traffic, concat
@@ -265,7 +265,8 @@ def encounters(
 def crowded_snapshots_2d(
     rng: np.random.Generator, n: int, mix: ScenarioMix, *, own_level: int
 ) -> tuple[Traffic, np.ndarray, EngineParams]:
-    """``n`` seeded crowded airspaces (B = n), each with one random manned trainee.
+    """``n`` seeded crowded airspaces (B = n) with inflow over ``mix.crowded_t_max``, each with
+    one random manned trainee.
 
     Every other manned aircraft is level ``own_level - 1``. Returns (traffic, trainee index per
     episode, engine params with the airspace bounds).
@@ -273,7 +274,10 @@ def crowded_snapshots_2d(
     parts, trainee, params = [], np.empty(n, dtype=np.int64), None
     for b in range(n):
         sc = crowded_airspace_2d(
-            int(rng.integers(2**63)), n_manned=mix.crowded_n_manned, level_shares=(1.0,)
+            int(rng.integers(2**63)),
+            n_manned=mix.crowded_n_manned,
+            level_shares=(1.0,),
+            inflow_window=mix.crowded_t_max,
         )
         tr = sc.traffic
         manned = np.flatnonzero(~tr.is_uas[0] & tr.active[0])
@@ -282,7 +286,8 @@ def crowded_snapshots_2d(
         tr.level[0, trainee[b]] = own_level
         parts.append(tr)
         params = sc.params
-    return concat(parts), trainee, params
+    size = max(p.shape[1] for p in parts)
+    return concat([pad_to(p, size) for p in parts]), trainee, params
 
 
 # =========================================================================== 3. rollout
@@ -400,7 +405,7 @@ def converged(curve: list[dict], jsj: JSJConfig) -> bool:
 
 def run_iteration(state: TrainState, config: Train2DConfig, opponent: Pilot | None) -> dict:
     """One iteration: J encounters (+ crowded episodes), estimator update, policy step."""
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     opponent = opponent or Level0Pilot()
     rng, mix, J = state.rng, config.scenarios, config.jsj.episodes_per_iteration
     params = config.engine_params()
@@ -450,6 +455,7 @@ def run_iteration(state: TrainState, config: Train2DConfig, opponent: Pilot | No
         "n_visited": n_visited,
         "n_rows": len(state.policy),
         "seconds": time.perf_counter() - t0,
+        "cpu_seconds": time.process_time() - c0,
     }
     state.curve.append(log)
     state.converged = converged(state.curve, config.jsj)
@@ -575,12 +581,17 @@ class JSJTraining:
 ALGORITHM = JSJTraining()
 
 
-def policy_stem(out_dir: str | Path, level: int) -> Path:
-    return runner.policy_stem(out_dir, "2d", level)
+def policy_stem(out_dir: str | Path, level: int, suffix: str = "") -> Path:
+    return runner.policy_stem(out_dir, "2d", level, suffix)
 
 
-def checkpoint_stem(out_dir: str | Path, level: int) -> Path:
-    return runner.checkpoint_stem(out_dir, "2d", level)
+def checkpoint_stem(out_dir: str | Path, level: int, suffix: str = "") -> Path:
+    return runner.checkpoint_stem(out_dir, "2d", level, suffix)
+
+
+def ratio_suffix(ratio: float | None) -> str:
+    """File-stem suffix of a policy trained at reward ratio r (``_r{r:g}``; '' for None)."""
+    return "" if ratio is None else f"_r{ratio:g}"
 
 
 def format_log(log: dict, elapsed: float) -> str:
@@ -602,6 +613,7 @@ def train_2d(
     max_iterations: int | None = None,
     progress: Callable[[str], None] | None = print,
     stop: Callable[[TrainState], bool] | None = None,
+    suffix: str = "",
 ) -> TrainOutcome:
     """Train (or, with ``resume``, continue) the level-``config.level`` 2D table policy.
 
@@ -609,7 +621,9 @@ def train_2d(
     and ``OUT/2d_level{k}.checkpoint.npz/.json`` every ``checkpoint_every`` iterations and on
     interruption (Ctrl-C, or ``stop(state)`` returning True after an iteration); the checkpoint
     is removed once the policy is written. On resume the checkpoint's config is used;
-    ``max_iterations`` overrides ``jsj.max_iterations`` in both cases.
+    ``max_iterations`` overrides ``jsj.max_iterations`` in both cases. ``suffix`` names a
+    variant (e.g. :func:`ratio_suffix`): ``OUT/2d_level{k}{suffix}``, trained against
+    ``OUT/2d_level{k-1}{suffix}``.
     """
     return runner.train(
         ALGORITHM,
@@ -621,4 +635,5 @@ def train_2d(
         progress=progress,
         stop=stop,
         default_config=Train2DConfig,
+        suffix=suffix,
     )

@@ -1,6 +1,8 @@
 # Thesis Fig. 2.13 (2.4.2): SAA1 time horizon x distance horizon (scan radius) in the crowded
 # 2D airspace. Thesis: larger horizons -> more UAS deviation and flight time, less manned
 # deviation, generally fewer violations up to a point. Sweep values: algorithms.md §7 [REC].
+# A 5 nm scan radius equals the separation R: the SAA cannot see an intruder before
+# separation is lost. It is swept as a marked extreme (drawn, left out of the findings).
 name: fig2_13_saa1_horizons
 title: "SAA1: time and distance horizons (Fig. 2.13)"
 figure: saa_horizons
@@ -15,6 +17,8 @@ fixed:
 axes:
   time_horizon_s: [20, 40, 60, 90, 120]
   scan_radius_nm: [5, 7.5, 10, 15, 20]
+extremes:
+  scan_radius_nm: [5]
 repetitions: 10
 episodes_per_repetition: 1
 episodes_per_chunk: 1
@@ -23,4 +27,4 @@ quick:
   repetitions: 10
   axes:
     time_horizon_s: [20, 60, 120]
-    scan_radius_nm: [5, 10, 20]
+    scan_radius_nm: [7.5, 10, 20]

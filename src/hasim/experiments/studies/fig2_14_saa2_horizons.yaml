@@ -1,6 +1,9 @@
 # Thesis Fig. 2.14 (2.4.2): SAA2 time horizon x distance horizon (scan radius) in the crowded
 # 2D airspace. Thesis: the time horizon matters less than with SAA1; a larger distance
 # horizon consistently improves safety; SAA2 deviates less but violates more than SAA1.
+# SAA2 in both readings (algorithms.md §4.3): geometric (aiming point, UAS speed kept) and
+# literal (the thesis formula in knots and nm). 5 nm scan radius: a marked extreme, as in
+# Fig. 2.13.
 name: fig2_14_saa2_horizons
 title: "SAA2: time and distance horizons (Fig. 2.14)"
 figure: saa_horizons
@@ -13,8 +16,11 @@ fixed:
   responsibility: shared
   level_shares: [0.1, 0.6, 0.3]
 axes:
+  saa2_mode: [geometric, literal]
   time_horizon_s: [20, 40, 60, 90, 120]
   scan_radius_nm: [5, 7.5, 10, 15, 20]
+extremes:
+  scan_radius_nm: [5]
 repetitions: 10
 episodes_per_repetition: 1
 episodes_per_chunk: 1
@@ -22,7 +28,6 @@ root_seed: 213
 quick:
   repetitions: 10
   axes:
-    time_horizon_s: [20, 60, 120]
-    scan_radius_nm: [5, 10, 20]
-# SAA2 in its geometric reading (algorithms.md §4.3); set fixed.saa2_mode: literal for the other.
+    time_horizon_s: [20, 120]
+    scan_radius_nm: [7.5, 20]
 # root_seed equals Fig. 2.13's on purpose: SAA1 and SAA2 fly identical traffic, compared pairwise.
