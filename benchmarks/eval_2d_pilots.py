@@ -64,8 +64,7 @@ def _fmt(iv) -> str:
 
 def four_encounters(pilots: dict, seeds: int) -> dict:
     print(
-        f"\n## (b) four single encounters, UAS on SAA1, {seeds} runs each: mean and 95 % "
-        "interval\n"
+        f"\n## (b) four single encounters, UAS on SAA1, {seeds} runs each: mean and 95 % interval\n"
     )
     print("| angle | L1 min sep [nm] | L2 min sep [nm] | L1 dev [km] | L2 dev [km] | thesis |")
     print("|---|---|---|---|---|---|")
@@ -83,9 +82,7 @@ def four_encounters(pilots: dict, seeds: int) -> dict:
                 mean_ci(m_to_km(res.metrics["deviation_manned"])),
             )
         (s1, d1), (s2, d2) = cells[1], cells[2]
-        thesis = (
-            "L1 sep < L2 (90 deg), L1 dev > L2" if a == 90.0 else "L1 sep > L2, L1 dev > L2"
-        )
+        thesis = "L1 sep < L2 (90 deg), L1 dev > L2" if a == 90.0 else "L1 sep > L2, L1 dev > L2"
         print(f"| {a:g} | {_fmt(s1)} | {_fmt(s2)} | {_fmt(d1)} | {_fmt(d2)} | {thesis} |")
         out[a] = {
             "sep_l1": s1.__dict__,

@@ -114,7 +114,9 @@ def run(args) -> int:
     _positive("--episodes-per-iteration", args.episodes_per_iteration)
     if args.shipped:
         if args.framework != "2d" or args.level is not None or args.reward_ratio is not None:
-            raise UsageError("--shipped trains every 2D level and ratio: drop --level/--reward-ratio")
+            raise UsageError(
+                "--shipped trains every 2D level and ratio: drop --level/--reward-ratio"
+            )
         return _run_shipped_2d(args)
     if args.level is None:
         raise UsageError("--level is required (or --shipped for all shipped 2D policies)")

@@ -29,12 +29,11 @@ from ..params import EngineParams
 from ..pilots.base import Pilot
 from ..pilots.decide2d import decide_2d
 from ..pilots.level0 import Level0Pilot
-from ..scenarios.random2d import random_encounters_2d
 from ..simulation import run_episode
 from ..step import SimState, decision_step, pilot_actions
 from ..traffic import make_traffic, velocity
 from ..units import KT
-from .train2d import IN_VIEW, ScenarioMix
+from .train2d import IN_VIEW, ScenarioMix, encounters
 
 HELD_OUT_SEED = 987_654_321
 """Generator seed of the held-out encounters (training runs use their seed, 0 by default)."""
@@ -92,20 +91,15 @@ class PairingResult:
 
 def _encounters(n, lead, subject, intruder, seed, t_max):
     uas = intruder == "UAS"
-    mix = ScenarioMix(uas_share=1.0 if uas else 0.0, t_detect=lead)
-    return random_encounters_2d(
+    mix = ScenarioMix(uas_share=1.0 if uas else 0.0, t_detect=lead, alone_share=0.0)
+    return encounters(
         np.random.default_rng(seed),
         n,
-        uas_share=mix.uas_share,
-        manned_speed_range=mix.manned_speed_range,
-        uas_speed=mix.uas_speed,
-        t_detect=mix.t_detect,
-        max_miss=mix.max_miss,
-        min_relative_speed=mix.min_relative_speed,
-        sep_h=PARAMS_2D.standard.sep_h,
-        t_max=t_max,
+        mix,
         own_level=int(subject[1:]),
         intruder_level=0 if uas else int(intruder[1:]),
+        t_max=t_max,
+        sep_h=PARAMS_2D.standard.sep_h,
     )
 
 
@@ -144,22 +138,8 @@ def in_view_rows(
     """(visit-weighted entropy [bits] of the in-view rows the subject visited, visits) in ``n``
     held-out encounters of the training mix (leads 20/40/60 s, half UAS intruders) against
     ``opponent`` (level ``level - 1``)."""
-    mix = ScenarioMix()
     rng = np.random.default_rng(seed)
-    tr = random_encounters_2d(
-        rng,
-        n,
-        uas_share=mix.uas_share,
-        manned_speed_range=mix.manned_speed_range,
-        uas_speed=mix.uas_speed,
-        t_detect=mix.t_detect,
-        max_miss=mix.max_miss,
-        min_relative_speed=mix.min_relative_speed,
-        sep_h=PARAMS_2D.standard.sep_h,
-        t_max=400.0,
-        own_level=level,
-        intruder_level=level - 1,
-    )
+    tr = encounters(rng, n, ScenarioMix(), own_level=level, intruder_level=level - 1, t_max=400.0)
     state = SimState.start(tr)
     subject = np.zeros(tr.shape, dtype=bool)
     subject[:, 0] = True
