@@ -18,8 +18,10 @@ Settings (``NAME: step schedule, forgetting alpha, minimum action count``):
     eps0.1    eps = 0.1 constant, alpha 0.5, any tried action
     decay     eps 0.1 -> 0.01 (tau 100), alpha 0.5, any tried action
     decay_a9  eps 0.1 -> 0.01, alpha 0.9, any tried action
-    chosen    eps 0.1 -> 0.01, alpha 0.9, every action K >= 1      (the shipped default)
-    decay_a98 eps 0.1 -> 0.01, alpha 0.98, every action K >= 1
+    decay_a98 eps 0.1 -> 0.01, alpha 0.98, any tried action
+    mincount  eps 0.1 -> 0.01, alpha 0.9, a row moves once every action has K >= 1
+    alone30   decay_a9 with 30 % alone episodes (the shipped mix has 10 %)
+    alone30_20km  alone30, displaced up to 20 km (shipped: 10 km)
 
 Each run is resumable (``OUT/NAME/``); ``--only NAME`` runs one setting (two processes can
 share the work). The table is printed and written to ``OUT/jsj_settings.md``.
@@ -53,9 +55,12 @@ SETTINGS = {
     "eps0.1": dict(epsilon=0.1, epsilon_final=None, forgetting=0.5, min_action_count=0.0),
     "decay": dict(epsilon=0.1, epsilon_final=0.01, forgetting=0.5, min_action_count=0.0),
     "decay_a9": dict(epsilon=0.1, epsilon_final=0.01, forgetting=0.9, min_action_count=0.0),
-    "chosen": dict(epsilon=0.1, epsilon_final=0.01, forgetting=0.9, min_action_count=1.0),
-    "decay_a98": dict(epsilon=0.1, epsilon_final=0.01, forgetting=0.98, min_action_count=1.0),
+    "decay_a98": dict(epsilon=0.1, epsilon_final=0.01, forgetting=0.98, min_action_count=0.0),
+    "mincount": dict(epsilon=0.1, epsilon_final=0.01, forgetting=0.9, min_action_count=1.0),
+    "alone30": dict(epsilon=0.1, epsilon_final=0.01, forgetting=0.9, min_action_count=0.0),
+    "alone30_20km": dict(epsilon=0.1, epsilon_final=0.01, forgetting=0.9, min_action_count=0.0),
 }
+MIX = {"alone30": dict(alone_share=0.3), "alone30_20km": dict(alone_share=0.3, alone_offset=20e3)}
 
 
 def run(name: str, iterations: int, out: Path) -> dict:
@@ -64,7 +69,8 @@ def run(name: str, iterations: int, out: Path) -> dict:
     if result.is_file():
         return json.loads(result.read_text())
     jsj = replace(DEFAULT_JSJ, max_iterations=iterations, policy_change_tol=0.0, **SETTINGS[name])
-    cfg = Train2DConfig(level=1, seed=0, jsj=jsj, log_every=50)
+    mix = replace(Train2DConfig().scenarios, **MIX.get(name, {}))
+    cfg = Train2DConfig(level=1, seed=0, jsj=jsj, scenarios=mix, log_every=50)
     ck = checkpoint_stem(d, "2d", 1)
     resume = ck.with_name(ck.name + ".json").is_file()
     outcome = train_2d(cfg, d, resume=resume)
@@ -72,7 +78,7 @@ def run(name: str, iterations: int, out: Path) -> dict:
         sys.exit(130)
     pilot = TablePilot.load(outcome.policy_path)
     curve = pilot.policy.metadata["training_curve"]
-    row = {"setting": name, **SETTINGS[name], "iterations": len(curve)}
+    row = {"setting": name, **SETTINGS[name], **MIX.get(name, {}), "iterations": len(curve)}
     row["wall_s"] = pilot.policy.metadata["wall_time_s"]
     for lead in (20.0, 60.0):
         r = held_out_encounters({1: pilot}, "L1", "L0", lead=lead)

@@ -9,12 +9,21 @@ safety terms are zero in empty sky): the best sequence's discounted reward minus
 flying straight, the best sequence and its final distance from the track. A gain of +0.00
 with sequence 11111111 means no manoeuvre back ever pays.
 
-    PYTHONPATH=src python benchmarks/return_to_track.py
+``--learn`` then checks the same through the learner: a level-1 policy trained (150
+iterations of 200 episodes, the shipped learner settings) on alone episodes only -- the trainee
+displaced up to 10 km from its track, nothing in view -- with the old weights (2, 1, 0.5) and
+with hasim's (1, 2, 0.5); printed: its distance from the track 20 min after a 5 / 10 km
+displacement, and its mean deviation alone on its track for 30 min.
+
+    PYTHONPATH=src python benchmarks/return_to_track.py [--learn]
 """
 
 from __future__ import annotations
 
+import argparse
 import itertools
+import tempfile
+from dataclasses import replace
 
 import numpy as np
 
@@ -57,7 +66,25 @@ def discounted(offset: float, w: Reward2DConfig, gamma: float, v: float = 300 * 
     return G, np.abs(tr.pos[:, 0, 0])
 
 
+def learned(w: Reward2DConfig, out: str) -> str:
+    from hasim.pilots.table import TablePilot
+    from hasim.training.evaluate2d import alone_in_empty_sky, back_to_track
+    from hasim.training.train2d import DEFAULT_JSJ, ScenarioMix, Train2DConfig, train_2d
+
+    jsj = replace(DEFAULT_JSJ, episodes_per_iteration=200, max_iterations=150)
+    cfg = Train2DConfig(
+        level=1, reward=w, jsj=jsj, scenarios=ScenarioMix(alone_share=1.0, crowded_episodes=0)
+    )
+    p = TablePilot.load(train_2d(cfg, out, progress=None).policy_path)
+    b5, b10 = (np.median(back_to_track(p, off)) / 1e3 for off in (5e3, 10e3))
+    alone = alone_in_empty_sky(p).mean() / 1e3
+    return f"5 km -> {b5:.2f} km, 10 km -> {b10:.2f} km (medians); alone {alone:.3f} km"
+
+
 def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--learn", action="store_true")
+    args = ap.parse_args()
     straight = int(np.flatnonzero((SEQS == 1).all(axis=1))[0])
     print(f"{'weights':<48} {'gamma':>5} {'offset':>7} {'best - straight':>15} {'best':>9} "
           f"{'final offset':>12}")  # fmt: skip
@@ -70,6 +97,13 @@ def main() -> None:
                     f"{name:<48} {gamma:5.2f} {off / 1e3:5.0f} km {G[k] - G[straight]:+15.2f} "
                     f"{''.join(map(str, SEQS[k])):>9} {final[k] / 1e3:9.1f} km"
                 )
+    if args.learn:
+        for name in (
+            "(w4, w5, w6) = (2, 1, 0.5), algorithms.md §6.3",
+            "(1, 2, 0.5), hasim's default",
+        ):
+            with tempfile.TemporaryDirectory() as d:
+                print(f"learned with {name}: {learned(WEIGHTS[name], d)}")
 
 
 if __name__ == "__main__":

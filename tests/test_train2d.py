@@ -15,6 +15,7 @@ from hasim.pilots.registry import get_pilot
 from hasim.pilots.table import TablePilot
 from hasim.scenarios.crowded2d import crowded_airspace_2d
 from hasim.simulation import run_episode
+from hasim.training import runner
 from hasim.training.train2d import (
     ScenarioMix,
     Train2DConfig,
@@ -63,12 +64,22 @@ def test_training_mix_of_leads_and_alone_episodes():
     alone = ~tr.active[:, 1]
     assert 0.18 < alone.mean() < 0.32 and tr.active[:, 0].all()
     # the lead of each pair: when straight flight brings it to 5 nm
-    r0, w = tr.pos[:, 1, :2] - tr.pos[:, 0, :2], tr.vel[:, 1, :2] - tr.vel[:, 0, :2]
+    pair = ~alone
+    r0 = tr.pos[pair, 1, :2] - tr.pos[pair, 0, :2]
+    w = tr.vel[pair, 1, :2] - tr.vel[pair, 0, :2]
     a, b, c = (w * w).sum(1), 2 * (r0 * w).sum(1), (r0 * r0).sum(1) - (5 * NM) ** 2
     lead = (-b - np.sqrt(b * b - 4 * a * c)) / (2 * a)
     assert set(np.round(lead, 6)) == {20.0, 40.0, 60.0}
     counts = np.unique(np.round(lead), return_counts=True)[1]
-    assert counts.min() > 150  # each lead about a third
+    assert counts.min() > 120  # each lead about a third
+    # a lone trainee starts up to 10 km beside its track, flying parallel to it
+    o, d, p = (x[alone, 0, :2] for x in (tr.origin, tr.dest, tr.pos))
+    u = (d - o) / np.linalg.norm(d - o, axis=1, keepdims=True)
+    side = (p - o)[:, 0] * u[:, 1] - (p - o)[:, 1] * u[:, 0]
+    assert np.abs(side).max() <= 10e3 and 3.5e3 < np.abs(side).mean() < 6.5e3
+    assert (side > 0).any() and (side < 0).any()
+    psi = tr.psi[alone, 0]
+    assert np.allclose(u, np.stack([np.sin(psi), np.cos(psi)], 1), atol=1e-6)
     res = run_episode(tr, Train2DConfig().engine_params(), t_max=100.0, pilots={1: Level0Pilot()})
     assert (res.metrics["violations_total"][alone] == 0).all()
     assert (res.metrics["violations_total"][~alone] == 1).all()
@@ -226,3 +237,35 @@ def test_bad_config_values_are_named():
         Train2DConfig(level=0)
     cfg = tiny()
     assert Train2DConfig.from_dict(json.loads(json.dumps(cfg.to_dict()))) == cfg
+
+
+def test_cli_train_shipped_trains_the_twelve_variants_and_keeps_those_up_to_date(tmp_path, capsys):
+    out = tmp_path / "pol"
+    args = ["train", "--framework", "2d", "--shipped", "--max-iterations", "1", "--out", str(out)]
+    assert main(args) == 0
+    stems = sorted(p.stem for p in out.glob("2d_level*.npz"))
+    want = sorted(
+        f"2d_level{k}{s}" for s in ("", "_r1", "_r3", "_r10", "_r30", "_r100") for k in (1, 2)
+    )
+    assert stems == want
+    m = json.loads((out / "2d_level2_r30.json").read_text())
+    assert m["opponent"]["path"].endswith("2d_level1_r30.npz")
+    w = m["reward"]
+    safety = w["w_collision"] + w["w_separation"] + w["w_closing"]
+    assert safety / (w["w_destination"] + w["w_trajectory"] + w["w_effort"]) == pytest.approx(30)
+    capsys.readouterr()
+    # a second run keeps them; a deleted one is retrained, bit for bit
+    before = (out / "2d_level1_r3.npz").read_bytes()
+    (out / "2d_level1_r3.npz").unlink()
+    assert main(args) == 0
+    text = capsys.readouterr().out
+    assert text.count("is up to date") == 11 and "2d_level1_r3.npz is up to date" not in text
+    assert (out / "2d_level1_r3.npz").read_bytes() == before
+    # a level 1 that changed makes its level 2 stale (trained against another opponent)
+    (out / "2d_level1_r1.npz").write_bytes(before)
+    assert main(args) == 0
+    text = capsys.readouterr().out
+    assert text.count("is up to date") == 11 and "2d_level2_r1.npz is up to date" not in text
+    opp = json.loads((out / "2d_level2_r1.json").read_text())["opponent"]
+    assert opp["sha256"] == runner.sha256(out / "2d_level1_r1.npz")
+    assert main(["train", "--shipped", "--level", "1", "--out", str(out)]) == 2

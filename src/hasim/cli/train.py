@@ -162,6 +162,8 @@ def _run_shipped_2d(args) -> int:
             cfg = Train2DConfig(level=level, seed=args.seed)
             if ratio is not None:
                 cfg = replace(cfg, reward=cfg.reward.scaled_to_ratio(ratio))
+            if args.max_iterations is not None:
+                cfg = replace(cfg, jsj=replace(cfg.jsj, max_iterations=args.max_iterations))
             stem = policy_stem(out, level, suffix)
             opp = out / f"2d_level1{suffix}.npz" if level == 2 else None
             if _up_to_date(stem, cfg, opp):
@@ -169,9 +171,7 @@ def _run_shipped_2d(args) -> int:
                 continue
             ck = checkpoint_stem(out, level, suffix)
             resume = ck.with_name(ck.name + ".json").is_file()
-            res = train_2d(
-                cfg, out, resume=resume, max_iterations=args.max_iterations, suffix=suffix
-            )
+            res = train_2d(cfg, out, resume=resume, suffix=suffix)
             if res.interrupted:
                 return 130
     return 0

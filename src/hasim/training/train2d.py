@@ -85,8 +85,12 @@ class ScenarioMix:
     min_relative_speed: float = 10.0
     """Redraw geometries whose relative speed is below this [m/s] (near-parallel, same speed)."""
     alone_share: float = 0.1
-    """Share of the J episodes flown alone (the intruder removed): the trainee on its track in
-    empty sky, so the rows with nothing in view learn from returns without conflicts."""
+    """Share of the J episodes flown alone (the intruder removed): the trainee in empty sky,
+    so the rows with nothing in view learn from returns without conflicts."""
+    alone_offset: float = 10e3
+    """An alone trainee starts displaced from its track by a uniform distance in
+    [-alone_offset, alone_offset] [m], flying parallel to it (as after an avoidance): the rows
+    that lead back to the track get visited, not only the on-track one."""
     crowded_episodes: int = 4
     """Crowded-airspace episodes per iteration, each with one random manned trainee (they
     bring the multi-intruder messages that two-aircraft encounters never show)."""
@@ -107,6 +111,7 @@ class ScenarioMix:
             "max_miss": 0 <= self.max_miss < 5.0 * NM,
             "min_relative_speed": self.min_relative_speed > 0,
             "alone_share": 0.0 <= self.alone_share <= 1.0,
+            "alone_offset": self.alone_offset >= 0.0,
             "crowded_episodes": self.crowded_episodes >= 0,
             "crowded_t_max": self.crowded_t_max > 0,
             "crowded_n_manned": self.crowded_n_manned >= 2,
@@ -128,13 +133,15 @@ DEFAULT_JSJ = JSJConfig(
     epsilon_final=0.01,
     epsilon_decay=100.0,
     forgetting=0.9,
-    min_action_count=1.0,
-    policy_change_tol=2e-3,
+    min_action_count=0.0,
+    policy_change_tol=4e-3,
     entropy_tol=0.5,
 )
-"""The 2D learner settings: the step, forgetting and convergence rule chosen by the measured
-comparison of ``benchmarks/jsj_settings.py`` (README, "Model choices"); one budget and one
-rule for every shipped 2D policy."""
+"""The 2D learner settings: policy step decaying harmonically from 0.1 toward 0.01 (halfway
+after 100 improvements), forgetting alpha = 0.9, chosen by the measured comparison of
+``benchmarks/jsj_settings.py`` (README, "Model choices"); the convergence rule (module
+docstring): in-view rows moving less than 0.4 % of their probability mass per iteration, at
+most 0.5 bit of entropy, reward plateau. One budget and one rule for every shipped 2D policy."""
 
 
 @dataclass(frozen=True)
@@ -242,7 +249,8 @@ def encounters(
 ) -> Traffic:
     """``n`` training encounters (B = n, N = 2; the trainee is aircraft 0): the random pairs of
     :func:`~hasim.scenarios.random2d.random_encounters_2d` with ``mix``'s ranges and leads, and
-    in a share ``mix.alone_share`` of them the intruder removed (the trainee alone)."""
+    in a share ``mix.alone_share`` of them the intruder removed (the trainee alone, displaced
+    up to ``mix.alone_offset`` to the side of its track)."""
     tr = random_encounters_2d(
         rng,
         n,
@@ -258,7 +266,12 @@ def encounters(
         intruder_level=intruder_level,
     )
     if mix.alone_share > 0:
-        tr.active[rng.random(n) < mix.alone_share, 1] = False
+        alone = np.flatnonzero(rng.random(n) < mix.alone_share)
+        tr.active[alone, 1] = False
+        offset = rng.uniform(-mix.alone_offset, mix.alone_offset, alone.size)
+        psi = tr.psi[alone, 0]
+        tr.pos[alone, 0, 0] += offset * np.cos(psi)  # to the right of the track
+        tr.pos[alone, 0, 1] -= offset * np.sin(psi)
     return tr
 
 
