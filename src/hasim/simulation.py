@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .actions import apply_actions
+from .checks import episode_inputs
 from .engine import Recorder
 from .metrics import MetricsState, summarize
 from .params import EngineParams
@@ -65,6 +66,7 @@ def run_episode(
     every manned aircraft holds its heading and pitch (it acts as level-0).
     ``record_every`` (steps) keeps trajectories in the result's recorder.
     """
+    episode_inputs(traffic, t_max, record_every)
     state = SimState.start(traffic, copy=copy, record_every=record_every, t_max=t_max,
                            dt=params.dt)  # fmt: skip
     tr = state.traffic

@@ -13,21 +13,25 @@ the 4-number code of each candidate action (:data:`ACTION_CODES`) when it evalua
 Definitions (the thesis's figures are missing; these are ``algorithms.md`` §5's recommendations,
 flagged there as reconstructions):
 
-* **intruder status** = 1 when some other active aircraft j is inside the field of view and is
-  predicted, at constant velocity, to come within D_h horizontally and ``vertical_band`` (1000 ft)
-  vertically within the next ``window`` (20 s) -- "the pilot oversees a 20 s window prior to a
-  probable miss separation", a miss separation being any distance below D_h (thesis 3.3.1).
-  An intruder already inside that cylinder qualifies (predicted entry time 0). The vertical test is
-  inclusive (|dz| <= 1000 ft): an intruder exactly at the separation minimum is a threat to a
-  pilot (thesis sample encounter 1 starts at exactly 1000 ft). When several qualify, the one with
-  the earliest predicted entry is the intruder (ties: lower index). ``require_within_horizon``
-  adds the literal reading "(i) already within D_h" of §5 (off by default: with it, a 5 nm
-  horizon pilot would only see intruders once separation is already lost, and the 20 s window
-  would be void horizontally).
+* **intruder status** = 1 when some other active aircraft j inside the field of view is within
+  the distance horizon D_h (3D range, inclusive) -- thesis 3.2.1: "an intruder is detected once
+  it is within the distance horizon" -- and is predicted, at constant velocity, to be within
+  D_h horizontally and ``vertical_band`` (1000 ft) vertically within the next ``window``
+  (20 s): "the pilot oversees a 20 s window prior to a probable miss separation", a miss
+  separation being any distance below D_h (thesis 3.3.1). The vertical test is inclusive
+  (|dz| <= 1000 ft: thesis sample encounter 1 starts at exactly 1000 ft). When several
+  qualify, the intruder is the one with the earliest predicted entry, then the nearest
+  horizontally, then the lowest index. ``require_within_horizon=False`` drops the "within
+  D_h now" part (the reading before 2026-12: intruders were seen up to 20 s before they
+  reached the horizon).
 * **phi_H**: signed relative bearing of the line of sight, from the own heading, positive to the
   right; **phi_V**: elevation of the line of sight minus the own flight-path angle, positive up.
-* **beta_H**: signed angle from the ideal direction (own position -> destination, horizontal) to
-  the own heading, positive clockwise (right); **beta_V** = theta - theta_ideal.
+* **beta_H**: signed angle from the ideal direction to the own heading, positive clockwise
+  (right); **beta_V** = theta - (flight-path angle of the ideal direction). The ideal
+  direction points at an aim point on the ideal trajectory (the segment origin -> destination):
+  ``aim_distance`` (10 nm) ahead for beta_H, ``aim_distance_v`` (2 nm) ahead for beta_V, so a
+  pilot displaced from its track or its altitude sees which way it lies
+  (``ideal_reference="destination"``: the destination itself, for both).
 * **encounter types** (``encounter_type_scheme="musavi_rec"``, the default): horizontal from the
   relative heading dpsi = wrap(psi_j - psi_i) in (-180, 180] deg: C#1 (-180, -90) -> -1,
   C#2 [-90, 0) -> -0.5, C#3 [0, 90) -> +0.5, C#4 [90, 180] -> +1; vertical from
@@ -73,6 +77,8 @@ ACTION_CODES.flags.writeable = False
 DISTANCE_HORIZONS_NM = (5.0, 7.5, 10.0)
 """The thesis's three distance horizons [nm]."""
 
+IDEAL_REFERENCES = ("aim_point", "destination")
+
 
 @dataclass(frozen=True)
 class Observation3DConfig:
@@ -84,8 +90,12 @@ class Observation3DConfig:
     """Look-ahead [s] of the intruder test (thesis: 20 s window before a probable miss sep.)."""
     vertical_band: float = 1000.0 * FT
     """Vertical half-height [m] of the predicted-conflict cylinder (inclusive)."""
-    fov_h: float = 110.0 * DEG
-    """Horizontal half field of view [rad] about the own heading (pi: all around)."""
+    fov_h: float = math.pi
+    """Horizontal half field of view [rad] about the own heading (pi, the default: all around,
+    as an ADS-B traffic display shows it -- thesis 3.1: every aircraft receives the surrounding
+    traffic by ADS-B). With a cockpit-window +-110 deg (the default before 2026-12) an intruder
+    overtaking from behind, or one just passed and still inside 5 nm / 1000 ft, is unseen while
+    it costs separation: the networks then learned to climb whenever they saw nothing."""
     fov_v: float = 15.0 * DEG
     """Vertical half field of view [rad] about the own flight-path angle (pi/2: all)."""
     level_band: float = 100.0 * FT
@@ -95,13 +105,40 @@ class Observation3DConfig:
     phi_deadband: float = 1e-6
     """|phi| at or below this [rad] has sign 0 (only exactly symmetric geometries: a distant
     intruder is often well under 1 deg off the nose, and its side matters)."""
-    require_within_horizon: bool = False
-    """Also require the intruder to be within D_h (3D range) now (§5's literal item (i))."""
+    require_within_horizon: bool = True
+    """Detect an intruder only once it is within D_h (3D range, inclusive) -- thesis 3.2.1: "an
+    intruder is detected once it is within the distance horizon" -- and then only if it is
+    predicted within the vertical band inside the window. False: also detect intruders still
+    outside D_h that are predicted to enter the D_h cylinder within the window (the reading
+    before 2026-12: it sees them ``window`` s earlier)."""
+    ideal_reference: str = "aim_point"
+    """What beta measures the orientation against: ``"aim_point"`` (default) the direction to
+    the point ``aim_distance`` ahead on the ideal trajectory (the straight segment origin ->
+    destination), so an aircraft displaced from its track, or off its altitude, sees a
+    non-zero beta pointing back to it; ``"destination"`` the direction to the destination
+    itself (before 2026-12: a pilot 2,000 ft above a destination 300 km away had
+    beta_V = 0.1 deg, inside the dead band, and never came back)."""
+    aim_distance: float = 10.0 * NM
+    """Look-ahead [m] of the horizontal aim point along the ideal trajectory: a lateral offset
+    d shows as beta_H = atan(d / aim_distance) (the 0.5 deg dead band is 160 m)."""
+    aim_distance_v: float = 2.0 * NM
+    """Look-ahead [m] of the vertical aim point: an altitude offset dz shows as beta_V =
+    atan(dz / aim_distance_v) (dead band 32 m = 106 ft); a descent or climb toward the track
+    sees beta_V change sign aim_distance_v * tan(theta) before reaching it (700 ft at 3.3 deg),
+    about the overshoot of a level-off under the 10 s pitch lag."""
     encounter_type_scheme: str = "musavi_rec"
     """Key of :data:`ENCOUNTER_TYPE_SCHEMES`."""
 
     def __post_init__(self) -> None:
-        for name in ("horizon", "window", "vertical_band", "fov_h", "fov_v"):
+        if self.ideal_reference not in IDEAL_REFERENCES:
+            raise ValueError(
+                f"Observation3DConfig.ideal_reference: unknown value {self.ideal_reference!r}; "
+                f"expected one of {IDEAL_REFERENCES}"
+            )
+        for name in (
+            "horizon", "window", "vertical_band", "fov_h", "fov_v", "aim_distance",
+            "aim_distance_v",
+        ):  # fmt: skip
             v = getattr(self, name)
             if not (isinstance(v, int | float) and v > 0 and math.isfinite(v)):
                 raise ValueError(
@@ -149,6 +186,8 @@ class Features3D:
     enc_h: np.ndarray  # (n,) code in {-1, -0.5, 0, 0.5, 1}
     enc_v: np.ndarray  # (n,)
     prev_action: np.ndarray  # (n,) int action code 0..4
+    track_h: np.ndarray  # (n,) m: horizontal distance from the ideal trajectory (the segment)
+    track_v: np.ndarray  # (n,) m: |altitude - the ideal trajectory's altitude abeam|
 
 
 def wrap_angle(a: np.ndarray) -> np.ndarray:
@@ -222,6 +261,36 @@ def _entry_time(rx, ry, rz, wx, wy, wz, radius, band):
     return np.where(t_in <= t_out, t_in, np.inf), t_out
 
 
+def track_offsets(
+    origin: np.ndarray, dest: np.ndarray, pos: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """(n,) horizontal and vertical distance [m] of pos from the ideal trajectory (the segment
+    origin -> destination; the vertical one abeam of the position, clamped to the segment)."""
+    u = dest - origin
+    L2 = u[:, 0] ** 2 + u[:, 1] ** 2
+    safe = np.where(L2 > 0, L2, 1.0)
+    s = ((pos[:, 0] - origin[:, 0]) * u[:, 0] + (pos[:, 1] - origin[:, 1]) * u[:, 1]) / safe
+    s = np.where(L2 > 0, np.clip(s, 0.0, 1.0), 1.0)
+    foot = origin + s[:, None] * u
+    return np.hypot(pos[:, 0] - foot[:, 0], pos[:, 1] - foot[:, 1]), np.abs(pos[:, 2] - foot[:, 2])
+
+
+def ideal_reference_point(
+    origin: np.ndarray, dest: np.ndarray, pos: np.ndarray, aim_distance: float, reference: str
+) -> np.ndarray:
+    """(n, 3) point beta is measured against: the destination, or the aim point
+    ``aim_distance`` [m] ahead (horizontally) of the position's projection on the segment
+    origin -> destination, clamped to the segment (its altitude is the segment's there)."""
+    if reference == "destination":
+        return dest
+    u = dest - origin
+    L = np.hypot(u[:, 0], u[:, 1])
+    safe = np.where(L > 0, L, 1.0)
+    along = ((pos[:, 0] - origin[:, 0]) * u[:, 0] + (pos[:, 1] - origin[:, 1]) * u[:, 1]) / safe
+    frac = np.clip((along + aim_distance) / safe, 0.0, 1.0)
+    return np.where(L[:, None] > 0, origin + frac[:, None] * u, dest)
+
+
 def features_3d(
     traffic: Traffic,
     params: EngineParams,
@@ -245,11 +314,16 @@ def features_3d(
         raise ValueError(f"horizon must have shape ({n},); got {D.shape}")
     pos_i, vel_i = traffic.pos[b, i], traffic.vel[b, i]  # (n, 3)
     psi_i, th_i = traffic.psi[b, i], traffic.theta[b, i]
-    # own orientation relative to the ideal trajectory (own position -> destination)
-    to_dest = traffic.dest[b, i] - pos_i
-    hd = np.hypot(to_dest[:, 0], to_dest[:, 1])
-    beta_h = wrap_angle(psi_i - np.arctan2(to_dest[:, 0], to_dest[:, 1]))
-    beta_v = th_i - np.arctan2(to_dest[:, 2], hd)
+    # own orientation relative to the ideal trajectory
+    origin, dest = traffic.origin[b, i], traffic.dest[b, i]
+    ref_h = ideal_reference_point(origin, dest, pos_i, config.aim_distance, config.ideal_reference)
+    ref_v = ideal_reference_point(
+        origin, dest, pos_i, config.aim_distance_v, config.ideal_reference
+    )
+    track_h, track_v = track_offsets(origin, dest, pos_i)
+    to_h, to_v = ref_h - pos_i, ref_v - pos_i
+    beta_h = wrap_angle(psi_i - np.arctan2(to_h[:, 0], to_h[:, 1]))
+    beta_v = th_i - np.arctan2(to_v[:, 2], np.hypot(to_v[:, 0], to_v[:, 1]))
     # every other aircraft of the same episode: (n, N)
     rel = traffic.pos[b] - pos_i[:, None, :]
     w = traffic.vel[b] - vel_i[:, None, :]
@@ -265,12 +339,19 @@ def features_3d(
     )
     # (a hair of tolerance: scenarios place the entry exactly `window` s ahead)
     ok = other & in_fov & (t_in <= config.window * (1.0 + 1e-9) + 1e-9)
-    if config.require_within_horizon:
-        ok &= np.sqrt(rh * rh + rz * rz) < D[:, None]
+    if config.require_within_horizon:  # inclusive: encounters start exactly at the entry
+        ok &= np.sqrt(rh * rh + rz * rz) <= D[:, None] * (1.0 + 1e-9)
     t_ok = np.where(ok, t_in, np.inf)
-    j = np.argmin(t_ok, axis=1) if N else np.zeros(n, dtype=int)
     rows = np.arange(n)
-    status = np.isfinite(t_ok[rows, j]) if N else np.zeros(n, dtype=bool)
+    if N:
+        # the intruder: earliest predicted entry; among equals (all already inside: t = 0)
+        # the nearest horizontally, then the lowest index
+        first = ok & (t_ok <= t_ok.min(axis=1, keepdims=True))
+        j = np.argmin(np.where(first, rh, np.inf), axis=1)
+        status = ok[rows, j]
+    else:
+        j = np.zeros(n, dtype=int)
+        status = np.zeros(n, dtype=bool)
     dpsi = traffic.psi[b, j] - psi_i
     dh = rz[rows, j]
     dhdot = w[rows, j, 2]
@@ -289,6 +370,8 @@ def features_3d(
         enc_h=np.where(status, enc_h, zero),
         enc_v=np.where(status, enc_v, zero),
         prev_action=traffic.prev_action[b, i].astype(np.int64),
+        track_h=track_h,
+        track_v=track_v,
     )
 
 

@@ -35,7 +35,6 @@ order; its state is part of every checkpoint.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -464,15 +463,7 @@ def format_log(log: dict, elapsed: float) -> str:
 
 
 def train_2d(
-    config: Train2DConfig | None = None,
-    out_dir: str | Path = ".",
-    *,
-    resume: bool = False,
-    opponent: str | Path | None = None,
-    max_iterations: int | None = None,
-    progress: Callable[[str], None] | None = print,
-    stop: Callable[[TrainState], bool] | None = None,
-    suffix: str = "",
+    config: Train2DConfig | None = None, out_dir: str | Path = ".", **options
 ) -> TrainOutcome:
     """Train (or, with ``resume``, continue) the level-``config.level`` 2D table policy.
 
@@ -480,19 +471,11 @@ def train_2d(
     and ``OUT/2d_level{k}.checkpoint.npz/.json`` every ``checkpoint_every`` iterations and on
     interruption (Ctrl-C, or ``stop(state)`` returning True after an iteration); the checkpoint
     is removed once the policy is written. On resume the checkpoint's config is used;
-    ``max_iterations`` overrides ``jsj.max_iterations`` in both cases. ``suffix`` names a
-    variant (e.g. :func:`ratio_suffix`): ``OUT/2d_level{k}{suffix}``, trained against
-    ``OUT/2d_level{k-1}{suffix}``.
+    ``max_iterations`` overrides ``jsj.max_iterations`` in both cases.
+
+    (``options``: ``resume``, ``opponent``, ``max_iterations``, ``progress``, ``stop`` and
+    ``suffix`` of :func:`hasim.training.runner.train`: ``suffix`` names a variant, e.g.
+    :func:`ratio_suffix`: ``OUT/2d_level{k}{suffix}``, trained against
+    ``OUT/2d_level{k-1}{suffix}``.)
     """
-    return runner.train(
-        ALGORITHM,
-        config,
-        out_dir,
-        resume=resume,
-        opponent=opponent,
-        max_iterations=max_iterations,
-        progress=progress,
-        stop=stop,
-        default_config=Train2DConfig,
-        suffix=suffix,
-    )
+    return runner.train(ALGORITHM, config, out_dir, default_config=Train2DConfig, **options)
