@@ -10,10 +10,11 @@ flying straight, the best sequence and its final distance from the track. A gain
 with sequence 11111111 means no manoeuvre back ever pays.
 
 ``--learn`` then checks the same through the learner: a level-1 policy trained (150
-iterations of 200 episodes, the shipped learner settings) on alone episodes only -- the trainee
-displaced up to 10 km from its track, nothing in view -- with the old weights (2, 1, 0.5) and
-with hasim's (1, 2, 0.5); printed: its distance from the track 20 min after a 5 / 10 km
-displacement, and its mean deviation alone on its track for 30 min.
+iterations of 200 episodes, the shipped learner settings, no convergence stop) on alone
+episodes only -- the trainee displaced up to 10 km from its track, nothing in view -- with
+the old weights (2, 1, 0.5) and with hasim's (1, 2, 0.5); printed: its distance from the
+track 20 min after a 5 / 10 km displacement, and its mean deviation alone on its track for
+30 min.
 
     PYTHONPATH=src python benchmarks/return_to_track.py [--learn]
 """
@@ -71,7 +72,9 @@ def learned(w: Reward2DConfig, out: str) -> str:
     from hasim.training.evaluate2d import alone_in_empty_sky, back_to_track
     from hasim.training.train2d import DEFAULT_JSJ, ScenarioMix, Train2DConfig, train_2d
 
-    jsj = replace(DEFAULT_JSJ, episodes_per_iteration=200, max_iterations=150)
+    jsj = replace(
+        DEFAULT_JSJ, episodes_per_iteration=200, max_iterations=150, policy_change_tol=0.0
+    )
     cfg = Train2DConfig(
         level=1, reward=w, jsj=jsj, scenarios=ScenarioMix(alone_share=1.0, crowded_episodes=0)
     )

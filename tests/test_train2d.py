@@ -72,11 +72,13 @@ def test_training_mix_of_leads_and_alone_episodes():
     assert set(np.round(lead, 6)) == {20.0, 40.0, 60.0}
     counts = np.unique(np.round(lead), return_counts=True)[1]
     assert counts.min() > 120  # each lead about a third
-    # a lone trainee starts up to 10 km beside its track, flying parallel to it
+    # a lone trainee starts on its track or up to 10 km beside it, flying parallel to it
     o, d, p = (x[alone, 0, :2] for x in (tr.origin, tr.dest, tr.pos))
     u = (d - o) / np.linalg.norm(d - o, axis=1, keepdims=True)
     side = (p - o)[:, 0] * u[:, 1] - (p - o)[:, 1] * u[:, 0]
-    assert np.abs(side).max() <= 10e3 and 3.5e3 < np.abs(side).mean() < 6.5e3
+    on = np.abs(side) < 1e-6
+    assert 0.35 < on.mean() < 0.65  # half of them on their track
+    assert np.abs(side).max() <= 10e3 and 3.5e3 < np.abs(side[~on]).mean() < 6.5e3
     assert (side > 0).any() and (side < 0).any()
     psi = tr.psi[alone, 0]
     assert np.allclose(u, np.stack([np.sin(psi), np.cos(psi)], 1), atol=1e-6)

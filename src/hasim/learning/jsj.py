@@ -67,6 +67,10 @@ class JSJConfig:
     entropy_tol: float | None = None
     """None: no entropy condition. Else converged also needs the visit-weighted mean entropy
     of the visited rows [bits] at most this."""
+    converge_below_epsilon: float | None = None
+    """None: the convergence rule is tested from the start. Else only once the policy step
+    has decayed to at most this (the exploration annealed; with a step still large the rows
+    keep a non-greedy mass of about eps that the rule would not see)."""
     reward_window: int = 10
     """Moving-average window (iterations) for the episode-reward plateau test."""
     reward_plateau_tol: float = 0.02
@@ -85,6 +89,8 @@ class JSJConfig:
             "forgetting": 0.0 <= self.forgetting <= 1.0,
             "min_action_count": self.min_action_count >= 0.0,
             "entropy_tol": self.entropy_tol is None or self.entropy_tol >= 0.0,
+            "converge_below_epsilon": self.converge_below_epsilon is None
+            or self.converge_below_epsilon > 0.0,
             "beta_cutoff": 0.0 <= self.beta_cutoff < 1.0,
             "episodes_per_iteration": self.episodes_per_iteration >= 1,
             "max_iterations": self.max_iterations >= 1,
@@ -420,6 +426,10 @@ def train(
         if (
             change < config.policy_change_tol
             and (config.entropy_tol is None or entropy <= config.entropy_tol)
+            and (
+                config.converge_below_epsilon is None
+                or config.epsilon_at(it - 1) <= config.converge_below_epsilon
+            )
             and _plateau(means, config.reward_window, config.reward_plateau_tol)
         ):
             result.converged = True

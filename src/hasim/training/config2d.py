@@ -34,13 +34,16 @@ class ScenarioMix:
     """Predicted miss distance (no manoeuvres) uniform in [-max_miss, max_miss] [m]; < 5 nm."""
     min_relative_speed: float = 10.0
     """Redraw geometries whose relative speed is below this [m/s] (near-parallel, same speed)."""
-    alone_share: float = 0.1
+    alone_share: float = 0.2
     """Share of the J episodes flown alone (the intruder removed): the trainee in empty sky,
-    so the rows with nothing in view learn from returns without conflicts."""
+    so the rows with nothing in view learn from returns without conflicts (elsewhere their
+    returns carry the noise of conflicts to come, which no turn in empty sky can avoid)."""
+    alone_on_track: float = 0.5
+    """Share of the alone episodes that start on the track; the others start displaced."""
     alone_offset: float = 10e3
-    """An alone trainee starts displaced from its track by a uniform distance in
-    [-alone_offset, alone_offset] [m], flying parallel to it (as after an avoidance): the rows
-    that lead back to the track get visited, not only the on-track one."""
+    """A displaced alone trainee starts a uniform distance in [-alone_offset, alone_offset]
+    [m] beside its track, flying parallel to it (as after an avoidance): the rows that lead
+    back to the track get visited, not only the on-track one."""
     crowded_episodes: int = 4
     """Crowded-airspace episodes per iteration, each with one random manned trainee (they
     bring the multi-intruder messages that two-aircraft encounters never show)."""
@@ -61,6 +64,7 @@ class ScenarioMix:
             "max_miss": 0 <= self.max_miss < 5.0 * NM,
             "min_relative_speed": self.min_relative_speed > 0,
             "alone_share": 0.0 <= self.alone_share <= 1.0,
+            "alone_on_track": 0.0 <= self.alone_on_track <= 1.0,
             "alone_offset": self.alone_offset >= 0.0,
             "crowded_episodes": self.crowded_episodes >= 0,
             "crowded_t_max": self.crowded_t_max > 0,
@@ -86,12 +90,14 @@ DEFAULT_JSJ = JSJConfig(
     min_action_count=0.0,
     policy_change_tol=4e-3,
     entropy_tol=0.5,
+    converge_below_epsilon=0.02,
 )
 """The 2D learner settings: policy step decaying harmonically from 0.1 toward 0.01 (halfway
 after 100 improvements), forgetting alpha = 0.9, chosen by the measured comparison of
 ``benchmarks/jsj_settings.py`` (README, "Model choices"); the convergence rule (module
-docstring): in-view rows moving less than 0.4 % of their probability mass per iteration, at
-most 0.5 bit of entropy, reward plateau. One budget and one rule for every shipped 2D policy."""
+docstring), tested once the step has annealed to 0.02 (800 improvements): in-view rows moving
+less than 0.4 % of their probability mass per iteration, at most 0.5 bit of entropy, reward
+plateau. One budget and one rule for every shipped 2D policy."""
 
 
 @dataclass(frozen=True)

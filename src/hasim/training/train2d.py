@@ -19,7 +19,8 @@
    rule or after ``jsj.max_iterations``, checkpoints every ``checkpoint_every`` iterations and
    on Ctrl-C, and ``resume=True`` gives bit-for-bit the result of an uninterrupted run.
 
-**Convergence rule** (:func:`converged`), on the messages with an intruder in view (at least
+**Convergence rule** (:func:`converged`), tested once the policy step eps_t has annealed to
+``jsj.converge_below_epsilon``, on the messages with an intruder in view (at least
 one observation region full: the rows that decide conflicts; empty-sky messages are visited
 far more often and would dominate any average): over the last ``jsj.reward_window``
 iterations, the mean of the visit-weighted total-variation policy change of those rows is
@@ -94,8 +95,9 @@ def encounters(
 ) -> Traffic:
     """``n`` training encounters (B = n, N = 2; the trainee is aircraft 0): the random pairs of
     :func:`~hasim.scenarios.random2d.random_encounters_2d` with ``mix``'s ranges and leads, and
-    in a share ``mix.alone_share`` of them the intruder removed (the trainee alone, displaced
-    up to ``mix.alone_offset`` to the side of its track)."""
+    in a share ``mix.alone_share`` of them the intruder removed (the trainee alone: on its
+    track, or in a share ``1 - mix.alone_on_track`` displaced up to ``mix.alone_offset``
+    beside it)."""
     tr = random_encounters_2d(
         rng,
         n,
@@ -114,6 +116,7 @@ def encounters(
         alone = np.flatnonzero(rng.random(n) < mix.alone_share)
         tr.active[alone, 1] = False
         offset = rng.uniform(-mix.alone_offset, mix.alone_offset, alone.size)
+        offset[rng.random(alone.size) < mix.alone_on_track] = 0.0
         psi = tr.psi[alone, 0]
         tr.pos[alone, 0, 0] += offset * np.cos(psi)  # to the right of the track
         tr.pos[alone, 0, 1] -= offset * np.sin(psi)
@@ -248,6 +251,8 @@ def converged(curve: list[dict], jsj: JSJConfig) -> bool:
     """The convergence rule of the module docstring on the training curve so far."""
     w = jsj.reward_window
     if len(curve) < 2 * w:
+        return False
+    if jsj.converge_below_epsilon is not None and curve[-1]["epsilon"] > jsj.converge_below_epsilon:
         return False
     last = curve[-w:]
     change = [c["conflict_change"] for c in last]
