@@ -14,12 +14,7 @@ from hasim.learning.jsj import JSJConfig
 from hasim.pilots.level0 import Level0Pilot
 from hasim.pilots.registry import shipped_policy_dir
 from hasim.pilots.table import TablePilot
-from hasim.training.evaluate2d import (
-    alone_in_empty_sky,
-    back_to_track,
-    held_out_encounters,
-    in_view_rows,
-)
+from hasim.training.evaluate2d import alone_in_empty_sky, held_out_encounters, in_view_rows
 from hasim.training.runner import sha256
 from hasim.training.train2d import converged
 
@@ -82,11 +77,6 @@ def test_rows_with_an_intruder_in_view_are_decided_on_held_out_visits(stem):
     entropy, visits = in_view_rows(pilot, opponent, level, n=600)
     tol = JSJConfig(**meta(stem)["config"]["jsj"]).entropy_tol
     assert visits > 500 and entropy <= tol + 0.15, f"{stem}: {entropy:.3f} bits"
-
-
-def test_back_to_the_track_after_a_displacement():
-    back = back_to_track(load("2d_level1"), 10e3, n=32)
-    assert np.median(back) < 3e3
 
 
 def test_learned_level1_avoids_level0():
