@@ -339,3 +339,56 @@ def test_callback_can_stop_training(tmp_path) -> None:
     assert len(res.curve["reward"]) == 3 and res.mlp.metadata["seed"] == 0
     assert json.loads((tmp_path / "c.json").read_text())["episode"] == 3  # saved on stop
     assert "episode 3/8" in str(nfq.Progress(3, 8, -1.0, -1.0, 0.5, 10, 0.1, False, 0.0))
+
+
+@needs_torch
+def test_an_episode_ends_at_its_terminal_transition() -> None:
+    # every action of this Chain ends the episode: episodes are one transition long, and the
+    # buffer holds exactly those (nothing is stepped after a terminal state)
+    class EveryStepTerminal(Chain):
+        def step(self, action: int) -> tuple[np.ndarray, float, bool]:
+            s2, r, _ = super().step(action)
+            return s2, r, True
+
+    cfg = NFQConfig(
+        n_episodes=4, max_episode_steps=12, rprop_epochs=2, convergence_window=0, hidden_sizes=(4,)
+    )
+    res = train(EveryStepTerminal(), cfg, seed=1)
+    assert res.curve["length"] == [1, 1, 1, 1]
+    assert res.curve["buffer"] == [1, 2, 3, 4]
+    assert res.curve["reward"] == [-1.0] * 4
+
+
+def test_mlp_needs_one_bias_vector_per_weight_matrix() -> None:
+    with pytest.raises(ValueError, match="one bias vector per weight matrix, got 2/1"):
+        MLP(weights=(np.zeros((2, 3)), np.zeros((3, 1))), biases=(np.zeros(3),))
+    with pytest.raises(ValueError, match="one bias vector per weight matrix, got 0/0"):
+        MLP(weights=(), biases=())
+
+
+@needs_torch
+def test_an_environment_without_goal_states_trains_without_hints() -> None:
+    # hint-to-goal is off by default (docs/algorithms.md §2.4), and sample_goal_states is optional
+    class NoGoal:
+        n_actions, action_codes = 2, np.eye(2)
+
+        def reset(self, rng):
+            return np.zeros(3)
+
+        def step(self, action):
+            return np.ones(3), 1.0, True
+
+    res = train(NoGoal(), NFQConfig(n_episodes=2, rprop_epochs=2, convergence_window=0), seed=0)
+    assert res.curve["length"] == [1, 1]
+
+
+@pytest.mark.parametrize("level", [1, 2])
+def test_the_shipped_3d_networks_load(level) -> None:
+    # format hasim-mlp version 1 on disk; a reader of another version would refuse them
+    from hasim.observation.observe3d import N_OBS
+    from hasim.pilots.registry import shipped_stem
+
+    stem = shipped_stem("3d", level)
+    assert json.loads(stem.with_suffix(".json").read_text())["format_version"] == 1
+    net = MLP.load(stem)
+    assert net.forward(np.zeros((2, N_OBS + 4))).shape == (2, 1)

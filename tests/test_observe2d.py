@@ -1,4 +1,4 @@
-"""The 2D observation on hand-built geometries (thesis 2.2.1, algorithms.md §1.5).
+"""The 2D observation on hand-built geometries (thesis 2.2.1, docs/algorithms.md §1.5).
 
 Expected region codes come from hand geometry or from an independent oracle (dense time
 sampling of the straight-line relative motion, sectors computed in degrees), never from the
@@ -220,3 +220,58 @@ def test_config_errors_name_the_field():
         Observation2DConfig(fov_deg=0.0)
     cfg = Observation2DConfig(fov_deg=180.0)
     assert Observation2DConfig.from_dict(cfg.to_dict()) == cfg
+    for window in (0.0, -20.0):  # a look-ahead window is a positive duration (or None)
+        with pytest.raises(ValueError, match="window"):
+            Observation2DConfig(window=window)
+
+
+@pytest.mark.parametrize("ring,radius", [(0, 1 * NM), (1, 5 * NM)])
+def test_intruder_exactly_at_a_ring_radius_is_inside_that_ring(ring, radius):
+    # the ring is the first radius >= |r(t*)|, inclusive up to boundary_rtol (the encounters
+    # start exactly T_w before the predicted loss of separation, |r(t*)| = 5 nm analytically).
+    # Same velocity as the observer: the relative position is fixed, t* = 0, |r| = radius
+    for factor in (1.0, 1.0 + 0.5e-9):
+        tr = traffic([(0, 0), (0, radius * factor)], [0, 0], [200, 200])
+        want = [0] * 6
+        want[ring * 3 + 1] = 1  # front sector, same heading: approach quadrant 1
+        assert observe(tr).regions[0].tolist() == want, factor
+    # clearly beyond the tolerance it is the next ring out (or unseen beyond 5 nm)
+    tr = traffic([(0, 0), (0, radius * (1.0 + 1e-6))], [0, 0], [200, 200])
+    want = [0] * 6
+    if ring == 0:
+        want[OUTER_FRONT] = 1
+    assert observe(tr).regions[0].tolist() == want
+
+
+def test_message_fields_in_their_documented_places_when_bta_differs_from_bda():
+    # 3 km right of a north-south track heading north (see the hand-built BTA/BDA cases):
+    # BTA = left, BDA = straight; an intruder dead ahead, almost head-on: outer front, code 2
+    tr = traffic(
+        [(3000, 0), (3000, 12e3)], [0, 170], [200, 200], dest=(0, 100e3), origin=(0, -50e3)
+    )
+    tr.prev_action[0, 0] = RIGHT
+    o = observe(tr)
+    assert (o.bta[0], o.bda[0], o.prev[0]) == (LEFT, STRAIGHT, RIGHT)
+    assert o.regions[0].tolist() == [0, 0, 0, 0, 2, 0]
+    # idx = ((((((o1*5+o2)*5+o3)*5+o4)*5+o5)*5+o6)*3+BTA)*3+BDA)*3+prev (message2d docstring)
+    want = ((((((0 * 5 + 0) * 5 + 0) * 5 + 0) * 5 + 2) * 5 + 0) * 3 + LEFT) * 3 + STRAIGHT
+    assert o.messages[0] == want * 3 + RIGHT
+
+
+def test_bda_points_at_a_destination_abeam():
+    # heading north, destination 100 km due east (or west): turning toward it is best
+    o = observe(traffic([(0, 0)], [0], [200], dest=(100e3, 0.0), origin=(0, -50e3)))
+    assert o.bda[0] == RIGHT
+    o = observe(traffic([(0, 0)], [0], [200], dest=(-100e3, 0.0), origin=(0, -50e3)))
+    assert o.bda[0] == LEFT
+
+
+def test_distance_to_a_short_track_segment():
+    from hasim.observation.observe2d import distance_to_track
+
+    # segment (0, 0)-(0.5, 0) [m]: the point (0.25, 1) is 1 m from its middle, (2, 0) 1.5 m
+    # beyond its end, (-3, 4) 5 m from its start
+    d = distance_to_track(np.array([[0.25, 1.0], [2.0, 0.0], [-3.0, 4.0]]), [0.0, 0.0], [0.5, 0.0])
+    np.testing.assert_allclose(d, [1.0, 1.5, 5.0], rtol=1e-12)
+    # a zero-length track is its point
+    assert distance_to_track(np.array([3.0, 4.0]), [0.0, 0.0], [0.0, 0.0]) == pytest.approx(5.0)

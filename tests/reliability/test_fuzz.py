@@ -251,7 +251,7 @@ def test_fuzz_command_lines(workdir, data, monkeypatch):
     if not fifo.exists():
         os.mkfifo(fifo)
         (workdir / "FILE").write_text("a file, not a directory")
-    import hasim.cli.encounter as enc
+    import hasim.simulation as enc  # the CLI simulates through hasim.api -> run_episode
 
     # an output refused after the simulation would be a failure of this test too
     monkeypatch.setattr(enc, "run_episode", lambda *a, **k: pytest.fail("simulated"))

@@ -150,32 +150,33 @@ def test_scenario_build_on_a_full_disk_keeps_the_old_file(cli, in_tmp, monkeypat
 
 
 def test_encounter_out_fifo_is_refused_before_the_run(cli, in_tmp, monkeypatch):
-    os.mkfifo(in_tmp / "pipe")
-    import hasim.cli.encounter as enc
+    os.mkfifo(in_tmp / "pipe.parquet")
+    import hasim.simulation as enc  # the CLI simulates through hasim.api -> run_episode
 
     def boom(*a, **k):
         raise AssertionError("simulated although the output is refused")
 
     monkeypatch.setattr(enc, "run_episode", boom)
-    res = cli("encounter", "--angle", "90", "--out", in_tmp / "pipe")
+    res = cli("encounter", "--angle", "90", "--out", in_tmp / "pipe.parquet")
     res.assert_one_line_error("pipe", "FIFO")
-    assert stat.S_ISFIFO((in_tmp / "pipe").lstat().st_mode)
+    assert stat.S_ISFIFO((in_tmp / "pipe.parquet").lstat().st_mode)
 
 
 @pytest.mark.parametrize("opt", ["--out", "--plot"])
 def test_bad_output_paths_fail_first_in_one_line(cli, in_tmp, monkeypatch, opt):
     (in_tmp / "FILE").write_text("keep")
-    import hasim.cli.encounter as enc
+    import hasim.simulation as enc  # the CLI simulates through hasim.api -> run_episode
 
     monkeypatch.setattr(enc, "run_episode", lambda *a, **k: 1 / 0)
     before = snapshot(in_tmp)
-    res = cli("encounter", "--angle", "90", opt, in_tmp / "FILE" / "x.png")
-    res.assert_one_line_error("FILE/x.png", "parent of this path is a file")
+    name = "x.parquet" if opt == "--out" else "x.png"
+    res = cli("encounter", "--angle", "90", opt, in_tmp / "FILE" / name)
+    res.assert_one_line_error(f"FILE/{name}", "parent of this path is a file")
     assert snapshot(in_tmp) == before
 
 
 def test_unwritable_directory(cli, in_tmp, monkeypatch):
-    import hasim.cli.encounter as enc
+    import hasim.simulation as enc  # the CLI simulates through hasim.api -> run_episode
 
     monkeypatch.setattr(enc, "run_episode", lambda *a, **k: 1 / 0)
     res = cli("encounter", "--angle", "90", "--out", "/proc/hasim-test/e.parquet")

@@ -15,7 +15,7 @@ For each distance horizon (5, 7.5, 10 nm) the same ``n`` random encounters
 =============  =========================================================================
 
 An episode ends when the pair is past CPA and beyond max(D_h, 5 nm) horizontally (the training
-episode's end, ``algorithms.md`` §2.4) or at ``t_max``. A *violation* is a loss of the 5 nm /
+episode's end, ``docs/algorithms.md`` §2.4) or at ``t_max``. A *violation* is a loss of the 5 nm /
 1000 ft separation at any step (metrics ``violations_manned_manned > 0``). Each encounter is
 classified once per horizon as *difficult to resolve* (no joint action sequence of the
 two-decision tree avoids a violation, :func:`~hasim.scenarios.random3d.difficult_to_resolve`);
@@ -42,7 +42,6 @@ from ..io.safe_write import save_figure, write_atomic, write_parquet, write_text
 from ..observation.observe3d import DISTANCE_HORIZONS_NM, Observation3DConfig
 from ..pilots.base import Pilot
 from ..pilots.dynamic import DynamicLevelK, DynamicLevelKConfig
-from ..pilots.level0 import Level0Pilot
 from ..scenarios.random3d import (
     Random3DConfig,
     difficult_to_resolve,
@@ -112,9 +111,9 @@ class EncounterEnd:
 
 def default_pilots() -> dict[int, Pilot]:
     """Level 0 and the shipped level-1/2 networks."""
-    from ..pilots.nfq import NFQPilot
+    from ..pilots.resolve import resolve_pilots
 
-    return {0: Level0Pilot(), 1: NFQPilot.shipped(1), 2: NFQPilot.shipped(2)}
+    return resolve_pilots("3d", (0, 1, 2)).pilots
 
 
 def run_violation_rates(

@@ -4,7 +4,7 @@
 and ``act`` samples one action per message from the table (one uniform draw each, so runs are
 reproducible for a given generator); ``decide`` does both in one compiled call
 (:mod:`hasim.pilots.decide2d`), bit for bit, and is what the simulation uses. Messages never
-visited in training are uniform (the algorithm's own default, algorithms.md §1.3) or, with
+visited in training are uniform (the algorithm's own default, docs/algorithms.md §1.3) or, with
 ``unvisited="bda"``, the best destination action.
 
 Importing this module registers the shipped policies as pilots ``level1`` and ``level2`` of

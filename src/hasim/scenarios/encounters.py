@@ -39,6 +39,7 @@ class Scenario:
     box: tuple[float, float, float, float] | None = None  # (xmin, xmax, ymin, ymax) m
     name: str = ""
     report: dict | None = None  # how the builder made it (JSON-able), if it says
+    labels: tuple[str, ...] = ()  # one name (e.g. callsign) per aircraft, if known
 
 
 def box_exits(p: np.ndarray, u: np.ndarray, box) -> np.ndarray:
