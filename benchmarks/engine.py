@@ -10,7 +10,9 @@ pilots deciding every 20 s (2D) / 5 s (3D)):
 
 The floor is a bare numba loop doing only the kinematics (exact heading lag
 for manned, velocity lag for UAS) and an all-pairs distance/LoS test, with
-no SAA, no metrics bookkeeping and no pilots. Ratio = full time / floor time.
+no SAA, no metrics bookkeeping and no pilots. Ratio = full time / floor time. Times are CPU
+time of this process (a shared machine's other load is not counted), full and floor runs
+interleaved, medians of ``--repeats``.
 
 BlueSky reference (TU Delft; measured on this machine class by the team with
 its C++ conflict detection and MVP resolution, dt = 1 s): 2 aircraft
@@ -111,17 +113,17 @@ def floor_kernel(n_steps, dt, pos, psi, psi_cmd, vel, vel_cmd, speed, is_uas, se
 
 
 def time_full(tr, p, t_max):
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     res = run_episode(tr, p, t_max=t_max, rng=0)
-    return time.perf_counter() - t0, res
+    return time.process_time() - t0, res
 
 
 def time_floor(tr, n_steps):
     t = tr.copy()
     args = (t.pos, t.psi, t.psi_cmd, t.vel, t.vel.copy(), t.speed, t.is_uas, 5 * NM, 1000 * FT)
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     floor_kernel(n_steps, 1.0, *args)
-    return time.perf_counter() - t0
+    return time.process_time() - t0
 
 
 def main():
@@ -147,8 +149,10 @@ def main():
     )
     for name, (tr, p) in cases.items():
         B, N = tr.shape
-        full = [time_full(tr, p, t_max)[0] for _ in range(a.repeats)]
-        floor = [time_floor(tr, n_steps) for _ in range(a.repeats)]
+        full, floor = [], []
+        for _ in range(a.repeats):  # interleaved: both see the same load on a shared machine
+            full.append(time_full(tr, p, t_max)[0])
+            floor.append(time_floor(tr, n_steps))
         f, fl = statistics.median(full), statistics.median(floor)
         ac_steps = B * N * n_steps / f
         ms_step = f / n_steps * 1e3

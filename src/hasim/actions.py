@@ -15,6 +15,7 @@ This module sits below observations and pilots: both use the codes, neither owns
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from .dynamics import TWO_PI
 from .params import EngineParams
@@ -30,7 +31,30 @@ PITCH_EPS = 1e-9  # rad: a pitch command within this of 0 counts as level
 def apply_actions(
     traffic: Traffic, mask: np.ndarray, actions: np.ndarray, params: EngineParams
 ) -> None:
-    """Turn actions of the masked aircraft (row-major order) into heading/pitch commands."""
+    """Turn actions of the masked aircraft (row-major order) into heading/pitch commands
+    (compiled; :func:`apply_actions_reference` is the same in numpy)."""
+    a = np.asarray(actions)
+    if a.ndim != 1:
+        n = int(np.count_nonzero(mask))
+        raise ValueError(f"pilot returned {a.shape} actions for {n} aircraft")
+    t = traffic
+    status = _apply_kernel(
+        np.asarray(mask, dtype=bool), a if a.dtype.kind in "iu" else a.astype(np.int64),
+        t.psi, t.psi_cmd,
+        t.theta_cmd, t.prev_action, float(params.heading_step),
+        float(min(params.pitch_step, params.pitch_limit)), bool(params.vertical),
+    )  # fmt: skip
+    if status == _WRONG_COUNT:
+        n = int(np.count_nonzero(mask))
+        raise ValueError(f"pilot returned {a.shape} actions for {n} aircraft")
+    if status == _BAD_CODE:
+        raise ValueError(f"action codes must be 0..{PITCH_DOWN}; got {sorted(set(a.tolist()))}")
+
+
+def apply_actions_reference(
+    traffic: Traffic, mask: np.ndarray, actions: np.ndarray, params: EngineParams
+) -> None:
+    """:func:`apply_actions` in numpy (the reference of its differential test)."""
     a = np.asarray(actions)
     n = int(mask.sum())
     if a.shape != (n,):
@@ -51,3 +75,53 @@ def apply_actions(
         up = np.where(tc < -PITCH_EPS, 0.0, step)  # descending -> level, else climb
         down = np.where(tc > PITCH_EPS, 0.0, -step)  # climbing -> level, else descend
         traffic.theta_cmd[mask] = np.where(a == PITCH_UP, up, np.where(a == PITCH_DOWN, down, tc))
+
+
+_OK, _WRONG_COUNT, _BAD_CODE = 0, 1, 2
+
+
+@njit(cache=True)
+def _apply_kernel(mask, a, psi, psi_cmd, theta_cmd, prev, step, pitch, vertical):
+    """apply_actions over (B, N) in place; returns _OK, or an error code before writing.
+
+    The same arithmetic as the numpy reference: once any masked aircraft turns or changes
+    pitch, the commanded heading of every masked aircraft is re-wrapped to [-pi, pi) (when
+    every action is HOLD, nothing is commanded at all).
+    """
+    B, N = mask.shape
+    n = 0
+    turning = False
+    for b in range(B):
+        for i in range(N):
+            if mask[b, i]:
+                if n >= a.shape[0]:
+                    return _WRONG_COUNT
+                if a[n] < 0 or a[n] > PITCH_DOWN:
+                    return _BAD_CODE
+                turning |= a[n] != HOLD
+                n += 1
+    if n != a.shape[0]:
+        return _WRONG_COUNT
+    k = 0
+    for b in range(B):
+        for i in range(N):
+            if not mask[b, i]:
+                continue
+            act = a[k]
+            k += 1
+            prev[b, i] = act
+            if not turning:
+                continue
+            c = psi_cmd[b, i]
+            if act == LEFT:
+                c = psi[b, i] - step
+            elif act == RIGHT:
+                c = psi[b, i] + step
+            psi_cmd[b, i] = (c + np.pi) % TWO_PI - np.pi
+            if vertical:  # one notch among descend, level, climb
+                tc = theta_cmd[b, i]
+                if act == PITCH_UP:
+                    theta_cmd[b, i] = 0.0 if tc < -PITCH_EPS else pitch
+                elif act == PITCH_DOWN:
+                    theta_cmd[b, i] = 0.0 if tc > PITCH_EPS else -pitch
+    return _OK

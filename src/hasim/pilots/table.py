@@ -24,6 +24,7 @@ from ..observation.message2d import N_ACTIONS, N_MESSAGES, bda_of
 from ..observation.observe2d import Observation2DConfig, messages_2d
 from ..params import EngineParams
 from ..traffic import Traffic
+from .base import Pilot
 from .decide2d import decide_2d
 from .registry import regenerate_command, register, shipped_stem
 
@@ -35,7 +36,7 @@ def shipped_policy_path(level: int) -> Path:
     return shipped_stem("2d", level)
 
 
-class TablePilot:
+class TablePilot(Pilot):
     """A 2D pilot that samples its actions from a :class:`PolicyTable`.
 
     Args:

@@ -30,7 +30,7 @@ from ..pilots.base import Pilot
 from ..pilots.decide2d import decide_2d
 from ..pilots.level0 import Level0Pilot
 from ..simulation import run_episode
-from ..step import SimState, decision_step, pilot_actions
+from ..step import SimState, decision_step
 from ..traffic import make_traffic, velocity
 from ..units import KT
 from .train2d import IN_VIEW, ScenarioMix, encounters
@@ -153,7 +153,7 @@ def in_view_rows(
         others = tr.active & ~tr.is_uas & ~subject
         cmds = []
         if opponent.decides and others.any():
-            cmds.append((others, pilot_actions(opponent, tr, PARAMS_2D, others, rng)))
+            cmds.append((others, np.asarray(opponent.decide(tr, PARAMS_2D, others, rng))))
         decision_step(state, PARAMS_2D, cmds)
     m = np.flatnonzero((visits > 0) & IN_VIEW)
     p = pilot.policy.probs(m)

@@ -52,7 +52,7 @@ from ..pilots.reward2d import reward_terms, snapshot
 from ..pilots.table import TablePilot
 from ..scenarios.crowded2d import crowded_airspace_2d, pad_to
 from ..scenarios.random2d import random_encounters_2d
-from ..step import SimState, decision_step, pilot_actions
+from ..step import SimState, decision_step
 from ..traffic import Traffic, concat
 from ..units import NM
 from . import runner
@@ -202,7 +202,7 @@ def rollout(
         commands = []
         others = tr.active & ~tr.is_uas & ~tmask
         if opponent.decides and others.any():
-            commands.append((others, pilot_actions(opponent, tr, params, others, rng)))
+            commands.append((others, np.asarray(opponent.decide(tr, params, others, rng))))
         before = snapshot(tr, dec.b, dec.i, dec.closest)
         n = min(k, n_total - done)
         decision_step(state, params, commands, n)
