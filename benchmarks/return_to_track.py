@@ -38,7 +38,7 @@ PARAMS = EngineParams(vertical=False, decision_period=20.0)
 L, D = 8, 30
 SEQS = np.array(list(itertools.product(range(3), repeat=L)))
 WEIGHTS = {
-    "(w4, w5, w6) = (2, 1, 0.5), algorithms.md §6.3": Reward2DConfig(
+    "(w4, w5, w6) = (2, 1, 0.5), docs/algorithms.md §6.3": Reward2DConfig(
         w_destination=2.0, w_trajectory=1.0
     ),
     "(1, 1, 0.5)": Reward2DConfig(w_destination=1.0, w_trajectory=1.0),
@@ -102,7 +102,7 @@ def main() -> None:
                 )
     if args.learn:
         for name in (
-            "(w4, w5, w6) = (2, 1, 0.5), algorithms.md §6.3",
+            "(w4, w5, w6) = (2, 1, 0.5), docs/algorithms.md §6.3",
             "(1, 2, 0.5), hasim's default",
         ):
             with tempfile.TemporaryDirectory() as d:

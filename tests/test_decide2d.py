@@ -14,6 +14,7 @@ from hasim.learning.policy_table import PolicyTable
 from hasim.observation.message2d import N_MESSAGES, bda_of
 from hasim.observation.observe2d import Observation2DConfig, observe_2d
 from hasim.params import EngineParams
+from hasim.pilots.base import Pilot
 from hasim.pilots.decide2d import decide_2d
 from hasim.pilots.table import TablePilot
 from hasim.simulation import run_episode
@@ -155,7 +156,7 @@ def test_episodes_through_decide_equal_observe_then_act():
     pol = random_policy(rng, np.arange(0, N_MESSAGES, 97))
     fused = TablePilot(pol)
 
-    class Unfused:
+    class Unfused(Pilot):  # the protocol's decide: act after observe
         decides = True
 
         def observe(self, traffic, params, mask):

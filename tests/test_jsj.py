@@ -403,9 +403,9 @@ def test_entropy_of_deterministic_rows_is_zero():
     est, pol = JSJEstimator(4, 3, JSJConfig()), PolicyTable(4, 3)
     pol.set_rows([0], [[0.0, 1.0, 0.0]])
     _one_step_data(est, {(0, 1): [3.0], (0, 0): [1.0]})  # a* = 1, the action it already takes
-    change, entropy = est.improve(pol, np.random.default_rng(0))
+    step = est.improve(pol, np.random.default_rng(0))
     np.testing.assert_array_equal(pol.probs(0), [0.0, 1.0, 0.0])
-    assert change == 0.0 and entropy == 0.0
+    assert step.change == 0.0 and step.entropy == 0.0
 
 
 def test_documented_defaults():

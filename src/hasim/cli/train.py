@@ -54,7 +54,8 @@ def register(sub) -> None:
         type=int,
         choices=[1, 2],
         default=None,
-        help="level to train: 1 against level-0, 2 against level-1",
+        help="level to train: 1 against level-0, 2 against level-1 (no default: required "
+        "unless --shipped)",
     )
     p.add_argument(
         "--shipped",

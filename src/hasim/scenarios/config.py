@@ -694,7 +694,7 @@ def build_scenario(cfg: ScenarioConfig) -> Scenario:
         float(cfg.t_max_s),
         box.bounds,
         cfg.name or f"{cfg.framework}-scenario",
-        tuple(manned_labels + uas_labels),
+        labels=tuple(manned_labels + uas_labels),
     )
 
 

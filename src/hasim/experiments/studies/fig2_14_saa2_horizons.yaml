@@ -1,7 +1,7 @@
 # Thesis Fig. 2.14 (2.4.2): SAA2 time horizon x distance horizon (scan radius) in the crowded
 # 2D airspace. Thesis: the time horizon matters less than with SAA1; a larger distance
 # horizon consistently improves safety; SAA2 deviates less but violates more than SAA1.
-# SAA2 in both readings (algorithms.md §4.3): geometric (aiming point, UAS speed kept) and
+# SAA2 in both readings (docs/algorithms.md §4.3): geometric (aiming point, UAS speed kept) and
 # literal (the thesis formula in knots and nm). 5 nm scan radius: a marked extreme, as in
 # Fig. 2.13.
 name: fig2_14_saa2_horizons
