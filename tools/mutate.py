@@ -88,7 +88,7 @@ MODULES: dict[str, tuple[str, list[str]]] = {
             "tests/test_observe3d.py",
             "tests/test_train2d.py",
             "tests/test_train3d.py",
-            "tests/test_experiment_families.py",
+            "tests/test_pilot_sets.py",
             "tests/test_cli_encounter.py",
         ],
     ),
