@@ -95,7 +95,8 @@ def pilot_commands(
     pilots: Mapping[int, Pilot],
     rng: np.random.Generator,
 ) -> list[Command]:
-    """Every pilot level's actions for its active manned aircraft (levels in ascending order)."""
+    """Every pilot level's actions for its active manned aircraft (levels in ascending order,
+    each through the pilot's ``decide``)."""
     manned = traffic.active & (traffic.level != UAS_LEVEL)
     out = []
     served = 0

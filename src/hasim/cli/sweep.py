@@ -89,8 +89,8 @@ def find_experiment(name: str) -> Path:
 
 
 def backend_errors():
+    from ..experiments.batches import ScenarioUnavailable
     from ..experiments.executors import BackendError
-    from ..experiments.families import ScenarioUnavailable
 
     return (ScenarioUnavailable, BackendError)
 
@@ -110,7 +110,7 @@ def run(args) -> int:
     spec = exp.spec
     store = Path(args.store or f"results/{spec.name}{'-quick' if args.quick else ''}")
     if args.check:
-        from ..experiments.families import check_available
+        from ..experiments.batches import check_available
 
         cells = spec.cells()
         print(

@@ -25,8 +25,8 @@ from pathlib import Path
 
 from .. import __version__
 from ..io.safe_write import write_text
+from .batches import ScenarioUnavailable
 from .executors import open_executor
-from .families import ScenarioUnavailable
 from .figures import draw_store, draw_violation_rates, find_violation_rates, read_violation_rates
 from .findings import (
     NOT_REPRODUCED,

@@ -30,10 +30,9 @@ import pyarrow as pa
 
 from ..simulation import run_episode
 from . import integrity
+from .batches import build_batch, check_available
 from .executors import Backend, InlineExecutor, open_executor, pin_threads
-from .families import (
-    build_batch,
-    check_available,
+from .pilot_sets import (
     clear_pilot_cache,
     pilots_for,
     policy_fingerprint,
@@ -292,7 +291,7 @@ def run_sweep(
 
     ``backend`` reuses an executor opened with :func:`open_executor` (several sweeps, one
     pool); otherwise one is opened from ``workers`` / ``dask`` / ``scheduler``. Raises
-    :class:`~hasim.experiments.families.ScenarioUnavailable` before creating anything when
+    :class:`~hasim.experiments.batches.ScenarioUnavailable` before creating anything when
     the base scenario cannot be built. On Ctrl-C the finished chunks stay in the store and
     ``resume=True`` continues from them.
     """
