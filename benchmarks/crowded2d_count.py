@@ -15,7 +15,7 @@ import argparse
 import numpy as np
 
 from hasim.experiments.batches import crowded_2d
-from hasim.experiments.families import pilots_for
+from hasim.experiments.pilot_sets import pilots_for
 from hasim.experiments.spec import CellParams, Crowded2DScenario, PilotSpec
 from hasim.simulation import run_episode
 

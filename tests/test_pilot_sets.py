@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from hasim.experiments.batches import ScenarioUnavailable, crowded_2d, encounter_2d
-from hasim.experiments.families import clear_pilot_cache, pilots_for
+from hasim.experiments.pilot_sets import clear_pilot_cache, pilots_for
 from hasim.experiments.spec import (
     CellParams,
     Crowded2DScenario,

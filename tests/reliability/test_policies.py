@@ -46,7 +46,7 @@ def shipped(tmp_path, monkeypatch):
     for stem in ("2d_level1", "2d_level2", "3d_level1", "3d_level2"):
         _copy(d, stem)
     monkeypatch.setattr(registry, "shipped_policy_dir", lambda: d)
-    from hasim.experiments import families
+    from hasim.experiments import pilot_sets as families
 
     families.clear_pilot_cache()
     yield d

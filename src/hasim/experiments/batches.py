@@ -12,7 +12,7 @@ scenario modules own (:mod:`hasim.scenarios.random2d`, :mod:`hasim.scenarios.cro
 ``hasim.scenarios.airspace``, ``hasim.scenarios.random3d``, ``hasim.scenarios.config``),
 imported lazily: when one is missing, :class:`ScenarioUnavailable` says so before anything runs.
 New base scenarios register with :func:`register_scenario`. The pilots of a cell are resolved
-in :mod:`hasim.experiments.families`.
+in :mod:`hasim.experiments.pilot_sets`.
 """
 
 from __future__ import annotations

@@ -32,7 +32,7 @@ from ..simulation import run_episode
 from . import integrity
 from .batches import build_batch, check_available
 from .executors import Backend, InlineExecutor, open_executor, pin_threads
-from .families import (
+from .pilot_sets import (
     clear_pilot_cache,
     pilots_for,
     policy_fingerprint,
