@@ -1,28 +1,31 @@
-"""The finding rules of hasim.experiments.findings on hand-made repetition values.
+"""The registered findings judged on hand-made repetition values.
 
-The rules (module docstring): A < B when the paired difference A - B is significantly
-negative; "increases" when last - first is significantly positive and no step is a significant
-decrease; Fig. 3.5's orderings by a normal-approximation difference of proportions.
+Every shipped study is rebuilt with its quick cells and values built from the thesis's
+stated patterns (THESIS_WORLD, written from the claim texts, not from the checks): the
+thesis world must give *reproduced*, the world without effects *inconclusive*, the reversed
+world *contradicted*; then the looks of an adaptive study, Fig. 3.5's paired comparisons
+and the report's verdict columns.
 """
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from hasim.experiments.findings import (
-    NOT_REPRODUCED,
+from hasim.experiments.evaluation import evaluate, planned_looks
+from hasim.experiments.finding_rules import Finding, Study, fmt, less, less_each
+from hasim.experiments.findings import REGISTRY
+from hasim.experiments.findings_fig35 import violation_rate_findings
+from hasim.experiments.stats import Interval
+from hasim.experiments.verdicts import (
+    CONTRADICTED,
+    INCONCLUSIVE,
     NOT_TESTABLE,
     REPRODUCED,
-    Finding,
-    Study,
-    _less,
-    _less_each,
-    monotone,
-    trend,
-    violation_rate_findings,
+    alpha_per_look,
 )
 
 METRIC = "violations_total"
@@ -31,11 +34,14 @@ N_REPS = 30
 WOBBLE = np.resize([0.05, -0.05], N_REPS)
 
 
-def study(params: list[dict], values: np.ndarray) -> Study:
+def study(params: list[dict], values: np.ndarray, spec: dict | None = None) -> Study:
     """A Study over ``params`` (one dict per cell) whose METRIC repetition values are given."""
     st = object.__new__(Study)
     st.name, st.params, st.n_reps = "hand-made", params, values.shape[1]
-    st._cache = {METRIC: np.asarray(values, dtype=float)}
+    st._cache, st.table = {METRIC: np.asarray(values, dtype=float)}, None
+    st.spec = spec or {"repetitions": values.shape[1], "root_seed": 0}
+    st.reached, st.level = values.shape[1], 0.95
+    st.pilot_notes, st.ratio_applied = ["L1: 2d_level1"], True
     return st
 
 
@@ -44,119 +50,33 @@ def base():
     return np.random.default_rng(3).normal(10.0, 2.0, N_REPS)
 
 
-def test_less_is_true_only_when_low_is_significantly_below(base):
+def test_less_gives_three_verdicts(base):
     st = study([{"x": 1}, {"x": 2}, {"x": 3}], np.stack([base, base + 1 + WOBBLE, base + WOBBLE]))
     f = Finding("k", "fig", "claim")
-    assert _less(f, st, METRIC, {"x": 1}, [{"x": 2}]) == (True, False)
+    assert less(f, st, METRIC, {"x": 1}, [{"x": 2}]) == REPRODUCED
     assert "x=1" in f.ours and "x=2" in f.ours and "diff -1" in f.ours
-    # the reverse ordering: not below, and the opposite is significant
-    assert _less(Finding("k", "", ""), st, METRIC, {"x": 2}, [{"x": 1}]) == (False, True)
-    # no real difference: neither
-    assert _less(Finding("k", "", ""), st, METRIC, {"x": 1}, [{"x": 3}]) == (False, False)
-    # below one, not the other: not below every high
-    assert _less(Finding("k", "", ""), st, METRIC, {"x": 1}, [{"x": 2}, {"x": 3}])[0] is False
+    assert less(Finding("k", "", ""), st, METRIC, {"x": 2}, [{"x": 1}]) == CONTRADICTED
+    f = Finding("k", "", "")
+    assert less(f, st, METRIC, {"x": 1}, [{"x": 3}]) == INCONCLUSIVE
+    assert len(f.undecided) == 1  # the comparison that more repetitions could decide
+    # below one, not (significantly) the other: inconclusive, not reproduced
+    assert less(Finding("k", "", ""), st, METRIC, {"x": 1}, [{"x": 2}, {"x": 3}]) == INCONCLUSIVE
 
 
 def test_less_each_needs_every_group(base):
     params = [{"x": x, "g": g} for g in ("a", "b") for x in (1, 2)]
-    lower_everywhere = np.stack([base, base + 1 + WOBBLE, base, base + 2 + WOBBLE])
-    f = Finding("k", "", "")
-    _less_each(f, study(params, lower_everywhere), METRIC, {"x": 1}, [{"x": 2}], by="g")
-    assert (f.verdict, f.note) == (REPRODUCED, "")
-    assert "[g=a]" in f.ours and "[g=b]" in f.ours
-    # in group b the order is reversed and significant
-    reversed_in_b = np.stack([base, base + 1 + WOBBLE, base + 2, base + WOBBLE])
-    f = Finding("k", "", "")
-    _less_each(f, study(params, reversed_in_b), METRIC, {"x": 1}, [{"x": 2}], by="g")
-    assert (f.verdict, f.note) == (NOT_REPRODUCED, "opposite, significant")
-    # in group b there is no difference: not reproduced, and no opposite either
-    flat_in_b = np.stack([base, base + 1 + WOBBLE, base, base + WOBBLE])
-    f = Finding("k", "", "")
-    _less_each(f, study(params, flat_in_b), METRIC, {"x": 1}, [{"x": 2}], by="g")
-    assert (f.verdict, f.note) == (NOT_REPRODUCED, "")
-
-
-def test_monotone_allows_a_flat_step_but_not_a_significant_reverse_step(base):
-    xs = [1, 2, 3, 4]
-    flat_middle = [base, base + 1 + WOBBLE, base + 1 - WOBBLE, base + 2 + WOBBLE]
-    t = trend(flat_middle, xs, "x", "")
-    assert [s.excludes_zero() for s in t.steps] == [True, False, True]
-    assert monotone(t, +1) and not monotone(t, -1)
-    dip = [base, base + 2 + WOBBLE, base + 1 - WOBBLE, base + 3 + WOBBLE]
-    t = trend(dip, xs, "x", "")
-    assert t.overall.excludes_zero() and t.overall.mean > 0
-    assert not monotone(t, +1)
-    # and mirrored: decreasing with a flat middle step
-    assert monotone(trend(flat_middle[::-1], xs, "x", ""), -1)
-
-
-def rate_rows(table: dict[tuple[str, float], tuple[int, int]], difficult=None) -> list[dict]:
-    rows = []
-    for (pairing, h), (k, n) in table.items():
-        r = {"pairing": pairing, "horizon_nm": h, "violations": k, "n": n}
-        if difficult and (pairing, h) in difficult:
-            r["difficult"], r["violations_difficult"] = difficult[(pairing, h)]
-        rows.append(r)
-    return rows
-
-
-def test_violation_rate_findings_as_the_thesis_orders_them():
-    thesis_like = {
-        ("L1-L0", 5.0): (97, 100),
-        ("L1-L0", 10.0): (12, 100),
-        ("L2-L1", 5.0): (90, 100),
-        ("L2-L1", 10.0): (10, 100),
-        ("L1-L1", 10.0): (41, 100),
-        ("L2-L2", 10.0): (40, 100),
-        ("dyn-L1-L1", 10.0): (30, 100),
-        ("dyn-L2-L2", 10.0): (28, 100),
+    cases = {
+        REPRODUCED: np.stack([base, base + 1 + WOBBLE, base, base + 2 + WOBBLE]),
+        CONTRADICTED: np.stack([base, base + 1 + WOBBLE, base + 2, base + WOBBLE]),
+        INCONCLUSIVE: np.stack([base, base + 1 + WOBBLE, base, base + WOBBLE]),
     }
-    # regular encounters: of L1-L1's 41 violations, 20 are in its 25 difficult encounters
-    difficult = {
-        ("L1-L1", 10.0): (25, 20),
-        ("L2-L2", 10.0): (25, 20),
-        ("dyn-L1-L1", 10.0): (25, 25),
-        ("dyn-L2-L2", 10.0): (25, 25),
-    }
-    fs = violation_rate_findings(rate_rows(thesis_like, difficult), source="t.csv")
-    assert [f.key for f in fs] == ["3.5-horizon", "3.5-k-vs-k", "3.5-dynamic"]
-    assert [f.verdict for f in fs] == [REPRODUCED] * 3
-    assert "L1-L0 10 vs 5 nm: 12.0% vs 97.0%" in fs[0].ours and "[t.csv]" in fs[0].ours
-    # dynamic on regular encounters only: 5/75 = 6.7 % vs 21/75 = 28.0 %
-    assert "6.7% vs 28.0%" in fs[2].ours and fs[2].ours.startswith("regular encounters")
+    for want, values in cases.items():
+        f = Finding("k", "", "")
+        less_each(f, study(params, values), METRIC, {"x": 1}, [{"x": 2}], by="g")
+        assert f.verdict == want
+        assert "[g=a]" in f.ours and "[g=b]" in f.ours
 
 
-def test_violation_rate_findings_reversed_and_insignificant():
-    reversed_ = {
-        ("L1-L0", 5.0): (10, 100),
-        ("L1-L0", 10.0): (90, 100),
-        ("L1-L1", 10.0): (50, 100),
-        ("dyn-L1-L1", 10.0): (50, 100),
-    }
-    fs = violation_rate_findings(rate_rows(reversed_))
-    assert (fs[0].verdict, fs[0].note) == (NOT_REPRODUCED, "opposite, significant")
-    assert (fs[1].verdict, fs[1].note) == (NOT_REPRODUCED, "opposite, significant")
-    # equal rates: not reproduced, not opposite
-    assert (fs[2].verdict, fs[2].note) == (NOT_REPRODUCED, "")
-    # 48 % vs 52 % of 100: the 95 % half width is 13.8 pp, so not significant either way
-    close = {("L1-L0", 5.0): (52, 100), ("L1-L0", 10.0): (48, 100)}
-    f = violation_rate_findings(rate_rows(close))[0]
-    assert (f.verdict, f.note) == (NOT_REPRODUCED, "")
-    assert "± 13.8 pp" in f.ours
-
-
-def test_violation_rate_findings_without_a_table():
-    fs = violation_rate_findings(None)
-    assert all(f.verdict == NOT_TESTABLE and "violation-rates" in f.note for f in fs)
-    only_horizon = {("L1-L0", 5.0): (90, 100), ("L1-L0", 10.0): (10, 100)}
-    fs = violation_rate_findings(rate_rows(only_horizon))
-    assert fs[0].verdict == REPRODUCED
-    assert all(f.verdict == NOT_TESTABLE and "lacks" in f.note for f in fs[1:])
-
-
-# --------------------------------------------------------------------------------------------
-# every registered finding, judged on hand-made studies with the shipped studies' cells
-# --------------------------------------------------------------------------------------------
 S11, S12, S13, S14 = (
     "fig2_11_reward_ratio",
     "fig2_12_single_encounter_r",
@@ -164,10 +84,10 @@ S11, S12, S13, S14 = (
     "fig2_14_saa2_horizons",
 )
 S15, S16, S3D = "fig2_15_n_uas", "fig2_16_responsibility_2d", "fig3_18_21_responsibility_3d"
+RESP = "responsibility"
 
 # The thesis's stated patterns as effects on each metric: ``i`` is a cell's index along each
-# numeric axis (sorted), ``p`` its parameters. A finding's claim text says which pattern it
-# reads; these numbers are built from those texts, not from the checks.
+# numeric axis (sorted), ``p`` its parameters.
 THESIS_WORLD = {
     S11: {
         "deviation_manned": lambda i, p: i["reward_ratio"],
@@ -192,18 +112,18 @@ THESIS_WORLD = {
         for m in ("deviation_uas", "deviation_manned", "uas_flight_time", "violations_uas_manned")
     },
     S16: {
-        "deviation_manned": lambda i, p: {"manned": 0, "uas": 0, "shared": 1}[p["responsibility"]],
-        "deviation_uas": lambda i, p: {"manned": 0, "shared": 0, "uas": 1}[p["responsibility"]],
-        "uas_flight_time": lambda i, p: {"manned": 0, "uas": 1, "shared": 1}[p["responsibility"]],
-        "violations_uas_manned": lambda i, p: {"uas": 0, "manned": 1, "shared": 1}[
-            p["responsibility"]
-        ],
+        "deviation_manned": lambda i, p: {"manned": 0, "uas": 0, "shared": 1}[p[RESP]],
+        "deviation_uas": lambda i, p: {"manned": 0, "shared": 0, "uas": 1}[p[RESP]],
+        "uas_flight_time": lambda i, p: {"manned": 0, "uas": 1, "shared": 1}[p[RESP]],
+        "violations_uas_manned": lambda i, p: {"uas": 0, "manned": 1, "shared": 1}[p[RESP]],
     },
     S3D: {
-        "deviation_manned": lambda i, p: {"shared": 0, "manned": 1, "uas": 0}[p["responsibility"]],
-        "deviation_uas": lambda i, p: {"shared": 0, "uas": 1, "manned": 0}[p["responsibility"]],
-        "uas_flight_time": lambda i, p: {"manned": 0, "uas": 1, "shared": 1}[p["responsibility"]],
-        "violations_total": lambda i, p: {"shared": 0, "manned": 1, "uas": 1}[p["responsibility"]],
+        "deviation_manned": lambda i, p: {"shared": 0, "manned": 1, "uas": 0}[p[RESP]],
+        "deviation_uas": lambda i, p: {"shared": 0, "uas": 1, "manned": 0}[p[RESP]],
+        "uas_flight_time": lambda i, p: {"manned": 0, "uas": 1, "shared": 1}[p[RESP]],
+        # the caption's metric; manned-manned violations are the mechanism column
+        "violations_uas_manned": lambda i, p: {"shared": 0, "manned": 1, "uas": 1}[p[RESP]],
+        "violations_manned_manned": lambda i, p: {"shared": 0, "manned": 0, "uas": 3}[p[RESP]],
     },
 }
 
@@ -219,8 +139,8 @@ def world_studies(
     out = {}
     for name, effects in world.items():
         path = Path(spec_mod.__file__).parent / "studies" / f"{name}.yaml"
-        cells = spec_mod.load_experiment(path, quick=True).spec.cells()
-        params = [c.params.model_dump() for c in cells]
+        spec = spec_mod.load_experiment(path, quick=True).spec
+        params = [c.params.model_dump() for c in spec.cells()]
         index = {
             k: {v: n for n, v in enumerate(sorted({p[k] for p in params if p[k] is not None}))}
             for k in ("reward_ratio", "time_horizon_s", "scan_radius_nm", "n_uas", "n_manned")
@@ -232,7 +152,8 @@ def world_studies(
                 i = {k: index[k].get(p[k]) for k in index}
                 rows.append(common + sign * effect(i, p) + np.roll(WOBBLE, c))
             values[metric] = np.stack(rows)
-        st = study(params, np.zeros((len(params), N_REPS)))
+        st = study(params, np.zeros((len(params), N_REPS)), {"repetitions": N_REPS,
+                   "root_seed": spec.root_seed})  # fmt: skip
         st.name, st._cache = name, values
         st.pilot_notes, st.ratio_applied = list(notes), ratio_applied
         out[name] = st
@@ -240,87 +161,197 @@ def world_studies(
 
 
 def test_every_finding_is_reproduced_in_the_thesis_world():
-    from hasim.experiments.findings import evaluate
-
     fs = evaluate(world_studies())
-    assert len(fs) >= 25
+    assert len(fs) == len(REGISTRY) >= 25
     wrong = {f.key: (f.verdict, f.note, f.ours) for f in fs if f.verdict != REPRODUCED}
     assert not wrong
     assert all(f.ours for f in fs)  # every verdict carries its numbers
+    assert all(f.repetitions == N_REPS and f.level == pytest.approx(0.95) for f in fs)
 
 
-def test_every_finding_fails_in_the_reversed_world():
-    from hasim.experiments.findings import evaluate
+def test_every_finding_is_inconclusive_without_effects():
+    null = {name: {m: (lambda i, p: 0.0) for m in eff} for name, eff in THESIS_WORLD.items()}
+    fs = evaluate(world_studies(world=null))
+    assert {f.key: f.verdict for f in fs if f.verdict != INCONCLUSIVE} == {}
+    # no effect observed (float noise at most): no number of repetitions would decide them
+    assert all(f.needed is None or f.needed > 1_000_000 for f in fs)
 
+
+def test_every_finding_is_contradicted_in_the_reversed_world():
     fs = evaluate(world_studies(sign=-1.0))
     verdicts = {f.key: f.verdict for f in fs}
     # the size of the time-horizon effect does not change sign with its direction
     assert verdicts.pop("2.14-time-less") == REPRODUCED
-    assert set(verdicts.values()) == {NOT_REPRODUCED}
-    notes = {f.key: f.note for f in fs}
-    assert notes["2.11-violations-u"] == ""  # an inverted U is not the opposite of a U
-    opposite = [k for k, n in notes.items() if n == "opposite, significant"]
-    assert len(opposite) == len(verdicts) - 1
+    assert {k: v for k, v in verdicts.items() if v != CONTRADICTED} == {}
+
+
+def test_a_weak_effect_is_inconclusive_with_the_repetitions_that_would_decide_it():
+    rng = np.random.default_rng(2)
+
+    def slight(i, p):
+        return 0.05 * i["n_uas"] + rng.normal(0.0, 0.5, N_REPS)
+
+    weak = {**THESIS_WORLD, S15: {"violations_uas_manned": slight}}
+    f = {f.key: f for f in evaluate(world_studies(world=weak))}["2.15-violations_uas_manned"]
+    assert f.verdict == INCONCLUSIVE and f.needed is not None and f.needed > N_REPS
 
 
 def test_findings_not_testable_when_the_swept_variable_did_not_act():
-    from hasim.experiments.findings import _CHECKS, evaluate
-
-    needs = {proto.key: req for proto, _, _, req in _CHECKS}
-    fs = evaluate(world_studies(ratio_applied=False))
-    for f in fs:
-        if needs[f.key]["ratio"]:
+    needs = {r.proto.key: r for r in REGISTRY}
+    for f in evaluate(world_studies(ratio_applied=False)):
+        if needs[f.key].needs_ratio:
             assert f.verdict == NOT_TESTABLE and f.note.startswith("r not applied"), f.key
             assert f.ours  # the numbers stay for the record
         else:
             assert f.verdict == REPRODUCED, f.key
-    fs = evaluate(world_studies(notes=("L1: fallback level-0", "L2: fallback level-0")))
-    for f in fs:
-        if needs[f.key]["pilots"]:
+    for f in evaluate(world_studies(notes=("L1: fallback level-0", "L2: fallback level-0"))):
+        if needs[f.key].needs_pilots:
             assert f.verdict == NOT_TESTABLE and "level-0 stand-ins" in f.note, f.key
         else:
-            assert f.verdict == REPRODUCED, f.key
-            assert "all manned pilots level-0" in f.note, f.key
+            assert f.verdict == REPRODUCED and "all manned pilots level-0" in f.note, f.key
     studies = world_studies()
-    del studies[S13]
     fs = evaluate({**studies, S13: None}, skipped={S13: "no scenario here"})
     for f in fs:
-        if S13 in [n for proto, _, ns, _ in _CHECKS if proto.key == f.key for n in ns]:
+        if S13 in needs[f.key].studies:
             assert f.verdict == NOT_TESTABLE and f"{S13}: no scenario here" in f.note
         else:
             assert f.verdict == REPRODUCED
 
 
 def test_a_trend_at_every_density_means_in_every_density_group():
-    from hasim.experiments.findings import evaluate
-
-    # manned deviation grows with r at 60 aircraft, shrinks (less) at 180: the marginal over
-    # densities grows, but "at every traffic density" does not hold
+    # manned deviation grows with r at 60 aircraft and shrinks at 180: contradicted, though
+    # the marginal over densities grows
     def mixed(i, p):
         return i["reward_ratio"] * (1.0 if i["n_manned"] == 0 else -0.5)
 
     world = {**THESIS_WORLD, S11: {**THESIS_WORLD[S11], "deviation_manned": mixed}}
     fs = {f.key: f for f in evaluate(world_studies(world=world))}
     f = fs["2.11-dev-manned"]
-    assert (f.verdict, f.note) == (NOT_REPRODUCED, "")
+    assert f.verdict == CONTRADICTED
     assert "[n_manned=60]" in f.ours and "[n_manned=180]" in f.ours
-    # a finding read on a single trend carries no group label
     assert "[" not in fs["2.12-monotone"].ours
 
 
+def test_3d_safety_is_read_on_uas_manned_violations_with_the_pairs_beside_it():
+    # shared is safest for UAS-manned pairs, while manned-manned violations pile up when
+    # the UAS are responsible (pilots hold course): the headline must not read those
+    f = {f.key: f for f in evaluate(world_studies())}["3.21-safest"]
+    assert f.verdict == REPRODUCED
+    assert "UAS-manned" in f.mechanism and "manned-manned" in f.mechanism
+    world = {**THESIS_WORLD, S3D: {**THESIS_WORLD[S3D], "violations_uas_manned": lambda i, p: 0}}
+    f = {f.key: f for f in evaluate(world_studies(world=world))}["3.21-safest"]
+    assert f.verdict == INCONCLUSIVE  # all violations would still say "shared is safest"
+
+
+def test_the_time_horizon_effect_comparison_has_an_interval():
+    # SAA2's time-horizon effect on UAS deviation as large as SAA1's (+2 over its three
+    # quick time horizons; SAA2 has two): not "less"
+    world = {**THESIS_WORLD, S14: {**THESIS_WORLD[S14],
+             "deviation_uas": lambda i, p: 2 * i["time_horizon_s"]}}  # fmt: skip
+    f = {f.key: f for f in evaluate(world_studies(world=world))}["2.14-time-less"]
+    assert f.verdict == INCONCLUSIVE and "bounds (paired)" in f.ours
+    world[S14]["deviation_uas"] = lambda i, p: 6 * i["time_horizon_s"]  # larger under SAA2
+    f = {f.key: f for f in evaluate(world_studies(world=world))}["2.14-time-less"]
+    assert f.verdict == CONTRADICTED
+
+
+def test_looks_stop_at_the_first_decision_and_spend_alpha():
+    spec = {"repetitions": 30, "root_seed": 0,
+            "adaptive": {"first": 10, "step": 10, "alpha": 0.05, "spending": "pocock"}}  # fmt: skip
+    alphas = alpha_per_look([10, 20, 30], 30, 0.05, "pocock")
+    assert planned_looks(spec) == list(zip([10, 20, 30], alphas, strict=True))
+    rng = np.random.default_rng(5)
+    noise = rng.normal(0, 0.05, 30)
+    # clearly lower in the first 10 repetitions, reversed afterwards: the first look decides
+    early = np.concatenate([np.full(10, -1.0), np.full(20, 0.6)]) + noise
+    params = [{"x": 1}, {"x": 2}]
+    st = study(params, np.stack([early, np.zeros(30)]), spec)
+    f = Finding("k", "", "")
+    view = st.limit(10, 1 - alphas[0])
+    less(f, view, METRIC, {"x": 1}, [{"x": 2}])
+    f.decide()
+    assert f.verdict == REPRODUCED
+    # on all 30 the mean is +0.07: the full sample alone would not say "lower"
+    g = Finding("k", "", "")
+    less(g, st.limit(30, 1 - alphas[2]), METRIC, {"x": 1}, [{"x": 2}])
+    assert g.parts != [REPRODUCED]
+
+
+def _fig35_horizon(v10: np.ndarray, v5: np.ndarray, paired: bool = True) -> Finding:
+    """Fig. 3.5's horizon finding on L1-L0 outcomes per encounter at 10 and 5 nm."""
+    n = v10.size
+    per = {
+        "pairing": np.array(["L1-L0"] * (2 * n)),
+        "horizon_nm": np.repeat([10.0, 5.0], n),
+        "encounter": np.tile(np.arange(n), 2),
+        "violation": np.concatenate([v10, v5]),
+        "difficult": np.zeros(2 * n, dtype=bool),
+    }
+    rows = [
+        {"pairing": "L1-L0", "horizon_nm": h, "n": n, "violations": int(v.sum()),
+         "violations_difficult": 0, "difficult": 0}
+        for h, v in ((10.0, v10), (5.0, v5))
+    ]  # fmt: skip
+    return violation_rate_findings(rows, per_encounter=per if paired else None)[0]
+
+
+def test_fig35_is_paired_by_encounter_and_judges_magnitude():
+    n = 400
+    # L1-L0 at 10 nm violates in 48 encounters, at 5 nm in those 48 and 16 more (12 % vs
+    # 16 %): paired, the 16 discordant encounters all go one way
+    v10 = np.zeros(n, dtype=bool)
+    v10[:48] = True
+    v5 = v10.copy()
+    v5[48:64] = True
+    paired = _fig35_horizon(v10, v5)
+    assert paired.verdict == REPRODUCED and "McNemar: 0 vs 16 discordant of 400" in paired.ours
+    unpaired = _fig35_horizon(v10, v5, paired=False)
+    assert unpaired.verdict == INCONCLUSIVE and "unpaired" in unpaired.ours
+    # 12 % vs 16 % is not the thesis's 11.9 % vs 96.6 %
+    assert paired.magnitude.matches is False and "96.6" in paired.thesis
+    v5[64:340] = True  # 85 %: the effect is within a factor 2, the 5 nm rate 11.6 pp off
+    assert _fig35_horizon(v10, v5).magnitude.matches is False
+    v5[340:387] = True  # 96.75 %
+    assert _fig35_horizon(v10, v5).magnitude.matches is True
+
+
+def test_fig35_reversed_and_without_a_table():
+    rows = [
+        {"pairing": p, "horizon_nm": h, "n": 100, "violations": k, "violations_difficult": 0}
+        for p, h, k in (("L1-L0", 5.0, 10), ("L1-L0", 10.0, 90), ("L1-L1", 10.0, 50),
+                        ("dyn-L1-L1", 10.0, 50))
+    ]  # fmt: skip
+    fs = violation_rate_findings(rows)
+    assert [f.verdict for f in fs] == [CONTRADICTED, CONTRADICTED, INCONCLUSIVE]
+    assert all(f.verdict == NOT_TESTABLE for f in violation_rate_findings(None))
+
+
+def test_report_counts_three_verdicts_and_lists_what_changed(tmp_path):
+    from hasim.experiments.report import write_report
+
+    fs = [
+        Finding("a", "1", "A", verdict=REPRODUCED, ours="x"),
+        Finding("b", "1", "B", verdict=INCONCLUSIVE, ours="y", needed=120),
+        Finding("c", "1", "C", verdict=CONTRADICTED, ours="z"),
+    ]
+    previous = {"findings": [
+        {"key": "a", "verdict": "reproduced"},
+        {"key": "b", "verdict": "not reproduced", "note": ""},
+        {"key": "c", "verdict": "not reproduced", "note": "opposite, significant"},
+    ]}  # fmt: skip
+    path = write_report(tmp_path, [], fs, quick=True, wall=1.0, backend="inline",
+                        vr_path=None, vr_fig=None, previous=previous)  # fmt: skip
+    text = path.read_text()
+    assert "**1 reproduced**, **1 contradicted**, 1 inconclusive, 0 not testable" in text
+    assert "~120 repetitions would decide it" in text
+    assert "no explanation established yet" in text  # a contradiction is never left bare
+    changed = json.loads((tmp_path / "report.json").read_text())["changed"]
+    assert [(c["key"], c["now"]) for c in changed] == [("b", INCONCLUSIVE), ("c", CONTRADICTED)]
+    assert "interval includes 0" in changed[0]["reason"]
+
+
 def test_numbers_are_printed_with_their_interval():
-    from hasim.experiments.findings import _fmt
-    from hasim.experiments.stats import Interval
-
-    assert _fmt(Interval(1.5, 0.25, 10)) == "1.5 ± 0.25"
-    assert _fmt(Interval(1234.5, 12.0, 10), "m") == "1.23e+03 ± 12 m"
-    assert _fmt(Interval(2.0, 1e-12, 10)) == "2 ± 0"  # float noise of a straight flight
-    assert _fmt(Interval(2.0, float("nan"), 1)) == "2" and _fmt(Interval(0.0, 0.0, 0)) == "n/a"
-
-
-def test_violation_rates_of_single_encounter_tables():
-    # one encounter per cell: a rate is 0 % or 100 %, never a half
-    for k10, k5 in ((0, 1), (1, 0)):
-        rows = rate_rows({("L1-L0", 5.0): (k5, 1), ("L1-L0", 10.0): (k10, 1)})
-        text = f"L1-L0 10 vs 5 nm: {100 * k10:.1f}% vs {100 * k5:.1f}%"
-        assert text in violation_rate_findings(rows)[0].ours
+    assert fmt(Interval(1.5, 0.25, 10)) == "1.5 ± 0.25"
+    assert fmt(Interval(1234.5, 12.0, 10), "m") == "1.23e+03 ± 12 m"
+    assert fmt(Interval(2.0, 1e-12, 10)) == "2 ± 0"  # float noise of a straight flight
+    assert fmt(Interval(2.0, float("nan"), 1)) == "2" and fmt(Interval(0.0, 0.0, 0)) == "n/a"

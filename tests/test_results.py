@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from hasim.experiments.figures import draw_store, draw_violation_rates, wilson
-from hasim.experiments.findings import monotone, trend, u_shaped
+from hasim.experiments.finding_rules import trend, trend_verdict, u_shape_verdict
 from hasim.experiments.query import query
 from hasim.experiments.runner import run_sweep
 from hasim.experiments.spec import load_experiment
@@ -162,12 +162,13 @@ def test_finding_rules():
     rng = np.random.default_rng(0)
     base = rng.normal(0, 1, 20)
     up = [base + k + rng.normal(0, 0.1, 20) for k in range(4)]
-    assert monotone(trend(up, [1, 2, 3, 4], "x", ""), +1)
-    assert not monotone(trend(up, [1, 2, 3, 4], "x", ""), -1)
+    assert trend_verdict(trend(up, [1, 2, 3, 4], "x", ""), +1) == "reproduced"
+    assert trend_verdict(trend(up, [1, 2, 3, 4], "x", ""), -1) == "contradicted"
     flat = [base + rng.normal(0, 0.1, 20) for _ in range(4)]
-    assert not monotone(trend(flat, [1, 2, 3, 4], "x", ""), +1)
+    assert trend_verdict(trend(flat, [1, 2, 3, 4], "x", ""), +1) == "inconclusive"
     u = [base + d for d in (3.0, 1.0, 0.0, 2.0)]
-    assert u_shaped(u)[0] and not u_shaped(up)[0]
+    assert u_shape_verdict(u, 0.95)[0] == "reproduced"
+    assert u_shape_verdict(up, 0.95)[0] == "contradicted"  # the first is below every inner one
     assert mean_ci([1.0]).n == 1 and math.isnan(mean_ci([1.0]).half_width)
 
 
@@ -189,7 +190,7 @@ def test_reproduce_smoke(tmp_path):
     )
     assert [r.status for r in runs] == ["ran"]
     text = report.read_text()
-    assert "| thesis fig. | thesis finding | ours | verdict | conditions |" in text
+    assert "| thesis fig. | thesis finding | thesis number | ours | verdict |" in text
     assert (
         "](figures/fig2_15_n_uas.png)" in text
         and (tmp_path / "figures" / "fig2_15_n_uas.png").is_file()
@@ -197,7 +198,7 @@ def test_reproduce_smoke(tmp_path):
     by = {f.key: f for f in findings}
     # the study ran, so its findings were judged on numbers; the others say why not
     assert by["2.15-violations_uas_manned"].ours
-    assert by["2.15-violations_uas_manned"].verdict in ("reproduced", "not reproduced")
+    assert by["2.15-violations_uas_manned"].verdict in ("reproduced", "contradicted", "inconclusive")
     assert by["2.13-dev-uas-scan"].verdict == "not testable"
     assert json.loads((tmp_path / "report.json").read_text())["mode"] == "quick"
     # running it again resumes the complete store: nothing is recomputed
@@ -208,7 +209,7 @@ def test_reproduce_smoke(tmp_path):
 
 
 def test_findings_leave_out_the_cells_marked_as_extremes(store):
-    from hasim.experiments.findings import Study
+    from hasim.experiments.finding_rules import Study
 
     spec = store.manifest["experiment"]["spec"]
     full = Study(store)

@@ -14,32 +14,24 @@ not shipped is flown by a level-0 stand-in, and the report says so wherever it m
 from __future__ import annotations
 
 import json
-import os
-import platform
 import shutil
 import sys
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 
-from .. import __version__
-from ..io.safe_write import write_text
 from .batches import ScenarioUnavailable
+from .evaluation import evaluate
 from .executors import open_executor
 from .figures import draw_store, draw_violation_rates, find_violation_rates, read_violation_rates
-from .findings import (
-    NOT_REPRODUCED,
-    NOT_TESTABLE,
-    REPRODUCED,
-    Finding,
-    Study,
-    evaluate,
-    violation_rate_findings,
-)
+from .finding_rules import Finding, Study
+from .findings_fig35 import violation_rate_findings
+from .report import write_report
 from .runner import run_sweep
 from .spec import load_experiment, shipped_studies
 from .store import StoreError
+from .verdicts import INCONCLUSIVE
 
 
 @dataclass
@@ -55,6 +47,10 @@ class StudyRun:
     episodes_per_s: float = float("nan")
     plan: str = ""
     full_plan: str = ""
+    repetitions: int = 0  # reached
+    cap: int = 0
+    looks: str = ""  # the adaptive schedule, or ""
+    stopped: str = ""  # why the study stopped adding repetitions
     pilots: list[str] = field(default_factory=list)
     figures: list[str] = field(default_factory=list)
 
@@ -138,7 +134,7 @@ def reproduce(
                 shutil.rmtree(store_dir)
             t0 = time.perf_counter()
             try:
-                res = run_sweep(exp, store_dir, resume=True, progress=progress, backend=backend)
+                res, st = _run_looks(exp, store_dir, run, studies, progress, backend, say)
             except ScenarioUnavailable as e:
                 run.status, run.reason = "skipped", str(e)
                 skipped[spec.name] = run.reason
@@ -161,7 +157,6 @@ def reproduce(
             run.episodes_run = res.episodes_run
             run.episodes_per_s = res.episodes_per_second
             run.status = "ran" if res.chunks_run else "complete"
-            st = Study(res.store)
             studies[spec.name] = st
             run.pilots = st.pilot_notes
             run.figures = [str(p.relative_to(out)) for p in draw_store(res.store, out / "figures")]
@@ -183,8 +178,11 @@ def reproduce(
     if vr_path is not None:
         vr_rows = read_violation_rates(vr_path)
         vr_fig = str(draw_violation_rates(vr_path, out / "figures").relative_to(out))
-    findings += violation_rate_findings(vr_rows, str(vr_path) if vr_path else "")
+    findings += violation_rate_findings(
+        vr_rows, str(vr_path) if vr_path else "", _per_encounter(vr_path)
+    )
     wall = time.perf_counter() - t_start
+    previous = _previous_report(out / "report.json")
     report = write_report(
         out,
         runs,
@@ -194,141 +192,75 @@ def reproduce(
         backend=backend.name,
         vr_path=vr_path,
         vr_fig=vr_fig,
+        previous=previous,
     )
     say(f"[reproduce] report {report} ({wall:.0f} s)")
     return runs, findings, report
 
 
-_QUICK_NOTE = (
-    "Quick mode runs each study's `quick` variant: fewer repetitions, fewer "
-    "swept values on some axes and smaller encounter batches (table below). "
-    "Confidence intervals are correspondingly wide, so more findings end up "
-    '"not reproduced" for lack of a significant difference. `hasim reproduce` '
-    "without `--quick` runs the thesis's scale."
-)
-
-
-def _md(s: str) -> str:
-    return s.replace("|", "\\|").replace("\n", " ")
-
-
-def write_report(
-    out: Path,
-    runs: list[StudyRun],
-    findings: list[Finding],
-    *,
-    quick: bool,
-    wall: float,
-    backend: str,
-    vr_path: Path | None,
-    vr_fig: str | None,
-) -> Path:
-    """``out/report.md`` (and ``report.json``)."""
-    counts = {
-        v: sum(f.verdict == v for f in findings) for v in (REPRODUCED, NOT_REPRODUCED, NOT_TESTABLE)
-    }
-    fallback = sorted({n for r in runs for n in r.pilots if "fallback" in n})
-    lines = [
-        "# hasim: reproduction of the thesis's experiments",
-        "",
-        "N. Musavi, *A Game Theoretical Framework for the Evaluation of UAS Airspace "
-        "Integration Concepts* (MSc thesis, Bilkent 2017), chapters 2.4.2 and 3.3.",
-        "",
-        f"* mode: **{'quick' if quick else 'full'}**; wall time {wall:.0f} s; {backend}",
-        f"* machine: {os.cpu_count()} cores, {platform.platform()}, Python "
-        f"{platform.python_version()}; hasim {__version__}",
-        f"* verdicts: **{counts[REPRODUCED]} reproduced**, {counts[NOT_REPRODUCED]} not "
-        f"reproduced, {counts[NOT_TESTABLE]} not testable here",
-        "",
-    ]
-    if quick:
-        lines += [_QUICK_NOTE, ""]
-    if fallback:
-        lines += [
-            "> **Level-0 fallback.** Learned pilot policies were missing for: "
-            + "; ".join(
-                sorted({seg for n in fallback for seg in n.split("; ") if "fallback" in seg})
-            )
-            + ". Those manned aircraft flew level-0 (hold course) stand-ins, so the "
-            "pilots never manoeuvre: findings about pilot behaviour or the reward "
-            "ratio r are marked *not testable*, and the others describe UAS-only "
-            "conflict resolution.",
-            "",
-        ]
-    lines += [
-        "## Findings",
-        "",
-        "How to read: each row is a finding the thesis states; *ours* gives our cell "
-        "means ± 95 % CI over repetitions and the paired difference that decided the "
-        "verdict (rules in `hasim.experiments.findings`).",
-        "",
-        "| thesis fig. | thesis finding | ours | verdict | conditions |",
-        "|---|---|---|---|---|",
-    ]
-    for f in findings:
-        lines.append(
-            f"| {f.figure} | {_md(f.claim)} | {_md(f.ours) or '-'} | **{f.verdict}** |"
-            f" {_md(f.note) or '-'} |"
+def _run_looks(exp, store_dir: Path, run: StudyRun, studies, progress, backend, say):
+    """Run a study look by look (:meth:`ExperimentSpec.looks`): after each look its
+    findings are judged on everything stored; stop when all are decided or at the cap."""
+    spec = exp.spec
+    looks = spec.looks()
+    run.cap = spec.repetitions
+    if spec.adaptive is not None:
+        ad = spec.adaptive
+        run.looks = (
+            f"{ad.first} + {ad.step}/look up to {spec.repetitions}, alpha {ad.alpha:g} "
+            f"({ad.spending} spending)"
         )
-    lines += [
-        "",
-        "## Studies",
-        "",
-        "| study | thesis fig. | status | this run | full scale | wall [s] | episodes/s |",
-        "|---|---|---|---|---|---|---|",
-    ]
-    for r in runs:
-        rate = f"{r.episodes_per_s:,.0f}" if r.episodes_run else "-"
-        status = r.status + (f": {r.reason}" if r.reason else "")
-        lines.append(
-            f"| `{r.name}` | {r.thesis_figure} | {_md(status)} | {r.plan} | "
-            f"{r.full_plan} | {r.wall_s:.1f} | {rate} |"
+    episodes = chunks = 0
+    elapsed = 0.0
+    for i, n in enumerate(looks):
+        res = run_sweep(
+            exp, store_dir, resume=True, progress=progress, backend=backend, repetitions=n
         )
-    lines.append("")
-    for r in runs:
-        lines += [f"### {r.title or r.name}", ""]
-        if r.status == "skipped":
-            lines += [f"Skipped: {r.reason}", ""]
-            continue
-        lines += [f"Store `{r.store}` (query it: `hasim results summary {r.store}`).", ""]
-        for n in r.pilots:
-            lines.append(f"* pilots: {n}")
-        lines.append("")
-        for fig in r.figures:
-            lines += [f"![{r.name}]({fig})", ""]
-    lines += ["### Violation rates by pilot pairing and distance horizon (Fig. 3.5)", ""]
-    if vr_path is not None:
-        lines += [
-            f"From `{vr_path}` (written by `hasim experiment violation-rates`).",
-            "",
-            f"![violation rates]({vr_fig})",
-            "",
+        episodes, chunks = episodes + res.episodes_run, chunks + res.chunks_run
+        elapsed += res.elapsed
+        st = Study(res.store)
+        run.repetitions = n
+        if i == len(looks) - 1:
+            run.stopped = "cap reached" if len(looks) > 1 else ""
+            break
+        open_ = [
+            f.key
+            for f in evaluate({**studies, spec.name: st}, only_study=spec.name)
+            if f.verdict == INCONCLUSIVE
         ]
-    else:
-        lines += [
-            "Not drawn: no violation-rate table found. Run `hasim experiment "
-            "violation-rates --out DIR`, then `hasim reproduce --violation-rates DIR`.",
-            "",
-        ]
-    text = "\n".join(lines)
-    path = out / "report.md"
-    write_text(path, text)
-    write_text(
-        out / "report.json",
-        json.dumps(
-            {
-                "mode": "quick" if quick else "full",
-                "wall_s": wall,
-                "backend": backend,
-                "hasim_version": __version__,
-                "studies": [asdict(r) for r in runs],
-                "findings": [asdict(f) for f in findings],
-            },
-            indent=1,
-            default=str,
-        ),
-    )
-    return path
+        if not open_:
+            run.stopped = f"every finding decided at {n} repetitions"
+            break
+        say(
+            f"[reproduce] {spec.name}: look {i + 1}/{len(looks)} at {n} repetitions: "
+            f"{len(open_)} finding(s) undecided ({', '.join(open_[:4])}"
+            f"{', ...' if len(open_) > 4 else ''}); continuing to {looks[i + 1]}"
+        )
+    res.episodes_run, res.chunks_run, res.elapsed = episodes, chunks, elapsed
+    return res, st
+
+
+def _previous_report(path: Path) -> dict | None:
+    """The report.json an earlier run left in OUT (for the table of changed verdicts)."""
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    return data if isinstance(data, dict) and isinstance(data.get("findings"), list) else None
+
+
+def _per_encounter(vr_path: Path | None) -> dict | None:
+    """The per-encounter outcomes beside a violation-rate table (for paired comparisons)."""
+    if vr_path is None:
+        return None
+    p = vr_path.with_name("violation_rates_encounters.parquet")
+    if not p.is_file():
+        return None
+    import pyarrow.parquet as pq
+
+    cols = ["pairing", "horizon_nm", "encounter", "violation", "difficult"]
+    t = pq.read_table(p, columns=cols)
+    return {c: t.column(c).to_numpy(zero_copy_only=False) for c in cols}
 
 
 def main_cli(args) -> int:
@@ -347,5 +279,5 @@ def main_cli(args) -> int:
     )
     print(f"report: {report}")
     for f in findings:
-        print(f"  {f.verdict:15s} Fig. {f.figure:10s} {f.claim}")
+        print(f"  {f.verdict:13s} Fig. {f.figure:10s} {f.claim}")
     return 0

@@ -286,6 +286,7 @@ def run_sweep(
     resume: bool = False,
     progress: bool = True,
     backend: Backend | None = None,
+    repetitions: int | None = None,
 ) -> SweepOutcome:
     """Run (or resume) an experiment into a store; returns what was done.
 
@@ -293,7 +294,9 @@ def run_sweep(
     pool); otherwise one is opened from ``workers`` / ``dask`` / ``scheduler``. Raises
     :class:`~hasim.experiments.batches.ScenarioUnavailable` before creating anything when
     the base scenario cannot be built. On Ctrl-C the finished chunks stay in the store and
-    ``resume=True`` continues from them.
+    ``resume=True`` continues from them. ``repetitions`` runs only the chunks of the first
+    that many repetitions (a look of an adaptive study; the store keeps the full plan, and a
+    later call with more continues it).
     """
     spec = experiment.spec
     base_dir = experiment.path.parent.resolve()
@@ -310,6 +313,8 @@ def run_sweep(
     store = open_store(experiment, store_dir, resume, policy_fingerprint(sources), flown)
     cleaned = store.clean_temp()
     tasks = plan_chunks(spec)
+    if repetitions is not None:
+        tasks = [t for t in tasks if t.first_episode < repetitions * spec.episodes_per_repetition]
     done, repaired = _usable_chunks(store)
     todo = [t for t in tasks if (t.cell, t.chunk) not in done]
     per_cell_left = {c.index: 0 for c in cells}

@@ -356,12 +356,27 @@ class PilotSpec(_Model):
     """3D: level-1/2 pilots use dynamic level-k (thesis 3.2.1) when it is available."""
 
 
+class AdaptiveSpec(_Model):
+    """Repetitions added in looks until the study's findings are decided or the cap
+    (``repetitions``) is reached (:mod:`hasim.experiments.evaluation`)."""
+
+    first: Count
+    """Repetitions of the first look."""
+    step: Count
+    """Repetitions added by each further look."""
+    alpha: Annotated[float, Field(gt=0, lt=1, allow_inf_nan=False)] = 0.05
+    """Chance, over all looks together, of declaring an effect that is not there."""
+    spending: Literal["pocock", "obrien_fleming"] = "pocock"
+    """How alpha is spread over the looks (Lan-DeMets spending function)."""
+
+
 class QuickVariant(_Model):
     """Overrides for the small variant (``--quick``); unspecified keys keep the full values."""
 
     repetitions: Count | None = None
     episodes_per_repetition: Count | None = None
     episodes_per_chunk: Count | None = None
+    adaptive: dict[str, Any] | None = None
     scenario: dict[str, Any] | None = None
     fixed: dict[str, Any] | None = None
     axes: dict[str, Any] | None = None
@@ -387,6 +402,8 @@ class ExperimentSpec(_Model):
     repetitions: Count
     episodes_per_repetition: Count = 1
     episodes_per_chunk: Count = 1
+    adaptive: AdaptiveSpec | None = None
+    """Sequential repetitions (see :class:`AdaptiveSpec`); None: all ``repetitions`` at once."""
     root_seed: Annotated[int, Field(ge=0)]
     common_random_numbers: bool = True
     """Every cell flies the same random traffic, chunk by chunk (seeds keyed by the chunk
@@ -406,6 +423,19 @@ class ExperimentSpec(_Model):
         for k in self.extremes.given():
             if k not in self.axes.given():
                 raise ValueError(f"extremes.{k}: not a swept axis")
+        ad = self.adaptive
+        if ad is not None:
+            if ad.first > self.repetitions:
+                raise ValueError(
+                    f"adaptive.first = {ad.first}: more than the cap repetitions = "
+                    f"{self.repetitions}"
+                )
+            if self.episodes_per_repetition % self.episodes_per_chunk:
+                raise ValueError(
+                    f"adaptive: episodes_per_repetition = {self.episodes_per_repetition} must "
+                    f"be a multiple of episodes_per_chunk = {self.episodes_per_chunk} "
+                    "(a look stops at a repetition boundary)"
+                )
         from .sizes import size_problems
 
         problems = size_problems(self)
@@ -430,6 +460,13 @@ class ExperimentSpec(_Model):
     @property
     def chunks_per_cell(self) -> int:
         return -(-self.episodes_per_cell // self.episodes_per_chunk)
+
+    def looks(self) -> list[int]:
+        """Repetitions at each look: all of them, or the adaptive schedule up to the cap."""
+        ad, cap = self.adaptive, self.repetitions
+        if ad is None:
+            return [cap]
+        return [*range(ad.first, cap, ad.step), cap]
 
     def cells(self) -> list[Cell]:
         """The sweep grid: the product of the axes, in :class:`Axes` field order."""
@@ -546,7 +583,7 @@ def _quick_data(data: dict) -> dict:
     for k in ("repetitions", "episodes_per_repetition", "episodes_per_chunk"):
         if q.get(k) is not None:
             out[k] = q[k]
-    for k in ("scenario", "fixed", "axes"):
+    for k in ("scenario", "fixed", "axes", "adaptive"):
         if q.get(k):
             out[k] = _merge(out.get(k) or {}, q[k])
     return out

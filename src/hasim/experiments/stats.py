@@ -138,3 +138,92 @@ def paired_difference_ci(a, b, level: float = 0.95) -> Interval:
     if a.shape != b.shape:
         raise ValueError(f"paired_difference_ci: shapes differ {a.shape} vs {b.shape}")
     return mean_ci(a - b, level)
+
+
+def normal_ppf(q: float) -> float:
+    """The ``q`` quantile of the standard normal (bisection on erf; 0 < q < 1)."""
+    if not 0.0 < q < 1.0:
+        raise ValueError(f"normal_ppf: q must be in (0, 1); got {q}")
+    lo, hi = -40.0, 40.0
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if normal_cdf(mid) < q:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+def normal_cdf(z: float) -> float:
+    return 0.5 * math.erfc(-z / math.sqrt(2.0))
+
+
+@dataclass(frozen=True)
+class PairedProportions:
+    """Two yes/no outcomes on the same ``n`` items (e.g. a violation of pairing A and of
+    pairing B in the same encounter): McNemar's discordant counts and the difference of rates."""
+
+    n: int
+    a_only: int  # items with outcome A and not B
+    b_only: int  # items with outcome B and not A
+    rate_a: float
+    rate_b: float
+    diff: Interval  # rate_a - rate_b (fractions) with its paired (Wald) interval
+    p_value: float  # exact two-sided McNemar (binomial on the discordant pairs)
+
+
+def paired_proportions(a, b, level: float = 0.95) -> PairedProportions:
+    """McNemar's comparison of two paired boolean outcomes ``a`` and ``b`` (same items).
+
+    The difference of rates d = (a_only - b_only) / n has the paired variance
+    (a_only + b_only - n d^2) / n^2 (the variance of the per-item difference a - b, which
+    takes values -1, 0, 1); its interval is d +- z * sqrt(var). The p-value is the exact
+    binomial test of a_only among the a_only + b_only discordant pairs.
+    """
+    a, b = np.asarray(a, dtype=bool), np.asarray(b, dtype=bool)
+    if a.shape != b.shape:
+        raise ValueError(f"paired_proportions: shapes differ {a.shape} vs {b.shape}")
+    n = int(a.size)
+    ao, bo = int((a & ~b).sum()), int((b & ~a).sum())
+    if n == 0:
+        return PairedProportions(0, 0, 0, math.nan, math.nan, Interval(math.nan, math.nan, 0), 1.0)
+    d = (ao - bo) / n
+    var = max(ao + bo - n * d * d, 0.0) / n**2
+    z = normal_ppf(0.5 + level / 2.0)
+    return PairedProportions(
+        n, ao, bo, float(a.mean()), float(b.mean()), Interval(d, z * math.sqrt(var), n),
+        binomial_two_sided(ao, ao + bo),
+    )  # fmt: skip
+
+
+def binomial_two_sided(k: int, m: int) -> float:
+    """Exact two-sided p-value of k successes in m Bernoulli(1/2) trials (1 when m = 0)."""
+    if m == 0:
+        return 1.0
+    j = min(k, m - k)
+    logs = [math.lgamma(m + 1) - math.lgamma(i + 1) - math.lgamma(m - i + 1) for i in range(j + 1)]
+    tail = sum(math.exp(x - m * math.log(2.0)) for x in logs)
+    return min(1.0, 2.0 * tail)
+
+
+def proportion_difference(ka: int, na: int, kb: int, nb: int, level: float = 0.95) -> Interval:
+    """Unpaired difference of two rates ka/na - kb/nb with its normal-approximation interval
+    (for tables without the per-item outcomes)."""
+    pa, pb = ka / max(na, 1), kb / max(nb, 1)
+    se = math.sqrt(pa * (1 - pa) / max(na, 1) + pb * (1 - pb) / max(nb, 1))
+    return Interval(pa - pb, normal_ppf(0.5 + level / 2.0) * se, min(na, nb))
+
+
+def unpaired_difference_ci(a, b, level: float = 0.95) -> Interval:
+    """Welch interval of mean(a) - mean(b) for independent samples (NaNs dropped)."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    a, b = a[np.isfinite(a)], b[np.isfinite(b)]
+    if a.size < 2 or b.size < 2:
+        return Interval(math.nan, math.nan, 0)
+    va, vb = a.var(ddof=1) / a.size, b.var(ddof=1) / b.size
+    m = float(a.mean() - b.mean())
+    se2 = va + vb
+    if se2 == 0:
+        return Interval(m, 0.0, min(a.size, b.size))
+    df = se2**2 / (va**2 / (a.size - 1) + vb**2 / (b.size - 1))
+    return Interval(m, t_ppf(0.5 + level / 2.0, df) * math.sqrt(se2), min(a.size, b.size))

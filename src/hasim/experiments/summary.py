@@ -50,6 +50,13 @@ METRICS = {
             short="LoS all",
         ),
         Metric(
+            "violations_manned_manned",
+            "separation violations, manned-manned",
+            "per episode",
+            "violations_manned_manned",
+            short="LoS manned-manned",
+        ),
+        Metric(
             "violation_pct_uas_manned",
             "episodes with a UAS-manned violation",
             "%",
@@ -75,6 +82,22 @@ METRICS = {
             "deviation_manned",
             float(m_to_km(1.0)),
             short="dev. manned",
+        ),
+        Metric(
+            "deviation_manned_engaged",
+            "manned trajectory deviation, aircraft with an intruder in view",
+            "km",
+            "deviation_manned_engaged",
+            float(m_to_km(1.0)),
+            short="dev. manned (engaged)",
+        ),
+        Metric(
+            "deviation_manned_clear",
+            "manned trajectory deviation, aircraft never with an intruder in view",
+            "km",
+            "deviation_manned_clear",
+            float(m_to_km(1.0)),
+            short="dev. manned (clear)",
         ),
         Metric(
             "deviation_uas",
