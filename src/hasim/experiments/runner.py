@@ -29,8 +29,10 @@ import numpy as np
 import pyarrow as pa
 
 from ..simulation import run_episode
+from ..units import nm_to_m
 from . import integrity
 from .batches import build_batch, check_available
+from .engagement import IntruderInView
 from .executors import Backend, InlineExecutor, open_executor, pin_threads
 from .pilot_sets import (
     clear_pilot_cache,
@@ -111,13 +113,17 @@ def simulate_chunk(
         spec, cell.params, task.n_episodes, np.random.default_rng(ss_scenario), base_dir
     )
     ps = pilots_for(spec.framework, cell.params, spec.pilots, base_dir)
+    is_uas = batch.traffic.is_uas.copy()
+    in_view = (
+        IntruderInView(nm_to_m(spec.engagement_radius_nm)) if spec.engagement_radius_nm else None
+    )
     res = run_episode(
         batch.traffic,
         batch.params,
         t_max=batch.t_max,
         pilots=ps.pilots,
         rng=np.random.default_rng(ss_pilots),
-        hooks=(*batch.hooks, *ps.hooks),
+        hooks=(*batch.hooks, *ps.hooks, *((in_view,) if in_view else ())),
         copy=False,
     )
     n = task.n_episodes
@@ -141,8 +147,11 @@ def simulate_chunk(
     cols["reward_ratio_applied"] = pa.array([ps.reward_ratio_applied] * n, type=pa.bool_())
     for k, v in res.metrics.items():
         cols[k] = pa.array(np.asarray(v))
+    if in_view is not None:
+        for k, v in in_view.columns(res.metrics_state, is_uas).items():
+            cols[k] = pa.array(v)
     table = pa.table(cols)
-    units = {**PARAM_UNITS, **{k: metric_unit(k) for k in res.metrics if metric_unit(k)}}
+    units = {**PARAM_UNITS, **{k: metric_unit(k) for k in cols if metric_unit(k)}}
     return table.replace_schema_metadata(
         {"hasim.units": json.dumps(units, sort_keys=True), "hasim.experiment": spec.name}
     )

@@ -402,6 +402,10 @@ class ExperimentSpec(_Model):
     repetitions: Count
     episodes_per_repetition: Count = 1
     episodes_per_chunk: Count = 1
+    engagement_radius_nm: Positive | None = None
+    """Also split the manned deviation between aircraft that had another aircraft within
+    this range at a decision tick and those that never did [nm]
+    (:mod:`hasim.experiments.engagement`); None: not measured."""
     adaptive: AdaptiveSpec | None = None
     """Sequential repetitions (see :class:`AdaptiveSpec`); None: all ``repetitions`` at once."""
     root_seed: Annotated[int, Field(ge=0)]

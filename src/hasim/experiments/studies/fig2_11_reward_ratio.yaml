@@ -24,6 +24,9 @@ repetitions: 20
 episodes_per_repetition: 1
 episodes_per_chunk: 1
 root_seed: 211
+# mechanism check: manned deviation of aircraft that had an intruder within their 5 nm
+# observation ring (the pilots' outer ring) vs those that never did
+engagement_radius_nm: 5
 quick:
   repetitions: 10
   axes:
