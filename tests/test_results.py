@@ -198,7 +198,11 @@ def test_reproduce_smoke(tmp_path):
     by = {f.key: f for f in findings}
     # the study ran, so its findings were judged on numbers; the others say why not
     assert by["2.15-violations_uas_manned"].ours
-    assert by["2.15-violations_uas_manned"].verdict in ("reproduced", "contradicted", "inconclusive")
+    assert by["2.15-violations_uas_manned"].verdict in (
+        "reproduced",
+        "contradicted",
+        "inconclusive",
+    )
     assert by["2.13-dev-uas-scan"].verdict == "not testable"
     assert json.loads((tmp_path / "report.json").read_text())["mode"] == "quick"
     # running it again resumes the complete store: nothing is recomputed
