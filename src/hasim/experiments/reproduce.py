@@ -200,7 +200,8 @@ def reproduce(
 
 def _run_looks(exp, store_dir: Path, run: StudyRun, studies, progress, backend, say):
     """Run a study look by look (:meth:`ExperimentSpec.looks`): after each look its
-    findings are judged on everything stored; stop when all are decided or at the cap."""
+    findings are judged on everything stored; stop when every one is decided, when the
+    undecided ones would need more than the cap at their observed effect, or at the cap."""
     spec = exp.spec
     looks = spec.looks()
     run.cap = spec.repetitions
@@ -219,22 +220,30 @@ def _run_looks(exp, store_dir: Path, run: StudyRun, studies, progress, backend, 
         episodes, chunks = episodes + res.episodes_run, chunks + res.chunks_run
         elapsed += res.elapsed
         st = Study(res.store)
-        run.repetitions = n
+        run.repetitions = st.reached  # a resumed store may hold more than this look
         if i == len(looks) - 1:
             run.stopped = "cap reached" if len(looks) > 1 else ""
             break
-        open_ = [
-            f.key
+        undecided = [
+            f
             for f in evaluate({**studies, spec.name: st}, only_study=spec.name)
             if f.verdict == INCONCLUSIVE
         ]
-        if not open_:
-            run.stopped = f"every finding decided at {n} repetitions"
+        # keep going only for findings the cap could decide at their observed effect (a
+        # futility stop never declares an effect, so it cannot add false positives)
+        reachable = [f.key for f in undecided if f.needed is not None and f.needed <= run.cap]
+        if not reachable:
+            run.stopped = (
+                f"at {st.reached} repetitions: every finding decided"
+                if not undecided
+                else f"at {st.reached} repetitions: {len(undecided)} undecided finding(s) out of reach "
+                f"of the cap {run.cap} at their observed effect"
+            )
             break
         say(
             f"[reproduce] {spec.name}: look {i + 1}/{len(looks)} at {n} repetitions: "
-            f"{len(open_)} finding(s) undecided ({', '.join(open_[:4])}"
-            f"{', ...' if len(open_) > 4 else ''}); continuing to {looks[i + 1]}"
+            f"{len(reachable)} finding(s) undecided ({', '.join(reachable[:4])}"
+            f"{', ...' if len(reachable) > 4 else ''}); continuing to {looks[i + 1]}"
         )
     res.episodes_run, res.chunks_run, res.elapsed = episodes, chunks, elapsed
     return res, st

@@ -20,7 +20,10 @@ fixed:
 axes:
   reward_ratio: [1, 3, 10, 30, 100]
   n_manned: [60, 120, 180]
-repetitions: 20
+# repetitions: the cap. Looks at 10, 20, ... repetitions: the study stops adding
+# repetitions when every finding is decided or none could be by the cap (hasim.experiments.evaluation).
+repetitions: 40
+adaptive: {first: 10, step: 10, alpha: 0.05, spending: pocock}
 episodes_per_repetition: 1
 episodes_per_chunk: 1
 root_seed: 211
@@ -29,6 +32,7 @@ root_seed: 211
 engagement_radius_nm: 5
 quick:
   repetitions: 10
+  adaptive: {first: 6, step: 4}
   axes:
     reward_ratio: [1, 10, 100]
     n_manned: [60, 180]

@@ -19,12 +19,16 @@ axes:
   scan_radius_nm: [5, 7.5, 10, 15, 20]
 extremes:
   scan_radius_nm: [5]
-repetitions: 10
+# repetitions: the cap. Looks at 10, 20, ... repetitions: the study stops adding
+# repetitions when every finding is decided or none could be by the cap (hasim.experiments.evaluation).
+repetitions: 40
+adaptive: {first: 10, step: 10, alpha: 0.05, spending: pocock}
 episodes_per_repetition: 1
 episodes_per_chunk: 1
 root_seed: 213
 quick:
   repetitions: 10
+  adaptive: {first: 6, step: 4}
   axes:
     time_horizon_s: [20, 60, 120]
     scan_radius_nm: [7.5, 10, 20]

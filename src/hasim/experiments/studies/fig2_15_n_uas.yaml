@@ -14,11 +14,15 @@ fixed:
   level_shares: [0.1, 0.6, 0.3]
 axes:
   n_uas: [1, 2, 3, 4, 5]
-repetitions: 20
+# repetitions: the cap. Looks at 10, 20, ... repetitions: the study stops adding
+# repetitions when every finding is decided or none could be by the cap (hasim.experiments.evaluation).
+repetitions: 40
+adaptive: {first: 10, step: 10, alpha: 0.05, spending: pocock}
 episodes_per_repetition: 1
 episodes_per_chunk: 1
 root_seed: 215
 quick:
   repetitions: 12
+  adaptive: {first: 6, step: 6}
   axes:
     n_uas: [1, 3, 5]

@@ -15,9 +15,13 @@ fixed:
 axes:
   saa: [saa1, saa2]
   responsibility: [manned, uas, shared]
-repetitions: 20
+# repetitions: the cap. Looks at 10, 20, ... repetitions: the study stops adding
+# repetitions when every finding is decided or none could be by the cap (hasim.experiments.evaluation).
+repetitions: 40
+adaptive: {first: 10, step: 10, alpha: 0.05, spending: pocock}
 episodes_per_repetition: 1
 episodes_per_chunk: 1
 root_seed: 216
 quick:
   repetitions: 16
+  adaptive: {first: 8, step: 8}

@@ -19,11 +19,15 @@ axes:
   saa: [saa1, saa2]
   responsibility: [manned, uas, shared]
   n_uas: [1, 3, 5]
-repetitions: 10
+# repetitions: the cap. Looks at 10, 20, ... repetitions: the study stops adding
+# repetitions when every finding is decided or none could be by the cap (hasim.experiments.evaluation).
+repetitions: 20
+adaptive: {first: 10, step: 10, alpha: 0.05, spending: pocock}
 episodes_per_repetition: 1
 episodes_per_chunk: 1
 root_seed: 318
 quick:
   repetitions: 8
+  adaptive: {first: 4, step: 4}
   axes:
     n_uas: [3]
