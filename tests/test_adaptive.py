@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from hasim.experiments import evaluation
-from hasim.experiments.findings import Registered
 from hasim.experiments.finding_rules import Finding
+from hasim.experiments.findings import Registered
 from hasim.experiments.reproduce import StudyRun, _run_looks
 from hasim.experiments.runner import run_sweep
 from hasim.experiments.spec import ExperimentFileError, load_experiment
@@ -77,12 +77,12 @@ def test_looks_stop_when_the_findings_are_decided(tmp_path, monkeypatch):
 
 
 def test_looks_stop_when_nothing_could_be_decided_by_the_cap(tmp_path, monkeypatch):
-    run, res, st, seen = run_looks(tmp_path, monkeypatch, decided_at=None)
-    assert run.repetitions == 2 and "out of reach of the cap 8" in run.stopped
+    run, _, st, _ = run_looks(tmp_path, monkeypatch, decided_at=None)
+    assert run.repetitions == 2 == st.reached and "out of reach of the cap 8" in run.stopped
 
 
 def test_looks_run_to_the_cap_when_the_finding_stays_open(tmp_path, monkeypatch):
-    run, res, st, seen = run_looks(tmp_path, monkeypatch, decided_at=100)
+    run, _, st, seen = run_looks(tmp_path, monkeypatch, decided_at=100)
     assert run.repetitions == 8 == st.reached and run.stopped == "cap reached"
     assert sorted(set(seen)) == [2, 4, 6]  # the last look is judged with the report
 

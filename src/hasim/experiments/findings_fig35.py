@@ -18,6 +18,7 @@ from .finding_rules import Finding, compare
 from .stats import paired_proportions, proportion_difference
 from .verdicts import (
     ALPHA,
+    CONTRADICTED,
     INCONCLUSIVE,
     RATE_TOLERANCE_PP,
     Magnitude,
@@ -73,6 +74,30 @@ def _counts(r: dict, regular: bool) -> tuple[int, int]:
             r["difficult"]
         )
     return int(r["violations"]), int(r["n"])
+
+
+def _k_vs_k_evidence(by: dict, hi: float) -> str:
+    """Why level-k vs level-k came out *safer* than level-k vs level-(k-1): the evidence in
+    the table. The ordering rests on the level-(k-1) opponent being easy (the pairing the
+    level-k pilot was trained for); when our level-k pilots fail that pairing far more often
+    than the thesis's, the ordering measures the networks, not level-k reasoning."""
+    rate = {p: 100 * _counts(by[(p, hi)], False)[0] / max(_counts(by[(p, hi)], False)[1], 1)
+            for p in ("L1-L0", "L2-L1", "L1-L1", "L2-L2") if (p, hi) in by}  # fmt: skip
+    better, _ = THESIS_RATES["3.5-k-vs-k"]
+    worst = max((rate[p], p) for p in ("L1-L0", "L2-L1") if p in rate)
+    if worst[0] <= better + RATE_TOLERANCE_PP:
+        return (
+            "no explanation established yet: our level-k vs level-(k-1) rates match the "
+            "thesis's, so the contradiction is in level-k vs level-k itself"
+        )
+    return (
+        f"model difference (the pilots): our {worst[1]} pairing violates in {worst[0]:.1f} % "
+        f"of encounters at {hi:g} nm against the thesis's {better:g} %, i.e. our level-k network "
+        "fails the very pairing it was trained for, so the k vs k-1 baseline the thesis "
+        "compares with is not the one it had; "
+        + ", ".join(f"{p} {r:.1f} %" for p, r in rate.items())
+        + " (evidence: violation_rates.csv; the 3D pilots are being retrained)"
+    )
 
 
 def violation_rate_findings(
@@ -146,6 +171,8 @@ def violation_rate_findings(
     ]
     if pairs:
         judge(fs[1], pairs)
+        if fs[1].verdict == CONTRADICTED:
+            fs[1].explanation = _k_vs_k_evidence(by, hi)
     pairs = [
         ((d, hi), (s, hi), f"{d} vs {s} at {hi:g} nm")
         for d, s in (("dyn-L1-L1", "L1-L1"), ("dyn-L2-L2", "L2-L2"))

@@ -236,8 +236,8 @@ def _run_looks(exp, store_dir: Path, run: StudyRun, studies, progress, backend, 
             run.stopped = (
                 f"at {st.reached} repetitions: every finding decided"
                 if not undecided
-                else f"at {st.reached} repetitions: {len(undecided)} undecided finding(s) out of reach "
-                f"of the cap {run.cap} at their observed effect"
+                else f"at {st.reached} repetitions: {len(undecided)} undecided finding(s) out "
+                f"of reach of the cap {run.cap} at their observed effect"
             )
             break
         say(
