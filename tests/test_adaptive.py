@@ -90,8 +90,8 @@ def test_looks_run_to_the_cap_when_the_finding_stays_open(tmp_path, monkeypatch)
 def test_adaptive_block_is_validated(tmp_path):
     p = tmp_path / "bad.yaml"
     p.write_text(EXP + "adaptive: {first: 20, step: 2}\n")
-    with pytest.raises(ExperimentFileError, match="adaptive.first = 20"):
+    with pytest.raises(ExperimentFileError, match=r"adaptive\.first = 20"):
         load_experiment(p)
     p.write_text(EXP + "adaptive: {first: 2, step: 2, spending: lucky}\n")
-    with pytest.raises(ExperimentFileError, match="adaptive.spending"):
+    with pytest.raises(ExperimentFileError, match=r"adaptive\.spending"):
         load_experiment(p)
