@@ -355,3 +355,38 @@ def test_numbers_are_printed_with_their_interval():
     assert fmt(Interval(1234.5, 12.0, 10), "m") == "1.23e+03 ± 12 m"
     assert fmt(Interval(2.0, 1e-12, 10)) == "2 ± 0"  # float noise of a straight flight
     assert fmt(Interval(2.0, float("nan"), 1)) == "2" and fmt(Interval(0.0, 0.0, 0)) == "n/a"
+
+
+def test_2_11_mechanism_tells_conflicts_from_empty_sky():
+    # without the split columns the check says it cannot tell
+    f = {f.key: f for f in evaluate(world_studies())}["2.11-dev-manned"]
+    assert "not measured" in f.mechanism
+    engaged = dict(THESIS_WORLD[S11])
+    engaged["deviation_manned_engaged"] = lambda i, p: 2 * i["reward_ratio"]
+    engaged["deviation_manned_clear"] = lambda i, p: 0.0
+    f = {f.key: f for f in evaluate(world_studies(world={**THESIS_WORLD, S11: engaged}))}
+    mech = f["2.11-dev-manned"].mechanism
+    assert mech.count("the rise is larger in conflicts") == 2  # both densities
+    # deviation rising as much where no intruder was ever in view: not conflict resolution
+    engaged["deviation_manned_clear"] = lambda i, p: 2 * i["reward_ratio"]
+    f = {f.key: f for f in evaluate(world_studies(world={**THESIS_WORLD, S11: engaged}))}
+    mech = f["2.11-dev-manned"].mechanism
+    assert mech.count("no difference shown") == 2 and "larger in conflicts" not in mech
+    assert f["2.11-dev-manned"].verdict == REPRODUCED  # the headline stands; the check is beside
+
+
+def test_a_significant_reverse_step_contradicts_a_trend(base):
+    from hasim.experiments.finding_rules import trend_finding
+
+    params = [{"x": x} for x in (1, 2, 3, 4)]
+    shape = {
+        REPRODUCED: (0, 1, 1, 2),  # a flat middle step is allowed
+        CONTRADICTED: (0, 2, 1, 3),  # rises overall, but falls significantly from 2 to 3
+        INCONCLUSIVE: (0, 0, 0, 0),
+    }
+    for want, levels in shape.items():
+        values = np.stack([base + v + np.roll(WOBBLE, k) for k, v in enumerate(levels)])
+        f = Finding("k", "", "")
+        trend_finding(f, study(params, values), METRIC, "x", +1)
+        assert f.verdict == want, levels
+        assert ("significant reverse step 2 -> 3" in f.ours) == (want == CONTRADICTED)

@@ -25,12 +25,19 @@ class IntruderInView:
         act = traffic.active
         if self.seen is None:
             self.seen = np.zeros(act.shape, dtype=bool)
+        # only the aircraft flying in some episode (a crowded airspace holds every aircraft
+        # that will ever enter; most are not flying at any one tick), and as rows only the
+        # manned ones not marked yet
+        cols = np.flatnonzero(act.any(axis=0))
+        todo = act & ~traffic.is_uas & ~self.seen
+        rows = np.flatnonzero(todo.any(axis=0))
+        if cols.size < 2 or rows.size == 0:
+            return
         p = traffic.pos[..., :2]
-        d2 = ((p[:, :, None, :] - p[:, None, :, :]) ** 2).sum(axis=-1)
-        near = (d2 <= self.radius**2) & act[:, :, None] & act[:, None, :]
-        idx = np.arange(act.shape[1])
-        near[:, idx, idx] = False
-        self.seen |= near.any(axis=2) & act & ~traffic.is_uas
+        d2 = ((p[:, rows, None, :] - p[:, None, cols, :]) ** 2).sum(axis=-1)
+        near = (d2 <= self.radius**2) & act[:, None, cols]
+        near &= rows[:, None] != cols[None, :]  # not oneself
+        self.seen[:, rows] |= near.any(axis=2) & todo[:, rows]
 
     def columns(self, metrics_state, is_uas: np.ndarray) -> dict[str, np.ndarray]:
         """Per episode: mean deviation [m] of the engaged and of the clear manned aircraft

@@ -57,6 +57,10 @@ def change_reason(f: Finding, old: dict | None) -> str:
         )
     else:
         why = f"now {f.verdict}"
-    if f.repetitions and old.get("repetitions") not in (None, f.repetitions):
-        why += f"; judged on {f.repetitions} repetitions (before {old.get('repetitions')})"
+    if f.repetitions and old.get("repetitions") != f.repetitions:
+        was = old.get("repetitions")
+        why += (
+            f"; judged on {f.repetitions} {f.counted} at {100 * f.level:.4g} % "
+            f"(before: {was if was else 'all of the run'})"
+        )
     return "; ".join(x for x in (why, rule) if x)

@@ -258,6 +258,13 @@ def trend_finding(
         if v == INCONCLUSIVE:
             f.undecided.append(t.overall)
         f.add((f"[{where_text(where)}] " if where else "") + t.text)
+        back = [
+            f"{x_text(a)} -> {x_text(b)}"
+            for (a, b), s in zip(itertools.pairwise(xs), t.steps, strict=True)
+            if judge(s, direction) == CONTRADICTED
+        ]
+        if back:
+            f.ours += f" (significant reverse step {', '.join(back)})"
         if over:
             f.ours += f" (mean over {over})"
     f.decide()

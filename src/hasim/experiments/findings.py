@@ -22,7 +22,6 @@ from .finding_rules import (
     fmt,
     less,
     less_each,
-    trend,
     trend_finding,
     u_shape_verdict,
     x_text,
@@ -106,15 +105,24 @@ def _engaged_mechanism(st: Study) -> str:
         )
     out = []
     for n in st.axis_values("n_manned"):
-        xs = st.axis_values("reward_ratio", {"n_manned": n})
-        parts = {}
+        where = {"n_manned": n}
+        xs = st.axis_values("reward_ratio", where)
+        rise = {}
         for m in ("deviation_manned_engaged", "deviation_manned_clear"):
-            series = [st.marginal(m, "reward_ratio", r, {"n_manned": n}) for r in xs]
-            t = trend(series, xs, "r", "km", st.level)
-            parts[m] = f"last - first {fmt(t.overall, 'km')} ({judge(t.overall, +1)})"
+            hi = st.marginal(m, "reward_ratio", xs[-1], where)
+            rise[m] = hi - st.marginal(m, "reward_ratio", xs[0], where)
+        eng, clear = rise["deviation_manned_engaged"], rise["deviation_manned_clear"]
+        d = paired_difference_ci(eng, clear, st.level)
+        v = judge(d, +1)
+        word = {
+            "reproduced": "the rise is larger in conflicts",
+            "contradicted": "the rise is larger in empty sky",
+            "inconclusive": "no difference shown",
+        }[v]
         out.append(
-            f"[n_manned={n}] with an intruder in view: {parts['deviation_manned_engaged']}; "
-            f"never an intruder in view: {parts['deviation_manned_clear']}"
+            f"[n_manned={n}] rise of deviation from r={x_text(xs[0])} to r={x_text(xs[-1])}: "
+            f"with an intruder in view {fmt(mean_ci(eng, st.level), 'km')}, never an intruder "
+            f"in view {fmt(mean_ci(clear, st.level), 'km')}; difference {fmt(d, 'km')}: {word}"
         )
     return "; ".join(out)
 
