@@ -255,26 +255,34 @@ def test_the_time_horizon_effect_comparison_has_an_interval():
     assert f.verdict == CONTRADICTED
 
 
-def test_looks_stop_at_the_first_decision_and_spend_alpha():
+def test_a_finding_keeps_the_verdict_of_the_first_look_that_decides_it():
+    from hasim.experiments.evaluation import judge_one
+    from hasim.experiments.findings import Registered
+
     spec = {"repetitions": 30, "root_seed": 0,
             "adaptive": {"first": 10, "step": 10, "alpha": 0.05, "spending": "pocock"}}  # fmt: skip
     alphas = alpha_per_look([10, 20, 30], 30, 0.05, "pocock")
     assert planned_looks(spec) == list(zip([10, 20, 30], alphas, strict=True))
-    rng = np.random.default_rng(5)
-    noise = rng.normal(0, 0.05, 30)
-    # clearly lower in the first 10 repetitions, reversed afterwards: the first look decides
+    noise = np.random.default_rng(5).normal(0, 0.05, 30)
+    # clearly lower in the first 10 repetitions, higher afterwards (mean of all 30: +0.07)
     early = np.concatenate([np.full(10, -1.0), np.full(20, 0.6)]) + noise
-    params = [{"x": 1}, {"x": 2}]
-    st = study(params, np.stack([early, np.zeros(30)]), spec)
-    f = Finding("k", "", "")
-    view = st.limit(10, 1 - alphas[0])
-    less(f, view, METRIC, {"x": 1}, [{"x": 2}])
-    f.decide()
-    assert f.verdict == REPRODUCED
-    # on all 30 the mean is +0.07: the full sample alone would not say "lower"
-    g = Finding("k", "", "")
-    less(g, st.limit(30, 1 - alphas[2]), METRIC, {"x": 1}, [{"x": 2}])
-    assert g.parts != [REPRODUCED]
+
+    def check(studies, f):
+        less(f, studies["s"], METRIC, {"x": 1}, [{"x": 2}])
+        f.decide()
+
+    reg = Registered(Finding("k", "", ""), check, ("s",), False, False)
+    st = study([{"x": 1}, {"x": 2}], np.stack([early, np.zeros(30)]), spec)
+    f = judge_one(reg, {"s": st}, {})
+    assert (f.verdict, f.repetitions) == (REPRODUCED, 10)
+    assert f.level == pytest.approx(1 - alphas[0])
+    # a study stopped at its first look is judged there; one with fewer repetitions than
+    # its first look, at what it has with the first look's alpha
+    st.reached = 20
+    assert judge_one(reg, {"s": st}, {}).repetitions == 10
+    st.reached = 7
+    f = judge_one(reg, {"s": st}, {})
+    assert (f.repetitions, f.level) == (7, pytest.approx(1 - alphas[0]))
 
 
 def _fig35_horizon(v10: np.ndarray, v5: np.ndarray, paired: bool = True) -> Finding:
