@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from hasim.experiments import evaluation
+from hasim.experiments.finding_registry import Registered
 from hasim.experiments.finding_rules import Finding
-from hasim.experiments.findings import Registered
 from hasim.experiments.reproduce import StudyRun, _run_looks
 from hasim.experiments.runner import run_sweep
 from hasim.experiments.spec import ExperimentFileError, load_experiment

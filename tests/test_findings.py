@@ -15,9 +15,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hasim.experiments.evaluation import evaluate, planned_looks
+from hasim.experiments.evaluation import REGISTRY, evaluate, planned_looks
 from hasim.experiments.finding_rules import Finding, Study, fmt, less, less_each
-from hasim.experiments.findings import REGISTRY
 from hasim.experiments.findings_fig35 import violation_rate_findings
 from hasim.experiments.stats import Interval
 from hasim.experiments.verdicts import (
@@ -257,7 +256,7 @@ def test_the_time_horizon_effect_comparison_has_an_interval():
 
 def test_a_finding_keeps_the_verdict_of_the_first_look_that_decides_it():
     from hasim.experiments.evaluation import judge_one
-    from hasim.experiments.findings import Registered
+    from hasim.experiments.finding_registry import Registered
 
     spec = {"repetitions": 30, "root_seed": 0,
             "adaptive": {"first": 10, "step": 10, "alpha": 0.05, "spending": "pocock"}}  # fmt: skip

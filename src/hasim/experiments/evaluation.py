@@ -13,8 +13,9 @@ re-judging gives the same answer.
 
 from __future__ import annotations
 
+from . import findings, findings_responsibility  # noqa: F401  (they register, in order)
+from .finding_registry import REGISTRY, Registered
 from .finding_rules import Finding, Study
-from .findings import REGISTRY, Registered
 from .verdicts import ALPHA, DECIDED, INCONCLUSIVE, NOT_TESTABLE, alpha_per_look, needed
 
 

@@ -1,4 +1,4 @@
-"""The thesis's stated findings (Fig. 2.11-2.16, 3.18-3.21), each judged on our stored results.
+"""The thesis's findings of Fig. 2.11-2.14, each judged on our stored results.
 
 Each finding names the studies it needs and reads them through the comparisons of
 :mod:`hasim.experiments.finding_rules`; the verdict rules (reproduced / contradicted /
@@ -7,77 +7,25 @@ inconclusive, the repetitions that would decide, the sequential looks) are in
 here, or the variable it is about was not in effect (r when no policy trained at that r
 exists; manned-pilot behaviour when the pilots are level-0 stand-ins who never turn). Every
 verdict carries the numbers it was judged on; a not-testable one keeps them for the record.
-Fig. 3.5's orderings: :mod:`hasim.experiments.findings_fig35`.
+Fig. 2.15, 2.16 and 3.18-3.21: :mod:`hasim.experiments.findings_responsibility`; Fig. 3.5:
+:mod:`hasim.experiments.findings_fig35`.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass
-
+from .finding_registry import S11, S12, S13, S14, Check, between, finding
 from .finding_rules import (
     Finding,
     Study,
     compare,
     fmt,
-    less,
-    less_each,
     trend_finding,
     u_shape_verdict,
     x_text,
 )
-from .stats import mean_ci, paired_difference_ci, unpaired_difference_ci
+from .stats import mean_ci, paired_difference_ci
 from .summary import METRICS
-from .verdicts import CONTRADICTED, INCONCLUSIVE, REPRODUCED, combine, judge
-
-Check = Callable[[dict[str, Study], Finding], None]
-
-
-@dataclass(frozen=True)
-class Registered:
-    proto: Finding
-    check: Check
-    studies: tuple[str, ...]
-    needs_pilots: bool
-    needs_ratio: bool
-
-
-REGISTRY: list[Registered] = []
-
-
-def finding(key, figure, claim, *studies, needs_pilots=False, needs_ratio=False):
-    """Register a finding of the thesis with the studies it needs."""
-
-    def deco(fn: Check) -> Check:
-        REGISTRY.append(
-            Registered(Finding(key, figure, claim), fn, studies, needs_pilots, needs_ratio)
-        )
-        return fn
-
-    return deco
-
-
-S11, S12 = "fig2_11_reward_ratio", "fig2_12_single_encounter_r"
-S13, S14, S15 = "fig2_13_saa1_horizons", "fig2_14_saa2_horizons", "fig2_15_n_uas"
-S16, S3D = "fig2_16_responsibility_2d", "fig3_18_21_responsibility_3d"
-RESP = "responsibility"
-
-
-def _paired(a: Study, b: Study) -> bool:
-    """Two studies fly the same traffic repetition by repetition (same root seed, CRN)."""
-    sa, sb = a.spec, b.spec
-    return (
-        sa["root_seed"] == sb["root_seed"]
-        and sa.get("common_random_numbers", True)
-        and sb.get("common_random_numbers", True)
-    )
-
-
-def _between(a: Study, b: Study, va, vb, level):
-    if _paired(a, b):
-        return paired_difference_ci(va, vb, level), "paired"
-    return unpaired_difference_ci(va, vb, level), "unpaired (Welch)"
-
+from .verdicts import combine, judge
 
 # --- Fig. 2.11 ----------------------------------------------------------------------------------
 
@@ -244,8 +192,8 @@ def _f214a(s, f):
             e1 = _horizon_effect(a, metric, None)
             e2 = _horizon_effect(b, metric, {"saa2_mode": mode})
             sg = 1.0 if mean_ci(e1).mean >= 0 else -1.0
-            below, how = _between(a, b, sg * e1, sg * e2, a.level)
-            above, _ = _between(a, b, sg * e1, -sg * e2, a.level)
+            below, how = between(a, b, sg * e1, sg * e2, a.level)
+            above, _ = between(a, b, sg * e1, -sg * e2, a.level)
             v1, v2 = compare(f, below, +1), compare(f, above, +1)
             f.add(
                 f"{METRICS[metric].label}, effect of T_h (last - first): SAA1 "
@@ -275,7 +223,7 @@ def _saa1_vs_saa2(s, f, metric: str, unit: str, direction: int) -> None:
     parts = []
     for mode in st2.axis_values("saa2_mode"):
         b = st2.pooled(metric, {"saa2_mode": mode})
-        d, how = _between(st1, st2, a, b, st1.level)
+        d, how = between(st1, st2, a, b, st1.level)
         compare(f, d, direction)
         parts.append(
             f"SAA2 {mode} {fmt(mean_ci(b, st1.level), unit)}; SAA1 - SAA2 {mode} = "
@@ -310,132 +258,4 @@ def _f21314b(s, f):
     _saa1_vs_saa2(s, f, "deviation_uas", "km", +1)
 
 
-# --- Fig. 2.15 / 2.16 ---------------------------------------------------------------------------
-
-for _metric, _what, _pil in (
-    ("deviation_uas", "UAS trajectory deviation", False),
-    ("deviation_manned", "manned trajectory deviation", True),
-    ("uas_flight_time", "UAS flight time", False),
-    ("violations_uas_manned", "separation violations", False),
-):
-
-    def _make215(metric):
-        def check(s, f):
-            trend_finding(f, s[S15], metric, "n_uas", +1)
-
-        return check
-
-    finding(f"2.15-{_metric}", "2.15", f"More UAS -> more {_what}", S15, needs_pilots=_pil)(
-        _make215(_metric)
-    )
-
-
-@finding(
-    "2.16-dev-manned",
-    "2.16",
-    "2D: manned aircraft deviate more under shared "
-    "responsibility than when only they are responsible (SAA1 and SAA2)",
-    S16,
-    needs_pilots=True,
-)
-def _f216a(s, f):
-    less_each(f, s[S16], "deviation_manned", {RESP: "manned"}, [{RESP: "shared"}], "saa")
-
-
-@finding(
-    "2.16-dev-uas",
-    "2.16",
-    "2D, SAA1: the UAS deviates more when it is responsible than under shared responsibility",
-    S16,
-    needs_pilots=True,
-)
-def _f216b(s, f):
-    less(f, s[S16], "deviation_uas", {RESP: "shared"}, [{RESP: "uas"}], {"saa": "saa1"})
-    f.decide()
-
-
-@finding(
-    "2.16-flight-time",
-    "2.16",
-    "2D: UAS flight time is shortest when the manned aircraft are responsible (SAA1 and SAA2)",
-    S16,
-)
-def _f216c(s, f):
-    highs = [{RESP: "uas"}, {RESP: "shared"}]
-    less_each(f, s[S16], "uas_flight_time", {RESP: "manned"}, highs, "saa")
-
-
-@finding(
-    "2.16-safest",
-    "2.16",
-    "2D: the safest assignment is UAS responsible (SAA1 and SAA2)",
-    S16,
-    needs_pilots=True,
-)
-def _f216d(s, f):
-    highs = [{RESP: "manned"}, {RESP: "shared"}]
-    less_each(f, s[S16], "violations_uas_manned", {RESP: "uas"}, highs, "saa")
-
-
-# --- Fig. 3.18-3.21 -----------------------------------------------------------------------------
-
-
-def _violations_by_pair(st: Study) -> str:
-    """UAS-manned and manned-manned violations per responsibility and SAA (the mechanism of
-    every 3D responsibility finding: who loses separation with whom)."""
-    out = []
-    for saa in st.axis_values("saa"):
-        cells = []
-        for r in st.axis_values(RESP):
-            w = {"saa": saa, RESP: r}
-            um = fmt(mean_ci(st.pooled("violations_uas_manned", w), st.level))
-            mm = (
-                fmt(mean_ci(st.pooled("violations_manned_manned", w), st.level))
-                if st.has("violations_manned_manned")
-                else "n/a"
-            )
-            cells.append(f"{r}: UAS-manned {um}, manned-manned {mm}")
-        out.append(f"[{saa}] " + "; ".join(cells))
-    return "; ".join(out)
-
-
-def _finding3d(metric, low, highs):
-    def check(s, f):
-        st = s[S3D]
-        less_each(f, st, metric, {RESP: low}, [{RESP: h} for h in highs], "saa")
-        f.mechanism = _violations_by_pair(st)
-
-    return check
-
-
-finding(
-    "3.18-dev-manned",
-    "3.18",
-    "3D: manned aircraft deviate more when only they are "
-    "responsible than under shared responsibility (SAA1 and SAA2)",
-    S3D,
-    needs_pilots=True,
-)(_finding3d("deviation_manned", "shared", ["manned"]))
-finding(
-    "3.19-dev-uas",
-    "3.19",
-    "3D: the UAS deviate more when responsible than under shared responsibility (SAA1 and SAA2)",
-    S3D,
-    needs_pilots=True,
-)(_finding3d("deviation_uas", "shared", ["uas"]))
-finding(
-    "3.20-flight-time",
-    "3.20",
-    "3D: UAS flight time is shortest when the manned aircraft are responsible (SAA1 and SAA2)",
-    S3D,
-)(_finding3d("uas_flight_time", "manned", ["uas", "shared"]))
-finding(
-    "3.21-safest",
-    "3.21",
-    "3D: the safest assignment is shared responsibility (UAS-manned separation violations, "
-    "as the thesis's caption measures them; SAA1 and SAA2)",
-    S3D,
-    needs_pilots=True,
-)(_finding3d("violations_uas_manned", "shared", ["manned", "uas"]))
-
-__all__ = ["CONTRADICTED", "INCONCLUSIVE", "REGISTRY", "REPRODUCED", "Finding", "Study"]
+__all__ = ["Finding", "Study"]
