@@ -374,11 +374,13 @@ def test_2_11_mechanism_tells_conflicts_from_empty_sky():
     f = {f.key: f for f in evaluate(world_studies(world={**THESIS_WORLD, S11: engaged}))}
     mech = f["2.11-dev-manned"].mechanism
     assert mech.count("the rise is larger in conflicts") == 2  # both densities
+    assert "also rises with no intruder in view" not in mech
     # deviation rising as much where no intruder was ever in view: not conflict resolution
     engaged["deviation_manned_clear"] = lambda i, p: 2 * i["reward_ratio"]
     f = {f.key: f for f in evaluate(world_studies(world={**THESIS_WORLD, S11: engaged}))}
     mech = f["2.11-dev-manned"].mechanism
     assert mech.count("no difference shown") == 2 and "larger in conflicts" not in mech
+    assert mech.count("also rises with no intruder in view") == 2
     assert f["2.11-dev-manned"].verdict == REPRODUCED  # the headline stands; the check is beside
 
 

@@ -25,7 +25,7 @@ from .finding_rules import (
 )
 from .stats import mean_ci, paired_difference_ci
 from .summary import METRICS
-from .verdicts import combine, judge
+from .verdicts import REPRODUCED, combine, judge
 
 # --- Fig. 2.11 ----------------------------------------------------------------------------------
 
@@ -67,6 +67,8 @@ def _engaged_mechanism(st: Study) -> str:
             "contradicted": "the rise is larger in empty sky",
             "inconclusive": "no difference shown",
         }[v]
+        if judge(mean_ci(clear, st.level), +1) == REPRODUCED:
+            word += "; it also rises with no intruder in view (deviation not from conflicts)"
         out.append(
             f"[n_manned={n}] rise of deviation from r={x_text(xs[0])} to r={x_text(xs[-1])}: "
             f"with an intruder in view {fmt(mean_ci(eng, st.level), 'km')}, never an intruder "

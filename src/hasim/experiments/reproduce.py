@@ -164,7 +164,8 @@ def reproduce(
                 f"[reproduce] {spec.name}: {res.episodes_run:,} episodes in {run.wall_s:.1f} s"
                 f" ({res.episodes_per_second:,.0f}/s)"
                 if res.chunks_run
-                else f"[reproduce] {spec.name}: already complete in {store_dir}"
+                else f"[reproduce] {spec.name}: nothing left to run in {store_dir} "
+                f"({run.repetitions} repetitions; {run.stopped or 'complete'})"
             )
             runs.append(run)
     findings = evaluate(studies, skipped)
