@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from hasim.experiments import evaluation
+from hasim.experiments.executors import open_executor
 from hasim.experiments.finding_registry import Registered
 from hasim.experiments.finding_rules import Finding
 from hasim.experiments.reproduce import StudyRun, _run_looks
@@ -51,7 +52,8 @@ def run_looks(tmp_path, monkeypatch, decided_at, name="a"):
     (tmp_path / f"{name}.yaml").write_text(EXP + ADAPTIVE)
     exp = load_experiment(tmp_path / f"{name}.yaml")
     run = StudyRun(exp.spec.name, "", "")
-    res, st = _run_looks(exp, tmp_path / name, run, {}, False, None, lambda s: None)
+    with open_executor(1) as inline:
+        res, st = _run_looks(exp, tmp_path / name, run, {}, False, inline, lambda s: None)
     return run, res, st, seen
 
 

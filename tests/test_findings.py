@@ -399,3 +399,17 @@ def test_a_significant_reverse_step_contradicts_a_trend(base):
         trend_finding(f, study(params, values), METRIC, "x", +1)
         assert f.verdict == want, levels
         assert ("significant reverse step 2 -> 3" in f.ours) == (want == CONTRADICTED)
+
+
+def test_a_contradicted_uas_deviation_carries_its_evidence():
+    world = dict(THESIS_WORLD[S11])
+    world["deviation_uas"] = lambda i, p: -i["reward_ratio"]  # the UAS deviates less with r
+    world["deviation_manned_engaged"] = lambda i, p: 3 * i["reward_ratio"]
+    world["deviation_manned_clear"] = lambda i, p: 0.0
+    f = {f.key: f for f in evaluate(world_studies(world={**THESIS_WORLD, S11: world}))}
+    f = f["2.11-dev-uas"]
+    assert f.verdict == CONTRADICTED
+    assert "pilots take the avoidance over" in f.explanation
+    assert f.explanation.count("(reproduced)") == 2  # the pilots' rise, at both densities
+    # the reproduced world carries no explanation
+    assert not {f.key: f for f in evaluate(world_studies())}["2.11-dev-uas"].explanation

@@ -25,7 +25,7 @@ from .finding_rules import (
 )
 from .stats import mean_ci, paired_difference_ci
 from .summary import METRICS
-from .verdicts import REPRODUCED, combine, judge
+from .verdicts import CONTRADICTED, REPRODUCED, combine, judge
 
 # --- Fig. 2.11 ----------------------------------------------------------------------------------
 
@@ -86,7 +86,29 @@ def _engaged_mechanism(st: Study) -> str:
     needs_ratio=True,
 )
 def _f211b(s, f):
-    trend_finding(f, s[S11], "deviation_uas", "reward_ratio", +1, "n_manned")
+    st = s[S11]
+    trend_finding(f, st, "deviation_uas", "reward_ratio", +1, "n_manned")
+    if f.verdict == CONTRADICTED and st.has("deviation_manned_engaged"):
+        f.explanation = _pilots_take_over(st)
+
+
+def _pilots_take_over(st: Study) -> str:
+    """Evidence for "the UAS deviates less at high r because the pilots avoid more" (under
+    shared responsibility a conflict the pilot resolves is one the UAS's SAA never sees)."""
+    parts = []
+    for n in st.axis_values("n_manned"):
+        where = {"n_manned": n}
+        xs = st.axis_values("reward_ratio", where)
+        eng = st.marginal("deviation_manned_engaged", "reward_ratio", xs[-1], where)
+        eng = eng - st.marginal("deviation_manned_engaged", "reward_ratio", xs[0], where)
+        d = mean_ci(eng, st.level)
+        parts.append(f"n_manned={n}: {fmt(d, 'km')} ({judge(d, +1)})")
+    return (
+        "a model property the data are consistent with (not proven by them): the pilots take "
+        "the avoidance over as r grows (shared responsibility), leaving the UAS's SAA fewer "
+        "conflicts; evidence, the rise of manned deviation with an intruder in view from the "
+        "lowest to the highest r: " + "; ".join(parts)
+    )
 
 
 @finding(
