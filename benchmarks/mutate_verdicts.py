@@ -48,9 +48,9 @@ MUTANTS = [
     ),
     (
         "findings: 3.21 on all violations",
-        "src/hasim/experiments/findings.py",
-        ')(_finding3d("violations_uas_manned", "shared", ["manned", "uas"]))',
-        ')(_finding3d("violations_total", "shared", ["manned", "uas"]))',
+        "src/hasim/experiments/findings_responsibility.py",
+        '     "violations_uas_manned", "shared", ["manned", "uas"], True),',
+        '     "violations_total", "shared", ["manned", "uas"], True),',
         "tests/test_findings.py",
     ),
     (

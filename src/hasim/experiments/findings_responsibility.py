@@ -105,32 +105,18 @@ def _finding3d(metric, low, highs):
     return check
 
 
-finding(
-    "3.18-dev-manned",
-    "3.18",
-    "3D: manned aircraft deviate more when only they are "
-    "responsible than under shared responsibility (SAA1 and SAA2)",
-    S3D,
-    needs_pilots=True,
-)(_finding3d("deviation_manned", "shared", ["manned"]))
-finding(
-    "3.19-dev-uas",
-    "3.19",
-    "3D: the UAS deviate more when responsible than under shared responsibility (SAA1 and SAA2)",
-    S3D,
-    needs_pilots=True,
-)(_finding3d("deviation_uas", "shared", ["uas"]))
-finding(
-    "3.20-flight-time",
-    "3.20",
-    "3D: UAS flight time is shortest when the manned aircraft are responsible (SAA1 and SAA2)",
-    S3D,
-)(_finding3d("uas_flight_time", "manned", ["uas", "shared"]))
-finding(
-    "3.21-safest",
-    "3.21",
-    "3D: the safest assignment is shared responsibility (UAS-manned separation violations, "
-    "as the thesis's caption measures them; SAA1 and SAA2)",
-    S3D,
-    needs_pilots=True,
-)(_finding3d("violations_uas_manned", "shared", ["manned", "uas"]))
+# key, figure, claim, metric, the assignment that should be lowest, the ones above it, pilots
+_3D = (
+    ("3.18-dev-manned", "3.18", "3D: manned aircraft deviate more when only they are "
+     "responsible than under shared responsibility (SAA1 and SAA2)",
+     "deviation_manned", "shared", ["manned"], True),
+    ("3.19-dev-uas", "3.19", "3D: the UAS deviate more when responsible than under shared "
+     "responsibility (SAA1 and SAA2)", "deviation_uas", "shared", ["uas"], True),
+    ("3.20-flight-time", "3.20", "3D: UAS flight time is shortest when the manned aircraft are "
+     "responsible (SAA1 and SAA2)", "uas_flight_time", "manned", ["uas", "shared"], False),
+    ("3.21-safest", "3.21", "3D: the safest assignment is shared responsibility (UAS-manned "
+     "separation violations, as the thesis's caption measures them; SAA1 and SAA2)",
+     "violations_uas_manned", "shared", ["manned", "uas"], True),
+)  # fmt: skip
+for _key, _fig, _claim, _metric, _low, _highs, _pilots in _3D:
+    finding(_key, _fig, _claim, S3D, needs_pilots=_pilots)(_finding3d(_metric, _low, _highs))
