@@ -244,3 +244,37 @@ def test_feasible_commands_pass_unchanged_and_non_resolving_ones_are_only_clampe
     # straight at the intruder at 400 m/s: no resolution, so just the speed limit
     out = project_command(0.0, 400.0, 0.0, *r, *vb, R, 1.0, VMIN, VMAX, VS, VS, 0.0, 1.0, False)
     np.testing.assert_allclose(out, (0.0, VMAX, 0.0))
+
+
+def test_violation_rates_without_the_envelope_fly_the_thesis_dynamics():
+    # a pilot that climbs (+10 deg) at every detection: inside the A320's envelope it climbs at
+    # <= ~2,900 ft/min, with flight_envelope=False at 10 deg of its speed (~8,000 ft/min), so
+    # fewer encounters lose separation; everything else (encounters, seeds) is the same
+    from hasim.actions import HOLD, PITCH_UP
+    from hasim.experiments.violation_rates import ViolationRatesConfig, run_violation_rates
+    from hasim.observation.observe3d import Observation3DConfig, observe_3d
+    from hasim.pilots.base import Pilot
+    from hasim.pilots.level0 import Level0Pilot
+
+    class Climber(Pilot):
+        def __init__(self, horizon=10 * NM):
+            self.obs_config = Observation3DConfig(horizon=horizon)
+
+        def with_horizon(self, h):
+            return Climber(h)
+
+        def observe(self, traffic, params, mask):
+            return observe_3d(traffic, params, mask, self.obs_config)
+
+        def act(self, obs, rng):
+            return np.where(obs[:, 2] > 0, PITCH_UP, HOLD).astype(np.int8)
+
+    pilots = {0: Level0Pilot(), 1: Climber()}
+    rates = {}
+    for env in (True, False):
+        cfg = ViolationRatesConfig(
+            n=200, horizons_nm=(7.5,), pairings=("L1-L0",), classify=False, flight_envelope=env
+        )
+        summary, _, _ = run_violation_rates(cfg, pilots, progress=None)
+        rates[env] = summary[0]["violation_rate"]
+    assert rates[False] < rates[True] - 0.05, rates

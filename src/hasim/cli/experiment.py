@@ -61,6 +61,12 @@ def register(sub) -> None:
         "aircraft's own performance envelope, OpenAP)",
     )
     v.add_argument(
+        "--no-envelope",
+        action="store_true",
+        help="fly the thesis's unlimited dynamics (pitch +-10 deg at any altitude and speed; "
+        "default: off, every aircraft inside its flight envelope)",
+    )
+    v.add_argument(
         "--start",
         choices=["horizon_entry", "before_entry"],
         default="horizon_entry",
@@ -106,6 +112,7 @@ def run_violation_rates(args) -> int:
         pairings=pairings,
         classify=not args.no_classify,
         vertical_rate_limit_fpm=args.vertical_rate_limit,
+        flight_envelope=not args.no_envelope,
     )
     cfg = replace(
         cfg,

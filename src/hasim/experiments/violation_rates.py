@@ -79,6 +79,7 @@ class ViolationRatesConfig:
     t_max: float = 900.0  # s: hard cap of an episode
     classify: bool = True  # run the difficult-to-resolve search
     vertical_rate_limit_fpm: float | None = None  # cap on the climb/descent rates (None: envelope)
+    flight_envelope: bool = True  # False: the thesis's unlimited dynamics
     encounters: Random3DConfig = field(default_factory=Random3DConfig)
     dynamic: DynamicLevelKConfig = field(default_factory=DynamicLevelKConfig)
 
@@ -139,6 +140,8 @@ def run_violation_rates(
             enc.params = enc.params.replace(
                 vertical_rate_limit=fpm_to_ms(config.vertical_rate_limit_fpm)
             )
+        if not config.flight_envelope:
+            enc.params = enc.params.replace(flight_envelope=False)
         t0 = time.perf_counter()
         difficult = difficult_to_resolve(enc) if config.classify else np.zeros(config.n, dtype=bool)
         timing[f"classify_{h_nm:g}nm_s"] = time.perf_counter() - t0
