@@ -40,6 +40,17 @@ def grid_cells(n):
     return 4 * n + 17
 
 
+@njit(cache=True, inline="always")
+def neighbour_cell(q, cx, cy, nx, ny, start):
+    """(lo, hi) of the q-th (0..8, row by row) of the 3 x 3 cells around cell (cx, cy): its
+    members are ``items[lo:hi]`` (:func:`build_grid`); (0, 0) for a cell outside the grid."""
+    qx, qy = cx + q % 3 - 1, cy + q // 3 - 1
+    if qx < 0 or qx >= nx or qy < 0 or qy >= ny:
+        return 0, 0
+    c = qy * nx + qx
+    return start[c], start[c + 1]
+
+
 @njit(cache=True)
 def build_grid(b, pos, active, radius, gx, gy, start, items):
     """Sort the active aircraft of episode b into cells; returns (nx, ny).

@@ -8,6 +8,7 @@ import numpy as np
 from numba import njit
 
 from ..geometry import conflict_1
+from ..grid import neighbour_cell
 from ..performance.uas import in_envelope, limit_turn, project_command
 from ..saa import resolve_1
 
@@ -84,10 +85,7 @@ def uas_command(
             if nx == 0:
                 lo, hi = 0, pos.shape[1]
             else:
-                qx, qy = gx[i] + q % 3 - 1, gy[i] + q // 3 - 1
-                if qx < 0 or qx >= nx or qy < 0 or qy >= ny:
-                    continue
-                lo, hi = gstart[qy * nx + qx], gstart[qy * nx + qx + 1]
+                lo, hi = neighbour_cell(q, gx[i], gy[i], nx, ny, gstart)
             for m in range(lo, hi):
                 j = m if nx == 0 else gitems[m]
                 if j == i or not active[b, j]:

@@ -33,7 +33,7 @@ import numpy as np
 from numba import njit
 
 from ..flightplan import aim_vectors
-from ..grid import GRID_FROM, build_grid, grid_cells
+from ..grid import GRID_FROM, build_grid, grid_cells, neighbour_cell
 from ..params import EngineParams
 from ..traffic import Traffic
 from .observe3d import (
@@ -313,10 +313,7 @@ def observe_kernel(
                 if cells == 1:
                     lo, hi = 0, N
                 else:
-                    qx, qy = gx[i] + q % 3 - 1, gy[i] + q // 3 - 1
-                    if qx < 0 or qx >= nx or qy < 0 or qy >= ny:
-                        continue
-                    lo, hi = gstart[qy * nx + qx], gstart[qy * nx + qx + 1]
+                    lo, hi = neighbour_cell(q, gx[i], gy[i], nx, ny, gstart)
                 for m in range(lo, hi):
                     j = m if cells == 1 else gitems[m]
                     if j == i or not active[b, j]:
