@@ -9,7 +9,11 @@ ADS-B traffic, 188 manned + 3 UAS), flies it for ``--minutes`` with the thesis's
   step starts (0 when inside);
 * returns: of the aircraft that left their flight level (were initially level) by more than
   500 ft, the share back within 1,000 ft of it at the end (or at their last active sample);
-* UAS: the largest speed (the envelope's maximum is 340 kt).
+* UAS: the largest speed (the envelope's maximum is 340 kt);
+* horizontal flight (not an invariant the issue set, printed because it fails today): manned
+  aircraft whose net heading change within some 5-minute window exceeds 360 deg (a loop) or
+  180 deg, and the largest horizontal distance from the ideal trajectory (median, 90th
+  percentile, max, count above 20 km).
 
 Run: ``python benchmarks/credible_flight_3d.py [--seed 1] [--minutes 40] [--policy-dir DIR]
 [--plot altitude.png]``
@@ -51,6 +55,40 @@ def swiss_3d_run(seed: int = 1, minutes: float = 40.0, policy_dir: str | None = 
     return sc, res
 
 
+def horizontal_flight(sc, res, window_s: float = 300.0) -> dict:
+    """Loops and horizontal excursions of the manned aircraft (module docstring)."""
+    from hasim.observation.observe3d import track_offsets
+
+    d = res.recorder.data[:, 0]
+    fin = res.traffic
+    w = round(window_s / sc.params.dt)
+    turns, offsets = [], []
+    for i in np.flatnonzero(~sc.traffic.is_uas[0]):
+        p = d[:, i, :3][~np.isnan(d[:, i, 0])]
+        if len(p) < 3:
+            continue
+        step = np.diff(p[:, :2], axis=0)
+        psi = np.unwrap(np.arctan2(step[:, 0], step[:, 1]))
+        net = np.abs(psi[w:] - psi[:-w]).max() if len(psi) > w else abs(psi[-1] - psi[0])
+        turns.append(np.degrees(net))
+        n = len(p)
+        h, _ = track_offsets(np.repeat(fin.origin[0, i][None], n, 0),
+                             np.repeat(fin.dest[0, i][None], n, 0), p)  # fmt: skip
+        offsets.append(h.max() / 1e3)
+    turns, offsets = np.array(turns), np.array(offsets)
+    return {
+        "manned": len(turns),
+        "loops_360deg_in_5min": int((turns > 360).sum()),
+        "turns_180deg_in_5min": int((turns > 180).sum()),
+        "max_offset_km_median_p90_max": [
+            float(np.median(offsets)),
+            float(np.percentile(offsets, 90)),
+            float(offsets.max()),
+        ],
+        "offset_above_20km": int((offsets > 20).sum()),
+    }
+
+
 def plot_altitudes(path, sc, res):
     import matplotlib
 
@@ -82,7 +120,7 @@ def main(argv=None) -> int:
     ap.add_argument("--plot", default=None)
     a = ap.parse_args(argv)
     sc, res = swiss_3d_run(a.seed, a.minutes, a.policy_dir)
-    print(json.dumps(flight_invariants(sc.traffic, res), indent=1))
+    print(json.dumps(flight_invariants(sc.traffic, res) | horizontal_flight(sc, res), indent=1))
     if a.plot:
         plot_altitudes(a.plot, sc, res)
     return 0
