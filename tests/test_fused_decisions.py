@@ -135,3 +135,29 @@ def test_episodes_compiled_equal_reference(temperature, variant):
     assert np.array_equal(ha.n_switches, hb.n_switches) and ua == ub
     assert ha.n_switches.sum() > 0  # dynamic level-k did act
     assert (a.traffic.prev_action != 1).sum() > 5  # and the pilots manoeuvred
+
+
+@pytest.mark.parametrize("apply", [apply_actions, apply_actions_reference])
+def test_3d_turns_stop_90_deg_from_the_aim_direction(apply):
+    # one aircraft on its track, flying north toward a destination 300 km north: RIGHT turns
+    # 45 deg from the current heading, but never points more than turn_limit (90 deg) from the
+    # aim point 10 nm ahead; the 2D framework and turn_limit=None keep the unbounded turn
+    from hasim.actions import LEFT, RIGHT
+
+    def one(params, psi0):
+        tr = make_traffic(np.array([[[0.0, 0.0, 9000.0]]]), np.array([[230.0]]),
+                          np.array([[psi0]]), dest=np.array([[[0.0, 300e3, 9000.0]]]))  # fmt: skip
+        apply(tr, np.ones((1, 1), bool), np.array([RIGHT]), params)
+        return float(np.degrees(tr.psi_cmd[0, 0]))
+
+    assert one(P3, 0.0) == pytest.approx(45.0)
+    assert one(P3, np.radians(60.0)) == pytest.approx(90.0)  # 105 -> bounded at 90
+    assert one(P3, np.radians(100.0)) == pytest.approx(90.0)  # already beyond: back to 90
+    assert one(P3.replace(turn_limit=None), np.radians(60.0)) == pytest.approx(105.0)
+    assert one(P2, np.radians(60.0)) == pytest.approx(105.0)
+    assert one(P3.replace(turn_limit=np.radians(30.0)), 0.0) == pytest.approx(30.0)
+    west = np.array([[np.radians(-80.0)]])
+    tr = make_traffic(np.array([[[0.0, 0.0, 9000.0]]]), np.array([[230.0]]), west,
+                      dest=np.array([[[0.0, 300e3, 9000.0]]]))  # fmt: skip
+    apply(tr, np.ones((1, 1), bool), np.array([LEFT]), P3)
+    assert float(np.degrees(tr.psi_cmd[0, 0])) == pytest.approx(-90.0)

@@ -55,12 +55,19 @@ def apply_actions(
         float(min(params.pitch_step, params.pitch_limit)), bool(params.vertical),
         t.pos, t.origin, t.dest,
         float(params.resume_aim_distance), float(params.resume_aim_distance_v),
+        _turn_limit(params),
     )  # fmt: skip
     if status == _WRONG_COUNT:
         n = int(np.count_nonzero(mask))
         raise ValueError(f"pilot returned {a.shape} actions for {n} aircraft")
     if status == _BAD_CODE:
         raise ValueError(f"action codes must be 0..{RESUME}; got {sorted(set(a.tolist()))}")
+
+
+def _turn_limit(params: EngineParams) -> float:
+    """rad: the bound on a turn command's offset from the aim direction (inf: none)."""
+    lim = params.turn_limit
+    return float(lim) if params.vertical and lim is not None and lim < np.pi else np.inf
 
 
 def apply_actions_reference(
@@ -83,7 +90,15 @@ def apply_actions_reference(
     to_h = ideal_reference_point(origin, dest, pos, params.resume_aim_distance, "aim_point") - pos
     to_v = ideal_reference_point(origin, dest, pos, params.resume_aim_distance_v, "aim_point") - pos
     nav_h = np.where(np.hypot(to_h[:, 0], to_h[:, 1]) > 0, np.arctan2(to_h[:, 0], to_h[:, 1]), cmd)
-    cmd = np.where(a == LEFT, psi - step, np.where(a == RIGHT, psi + step, cmd))
+    turn = np.where(a == LEFT, psi - step, psi + step)
+    lim = _turn_limit(params)
+    if lim < np.inf:  # 3D: at most lim from the aim direction
+        off = (turn - nav_h + np.pi) % TWO_PI - np.pi
+        bounded = nav_h + np.clip(off, -lim, lim)
+        turn = np.where(
+            np.hypot(to_h[:, 0], to_h[:, 1]) > 0, np.where(np.abs(off) > lim, bounded, turn), turn
+        )
+    cmd = np.where((a == LEFT) | (a == RIGHT), turn, cmd)
     cmd = np.where(a == RESUME, nav_h, cmd)
     traffic.psi_cmd[mask] = (cmd + np.pi) % TWO_PI - np.pi
     if params.vertical:
@@ -101,7 +116,21 @@ _OK, _WRONG_COUNT, _BAD_CODE = 0, 1, 2
 
 @njit(cache=True)
 def _apply_kernel(
-    mask, a, psi, psi_cmd, theta_cmd, prev, step, pitch, vertical, pos, origin, dest, aim_h, aim_v
+    mask,
+    a,
+    psi,
+    psi_cmd,
+    theta_cmd,
+    prev,
+    step,
+    pitch,
+    vertical,
+    pos,
+    origin,
+    dest,
+    aim_h,
+    aim_v,
+    turn_limit,
 ):
     """apply_actions over (B, N) in place; returns _OK, or an error code before writing.
 
@@ -135,10 +164,17 @@ def _apply_kernel(
                 continue
             c = psi_cmd[b, i]
             qx = qy = qz = 0.0
-            if act == LEFT:
-                c = psi[b, i] - step
-            elif act == RIGHT:
-                c = psi[b, i] + step
+            if act == LEFT or act == RIGHT:
+                c = psi[b, i] - step if act == LEFT else psi[b, i] + step
+                if turn_limit < np.inf:  # 3D: at most turn_limit from the aim direction
+                    hx, hy, _, _, _, _ = aim_vectors(b, i, pos, origin, dest, True, aim_h, aim_v)
+                    if math.hypot(hx, hy) > 0:
+                        aim = math.atan2(hx, hy)
+                        off = (c - aim + np.pi) % TWO_PI - np.pi
+                        if off > turn_limit:
+                            c = aim + turn_limit
+                        elif off < -turn_limit:
+                            c = aim - turn_limit
             elif act == RESUME:
                 hx, hy, _, qx, qy, qz = aim_vectors(b, i, pos, origin, dest, True, aim_h, aim_v)
                 if math.hypot(hx, hy) > 0:

@@ -6,6 +6,7 @@ during an episode lives here (gymnax's State/Params split).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, replace
 from typing import Literal
 
@@ -74,6 +75,10 @@ class EngineParams:
     # the RESUME action's flight-plan guidance (hasim.actions): look-aheads [m] of its aim points
     resume_aim_distance: float = AIM_DISTANCE
     resume_aim_distance_v: float = AIM_DISTANCE_V
+    # 3D: a turn command (LEFT/RIGHT) points at most this far [rad] from the direction to the
+    # heading aim point, so a pilot can turn 90 deg off its course but never loop (None: the
+    # thesis's unbounded relative turns; the 2D framework always flies those)
+    turn_limit: float | None = 90.0 * DEG
 
     def __post_init__(self):
         if self.responsibility not in RESPONSIBILITIES:
@@ -97,6 +102,8 @@ class EngineParams:
         lo, hi = self.altitude_limits
         if not lo < hi:
             raise ValueError(f"altitude_limits: floor must be below ceiling; got {lo!r}, {hi!r}")
+        if self.turn_limit is not None and not 0 < self.turn_limit <= math.pi:
+            raise ValueError(f"turn_limit must be in (0, pi] rad or None; got {self.turn_limit!r}")
         if self.vertical_rate_limit is not None and not self.vertical_rate_limit > 0:
             raise ValueError(
                 f"vertical_rate_limit must be > 0 m/s or None; got {self.vertical_rate_limit!r}"
