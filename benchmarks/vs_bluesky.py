@@ -42,6 +42,12 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+# BLAS runs only once per network here (tabulating it over the observation codes, in the
+# warm-up), but OpenBLAS's threads then spin through the short timed runs and count as CPU
+# time of this process (measured: 0.10 instead of 0.074 ms/step in the 191-3d-mix case)
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("MKL_NUM_THREADS", "1")
+
 import numpy as np
 
 from hasim.params import EngineParams, SAAParams
