@@ -82,6 +82,7 @@ def run_case(which: int, levels, dynamic: bool, pilots, seed: int = 0):
             np.repeat(tr0.dest[0, a][None], len(d), 0),
             d[:, a, :3],
         )
+    last = [int(np.flatnonzero(d[:, a, 6] == 1)[-1]) for a in range(2)]
     out = {
         "min_h_nm": float(m_to_nm(np.nanmin(h))),
         "min_v_within_5nm_ft": None if np.isnan(mv) else float(m_to_ft(mv)),
@@ -89,9 +90,10 @@ def run_case(which: int, levels, dynamic: bool, pilots, seed: int = 0):
         "v_at_min_h_ft": float(m_to_ft(v[k])),
         "t_min_h_s": float(k * sc.params.dt),
         "violation": bool(res.metrics["violations_manned_manned"][0] > 0),
-        "max_altitude_excursion_ft": float(m_to_ft(off_v.max())),
-        "final_altitude_offset_ft": float(m_to_ft(off_v[-1].max())),
-        "final_track_offset_nm": float(m_to_nm(off_h[-1].max())),
+        "max_altitude_excursion_ft": float(m_to_ft(np.nanmax(off_v))),
+        # at each aircraft's last sample in the air (one that landed has no later position)
+        "final_altitude_offset_ft": float(m_to_ft(max(off_v[last[a], a] for a in range(2)))),
+        "final_track_offset_nm": float(m_to_nm(max(off_h[last[a], a] for a in range(2)))),
         "final_levels": res.traffic.level[0].tolist(),
     }
     if dyn is not None and dyn.state is not None:
