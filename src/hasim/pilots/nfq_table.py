@@ -90,7 +90,10 @@ class NFQTable:
         if closing is not None:
             clear = clear & ~np.asarray(closing, dtype=bool)
         if self.cdf is None:
-            return np.where(clear, self.rule[codes], self.network[codes]).astype(np.int8)
+            a = self.greedy[codes]  # the rule where clear by the code alone
+            held = clear != self.clear[codes]  # ... but traffic still closing: the network
+            a[held] = self.network[codes[held]]
+            return a
         cdf = self.cdf[codes]
         u = rng.random(len(codes))[:, None] * cdf[:, -1:]
         a = np.minimum((cdf < u).sum(axis=1), cdf.shape[1] - 1).astype(np.int8)
