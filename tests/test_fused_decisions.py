@@ -43,12 +43,14 @@ def test_apply_actions_equals_reference(params):
         if trial % 5 == 0:
             a = np.full(n, 1, dtype=np.int8)  # every pilot holds: nothing is re-commanded
         else:
-            a = rng.integers(0, 6, n).astype(rng.choice([np.int8, np.int64]))  # RESUME too
+            a = rng.integers(0, 7, n).astype(rng.choice([np.int8, np.int64]))  # guidance too
         ref = tr.copy()
         apply_actions(tr, mask, a, params)
         apply_actions_reference(ref, mask, a, params)
+        # numpy's arctan2 and the kernel's math.atan2 may differ in the last bit
         for name in COMMAND:
-            assert np.array_equal(getattr(tr, name), getattr(ref, name)), (trial, name)
+            np.testing.assert_allclose(getattr(tr, name), getattr(ref, name), rtol=0,
+                                       atol=1e-14, err_msg=f"{trial} {name}")  # fmt: skip
 
 
 def test_apply_actions_rejects_bad_commands_before_writing():
@@ -57,7 +59,7 @@ def test_apply_actions_rejects_bad_commands_before_writing():
     mask = np.ones(tr.shape, dtype=bool)
     with pytest.raises(ValueError, match=r"pilot returned \(5,\) actions for 6 aircraft"):
         apply_actions(tr, mask, np.zeros(5, dtype=int), P3)
-    with pytest.raises(ValueError, match=r"action codes must be 0..5; got \[0, 7\]"):
+    with pytest.raises(ValueError, match=r"action codes must be 0..6; got \[0, 7\]"):
         apply_actions(tr, mask, np.array([0, 0, 0, 7, 0, 0]), P3)
     for name in COMMAND:
         assert np.array_equal(getattr(tr, name), getattr(before, name))
@@ -134,7 +136,8 @@ def test_episodes_compiled_equal_reference(temperature, variant):
         assert np.array_equal(a.metrics[k], b.metrics[k], equal_nan=True), k
     assert np.array_equal(ha.n_switches, hb.n_switches) and ua == ub
     assert ha.n_switches.sum() > 0  # dynamic level-k did act
-    assert (a.traffic.prev_action != 1).sum() > 5  # and the pilots manoeuvred
+    turned = (a.traffic.psi - crowded_3d(4)[0].psi + np.pi) % (2 * np.pi) - np.pi
+    assert (np.abs(turned) > 0.2).sum() > 5  # and the pilots manoeuvred
 
 
 @pytest.mark.parametrize("apply", [apply_actions, apply_actions_reference])

@@ -132,10 +132,12 @@ def test_decide_with_per_aircraft_horizons_and_with_horizon():
     h = rng.choice([5 * NM, 7.5 * NM, 10 * NM], mask.sum())
     obs = pilot.observe(tr, P, mask)
     from hasim.observation.observe3d import observe_3d
-    from hasim.observation.proximity import closing_traffic
+    from hasim.observation.proximity import resume_conflicts
 
-    o = observe_3d(tr, P, mask, pilot.obs_config, h)
-    ref = pilot.act(np.column_stack([o, closing_traffic(tr, mask, h)]), rng)
+    c = pilot.obs_config
+    o = observe_3d(tr, P, mask, c, h)
+    blocked = resume_conflicts(tr, mask, P, h, c.vertical_band, c.resume_lookahead)
+    ref = pilot.act(np.column_stack([o, blocked]), rng)
     assert np.array_equal(pilot.decide(tr, P, mask, rng, horizon=h), ref)
     p5 = pilot.with_horizon(5 * NM)
     assert p5.table is pilot.table  # tabulated once per network

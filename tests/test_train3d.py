@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from hasim.actions import RESUME
+from hasim.actions import PARALLEL, RESUME
 from hasim.learning.mlp import MLP
 from hasim.observation.observe3d import ACTION_CODES, N_OBS
 from hasim.pilots import nfq as nfq_pilots
@@ -169,6 +169,18 @@ def test_clear_sky_rule_decides_only_without_an_intruder():
         assert (a[clear] == rule[clear]).all() and (a[~busy & ~clear] == RIGHT).all()
     _, rule = clear_sky_actions(states, "return")
     assert (rule[~busy] == RESUME).all()
+    # the way back blocked: "return" flies parallel to the trajectory, "hold" asks the network
+    blocked = np.random.default_rng(5).random(600) < 0.5
+    clear, rule = clear_sky_actions(states, "return", blocked)
+    assert np.array_equal(clear, ~busy)
+    assert (rule[~busy & blocked] == PARALLEL).all() and (rule[~busy & ~blocked] == RESUME).all()
+    clear, _ = clear_sky_actions(states, "hold", blocked)
+    assert np.array_equal(clear, ~busy & on_track & ~blocked)
+    for when_clear in ("return", "hold", "network"):
+        pilot = NFQPilot(linear_mlp(RIGHT), when_clear=when_clear)
+        a = pilot.act(np.column_stack([states, blocked]), np.random.default_rng(0))
+        clear, rule = clear_sky_actions(states, when_clear, blocked)
+        assert (a[clear] == rule[clear]).all() and (a[~clear] == RIGHT).all(), when_clear
     _, rule = clear_sky_actions(states, "hold")
     assert (rule[:50] == HOLD).all()
     with pytest.raises(ValueError, match="when_clear"):

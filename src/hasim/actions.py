@@ -9,12 +9,16 @@ level it starts a descent (thesis 3.1.2: "change the pitch angle for +-10 deg").
 flies the commanded angle only as far as its flight envelope allows at its altitude and speed
 (:mod:`hasim.engine.envelope_kernel`): "climb" means its best climb up to 10 deg.
 
-``RESUME`` is not a pilot's strategic choice but its flight-plan guidance (LNAV/VNAV): the
-heading command points at the aim point ``EngineParams.resume_aim_distance`` (10 nm) ahead on
-the ideal trajectory and the pitch command at the one ``resume_aim_distance_v`` (2 nm) ahead,
-clipped to +-10 deg (:mod:`hasim.flightplan`); applied at every decision, this flies a
-displaced aircraft back onto its trajectory (pure pursuit). It is recorded as ``HOLD`` in
-``Traffic.prev_action`` (the observation's previous-action code: following the plan).
+``RESUME`` and ``PARALLEL`` are not a pilot's strategic choices but its flight-plan guidance
+(LNAV/VNAV). ``RESUME``: the heading command points at the aim point
+``EngineParams.resume_aim_distance`` (10 nm) ahead on the ideal trajectory and the pitch command
+at the one ``resume_aim_distance_v`` (2 nm) ahead, clipped to +-10 deg (:mod:`hasim.flightplan`);
+applied at every decision, this flies a displaced aircraft back onto its trajectory (pure
+pursuit). ``PARALLEL``: the heading command is the ideal trajectory's direction and the pitch
+command level -- a parallel offset at the present altitude, flown while the way back is not
+yet clear (:func:`hasim.observation.proximity.resume_conflicts`). Both are recorded as
+``HOLD`` in ``Traffic.prev_action`` (the observation's previous-action code: following the
+plan).
 
 This module sits below observations and pilots: both use the codes, neither owns them.
 """
@@ -31,8 +35,9 @@ from .flightplan import aim_vectors, ideal_reference_point
 from .params import EngineParams
 from .traffic import Traffic
 
-LEFT, HOLD, RIGHT, PITCH_UP, PITCH_DOWN, RESUME = 0, 1, 2, 3, 4, 5
-ACTION_NAMES = ("left", "hold", "right", "pitch_up", "pitch_down", "resume")
+LEFT, HOLD, RIGHT, PITCH_UP, PITCH_DOWN, RESUME, PARALLEL = 0, 1, 2, 3, 4, 5, 6
+ACTION_NAMES = ("left", "hold", "right", "pitch_up", "pitch_down", "resume", "parallel")
+MAX_ACTION = PARALLEL
 N_ACTIONS_2D = 3
 N_ACTIONS_3D = 5
 PITCH_EPS = 1e-9  # rad: a pitch command within this of 0 counts as level
@@ -61,7 +66,7 @@ def apply_actions(
         n = int(np.count_nonzero(mask))
         raise ValueError(f"pilot returned {a.shape} actions for {n} aircraft")
     if status == _BAD_CODE:
-        raise ValueError(f"action codes must be 0..{RESUME}; got {sorted(set(a.tolist()))}")
+        raise ValueError(f"action codes must be 0..{MAX_ACTION}; got {sorted(set(a.tolist()))}")
 
 
 def _turn_limit(params: EngineParams) -> float:
@@ -78,9 +83,10 @@ def apply_actions_reference(
     n = int(mask.sum())
     if a.shape != (n,):
         raise ValueError(f"pilot returned {a.shape} actions for {n} aircraft")
-    if a.size and (a.min() < 0 or a.max() > RESUME):
-        raise ValueError(f"action codes must be 0..{RESUME}; got {sorted(set(a.tolist()))}")
-    traffic.prev_action[mask] = np.where(a == RESUME, HOLD, a).astype(np.int8)
+    if a.size and (a.min() < 0 or a.max() > MAX_ACTION):
+        raise ValueError(f"action codes must be 0..{MAX_ACTION}; got {sorted(set(a.tolist()))}")
+    guidance = (a == RESUME) | (a == PARALLEL)
+    traffic.prev_action[mask] = np.where(guidance, HOLD, a).astype(np.int8)
     if not (a != HOLD).any():  # nothing to command (level-0 traffic): skip the array work
         return
     psi = traffic.psi[mask]
@@ -100,6 +106,9 @@ def apply_actions_reference(
         )
     cmd = np.where((a == LEFT) | (a == RIGHT), turn, cmd)
     cmd = np.where(a == RESUME, nav_h, cmd)
+    u = dest - origin
+    track = np.where(np.hypot(u[:, 0], u[:, 1]) > 0, np.arctan2(u[:, 0], u[:, 1]), cmd)
+    cmd = np.where(a == PARALLEL, track, cmd)
     traffic.psi_cmd[mask] = (cmd + np.pi) % TWO_PI - np.pi
     if params.vertical:
         tc = traffic.theta_cmd[mask]
@@ -108,7 +117,7 @@ def apply_actions_reference(
         down = np.where(tc > PITCH_EPS, 0.0, -step)  # climbing -> level, else descend
         nav_v = np.clip(np.arctan2(to_v[:, 2], np.hypot(to_v[:, 0], to_v[:, 1])), -step, step)
         tc = np.where(a == PITCH_UP, up, np.where(a == PITCH_DOWN, down, tc))
-        traffic.theta_cmd[mask] = np.where(a == RESUME, nav_v, tc)
+        traffic.theta_cmd[mask] = np.where(a == RESUME, nav_v, np.where(a == PARALLEL, 0.0, tc))
 
 
 _OK, _WRONG_COUNT, _BAD_CODE = 0, 1, 2
@@ -146,7 +155,7 @@ def _apply_kernel(
             if mask[b, i]:
                 if n >= a.shape[0]:
                     return _WRONG_COUNT
-                if a[n] < 0 or a[n] > RESUME:
+                if a[n] < 0 or a[n] > MAX_ACTION:
                     return _BAD_CODE
                 turning |= a[n] != HOLD
                 n += 1
@@ -159,7 +168,7 @@ def _apply_kernel(
                 continue
             act = a[k]
             k += 1
-            prev[b, i] = HOLD if act == RESUME else act
+            prev[b, i] = HOLD if act == RESUME or act == PARALLEL else act
             if not turning:
                 continue
             c = psi_cmd[b, i]
@@ -179,6 +188,10 @@ def _apply_kernel(
                 hx, hy, _, qx, qy, qz = aim_vectors(b, i, pos, origin, dest, True, aim_h, aim_v)
                 if math.hypot(hx, hy) > 0:
                     c = math.atan2(hx, hy)
+            elif act == PARALLEL:
+                ux, uy = dest[b, i, 0] - origin[b, i, 0], dest[b, i, 1] - origin[b, i, 1]
+                if math.hypot(ux, uy) > 0:
+                    c = math.atan2(ux, uy)
             psi_cmd[b, i] = (c + np.pi) % TWO_PI - np.pi
             if vertical:  # one notch among descend, level, climb
                 tc = theta_cmd[b, i]
@@ -189,4 +202,6 @@ def _apply_kernel(
                 elif act == RESUME:
                     tv = math.atan2(qz, math.hypot(qx, qy))
                     theta_cmd[b, i] = min(max(tv, -pitch), pitch)
+                elif act == PARALLEL:
+                    theta_cmd[b, i] = 0.0
     return _OK

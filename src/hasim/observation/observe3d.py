@@ -91,6 +91,10 @@ class Observation3DConfig:
     """Look-ahead [s] of the intruder test (thesis: 20 s window before a probable miss sep.)."""
     vertical_band: float = 1000.0 * FT
     """Vertical half-height [m] of the predicted-conflict cylinder (inclusive)."""
+    resume_lookahead: float = 60.0
+    """Look-ahead [s] of the clear-sky rule's test of the way back
+    (:func:`hasim.observation.proximity.resume_conflicts`): no intruder in view, and the
+    resume course brings no traffic within the horizon and the vertical band for this long."""
     fov_h: float = math.pi
     """Horizontal half field of view [rad] about the own heading (pi, the default: all around,
     as an ADS-B traffic display shows it -- thesis 3.1: every aircraft receives the surrounding
@@ -145,7 +149,7 @@ class Observation3DConfig:
                 raise ValueError(
                     f"Observation3DConfig.{name} must be a finite number > 0; got {v!r}"
                 )
-        for name in ("level_band", "sign_deadband", "phi_deadband"):
+        for name in ("level_band", "sign_deadband", "phi_deadband", "resume_lookahead"):
             if not getattr(self, name) >= 0:
                 raise ValueError(
                     f"Observation3DConfig.{name} must be >= 0; got {getattr(self, name)!r}"

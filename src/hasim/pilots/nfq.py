@@ -22,7 +22,7 @@ import numpy as np
 from ..learning.mlp import MLP, sidecar_paths
 from ..observation.observe3d import ACTION_CODES, N_OBS, Observation3DConfig, observe_3d
 from ..observation.observe3d_kernel import observation_codes_3d
-from ..observation.proximity import closing_traffic
+from ..observation.proximity import resume_conflicts
 from ..params import EngineParams
 from ..traffic import Traffic
 from .base import Pilot
@@ -48,8 +48,10 @@ class NFQPilot(Pilot):
         level: informational level number.
         when_clear: who decides when no intruder is in view
             (:func:`~hasim.pilots.nfq_table.clear_sky_actions`): ``"return"`` (default) the
-            flight-plan guidance (``RESUME``) flies back to the ideal trajectory,
-            ``"hold"`` holds when on the trajectory and asks the network otherwise,
+            flight-plan guidance flies back to the ideal trajectory (``RESUME``) once the way
+            back is clear, and parallel to it until then (``PARALLEL``;
+            :func:`~hasim.observation.proximity.resume_conflicts`), ``"hold"`` holds when on
+            the trajectory and the way back is clear and asks the network otherwise,
             ``"network"`` always asks the network. The default is a model choice, not the
             learner's: the networks trained so far do not learn to return on their own
             (README, "Model choices"); the network decides every message with an intruder.
@@ -115,22 +117,22 @@ class NFQPilot(Pilot):
         """``act(observe(...))`` compiled: the same actions and draws. ``horizon`` (n,) [m]
         optionally overrides the distance horizon per observed aircraft (training)."""
         codes = observation_codes_3d(traffic, params, mask, self.obs_config, horizon)
-        return self.table.actions(codes, rng, self._closing(traffic, mask, horizon))
+        return self.table.actions(codes, rng, self._blocked(traffic, params, mask, horizon))
 
-    def _closing(self, traffic, mask, horizon=None) -> np.ndarray | None:
+    def _blocked(self, traffic, params, mask, horizon=None) -> np.ndarray | None:
         if self.when_clear == "network":
             return None
-        return closing_traffic(
-            traffic, mask, self.obs_config.horizon if horizon is None else horizon
-        )
+        c = self.obs_config
+        h = c.horizon if horizon is None else horizon
+        return resume_conflicts(traffic, mask, params, h, c.vertical_band, c.resume_lookahead)
 
     def observe(self, traffic: Traffic, params: EngineParams, mask: np.ndarray) -> np.ndarray:
         """(n, 12) rows of the masked aircraft, row-major: the 11 observation numbers
         (:func:`~hasim.observation.observe3d.observe_3d`) and 1.0 where traffic within the
-        distance horizon is still closing (the clear-sky rule waits for it)."""
+        way back is not clear yet (the clear-sky rule waits for it)."""
         obs = observe_3d(traffic, params, mask, self.obs_config)
-        closing = self._closing(traffic, mask)
-        flag = np.zeros(len(obs)) if closing is None else closing.astype(float)
+        blocked = self._blocked(traffic, params, mask)
+        flag = np.zeros(len(obs)) if blocked is None else blocked.astype(float)
         return np.concatenate([obs, flag[:, None]], axis=1)
 
     def q_values(self, observation: np.ndarray) -> np.ndarray:
@@ -141,12 +143,12 @@ class NFQPilot(Pilot):
 
     def act(self, observation: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """Actions of (n, 11) observations, or of (n, 12) rows from :meth:`observe` (the last
-        column: traffic still closing)."""
+        column: the way back is not clear yet)."""
         obs = np.asarray(observation, dtype=float)
         obs = obs.reshape(
             -1, obs.shape[-1] if obs.ndim > 1 and obs.shape[-1] == N_OBS + 1 else N_OBS
         )
-        closing = obs[:, N_OBS] > 0 if obs.shape[1] > N_OBS else None
+        blocked = obs[:, N_OBS] > 0 if obs.shape[1] > N_OBS else None
         obs = obs[:, :N_OBS]
         q = self.q_values(obs)
         if self.temperature is None:
@@ -156,7 +158,7 @@ class NFQPilot(Pilot):
             cdf = np.cumsum(np.exp(z), axis=1)
             u = rng.random(len(q))[:, None] * cdf[:, -1:]
             a = np.minimum((cdf < u).sum(axis=1), q.shape[1] - 1).astype(np.int8)
-        clear, rule = clear_sky_actions(obs, self.when_clear, closing)
+        clear, rule = clear_sky_actions(obs, self.when_clear, blocked)
         a[clear] = rule[clear]
         return a
 

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..actions import HOLD, RESUME
+from ..actions import HOLD, PARALLEL, RESUME
 from ..learning.mlp import MLP
 from ..observation.observe3d import ACTION_CODES
 from ..observation.observe3d_kernel import N_CODES, code_observations, compiled_codes
@@ -33,28 +33,28 @@ WHEN_CLEAR = ("return", "hold", "network")
 
 
 def clear_sky_actions(
-    obs: np.ndarray, when_clear: str, closing: np.ndarray | None = None
+    obs: np.ndarray, when_clear: str, blocked: np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
     """(mask, actions) of the observations (n, 11) that ``when_clear`` decides instead of the
-    network; actions are meaningful where mask is True. ``closing`` (n,) bool: traffic within
-    the distance horizon is still closing (:func:`hasim.observation.proximity.closing_traffic`);
-    such a pilot is not clear whatever its observation says (None: nobody is).
+    network; actions are meaningful where mask is True. ``blocked`` (n,) bool: the way back
+    is not clear yet (:func:`hasim.observation.proximity.resume_conflicts`; None: clear for
+    everyone).
 
-    ``"network"``: none. ``"hold"``: no intruder and on the ideal trajectory (both beta
-    signs 0) -> HOLD. ``"return"``: no intruder -> ``RESUME``, the flight-plan guidance back
-    to the ideal trajectory (:mod:`hasim.actions`).
+    ``"network"``: none. ``"hold"``: no intruder, on the ideal trajectory (both beta signs 0)
+    and not blocked -> HOLD. ``"return"``: no intruder -> the flight-plan guidance
+    (:mod:`hasim.actions`): ``RESUME`` back to the ideal trajectory, or ``PARALLEL`` to it
+    while blocked.
     """
     obs = np.asarray(obs, dtype=float)
     n = obs.shape[0]
     if when_clear == "network":
         return np.zeros(n, dtype=bool), np.full(n, HOLD, dtype=np.int8)
     no_intruder = ~np.any(obs[:, 2:7] != 0.0, axis=1)
-    if closing is not None:
-        no_intruder &= ~np.asarray(closing, dtype=bool)
+    wait = np.zeros(n, dtype=bool) if blocked is None else np.asarray(blocked, dtype=bool)
     if when_clear == "hold":
         on_track = (obs[:, 0] == 0) & (obs[:, 1] == 0)
-        return no_intruder & on_track, np.full(n, HOLD, dtype=np.int8)
-    return no_intruder, np.full(n, RESUME, dtype=np.int8)
+        return no_intruder & on_track & ~wait, np.full(n, HOLD, dtype=np.int8)
+    return no_intruder, np.where(wait, PARALLEL, RESUME).astype(np.int8)
 
 
 class NFQTable:
@@ -67,6 +67,7 @@ class NFQTable:
         obs = code_observations()[codes]
         q = mlp.q_values(obs, ACTION_CODES)
         self.temperature = temperature
+        self.when_clear = when_clear
         clear, rule = clear_sky_actions(obs, when_clear)
         self.clear = np.zeros(N_CODES, dtype=bool)
         self.clear[codes] = clear
@@ -82,21 +83,24 @@ class NFQTable:
             self.cdf[codes] = np.cumsum(np.exp(z), axis=1)
 
     def actions(
-        self, codes: np.ndarray, rng: np.random.Generator, closing: np.ndarray | None = None
+        self, codes: np.ndarray, rng: np.random.Generator, blocked: np.ndarray | None = None
     ) -> np.ndarray:
         """The action of each code; a softmax table draws ``rng.random(n)`` like ``act``;
-        ``closing`` as in :func:`clear_sky_actions`."""
+        ``blocked`` as in :func:`clear_sky_actions`."""
         clear = self.clear[codes]
-        if closing is not None:
-            clear = clear & ~np.asarray(closing, dtype=bool)
+        wait = clear & (False if blocked is None else np.asarray(blocked, dtype=bool))
+        hold = self.when_clear == "hold"  # a blocked "hold" pilot asks its network
         if self.cdf is None:
-            a = self.greedy[codes]  # the rule where clear by the code alone
-            held = clear != self.clear[codes]  # ... but traffic still closing: the network
-            a[held] = self.network[codes[held]]
-            return a
-        cdf = self.cdf[codes]
-        u = rng.random(len(codes))[:, None] * cdf[:, -1:]
-        a = np.minimum((cdf < u).sum(axis=1), cdf.shape[1] - 1).astype(np.int8)
-        a[clear] = self.rule[codes][clear]
-        a[np.isnan(cdf[:, -1])] = -1  # a code the kernel never produces
+            a = self.greedy[codes]  # the rule where clear by the code
+            if hold:
+                a[wait] = self.network[codes[wait]]
+        else:
+            cdf = self.cdf[codes]
+            u = rng.random(len(codes))[:, None] * cdf[:, -1:]
+            a = np.minimum((cdf < u).sum(axis=1), cdf.shape[1] - 1).astype(np.int8)
+            ruled = clear & ~wait if hold else clear
+            a[ruled] = self.rule[codes][ruled]
+            a[np.isnan(cdf[:, -1])] = -1  # a code the kernel never produces
+        if self.when_clear == "return":
+            a[wait] = PARALLEL
         return a

@@ -34,7 +34,7 @@ from ..actions import HOLD
 from ..learning.mlp import MLP
 from ..observation.observe3d import ACTION_CODES, encode_3d
 from ..observation.observe3d_kernel import features_3d_compiled
-from ..observation.proximity import closing_traffic
+from ..observation.proximity import resume_conflicts
 from ..pilots.nfq import NFQPilot
 from ..pilots.nfq_table import clear_sky_actions
 from ..pilots.reward3d import reward_3d
@@ -154,12 +154,14 @@ def run_episodes(
             break
         m0, f = trainee_features(rows)
         s = encode_3d(f, obs)
-        closing = closing_traffic(tr, m0, horizon[rows])
+        blocked = resume_conflicts(tr, m0, params, horizon[rows], obs.vertical_band,
+                                   obs.resume_lookahead)  # fmt: skip
         greedy = np.argmax(q.q_values(s, ACTION_CODES), axis=1)
         u, rand_a = rng.random(len(rows)), rng.integers(0, len(ACTION_CODES), len(rows))
-        # nothing in view: the clear-sky rule flies (RESUME); the network's vocabulary has no
-        # RESUME code, so the step is stored as HOLD ("follow the plan", as prev_action shows)
-        clear, rule = clear_sky_actions(s, config.when_clear, closing)
+        # nothing in view: the clear-sky rule flies (RESUME, or PARALLEL while the way back is
+        # blocked); the network's vocabulary has neither code, so the step is stored as HOLD
+        # ("follow the plan", as prev_action shows)
+        clear, rule = clear_sky_actions(s, config.when_clear, blocked)
         a = np.where(clear, HOLD, np.where(u < epsilon, rand_a, greedy)).astype(np.int8)
         commands = [(m0, np.where(clear, rule, a).astype(np.int8))]
         if opponent is not None:  # the level-(k-1) intruder (level-0 simply holds)
@@ -169,7 +171,9 @@ def run_episodes(
         decision_step(state, params, commands)
         _, f2 = trainee_features(rows)
         s2 = encode_3d(f2, obs)
-        clear2, _ = clear_sky_actions(s2, config.when_clear, closing_traffic(tr, m0, horizon[rows]))
+        blocked2 = resume_conflicts(tr, m0, params, horizon[rows], obs.vertical_band,
+                                    obs.resume_lookahead)  # fmt: skip
+        clear2, _ = clear_sky_actions(s2, config.when_clear, blocked2)
         r = reward_3d(ms.near_col[rows, 0], ms.near_sep[rows, 0], f, f2, rew)
         on_track = (f2.track_h <= rew.track_tol_h) & (f2.track_v <= rew.track_tol_v)
         over = encounter_over(tr, horizon)[rows] & on_track

@@ -1,0 +1,155 @@
+"""The way back after an encounter: the PARALLEL guidance and the resume-course conflict test.
+
+Hand geometries with known answers, and a brute-force reference that samples the relative
+motion densely in time (independent of the kernel's interval arithmetic).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from states3d import random_states
+
+from hasim.actions import HOLD, PARALLEL, RESUME, apply_actions
+from hasim.flightplan import ideal_reference_point
+from hasim.observation.proximity import resume_conflicts
+from hasim.params import EngineParams
+from hasim.performance.envelope import vertical_rates
+from hasim.traffic import make_traffic
+from hasim.units import FT, KT, NM
+
+P = EngineParams()  # 3D, flight envelope on
+H, BAND = 10 * NM, 1000 * FT
+ALT = 20_000 * FT
+V = 450 * KT
+
+
+def pair(b_pos, b_psi, a_pos=(5_000.0, 0.0, ALT), a_speed=V, b_speed=V):
+    """Aircraft 0 displaced from its north-bound trajectory x = 0 (at 20,000 ft), flying
+    north; aircraft 1 at b_pos with heading b_psi."""
+    tr = make_traffic(
+        np.array([[a_pos, b_pos]], dtype=float), [[a_speed, b_speed]], [[0.0, b_psi]]
+    )
+    tr.origin[0, 0] = (0.0, -100_000.0, ALT)
+    tr.dest[0, 0] = (0.0, 300_000.0, ALT)
+    return tr
+
+
+def blocked(tr, lookahead=60.0, params=P):
+    mask = np.zeros(tr.shape, dtype=bool)
+    mask[0, 0] = True
+    return bool(resume_conflicts(tr, mask, params, H, BAND, lookahead)[0])
+
+
+def test_parallel_flies_the_trajectory_direction_level_and_is_recorded_as_hold():
+    tr = pair((50_000.0, 50_000.0, ALT), 0.0)
+    tr.origin[0, 0] = (0.0, 0.0, ALT)
+    tr.dest[0, 0] = (100_000.0, 100_000.0, ALT)  # north-east: heading 45 deg
+    tr.psi_cmd[0, 0], tr.theta_cmd[0, 0] = -2.0, 0.15  # mid-avoidance: turned and climbing
+    tr.prev_action[0, 0] = 0
+    apply_actions(tr, np.array([[True, True]]), np.array([PARALLEL, HOLD]), P)
+    assert tr.psi_cmd[0, 0] == pytest.approx(np.pi / 4, abs=1e-12)
+    assert tr.theta_cmd[0, 0] == 0.0
+    assert tr.prev_action[0, 0] == HOLD
+    # RESUME from the same displaced state points back at the trajectory instead
+    tr2 = pair((50_000.0, 50_000.0, ALT), 0.0)
+    apply_actions(tr2, np.array([[True, False]]), np.array([RESUME]), P)
+    assert tr2.psi_cmd[0, 0] == pytest.approx(np.arctan2(-5_000.0, 10 * NM), abs=1e-12)
+
+
+def test_traffic_on_the_way_back_blocks_it_and_traffic_elsewhere_does_not():
+    # the resume course points north-west at the aim point (0, 10 nm); an aircraft on that line
+    # 30 km ahead, co-altitude, flying toward us: blocked
+    d = np.array([-5_000.0, 10 * NM]) / np.hypot(5_000.0, 10 * NM)
+    ahead = np.array([5_000.0, 0.0]) + 30_000.0 * d
+    toward = np.arctan2(-d[0], -d[1])
+    assert blocked(pair((*ahead, ALT), toward))
+    # the same aircraft 2,000 ft above, level: outside the vertical band all along
+    assert not blocked(pair((*ahead, ALT + 2_000 * FT), toward))
+    # 40 km east of us (away from the way back), flying east: never within the horizon
+    assert not blocked(pair((45_000.0, 0.0, ALT), np.pi / 2))
+    # ... flying west instead, it passes 31.9 km from our resume course (closest after 86 s):
+    # still not blocked; from 25 km east it passes 15.9 km away (after 43 s): blocked
+    assert not blocked(pair((45_000.0, 0.0, ALT), -np.pi / 2))
+    assert blocked(pair((25_000.0, 0.0, ALT), -np.pi / 2))
+    # it comes within the horizon (18.52 km) 9.3 s from now
+    assert not blocked(pair((25_000.0, 0.0, ALT), -np.pi / 2), lookahead=9.0)
+    assert blocked(pair((25_000.0, 0.0, ALT), -np.pi / 2), lookahead=9.6)
+
+
+def test_the_lookahead_bounds_the_test():
+    # head-on on the way back, 60 km apart: the horizon (18.52 km) is reached after
+    # (60 - 18.52) km / (2 V) = 89.6 s
+    d = np.array([-5_000.0, 10 * NM]) / np.hypot(5_000.0, 10 * NM)
+    far = np.array([5_000.0, 0.0]) + 60_000.0 * d
+    tr = pair((*far, ALT), np.arctan2(-d[0], -d[1]))
+    t_enter = (60_000.0 - H) / (2 * V)
+    assert not blocked(tr, lookahead=t_enter - 1.0)
+    assert blocked(tr, lookahead=t_enter + 1.0)
+
+
+def test_the_way_back_climbs_no_faster_than_the_envelope_allows():
+    # on track horizontally but 4,000 ft below the planned altitude: the resume course climbs
+    # (10 deg commanded). Another aircraft 3,500 ft above, flying along with us.
+    a = (0.0, 0.0, ALT - 4_000 * FT)
+    tr = pair((0.0, 2_000.0, ALT - 500 * FT), 0.0, a_pos=a)
+    climb, _ = vertical_rates(tr.envelope[0, 0], np.array(a[2]))
+    assert climb * 60.0 < 2_500 * FT  # premise: an A320 climbs < 2,500 ft in a minute here
+    assert not blocked(tr)  # the band (1,000 ft) is never reached within 60 s
+    # with the thesis's unlimited dynamics 10 deg at 450 kt is ~8,000 ft/min: it is
+    assert blocked(tr, params=EngineParams(flight_envelope=False))
+
+
+def _reference(tr, mask, params, horizon, band, lookahead, n_t=6001):
+    """Brute force: sample t in [0, lookahead] and test |d_xy + w_xy t| < horizon and
+    |d_z + w_z t| <= band for every other active aircraft."""
+    pos, vel = tr.pos[mask], tr.vel[mask]
+    gs = np.hypot(vel[:, 0], vel[:, 1])
+    to_h = ideal_reference_point(tr.origin[mask], tr.dest[mask], pos, params.resume_aim_distance,
+                                 "aim_point") - pos  # fmt: skip
+    to_v = ideal_reference_point(tr.origin[mask], tr.dest[mask], pos,
+                                 params.resume_aim_distance_v, "aim_point") - pos  # fmt: skip
+    L = np.hypot(to_h[:, 0], to_h[:, 1])
+    u = np.where(L[:, None] > 0, gs[:, None] * to_h[:, :2] / np.where(L > 0, L, 1)[:, None],
+                 vel[:, :2])  # fmt: skip
+    pitch = min(params.pitch_step, params.pitch_limit)
+    tv = np.clip(np.arctan2(to_v[:, 2], np.hypot(to_v[:, 0], to_v[:, 1])), -pitch, pitch)
+    uz = gs * np.tan(tv)
+    up, dn = vertical_rates(tr.envelope[mask], pos[:, 2])
+    uz = np.clip(uz, -dn, up)
+    t = np.linspace(0.0, lookahead, n_t)
+    bs, js = np.nonzero(mask)
+    out = np.zeros(len(bs), dtype=bool)
+    for r, (b, i) in enumerate(zip(bs, js, strict=True)):
+        for j in range(tr.shape[1]):
+            if j == i or not tr.active[b, j]:
+                continue
+            d = tr.pos[b, j] - pos[r]
+            w = tr.vel[b, j] - np.array([u[r, 0], u[r, 1], uz[r]])
+            xy = np.hypot(d[0] + w[0] * t, d[1] + w[1] * t)
+            z = np.abs(d[2] + w[2] * t)
+            if np.any((xy < horizon) & (z <= band)):
+                out[r] = True
+                break
+    return out
+
+
+def test_resume_conflicts_equals_a_brute_force_reference_on_random_states():
+    rng = np.random.default_rng(11)
+    got_any = [0, 0]
+    for _ in range(12):
+        tr = random_states(rng, 3, 6, spread=4.0)
+        # displace the trajectories so the resume courses differ from the headings
+        tr.origin[..., :2] += rng.uniform(-8_000, 8_000, (*tr.shape, 2))
+        tr.dest[..., :2] += rng.uniform(-8_000, 8_000, (*tr.shape, 2))
+        mask = rng.random(tr.shape) < 0.7
+        la = float(rng.choice([20.0, 60.0, 120.0]))
+        got = resume_conflicts(tr, mask, P, H, BAND, la)
+        # a coarse sample grid can only miss a brief touch; a denser one must agree exactly
+        ref = _reference(tr, mask, P, H, BAND, la)
+        if not np.array_equal(got, ref):
+            dense = _reference(tr, mask, P, H, BAND, la, n_t=200_001)
+            assert np.array_equal(got, dense)
+        got_any[0] += int(got.sum())
+        got_any[1] += int((~got).sum())
+    assert min(got_any) > 20  # both answers occur
