@@ -10,10 +10,11 @@ ADS-B traffic, 188 manned + 3 UAS), flies it for ``--minutes`` with the thesis's
 * returns: of the aircraft that left their flight level (were initially level) by more than
   500 ft, the share back within 1,000 ft of it at the end (or at their last active sample);
 * UAS: the largest speed (the envelope's maximum is 340 kt);
-* horizontal flight (not an invariant the issue set, printed because it fails today): manned
-  aircraft whose net heading change within some 5-minute window exceeds 360 deg (a loop) or
-  180 deg, and the largest horizontal distance from the ideal trajectory (median, 90th
-  percentile, max, count above 20 km).
+* excursions (not invariants the issue set; printed because they were the last defect):
+  manned aircraft whose net heading change within some 5-minute window exceeds 360 deg (a loop)
+  or 180 deg; the largest horizontal distance from the ideal trajectory (median, 90th
+  percentile, max, count above 20 km) and the largest vertical one (median, 90th percentile,
+  max in ft, count above 5,000 ft); each aircraft's offsets at its last sample (median, max).
 
 Run: ``python benchmarks/credible_flight_3d.py [--seed 1] [--minutes 40] [--policy-dir DIR]
 [--plot altitude.png]``
@@ -55,14 +56,14 @@ def swiss_3d_run(seed: int = 1, minutes: float = 40.0, policy_dir: str | None = 
     return sc, res
 
 
-def horizontal_flight(sc, res, window_s: float = 300.0) -> dict:
-    """Loops and horizontal excursions of the manned aircraft (module docstring)."""
+def track_excursions(sc, res, window_s: float = 300.0) -> dict:
+    """Loops and excursions from the ideal trajectory of the manned aircraft (module docstring)."""
     from hasim.observation.observe3d import track_offsets
 
     d = res.recorder.data[:, 0]
     fin = res.traffic
     w = round(window_s / sc.params.dt)
-    turns, offsets = [], []
+    turns, offsets, v_offsets, end_h, end_v = [], [], [], [], []
     for i in np.flatnonzero(~sc.traffic.is_uas[0]):
         p = d[:, i, :3][~np.isnan(d[:, i, 0])]
         if len(p) < 3:
@@ -72,10 +73,13 @@ def horizontal_flight(sc, res, window_s: float = 300.0) -> dict:
         net = np.abs(psi[w:] - psi[:-w]).max() if len(psi) > w else abs(psi[-1] - psi[0])
         turns.append(np.degrees(net))
         n = len(p)
-        h, _ = track_offsets(np.repeat(fin.origin[0, i][None], n, 0),
+        h, v = track_offsets(np.repeat(fin.origin[0, i][None], n, 0),
                              np.repeat(fin.dest[0, i][None], n, 0), p)  # fmt: skip
         offsets.append(h.max() / 1e3)
-    turns, offsets = np.array(turns), np.array(offsets)
+        v_offsets.append(v.max() / FT)
+        end_h.append(h[-1] / 1e3)
+        end_v.append(v[-1] / FT)
+    turns, offsets, v_offsets = np.array(turns), np.array(offsets), np.array(v_offsets)
     return {
         "manned": len(turns),
         "loops_360deg_in_5min": int((turns > 360).sum()),
@@ -86,6 +90,14 @@ def horizontal_flight(sc, res, window_s: float = 300.0) -> dict:
             float(offsets.max()),
         ],
         "offset_above_20km": int((offsets > 20).sum()),
+        "max_vertical_offset_ft_median_p90_max": [
+            float(np.median(v_offsets)),
+            float(np.percentile(v_offsets, 90)),
+            float(v_offsets.max()),
+        ],
+        "vertical_offset_above_5000ft": int((v_offsets > 5000).sum()),
+        "end_offset_km_median_max": [float(np.median(end_h)), float(np.max(end_h))],
+        "end_vertical_offset_ft_median_max": [float(np.median(end_v)), float(np.max(end_v))],
     }
 
 
@@ -120,7 +132,7 @@ def main(argv=None) -> int:
     ap.add_argument("--plot", default=None)
     a = ap.parse_args(argv)
     sc, res = swiss_3d_run(a.seed, a.minutes, a.policy_dir)
-    print(json.dumps(flight_invariants(sc.traffic, res) | horizontal_flight(sc, res), indent=1))
+    print(json.dumps(flight_invariants(sc.traffic, res) | track_excursions(sc, res), indent=1))
     if a.plot:
         plot_altitudes(a.plot, sc, res)
     return 0

@@ -153,3 +153,20 @@ def test_resume_conflicts_equals_a_brute_force_reference_on_random_states():
         got_any[0] += int(got.sum())
         got_any[1] += int((~got).sum())
     assert min(got_any) > 20  # both answers occur
+
+
+def test_resume_conflicts_from_the_grid_equal_all_pairs():
+    # 80 aircraft (>= GRID_FROM: candidates from the grid) against the brute-force reference
+    from hasim.grid import GRID_FROM
+
+    rng = np.random.default_rng(12)
+    tr = random_states(rng, 2, 80, spread=12.0)
+    assert tr.shape[1] >= GRID_FROM
+    tr.origin[..., :2] += rng.uniform(-8_000, 8_000, (*tr.shape, 2))
+    mask = rng.random(tr.shape) < 0.5
+    got = resume_conflicts(tr, mask, P, H, BAND, 60.0)
+    ref = _reference(tr, mask, P, H, BAND, 60.0, n_t=2001)
+    if not np.array_equal(got, ref):
+        ref = _reference(tr, mask, P, H, BAND, 60.0, n_t=200_001)
+    assert np.array_equal(got, ref)
+    assert 10 < got.sum() < len(got) - 10

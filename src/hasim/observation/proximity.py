@@ -20,19 +20,69 @@ import numpy as np
 from numba import njit
 
 from ..flightplan import aim_vectors
+from ..grid import GRID_FROM, build_grid, grid_cells, neighbour_cell
 from ..params import EngineParams
 from ..performance.envelope import climb_rate, descent_rate
 from ..traffic import Traffic
 
 
+@njit(cache=True, inline="always")
+def _conflict(dx, dy, dz, wx, wy, wz, h2, band, lookahead):
+    """Relative position d and velocity w: within sqrt(h2) horizontally and ``band`` vertically
+    at some time in [0, lookahead]."""
+    t0, t1 = 0.0, lookahead
+    if wz == 0.0:  # |dz + wz t| <= band
+        if abs(dz) > band:
+            return False
+    else:
+        a0, a1 = (-band - dz) / wz, (band - dz) / wz
+        t0, t1 = max(t0, min(a0, a1)), min(t1, max(a0, a1))
+        if t0 > t1:
+            return False
+    a = wx * wx + wy * wy  # |d + w t|^2 < h2
+    c = dx * dx + dy * dy - h2
+    if a == 0.0:
+        return c < 0.0
+    bb = dx * wx + dy * wy
+    disc = bb * bb - a * c
+    if disc <= 0.0:
+        return False
+    sq = math.sqrt(disc)
+    return (-bb - sq) / a < t1 and (-bb + sq) / a > t0
+
+
 @njit(cache=True)
 def _resume_conflict_kernel(mask, pos, vel, active, origin, dest, aim_h, aim_v, pitch,
-                            E, use_envelope, vs_cap, horizon, band, lookahead, out):  # fmt: skip
+                            E, use_envelope, vs_cap, horizon, band, lookahead, need, out):  # fmt: skip
     B, N = mask.shape
+    n = out.shape[0]
+    # exact pre-filter: a pair farther apart than D + (closing speed bound) * lookahead now
+    # cannot meet within the look-ahead (the resume course keeps the own ground speed)
+    vmax = 0.0
+    for b in range(B):
+        for j in range(N):
+            if active[b, j]:
+                vmax = max(vmax, math.hypot(vel[b, j, 0], vel[b, j, 1]))
+    D_max = 0.0
+    for r in range(n):
+        D_max = max(D_max, horizon[r])
+    reach = (D_max + 2.0 * vmax * lookahead) * (1.0 + 1e-6) + 1.0
+    use_grid = N >= GRID_FROM
+    gx = np.zeros(N if use_grid else 0, dtype=np.int64)
+    gy = np.zeros(N if use_grid else 0, dtype=np.int64)
+    gstart = np.zeros(grid_cells(N) if use_grid else 0, dtype=np.int64)
+    gitems = np.zeros(N if use_grid else 0, dtype=np.int64)
+    nx = ny = 0
     r = 0
     for b in range(B):
+        if use_grid:
+            nx, ny = build_grid(b, pos, active, reach, gx, gy, gstart, gitems)
         for i in range(N):
             if not mask[b, i]:
+                continue
+            if not need[r]:
+                out[r] = False
+                r += 1
                 continue
             # the velocity the aircraft would fly on its resume course (flightplan guidance)
             gs = math.hypot(vel[b, i, 0], vel[b, i, 1])
@@ -49,51 +99,42 @@ def _resume_conflict_kernel(mask, pos, vel, active, origin, dest, aim_h, aim_v, 
                 uz = min(max(uz, -min(descent_rate(E, b, i, h), vs_cap)),
                          min(climb_rate(E, b, i, h), vs_cap))  # fmt: skip
             h2 = horizon[r] * horizon[r]
+            reach_i = (horizon[r] + (gs + vmax) * lookahead) * (1.0 + 1e-6) + 1.0
+            reach2 = reach_i * reach_i
             blocked = False
-            for j in range(N):
-                if j == i or not active[b, j]:
-                    continue
-                dx = pos[b, j, 0] - pos[b, i, 0]
-                dy = pos[b, j, 1] - pos[b, i, 1]
-                dz = pos[b, j, 2] - pos[b, i, 2]
-                wx = vel[b, j, 0] - ux
-                wy = vel[b, j, 1] - uy
-                wz = vel[b, j, 2] - uz
-                # times in [0, lookahead] within the vertical band: |dz + wz t| <= band
-                t0, t1 = 0.0, lookahead
-                if wz == 0.0:
-                    if abs(dz) > band:
-                        continue
+            cells = 9 if use_grid and active[b, i] else 1
+            for q in range(cells):
+                if cells == 1:
+                    lo, hi = 0, N
                 else:
-                    a0, a1 = (-band - dz) / wz, (band - dz) / wz
-                    t0, t1 = max(t0, min(a0, a1)), min(t1, max(a0, a1))
-                    if t0 > t1:
+                    lo, hi = neighbour_cell(q, gx[i], gy[i], nx, ny, gstart)
+                for m in range(lo, hi):
+                    j = m if cells == 1 else gitems[m]
+                    if j == i or not active[b, j]:
                         continue
-                # ... and horizontally within the horizon: |d + w t|^2 < h^2
-                a = wx * wx + wy * wy
-                c = dx * dx + dy * dy - h2
-                bb = dx * wx + dy * wy
-                if a == 0.0:
-                    hit = c < 0.0
-                else:
-                    disc = bb * bb - a * c
-                    if disc <= 0.0:
+                    dx = pos[b, j, 0] - pos[b, i, 0]
+                    dy = pos[b, j, 1] - pos[b, i, 1]
+                    if dx * dx + dy * dy > reach2:
                         continue
-                    sq = math.sqrt(disc)
-                    hit = (-bb - sq) / a < t1 and (-bb + sq) / a > t0
-                if hit:
-                    blocked = True
+                    dz = pos[b, j, 2] - pos[b, i, 2]
+                    wx, wy, wz = vel[b, j, 0] - ux, vel[b, j, 1] - uy, vel[b, j, 2] - uz
+                    if _conflict(dx, dy, dz, wx, wy, wz, h2, band, lookahead):
+                        blocked = True
+                        break
+                if blocked:
                     break
             out[r] = blocked
             r += 1
 
 
 def resume_conflicts(traffic: Traffic, mask: np.ndarray, params: EngineParams, horizon,
-                     band: float, lookahead: float) -> np.ndarray:  # fmt: skip
+                     band: float, lookahead: float,
+                     rows: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
     """(n,) bool, row-major over ``mask``: flying its resume course (the ``RESUME`` guidance's
     heading and pitch at its present ground speed) against the others' present velocities,
     the aircraft would have another active aircraft within ``horizon`` [m] horizontally and
-    ``band`` [m] vertically at some time in [0, ``lookahead``] s."""
+    ``band`` [m] vertically at some time in [0, ``lookahead``] s. ``rows`` (n,) bool: test only
+    these rows (False elsewhere)."""
     mask = np.asarray(mask, dtype=bool)
     n = int(np.count_nonzero(mask))
     h = np.broadcast_to(np.asarray(horizon, dtype=float), (n,)).copy()
@@ -107,6 +148,6 @@ def resume_conflicts(traffic: Traffic, mask: np.ndarray, params: EngineParams, h
             bool(params.flight_envelope and params.vertical),
             math.inf if params.vertical_rate_limit is None else float(params.vertical_rate_limit),
             h, float(band), float(lookahead),
-            out,
+            np.ones(n, dtype=np.bool_) if rows is None else np.asarray(rows, dtype=np.bool_), out,
         )  # fmt: skip
     return out

@@ -117,14 +117,20 @@ class NFQPilot(Pilot):
         """``act(observe(...))`` compiled: the same actions and draws. ``horizon`` (n,) [m]
         optionally overrides the distance horizon per observed aircraft (training)."""
         codes = observation_codes_3d(traffic, params, mask, self.obs_config, horizon)
-        return self.table.actions(codes, rng, self._blocked(traffic, params, mask, horizon))
+        table = self.table
+        blocked = self._blocked(traffic, params, mask, horizon, rows=table.clear[codes])
+        return table.actions(codes, rng, blocked)
 
-    def _blocked(self, traffic, params, mask, horizon=None) -> np.ndarray | None:
+    def _blocked(self, traffic, params, mask, horizon=None, rows=None) -> np.ndarray | None:
+        """Is the way back blocked (:func:`resume_conflicts`)? Only ``rows`` matter (the
+        aircraft with no intruder in view); None when the network decides everywhere."""
         if self.when_clear == "network":
             return None
         c = self.obs_config
         h = c.horizon if horizon is None else horizon
-        return resume_conflicts(traffic, mask, params, h, c.vertical_band, c.resume_lookahead)
+        return resume_conflicts(
+            traffic, mask, params, h, c.vertical_band, c.resume_lookahead, rows
+        )
 
     def observe(self, traffic: Traffic, params: EngineParams, mask: np.ndarray) -> np.ndarray:
         """(n, 12) rows of the masked aircraft, row-major: the 11 observation numbers
