@@ -9,7 +9,8 @@ ground speed toward the ``RESUME`` guidance's aim points (:mod:`hasim.flightplan
 speed no faster than the aircraft's envelope allows at its altitude), it must not bring any
 other active aircraft within the distance horizon horizontally and the vertical band within
 a look-ahead (:attr:`hasim.observation.observe3d.Observation3DConfig.resume_lookahead`),
-the others flying straight on. Until then the pilot flies ``PARALLEL`` to its trajectory.
+the others flying straight on. Until then the pilot flies ``PARALLEL`` to its trajectory
+(:mod:`hasim.actions`).
 """
 
 from __future__ import annotations
