@@ -35,7 +35,7 @@ from hasim.scenarios import config as cfgmod
 from hasim.scenarios.airspace import crowded_airspace, rng_streams
 from hasim.simulation import run_episode
 from hasim.units import FPM, FT
-from hasim.validation.invariants import flight_invariants
+from hasim.validation.invariants import flight_invariants, track_excursions
 
 
 def swiss_3d_run(seed: int = 1, minutes: float = 40.0, policy_dir: str | None = None,
@@ -54,51 +54,6 @@ def swiss_3d_run(seed: int = 1, minutes: float = 40.0, policy_dir: str | None = 
                       rng=rng_streams(cfg.seed)["simulation"], record_every=1,
                       hooks=(DynamicLevelK(),))  # fmt: skip
     return sc, res
-
-
-def track_excursions(sc, res, window_s: float = 300.0) -> dict:
-    """Loops and excursions from the ideal trajectory of the manned aircraft (module docstring)."""
-    from hasim.observation.observe3d import track_offsets
-
-    d = res.recorder.data[:, 0]
-    fin = res.traffic
-    w = round(window_s / sc.params.dt)
-    turns, offsets, v_offsets, end_h, end_v = [], [], [], [], []
-    for i in np.flatnonzero(~sc.traffic.is_uas[0]):
-        p = d[:, i, :3][~np.isnan(d[:, i, 0])]
-        if len(p) < 3:
-            continue
-        step = np.diff(p[:, :2], axis=0)
-        psi = np.unwrap(np.arctan2(step[:, 0], step[:, 1]))
-        net = np.abs(psi[w:] - psi[:-w]).max() if len(psi) > w else abs(psi[-1] - psi[0])
-        turns.append(np.degrees(net))
-        n = len(p)
-        h, v = track_offsets(np.repeat(fin.origin[0, i][None], n, 0),
-                             np.repeat(fin.dest[0, i][None], n, 0), p)  # fmt: skip
-        offsets.append(h.max() / 1e3)
-        v_offsets.append(v.max() / FT)
-        end_h.append(h[-1] / 1e3)
-        end_v.append(v[-1] / FT)
-    turns, offsets, v_offsets = np.array(turns), np.array(offsets), np.array(v_offsets)
-    return {
-        "manned": len(turns),
-        "loops_360deg_in_5min": int((turns > 360).sum()),
-        "turns_180deg_in_5min": int((turns > 180).sum()),
-        "max_offset_km_median_p90_max": [
-            float(np.median(offsets)),
-            float(np.percentile(offsets, 90)),
-            float(offsets.max()),
-        ],
-        "offset_above_20km": int((offsets > 20).sum()),
-        "max_vertical_offset_ft_median_p90_max": [
-            float(np.median(v_offsets)),
-            float(np.percentile(v_offsets, 90)),
-            float(v_offsets.max()),
-        ],
-        "vertical_offset_above_5000ft": int((v_offsets > 5000).sum()),
-        "end_offset_km_median_max": [float(np.median(end_h)), float(np.max(end_h))],
-        "end_vertical_offset_ft_median_max": [float(np.median(end_v)), float(np.max(end_v))],
-    }
 
 
 def plot_altitudes(path, sc, res):
@@ -132,7 +87,8 @@ def main(argv=None) -> int:
     ap.add_argument("--plot", default=None)
     a = ap.parse_args(argv)
     sc, res = swiss_3d_run(a.seed, a.minutes, a.policy_dir)
-    print(json.dumps(flight_invariants(sc.traffic, res) | track_excursions(sc, res), indent=1))
+    report = flight_invariants(sc.traffic, res) | track_excursions(sc.traffic, res, sc.params.dt)
+    print(json.dumps(report, indent=1))
     if a.plot:
         plot_altitudes(a.plot, sc, res)
     return 0

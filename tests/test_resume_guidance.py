@@ -27,9 +27,7 @@ V = 450 * KT
 def pair(b_pos, b_psi, a_pos=(5_000.0, 0.0, ALT), a_speed=V, b_speed=V):
     """Aircraft 0 displaced from its north-bound trajectory x = 0 (at 20,000 ft), flying
     north; aircraft 1 at b_pos with heading b_psi."""
-    tr = make_traffic(
-        np.array([[a_pos, b_pos]], dtype=float), [[a_speed, b_speed]], [[0.0, b_psi]]
-    )
+    tr = make_traffic(np.array([[a_pos, b_pos]], dtype=float), [[a_speed, b_speed]], [[0.0, b_psi]])
     tr.origin[0, 0] = (0.0, -100_000.0, ALT)
     tr.dest[0, 0] = (0.0, 300_000.0, ALT)
     return tr

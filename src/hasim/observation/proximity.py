@@ -53,8 +53,9 @@ def _conflict(dx, dy, dz, wx, wy, wz, h2, band, lookahead):
 
 
 @njit(cache=True)
-def _resume_conflict_kernel(mask, pos, vel, active, origin, dest, aim_h, aim_v, pitch,
-                            E, use_envelope, vs_cap, horizon, band, lookahead, need, out):  # fmt: skip
+def _resume_conflict_kernel(mask, pos, vel, active, origin, dest, aim_h, aim_v, pitch, E,
+                            use_envelope, vs_cap, horizon, band, lookahead, need,
+                            out):  # fmt: skip
     B, N = mask.shape
     n = out.shape[0]
     # exact pre-filter: a pair farther apart than D + (closing speed bound) * lookahead now

@@ -128,9 +128,7 @@ class NFQPilot(Pilot):
             return None
         c = self.obs_config
         h = c.horizon if horizon is None else horizon
-        return resume_conflicts(
-            traffic, mask, params, h, c.vertical_band, c.resume_lookahead, rows
-        )
+        return resume_conflicts(traffic, mask, params, h, c.vertical_band, c.resume_lookahead, rows)
 
     def observe(self, traffic: Traffic, params: EngineParams, mask: np.ndarray) -> np.ndarray:
         """(n, 12) rows of the masked aircraft, row-major: the 11 observation numbers

@@ -5,7 +5,8 @@ record_every=1)``) and reports, for the manned aircraft: the altitude range; the
 of the vertical rate over each aircraft's envelope at the altitude where the step starts (0
 inside); of the aircraft that started level and left their flight level by more than 500 ft,
 how many are back within 1,000 ft of it at their last sample; and the largest UAS speed. Units
-in the keys (ft, ft/min, kt, km) -- this is a report for people.
+in the keys (ft, ft/min, kt, km) -- this is a report for people. :func:`track_excursions`
+reports how far they strayed from their ideal trajectories (loops, offsets).
 """
 
 from __future__ import annotations
@@ -62,4 +63,50 @@ def flight_invariants(traffic0, res) -> dict:
         "violations_uas_manned": int(m["violations_uas_manned"][0]),
         "collisions_total": int(m["collisions_total"][0]),
         "deviation_manned_km": float(m["deviation_manned"][0] / 1e3),
+    }
+
+
+def _spread(x: np.ndarray) -> list[float]:
+    return [float(np.median(x)), float(np.percentile(x, 90)), float(x.max())]
+
+
+def track_excursions(traffic0, res, dt: float, window_s: float = 300.0) -> dict:
+    """How far the manned aircraft of episode 0 strayed from their ideal trajectories.
+
+    Per aircraft (its recorded samples while active): the net heading change within any
+    ``window_s`` window (> 360 deg is a loop), the largest horizontal [km] and vertical [ft]
+    distance from the ideal trajectory, and both at its last sample. Reported as counts and
+    (median, 90th percentile, max) over the aircraft.
+    """
+    from ..observation.observe3d import track_offsets
+
+    d = res.recorder.data[:, 0]
+    w = round(window_s / dt)
+    turns, h_max, v_max, h_end, v_end = [], [], [], [], []
+    for i in np.flatnonzero(~traffic0.is_uas[0]):
+        p = d[:, i, :3][d[:, i, 6] > 0]
+        if len(p) < 3:
+            continue
+        step = np.diff(p[:, :2], axis=0)
+        psi = np.unwrap(np.arctan2(step[:, 0], step[:, 1]))
+        net = np.abs(psi[w:] - psi[:-w]).max() if len(psi) > w else abs(psi[-1] - psi[0])
+        turns.append(np.degrees(net))
+        n = len(p)
+        h, v = track_offsets(np.repeat(traffic0.origin[0, i][None], n, 0),
+                             np.repeat(traffic0.dest[0, i][None], n, 0), p)  # fmt: skip
+        h_max.append(h.max() / 1e3)
+        v_max.append(v.max() / FT)
+        h_end.append(h[-1] / 1e3)
+        v_end.append(v[-1] / FT)
+    turns, h_max, v_max = np.array(turns), np.array(h_max), np.array(v_max)
+    return {
+        "manned": len(turns),
+        "loops_360deg_in_5min": int((turns > 360).sum()),
+        "turns_180deg_in_5min": int((turns > 180).sum()),
+        "max_offset_km_median_p90_max": _spread(h_max),
+        "offset_above_20km": int((h_max > 20).sum()),
+        "max_vertical_offset_ft_median_p90_max": _spread(v_max),
+        "vertical_offset_above_5000ft": int((v_max > 5000).sum()),
+        "end_offset_km_median_max": [float(np.median(h_end)), float(np.max(h_end))],
+        "end_vertical_offset_ft_median_max": [float(np.median(v_end)), float(np.max(v_end))],
     }
