@@ -39,7 +39,7 @@ def blocked(tr, lookahead=60.0, params=P):
     return bool(resume_conflicts(tr, mask, params, H, BAND, lookahead)[0])
 
 
-def test_parallel_flies_the_trajectory_direction_and_slope_and_is_recorded_as_hold():
+def test_parallel_flies_the_trajectory_direction_level_and_is_recorded_as_hold():
     tr = pair((50_000.0, 50_000.0, ALT), 0.0)
     tr.origin[0, 0] = (0.0, 0.0, ALT)
     tr.dest[0, 0] = (100_000.0, 100_000.0, ALT)  # north-east: heading 45 deg
@@ -49,13 +49,11 @@ def test_parallel_flies_the_trajectory_direction_and_slope_and_is_recorded_as_ho
     assert tr.psi_cmd[0, 0] == pytest.approx(np.pi / 4, abs=1e-12)
     assert tr.theta_cmd[0, 0] == 0.0
     assert tr.prev_action[0, 0] == HOLD
-    # a climbing trajectory (3 km up over 100 km: 1.72 deg): PARALLEL climbs along it
+    # on a climbing trajectory too: the present altitude is held
     tr.dest[0, 0, 2] = ALT + 3_000.0
+    tr.theta_cmd[0, 0] = 0.15
     apply_actions(tr, np.array([[True, False]]), np.array([PARALLEL]), P)
-    assert tr.theta_cmd[0, 0] == pytest.approx(np.arctan2(3_000.0, 100_000.0 * np.sqrt(2)))
-    tr.dest[0, 0, 2] = ALT - 50_000.0  # steeper than 10 deg: clipped to the pitch limit
-    apply_actions(tr, np.array([[True, False]]), np.array([PARALLEL]), P)
-    assert tr.theta_cmd[0, 0] == pytest.approx(-P.pitch_limit)
+    assert tr.theta_cmd[0, 0] == 0.0
     # RESUME from the same displaced state points back at the trajectory instead
     tr2 = pair((50_000.0, 50_000.0, ALT), 0.0)
     apply_actions(tr2, np.array([[True, False]]), np.array([RESUME]), P)

@@ -14,9 +14,9 @@ flies the commanded angle only as far as its flight envelope allows at its altit
 ``EngineParams.resume_aim_distance`` (10 nm) ahead on the ideal trajectory and the pitch command
 at the one ``resume_aim_distance_v`` (2 nm) ahead, clipped to +-10 deg (:mod:`hasim.flightplan`);
 applied at every decision, this flies a displaced aircraft back onto its trajectory (pure
-pursuit). ``PARALLEL``: the heading and pitch commands are the ideal trajectory's direction
-and flight-path angle (clipped to +-10 deg) -- a parallel offset, flown while the way back is
-not yet clear (:func:`hasim.observation.proximity.resume_conflicts`). Both are recorded as
+pursuit). ``PARALLEL``: the heading command is the ideal trajectory's direction and the pitch
+command level -- a parallel offset at the present altitude ("maintain altitude, fly parallel"),
+flown while the way back is not yet clear (:func:`hasim.observation.proximity.resume_conflicts`). Both are recorded as
 ``HOLD`` in ``Traffic.prev_action`` (the observation's previous-action code: following the
 plan).
 
@@ -109,7 +109,6 @@ def apply_actions_reference(
     u = dest - origin
     track = np.where(np.hypot(u[:, 0], u[:, 1]) > 0, np.arctan2(u[:, 0], u[:, 1]), cmd)
     cmd = np.where(a == PARALLEL, track, cmd)
-    track_v = np.arctan2(u[:, 2], np.hypot(u[:, 0], u[:, 1]))
     traffic.psi_cmd[mask] = (cmd + np.pi) % TWO_PI - np.pi
     if params.vertical:
         tc = traffic.theta_cmd[mask]
@@ -118,8 +117,7 @@ def apply_actions_reference(
         down = np.where(tc > PITCH_EPS, 0.0, -step)  # climbing -> level, else descend
         nav_v = np.clip(np.arctan2(to_v[:, 2], np.hypot(to_v[:, 0], to_v[:, 1])), -step, step)
         tc = np.where(a == PITCH_UP, up, np.where(a == PITCH_DOWN, down, tc))
-        along = np.clip(track_v, -step, step)
-        traffic.theta_cmd[mask] = np.where(a == RESUME, nav_v, np.where(a == PARALLEL, along, tc))
+        traffic.theta_cmd[mask] = np.where(a == RESUME, nav_v, np.where(a == PARALLEL, 0.0, tc))
 
 
 _OK, _WRONG_COUNT, _BAD_CODE = 0, 1, 2
@@ -205,7 +203,5 @@ def _apply_kernel(
                     tv = math.atan2(qz, math.hypot(qx, qy))
                     theta_cmd[b, i] = min(max(tv, -pitch), pitch)
                 elif act == PARALLEL:
-                    ux, uy = dest[b, i, 0] - origin[b, i, 0], dest[b, i, 1] - origin[b, i, 1]
-                    tv = math.atan2(dest[b, i, 2] - origin[b, i, 2], math.hypot(ux, uy))
-                    theta_cmd[b, i] = min(max(tv, -pitch), pitch)
+                    theta_cmd[b, i] = 0.0
     return _OK
