@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from states3d import random_states
 
+from hasim.actions import HOLD, PARALLEL, RESUME
 from hasim.learning.mlp import MLP
 from hasim.observation.observe3d import Observation3DConfig
 from hasim.observation.observe3d_kernel import (
@@ -87,6 +88,32 @@ def test_softmax_table_draws_like_act(net, temperature):
         got = pilot.table.actions(observation_code(OBS[rows]), r_got)
         assert np.array_equal(got, ref)
         assert r_ref.random() == r_got.random()  # the same number of draws
+
+
+@pytest.mark.parametrize("net", ["shipped1", "random_tanh"])
+@pytest.mark.parametrize("when_clear", ["return", "hold", "network"])
+@pytest.mark.parametrize("temperature", [None, 1.0])
+def test_table_with_the_way_back_blocked_equals_act(net, when_clear, temperature):
+    # the 12th column of act's rows: the way back is blocked (PARALLEL, or the network)
+    pilot = pilot_of(net, when_clear=when_clear, temperature=temperature)
+    seeds = np.random.default_rng(2)
+    kinds = set()
+    quiet = np.nonzero(~np.any(OBS[:, 2:7] != 0, axis=1) & ~np.any(OBS[:, :2] != 0, axis=1))[0]
+    for rows in batches(seeds, 15):
+        rows = np.concatenate([rows, seeds.choice(quiet, 20)])  # clear and on the trajectory
+        blocked = seeds.random(len(rows)) < 0.5
+        s = int(seeds.integers(1 << 30))
+        r_ref, r_got = np.random.default_rng(s), np.random.default_rng(s)
+        ref = pilot.act(np.column_stack([OBS[rows], blocked]), r_ref)
+        got = pilot.table.actions(observation_code(OBS[rows]), r_got, blocked)
+        assert np.array_equal(got, ref)
+        assert r_ref.random() == r_got.random()
+        kinds |= set(ref.tolist())
+    if when_clear == "return":
+        assert {RESUME, PARALLEL} <= kinds  # both guidance actions occur
+    if when_clear == "hold" and net == "random_tanh":  # blocked on the trajectory: the network
+        held = pilot.table.network[observation_code(OBS[quiet])]
+        assert (held != HOLD).any()
 
 
 def test_codes_the_kernel_never_produces_are_invalid_actions():

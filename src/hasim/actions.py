@@ -15,10 +15,10 @@ flies the commanded angle only as far as its flight envelope allows at its altit
 at the one ``resume_aim_distance_v`` (2 nm) ahead, clipped to +-10 deg (:mod:`hasim.flightplan`);
 applied at every decision, this flies a displaced aircraft back onto its trajectory (pure
 pursuit). ``PARALLEL``: the heading command is the ideal trajectory's direction and the pitch
-command level -- a parallel offset at the present altitude ("maintain altitude, fly parallel"),
-flown while the way back is not yet clear (:func:`hasim.observation.proximity.resume_conflicts`). Both are recorded as
-``HOLD`` in ``Traffic.prev_action`` (the observation's previous-action code: following the
-plan).
+command level -- a parallel offset at the present altitude ("maintain altitude, fly
+parallel"), flown while the way back is not yet clear
+(:func:`hasim.observation.proximity.resume_conflicts`). Both are recorded as ``HOLD`` in
+``Traffic.prev_action`` (the observation's previous-action code: following the plan).
 
 This module sits below observations and pilots: both use the codes, neither owns them.
 """
