@@ -175,11 +175,12 @@ def _best_action(d, tie_tol):
 def observe_one(
     b, i, pos, vel, psi, psi_cmd, speed, active, origin, dest, radii, n_sectors, half_fov,
     sector_width, window, require_closing, dt, n_steps, tau_h, heading_step, tie_tol,
-    regions, best_r, d_traj, d_dest,
+    vmax, regions, best_r, d_traj, d_dest,
 ):  # fmt: skip  # pragma: no cover
     """Observation of aircraft (b, i): fills ``regions`` (6,) and returns (BTA, BDA, index of
-    the nearest intruder in any region or -1). ``best_r`` (6,), ``d_traj``, ``d_dest`` (3,)
-    are scratch. Shared by :func:`observe_2d` and the fused decision kernel."""
+    the nearest intruder in any region or -1). ``vmax`` bounds every aircraft's horizontal
+    speed (:func:`max_speed`). ``best_r`` (6,), ``d_traj``, ``d_dest`` (3,) are scratch.
+    Shared by :func:`observe_2d` and the fused decision kernel."""
     N = pos.shape[1]
     n_rings = radii.size
     r_max = radii[n_rings - 1]  # radii come in already widened by boundary_rtol
@@ -189,11 +190,16 @@ def observe_one(
     regions[:] = 0
     closest = -1
     c_range = np.inf
+    # exact pre-filter: q = |r + w t| >= |r| - |w| window, and |w| <= |v_i| + vmax
+    reach = (r_max + (math.sqrt(vx * vx + vy * vy) + vmax) * window) * (1.0 + 1e-9) + 1.0
+    reach2 = reach * reach
     # ---- regions: where do I expect each intruder within the window?
     for j in range(N):
         if j == i or not active[b, j]:
             continue
         rx, ry = pos[b, j, 0] - px, pos[b, j, 1] - py
+        if rx * rx + ry * ry > reach2:
+            continue
         wx, wy = vel[b, j, 0] - vx, vel[b, j, 1] - vy
         rw = rx * wx + ry * wy
         if require_closing and rw >= 0.0:
@@ -250,12 +256,24 @@ def _observe_kernel(
     best_r = np.empty(regions.shape[1])
     d_traj = np.empty(3)
     d_dest = np.empty(3)
+    vmax = max_speed(vel, active)
     for k in range(bs.size):
         bta[k], bda[k], closest[k] = observe_one(
             bs[k], is_[k], pos, vel, psi, psi_cmd, speed, active, origin, dest, radii,
             n_sectors, half_fov, sector_width, window, require_closing, dt, n_steps, tau_h,
-            heading_step, tie_tol, regions[k], best_r, d_traj, d_dest,
+            heading_step, tie_tol, vmax, regions[k], best_r, d_traj, d_dest,
         )  # fmt: skip
+
+
+@njit(cache=True)
+def max_speed(vel, active):
+    """The largest horizontal speed [m/s] of the active aircraft (0 if none)."""
+    v = 0.0
+    for b in range(vel.shape[0]):
+        for j in range(vel.shape[1]):
+            if active[b, j]:
+                v = max(v, math.sqrt(vel[b, j, 0] ** 2 + vel[b, j, 1] ** 2))
+    return v
 
 
 def kernel_settings(params: EngineParams, config: Observation2DConfig) -> tuple:

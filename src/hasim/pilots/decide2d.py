@@ -30,7 +30,7 @@ from ..actions import HOLD, LEFT, RIGHT
 from ..dynamics import TWO_PI
 from ..learning.policy_table import PolicyTable
 from ..observation.message2d import N_ACTIONS, N_REGION_CODES, N_REGIONS
-from ..observation.observe2d import Observation2DConfig, kernel_settings, observe_one
+from ..observation.observe2d import Observation2DConfig, kernel_settings, max_speed, observe_one
 from ..params import EngineParams
 from ..traffic import Traffic
 
@@ -59,12 +59,13 @@ def _decide_kernel(
     d_dest = np.empty(3)
     n_act = probs.shape[1]
     any_turn = False
+    vmax = max_speed(vel, active)
     for k in range(bs.size):
         b, i = bs[k], is_[k]
         bta, bda, closest[k] = observe_one(
             b, i, pos, vel, psi, psi_cmd, speed, active, origin, dest, radii, n_sectors,
             half_fov, sector_width, window, require_closing, dt, n_steps, tau_h, heading_step,
-            tie_tol, regions, best_r, d_traj, d_dest,
+            tie_tol, vmax, regions, best_r, d_traj, d_dest,
         )  # fmt: skip
         m = 0
         for r in range(N_REGIONS):
