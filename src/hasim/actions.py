@@ -30,7 +30,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .dynamics import TWO_PI
+from .dynamics import SETTLED, TWO_PI
 from .flightplan import aim_vectors, ideal_reference_point
 from .params import EngineParams
 from .traffic import Traffic
@@ -105,6 +105,9 @@ def apply_actions_reference(
             np.hypot(to_h[:, 0], to_h[:, 1]) > 0, np.where(np.abs(off) > lim, bounded, turn), turn
         )
     cmd = np.where((a == LEFT) | (a == RIGHT), turn, cmd)
+    # a RESUME command within SETTLED of the present one keeps it (the aim direction of an
+    # aircraft on its track only moves by rounding between decisions)
+    nav_h = np.where(np.abs((nav_h - cmd + np.pi) % TWO_PI - np.pi) > SETTLED, nav_h, cmd)
     cmd = np.where(a == RESUME, nav_h, cmd)
     u = dest - origin
     track = np.where(np.hypot(u[:, 0], u[:, 1]) > 0, np.arctan2(u[:, 0], u[:, 1]), cmd)
@@ -116,6 +119,7 @@ def apply_actions_reference(
         up = np.where(tc < -PITCH_EPS, 0.0, step)  # descending -> level, else climb
         down = np.where(tc > PITCH_EPS, 0.0, -step)  # climbing -> level, else descend
         nav_v = np.clip(np.arctan2(to_v[:, 2], np.hypot(to_v[:, 0], to_v[:, 1])), -step, step)
+        nav_v = np.where(np.abs(nav_v - tc) > SETTLED, nav_v, tc)
         tc = np.where(a == PITCH_UP, up, np.where(a == PITCH_DOWN, down, tc))
         traffic.theta_cmd[mask] = np.where(a == RESUME, nav_v, np.where(a == PARALLEL, 0.0, tc))
 
@@ -187,7 +191,9 @@ def _apply_kernel(
             elif act == RESUME:
                 hx, hy, _, qx, qy, qz = aim_vectors(b, i, pos, origin, dest, True, aim_h, aim_v)
                 if math.hypot(hx, hy) > 0:
-                    c = math.atan2(hx, hy)
+                    nav = math.atan2(hx, hy)
+                    if abs((nav - c + np.pi) % TWO_PI - np.pi) > SETTLED:  # else: already there
+                        c = nav
             elif act == PARALLEL:
                 ux, uy = dest[b, i, 0] - origin[b, i, 0], dest[b, i, 1] - origin[b, i, 1]
                 if math.hypot(ux, uy) > 0:
@@ -200,8 +206,9 @@ def _apply_kernel(
                 elif act == PITCH_DOWN:
                     theta_cmd[b, i] = 0.0 if tc > PITCH_EPS else -pitch
                 elif act == RESUME:
-                    tv = math.atan2(qz, math.hypot(qx, qy))
-                    theta_cmd[b, i] = min(max(tv, -pitch), pitch)
+                    tv = min(max(math.atan2(qz, math.hypot(qx, qy)), -pitch), pitch)
+                    if abs(tv - tc) > SETTLED:
+                        theta_cmd[b, i] = tv
                 elif act == PARALLEL:
                     theta_cmd[b, i] = 0.0
     return _OK

@@ -55,6 +55,9 @@ def manned_step_bounded(
 
 
 NO_LAG = (0.0, 0.0, 0.0, 0.0)  # the lag factors of a settled axis (never read)
+SETTLED = 1e-8
+"""rad: a heading or pitch error at or below this is settled (the rest of the lag would move
+the aircraft sideways by error x tau x speed: 0.03 mm at 300 m/s)."""
 
 
 @njit(cache=True, inline="always")
@@ -78,6 +81,10 @@ def manned_step_lagged(
     e_psi = wrap_pi(psi - psi_cmd)
     th_c = min(max(theta_cmd, th_lo), th_hi) if vertical else 0.0
     e_th = theta - th_c if vertical else 0.0
+    if abs(e_psi) <= SETTLED:  # settled: what is left of the lag is a few hundredths of a mm
+        e_psi = 0.0
+    if abs(e_th) <= SETTLED:
+        e_th = 0.0
     if e_psi == 0.0 and e_th == 0.0:  # steady flight (most aircraft most of the time)
         ct = math.cos(th_c)
         sp, cp = math.sin(psi_cmd), math.cos(psi_cmd)
