@@ -58,7 +58,9 @@ def assert_same_features(got, ref):
 
 def test_every_config_field_is_handled():
     # a new observation option must be taught to the kernel (or it would silently differ)
-    assert {f.name for f in dataclasses.fields(Observation3DConfig)} == k3._FIELDS_HANDLED
+    fields = {f.name for f in dataclasses.fields(Observation3DConfig)}
+    assert fields == k3._FIELDS_HANDLED | k3.FIELDS_NOT_OBSERVED
+    assert not k3._FIELDS_HANDLED & k3.FIELDS_NOT_OBSERVED
 
 
 @pytest.mark.parametrize("name", sorted(CONFIGS))
