@@ -14,7 +14,7 @@ from hasim.scenarios.airspace import crowded_airspace, rng_streams
 from hasim.scenarios.encounters import sample_encounter_3d
 from hasim.simulation import run_episode
 from hasim.units import NM
-from hasim.validation.invariants import flight_invariants
+from hasim.validation.invariants import flight_invariants, track_excursions
 
 
 def pilots3d():
@@ -37,6 +37,13 @@ def test_swiss_airspace_40_min_inside_the_envelope_and_back_on_level(seed):
     assert inv["max_uas_speed_kt"] <= 360.0
     assert inv["left_level"] > 10  # the pilots do manoeuvre vertically ...
     assert inv["back_share"] >= 0.8, inv  # ... and come back to their flight level
+    # and horizontally: no loops, and the track offsets of the pilots that waited for their way
+    # back (median of the largest offsets 2-5 km, 3-21 of 188 beyond 20 km on seeds 1-4);
+    # before they did (the network deciding while traffic was closing): 11-15 km, 46-67
+    exc = track_excursions(sc.traffic, res, sc.params.dt)
+    assert exc["loops_360deg_in_5min"] == 0, exc
+    assert exc["max_offset_km_median_p90_max"][0] < 7.0, exc
+    assert exc["offset_above_20km"] <= 30, exc
 
 
 @pytest.mark.parametrize("which", [1, 2])
