@@ -17,8 +17,9 @@ from hasim.engine.recorder import NO_RECORDING
 from hasim.engine.records import kernel_config, metric_arrays, traffic_arrays
 from hasim.grid import GRID_FROM, grid_pairs
 from hasim.metrics import MetricsState
-from hasim.observation import observe3d_kernel as k3
-from hasim.observation.observe3d import Observation3DConfig, features_3d
+from hasim.observation import codes3d as c3
+from hasim.observation import observe3d_compiled as o3
+from hasim.observation.observe3d import Observation3DConfig, features_3d, observe_3d
 from hasim.params import EngineParams, SAAParams
 from hasim.traffic import make_traffic
 from hasim.units import FT, KT, NM
@@ -156,12 +157,12 @@ def test_observation_grid_equals_reference():
         P = EngineParams(vertical=True, decision_period=5.0)
         for mask in (np.ones(tr.shape, bool), rng.random(tr.shape) < 0.5):
             ref = features_3d(tr, P, mask, cfg)
-            got = k3.features_3d_compiled(tr, P, mask, cfg)
+            got = o3.features_3d_compiled(tr, P, mask, cfg)
             for name in ("status", "intruder", "t_in", "phi_h", "phi_v", "beta_h", "enc_h"):
                 assert np.array_equal(getattr(got, name), getattr(ref, name)), name
             assert ref.status.sum() > 20
-            codes = k3.observation_codes_3d(tr, P, mask, cfg)
-            assert np.array_equal(codes, k3.observation_code(k3.observe_3d(tr, P, mask, cfg)))
+            codes = o3.observation_codes_3d(tr, P, mask, cfg)
+            assert np.array_equal(codes, c3.observation_code(observe_3d(tr, P, mask, cfg)))
 
 
 def test_grid_radius_covers_the_separation():

@@ -16,13 +16,13 @@ from states3d import random_states
 
 from hasim.actions import HOLD, PARALLEL, RESUME
 from hasim.learning.mlp import MLP
-from hasim.observation.observe3d import Observation3DConfig
-from hasim.observation.observe3d_kernel import (
+from hasim.observation.codes3d import (
     N_CODES,
     code_observations,
     compiled_codes,
     observation_code,
 )
+from hasim.observation.observe3d import Observation3DConfig
 from hasim.params import EngineParams
 from hasim.pilots.nfq import NFQPilot
 from hasim.units import NM

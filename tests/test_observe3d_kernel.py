@@ -14,8 +14,10 @@ import numpy as np
 import pytest
 from states3d import random_states
 
+from hasim.observation import codes3d as c3
+from hasim.observation import observe3d_compiled as o3
 from hasim.observation import observe3d_kernel as k3
-from hasim.observation.observe3d import Observation3DConfig, features_3d, observe_3d
+from hasim.observation.observe3d import Features3D, Observation3DConfig, features_3d, observe_3d
 from hasim.params import EngineParams
 from hasim.units import DEG, FT, NM
 
@@ -35,7 +37,7 @@ CONFIGS = {
     "long_window": BASE.replace(window=120.0, require_within_horizon=False),
 }
 
-FIELDS = [f.name for f in dataclasses.fields(k3.Features3D)]
+FIELDS = [f.name for f in dataclasses.fields(Features3D)]
 
 
 def states(seed: int, cfg: Observation3DConfig, B=6, N=9):
@@ -72,10 +74,10 @@ def test_features_identical_on_random_degenerate_states(name):
         tr = states(seed, cfg)
         for mask in masks(tr, rng):
             ref = features_3d(tr, P, mask, cfg)
-            assert_same_features(k3.features_3d_compiled(tr, P, mask, cfg), ref)
-            codes = k3.observation_codes_3d(tr, P, mask, cfg)
-            assert np.array_equal(codes, k3.observation_code(observe_3d(tr, P, mask, cfg)))
-            assert np.isin(codes, k3.compiled_codes()).all()
+            assert_same_features(o3.features_3d_compiled(tr, P, mask, cfg), ref)
+            codes = o3.observation_codes_3d(tr, P, mask, cfg)
+            assert np.array_equal(codes, c3.observation_code(observe_3d(tr, P, mask, cfg)))
+            assert np.isin(codes, c3.compiled_codes()).all()
             seen += int(ref.status.sum())
             h = np.empty(0)
             _, _, flags = k3.observe_kernel(
@@ -96,46 +98,46 @@ def test_per_aircraft_horizons():
         rng = np.random.default_rng(seed)
         h = rng.choice([5 * NM, 7.5 * NM, 10 * NM], mask.sum())
         ref = features_3d(tr, P, mask, cfg, horizon=h)
-        assert_same_features(k3.features_3d_compiled(tr, P, mask, cfg, horizon=h), ref)
-        codes = k3.observation_codes_3d(tr, P, mask, cfg, horizon=h)
-        assert np.array_equal(codes, k3.observation_code(observe_3d(tr, P, mask, cfg, h)))
+        assert_same_features(o3.features_3d_compiled(tr, P, mask, cfg, horizon=h), ref)
+        codes = o3.observation_codes_3d(tr, P, mask, cfg, horizon=h)
+        assert np.array_equal(codes, c3.observation_code(observe_3d(tr, P, mask, cfg, h)))
     with pytest.raises(ValueError, match="horizon must have shape"):
-        k3.features_3d_compiled(tr, P, mask, cfg, horizon=h[:-1])
+        o3.features_3d_compiled(tr, P, mask, cfg, horizon=h[:-1])
 
 
 def test_single_aircraft_and_far_apart_traffic():
     tr = states(0, BASE, B=3, N=1)
     mask = np.ones(tr.shape, dtype=bool)
-    assert_same_features(k3.features_3d_compiled(tr, P, mask, BASE), features_3d(tr, P, mask, BASE))
+    assert_same_features(o3.features_3d_compiled(tr, P, mask, BASE), features_3d(tr, P, mask, BASE))
     near = states(1, BASE)
     far = near.copy()
     far.pos[..., :2] *= 100.0  # (coincident aircraft stay coincident)
     mask = np.ones(far.shape, dtype=bool)
-    f = k3.features_3d_compiled(far, P, mask, BASE)
+    f = o3.features_3d_compiled(far, P, mask, BASE)
     assert f.status.sum() < features_3d(near, P, mask, BASE).status.sum()
     assert_same_features(f, features_3d(far, P, mask, BASE))
 
 
 def test_codes_enumerate_every_observation_once():
-    obs = k3.code_observations()
-    assert obs.shape == (k3.N_CODES, 11) and k3.N_CODES == 20_250
-    assert np.array_equal(k3.observation_code(obs), np.arange(k3.N_CODES))
-    assert len(np.unique(obs, axis=0)) == k3.N_CODES
+    obs = c3.code_observations()
+    assert obs.shape == (c3.N_CODES, 11) and c3.N_CODES == 20_250
+    assert np.array_equal(c3.observation_code(obs), np.arange(c3.N_CODES))
+    assert len(np.unique(obs, axis=0)) == c3.N_CODES
 
 
 def test_unknown_encounter_scheme_uses_the_reference(monkeypatch):
-    from hasim.observation import observe3d as o3
+    from hasim.observation import observe3d as reference
 
     def mirrored(dpsi, dh, dhdot, config):
-        enc_h, enc_v = o3._musavi_rec(dpsi, dh, dhdot, config)
+        enc_h, enc_v = reference._musavi_rec(dpsi, dh, dhdot, config)
         return -enc_h, -enc_v
 
-    monkeypatch.setitem(o3.ENCOUNTER_TYPE_SCHEMES, "mirrored", mirrored)
+    monkeypatch.setitem(reference.ENCOUNTER_TYPE_SCHEMES, "mirrored", mirrored)
     cfg = BASE.replace(encounter_type_scheme="mirrored")
     assert k3.kernel_config_3d(cfg) is None
     tr = states(3, cfg)
     mask = np.ones(tr.shape, dtype=bool)
-    assert_same_features(k3.features_3d_compiled(tr, P, mask, cfg), features_3d(tr, P, mask, cfg))
+    assert_same_features(o3.features_3d_compiled(tr, P, mask, cfg), features_3d(tr, P, mask, cfg))
 
 
 def test_pinned_degenerate_pairs():
@@ -160,4 +162,4 @@ def test_pinned_degenerate_pairs():
         mask = np.array([[True, False]])
         ref = features_3d(tr, P, mask, cfg)
         assert bool(ref.status[0]) == seen, name
-        assert_same_features(k3.features_3d_compiled(tr, P, mask, cfg), ref)
+        assert_same_features(o3.features_3d_compiled(tr, P, mask, cfg), ref)

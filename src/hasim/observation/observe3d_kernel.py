@@ -13,15 +13,11 @@ library's (numba's) differ by up to one unit in the last place. Angles therefore
 ~1e-15 rad, and a discrete output can differ only where an angle lies within
 :data:`SUSPECT_EPS` (1e-12 rad) of a threshold of the coding: the field-of-view limits, the sign
 dead bands, +-pi. The kernel flags such rows (``suspect``), and the wrappers below hand exactly
-those rows to the numpy reference, so :func:`features_3d_compiled` equals ``features_3d`` and
-:func:`observation_codes_3d` equals the coded ``observe_3d``, bit for bit, on every input.
+those rows to the numpy reference (the wrappers of :mod:`hasim.observation.observe3d_compiled`),
+so the compiled features and codes equal the reference's, bit for bit, on every input.
 
-**Observation codes.** The 11 numbers take finitely many values (signs, status, encounter
-codes, the previous action), so an observation is also one integer ``code`` in
-``[0, N_CODES)``: mixed radix over (sign beta_H, sign beta_V, status, sign phi_H, sign phi_V,
-enc_H, enc_V, previous action) with 3, 3, 2, 3, 3, 5, 5, 5 values. :func:`code_observations`
-lists the 11 numbers of every code; a policy over observations can be tabulated once
-(:mod:`hasim.pilots.nfq_table`).
+**Observation codes.** The kernel also returns each observation's integer code
+(:mod:`hasim.observation.codes3d`).
 """
 
 from __future__ import annotations
@@ -34,27 +30,13 @@ from numba import njit
 
 from ..flightplan import aim_vectors
 from ..grid import GRID_FROM, build_grid, grid_cells, neighbour_cell
-from ..params import EngineParams
-from ..traffic import Traffic
 from .observe3d import (
-    ACTION_CODES,
-    N_OBS,
-    Features3D,
     Observation3DConfig,
-    features_3d,
-    observe_3d,
-    track_offsets,
-    wrap_angle,
 )
 
 SUSPECT_EPS = 1e-12
 """rad: an angle this close to a threshold of the coding is re-done by the numpy reference."""
 
-SIGNS = (-1.0, 0.0, 1.0)
-ENCOUNTER_CODES = (-1.0, -0.5, 0.0, 0.5, 1.0)
-RADICES = (3, 3, 2, 3, 3, 5, 5, 5)
-N_CODES = math.prod(RADICES)
-"""Number of distinct 3D observations (20,250)."""
 
 COMPILED_SCHEMES = {"musavi_rec": 0}
 """Encounter-type schemes the kernel implements (others: the numpy reference only)."""
@@ -121,49 +103,6 @@ def kernel_config_3d(config: Observation3DConfig) -> KernelObs3D | None:
         aim_distance_v=float(config.aim_distance_v),
         scheme=scheme,
     )
-
-
-# ----------------------------------------------------------------------- observation codes
-def code_observations() -> np.ndarray:
-    """(N_CODES, 11): the observation numbers of every code, in code order."""
-    digits = np.indices(RADICES).reshape(len(RADICES), -1)  # row-major: the code order
-    rows = np.empty((N_CODES, N_OBS))
-    for k, values in enumerate((SIGNS, SIGNS, (0.0, 1.0), SIGNS, SIGNS)):
-        rows[:, k] = np.asarray(values)[digits[k]]
-    rows[:, 5] = np.asarray(ENCOUNTER_CODES)[digits[5]]
-    rows[:, 6] = np.asarray(ENCOUNTER_CODES)[digits[6]]
-    rows[:, 7:] = ACTION_CODES[digits[7]]
-    return rows
-
-
-def compiled_codes() -> np.ndarray:
-    """The codes the kernel can produce (8,145 of them): without an intruder the phi signs and
-    encounter types are 0; with one, the horizontal encounter type is never 0 (scheme
-    ``musavi_rec``)."""
-    obs = code_observations()
-    none = (obs[:, 2] == 0) & ~np.any(obs[:, 3:7] != 0, axis=1)
-    some = (obs[:, 2] == 1) & (obs[:, 5] != 0)
-    return np.nonzero(none | some)[0]
-
-
-def observation_code(obs: np.ndarray) -> np.ndarray:
-    """(n,) codes of (n, 11) observations (the inverse of :func:`code_observations`)."""
-    obs = np.asarray(obs, dtype=float).reshape(-1, N_OBS)
-    prev = np.argmax((obs[:, None, 7:] == ACTION_CODES[None]).all(axis=2), axis=1)
-    digits = [
-        obs[:, 0] + 1,
-        obs[:, 1] + 1,
-        obs[:, 2],
-        obs[:, 3] + 1,
-        obs[:, 4] + 1,
-        2 * obs[:, 5] + 2,
-        2 * obs[:, 6] + 2,
-        prev,
-    ]
-    code = np.zeros(len(obs), dtype=np.int64)
-    for d, radix in zip(digits, RADICES, strict=True):
-        code = code * radix + d.astype(np.int64)
-    return code
 
 
 # ----------------------------------------------------------------------- scalar pieces
@@ -386,120 +325,3 @@ def observe_kernel(
             ints[r, 3] = c * 5 + prev_action[b, i]
             r += 1
     return ints, reals, flags
-
-
-# ----------------------------------------------------------------------- wrappers
-def _run(traffic: Traffic, mask: np.ndarray, cfg: KernelObs3D, horizon, angles: bool = True):
-    mask = np.asarray(mask, dtype=bool)
-    if mask.shape != traffic.shape:
-        raise ValueError(f"mask shape {mask.shape} does not match traffic {traffic.shape}")
-    h = np.empty(0) if horizon is None else np.ascontiguousarray(horizon, dtype=float)
-    if horizon is not None and h.shape != (int(mask.sum()),):
-        raise ValueError(f"horizon must have shape ({int(mask.sum())},); got {h.shape}")
-    t = traffic
-    out = observe_kernel(
-        mask, t.pos, t.vel, t.psi, t.theta, t.active, t.origin, t.dest, t.prev_action, h, cfg,
-        angles,
-    )  # fmt: skip
-    return mask, h, out
-
-
-def _rows_mask(shape, episode, aircraft, rows) -> np.ndarray:
-    m = np.zeros(shape, dtype=bool)
-    m[episode[rows], aircraft[rows]] = True
-    return m
-
-
-def features_3d_compiled(
-    traffic: Traffic,
-    params: EngineParams,
-    mask: np.ndarray,
-    config: Observation3DConfig,
-    horizon: np.ndarray | None = None,
-) -> Features3D:
-    """:func:`~hasim.observation.observe3d.features_3d`, compiled; bit-for-bit the same."""
-    cfg = kernel_config_3d(config)
-    if cfg is None:
-        return features_3d(traffic, params, mask, config, horizon)
-    mask, h, (ints, reals, flags) = _run(traffic, mask, cfg, horizon)
-    ep, ac = ints[:, 0].copy(), ints[:, 1].copy()
-    status, suspect = flags[:, 0].copy(), flags[:, 1]
-    t = traffic
-    psi_i, th_i = t.psi[ep, ac], t.theta[ep, ac]
-    # the angles with numpy's arctan2, from the same vectors (the reference's expressions)
-    rx, ry, rz, rh, hx, hy, _, vx, vy, vz = reals[:, 3:13].T
-    beta_h = wrap_angle(psi_i - np.arctan2(hx, hy))
-    beta_v = th_i - np.arctan2(vz, np.hypot(vx, vy))
-    track_h, track_v = track_offsets(t.origin[ep, ac], t.dest[ep, ac], t.pos[ep, ac])
-    zero = np.zeros(len(ep))
-    phi_h = np.where(status, wrap_angle(np.arctan2(rx, ry) - psi_i), zero)
-    phi_v = np.where(status, np.arctan2(rz, rh) - th_i, zero)
-    f = Features3D(
-        episode=ep,
-        aircraft=ac,
-        status=status,
-        intruder=ints[:, 2].copy(),
-        t_in=reals[:, 0].copy(),
-        beta_h=beta_h,
-        beta_v=beta_v,
-        phi_h=phi_h,
-        phi_v=phi_v,
-        enc_h=reals[:, 1].copy(),
-        enc_v=reals[:, 2].copy(),
-        prev_action=t.prev_action[ep, ac].astype(np.int64),
-        track_h=track_h,
-        track_v=track_v,
-    )
-    if suspect.any():  # a field-of-view test too close to call: the reference decides
-        rows = np.nonzero(suspect)[0]
-        sub = _rows_mask(mask.shape, ep, ac, rows)
-        ref = features_3d(t, params, sub, config, h[rows] if h.size else None)
-        for name in ("status", "intruder", "t_in", "phi_h", "phi_v", "enc_h", "enc_v"):
-            getattr(f, name)[rows] = getattr(ref, name)
-    return f
-
-
-def observation_codes_3d(
-    traffic: Traffic,
-    params: EngineParams,
-    mask: np.ndarray,
-    config: Observation3DConfig,
-    horizon: np.ndarray | None = None,
-) -> np.ndarray:
-    """(n,) codes of the masked aircraft's observations: ``observation_code(observe_3d(...))``,
-    bit-for-bit, in one compiled pass (the numpy reference only for suspect rows)."""
-    cfg = kernel_config_3d(config)
-    if cfg is None:
-        return observation_code(observe_3d(traffic, params, mask, config, horizon))
-    mask, h, (ints, _, flags) = _run(traffic, mask, cfg, horizon)
-    ep, ac, code = ints[:, 0], ints[:, 1], ints[:, 3].copy()
-    suspect = flags[:, 1] | flags[:, 2]
-    if suspect.any():
-        rows = np.nonzero(suspect)[0]
-        sub = _rows_mask(mask.shape, ep, ac, rows)
-        obs = observe_3d(traffic, params, sub, config, h[rows] if h.size else None)
-        code[rows] = observation_code(obs)
-    return code
-
-
-def intruders_3d(
-    traffic: Traffic,
-    params: EngineParams,
-    mask: np.ndarray,
-    config: Observation3DConfig,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(episode, aircraft, status, intruder) of the masked aircraft, row-major: the detection
-    part of :func:`features_3d_compiled` (bit-for-bit the reference's), without the angles."""
-    cfg = kernel_config_3d(config)
-    if cfg is None:
-        f = features_3d(traffic, params, mask, config)
-        return f.episode, f.aircraft, f.status, f.intruder
-    mask, _, (ints, _, flags) = _run(traffic, mask, cfg, None, angles=False)
-    ep, ac, intruder = ints[:, 0], ints[:, 1], ints[:, 2]
-    status = flags[:, 0]
-    suspect = flags[:, 1]
-    if suspect.any():
-        rows = np.nonzero(suspect)[0]
-        ref = features_3d(traffic, params, _rows_mask(mask.shape, ep, ac, rows), config)
-        status[rows], intruder[rows] = ref.status, ref.intruder
-    return ep, ac, status, intruder

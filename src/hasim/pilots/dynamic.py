@@ -21,7 +21,7 @@ Use it as a decision hook: ``run_episode(..., hooks=[DynamicLevelK(...)])``; it 
 pilots at every decision tick, so a new level acts from the next tick on. Per-agent state lives
 in (B, N) arrays, so one hook object serves a whole batch of episodes (and is tied to it: make a
 new one per batch). A tick runs compiled (:mod:`hasim.pilots.dynamic_kernel`, the detection by
-:func:`~hasim.observation.observe3d_kernel.intruders_3d`); ``compiled=False`` runs the numpy
+:func:`~hasim.observation.observe3d_compiled.intruders_3d`); ``compiled=False`` runs the numpy
 reference, with the same results and draws.
 """
 
@@ -34,7 +34,7 @@ import numpy as np
 
 from ..geometry import SeparationStandard, detect_conflict
 from ..observation.observe3d import Observation3DConfig, features_3d
-from ..observation.observe3d_kernel import intruders_3d
+from ..observation.observe3d_compiled import intruders_3d
 from ..params import EngineParams
 from ..traffic import UAS_LEVEL, Traffic
 from . import dynamic_kernel as kernel

@@ -5,7 +5,7 @@
 mlp.MLP` (no torch) and takes the argmax, or samples from softmax(Q / T) when a temperature T
 is given (bounded rationality, ``docs/algorithms.md`` §2.4 REC; one uniform draw per pilot).
 ``decide``, what the simulation calls, does both in one compiled pass: the observation code
-(:mod:`hasim.observation.observe3d_kernel`) and a lookup in the network tabulated once over every
+(:mod:`hasim.observation.observe3d_compiled`) and a lookup in the network tabulated once over every
 observation (:mod:`hasim.pilots.nfq_table`); ``observe`` and ``act`` are its reference.
 
 Importing this module registers the shipped networks as pilots ``level1`` and ``level2`` of the
@@ -21,7 +21,7 @@ import numpy as np
 
 from ..learning.mlp import MLP, sidecar_paths
 from ..observation.observe3d import ACTION_CODES, N_OBS, Observation3DConfig, observe_3d
-from ..observation.observe3d_kernel import observation_codes_3d
+from ..observation.observe3d_compiled import observation_codes_3d
 from ..observation.proximity import resume_conflicts
 from ..params import EngineParams
 from ..traffic import Traffic

@@ -1,8 +1,8 @@
 """An NFQ network tabulated over every 3D observation: the decision becomes a table lookup.
 
-The 11 observation numbers take :data:`~hasim.observation.observe3d_kernel.N_CODES` (20,250)
+The 11 observation numbers take :data:`~hasim.observation.codes3d.N_CODES` (20,250)
 distinct values, of which the compiled observation produces 8,145
-(:func:`~hasim.observation.observe3d_kernel.compiled_codes`), so Q(s, a) is evaluated once per
+(:func:`~hasim.observation.codes3d.compiled_codes`), so Q(s, a) is evaluated once per
 network for all of these
 (:meth:`~hasim.learning.mlp.MLP.q_values` on the whole list, the same numpy code
 :meth:`NFQPilot.act <hasim.pilots.nfq.NFQPilot.act>` runs) and :class:`NFQTable` stores, per
@@ -25,8 +25,8 @@ import numpy as np
 
 from ..actions import HOLD, PARALLEL, RESUME
 from ..learning.mlp import MLP
+from ..observation.codes3d import N_CODES, code_observations, compiled_codes
 from ..observation.observe3d import ACTION_CODES
-from ..observation.observe3d_kernel import N_CODES, code_observations, compiled_codes
 
 WHEN_CLEAR = ("return", "hold", "network")
 """What a learned 3D pilot does with no intruder in view (:func:`clear_sky_actions`)."""

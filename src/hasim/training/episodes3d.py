@@ -33,7 +33,7 @@ import numpy as np
 from ..actions import HOLD
 from ..learning.mlp import MLP
 from ..observation.observe3d import ACTION_CODES, encode_3d
-from ..observation.observe3d_kernel import features_3d_compiled
+from ..observation.observe3d_compiled import features_3d_compiled
 from ..observation.proximity import resume_conflicts
 from ..pilots.nfq import NFQPilot
 from ..pilots.nfq_table import clear_sky_actions

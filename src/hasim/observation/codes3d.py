@@ -1,0 +1,65 @@
+"""The 3D observation as one integer: every observation the 11 numbers can take, coded.
+
+The 11 numbers take finitely many values (signs, status, encounter codes, the previous
+action), so an observation is also one integer ``code`` in ``[0, N_CODES)``: mixed radix over
+(sign beta_H, sign beta_V, status, sign phi_H, sign phi_V, enc_H, enc_V, previous action) with
+3, 3, 2, 3, 3, 5, 5, 5 values. :func:`code_observations` lists the 11 numbers of every code;
+a policy over observations can be tabulated once (:mod:`hasim.pilots.nfq_table`). The
+compiled observation (:mod:`hasim.observation.observe3d_kernel`) returns codes directly.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .observe3d import ACTION_CODES, N_OBS
+
+SIGNS = (-1.0, 0.0, 1.0)
+ENCOUNTER_CODES = (-1.0, -0.5, 0.0, 0.5, 1.0)
+RADICES = (3, 3, 2, 3, 3, 5, 5, 5)
+N_CODES = math.prod(RADICES)
+"""Number of distinct 3D observations (20,250)."""
+
+
+def code_observations() -> np.ndarray:
+    """(N_CODES, 11): the observation numbers of every code, in code order."""
+    digits = np.indices(RADICES).reshape(len(RADICES), -1)  # row-major: the code order
+    rows = np.empty((N_CODES, N_OBS))
+    for k, values in enumerate((SIGNS, SIGNS, (0.0, 1.0), SIGNS, SIGNS)):
+        rows[:, k] = np.asarray(values)[digits[k]]
+    rows[:, 5] = np.asarray(ENCOUNTER_CODES)[digits[5]]
+    rows[:, 6] = np.asarray(ENCOUNTER_CODES)[digits[6]]
+    rows[:, 7:] = ACTION_CODES[digits[7]]
+    return rows
+
+
+def compiled_codes() -> np.ndarray:
+    """The codes the kernel can produce (8,145 of them): without an intruder the phi signs and
+    encounter types are 0; with one, the horizontal encounter type is never 0 (scheme
+    ``musavi_rec``)."""
+    obs = code_observations()
+    none = (obs[:, 2] == 0) & ~np.any(obs[:, 3:7] != 0, axis=1)
+    some = (obs[:, 2] == 1) & (obs[:, 5] != 0)
+    return np.nonzero(none | some)[0]
+
+
+def observation_code(obs: np.ndarray) -> np.ndarray:
+    """(n,) codes of (n, 11) observations (the inverse of :func:`code_observations`)."""
+    obs = np.asarray(obs, dtype=float).reshape(-1, N_OBS)
+    prev = np.argmax((obs[:, None, 7:] == ACTION_CODES[None]).all(axis=2), axis=1)
+    digits = [
+        obs[:, 0] + 1,
+        obs[:, 1] + 1,
+        obs[:, 2],
+        obs[:, 3] + 1,
+        obs[:, 4] + 1,
+        2 * obs[:, 5] + 2,
+        2 * obs[:, 6] + 2,
+        prev,
+    ]
+    code = np.zeros(len(obs), dtype=np.int64)
+    for d, radix in zip(digits, RADICES, strict=True):
+        code = code * radix + d.astype(np.int64)
+    return code
