@@ -51,6 +51,23 @@ def neighbour_cell(q, cx, cy, nx, ny, start):
     return start[c], start[c + 1]
 
 
+@njit(cache=True, inline="always")
+def candidate_block(q, on_grid, cx, cy, nx, ny, start, n):
+    """(lo, hi) of the q-th block of candidates of an aircraft in cell (cx, cy): the q-th of the
+    3 x 3 cells around it when ``on_grid`` (members ``items[lo:hi]``), else every aircraft
+    (``range(n)``, q = 0 only). Loop ``q`` over ``range(9 if on_grid else 1)`` and map each
+    ``m`` in ``range(lo, hi)`` with :func:`candidate`."""
+    if on_grid:
+        return neighbour_cell(q, cx, cy, nx, ny, start)
+    return 0, n
+
+
+@njit(cache=True, inline="always")
+def candidate(m, on_grid, items):
+    """The aircraft index of position ``m`` of a :func:`candidate_block`."""
+    return items[m] if on_grid else m
+
+
 @njit(cache=True)
 def build_grid(b, pos, active, radius, gx, gy, start, items):
     """Sort the active aircraft of episode b into cells; returns (nx, ny).

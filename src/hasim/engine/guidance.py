@@ -8,7 +8,7 @@ import numpy as np
 from numba import njit
 
 from ..geometry import conflict_1
-from ..grid import neighbour_cell
+from ..grid import candidate, candidate_block
 from ..performance.uas import in_envelope, limit_turn, project_command
 from ..saa import resolve_1
 
@@ -80,14 +80,11 @@ def uas_command(
         best = np.inf
         jb = -1
         scan2 = cfg.scan * cfg.scan
-        n_cells = 1 if nx == 0 else 9
-        for q in range(n_cells):  # all aircraft, or the 3 x 3 cells around the UAS
-            if nx == 0:
-                lo, hi = 0, pos.shape[1]
-            else:
-                lo, hi = neighbour_cell(q, gx[i], gy[i], nx, ny, gstart)
+        on_grid = nx > 0
+        for q in range(9 if on_grid else 1):  # all aircraft, or the 3 x 3 cells around the UAS
+            lo, hi = candidate_block(q, on_grid, gx[i], gy[i], nx, ny, gstart, pos.shape[1])
             for m in range(lo, hi):
-                j = m if nx == 0 else gitems[m]
+                j = candidate(m, on_grid, gitems)
                 if j == i or not active[b, j]:
                     continue
                 rx, ry = pos[b, j, 0] - px, pos[b, j, 1] - py

@@ -29,7 +29,7 @@ import numpy as np
 from numba import njit
 
 from ..flightplan import aim_vectors
-from ..grid import GRID_FROM, build_grid, grid_cells, neighbour_cell
+from ..grid import GRID_FROM, build_grid, candidate, candidate_block, grid_cells
 from .observe3d import (
     Observation3DConfig,
 )
@@ -251,14 +251,11 @@ def observe_kernel(
             reach2 = reach * reach
             best_t, best_rh, jb = np.inf, np.inf, -1
             # the candidates: all aircraft, or the 3 x 3 grid cells around an active observer
-            cells = 9 if use_grid and active[b, i] else 1
-            for q in range(cells):
-                if cells == 1:
-                    lo, hi = 0, N
-                else:
-                    lo, hi = neighbour_cell(q, gx[i], gy[i], nx, ny, gstart)
+            on_grid = use_grid and active[b, i]
+            for q in range(9 if on_grid else 1):
+                lo, hi = candidate_block(q, on_grid, gx[i], gy[i], nx, ny, gstart, N)
                 for m in range(lo, hi):
-                    j = m if cells == 1 else gitems[m]
+                    j = candidate(m, on_grid, gitems)
                     if j == i or not active[b, j]:
                         continue
                     rx, ry = pos[b, j, 0] - px, pos[b, j, 1] - py

@@ -21,7 +21,7 @@ import numpy as np
 from numba import njit
 
 from ..flightplan import aim_vectors
-from ..grid import GRID_FROM, build_grid, grid_cells, neighbour_cell
+from ..grid import GRID_FROM, build_grid, candidate, candidate_block, grid_cells
 from ..params import EngineParams
 from ..performance.envelope import climb_rate, descent_rate
 from ..traffic import Traffic
@@ -104,14 +104,11 @@ def _resume_conflict_kernel(mask, pos, vel, active, origin, dest, aim_h, aim_v, 
             reach_i = (horizon[r] + (gs + vmax) * lookahead) * (1.0 + 1e-6) + 1.0
             reach2 = reach_i * reach_i
             blocked = False
-            cells = 9 if use_grid and active[b, i] else 1
-            for q in range(cells):
-                if cells == 1:
-                    lo, hi = 0, N
-                else:
-                    lo, hi = neighbour_cell(q, gx[i], gy[i], nx, ny, gstart)
+            on_grid = use_grid and active[b, i]
+            for q in range(9 if on_grid else 1):
+                lo, hi = candidate_block(q, on_grid, gx[i], gy[i], nx, ny, gstart, N)
                 for m in range(lo, hi):
-                    j = m if cells == 1 else gitems[m]
+                    j = candidate(m, on_grid, gitems)
                     if j == i or not active[b, j]:
                         continue
                     dx = pos[b, j, 0] - pos[b, i, 0]
