@@ -12,7 +12,12 @@ from __future__ import annotations
 from .finding_rules import Finding
 from .verdicts import CONTRADICTED, INCONCLUSIVE, NOT_TESTABLE, REPRODUCED
 
-EXPLANATIONS: dict[str, str] = {}
+EXPLANATIONS: dict[str, str] = {
+    "3.5-dynamic": "dynamic level-k switches one pilot of a k-vs-k pair to k+1 (variant "
+    "random_one), turning L1-L1 into L2-L1; in our table L2-L1 is no better than L1-L1 at any "
+    "horizon (our level-2 pilots fly these encounters much like level-1), so switching cannot "
+    "lower the violations although pilots do switch (column mean_switches)",
+}
 
 RULE_CHANGES: dict[str, str] = {
     "2.14-time-less": "was judged on point estimates of the two effects; now on the "
