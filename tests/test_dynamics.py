@@ -135,3 +135,24 @@ def test_vectorized_steps_equal_one_aircraft_at_a_time():
             pu1, vu1 = step_uas(pos[b, i], vel[b, i], cmd[b, i], 2.0)
             np.testing.assert_array_equal(pu[b, i], pu1)
             np.testing.assert_array_equal(vu[b, i], vu1)
+
+
+def test_a_lag_within_settled_is_settled_and_one_above_it_is_not():
+    # heading error 0.5 x SETTLED: the step flies the command exactly (steady flight, psi =
+    # psi_cmd bit for bit); 100 x SETTLED: the error decays by exp(-dt / tau), no snapping
+    from hasim.dynamics import SETTLED, manned_step
+
+    cmd, dt, tau, v = 0.7, 1.0, 10.0, 200.0
+    for err, settled in ((0.5 * SETTLED, True), (100 * SETTLED, False)):
+        m = manned_step(0.0, 0.0, 6000.0, cmd + err, 0.0, cmd, 0.0, v, dt, tau, tau, True)
+        if settled:
+            assert m[3] == cmd
+            assert m[0] == v * math.sin(cmd) * dt and m[1] == v * math.cos(cmd) * dt
+        else:
+            assert m[3] != cmd
+            assert (m[3] - cmd) == pytest.approx(err * math.exp(-dt / tau), rel=1e-6)
+    # the same for the pitch
+    m = manned_step(0.0, 0.0, 6000.0, cmd, 0.05 + 0.5 * SETTLED, cmd, 0.05, v, dt, tau, tau, True)
+    assert m[4] == 0.05
+    m = manned_step(0.0, 0.0, 6000.0, cmd, 0.05 + 100 * SETTLED, cmd, 0.05, v, dt, tau, tau, True)
+    assert (m[4] - 0.05) == pytest.approx(100 * SETTLED * math.exp(-dt / tau), rel=1e-6)

@@ -173,3 +173,20 @@ def test_resume_conflicts_from_the_grid_equal_all_pairs():
         ref = _reference(tr, mask, P, H, BAND, 60.0, n_t=200_001)
     assert np.array_equal(got, ref)
     assert 10 < got.sum() < len(got) - 10
+
+
+def test_resume_keeps_a_command_it_is_already_within_settled_of():
+    # on its track and heading along it, a re-commanded RESUME keeps the command (up to the
+    # re-wrap's rounding; the pitch bit for bit): no churn of rounding-level re-commands. A
+    # command off by more than SETTLED is replaced by the aim direction
+    from hasim.dynamics import SETTLED
+
+    tr = pair((50_000.0, 50_000.0, ALT), 0.0, a_pos=(0.0, 0.0, ALT))  # on x = 0, heading north
+    for off, kept in ((0.5 * SETTLED, True), (10 * SETTLED, False)):
+        tr.psi_cmd[0, 0] = off
+        tr.theta_cmd[0, 0] = -off
+        apply_actions(tr, np.array([[True, False]]), np.array([RESUME]), P)
+        assert (abs(tr.psi_cmd[0, 0] - off) < 1e-15) == kept
+        assert (tr.theta_cmd[0, 0] == -off) == kept
+        if not kept:
+            assert tr.psi_cmd[0, 0] == 0.0 and tr.theta_cmd[0, 0] == 0.0
