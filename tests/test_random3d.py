@@ -148,3 +148,15 @@ def test_encounter_over():
     tr.pos[0, 1, 1] = -12 * NM  # passed each other, 12 nm apart and diverging
     assert encounter_over(tr, 10 * NM)[0]
     assert not encounter_over(tr, 15 * NM)[0]
+
+
+def test_two_pass_difficult_search_equals_the_whole_tree():
+    # the screen (5 repeated-action sequences) then the whole tree for the rest: the same
+    # answer as the whole tree for every encounter, on a batch with both kinds
+    from hasim.scenarios.random3d import classification_window, difficult_to_resolve
+
+    enc = random_encounters_3d(300, 11, horizon=5 * NM)
+    got = difficult_to_resolve(enc, chunk=37)
+    ref = resolving_joint_sequences(enc.traffic, enc.params, classification_window(enc, 60.0)) == 0
+    assert np.array_equal(got, ref)
+    assert 30 < got.sum() < 270  # both difficult and regular encounters

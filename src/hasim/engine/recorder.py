@@ -22,13 +22,22 @@ class Recorder:
 
     @classmethod
     def for_duration(
-        cls, traffic: Traffic, t_max: float, dt: float, every: int = 1, positions_only=False
+        cls,
+        traffic: Traffic,
+        t_max: float,
+        dt: float,
+        every: int = 1,
+        positions_only=False,
+        filled: bool = True,
     ) -> Recorder:
         """A buffer for ``t_max`` s at steps of ``dt``, every ``every`` steps; with
-        ``positions_only`` only x, y, z are kept (3 instead of 8 numbers per sample)."""
+        ``positions_only`` only x, y, z are kept (3 instead of 8 numbers per sample).
+        Samples not yet recorded are NaN; ``filled=False`` leaves them uninitialised (for a
+        caller that runs the whole ``t_max``, so the kernel writes every sample)."""
         K = round(t_max / dt) // every + 1
         B, N = traffic.shape
-        data = np.full((K, B, N, 3 if positions_only else 8), np.nan)
+        shape = (K, B, N, 3 if positions_only else 8)
+        data = np.full(shape, np.nan) if filled else np.empty(shape)
         data[0, :, :, 0:3] = traffic.pos
         if not positions_only:
             data[0, :, :, 3:6] = traffic.vel

@@ -417,7 +417,9 @@ def resolving_joint_sequences(
         idx = order[lo : lo + chunk]
         T = int(t_last[idx].max())
         state = SimState.start(_repeat(traffic.select(idx), S))
-        state.recorder = Recorder.for_duration(state.traffic, T * params.dt, params.dt, 1, True)
+        state.recorder = Recorder.for_duration(
+            state.traffic, T * params.dt, params.dt, 1, positions_only=True, filled=False
+        )  # the loop below runs all T steps: the kernel writes every sample
         seq = np.tile(tree, (len(idx), 1))  # row e*S + s -> sequence s, for both aircraft
         step = 0
         for d in range(depth + 1):
@@ -441,8 +443,25 @@ def classification_window(enc: Encounters3D, margin: float = 60.0) -> np.ndarray
 def difficult_to_resolve(
     enc: Encounters3D, tree: np.ndarray = TWO_DECISION_TREE, margin: float = 60.0, chunk: int = 200
 ) -> np.ndarray:
-    """(B,) bool: no joint sequence of the two-decision tree avoids a loss of separation."""
-    n = resolving_joint_sequences(
-        enc.traffic, enc.params, classification_window(enc, margin), tree, chunk
-    )
-    return n == 0
+    """(B,) bool: no joint sequence of the two-decision tree avoids a loss of separation.
+
+    Searched in two passes with the same answer as one: first only the sequences that repeat
+    one action (5 of the 25, joined pairwise: most regular encounters are resolved by one of
+    those 25 joint sequences), then the whole tree for the encounters still unresolved. The
+    trajectories of one episode do not depend on the others in its batch.
+    """
+    window = classification_window(enc, margin)
+    tree = np.asarray(tree, dtype=np.int8)
+    screen = tree[(tree == tree[:, :1]).all(axis=1)]
+    todo = np.arange(enc.traffic.shape[0])
+    if 0 < len(screen) < len(tree):
+        wide = chunk * len(tree) // len(screen)  # the same episodes per batch
+        n = resolving_joint_sequences(enc.traffic, enc.params, window, screen, wide)
+        todo = np.nonzero(n == 0)[0]
+    difficult = np.zeros(enc.traffic.shape[0], dtype=bool)
+    if len(todo):
+        n = resolving_joint_sequences(
+            enc.traffic.select(todo), enc.params, window[todo], tree, chunk
+        )
+        difficult[todo] = n == 0
+    return difficult
