@@ -152,11 +152,16 @@ def test_encounter_over():
 
 def test_two_pass_difficult_search_equals_the_whole_tree():
     # the screen (5 repeated-action sequences) then the whole tree for the rest: the same
-    # answer as the whole tree for every encounter, on a batch with both kinds
+    # answer as the whole tree for every encounter, on a batch with both kinds and with
+    # encounters that only sequences outside the screen resolve
     from hasim.scenarios.random3d import classification_window, difficult_to_resolve
 
-    enc = random_encounters_3d(300, 11, horizon=5 * NM)
+    enc = random_encounters_3d(300, 12, horizon=7.5 * NM)
+    window = classification_window(enc, 60.0)
     got = difficult_to_resolve(enc, chunk=37)
-    ref = resolving_joint_sequences(enc.traffic, enc.params, classification_window(enc, 60.0)) == 0
+    ref = resolving_joint_sequences(enc.traffic, enc.params, window) == 0
     assert np.array_equal(got, ref)
-    assert 30 < got.sum() < 270  # both difficult and regular encounters
+    assert 10 < got.sum() < 290  # both difficult and regular encounters
+    screen = TWO_DECISION_TREE[(TWO_DECISION_TREE == TWO_DECISION_TREE[:, :1]).all(axis=1)]
+    by_screen = resolving_joint_sequences(enc.traffic, enc.params, window, screen) > 0
+    assert (~by_screen & ~ref).sum() >= 1  # resolved only outside the screen (measured: 3)
