@@ -51,6 +51,27 @@ def neighbour_cell(q, cx, cy, nx, ny, start):
     return start[c], start[c + 1]
 
 
+@njit(cache=True)
+def grid_arrays(N, used):
+    """(gx, gy, start, items) work arrays of :func:`build_grid` for episodes of N aircraft;
+    empty when the grid is not ``used``."""
+    n, c = (N, grid_cells(N)) if used else (0, 0)
+    return (np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64),
+            np.zeros(c, dtype=np.int64), np.zeros(n, dtype=np.int64))  # fmt: skip
+
+
+@njit(cache=True)
+def max_speed(vel, active):
+    """The largest horizontal speed [m/s] of the active aircraft (0 if none): with each
+    aircraft's own speed it bounds the closing speed of every pair (pair pre-filters)."""
+    v = 0.0
+    for b in range(vel.shape[0]):
+        for j in range(vel.shape[1]):
+            if active[b, j]:
+                v = max(v, math.hypot(vel[b, j, 0], vel[b, j, 1]))
+    return v
+
+
 @njit(cache=True, inline="always")
 def candidate_block(q, on_grid, cx, cy, nx, ny, start, n):
     """(lo, hi) of the q-th block of candidates of an aircraft in cell (cx, cy): the q-th of the

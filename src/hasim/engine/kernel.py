@@ -23,7 +23,7 @@ import numpy as np
 from numba import njit
 
 from ..dynamics import lag_factors, manned_step_lagged, uas_step_a
-from ..grid import build_grid, grid_cells
+from ..grid import build_grid, grid_arrays
 from .envelope_kernel import pitch_bounds
 from .guidance import uas_command
 from .metrics_kernel import deviation, update_metrics
@@ -52,14 +52,7 @@ def advance_kernel(n_steps, t0, k0, cfg, ta, ma, rec, rec_every, rec_offset):
 @njit(cache=True)
 def kernel_scratch(N):
     """Work arrays of the metrics: neighbour counts (N, 2) and the grid (:mod:`hasim.grid`)."""
-    scratch = np.zeros((N, 2), dtype=np.int64)
-    grid = (
-        np.zeros(N, dtype=np.int64),
-        np.zeros(N, dtype=np.int64),
-        np.zeros(grid_cells(N), dtype=np.int64),
-        np.zeros(N, dtype=np.int64),
-    )
-    return scratch, grid
+    return np.zeros((N, 2), dtype=np.int64), grid_arrays(N, True)
 
 
 @njit(cache=True, _nrt=False)

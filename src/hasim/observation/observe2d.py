@@ -47,6 +47,7 @@ import numpy as np
 from numba import njit
 
 from ..dynamics import TWO_PI, manned_step
+from ..grid import max_speed
 from ..params import EngineParams
 from ..traffic import Traffic
 from ..units import DEG, NM
@@ -179,7 +180,7 @@ def observe_one(
 ):  # fmt: skip  # pragma: no cover
     """Observation of aircraft (b, i): fills ``regions`` (6,) and returns (BTA, BDA, index of
     the nearest intruder in any region or -1). ``vmax`` bounds every aircraft's horizontal
-    speed (:func:`max_speed`). ``best_r`` (6,), ``d_traj``, ``d_dest`` (3,) are scratch.
+    speed (:func:`hasim.grid.max_speed`). ``best_r`` (6,), ``d_traj``, ``d_dest`` (3,) are scratch.
     Shared by :func:`observe_2d` and the fused decision kernel."""
     N = pos.shape[1]
     n_rings = radii.size
@@ -263,17 +264,6 @@ def _observe_kernel(
             n_sectors, half_fov, sector_width, window, require_closing, dt, n_steps, tau_h,
             heading_step, tie_tol, vmax, regions[k], best_r, d_traj, d_dest,
         )  # fmt: skip
-
-
-@njit(cache=True)
-def max_speed(vel, active):
-    """The largest horizontal speed [m/s] of the active aircraft (0 if none)."""
-    v = 0.0
-    for b in range(vel.shape[0]):
-        for j in range(vel.shape[1]):
-            if active[b, j]:
-                v = max(v, math.sqrt(vel[b, j, 0] ** 2 + vel[b, j, 1] ** 2))
-    return v
 
 
 def kernel_settings(params: EngineParams, config: Observation2DConfig) -> tuple:

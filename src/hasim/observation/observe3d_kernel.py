@@ -29,7 +29,7 @@ import numpy as np
 from numba import njit
 
 from ..flightplan import aim_vectors
-from ..grid import GRID_FROM, build_grid, candidate, candidate_block, grid_cells
+from ..grid import GRID_FROM, build_grid, candidate, candidate_block, grid_arrays, max_speed
 from .observe3d import (
     Observation3DConfig,
 )
@@ -206,12 +206,7 @@ def observe_kernel(
     ints = np.full((n, 4), -1, dtype=np.int64)
     reals = np.zeros((n, 17))
     flags = np.zeros((n, 3), dtype=np.bool_)
-    # the fastest horizontal speed: bounds the closing speed of every pair
-    vmax = 0.0
-    for b in range(B):
-        for j in range(N):
-            if active[b, j]:
-                vmax = max(vmax, math.hypot(vel[b, j, 0], vel[b, j, 1]))
+    vmax = max_speed(vel, active)  # bounds the closing speed of every pair
     per_row = horizon.shape[0] > 0
     D_max = cfg.horizon
     if per_row:
@@ -224,10 +219,7 @@ def observe_kernel(
     else:
         reach_max = (D_max + 2.0 * vmax * cfg.window_tol) * (1.0 + 1e-6) + 1.0
     use_grid = N >= GRID_FROM and reach_max < np.inf
-    gx = np.zeros(N if use_grid else 0, dtype=np.int64)
-    gy = np.zeros(N if use_grid else 0, dtype=np.int64)
-    gstart = np.zeros(grid_cells(N) if use_grid else 0, dtype=np.int64)
-    gitems = np.zeros(N if use_grid else 0, dtype=np.int64)
+    gx, gy, gstart, gitems = grid_arrays(N, use_grid)
     nx = ny = 0
     sdb, pdb = cfg.sign_deadband, cfg.phi_deadband
     r = 0

@@ -21,7 +21,7 @@ import numpy as np
 from numba import njit
 
 from ..flightplan import aim_vectors
-from ..grid import GRID_FROM, build_grid, candidate, candidate_block, grid_cells
+from ..grid import GRID_FROM, build_grid, candidate, candidate_block, grid_arrays, max_speed
 from ..params import EngineParams
 from ..performance.envelope import climb_rate, descent_rate
 from ..traffic import Traffic
@@ -60,20 +60,13 @@ def _resume_conflict_kernel(mask, pos, vel, active, origin, dest, aim_h, aim_v, 
     n = out.shape[0]
     # exact pre-filter: a pair farther apart than D + (closing speed bound) * lookahead now
     # cannot meet within the look-ahead (the resume course keeps the own ground speed)
-    vmax = 0.0
-    for b in range(B):
-        for j in range(N):
-            if active[b, j]:
-                vmax = max(vmax, math.hypot(vel[b, j, 0], vel[b, j, 1]))
+    vmax = max_speed(vel, active)
     D_max = 0.0
     for r in range(n):
         D_max = max(D_max, horizon[r])
     reach = (D_max + 2.0 * vmax * lookahead) * (1.0 + 1e-6) + 1.0
     use_grid = N >= GRID_FROM
-    gx = np.zeros(N if use_grid else 0, dtype=np.int64)
-    gy = np.zeros(N if use_grid else 0, dtype=np.int64)
-    gstart = np.zeros(grid_cells(N) if use_grid else 0, dtype=np.int64)
-    gitems = np.zeros(N if use_grid else 0, dtype=np.int64)
+    gx, gy, gstart, gitems = grid_arrays(N, use_grid)
     nx = ny = 0
     r = 0
     for b in range(B):

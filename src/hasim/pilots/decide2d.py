@@ -28,9 +28,10 @@ from numba import njit
 
 from ..actions import HOLD, LEFT, RIGHT
 from ..dynamics import TWO_PI
+from ..grid import max_speed
 from ..learning.policy_table import PolicyTable
 from ..observation.message2d import N_ACTIONS, N_REGION_CODES, N_REGIONS
-from ..observation.observe2d import Observation2DConfig, kernel_settings, max_speed, observe_one
+from ..observation.observe2d import Observation2DConfig, kernel_settings, observe_one
 from ..params import EngineParams
 from ..traffic import Traffic
 
