@@ -96,17 +96,32 @@ def pilot_commands(
     rng: np.random.Generator,
 ) -> list[Command]:
     """Every pilot level's actions for its active manned aircraft (levels in ascending order,
-    each through the pilot's ``decide``)."""
+    each through the pilot's ``decide``; consecutive levels of one decision group, e.g. the
+    learned 3D levels, through one ``decide_together``)."""
     manned = traffic.active & (traffic.level != UAS_LEVEL)
-    out = []
+    asked: list[tuple[Pilot, np.ndarray]] = []
     served = 0
     for k in sorted(pilots):
         mask = manned & (traffic.level == k)
         n = np.count_nonzero(mask)
         if n:
-            out.append((mask, np.asarray(pilots[k].decide(traffic, params, mask, rng))))
+            asked.append((pilots[k], mask))
             served += n
     if served != np.count_nonzero(manned):
         missing = sorted({int(k) for k in np.unique(traffic.level[manned])} - set(pilots))
         raise ValueError(f"no pilot model for level(s) {missing}; have {sorted(pilots)}")
+    out: list[Command] = []
+    start = 0
+    while start < len(asked):  # runs of consecutive levels sharing a decision group
+        key = asked[start][0].decision_group()
+        stop = start + 1
+        while key is not None and stop < len(asked) and asked[stop][0].decision_group() == key:
+            stop += 1
+        run = asked[start:stop]
+        if len(run) == 1:
+            actions = [np.asarray(run[0][0].decide(traffic, params, run[0][1], rng))]
+        else:
+            actions = run[0][0].decide_together(run, traffic, params, rng)
+        out.extend((m, np.asarray(a)) for (_, m), a in zip(run, actions, strict=True))
+        start = stop
     return out

@@ -13,6 +13,7 @@ loop that alternates the two is :func:`hasim.step.decision_step`, which every ca
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -36,7 +37,8 @@ class EngineCache:
     params: EngineParams | None = None
     config: KernelConfig | None = None
     categories: np.ndarray | None = None  # (B, 3) bool, hasim.engine.records.pair_categories
-    uas: tuple[np.ndarray, np.ndarray] | None = None  # (episode, aircraft) of every UAS
+    entry: Callable | None = None  # advance_kernel compiled for the arrays of `bound`
+    bound: tuple = ()
 
     def config_for(self, params: EngineParams) -> KernelConfig:
         if params is not self.params:
@@ -63,7 +65,6 @@ def advance(
     cfg = cache.config_for(params)
     if cache.categories is None:
         cache.categories = pair_categories(traffic)
-        cache.uas = np.nonzero(traffic.is_uas)
     ta = traffic_arrays(traffic, saa_target, cache.categories)
     ma = metric_arrays(metrics)
     if not metrics.started:
@@ -72,18 +73,29 @@ def advance(
     rec, every, off = NO_RECORDING, 0, 0
     if recorder is not None:
         rec, every, off = recorder.data, recorder.every, recorder.steps_done
-    advance_kernel(n_steps, traffic.t, metrics.steps, cfg, ta, ma, rec, every, off)
+    _call_kernel(cache, (int(n_steps), float(traffic.t), int(metrics.steps), cfg, ta, ma, rec,
+                         int(every), int(off)))  # fmt: skip
     metrics.steps += n_steps
-    _uas_attitude(traffic, cache.uas)
     traffic.t = traffic.t + n_steps * params.dt
     if recorder is not None:
         recorder.steps_done += n_steps
 
 
-def _uas_attitude(tr: Traffic, uas: tuple[np.ndarray, np.ndarray]) -> None:
-    """Heading and pitch of the UAS from their velocity (the kernel only tracks velocity)."""
-    b, i = uas
-    if len(b):
-        v = tr.vel[b, i]
-        tr.psi[b, i] = np.arctan2(v[:, 0], v[:, 1])
-        tr.theta[b, i] = np.arctan2(v[:, 2], np.hypot(v[:, 0], v[:, 1]))
+def _call_kernel(cache: EngineCache, args: tuple) -> None:
+    """``advance_kernel(*args)``, through the compiled entry point of its argument types once
+    they are known: numba's dispatcher types each field of the records at every call (~10 us
+    at 191 aircraft), while in one simulation they stay the same arrays. Resolved again as
+    soon as any record field or the recording array is another object."""
+    cfg, ta, ma, rec = args[3:7]
+    bound = (cfg, rec, *ta, *ma)
+    same = len(bound) == len(cache.bound) and all(
+        a is b for a, b in zip(bound, cache.bound, strict=True)
+    )
+    if same and cache.entry is not None:
+        cache.entry(*args)
+        return
+    advance_kernel(*args)  # compiles (or loads) the overload on first use
+    sig = tuple(advance_kernel.typeof_pyval(a) for a in args)
+    overload = advance_kernel.overloads.get(sig)
+    cache.entry = None if overload is None else overload.entry_point
+    cache.bound = bound

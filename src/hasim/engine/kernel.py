@@ -47,6 +47,14 @@ def advance_kernel(n_steps, t0, k0, cfg, ta, ma, rec, rec_every, rec_offset):
     tmp = np.empty(3)
     scratch, grid = kernel_scratch(N)
     _advance(n_steps, t0, k0, cfg, ta, ma, rec, rec_every, rec_offset, cmd, tmp, scratch, grid)
+    # the UAS's heading and pitch follow from their velocity (the steps track velocity only)
+    vel, psi, theta, is_uas = ta.vel, ta.psi, ta.theta, ta.is_uas
+    for b in range(vel.shape[0]):
+        for i in range(N):
+            if is_uas[b, i]:
+                vx, vy = vel[b, i, 0], vel[b, i, 1]
+                psi[b, i] = math.atan2(vx, vy)
+                theta[b, i] = math.atan2(vel[b, i, 2], math.hypot(vx, vy))
 
 
 @njit(cache=True)

@@ -66,6 +66,13 @@ from ..units import DEG, FT, NM
 N_OBS = 11
 """Observation numbers per aircraft (the network input without the candidate action)."""
 
+
+def intruder_in_view(obs: np.ndarray) -> np.ndarray:
+    """(n,) bool: which of the (n, N_OBS) observations show an intruder (its numbers 2-6,
+    status, phi and encounter types, are all 0 without one)."""
+    return np.any(np.asarray(obs)[:, 2:7] != 0.0, axis=1)
+
+
 # Thesis 3.2.2 action codes, indexed by the action constants of hasim.actions.
 ACTION_CODES = np.zeros((5, 4))
 ACTION_CODES[LEFT] = (0, 0, 0, 1)

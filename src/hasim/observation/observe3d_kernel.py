@@ -179,6 +179,117 @@ def _musavi_rec(dpsi, dh, dhdot, level_band):
 
 
 # ----------------------------------------------------------------------- the kernel
+@njit(cache=True, inline="always")
+def observe_row(r, b, i, D, vmax, pos, vel, psi, theta, active, origin, dest, prev_action,
+                cfg, angles, on_grid, gx, gy, nx, ny, gstart, gitems,
+                ints, reals, flags):  # fmt: skip
+    """Row ``r`` of :func:`observe_kernel`: the observation of aircraft i of episode b with
+    distance horizon ``D`` [m]; ``vmax``: :func:`~hasim.grid.max_speed`; ``on_grid``: take
+    the candidates from the grid of episode b (:mod:`hasim.grid`, cells >= the largest reach),
+    else every aircraft."""
+    N = pos.shape[1]
+    ints[r, 0], ints[r, 1] = b, i
+    D_tol = D * (1.0 + 1e-9)
+    px, py, pz = pos[b, i, 0], pos[b, i, 1], pos[b, i, 2]
+    vx, vy, vz = vel[b, i, 0], vel[b, i, 1], vel[b, i, 2]
+    psi_i, th_i = psi[b, i], theta[b, i]
+    # exact pre-filter: beyond `reach` horizontally no pair can be detected
+    if cfg.within:
+        reach = D * (1.0 + 1e-6)
+    else:
+        reach = (D + (math.hypot(vx, vy) + vmax) * cfg.window_tol) * (1.0 + 1e-6) + 1.0
+    reach2 = reach * reach
+    best_t, best_rh, jb = np.inf, np.inf, -1
+    for q in range(9 if on_grid else 1):
+        lo, hi = candidate_block(q, on_grid, gx[i], gy[i], nx, ny, gstart, N)
+        for m in range(lo, hi):
+            j = candidate(m, on_grid, gitems)
+            if j == i or not active[b, j]:
+                continue
+            rx, ry = pos[b, j, 0] - px, pos[b, j, 1] - py
+            if rx * rx + ry * ry > reach2:
+                continue
+            rz = pos[b, j, 2] - pz
+            rh = math.hypot(rx, ry)
+            if cfg.within and not math.sqrt(rh * rh + rz * rz) <= D_tol:
+                continue
+            t = _entry_time(
+                rx, ry, rz, vel[b, j, 0] - vx, vel[b, j, 1] - vy, vel[b, j, 2] - vz,
+                D, cfg.band,
+            )  # fmt: skip
+            if not t <= cfg.window_tol:
+                continue
+            # cannot win (earliest entry, then nearest, then lowest index): no angles
+            if t > best_t or (t == best_t and (rh > best_rh or (rh == best_rh and j > jb))):
+                continue
+            bearing = _wrap(math.atan2(rx, ry) - psi_i)
+            elev = math.atan2(rz, rh) - th_i
+            if _near(bearing, cfg.fov_h) or _near(elev, cfg.fov_v):
+                flags[r, 1] = True
+            if abs(bearing) <= cfg.fov_h and abs(elev) <= cfg.fov_v:
+                best_t, best_rh, jb = t, rh, j
+    if not angles:
+        if jb >= 0:
+            flags[r, 0], ints[r, 2], reals[r, 0] = True, jb, best_t
+        else:
+            reals[r, 0] = np.inf
+        return
+    hx, hy, hz, qx, qy, qz = aim_vectors(
+        b, i, pos, origin, dest, cfg.aim_point, cfg.aim_distance, cfg.aim_distance_v
+    )
+    beta_h = _wrap(psi_i - math.atan2(hx, hy))
+    beta_v = th_i - math.atan2(qz, math.hypot(qx, qy))
+    reals[r, 0] = np.inf
+    reals[r, 7], reals[r, 8], reals[r, 9] = hx, hy, hz
+    reals[r, 10], reals[r, 11], reals[r, 12] = qx, qy, qz
+    reals[r, 13], reals[r, 14] = beta_h, beta_v
+    sdb, pdb = cfg.sign_deadband, cfg.phi_deadband
+    sbh, sbv = _sign(beta_h, sdb), _sign(beta_v, sdb)
+    sph, spv, eh, ev = 0, 0, 0.0, 0.0
+    bad = _near(beta_h, sdb) or _near(beta_v, sdb) or _near(beta_h, np.pi)
+    if jb >= 0:
+        rx, ry = pos[b, jb, 0] - px, pos[b, jb, 1] - py
+        rz = pos[b, jb, 2] - pz
+        rh = math.hypot(rx, ry)
+        phi_h = _wrap(math.atan2(rx, ry) - psi_i)
+        phi_v = math.atan2(rz, rh) - th_i
+        eh, ev = _musavi_rec(psi[b, jb] - psi_i, rz, vel[b, jb, 2] - vz, cfg.level_band)
+        flags[r, 0], ints[r, 2] = True, jb
+        reals[r, 0], reals[r, 1], reals[r, 2] = best_t, eh, ev
+        reals[r, 3], reals[r, 4], reals[r, 5], reals[r, 6] = rx, ry, rz, rh
+        reals[r, 15], reals[r, 16] = phi_h, phi_v
+        sph, spv = _sign(phi_h, pdb), _sign(phi_v, pdb)
+        bad = bad or _near(phi_h, pdb) or _near(phi_v, pdb) or _near(phi_h, np.pi)
+    flags[r, 2] = bad
+    c = (sbh + 1) * 3 + (sbv + 1)
+    c = c * 2 + (1 if jb >= 0 else 0)
+    c = c * 3 + (sph + 1)
+    c = c * 3 + (spv + 1)
+    c = c * 5 + int(2.0 * eh + 2.0)
+    c = c * 5 + int(2.0 * ev + 2.0)
+    ints[r, 3] = c * 5 + prev_action[b, i]
+
+
+@njit(cache=True)
+def observation_grid_radius(cfg, horizon, vmax):
+    """The largest pre-filter reach of :func:`observe_row` over the rows (``horizon`` (n,)
+    per row, or empty for ``cfg.horizon``): the side of the grid cells."""
+    D_max = cfg.horizon
+    if horizon.shape[0] > 0:
+        D_max = 0.0
+        for r in range(horizon.shape[0]):
+            D_max = max(D_max, horizon[r])
+    if cfg.within:
+        return D_max * (1.0 + 1e-6)
+    return (D_max + 2.0 * vmax * cfg.window_tol) * (1.0 + 1e-6) + 1.0
+
+
+@njit(cache=True)
+def observation_outputs(n):
+    """The ``ints``, ``reals`` and ``flags`` arrays of n rows (:func:`observe_kernel`)."""
+    return np.full((n, 4), -1, dtype=np.int64), np.zeros((n, 17)), np.zeros((n, 3), np.bool_)
+
+
 @njit(cache=True)
 def observe_kernel(
     mask, pos, vel, psi, theta, active, origin, dest, prev_action, horizon, cfg, angles
@@ -203,25 +314,26 @@ def observe_kernel(
         for i in range(N):
             if mask[b, i]:
                 n += 1
-    ints = np.full((n, 4), -1, dtype=np.int64)
-    reals = np.zeros((n, 17))
-    flags = np.zeros((n, 3), dtype=np.bool_)
+    ints, reals, flags = observation_outputs(n)
     vmax = max_speed(vel, active)  # bounds the closing speed of every pair
+    # large episodes: candidates from a grid of cells >= the largest reach
+    reach_max = observation_grid_radius(cfg, horizon, vmax)
+    use_grid = N >= GRID_FROM and reach_max < np.inf and n > 0
+    grid = grid_arrays(N, use_grid)
+    _observe_rows(mask, pos, vel, psi, theta, active, origin, dest, prev_action, horizon, cfg,
+                  angles, vmax, reach_max, use_grid, grid, ints, reals, flags)  # fmt: skip
+    return ints, reals, flags
+
+
+@njit(cache=True, _nrt=False)
+def _observe_rows(mask, pos, vel, psi, theta, active, origin, dest, prev_action, horizon, cfg,
+                  angles, vmax, reach_max, use_grid, grid, ints, reals, flags):  # fmt: skip
+    """The row loop of :func:`observe_kernel`, compiled without reference counting (else
+    every array handed to the inlined row costs an increment and a decrement per row)."""
+    B, N = mask.shape
     per_row = horizon.shape[0] > 0
-    D_max = cfg.horizon
-    if per_row:
-        D_max = 0.0
-        for r in range(n):
-            D_max = max(D_max, horizon[r])
-    # large episodes: candidates from a grid of cells >= the largest reach (see below)
-    if cfg.within:
-        reach_max = D_max * (1.0 + 1e-6)
-    else:
-        reach_max = (D_max + 2.0 * vmax * cfg.window_tol) * (1.0 + 1e-6) + 1.0
-    use_grid = N >= GRID_FROM and reach_max < np.inf
-    gx, gy, gstart, gitems = grid_arrays(N, use_grid)
+    gx, gy, gstart, gitems = grid
     nx = ny = 0
-    sdb, pdb = cfg.sign_deadband, cfg.phi_deadband
     r = 0
     for b in range(B):
         if use_grid:
@@ -229,88 +341,10 @@ def observe_kernel(
         for i in range(N):
             if not mask[b, i]:
                 continue
-            ints[r, 0], ints[r, 1] = b, i
             D = horizon[r] if per_row else cfg.horizon
-            D_tol = D * (1.0 + 1e-9)
-            px, py, pz = pos[b, i, 0], pos[b, i, 1], pos[b, i, 2]
-            vx, vy, vz = vel[b, i, 0], vel[b, i, 1], vel[b, i, 2]
-            psi_i, th_i = psi[b, i], theta[b, i]
-            # exact pre-filter: beyond `reach` horizontally no pair can be detected
-            if cfg.within:
-                reach = D * (1.0 + 1e-6)
-            else:
-                reach = (D + (math.hypot(vx, vy) + vmax) * cfg.window_tol) * (1.0 + 1e-6) + 1.0
-            reach2 = reach * reach
-            best_t, best_rh, jb = np.inf, np.inf, -1
-            # the candidates: all aircraft, or the 3 x 3 grid cells around an active observer
-            on_grid = use_grid and active[b, i]
-            for q in range(9 if on_grid else 1):
-                lo, hi = candidate_block(q, on_grid, gx[i], gy[i], nx, ny, gstart, N)
-                for m in range(lo, hi):
-                    j = candidate(m, on_grid, gitems)
-                    if j == i or not active[b, j]:
-                        continue
-                    rx, ry = pos[b, j, 0] - px, pos[b, j, 1] - py
-                    if rx * rx + ry * ry > reach2:
-                        continue
-                    rz = pos[b, j, 2] - pz
-                    rh = math.hypot(rx, ry)
-                    if cfg.within and not math.sqrt(rh * rh + rz * rz) <= D_tol:
-                        continue
-                    t = _entry_time(
-                        rx, ry, rz, vel[b, j, 0] - vx, vel[b, j, 1] - vy, vel[b, j, 2] - vz,
-                        D, cfg.band,
-                    )  # fmt: skip
-                    if not t <= cfg.window_tol:
-                        continue
-                    # cannot win (earliest entry, then nearest, then lowest index): no angles
-                    if t > best_t or (t == best_t and (rh > best_rh or (rh == best_rh and j > jb))):
-                        continue
-                    bearing = _wrap(math.atan2(rx, ry) - psi_i)
-                    elev = math.atan2(rz, rh) - th_i
-                    if _near(bearing, cfg.fov_h) or _near(elev, cfg.fov_v):
-                        flags[r, 1] = True
-                    if abs(bearing) <= cfg.fov_h and abs(elev) <= cfg.fov_v:
-                        best_t, best_rh, jb = t, rh, j
-            if not angles:
-                if jb >= 0:
-                    flags[r, 0], ints[r, 2], reals[r, 0] = True, jb, best_t
-                else:
-                    reals[r, 0] = np.inf
-                r += 1
-                continue
-            hx, hy, hz, qx, qy, qz = aim_vectors(
-                b, i, pos, origin, dest, cfg.aim_point, cfg.aim_distance, cfg.aim_distance_v
-            )
-            beta_h = _wrap(psi_i - math.atan2(hx, hy))
-            beta_v = th_i - math.atan2(qz, math.hypot(qx, qy))
-            reals[r, 0] = np.inf
-            reals[r, 7], reals[r, 8], reals[r, 9] = hx, hy, hz
-            reals[r, 10], reals[r, 11], reals[r, 12] = qx, qy, qz
-            reals[r, 13], reals[r, 14] = beta_h, beta_v
-            sbh, sbv = _sign(beta_h, sdb), _sign(beta_v, sdb)
-            sph, spv, eh, ev = 0, 0, 0.0, 0.0
-            bad = _near(beta_h, sdb) or _near(beta_v, sdb) or _near(beta_h, np.pi)
-            if jb >= 0:
-                rx, ry = pos[b, jb, 0] - px, pos[b, jb, 1] - py
-                rz = pos[b, jb, 2] - pz
-                rh = math.hypot(rx, ry)
-                phi_h = _wrap(math.atan2(rx, ry) - psi_i)
-                phi_v = math.atan2(rz, rh) - th_i
-                eh, ev = _musavi_rec(psi[b, jb] - psi_i, rz, vel[b, jb, 2] - vz, cfg.level_band)
-                flags[r, 0], ints[r, 2] = True, jb
-                reals[r, 0], reals[r, 1], reals[r, 2] = best_t, eh, ev
-                reals[r, 3], reals[r, 4], reals[r, 5], reals[r, 6] = rx, ry, rz, rh
-                reals[r, 15], reals[r, 16] = phi_h, phi_v
-                sph, spv = _sign(phi_h, pdb), _sign(phi_v, pdb)
-                bad = bad or _near(phi_h, pdb) or _near(phi_v, pdb) or _near(phi_h, np.pi)
-            flags[r, 2] = bad
-            c = (sbh + 1) * 3 + (sbv + 1)
-            c = c * 2 + (1 if jb >= 0 else 0)
-            c = c * 3 + (sph + 1)
-            c = c * 3 + (spv + 1)
-            c = c * 5 + int(2.0 * eh + 2.0)
-            c = c * 5 + int(2.0 * ev + 2.0)
-            ints[r, 3] = c * 5 + prev_action[b, i]
+            observe_row(
+                r, b, i, D, vmax, pos, vel, psi, theta, active, origin, dest, prev_action,
+                cfg, angles, use_grid and active[b, i], gx, gy, nx, ny, gstart, gitems,
+                ints, reals, flags,
+            )  # fmt: skip
             r += 1
-    return ints, reals, flags

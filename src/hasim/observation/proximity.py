@@ -16,6 +16,7 @@ the others flying straight on. Until then the pilot flies ``PARALLEL`` to its tr
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -52,21 +53,101 @@ def _conflict(dx, dy, dz, wx, wy, wz, h2, band, lookahead):
     return (-bb - sq) / a < t1 and (-bb + sq) / a > t0
 
 
+class ResumeTest(NamedTuple):
+    """Scalars of the resume-course test (SI): the ``RESUME`` aim distances [m], the pitch
+    command limit [rad], the envelope cap (``use_envelope``, ``vs_cap`` [m/s]), the vertical
+    ``band`` [m] and the ``lookahead`` [s]."""
+
+    aim_h: float
+    aim_v: float
+    pitch: float
+    use_envelope: bool
+    vs_cap: float
+    band: float
+    lookahead: float
+
+
+def resume_test(params: EngineParams, band: float, lookahead: float) -> ResumeTest:
+    """The :class:`ResumeTest` of ``params`` (the guidance and envelope) for one observation
+    space (``band``, ``lookahead``)."""
+    cap = params.vertical_rate_limit
+    return ResumeTest(
+        aim_h=float(params.resume_aim_distance),
+        aim_v=float(params.resume_aim_distance_v),
+        pitch=float(min(params.pitch_step, params.pitch_limit)),
+        use_envelope=bool(params.flight_envelope and params.vertical),
+        vs_cap=math.inf if cap is None else float(cap),
+        band=float(band),
+        lookahead=float(lookahead),
+    )
+
+
 @njit(cache=True)
-def _resume_conflict_kernel(mask, pos, vel, active, origin, dest, aim_h, aim_v, pitch, E,
-                            use_envelope, vs_cap, horizon, band, lookahead, need,
-                            out):  # fmt: skip
-    B, N = mask.shape
-    n = out.shape[0]
-    # exact pre-filter: a pair farther apart than D + (closing speed bound) * lookahead now
-    # cannot meet within the look-ahead (the resume course keeps the own ground speed)
-    vmax = max_speed(vel, active)
-    D_max = 0.0
-    for r in range(n):
-        D_max = max(D_max, horizon[r])
-    reach = (D_max + 2.0 * vmax * lookahead) * (1.0 + 1e-6) + 1.0
+def resume_grid_radius(D_max, vmax, rt):
+    """The largest pre-filter reach of :func:`resume_row` (``D_max``: the largest horizon):
+    a pair farther apart than D + (closing speed bound) * lookahead now cannot meet within the
+    look-ahead (the resume course keeps the own ground speed)."""
+    return (D_max + 2.0 * vmax * rt.lookahead) * (1.0 + 1e-6) + 1.0
+
+
+@njit(cache=True, inline="always")
+def resume_row(b, i, D, vmax, pos, vel, active, origin, dest, E, rt,
+               on_grid, gx, gy, nx, ny, gstart, gitems):  # fmt: skip
+    """Is the resume course of aircraft i of episode b blocked (distance horizon ``D`` [m])?
+    ``on_grid``: the candidates from the grid of episode b (cells >= :func:`resume_grid_radius`)."""
+    N = pos.shape[1]
+    # the velocity the aircraft would fly on its resume course (flightplan guidance)
+    gs = math.hypot(vel[b, i, 0], vel[b, i, 1])
+    hx, hy, _, qx, qy, qz = aim_vectors(b, i, pos, origin, dest, True, rt.aim_h, rt.aim_v)
+    L = math.hypot(hx, hy)
+    if L > 0:
+        ux, uy = gs * hx / L, gs * hy / L
+    else:
+        ux, uy = vel[b, i, 0], vel[b, i, 1]
+    tv = min(max(math.atan2(qz, math.hypot(qx, qy)), -rt.pitch), rt.pitch)
+    uz = gs * math.tan(tv)
+    if rt.use_envelope:  # no faster than the aircraft climbs or descends here
+        h = pos[b, i, 2]
+        uz = min(max(uz, -min(descent_rate(E, b, i, h), rt.vs_cap)),
+                 min(climb_rate(E, b, i, h), rt.vs_cap))  # fmt: skip
+    h2 = D * D
+    reach_i = (D + (gs + vmax) * rt.lookahead) * (1.0 + 1e-6) + 1.0
+    reach2 = reach_i * reach_i
+    for q in range(9 if on_grid else 1):
+        lo, hi = candidate_block(q, on_grid, gx[i], gy[i], nx, ny, gstart, N)
+        for m in range(lo, hi):
+            j = candidate(m, on_grid, gitems)
+            if j == i or not active[b, j]:
+                continue
+            dx = pos[b, j, 0] - pos[b, i, 0]
+            dy = pos[b, j, 1] - pos[b, i, 1]
+            if dx * dx + dy * dy > reach2:
+                continue
+            dz = pos[b, j, 2] - pos[b, i, 2]
+            wx, wy, wz = vel[b, j, 0] - ux, vel[b, j, 1] - uy, vel[b, j, 2] - uz
+            if _conflict(dx, dy, dz, wx, wy, wz, h2, rt.band, rt.lookahead):
+                return True
+    return False
+
+
+@njit(cache=True)
+def _resume_conflict_kernel(mask, pos, vel, active, origin, dest, E, rt, horizon, need, out):
+    N = mask.shape[1]
     use_grid = N >= GRID_FROM
-    gx, gy, gstart, gitems = grid_arrays(N, use_grid)
+    _resume_rows(mask, pos, vel, active, origin, dest, E, rt, horizon, need, out,
+                 max_speed(vel, active), use_grid, grid_arrays(N, use_grid))  # fmt: skip
+
+
+@njit(cache=True, _nrt=False)
+def _resume_rows(mask, pos, vel, active, origin, dest, E, rt, horizon, need, out, vmax,
+                 use_grid, grid):  # fmt: skip
+    """The row loop of :func:`_resume_conflict_kernel`, without reference counting."""
+    B, N = mask.shape
+    D_max = 0.0
+    for r in range(out.shape[0]):
+        D_max = max(D_max, horizon[r])
+    reach = resume_grid_radius(D_max, vmax, rt)
+    gx, gy, gstart, gitems = grid
     nx = ny = 0
     r = 0
     for b in range(B):
@@ -75,47 +156,10 @@ def _resume_conflict_kernel(mask, pos, vel, active, origin, dest, aim_h, aim_v, 
         for i in range(N):
             if not mask[b, i]:
                 continue
-            if not need[r]:
-                out[r] = False
-                r += 1
-                continue
-            # the velocity the aircraft would fly on its resume course (flightplan guidance)
-            gs = math.hypot(vel[b, i, 0], vel[b, i, 1])
-            hx, hy, _, qx, qy, qz = aim_vectors(b, i, pos, origin, dest, True, aim_h, aim_v)
-            L = math.hypot(hx, hy)
-            if L > 0:
-                ux, uy = gs * hx / L, gs * hy / L
-            else:
-                ux, uy = vel[b, i, 0], vel[b, i, 1]
-            tv = min(max(math.atan2(qz, math.hypot(qx, qy)), -pitch), pitch)
-            uz = gs * math.tan(tv)
-            if use_envelope:  # no faster than the aircraft climbs or descends here
-                h = pos[b, i, 2]
-                uz = min(max(uz, -min(descent_rate(E, b, i, h), vs_cap)),
-                         min(climb_rate(E, b, i, h), vs_cap))  # fmt: skip
-            h2 = horizon[r] * horizon[r]
-            reach_i = (horizon[r] + (gs + vmax) * lookahead) * (1.0 + 1e-6) + 1.0
-            reach2 = reach_i * reach_i
-            blocked = False
-            on_grid = use_grid and active[b, i]
-            for q in range(9 if on_grid else 1):
-                lo, hi = candidate_block(q, on_grid, gx[i], gy[i], nx, ny, gstart, N)
-                for m in range(lo, hi):
-                    j = candidate(m, on_grid, gitems)
-                    if j == i or not active[b, j]:
-                        continue
-                    dx = pos[b, j, 0] - pos[b, i, 0]
-                    dy = pos[b, j, 1] - pos[b, i, 1]
-                    if dx * dx + dy * dy > reach2:
-                        continue
-                    dz = pos[b, j, 2] - pos[b, i, 2]
-                    wx, wy, wz = vel[b, j, 0] - ux, vel[b, j, 1] - uy, vel[b, j, 2] - uz
-                    if _conflict(dx, dy, dz, wx, wy, wz, h2, band, lookahead):
-                        blocked = True
-                        break
-                if blocked:
-                    break
-            out[r] = blocked
+            out[r] = need[r] and resume_row(
+                b, i, horizon[r], vmax, pos, vel, active, origin, dest, E, rt,
+                use_grid and active[b, i], gx, gy, nx, ny, gstart, gitems,
+            )  # fmt: skip
             r += 1
 
 
@@ -134,12 +178,8 @@ def resume_conflicts(traffic: Traffic, mask: np.ndarray, params: EngineParams, h
     if n:
         t = traffic
         _resume_conflict_kernel(
-            mask, t.pos, t.vel, t.active, t.origin, t.dest,
-            float(params.resume_aim_distance), float(params.resume_aim_distance_v),
-            float(min(params.pitch_step, params.pitch_limit)), t.envelope,
-            bool(params.flight_envelope and params.vertical),
-            math.inf if params.vertical_rate_limit is None else float(params.vertical_rate_limit),
-            h, float(band), float(lookahead),
+            mask, t.pos, t.vel, t.active, t.origin, t.dest, t.envelope,
+            resume_test(params, band, lookahead), h,
             np.ones(n, dtype=np.bool_) if rows is None else np.asarray(rows, dtype=np.bool_), out,
         )  # fmt: skip
     return out

@@ -9,6 +9,7 @@ applies the returned action codes (:mod:`hasim.actions`).
 
 from __future__ import annotations
 
+from collections.abc import Hashable, Sequence
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -34,8 +35,8 @@ class Pilot(Protocol):
     """Maps observations of the masked aircraft to one action each.
 
     Subclass it (``class MyPilot(Pilot): ...``) to inherit the defaults of the optional
-    members (``decides = True``, ``decide`` = act after observe, ``with_horizon``
-    unsupported); any object with the same members works too.
+    members (``decides = True``, ``decide`` = act after observe, no decision group,
+    ``with_horizon`` unsupported); any object with the same members works too.
     """
 
     decides: bool = True
@@ -58,6 +59,24 @@ class Pilot(Protocol):
         kernel) overrides it and keeps ``observe`` / ``act`` as its reference, with the same
         actions and the same draws from ``rng``."""
         return np.asarray(self.act(self.observe(traffic, params, mask), rng))
+
+    def decision_group(self) -> Hashable | None:
+        """A key shared by pilots that can decide together in one pass
+        (:meth:`decide_together`), e.g. learned levels reading the same observation space;
+        None (the default): this pilot decides alone."""
+        return None
+
+    def decide_together(
+        self,
+        members: Sequence[tuple[Pilot, np.ndarray]],
+        traffic: Traffic,
+        params: EngineParams,
+        rng: np.random.Generator,
+    ) -> list[np.ndarray]:
+        """The actions of each (pilot, mask) of ``members`` (this pilot's decision group, in
+        the order the simulation asks them) in one pass: the same actions and the same draws
+        from ``rng`` as each member's ``decide`` in turn, which is the default."""
+        return [np.asarray(p.decide(traffic, params, m, rng)) for p, m in members]
 
     def with_horizon(self, horizon: float) -> Pilot:
         """The same pilot with distance horizon ``horizon`` [m]: the radius of its observation

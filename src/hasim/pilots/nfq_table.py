@@ -26,7 +26,7 @@ import numpy as np
 from ..actions import HOLD, PARALLEL, RESUME
 from ..learning.mlp import MLP
 from ..observation.codes3d import N_CODES, code_observations, compiled_codes
-from ..observation.observe3d import ACTION_CODES
+from ..observation.observe3d import ACTION_CODES, intruder_in_view
 
 WHEN_CLEAR = ("return", "hold", "network")
 """What a learned 3D pilot does with no intruder in view (:func:`clear_sky_actions`)."""
@@ -49,7 +49,7 @@ def clear_sky_actions(
     n = obs.shape[0]
     if when_clear == "network":
         return np.zeros(n, dtype=bool), np.full(n, HOLD, dtype=np.int8)
-    no_intruder = ~np.any(obs[:, 2:7] != 0.0, axis=1)
+    no_intruder = ~intruder_in_view(obs)
     wait = np.zeros(n, dtype=bool) if blocked is None else np.asarray(blocked, dtype=bool)
     if when_clear == "hold":
         on_track = (obs[:, 0] == 0) & (obs[:, 1] == 0)

@@ -1,0 +1,180 @@
+"""What a learned 3D pilot reads at a decision, in one compiled pass over all its aircraft.
+
+:func:`codes_and_blocked` gives, for every masked aircraft, its observation code
+(:func:`~hasim.observation.observe3d_compiled.observation_codes_3d`) and, where no intruder
+is in view, whether its way back is blocked
+(:func:`~hasim.observation.proximity.resume_conflicts`): the two per-row computations of those
+functions (:func:`~hasim.observation.observe3d_kernel.observe_row`,
+:func:`~hasim.observation.proximity.resume_row`) inside one loop, with one set-up (closing-speed
+bound, the two pair grids) for every pilot level that shares an observation space
+(:meth:`hasim.pilots.nfq.NFQPilot.decide_together`). Rows whose observation is too close to
+a threshold to call (the kernel's suspect flags) are recomputed by the numpy reference, as
+there; the results equal the two functions' bit for bit.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from ..grid import GRID_FROM, build_grid, grid_arrays, max_speed
+from ..params import EngineParams
+from ..traffic import Traffic
+from .codes3d import observation_code
+from .observe3d import Observation3DConfig, intruder_in_view, observe_3d
+from .observe3d_kernel import (
+    kernel_config_3d,
+    observation_grid_radius,
+    observation_outputs,
+    observe_row,
+)
+from .proximity import (
+    ResumeTest,
+    resume_conflicts,
+    resume_grid_radius,
+    resume_row,
+    resume_test,
+)
+
+
+@njit(cache=True)
+def _codes_blocked_kernel(mask, pos, vel, psi, theta, active, origin, dest, prev_action, E,
+                          horizon, cfg, rt, test):  # fmt: skip
+    """(ints, flags, blocked) of :func:`observe_kernel` (with angles) and, for the rows with
+    ``test`` and no intruder, of the resume test; ``horizon`` (n,) per row or empty."""
+    N = mask.shape[1]
+    n = test.shape[0]
+    ints, reals, flags = observation_outputs(n)
+    blocked = np.zeros(n, dtype=np.bool_)
+    vmax = max_speed(vel, active)
+    reach_obs = observation_grid_radius(cfg, horizon, vmax)
+    D_max = cfg.horizon
+    if horizon.shape[0] > 0:
+        D_max = 0.0
+        for r in range(n):
+            D_max = max(D_max, horizon[r])
+    reach_res = resume_grid_radius(D_max, vmax, rt)
+    grid_obs = N >= GRID_FROM and reach_obs < np.inf and n > 0
+    grid_res = N >= GRID_FROM and n > 0
+    _codes_blocked_rows(
+        mask, pos, vel, psi, theta, active, origin, dest, prev_action, E, horizon, cfg, rt,
+        test, vmax, reach_obs, reach_res, grid_obs, grid_res, grid_arrays(N, grid_obs),
+        grid_arrays(N, grid_res), ints, reals, flags, blocked,
+    )  # fmt: skip
+    return ints, flags, blocked
+
+
+@njit(cache=True, _nrt=False)
+def _codes_blocked_rows(mask, pos, vel, psi, theta, active, origin, dest, prev_action, E,
+                        horizon, cfg, rt, test, vmax, reach_obs, reach_res, grid_obs, grid_res,
+                        g_obs, g_res, ints, reals, flags, blocked):  # fmt: skip
+    """The row loop of :func:`_codes_blocked_kernel`, without reference counting."""
+    B, N = mask.shape
+    per_row = horizon.shape[0] > 0
+    ox, oy, ostart, oitems = g_obs
+    rx, ry, rstart, ritems = g_res
+    onx = ony = rnx = rny = 0
+    r = 0
+    for b in range(B):
+        if grid_obs:
+            onx, ony = build_grid(b, pos, active, reach_obs, ox, oy, ostart, oitems)
+        built = False
+        for i in range(N):
+            if not mask[b, i]:
+                continue
+            D = horizon[r] if per_row else cfg.horizon
+            observe_row(
+                r, b, i, D, vmax, pos, vel, psi, theta, active, origin, dest, prev_action,
+                cfg, True, grid_obs and active[b, i], ox, oy, onx, ony, ostart, oitems,
+                ints, reals, flags,
+            )  # fmt: skip
+            if test[r] and ints[r, 2] < 0:
+                if grid_res and not built:  # (the episode's second grid, on first use)
+                    rnx, rny = build_grid(b, pos, active, reach_res, rx, ry, rstart, ritems)
+                    built = True
+                blocked[r] = resume_row(
+                    b, i, D, vmax, pos, vel, active, origin, dest, E, rt,
+                    grid_res and active[b, i], rx, ry, rnx, rny, rstart, ritems,
+                )  # fmt: skip
+            r += 1
+
+
+class CompiledObservation3D:
+    """One observation space's kernel records, built once (:func:`kernel_config_3d`, and the
+    resume test of the last ``params`` seen): what :func:`codes_and_blocked` sets up per call,
+    kept by a pilot between its decisions."""
+
+    def __init__(self, config: Observation3DConfig):
+        self.config = config
+        self.kernel = kernel_config_3d(config)
+        self._params: EngineParams | None = None
+        self._test: ResumeTest | None = None
+
+    def resume_test(self, params: EngineParams) -> ResumeTest:
+        if params is not self._params:
+            c = self.config
+            self._params, self._test = params, resume_test(params, c.vertical_band,
+                                                           c.resume_lookahead)  # fmt: skip
+        return self._test
+
+    def codes_and_blocked(
+        self,
+        traffic: Traffic,
+        params: EngineParams,
+        mask: np.ndarray,
+        test: np.ndarray,
+        horizon: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """:func:`codes_and_blocked` in this observation space."""
+        mask = np.asarray(mask, dtype=bool)
+        if mask.shape != traffic.shape:
+            raise ValueError(f"mask shape {mask.shape} does not match traffic {traffic.shape}")
+        test = np.ascontiguousarray(test, dtype=np.bool_)
+        n = int(np.count_nonzero(mask))
+        if test.shape != (n,):
+            raise ValueError(f"test must have shape ({n},); got {test.shape}")
+        h = np.empty(0) if horizon is None else np.ascontiguousarray(horizon, dtype=float)
+        if horizon is not None and h.shape != (n,):
+            raise ValueError(f"horizon must have shape ({n},); got {h.shape}")
+        c, t = self.config, traffic
+        band, ahead = c.vertical_band, c.resume_lookahead
+        if self.kernel is None:  # an encounter-type scheme the kernel does not know
+            obs = observe_3d(t, params, mask, c, horizon)
+            need = test & ~intruder_in_view(obs)
+            hh = c.horizon if horizon is None else h
+            blocked = resume_conflicts(t, mask, params, hh, band, ahead, need)
+            return observation_code(obs), blocked
+        ints, flags, blocked = _codes_blocked_kernel(
+            mask, t.pos, t.vel, t.psi, t.theta, t.active, t.origin, t.dest, t.prev_action,
+            t.envelope, h, self.kernel, self.resume_test(params), test,
+        )  # fmt: skip
+        codes = ints[:, 3]
+        suspect = flags[:, 1] | flags[:, 2]
+        if suspect.any():  # the references decide these rows
+            rows = np.nonzero(suspect)[0]
+            sub = np.zeros(mask.shape, dtype=bool)
+            sub[ints[rows, 0], ints[rows, 1]] = True
+            hr = h[rows] if h.size else None
+            obs = observe_3d(t, params, sub, c, hr)
+            codes[rows] = observation_code(obs)
+            hh = c.horizon if hr is None else hr
+            need = test[rows] & ~intruder_in_view(obs)
+            blocked[rows] = resume_conflicts(t, sub, params, hh, band, ahead, need)
+        return codes, blocked
+
+
+def codes_and_blocked(
+    traffic: Traffic,
+    params: EngineParams,
+    mask: np.ndarray,
+    config: Observation3DConfig,
+    test: np.ndarray,
+    horizon: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(codes, blocked), (n,) each, row-major over ``mask`` (B, N): the observation code of
+    each masked aircraft (``observation_code(observe_3d(...))``) and, for the rows with
+    ``test`` (n,) bool and no intruder in view, whether the way back is blocked
+    (:func:`~hasim.observation.proximity.resume_conflicts` with ``config``'s horizon, vertical
+    band and look-ahead); False elsewhere. ``horizon`` (n,) [m] overrides the distance horizon
+    per row (training)."""
+    return CompiledObservation3D(config).codes_and_blocked(traffic, params, mask, test, horizon)

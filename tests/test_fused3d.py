@@ -1,0 +1,177 @@
+"""One decision pass for the learned 3D levels (observation/fused3d, NFQPilot.decide_together,
+step.pilot_commands' decision groups) and the engine's resolved kernel entry.
+
+The fused pass must equal the references it replaces: the numpy observation
+(``observe_3d`` + ``observation_code``) and the resume-course test (``resume_conflicts``, itself
+checked against a brute-force sampler in test_resume_guidance.py); the grouped decision must
+give every member the actions and draws of the numpy ``act(observe(...))`` in turn.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from states3d import random_states
+
+from hasim.engine import EngineCache, advance
+from hasim.metrics import MetricsState
+from hasim.observation.codes3d import observation_code
+from hasim.observation.fused3d import codes_and_blocked
+from hasim.observation.observe3d import Observation3DConfig, intruder_in_view, observe_3d
+from hasim.observation.proximity import resume_conflicts
+from hasim.params import EngineParams
+from hasim.pilots.level0 import Level0Pilot
+from hasim.pilots.nfq import NFQPilot
+from hasim.step import pilot_commands
+from hasim.units import DEG, FT, NM
+
+P = EngineParams(vertical=True, decision_period=5.0)
+BASE = Observation3DConfig()
+# narrow fields of view leave close traffic out of view: the resume test then has work
+CONFIGS = [
+    BASE.replace(fov_h=60 * DEG),
+    BASE.replace(require_within_horizon=False, fov_h=90 * DEG),
+    BASE.replace(horizon=5 * NM, vertical_band=500 * FT, resume_lookahead=120.0, fov_h=45 * DEG),
+]
+
+
+def references(tr, mask, cfg, test, horizon=None):
+    obs = observe_3d(tr, P, mask, cfg, horizon)
+    need = test & ~intruder_in_view(obs)
+    h = cfg.horizon if horizon is None else horizon
+    blocked = resume_conflicts(tr, mask, P, h, cfg.vertical_band, cfg.resume_lookahead, need)
+    return observation_code(obs), blocked
+
+
+def displaced(rng, B, N, cfg, spread=3.0):
+    tr = random_states(rng, B, N, cfg.horizon, cfg.vertical_band, spread=spread)
+    # off their trajectories, so the resume courses differ from the headings
+    tr.origin[..., :2] += rng.uniform(-8_000, 8_000, (*tr.shape, 2))
+    return tr
+
+
+@pytest.mark.parametrize("k", range(len(CONFIGS)))
+def test_codes_and_blocked_equal_the_references_on_random_degenerate_states(k):
+    cfg = CONFIGS[k]
+    rng = np.random.default_rng(k)
+    tally = np.zeros(3, dtype=int)  # blocked rows, clear rows with no intruder, intruder rows
+    for _ in range(12):
+        tr = displaced(rng, 4, 9, cfg, spread=4.0)
+        for mask in (np.ones(tr.shape, bool), rng.random(tr.shape) < 0.5):
+            n = int(mask.sum())
+            test = rng.random(n) < 0.8
+            codes, blocked = codes_and_blocked(tr, P, mask, cfg, test)
+            ref_codes, ref_blocked = references(tr, mask, cfg, test)
+            assert np.array_equal(codes, ref_codes)
+            assert np.array_equal(blocked, ref_blocked)
+            seen = intruder_in_view(observe_3d(tr, P, mask, cfg))
+            tally += (blocked.sum(), (~blocked & ~seen & test).sum(), seen.sum())
+    assert (tally > 10).all()  # every kind of row occurs
+
+
+def test_codes_and_blocked_with_per_row_horizons_and_from_the_grid():
+    rng = np.random.default_rng(7)
+    cfg = CONFIGS[0]
+    for N, spread in ((9, 4.0), (80, 12.0)):  # 80 >= GRID_FROM: candidates from the grids
+        tr = displaced(rng, 4, N, cfg, spread)
+        mask = rng.random(tr.shape) < 0.7
+        n = int(mask.sum())
+        h = rng.choice([5 * NM, 7.5 * NM, 10 * NM], n)
+        test = np.ones(n, dtype=bool)
+        got = codes_and_blocked(tr, P, mask, cfg, test, h)
+        ref = references(tr, mask, cfg, test, h)
+        assert np.array_equal(got[0], ref[0]) and np.array_equal(got[1], ref[1])
+        assert 0 < got[1].sum() < n
+    with pytest.raises(ValueError, match="test must have shape"):
+        codes_and_blocked(tr, P, mask, cfg, test[:-1])
+
+
+def shipped_pair(temperatures=(0.6, 0.4)):
+    a = NFQPilot.shipped(1, temperature=temperatures[0])
+    b = NFQPilot.shipped(2, temperature=temperatures[1], when_clear="hold")
+    return a, b
+
+
+@pytest.mark.parametrize("temperatures", [(None, None), (0.6, 0.4)])
+def test_decide_together_gives_each_member_its_reference_actions_and_draws(temperatures):
+    a, b = shipped_pair(temperatures)
+    assert a.decision_group() == b.decision_group()
+    rng = np.random.default_rng(3)
+    for seed in range(6):
+        tr = displaced(rng, 3, 10, a.obs_config)
+        pick = rng.random(tr.shape)
+        ma, mb = pick < 0.45, (pick >= 0.45) & (pick < 0.9)
+        got = a.decide_together([(a, ma), (b, mb)], tr, P, np.random.default_rng(seed))
+        ref_rng = np.random.default_rng(seed)  # the numpy path, member after member
+        ref = [p.act(p.observe(tr, P, m), ref_rng) for p, m in ((a, ma), (b, mb))]
+        assert all(np.array_equal(g, r) for g, r in zip(got, ref, strict=True))
+    with pytest.raises(ValueError, match="overlap"):
+        a.decide_together([(a, ma), (b, ma)], tr, P, rng)
+    with pytest.raises(ValueError, match="different observation spaces"):
+        a.decide_together([(a, ma), (b.with_horizon(5 * NM), mb)], tr, P, rng)
+
+
+class Spy:
+    """Wraps a pilot and counts how it is asked."""
+
+    decides = True
+
+    def __init__(self, pilot, calls):
+        self.pilot, self.calls = pilot, calls
+
+    def decision_group(self):
+        return self.pilot.decision_group()
+
+    def decide(self, traffic, params, mask, rng):
+        self.calls.append(("decide", int(mask.sum())))
+        return self.pilot.decide(traffic, params, mask, rng)
+
+    def decide_together(self, members, traffic, params, rng):
+        self.calls.append(("together", len(members)))
+        inner = [(m.pilot, mask) for m, mask in members]
+        return self.pilot.decide_together(inner, traffic, params, rng)
+
+
+def test_pilot_commands_decides_runs_of_consecutive_levels_of_one_group_together():
+    a, b = shipped_pair()
+    c = b.with_horizon(5 * NM)  # another observation space: another group
+    assert c.decision_group() != a.decision_group()
+    rng = np.random.default_rng(5)
+    tr = displaced(rng, 2, 12, a.obs_config)
+    tr.level[:] = rng.integers(0, 5, tr.shape)  # level 0 (alone), 1 + 2 together, 3, 4 = 1's
+    calls: list = []
+    pilots = {1: Spy(a, calls), 2: Spy(b, calls), 3: Spy(c, calls), 4: Spy(a, calls)}
+    pilots[0] = Level0Pilot()  # no decision group
+    got = pilot_commands(tr, P, pilots, np.random.default_rng(1))
+    # levels 1-2 are one run; 3 breaks it, so 4 decides alone although it shares 1's group
+    assert [c[0] for c in calls] == ["together", "decide", "decide"]
+    assert calls[0][1] == 2
+    ref_rng = np.random.default_rng(1)
+    inner = {0: pilots[0], 1: a, 2: b, 3: c, 4: a}
+    manned = tr.active & ~tr.is_uas
+    for (mask, actions), k in zip(got, range(5), strict=True):
+        want_mask = manned & (tr.level == k)
+        assert np.array_equal(mask, want_mask)
+        p = inner[k]
+        assert np.array_equal(actions, p.act(p.observe(tr, P, mask), ref_rng))
+    assert pilots[0].decision_group() is None
+
+
+def test_advance_resolves_its_kernel_again_when_a_traffic_array_is_replaced():
+    # the engine calls its compiled entry directly while the arrays stay the same objects; a
+    # replaced array (here of another memory layout) must be typed and dispatched again
+    def run(replace):
+        tr = random_states(np.random.default_rng(2), 2, 7)
+        tr.theta_cmd[:] = 0.05
+        ms, cache = MetricsState.zeros(*tr.shape), EngineCache()
+        target = np.full(tr.shape, -1, dtype=np.int64)
+        for k in range(4):
+            if replace and k == 2:
+                tr.vel = np.asfortranarray(tr.vel)
+                tr.pos = tr.pos.copy()
+            advance(tr, P, ms, 3, target, None, cache)
+        return tr
+
+    a, b = run(False), run(True)
+    assert np.array_equal(a.pos, b.pos) and np.array_equal(a.vel, b.vel)
+    assert b.vel.flags.f_contiguous
