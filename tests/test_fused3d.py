@@ -126,10 +126,10 @@ class Spy:
         self.calls.append(("decide", int(mask.sum())))
         return self.pilot.decide(traffic, params, mask, rng)
 
-    def decide_together(self, members, traffic, params, rng):
+    def decide_together(self, members, traffic, params, rng, sightings=None):
         self.calls.append(("together", len(members)))
         inner = [(m.pilot, mask) for m, mask in members]
-        return self.pilot.decide_together(inner, traffic, params, rng)
+        return self.pilot.decide_together(inner, traffic, params, rng, sightings)
 
 
 def test_pilot_commands_decides_runs_of_consecutive_levels_of_one_group_together():
@@ -147,9 +147,11 @@ def test_pilot_commands_decides_runs_of_consecutive_levels_of_one_group_together
     assert [c[0] for c in calls] == ["together", "decide", "decide"]
     assert calls[0][1] == 2
     ref_rng = np.random.default_rng(1)
-    inner = {0: pilots[0], 1: a, 2: b, 3: c, 4: a}
+    inner = {1: a, 2: b, 3: c, 4: a}
     manned = tr.active & ~tr.is_uas
-    for (mask, actions), k in zip(got, range(5), strict=True):
+    # level 0 never changes a command (decides = False): it is served without a command
+    assert (manned & (tr.level == 0)).any()
+    for (mask, actions), k in zip(got, range(1, 5), strict=True):
         want_mask = manned & (tr.level == k)
         assert np.array_equal(mask, want_mask)
         p = inner[k]
@@ -175,3 +177,49 @@ def test_advance_resolves_its_kernel_again_when_a_traffic_array_is_replaced():
     a, b = run(False), run(True)
     assert np.array_equal(a.pos, b.pos) and np.array_equal(a.vel, b.vel)
     assert b.vel.flags.f_contiguous
+
+
+def test_dynamic_level_k_on_the_pilots_sightings_equals_observing_itself():
+    from hasim.pilots.dynamic import DynamicLevelK
+    from hasim.simulation import run_episode
+
+    a, b = NFQPilot.shipped(1), NFQPilot.shipped(2)
+    rng = np.random.default_rng(9)
+    tr = displaced(rng, 2, 30, a.obs_config, spread=6.0)
+    tr.level[:] = rng.integers(1, 3, tr.shape)
+    tr.theta[:] = tr.theta_cmd[:] = 0.0
+    tr.vel[..., 2] = 0.0
+
+    class Observing(DynamicLevelK):
+        def take_sightings(self, sightings):  # never given the pilots' detections
+            super().take_sightings({})
+
+    runs = []
+    for hook in (DynamicLevelK(a.obs_config), Observing(a.obs_config)):
+        res = run_episode(tr, P, t_max=300.0, pilots={1: a, 2: b}, rng=4, hooks=[hook])
+        runs.append((res.traffic, hook))
+    (t1, h1), (t2, h2) = runs
+    assert h1.n_switches.sum() > 0  # the hook had work
+    assert np.array_equal(h1.n_switches, h2.n_switches)
+    assert np.array_equal(t1.level, t2.level) and np.array_equal(t1.pos, t2.pos)
+
+
+def test_a_sighting_of_other_traffic_is_not_used():
+    from hasim.observation.fused3d import CompiledObservation3D
+
+    rng = np.random.default_rng(10)
+    tr = displaced(rng, 1, 8, BASE)
+    tr.active[:] = True
+    mask = tr.active.copy()
+    mask[0, 7] = False  # one aircraft not observed
+    comp = CompiledObservation3D(BASE)
+    _, _, intruder = comp.codes_and_blocked(tr, P, mask, np.zeros(int(mask.sum()), bool))
+    seen = comp.sighting(tr, mask, intruder)
+    assert seen.covers(tr, mask)
+    later = tr.copy()
+    later.t += 5.0
+    assert not seen.covers(later, mask)
+    left = tr.copy()
+    left.active[0, 0] = False
+    assert not seen.covers(left, mask & left.active)
+    assert not seen.covers(tr, tr.active)  # asks for the one not observed

@@ -10,8 +10,9 @@ True
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Hashable, Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -27,6 +28,16 @@ from .traffic import UAS_LEVEL, Traffic
 
 # A hook runs after the pilots at every decision tick, e.g. dynamic level-k switching.
 DecisionHook = Callable[[Traffic, EngineParams, np.random.Generator], None]
+
+
+@runtime_checkable
+class TakesSightings(Protocol):
+    """A decision hook that can use what the pilots saw at the same tick
+    (:class:`~hasim.observation.fused3d.Sighting` by observation space), instead of observing
+    the traffic again: :func:`run_episode` hands it the tick's sightings just before calling
+    it."""
+
+    def take_sightings(self, sightings: Mapping[Hashable, Any]) -> None: ...
 
 
 @dataclass
@@ -80,10 +91,14 @@ def run_episode(
     )
     # nobody changes a command (level-0 traffic): no decision ticks, one long advance
     k = params.steps_per_decision if (deciding or hooks) else n_total
+    takes = [isinstance(h, TakesSightings) for h in hooks]
     done = 0
     while done < n_total and state.flying:
-        commands = pilot_commands(tr, params, pilots, rng) if params.pilots_enabled else []
-        for hook in hooks:
+        seen: dict | None = {} if any(takes) else None
+        commands = pilot_commands(tr, params, pilots, rng, seen) if params.pilots_enabled else []
+        for hook, wants in zip(hooks, takes, strict=True):
+            if wants:
+                hook.take_sightings(seen or {})
             hook(tr, params, rng)
         n = min(k, n_total - done)
         decision_step(state, params, commands, n)

@@ -16,8 +16,9 @@ environment and the 3D encounter search all call it.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+from collections.abc import Hashable, Iterable, Mapping, MutableMapping
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -94,10 +95,13 @@ def pilot_commands(
     params: EngineParams,
     pilots: Mapping[int, Pilot],
     rng: np.random.Generator,
+    sightings: MutableMapping[Hashable, Any] | None = None,
 ) -> list[Command]:
     """Every pilot level's actions for its active manned aircraft (levels in ascending order,
     each through the pilot's ``decide``; consecutive levels of one decision group, e.g. the
-    learned 3D levels, through one ``decide_together``)."""
+    learned 3D levels, through one ``decide_together``). With ``sightings`` (a dict), every
+    level goes through ``decide_together``, which records there what the pilots saw (for the
+    decision hooks, :class:`hasim.simulation.TakesSightings`)."""
     manned = traffic.active & (traffic.level != UAS_LEVEL)
     asked: list[tuple[Pilot, np.ndarray]] = []
     served = 0
@@ -105,7 +109,8 @@ def pilot_commands(
         mask = manned & (traffic.level == k)
         n = np.count_nonzero(mask)
         if n:
-            asked.append((pilots[k], mask))
+            if pilots[k].decides:  # (one that never changes a command is not asked)
+                asked.append((pilots[k], mask))
             served += n
     if served != np.count_nonzero(manned):
         missing = sorted({int(k) for k in np.unique(traffic.level[manned])} - set(pilots))
@@ -118,10 +123,10 @@ def pilot_commands(
         while key is not None and stop < len(asked) and asked[stop][0].decision_group() == key:
             stop += 1
         run = asked[start:stop]
-        if len(run) == 1:
+        if len(run) == 1 and sightings is None:
             actions = [np.asarray(run[0][0].decide(traffic, params, run[0][1], rng))]
         else:
-            actions = run[0][0].decide_together(run, traffic, params, rng)
+            actions = run[0][0].decide_together(run, traffic, params, rng, sightings)
         out.extend((m, np.asarray(a)) for (_, m), a in zip(run, actions, strict=True))
         start = stop
     return out

@@ -14,6 +14,8 @@ there; the results equal the two functions' bit for bit.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from numba import njit
 
@@ -21,7 +23,7 @@ from ..grid import GRID_FROM, build_grid, grid_arrays, max_speed
 from ..params import EngineParams
 from ..traffic import Traffic
 from .codes3d import observation_code
-from .observe3d import Observation3DConfig, intruder_in_view, observe_3d
+from .observe3d import Observation3DConfig, encode_3d, features_3d, intruder_in_view
 from .observe3d_kernel import (
     kernel_config_3d,
     observation_grid_radius,
@@ -35,6 +37,29 @@ from .proximity import (
     resume_row,
     resume_test,
 )
+
+
+@dataclass(frozen=True)
+class Sighting:
+    """Who the aircraft of one observation pass saw (``observe_row``'s detection): the traffic
+    time ``t`` [s], a copy of ``active`` then, the observed ``mask`` (B, N) and, over (B, N),
+    the ``intruder`` each observed aircraft has in view (-1: none, and off the mask). Valid for
+    the same traffic while nothing moved and nobody entered or left
+    (:meth:`covers`)."""
+
+    t: float
+    active: np.ndarray
+    mask: np.ndarray
+    intruder: np.ndarray
+
+    def covers(self, traffic: Traffic, mask: np.ndarray) -> bool:
+        """Does this sighting answer for ``mask`` of ``traffic`` now (same time and active
+        aircraft, every masked aircraft observed)?"""
+        return (
+            self.t == traffic.t
+            and np.array_equal(self.active, traffic.active)
+            and not np.any(mask & ~self.mask)
+        )
 
 
 @njit(cache=True)
@@ -124,8 +149,9 @@ class CompiledObservation3D:
         mask: np.ndarray,
         test: np.ndarray,
         horizon: np.ndarray | None = None,
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """:func:`codes_and_blocked` in this observation space."""
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:func:`codes_and_blocked` in this observation space, and (n,) the intruder each
+        masked aircraft has in view (-1: none)."""
         mask = np.asarray(mask, dtype=bool)
         if mask.shape != traffic.shape:
             raise ValueError(f"mask shape {mask.shape} does not match traffic {traffic.shape}")
@@ -139,28 +165,37 @@ class CompiledObservation3D:
         c, t = self.config, traffic
         band, ahead = c.vertical_band, c.resume_lookahead
         if self.kernel is None:  # an encounter-type scheme the kernel does not know
-            obs = observe_3d(t, params, mask, c, horizon)
+            f = features_3d(t, params, mask, c, horizon)
+            obs = encode_3d(f, c)
             need = test & ~intruder_in_view(obs)
             hh = c.horizon if horizon is None else h
             blocked = resume_conflicts(t, mask, params, hh, band, ahead, need)
-            return observation_code(obs), blocked
+            return observation_code(obs), blocked, np.where(f.status, f.intruder, -1)
         ints, flags, blocked = _codes_blocked_kernel(
             mask, t.pos, t.vel, t.psi, t.theta, t.active, t.origin, t.dest, t.prev_action,
             t.envelope, h, self.kernel, self.resume_test(params), test,
         )  # fmt: skip
-        codes = ints[:, 3]
+        codes, intruder = ints[:, 3], ints[:, 2]
         suspect = flags[:, 1] | flags[:, 2]
         if suspect.any():  # the references decide these rows
             rows = np.nonzero(suspect)[0]
             sub = np.zeros(mask.shape, dtype=bool)
             sub[ints[rows, 0], ints[rows, 1]] = True
             hr = h[rows] if h.size else None
-            obs = observe_3d(t, params, sub, c, hr)
+            f = features_3d(t, params, sub, c, hr)
+            obs = encode_3d(f, c)
             codes[rows] = observation_code(obs)
+            intruder[rows] = np.where(f.status, f.intruder, -1)
             hh = c.horizon if hr is None else hr
             need = test[rows] & ~intruder_in_view(obs)
             blocked[rows] = resume_conflicts(t, sub, params, hh, band, ahead, need)
-        return codes, blocked
+        return codes, blocked, intruder
+
+    def sighting(self, traffic: Traffic, mask: np.ndarray, intruder: np.ndarray) -> Sighting:
+        """The :class:`Sighting` of a pass over ``mask`` that found ``intruder`` (n,)."""
+        full = np.full(mask.shape, -1, dtype=np.int64)
+        full[mask] = intruder
+        return Sighting(float(traffic.t), traffic.active.copy(), mask.copy(), full)
 
 
 def codes_and_blocked(
@@ -177,4 +212,5 @@ def codes_and_blocked(
     (:func:`~hasim.observation.proximity.resume_conflicts` with ``config``'s horizon, vertical
     band and look-ahead); False elsewhere. ``horizon`` (n,) [m] overrides the distance horizon
     per row (training)."""
-    return CompiledObservation3D(config).codes_and_blocked(traffic, params, mask, test, horizon)
+    compiled = CompiledObservation3D(config)
+    return compiled.codes_and_blocked(traffic, params, mask, test, horizon)[:2]

@@ -9,7 +9,7 @@ applies the returned action codes (:mod:`hasim.actions`).
 
 from __future__ import annotations
 
-from collections.abc import Hashable, Sequence
+from collections.abc import Hashable, MutableMapping, Sequence
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -72,10 +72,14 @@ class Pilot(Protocol):
         traffic: Traffic,
         params: EngineParams,
         rng: np.random.Generator,
+        sightings: MutableMapping[Hashable, Any] | None = None,
     ) -> list[np.ndarray]:
         """The actions of each (pilot, mask) of ``members`` (this pilot's decision group, in
         the order the simulation asks them) in one pass: the same actions and the same draws
-        from ``rng`` as each member's ``decide`` in turn, which is the default."""
+        from ``rng`` as each member's ``decide`` in turn, which is the default. A pilot that
+        detects intruders may record what it saw in ``sightings`` (a
+        :class:`~hasim.observation.fused3d.Sighting` under its observation space), for the
+        decision hooks of the same tick (dynamic level-k); the default records nothing."""
         return [np.asarray(p.decide(traffic, params, m, rng)) for p, m in members]
 
     def with_horizon(self, horizon: float) -> Pilot:

@@ -27,12 +27,14 @@ reference, with the same results and draws.
 
 from __future__ import annotations
 
+from collections.abc import Hashable, Mapping
 from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 
 from ..geometry import SeparationStandard, detect_conflict
+from ..observation.fused3d import Sighting
 from ..observation.observe3d import Observation3DConfig, features_3d
 from ..observation.observe3d_compiled import intruders_3d
 from ..params import EngineParams
@@ -96,6 +98,13 @@ class DynamicLevelK:
         self.dynamic = None if dynamic is None else np.asarray(dynamic, dtype=bool).copy()
         self.compiled = compiled
         self.state: np.ndarray | None = None
+        self._sighting: Sighting | None = None  # what the pilots saw at this tick, if given
+
+    def take_sightings(self, sightings: Mapping[Hashable, Sighting]) -> None:
+        """What the pilots saw at this tick (:class:`hasim.simulation.TakesSightings`): the next
+        compiled tick takes its detections from the sighting in this hook's observation space,
+        when it covers the traffic then (:meth:`Sighting.covers`), else it observes."""
+        self._sighting = sightings.get(self.obs_config)
 
     def _init(self, traffic: Traffic) -> None:
         B, N = traffic.shape
@@ -135,7 +144,14 @@ class DynamicLevelK:
     ) -> None:
         t, cfg, tr = float(traffic.t), self.config, traffic
         watch = self.dynamic & traffic.active
-        b, i, status, j = intruders_3d(tr, params, watch & (self.state == IDLE), self.obs_config)
+        idle = watch & (self.state == IDLE)
+        seen, self._sighting = self._sighting, None
+        if seen is not None and seen.covers(tr, idle):  # the pilots' detections, unchanged
+            b, i = np.nonzero(idle)
+            j = seen.intruder[b, i]
+            status = j >= 0
+        else:
+            b, i, status, j = intruders_3d(tr, params, idle, self.obs_config)
         sep_h, sep_v, _, _ = self.standard.limits()
         keys = kernel.observe_and_project(
             t, b, i, j, status, watch, self.state, self.partner, self.t0, self.release_count,
