@@ -20,9 +20,11 @@ it keeps the new level, the closer reading of "update beliefs").
 Use it as a decision hook: ``run_episode(..., hooks=[DynamicLevelK(...)])``; it runs after the
 pilots at every decision tick, so a new level acts from the next tick on. Per-agent state lives
 in (B, N) arrays, so one hook object serves a whole batch of episodes (and is tied to it: make a
-new one per batch). A tick runs compiled (:mod:`hasim.pilots.dynamic_kernel`, the detection by
-:func:`~hasim.observation.observe3d_compiled.intruders_3d`); ``compiled=False`` runs the numpy
-reference, with the same results and draws.
+new one per batch). A tick runs compiled (:mod:`hasim.pilots.dynamic_kernel`); its detection is the learned
+pilots' own of the same tick when :func:`hasim.simulation.run_episode` hands it over (a
+:class:`~hasim.observation.fused3d.Sighting` in this hook's observation space that covers the
+traffic), else :func:`~hasim.observation.observe3d_compiled.intruders_3d`; ``compiled=False``
+runs the numpy reference, with the same results and draws.
 """
 
 from __future__ import annotations
