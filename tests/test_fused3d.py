@@ -205,21 +205,37 @@ def test_dynamic_level_k_on_the_pilots_sightings_equals_observing_itself():
 
 
 def test_a_sighting_of_other_traffic_is_not_used():
-    from hasim.observation.fused3d import CompiledObservation3D
+    # a made-up sighting (everyone sees aircraft 0) changes the hook's tick only when it covers
+    # the traffic: same time, same active aircraft, every watching IDLE agent observed
+    from hasim.observation.fused3d import Sighting
+    from hasim.pilots.dynamic import OBSERVING, DynamicLevelK
 
     rng = np.random.default_rng(10)
     tr = displaced(rng, 1, 8, BASE)
+    tr.pos[0, :, 0] = np.arange(8) * 20 * BASE.horizon  # far apart: nobody in view of anybody
     tr.active[:] = True
+    tr.is_uas[:] = False
+    tr.level[:] = 1
     mask = tr.active.copy()
-    mask[0, 7] = False  # one aircraft not observed
-    comp = CompiledObservation3D(BASE)
-    _, _, intruder = comp.codes_and_blocked(tr, P, mask, np.zeros(int(mask.sum()), bool))
-    seen = comp.sighting(tr, mask, intruder)
-    assert seen.covers(tr, mask)
-    later = tr.copy()
-    later.t += 5.0
-    assert not seen.covers(later, mask)
+    fake = np.zeros(tr.shape, dtype=np.int64)
+    fake[0, 0] = 1
+
+    def tick(sighting, traffic=tr):
+        hook = DynamicLevelK(BASE)
+        hook.take_sightings({} if sighting is None else {BASE: sighting})
+        hook(traffic, P, np.random.default_rng(0))
+        return hook.state
+
+    observed = tick(None)
+    assert not (observed == OBSERVING).any()  # it looked itself: nobody in view
+    used = tick(Sighting(float(tr.t), tr.active.copy(), mask, fake))
+    assert (used == OBSERVING).all()  # a covering sighting is taken as it is
+    later = Sighting(float(tr.t) - 5.0, tr.active.copy(), mask, fake)
+    assert np.array_equal(tick(later), observed)
     left = tr.copy()
-    left.active[0, 0] = False
-    assert not seen.covers(left, mask & left.active)
-    assert not seen.covers(tr, tr.active)  # asks for the one not observed
+    left.active[0, 3] = False  # one left after the pass
+    own = tick(None, left)
+    assert np.array_equal(tick(Sighting(float(tr.t), tr.active.copy(), mask, fake), left), own)
+    part = mask.copy()
+    part[0, 7] = False  # one watching agent not observed
+    assert np.array_equal(tick(Sighting(float(tr.t), tr.active.copy(), part, fake)), observed)

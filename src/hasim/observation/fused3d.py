@@ -44,22 +44,13 @@ class Sighting:
     """Who the aircraft of one observation pass saw (``observe_row``'s detection): the traffic
     time ``t`` [s], a copy of ``active`` then, the observed ``mask`` (B, N) and, over (B, N),
     the ``intruder`` each observed aircraft has in view (-1: none, and off the mask). Valid for
-    the same traffic while nothing moved and nobody entered or left
-    (:meth:`covers`)."""
+    the same traffic while nothing moved and nobody entered or left (dynamic level-k checks
+    this before it takes one: :func:`hasim.pilots.dynamic_kernel.observe_and_project`)."""
 
     t: float
     active: np.ndarray
     mask: np.ndarray
     intruder: np.ndarray
-
-    def covers(self, traffic: Traffic, mask: np.ndarray) -> bool:
-        """Does this sighting answer for ``mask`` of ``traffic`` now (same time and active
-        aircraft, every masked aircraft observed)?"""
-        return (
-            self.t == traffic.t
-            and np.array_equal(self.active, traffic.active)
-            and not np.any(mask & ~self.mask)
-        )
 
 
 @njit(cache=True)

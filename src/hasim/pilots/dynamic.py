@@ -20,11 +20,11 @@ it keeps the new level, the closer reading of "update beliefs").
 Use it as a decision hook: ``run_episode(..., hooks=[DynamicLevelK(...)])``; it runs after the
 pilots at every decision tick, so a new level acts from the next tick on. Per-agent state lives
 in (B, N) arrays, so one hook object serves a whole batch of episodes (and is tied to it: make a
-new one per batch). A tick runs compiled (:mod:`hasim.pilots.dynamic_kernel`); its detection is the learned
-pilots' own of the same tick when :func:`hasim.simulation.run_episode` hands it over (a
-:class:`~hasim.observation.fused3d.Sighting` in this hook's observation space that covers the
-traffic), else :func:`~hasim.observation.observe3d_compiled.intruders_3d`; ``compiled=False``
-runs the numpy reference, with the same results and draws.
+new one per batch). A tick runs compiled (:mod:`hasim.pilots.dynamic_kernel`); its detection
+is the learned pilots' own of the same tick when :func:`hasim.simulation.run_episode` hands it
+over (a :class:`~hasim.observation.fused3d.Sighting` in this hook's observation space that
+covers the traffic), else :func:`~hasim.observation.observe3d_compiled.intruders_3d`;
+``compiled=False`` runs the numpy reference, with the same results and draws.
 """
 
 from __future__ import annotations
@@ -105,7 +105,9 @@ class DynamicLevelK:
     def take_sightings(self, sightings: Mapping[Hashable, Sighting]) -> None:
         """What the pilots saw at this tick (:class:`hasim.simulation.TakesSightings`): the next
         compiled tick takes its detections from the sighting in this hook's observation space,
-        when it covers the traffic then (:meth:`Sighting.covers`), else it observes."""
+        when it covers the traffic then (same time and active aircraft, every watching IDLE
+        agent observed; checked in :func:`~hasim.pilots.dynamic_kernel.observe_and_project`),
+        else it observes."""
         self._sighting = sightings.get(self.obs_config)
 
     def _init(self, traffic: Traffic) -> None:
@@ -145,20 +147,20 @@ class DynamicLevelK:
         self, traffic: Traffic, params: EngineParams, rng: np.random.Generator
     ) -> None:
         t, cfg, tr = float(traffic.t), self.config, traffic
-        watch = self.dynamic & traffic.active
-        idle = watch & (self.state == IDLE)
         seen, self._sighting = self._sighting, None
-        if seen is not None and seen.covers(tr, idle):  # the pilots' detections, unchanged
-            b, i = np.nonzero(idle)
-            j = seen.intruder[b, i]
-            status = j >= 0
-        else:
-            b, i, status, j = intruders_3d(tr, params, idle, self.obs_config)
         sep_h, sep_v, _, _ = self.standard.limits()
-        keys = kernel.observe_and_project(
-            t, b, i, j, status, watch, self.state, self.partner, self.t0, self.release_count,
-            tr.pos, tr.vel, tr.active, float(cfg.t_obs), float(cfg.t_proj), sep_h, sep_v,
-        )  # fmt: skip
+        args = (self.dynamic, self.state, self.partner, self.t0, self.release_count, tr.pos,
+                tr.vel, tr.active, float(cfg.t_obs), float(cfg.t_proj), sep_h, sep_v)  # fmt: skip
+        covered = False
+        if seen is not None and seen.t == t:  # the pilots' detections, if they cover all
+            covered, keys = kernel.observe_and_project(t, seen.intruder, seen.mask, seen.active,
+                                                       *args)  # fmt: skip
+        if not covered:
+            idle = self.dynamic & tr.active & (self.state == IDLE)
+            b, i, status, j = intruders_3d(tr, params, idle, self.obs_config)
+            found = np.full(idle.shape, -1, dtype=np.int64)
+            found[b[status], i[status]] = j[status]
+            _, keys = kernel.observe_and_project(t, found, idle, tr.active, *args)
         random_one = cfg.variant == "random_one"
         if len(keys) == 0:
             u = np.empty((0, 2))

@@ -31,22 +31,34 @@ UAS_LEVEL = -1
 
 @njit(cache=True)
 def observe_and_project(
-    t, det_b, det_i, det_j, det_status, watch, state, partner, t0, release_count,
+    t, seen, seen_mask, seen_active, dynamic, state, partner, t0, release_count,
     pos, vel, active, t_obs, t_proj, sep_h, sep_v,
 ):  # fmt: skip
-    """Steps 1 and 2 of the tick; returns the critical pairs' keys (sorted, unique)."""
-    B, N = watch.shape
-    for r in range(det_b.shape[0]):  # 1. detection starts the observation
-        b, i = det_b[r], det_i[r]
-        if det_status[r] and state[b, i] == IDLE:
-            state[b, i] = OBSERVING
-            partner[b, i] = det_j[r]
-            t0[b, i] = t
+    """Steps 1 and 2 of the tick; returns (covered, the critical pairs' keys, sorted, unique).
+
+    ``seen`` (B, N): the intruder each aircraft of ``seen_mask`` has in view (-1: none), found
+    while the active aircraft were ``seen_active``. When that does not cover the watching IDLE
+    agents now (an agent outside ``seen_mask``, or other active aircraft), nothing is written
+    and ``covered`` is False."""
+    B, N = dynamic.shape
+    for b in range(B):
+        for i in range(N):
+            if seen_active[b, i] != active[b, i]:
+                return False, np.empty(0, dtype=np.int64)
+            if dynamic[b, i] and active[b, i] and state[b, i] == IDLE and not seen_mask[b, i]:
+                return False, np.empty(0, dtype=np.int64)
+    for b in range(B):  # 1. detection starts the observation
+        for i in range(N):
+            if dynamic[b, i] and active[b, i] and state[b, i] == IDLE and seen[b, i] >= 0:
+                state[b, i] = OBSERVING
+                partner[b, i] = seen[b, i]
+                t0[b, i] = t
     keys = np.empty(B * N, dtype=np.int64)
     n = 0
     for b in range(B):  # 2. projection after t_obs
         for i in range(N):
-            if not (watch[b, i] and state[b, i] == OBSERVING and t - t0[b, i] >= t_obs - 1e-9):
+            watch = dynamic[b, i] and active[b, i]
+            if not (watch and state[b, i] == OBSERVING and t - t0[b, i] >= t_obs - 1e-9):
                 continue
             j = partner[b, i]
             crit, _, _ = conflict_1(
@@ -60,7 +72,7 @@ def observe_and_project(
             if crit and active[b, j]:
                 keys[n] = (b * N + min(i, j)) * N + max(i, j)
                 n += 1
-    return np.unique(keys[:n])
+    return True, np.unique(keys[:n])
 
 
 @njit(cache=True, inline="always")
