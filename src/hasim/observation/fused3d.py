@@ -56,12 +56,14 @@ class Sighting:
 @njit(cache=True)
 def _codes_blocked_kernel(mask, pos, vel, psi, theta, active, origin, dest, prev_action, E,
                           horizon, cfg, rt, test):  # fmt: skip
-    """(ints, flags, blocked) of :func:`observe_kernel` (with angles) and, for the rows with
-    ``test`` and no intruder, of the resume test; ``horizon`` (n,) per row or empty."""
-    N = mask.shape[1]
+    """(ints, flags) of :func:`observe_kernel` (with angles), ``blocked`` (n,): for the rows
+    with ``test`` and no intruder, the resume test; ``seen`` (B, N): each observed aircraft's
+    intruder in view (-1: none, and off the mask). ``horizon`` (n,) per row or empty."""
+    B, N = mask.shape
     n = test.shape[0]
     ints, reals, flags = observation_outputs(n)
     blocked = np.zeros(n, dtype=np.bool_)
+    seen = np.full((B, N), -1, dtype=np.int64)
     vmax = max_speed(vel, active)
     reach_obs = observation_grid_radius(cfg, horizon, vmax)
     D_max = cfg.horizon
@@ -75,15 +77,15 @@ def _codes_blocked_kernel(mask, pos, vel, psi, theta, active, origin, dest, prev
     _codes_blocked_rows(
         mask, pos, vel, psi, theta, active, origin, dest, prev_action, E, horizon, cfg, rt,
         test, vmax, reach_obs, reach_res, grid_obs, grid_res, grid_arrays(N, grid_obs),
-        grid_arrays(N, grid_res), ints, reals, flags, blocked,
+        grid_arrays(N, grid_res), ints, reals, flags, blocked, seen,
     )  # fmt: skip
-    return ints, flags, blocked
+    return ints, flags, blocked, seen
 
 
 @njit(cache=True, _nrt=False)
 def _codes_blocked_rows(mask, pos, vel, psi, theta, active, origin, dest, prev_action, E,
                         horizon, cfg, rt, test, vmax, reach_obs, reach_res, grid_obs, grid_res,
-                        g_obs, g_res, ints, reals, flags, blocked):  # fmt: skip
+                        g_obs, g_res, ints, reals, flags, blocked, seen):  # fmt: skip
     """The row loop of :func:`_codes_blocked_kernel`, without reference counting."""
     B, N = mask.shape
     per_row = horizon.shape[0] > 0
@@ -104,6 +106,7 @@ def _codes_blocked_rows(mask, pos, vel, psi, theta, active, origin, dest, prev_a
                 cfg, True, grid_obs and active[b, i], ox, oy, onx, ony, ostart, oitems,
                 ints, reals, flags,
             )  # fmt: skip
+            seen[b, i] = ints[r, 2]
             if test[r] and ints[r, 2] < 0:
                 if grid_res and not built:  # (the episode's second grid, on first use)
                     rnx, rny = build_grid(b, pos, active, reach_res, rx, ry, rstart, ritems)
@@ -141,8 +144,8 @@ class CompiledObservation3D:
         test: np.ndarray,
         horizon: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """:func:`codes_and_blocked` in this observation space, and (n,) the intruder each
-        masked aircraft has in view (-1: none)."""
+        """:func:`codes_and_blocked` in this observation space, and (B, N) the intruder each
+        masked aircraft has in view (-1: none, and off the mask)."""
         mask = np.asarray(mask, dtype=bool)
         if mask.shape != traffic.shape:
             raise ValueError(f"mask shape {mask.shape} does not match traffic {traffic.shape}")
@@ -161,12 +164,14 @@ class CompiledObservation3D:
             need = test & ~intruder_in_view(obs)
             hh = c.horizon if horizon is None else h
             blocked = resume_conflicts(t, mask, params, hh, band, ahead, need)
-            return observation_code(obs), blocked, np.where(f.status, f.intruder, -1)
-        ints, flags, blocked = _codes_blocked_kernel(
+            seen = np.full(mask.shape, -1, dtype=np.int64)
+            seen[mask] = np.where(f.status, f.intruder, -1)
+            return observation_code(obs), blocked, seen
+        ints, flags, blocked, seen = _codes_blocked_kernel(
             mask, t.pos, t.vel, t.psi, t.theta, t.active, t.origin, t.dest, t.prev_action,
             t.envelope, h, self.kernel, self.resume_test(params), test,
         )  # fmt: skip
-        codes, intruder = ints[:, 3], ints[:, 2]
+        codes = ints[:, 3]
         suspect = flags[:, 1] | flags[:, 2]
         if suspect.any():  # the references decide these rows
             rows = np.nonzero(suspect)[0]
@@ -176,17 +181,15 @@ class CompiledObservation3D:
             f = features_3d(t, params, sub, c, hr)
             obs = encode_3d(f, c)
             codes[rows] = observation_code(obs)
-            intruder[rows] = np.where(f.status, f.intruder, -1)
+            seen[ints[rows, 0], ints[rows, 1]] = np.where(f.status, f.intruder, -1)
             hh = c.horizon if hr is None else hr
             need = test[rows] & ~intruder_in_view(obs)
             blocked[rows] = resume_conflicts(t, sub, params, hh, band, ahead, need)
-        return codes, blocked, intruder
+        return codes, blocked, seen
 
-    def sighting(self, traffic: Traffic, mask: np.ndarray, intruder: np.ndarray) -> Sighting:
-        """The :class:`Sighting` of a pass over ``mask`` that found ``intruder`` (n,)."""
-        full = np.full(mask.shape, -1, dtype=np.int64)
-        full[mask] = intruder
-        return Sighting(float(traffic.t), traffic.active.copy(), mask.copy(), full)
+    def sighting(self, traffic: Traffic, mask: np.ndarray, seen: np.ndarray) -> Sighting:
+        """The :class:`Sighting` of a pass over ``mask`` that found ``seen`` (B, N)."""
+        return Sighting(float(traffic.t), traffic.active.copy(), mask.copy(), seen)
 
 
 def codes_and_blocked(

@@ -159,9 +159,9 @@ class NFQPilot(Pilot):
         if self._compiled is None or self._compiled.config is not self.obs_config:
             self._compiled = CompiledObservation3D(self.obs_config)
         compiled = self._compiled
-        codes, blocked, intruder = compiled.codes_and_blocked(traffic, params, union, test, horizon)
+        codes, blocked, seen = compiled.codes_and_blocked(traffic, params, union, test, horizon)
         if sightings is not None and horizon is None:
-            sightings[self.obs_config] = compiled.sighting(traffic, union, intruder)
+            sightings[self.obs_config] = compiled.sighting(traffic, union, seen)
         return [
             p.table.actions(codes[r], rng, None if p.when_clear == "network" else blocked[r])
             for (p, _), r in zip(members, rows, strict=True)
