@@ -159,6 +159,20 @@ def test_pilot_commands_decides_runs_of_consecutive_levels_of_one_group_together
     assert pilots[0].decision_group() is None
 
 
+def test_pilot_commands_names_the_levels_without_a_pilot():
+    a, _ = shipped_pair()
+    rng = np.random.default_rng(6)
+    tr = displaced(rng, 2, 12, a.obs_config)
+    tr.level[:] = rng.integers(0, 2, tr.shape)
+    tr.level[1, 3], tr.level[0, 5] = 4, 7  # two manned aircraft at levels nobody flies
+    tr.active[1, 3] = tr.active[0, 5] = True
+    tr.is_uas[0, 0], tr.level[0, 0] = True, -1  # (a UAS has no pilot and needs none)
+    with pytest.raises(ValueError, match=r"level\(s\) \[4, 7\]; have \[0, 1\]"):
+        pilot_commands(tr, P, {0: Level0Pilot(), 1: a}, rng)
+    tr.active[1, 3] = tr.active[0, 5] = False  # gone: nobody left without a pilot
+    assert len(pilot_commands(tr, P, {0: Level0Pilot(), 1: a}, rng)) == 1
+
+
 def test_advance_resolves_its_kernel_again_when_a_traffic_array_is_replaced():
     # the engine calls its compiled entry directly while the arrays stay the same objects; a
     # replaced array (here of another memory layout) must be typed and dispatched again

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 from .actions import apply_actions
 from .engine import EngineCache, Recorder, advance
@@ -102,19 +103,16 @@ def pilot_commands(
     learned 3D levels, through one ``decide_together``). With ``sightings`` (a dict), every
     level goes through ``decide_together``, which records there what the pilots saw (for the
     decision hooks, :class:`hasim.simulation.TakesSightings`)."""
-    manned = traffic.active & (traffic.level != UAS_LEVEL)
-    asked: list[tuple[Pilot, np.ndarray]] = []
-    served = 0
-    for k in sorted(pilots):
-        mask = manned & (traffic.level == k)
-        n = np.count_nonzero(mask)
-        if n:
-            if pilots[k].decides:  # (one that never changes a command is not asked)
-                asked.append((pilots[k], mask))
-            served += n
-    if served != np.count_nonzero(manned):
-        missing = sorted({int(k) for k in np.unique(traffic.level[manned])} - set(pilots))
-        raise ValueError(f"no pilot model for level(s) {missing}; have {sorted(pilots)}")
+    levels = sorted(pilots)
+    masks, counts, manned = _level_masks(traffic.level, traffic.active,
+                                         np.array(levels, dtype=np.int64))  # fmt: skip
+    if counts.sum() != manned:
+        on = traffic.active & (traffic.level != UAS_LEVEL)
+        missing = sorted({int(k) for k in np.unique(traffic.level[on])} - set(pilots))
+        raise ValueError(f"no pilot model for level(s) {missing}; have {levels}")
+    asked = [  # (one that never changes a command is not asked)
+        (pilots[k], masks[q]) for q, k in enumerate(levels) if counts[q] and pilots[k].decides
+    ]
     out: list[Command] = []
     start = 0
     while start < len(asked):  # runs of consecutive levels sharing a decision group
@@ -130,3 +128,24 @@ def pilot_commands(
         out.extend((m, np.asarray(a)) for (_, m), a in zip(run, actions, strict=True))
         start = stop
     return out
+
+
+@njit(cache=True)
+def _level_masks(level, active, levels):
+    """(K, B, N) masks of the active manned aircraft at each of ``levels`` (K,), their counts
+    and the number of active manned aircraft."""
+    B, N = level.shape
+    masks = np.zeros((levels.shape[0], B, N), dtype=np.bool_)
+    counts = np.zeros(levels.shape[0], dtype=np.int64)
+    manned = 0
+    for b in range(B):
+        for i in range(N):
+            if not active[b, i] or level[b, i] == UAS_LEVEL:
+                continue
+            manned += 1
+            for q in range(levels.shape[0]):
+                if level[b, i] == levels[q]:
+                    masks[q, b, i] = True
+                    counts[q] += 1
+                    break
+    return masks, counts, manned
