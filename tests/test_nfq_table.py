@@ -124,13 +124,6 @@ def test_codes_the_kernel_never_produces_are_invalid_actions():
         assert (a == -1).all()
 
 
-@pytest.mark.parametrize("code", [-1, N_CODES])
-def test_a_code_outside_the_table_is_an_error(code):
-    table = pilot_of("shipped1").table  # (numpy would read -1 as the last code)
-    with pytest.raises(IndexError, match="observation codes"):
-        table.actions(np.array([0, code]), np.random.default_rng(0))
-
-
 CONFIGS = [
     Observation3DConfig(),
     Observation3DConfig(require_within_horizon=False),

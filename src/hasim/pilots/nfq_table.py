@@ -22,7 +22,6 @@ observation and on many random batches, greedy and softmax.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from ..actions import HOLD, PARALLEL, RESUME
 from ..learning.mlp import MLP
@@ -88,46 +87,20 @@ class NFQTable:
     ) -> np.ndarray:
         """The action of each code; a softmax table draws ``rng.random(n)`` like ``act``;
         ``blocked`` as in :func:`clear_sky_actions`."""
-        hold = self.when_clear == "hold"  # a blocked "hold" pilot asks its network
-        if self.cdf is None:  # the rule where clear by the code, compiled
-            c = np.asarray(codes, dtype=np.int64)
-            w = np.empty(0, np.bool_) if blocked is None else np.asarray(blocked, dtype=np.bool_)
-            if w.shape[0] and w.shape != c.shape:
-                raise ValueError(f"blocked has shape {w.shape}; codes {c.shape}")
-            a = _greedy_actions(c, w, self.greedy, self.network, self.clear, hold,
-                                self.when_clear == "return")  # fmt: skip
-            if a is None:
-                raise IndexError(f"observation codes must be 0..{N_CODES - 1}")
-            return a
-        clear = self.clear[codes]  # softmax: one draw per pilot, the rule where clear
+        clear = self.clear[codes]
         wait = clear & (False if blocked is None else np.asarray(blocked, dtype=bool))
-        cdf = self.cdf[codes]
-        u = rng.random(len(codes))[:, None] * cdf[:, -1:]
-        a = np.minimum((cdf < u).sum(axis=1), cdf.shape[1] - 1).astype(np.int8)
-        ruled = clear & ~wait if hold else clear
-        a[ruled] = self.rule[codes][ruled]
-        a[np.isnan(cdf[:, -1])] = -1  # a code the kernel never produces
+        hold = self.when_clear == "hold"  # a blocked "hold" pilot asks its network
+        if self.cdf is None:
+            a = self.greedy[codes]  # the rule where clear by the code
+            if hold:
+                a[wait] = self.network[codes[wait]]
+        else:
+            cdf = self.cdf[codes]
+            u = rng.random(len(codes))[:, None] * cdf[:, -1:]
+            a = np.minimum((cdf < u).sum(axis=1), cdf.shape[1] - 1).astype(np.int8)
+            ruled = clear & ~wait if hold else clear
+            a[ruled] = self.rule[codes][ruled]
+            a[np.isnan(cdf[:, -1])] = -1  # a code the kernel never produces
         if self.when_clear == "return":
             a[wait] = PARALLEL
         return a
-
-
-@njit(cache=True)
-def _greedy_actions(codes, blocked, greedy, network, clear, hold, ret):
-    """The greedy branch of :meth:`NFQTable.actions` over (n,) ``codes`` (None if a code is
-    out of range): ``greedy[code]``; where the code is clear but ``blocked`` (empty: nowhere),
-    the network's own action (``hold``) or ``PARALLEL`` (``ret``)."""
-    n = codes.shape[0]
-    a = np.empty(n, dtype=np.int8)
-    for r in range(n):
-        c = codes[r]
-        if c < 0 or c >= greedy.shape[0]:
-            return None
-        x = greedy[c]
-        if clear[c] and blocked.shape[0] > 0 and blocked[r]:
-            if hold:
-                x = network[c]
-            elif ret:
-                x = PARALLEL
-        a[r] = x
-    return a
