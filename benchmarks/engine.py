@@ -1,12 +1,15 @@
 """Engine throughput: aircraft-steps per second, full step vs a bare floor kernel.
 
-Cases (dt = 1 s, 3600 s simulated, conflict detection and SAA1 on, level-0
-pilots deciding every 20 s (2D) / 5 s (3D)):
+Cases (dt = 1 s, 3600 s simulated, conflict detection and SAA1 on; level-0 pilots, straight
+to their destinations, unless ``-mix``):
 
 * B x N = 5000 x 2   : 5,000 independent UAS-manned encounters, 2D (destinations moved
                        far away so that every aircraft flies the whole hour)
 * B x N = 1 x 191    : 188 manned + 3 UAS, 3D, spread over FL100-450
 * B x N = 1 x 191    : the same, 2D (everybody on one level)
+* ``-mix``            : the 191-aircraft cases with the thesis mix of pilots (10 / 60 / 30 %
+                       level-0 / 1 / 2, the shipped learned networks and tables; in 3D with
+                       dynamic level-k), deciding every 5 s (3D) / 20 s (2D)
 
 The floor is a bare numba loop doing only the kinematics (exact heading lag
 for manned, velocity lag for UAS) and an all-pairs distance/LoS test, with
@@ -14,10 +17,8 @@ no SAA, no metrics bookkeeping and no pilots. Ratio = full time / floor time. Ti
 time of this process (a shared machine's other load is not counted), full and floor runs
 interleaved, medians of ``--repeats``.
 
-BlueSky reference (TU Delft; measured on this machine class by the team with
-its C++ conflict detection and MVP resolution, dt = 1 s): 2 aircraft
-0.3 ms/step; 188 aircraft 0.8 ms/step spread over FL100-450, 4-6 ms/step
-on one level. Run: ``python benchmarks/engine.py [--repeats 3] [--hours 1]``.
+Side by side with BlueSky on the same traffic: ``benchmarks/vs_bluesky.py``.
+Run: ``python benchmarks/engine.py [--repeats 3] [--hours 1]``.
 """
 
 from __future__ import annotations
@@ -31,11 +32,9 @@ import numpy as np
 from numba import njit
 
 from hasim.params import EngineParams, SAAParams
-from hasim.simulation import run_episode
+from hasim.simulation import assign_levels, run_episode
 from hasim.traffic import concat, make_traffic
 from hasim.units import FT, KT, NM
-
-BLUESKY_MS_PER_STEP = {"5000x2": 0.3, "1x191-3d": 0.8, "1x191-2d": 5.0}  # per 2-aircraft step
 
 
 def encounters_5000(rng):
@@ -112,9 +111,21 @@ def floor_kernel(n_steps, dt, pos, psi, psi_cmd, vel, vel_cmd, speed, is_uas, se
     return los
 
 
-def time_full(tr, p, t_max):
+def learned_mix(tr, p, rng):
+    """(traffic with the thesis mix of levels, pilots, a factory of fresh decision hooks)."""
+    from hasim.pilots.dynamic import DynamicLevelK
+    from hasim.pilots.registry import get_pilot
+
+    tr = tr.copy()
+    tr.level[:] = assign_levels(tr.is_uas, (0.1, 0.6, 0.3), rng)
+    fw = "3d" if p.vertical else "2d"
+    pilots = {k: get_pilot(f"level{k}", fw) for k in (0, 1, 2)}
+    return tr, pilots, (lambda: (DynamicLevelK(),)) if p.vertical else tuple
+
+
+def time_full(tr, p, t_max, pilots=None, hooks=tuple):
     t0 = time.process_time()
-    res = run_episode(tr, p, t_max=t_max, rng=0)
+    res = run_episode(tr, p, t_max=t_max, rng=0, pilots=pilots, hooks=hooks())
     return time.process_time() - t0, res
 
 
@@ -139,28 +150,31 @@ def main():
         "1x191-3d": airspace_191(rng, vertical=True),
         "1x191-2d": airspace_191(rng, vertical=False),
     }
+    cases = {k: (tr, p, None, tuple) for k, (tr, p) in cases.items()}
+    for name in ("1x191-3d", "1x191-2d"):
+        tr, p = cases[name][:2]
+        mixed, pilots, hooks = learned_mix(tr, p, rng)
+        cases[f"{name}-mix"] = (mixed, p, pilots, hooks)
     # compile everything once
-    for tr, p in cases.values():
-        run_episode(tr.select(slice(0, 1)), p, t_max=10.0)
+    for tr, p, pilots, hooks in cases.values():
+        run_episode(tr.select(slice(0, 1)), p, t_max=30.0, pilots=pilots, hooks=hooks())
         time_floor(tr.select(slice(0, 1)), 2)
     print(
-        f"{'case':10s} {'full [s]':>9s} {'floor [s]':>9s} {'ratio':>6s} "
-        f"{'ac-steps/s':>11s} {'ms/step':>8s} {'BlueSky ms/step':>15s} {'speed-up':>9s}"
+        f"{'case':12s} {'full [s]':>9s} {'floor [s]':>9s} {'ratio':>6s} "
+        f"{'ac-steps/s':>11s} {'ms/step':>8s} {'x real time':>11s}"
     )
-    for name, (tr, p) in cases.items():
+    for name, (tr, p, pilots, hooks) in cases.items():
         B, N = tr.shape
         full, floor = [], []
         for _ in range(a.repeats):  # interleaved: both see the same load on a shared machine
-            full.append(time_full(tr, p, t_max)[0])
+            full.append(time_full(tr, p, t_max, pilots, hooks)[0])
             floor.append(time_floor(tr, n_steps))
         f, fl = statistics.median(full), statistics.median(floor)
         ac_steps = B * N * n_steps / f
         ms_step = f / n_steps * 1e3
-        # BlueSky steps one scenario at a time: B scenarios cost B times its per-step time
-        bs = BLUESKY_MS_PER_STEP[name] * B
         print(
-            f"{name:10s} {f:9.3f} {fl:9.3f} {f / fl:6.2f} {ac_steps:11.3e} {ms_step:8.4f} "
-            f"{bs:15.1f} {bs / ms_step:8.0f}x"
+            f"{name:12s} {f:9.3f} {fl:9.3f} {f / fl:6.2f} {ac_steps:11.3e} {ms_step:8.4f} "
+            f"{1e3 / ms_step:10.0f}x"
         )
     print(f"medians of {a.repeats} runs; {a.hours:g} h simulated at dt = 1 s")
 
