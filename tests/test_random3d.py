@@ -165,3 +165,27 @@ def test_two_pass_difficult_search_equals_the_whole_tree():
     screen = TWO_DECISION_TREE[(TWO_DECISION_TREE == TWO_DECISION_TREE[:, :1]).all(axis=1)]
     by_screen = resolving_joint_sequences(enc.traffic, enc.params, window, screen) > 0
     assert (~by_screen & ~ref).sum() >= 1  # resolved only outside the screen (measured: 3)
+
+
+def test_a_trajectory_only_engine_flies_the_same_and_keeps_no_metrics():
+    # the difficult-to-resolve search reads positions only: EngineCache(metrics=False) must
+    # fly bit for bit the same trajectories, and must really skip the metrics
+    from hasim.engine import EngineCache
+    from hasim.step import SimState, decision_step
+
+    enc = random_encounters_3d(60, 5, horizon=5 * NM, config=Random3DConfig(start="before_entry"))
+    rng = np.random.default_rng(3)
+    plan = [rng.integers(0, 5, enc.traffic.shape) for _ in range(12)]  # turns, climbs, holds
+    runs = []
+    for metrics in (True, False):
+        state = SimState.start(enc.traffic, copy=True, record_every=1, t_max=60.0)
+        state.engine = EngineCache(metrics=metrics)
+        for actions in plan:
+            mask = state.traffic.active.copy()
+            decision_step(state, enc.params, [(mask, actions[mask])])
+        runs.append(state)
+    full, bare = runs
+    assert np.array_equal(full.recorder.data, bare.recorder.data, equal_nan=True)
+    assert np.array_equal(full.traffic.pos, bare.traffic.pos)
+    assert full.metrics.los_events.sum() > 0 and full.metrics.dev_sum.any()
+    assert bare.metrics.los_events.sum() == 0 and not bare.metrics.dev_sum.any()

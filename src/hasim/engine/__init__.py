@@ -39,10 +39,12 @@ class EngineCache:
     categories: np.ndarray | None = None  # (B, 3) bool, hasim.engine.records.pair_categories
     entry: Callable | None = None  # advance_kernel compiled for the arrays of `bound`
     bound: tuple = ()
+    metrics: bool = True  # False: trajectories only (the pair and deviation metrics stay put)
 
     def config_for(self, params: EngineParams) -> KernelConfig:
         if params is not self.params:
-            self.params, self.config = params, kernel_config(params)
+            cfg = kernel_config(params)
+            self.params, self.config = params, cfg._replace(metrics=bool(self.metrics))
         return self.config
 
 

@@ -170,9 +170,10 @@ def _advance(n_steps, t0, k0, cfg, ta, ma, rec, rec_every, rec_offset, cmd, tmp,
                         active[b, i] = True
                         # its entry sample, like an episode's initial one, carries no time weight
                         active_time[b, i] -= dt
-                # 4. metrics
-                update_metrics(b, k0 + s + 1, t, dt, cfg, ta, ma, scratch, grid)
-                deviation(b, dt, ta, ma)
+                # 4. metrics (unless only the trajectories are wanted)
+                if cfg.metrics:
+                    update_metrics(b, k0 + s + 1, t, dt, cfg, ta, ma, scratch, grid)
+                    deviation(b, dt, ta, ma)
                 if rec_every > 0 and (rec_offset + s + 1) % rec_every == 0:
                     k = (rec_offset + s + 1) // rec_every
                     if k < rec.shape[0]:

@@ -60,6 +60,7 @@ class KernelConfig(NamedTuple):
     tau_uas_v: float  # s: the UAS's vertical approach constant near the floor / ceiling
     grid_radius: float  # m: cell of the metrics' pair grid (sep_h; the SAA's grid: scan)
     grid_from: int  # episodes of this many aircraft or more take their pairs from the grid
+    metrics: bool = True  # False: trajectories only, the pair and deviation metrics not kept
 
 
 class TrafficArrays(NamedTuple):

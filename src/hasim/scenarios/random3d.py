@@ -47,7 +47,7 @@ import numpy as np
 from numba import njit
 
 from ..actions import HOLD, LEFT, PITCH_DOWN, PITCH_UP, RIGHT
-from ..engine import Recorder
+from ..engine import EngineCache, Recorder
 from ..geometry import SeparationStandard
 from ..params import EngineParams, SAAParams
 from ..performance.envelope import FIELDS, envelope_row, feasible_vertical_rate
@@ -417,6 +417,7 @@ def resolving_joint_sequences(
         idx = order[lo : lo + chunk]
         T = int(t_last[idx].max())
         state = SimState.start(_repeat(traffic.select(idx), S))
+        state.engine = EngineCache(metrics=False)  # positions are all the search reads
         state.recorder = Recorder.for_duration(
             state.traffic, T * params.dt, params.dt, 1, positions_only=True, filled=False
         )  # the loop below runs all T steps: the kernel writes every sample
