@@ -16,8 +16,13 @@ from states3d import random_states
 from hasim.engine import EngineCache, advance
 from hasim.metrics import MetricsState
 from hasim.observation.codes3d import observation_code
-from hasim.observation.fused3d import codes_and_blocked
-from hasim.observation.observe3d import Observation3DConfig, intruder_in_view, observe_3d
+from hasim.observation.fused3d import CompiledObservation3D, codes_and_blocked
+from hasim.observation.observe3d import (
+    Observation3DConfig,
+    features_3d,
+    intruder_in_view,
+    observe_3d,
+)
 from hasim.observation.proximity import resume_conflicts
 from hasim.params import EngineParams
 from hasim.pilots.level0 import Level0Pilot
@@ -60,10 +65,13 @@ def test_codes_and_blocked_equal_the_references_on_random_degenerate_states(k):
         for mask in (np.ones(tr.shape, bool), rng.random(tr.shape) < 0.5):
             n = int(mask.sum())
             test = rng.random(n) < 0.8
-            codes, blocked = codes_and_blocked(tr, P, mask, cfg, test)
+            codes, blocked, who = CompiledObservation3D(cfg).codes_and_blocked(tr, P, mask, test)
             ref_codes, ref_blocked = references(tr, mask, cfg, test)
             assert np.array_equal(codes, ref_codes)
             assert np.array_equal(blocked, ref_blocked)
+            f = features_3d(tr, P, mask, cfg)  # who each aircraft sees (-1 off the mask)
+            assert np.array_equal(who[mask], np.where(f.status, f.intruder, -1))
+            assert (who[~mask] == -1).all()
             seen = intruder_in_view(observe_3d(tr, P, mask, cfg))
             tally += (blocked.sum(), (~blocked & ~seen & test).sum(), seen.sum())
     assert (tally > 10).all()  # every kind of row occurs
@@ -253,3 +261,38 @@ def test_a_sighting_of_other_traffic_is_not_used():
     part = mask.copy()
     part[0, 7] = False  # one watching agent not observed
     assert np.array_equal(tick(Sighting(float(tr.t), tr.active.copy(), part, fake)), observed)
+
+
+def test_rows_at_a_boundary_take_who_they_see_from_the_reference(monkeypatch):
+    # an intruder exactly on the edge of the field of view makes the row "suspect": the kernel
+    # hands it to the numpy reference, whose answer must reach the sighting too
+    import dataclasses
+
+    from hasim.observation import fused3d
+    from hasim.traffic import make_traffic
+
+    cfg = CONFIGS[0]  # fov_h = 60 deg
+    d = 0.5 * cfg.horizon
+    a = cfg.fov_h
+    pos = np.array([[[0.0, 0.0, 6000.0], [d * np.sin(a), d * np.cos(a), 6000.0],
+                     [5 * cfg.horizon, 0.0, 6000.0]]])  # fmt: skip
+    psi = np.array([[0.0, np.pi, 0.0]])  # 1 flies towards 0's side; 2 far away
+    far = pos + 1e6 * np.stack([np.sin(psi), np.cos(psi), 0 * psi], axis=-1)
+    tr = make_traffic(pos, np.full((1, 3), 200.0), psi, dest=far)
+    mask = np.ones(tr.shape, dtype=bool)
+    test = np.zeros(3, dtype=bool)
+    real = fused3d.features_3d
+    calls = []
+
+    def marked(traffic, params, m, config, horizon=None):  # the reference, "seeing" aircraft 2
+        f = real(traffic, params, m, config, horizon)
+        calls.append(int(m.sum()))
+        return dataclasses.replace(
+            f, status=np.ones_like(f.status), intruder=np.full_like(f.intruder, 2)
+        )
+
+    monkeypatch.setattr(fused3d, "features_3d", marked)
+    _, _, who = CompiledObservation3D(cfg).codes_and_blocked(tr, P, mask, test)
+    assert calls == [2]  # two suspect rows: 0 and 1 see each other on the edge
+    assert who[0, 0] == 2 and who[0, 1] == 2  # the reference's answer
+    assert who[0, 2] == -1  # the kernel's: nobody in view
