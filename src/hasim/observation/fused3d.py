@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from ..grid import GRID_FROM, build_grid, grid_arrays, max_speed
+from ..grid import GRID_FROM, grid_arrays, max_speed
 from ..params import EngineParams
 from ..traffic import Traffic
 from .codes3d import observation_code
@@ -28,15 +28,9 @@ from .observe3d_kernel import (
     kernel_config_3d,
     observation_grid_radius,
     observation_outputs,
-    observe_row,
+    observe_rows,
 )
-from .proximity import (
-    ResumeTest,
-    resume_conflicts,
-    resume_grid_radius,
-    resume_row,
-    resume_test,
-)
+from .proximity import ResumeTest, resume_conflicts, resume_rows, resume_test
 
 
 @dataclass(frozen=True)
@@ -56,66 +50,34 @@ class Sighting:
 @njit(cache=True)
 def _codes_blocked_kernel(mask, pos, vel, psi, theta, active, origin, dest, prev_action, E,
                           horizon, cfg, rt, test):  # fmt: skip
-    """(ints, flags) of :func:`observe_kernel` (with angles), ``blocked`` (n,): for the rows
-    with ``test`` and no intruder, the resume test; ``seen`` (B, N): each observed aircraft's
-    intruder in view (-1: none, and off the mask). ``horizon`` (n,) per row or empty."""
+    """(ints, flags) of :func:`~.observe3d_kernel.observe_kernel` (with angles); ``blocked``
+    (n,): for the rows with ``test`` and no intruder, the resume test; ``seen`` (B, N): each
+    observed aircraft's intruder in view (-1: none, and off the mask). ``horizon`` (n,) per row
+    or empty.
+
+    The observation's row loop, then the resume test's over the rows that need it, each with
+    its own grid (as in :func:`~.observe3d_kernel.observe_kernel` and
+    :func:`~hasim.observation.proximity.resume_conflicts`)."""
     B, N = mask.shape
     n = test.shape[0]
     ints, reals, flags = observation_outputs(n)
-    blocked = np.zeros(n, dtype=np.bool_)
-    seen = np.full((B, N), -1, dtype=np.int64)
     vmax = max_speed(vel, active)
-    reach_obs = observation_grid_radius(cfg, horizon, vmax)
-    D_max = cfg.horizon
-    if horizon.shape[0] > 0:
-        D_max = 0.0
-        for r in range(n):
-            D_max = max(D_max, horizon[r])
-    reach_res = resume_grid_radius(D_max, vmax, rt)
-    grid_obs = N >= GRID_FROM and reach_obs < np.inf and n > 0
+    reach = observation_grid_radius(cfg, horizon, vmax)
+    on_grid = N >= GRID_FROM and reach < np.inf and n > 0
+    grid = grid_arrays(N, on_grid)
+    observe_rows(mask, pos, vel, psi, theta, active, origin, dest, prev_action, horizon, cfg,
+                 True, vmax, reach, on_grid, grid, ints, reals, flags)  # fmt: skip
+    h = horizon if horizon.shape[0] > 0 else np.full(n, cfg.horizon)
+    need = np.zeros(n, dtype=np.bool_)
+    seen = np.full((B, N), -1, dtype=np.int64)
+    for r in range(n):
+        need[r] = test[r] and ints[r, 2] < 0
+        seen[ints[r, 0], ints[r, 1]] = ints[r, 2]
+    blocked = np.zeros(n, dtype=np.bool_)
     grid_res = N >= GRID_FROM and n > 0
-    _codes_blocked_rows(
-        mask, pos, vel, psi, theta, active, origin, dest, prev_action, E, horizon, cfg, rt,
-        test, vmax, reach_obs, reach_res, grid_obs, grid_res, grid_arrays(N, grid_obs),
-        grid_arrays(N, grid_res), ints, reals, flags, blocked, seen,
-    )  # fmt: skip
+    resume_rows(mask, pos, vel, active, origin, dest, E, rt, h, need, blocked, vmax, grid_res,
+                grid_arrays(N, grid_res))  # fmt: skip
     return ints, flags, blocked, seen
-
-
-@njit(cache=True, _nrt=False)
-def _codes_blocked_rows(mask, pos, vel, psi, theta, active, origin, dest, prev_action, E,
-                        horizon, cfg, rt, test, vmax, reach_obs, reach_res, grid_obs, grid_res,
-                        g_obs, g_res, ints, reals, flags, blocked, seen):  # fmt: skip
-    """The row loop of :func:`_codes_blocked_kernel`, without reference counting."""
-    B, N = mask.shape
-    per_row = horizon.shape[0] > 0
-    ox, oy, ostart, oitems = g_obs
-    rx, ry, rstart, ritems = g_res
-    onx = ony = rnx = rny = 0
-    r = 0
-    for b in range(B):
-        if grid_obs:
-            onx, ony = build_grid(b, pos, active, reach_obs, ox, oy, ostart, oitems)
-        built = False
-        for i in range(N):
-            if not mask[b, i]:
-                continue
-            D = horizon[r] if per_row else cfg.horizon
-            observe_row(
-                r, b, i, D, vmax, pos, vel, psi, theta, active, origin, dest, prev_action,
-                cfg, True, grid_obs and active[b, i], ox, oy, onx, ony, ostart, oitems,
-                ints, reals, flags,
-            )  # fmt: skip
-            seen[b, i] = ints[r, 2]
-            if test[r] and ints[r, 2] < 0:
-                if grid_res and not built:  # (the episode's second grid, on first use)
-                    rnx, rny = build_grid(b, pos, active, reach_res, rx, ry, rstart, ritems)
-                    built = True
-                blocked[r] = resume_row(
-                    b, i, D, vmax, pos, vel, active, origin, dest, E, rt,
-                    grid_res and active[b, i], rx, ry, rnx, rny, rstart, ritems,
-                )  # fmt: skip
-            r += 1
 
 
 class CompiledObservation3D:

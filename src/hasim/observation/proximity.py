@@ -134,12 +134,12 @@ def resume_row(b, i, D, vmax, pos, vel, active, origin, dest, E, rt,
 def _resume_conflict_kernel(mask, pos, vel, active, origin, dest, E, rt, horizon, need, out):
     N = mask.shape[1]
     use_grid = N >= GRID_FROM
-    _resume_rows(mask, pos, vel, active, origin, dest, E, rt, horizon, need, out,
+    resume_rows(mask, pos, vel, active, origin, dest, E, rt, horizon, need, out,
                  max_speed(vel, active), use_grid, grid_arrays(N, use_grid))  # fmt: skip
 
 
 @njit(cache=True, _nrt=False)
-def _resume_rows(mask, pos, vel, active, origin, dest, E, rt, horizon, need, out, vmax,
+def resume_rows(mask, pos, vel, active, origin, dest, E, rt, horizon, need, out, vmax,
                  use_grid, grid):  # fmt: skip
     """The row loop of :func:`_resume_conflict_kernel`, without reference counting."""
     B, N = mask.shape
