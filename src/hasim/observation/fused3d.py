@@ -3,11 +3,12 @@
 :func:`codes_and_blocked` gives, for every masked aircraft, its observation code
 (:func:`~hasim.observation.observe3d_compiled.observation_codes_3d`) and, where no intruder
 is in view, whether its way back is blocked
-(:func:`~hasim.observation.proximity.resume_conflicts`): the two per-row computations of those
-functions (:func:`~hasim.observation.observe3d_kernel.observe_row`,
-:func:`~hasim.observation.proximity.resume_row`) inside one loop, with one set-up (closing-speed
-bound, the two pair grids) for every pilot level that shares an observation space
-(:meth:`hasim.pilots.nfq.NFQPilot.decide_together`). Rows whose observation is too close to
+(:func:`~hasim.observation.proximity.resume_conflicts`): the row loops of those functions
+(:func:`~hasim.observation.observe3d_kernel.observe_rows`, then
+:func:`~hasim.observation.proximity.resume_rows` over the rows with nothing in view) in one
+compiled call, with one set-up (closing-speed bound, the two pair grids) for every pilot level
+that shares an observation space (:meth:`hasim.pilots.nfq.NFQPilot.decide_together`); it also
+records whom each aircraft saw (:class:`Sighting`, for dynamic level-k). Rows whose observation is too close to
 a threshold to call (the kernel's suspect flags) are recomputed by the numpy reference, as
 there; the results equal the two functions' bit for bit.
 """
