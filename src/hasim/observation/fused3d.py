@@ -8,9 +8,9 @@ is in view, whether its way back is blocked
 :func:`~hasim.observation.proximity.resume_rows` over the rows with nothing in view) in one
 compiled call, with one set-up (closing-speed bound, the two pair grids) for every pilot level
 that shares an observation space (:meth:`hasim.pilots.nfq.NFQPilot.decide_together`); it also
-records whom each aircraft saw (:class:`Sighting`, for dynamic level-k). Rows whose observation is too close to
-a threshold to call (the kernel's suspect flags) are recomputed by the numpy reference, as
-there; the results equal the two functions' bit for bit.
+records whom each aircraft saw (:class:`Sighting`, for dynamic level-k). Rows whose
+observation is too close to a threshold to call (the kernel's suspect flags) are recomputed by
+the numpy reference, as there; the results equal the two functions' bit for bit.
 """
 
 from __future__ import annotations
