@@ -1,0 +1,93 @@
+"""Where one 3D decision tick's time goes, timed inside the episode loop.
+
+The 191-aircraft 3D case of ``benchmarks/vs_bluesky.py`` (thesis mix of learned pilots,
+dynamic level-k, 3 UAS on SAA1, decisions every 5 s) is flown ``--repeats`` times for 600 s
+while the main parts of a tick are timed per call (``time.perf_counter`` wrappers installed
+on the module attributes the loop calls; ~0.3 us each). Indented rows are parts of the row
+above; the kernel rows are the compiled calls (the engine's with its entry-point check).
+Then the fused decision kernel is timed again on its last call's arguments, repeated in
+isolation: the gap to the in-loop figure is what branch predictors and caches trained on one
+input flatter a micro-benchmark by.
+
+Run: ``python benchmarks/decision_tick_3d.py [--repeats 5]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import time
+import timeit
+
+import vs_bluesky as vb
+
+import hasim.engine as engine
+import hasim.simulation as simulation
+import hasim.step as step
+from hasim.observation import fused3d
+from hasim.pilots import dynamic, nfq, nfq_table
+
+PARTS = [  # (label, the module or class whose attribute the loop calls, its name)
+    ("pilot_commands", simulation, "pilot_commands"),
+    ("  decide_together", nfq.NFQPilot, "decide_together"),
+    ("    codes_and_blocked", fused3d.CompiledObservation3D, "codes_and_blocked"),
+    ("      fused kernel", fused3d, "_codes_blocked_kernel"),
+    ("    sighting", fused3d.CompiledObservation3D, "sighting"),
+    ("    table lookups", nfq_table.NFQTable, "actions"),
+    ("dynamic level-k", dynamic.DynamicLevelK, "__call__"),
+    ("  detection kernel", dynamic.kernel, "observe_and_project"),
+    ("  decision kernel", dynamic.kernel, "decide_and_release"),
+    ("apply_actions", step, "apply_actions"),
+    ("engine advance", step, "advance"),
+    ("  engine kernel", engine, "_call_kernel"),
+]
+
+
+def instrument(acc: collections.Counter, last: dict) -> dict:
+    """Install the timing wrappers; returns the original functions by label."""
+    originals = {}
+    for label, owner, name in PARTS:
+        f = originals[label] = getattr(owner, name)
+
+        def timed(*a, _f=f, _label=label, **k):
+            t0 = time.perf_counter()
+            out = _f(*a, **k)
+            acc[_label] += time.perf_counter() - t0
+            if _f.__name__ == "_codes_blocked_kernel":
+                last["args"] = a
+            return out
+
+        setattr(owner, name, timed)
+    return originals
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=5)
+    a = ap.parse_args()
+    case = vb.CASES["191-3d-mix"]
+    traffic = vb.bench_traffic(case.n, case.vertical, 0)
+    tr, params = vb.hasim_traffic(traffic, case)
+    pilots, hooks = vb.hasim_pilots(case)
+    simulation.run_episode(tr, params, t_max=30.0, pilots=pilots, rng=0, hooks=hooks())
+    acc: collections.Counter = collections.Counter()
+    last: dict = {}
+    originals = instrument(acc, last)
+    simulation.run_episode(tr, params, t_max=30.0, pilots=pilots, rng=0, hooks=hooks())
+    acc.clear()
+    t0 = time.perf_counter()
+    for _ in range(a.repeats):
+        simulation.run_episode(tr, params, t_max=case.tsim, pilots=pilots, rng=0, hooks=hooks())
+    total = time.perf_counter() - t0
+    ticks = a.repeats * case.tsim / params.decision_period
+    print(f"191 aircraft, 3D, learned mix: {1e6 * total / ticks:.0f} us per 5 s tick "
+          f"({1e3 * total / (a.repeats * case.tsim):.4f} ms/step)")  # fmt: skip
+    for label, *_ in PARTS:
+        print(f"  {label:24s} {1e6 * acc[label] / ticks:7.1f} us")
+    kernel, args = originals["      fused kernel"], last["args"]
+    iso = min(timeit.repeat(lambda: kernel(*args), number=200, repeat=5)) / 200
+    print(f"fused decision kernel on its last call's arguments, repeated alone: {1e6 * iso:.0f} us")
+
+
+if __name__ == "__main__":
+    main()
