@@ -321,13 +321,13 @@ def observe_kernel(
     use_grid = N >= GRID_FROM and reach_max < np.inf and n > 0
     grid = grid_arrays(N, use_grid)
     observe_rows(mask, pos, vel, psi, theta, active, origin, dest, prev_action, horizon, cfg,
-                  angles, vmax, reach_max, use_grid, grid, ints, reals, flags)  # fmt: skip
+                 angles, vmax, reach_max, use_grid, grid, ints, reals, flags)  # fmt: skip
     return ints, reals, flags
 
 
 @njit(cache=True, _nrt=False)
 def observe_rows(mask, pos, vel, psi, theta, active, origin, dest, prev_action, horizon, cfg,
-                  angles, vmax, reach_max, use_grid, grid, ints, reals, flags):  # fmt: skip
+                 angles, vmax, reach_max, use_grid, grid, ints, reals, flags):  # fmt: skip
     """The row loop of :func:`observe_kernel`, compiled without reference counting (else
     every array handed to the inlined row costs an increment and a decrement per row)."""
     B, N = mask.shape

@@ -135,12 +135,12 @@ def _resume_conflict_kernel(mask, pos, vel, active, origin, dest, E, rt, horizon
     N = mask.shape[1]
     use_grid = N >= GRID_FROM
     resume_rows(mask, pos, vel, active, origin, dest, E, rt, horizon, need, out,
-                 max_speed(vel, active), use_grid, grid_arrays(N, use_grid))  # fmt: skip
+                max_speed(vel, active), use_grid, grid_arrays(N, use_grid))  # fmt: skip
 
 
 @njit(cache=True, _nrt=False)
 def resume_rows(mask, pos, vel, active, origin, dest, E, rt, horizon, need, out, vmax,
-                 use_grid, grid):  # fmt: skip
+                use_grid, grid):  # fmt: skip
     """The row loop of :func:`_resume_conflict_kernel`, without reference counting."""
     B, N = mask.shape
     D_max = 0.0

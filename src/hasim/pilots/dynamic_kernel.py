@@ -29,6 +29,12 @@ IDLE, OBSERVING, LOCKED = 0, 1, 2
 UAS_LEVEL = -1
 
 
+@njit(cache=True, inline="always")
+def _watching(b, i, dynamic, active):
+    """Aircraft i of episode b is a dynamic agent in flight."""
+    return dynamic[b, i] and active[b, i]
+
+
 @njit(cache=True)
 def observe_and_project(
     t, seen, seen_mask, seen_active, dynamic, state, partner, t0, release_count,
@@ -45,11 +51,11 @@ def observe_and_project(
         for i in range(N):
             if seen_active[b, i] != active[b, i]:
                 return False, np.empty(0, dtype=np.int64)
-            if dynamic[b, i] and active[b, i] and state[b, i] == IDLE and not seen_mask[b, i]:
+            if _watching(b, i, dynamic, active) and state[b, i] == IDLE and not seen_mask[b, i]:
                 return False, np.empty(0, dtype=np.int64)
     for b in range(B):  # 1. detection starts the observation
         for i in range(N):
-            if dynamic[b, i] and active[b, i] and state[b, i] == IDLE and seen[b, i] >= 0:
+            if _watching(b, i, dynamic, active) and state[b, i] == IDLE and seen[b, i] >= 0:
                 state[b, i] = OBSERVING
                 partner[b, i] = seen[b, i]
                 t0[b, i] = t
@@ -57,8 +63,8 @@ def observe_and_project(
     n = 0
     for b in range(B):  # 2. projection after t_obs
         for i in range(N):
-            watch = dynamic[b, i] and active[b, i]
-            if not (watch and state[b, i] == OBSERVING and t - t0[b, i] >= t_obs - 1e-9):
+            due = state[b, i] == OBSERVING and t - t0[b, i] >= t_obs - 1e-9
+            if not (_watching(b, i, dynamic, active) and due):
                 continue
             j = partner[b, i]
             crit, _, _ = conflict_1(
@@ -78,7 +84,7 @@ def observe_and_project(
 @njit(cache=True, inline="always")
 def _eligible(b, i, dynamic, active, level):
     lv = level[b, i]
-    return dynamic[b, i] and active[b, i] and lv != UAS_LEVEL and (lv == 1 or lv == 2)
+    return _watching(b, i, dynamic, active) and lv != UAS_LEVEL and (lv == 1 or lv == 2)
 
 
 @njit(cache=True)
