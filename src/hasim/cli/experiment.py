@@ -13,7 +13,7 @@ import platform
 import time
 
 from . import UsageError
-from .argtypes import finite_float, positive_float, seed
+from .argtypes import finite_float, positive_float, seed, worker_count
 
 
 def register(sub) -> None:
@@ -75,6 +75,13 @@ def register(sub) -> None:
     )
     v.add_argument("--seed", type=seed, default=0, help="seed of the encounters and the pilots")
     v.add_argument(
+        "--workers",
+        type=worker_count,
+        default=None,
+        metavar="N",
+        help="worker processes (default: all cores; 1 = in-process); the table is the same",
+    )
+    v.add_argument(
         "--out",
         default="results/violation_rates",
         metavar="DIR",
@@ -86,6 +93,7 @@ def register(sub) -> None:
 def run_violation_rates(args) -> int:
     from dataclasses import replace
 
+    from ..experiments.executors import open_executor
     from ..experiments.violation_rates import (
         PAIRINGS,
         ViolationRatesConfig,
@@ -120,11 +128,14 @@ def run_violation_rates(args) -> int:
         encounters=replace(cfg.encounters, start=args.start),
     )
     t0 = time.perf_counter()
-    summary, per_enc, timing = run_violation_rates(cfg)
+    with open_executor(args.workers) as backend:
+        ex = backend.executor if backend.slots > 1 else None  # in-process: progress as it goes
+        summary, per_enc, timing = run_violation_rates(cfg, executor=ex)
     wall = time.perf_counter() - t0
     info = {
         "config": cfg.to_dict(),
         "wall_time_s": wall,
+        "workers": backend.slots,
         "timing_s": timing,
         "machine": platform.platform(),
         "processor": platform.processor(),

@@ -63,15 +63,16 @@ def _plan_text(spec) -> str:
     )
 
 
-def _run_violation_rates(out: Path, quick: bool, say) -> Path | None:
+def _run_violation_rates(out: Path, quick: bool, say, executor=None) -> Path | None:
     """The Fig. 3.5 experiment (``hasim experiment violation-rates``) when no table is given:
-    1,000 encounters per pairing and horizon in quick mode, the thesis's 5,000 otherwise."""
+    1,000 encounters per pairing and horizon in quick mode, the thesis's 5,000 otherwise; on
+    the studies' ``executor`` (None: in this process)."""
     from .violation_rates import ViolationRatesConfig, run_violation_rates, write_outputs
 
     cfg = ViolationRatesConfig(n=1000 if quick else 5000)
     t0 = time.perf_counter()
     try:
-        summary, per_enc, timing = run_violation_rates(cfg, progress=None)
+        summary, per_enc, timing = run_violation_rates(cfg, progress=None, executor=executor)
     except FileNotFoundError as e:  # 3D networks not shipped
         say(f"[reproduce] violation rates (Fig. 3.5): skipped: {e}")
         return None
@@ -168,12 +169,13 @@ def reproduce(
                 f"({run.repetitions} repetitions; {run.stopped or 'complete'})"
             )
             runs.append(run)
+        vr_path = find_violation_rates(
+            violation_rates, out / "violation_rates", Path("results/violation_rates")
+        )
+        if vr_path is None and violation_rates is None and not only:
+            ex = backend.executor if backend.slots > 1 else None
+            vr_path = _run_violation_rates(out / "violation_rates", quick, say, ex)
     findings = evaluate(studies, skipped)
-    vr_path = find_violation_rates(
-        violation_rates, out / "violation_rates", Path("results/violation_rates")
-    )
-    if vr_path is None and violation_rates is None and not only:
-        vr_path = _run_violation_rates(out / "violation_rates", quick, say)
     vr_fig = None
     vr_rows = None
     if vr_path is not None:

@@ -32,6 +32,7 @@ import dataclasses
 import json
 import time
 from collections.abc import Callable
+from concurrent.futures import Executor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -43,6 +44,7 @@ from ..observation.observe3d import DISTANCE_HORIZONS_NM, Observation3DConfig
 from ..pilots.base import Pilot
 from ..pilots.dynamic import DynamicLevelK, DynamicLevelKConfig
 from ..scenarios.random3d import (
+    Encounters3D,
     Random3DConfig,
     difficult_to_resolve,
     encounter_over,
@@ -121,8 +123,13 @@ def run_violation_rates(
     config: ViolationRatesConfig = ViolationRatesConfig(),
     pilots: dict[int, Pilot] | None = None,
     progress: Callable[[str], None] | None = print,
+    executor: Executor | None = None,
 ):
-    """Fly every pairing at every horizon; returns (summary rows, per-encounter columns, info)."""
+    """Fly every pairing at every horizon; returns (summary rows, per-encounter columns, info).
+
+    The classification of each horizon and each pairing x horizon are independent tasks, run
+    on ``executor`` (default: in this process) and gathered in their order: the tables are the
+    same whatever the executor (each pairing draws from its own seed)."""
     say = progress or (lambda s: None)
     pilots = default_pilots() if pilots is None else dict(pilots)
     geom = sample_geometry_3d(
@@ -130,98 +137,138 @@ def run_violation_rates(
         np.random.default_rng(np.random.SeedSequence(config.seed, spawn_key=(0,))),
         config.encounters,
     )
+    encs = [_encounters(geom, h_nm, config) for h_nm in config.horizons_nm]
+    # on an executor: the searches first (the longest tasks), then every pairing; in this
+    # process: each task when its result is read (the progress lines come as they finish)
+    task = _Deferred if executor is None else executor.submit
+    searches = [task(_classify, enc, config.classify) for enc in encs]
+    flights = [
+        [task(_fly, enc, hi, pi, name, pilots, config) for pi, name in enumerate(config.pairings)]
+        for hi, enc in enumerate(encs)
+    ]
     summary: list[dict] = []
     rows: dict[str, list] = {}
     timing: dict[str, float] = {}
     for hi, h_nm in enumerate(config.horizons_nm):
-        h = h_nm * NM
-        enc = place_encounters_3d(geom, h, config=config.encounters)
-        if config.vertical_rate_limit_fpm is not None:
-            enc.params = enc.params.replace(
-                vertical_rate_limit=fpm_to_ms(config.vertical_rate_limit_fpm)
-            )
-        if not config.flight_envelope:
-            enc.params = enc.params.replace(flight_envelope=False)
-        t0 = time.perf_counter()
-        difficult = difficult_to_resolve(enc) if config.classify else np.zeros(config.n, dtype=bool)
-        timing[f"classify_{h_nm:g}nm_s"] = time.perf_counter() - t0
+        difficult, timing[f"classify_{h_nm:g}nm_s"] = searches[hi].result()
         say(
             f"[violation-rates] {h_nm:g} nm: {difficult.sum()} of {config.n} encounters "
             f"difficult to resolve ({timing[f'classify_{h_nm:g}nm_s']:.1f} s)"
         )
-        lv_pilots = {k: p.with_horizon(h) for k, p in pilots.items()}
-        t_max = float(min(config.t_max, np.ceil(enc.t_end.max()) + 120.0))
-        for pi, name in enumerate(config.pairings):
-            k0, k1, dyn = PAIRINGS[name]
-            tr = enc.traffic.copy()
-            tr.level[:, 0], tr.level[:, 1] = k0, k1
-            hooks: list = []
-            dyn_hook = None
-            if dyn:
-                dyn_hook = DynamicLevelK(Observation3DConfig().replace(horizon=h), config.dynamic)
-                hooks.append(dyn_hook)
-            hooks.append(EncounterEnd(max(h, enc.params.standard.sep_h)))
-            rng = np.random.default_rng(np.random.SeedSequence(config.seed, spawn_key=(1, hi, pi)))
-            t0 = time.perf_counter()
-            res = run_episode(tr, enc.params, t_max=t_max, pilots=lv_pilots, rng=rng, hooks=hooks)
-            wall = time.perf_counter() - t0
-            m = res.metrics
-            viol = m["violations_manned_manned"] > 0
-            coll = m["collisions_manned_manned"] > 0
-            switches = (
-                dyn_hook.n_switches.sum(axis=1)
-                if dyn_hook is not None and dyn_hook.state is not None
-                else np.zeros(config.n, dtype=np.int64)
-            )
-            reg = ~difficult
-            summary.append(
-                {
-                    "pairing": name,
-                    "horizon_nm": h_nm,
-                    "n": config.n,
-                    "violations": int(viol.sum()),
-                    "violation_rate": float(viol.mean()),
-                    "difficult": int(difficult.sum()),
-                    "difficult_share": float(difficult.mean()),
-                    "violations_difficult": int((viol & difficult).sum()),
-                    "violation_rate_regular": float(viol[reg].mean())
-                    if reg.any()
-                    else float("nan"),
-                    "difficult_share_of_violations": (
-                        float((viol & difficult).sum() / viol.sum()) if viol.any() else float("nan")
-                    ),
-                    "collisions": int(coll.sum()),
-                    "collision_rate": float(coll.mean()),
-                    "median_min_h_m": float(np.nanmedian(m["min_h"])),
-                    "mean_switches": float(switches.mean()),
-                    "wall_time_s": wall,
-                }
-            )
-            vr = 100 * summary[-1]["violation_rate_regular"]
+        for name, future in zip(config.pairings, flights[hi], strict=True):
+            m, switches, wall = future.result()
+            summary.append(_summary_row(name, h_nm, m, switches, difficult, wall))
+            s = summary[-1]
             say(
                 f"[violation-rates] {h_nm:g} nm {name:10s} violations "
-                f"{100 * viol.mean():5.1f}% (regular {vr:5.1f}%)"
-                f"  collisions {100 * coll.mean():4.1f}%  ({wall:.1f} s)"
+                f"{100 * s['violation_rate']:5.1f}% "
+                f"(regular {100 * s['violation_rate_regular']:5.1f}%)"
+                f"  collisions {100 * s['collision_rate']:4.1f}%  ({wall:.1f} s)"
             )
             cols = {
                 "pairing": np.full(config.n, name),
                 "horizon_nm": np.full(config.n, h_nm),
                 "encounter": np.arange(config.n),
                 "difficult": difficult,
-                "violation": viol,
-                "collision": coll,
+                "violation": m["violations_manned_manned"] > 0,
+                "collision": m["collisions_manned_manned"] > 0,
                 "min_h": m["min_h"],
                 "t_min_h": m["t_min_h"],
                 "min_v_within_sep_h": m["min_v"],
                 "los_time": m["los_time_manned_manned"],
                 "switches": switches,
-                "t_start_rel_cpa": enc.t_start,
-                **enc.geometry.columns(),
+                "t_start_rel_cpa": encs[hi].t_start,
+                **encs[hi].geometry.columns(),
             }
             for k, v in cols.items():
                 rows.setdefault(k, []).append(np.asarray(v))
     per_encounter = {k: np.concatenate(v) for k, v in rows.items()}
     return summary, per_encounter, timing
+
+
+class _Deferred:
+    """A task run in this process when its ``result()`` is asked for."""
+
+    def __init__(self, fn: Callable, *args):
+        self.fn, self.args = fn, args
+
+    def result(self):
+        return self.fn(*self.args)
+
+
+def _encounters(geom, h_nm: float, config: ViolationRatesConfig) -> Encounters3D:
+    """The encounters of one distance horizon [nm], under the config's dynamics."""
+    enc = place_encounters_3d(geom, h_nm * NM, config=config.encounters)
+    if config.vertical_rate_limit_fpm is not None:
+        enc.params = enc.params.replace(
+            vertical_rate_limit=fpm_to_ms(config.vertical_rate_limit_fpm)
+        )
+    if not config.flight_envelope:
+        enc.params = enc.params.replace(flight_envelope=False)
+    return enc
+
+
+def _classify(enc: Encounters3D, classify: bool) -> tuple[np.ndarray, float]:
+    """(difficult (n,) bool, seconds): the difficult-to-resolve search of one horizon."""
+    t0 = time.perf_counter()
+    n = enc.traffic.shape[0]
+    difficult = difficult_to_resolve(enc) if classify else np.zeros(n, dtype=bool)
+    return difficult, time.perf_counter() - t0
+
+
+def _fly(enc: Encounters3D, hi: int, pi: int, name: str, pilots: dict[int, Pilot],
+         config: ViolationRatesConfig) -> tuple[dict, np.ndarray, float]:  # fmt: skip
+    """(metrics, dynamic switches per encounter, seconds) of pairing ``name`` (index ``pi``)
+    at horizon index ``hi``."""
+    h = config.horizons_nm[hi] * NM
+    k0, k1, dyn = PAIRINGS[name]
+    tr = enc.traffic.copy()
+    tr.level[:, 0], tr.level[:, 1] = k0, k1
+    hooks: list = []
+    dyn_hook = None
+    if dyn:
+        dyn_hook = DynamicLevelK(Observation3DConfig().replace(horizon=h), config.dynamic)
+        hooks.append(dyn_hook)
+    hooks.append(EncounterEnd(max(h, enc.params.standard.sep_h)))
+    rng = np.random.default_rng(np.random.SeedSequence(config.seed, spawn_key=(1, hi, pi)))
+    lv_pilots = {k: p.with_horizon(h) for k, p in pilots.items()}
+    t_max = float(min(config.t_max, np.ceil(enc.t_end.max()) + 120.0))
+    t0 = time.perf_counter()
+    res = run_episode(tr, enc.params, t_max=t_max, pilots=lv_pilots, rng=rng, hooks=hooks)
+    wall = time.perf_counter() - t0
+    switches = (
+        dyn_hook.n_switches.sum(axis=1)
+        if dyn_hook is not None and dyn_hook.state is not None
+        else np.zeros(tr.shape[0], dtype=np.int64)
+    )
+    return res.metrics, switches, wall
+
+
+def _summary_row(name: str, h_nm: float, m: dict, switches: np.ndarray, difficult: np.ndarray,
+                 wall: float) -> dict:  # fmt: skip
+    """One row of the table: pairing ``name`` at horizon ``h_nm`` [nm]."""
+    viol = m["violations_manned_manned"] > 0
+    coll = m["collisions_manned_manned"] > 0
+    reg = ~difficult
+    return {
+        "pairing": name,
+        "horizon_nm": h_nm,
+        "n": len(viol),
+        "violations": int(viol.sum()),
+        "violation_rate": float(viol.mean()),
+        "difficult": int(difficult.sum()),
+        "difficult_share": float(difficult.mean()),
+        "violations_difficult": int((viol & difficult).sum()),
+        "violation_rate_regular": float(viol[reg].mean()) if reg.any() else float("nan"),
+        "difficult_share_of_violations": (
+            float((viol & difficult).sum() / viol.sum()) if viol.any() else float("nan")
+        ),
+        "collisions": int(coll.sum()),
+        "collision_rate": float(coll.mean()),
+        "median_min_h_m": float(np.nanmedian(m["min_h"])),
+        "mean_switches": float(switches.mean()),
+        "wall_time_s": wall,
+    }
 
 
 def plot_violation_rates(path: str | Path, summary: list[dict]) -> Path:

@@ -1,0 +1,81 @@
+"""The violation-rates experiment as independent tasks: the same tables whatever runs them."""
+
+from __future__ import annotations
+
+from concurrent.futures import Executor, Future
+
+import numpy as np
+import pytest
+
+from hasim.cli import main
+from hasim.experiments.violation_rates import ViolationRatesConfig, run_violation_rates
+
+
+class ReversedExecutor(Executor):
+    """Holds every task until the first result is asked for, then runs them all, last
+    submitted first: a task that read state another left behind (a shared generator, a
+    pilot's cache) or results gathered in completion order would show."""
+
+    def __init__(self):
+        self.pending: list[tuple[Future, object, tuple]] = []
+
+    def submit(self, fn, /, *args, **kwargs) -> Future:
+        f = _Lazy(self)
+        self.pending.append((f, fn, args))
+        return f
+
+    def run_all(self) -> None:
+        todo, self.pending = self.pending[::-1], []
+        for f, fn, args in todo:
+            Future.set_result(f, fn(*args))
+
+
+class _Lazy(Future):
+    def __init__(self, ex: ReversedExecutor):
+        super().__init__()
+        self.ex = ex
+
+    def result(self, timeout=None):
+        if not self.done():
+            self.ex.run_all()
+        return super().result(timeout)
+
+
+def _strip(summary):
+    return [{k: v for k, v in r.items() if k != "wall_time_s"} for r in summary]
+
+
+def test_tasks_run_in_any_order_give_the_same_tables():
+    cfg = ViolationRatesConfig(
+        n=30, horizons_nm=(5.0, 10.0), pairings=("L1-L0", "dyn-L1-L1", "L2-L2"), seed=3
+    )
+    s1, p1, t1 = run_violation_rates(cfg, progress=None)
+    ex = ReversedExecutor()
+    s2, p2, t2 = run_violation_rates(cfg, progress=None, executor=ex)
+    assert _strip(s1) == _strip(s2)
+    assert p1.keys() == p2.keys()
+    for k in p1:
+        np.testing.assert_array_equal(p1[k], p2[k], err_msg=k)
+    assert set(t1) == set(t2) == {"classify_5nm_s", "classify_10nm_s"}
+    # the rows are where they belong: 6 pairing-horizons, in the config's order
+    assert [(r["pairing"], r["horizon_nm"]) for r in s2] == [
+        (p, h) for h in cfg.horizons_nm for p in cfg.pairings
+    ]
+    # and the pairings did fly differently (the comparison above is not between copies)
+    assert len({tuple(p2["min_h"][p2["pairing"] == p]) for p in cfg.pairings}) == 3
+
+
+@pytest.mark.slow
+def test_the_cli_table_is_the_same_on_two_worker_processes(tmp_path, capsys):
+    import pyarrow.parquet as pq
+
+    args = ["experiment", "violation-rates", "--n", "12", "--horizons", "7.5",
+            "--pairings", "L1-L1", "dyn-L2-L2", "--no-classify"]  # fmt: skip
+    assert main([*args, "--workers", "1", "--out", str(tmp_path / "w1")]) == 0
+    assert main([*args, "--workers", "2", "--out", str(tmp_path / "w2")]) == 0
+    a, b = (pq.read_table(tmp_path / d / "violation_rates.parquet").to_pandas()
+            for d in ("w1", "w2"))  # fmt: skip
+    assert a.drop(columns="wall_time_s").equals(b.drop(columns="wall_time_s"))  # NaN == NaN
+    ea, eb = (pq.read_table(tmp_path / d / "violation_rates_encounters.parquet").to_pandas()
+              for d in ("w1", "w2"))  # fmt: skip
+    assert len(ea) == 24 and ea.equals(eb)
