@@ -13,6 +13,7 @@ loop that alternates the two is :func:`hasim.step.decision_step`, which every ca
 
 from __future__ import annotations
 
+import operator
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -90,9 +91,7 @@ def _call_kernel(cache: EngineCache, args: tuple) -> None:
     soon as any record field or the recording array is another object."""
     cfg, ta, ma, rec = args[3:7]
     bound = (cfg, rec, *ta, *ma)
-    same = len(bound) == len(cache.bound) and all(
-        a is b for a, b in zip(bound, cache.bound, strict=True)
-    )
+    same = len(bound) == len(cache.bound) and all(map(operator.is_, bound, cache.bound))
     if same and cache.entry is not None:
         cache.entry(*args)
         return
