@@ -1,18 +1,18 @@
-"""Random 3D encounters (hasim.scenarios.random3d): geometry, determinism, difficulty search."""
+"""Random 3D encounters (hasim.scenarios.random3d): geometry, determinism; and the
+difficult-to-resolve search (hasim.scenarios.difficult3d)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
+from hasim.scenarios.difficult3d import TWO_DECISION_TREE, resolving_joint_sequences
 from hasim.scenarios.random3d import (
-    TWO_DECISION_TREE,
     Random3DConfig,
     encounter_over,
     encounter_params_3d,
     place_encounters_3d,
     random_encounters_3d,
-    resolving_joint_sequences,
     sample_geometry_3d,
 )
 from hasim.simulation import run_episode
@@ -154,7 +154,7 @@ def test_two_pass_difficult_search_equals_the_whole_tree():
     # the screen (5 repeated-action sequences) then the whole tree for the rest: the same
     # answer as the whole tree for every encounter, on a batch with both kinds and with
     # encounters that only sequences outside the screen resolve
-    from hasim.scenarios.random3d import classification_window, difficult_to_resolve
+    from hasim.scenarios.difficult3d import classification_window, difficult_to_resolve
 
     enc = random_encounters_3d(300, 12, horizon=7.5 * NM)
     window = classification_window(enc, 60.0)

@@ -18,7 +18,7 @@ An episode ends when the pair is past CPA and beyond max(D_h, 5 nm) horizontally
 episode's end, ``docs/algorithms.md`` §2.4) or at ``t_max``. A *violation* is a loss of the 5 nm /
 1000 ft separation at any step (metrics ``violations_manned_manned > 0``). Each encounter is
 classified once per horizon as *difficult to resolve* (no joint action sequence of the
-two-decision tree avoids a violation, :func:`~hasim.scenarios.random3d.difficult_to_resolve`);
+two-decision tree avoids a violation, :func:`~hasim.scenarios.difficult3d.difficult_to_resolve`);
 *regular* encounters are the others.
 
 Outputs (:func:`write_outputs`): ``violation_rates.csv`` and ``.parquet`` (one row per pairing x
@@ -43,10 +43,10 @@ from ..io.safe_write import save_figure, write_atomic, write_parquet, write_text
 from ..observation.observe3d import DISTANCE_HORIZONS_NM, Observation3DConfig
 from ..pilots.base import Pilot
 from ..pilots.dynamic import DynamicLevelK, DynamicLevelKConfig
+from ..scenarios.difficult3d import difficult_to_resolve
 from ..scenarios.random3d import (
     Encounters3D,
     Random3DConfig,
-    difficult_to_resolve,
     encounter_over,
     place_encounters_3d,
     sample_geometry_3d,

@@ -1,0 +1,152 @@
+"""Difficult-to-resolve 3D encounters (thesis Fig. 3.5: "the initial conditions of the
+encounters do not permit any type of pilot action to avoid a separation violation").
+
+:func:`difficult_to_resolve` searches the tree of both pilots' first two decisions. Each pilot
+picks any of the 5 actions at t = 0 and again at t = 5 s and then holds (HOLD keeps the last
+command): 25 sequences per pilot (e.g. left-left = 90 deg turn, up-right = climb and turn), 625
+joint sequences per encounter.
+An encounter is difficult when all 625 lose separation within its classification window (start
+until the straight-line pair is past CPA and beyond max(D_h, 5 nm) horizontally, plus
+``margin`` = 60 s). The aircraft do not interact, so each aircraft's 25 trajectories are flown
+once through the engine (batched) and the 625 pairs are checked afterwards (numba).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from numba import njit
+
+from ..actions import HOLD, LEFT, PITCH_DOWN, PITCH_UP, RIGHT
+from ..engine import EngineCache, Recorder
+from ..geometry import SeparationStandard
+from ..params import EngineParams
+from ..step import SimState, decision_step
+from ..traffic import Traffic
+from .random3d import Encounters3D
+
+ACTIONS = (LEFT, HOLD, RIGHT, PITCH_UP, PITCH_DOWN)
+TWO_DECISION_TREE = np.array([(a, b) for a in ACTIONS for b in ACTIONS], dtype=np.int8)
+"""(25, 2): every pilot's action at the first two decisions (then HOLD)."""
+
+
+@njit(cache=True)
+def _count_resolving(rec, n_seq, t_last, sep_h, sep_v, stop_at_first):
+    """rec (T, E*S, 2, 3) positions; per encounter e count (s0, s1) pairs without LoS."""
+    E = rec.shape[1] // n_seq
+    out = np.zeros(E, dtype=np.int64)
+    sh2 = sep_h * sep_h
+    for e in range(E):
+        T = min(t_last[e], rec.shape[0] - 1)
+        for s0 in range(n_seq):
+            a = e * n_seq + s0
+            for s1 in range(n_seq):
+                c = e * n_seq + s1
+                clear = True
+                for t in range(T + 1):
+                    dx = rec[t, c, 1, 0] - rec[t, a, 0, 0]
+                    dy = rec[t, c, 1, 1] - rec[t, a, 0, 1]
+                    if dx * dx + dy * dy < sh2 and abs(rec[t, c, 1, 2] - rec[t, a, 0, 2]) < sep_v:
+                        clear = False
+                        break
+                if clear:
+                    out[e] += 1
+                    if stop_at_first:
+                        break
+            if stop_at_first and out[e] > 0:
+                break
+    return out
+
+
+def _repeat(tr: Traffic, k: int) -> Traffic:
+    """Each episode repeated k times consecutively along B."""
+    kw = {
+        f.name: (
+            np.repeat(getattr(tr, f.name), k, axis=0)
+            if isinstance(getattr(tr, f.name), np.ndarray)
+            else getattr(tr, f.name)
+        )
+        for f in dataclasses.fields(Traffic)
+    }
+    return Traffic(**kw)
+
+
+def resolving_joint_sequences(
+    traffic: Traffic,
+    params: EngineParams,
+    t_window: np.ndarray,
+    tree: np.ndarray = TWO_DECISION_TREE,
+    chunk: int = 200,
+    count_all: bool = False,
+) -> np.ndarray:
+    """(B,) number of joint action sequences (tree x tree) of the two pilots that fly the whole
+    window [0, t_window] s without loss of separation (``count_all=False``: stop at the first,
+    so the result is 0 or 1).
+
+    ``tree`` (S, D) holds each pilot's actions at the first D decisions (every
+    ``params.decision_period``); afterwards they hold. Two-aircraft episodes only.
+    """
+    B, N = traffic.shape
+    if N != 2:
+        raise ValueError(f"difficult-to-resolve search needs 2 aircraft per episode; got {N}")
+    tree = np.asarray(tree, dtype=np.int8)
+    S, depth = tree.shape
+    std: SeparationStandard = params.standard
+    t_last = np.ceil(np.asarray(t_window, dtype=float) / params.dt).astype(np.int64)
+    k = params.steps_per_decision
+    out = np.zeros(B, dtype=np.int64)
+    order = np.argsort(t_last, kind="stable")  # chunks of similar length waste fewer steps
+    for lo in range(0, B, chunk):
+        idx = order[lo : lo + chunk]
+        T = int(t_last[idx].max())
+        state = SimState.start(_repeat(traffic.select(idx), S))
+        state.engine = EngineCache(metrics=False)  # positions are all the search reads
+        state.recorder = Recorder.for_duration(
+            state.traffic, T * params.dt, params.dt, 1, positions_only=True, filled=False
+        )  # the loop below runs all T steps: the kernel writes every sample
+        seq = np.tile(tree, (len(idx), 1))  # row e*S + s -> sequence s, for both aircraft
+        step = 0
+        for d in range(depth + 1):
+            commands = []
+            if d < depth and step < T:
+                mask = state.traffic.active.copy()
+                commands = [(mask, np.stack([seq[:, d], seq[:, d]], axis=1)[mask])]
+            n = max(min(k if d < depth else T - step, T - step), 0)
+            decision_step(state, params, commands, n)
+            step += n
+        rec = state.recorder.data
+        out[idx] = _count_resolving(rec, S, t_last[idx], std.sep_h, std.sep_v, not count_all)
+    return out
+
+
+def classification_window(enc: Encounters3D, margin: float = 60.0) -> np.ndarray:
+    """(B,) s: the window searched by :func:`difficult_to_resolve` (straight-line end + margin)."""
+    return enc.t_end + margin
+
+
+def difficult_to_resolve(
+    enc: Encounters3D, tree: np.ndarray = TWO_DECISION_TREE, margin: float = 60.0, chunk: int = 200
+) -> np.ndarray:
+    """(B,) bool: no joint sequence of the two-decision tree avoids a loss of separation.
+
+    Searched in two passes with the same answer as one: first only the sequences that repeat
+    one action (5 of the 25, joined pairwise: most regular encounters are resolved by one of
+    those 25 joint sequences), then the whole tree for the encounters still unresolved. The
+    trajectories of one episode do not depend on the others in its batch.
+    """
+    window = classification_window(enc, margin)
+    tree = np.asarray(tree, dtype=np.int8)
+    screen = tree[(tree == tree[:, :1]).all(axis=1)]
+    todo = np.arange(enc.traffic.shape[0])
+    if 0 < len(screen) < len(tree):
+        wide = chunk * len(tree) // len(screen)  # the same episodes per batch
+        n = resolving_joint_sequences(enc.traffic, enc.params, window, screen, wide)
+        todo = np.nonzero(n == 0)[0]
+    difficult = np.zeros(enc.traffic.shape[0], dtype=bool)
+    if len(todo):
+        n = resolving_joint_sequences(
+            enc.traffic.select(todo), enc.params, window[todo], tree, chunk
+        )
+        difficult[todo] = n == 0
+    return difficult
