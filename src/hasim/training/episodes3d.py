@@ -49,7 +49,7 @@ from ..step import SimState, decision_step
 from ..units import NM
 
 if TYPE_CHECKING:
-    from .train3d import Train3DConfig
+    from .config3d import Train3DConfig
 
 
 @dataclass
