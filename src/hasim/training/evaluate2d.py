@@ -33,7 +33,9 @@ from ..simulation import run_episode
 from ..step import SimState, decision_step
 from ..traffic import make_traffic, velocity
 from ..units import KT
-from .train2d import IN_VIEW, ScenarioMix, encounters
+from .config2d import ScenarioMix
+from .episodes2d import encounters
+from .train2d import IN_VIEW
 
 HELD_OUT_SEED = 987_654_321
 """Generator seed of the held-out encounters (training runs use their seed, 0 by default)."""
