@@ -75,7 +75,8 @@ class AirspaceConfig(_Model):
 
 
 class TrafficSource(_Model):
-    """Build the manned traffic (and random UAS) from real ADS-B data, see airspace.py."""
+    """Build the manned traffic (and random UAS) from real ADS-B data
+    (:mod:`hasim.scenarios.airspace`)."""
 
     source: str = Field(
         default="switzerland",
