@@ -25,7 +25,7 @@ import hasim.engine as engine
 import hasim.simulation as simulation
 import hasim.step as step
 from hasim.observation import fused3d
-from hasim.pilots import dynamic, nfq, nfq_lookup
+from hasim.pilots import dynamic, nfq, nfq_table
 
 PARTS = [  # (label, the module or class whose attribute the loop calls, its name)
     ("pilot_commands", simulation, "pilot_commands"),
@@ -33,7 +33,7 @@ PARTS = [  # (label, the module or class whose attribute the loop calls, its nam
     ("    codes_and_blocked", fused3d.CompiledObservation3D, "codes_and_blocked"),
     ("      fused kernel", fused3d, "_codes_blocked_kernel"),
     ("    sighting", fused3d.CompiledObservation3D, "sighting"),
-    ("    table lookups", nfq_lookup.TableStack, "actions"),
+    ("    table lookups", nfq_table.NFQTable, "actions"),
     ("dynamic level-k", dynamic.DynamicLevelK, "__call__"),
     ("  detection kernel", dynamic.kernel, "observe_and_project"),
     ("  decision kernel", dynamic.kernel, "decide_and_release"),

@@ -10,9 +10,7 @@ observation code, the greedy action and, for a temperature T, the cumulative sof
 that ``act`` would compute. :meth:`NFQTable.actions` then reproduces ``act``: the argmax (first
 maximum), or one uniform draw per pilot compared against the same cumulative weights, and the
 ``when_clear`` rule (:func:`clear_sky_actions`). Codes the kernel never produces hold the
-invalid action -1, which :func:`~hasim.actions.apply_actions` rejects. The pilots' decisions
-take the same lookups compiled, for all the levels of one pass at once
-(:mod:`hasim.pilots.nfq_lookup`); :meth:`NFQTable.actions` is its numpy reference.
+invalid action -1, which :func:`~hasim.actions.apply_actions` rejects.
 
 Exact by construction up to one caveat of the reference itself: numpy's matrix product (BLAS)
 may round a row's Q values differently depending on which other rows share its batch (by up to
