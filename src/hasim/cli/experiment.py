@@ -129,8 +129,7 @@ def run_violation_rates(args) -> int:
     )
     t0 = time.perf_counter()
     with open_executor(args.workers) as backend:
-        ex = backend.executor if backend.slots > 1 else None  # in-process: progress as it goes
-        summary, per_enc, timing = run_violation_rates(cfg, executor=ex)
+        summary, per_enc, timing = run_violation_rates(cfg, executor=backend.executor)
     wall = time.perf_counter() - t0
     info = {
         "config": cfg.to_dict(),

@@ -173,8 +173,7 @@ def reproduce(
             violation_rates, out / "violation_rates", Path("results/violation_rates")
         )
         if vr_path is None and violation_rates is None and not only:
-            ex = backend.executor if backend.slots > 1 else None
-            vr_path = _run_violation_rates(out / "violation_rates", quick, say, ex)
+            vr_path = _run_violation_rates(out / "violation_rates", quick, say, backend.executor)
     findings = evaluate(studies, skipped)
     vr_fig = None
     vr_rows = None

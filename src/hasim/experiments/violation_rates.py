@@ -54,6 +54,7 @@ from ..scenarios.random3d import (
 from ..simulation import run_episode
 from ..traffic import Traffic
 from ..units import NM, fpm_to_ms
+from .executors import InlineExecutor
 
 # name -> (level of aircraft 0, level of aircraft 1, dynamic)
 PAIRINGS: dict[str, tuple[int, int, bool]] = {
@@ -139,8 +140,10 @@ def run_violation_rates(
     )
     encs = [_encounters(geom, h_nm, config) for h_nm in config.horizons_nm]
     # on an executor: the searches first (the longest tasks), then every pairing; in this
-    # process: each task when its result is read (the progress lines come as they finish)
-    task = _Deferred if executor is None else executor.submit
+    # process (None, or the in-process executor, which would run each task at submission):
+    # each task when its result is read, so the progress lines come as they finish
+    inline = executor is None or isinstance(executor, InlineExecutor)
+    task = _Deferred if inline else executor.submit
     searches = [task(_classify, enc, config.classify) for enc in encs]
     flights = [
         [task(_fly, enc, hi, pi, name, pilots, config) for pi, name in enumerate(config.pairings)]
