@@ -34,308 +34,64 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
-import math
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import (
-    AfterValidator,
-    BaseModel,
-    ConfigDict,
-    Field,
-    ValidationError,
-    model_validator,
-)
+from pydantic import Field, ValidationError, model_validator
 
 from ..io.bounded import InputError, load_yaml, read_text, shorten
 from ..io.names import NAME_PATTERN
-from ..params import SAAParams
-from ..units import fpm_to_ms, km_to_m, nm_to_m
+from ..units import km_to_m
+from .base_scenarios import (
+    _UNUSED,
+    FRAMEWORK,
+    AirspaceScenario,
+    Crowded2DScenario,
+    Encounter2DScenario,
+    Encounter3DScenario,
+    FileScenario,
+    ScenarioSpec,
+)
+from .cell_params import (
+    CELL_COLUMNS,
+    Axes,
+    CellParams,
+    Count,
+    FigureFamily,
+    Positive,
+    _Model,
+)
+
+__all__ = [
+    "CELL_COLUMNS",
+    "FRAMEWORK",
+    "AdaptiveSpec",
+    "AirspaceScenario",
+    "Axes",
+    "Cell",
+    "CellParams",
+    "Crowded2DScenario",
+    "Encounter2DScenario",
+    "Encounter3DScenario",
+    "Experiment",
+    "ExperimentFileError",
+    "ExperimentSpec",
+    "FileScenario",
+    "PilotSpec",
+    "QuickVariant",
+    "box_m",
+    "load_experiment",
+    "resolve_relative",
+    "shipped_studies",
+    "studies_dir",
+    "validate_data",
+]
 
 
 class ExperimentFileError(ValueError):
     """An experiment file that cannot run; the message names the file, key and value."""
-
-
-# ---------------------------------------------------------------------------------------------
-# value types
-# ---------------------------------------------------------------------------------------------
-
-
-def _check_shares(v: list[float]) -> list[float]:
-    if abs(math.fsum(v) - 1.0) > 1e-6:
-        raise ValueError(f"level shares must sum to 1 (got sum {math.fsum(v):g})")
-    return v
-
-
-def _check_range(v: list[float]) -> list[float]:
-    if v[0] > v[1]:
-        raise ValueError(f"range [min, max] must have min <= max (got {v})")
-    return v
-
-
-Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
-NonNegative = Annotated[float, Field(ge=0, allow_inf_nan=False)]
-Count = Annotated[int, Field(ge=1)]
-Shares = Annotated[
-    list[Annotated[float, Field(ge=0, le=1, allow_inf_nan=False)]],
-    Field(min_length=1, max_length=3),
-    AfterValidator(_check_shares),
-]
-Range = Annotated[list[Positive], Field(min_length=2, max_length=2), AfterValidator(_check_range)]
-Box = Annotated[list[Positive], Field(min_length=2, max_length=2)]
-SAAMethod = Literal["none", "saa1", "saa2"]
-Responsibility = Literal["manned", "uas", "shared"]
-FigureFamily = Literal[
-    "reward_ratio", "reward_ratio_single", "saa_horizons", "n_uas", "responsibility"
-]
-
-
-class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
-
-
-# ---------------------------------------------------------------------------------------------
-# the parameters of one cell, and the axes that vary them
-# ---------------------------------------------------------------------------------------------
-
-
-class CellParams(_Model):
-    """One point of a sweep (aviation units). ``None`` = the scenario's or policy's default."""
-
-    saa: SAAMethod = "saa1"
-    saa2_mode: Literal["geometric", "literal"] = "geometric"
-    time_horizon_s: Positive = 60.0
-    """SAA time horizon: look-ahead of the UAS conflict detection [s]."""
-    scan_radius_nm: Positive = 10.0
-    """SAA distance horizon: intruders farther than this are ignored [nm]."""
-    responsibility: Responsibility = "shared"
-    n_manned: Count | None = None
-    """Manned aircraft in the airspace (the traffic density); None = the scenario's."""
-    n_uas: Count | None = None
-    """UAS in the airspace; None = the scenario's."""
-    level_shares: Shares = Field(default_factory=lambda: [0.1, 0.6, 0.3])
-    """Share of level-0, level-1, level-2 pilots among the manned aircraft (sums to 1)."""
-    reward_ratio: Positive | None = None
-    """r = (w1+w2+w3)/(w4+w5+w6) of the pilots' reward: selects policies trained at that r."""
-    pilot_horizon_nm: Positive | None = None
-    """Pilots' distance horizon (2D: outer observation ring; 3D: observation radius) [nm]."""
-    vertical_rate_limit_fpm: Positive | None = None
-    """3D vertical authority: cap on every manned aircraft's climb and descent rate [ft/min];
-    None = each aircraft's own performance envelope."""
-
-    # -- SI ------------------------------------------------------------------------------------
-    def saa_params(self, base: SAAParams | None = None) -> SAAParams:
-        """The UAS sense-and-avoid settings of this cell, SI."""
-        base = base or SAAParams()
-        return SAAParams(
-            method=self.saa,
-            saa2_mode=self.saa2_mode,
-            time_horizon=float(self.time_horizon_s),
-            scan_radius=float(nm_to_m(self.scan_radius_nm)),
-            R=base.R,
-            vertical_scale=base.vertical_scale,
-        )
-
-    @property
-    def vertical_rate_limit(self) -> float | None:
-        """The vertical-rate cap [m/s], or None."""
-        v = self.vertical_rate_limit_fpm
-        return None if v is None else float(fpm_to_ms(v))
-
-    @property
-    def pilot_horizon(self) -> float | None:
-        """Pilot distance horizon [m], or None."""
-        return None if self.pilot_horizon_nm is None else float(nm_to_m(self.pilot_horizon_nm))
-
-    def columns_si(self) -> dict[str, Any]:
-        """The cell's parameters as result-table columns: SI values, SI names."""
-        return {
-            "saa": self.saa,
-            "saa2_mode": self.saa2_mode,
-            "time_horizon": float(self.time_horizon_s),
-            "scan_radius": float(nm_to_m(self.scan_radius_nm)),
-            "responsibility": self.responsibility,
-            "n_manned": self.n_manned,
-            "n_uas": self.n_uas,
-            "level_shares": "/".join(f"{s:g}" for s in self.level_shares),
-            "reward_ratio": self.reward_ratio,
-            "pilot_horizon": self.pilot_horizon,
-            "vertical_rate_limit": self.vertical_rate_limit,
-        }
-
-
-# SI result column of each cell parameter, with its unit and the display conversion
-CELL_COLUMNS = {
-    "saa": ("saa", ""),
-    "saa2_mode": ("saa2_mode", ""),
-    "time_horizon_s": ("time_horizon", "s"),
-    "scan_radius_nm": ("scan_radius", "m"),
-    "responsibility": ("responsibility", ""),
-    "n_manned": ("n_manned", ""),
-    "n_uas": ("n_uas", ""),
-    "level_shares": ("level_shares", ""),
-    "reward_ratio": ("reward_ratio", ""),
-    "pilot_horizon_nm": ("pilot_horizon", "m"),
-    "vertical_rate_limit_fpm": ("vertical_rate_limit", "m/s"),
-}
-
-
-def _distinct(v: list | None) -> list | None:
-    if v is not None:
-        seen = [json.dumps(x) for x in v]
-        dup = sorted({s for s in seen if seen.count(s) > 1})
-        if dup:
-            raise ValueError(f"axis values must be distinct; repeated: {', '.join(dup)}")
-    return v
-
-
-def _axis(t):
-    return Annotated[list[t] | None, Field(min_length=1), AfterValidator(_distinct)]
-
-
-class Axes(_Model):
-    """Values to sweep, one list per parameter of :class:`CellParams` (same units)."""
-
-    reward_ratio: _axis(Positive) = None
-    n_manned: _axis(Count) = None
-    saa: _axis(SAAMethod) = None
-    saa2_mode: _axis(Literal["geometric", "literal"]) = None
-    time_horizon_s: _axis(Positive) = None
-    scan_radius_nm: _axis(Positive) = None
-    responsibility: _axis(Responsibility) = None
-    n_uas: _axis(Count) = None
-    level_shares: _axis(Shares) = None
-    pilot_horizon_nm: _axis(Positive) = None
-    vertical_rate_limit_fpm: _axis(Positive) = None
-
-    def given(self) -> dict[str, list]:
-        """The swept parameters in grid order (this class's field order)."""
-        return {
-            k: getattr(self, k) for k in type(self).model_fields if getattr(self, k) is not None
-        }
-
-
-# ---------------------------------------------------------------------------------------------
-# base scenarios (the factories live in hasim.experiments.batches, imported lazily)
-# ---------------------------------------------------------------------------------------------
-
-
-class Encounter2DScenario(_Model):
-    """Random 2D UAS-manned single encounters on the thesis 2.4.1 geometry.
-
-    Each episode draws an approach angle (relative heading, 180 = head-on), a manned speed
-    and a closest-approach offset uniformly from the given ranges; both aircraft start
-    ``t_detect_s`` before the predicted loss of 5 nm separation, in a ``box_km`` box.
-    """
-
-    base: Literal["encounter_2d"]
-    approach_angle_deg: Range = Field(default_factory=lambda: [45.0, 180.0])
-    manned_speed_kt: Range = Field(default_factory=lambda: [150.0, 550.0])
-    uas_speed_kt: Positive = 340.0
-    miss_max_nm: Annotated[float, Field(ge=0, lt=5, allow_inf_nan=False)] = 2.5
-    """Closest-approach offsets are uniform in [-miss_max, miss_max] [nm] (< 5 nm)."""
-    t_detect_s: Positive = 20.0
-    box_km: Box = Field(default_factory=lambda: [100.0, 50.0])
-    duration_s: Positive | None = None
-    """Episode length t_max [s]; None = 1.5 x the longest straight crossing."""
-
-    @model_validator(mode="after")
-    def _angles(self):
-        lo, hi = self.approach_angle_deg
-        if hi > 180.0:
-            raise ValueError(f"approach_angle_deg must lie in (0, 180]; got {[lo, hi]}")
-        return self
-
-
-class Crowded2DScenario(_Model):
-    """The synthetic crowded 2D airspace of thesis 2.2 (:mod:`hasim.scenarios.crowded2d`)."""
-
-    base: Literal["crowded_2d"]
-    n_manned: Count = 180
-    n_uas: Count = 1
-    n_waypoints: Annotated[int, Field(ge=1, le=20)] = 5
-    box_km: Box = Field(default_factory=lambda: [600.0, 300.0])
-    manned_speed_kt: Range = Field(default_factory=lambda: [150.0, 550.0])
-    uas_speed_kt: Positive = 340.0
-    inflow: bool = True
-    """Manned aircraft enter at the walls at the rate that keeps the density steady
-    (:mod:`hasim.scenarios.crowded2d`); false: the initial aircraft only (the box empties)."""
-    duration_s: Positive | None = None
-    """Episode length t_max [s]; None = the builder's (1.3 x the UAS plan at cruise speed)."""
-
-
-class AirspaceScenario(_Model):
-    """Crowded airspaces from real ADS-B traffic (:mod:`hasim.scenarios.airspace`): 2D 180
-    manned + 1 UAS, 3D 188 manned + 3 UAS in 600 km x 300 km (x 45,000 ft) by default."""
-
-    base: Literal["airspace_2d", "airspace_3d"]
-    source: str = "switzerland"
-    """Traffic sample shipped with hasim ('switzerland', 'quickstart') or an ADS-B file path."""
-    pool: Literal["perflight", "snapshot"] = "perflight"
-    n_manned: Count | None = None
-    n_uas: Count | None = None
-    uas_waypoints: Count = 3
-    duration_s: Positive = 3600.0
-    """Episode length t_max [s]."""
-
-
-class Encounter3DScenario(_Model):
-    """Random 3D manned-manned encounters on a collision path (:mod:`hasim.scenarios.random3d`),
-    started 20 s before the pilots' distance horizon (default 10 nm) is entered."""
-
-    base: Literal["encounter_3d"]
-    duration_s: Positive | None = None
-    """Episode length t_max [s]; None = until every pair is past CPA (+ 120 s)."""
-
-
-class FileScenario(_Model):
-    """A scenario file (:mod:`hasim.scenarios.config`); ``path`` relative to the experiment.
-
-    Each episode rebuilds the file with the cell's SAA, responsibility and level mix and a
-    fresh seed (so real-traffic geometry and pilot levels vary between repetitions)."""
-
-    base: Literal["file"]
-    path: str
-    framework: Literal["2d", "3d"]
-    duration_s: Positive | None = None
-    """Episode length t_max [s]; None = the file's t_max_s."""
-
-
-ScenarioSpec = Annotated[
-    Encounter2DScenario | Crowded2DScenario | AirspaceScenario | Encounter3DScenario | FileScenario,
-    Field(discriminator="base"),
-]
-
-FRAMEWORK = {
-    "encounter_2d": "2d",
-    "crowded_2d": "2d",
-    "airspace_2d": "2d",
-    "airspace_3d": "3d",
-    "encounter_3d": "3d",
-}
-
-# cell parameters a base scenario cannot vary (an axis over them would be silently ignored)
-_NO_VERTICAL = "it is 2D (no vertical motion)"
-_UNUSED = {
-    "encounter_2d": {
-        "n_manned": "it has exactly one manned aircraft",
-        "n_uas": "it has exactly one UAS",
-        "vertical_rate_limit_fpm": _NO_VERTICAL,
-    },
-    "crowded_2d": {"vertical_rate_limit_fpm": _NO_VERTICAL},
-    "airspace_2d": {"vertical_rate_limit_fpm": _NO_VERTICAL},
-    "encounter_3d": {
-        "n_manned": "it has exactly two manned aircraft",
-        "n_uas": "it has no UAS",
-        "saa": "it has no UAS",
-        "time_horizon_s": "it has no UAS",
-        "scan_radius_nm": "it has no UAS",
-        "saa2_mode": "it has no UAS",
-    },
-}
 
 
 class PilotSpec(_Model):
