@@ -146,7 +146,8 @@ def _up_to_date(stem, cfg, opponent_npz) -> bool:
     current ``opponent_npz``)."""
     import json
 
-    from ..training.runner import pair_paths, sha256
+    from ..io.npz_pair import pair_paths
+    from ..training.runner import sha256
 
     npz, js = pair_paths(stem)
     if not (npz.is_file() and js.is_file()):

@@ -368,7 +368,9 @@ class TrainResult:
     converged: bool = False
 
 
-def _plateau(means: list[float], window: int, tol: float) -> bool:
+def plateaued(means: list[float], window: int, tol: float) -> bool:
+    """The mean of the last ``window`` values is within ``tol`` (relative, at least 1 absolute)
+    of the mean of the ``window`` before them; False with fewer than 2 x ``window`` values."""
     if len(means) < 2 * window:
         return False
     new, old = np.mean(means[-window:]), np.mean(means[-2 * window : -window])
@@ -430,7 +432,7 @@ def train(
                 config.converge_below_epsilon is None
                 or config.epsilon_at(it - 1) <= config.converge_below_epsilon
             )
-            and _plateau(means, config.reward_window, config.reward_plateau_tol)
+            and plateaued(means, config.reward_window, config.reward_plateau_tol)
         ):
             result.converged = True
             break

@@ -39,9 +39,9 @@ import numba
 import numpy as np
 
 from ..io.bounded import CorruptFileError, reject_constant
-from ..io.safe_write import write_group
+from ..io.npz_pair import pair_paths, write_pair
 
-__all__ = ["ACTIVATIONS", "FORMAT", "FORMAT_VERSION", "MLP", "MLPFormatError", "sidecar_paths"]
+__all__ = ["ACTIVATIONS", "FORMAT", "FORMAT_VERSION", "MLP", "MLPFormatError"]
 
 FORMAT = "hasim.mlp"
 FORMAT_VERSION = 1
@@ -67,13 +67,6 @@ def _activate(z: np.ndarray, name: str) -> np.ndarray:
     if name == "relu":
         return np.maximum(z, 0.0, out=z)
     return z
-
-
-def sidecar_paths(path: str | Path) -> tuple[Path, Path]:
-    """``(npz, json)`` paths for a model stored at ``path`` (given with or without a suffix)."""
-    p = Path(path)
-    stem = p.with_suffix("") if p.suffix in (".npz", ".json") else p
-    return stem.with_name(stem.name + ".npz"), stem.with_name(stem.name + ".json")
 
 
 @dataclass(frozen=True, eq=False)
@@ -206,7 +199,6 @@ class MLP:
     # ------------------------------------------------------------------ persistence
     def save(self, path: str | Path) -> tuple[Path, Path]:
         """Write ``<stem>.npz`` and ``<stem>.json``; returns both paths."""
-        npz, js = sidecar_paths(path)
         arrays = {f"W{i}": w for i, w in enumerate(self.weights)}
         arrays |= {f"b{i}": b for i, b in enumerate(self.biases)}
         meta = {
@@ -218,16 +210,12 @@ class MLP:
             "output_scale": self.output_scale,
             "metadata": dict(self.metadata),
         }
-        text = json.dumps(meta, indent=1, allow_nan=False)
-        write_group(
-            [(npz, lambda fh: np.savez(fh, **arrays)), (js, lambda fh: fh.write(text.encode()))]
-        )
-        return npz, js
+        return write_pair(path, arrays, meta, indent=1, allow_nan=False)
 
     @classmethod
     def load(cls, path: str | Path) -> MLP:
         """Load a model saved by :meth:`save`; raises :class:`MLPFormatError` on bad files."""
-        npz, js = sidecar_paths(path)
+        npz, js = pair_paths(path)
         for p in (npz, js):
             if not p.is_file():
                 raise MLPFormatError(f"{p}: file not found")

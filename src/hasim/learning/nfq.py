@@ -37,8 +37,8 @@ import torch
 from torch import nn
 
 from hasim import __version__
-from hasim.io.safe_write import write_group
-from hasim.learning.mlp import MLP, sidecar_paths
+from hasim.io.npz_pair import pair_paths, read_pair, write_pair
+from hasim.learning.mlp import MLP
 
 CHECKPOINT_FORMAT = "hasim.nfq-checkpoint"
 
@@ -361,8 +361,8 @@ def train(
     net: nn.Sequential | None = None
     curve: dict[str, list] = {k: [] for k in ("reward", "length", "epsilon", "loss", "buffer")}
     converged = False
-    ckpt = sidecar_paths(checkpoint_path) if checkpoint_path is not None else None
-    if ckpt is not None and resume and ckpt[1].is_file():
+    ckpt = checkpoint_path
+    if ckpt is not None and resume and pair_paths(ckpt)[1].is_file():
         net, curve, converged = _load_checkpoint(ckpt, config, seed, rng, buffer, codes.shape[1])
     t0 = time.perf_counter()
     mlp = export_mlp(net, config) if net is not None else None
@@ -435,7 +435,7 @@ def train(
 
 
 def _save_checkpoint(
-    paths: tuple[Path, Path],
+    stem: str | Path,
     config: NFQConfig,
     seed: int,
     rng: np.random.Generator,
@@ -444,9 +444,7 @@ def _save_checkpoint(
     curve: dict[str, list],
     converged: bool,
 ) -> None:
-    """Atomically write ``.npz`` (weights, buffer) then ``.json`` (everything else)."""
-    npz, js = paths
-    npz.parent.mkdir(parents=True, exist_ok=True)
+    """Atomically write ``STEM.npz`` (weights, buffer) and ``STEM.json`` (everything else)."""
     episode = len(curve["reward"])
     arrays = {f"net/{k}": v.detach().numpy() for k, v in net.state_dict().items()}
     arrays |= {f"buffer/{k}": v for k, v in buffer.arrays().items()}
@@ -463,16 +461,11 @@ def _save_checkpoint(
         "curve": curve,
         "converged": converged,
     }
-    write_group(
-        [
-            (npz, lambda f: np.savez(f, **arrays)),
-            (js, lambda f: f.write(json.dumps(meta).encode())),
-        ]
-    )
+    write_pair(stem, arrays, meta)
 
 
 def _load_checkpoint(
-    paths: tuple[Path, Path],
+    stem: str | Path,
     config: NFQConfig,
     seed: int,
     rng: np.random.Generator,
@@ -480,13 +473,8 @@ def _load_checkpoint(
     code_dim: int,
 ):
     """Restore rng and buffer in place; return (net, curve, converged)."""
-    npz, js = paths
-    try:
-        meta = json.loads(js.read_text())
-        with np.load(npz, allow_pickle=False) as f:
-            arrays = {k: f[k] for k in f.files}
-    except Exception as exc:
-        raise ValueError(f"{js}/{npz}: unreadable NFQ checkpoint ({exc})") from exc
+    npz, js = pair_paths(stem)
+    arrays, meta = read_pair(stem, "NFQ checkpoint")
     for key in ("format", "config", "seed", "episode", "rng_state", "buffer_ptr", "curve"):
         if key not in meta:
             raise ValueError(f"{js}: missing field {key!r}")

@@ -23,7 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..learning.mlp import MLP, sidecar_paths
+from ..io.npz_pair import pair_paths
+from ..learning.mlp import MLP
 from ..observation.fused3d import CompiledObservation3D, Sighting
 from ..observation.observe3d import ACTION_CODES, N_OBS, Observation3DConfig, observe_3d
 from ..observation.proximity import resume_conflicts
@@ -226,7 +227,7 @@ class NFQPilot(Pilot):
     def shipped(cls, level: int, **kw) -> NFQPilot:
         """The shipped level-``level`` network; a clear error if it was not trained/shipped."""
         stem = shipped_network_path(level)
-        npz, js = sidecar_paths(stem)
+        npz, js = pair_paths(stem)
         if not (npz.is_file() and js.is_file()):
             raise FileNotFoundError(
                 f"3D level-{level} network not found ({npz} / {js}); train it with: {REGENERATE}"

@@ -24,7 +24,6 @@ previous pair.
 from __future__ import annotations
 
 import hashlib
-import json
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -34,7 +33,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from .. import __version__
-from ..io.safe_write import write_group
+from ..io.npz_pair import pair_paths, read_pair, write_pair
 from ..pilots.base import Pilot
 from ..pilots.registry import shipped_stem
 from .interrupt import StopRequest
@@ -114,43 +113,8 @@ def checkpoint_stem(out_dir: str | Path, framework: str, level: int, suffix: str
     return Path(out_dir) / f"{framework}_level{level}{suffix}.checkpoint"
 
 
-def pair_paths(stem: str | Path) -> tuple[Path, Path]:
-    """(``STEM.npz``, ``STEM.json``); a stem given with either suffix is accepted."""
-    stem = Path(stem)
-    if stem.suffix in (".npz", ".json"):
-        stem = stem.with_suffix("")
-    return stem.with_name(stem.name + ".npz"), stem.with_name(stem.name + ".json")
-
-
 def sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
-
-
-def write_pair(stem: Path, arrays: dict[str, np.ndarray], meta: dict) -> Path:
-    """Write ``STEM.npz`` and ``STEM.json`` with the safe writer: both temporaries written and
-    fsync'ed before either is renamed (:func:`hasim.io.safe_write.write_group`)."""
-    npz, js = pair_paths(stem)
-    npz.parent.mkdir(parents=True, exist_ok=True)
-    write_group(
-        [
-            (npz, lambda fh: np.savez(fh, **arrays)),
-            (js, lambda fh: fh.write(json.dumps(meta).encode())),
-        ]
-    )
-    return npz
-
-
-def read_pair(stem: Path, what: str) -> tuple[dict[str, np.ndarray], dict]:
-    npz, js = pair_paths(stem)
-    try:
-        meta = json.loads(js.read_text())
-        with np.load(npz, allow_pickle=False) as f:
-            arrays = {k: f[k] for k in f.files}
-    except (OSError, ValueError) as e:
-        raise FileNotFoundError(f"{js} / {npz}: cannot read the {what} ({e})") from e
-    if not isinstance(meta, dict):
-        raise ValueError(f"{js}: not a {what} (expected a JSON object)")
-    return arrays, meta
 
 
 def save_checkpoint(algo: Algorithm, stem: Path, state, config, opponent_info: dict) -> Path:
@@ -164,7 +128,7 @@ def save_checkpoint(algo: Algorithm, stem: Path, state, config, opponent_info: d
         "wall_time": state.wall_time,
         **fields,
     }
-    return write_pair(stem, arrays, meta)
+    return write_pair(stem, arrays, meta)[0]
 
 
 def load_checkpoint(algo: Algorithm, stem: Path):

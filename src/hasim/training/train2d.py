@@ -43,7 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..learning.jsj import JSJConfig, JSJEstimator, _plateau
+from ..learning.jsj import JSJConfig, JSJEstimator, plateaued
 from ..learning.policy_table import PolicyTable
 from ..observation.message2d import N_ACTIONS, N_MESSAGES, N_REGION_CODES, N_REGIONS
 from ..pilots.base import Pilot
@@ -119,7 +119,7 @@ def converged(curve: list[dict], jsj: JSJConfig) -> bool:
     return bool(
         np.mean(change) < jsj.policy_change_tol
         and (jsj.entropy_tol is None or np.mean(entropy) <= jsj.entropy_tol)
-        and _plateau([c["mean_reward"] for c in curve], w, jsj.reward_plateau_tol)
+        and plateaued([c["mean_reward"] for c in curve], w, jsj.reward_plateau_tol)
     )
 
 
