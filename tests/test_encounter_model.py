@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from hasim.realdata import encounter_model as em
+from hasim.realdata import encounter_sampling as es
 from hasim.realdata.mitll import TF, DataError, default_dir
 
 N = 5000
@@ -27,7 +28,7 @@ def model():
 
 @pytest.fixture(scope="module")
 def sample(model):
-    return em.sample_encounters(N, SEED, model=model, trajectories=True)
+    return es.sample_encounters(N, SEED, model=model, trajectories=True)
 
 
 def cpt(net, i):
@@ -260,28 +261,28 @@ def test_initial_state_matches_tracks(sample):
 
 
 def test_same_seed_identical_output(model):
-    a = em.sample_encounters(300, 7, model=model, trajectories=True)
-    b = em.sample_encounters(300, np.random.default_rng(7), model=model, trajectories=True)
-    c = em.sample_encounters(300, 8, model=model, trajectories=True)
+    a = es.sample_encounters(300, 7, model=model, trajectories=True)
+    b = es.sample_encounters(300, np.random.default_rng(7), model=model, trajectories=True)
+    c = es.sample_encounters(300, 8, model=model, trajectories=True)
     for name in ("L", "A", "initial_bins", "pos", "psi", "vz_profile", "psi_dot_profile", "tracks"):
         assert np.array_equal(getattr(a, name), getattr(b, name)), name
     assert not np.array_equal(a.pos, c.pos)
 
 
 def test_dirichlet_prior_is_used(model):
-    s = em.sample_encounters(4000, 3, model=model, alpha=1e9)  # prior swamps the counts
+    s = es.sample_encounters(4000, 3, model=model, alpha=1e9)  # prior swamps the counts
     freq = np.bincount(s.L, minlength=6)[1:] / s.n
     assert np.all(np.abs(freq - 0.2) < 4 * np.sqrt(0.2 * 0.8 / s.n))
 
 
 def test_sampling_5000_is_fast(model):
     t0 = time.perf_counter()
-    em.sample_encounters(5000, 1, model=model)
+    es.sample_encounters(5000, 1, model=model)
     assert time.perf_counter() - t0 < 3.0
 
 
 def test_bad_arguments(model):
     with pytest.raises(ValueError):
-        em.sample_encounters(10, 1, model=model, t_tca=60.0)
+        es.sample_encounters(10, 1, model=model, t_tca=60.0)
     with pytest.raises(ValueError):
-        em.sample_encounters(0, 1, model=model)
+        es.sample_encounters(0, 1, model=model)

@@ -139,7 +139,7 @@ def summary(s) -> dict:
 
 def run(args) -> int:
     from ..io.safe_write import check_output_path, write_parquet
-    from ..realdata.encounter_model import sample_encounters
+    from ..realdata.encounter_sampling import sample_encounters
     from ._common import check_suffix
 
     check_suffix("--out", args.out, (".parquet",), "initial conditions as Parquet")
