@@ -6,6 +6,7 @@ straight ahead; every expected value below follows from the geometry by hand.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -297,3 +298,32 @@ def test_features_do_not_depend_on_where_north_is(alpha):
             np.testing.assert_allclose(
                 getattr(f1, name), getattr(f0, name), atol=1e-9, err_msg=name
             )
+
+
+def _another_value(config: o3.Observation3DConfig, name: str):
+    """A valid value of field ``name`` other than ``config``'s."""
+    v = getattr(config, name)
+    if isinstance(v, bool):
+        return not v
+    if isinstance(v, float):
+        return 2.0 * v + 1.0
+    choices = {
+        "ideal_reference": o3.IDEAL_REFERENCES,
+        "encounter_type_scheme": tuple(o3.ENCOUNTER_TYPE_SCHEMES),
+    }[name]
+    others = [c for c in choices if c != v]
+    if not others:
+        pytest.skip(f"{name}: only one valid value")
+    return others[0]
+
+
+@pytest.mark.parametrize("name", [f.name for f in dataclasses.fields(o3.Observation3DConfig)])
+def test_observation_configs_differing_in_any_one_field_are_unequal(name) -> None:
+    a = o3.Observation3DConfig()
+    b = a.replace(**{name: _another_value(a, name)})
+    assert a != b and not (a == b)
+    # equal but distinct configs: equal, with equal hashes, and one dict key
+    c = o3.Observation3DConfig(**{f.name: getattr(b, f.name) for f in dataclasses.fields(b)})
+    assert c is not b and c == b and hash(c) == hash(b)
+    assert {b: 1, c: 2} == {b: 2}
+    assert a != (a.horizon,) and a != a.to_dict()

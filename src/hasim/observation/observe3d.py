@@ -88,9 +88,13 @@ DISTANCE_HORIZONS_NM = (5.0, 7.5, 10.0)
 IDEAL_REFERENCES = ("aim_point", "destination")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Observation3DConfig:
-    """Observation space of a 3D pilot (SI: m, s, rad)."""
+    """Observation space of a 3D pilot (SI: m, s, rad).
+
+    Equal when every field is equal, like a dataclass's ``==``, and hashable; the field tuple is
+    built once, since every decision tick compares and hashes the configs (learned levels that
+    read equal configs decide together, and what they saw is keyed by the config)."""
 
     horizon: float = 10.0 * NM
     """Distance horizon D_h [m]: radius of the observation space; "miss separation" below it."""
@@ -167,6 +171,19 @@ class Observation3DConfig:
                 f"{self.encounter_type_scheme!r}; "
                 f"have {sorted(ENCOUNTER_TYPE_SCHEMES)}"
             )
+        key = tuple(getattr(self, f.name) for f in dataclasses.fields(self))
+        object.__setattr__(self, "_key", key)
+        object.__setattr__(self, "_hash", hash(key))
+
+    def __eq__(self, other: object) -> bool:
+        if self is other:
+            return True
+        if other.__class__ is not self.__class__:
+            return NotImplemented
+        return self._hash == other._hash and self._key == other._key
+
+    def __hash__(self) -> int:
+        return self._hash
 
     def replace(self, **kw) -> Observation3DConfig:
         return dataclasses.replace(self, **kw)
