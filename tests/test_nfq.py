@@ -17,8 +17,9 @@ from hasim.learning.mlp import MLP, MLPFormatError
 try:  # the numpy MLP tests run without the [nfq] extra
     import torch
 
-    from hasim.learning import nfq
-    from hasim.learning.nfq import NFQConfig, train
+    from hasim.learning import nfq, nfq_loop
+    from hasim.learning.nfq import NFQConfig
+    from hasim.learning.nfq_loop import train
 
     torch.set_num_threads(1)
 except ImportError:
@@ -80,7 +81,7 @@ SMALL = (
 )
 
 
-def weights(result: nfq.NFQResult) -> list[np.ndarray]:
+def weights(result: nfq_loop.NFQResult) -> list[np.ndarray]:
     return [p.detach().numpy().copy() for p in result.net.parameters()]
 
 
@@ -296,7 +297,7 @@ def test_resume_from_checkpoint_is_identical(tmp_path) -> None:
     )
     full = train(Noisy, cfg, seed=11)
 
-    def stop_at_5(p: nfq.Progress) -> None:
+    def stop_at_5(p: nfq_loop.Progress) -> None:
         if p.episode == 5:
             raise Interrupt
 
@@ -338,7 +339,7 @@ def test_callback_can_stop_training(tmp_path) -> None:
     )
     assert len(res.curve["reward"]) == 3 and res.mlp.metadata["seed"] == 0
     assert json.loads((tmp_path / "c.json").read_text())["episode"] == 3  # saved on stop
-    assert "episode 3/8" in str(nfq.Progress(3, 8, -1.0, -1.0, 0.5, 10, 0.1, False, 0.0))
+    assert "episode 3/8" in str(nfq_loop.Progress(3, 8, -1.0, -1.0, 0.5, 10, 0.1, False, 0.0))
 
 
 @needs_torch
