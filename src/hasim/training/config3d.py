@@ -71,6 +71,13 @@ class Train3DConfig:
     everywhere, epsilon-greedy, as before 2026-12-15)."""
     eval_every: int = 10
     """Iterations between greedy evaluations on the fixed validation set."""
+    crowd_seeds: tuple[int, ...] = (5, 6, 7, 8)
+    """Crowded airspaces (``hasim scenario build --framework 3d --seed S``) flown at every
+    evaluation; the network written is the one with the best mean reward there
+    (:mod:`hasim.training.crowd3d`). Empty: the best single-encounter validation reward, as
+    before 2026-12-23."""
+    crowd_minutes: float = 40.0
+    """Length of each crowded validation flight [min]."""
     eval_episodes: int = 240
     """Validation encounters (split evenly over ``horizons_nm``)."""
     convergence_patience: int = 6
@@ -85,6 +92,7 @@ class Train3DConfig:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "horizons_nm", tuple(float(h) for h in self.horizons_nm))
+        object.__setattr__(self, "crowd_seeds", tuple(int(x) for x in self.crowd_seeds))
         checks = {
             "level": self.level in (1, 2),
             "iterations": self.iterations >= 1,
@@ -97,6 +105,7 @@ class Train3DConfig:
             "displace_h_max": self.displace_h_max >= 0.3 * NM,
             "displace_v_max": self.displace_v_max >= 200.0 * FT,
             "eval_every": self.eval_every >= 1,
+            "crowd_minutes": self.crowd_minutes > 0,
             "eval_episodes": self.eval_episodes >= 1,
             "convergence_patience": self.convergence_patience >= 1,
             "checkpoint_every": self.checkpoint_every >= 1,
@@ -113,6 +122,7 @@ class Train3DConfig:
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> Train3DConfig:
         d = dict(d)
+        d.setdefault("crowd_seeds", ())  # configs written before the crowd selection: none
         d["nfq"] = NFQConfig.from_dict(d["nfq"])
         d["observation"] = Observation3DConfig.from_dict(d["observation"])
         d["reward"] = Reward3DConfig.from_dict(d["reward"])
@@ -130,5 +140,7 @@ def quick_config(level: int = 1, seed: int = 0) -> Train3DConfig:
         checkpoint_every=1,
         eval_every=2,
         eval_episodes=6,
+        crowd_seeds=(1,),
+        crowd_minutes=2.0,
         nfq=replace(DEFAULT_NFQ, rprop_epochs=10, max_transitions=5_000),
     )

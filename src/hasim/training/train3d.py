@@ -30,7 +30,10 @@ shares); once epsilon has reached its floor, training stops when the validation 
 reward has not improved on its best by more than ``convergence_rtol * |best| +
 convergence_atol`` for ``convergence_patience`` evaluations; otherwise at ``iterations``. NFQ
 policies oscillate from one fit to the next (a fit changes Q everywhere), so the network written
-is the one with the best validation reward, not merely the last.
+is the one with the best validation score, not merely the last: by default the mean reward
+the network earns in crowded airspaces (``crowd_seeds``, :mod:`hasim.training.crowd3d`), since
+single encounters do not tell apart networks that differ widely among ~190 aircraft; with no
+crowd seeds, the single-encounter validation reward.
 
 **Resumable**: ``OUT/3d_level{k}.checkpoint.npz/.json`` (weights, buffer, generator state,
 curve; no pickle) every ``checkpoint_every`` iterations and on Ctrl-C; resuming continues bit
@@ -60,6 +63,7 @@ from ..observation.observe3d import ACTION_CODES, N_OBS
 from ..pilots.nfq import NFQPilot
 from . import runner
 from .config3d import Train3DConfig, quick_config
+from .crowd3d import crowd_reward
 from .episodes3d import Batch, TrainingEncounters, run_episodes, sample_training_encounters
 from .runner import TrainOutcome
 
@@ -102,7 +106,7 @@ class TrainState:
             TransitionBuffer(config.nfq.max_transitions),
             net,
             curve={k: [] for k in keys},
-            evals={k: [] for k in ("iteration", "mean_reward", "violation_rate")},
+            evals={k: [] for k in ("iteration", "mean_reward", "violation_rate", "crowd_reward")},
         )
 
 
@@ -178,17 +182,23 @@ def run_iteration(state: TrainState, config: Train3DConfig, opponent: NFQPilot |
         if key in state.curve:
             state.curve[key].append(v)
     if state.iteration % config.eval_every == 0 or state.iteration == config.iterations:
-        ev = evaluate(config, export_mlp(state.net, config.nfq), opponent)
+        q = export_mlp(state.net, config.nfq)
+        ev = evaluate(config, q, opponent)
         reward = float(ev.episode_reward.mean())
-        if state.best is None or reward > max(state.evals["mean_reward"]):
+        crowd = crowd_reward(config, q, opponent) if config.crowd_seeds else None
+        # the selection score: the crowd's reward when measured, else the validation reward
+        score, history = (reward, "mean_reward") if crowd is None else (crowd, "crowd_reward")
+        if state.best is None or score > max(state.evals[history]):
             state.best = {k: v.detach().numpy().copy() for k, v in state.net.state_dict().items()}
         for key, v in (
             ("iteration", state.iteration),
             ("mean_reward", reward),
             ("violation_rate", float(ev.violation.mean())),
+            ("crowd_reward", crowd),
         ):
             state.evals[key].append(v)
         log["eval_reward"], log["eval_violation_rate"] = reward, float(ev.violation.mean())
+        log["eval_crowd_reward"] = crowd
         state.converged = has_converged(state.evals, config, eps)
     return log
 
@@ -299,10 +309,12 @@ class NFQTraining:
         weights = state.best or {k: v.detach().numpy() for k, v in state.net.state_dict().items()}
         net = make_qnet(state.net[0].in_features, config.nfq)
         net.load_state_dict({k: torch.from_numpy(v) for k, v in weights.items()})
-        best_i = int(np.argmax(state.evals["mean_reward"])) if state.evals["mean_reward"] else -1
+        history = "crowd_reward" if config.crowd_seeds else "mean_reward"
+        best_i = int(np.argmax(state.evals[history])) if state.evals[history] else -1
         meta["validation"] = {
             **state.evals,
             "best_iteration": (state.evals["iteration"][best_i] if best_i >= 0 else None),
+            "selected_by": history,
         }
         export_mlp(net, config.nfq, meta).save(stem)
         return f"network ({meta['episodes']} episodes)"
@@ -328,6 +340,11 @@ def format_log(log: dict, elapsed: float) -> str:
         + (
             f"\n      validation: reward {log['eval_reward']:8.2f}  violations "
             f"{100 * log['eval_violation_rate']:5.1f}%"
+            + (
+                f"  crowd reward {log['eval_crowd_reward']:.4f}"
+                if log.get("eval_crowd_reward") is not None
+                else ""
+            )
             if "eval_reward" in log
             else ""
         )

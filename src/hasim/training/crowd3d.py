@@ -1,0 +1,85 @@
+"""The 3D pilots' objective measured where they fly: the training reward in crowded airspace.
+
+Training episodes hold one intruder (:mod:`hasim.training.episodes3d`); the pilots fly among
+~190 aircraft. NFQ's policies change from one fit to the next, and networks of equal reward in
+single encounters differ widely in crowds (README, "Model choices": the share of aircraft back
+on their level after 40 minutes ranges 0.69-0.95 across training runs). So the trainer can
+select the network it writes by this score instead (``Train3DConfig.crowd_seeds``).
+
+:func:`crowd_reward` flies the 3D airspace of ``hasim scenario build --framework 3d --seed S``
+(real Swiss traffic, SAA1, the thesis's mix 0.1 / 0.6 / 0.3, dynamic level-k) for each seed,
+with the candidate network at the trainee's level -- at levels 1 *and* 2 when training level 1
+(no level-2 network exists yet), at level 2 with the level-1 opponent when training level 2 --
+and returns the mean reward per decision (:func:`hasim.pilots.reward3d.reward_3d`, the same
+C, S, A and P as in training) over the aircraft flying the candidate. The seeds should not be
+those the results are reported on (the README's Swiss runs use 1-4; the default here is 5-8).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ..learning.mlp import MLP
+from ..observation.observe3d_compiled import features_3d_compiled
+from ..pilots.dynamic import DynamicLevelK
+from ..pilots.level0 import Level0Pilot
+from ..pilots.nfq import NFQPilot
+from ..pilots.reward3d import reward_3d
+from ..step import SimState, decision_step, pilot_commands
+
+if TYPE_CHECKING:
+    from .config3d import Train3DConfig
+
+
+def swiss_airspace_3d(seed: int, minutes: float):
+    """(scenario, its simulation generator) of ``hasim scenario build --framework 3d --seed
+    SEED`` flown for ``minutes`` with SAA1, as ``hasim run`` builds it."""
+    from ..scenarios import config as cfgmod
+    from ..scenarios.airspace import crowded_airspace, rng_streams
+
+    air = crowded_airspace("3d", source="switzerland", seed=seed)
+    cfg = cfgmod.config_from_airspace(air, t_max=60.0 * minutes)
+    cfg = cfgmod.parse_config({**cfg.model_dump(exclude_none=True), "saa": {"method": "saa1"}})
+    return cfgmod.build_scenario(cfg), rng_streams(cfg.seed)["simulation"]
+
+
+def crowd_reward(
+    config: Train3DConfig,
+    q: MLP,
+    opponent: NFQPilot | None,
+    airspaces: Iterable[tuple[Any, np.random.Generator]] | None = None,
+) -> float:
+    """Mean reward per decision of the aircraft flying ``q`` (greedy) in the crowded airspaces
+    of ``config.crowd_seeds`` (module docstring), or in ``airspaces``: (scenario with
+    ``traffic``, ``params`` and ``t_max``, the pilots' generator) pairs."""
+    trainee = NFQPilot(q, obs_config=config.observation, level=config.level)
+    pilots = {0: Level0Pilot(), 1: trainee if opponent is None else opponent, 2: trainee}
+    levels = np.array((1, 2) if config.level == 1 else (2,), dtype=np.int8)
+    if airspaces is None:
+        airspaces = (swiss_airspace_3d(s, config.crowd_minutes) for s in config.crowd_seeds)
+    total, count = 0.0, 0
+    for sc, rng in airspaces:
+        state = SimState.start(sc.traffic, copy=True)
+        tr, params, obs = state.traffic, sc.params, config.observation
+        hook = DynamicLevelK()
+        n_ticks = round(sc.t_max / params.decision_period)
+        for _ in range(n_ticks):
+            if not state.flying:
+                break
+            mask = tr.active & np.isin(tr.level, levels)
+            f = features_3d_compiled(tr, params, mask, obs)
+            seen: dict = {}
+            commands = pilot_commands(tr, params, pilots, rng, seen)
+            hook.take_sightings(seen)
+            hook(tr, params, rng)
+            decision_step(state, params, commands)
+            f2 = features_3d_compiled(tr, params, mask, obs)
+            ms = state.metrics
+            r = reward_3d(ms.near_col[mask], ms.near_sep[mask], f, f2, config.reward)
+            still = tr.active[mask]  # an aircraft that arrived or left has no next state
+            total += float(r[still].sum())
+            count += int(np.count_nonzero(still))
+    return total / max(count, 1)
