@@ -32,7 +32,6 @@ from hasim.pilots.dynamic import DynamicLevelK
 from hasim.pilots.level0 import Level0Pilot
 from hasim.pilots.nfq import NFQPilot
 from hasim.scenarios import config as cfgmod
-from hasim.scenarios.airspace import crowded_airspace, rng_streams
 from hasim.simulation import run_episode
 from hasim.units import FPM, FT
 from hasim.validation.invariants import flight_invariants, track_excursions
@@ -40,10 +39,7 @@ from hasim.validation.invariants import flight_invariants, track_excursions
 
 def swiss_3d_run(seed: int = 1, minutes: float = 40.0, policy_dir: str | None = None,
                  saa: str = "saa1"):  # fmt: skip
-    air = crowded_airspace("3d", source="switzerland", seed=seed)
-    cfg = cfgmod.config_from_airspace(air, t_max=60.0 * minutes)
-    cfg = cfgmod.parse_config({**cfg.model_dump(exclude_none=True), "saa": {"method": saa}})
-    sc = cfgmod.build_scenario(cfg)
+    sc, rng = cfgmod.airspace_scenario("3d", seed, minutes, saa)
     if policy_dir:
         d = Path(policy_dir)
         l1, l2 = (NFQPilot.load(d / f"3d_level{k}") for k in (1, 2))
@@ -51,7 +47,7 @@ def swiss_3d_run(seed: int = 1, minutes: float = 40.0, policy_dir: str | None = 
         l1, l2 = NFQPilot.shipped(1), NFQPilot.shipped(2)
     pilots = {0: Level0Pilot(), 1: l1, 2: l2}
     res = run_episode(sc.traffic, sc.params, t_max=sc.t_max, pilots=pilots,
-                      rng=rng_streams(cfg.seed)["simulation"], record_every=1,
+                      rng=rng, record_every=1,
                       hooks=(DynamicLevelK(),))  # fmt: skip
     return sc, res
 

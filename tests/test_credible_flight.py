@@ -10,7 +10,6 @@ from hasim.pilots.dynamic import DynamicLevelK
 from hasim.pilots.level0 import Level0Pilot
 from hasim.pilots.nfq import NFQPilot
 from hasim.scenarios import config as cfgmod
-from hasim.scenarios.airspace import crowded_airspace, rng_streams
 from hasim.scenarios.encounters import sample_encounter_3d
 from hasim.simulation import run_episode
 from hasim.units import NM
@@ -24,11 +23,9 @@ def pilots3d():
 @pytest.mark.slow
 @pytest.mark.parametrize("seed", [1, 4])
 def test_swiss_airspace_40_min_inside_the_envelope_and_back_on_level(seed):
-    air = crowded_airspace("3d", source="switzerland", seed=seed)
-    cfg = cfgmod.config_from_airspace(air, t_max=2400.0)
-    sc = cfgmod.build_scenario(cfg)
+    sc, rng = cfgmod.airspace_scenario("3d", seed, minutes=40.0)
     res = run_episode(sc.traffic, sc.params, t_max=sc.t_max, pilots=pilots3d(),
-                      rng=rng_streams(cfg.seed)["simulation"], record_every=1,
+                      rng=rng, record_every=1,
                       hooks=(DynamicLevelK(),))  # fmt: skip
     inv = flight_invariants(sc.traffic, res)
     lo, hi = inv["altitude_ft"]

@@ -28,22 +28,11 @@ from ..pilots.dynamic import DynamicLevelK
 from ..pilots.level0 import Level0Pilot
 from ..pilots.nfq import NFQPilot
 from ..pilots.reward3d import reward_3d
+from ..scenarios.config import airspace_scenario
 from ..step import SimState, decision_step, pilot_commands
 
 if TYPE_CHECKING:
     from .config3d import Train3DConfig
-
-
-def swiss_airspace_3d(seed: int, minutes: float):
-    """(scenario, its simulation generator) of ``hasim scenario build --framework 3d --seed
-    SEED`` flown for ``minutes`` with SAA1, as ``hasim run`` builds it."""
-    from ..scenarios import config as cfgmod
-    from ..scenarios.airspace import crowded_airspace, rng_streams
-
-    air = crowded_airspace("3d", source="switzerland", seed=seed)
-    cfg = cfgmod.config_from_airspace(air, t_max=60.0 * minutes)
-    cfg = cfgmod.parse_config({**cfg.model_dump(exclude_none=True), "saa": {"method": "saa1"}})
-    return cfgmod.build_scenario(cfg), rng_streams(cfg.seed)["simulation"]
 
 
 def crowd_reward(
@@ -59,7 +48,7 @@ def crowd_reward(
     pilots = {0: Level0Pilot(), 1: trainee if opponent is None else opponent, 2: trainee}
     levels = np.array((1, 2) if config.level == 1 else (2,), dtype=np.int8)
     if airspaces is None:
-        airspaces = (swiss_airspace_3d(s, config.crowd_minutes) for s in config.crowd_seeds)
+        airspaces = (airspace_scenario("3d", s, config.crowd_minutes) for s in config.crowd_seeds)
     total, count = 0.0, 0
     for sc, rng in airspaces:
         state = SimState.start(sc.traffic, copy=True)

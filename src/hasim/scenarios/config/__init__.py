@@ -27,7 +27,7 @@ The package: :mod:`.model` (the keys), :mod:`.rules` (cross-field checks), :mod:
 
 from __future__ import annotations
 
-from .build import build_scenario
+from .build import airspace_scenario, build_scenario
 from .model import (
     Aircraft,
     AirspaceConfig,
@@ -49,6 +49,7 @@ __all__ = [
     "ScenarioConfig",
     "ScenarioFileError",
     "TrafficSource",
+    "airspace_scenario",
     "build_scenario",
     "config_from_airspace",
     "dump_config",

@@ -125,3 +125,22 @@ def build_scenario(cfg: ScenarioConfig) -> Scenario:
         cfg.name or f"{cfg.framework}-scenario",
         labels=tuple(manned_labels + uas_labels),
     )
+
+
+def airspace_scenario(
+    framework: str = "3d",
+    seed: int = 1,
+    minutes: float = 60.0,
+    saa: str = "saa1",
+    source: str = "switzerland",
+) -> tuple[Scenario, np.random.Generator]:
+    """The scenario of ``hasim scenario build --framework FRAMEWORK --seed SEED`` as ``hasim
+    run`` flies it for ``minutes`` with ``saa`` (and the file's thesis level mix), and the
+    pilots' generator of that seed."""
+    from .read import parse_config
+    from .write import config_from_airspace
+
+    air = asp.crowded_airspace(framework, source=source, seed=seed)
+    cfg = config_from_airspace(air, t_max=60.0 * minutes)
+    cfg = parse_config({**cfg.model_dump(exclude_none=True), "saa": {"method": saa}})
+    return build_scenario(cfg), asp.rng_streams(cfg.seed)["simulation"]
