@@ -4,6 +4,7 @@ selection itself."""
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from types import SimpleNamespace
 
 import numpy as np
@@ -102,7 +103,7 @@ def test_the_network_written_is_the_one_with_the_best_crowd_score(
         nets[state.iteration] = [v.detach().numpy().copy() for v in state.net.state_dict().values()]
         return False
 
-    cfg = quick_config(1, 0)
+    cfg = replace(quick_config(1, 0), crowd_seeds=(1,), crowd_minutes=2.0)
     train3d.train_3d(cfg, tmp_path, stop=keep, progress=None)
     meta = json.loads((tmp_path / "3d_level1.json").read_text())["metadata"]["validation"]
     assert meta["selected_by"] == "crowd_reward"
@@ -120,7 +121,7 @@ def test_without_crowd_seeds_the_best_validation_reward_is_written(tmp_path, mon
         raise AssertionError("crowd_reward called without crowd seeds")
 
     monkeypatch.setattr(train3d, "crowd_reward", never)
-    cfg = Train3DConfig.from_dict({**quick_config(1, 0).to_dict(), "crowd_seeds": []})
+    cfg = quick_config(1, 0)
     train3d.train_3d(cfg, tmp_path, progress=None)
     meta = json.loads((tmp_path / "3d_level1.json").read_text())["metadata"]["validation"]
     assert meta["selected_by"] == "mean_reward"
@@ -132,4 +133,4 @@ def test_configs_written_before_the_crowd_selection_read_as_without_it():
     d = Train3DConfig().to_dict()
     del d["crowd_seeds"]
     assert Train3DConfig.from_dict(d).crowd_seeds == ()
-    assert Train3DConfig().crowd_seeds == (5, 6, 7, 8)
+    assert Train3DConfig().crowd_seeds == ()

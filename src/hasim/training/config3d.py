@@ -71,11 +71,13 @@ class Train3DConfig:
     everywhere, epsilon-greedy, as before 2026-12-15)."""
     eval_every: int = 10
     """Iterations between greedy evaluations on the fixed validation set."""
-    crowd_seeds: tuple[int, ...] = (5, 6, 7, 8)
-    """Crowded airspaces (``hasim scenario build --framework 3d --seed S``) flown at every
-    evaluation; the network written is the one with the best mean reward there
-    (:mod:`hasim.training.crowd3d`). Empty: the best single-encounter validation reward, as
-    before 2026-12-23."""
+    crowd_seeds: tuple[int, ...] = ()
+    """Crowded airspaces (``hasim scenario build --framework 3d --seed S``, e.g. 5-8: not the
+    seeds results are reported on) flown at every evaluation; the network written is then the
+    one with the best mean reward there (:mod:`hasim.training.crowd3d`). Empty (default): the
+    best single-encounter validation reward. Off by default: measured on 2026-12-23 it picked
+    a level-1 network of higher crowd reward but a worse return to level (README, "Model
+    choices")."""
     crowd_minutes: float = 40.0
     """Length of each crowded validation flight [min]."""
     eval_episodes: int = 240
@@ -140,7 +142,5 @@ def quick_config(level: int = 1, seed: int = 0) -> Train3DConfig:
         checkpoint_every=1,
         eval_every=2,
         eval_episodes=6,
-        crowd_seeds=(1,),
-        crowd_minutes=2.0,
         nfq=replace(DEFAULT_NFQ, rprop_epochs=10, max_transitions=5_000),
     )

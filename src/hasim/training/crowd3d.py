@@ -4,7 +4,9 @@ Training episodes hold one intruder (:mod:`hasim.training.episodes3d`); the pilo
 ~190 aircraft. NFQ's policies change from one fit to the next, and networks of equal reward in
 single encounters differ widely in crowds (README, "Model choices": the share of aircraft back
 on their level after 40 minutes ranges 0.69-0.95 across training runs). So the trainer can
-select the network it writes by this score instead (``Train3DConfig.crowd_seeds``).
+select the network it writes by this score instead (``Train3DConfig.crowd_seeds``; off by
+default: this score is dominated by the separation term and barely sees a few aircraft that
+stay far off their level, so selecting by it did not improve the return to level).
 
 :func:`crowd_reward` flies the 3D airspace of ``hasim scenario build --framework 3d --seed S``
 (real Swiss traffic, SAA1, the thesis's mix 0.1 / 0.6 / 0.3, dynamic level-k) for each seed,
@@ -12,7 +14,7 @@ with the candidate network at the trainee's level -- at levels 1 *and* 2 when tr
 (no level-2 network exists yet), at level 2 with the level-1 opponent when training level 2 --
 and returns the mean reward per decision (:func:`hasim.pilots.reward3d.reward_3d`, the same
 C, S, A and P as in training) over the aircraft flying the candidate. The seeds should not be
-those the results are reported on (the README's Swiss runs use 1-4; the default here is 5-8).
+those the results are reported on (the README's Swiss runs use 1-4; 5-8 were used to measure).
 """
 
 from __future__ import annotations

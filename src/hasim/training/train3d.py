@@ -30,10 +30,8 @@ shares); once epsilon has reached its floor, training stops when the validation 
 reward has not improved on its best by more than ``convergence_rtol * |best| +
 convergence_atol`` for ``convergence_patience`` evaluations; otherwise at ``iterations``. NFQ
 policies oscillate from one fit to the next (a fit changes Q everywhere), so the network written
-is the one with the best validation score, not merely the last: by default the mean reward
-the network earns in crowded airspaces (``crowd_seeds``, :mod:`hasim.training.crowd3d`), since
-single encounters do not tell apart networks that differ widely among ~190 aircraft; with no
-crowd seeds, the single-encounter validation reward.
+is the one with the best validation reward, not merely the last (or, with ``crowd_seeds``, the
+best mean reward in crowded airspaces: :mod:`hasim.training.crowd3d`).
 
 **Resumable**: ``OUT/3d_level{k}.checkpoint.npz/.json`` (weights, buffer, generator state,
 curve; no pickle) every ``checkpoint_every`` iterations and on Ctrl-C; resuming continues bit
