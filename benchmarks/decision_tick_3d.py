@@ -30,10 +30,10 @@ from hasim.pilots import dynamic, nfq, nfq_table
 PARTS = [  # (label, the module or class whose attribute the loop calls, its name)
     ("pilot_commands", simulation, "pilot_commands"),
     ("  decide_together", nfq.NFQPilot, "decide_together"),
-    ("    codes_and_blocked", fused3d.CompiledObservation3D, "codes_and_blocked"),
-    ("      fused kernel", fused3d, "_codes_blocked_kernel"),
+    ("    group_decisions", fused3d.CompiledObservation3D, "group_decisions"),
+    ("      fused kernel", fused3d, "_group_kernel"),
     ("    sighting", fused3d.CompiledObservation3D, "sighting"),
-    ("    table lookups", nfq_table.NFQTable, "actions"),
+    ("    table lookups (suspect rows)", nfq_table.NFQTable, "actions"),
     ("dynamic level-k", dynamic.DynamicLevelK, "__call__"),
     ("  detection kernel", dynamic.kernel, "observe_and_project"),
     ("  decision kernel", dynamic.kernel, "decide_and_release"),
@@ -53,7 +53,7 @@ def instrument(acc: collections.Counter, last: dict) -> dict:
             t0 = time.perf_counter()
             out = _f(*a, **k)
             acc[_label] += time.perf_counter() - t0
-            if _f.__name__ == "_codes_blocked_kernel":
+            if _f.__name__ == "_group_kernel":
                 last["args"] = a
             return out
 
@@ -83,7 +83,7 @@ def main() -> None:
     print(f"191 aircraft, 3D, learned mix: {1e6 * total / ticks:.0f} us per 5 s tick "
           f"({1e3 * total / (a.repeats * case.tsim):.4f} ms/step)")  # fmt: skip
     for label, *_ in PARTS:
-        print(f"  {label:24s} {1e6 * acc[label] / ticks:7.1f} us")
+        print(f"  {label:34s} {1e6 * acc[label] / ticks:7.1f} us")
     kernel, args = originals["      fused kernel"], last["args"]
     iso = min(timeit.repeat(lambda: kernel(*args), number=200, repeat=5)) / 200
     print(f"fused decision kernel on its last call's arguments, repeated alone: {1e6 * iso:.0f} us")

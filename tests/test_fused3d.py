@@ -296,3 +296,88 @@ def test_rows_at_a_boundary_take_who_they_see_from_the_reference(monkeypatch):
     assert calls == [2]  # two suspect rows: 0 and 1 see each other on the edge
     assert who[0, 0] == 2 and who[0, 1] == 2  # the reference's answer
     assert who[0, 2] == -1  # the kernel's: nobody in view
+
+
+@pytest.mark.parametrize("rules", [("network", "return"), ("hold", "network"), ("return",)])
+def test_greedy_members_decide_in_the_compiled_pass_as_their_references(rules):
+    # greedy tables decide inside the kernel (_group_kernel): every clear-sky rule, one or
+    # two members, must give the numpy act(observe(...)) of each member
+    pilots = [NFQPilot.shipped(1 + k % 2, when_clear=w) for k, w in enumerate(rules)]
+    rng = np.random.default_rng(11)
+    for seed in range(6):
+        tr = displaced(rng, 3, 12, pilots[0].obs_config)
+        pick = rng.random(tr.shape)
+        masks = [pick < 0.5, pick >= 0.5][: len(pilots)]
+        if len(pilots) == 1:
+            masks = [pick < 0.8]
+        members = list(zip(pilots, masks, strict=True))
+        got = pilots[0].decide_together(members, tr, P, np.random.default_rng(seed))
+        ref = [p.act(p.observe(tr, P, m), np.random.default_rng(seed)) for p, m in members]
+        assert all(np.array_equal(g, r) for g, r in zip(got, ref, strict=True)), seed
+        assert all(g.dtype == r.dtype for g, r in zip(got, ref, strict=True))
+
+
+def test_a_suspect_row_of_the_compiled_pass_takes_its_action_from_the_reference(monkeypatch):
+    # an intruder exactly on the edge of a 60 deg field of view: the kernel flags the rows
+    # suspect and the numpy reference -- monkeypatched to a recognisable answer, "nobody in
+    # view" -- recomputes their codes; their actions must follow those codes, as in the
+    # un-grouped pass (codes_and_blocked, then each member's table)
+    import dataclasses
+
+    from hasim.observation import fused3d
+    from hasim.traffic import make_traffic
+
+    cfg = CONFIGS[0]
+    d, a = 0.5 * cfg.horizon, cfg.fov_h
+    pos = np.array([[[0.0, 0.0, 6000.0], [d * np.sin(a), d * np.cos(a), 6000.0],
+                     [5 * cfg.horizon, 0.0, 6000.0]]])  # fmt: skip
+    psi = np.array([[0.0, np.pi, 0.0]])
+    far = pos + 1e6 * np.stack([np.sin(psi), np.cos(psi), 0 * psi], axis=-1)
+    tr = make_traffic(pos, np.full((1, 3), 200.0), psi, dest=far)
+    tr.origin[..., 0] += 3_000.0  # off their tracks: the rule would RESUME
+    real = fused3d.features_3d
+
+    def marked(traffic, params, m, config, horizon=None):
+        f = real(traffic, params, m, config, horizon)
+        return dataclasses.replace(f, status=np.zeros_like(f.status),
+                                   intruder=np.full_like(f.intruder, -1))  # fmt: skip
+
+    monkeypatch.setattr(fused3d, "features_3d", marked)
+    one, two = (NFQPilot(NFQPilot.shipped(k).mlp, cfg, None, k, "return") for k in (1, 2))
+    m1, m2 = np.array([[True, False, True]]), np.array([[False, True, False]])
+    got = one.decide_together([(one, m1), (two, m2)], tr, P, np.random.default_rng(0))
+    union = m1 | m2
+    codes, blocked, _ = CompiledObservation3D(cfg).codes_and_blocked(
+        tr, P, union, np.ones(3, dtype=bool)
+    )
+    rows = [m[union] for m in (m1, m2)]
+    ref = [
+        p.table.actions(codes[r], None, blocked[r]) for p, r in zip((one, two), rows, strict=True)
+    ]
+    assert all(np.array_equal(g, r) for g, r in zip(got, ref, strict=True))
+    # the reference's answer changed the suspect rows' actions (else this test proves nothing)
+    monkeypatch.setattr(fused3d, "features_3d", real)
+    plain = one.decide_together([(one, m1), (two, m2)], tr, P, np.random.default_rng(0))
+    assert not all(np.array_equal(g, r) for g, r in zip(got, plain, strict=True))
+
+
+def test_a_hold_pilot_whose_way_back_is_blocked_asks_its_network_in_the_compiled_pass():
+    # on its track, nothing in view, head-on traffic 15 nm ahead (inside the horizon within
+    # the look-ahead): the "hold" rule is blocked, so the network decides; after a LEFT the
+    # shipped level-2 network turns LEFT again there (not the rule's HOLD)
+    from hasim.actions import HOLD, LEFT
+    from hasim.traffic import make_traffic
+
+    pos = np.array([[[0.0, 0.0, 6000.0], [0.0, 15 * NM, 6000.0]]])
+    psi = np.array([[0.0, np.pi]])
+    far = pos + 1e6 * np.stack([np.sin(psi), np.cos(psi), 0 * psi], axis=-1)
+    tr = make_traffic(pos, np.full((1, 2), 200.0), psi, dest=far)
+    tr.prev_action[0, 0] = LEFT
+    hold = NFQPilot.shipped(2, when_clear="hold")
+    other = NFQPilot.shipped(1)
+    m0, m1 = np.array([[True, False]]), np.array([[False, True]])
+    got = hold.decide_together([(hold, m0), (other, m1)], tr, P, np.random.default_rng(0))
+    ref = [p.act(p.observe(tr, P, m), np.random.default_rng(0))
+           for p, m in ((hold, m0), (other, m1))]  # fmt: skip
+    assert np.array_equal(got[0], ref[0]) and np.array_equal(got[1], ref[1])
+    assert got[0][0] == LEFT != HOLD  # the branch is taken: the network's own action

@@ -25,7 +25,7 @@ import numpy as np
 
 from ..io.npz_pair import pair_paths
 from ..learning.mlp import MLP
-from ..observation.fused3d import CompiledObservation3D, Sighting
+from ..observation.fused3d import CompiledObservation3D, GroupTables, Sighting
 from ..observation.observe3d import ACTION_CODES, N_OBS, Observation3DConfig, observe_3d
 from ..observation.proximity import resume_conflicts
 from ..params import EngineParams
@@ -92,6 +92,7 @@ class NFQPilot(Pilot):
         self.when_clear = when_clear
         self._table: NFQTable | None = None
         self._compiled: CompiledObservation3D | None = None  # the kernel records, kept
+        self._group: GroupTables | None = None  # the tables of the last members, stacked
 
     def with_horizon(self, horizon: float) -> NFQPilot:
         """The same pilot with distance horizon ``horizon`` [m] (sharing its table)."""
@@ -142,13 +143,25 @@ class NFQPilot(Pilot):
         clear-sky test, then each member's table in turn (its draws in that order). Records
         who each aircraft saw in ``sightings[obs_config]`` (not with per-row horizons)."""
         cfg = self.obs_config
-        if any(p.obs_config is not cfg and p.obs_config != cfg for p, _ in members):
-            raise ValueError("NFQPilot.decide_together: members read different observation spaces")
+        for p, _ in members:
+            if p.obs_config is not cfg and p.obs_config != cfg:
+                raise ValueError(
+                    "NFQPilot.decide_together: members read different observation spaces"
+                )
+        if self._compiled is None or self._compiled.config is not self.obs_config:
+            self._compiled = CompiledObservation3D(self.obs_config)
+        compiled = self._compiled
+        if (
+            horizon is None
+            and compiled.kernel is not None
+            and all(p.temperature is None for p, _ in members)
+        ):  # greedy tables: the decisions themselves in the compiled pass
+            return self._group_decide(members, traffic, params, sightings)
         masks = [np.asarray(m, dtype=bool) for _, m in members]
         union = functools.reduce(np.logical_or, masks)
         n = int(np.count_nonzero(union))
         rows = [m[union] for m in masks]  # each member's rows among the union's (row-major)
-        if sum(int(np.count_nonzero(r)) for r in rows) != n:
+        if sum(map(np.count_nonzero, rows)) != n:
             raise ValueError("NFQPilot.decide_together: member masks overlap")
         rule = [p.when_clear != "network" for p, _ in members]  # needs the way back tested
         if all(rule) or not any(rule):
@@ -157,9 +170,6 @@ class NFQPilot(Pilot):
             test = np.zeros(n, dtype=bool)
             for r, x in zip(rows, rule, strict=True):
                 test[r] = x
-        if self._compiled is None or self._compiled.config is not self.obs_config:
-            self._compiled = CompiledObservation3D(self.obs_config)
-        compiled = self._compiled
         codes, blocked, seen = compiled.codes_and_blocked(traffic, params, union, test, horizon)
         if sightings is not None and horizon is None:
             sightings[self.obs_config] = compiled.sighting(traffic, union, seen)
@@ -167,6 +177,26 @@ class NFQPilot(Pilot):
             p.table.actions(codes[r], rng, None if p.when_clear == "network" else blocked[r])
             for (p, _), r in zip(members, rows, strict=True)
         ]
+
+    def _group_decide(self, members, traffic, params, sightings) -> list[np.ndarray]:
+        """:meth:`decide_together` of greedy members in one compiled pass
+        (:meth:`~hasim.observation.fused3d.CompiledObservation3D.group_decisions`)."""
+        tables = tuple(p.table for p, _ in members)
+        group = self._group
+        if (
+            group is None
+            or len(group.tables) != len(tables)
+            or any(a is not b for a, b in zip(group.tables, tables, strict=True))
+        ):
+            group = self._group = GroupTables(tables)
+        masks = np.stack([np.asarray(m, dtype=bool) for _, m in members])
+        try:
+            actions, union, seen = self._compiled.group_decisions(traffic, params, masks, group)
+        except ValueError as e:
+            raise ValueError(f"NFQPilot.decide_together: {e}") from None
+        if sightings is not None:
+            sightings[self.obs_config] = self._compiled.sighting(traffic, union, seen)
+        return actions
 
     def _blocked(self, traffic, params, mask) -> np.ndarray | None:
         """Is the way back blocked (:func:`resume_conflicts`)? None when the network decides
