@@ -104,14 +104,16 @@ def pilot_commands(
     level goes through ``decide_together``, which records there what the pilots saw (for the
     decision hooks, :class:`hasim.simulation.TakesSightings`)."""
     levels = sorted(pilots)
-    masks, counts, manned = _level_masks(traffic.level, traffic.active,
-                                         np.array(levels, dtype=np.int64))  # fmt: skip
-    if counts.sum() != manned:
+    masks, counts, unknown = _level_masks(traffic.level, traffic.active,
+                                          np.array(levels, dtype=np.int64))  # fmt: skip
+    if unknown:
         on = traffic.active & (traffic.level != UAS_LEVEL)
         missing = sorted({int(k) for k in np.unique(traffic.level[on])} - set(pilots))
         raise ValueError(f"no pilot model for level(s) {missing}; have {levels}")
     asked = [  # (one that never changes a command is not asked)
-        (pilots[k], masks[q]) for q, k in enumerate(levels) if counts[q] and pilots[k].decides
+        (pilots[k], masks[q])
+        for q, (k, c) in enumerate(zip(levels, counts.tolist(), strict=True))
+        if c and pilots[k].decides
     ]
     out: list[Command] = []
     start = 0
@@ -133,19 +135,21 @@ def pilot_commands(
 @njit(cache=True)
 def _level_masks(level, active, levels):
     """(K, B, N) masks of the active manned aircraft at each of ``levels`` (K,), their counts
-    and the number of active manned aircraft."""
+    and whether an active manned aircraft is at none of them."""
     B, N = level.shape
     masks = np.zeros((levels.shape[0], B, N), dtype=np.bool_)
     counts = np.zeros(levels.shape[0], dtype=np.int64)
-    manned = 0
+    unknown = False
     for b in range(B):
         for i in range(N):
             if not active[b, i] or level[b, i] == UAS_LEVEL:
                 continue
-            manned += 1
+            found = False
             for q in range(levels.shape[0]):
                 if level[b, i] == levels[q]:
                     masks[q, b, i] = True
                     counts[q] += 1
+                    found = True
                     break
-    return masks, counts, manned
+            unknown = unknown or not found
+    return masks, counts, unknown
