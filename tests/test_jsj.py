@@ -6,7 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from hasim.learning.jsj import JSJConfig, JSJEstimator, train
+from hasim.learning.jsj import JSJConfig, JSJEstimator
+from hasim.learning.jsj_loop import train
 from hasim.learning.policy_table import PolicyFileError, PolicyTable
 
 EPS = 0.01 / 1.01

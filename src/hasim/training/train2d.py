@@ -43,7 +43,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..learning.jsj import JSJConfig, JSJEstimator, plateaued
+from ..learning.jsj import JSJConfig, JSJEstimator
+from ..learning.jsj_loop import plateaued
 from ..learning.policy_table import PolicyTable
 from ..observation.message2d import N_ACTIONS, N_MESSAGES, N_REGION_CODES, N_REGIONS
 from ..pilots.base import Pilot
