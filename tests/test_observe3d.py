@@ -312,12 +312,18 @@ def _another_value(config: o3.Observation3DConfig, name: str):
         "encounter_type_scheme": tuple(o3.ENCOUNTER_TYPE_SCHEMES),
     }[name]
     others = [c for c in choices if c != v]
-    if not others:
-        pytest.skip(f"{name}: only one valid value")
-    return others[0]
+    return others[0] if others else None
 
 
-@pytest.mark.parametrize("name", [f.name for f in dataclasses.fields(o3.Observation3DConfig)])
+# every field that has another valid value (encounter_type_scheme has one scheme today)
+VARIABLE_FIELDS = [
+    f.name
+    for f in dataclasses.fields(o3.Observation3DConfig)
+    if _another_value(o3.Observation3DConfig(), f.name) is not None
+]
+
+
+@pytest.mark.parametrize("name", VARIABLE_FIELDS)
 def test_observation_configs_differing_in_any_one_field_are_unequal(name) -> None:
     a = o3.Observation3DConfig()
     b = a.replace(**{name: _another_value(a, name)})
