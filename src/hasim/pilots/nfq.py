@@ -140,7 +140,9 @@ class NFQPilot(Pilot):
     ) -> list[np.ndarray]:
         """Every member's :meth:`decide` from one pass over all their aircraft
         (:func:`~hasim.observation.fused3d.codes_and_blocked`): observation codes and the
-        clear-sky test, then each member's table in turn (its draws in that order). Records
+        clear-sky test, then each member's table in turn (its draws in that order); when
+        every member is greedy, their table actions too, in the same compiled call
+        (:meth:`~hasim.observation.fused3d.CompiledObservation3D.group_decisions`). Records
         who each aircraft saw in ``sightings[obs_config]`` (not with per-row horizons)."""
         cfg = self.obs_config
         for p, _ in members:
