@@ -20,7 +20,7 @@ from hasim.scenarios.random3d import encounter_params_3d
 from hasim.traffic import make_traffic
 from hasim.training import train3d
 from hasim.training.config3d import Train3DConfig, quick_config
-from hasim.training.crowd3d import crowd_reward
+from hasim.training.crowd3d import crowd_back_share, crowd_reward
 from hasim.units import FT, KT, NM
 
 
@@ -84,9 +84,28 @@ def test_level2_training_scores_only_the_level2_aircraft():
     assert crowd_reward(cfg, q, opponent, [apart]) == 0.0
 
 
+def test_the_back_share_in_crowds_counts_the_aircraft_that_left_their_level():
+    cfg = Train3DConfig(level=1)
+    q = always_hold()
+    # aircraft 0's track is 3,000 ft above it: with nothing in view its pilot flies RESUME up
+    # to it, leaving its level for good; the others fly their tracks at their level
+    away = side_by_side([(0.0, 50e3, (1, 1)), (200e3, 50e3, (0, 0))], minutes=6.0)
+    away[0].traffic.origin[0, 0, 2] += 3000 * FT
+    away[0].traffic.dest[0, 0, 2] += 3000 * FT
+    assert crowd_back_share(cfg, q, None, [away]) == 0.0
+    level = side_by_side([(0.0, 50e3, (1, 1)), (200e3, 50e3, (0, 0))], minutes=6.0)
+    assert crowd_back_share(cfg, q, None, [level]) == 1.0  # nobody left: all on their level
+    again = side_by_side([(0.0, 50e3, (1, 1)), (200e3, 50e3, (0, 0))], minutes=6.0)
+    again[0].traffic.origin[0, 0, 2] += 3000 * FT
+    again[0].traffic.dest[0, 0, 2] += 3000 * FT
+    level = side_by_side([(0.0, 50e3, (1, 1)), (200e3, 50e3, (0, 0))], minutes=6.0)
+    assert crowd_back_share(cfg, q, None, [again, level]) == 0.5  # the mean over airspaces
+
+
+@pytest.mark.parametrize("select_by", ["crowd_reward", "crowd_back_share"])
 @pytest.mark.parametrize("crowd_best_at", [2, 3])
 def test_the_network_written_is_the_one_with_the_best_crowd_score(
-    tmp_path, monkeypatch, crowd_best_at
+    tmp_path, monkeypatch, crowd_best_at, select_by
 ):
     # scripted crowd scores: the best at `crowd_best_at`, whatever the validation rewards
     scores = {2: -1.0, 3: -2.0} if crowd_best_at == 2 else {2: -2.0, 3: -1.0}
@@ -96,33 +115,38 @@ def test_the_network_written_is_the_one_with_the_best_crowd_score(
         calls.append(q)
         return scores[len(calls) + 1]  # evaluations at iterations 2 and 3 of quick_config
 
-    monkeypatch.setattr(train3d, "crowd_reward", scripted)
+    def never(*a):
+        raise AssertionError("the other crowd score was computed")
+
+    other = "crowd_reward" if select_by == "crowd_back_share" else "crowd_back_share"
+    monkeypatch.setattr(train3d, select_by, scripted)
+    monkeypatch.setattr(train3d, other, never)
     nets = {}
 
     def keep(state):
         nets[state.iteration] = [v.detach().numpy().copy() for v in state.net.state_dict().values()]
         return False
 
-    cfg = replace(quick_config(1, 0), crowd_seeds=(1,), crowd_minutes=2.0)
+    cfg = replace(quick_config(1, 0), select_by=select_by, crowd_seeds=(1,), crowd_minutes=2.0)
     train3d.train_3d(cfg, tmp_path, stop=keep, progress=None)
     meta = json.loads((tmp_path / "3d_level1.json").read_text())["metadata"]["validation"]
-    assert meta["selected_by"] == "crowd_reward"
+    assert meta["selected_by"] == select_by
     assert meta["best_iteration"] == crowd_best_at
-    assert meta["crowd_reward"] == [scores[2], scores[3]]
+    assert meta[select_by] == [scores[2], scores[3]]
     written = MLP.load(tmp_path / "3d_level1")
     first_layer = nets[crowd_best_at][0]  # torch's (out, in) weight of the first Linear
     assert np.array_equal(written.weights[0], first_layer.T.astype(np.float64))
-    other = nets[5 - crowd_best_at][0]
-    assert not np.array_equal(written.weights[0], other.T.astype(np.float64))
+    other_net = nets[5 - crowd_best_at][0]
+    assert not np.array_equal(written.weights[0], other_net.T.astype(np.float64))
 
 
-def test_without_crowd_seeds_the_best_validation_reward_is_written(tmp_path, monkeypatch):
+def test_by_default_the_best_validation_reward_is_written_and_no_crowd_flown(tmp_path, monkeypatch):
     def never(*a):
-        raise AssertionError("crowd_reward called without crowd seeds")
+        raise AssertionError("a crowd score was computed")
 
     monkeypatch.setattr(train3d, "crowd_reward", never)
-    cfg = quick_config(1, 0)
-    train3d.train_3d(cfg, tmp_path, progress=None)
+    monkeypatch.setattr(train3d, "crowd_back_share", never)
+    train3d.train_3d(quick_config(1, 0), tmp_path, progress=None)
     meta = json.loads((tmp_path / "3d_level1.json").read_text())["metadata"]["validation"]
     assert meta["selected_by"] == "mean_reward"
     r = meta["mean_reward"]
@@ -131,6 +155,10 @@ def test_without_crowd_seeds_the_best_validation_reward_is_written(tmp_path, mon
 
 def test_configs_written_before_the_crowd_selection_read_as_without_it():
     d = Train3DConfig().to_dict()
-    del d["crowd_seeds"]
-    assert Train3DConfig.from_dict(d).crowd_seeds == ()
-    assert Train3DConfig().crowd_seeds == ()
+    del d["select_by"]
+    assert Train3DConfig.from_dict(d).select_by == "validation_reward"
+    assert Train3DConfig().crowd_seeds == (5, 6, 7, 8)
+    with pytest.raises(ValueError, match="select_by"):
+        Train3DConfig(select_by="crowd_back_share", crowd_seeds=())
+    with pytest.raises(ValueError, match="select_by"):
+        Train3DConfig(select_by="best")

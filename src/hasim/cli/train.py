@@ -102,6 +102,14 @@ def register(sub) -> None:
         "= R [-] (the sensitivity studies of thesis Fig. 2.11-2.12; default: the reward's "
         "own weights, r = 31.7); the policy is DIR/2d_level{k}_r{R}",
     )
+    p.add_argument(
+        "--select-by",
+        choices=["validation_reward", "crowd_reward", "crowd_back_share"],
+        default=None,
+        help="3D: which evaluated network is written (default validation_reward: the best "
+        "single-encounter validation reward; crowd_*: flown in the 3D airspaces of scenario "
+        "seeds 5-8 at each evaluation, see README 'Model choices')",
+    )
     p.add_argument("--seed", type=seed, default=0, help="seed of the training encounters")
     p.add_argument(
         "--opponent",
@@ -208,6 +216,8 @@ def _run_2d(args) -> int:
         if not args.reward_ratio > 0:
             raise UsageError(f"--reward-ratio must be > 0; got {args.reward_ratio}")
         cfg = replace(cfg, reward=cfg.reward.scaled_to_ratio(args.reward_ratio))
+    if getattr(args, "select_by", None) is not None:
+        raise UsageError("--select-by is 3D only (the 2D trainer writes its last policy)")
     if args.crowded_episodes is not None:
         if args.crowded_episodes < 0:
             raise UsageError(f"--crowded-episodes must be >= 0; got {args.crowded_episodes}")

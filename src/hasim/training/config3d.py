@@ -14,6 +14,8 @@ from ..pilots.reward3d import Reward3DConfig
 from ..scenarios.random3d import Random3DConfig
 from ..units import FT, NM
 
+SELECT_BY = ("validation_reward", "crowd_reward", "crowd_back_share")
+
 DEFAULT_NFQ = NFQConfig(
     hidden_sizes=(20, 20),  # 15-20-20-1, tanh, linear output (docs/algorithms.md §2.4 REC)
     gamma=0.9,  # per 5 s decision
@@ -71,13 +73,16 @@ class Train3DConfig:
     everywhere, epsilon-greedy, as before 2026-12-15)."""
     eval_every: int = 10
     """Iterations between greedy evaluations on the fixed validation set."""
-    crowd_seeds: tuple[int, ...] = ()
-    """Crowded airspaces (``hasim scenario build --framework 3d --seed S``, e.g. 5-8: not the
-    seeds results are reported on) flown at every evaluation; the network written is then the
-    one with the best mean reward there (:mod:`hasim.training.crowd3d`). Empty (default): the
-    best single-encounter validation reward. Off by default: measured on 2026-12-23 it picked
-    a level-1 network of higher crowd reward but a worse return to level (README, "Model
-    choices")."""
+    select_by: str = "validation_reward"
+    """Which evaluated network is written: ``"validation_reward"`` the best mean reward on the
+    single-encounter validation set; ``"crowd_reward"`` the best mean reward per decision in
+    the crowded airspaces of ``crowd_seeds``; ``"crowd_back_share"`` the best mean share of
+    aircraft back on their level there (:mod:`hasim.training.crowd3d`). Measured on
+    2026-12-23 (README, "Model choices"): the crowd reward picked a worse return, the back
+    share of these airspaces generalised to the reported ones."""
+    crowd_seeds: tuple[int, ...] = (5, 6, 7, 8)
+    """Crowded airspaces (``hasim scenario build --framework 3d --seed S``) a crowd selection
+    flies at every evaluation: not the seeds results are reported on (the README's 1-4)."""
     crowd_minutes: float = 40.0
     """Length of each crowded validation flight [min]."""
     eval_episodes: int = 240
@@ -108,6 +113,8 @@ class Train3DConfig:
             "displace_v_max": self.displace_v_max >= 200.0 * FT,
             "eval_every": self.eval_every >= 1,
             "crowd_minutes": self.crowd_minutes > 0,
+            "select_by": self.select_by in SELECT_BY
+            and (self.select_by == "validation_reward" or len(self.crowd_seeds) > 0),
             "eval_episodes": self.eval_episodes >= 1,
             "convergence_patience": self.convergence_patience >= 1,
             "checkpoint_every": self.checkpoint_every >= 1,
@@ -124,7 +131,7 @@ class Train3DConfig:
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> Train3DConfig:
         d = dict(d)
-        d.setdefault("crowd_seeds", ())  # configs written before the crowd selection: none
+        d.setdefault("select_by", "validation_reward")  # written before the crowd selection
         d["nfq"] = NFQConfig.from_dict(d["nfq"])
         d["observation"] = Observation3DConfig.from_dict(d["observation"])
         d["reward"] = Reward3DConfig.from_dict(d["reward"])

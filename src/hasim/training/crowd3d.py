@@ -1,20 +1,26 @@
-"""The 3D pilots' objective measured where they fly: the training reward in crowded airspace.
+"""The 3D pilots measured where they fly: the training reward, and the return to level, in
+crowded airspace.
 
 Training episodes hold one intruder (:mod:`hasim.training.episodes3d`); the pilots fly among
 ~190 aircraft. NFQ's policies change from one fit to the next, and networks of equal reward in
 single encounters differ widely in crowds (README, "Model choices": the share of aircraft back
-on their level after 40 minutes ranges 0.69-0.95 across training runs). So the trainer can
-select the network it writes by this score instead (``Train3DConfig.crowd_seeds``; off by
-default: this score is dominated by the separation term and barely sees a few aircraft that
-stay far off their level, so selecting by it did not improve the return to level).
+on their level after 40 minutes ranges 0.69-0.95 across training runs, and 0.80-0.98 across
+the fits of one run). So the trainer can select the network it writes by one of these scores
+(``Train3DConfig.select_by``).
 
-:func:`crowd_reward` flies the 3D airspace of ``hasim scenario build --framework 3d --seed S``
-(real Swiss traffic, SAA1, the thesis's mix 0.1 / 0.6 / 0.3, dynamic level-k) for each seed,
-with the candidate network at the trainee's level -- at levels 1 *and* 2 when training level 1
-(no level-2 network exists yet), at level 2 with the level-1 opponent when training level 2 --
-and returns the mean reward per decision (:func:`hasim.pilots.reward3d.reward_3d`, the same
-C, S, A and P as in training) over the aircraft flying the candidate. The seeds should not be
-those the results are reported on (the README's Swiss runs use 1-4; 5-8 were used to measure).
+Both fly the 3D airspace of ``hasim scenario build --framework 3d --seed S`` (real Swiss
+traffic, SAA1, the thesis's mix 0.1 / 0.6 / 0.3, dynamic level-k) for each of
+``Train3DConfig.crowd_seeds``, with the candidate network at the trainee's level -- at levels 1
+*and* 2 when training level 1 (no level-2 network exists yet), at level 2 with the level-1
+opponent when training level 2. :func:`crowd_reward` is the mean reward per decision
+(:func:`hasim.pilots.reward3d.reward_3d`, the same C, S, A and P as in training) of the
+aircraft flying the candidate; :func:`crowd_back_share` the mean share of the aircraft that
+left their level by more than 500 ft and are back within 1,000 ft of it at the end
+(:func:`hasim.validation.invariants.flight_invariants`, the acceptance test's measure). The
+seeds should not be those the results are reported on (the README's Swiss runs use 1-4).
+Measured on 2026-12-23: selecting by the crowd reward picked a worse return (the reward is
+dominated by its separation term); by the back share of seeds 5-8, a return on seeds 1-4
+about as good as the shipped networks'.
 """
 
 from __future__ import annotations
@@ -31,10 +37,43 @@ from ..pilots.level0 import Level0Pilot
 from ..pilots.nfq import NFQPilot
 from ..pilots.reward3d import reward_3d
 from ..scenarios.config import airspace_scenario
+from ..simulation import run_episode
 from ..step import SimState, decision_step, pilot_commands
+from ..validation.invariants import flight_invariants
 
 if TYPE_CHECKING:
     from .config3d import Train3DConfig
+
+
+def crowd_pilots(config: Train3DConfig, q: MLP, opponent: NFQPilot | None) -> dict:
+    """Level -> pilot of a crowd flight: the candidate ``q`` (greedy) at the trainee's level,
+    and at level 2 too when training level 1; level 1 flies the opponent when training 2."""
+    trainee = NFQPilot(q, obs_config=config.observation, level=config.level)
+    return {0: Level0Pilot(), 1: trainee if opponent is None else opponent, 2: trainee}
+
+
+def crowd_airspaces(config: Train3DConfig):
+    """(scenario, pilots' generator) of each of ``config.crowd_seeds``, built when reached."""
+    return (airspace_scenario("3d", s, config.crowd_minutes) for s in config.crowd_seeds)
+
+
+def crowd_back_share(
+    config: Train3DConfig,
+    q: MLP,
+    opponent: NFQPilot | None,
+    airspaces: Iterable[tuple[Any, np.random.Generator]] | None = None,
+) -> float:
+    """Mean over the airspaces (as :func:`crowd_reward`'s) of the share of aircraft back on
+    their level at the end (module docstring)."""
+    pilots = crowd_pilots(config, q, opponent)
+    shares = []
+    for sc, rng in crowd_airspaces(config) if airspaces is None else airspaces:
+        res = run_episode(sc.traffic, sc.params, t_max=sc.t_max, pilots=pilots, rng=rng,
+                          record_every=1, hooks=(DynamicLevelK(),))  # fmt: skip
+        inv = flight_invariants(sc.traffic, res)
+        left = inv["left_level"]  # nobody left: all are on their level (the invariant's 0/1 = 0)
+        shares.append(inv["back_within_1000ft"] / left if left else 1.0)
+    return float(np.mean(shares)) if shares else 0.0
 
 
 def crowd_reward(
@@ -46,11 +85,10 @@ def crowd_reward(
     """Mean reward per decision of the aircraft flying ``q`` (greedy) in the crowded airspaces
     of ``config.crowd_seeds`` (module docstring), or in ``airspaces``: (scenario with
     ``traffic``, ``params`` and ``t_max``, the pilots' generator) pairs."""
-    trainee = NFQPilot(q, obs_config=config.observation, level=config.level)
-    pilots = {0: Level0Pilot(), 1: trainee if opponent is None else opponent, 2: trainee}
+    pilots = crowd_pilots(config, q, opponent)
     levels = np.array((1, 2) if config.level == 1 else (2,), dtype=np.int8)
     if airspaces is None:
-        airspaces = (airspace_scenario("3d", s, config.crowd_minutes) for s in config.crowd_seeds)
+        airspaces = crowd_airspaces(config)
     total, count = 0.0, 0
     for sc, rng in airspaces:
         state = SimState.start(sc.traffic, copy=True)

@@ -30,8 +30,8 @@ shares); once epsilon has reached its floor, training stops when the validation 
 reward has not improved on its best by more than ``convergence_rtol * |best| +
 convergence_atol`` for ``convergence_patience`` evaluations; otherwise at ``iterations``. NFQ
 policies oscillate from one fit to the next (a fit changes Q everywhere), so the network written
-is the one with the best validation reward, not merely the last (or, with ``crowd_seeds``, the
-best mean reward in crowded airspaces: :mod:`hasim.training.crowd3d`).
+is the one with the best validation reward, not merely the last (or, with ``select_by``, the
+best reward or back share in crowded airspaces: :mod:`hasim.training.crowd3d`).
 
 **Resumable**: ``OUT/3d_level{k}.checkpoint.npz/.json`` (weights, buffer, generator state,
 curve; no pickle) every ``checkpoint_every`` iterations and on Ctrl-C; resuming continues bit
@@ -61,11 +61,16 @@ from ..observation.observe3d import ACTION_CODES, N_OBS
 from ..pilots.nfq import NFQPilot
 from . import runner
 from .config3d import Train3DConfig, quick_config
-from .crowd3d import crowd_reward
+from .crowd3d import crowd_back_share, crowd_reward
 from .episodes3d import Batch, TrainingEncounters, run_episodes, sample_training_encounters
 from .runner import TrainOutcome
 
 CHECKPOINT_FORMAT = "hasim.train3d.checkpoint"
+SCORES = {  # Train3DConfig.select_by -> the evaluation history it selects on
+    "validation_reward": "mean_reward",
+    "crowd_reward": "crowd_reward",
+    "crowd_back_share": "crowd_back_share",
+}
 
 
 # --------------------------------------------------------------------------- training state
@@ -183,9 +188,14 @@ def run_iteration(state: TrainState, config: Train3DConfig, opponent: NFQPilot |
         q = export_mlp(state.net, config.nfq)
         ev = evaluate(config, q, opponent)
         reward = float(ev.episode_reward.mean())
-        crowd = crowd_reward(config, q, opponent) if config.crowd_seeds else None
-        # the selection score: the crowd's reward when measured, else the validation reward
-        score, history = (reward, "mean_reward") if crowd is None else (crowd, "crowd_reward")
+        crowd = crowd_reward(config, q, opponent) if config.select_by == "crowd_reward" else None
+        back = (
+            crowd_back_share(config, q, opponent)
+            if config.select_by == "crowd_back_share"
+            else None
+        )
+        history = SCORES[config.select_by]
+        score = {"mean_reward": reward, "crowd_reward": crowd, "crowd_back_share": back}[history]
         if state.best is None or score > max(state.evals[history]):
             state.best = {k: v.detach().numpy().copy() for k, v in state.net.state_dict().items()}
         for key, v in (
@@ -193,10 +203,11 @@ def run_iteration(state: TrainState, config: Train3DConfig, opponent: NFQPilot |
             ("mean_reward", reward),
             ("violation_rate", float(ev.violation.mean())),
             ("crowd_reward", crowd),
+            ("crowd_back_share", back),
         ):
-            state.evals[key].append(v)
+            state.evals.setdefault(key, [None] * (len(state.evals["iteration"]) - 1)).append(v)
         log["eval_reward"], log["eval_violation_rate"] = reward, float(ev.violation.mean())
-        log["eval_crowd_reward"] = crowd
+        log["eval_crowd_reward"], log["eval_crowd_back_share"] = crowd, back
         state.converged = has_converged(state.evals, config, eps)
     return log
 
@@ -307,7 +318,7 @@ class NFQTraining:
         weights = state.best or {k: v.detach().numpy() for k, v in state.net.state_dict().items()}
         net = make_qnet(state.net[0].in_features, config.nfq)
         net.load_state_dict({k: torch.from_numpy(v) for k, v in weights.items()})
-        history = "crowd_reward" if config.crowd_seeds else "mean_reward"
+        history = SCORES[config.select_by]
         best_i = int(np.argmax(state.evals[history])) if state.evals[history] else -1
         meta["validation"] = {
             **state.evals,
@@ -343,6 +354,11 @@ def format_log(log: dict, elapsed: float) -> str:
                 if log.get("eval_crowd_reward") is not None
                 else ""
             )
+            + (
+                f"  crowd back share {log['eval_crowd_back_share']:.3f}"
+                if log.get("eval_crowd_back_share") is not None
+                else ""
+            )
             if "eval_reward" in log
             else ""
         )
@@ -375,12 +391,15 @@ def run_cli(args) -> int:
     epi = getattr(args, "episodes_per_iteration", None)
     if epi is not None:
         cfg = replace(cfg, episodes_per_iteration=int(epi))
+    select_by = getattr(args, "select_by", None)
+    if select_by is not None:
+        cfg = replace(cfg, select_by=select_by)
     if getattr(args, "crowded_episodes", None):
         print("hasim train: note: --crowded-episodes is 2D only; ignored for --framework 3d")
-    if args.resume and (epi is not None or quick):
+    if args.resume and (epi is not None or quick or select_by is not None):
         print(
             "hasim train: note: --resume uses the checkpoint's config; "
-            "--episodes-per-iteration/--quick are ignored"
+            "--episodes-per-iteration/--quick/--select-by are ignored"
         )
     out = train_3d(
         cfg,
