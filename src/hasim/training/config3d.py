@@ -78,8 +78,8 @@ class Train3DConfig:
     single-encounter validation set; ``"crowd_reward"`` the best mean reward per decision in
     the crowded airspaces of ``crowd_seeds``; ``"crowd_back_share"`` the best mean share of
     aircraft back on their level there (:mod:`hasim.training.crowd3d`). Measured on
-    2026-12-23 (README, "Model choices"): the crowd reward picked a worse return, the back
-    share of these airspaces generalised to the reported ones."""
+    2026-12-23 (README, "Model choices"): the crowd reward picked a worse return; the back
+    share a better return on the reported airspaces but about twice the violations."""
     crowd_seeds: tuple[int, ...] = (5, 6, 7, 8)
     """Crowded airspaces (``hasim scenario build --framework 3d --seed S``) a crowd selection
     flies at every evaluation: not the seeds results are reported on (the README's 1-4)."""

@@ -18,9 +18,9 @@ aircraft flying the candidate; :func:`crowd_back_share` the mean share of the ai
 left their level by more than 500 ft and are back within 1,000 ft of it at the end
 (:func:`hasim.validation.invariants.flight_invariants`, the acceptance test's measure). The
 seeds should not be those the results are reported on (the README's Swiss runs use 1-4).
-Measured on 2026-12-23: selecting by the crowd reward picked a worse return (the reward is
-dominated by its separation term); by the back share of seeds 5-8, a return on seeds 1-4
-about as good as the shipped networks'.
+Measured on 2026-12-23 (README, "Model choices"): selecting by the crowd reward picked a worse
+return (the reward is dominated by its separation term); by the back share of seeds 5-8, a
+better return on seeds 1-4 than the shipped networks' but about twice their violations.
 """
 
 from __future__ import annotations

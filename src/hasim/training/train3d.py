@@ -66,6 +66,7 @@ from .episodes3d import Batch, TrainingEncounters, run_episodes, sample_training
 from .runner import TrainOutcome
 
 CHECKPOINT_FORMAT = "hasim.train3d.checkpoint"
+EVAL_KEYS = ("iteration", "mean_reward", "violation_rate", "crowd_reward", "crowd_back_share")
 SCORES = {  # Train3DConfig.select_by -> the evaluation history it selects on
     "validation_reward": "mean_reward",
     "crowd_reward": "crowd_reward",
@@ -109,7 +110,7 @@ class TrainState:
             TransitionBuffer(config.nfq.max_transitions),
             net,
             curve={k: [] for k in keys},
-            evals={k: [] for k in ("iteration", "mean_reward", "violation_rate", "crowd_reward")},
+            evals={k: [] for k in EVAL_KEYS},
         )
 
 
@@ -194,18 +195,14 @@ def run_iteration(state: TrainState, config: Train3DConfig, opponent: NFQPilot |
             if config.select_by == "crowd_back_share"
             else None
         )
+        values = dict(zip(EVAL_KEYS, (state.iteration, reward, float(ev.violation.mean()),
+                                      crowd, back), strict=True))  # fmt: skip
         history = SCORES[config.select_by]
-        score = {"mean_reward": reward, "crowd_reward": crowd, "crowd_back_share": back}[history]
-        if state.best is None or score > max(state.evals[history]):
+        if state.best is None or values[history] > max(state.evals[history]):
             state.best = {k: v.detach().numpy().copy() for k, v in state.net.state_dict().items()}
-        for key, v in (
-            ("iteration", state.iteration),
-            ("mean_reward", reward),
-            ("violation_rate", float(ev.violation.mean())),
-            ("crowd_reward", crowd),
-            ("crowd_back_share", back),
-        ):
-            state.evals.setdefault(key, [None] * (len(state.evals["iteration"]) - 1)).append(v)
+        n_before = len(state.evals["iteration"])
+        for key, v in values.items():  # (a checkpoint from before the crowd scores lacks them)
+            state.evals.setdefault(key, [None] * n_before).append(v)
         log["eval_reward"], log["eval_violation_rate"] = reward, float(ev.violation.mean())
         log["eval_crowd_reward"], log["eval_crowd_back_share"] = crowd, back
         state.converged = has_converged(state.evals, config, eps)
