@@ -111,8 +111,10 @@ def deviation(b, dt_weight, ta, ma):
             ax, ay, az = bx, by, bz
         dev_sum[b, i] += d * dt_weight
         active_time[b, i] += dt_weight
-        if d > dev_max[b, i]:
-            dev_max[b, i] = d
+        # a select, not a branch: flying on the track, d is rounding noise whose rise and fall
+        # the branch predictor cannot guess (a mispredict per aircraft-step cost ~40 % here)
+        m = dev_max[b, i]
+        dev_max[b, i] = d if d > m else m
 
 
 @njit(cache=True, inline="always")
