@@ -247,3 +247,20 @@ def test_a_flight_whose_destination_is_its_start_has_arrived():
     res = run_episode(tr, EngineParams(vertical=False, arrival_radius=1.0), t_max=60.0)
     assert not res.traffic.active.any()
     np.testing.assert_array_equal(res.metrics_state.arrival_time[0], [1.0, 1.0])
+
+
+def test_manned_deviation_is_measured_from_the_destination_track_when_only_uas_have_plans():
+    """Waypoints given for the UAS only (NaN rows for the manned aircraft): a manned aircraft
+    flying straight at its destination deviates by nothing, wherever the origin of the frame
+    is; the UAS deviates from its own plan, not from the manned aircraft's track."""
+    pos = np.array([[[50e3, 40e3, 3000.0], [60e3, -30e3, 3000.0]]])
+    dest = np.array([[[50e3, 140e3, 3000.0], [0.0, 0.0, 0.0]]])
+    wps = np.full((1, 2, 2, 3), np.nan)
+    wps[0, 1] = [[60e3, 30e3, 3000.0], [120e3, 30e3, 3000.0]]
+    tr = make_traffic(pos, 100.0, np.array([[0.0, 0.0]]), is_uas=np.array([[False, True]]),
+                      dest=dest, waypoints=wps)  # fmt: skip
+    assert tr.n_wp.tolist() == [[0, 2]]
+    res = run_episode(tr, EngineParams(saa=SAAParams(method="none")), t_max=300.0)
+    assert res.metrics["max_deviation_manned"][0] < 1.0  # flies its track: ~0 m
+    # the UAS heads north to its first waypoint, on its plan too (a velocity lag of 1 s)
+    assert res.metrics["max_deviation_uas"][0] < 50.0

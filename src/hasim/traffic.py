@@ -31,7 +31,7 @@ class Traffic:
     active: np.ndarray  # (B, N) bool: still flying (not arrived, not out of bounds)
     origin: np.ndarray  # (B, N, 3) start of the ideal trajectory [m]
     dest: np.ndarray  # (B, N, 3) destination (UAS: last waypoint) [m]
-    waypoints: np.ndarray  # (B, N, W, 3) UAS flight plan [m]; manned: unused
+    waypoints: np.ndarray  # (B, N, W, 3) UAS flight plan [m]; manned: [0] is dest (deviation)
     n_wp: np.ndarray  # (B, N) int32 number of valid waypoints
     wp_index: np.ndarray  # (B, N) int32 next waypoint
     level: np.ndarray  # (B, N) int8 pilot level (0, 1, 2); UAS_LEVEL for UAS
@@ -91,7 +91,9 @@ def make_traffic(
     ``pos`` is (B, N, 3) [m]; ``speed`` [m/s], ``psi`` and ``theta`` [rad].
     ``dest`` (B, N, 3) defaults to 100 km along the initial track.
     ``waypoints`` (B, N, W, 3) is the UAS plan (NaN rows pad shorter plans);
-    when omitted a UAS flies to its ``dest``. ``t_start`` [s] delays an
+    when omitted a UAS flies to its ``dest``. A manned aircraft's first waypoint is its
+    ``dest`` when its row is all NaN (its ideal trajectory, origin -> destination, is what the
+    deviation metric measures against). ``t_start`` [s] delays an
     aircraft's entry (traffic inflow): it appears at ``pos`` at that time.
     ``aircraft_type`` (str or (B, N) of str / None) selects each manned aircraft's vertical
     performance (:mod:`hasim.performance.envelope`; default and unknown types: A320).
@@ -118,6 +120,8 @@ def make_traffic(
     n_wp = (~np.isnan(waypoints[..., 0])).sum(axis=2).astype(np.int32)
     n_wp = np.where(is_uas, np.maximum(n_wp, 1), n_wp).astype(np.int32)
     waypoints = np.where(np.isnan(waypoints), 0.0, waypoints)
+    unplanned = ~is_uas & (n_wp == 0)
+    waypoints[unplanned, 0] = dest[unplanned]
     uas_dest = np.take_along_axis(waypoints, np.maximum(n_wp - 1, 0)[..., None, None], axis=2)[
         :, :, 0
     ]
