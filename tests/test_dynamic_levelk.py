@@ -271,3 +271,45 @@ def test_a_partner_alongside_beyond_the_horizon_is_not_released():
     move(tr, 5.0)
     tick(hook, tr, 40.0, rng)
     assert hook.state[0, 0] == IDLE
+
+
+class _LevelLog:
+    """A decision hook after the dynamic one: the levels it left at each tick."""
+
+    def __init__(self):
+        self.ticks = []
+
+    def __call__(self, tr, params, rng):
+        self.ticks.append((float(tr.t), tr.level.copy()))
+
+
+def test_recorded_trajectories_carry_the_level_flown_at_each_sample():
+    """With dynamic level-k the pilot levels change during a run: each recorded sample (and
+    each trajectory row) carries the level of the decision period that led to it, not the
+    initial one."""
+    from hasim.pilots.level0 import Level0Pilot
+    from hasim.simulation import run_episode
+    from hasim.trajectories import to_table
+
+    tr = head_on(6)
+    log = _LevelLog()
+    pilots = {k: Level0Pilot() for k in (0, 1, 2)}
+    every = 2  # samples every 2 s, decisions every 5 s: some samples fall inside a period
+    res = run_episode(tr, P, t_max=60.0, pilots=pilots, rng=1, record_every=every,
+                      hooks=(DynamicLevelK(), log))  # fmt: skip
+    levels = res.recorder.levels
+    assert levels.shape == res.recorder.data.shape[:3]
+    assert (levels[0] == tr.level).all()
+    switched = 0
+    for t_dec, lv in log.ticks:  # samples in (t_dec, t_dec + 5 s] were flown at lv
+        for k in range(levels.shape[0]):
+            if t_dec < k * every * P.dt <= t_dec + P.decision_period:
+                assert (levels[k] == lv).all(), (t_dec, k)
+        switched += int((lv != tr.level).any())
+    assert switched > 0  # the pairs did switch (one of each to level 2 at t = 10 s)
+    table = to_table(res.recorder, tr, P.dt)
+    per_ac = {}
+    for e, a, lv in zip(table["episode"].to_pylist(), table["aircraft"].to_pylist(),
+                        table["level"].to_pylist(), strict=True):  # fmt: skip
+        per_ac.setdefault((e, a), set()).add(lv)
+    assert sum(len(s) > 1 for s in per_ac.values()) == 6  # one aircraft of each pair: 1 -> 2

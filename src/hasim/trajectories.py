@@ -29,9 +29,10 @@ def to_table(
 ) -> pa.Table:
     """Recorder -> Arrow table (rows where the aircraft was active).
 
-    ``level`` is each aircraft's pilot level in ``traffic`` (pass the initial traffic;
-    ``UAS_LEVEL`` for a UAS), ``label`` its name from ``labels`` (one per aircraft, default
-    ``ac{i}``); ``meta`` adds schema metadata entries.
+    ``level`` is the pilot level each aircraft flew into the sample (``recorder.levels``:
+    dynamic level-k switches show; a recorder without them takes the levels of ``traffic``,
+    the initial traffic; ``UAS_LEVEL`` for a UAS), ``label`` its name from ``labels`` (one
+    per aircraft, default ``ac{i}``); ``meta`` adds schema metadata entries.
     """
     d = recorder.data  # (K, B, N, 8)
     K, B, N, _ = d.shape
@@ -39,7 +40,9 @@ def to_table(
     ep = np.broadcast_to(np.arange(B)[None, :, None], (K, B, N))
     ac = np.broadcast_to(np.arange(N)[None, None, :], (K, B, N))
     uas = np.broadcast_to(traffic.is_uas[None], (K, B, N))
-    level = np.broadcast_to(traffic.level[None], (K, B, N))
+    level = recorder.levels
+    if level is None:
+        level = np.broadcast_to(traffic.level[None], (K, B, N))
     names = np.array([f"ac{i}" for i in range(N)] if labels is None else list(labels), dtype=str)
     if names.shape != (N,):
         raise ValueError(f"labels: expected {N} names, got {names.shape[0]}")

@@ -76,6 +76,7 @@ def advance(
     rec, every, off = NO_RECORDING, 0, 0
     if recorder is not None:
         rec, every, off = recorder.data, recorder.every, recorder.steps_done
+        recorder.record_levels(traffic.level, n_steps)
     _call_kernel(cache, (int(n_steps), float(traffic.t), int(metrics.steps), cfg, ta, ma, rec,
                          int(every), int(off)))  # fmt: skip
     metrics.steps += n_steps

@@ -1,4 +1,5 @@
-"""Trajectory recording: the state every ``every`` steps, written by the kernel."""
+"""Trajectory recording: the state every ``every`` steps, written by the kernel, and the pilot
+level each aircraft flew it at (levels change between engine calls: dynamic level-k)."""
 
 from __future__ import annotations
 
@@ -14,11 +15,24 @@ NO_RECORDING = np.zeros((0, 1, 1, 8))
 
 @dataclass
 class Recorder:
-    """Trajectory buffer: rec[k] is the state at t = k * every * dt (k = 0 is the start)."""
+    """Trajectory buffer: rec[k] is the state at t = k * every * dt (k = 0 is the start);
+    ``levels[k]`` the pilot levels of the steps that led to it (k = 0: the initial ones)."""
 
     every: int
     data: np.ndarray  # (K, B, N, 8): x, y, z, vx, vy, vz, active, saa_active (or (K, B, N, 3))
     steps_done: int = 0
+    levels: np.ndarray | None = None  # (K, B, N) int8 (None: not kept)
+
+    def record_levels(self, level: np.ndarray, n_steps: int) -> None:
+        """``level`` (B, N) is what the next ``n_steps`` steps fly: the samples they record
+        (steps ``steps_done + 1`` ... ``steps_done + n_steps``) take it. Called by
+        :func:`hasim.engine.advance` before the steps."""
+        if self.levels is None:
+            return
+        lo = self.steps_done // self.every + 1
+        hi = min((self.steps_done + n_steps) // self.every, self.levels.shape[0] - 1)
+        if hi >= lo:
+            self.levels[lo : hi + 1] = level
 
     @classmethod
     def for_duration(
@@ -39,11 +53,14 @@ class Recorder:
         shape = (K, B, N, 3 if positions_only else 8)
         data = np.full(shape, np.nan) if filled else np.empty(shape)
         data[0, :, :, 0:3] = traffic.pos
+        levels = None
         if not positions_only:
             data[0, :, :, 3:6] = traffic.vel
             data[0, :, :, 6] = traffic.active
             data[0, :, :, 7] = 0.0
-        return cls(every=every, data=data)
+            levels = np.empty((K, B, N), dtype=np.int8)
+            levels[:] = traffic.level  # (what a run stopped early never flew keeps these)
+        return cls(every=every, data=data, levels=levels)
 
     @property
     def times(self) -> np.ndarray:
