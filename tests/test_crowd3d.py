@@ -18,9 +18,10 @@ from hasim.observation.observe3d import ACTION_CODES, N_OBS
 from hasim.pilots.nfq import NFQPilot
 from hasim.scenarios.random3d import encounter_params_3d
 from hasim.traffic import make_traffic
-from hasim.training import train3d
+from hasim.training import selection3d, train3d
 from hasim.training.config3d import Train3DConfig, quick_config
-from hasim.training.crowd3d import crowd_back_share, crowd_reward
+from hasim.training.crowd3d import crowd_back_share, crowd_flights, crowd_reward
+from hasim.training.selection3d import safe_return_pick
 from hasim.units import FT, KT, NM
 
 
@@ -100,6 +101,40 @@ def test_the_back_share_in_crowds_counts_the_aircraft_that_left_their_level():
     again[0].traffic.dest[0, 0, 2] += 3000 * FT
     level = side_by_side([(0.0, 50e3, (1, 1)), (200e3, 50e3, (0, 0))], minutes=6.0)
     assert crowd_back_share(cfg, q, None, [again, level]) == 0.5  # the mean over airspaces
+    # per airspace, with its separation violations: none here (50 km apart)
+    away = side_by_side([(0.0, 50e3, (1, 1)), (200e3, 50e3, (0, 0))], minutes=6.0)
+    away[0].traffic.origin[0, 0, 2] += 3000 * FT
+    away[0].traffic.dest[0, 0, 2] += 3000 * FT
+    level = side_by_side([(0.0, 50e3, (1, 1)), (200e3, 50e3, (0, 0))], minutes=6.0)
+    assert crowd_flights(cfg, q, None, [away, level]) == [(0.0, 0), (1.0, 0)]
+
+
+def test_crowd_flights_count_the_separation_violations():
+    cfg = Train3DConfig(level=1)
+    # a level-0 pair 3 nm apart side by side (one event, the whole flight) and a learned pair
+    # 50 km apart: one violation; two such airspaces: one each
+    close = side_by_side([(0.0, 50e3, (1, 1)), (200e3, 3 * NM, (0, 0))])
+    assert crowd_flights(cfg, always_hold(), None, [close]) == [(1.0, 1)]
+    two = [side_by_side([(0.0, 3 * NM, (0, 0)), (200e3, 3 * NM, (0, 0))]),
+           side_by_side([(0.0, 50e3, (1, 1))])]  # fmt: skip
+    assert crowd_flights(cfg, always_hold(), None, two) == [(1.0, 2), (1.0, 0)]
+
+
+def test_the_safe_return_pick_is_the_best_return_no_less_safe_than_the_validation_best():
+    ev = {
+        "mean_reward": [-5.0, -1.0, -3.0, -2.0],  # the validation's best: index 1 (10 violations)
+        "crowd_violations": [9, 10, 12, 10],
+        "crowd_back_share": [0.80, 0.70, 0.99, 0.85],
+    }
+    assert safe_return_pick(ev) == 3  # 0.99 has 12 > 10 violations; 0.85 the best of the rest
+    ev["crowd_back_share"][0] = 0.85
+    assert safe_return_pick(ev) == 0  # equal returns: the earlier
+    ev["crowd_violations"] = [11, 10, 12, 11]
+    assert safe_return_pick(ev) == 1  # nobody as safe but the reference itself
+    # equal best rewards: the first (11 violations) is the reference, so 0 and 3 are safe too
+    # (with the second as the reference only itself would be)
+    ev["mean_reward"] = [-1.0, -1.0, -3.0, -2.0]
+    assert safe_return_pick(ev) == 0
 
 
 @pytest.mark.parametrize("select_by", ["crowd_reward", "crowd_back_share"])
@@ -119,8 +154,9 @@ def test_the_network_written_is_the_one_with_the_best_crowd_score(
         raise AssertionError("the other crowd score was computed")
 
     other = "crowd_reward" if select_by == "crowd_back_share" else "crowd_back_share"
-    monkeypatch.setattr(train3d, select_by, scripted)
-    monkeypatch.setattr(train3d, other, never)
+    monkeypatch.setattr(selection3d, select_by, scripted)
+    monkeypatch.setattr(selection3d, other, never)
+    monkeypatch.setattr(selection3d, "crowd_flights", never)
     nets = {}
 
     def keep(state):
@@ -144,8 +180,9 @@ def test_by_default_the_best_validation_reward_is_written_and_no_crowd_flown(tmp
     def never(*a):
         raise AssertionError("a crowd score was computed")
 
-    monkeypatch.setattr(train3d, "crowd_reward", never)
-    monkeypatch.setattr(train3d, "crowd_back_share", never)
+    monkeypatch.setattr(selection3d, "crowd_reward", never)
+    monkeypatch.setattr(selection3d, "crowd_back_share", never)
+    monkeypatch.setattr(selection3d, "crowd_flights", never)
     train3d.train_3d(quick_config(1, 0), tmp_path, progress=None)
     meta = json.loads((tmp_path / "3d_level1.json").read_text())["metadata"]["validation"]
     assert meta["selected_by"] == "mean_reward"
@@ -162,3 +199,71 @@ def test_configs_written_before_the_crowd_selection_read_as_without_it():
         Train3DConfig(select_by="crowd_back_share", crowd_seeds=())
     with pytest.raises(ValueError, match="select_by"):
         Train3DConfig(select_by="best")
+
+
+@pytest.mark.parametrize("violations", [(10, 10), (10, 20)])
+def test_the_safe_return_selection_writes_its_pick_and_keeps_every_candidate(
+    tmp_path, monkeypatch, violations
+):
+    # scripted crowd flights at the two evaluations of quick_config (iterations 2 and 3):
+    # back shares 0.5 then 0.9, with the given violations
+    backs = (0.5, 0.9)
+    calls = []
+
+    def scripted(config, q, opponent):
+        k = len(calls)
+        calls.append(q)
+        return [(backs[k], violations[k])]
+
+    def never(*a):
+        raise AssertionError("another crowd score was computed")
+
+    monkeypatch.setattr(selection3d, "crowd_flights", scripted)
+    monkeypatch.setattr(selection3d, "crowd_reward", never)
+    monkeypatch.setattr(selection3d, "crowd_back_share", never)
+    nets = {}
+
+    def keep(state):
+        nets[state.iteration] = [v.detach().numpy().copy() for v in state.net.state_dict().values()]
+        return False
+
+    cfg = replace(quick_config(1, 0), select_by="crowd_safe_back_share", crowd_seeds=(1,),
+                  crowd_minutes=2.0)  # fmt: skip
+    out = train3d.train_3d(cfg, tmp_path, stop=keep, progress=None)
+    meta = json.loads((tmp_path / "3d_level1.json").read_text())["metadata"]["validation"]
+    assert meta["selected_by"] == "crowd_safe_back_share"
+    assert meta["crowd_violations"] == list(violations)
+    assert meta["crowd_back_share"] == list(backs)
+    # the reference is the better validation reward; iteration 3 (0.9) wins unless it is
+    # less safe than an iteration-2 reference
+    ref = int(np.argmax(meta["mean_reward"]))
+    expect = 2 if (violations[1] > violations[0] and ref == 0) else 3
+    assert meta["best_iteration"] == expect
+    written = MLP.load(tmp_path / "3d_level1")
+    assert np.array_equal(written.weights[0], nets[expect][0].T.astype(np.float64))
+    assert len(out.state.candidates) == 2
+    for cand, it in zip(out.state.candidates, (2, 3), strict=True):
+        assert np.array_equal(next(iter(cand.values())), nets[it][0])
+
+
+def test_a_checkpoint_keeps_the_candidates_in_order(tmp_path):
+    state = train3d.ALGORITHM.fresh(quick_config(1, 0))
+    w = {k: v.detach().numpy().copy() for k, v in state.net.state_dict().items()}
+    state.candidates = [{k: v + i for k, v in w.items()} for i in range(12)]
+    arrays, fields = train3d.ALGORITHM.to_checkpoint(state, quick_config(1, 0))
+    back, _ = train3d.ALGORITHM.from_checkpoint(arrays, json.loads(json.dumps(fields)), tmp_path)
+    assert len(back.candidates) == 12
+    for a, b in zip(back.candidates, state.candidates, strict=True):
+        assert a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
+
+
+def test_the_command_line_offers_every_selection():
+    from hasim.cli import build_parser
+    from hasim.training.config3d import SELECT_BY
+
+    parser = build_parser()
+    for choice in SELECT_BY:
+        args = parser.parse_args(["train", "--framework", "3d", "--select-by", choice])
+        assert args.select_by == choice
+    with pytest.raises(SystemExit):
+        parser.parse_args(["train", "--framework", "3d", "--select-by", "best"])

@@ -104,11 +104,18 @@ def register(sub) -> None:
     )
     p.add_argument(
         "--select-by",
-        choices=["validation_reward", "crowd_reward", "crowd_back_share"],
+        choices=[  # hasim.training.config3d.SELECT_BY (not imported here: it imports torch)
+            "validation_reward",
+            "crowd_reward",
+            "crowd_back_share",
+            "crowd_safe_back_share",
+        ],
         default=None,
         help="3D: which evaluated network is written (default validation_reward: the best "
         "single-encounter validation reward; crowd_*: flown in the 3D airspaces of scenario "
-        "seeds 5-8 at each evaluation, see README 'Model choices')",
+        "seeds 5-8 at each evaluation; crowd_safe_back_share: the best return there among "
+        "the networks no less safe there than the validation's best; see README 'Model "
+        "choices')",
     )
     p.add_argument("--seed", type=seed, default=0, help="seed of the training encounters")
     p.add_argument(

@@ -14,7 +14,7 @@ from ..pilots.reward3d import Reward3DConfig
 from ..scenarios.random3d import Random3DConfig
 from ..units import FT, NM
 
-SELECT_BY = ("validation_reward", "crowd_reward", "crowd_back_share")
+SELECT_BY = ("validation_reward", "crowd_reward", "crowd_back_share", "crowd_safe_back_share")
 
 DEFAULT_NFQ = NFQConfig(
     hidden_sizes=(20, 20),  # 15-20-20-1, tanh, linear output (docs/algorithms.md §2.4 REC)
@@ -77,9 +77,13 @@ class Train3DConfig:
     """Which evaluated network is written: ``"validation_reward"`` the best mean reward on the
     single-encounter validation set; ``"crowd_reward"`` the best mean reward per decision in
     the crowded airspaces of ``crowd_seeds``; ``"crowd_back_share"`` the best mean share of
-    aircraft back on their level there (:mod:`hasim.training.crowd3d`). Measured on
-    2026-12-23 (README, "Model choices"): the crowd reward picked a worse return; the back
-    share a better return on the reported airspaces but about twice the violations."""
+    aircraft back on their level there (:mod:`hasim.training.crowd3d`);
+    ``"crowd_safe_back_share"`` the best back share among the networks with no more
+    separation violations there than the network of the best validation reward (so the
+    return is not bought with safety; every evaluated network is kept until the end).
+    Measured on 2026-12-23 (README, "Model choices"): the crowd reward picked a worse return;
+    the back share a better return on the reported airspaces but about twice the
+    violations."""
     crowd_seeds: tuple[int, ...] = (5, 6, 7, 8)
     """Crowded airspaces (``hasim scenario build --framework 3d --seed S``) a crowd selection
     flies at every evaluation: not the seeds results are reported on (the README's 1-4)."""

@@ -16,8 +16,9 @@ opponent when training level 2. :func:`crowd_reward` is the mean reward per deci
 (:func:`hasim.pilots.reward3d.reward_3d`, the same C, S, A and P as in training) of the
 aircraft flying the candidate; :func:`crowd_back_share` the mean share of the aircraft that
 left their level by more than 500 ft and are back within 1,000 ft of it at the end
-(:func:`hasim.validation.invariants.flight_invariants`, the acceptance test's measure). The
-seeds should not be those the results are reported on (the README's Swiss runs use 1-4).
+(:func:`hasim.validation.invariants.flight_invariants`, the acceptance test's measure), which
+:func:`crowd_flights` gives per airspace with the separation violations. The seeds should not
+be those the results are reported on (the README's Swiss runs use 1-4).
 Measured on 2026-12-23 (README, "Model choices"): selecting by the crowd reward picked a worse
 return (the reward is dominated by its separation term); by the back share of seeds 5-8, a
 better return on seeds 1-4 than the shipped networks' but about twice their violations.
@@ -57,22 +58,34 @@ def crowd_airspaces(config: Train3DConfig):
     return (airspace_scenario("3d", s, config.crowd_minutes) for s in config.crowd_seeds)
 
 
+def crowd_flights(
+    config: Train3DConfig,
+    q: MLP,
+    opponent: NFQPilot | None,
+    airspaces: Iterable[tuple[Any, np.random.Generator]] | None = None,
+) -> list[tuple[float, int]]:
+    """Per airspace (as :func:`crowd_reward`'s): the share of the aircraft that left their
+    level back on it at the end (module docstring), and the separation violations (events,
+    every pair category)."""
+    pilots = crowd_pilots(config, q, opponent)
+    out = []
+    for sc, rng in crowd_airspaces(config) if airspaces is None else airspaces:
+        res = run_episode(sc.traffic, sc.params, t_max=sc.t_max, pilots=pilots, rng=rng,
+                          record_every=1, hooks=(DynamicLevelK(),))  # fmt: skip
+        inv = flight_invariants(sc.traffic, res)
+        left = inv["left_level"]  # nobody left: all are on their level (the invariant's 0/1 = 0)
+        out.append((inv["back_within_1000ft"] / left if left else 1.0, inv["violations_total"]))
+    return out
+
+
 def crowd_back_share(
     config: Train3DConfig,
     q: MLP,
     opponent: NFQPilot | None,
     airspaces: Iterable[tuple[Any, np.random.Generator]] | None = None,
 ) -> float:
-    """Mean over the airspaces (as :func:`crowd_reward`'s) of the share of aircraft back on
-    their level at the end (module docstring)."""
-    pilots = crowd_pilots(config, q, opponent)
-    shares = []
-    for sc, rng in crowd_airspaces(config) if airspaces is None else airspaces:
-        res = run_episode(sc.traffic, sc.params, t_max=sc.t_max, pilots=pilots, rng=rng,
-                          record_every=1, hooks=(DynamicLevelK(),))  # fmt: skip
-        inv = flight_invariants(sc.traffic, res)
-        left = inv["left_level"]  # nobody left: all are on their level (the invariant's 0/1 = 0)
-        shares.append(inv["back_within_1000ft"] / left if left else 1.0)
+    """Mean over the airspaces of :func:`crowd_flights`' back shares."""
+    shares = [b for b, _ in crowd_flights(config, q, opponent, airspaces)]
     return float(np.mean(shares)) if shares else 0.0
 
 

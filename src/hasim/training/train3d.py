@@ -30,8 +30,8 @@ shares); once epsilon has reached its floor, training stops when the validation 
 reward has not improved on its best by more than ``convergence_rtol * |best| +
 convergence_atol`` for ``convergence_patience`` evaluations; otherwise at ``iterations``. NFQ
 policies oscillate from one fit to the next (a fit changes Q everywhere), so the network written
-is the one with the best validation reward, not merely the last (or, with ``select_by``, the
-best reward or back share in crowded airspaces: :mod:`hasim.training.crowd3d`).
+is the one with the best validation reward, not merely the last (or, with ``select_by``, one
+chosen in crowded airspaces: :mod:`hasim.training.selection3d`).
 
 **Resumable**: ``OUT/3d_level{k}.checkpoint.npz/.json`` (weights, buffer, generator state,
 curve; no pickle) every ``checkpoint_every`` iterations and on Ctrl-C; resuming continues bit
@@ -61,17 +61,11 @@ from ..observation.observe3d import ACTION_CODES, N_OBS
 from ..pilots.nfq import NFQPilot
 from . import runner
 from .config3d import Train3DConfig, quick_config
-from .crowd3d import crowd_back_share, crowd_reward
 from .episodes3d import Batch, TrainingEncounters, run_episodes, sample_training_encounters
 from .runner import TrainOutcome
+from .selection3d import EVAL_KEYS, crowd_scores, keep_selected, selected_index, selection_label
 
 CHECKPOINT_FORMAT = "hasim.train3d.checkpoint"
-EVAL_KEYS = ("iteration", "mean_reward", "violation_rate", "crowd_reward", "crowd_back_share")
-SCORES = {  # Train3DConfig.select_by -> the evaluation history it selects on
-    "validation_reward": "mean_reward",
-    "crowd_reward": "crowd_reward",
-    "crowd_back_share": "crowd_back_share",
-}
 
 
 # --------------------------------------------------------------------------- training state
@@ -86,6 +80,8 @@ class TrainState:
     curve: dict[str, list] = field(default_factory=dict)
     evals: dict[str, list] = field(default_factory=dict)  # iteration, reward, violation_rate
     best: dict[str, np.ndarray] | None = None  # state_dict arrays of the best-validated net
+    candidates: list[dict[str, np.ndarray]] = field(default_factory=list)  # every evaluated
+    # net, for a selection that can change its mind at the end (crowd_safe_back_share)
     converged: bool = False
     wall_time: float = 0.0
 
@@ -189,22 +185,14 @@ def run_iteration(state: TrainState, config: Train3DConfig, opponent: NFQPilot |
         q = export_mlp(state.net, config.nfq)
         ev = evaluate(config, q, opponent)
         reward = float(ev.episode_reward.mean())
-        crowd = crowd_reward(config, q, opponent) if config.select_by == "crowd_reward" else None
-        back = (
-            crowd_back_share(config, q, opponent)
-            if config.select_by == "crowd_back_share"
-            else None
-        )
+        crowd, back, violations = crowd_scores(config, q, opponent)
         values = dict(zip(EVAL_KEYS, (state.iteration, reward, float(ev.violation.mean()),
-                                      crowd, back), strict=True))  # fmt: skip
-        history = SCORES[config.select_by]
-        if state.best is None or values[history] > max(state.evals[history]):
-            state.best = {k: v.detach().numpy().copy() for k, v in state.net.state_dict().items()}
-        n_before = len(state.evals["iteration"])
-        for key, v in values.items():  # (a checkpoint from before the crowd scores lacks them)
-            state.evals.setdefault(key, [None] * n_before).append(v)
+                                      crowd, back, violations), strict=True))  # fmt: skip
+        weights = {k: v.detach().numpy().copy() for k, v in state.net.state_dict().items()}
+        state.best = keep_selected(state, values, weights, config.select_by)
         log["eval_reward"], log["eval_violation_rate"] = reward, float(ev.violation.mean())
         log["eval_crowd_reward"], log["eval_crowd_back_share"] = crowd, back
+        log["eval_crowd_violations"] = violations
         state.converged = has_converged(state.evals, config, eps)
     return log
 
@@ -261,6 +249,8 @@ class NFQTraining:
         arrays = {f"net/{k}": v.detach().numpy() for k, v in state.net.state_dict().items()}
         arrays |= {f"buffer/{k}": v for k, v in state.buffer.arrays().items()}
         arrays |= {f"best/{k}": v for k, v in (state.best or {}).items()}
+        for i, cand in enumerate(state.candidates):
+            arrays |= {f"candidate{i:04d}/{k}": v for k, v in cand.items()}
         fields = {
             "format_version": 1,
             "config": config.to_dict(),
@@ -298,6 +288,12 @@ class NFQTraining:
         state.evals = {k: list(v) for k, v in meta["evals"].items()}
         best = {k.split("/", 1)[1]: v for k, v in arrays.items() if k.startswith("best/")}
         state.best = best or None
+        cands: dict[int, dict] = {}
+        for k, v in arrays.items():
+            if k.startswith("candidate"):
+                head, name = k.split("/", 1)
+                cands.setdefault(int(head.removeprefix("candidate")), {})[name] = v
+        state.candidates = [cands[i] for i in sorted(cands)]
         return state, config
 
     def export(self, stem: Path, state: TrainState, config: Train3DConfig, metadata: dict):
@@ -315,12 +311,11 @@ class NFQTraining:
         weights = state.best or {k: v.detach().numpy() for k, v in state.net.state_dict().items()}
         net = make_qnet(state.net[0].in_features, config.nfq)
         net.load_state_dict({k: torch.from_numpy(v) for k, v in weights.items()})
-        history = SCORES[config.select_by]
-        best_i = int(np.argmax(state.evals[history])) if state.evals[history] else -1
+        best_i = selected_index(state.evals, config.select_by)
         meta["validation"] = {
             **state.evals,
             "best_iteration": (state.evals["iteration"][best_i] if best_i >= 0 else None),
-            "selected_by": history,
+            "selected_by": selection_label(config.select_by),
         }
         export_mlp(net, config.nfq, meta).save(stem)
         return f"network ({meta['episodes']} episodes)"
@@ -354,6 +349,11 @@ def format_log(log: dict, elapsed: float) -> str:
             + (
                 f"  crowd back share {log['eval_crowd_back_share']:.3f}"
                 if log.get("eval_crowd_back_share") is not None
+                else ""
+            )
+            + (
+                f"  crowd violations {log['eval_crowd_violations']}"
+                if log.get("eval_crowd_violations") is not None
                 else ""
             )
             if "eval_reward" in log
