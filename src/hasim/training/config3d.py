@@ -83,7 +83,8 @@ class Train3DConfig:
     return is not bought with safety; every evaluated network is kept until the end).
     Measured on 2026-12-23 (README, "Model choices"): the crowd reward picked a worse return;
     the back share a better return on the reported airspaces but about twice the
-    violations."""
+    violations; the safe back share (two runs, both levels) pairs no better than the
+    default's."""
     crowd_seeds: tuple[int, ...] = (5, 6, 7, 8)
     """Crowded airspaces (``hasim scenario build --framework 3d --seed S``) a crowd selection
     flies at every evaluation: not the seeds results are reported on (the README's 1-4)."""

@@ -21,7 +21,9 @@ left their level by more than 500 ft and are back within 1,000 ft of it at the e
 be those the results are reported on (the README's Swiss runs use 1-4).
 Measured on 2026-12-23 (README, "Model choices"): selecting by the crowd reward picked a worse
 return (the reward is dominated by its separation term); by the back share of seeds 5-8, a
-better return on seeds 1-4 than the shipped networks' but about twice their violations.
+better return on seeds 1-4 than the shipped networks' but about twice their violations; by
+the back share among the networks no less safe there (:mod:`hasim.training.selection3d`),
+pairs no better than the default selection's.
 """
 
 from __future__ import annotations
