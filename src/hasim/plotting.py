@@ -1,10 +1,11 @@
 """Thesis-style pictures (matplotlib, headless). Display units: nm for every horizontal
 distance, ft for altitudes, s for time (one unit per quantity in a picture).
 
-Manned aircraft are squares coloured by pilot level (level 0 black, 1 red, 2 green; red when
-levels are not shown), UAS cyan triangles, tracks grey, open circles mark starts and
-destinations, gold dots UAS waypoints (thesis Fig. 2.9, 3.6); every picture has a legend.
-3D pictures add an altitude panel.
+Manned aircraft are squares coloured by the pilot level they fly at the time shown (level 0
+black, 1 red, 2 green; red when levels are not shown; dynamic level-k switches show), UAS
+cyan triangles, tracks grey, open circles mark starts and destinations, gold dots UAS
+waypoints (thesis Fig. 2.9, 3.6); every picture has a legend. 3D pictures add an altitude
+panel.
 """
 
 from __future__ import annotations
@@ -25,19 +26,36 @@ LEVEL_COLOURS = {0: "black", 1: "red", 2: "green"}
 UAS_STYLE = {"marker": "^", "color": "c", "mec": "k"}
 
 
-def _manned_colour(traffic0: Traffic, b: int, i: int, colour_by_level: bool) -> str:
-    return LEVEL_COLOURS.get(int(traffic0.level[b, i]), "red") if colour_by_level else "red"
+def levels_at(rec: Recorder, traffic0: Traffic, b: int, k: int) -> np.ndarray:
+    """(N,) pilot levels of episode b's aircraft at sample k: the recorded ones
+    (``Recorder.levels``: dynamic level-k switches show), else the initial ones."""
+    return traffic0.level[b] if rec.levels is None else rec.levels[k, b]
+
+
+def level_history(rec: Recorder, traffic0: Traffic, b: int, i: int) -> list[int]:
+    """The pilot levels aircraft i of episode b flew while active, in order, each once per
+    stretch (e.g. [1, 2]: a dynamic level-1 that switched to level-2)."""
+    if rec.levels is None:
+        return [int(traffic0.level[b, i])]
+    seq = rec.levels[rec.data[:, b, i, 6] == 1.0, b, i]
+    seq = seq if seq.size else rec.levels[:1, b, i]
+    return [int(x) for n, x in enumerate(seq) if n == 0 or x != seq[n - 1]]
+
+
+def _manned_colour(level: int, colour_by_level: bool) -> str:
+    return LEVEL_COLOURS.get(int(level), "red") if colour_by_level else "red"
 
 
 def _legend(
-    ax, traffic0: Traffic, b: int, colour_by_level: bool, extra=(), plan=True, **kw
+    ax, traffic0: Traffic, b: int, colour_by_level: bool, extra=(), plan=True, levels=None, **kw
 ) -> None:
-    """Proxy entries for the markers drawn: pilot levels present, UAS, and with ``plan``
-    tracks and waypoints."""
+    """Proxy entries for the markers drawn: pilot levels present (of ``levels`` (N,),
+    default the initial ones), UAS, and with ``plan`` tracks and waypoints."""
     uas = traffic0.is_uas[b]
+    levels = traffic0.level[b] if levels is None else levels
     handles = [Line2D([], [], color="0.6", lw=1, label="track")] if plan else []
     if colour_by_level:
-        for k in sorted({int(x) for x in traffic0.level[b][~uas]}):
+        for k in sorted({int(x) for x in np.asarray(levels)[~uas]}):
             c = LEVEL_COLOURS.get(k, "red")
             handles.append(Line2D([], [], ls="", marker="s", color=c, mec="k", label=f"level-{k}"))
     elif (~uas).any():
@@ -67,17 +85,18 @@ def _tracks(ax, rec: Recorder, traffic0: Traffic, b: int, colour_by_level: bool)
             wp = m_to_nm(traffic0.waypoints[b, i, : traffic0.n_wp[b, i]])
             ax.plot(wp[:, 0], wp[:, 1], "o", color="gold", mec="k", ms=5, zorder=2)
             ax.plot(x[-1], y[-1], ms=9, zorder=3, ls="", **UAS_STYLE)
-        else:
-            c = _manned_colour(traffic0, b, i, colour_by_level)
+        else:  # the end marker: the level flown last
+            c = _manned_colour(level_history(rec, traffic0, b, i)[-1], colour_by_level)
             ax.plot(x[-1], y[-1], "s", color=c, mec="k", ms=7, zorder=3)
 
 
-def _aircraft(ax, traffic0: Traffic, b: int, i: int, x: float, y: float) -> None:
-    """One aircraft's marker in a snapshot: a cyan triangle (UAS) or a level-coloured square."""
+def _aircraft(ax, traffic0: Traffic, b: int, i: int, x: float, y: float, level: int) -> None:
+    """One aircraft's marker in a snapshot: a cyan triangle (UAS) or a square coloured by the
+    pilot level it flies then."""
     if traffic0.is_uas[b, i]:
         ax.plot(x, y, ms=9, zorder=4, ls="", **UAS_STYLE)
     else:
-        ax.plot(x, y, "s", color=_manned_colour(traffic0, b, i, True), mec="k", ms=4, zorder=3)
+        ax.plot(x, y, "s", color=_manned_colour(level, True), mec="k", ms=4, zorder=3)
 
 
 def _distance_panel(ax, t, y, limit, ylabel, label):
@@ -127,7 +146,9 @@ def plot_episode(
     ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.3)
     start = Line2D([], [], ls="", marker="o", mfc="none", mec="0.3", label="start / destination")
-    _legend(ax, traffic0, episode, colour_by_level, extra=[start], loc="best")
+    flown = {i: level_history(rec, traffic0, episode, i) for i in range(d.shape[1])}
+    last = np.array([flown[i][-1] for i in range(d.shape[1])])
+    _legend(ax, traffic0, episode, colour_by_level, extra=[start], levels=last, loc="best")
     if d.shape[1] >= 2:
         i, j = _closest_pair(d)
         both = (d[:, i, 6] == 1) & (d[:, j, 6] == 1)
@@ -155,8 +176,8 @@ def plot_episode(
         for i in range(d.shape[1]):
             ok = d[:, i, 6] == 1.0
             uas = bool(traffic0.is_uas[episode, i])
-            c = "c" if uas else _manned_colour(traffic0, episode, i, colour_by_level)
-            name = "UAS" if uas else f"level-{int(traffic0.level[episode, i])}"
+            c = "c" if uas else _manned_colour(flown[i][-1], colour_by_level)
+            name = "UAS" if uas else "level-" + " -> ".join(map(str, flown[i]))
             ls = ("-", "--", ":", "-.")[i % 4]
             ax4.plot(t[ok], m_to_ft(d[ok, i, 2]), color=c, ls=ls, label=f"aircraft {i} ({name})")
         ax4.set_xlabel("time [s]")
@@ -211,6 +232,7 @@ def plot_snapshot(
             ax.axhline(m_to_nm(y), color="0.92", lw=0.4, zorder=0)
     n_active = 0
     now = d[k, :, 6] == 1.0
+    now_levels = levels_at(recorder, traffic0, episode, k)
     for i in range(d.shape[1]):
         ok = d[: k + 1, i, 6] == 1.0
         if not ok.any():
@@ -231,7 +253,8 @@ def plot_snapshot(
             )
         if now[i]:
             n_active += 1
-            _aircraft(ax, traffic0, episode, i, m_to_nm(d[k, i, 0]), m_to_nm(d[k, i, 1]))
+            _aircraft(ax, traffic0, episode, i, m_to_nm(d[k, i, 0]), m_to_nm(d[k, i, 1]),
+                      now_levels[i])  # fmt: skip
     if box is not None:
         ax.set_xlim(m_to_nm(box[0]), m_to_nm(box[1]))
         ax.set_ylim(m_to_nm(box[2]), m_to_nm(box[3]))
@@ -240,7 +263,8 @@ def plot_snapshot(
     ax.set_ylabel("north [nm]")
     ax.set_title(f"{title}  t = {times[k]:.0f} s, {n_active} aircraft active".strip(), fontsize=10)
     plan = Line2D([], [], color="b", ls="--", lw=0.8, label="UAS plan")
-    _legend(ax, traffic0, episode, True, extra=[plan] if uas.any() else [], loc="upper right")
+    _legend(ax, traffic0, episode, True, extra=[plan] if uas.any() else [], levels=now_levels,
+            loc="upper right")  # fmt: skip
     # nearest manned aircraft of each UAS versus time
     man = ~uas
     for i in np.flatnonzero(uas):
@@ -258,14 +282,15 @@ def plot_snapshot(
     if vertical:
         ax3 = axes[2]
         for i in np.flatnonzero(now):
-            _aircraft(ax3, traffic0, episode, i, m_to_nm(d[k, i, 0]), m_to_ft(d[k, i, 2]))
+            _aircraft(ax3, traffic0, episode, i, m_to_nm(d[k, i, 0]), m_to_ft(d[k, i, 2]),
+                      now_levels[i])  # fmt: skip
         if box is not None:
             ax3.set_xlim(m_to_nm(box[0]), m_to_nm(box[1]))
         ax3.set_xlabel("east [nm]")
         ax3.set_ylabel("altitude [ft]")
         ax3.set_title(f"altitude profile at t = {times[k]:.0f} s", fontsize=10)
         ax3.grid(alpha=0.3)
-        _legend(ax3, traffic0, episode, True, plan=False, loc="upper right")
+        _legend(ax3, traffic0, episode, True, plan=False, levels=now_levels, loc="upper right")
     fig.tight_layout()
     save_figure(fig, path, dpi=110)
     plt.close(fig)
