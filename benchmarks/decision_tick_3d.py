@@ -5,9 +5,10 @@ dynamic level-k, 3 UAS on SAA1, decisions every 5 s) is flown ``--repeats`` time
 while the main parts of a tick are timed per call (``time.perf_counter`` wrappers installed
 on the module attributes the loop calls; ~0.3 us each). Indented rows are parts of the row
 above; the kernel rows are the compiled calls (the engine's with its entry-point check).
-Then the fused decision kernel is timed again on its last call's arguments, repeated in
-isolation: the gap to the in-loop figure is what branch predictors and caches trained on one
-input flatter a micro-benchmark by.
+Then the fused decision kernel is timed again in isolation: on its last call's arguments
+repeated, and on its last 40 calls' arguments in turn. The first gap to the in-loop figure is
+what branch predictors trained on one input flatter a micro-benchmark by; what is left between
+the second and the in-loop figure, the cost of the other work between two calls (caches).
 
 Run: ``python benchmarks/decision_tick_3d.py [--repeats 5]``.
 """
@@ -19,6 +20,7 @@ import collections
 import time
 import timeit
 
+import numpy as np
 import vs_bluesky as vb
 
 import hasim.engine as engine
@@ -53,8 +55,11 @@ def instrument(acc: collections.Counter, last: dict) -> dict:
             t0 = time.perf_counter()
             out = _f(*a, **k)
             acc[_label] += time.perf_counter() - t0
-            if _f.__name__ == "_group_kernel":
-                last["args"] = a
+            if _f.__name__ == "_group_kernel" and last.get("keep"):  # (copies: the loop
+                # changes the arrays; kept only in a last, untimed episode)
+                last.setdefault("calls", []).append(
+                    tuple(x.copy() if isinstance(x, np.ndarray) else x for x in a)
+                )
             return out
 
         setattr(owner, name, timed)
@@ -84,9 +89,18 @@ def main() -> None:
           f"({1e3 * total / (a.repeats * case.tsim):.4f} ms/step)")  # fmt: skip
     for label, *_ in PARTS:
         print(f"  {label:34s} {1e6 * acc[label] / ticks:7.1f} us")
-    kernel, args = originals["      fused kernel"], last["args"]
-    iso = min(timeit.repeat(lambda: kernel(*args), number=200, repeat=5)) / 200
+    last["keep"] = True
+    simulation.run_episode(tr, params, t_max=case.tsim, pilots=pilots, rng=0, hooks=hooks())
+    kernel, calls = originals["      fused kernel"], last["calls"][-40:]
+    iso = min(timeit.repeat(lambda: kernel(*calls[-1]), number=200, repeat=5)) / 200
     print(f"fused decision kernel on its last call's arguments, repeated alone: {1e6 * iso:.0f} us")
+
+    def in_turn():
+        for args in calls:
+            kernel(*args)
+
+    turn = min(timeit.repeat(in_turn, number=5, repeat=5)) / (5 * len(calls))
+    print(f"  on the last {len(calls)} calls' arguments in turn: {1e6 * turn:.0f} us")
 
 
 if __name__ == "__main__":
