@@ -70,7 +70,9 @@ def _legend(
     ax.legend(handles=handles, fontsize=8, **kw)
 
 
-def _tracks(ax, rec: Recorder, traffic0: Traffic, b: int, colour_by_level: bool):
+def _tracks(ax, rec: Recorder, traffic0: Traffic, b: int, colour_by_level: bool,
+            last_level: np.ndarray):  # fmt: skip
+    """Every track of episode b; a manned end marker in the colour of ``last_level[i]``."""
     d = rec.data[:, b]
     for i in range(d.shape[1]):
         ok = d[:, i, 6] == 1.0
@@ -86,7 +88,7 @@ def _tracks(ax, rec: Recorder, traffic0: Traffic, b: int, colour_by_level: bool)
             ax.plot(wp[:, 0], wp[:, 1], "o", color="gold", mec="k", ms=5, zorder=2)
             ax.plot(x[-1], y[-1], ms=9, zorder=3, ls="", **UAS_STYLE)
         else:  # the end marker: the level flown last
-            c = _manned_colour(level_history(rec, traffic0, b, i)[-1], colour_by_level)
+            c = _manned_colour(last_level[i], colour_by_level)
             ax.plot(x[-1], y[-1], "s", color=c, mec="k", ms=7, zorder=3)
 
 
@@ -139,15 +141,15 @@ def plot_episode(
     n_rows = 4 if vertical else 2
     fig = plt.figure(figsize=(8, 3.0 * n_rows))
     ax = fig.add_subplot(n_rows, 1, 1)
-    _tracks(ax, rec, traffic0, episode, colour_by_level)
+    flown = {i: level_history(rec, traffic0, episode, i) for i in range(d.shape[1])}
+    last = np.array([flown[i][-1] for i in range(d.shape[1])])
+    _tracks(ax, rec, traffic0, episode, colour_by_level, last)
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("east [nm]")
     ax.set_ylabel("north [nm]")
     ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.3)
     start = Line2D([], [], ls="", marker="o", mfc="none", mec="0.3", label="start / destination")
-    flown = {i: level_history(rec, traffic0, episode, i) for i in range(d.shape[1])}
-    last = np.array([flown[i][-1] for i in range(d.shape[1])])
     _legend(ax, traffic0, episode, colour_by_level, extra=[start], levels=last, loc="best")
     if d.shape[1] >= 2:
         i, j = _closest_pair(d)

@@ -87,8 +87,12 @@ def crowd_back_share(
     airspaces: Iterable[tuple[Any, np.random.Generator]] | None = None,
 ) -> float:
     """Mean over the airspaces of :func:`crowd_flights`' back shares."""
-    shares = [b for b, _ in crowd_flights(config, q, opponent, airspaces)]
-    return float(np.mean(shares)) if shares else 0.0
+    return mean_back_share(crowd_flights(config, q, opponent, airspaces))
+
+
+def mean_back_share(flights: list[tuple[float, int]]) -> float:
+    """The mean back share of :func:`crowd_flights`' airspaces (0 for none)."""
+    return float(np.mean([b for b, _ in flights])) if flights else 0.0
 
 
 def crowd_reward(

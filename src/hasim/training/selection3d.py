@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .crowd3d import crowd_back_share, crowd_flights, crowd_reward
+from .crowd3d import crowd_back_share, crowd_flights, crowd_reward, mean_back_share
 
 if TYPE_CHECKING:
     from .config3d import Train3DConfig
@@ -49,8 +49,7 @@ def crowd_scores(config: Train3DConfig, q, opponent) -> tuple:
         return None, crowd_back_share(config, q, opponent), None
     if config.select_by == "crowd_safe_back_share":
         flights = crowd_flights(config, q, opponent)
-        back = float(np.mean([b for b, _ in flights])) if flights else 0.0
-        return None, back, int(sum(v for _, v in flights))
+        return None, mean_back_share(flights), int(sum(v for _, v in flights))
     return None, None, None
 
 
@@ -83,12 +82,12 @@ def keep_selected(state, values: dict, weights: dict, select_by: str) -> dict:
     so far: ``weights`` if they are the best yet (ties: the earlier), or, for
     ``crowd_safe_back_share``, those of :func:`safe_return_pick` among every evaluated
     network (kept in ``state.candidates``)."""
-    history = SCORES[select_by]
-    better = state.best is None or values[history] > max(state.evals[history])
+    history = state.evals.get(SCORES[select_by], [])
+    better = state.best is None or values[SCORES[select_by]] > max(history)  # (before appending)
     n_before = len(state.evals["iteration"])
     for key, v in values.items():  # (a checkpoint from before the crowd scores lacks them)
         state.evals.setdefault(key, [None] * n_before).append(v)
-    if select_by == "crowd_safe_back_share":
-        state.candidates.append(weights)
-        return state.candidates[safe_return_pick(state.evals)]
-    return weights if better else state.best
+    if select_by != "crowd_safe_back_share":
+        return weights if better else state.best
+    state.candidates.append(weights)
+    return state.candidates[safe_return_pick(state.evals)]
