@@ -150,6 +150,17 @@ def test_encounter_over():
     assert not encounter_over(tr, 15 * NM)[0]
 
 
+def test_encounter_over_of_one_aircraft():
+    # aircraft 0 is past both others; aircraft 1 and 2 still close on each other
+    pos = np.array([[[0, 0, 6e3], [0, -12 * NM, 6e3], [20 * NM, -30 * NM, 6e3]]])
+    tr = make_traffic(pos=pos, speed=250 * KT, psi=[[0.0, np.pi, -np.pi / 2]])
+    assert not encounter_over(tr, 10 * NM)[0]
+    assert encounter_over(tr, 10 * NM, of=0)[0]
+    assert not encounter_over(tr, 10 * NM, of=1)[0] and not encounter_over(tr, 10 * NM, of=2)[0]
+    tr.active[0, 2] = False  # an inactive aircraft has no encounters
+    assert encounter_over(tr, 10 * NM, of=1)[0] and encounter_over(tr, 10 * NM, of=2)[0]
+
+
 def test_two_pass_difficult_search_equals_the_whole_tree():
     # the screen (5 repeated-action sequences) then the whole tree for the rest: the same
     # answer as the whole tree for every encounter, on a batch with both kinds and with

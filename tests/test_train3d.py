@@ -112,10 +112,26 @@ def test_run_cli_namespace(tmp_path):
         seed=0,
         opponent=None,
         quick=True,
+        follow_on=0.25,
     )
     assert train3d.run_cli(args) == 0
     meta = json.loads((tmp_path / "3d_level1.json").read_text())["metadata"]
     assert meta["iterations"] == 2 and meta["config"]["episodes_per_iteration"] == 4
+    assert meta["config"]["p_follow_on"] == 0.25
+
+
+def test_follow_on_on_the_command_line(tmp_path):
+    from hasim.cli import build_parser, main
+
+    parser = build_parser()
+    args = parser.parse_args(["train", "--framework", "3d", "--level", "1", "--follow-on", "0.5"])
+    assert args.follow_on == 0.5
+    for bad in ("1.5", "-0.1", "nan"):
+        with pytest.raises(SystemExit):
+            parser.parse_args(["train", "--framework", "3d", "--follow-on", bad])
+    out = str(tmp_path / "p")
+    assert main(["train", "--framework", "2d", "--level", "1", "--quick", "--follow-on", "0.5",
+                 "--out", out]) == 2  # fmt: skip
 
 
 def linear_mlp(prefer: int) -> MLP:

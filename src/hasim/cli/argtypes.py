@@ -32,6 +32,7 @@ def _within(parse: Callable, what: str, ok: Callable, rule: str) -> Callable[[st
 finite_float = _within(float, "a number", lambda v: True, "finite")
 positive_float = _within(float, "a number", lambda v: v > 0, "> 0")
 nonnegative_float = _within(float, "a number", lambda v: v >= 0, ">= 0")
+share = _within(float, "a number", lambda v: 0 <= v <= 1, "in [0, 1]")
 seed = _within(int, "an integer", lambda v: 0 <= v < 2**63, "an integer in [0, 2**63)")
 positive_int = _within(int, "an integer", lambda v: v >= 1, "an integer >= 1")
 worker_count = _within(

@@ -31,7 +31,7 @@ import importlib
 from dataclasses import replace
 
 from . import UsageError
-from .argtypes import finite_float, seed
+from .argtypes import finite_float, seed, share
 
 FRAMEWORKS = ("2d", "3d")
 
@@ -116,6 +116,15 @@ def register(sub) -> None:
         "seeds 5-8 at each evaluation; crowd_safe_back_share: the best return there among "
         "the networks no less safe there than the validation's best; see README 'Model "
         "choices')",
+    )
+    p.add_argument(
+        "--follow-on",
+        type=share,
+        default=None,
+        metavar="P",
+        help="3D: share of training episodes with a second level-(k-1) intruder that meets the "
+        "trainee 15-120 s after the first encounter, while it is still off its trajectory "
+        "(default 0: single encounters, as the thesis; see README 'Model choices')",
     )
     p.add_argument("--seed", type=seed, default=0, help="seed of the training encounters")
     p.add_argument(
@@ -225,6 +234,8 @@ def _run_2d(args) -> int:
         cfg = replace(cfg, reward=cfg.reward.scaled_to_ratio(args.reward_ratio))
     if getattr(args, "select_by", None) is not None:
         raise UsageError("--select-by is 3D only (the 2D trainer writes its last policy)")
+    if getattr(args, "follow_on", None) is not None:
+        raise UsageError("--follow-on is 3D only")
     if args.crowded_episodes is not None:
         if args.crowded_episodes < 0:
             raise UsageError(f"--crowded-episodes must be >= 0; got {args.crowded_episodes}")

@@ -174,15 +174,39 @@ def sample_geometry_3d(
     vz = feasible_vertical_rate(env, z_cpa, speed * np.sin(theta))
     theta = np.arcsin(np.clip(vz / speed, -1.0, 1.0))
     v = velocity(speed, psi, theta)
-    w = v[:, 1] - v[:, 0]
-    wh = np.hypot(w[:, 0], w[:, 1])
-    normal = np.stack([w[:, 1] / wh, -w[:, 0] / wh, np.zeros(n)], axis=1)  # horizontal, _|_ w
-    miss = u_miss * side
     pos = np.zeros((n, 2, 3))
     pos[:, 0, 2] = z0
-    pos[:, 1] = pos[:, 0] + miss[:, None] * normal
-    pos[:, 1, 2] += dz
+    pos[:, 1] = pos[:, 0] + collision_offset(v[:, 1] - v[:, 0], u_miss * side, dz)
     return EncounterGeometry3D(speed, psi, theta, pos)
+
+
+def collision_offset(w: np.ndarray, miss: np.ndarray, dz: np.ndarray) -> np.ndarray:
+    """(n, 3) position of an intruder relative to the own aircraft at their horizontal CPA:
+    ``miss`` [m] (signed) horizontally across the relative velocity ``w`` (n, 3), ``dz`` [m]
+    vertically."""
+    wh = np.hypot(w[:, 0], w[:, 1])
+    out = np.stack([w[:, 1] / wh, -w[:, 0] / wh, np.zeros(len(w))], axis=1) * miss[:, None]
+    out[:, 2] += dz
+    return out
+
+
+def closing_pair_speeds(
+    own_vel: np.ndarray, own_psi: np.ndarray, rng: np.random.Generator, config: Random3DConfig
+) -> tuple[np.ndarray, np.ndarray]:
+    """(speed, heading) of a level intruder per own aircraft (``own_vel`` (n, 3), ``own_psi``
+    (n,)): speed ~ U[speed_min, speed_max], heading relative to the own ~ U[0, 360), redrawn
+    while the horizontal closing speed is below ``min_closing_speed`` (as
+    :func:`sample_geometry_3d`)."""
+    c, n = config, len(own_psi)
+    speed, psi = np.empty(n), np.empty(n)
+    todo = np.arange(n)
+    while len(todo):
+        m = len(todo)
+        speed[todo] = rng.uniform(c.speed_min, c.speed_max, m)
+        psi[todo] = np.mod(own_psi[todo] + rng.uniform(0.0, 2 * np.pi, m), 2 * np.pi)
+        w = velocity(speed[todo], psi[todo], 0.0)[:, :2] - own_vel[todo, :2]
+        todo = todo[np.hypot(w[:, 0], w[:, 1]) < c.min_closing_speed]
+    return speed, psi
 
 
 def cylinder_interval(geom: EncounterGeometry3D, radius, band: float):
@@ -301,16 +325,17 @@ def random_encounters_3d(
     return place_encounters_3d(sample_geometry_3d(n, rng, config), horizon, levels, config)
 
 
-def encounter_over(traffic: Traffic, horizon) -> np.ndarray:
+def encounter_over(traffic: Traffic, horizon, of: int = -1) -> np.ndarray:
     """(B,) True where every pair of active aircraft is diverging horizontally and farther
     apart than ``horizon`` [m, scalar or (B,)] -- the end of an encounter (``docs/algorithms.md``
-    §2.4 REC: past CPA and beyond the distance horizon). Episodes with < 2 active are over."""
+    §2.4 REC: past CPA and beyond the distance horizon). Episodes with < 2 active are over.
+    ``of`` >= 0: only the pairs of that aircraft (its encounters are over)."""
     R = np.ascontiguousarray(np.broadcast_to(np.asarray(horizon, dtype=float), traffic.shape[:1]))
-    return _encounter_over(traffic.pos, traffic.vel, traffic.active, R)
+    return _encounter_over(traffic.pos, traffic.vel, traffic.active, R, of)
 
 
 @njit(cache=True)
-def _encounter_over(pos, vel, active, horizon):
+def _encounter_over(pos, vel, active, horizon, of):
     B, N = active.shape
     over = np.ones(B, dtype=np.bool_)
     for b in range(B):
@@ -319,7 +344,7 @@ def _encounter_over(pos, vel, active, horizon):
             if not active[b, i]:
                 continue
             for j in range(i + 1, N):  # (the test is symmetric in i, j)
-                if not active[b, j]:
+                if not active[b, j] or (of >= 0 and i != of and j != of):
                     continue
                 rx, ry = pos[b, j, 0] - pos[b, i, 0], pos[b, j, 1] - pos[b, i, 1]
                 wx, wy = vel[b, j, 0] - vel[b, i, 0], vel[b, j, 1] - vel[b, i, 1]

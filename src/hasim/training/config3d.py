@@ -63,6 +63,14 @@ class Train3DConfig:
     conflict before it."""
     displace_h_max: float = 3.0 * NM
     displace_v_max: float = 3000.0 * FT
+    p_follow_on: float = 0.0
+    """Share of training episodes with a second level-(k-1) intruder on a collision path with
+    the trainee's straight track ``follow_on_delay`` s after the first encounter's CPA
+    (:class:`hasim.training.episodes3d.FollowOn`): the next encounter of a crowd, met while
+    the trainee is still off its trajectory. 0: two aircraft per episode (the thesis's
+    single encounters)."""
+    follow_on_delay: tuple[float, float] = (15.0, 120.0)
+    """s after the first CPA: the follow-on's straight-line CPA ~ U[lo, hi]."""
     opponent_temperature: float | None = None
     """None: the level-(k-1) network acts greedily; T > 0: softmax(Q/T)."""
     when_clear: str = "return"
@@ -105,6 +113,7 @@ class Train3DConfig:
     def __post_init__(self) -> None:
         object.__setattr__(self, "horizons_nm", tuple(float(h) for h in self.horizons_nm))
         object.__setattr__(self, "crowd_seeds", tuple(int(x) for x in self.crowd_seeds))
+        object.__setattr__(self, "follow_on_delay", tuple(float(x) for x in self.follow_on_delay))
         checks = {
             "level": self.level in (1, 2),
             "iterations": self.iterations >= 1,
@@ -116,6 +125,9 @@ class Train3DConfig:
             "p_displaced": 0 <= self.p_displaced <= 1,
             "displace_h_max": self.displace_h_max >= 0.3 * NM,
             "displace_v_max": self.displace_v_max >= 200.0 * FT,
+            "p_follow_on": 0 <= self.p_follow_on <= 1,
+            "follow_on_delay": len(self.follow_on_delay) == 2
+            and 0 <= self.follow_on_delay[0] <= self.follow_on_delay[1],
             "eval_every": self.eval_every >= 1,
             "crowd_minutes": self.crowd_minutes > 0,
             "select_by": self.select_by in SELECT_BY

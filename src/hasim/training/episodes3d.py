@@ -9,7 +9,11 @@ Two kinds of variation make the trainee see what it must learn beyond the confli
   passes harmlessly (quiet flight: if every episode held a threat, "nothing in view" would be
   no evidence of safety and the pilot would learn to climb or descend blindly);
 * in a share ``p_displaced`` the trainee starts off its ideal trajectory, flying parallel to
-  it: getting back is learned also without a conflict before it.
+  it: getting back is learned also without a conflict before it;
+* in a share ``p_follow_on`` a second level-(k-1) intruder (:class:`FollowOn`) meets the
+  trainee's straight track ``follow_on_delay`` s after the first encounter's CPA, while the
+  trainee is still off its trajectory: in crowds a pilot meets the next aircraft before it
+  is back, and single encounters never show it that.
 
 With nothing in view the trainee is flown by the pilot's clear-sky rule
 (``Train3DConfig.when_clear``, as the shipped pilot), so the network learns the decisions with
@@ -40,12 +44,18 @@ from ..pilots.nfq_table import clear_sky_actions
 from ..pilots.reward3d import reward_3d
 from ..scenarios.random3d import (
     EncounterGeometry3D,
+    Encounters3D,
+    closing_pair_speeds,
+    collision_offset,
     default_lead,
     encounter_over,
     place_encounters_3d,
     sample_geometry_3d,
+    sphere_entry,
+    track_length,
 )
 from ..step import SimState, decision_step
+from ..traffic import Traffic, make_traffic, velocity
 from ..units import NM
 
 if TYPE_CHECKING:
@@ -53,13 +63,30 @@ if TYPE_CHECKING:
 
 
 @dataclass
+class FollowOn:
+    """A second intruder per episode, flying level on a collision path with the trainee's
+    straight-line track ``delay`` s after the first encounter's CPA (miss and vertical offset
+    drawn as the first encounter's, :class:`~hasim.scenarios.random3d.Random3DConfig`; its
+    altitude that of the trainee's straight track then, within the generator's altitude
+    range). Where not ``used`` it is inactive (not in the episode)."""
+
+    used: np.ndarray  # (E,) bool
+    delay: np.ndarray  # (E,) s after the first CPA
+    speed: np.ndarray  # (E,) m/s
+    psi: np.ndarray  # (E,) rad
+    pos_cpa: np.ndarray  # (E, 3) m: its straight-line position at the first CPA (t = 0)
+
+
+@dataclass
 class TrainingEncounters:
-    """E training encounters: geometry, horizon [m], lead [s], trainee displacement [m]."""
+    """E training encounters: geometry, horizon [m], lead [s], trainee displacement [m], and
+    the second intruders (None: two aircraft per episode)."""
 
     geometry: EncounterGeometry3D
     horizon: np.ndarray  # (E,)
     lead: np.ndarray  # (E,)
     displacement: np.ndarray  # (E, 3): trainee position minus its ideal trajectory
+    follow_on: FollowOn | None = None
 
 
 @dataclass
@@ -73,8 +100,8 @@ class Batch:
     terminal: np.ndarray
     next_action: np.ndarray  # the rule's action in s' (stored code), -1: the network decides
     episode_reward: np.ndarray  # (E,)
-    violation: np.ndarray  # (E,) bool: the pair lost separation
-    collision: np.ndarray  # (E,) bool
+    violation: np.ndarray  # (E,) bool: the trainee lost separation
+    collision: np.ndarray  # (E,) bool: the trainee collided
     length: np.ndarray  # (E,) decisions
 
 
@@ -112,7 +139,62 @@ def sample_training_encounters(
     disp[:, :2] = dh[:, None] * lateral
     disp[:, 2] = dv
     disp[~displaced] = 0.0
-    return TrainingEncounters(geom, horizon, lead, disp)
+    follow = None  # (drawn last: without follow-ons the draws above are the whole seed)
+    if config.p_follow_on > 0:
+        start = sphere_entry(geom, horizon) - lead  # the episode's start, relative to the CPA
+        follow = sample_follow_on(geom, config, rng, horizon, start)
+    return TrainingEncounters(geom, horizon, lead, disp, follow)
+
+
+def sample_follow_on(
+    geom: EncounterGeometry3D,
+    config: Train3DConfig,
+    rng: np.random.Generator,
+    horizon: np.ndarray,
+    start: np.ndarray,
+) -> FollowOn:
+    """One :class:`FollowOn` per encounter of ``geom``, used with probability
+    ``config.p_follow_on``; its CPA is at least 1.2 ``horizon`` / (horizontal closing speed)
+    after the episode's ``start`` [s, relative to the first CPA], so that it starts outside
+    the distance horizon."""
+    c, n = config.encounters, geom.n
+    used = rng.random(n) < config.p_follow_on
+    delay = rng.uniform(*config.follow_on_delay, n)
+    own_v = geom.vel[:, 0]
+    speed, psi = closing_pair_speeds(own_v, geom.psi[:, 0], rng, c)
+    vel = velocity(speed, psi, 0.0)
+    closing = np.hypot(vel[:, 0] - own_v[:, 0], vel[:, 1] - own_v[:, 1])
+    delay = np.maximum(delay, start + 1.2 * horizon / closing)
+    miss = rng.uniform(0.0, c.miss_h_max, n) * np.where(rng.random(n) < 0.5, -1.0, 1.0)
+    dz = rng.uniform(-c.miss_v_max, c.miss_v_max, n)
+    at = geom.pos_cpa[:, 0] + own_v * delay[:, None]  # the trainee's straight track then
+    at[:, 2] = np.clip(at[:, 2], c.altitude_min, c.altitude_max)
+    cpa = at + collision_offset(vel - own_v, miss, dz)
+    return FollowOn(used, delay, speed, psi, cpa - vel * delay[:, None])
+
+
+def with_follow_on(enc: Encounters3D, follow: FollowOn, config: Train3DConfig) -> Traffic:
+    """The traffic of ``enc`` with each episode's second intruder as aircraft 2 (inactive where
+    not ``follow.used``), placed at the episode's start and bound for its destination
+    ``dest_distance`` ahead (:func:`~hasim.scenarios.random3d.track_length`)."""
+    c, tr, g = config.encounters, enc.traffic, enc.geometry
+    vel = velocity(follow.speed, follow.psi, 0.0)
+    pos = follow.pos_cpa + vel * enc.t_start[:, None]
+    unit = vel / follow.speed[:, None]
+    dest = pos + track_length(pos, unit, c.dest_distance, enc.params,
+                              c.aircraft_type)[:, None] * unit  # fmt: skip
+    k = config.level
+    out = make_traffic(
+        pos=np.concatenate([tr.pos, pos[:, None]], axis=1),
+        speed=np.concatenate([g.speed, follow.speed[:, None]], axis=1),
+        psi=np.concatenate([g.psi, follow.psi[:, None]], axis=1),
+        theta=np.concatenate([g.theta, np.zeros((g.n, 1))], axis=1),
+        dest=np.concatenate([tr.dest, dest[:, None]], axis=1),
+        level=np.array([k, k - 1, k - 1], dtype=np.int8),
+        aircraft_type=c.aircraft_type,
+    )
+    out.active[:, 2] = follow.used
+    return out
 
 
 def run_episodes(
@@ -131,6 +213,9 @@ def run_episodes(
         config=config.encounters, lead=episodes.lead,
     )  # fmt: skip
     tr, params = enc.traffic, enc.params
+    if episodes.follow_on is not None:
+        tr = with_follow_on(enc, episodes.follow_on, config)
+    N = tr.shape[1]
     # a displaced trainee: its ideal trajectory (origin -> destination) moved off its position
     tr.origin[:, 0] -= episodes.displacement
     tr.dest[:, 0] -= episodes.displacement
@@ -141,10 +226,12 @@ def run_episodes(
     running = np.ones(E, dtype=bool)
     ep_reward = np.zeros(E)
     length = np.zeros(E, dtype=np.int64)
+    lost = np.zeros(E, dtype=bool)  # the trainee lost separation / collided (with anyone)
+    hit = np.zeros(E, dtype=bool)
     out: dict[str, list] = {key: [] for key in ("s", "a", "r", "s2", "terminal", "next_action")}
 
     def trainee_features(rows):
-        m = np.zeros((E, 2), dtype=bool)
+        m = np.zeros((E, N), dtype=bool)
         m[rows, 0] = True
         return m, features_3d_compiled(tr, params, m, obs, horizon=horizon[rows])
 
@@ -165,9 +252,11 @@ def run_episodes(
         a = np.where(clear, HOLD, np.where(u < epsilon, rand_a, greedy)).astype(np.int8)
         commands = [(m0, np.where(clear, rule, a).astype(np.int8))]
         if opponent is not None:  # the level-(k-1) intruder (level-0 simply holds)
-            m1 = np.zeros((E, 2), dtype=bool)
+            m1 = np.zeros((E, N), dtype=bool)
             m1[rows, 1] = True
-            commands.append((m1, opponent.decide(tr, params, m1, rng, horizon=horizon[rows])))
+            m1[rows, 2:] = tr.active[rows, 2:]
+            h1 = np.broadcast_to(horizon[:, None], m1.shape)[m1]  # (row-major over m1)
+            commands.append((m1, opponent.decide(tr, params, m1, rng, horizon=h1)))
         decision_step(state, params, commands)
         _, f2 = trainee_features(rows)
         s2 = encode_3d(f2, obs)
@@ -175,8 +264,10 @@ def run_episodes(
                                     obs.resume_lookahead)  # fmt: skip
         clear2, _ = clear_sky_actions(s2, config.when_clear, blocked2)
         r = reward_3d(ms.near_col[rows, 0], ms.near_sep[rows, 0], f, f2, rew)
+        lost[rows] |= ms.near_sep[rows, 0] > 0
+        hit[rows] |= ms.near_col[rows, 0] > 0
         on_track = (f2.track_h <= rew.track_tol_h) & (f2.track_v <= rew.track_tol_v)
-        over = encounter_over(tr, horizon)[rows] & on_track
+        over = encounter_over(tr, horizon, of=0)[rows] & on_track
         terminal = (ms.near_col[rows, 0] > 0) | over
         # where the rule will fly s', its target bootstraps on the rule's step (stored as HOLD)
         nxt = np.where(clear2, HOLD, -1)
@@ -196,7 +287,7 @@ def run_episodes(
         cat["terminal"],
         cat["next_action"].astype(np.int64),
         ep_reward,
-        ms.los_events[:, 1] > 0,
-        ms.col_events[:, 1] > 0,
+        lost,
+        hit,
         length,
     )

@@ -391,12 +391,15 @@ def run_cli(args) -> int:
     select_by = getattr(args, "select_by", None)
     if select_by is not None:
         cfg = replace(cfg, select_by=select_by)
+    follow_on = getattr(args, "follow_on", None)
+    if follow_on is not None:
+        cfg = replace(cfg, p_follow_on=float(follow_on))
     if getattr(args, "crowded_episodes", None):
         print("hasim train: note: --crowded-episodes is 2D only; ignored for --framework 3d")
-    if args.resume and (epi is not None or quick or select_by is not None):
+    if args.resume and (epi is not None or quick or select_by is not None or follow_on is not None):
         print(
             "hasim train: note: --resume uses the checkpoint's config; "
-            "--episodes-per-iteration/--quick/--select-by are ignored"
+            "--episodes-per-iteration/--quick/--select-by/--follow-on are ignored"
         )
     out = train_3d(
         cfg,
