@@ -83,7 +83,8 @@ def main(argv=None) -> int:
     ap.add_argument("--plot", default=None)
     a = ap.parse_args(argv)
     sc, res = swiss_3d_run(a.seed, a.minutes, a.policy_dir)
-    report = flight_invariants(sc.traffic, res) | track_excursions(sc.traffic, res, sc.params.dt)
+    dt = sc.params.dt
+    report = flight_invariants(sc.traffic, res, dt) | track_excursions(sc.traffic, res, dt)
     print(json.dumps(report, indent=1))
     if a.plot:
         plot_altitudes(a.plot, sc, res)

@@ -12,7 +12,8 @@ from hasim.pilots.nfq import NFQPilot
 from hasim.scenarios import config as cfgmod
 from hasim.scenarios.encounters import sample_encounter_3d
 from hasim.simulation import run_episode
-from hasim.units import NM
+from hasim.traffic import make_traffic
+from hasim.units import FT, NM
 from hasim.validation.invariants import flight_invariants, track_excursions
 
 
@@ -113,3 +114,32 @@ def test_displaced_and_alone_the_shipped_pilots_are_back_on_track_within_10_min(
     lat = np.einsum("tnk,nk->tn", xy - origin[None, :, :2], right[:, :2])
     assert np.allclose(lat[0], d_h)
     assert (lat * np.sign(d_h)[None] > -0.1 * NM).all()
+
+
+def test_not_back_aircraft_are_told_apart_by_how_they_finished():
+    # three level aircraft at 30,000 ft, 1,000 samples of 1 s: A leaves by 2,000 ft and comes
+    # back; B leaves 100 s before its flight ends (arrives off its level); C stays off until
+    # the end of the run
+    from types import SimpleNamespace
+
+    from hasim.engine import Recorder
+
+    T, z0 = 1000, 30_000 * FT
+    tr = make_traffic(pos=np.array([[[0.0, 0, z0], [1e5, 0, z0], [2e5, 0, z0]]]), speed=200.0,
+                      psi=0.0)  # fmt: skip
+    d = np.zeros((T, 1, 3, 8))
+    d[..., 2], d[..., 6] = z0, 1.0
+    d[100:300, 0, 0, 2] += 2000 * FT
+    d[800:, 0, 1, 2] += 1500 * FT
+    d[900:, 0, 1, 6] = 0.0
+    d[100:, 0, 2, 2] -= 1200 * FT
+    keys = ("violations_total", "violations_uas_manned", "collisions_total", "deviation_manned")
+    res = SimpleNamespace(
+        recorder=Recorder(every=1, data=d), metrics={k: np.zeros(1) for k in keys}
+    )
+    inv = flight_invariants(tr, res)
+    assert (inv["left_level"], inv["back_within_1000ft"]) == (3, 1)
+    assert inv["not_back_finished_early"] == 1  # B
+    assert inv["not_back_off_under_3min"] == 1  # B: off for 100 s; C for 900 s
+    res.recorder.every = 2  # the same samples 2 s apart: B was off for 200 s
+    assert flight_invariants(tr, res)["not_back_off_under_3min"] == 0

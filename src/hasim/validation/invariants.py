@@ -4,7 +4,10 @@
 record_every=1)``) and reports, for the manned aircraft: the altitude range; the largest excess
 of the vertical rate over each aircraft's envelope at the altitude where the step starts (0
 inside); of the aircraft that started level and left their flight level by more than 500 ft,
-how many are back within 1,000 ft of it at their last sample; and the largest UAS speed. Units
+how many are back within 1,000 ft of it at their last sample (and of those not back, how many
+finished their flight -- arrived or left the box -- before the end of the run, and how many
+had been more than 1,000 ft off for less than 3 minutes then: their last sample is an exit
+mid-avoidance, not a pilot that stays away); and the largest UAS speed. Units
 in the keys (ft, ft/min, kt, km) -- this is a report for people. :func:`track_excursions`
 reports how far they strayed from their ideal trajectories (loops, offsets).
 """
@@ -17,8 +20,9 @@ from ..performance.envelope import vertical_rates
 from ..units import FPM, FT, KT
 
 
-def flight_invariants(traffic0, res) -> dict:
-    """The invariants of episode 0 of ``res`` (recorded every step) started from ``traffic0``."""
+def flight_invariants(traffic0, res, dt: float = 1.0) -> dict:
+    """The invariants of episode 0 of ``res`` (recorded every step of ``dt`` s) started from
+    ``traffic0``."""
     d = res.recorder.data[:, 0]  # (T, N, 8)
     tr0 = traffic0
     manned = ~tr0.is_uas[0]
@@ -39,9 +43,16 @@ def flight_invariants(traffic0, res) -> dict:
     z0 = tr0.pos[0, manned, 2]
     dev = np.abs(zm - z0)
     left = level0 & (np.nanmax(dev, axis=0) > 500 * FT)
-    last = np.array([dev[np.flatnonzero(~np.isnan(dev[:, k]))[-1], k] if left[k] else np.nan
-                     for k in range(dev.shape[1])])  # fmt: skip
+    k_last = np.array([np.flatnonzero(~np.isnan(dev[:, k]))[-1] if left[k] else -1
+                       for k in range(dev.shape[1])])  # fmt: skip
+    last = np.where(left, dev[np.maximum(k_last, 0), np.arange(dev.shape[1])], np.nan)
     back = left & (last < 1000 * FT)
+    not_back = left & ~back
+    # how long each not-back aircraft had been > 1,000 ft off at its last sample [samples]
+    # (dev is NaN once an aircraft is inactive, so the latest sample near is before its last)
+    last_near = np.where(np.nan_to_num(dev, nan=np.inf) < 1000 * FT, np.arange(T)[:, None], -1)
+    last_near = last_near.max(axis=0)
+    off_s = (k_last - last_near) * res.recorder.every * dt
     uas = tr0.is_uas[0]
     vu = np.where(act[:, uas, None], d[:, uas, 3:5], np.nan)
     uas_speed = np.nanmax(np.hypot(vu[..., 0], vu[..., 1])) if uas.any() else np.nan
@@ -58,6 +69,8 @@ def flight_invariants(traffic0, res) -> dict:
         "left_level": int(left.sum()),
         "back_within_1000ft": int(back.sum()),
         "back_share": float(back.sum() / max(left.sum(), 1)),
+        "not_back_finished_early": int((not_back & (k_last < T - 1)).sum()),
+        "not_back_off_under_3min": int((not_back & (off_s < 180.0)).sum()),
         "max_uas_speed_kt": float(uas_speed / KT),
         "violations_total": int(m["violations_total"][0]),
         "violations_uas_manned": int(m["violations_uas_manned"][0]),
