@@ -16,8 +16,12 @@ ADS-B traffic, 188 manned + 3 UAS), flies it for ``--minutes`` with the thesis's
   percentile, max, count above 20 km) and the largest vertical one (median, 90th percentile,
   max in ft, count above 5,000 ft); each aircraft's offsets at its last sample (median, max).
 
+``--exit-room KM`` moves every manned aircraft's exit KM further along its track
+(:func:`hasim.scenarios.exit_room.with_exit_room`), so that the aircraft that met traffic
+just before their exit have room to show their return.
+
 Run: ``python benchmarks/credible_flight_3d.py [--seed 1] [--minutes 40] [--policy-dir DIR]
-[--plot altitude.png]``
+[--exit-room KM] [--plot altitude.png]``
 """
 
 from __future__ import annotations
@@ -32,14 +36,17 @@ from hasim.pilots.dynamic import DynamicLevelK
 from hasim.pilots.level0 import Level0Pilot
 from hasim.pilots.nfq import NFQPilot
 from hasim.scenarios import config as cfgmod
+from hasim.scenarios.exit_room import with_exit_room
 from hasim.simulation import run_episode
 from hasim.units import FPM, FT
 from hasim.validation.invariants import flight_invariants, track_excursions
 
 
 def swiss_3d_run(seed: int = 1, minutes: float = 40.0, policy_dir: str | None = None,
-                 saa: str = "saa1"):  # fmt: skip
+                 saa: str = "saa1", exit_room_km: float = 0.0):  # fmt: skip
     sc, rng = cfgmod.airspace_scenario("3d", seed, minutes, saa)
+    if exit_room_km:
+        sc = with_exit_room(sc, exit_room_km * 1e3)
     if policy_dir:
         d = Path(policy_dir)
         l1, l2 = (NFQPilot.load(d / f"3d_level{k}") for k in (1, 2))
@@ -80,9 +87,10 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--minutes", type=float, default=40.0)
     ap.add_argument("--policy-dir", default=None)
+    ap.add_argument("--exit-room", type=float, default=0.0, metavar="KM")
     ap.add_argument("--plot", default=None)
     a = ap.parse_args(argv)
-    sc, res = swiss_3d_run(a.seed, a.minutes, a.policy_dir)
+    sc, res = swiss_3d_run(a.seed, a.minutes, a.policy_dir, exit_room_km=a.exit_room)
     dt = sc.params.dt
     report = flight_invariants(sc.traffic, res, dt) | track_excursions(sc.traffic, res, dt)
     print(json.dumps(report, indent=1))

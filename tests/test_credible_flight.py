@@ -6,11 +6,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from hasim.params import EngineParams
 from hasim.pilots.dynamic import DynamicLevelK
 from hasim.pilots.level0 import Level0Pilot
 from hasim.pilots.nfq import NFQPilot
 from hasim.scenarios import config as cfgmod
-from hasim.scenarios.encounters import sample_encounter_3d
+from hasim.scenarios.encounters import Scenario, sample_encounter_3d
+from hasim.scenarios.exit_room import with_exit_room
 from hasim.simulation import run_episode
 from hasim.traffic import make_traffic
 from hasim.units import FT, NM
@@ -42,6 +44,42 @@ def test_swiss_airspace_40_min_inside_the_envelope_and_back_on_level(seed):
     assert exc["loops_360deg_in_5min"] == 0, exc
     assert exc["max_offset_km_median_p90_max"][0] < 7.0, exc
     assert exc["offset_above_20km"] <= 30, exc
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [1, 4])
+def test_given_room_after_their_exit_the_aircraft_come_back(seed):
+    # the aircraft not back at their exit (issue 9's test above) were mostly mid-avoidance
+    # there: 300 km more of cruise (with each other) and nearly all are back (measured
+    # 2026-12-23: 0.96 / 0.91 / 1.00 / 0.99 on seeds 1-4, against 0.83 / 0.95 / 0.94 / 0.90
+    # at the exits)
+    sc, rng = cfgmod.airspace_scenario("3d", seed, minutes=40.0)
+    sc = with_exit_room(sc, 300e3)
+    res = run_episode(sc.traffic, sc.params, t_max=sc.t_max, pilots=pilots3d(), rng=rng,
+                      record_every=1, hooks=(DynamicLevelK(),))  # fmt: skip
+    inv = flight_invariants(sc.traffic, res)
+    assert inv["left_level"] > 50 and inv["back_share"] >= 0.9, inv
+    lo, hi = inv["altitude_ft"]
+    assert lo >= 0.0 and hi <= 45000.0 + 1e-6
+
+
+def test_exit_room_moves_only_level_manned_destinations_along_their_track():
+    pos = np.array([[[0.0, 0, 9e3], [5e3, 0, 9e3], [0, 5e3, 9e3], [1e3, 1e3, 9e3]]])
+    dest = np.array([[[3e4, 4e4, 9e3], [5e3, -6e4, 6e3], [0, 9e4, 9e3], [1e3, 9e4, 9e3]]])
+    tr = make_traffic(pos=pos, speed=200.0, psi=0.0, dest=dest,
+                      is_uas=[[False, False, False, True]])  # fmt: skip
+    sc = Scenario(tr, EngineParams(vertical=True).replace(bounds=(-1e5, 1e5, -2e5, 2e5)), 600.0)
+    out = with_exit_room(sc, 10e3)
+    assert np.allclose(out.traffic.dest[0, 0], [3e4 + 6e3, 4e4 + 8e3, 9e3])  # 10 km on
+    assert np.array_equal(out.traffic.dest[0, 2], [0, 1e5, 9e3])
+    assert np.array_equal(out.traffic.dest[0, 1], dest[0, 1])  # a descent keeps its end
+    assert np.array_equal(out.traffic.dest[0, 3], tr.dest[0, 3])  # the UAS its plan
+    assert np.array_equal(out.traffic.waypoints[0, :3, 0], out.traffic.dest[0, :3])
+    assert np.array_equal(out.traffic.waypoints[0, 3], tr.waypoints[0, 3])
+    assert out.params.bounds == (-1.1e5, 1.1e5, -2.1e5, 2.1e5)
+    assert np.array_equal(sc.traffic.dest, dest) and sc.params.bounds == (-1e5, 1e5, -2e5, 2e5)
+    with pytest.raises(ValueError, match="distance must be >= 0"):
+        with_exit_room(sc, -1.0)
 
 
 @pytest.mark.parametrize("which", [1, 2])
