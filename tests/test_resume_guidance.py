@@ -103,6 +103,31 @@ def test_the_way_back_climbs_no_faster_than_the_envelope_allows():
     assert blocked(tr, params=EngineParams(flight_envelope=False))
 
 
+def test_the_way_back_descends_at_the_descent_rate_not_the_climb_rate():
+    # 4,000 ft above the planned FL350 at FL390, where an A320 climbs ~600 ft/min but descends
+    # ~2,600: the resume course descends; another aircraft flies along 1,970 ft below, so the
+    # band (1,000 ft) is reached in ~22 s at the descent rate, in ~100 s at the climb rate
+    z = 39_000 * FT
+    tr = pair((0.0, 2_000.0, z - 1_970 * FT), 0.0, a_pos=(0.0, 0.0, z))
+    tr.origin[0, 0, 2] = tr.dest[0, 0, 2] = 35_000 * FT
+    climb, descent = vertical_rates(tr.envelope[0, 0], np.array(z))
+    assert climb * 60.0 < 970 * FT < descent * 30.0  # the premise
+    assert blocked(tr)
+    assert not blocked(tr, lookahead=15.0)  # (it is the descent that meets the band)
+
+
+def test_the_vertical_band_is_inclusive():
+    # level on its planned altitude, displaced sideways: the resume course is level; another
+    # aircraft alongside exactly 1,000 ft above blocks it (|dz| <= band, as the observation's
+    # band), 1 m further up it does not
+    mask = np.array([[True, False]])
+    for up, expect in ((0.0, True), (1.0, False)):
+        tr = pair((0.0, 2_000.0, ALT + BAND + up), 0.0, a_pos=(5_000.0, 0.0, ALT))
+        band = tr.pos[0, 1, 2] - tr.pos[0, 0, 2] - up  # (BAND up to rounding: exactly dz)
+        assert band == pytest.approx(BAND, abs=1e-9)
+        assert bool(resume_conflicts(tr, mask, P, H, band, 60.0)[0]) == expect, up
+
+
 def _reference(tr, mask, params, horizon, band, lookahead, n_t=6001):
     """Brute force: sample t in [0, lookahead] and test |d_xy + w_xy t| < horizon and
     |d_z + w_z t| <= band for every other active aircraft."""
