@@ -120,6 +120,12 @@ def test_saa2_literal_uses_knots_and_nm():
     bracket = np.array([-(5 - 0.3), 340 * 12])
     expected = 340 * KT * bracket / np.linalg.norm(bracket)
     np.testing.assert_allclose(vd, expected, rtol=1e-9)
+    # the formula is a vector one: the same encounter turned by 30 deg (every component of
+    # the own velocity nonzero) gives the same command turned by 30 deg
+    c, s_ = np.cos(np.radians(30)), np.sin(np.radians(30))
+    rot = np.array([[c, -s_], [s_, c]])
+    vd_r = resolve("saa2", rot @ pa, rot @ va, rot @ pb, rot @ vb, R, saa2_mode="literal")
+    np.testing.assert_allclose(vd_r, rot @ expected, rtol=1e-9, atol=1e-9)
 
 
 def test_never_nan_on_a_million_random_and_degenerate_geometries():
