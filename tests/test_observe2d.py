@@ -145,6 +145,25 @@ def test_two_intruders_in_one_region_nearest_wins_and_uas_count():
     assert o.closest[0] == 2
 
 
+def test_closest_is_by_present_range_not_by_predicted_miss():
+    # intruder 1 flies along 5 km away (predicted miss 5 km); intruder 2 is 8 km ahead,
+    # head-on, predicted to pass at 0 m: the closest by present range is intruder 1
+    tr = traffic([(0, 0), (4000, 3000), (0, 8000)], [0, 0, 180], [200, 200, 200])
+    o = observe(tr)
+    assert o.regions[0][OUTER_FRONT] == 1 and (o.regions[0] > 0).sum() == 2  # both seen
+    assert o.closest[0] == 1
+
+
+def test_ties_of_the_best_actions_go_to_straight_then_to_the_lower_code():
+    from hasim.observation.observe2d import _best_action
+
+    assert _best_action(np.array([1.0, 1.0, 2.0]), 0.0) == STRAIGHT  # left = straight
+    assert _best_action(np.array([1.0, 2.0, 1.0]), 0.0) == LEFT  # left = right
+    assert _best_action(np.array([2.0, 1.5, 1.0]), 0.0) == RIGHT
+    assert _best_action(np.array([1.0, 1.4, 2.0]), 0.5) == STRAIGHT  # within tie_tol
+    assert _best_action(np.array([1.0, 1.6, 2.0]), 0.5) == LEFT
+
+
 def test_front_field_of_view_hides_intruders_behind():
     tr = traffic([(0, 0), (1000, -6000)], [0, 0], [150, 250])
     cfg = Observation2DConfig(fov_deg=180.0)  # layout (b): 3 x 60 deg in front
