@@ -96,6 +96,31 @@ def test_beta_cutoff_keeps_active_set_small_and_error_tiny():
     np.testing.assert_allclose(est.Q_ma, exact.Q_ma, atol=1e-4)
 
 
+def test_a_trace_is_dropped_once_count_times_beta_falls_to_the_cutoff():
+    # gamma 0.5: message 0 visited 4 times in a row (beta 1, 0.75, 0.583, 0.469), then
+    # message 1 at every step, so message 0's beta halves each step while K stays 4
+    est = JSJEstimator(2, 1, JSJConfig(gamma=0.5, beta_cutoff=0.1))
+    est.start_episode()
+    for _ in range(4):
+        est.observe(0, 0, 0.0)
+    alive = []
+    for _ in range(6):
+        est.observe(1, 0, 0.0)
+        alive.append(0 in est.active_messages)
+    # K beta = 0.94, 0.47, 0.23, 0.12, 0.059: dropped at the 5th step (beta alone fell
+    # below the cutoff at the 3rd)
+    assert alive == [True, True, True, True, False, False]
+
+
+def test_a_message_waits_for_every_action_to_reach_the_minimum_count():
+    est = JSJEstimator(1, 3, JSJConfig(min_action_count=2.0, forgetting=1.0))
+    pol = PolicyTable(1, 3)
+    _one_step_data(est, {(0, 0): [1.0, 1.0], (0, 1): [2.0, 2.0], (0, 2): [0.0]})
+    assert est.improve(pol, np.random.default_rng(0)).improved == 0  # action 2 tried once
+    _one_step_data(est, {(0, 2): [0.0]})
+    assert est.improve(pol, np.random.default_rng(0)).improved == 1
+
+
 @pytest.mark.parametrize("use_avg", [False, True])
 def test_batched_episodes_equal_online_updates(use_avg):
     rng = np.random.default_rng(11)
