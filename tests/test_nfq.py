@@ -118,8 +118,10 @@ def test_chain_learns_optimal_policy_and_values() -> None:
 
 
 @needs_torch
-def test_hint_to_goal_patterns_clamp_q() -> None:
-    cfg = NFQConfig(gamma=GAMMA, rprop_epochs=300, hint_to_goal_target=-0.25)
+@pytest.mark.parametrize("scale", [1.0, 10.0])
+def test_hint_to_goal_patterns_clamp_q(scale) -> None:
+    # in reward units whatever reward_scale the network is fitted in (the 3D default is 10)
+    cfg = NFQConfig(gamma=GAMMA, rprop_epochs=300, hint_to_goal_target=-0.25, reward_scale=scale)
     buf = nfq.TransitionBuffer(100)
     eye = np.eye(Chain.n_cells)
     for c in (2, 3, 5):  # steps towards the goal only; the goal itself is never a state s
@@ -132,8 +134,8 @@ def test_hint_to_goal_patterns_clamp_q() -> None:
     loss = nfq.fit_q(buf, net, Chain.action_codes, cfg, hints)
     q = nfq.export_mlp(net, cfg).q_values(eye, Chain.action_codes)
     assert loss < 1e-6
-    np.testing.assert_allclose(q[Chain.goal], -0.25, atol=1e-3)
-    np.testing.assert_allclose([q[3, 1], q[5, 0]], -1.0, atol=1e-3)  # terminal: target = r
+    np.testing.assert_allclose(q[Chain.goal], -0.25, atol=1e-3 * scale)
+    np.testing.assert_allclose([q[3, 1], q[5, 0]], -1.0, atol=1e-3 * scale)  # terminal: r
 
 
 @needs_torch
