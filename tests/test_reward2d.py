@@ -84,6 +84,11 @@ def test_closing_on_the_closest_observed_intruder():
     assert terms(tr, apart, closest=int(obs.closest[0])).CA[0] == 0.0
     # no observed intruder: CA = 0 even when the range decreases
     assert terms(tr, closer, closest=-1).CA[0] == 0.0
+    # an intruder that left during the interval (arrived, or out of the box) is not closed on,
+    # wherever its last position lies
+    gone = closer.copy()
+    gone.active[0, 1] = False
+    assert terms(tr, gone, closest=int(obs.closest[0])).CA[0] == 0.0
     # far away intruder (60 km) is not observed
     far = own_and_intruder((0.0, 60e3))
     assert observe_2d(far, P2D, mask).closest[0] == -1
