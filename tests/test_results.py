@@ -310,3 +310,13 @@ def test_progress_counts_chunks_and_finished_cells(tmp_path, monkeypatch):
     per_cell = out.chunks_total // 4  # 4 cells, cell-major plan
     want = [(0, 0)] + [(k, k // per_cell) for k in range(1, out.chunks_total + 1)]
     assert seen == want
+
+
+def test_wilson_interval_known_values():
+    # 95 % Wilson score intervals: 81/263 -> 0.2553-0.3662 is Newcombe's (1998) worked
+    # example; 8/10 and 0/10 by hand from (p + z^2/2n +- z sqrt(p(1-p)/n + z^2/4n^2)) / (1 + z^2/n)
+    for (k, n), (lo, hi) in {(8, 10): (0.4902, 0.9433), (0, 10): (0.0, 0.2775),
+                             (81, 263): (0.2553, 0.3662)}.items():  # fmt: skip
+        got = wilson(k, n)
+        assert got == pytest.approx((lo, hi), abs=1e-4), (k, n, got)
+    assert all(math.isnan(x) for x in wilson(0, 0))
