@@ -264,11 +264,12 @@ def run_episodes(
                                     obs.resume_lookahead)  # fmt: skip
         clear2, _ = clear_sky_actions(s2, config.when_clear, blocked2)
         r = reward_3d(ms.near_col[rows, 0], ms.near_sep[rows, 0], f, f2, rew)
+        collided = ms.near_col[rows, 0] > 0
         lost[rows] |= ms.near_sep[rows, 0] > 0
-        hit[rows] |= ms.near_col[rows, 0] > 0
+        hit[rows] |= collided
         on_track = (f2.track_h <= rew.track_tol_h) & (f2.track_v <= rew.track_tol_v)
         over = encounter_over(tr, horizon, of=0)[rows] & on_track
-        terminal = (ms.near_col[rows, 0] > 0) | over
+        terminal = collided | over
         # where the rule will fly s', its target bootstraps on the rule's step (stored as HOLD)
         nxt = np.where(clear2, HOLD, -1)
         for key, v in zip(out, (s, a, r, s2, terminal, nxt), strict=True):

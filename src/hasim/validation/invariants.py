@@ -43,15 +43,15 @@ def flight_invariants(traffic0, res, dt: float = 1.0) -> dict:
     z0 = tr0.pos[0, manned, 2]
     dev = np.abs(zm - z0)
     left = level0 & (np.nanmax(dev, axis=0) > 500 * FT)
-    k_last = np.array([np.flatnonzero(~np.isnan(dev[:, k]))[-1] if left[k] else -1
-                       for k in range(dev.shape[1])])  # fmt: skip
+    # each aircraft's last active sample (an aircraft that left its level has one)
+    k_last = np.where(left, T - 1 - np.argmax(~np.isnan(dev[::-1]), axis=0), -1)
     last = np.where(left, dev[np.maximum(k_last, 0), np.arange(dev.shape[1])], np.nan)
     back = left & (last < 1000 * FT)
     not_back = left & ~back
-    # how long each not-back aircraft had been > 1,000 ft off at its last sample [samples]
-    # (dev is NaN once an aircraft is inactive, so the latest sample near is before its last)
-    last_near = np.where(np.nan_to_num(dev, nan=np.inf) < 1000 * FT, np.arange(T)[:, None], -1)
-    last_near = last_near.max(axis=0)
+    # how long [s] each aircraft had been > 1,000 ft off at its last sample (dev is NaN once
+    # it is inactive, so its latest sample within 1,000 ft is not after its last)
+    near = np.nan_to_num(dev, nan=np.inf) < 1000 * FT
+    last_near = np.where(near, np.arange(T)[:, None], -1).max(axis=0)
     off_s = (k_last - last_near) * res.recorder.every * dt
     uas = tr0.is_uas[0]
     vu = np.where(act[:, uas, None], d[:, uas, 3:5], np.nan)
