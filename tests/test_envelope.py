@@ -52,13 +52,16 @@ def test_a320_rates_by_altitude():
 
 
 # ------------------------------------------------------------------ manned dynamics
-def climb_then_descend(alts_ft, speeds_kt, params=P3, t=900):
+def climb_then_descend(alts_ft, speeds_kt, params=P3, t=900, aircraft_type=None):
     """Aircraft level at alts, commanded to climb for t s, then to descend for t s."""
     N = len(alts_ft)
     pos = np.zeros((1, N, 3))
     pos[0, :, 0] = np.arange(N) * 50e3
     pos[0, :, 2] = np.asarray(alts_ft) * FT
-    tr = make_traffic(pos, np.asarray([speeds_kt]) * KT, 0.0, dest=pos + np.array([0.0, 5e6, 0.0]))
+    dest = pos + np.array([0.0, 5e6, 0.0])
+    tr = make_traffic(
+        pos, np.asarray([speeds_kt]) * KT, 0.0, dest=dest, aircraft_type=aircraft_type
+    )
     state = SimState.start(tr, record_every=1, t_max=2 * t, dt=1.0)
     m = np.ones((1, N), bool)
     decision_step(state, params, [(m, np.full(N, PITCH_UP))], t)
@@ -69,7 +72,8 @@ def climb_then_descend(alts_ft, speeds_kt, params=P3, t=900):
 
 
 def test_climbs_and_descents_stay_inside_the_envelope():
-    tr, z, vz = climb_then_descend([5000, 20000, 35000, 44000], [250, 300, 450, 450])
+    tr, z, vz = climb_then_descend([5000, 20000, 35000, 44000], [250, 300, 450, 450],
+                                   aircraft_type="A320")  # fmt: skip
     # over each step the rate is bounded by the envelope at the altitude the step starts at
     up, dn = pe.vertical_rates(tr.envelope[0][None].repeat(len(z) - 1, 0), z[:-1])
     assert (vz[1:] <= up + 1e-9).all() and (-vz[1:] <= dn + 1e-9).all()
@@ -80,6 +84,46 @@ def test_climbs_and_descents_stay_inside_the_envelope():
     assert (vz[:, 3][:900] == 0).all()
     # the ±10 deg of the thesis would be 7,800 ft/min at 450 kt: the pilots get far less
     assert vz.max() < 3000 * FPM and vz.min() > -3000 * FPM
+
+
+def test_untyped_aircraft_above_the_default_ceiling_fly_as_a_business_jet():
+    a320, glf6 = pe.envelope_row("A320"), pe.envelope_row("GLF6")
+    ceiling = a320[pe.FIELDS.index("ceiling")]  # 12,500 m
+    assert pe.resolved_type(None, ceiling) == "A320"  # at the ceiling: still the default
+    assert pe.resolved_type("", ceiling + 1.0) == "GLF6"
+    assert pe.resolved_type("zzzz", ceiling + 1.0) == "GLF6"  # unknown code: no type
+    assert pe.resolved_type("b744", 13500.0) == "B744"  # a named type stays itself
+    assert pe.resolved_type("A320", 13500.0) == "A320"
+    assert pe.resolved_type(None) == "A320"
+    codes = np.array([["", "B738", None, "zzzz"], ["A320", "", "", "B744"]], dtype=object)
+    alt = np.array([[13000.0, 13000.0, 3000.0, 12500.1], [13000.0, 12500.0, 12600.0, 1.0]])
+    rows = pe.envelope_rows(codes, alt)
+    want = [["GLF6", "B738", "A320", "GLF6"], ["A320", "A320", "GLF6", "B744"]]
+    for b in range(2):
+        for i in range(4):
+            assert np.array_equal(rows[b, i], pe.envelope_row(want[b][i])), (b, i)
+    # without altitudes every untyped aircraft is the default, as before
+    assert np.array_equal(pe.envelope_rows(codes)[0, 0], a320)
+    assert not np.array_equal(a320, glf6)
+    # make_traffic resolves by the start altitude: an untyped aircraft at FL440 can climb
+    tr, z, _ = climb_then_descend([44000, 30000], [450, 450], t=300)
+    assert np.array_equal(tr.envelope[0, 0], glf6) and np.array_equal(tr.envelope[0, 1], a320)
+    assert z[:300, 0].max() > 44800 * FT  # a GLF6 climbs ~620 ft/min at FL450 (an A320: 0)
+
+
+def test_a_descent_from_fl450_can_climb_back():
+    # the Swiss defect: an untyped aircraft at FL450, pushed down by 3,000 ft in an avoidance,
+    # could not climb above the A320's 41,010 ft again; as a GLF6 it regains its level
+    pos = np.array([[[0.0, 0.0, 45000 * FT]]])
+    tr = make_traffic(pos, 450 * KT, 0.0, dest=pos + np.array([0.0, 5e6, 0.0]))
+    state = SimState.start(tr, record_every=1, t_max=1590, dt=1.0)
+    m = np.ones((1, 1), bool)
+    decision_step(state, P3, [(m, np.full(1, PITCH_DOWN))], 90)
+    decision_step(state, P3, [(m, np.full(1, PITCH_UP))], 0)  # descend -> level
+    decision_step(state, P3, [(m, np.full(1, PITCH_UP))], 1500)
+    z = state.recorder.data[:, 0, 0, 2]
+    assert z.min() < 42000 * FT  # the descent happened
+    assert z[-1] > 44900 * FT  # and the climb got back above 44,900 ft (A320: 41,010 at most)
 
 
 def test_airspace_floor_and_ceiling_are_not_crossed():

@@ -209,6 +209,31 @@ def test_other_impossible_values(tmp_path):
     assert "not valid YAML" in msg
 
 
+def test_aircraft_types_and_their_ceilings(tmp_path):
+    high = GOOD.replace("alt_ft: 35000, speed_kt: 450", "alt_ft: 44000, speed_kt: 450")
+    # untyped at FL440: a GLF6 (the A320's ceiling is 41,010 ft), so it loads and may climb
+    path = tmp_path / "high.yaml"
+    path.write_text(high)
+    env = cfgmod.load_scenario(path).traffic.envelope[0, 0]
+    from hasim.performance.envelope import envelope_row
+
+    assert np.array_equal(env, envelope_row("GLF6"))
+    # a named type above its own ceiling is an error naming the value and the ceiling
+    msg = _error(tmp_path, high.replace("heading_deg: 90}", "heading_deg: 90, type: a320}"))
+    assert "aircraft[0].alt_ft" in msg and "44000" in msg and "A320's ceiling (41010 ft)" in msg
+    ok = high.replace("heading_deg: 90}", "heading_deg: 90, type: B744}")  # ceiling 44,948 ft
+    (tmp_path / "b744.yaml").write_text(ok)
+    assert cfgmod.load_scenario(tmp_path / "b744.yaml").traffic.shape == (1, 2)
+    # the vertical-rate check uses the resolved type: a GLF6 climbs 705 ft/min at FL440 (an
+    # A320 not at all), so 1,000 ft/min is beyond it and 500 ft/min is within it
+    msg = _error(tmp_path, high.replace("heading_deg: 90}", "heading_deg: 90, vrate_fpm: 1000}"))
+    assert "aircraft[0].vrate_fpm" in msg and "GLF6" in msg
+    (tmp_path / "climb.yaml").write_text(
+        high.replace("heading_deg: 90}", "heading_deg: 90, vrate_fpm: 500}")
+    )
+    assert cfgmod.load_scenario(tmp_path / "climb.yaml").traffic.shape == (1, 2)
+
+
 def test_errors_are_value_errors_for_the_cli(tmp_path):
     path = tmp_path / "x.yaml"
     path.write_text("- just a list\n")

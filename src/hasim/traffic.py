@@ -96,7 +96,8 @@ def make_traffic(
     deviation metric measures against). ``t_start`` [s] delays an
     aircraft's entry (traffic inflow): it appears at ``pos`` at that time.
     ``aircraft_type`` (str or (B, N) of str / None) selects each manned aircraft's vertical
-    performance (:mod:`hasim.performance.envelope`; default and unknown types: A320).
+    performance (:mod:`hasim.performance.envelope`; default and unknown types: A320, or GLF6 where
+    they start above the A320's ceiling).
     """
     pos = np.array(pos, dtype=float)
     if pos.ndim != 3 or pos.shape[-1] != 3:
@@ -128,7 +129,7 @@ def make_traffic(
     dest = np.where(is_uas[..., None], uas_dest, dest)
     level = np.where(is_uas, UAS_LEVEL, bn(level, np.int8)).astype(np.int8)
     types = np.broadcast_to(np.asarray(aircraft_type, dtype=object), (B, N))
-    envelope = envelope_rows(types)
+    envelope = envelope_rows(types, pos[..., 2])
     envelope[is_uas] = UNLIMITED  # a UAS flies hasim.params.EngineParams.uas_envelope
     return Traffic(
         pos=pos,

@@ -12,7 +12,8 @@ Per aircraft type (OpenAP's ceiling and WRAP kinematic ranges, shipped as a tabl
 
 A pilot's pitch command becomes a flight-path angle the aircraft can fly at its altitude and
 speed: ``|sin(theta)| <= vs / V`` (see :mod:`hasim.engine.kernel`). Types without a table entry
-(and every aircraft whose source gives no type) fly as :data:`DEFAULT_TYPE`.
+(and every aircraft whose source gives no type) fly as :data:`DEFAULT_TYPE`, or, when they start
+above its ceiling, as :data:`HIGH_ALTITUDE_TYPE` (:func:`resolved_type`).
 """
 
 from __future__ import annotations
@@ -43,6 +44,11 @@ FIELDS = (
 N_FIELDS = len(FIELDS)
 DEFAULT_TYPE = "A320"
 """The type of aircraft whose source names none: the most common airliner of European traffic."""
+HIGH_ALTITUDE_TYPE = "GLF6"
+"""The type of an aircraft whose source names none and that starts above :data:`DEFAULT_TYPE`'s
+ceiling (41,010 ft): a business jet, whose 52,500 ft ceiling covers the whole 3D box. An
+untyped aircraft cruising at FL430-450 (real Swiss traffic has several) is no A320: as one it
+could not climb back to its level after an avoidance descent."""
 BLEND = 300.0
 """m: half-width of the linear blend between two vertical-speed bands."""
 TABLE_PATH = Path(str(resources.files("hasim").joinpath("data", "performance", "envelopes.json")))
@@ -63,21 +69,40 @@ def known_types() -> list[str]:
     return sorted(envelope_table())
 
 
-def envelope_row(type_code: str | None) -> np.ndarray:
-    """The envelope of a type code (ICAO designator, any case); unknown or None: the default."""
+def resolved_type(type_code: str | None, altitude: float | None = None) -> str:
+    """The table type an aircraft flies as: its code (ICAO designator, any case) when the table
+    has it; otherwise :data:`DEFAULT_TYPE`, or :data:`HIGH_ALTITUDE_TYPE` when its altitude
+    [m] (where it starts) is above the default type's ceiling."""
     table = envelope_table()
-    code = (type_code or DEFAULT_TYPE).strip().upper()
-    return table.get(code, table[DEFAULT_TYPE]).copy()
+    code = (type_code or "").strip().upper()
+    if code in table:
+        return code
+    if altitude is not None and altitude > table[DEFAULT_TYPE][FIELDS.index("ceiling")]:
+        return HIGH_ALTITUDE_TYPE
+    return DEFAULT_TYPE
 
 
-def envelope_rows(type_codes) -> np.ndarray:
-    """(..., N_FIELDS) rows for an array-like of type codes (None / "" = the default)."""
+def envelope_row(type_code: str | None, altitude: float | None = None) -> np.ndarray:
+    """The envelope of the type an aircraft flies as (:func:`resolved_type`)."""
+    return envelope_table()[resolved_type(type_code, altitude)].copy()
+
+
+def envelope_rows(type_codes, altitude=None) -> np.ndarray:
+    """(..., N_FIELDS) rows for an array-like of type codes (None / "" = no type), with the
+    aircraft's altitudes [m] (same shape; None: every untyped aircraft is the default type)."""
     codes = np.asarray(type_codes, dtype=object)
-    flat = ["" if c is None else str(c) for c in codes.reshape(-1)]
-    uniq, inverse = np.unique(np.array(flat, dtype=str), return_inverse=True)
-    rows = (
-        np.stack([envelope_row(c or None) for c in uniq]) if len(uniq) else np.zeros((0, N_FIELDS))
-    )
+    flat = np.array(["" if c is None else str(c).strip().upper() for c in codes.reshape(-1)],
+                    dtype=str)  # fmt: skip
+    table = envelope_table()
+    known = np.isin(flat, list(table))
+    if altitude is not None:
+        alt = np.broadcast_to(np.asarray(altitude, dtype=float), codes.shape).reshape(-1)
+        high = ~known & (alt > table[DEFAULT_TYPE][FIELDS.index("ceiling")])
+        flat = np.where(high, HIGH_ALTITUDE_TYPE, flat)
+        known |= high
+    flat = np.where(known, flat, DEFAULT_TYPE)
+    uniq, inverse = np.unique(flat, return_inverse=True)
+    rows = np.stack([table[c] for c in uniq]) if len(uniq) else np.zeros((0, N_FIELDS))
     return rows[inverse].reshape(*codes.shape, N_FIELDS)
 
 

@@ -47,7 +47,9 @@ def flight_path(states: MannedStates, idx, vertical: bool, keep_vertical_rate: b
     if not vertical:
         return np.zeros(n), 0
     vz = states.vz[idx] if keep_vertical_rate else np.zeros(n)
-    ok = feasible_vertical_rate(envelope_rows(states.typecode[idx]), states.pos[idx, 2], vz)
+    ok = feasible_vertical_rate(
+        envelope_rows(states.typecode[idx], states.pos[idx, 2]), states.pos[idx, 2], vz
+    )
     theta = np.clip(np.arctan2(ok, states.gs[idx]), -_PITCH_LIMIT, _PITCH_LIMIT)
     return theta, int(np.count_nonzero(np.abs(ok) < np.abs(vz) - 1e-9))
 
@@ -55,7 +57,7 @@ def flight_path(states: MannedStates, idx, vertical: bool, keep_vertical_rate: b
 def ideal_length(pos, direction, exit_d, typecodes) -> np.ndarray:
     """Length [m] of each manned aircraft's ideal trajectory from ``pos`` along ``direction``:
     to the box exit ``exit_d``, or less where a climb reaches the type's ceiling."""
-    ceiling = envelope_rows(typecodes)[:, FIELDS.index("ceiling")]
+    ceiling = envelope_rows(typecodes, pos[:, 2])[:, FIELDS.index("ceiling")]
     uz = direction[:, 2]
     with np.errstate(divide="ignore", invalid="ignore"):
         to_ceiling = np.where(uz > 0, (ceiling - pos[:, 2]) / uz, np.inf)

@@ -145,7 +145,7 @@ class Aircraft(_Model):
     type: str | None = Field(
         default=None,
         description="manned: ICAO aircraft type (e.g. A320, B738) for its vertical "
-        "performance (OpenAP); default A320",
+        "performance (OpenAP); default A320, or GLF6 where it starts above the A320 ceiling",
     )
     level: Literal[0, 1, 2] | None = Field(
         default=None, description="manned: fixed pilot level (default: drawn from level_mix)"

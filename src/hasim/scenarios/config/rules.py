@@ -8,9 +8,12 @@ from typing import TYPE_CHECKING, Any
 
 from ...performance.envelope import (
     DEFAULT_TYPE,
+    FIELDS,
+    HIGH_ALTITUDE_TYPE,
     envelope_row,
     envelope_table,
     known_types,
+    resolved_type,
     vertical_rates,
 )
 from ...units import (
@@ -18,6 +21,7 @@ from ...units import (
     ft_to_m,
     km_to_m,
     kt_to_ms,
+    m_to_ft,
     m_to_nm,
     ms_to_fpm,
 )
@@ -116,15 +120,27 @@ def _semantic_problems(cfg: ScenarioConfig) -> list[tuple[tuple, Any, str]]:
                     )
                 )
             elif vertical and ac.alt_ft is not None:
-                up, dn = vertical_rates(envelope_row(ac.type), ft_to_m(ac.alt_ft))
+                h = ft_to_m(ac.alt_ft)
+                up, dn = vertical_rates(envelope_row(ac.type, h), h)
                 if not -float(dn) - 1e-6 <= vz <= float(up) + 1e-6:
                     out.append(
                         (
                             (*loc, "vrate_fpm"),
                             ac.vrate_fpm,
-                            f"beyond what a {ac.type or DEFAULT_TYPE} can fly at "
+                            f"beyond what a {resolved_type(ac.type, h)} can fly at "
                             f"{ac.alt_ft:g} ft ({-ms_to_fpm(float(dn)):.0f} to "
                             f"{ms_to_fpm(float(up)):.0f} ft/min)",
+                        )
+                    )
+            if vertical and ac.alt_ft is not None and ac.type is not None:
+                ceiling = envelope_row(ac.type)[FIELDS.index("ceiling")]
+                if ac.type.strip().upper() in envelope_table() and ft_to_m(ac.alt_ft) > ceiling:
+                    out.append(
+                        (
+                            (*loc, "alt_ft"),
+                            ac.alt_ft,
+                            f"above the {ac.type.strip().upper()}'s ceiling "
+                            f"({m_to_ft(ceiling):.0f} ft)",
                         )
                     )
             if ac.type is not None and ac.type.strip().upper() not in envelope_table():
@@ -133,7 +149,8 @@ def _semantic_problems(cfg: ScenarioConfig) -> list[tuple[tuple, Any, str]]:
                         (*loc, "type"),
                         ac.type,
                         f"unknown aircraft type (known: {', '.join(known_types())}; omit "
-                        f"for the default {DEFAULT_TYPE})",
+                        f"for the default {DEFAULT_TYPE}, or {HIGH_ALTITUDE_TYPE} above its "
+                        "ceiling)",
                     )
                 )
         else:
