@@ -37,6 +37,8 @@ def test_swiss_airspace_40_min_inside_the_envelope_and_back_on_level(seed):
     assert inv["max_uas_speed_kt"] <= 360.0
     assert inv["left_level"] > 10  # the pilots do manoeuvre vertically ...
     assert inv["back_share"] >= 0.8, inv  # ... and come back to their flight level
+    # (2026-12-24, untyped aircraft above FL410 as GLF6s: 0.81 / 0.90 / 0.93 / 0.90 on seeds 1-4)
+    assert inv["collisions_total"] == 0, inv
     # and horizontally: no loops, and the track offsets of the pilots that waited for their way
     # back (median of the largest offsets 2-5 km, 3-21 of 188 beyond 20 km on seeds 1-4);
     # before they did (the network deciding while traffic was closing): 11-15 km, 46-67
@@ -51,7 +53,7 @@ def test_swiss_airspace_40_min_inside_the_envelope_and_back_on_level(seed):
 def test_given_room_after_their_exit_the_aircraft_come_back(seed):
     # the aircraft not back at their exit (issue 9's test above) were mostly mid-avoidance
     # there: 300 km more of cruise (with each other) and nearly all are back (measured
-    # 2026-12-23: 0.96 / 0.91 / 1.00 / 0.99 on seeds 1-4, against 0.83 / 0.95 / 0.94 / 0.90
+    # 2026-12-24: 0.96 / 0.97 / 1.00 / 0.99 on seeds 1-4, against 0.81 / 0.90 / 0.93 / 0.90
     # at the exits)
     sc, rng = cfgmod.airspace_scenario("3d", seed, minutes=40.0)
     sc = with_exit_room(sc, 300e3)
