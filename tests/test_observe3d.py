@@ -47,6 +47,25 @@ def own(tr, cfg=CFG):
     return observe_3d(tr, P, mask, cfg)[0], features_3d(tr, P, mask, cfg)
 
 
+def test_phi_v_from_the_flight_path_or_from_the_horizontal():
+    # own aircraft descending at 3.5 deg (~2,800 ft/min at 450 kt), the intruder 800 ft below
+    # it, 5 nm ahead, converging: its elevation is -1.5 deg, so against the flight path it is
+    # 2 deg *above* (the reading of the shipped networks), against the horizontal below
+    tr = pair(0.0, 5 * NM, -800 * FT, 180.0, own_theta=-3.5 * DEG)
+    x, f = own(tr)
+    elev = math.atan2(-800 * FT, 5 * NM)
+    assert f.status[0]
+    assert f.phi_v[0] == pytest.approx(elev + 3.5 * DEG, abs=1e-12) and x[4] == 1
+    x, f = own(tr, CFG.replace(phi_v_reference="horizontal"))
+    assert f.phi_v[0] == pytest.approx(elev, abs=1e-12) and x[4] == -1
+    # level flight: both readings agree
+    x0, _ = own(pair(0.0, 5 * NM, -800 * FT, 180.0))
+    x1, _ = own(pair(0.0, 5 * NM, -800 * FT, 180.0), CFG.replace(phi_v_reference="horizontal"))
+    assert x0[4] == x1[4] == -1
+    with pytest.raises(ValueError, match="phi_v_reference"):
+        CFG.replace(phi_v_reference="up")
+
+
 def test_action_codes_are_the_thesis_codes():
     assert ACTION_CODES[LEFT].tolist() == [0, 0, 0, 1]
     assert ACTION_CODES[HOLD].tolist() == [0, 0, 1, 0]
@@ -309,6 +328,7 @@ def _another_value(config: o3.Observation3DConfig, name: str):
         return 2.0 * v + 1.0
     choices = {
         "ideal_reference": o3.IDEAL_REFERENCES,
+        "phi_v_reference": o3.PHI_V_REFERENCES,
         "encounter_type_scheme": tuple(o3.ENCOUNTER_TYPE_SCHEMES),
     }[name]
     others = [c for c in choices if c != v]

@@ -35,6 +35,7 @@ CONFIGS = {
     "wide_deadbands": BASE.replace(sign_deadband=5 * DEG, phi_deadband=2 * DEG),
     "thin_band": BASE.replace(vertical_band=100 * FT, level_band=300 * FT),
     "long_window": BASE.replace(window=120.0, require_within_horizon=False),
+    "phi_v_horizontal": BASE.replace(phi_v_reference="horizontal", fov_v=math.pi / 2),
 }
 
 FIELDS = [f.name for f in dataclasses.fields(Features3D)]

@@ -113,11 +113,18 @@ def test_run_cli_namespace(tmp_path):
         opponent=None,
         quick=True,
         follow_on=0.25,
+        phi_v_reference="horizontal",
     )
     assert train3d.run_cli(args) == 0
     meta = json.loads((tmp_path / "3d_level1.json").read_text())["metadata"]
     assert meta["iterations"] == 2 and meta["config"]["episodes_per_iteration"] == 4
     assert meta["config"]["p_follow_on"] == 0.25
+    assert meta["config"]["observation"]["phi_v_reference"] == "horizontal"
+    # the pilot flies the observation it was trained on
+    from hasim.pilots.nfq import NFQPilot
+
+    pilot = NFQPilot.load(tmp_path / "3d_level1")
+    assert pilot.obs_config.phi_v_reference == "horizontal"
 
 
 def test_follow_on_on_the_command_line(tmp_path):
@@ -132,6 +139,13 @@ def test_follow_on_on_the_command_line(tmp_path):
     out = str(tmp_path / "p")
     assert main(["train", "--framework", "2d", "--level", "1", "--quick", "--follow-on", "0.5",
                  "--out", out]) == 2  # fmt: skip
+    args = parser.parse_args(["train", "--framework", "3d", "--level", "1",
+                              "--phi-v-reference", "horizontal"])  # fmt: skip
+    assert args.phi_v_reference == "horizontal"
+    with pytest.raises(SystemExit):
+        parser.parse_args(["train", "--framework", "3d", "--phi-v-reference", "up"])
+    assert main(["train", "--framework", "2d", "--level", "1", "--quick", "--phi-v-reference",
+                 "horizontal", "--out", out]) == 2  # fmt: skip
 
 
 def linear_mlp(prefer: int) -> MLP:

@@ -126,6 +126,13 @@ def register(sub) -> None:
         "trainee 15-120 s after the first encounter, while it is still off its trajectory "
         "(default 0: single encounters, as the thesis; see README 'Model choices')",
     )
+    p.add_argument(
+        "--phi-v-reference",
+        choices=["flight_path", "horizontal"],  # hasim.observation.observe3d.PHI_V_REFERENCES
+        default=None,
+        help="3D: what the observation's phi_V (the intruder's elevation) is measured from: "
+        "the own flight path (default, as the shipped networks) or the horizontal plane",
+    )
     p.add_argument("--seed", type=seed, default=0, help="seed of the training encounters")
     p.add_argument(
         "--opponent",
@@ -236,6 +243,8 @@ def _run_2d(args) -> int:
         raise UsageError("--select-by is 3D only (the 2D trainer writes its last policy)")
     if getattr(args, "follow_on", None) is not None:
         raise UsageError("--follow-on is 3D only")
+    if getattr(args, "phi_v_reference", None) is not None:
+        raise UsageError("--phi-v-reference is 3D only")
     if args.crowded_episodes is not None:
         if args.crowded_episodes < 0:
             raise UsageError(f"--crowded-episodes must be >= 0; got {args.crowded_episodes}")

@@ -25,7 +25,10 @@ recommendations, flagged there as reconstructions):
   D_h now" part (the reading before 2026-12: intruders were seen up to 20 s before they
   reached the horizon).
 * **phi_H**: signed relative bearing of the line of sight, from the own heading, positive to the
-  right; **phi_V**: elevation of the line of sight minus the own flight-path angle, positive up.
+  right; **phi_V**: elevation of the line of sight minus the own flight-path angle, positive up
+  (``phi_v_reference="flight_path"``, the default), or the elevation itself, above or below the
+  horizontal plane (``"horizontal"``). Against the flight path, a pilot descending at 3.5 deg
+  sees an intruder 800 ft below it at 5 nm (elevation -1.5 deg) as *above* its path.
 * **beta_H**: signed angle from the ideal direction to the own heading, positive clockwise
   (right); **beta_V** = theta - (flight-path angle of the ideal direction). The ideal
   direction points at an aim point on the ideal trajectory (the segment origin -> destination):
@@ -86,6 +89,7 @@ DISTANCE_HORIZONS_NM = (5.0, 7.5, 10.0)
 """The thesis's three distance horizons [nm]."""
 
 IDEAL_REFERENCES = ("aim_point", "destination")
+PHI_V_REFERENCES = ("flight_path", "horizontal")
 
 
 @dataclass(frozen=True, eq=False)
@@ -144,6 +148,11 @@ class Observation3DConfig:
     about the overshoot of a level-off under the 10 s pitch lag."""
     encounter_type_scheme: str = "musavi_rec"
     """Key of :data:`ENCOUNTER_TYPE_SCHEMES`."""
+    phi_v_reference: str = "flight_path"
+    """What phi_V measures the line of sight's elevation from: ``"flight_path"`` (default, the
+    reading of the shipped networks) the own flight-path angle, ``"horizontal"`` the
+    horizontal plane (so a climbing or descending pilot still sees whether the intruder is
+    above or below it). The field of view stays centred on the flight path."""
 
     def __post_init__(self) -> None:
         if self.ideal_reference not in IDEAL_REFERENCES:
@@ -165,6 +174,11 @@ class Observation3DConfig:
                 raise ValueError(
                     f"Observation3DConfig.{name} must be >= 0; got {getattr(self, name)!r}"
                 )
+        if self.phi_v_reference not in PHI_V_REFERENCES:
+            raise ValueError(
+                f"Observation3DConfig.phi_v_reference: unknown value {self.phi_v_reference!r}; "
+                f"expected one of {PHI_V_REFERENCES}"
+            )
         if self.encounter_type_scheme not in ENCOUNTER_TYPE_SCHEMES:
             raise ValueError(
                 f"Observation3DConfig.encounter_type_scheme: unknown value "
@@ -344,6 +358,7 @@ def features_3d(
     rh = np.hypot(rx, ry)
     bearing = wrap_angle(np.arctan2(rx, ry) - psi_i[:, None])
     elev = np.arctan2(rz, rh) - th_i[:, None]
+    phi_v = elev if config.phi_v_reference == "flight_path" else np.arctan2(rz, rh)
     N = traffic.shape[1]
     other = traffic.active[b] & (np.arange(N)[None, :] != i[:, None])
     in_fov = (np.abs(bearing) <= config.fov_h) & (np.abs(elev) <= config.fov_v)
@@ -379,7 +394,7 @@ def features_3d(
         beta_h=beta_h,
         beta_v=beta_v,
         phi_h=np.where(status, bearing[rows, j], zero),
-        phi_v=np.where(status, elev[rows, j], zero),
+        phi_v=np.where(status, phi_v[rows, j], zero),
         enc_h=np.where(status, enc_h, zero),
         enc_v=np.where(status, enc_v, zero),
         prev_action=traffic.prev_action[b, i].astype(np.int64),

@@ -42,6 +42,7 @@ COMPILED_SCHEMES = {"musavi_rec": 0}
 """Encounter-type schemes the kernel implements (others: the numpy reference only)."""
 
 _FIELDS_HANDLED = {
+    "phi_v_reference",
     "horizon",
     "window",
     "vertical_band",
@@ -80,6 +81,7 @@ class KernelObs3D(NamedTuple):
     aim_distance: float
     aim_distance_v: float
     scheme: int
+    phi_v_level: bool  # phi_V from the horizontal plane, not the flight path
 
 
 def kernel_config_3d(config: Observation3DConfig) -> KernelObs3D | None:
@@ -102,6 +104,7 @@ def kernel_config_3d(config: Observation3DConfig) -> KernelObs3D | None:
         aim_distance=float(config.aim_distance),
         aim_distance_v=float(config.aim_distance_v),
         scheme=scheme,
+        phi_v_level=config.phi_v_reference == "horizontal",
     )
 
 
@@ -252,7 +255,7 @@ def observe_row(r, b, i, D, vmax, pos, vel, psi, theta, active, origin, dest, pr
         rz = pos[b, jb, 2] - pz
         rh = math.hypot(rx, ry)
         phi_h = _wrap(math.atan2(rx, ry) - psi_i)
-        phi_v = math.atan2(rz, rh) - th_i
+        phi_v = math.atan2(rz, rh) if cfg.phi_v_level else math.atan2(rz, rh) - th_i
         eh, ev = _musavi_rec(psi[b, jb] - psi_i, rz, vel[b, jb, 2] - vz, cfg.level_band)
         flags[r, 0], ints[r, 2] = True, jb
         reals[r, 0], reals[r, 1], reals[r, 2] = best_t, eh, ev

@@ -394,12 +394,16 @@ def run_cli(args) -> int:
     follow_on = getattr(args, "follow_on", None)
     if follow_on is not None:
         cfg = replace(cfg, p_follow_on=float(follow_on))
+    phi_v = getattr(args, "phi_v_reference", None)
+    if phi_v is not None:
+        cfg = replace(cfg, observation=cfg.observation.replace(phi_v_reference=phi_v))
     if getattr(args, "crowded_episodes", None):
         print("hasim train: note: --crowded-episodes is 2D only; ignored for --framework 3d")
-    if args.resume and (epi is not None or quick or select_by is not None or follow_on is not None):
+    changed = (epi, select_by, follow_on, phi_v)
+    if args.resume and (quick or any(x is not None for x in changed)):
         print(
-            "hasim train: note: --resume uses the checkpoint's config; "
-            "--episodes-per-iteration/--quick/--select-by/--follow-on are ignored"
+            "hasim train: note: --resume uses the checkpoint's config; --episodes-per-iteration"
+            "/--quick/--select-by/--follow-on/--phi-v-reference are ignored"
         )
     out = train_3d(
         cfg,
