@@ -169,6 +169,30 @@ def test_build_rejects_aircraft_about_to_leave_and_above_ceiling():
         asp.build_airspace(hi, framework="3d", n_manned=1, n_uas=0)
 
 
+def test_an_untyped_climber_above_the_a320_ceiling_keeps_its_climb():
+    # an untyped aircraft climbing at 600 ft/min through FL420 is a GLF6 (the A320, the
+    # default, cannot climb above 41,010 ft): the builder keeps its climb, plans its ideal
+    # trajectory up to the box's ceiling (not a zero-length one clipped at the A320's) and
+    # gives the traffic the GLF6 envelope; a B738 named by its source stays one (above its
+    # ceiling it cannot climb: levelled off)
+    pos = np.array([[0.0, 0.0, 42000 * FT], [0.0, 60e3, 42000 * FT]])
+    vz = np.full(2, 600 * FT / 60)
+    st = asp.MannedStates(pos=pos, gs=np.full(2, 450 * KT), track=np.radians([90.0, 270.0]),
+                          vz=vz, typecode=np.array(["", "B738"]))  # fmt: skip
+    air = asp.build_airspace(st, framework="3d", n_uas=0, seed=1)
+    assert len(air.manned) == 2
+    k = {round(p[1]): i for i, p in enumerate(air.manned.pos)}
+    g, b = k[0], k[60000]
+    assert air.manned.vz[g] == pytest.approx(600 * FT / 60, rel=1e-9)
+    assert air.manned.vz[b] == 0.0
+    ahead = air.dest[g] - air.manned.pos[g]
+    assert 800.0 < ahead[2] < 45000 * FT - 42000 * FT  # up to the box's top (less its margin)
+    assert np.hypot(ahead[0], ahead[1]) > 60e3  # 890 m at 600 ft/min and 450 kt: 68 km
+    from hasim.performance.envelope import envelope_row
+
+    assert np.array_equal(air.traffic().envelope[0, g], envelope_row("GLF6"))
+
+
 def test_tiling_translates_without_mirroring():
     st = _states([[-100e3, -50e3], [100e3, 50e3]], [10.0, 200.0])
     box = asp.AirspaceBox(width=600e3, length=300e3)
