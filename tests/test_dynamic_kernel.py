@@ -25,6 +25,10 @@ VARIANTS = {
     "coin50_revert": DynamicLevelKConfig(variant="coin50", revert_after_encounter=True),
     "instant": DynamicLevelKConfig(t_obs=0.0, t_proj=60.0, release_ticks=1),
     "slow": DynamicLevelKConfig(t_obs=20.0, t_proj=5.0, release_ticks=3),
+    "reproject": DynamicLevelKConfig(reproject=True),
+    "reproject_coin50_revert": DynamicLevelKConfig(
+        variant="coin50", revert_after_encounter=True, reproject=True, t_proj=5.0
+    ),
 }
 
 

@@ -104,6 +104,51 @@ def test_critical_only_within_the_projection_window():
     assert ((tr.level == 2).sum(axis=1) == 1).all()
 
 
+def test_reproject_switches_once_the_pair_turns_critical():
+    # head-on, 8 nm apart, 900 ft apart vertically: detected. At the 10 s check the intruder
+    # is 1,500 ft above (the projection keeps 1,000 ft: not critical); 5 s later it is back at
+    # 900 ft, 6.3 nm away: critical. By default the pair was LOCKED at the check and never
+    # switches; with reproject it kept observing and switches then (exactly one of the pair)
+    rng = np.random.default_rng(3)
+    for reproject in (False, True):
+        tr = head_on(40, gap=8 * NM, dz=900 * FT)
+        hook = DynamicLevelK(config=DynamicLevelKConfig(reproject=reproject))
+        tick(hook, tr, 0.0, rng)
+        assert (hook.state == OBSERVING).all()
+        move(tr, 5.0)
+        tick(hook, tr, 5.0, rng)
+        move(tr, 5.0)
+        tr.pos[:, 1, 2] = ALT + 1500 * FT
+        tick(hook, tr, 10.0, rng)
+        assert (tr.level == 1).all()
+        assert (hook.state == (OBSERVING if reproject else LOCKED)).all()
+        move(tr, 5.0)
+        tr.pos[:, 1, 2] = ALT + 900 * FT
+        tick(hook, tr, 15.0, rng)
+        if reproject:
+            assert ((tr.level == 2).sum(axis=1) == 1).all() and (hook.state == LOCKED).all()
+            assert (hook.first_switch_time[tr.level == 2] == 15.0).all()
+        else:
+            assert (tr.level == 1).all()
+
+
+def test_reproject_releases_an_observer_whose_encounter_ends():
+    # detected, never critical (1,500 ft apart from the check on), then the intruder is gone:
+    # an observer that keeps OBSERVING is released like a locked one
+    tr = head_on(5, gap=8 * NM, dz=900 * FT)
+    hook = DynamicLevelK(config=DynamicLevelKConfig(reproject=True))
+    rng = np.random.default_rng(4)
+    tick(hook, tr, 0.0, rng)
+    move(tr, 10.0)
+    tr.pos[:, 1, 2] = ALT + 1500 * FT
+    tick(hook, tr, 10.0, rng)
+    assert (hook.state == OBSERVING).all() and (tr.level == 1).all()
+    tr.active[:, 1] = False
+    for t in (15.0, 20.0):
+        tick(hook, tr, t, rng)
+    assert (hook.state[:, 0] == IDLE).all() and (hook.partner[:, 0] == -1).all()
+
+
 def test_no_detection_no_switch():
     # beyond the horizon + window: never detected, so never observing, never switching
     tr = head_on(10, gap=40 * NM)

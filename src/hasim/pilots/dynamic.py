@@ -12,8 +12,10 @@ updated by a toggle k <- 3 - k (levels are capped at 2, so "switch" means 1 <-> 
 
 Eligible = manned, dynamic (``dynamic`` mask) and currently at level 1 or 2; level-0 pilots and
 UAS never switch. A pair makes at most one switch decision per encounter: once decided, both
-members are LOCKED on each other. An agent returns to IDLE once its partner has been diverging
-beyond the agent's distance horizon (or inactive) for ``release_ticks`` consecutive ticks; with
+members are LOCKED on each other (by default after the one projection at ``t_obs``, critical or
+not; with ``reproject`` only once a projection is critical). An agent returns to IDLE once its
+partner has been diverging beyond the agent's distance horizon (or inactive) for
+``release_ticks`` consecutive ticks; with
 ``revert_after_encounter`` it then also returns to the level it had before the switch (default:
 it keeps the new level, the closer reading of "update beliefs").
 
@@ -56,6 +58,13 @@ class DynamicLevelKConfig:
     t_proj: float = 20.0  # s: projection look-ahead
     revert_after_encounter: bool = False
     release_ticks: int = 2  # ticks of "encounter over" before an agent is IDLE again
+    reproject: bool = False
+    """False (default): one projection, ``t_obs`` after detection, then the pair is LOCKED
+    for the encounter whatever it found. True: an agent whose projection finds no critical
+    conflict keeps OBSERVING and projects again at every tick, until one is critical (then
+    the switch decision and LOCKED) or the encounter is over (then IDLE). A pair that first
+    looks harmless (e.g. two co-altitude level-1s 8.5 nm apart, both descending) may still
+    update its rule when it turns critical."""
 
     def __post_init__(self) -> None:
         if self.variant not in VARIANTS:
@@ -150,7 +159,8 @@ class DynamicLevelK:
         seen, self._sighting = self._sighting, None
         sep_h, sep_v, _, _ = self.standard.limits()
         args = (self.dynamic, self.state, self.partner, self.t0, self.release_count, tr.pos,
-                tr.vel, tr.active, float(cfg.t_obs), float(cfg.t_proj), sep_h, sep_v)  # fmt: skip
+                tr.vel, tr.active, float(cfg.t_obs), float(cfg.t_proj), sep_h, sep_v,
+                bool(cfg.reproject))  # fmt: skip
         covered = False
         if seen is not None and seen.t == t:  # the pilots' detections, if they cover all
             covered, keys = kernel.observe_and_project(t, seen.intruder, seen.mask, seen.active,
@@ -170,7 +180,7 @@ class DynamicLevelK:
             t, keys, u, random_one, self.dynamic, self.state, self.partner, self.release_count,
             self.level_before, self.n_switches, self.first_switch_time, tr.level, tr.pos,
             tr.vel, tr.active, float(self.obs_config.horizon), int(cfg.release_ticks),
-            bool(cfg.revert_after_encounter),
+            bool(cfg.revert_after_encounter), bool(cfg.reproject),
         )  # fmt: skip
 
     def _tick_reference(
@@ -186,6 +196,7 @@ class DynamicLevelK:
         self.state[b, i] = OBSERVING
         self.partner[b, i] = f.intruder[start]
         self.t0[b, i] = t
+        self.release_count[b, i] = 0
         # 2. after t_obs: project both straight ahead; a critical conflict makes a candidate pair
         due = watch & (self.state == OBSERVING) & (t - self.t0 >= cfg.t_obs - 1e-9)
         b, i = np.nonzero(due)
@@ -194,6 +205,8 @@ class DynamicLevelK:
         w = traffic.vel[b, j] - traffic.vel[b, i]
         crit, _, _ = detect_conflict(rel, w, cfg.t_proj, std=self.standard)
         crit &= traffic.active[b, j]
+        if cfg.reproject:  # the others keep observing, and project again at the next tick
+            b, i, j, crit = b[crit], i[crit], j[crit], crit[crit]
         self.state[b, i] = LOCKED
         self.release_count[b, i] = 0
         self._decide_pairs(traffic, rng, b[crit], i[crit], j[crit], t)
@@ -240,7 +253,10 @@ class DynamicLevelK:
             )
 
     def _release(self, traffic: Traffic) -> None:
-        b, i = np.nonzero(self.dynamic & (self.state == LOCKED))
+        engaged = self.state == LOCKED
+        if self.config.reproject:
+            engaged |= self.state == OBSERVING
+        b, i = np.nonzero(self.dynamic & engaged)
         if len(b) == 0:
             return
         j = self.partner[b, i]

@@ -38,9 +38,10 @@ def _watching(b, i, dynamic, active):
 @njit(cache=True)
 def observe_and_project(
     t, seen, seen_mask, seen_active, dynamic, state, partner, t0, release_count,
-    pos, vel, active, t_obs, t_proj, sep_h, sep_v,
+    pos, vel, active, t_obs, t_proj, sep_h, sep_v, reproject,
 ):  # fmt: skip
     """Steps 1 and 2 of the tick; returns (covered, the critical pairs' keys, sorted, unique).
+    With ``reproject`` an agent whose projection is not critical keeps OBSERVING.
 
     ``seen`` (B, N): the intruder each aircraft of ``seen_mask`` has in view (-1: none), found
     while the active aircraft were ``seen_active``. When that does not cover the watching IDLE
@@ -59,6 +60,7 @@ def observe_and_project(
                 state[b, i] = OBSERVING
                 partner[b, i] = seen[b, i]
                 t0[b, i] = t
+                release_count[b, i] = 0
     keys = np.empty(B * N, dtype=np.int64)
     n = 0
     for b in range(B):  # 2. projection after t_obs
@@ -73,9 +75,12 @@ def observe_and_project(
                 vel[b, j, 1] - vel[b, i, 1], vel[b, j, 2] - vel[b, i, 2],
                 sep_h, sep_v, t_proj,
             )  # fmt: skip
+            critical = crit and active[b, j]
+            if reproject and not critical:
+                continue  # projects again at the next tick
             state[b, i] = LOCKED
             release_count[b, i] = 0
-            if crit and active[b, j]:
+            if critical:
                 keys[n] = (b * N + min(i, j)) * N + max(i, j)
                 n += 1
     return True, np.unique(keys[:n])
@@ -90,10 +95,10 @@ def _eligible(b, i, dynamic, active, level):
 @njit(cache=True)
 def decide_and_release(
     t, keys, u, random_one, dynamic, state, partner, release_count, level_before, n_switches,
-    first_switch_time, level, pos, vel, active, horizon, release_ticks, revert,
+    first_switch_time, level, pos, vel, active, horizon, release_ticks, revert, reproject,
 ):  # fmt: skip
     """Step 3 of the tick (switch decisions from the draws ``u``: (K,) for random_one, (K, 2)
-    for coin50) and the release (step 4)."""
+    for coin50) and the release (step 4; with ``reproject`` of OBSERVING agents too)."""
     B, N = dynamic.shape
     K = keys.shape[0]
     if K:
@@ -131,7 +136,8 @@ def decide_and_release(
                         first_switch_time[b, x] = t
     for b in range(B):  # 4. release the agents whose encounter is over
         for i in range(N):
-            if not (dynamic[b, i] and state[b, i] == LOCKED):
+            engaged = state[b, i] == LOCKED or (reproject and state[b, i] == OBSERVING)
+            if not (dynamic[b, i] and engaged):
                 continue
             j = partner[b, i]
             rx, ry = pos[b, j, 0] - pos[b, i, 0], pos[b, j, 1] - pos[b, i, 1]
