@@ -15,9 +15,9 @@ UAS never switch. A pair makes at most one switch decision per encounter: once d
 members are LOCKED on each other (by default after the one projection at ``t_obs``, critical or
 not; with ``reproject`` only once a projection is critical). An agent returns to IDLE once its
 partner has been diverging beyond the agent's distance horizon (or inactive) for
-``release_ticks`` consecutive ticks; with
-``revert_after_encounter`` it then also returns to the level it had before the switch (default:
-it keeps the new level, the closer reading of "update beliefs").
+``release_ticks`` consecutive ticks; with ``revert_after_encounter`` it then also returns to the
+level it had before the switch (default: it keeps the new level, the closer reading of "update
+beliefs").
 
 Use it as a decision hook: ``run_episode(..., hooks=[DynamicLevelK(...)])``; it runs after the
 pilots at every decision tick, so a new level acts from the next tick on. Per-agent state lives
