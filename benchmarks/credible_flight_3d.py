@@ -20,8 +20,14 @@ ADS-B traffic, 188 manned + 3 UAS), flies it for ``--minutes`` with the thesis's
 (:func:`hasim.scenarios.exit_room.with_exit_room`), so that the aircraft that met traffic
 just before their exit have room to show their return.
 
+* chases (:func:`hasim.validation.invariants.vertical_chases`): pairs both off their altitude
+  that climbed or descended together in each other's view for 2 minutes or more, and the
+  longest such stretch.
+
+``--reproject`` runs dynamic level-k with ``DynamicLevelKConfig(reproject=True)``.
+
 Run: ``python benchmarks/credible_flight_3d.py [--seed 1] [--minutes 40] [--policy-dir DIR]
-[--exit-room KM] [--plot altitude.png]``
+[--exit-room KM] [--reproject] [--plot altitude.png]``
 """
 
 from __future__ import annotations
@@ -32,18 +38,19 @@ from pathlib import Path
 
 import numpy as np
 
-from hasim.pilots.dynamic import DynamicLevelK
+from hasim.pilots.dynamic import DynamicLevelK, DynamicLevelKConfig
 from hasim.pilots.level0 import Level0Pilot
 from hasim.pilots.nfq import NFQPilot
 from hasim.scenarios import config as cfgmod
 from hasim.scenarios.exit_room import with_exit_room
 from hasim.simulation import run_episode
 from hasim.units import FPM, FT
-from hasim.validation.invariants import flight_invariants, track_excursions
+from hasim.validation.invariants import flight_invariants, track_excursions, vertical_chases
 
 
 def swiss_3d_run(seed: int = 1, minutes: float = 40.0, policy_dir: str | None = None,
-                 saa: str = "saa1", exit_room_km: float = 0.0):  # fmt: skip
+                 saa: str = "saa1", exit_room_km: float = 0.0,
+                 reproject: bool = False):  # fmt: skip
     sc, rng = cfgmod.airspace_scenario("3d", seed, minutes, saa)
     if exit_room_km:
         sc = with_exit_room(sc, exit_room_km * 1e3)
@@ -53,9 +60,9 @@ def swiss_3d_run(seed: int = 1, minutes: float = 40.0, policy_dir: str | None = 
     else:
         l1, l2 = NFQPilot.shipped(1), NFQPilot.shipped(2)
     pilots = {0: Level0Pilot(), 1: l1, 2: l2}
+    dynamic = DynamicLevelK(config=DynamicLevelKConfig(reproject=reproject))
     res = run_episode(sc.traffic, sc.params, t_max=sc.t_max, pilots=pilots,
-                      rng=rng, record_every=1,
-                      hooks=(DynamicLevelK(),))  # fmt: skip
+                      rng=rng, record_every=1, hooks=(dynamic,))  # fmt: skip
     return sc, res
 
 
@@ -88,11 +95,18 @@ def main(argv=None) -> int:
     ap.add_argument("--minutes", type=float, default=40.0)
     ap.add_argument("--policy-dir", default=None)
     ap.add_argument("--exit-room", type=float, default=0.0, metavar="KM")
+    ap.add_argument(
+        "--reproject",
+        action="store_true",
+        help="dynamic level-k projects again until critical (DynamicLevelKConfig)",
+    )
     ap.add_argument("--plot", default=None)
     a = ap.parse_args(argv)
-    sc, res = swiss_3d_run(a.seed, a.minutes, a.policy_dir, exit_room_km=a.exit_room)
+    sc, res = swiss_3d_run(a.seed, a.minutes, a.policy_dir, exit_room_km=a.exit_room,
+                           reproject=a.reproject)  # fmt: skip
     dt = sc.params.dt
-    report = flight_invariants(sc.traffic, res, dt) | track_excursions(sc.traffic, res, dt)
+    report = (flight_invariants(sc.traffic, res, dt) | track_excursions(sc.traffic, res, dt)
+              | vertical_chases(sc.traffic, res, dt))  # fmt: skip
     print(json.dumps(report, indent=1))
     if a.plot:
         plot_altitudes(a.plot, sc, res)

@@ -183,3 +183,43 @@ def test_not_back_aircraft_are_told_apart_by_how_they_finished():
     assert inv["not_back_off_under_3min"] == 1  # B: off for 100 s; C for 900 s
     res.recorder.every = 2  # the same samples 2 s apart: B was off for 200 s
     assert flight_invariants(tr, res)["not_back_off_under_3min"] == 0
+
+
+def test_vertical_chases_count_pairs_off_their_altitude_moving_together():
+    # four aircraft level at FL350, heading north, 1,000 samples of 1 s. A and B (5 nm apart)
+    # descend together at 1,500 ft/min from t = 100 to 400 s, 600 ft apart: more than 1,000 ft
+    # off their level from t ~ 140 s, so a 260 s chase. C descends alongside A as well, 6 nm
+    # away, but 1,500 ft below it (outside the 1,000 ft band; 11 nm from B). D descends with A
+    # and B only for 100 s (short ones, not counted)
+    from types import SimpleNamespace
+
+    from hasim.engine import Recorder
+    from hasim.units import FPM
+    from hasim.validation.invariants import vertical_chases
+
+    T, z0 = 1000, 35_000 * FT
+    x = np.array([0.0, 5 * NM, -6 * NM, 10 * NM])
+    start = np.stack([x, np.zeros(4), np.full(4, z0)], -1)[None]
+    tr = make_traffic(pos=start, speed=200.0, psi=0.0, dest=start + np.array([0.0, 500e3, 0.0]))
+    d = np.zeros((T, 1, 4, 8))
+    d[..., 0] = x
+    d[..., 1] = 200.0 * np.arange(T)[:, None, None]
+    d[..., 2], d[..., 6] = z0, 1.0
+    rate = 1500 * FPM
+    t = np.arange(T, dtype=float)
+    fall = np.clip(t - 100.0, 0.0, 300.0) * rate  # A, B and C from 100 to 400 s
+    d[:, 0, 0, 2] -= fall
+    d[:, 0, 1, 2] -= fall + 600 * FT * (t >= 100)
+    d[:, 0, 2, 2] -= fall + 1500 * FT * (t >= 100)
+    d[:, 0, 3, 2] -= np.clip(t - 150.0, 0.0, 100.0) * rate + 2200 * FT * (t >= 150)
+    for k in (0, 1, 2):
+        d[100:400, 0, k, 5] = -rate
+    d[150:250, 0, 3, 5] = -rate
+    res = SimpleNamespace(recorder=Recorder(every=1, data=d))
+    out = vertical_chases(tr, res)
+    # A-B: off by > 1,000 ft once the descent has taken 1,000 ft (t > 140 s) up to t = 399
+    assert out["chases_2min"] == 1
+    assert out["longest_chase_s"] == pytest.approx(400 - 141, abs=1)
+    res.recorder.every = 2  # samples 2 s apart: the same stretches last twice as long
+    assert vertical_chases(tr, res)["longest_chase_s"] == pytest.approx(2 * (400 - 141), abs=2)
+    assert vertical_chases(tr, res, min_duration=1000.0)["chases_2min"] == 0

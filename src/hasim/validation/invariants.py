@@ -9,7 +9,9 @@ finished their flight -- arrived or left the box -- before the end of the run, a
 had been more than 1,000 ft off for less than 3 minutes then: their last sample is an exit
 mid-avoidance, not a pilot that stays away); and the largest UAS speed. Units
 in the keys (ft, ft/min, kt, km) -- this is a report for people. :func:`track_excursions`
-reports how far they strayed from their ideal trajectories (loops, offsets).
+reports how far they strayed from their ideal trajectories (loops, offsets);
+:func:`vertical_chases` how often two of them, both off their altitude, climbed or descended
+together in each other's view for minutes.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..performance.envelope import vertical_rates
-from ..units import FPM, FT, KT
+from ..units import FPM, FT, KT, NM
 
 
 def flight_invariants(traffic0, res, dt: float = 1.0) -> dict:
@@ -122,4 +124,44 @@ def track_excursions(traffic0, res, dt: float, window_s: float = 300.0) -> dict:
         "vertical_offset_above_5000ft": int((v_max > 5000).sum()),
         "end_offset_km_median_max": [float(np.median(h_end)), float(np.max(h_end))],
         "end_vertical_offset_ft_median_max": [float(np.median(v_end)), float(np.max(v_end))],
+    }
+
+
+def vertical_chases(traffic0, res, dt: float = 1.0, min_duration: float = 120.0) -> dict:
+    """Pairs of manned aircraft of episode 0 that chased each other vertically: both more than
+    1,000 ft off their ideal trajectory's altitude, both climbing or both descending faster
+    than 500 ft/min, within 10 nm horizontally and 1,000 ft vertically of each other (each
+    in the other's distance horizon and band), for at least ``min_duration`` s in a row.
+    Returns their count and the longest such stretch of any pair [s]."""
+    from ..observation.observe3d import track_offsets
+
+    d = res.recorder.data[:, 0]
+    man = np.flatnonzero(~traffic0.is_uas[0])
+    origin, dest = traffic0.origin[0, man], traffic0.dest[0, man]
+    run: dict[tuple[int, int], int] = {}
+    best: dict[tuple[int, int], int] = {}
+    for k in range(d.shape[0]):
+        x = d[k, man]
+        _, v_off = track_offsets(origin, dest, x[:, :3])
+        off = (x[:, 6] > 0) & (v_off > 1000.0 * FT)
+        now = set()
+        for moving in (off & (x[:, 5] < -500.0 * FPM), off & (x[:, 5] > 500.0 * FPM)):
+            idx = np.flatnonzero(moving)
+            if len(idx) < 2:
+                continue
+            p = x[idx, :3]
+            dh = np.hypot(p[:, None, 0] - p[None, :, 0], p[:, None, 1] - p[None, :, 1])
+            dz = np.abs(p[:, None, 2] - p[None, :, 2])
+            a, b = np.nonzero(np.triu((dh <= 10.0 * NM) & (dz <= 1000.0 * FT), 1))
+            now.update(zip(idx[a].tolist(), idx[b].tolist(), strict=True))
+        for pair in [q for q in run if q not in now]:
+            best[pair] = max(best.get(pair, 0), run.pop(pair))
+        for pair in now:
+            run[pair] = run.get(pair, 0) + 1
+    for pair, n in run.items():
+        best[pair] = max(best.get(pair, 0), n)
+    spans = np.array(list(best.values()), dtype=float) * res.recorder.every * dt
+    return {
+        "chases_2min": int((spans >= min_duration).sum()),
+        "longest_chase_s": float(spans.max()) if spans.size else 0.0,
     }
