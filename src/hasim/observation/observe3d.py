@@ -357,8 +357,9 @@ def features_3d(
     rx, ry, rz = rel[..., 0], rel[..., 1], rel[..., 2]
     rh = np.hypot(rx, ry)
     bearing = wrap_angle(np.arctan2(rx, ry) - psi_i[:, None])
-    elev = np.arctan2(rz, rh) - th_i[:, None]
-    phi_v = elev if config.phi_v_reference == "flight_path" else np.arctan2(rz, rh)
+    los = np.arctan2(rz, rh)  # the line of sight's elevation above the horizontal
+    elev = los - th_i[:, None]
+    phi_v = elev if config.phi_v_reference == "flight_path" else los
     N = traffic.shape[1]
     other = traffic.active[b] & (np.arange(N)[None, :] != i[:, None])
     in_fov = (np.abs(bearing) <= config.fov_h) & (np.abs(elev) <= config.fov_v)

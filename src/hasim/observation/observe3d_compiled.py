@@ -68,9 +68,9 @@ def features_3d_compiled(
     track_h, track_v = track_offsets(t.origin[ep, ac], t.dest[ep, ac], t.pos[ep, ac])
     zero = np.zeros(len(ep))
     phi_h = np.where(status, wrap_angle(np.arctan2(rx, ry) - psi_i), zero)
-    elev = (
-        np.arctan2(rz, rh) if config.phi_v_reference == "horizontal" else np.arctan2(rz, rh) - th_i
-    )
+    elev = np.arctan2(rz, rh)
+    if config.phi_v_reference == "flight_path":
+        elev = elev - th_i
     phi_v = np.where(status, elev, zero)
     f = Features3D(
         episode=ep,

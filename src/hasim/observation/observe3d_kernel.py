@@ -255,7 +255,9 @@ def observe_row(r, b, i, D, vmax, pos, vel, psi, theta, active, origin, dest, pr
         rz = pos[b, jb, 2] - pz
         rh = math.hypot(rx, ry)
         phi_h = _wrap(math.atan2(rx, ry) - psi_i)
-        phi_v = math.atan2(rz, rh) if cfg.phi_v_level else math.atan2(rz, rh) - th_i
+        phi_v = math.atan2(rz, rh)
+        if not cfg.phi_v_level:  # from the own flight path
+            phi_v -= th_i
         eh, ev = _musavi_rec(psi[b, jb] - psi_i, rz, vel[b, jb, 2] - vz, cfg.level_band)
         flags[r, 0], ints[r, 2] = True, jb
         reals[r, 0], reals[r, 1], reals[r, 2] = best_t, eh, ev

@@ -19,6 +19,7 @@ above its ceiling, as :data:`HIGH_ALTITUDE_TYPE` (:func:`resolved_type`).
 from __future__ import annotations
 
 import json
+import math
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
@@ -89,21 +90,21 @@ def envelope_row(type_code: str | None, altitude: float | None = None) -> np.nda
 
 def envelope_rows(type_codes, altitude=None) -> np.ndarray:
     """(..., N_FIELDS) rows for an array-like of type codes (None / "" = no type), with the
-    aircraft's altitudes [m] (same shape; None: every untyped aircraft is the default type)."""
+    aircraft's altitudes [m] (same shape; None: every untyped aircraft is the default type);
+    each row the type :func:`resolved_type` names."""
     codes = np.asarray(type_codes, dtype=object)
-    flat = np.array(["" if c is None else str(c).strip().upper() for c in codes.reshape(-1)],
-                    dtype=str)  # fmt: skip
-    table = envelope_table()
-    known = np.isin(flat, list(table))
+    flat = np.array(["" if c is None else str(c) for c in codes.reshape(-1)], dtype=str)
+    uniq, inverse = np.unique(flat, return_inverse=True)
+    high = np.zeros(flat.shape, dtype=np.intp)  # 1: above the default type's ceiling
     if altitude is not None:
         alt = np.broadcast_to(np.asarray(altitude, dtype=float), codes.shape).reshape(-1)
-        high = ~known & (alt > table[DEFAULT_TYPE][FIELDS.index("ceiling")])
-        flat = np.where(high, HIGH_ALTITUDE_TYPE, flat)
-        known |= high
-    flat = np.where(known, flat, DEFAULT_TYPE)
-    uniq, inverse = np.unique(flat, return_inverse=True)
-    rows = np.stack([table[c] for c in uniq]) if len(uniq) else np.zeros((0, N_FIELDS))
-    return rows[inverse].reshape(*codes.shape, N_FIELDS)
+        high = (alt > envelope_table()[DEFAULT_TYPE][FIELDS.index("ceiling")]).astype(np.intp)
+    table = envelope_table()
+    rows = np.zeros((len(uniq), 2, N_FIELDS))
+    for k, c in enumerate(uniq):  # the rule of resolved_type, once per code and altitude class
+        rows[k, 0] = table[resolved_type(c)]
+        rows[k, 1] = table[resolved_type(c, math.inf)]
+    return rows[inverse, high].reshape(*codes.shape, N_FIELDS)
 
 
 @njit(cache=True, inline="always")

@@ -137,19 +137,22 @@ def vertical_chases(traffic0, res, dt: float = 1.0, min_duration: float = 120.0)
 
     d = res.recorder.data[:, 0]
     man = np.flatnonzero(~traffic0.is_uas[0])
-    origin, dest = traffic0.origin[0, man], traffic0.dest[0, man]
+    T, M = d.shape[0], len(man)
+    x = d[:, man]  # (T, M, 8)
+    _, v_off = track_offsets(np.broadcast_to(traffic0.origin[0, man], (T, M, 3)).reshape(-1, 3),
+                             np.broadcast_to(traffic0.dest[0, man], (T, M, 3)).reshape(-1, 3),
+                             x[..., :3].reshape(-1, 3))  # fmt: skip
+    off = (x[..., 6] > 0) & (v_off.reshape(T, M) > 1000.0 * FT)
+    moving = (off & (x[..., 5] < -500.0 * FPM), off & (x[..., 5] > 500.0 * FPM))
     run: dict[tuple[int, int], int] = {}
     best: dict[tuple[int, int], int] = {}
-    for k in range(d.shape[0]):
-        x = d[k, man]
-        _, v_off = track_offsets(origin, dest, x[:, :3])
-        off = (x[:, 6] > 0) & (v_off > 1000.0 * FT)
+    for k in range(T):
         now = set()
-        for moving in (off & (x[:, 5] < -500.0 * FPM), off & (x[:, 5] > 500.0 * FPM)):
-            idx = np.flatnonzero(moving)
+        for same in moving:  # both descending, or both climbing
+            idx = np.flatnonzero(same[k])
             if len(idx) < 2:
                 continue
-            p = x[idx, :3]
+            p = x[k, idx, :3]
             dh = np.hypot(p[:, None, 0] - p[None, :, 0], p[:, None, 1] - p[None, :, 1])
             dz = np.abs(p[:, None, 2] - p[None, :, 2])
             a, b = np.nonzero(np.triu((dh <= 10.0 * NM) & (dz <= 1000.0 * FT), 1))

@@ -132,15 +132,15 @@ def _semantic_problems(cfg: ScenarioConfig) -> list[tuple[tuple, Any, str]]:
                             f"{ms_to_fpm(float(up)):.0f} ft/min)",
                         )
                     )
-            if vertical and ac.alt_ft is not None and ac.type is not None:
-                ceiling = envelope_row(ac.type)[FIELDS.index("ceiling")]
-                if ac.type.strip().upper() in envelope_table() and ft_to_m(ac.alt_ft) > ceiling:
+            code = (ac.type or "").strip().upper()
+            if vertical and ac.alt_ft is not None and code in envelope_table():
+                ceiling = envelope_table()[code][FIELDS.index("ceiling")]
+                if ft_to_m(ac.alt_ft) > ceiling:
                     out.append(
                         (
                             (*loc, "alt_ft"),
                             ac.alt_ft,
-                            f"above the {ac.type.strip().upper()}'s ceiling "
-                            f"({m_to_ft(ceiling):.0f} ft)",
+                            f"above the {code}'s ceiling ({m_to_ft(ceiling):.0f} ft)",
                         )
                     )
             if ac.type is not None and ac.type.strip().upper() not in envelope_table():
