@@ -25,14 +25,17 @@ just before their exit have room to show their return.
   longest such stretch.
 
 ``--reproject`` runs dynamic level-k with ``DynamicLevelKConfig(reproject=True)``.
+``--altitude-band FT`` keeps every manned aircraft within FT of its trajectory's altitude
+(``EngineParams.altitude_band``); ``--no-altitude-band`` lets them fly anywhere in the airspace.
 
 Run: ``python benchmarks/credible_flight_3d.py [--seed 1] [--minutes 40] [--policy-dir DIR]
-[--exit-room KM] [--reproject] [--plot altitude.png]``
+[--exit-room KM] [--reproject] [--altitude-band FT | --no-altitude-band] [--plot altitude.png]``
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 from pathlib import Path
 
@@ -50,8 +53,13 @@ from hasim.validation.invariants import flight_invariants, track_excursions, ver
 
 def swiss_3d_run(seed: int = 1, minutes: float = 40.0, policy_dir: str | None = None,
                  saa: str = "saa1", exit_room_km: float = 0.0,
-                 reproject: bool = False):  # fmt: skip
+                 reproject: bool = False, altitude_band_ft: float | None = ...):  # fmt: skip
+    """The run; ``altitude_band_ft``: ``EngineParams.altitude_band`` in ft (None: no band;
+    left out: the scenario's own)."""
     sc, rng = cfgmod.airspace_scenario("3d", seed, minutes, saa)
+    if altitude_band_ft is not ...:
+        band = None if altitude_band_ft is None else altitude_band_ft * FT
+        sc = dataclasses.replace(sc, params=sc.params.replace(altitude_band=band))
     if exit_room_km:
         sc = with_exit_room(sc, exit_room_km * 1e3)
     if policy_dir:
@@ -100,10 +108,14 @@ def main(argv=None) -> int:
         action="store_true",
         help="dynamic level-k projects again until critical (DynamicLevelKConfig)",
     )
+    band = ap.add_mutually_exclusive_group()
+    band.add_argument("--altitude-band", type=float, default=..., metavar="FT")
+    band.add_argument("--no-altitude-band", dest="altitude_band", action="store_const",
+                      const=None)  # fmt: skip
     ap.add_argument("--plot", default=None)
     a = ap.parse_args(argv)
     sc, res = swiss_3d_run(a.seed, a.minutes, a.policy_dir, exit_room_km=a.exit_room,
-                           reproject=a.reproject)  # fmt: skip
+                           reproject=a.reproject, altitude_band_ft=a.altitude_band)  # fmt: skip
     dt = sc.params.dt
     report = (flight_invariants(sc.traffic, res, dt) | track_excursions(sc.traffic, res, dt)
               | vertical_chases(sc.traffic, res, dt))  # fmt: skip

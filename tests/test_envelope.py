@@ -135,6 +135,81 @@ def test_airspace_floor_and_ceiling_are_not_crossed():
     assert z[1800:, 2].min() < 3010 * FT  # ... and descend to the floor
 
 
+def test_altitude_band_is_flown_like_a_floor_and_ceiling():
+    # level trajectories at FL050 / FL200 / FL350, 2,000 ft band: a climb and a descent held
+    # for 15 min each level off at the band's edges, without crossing them
+    alts = [5000, 20000, 35000]
+    p = P3.replace(altitude_band=2000 * FT)
+    tr, z, vz = climb_then_descend(alts, [250, 300, 450], p)
+    planned = np.asarray(alts) * FT
+    assert (z <= planned + 2000 * FT + 1e-6).all() and (z >= planned - 2000 * FT - 1e-6).all()
+    assert (z[:900] > planned + 1990 * FT).any(axis=0).all()  # each reached the upper edge ...
+    assert (z[900:] < planned - 1990 * FT).any(axis=0).all()  # ... and the lower one
+    up, dn = pe.vertical_rates(tr.envelope[0][None].repeat(len(z) - 1, 0), z[:-1])
+    assert (vz[1:] <= up + 1e-9).all() and (-vz[1:] <= dn + 1e-9).all()
+    # without the band the same commands take them 20,000+ ft from their levels
+    _, z0, _ = climb_then_descend(alts, [250, 300, 450])
+    assert (np.abs(z0 - planned).max(axis=0) > 6000 * FT).all()
+    with pytest.raises(ValueError, match="altitude_band"):
+        P3.replace(altitude_band=0.0)
+
+
+def test_altitude_band_follows_a_climbing_trajectory_within_the_envelope():
+    # the ideal trajectory climbs 1,000 ft/min from FL200; the pilot holds level: the band's
+    # lower edge catches up and lifts the aircraft, at no more than its climb performance
+    rate = 1000 * FPM
+    speed = 300 * KT
+    theta = math.asin(rate / speed)
+    pos = np.array([[[0.0, 0.0, 20000 * FT]]])
+    u = np.array([0.0, math.cos(theta), math.sin(theta)])
+    tr = make_traffic(pos, speed, 0.0, theta=0.0, dest=pos + 2e6 * u)
+    tr.theta_cmd[:] = 0.0  # the pilot holds level
+    assert tr.vel[0, 0, 2] == 0.0
+    band = 1500 * FT
+    state = SimState.start(tr, copy=True, record_every=1, t_max=1200, dt=1.0)
+    decision_step(state, P3.replace(altitude_band=band), [], 1200)
+    d = state.recorder.data[:, 0, 0]
+    planned = 20000 * FT + d[:, 1] * math.tan(theta)  # the trajectory's altitude abeam
+    below = planned - d[:, 2]
+    assert d[:60, 5].max() == 0.0  # level while inside the band
+    # 4 tau of the edge's 1,000 ft/min: the steady gap of the critically damped approach
+    assert below.max() < band + 4 * P3.tau_pitch * rate + 100 * FT
+    assert below[-300:].max() - below[-300:].min() < 10 * FT  # steady: tracking the edge
+    assert d[-300:, 5].mean() == pytest.approx(rate * math.cos(theta), rel=0.02)
+    up, _ = pe.vertical_rates(tr.envelope[0, 0], d[:-1, 2])
+    assert (d[1:, 5] <= up + 1e-9).all()
+    # without the band it stays level and falls 20,000 ft below its trajectory
+    state = SimState.start(tr, copy=True, record_every=1, t_max=1200, dt=1.0)
+    decision_step(state, P3, [], 1200)
+    assert state.recorder.data[-1, 0, 0, 2] == pytest.approx(20000 * FT)
+
+
+def test_an_aircraft_outside_its_band_returns_at_its_best_rate_and_no_faster():
+    # level trajectories at FL300; one aircraft starts 10,000 ft below, one 10,000 ft above,
+    # with a 1,000 ft band: the way back is the envelope's best climb / descent, not the
+    # 13,500 ft/min the critically damped approach would ask
+    pos = np.array([[[0.0, 0.0, 20000 * FT], [50e3, 0.0, 40000 * FT]]])
+    tr = make_traffic(pos, 300 * KT, 0.0, theta=0.0, dest=pos + np.array([0.0, 2e6, 0.0]))
+    tr.origin[..., 2] = tr.dest[..., 2] = 30000 * FT
+    tr.theta_cmd[:] = 0.0
+    state = SimState.start(tr, copy=True, record_every=1, t_max=900, dt=1.0)
+    decision_step(state, P3.replace(altitude_band=1000 * FT), [], 900)
+    d = state.recorder.data[:, 0]
+    up, dn = pe.vertical_rates(tr.envelope[0][None].repeat(len(d) - 1, 0), d[:-1, :, 2])
+    assert (d[1:, :, 5] <= up + 1e-9).all() and (-d[1:, :, 5] <= dn + 1e-9).all()
+    assert (d[1:, 0, 5] > up[:, 0] - 1e-6).sum() > 60  # a minute and more at its best climb
+    assert (-d[1:, 1, 5] > dn[:, 1] - 1e-6).sum() > 60  # ... and its best descent
+    np.testing.assert_allclose(d[-1, :, 2], [29000 * FT, 31000 * FT], atol=5 * FT)
+
+
+def test_altitude_band_far_away_changes_nothing():
+    # a band no aircraft comes near gives bit-identical trajectories (min/max are exact)
+    args = ([5000, 20000, 35000], [250, 300, 450])
+    _, z0, vz0 = climb_then_descend(*args)
+    _, z1, vz1 = climb_then_descend(*args, P3.replace(altitude_band=1e7))
+    assert np.array_equal(z0, z1) and np.array_equal(vz0, vz1)
+
+
 def test_vertical_rate_limit_is_a_cap():
     p = P3.replace(vertical_rate_limit=2000 * FPM)
     _, _, vz = climb_then_descend([5000, 20000], [250, 450], p)

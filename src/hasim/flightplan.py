@@ -62,3 +62,18 @@ def aim_vectors(b, i, pos, origin, dest, aim_point, aim_h, aim_v):
         ox + fh * ux - px, oy + fh * uy - py, oz + fh * uz - pz,
         ox + fv * ux - px, oy + fv * uy - py, oz + fv * uz - pz,
     )  # fmt: skip
+
+
+@njit(cache=True, inline="always")
+def planned_altitude(b, i, pos, origin, dest):
+    """m: the altitude of aircraft (b, i)'s ideal trajectory abeam of it (the foot of its
+    horizontal projection on the segment origin -> destination, clamped to the segment; the
+    destination's altitude when the segment has no horizontal extent), as
+    :func:`hasim.observation.observe3d.track_offsets` measures the vertical offset."""
+    ox, oy, oz = origin[b, i, 0], origin[b, i, 1], origin[b, i, 2]
+    ux, uy = dest[b, i, 0] - ox, dest[b, i, 1] - oy
+    L2 = ux * ux + uy * uy
+    if not L2 > 0:
+        return dest[b, i, 2]
+    s = ((pos[b, i, 0] - ox) * ux + (pos[b, i, 1] - oy) * uy) / L2
+    return oz + min(max(s, 0.0), 1.0) * (dest[b, i, 2] - oz)

@@ -70,6 +70,10 @@ class EngineParams:
     # vertical_rate_limit [m/s] (None: the aircraft's own), and the UAS envelope
     altitude_limits: tuple[float, float] = (0.0, 45_000.0 * FT)
     vertical_rate_limit: float | None = None
+    # 3D: a manned aircraft stays within this [m] above or below its ideal trajectory's altitude
+    # abeam (an altitude clearance: the band's edges are flown like the airspace's floor and
+    # ceiling; None: anywhere in the airspace, the thesis's reading)
+    altitude_band: float | None = None
     uas_envelope: UASEnvelope = field(default_factory=UASEnvelope)
     flight_envelope: bool = True  # False: the thesis's unlimited dynamics (for comparison)
     # the RESUME action's flight-plan guidance (hasim.actions): look-aheads [m] of its aim points
@@ -104,6 +108,8 @@ class EngineParams:
             raise ValueError(f"altitude_limits: floor must be below ceiling; got {lo!r}, {hi!r}")
         if self.turn_limit is not None and not 0 < self.turn_limit <= math.pi:
             raise ValueError(f"turn_limit must be in (0, pi] rad or None; got {self.turn_limit!r}")
+        if self.altitude_band is not None and not self.altitude_band > 0:
+            raise ValueError(f"altitude_band must be > 0 m or None; got {self.altitude_band!r}")
         if self.vertical_rate_limit is not None and not self.vertical_rate_limit > 0:
             raise ValueError(
                 f"vertical_rate_limit must be > 0 m/s or None; got {self.vertical_rate_limit!r}"

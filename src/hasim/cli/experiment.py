@@ -61,6 +61,14 @@ def register(sub) -> None:
         "aircraft's own performance envelope, OpenAP)",
     )
     v.add_argument(
+        "--altitude-band",
+        type=positive_float,
+        default=None,
+        metavar="FT",
+        help="every aircraft stays within FT of its ideal trajectory's altitude (default: "
+        "anywhere in the airspace)",
+    )
+    v.add_argument(
         "--no-envelope",
         action="store_true",
         help="fly the thesis's unlimited dynamics (pitch +-10 deg at any altitude and speed; "
@@ -120,6 +128,7 @@ def run_violation_rates(args) -> int:
         pairings=pairings,
         classify=not args.no_classify,
         vertical_rate_limit_fpm=args.vertical_rate_limit,
+        altitude_band_ft=args.altitude_band,
         flight_envelope=not args.no_envelope,
     )
     cfg = replace(

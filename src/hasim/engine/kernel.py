@@ -23,6 +23,7 @@ import numpy as np
 from numba import njit
 
 from ..dynamics import lag_factors, manned_step_lagged, uas_step_a
+from ..flightplan import planned_altitude
 from ..grid import build_grid, grid_arrays
 from .envelope_kernel import pitch_bounds
 from .guidance import uas_command
@@ -80,6 +81,7 @@ def _advance(n_steps, t0, k0, cfg, ta, ma, rec, rec_every, rec_offset, cmd, tmp,
     arrival2 = cfg.arrival * cfg.arrival
     xmin, xmax, ymin, ymax = cfg.xmin, cfg.xmax, cfg.ymin, cfg.ymax
     limits, floor, ceiling, vs_cap = cfg.limits, cfg.floor, cfg.ceiling, cfg.vs_cap
+    band = cfg.altitude_band
     fh, fv = lag_factors(dt, tau_h), lag_factors(dt, tau_v)  # the same for every aircraft
     a_uas = math.exp(-dt / cfg.tau_uas)
     g_uas = cfg.tau_uas * (1.0 - a_uas)
@@ -126,9 +128,13 @@ def _advance(n_steps, t0, k0, cfg, ta, ma, rec, rec_every, rec_offset, cmd, tmp,
                         # here rather than in a helper: a per-aircraft call costs this loop ~1.5x
                         th_lo, th_hi = -math.inf, math.inf
                         if limits:
+                            z_lo, z_hi = -math.inf, math.inf
+                            if band < math.inf:
+                                zp = planned_altitude(b, i, pos, origin, dest)
+                                z_lo, z_hi = zp - band, zp + band
                             th_lo, th_hi = pitch_bounds(
                                 envelope, b, i, pos[b, i, 2], speed[b, i], theta[b, i],
-                                theta_cmd[b, i], floor, ceiling, vs_cap, tau_v,
+                                theta_cmd[b, i], floor, ceiling, vs_cap, tau_v, z_lo, z_hi,
                             )  # fmt: skip
                         th_eff = min(max(theta_cmd[b, i], th_lo), th_hi)
                         if psi[b, i] == psi_cmd[b, i] and (theta[b, i] == th_eff or not vert):

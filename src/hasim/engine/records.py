@@ -52,6 +52,7 @@ class KernelConfig(NamedTuple):
     floor: float  # m: airspace floor and ceiling
     ceiling: float
     vs_cap: float  # m/s: vertical-rate cap over every aircraft's own (inf: none)
+    altitude_band: float  # m: half-height of each manned aircraft's band about its trajectory
     uas_vmin: float  # m/s: UAS horizontal speed range
     uas_vmax: float
     uas_vs: float  # m/s: UAS vertical rate limit
@@ -135,6 +136,7 @@ def kernel_config(params: EngineParams) -> KernelConfig:
         floor=float(params.altitude_limits[0]),
         ceiling=float(params.altitude_limits[1]),
         vs_cap=float(np.inf if params.vertical_rate_limit is None else params.vertical_rate_limit),
+        altitude_band=float(np.inf if params.altitude_band is None else params.altitude_band),
         uas_vmin=float(ue.speed_min if params.flight_envelope else 0.0),
         uas_vmax=float(ue.speed_max if params.flight_envelope else np.inf),
         uas_vs=float(ue.vertical_rate if params.flight_envelope else np.inf),

@@ -116,9 +116,10 @@ _UNUSED = {
         "n_manned": "it has exactly one manned aircraft",
         "n_uas": "it has exactly one UAS",
         "vertical_rate_limit_fpm": _NO_VERTICAL,
+        "altitude_band_ft": _NO_VERTICAL,
     },
-    "crowded_2d": {"vertical_rate_limit_fpm": _NO_VERTICAL},
-    "airspace_2d": {"vertical_rate_limit_fpm": _NO_VERTICAL},
+    "crowded_2d": {"vertical_rate_limit_fpm": _NO_VERTICAL, "altitude_band_ft": _NO_VERTICAL},
+    "airspace_2d": {"vertical_rate_limit_fpm": _NO_VERTICAL, "altitude_band_ft": _NO_VERTICAL},
     "encounter_3d": {
         "n_manned": "it has exactly two manned aircraft",
         "n_uas": "it has no UAS",

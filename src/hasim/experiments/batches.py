@@ -224,6 +224,7 @@ def airspace(
             saa=cell.saa_params(),
             responsibility=cell.responsibility,
             vertical_rate_limit=cell.vertical_rate_limit if air.vertical else None,
+            altitude_band=cell.altitude_band if air.vertical else None,
         )
     return ScenarioBatch(concat(parts), params, float(sc.duration_s))
 
@@ -262,7 +263,9 @@ def encounter_3d(
         else float(np.ceil(enc.t_end.max()) + 120.0)
     )
     end = _EncounterEnd(mod, max(horizon, enc.params.standard.sep_h))
-    params = enc.params.replace(vertical_rate_limit=cell.vertical_rate_limit)
+    params = enc.params.replace(
+        vertical_rate_limit=cell.vertical_rate_limit, altitude_band=cell.altitude_band
+    )
     return ScenarioBatch(enc.traffic, params, t_max, hooks=(end,))
 
 

@@ -10,7 +10,7 @@ from typing import Annotated, Any, Literal
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field
 
 from ..params import SAAParams
-from ..units import fpm_to_ms, nm_to_m
+from ..units import fpm_to_ms, ft_to_m, nm_to_m
 
 # ---------------------------------------------------------------------------------------------
 # value types
@@ -78,6 +78,9 @@ class CellParams(_Model):
     vertical_rate_limit_fpm: Positive | None = None
     """3D vertical authority: cap on every manned aircraft's climb and descent rate [ft/min];
     None = each aircraft's own performance envelope."""
+    altitude_band_ft: Positive | None = None
+    """3D vertical authority: every manned aircraft stays within this of its ideal trajectory's
+    altitude [ft]; None = anywhere in the airspace."""
 
     # -- SI ------------------------------------------------------------------------------------
     def saa_params(self, base: SAAParams | None = None) -> SAAParams:
@@ -99,6 +102,12 @@ class CellParams(_Model):
         return None if v is None else float(fpm_to_ms(v))
 
     @property
+    def altitude_band(self) -> float | None:
+        """The altitude band's half-height [m], or None."""
+        v = self.altitude_band_ft
+        return None if v is None else float(ft_to_m(v))
+
+    @property
     def pilot_horizon(self) -> float | None:
         """Pilot distance horizon [m], or None."""
         return None if self.pilot_horizon_nm is None else float(nm_to_m(self.pilot_horizon_nm))
@@ -117,6 +126,7 @@ class CellParams(_Model):
             "reward_ratio": self.reward_ratio,
             "pilot_horizon": self.pilot_horizon,
             "vertical_rate_limit": self.vertical_rate_limit,
+            "altitude_band": self.altitude_band,
         }
 
 
@@ -133,6 +143,7 @@ CELL_COLUMNS = {
     "reward_ratio": ("reward_ratio", ""),
     "pilot_horizon_nm": ("pilot_horizon", "m"),
     "vertical_rate_limit_fpm": ("vertical_rate_limit", "m/s"),
+    "altitude_band_ft": ("altitude_band", "m"),
 }
 
 
@@ -163,6 +174,7 @@ class Axes(_Model):
     level_shares: _axis(Shares) = None
     pilot_horizon_nm: _axis(Positive) = None
     vertical_rate_limit_fpm: _axis(Positive) = None
+    altitude_band_ft: _axis(Positive) = None
 
     def given(self) -> dict[str, list]:
         """The swept parameters in grid order (this class's field order)."""

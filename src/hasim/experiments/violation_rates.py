@@ -53,7 +53,7 @@ from ..scenarios.random3d import (
 )
 from ..simulation import run_episode
 from ..traffic import Traffic
-from ..units import NM, fpm_to_ms
+from ..units import NM, fpm_to_ms, ft_to_m
 from .executors import InlineExecutor
 
 # name -> (level of aircraft 0, level of aircraft 1, dynamic)
@@ -82,6 +82,7 @@ class ViolationRatesConfig:
     t_max: float = 900.0  # s: hard cap of an episode
     classify: bool = True  # run the difficult-to-resolve search
     vertical_rate_limit_fpm: float | None = None  # cap on the climb/descent rates (None: envelope)
+    altitude_band_ft: float | None = None  # band about each trajectory's altitude (None: none)
     flight_envelope: bool = True  # False: the thesis's unlimited dynamics
     encounters: Random3DConfig = field(default_factory=Random3DConfig)
     dynamic: DynamicLevelKConfig = field(default_factory=DynamicLevelKConfig)
@@ -206,6 +207,8 @@ def _encounters(geom, h_nm: float, config: ViolationRatesConfig) -> Encounters3D
         enc.params = enc.params.replace(
             vertical_rate_limit=fpm_to_ms(config.vertical_rate_limit_fpm)
         )
+    if config.altitude_band_ft is not None:
+        enc.params = enc.params.replace(altitude_band=ft_to_m(config.altitude_band_ft))
     if not config.flight_envelope:
         enc.params = enc.params.replace(flight_envelope=False)
     return enc

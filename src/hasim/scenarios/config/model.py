@@ -69,6 +69,12 @@ class AirspaceConfig(_Model):
         description="3d: cap on every manned aircraft's climb and descent rate [ft/min] "
         "(default: each aircraft's own performance)",
     )
+    altitude_band_ft: float | None = Field(
+        default=None,
+        gt=0,
+        description="3d: every manned aircraft stays within this of its ideal trajectory's "
+        "altitude [ft], above and below (default: anywhere between floor and ceiling)",
+    )
     altitude_2d_ft: float = Field(
         default=35000.0, ge=0, description="2d: the one altitude everybody flies at [ft]"
     )
@@ -243,6 +249,11 @@ class ScenarioConfig(_Model):
                 None
                 if self.airspace.vertical_rate_limit_fpm is None
                 else fpm_to_ms(self.airspace.vertical_rate_limit_fpm)
+            ),
+            altitude_band=(
+                None
+                if self.airspace.altitude_band_ft is None
+                else ft_to_m(self.airspace.altitude_band_ft)
             ),
             saa=SAAParams(
                 method=s.method,
