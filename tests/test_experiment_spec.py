@@ -97,6 +97,11 @@ def test_good_file_and_grid(tmp_path):
             "axes.n_manned",
             "encounter_2d",
         ),
+        (
+            GOOD.replace("scan_radius_nm: [5, 10]", "altitude_band_ft: [2000, 5000]"),
+            "axes.altitude_band_ft",
+            "encounter_2d",
+        ),
         # the same key fixed and swept
         (GOOD.replace("{saa: saa1,", "{time_horizon_s: 30,"), "time_horizon_s", "both"),
     ],
@@ -231,3 +236,29 @@ def test_unavailable_scenario_reported_before_anything_runs(tmp_path, monkeypatc
     with pytest.raises(batches.ScenarioUnavailable, match="not_written_yet"):
         run_sweep(load_experiment(path), tmp_path / "store", workers=1, progress=False)
     assert not (tmp_path / "store").exists()
+
+
+def test_altitude_band_axis_reaches_the_3d_encounters(tmp_path):
+    import numpy as np
+
+    from hasim.experiments.batches import build_batch
+    from hasim.units import FT
+
+    text = """\
+name: band
+scenario: {base: encounter_3d}
+fixed: {level_shares: [0.0, 1.0]}
+axes:
+  altitude_band_ft: [2000, 5000]
+repetitions: 1
+episodes_per_repetition: 2
+root_seed: 1
+"""
+    spec = load_experiment(write(tmp_path, text)).spec
+    cells = spec.cells()
+    assert [c.params.columns_si()["altitude_band"] for c in cells] == pytest.approx(
+        [2000 * FT, 5000 * FT]
+    )
+    bands = [build_batch(spec, c.params, 2, np.random.default_rng(0)).params.altitude_band
+             for c in cells]  # fmt: skip
+    assert bands == pytest.approx([2000 * FT, 5000 * FT])

@@ -234,6 +234,16 @@ def test_aircraft_types_and_their_ceilings(tmp_path):
     assert cfgmod.load_scenario(tmp_path / "climb.yaml").traffic.shape == (1, 2)
 
 
+def test_altitude_band_key(tmp_path):
+    path = tmp_path / "band.yaml"
+    path.write_text(GOOD + "airspace: {altitude_band_ft: 3000}\n")
+    assert cfgmod.load_scenario(path).params.altitude_band == pytest.approx(3000 * FT)
+    path.write_text(GOOD)
+    assert cfgmod.load_scenario(path).params.altitude_band is None  # default: no band
+    msg = _error(tmp_path, GOOD + "airspace: {altitude_band_ft: 0}\n")
+    assert "airspace.altitude_band_ft" in msg and "greater than 0" in msg
+
+
 def test_errors_are_value_errors_for_the_cli(tmp_path):
     path = tmp_path / "x.yaml"
     path.write_text("- just a list\n")

@@ -79,3 +79,20 @@ def test_the_cli_table_is_the_same_on_two_worker_processes(tmp_path, capsys):
     ea, eb = (pq.read_table(tmp_path / d / "violation_rates_encounters.parquet").to_pandas()
               for d in ("w1", "w2"))  # fmt: skip
     assert len(ea) == 24 and ea.equals(eb)
+
+
+def test_the_altitude_band_reaches_the_encounters(capsys):
+    # 1,000 ft about each trajectory's altitude leaves the pilots too little room to climb
+    # or descend out of a conflict: level-1 pairs lose separation far more often at 5 nm
+    # (n 5000: 96.5 % against 79.9 %)
+    def rate(band):
+        cfg = ViolationRatesConfig(n=200, horizons_nm=(5.0,), pairings=("L1-L1",),
+                                   classify=False, altitude_band_ft=band)  # fmt: skip
+        return run_violation_rates(cfg, progress=None)[0][0]["violation_rate"]
+
+    assert rate(1000.0) > rate(None) + 0.1
+    assert rate(1e6) == rate(None)  # a band nobody reaches changes nothing
+    with pytest.raises(SystemExit) as e:
+        main(["experiment", "violation-rates", "--altitude-band", "0"])
+    assert e.value.code == 2
+    assert "--altitude-band" in capsys.readouterr().err
