@@ -83,6 +83,8 @@ def test_round_trip_gives_the_same_scenario(which, swiss, tmp_path):
     np.testing.assert_array_equal(b.t_start, a.t_start)
     np.testing.assert_array_equal(b.level, a.level)
     np.testing.assert_array_equal(b.is_uas, a.is_uas)
+    np.testing.assert_array_equal(b.envelope, a.envelope)  # the same performance types
+    assert b_sc.types == a_sc.types
     ca, cb = cfgmod.load_config(src), cfgmod.load_config(back)
     for key in ("framework", "seed", "t_max_s", "responsibility", "level_mix", "saa"):
         assert getattr(cb, key) == getattr(ca, key), key
@@ -116,7 +118,10 @@ def test_exported_lines_place_each_aircraft_on_the_earth(swiss, tmp_path):
         assert float(cas) * KT == pytest.approx(
             float(isa.tas_to_cas(gs, tr.pos[0, i, 2])), abs=1e-5
         )
-        assert typ == ("GLHK" if tr.is_uas[0, i] else "B744")
+        # each manned aircraft as the type hasim flies it as (the shipped traffic has no type
+        # codes: A320, GLF6 above the A320's 41,010 ft ceiling)
+        want = "GLHK" if tr.is_uas[0, i] else ("GLF6" if tr.pos[0, i, 2] > 12500.0 else "A320")
+        assert typ == want
     # the meridians converge: far east of the reference true and box headings differ
     far = np.argmax(tr.pos[0, :, 0])
     line = next(
@@ -181,7 +186,32 @@ def test_import_of_a_foreign_file(tmp_path):
     assert d.kind == "uas" and [w.alt_ft for w in d.waypoints] == [21000.0, 20000.0]
     assert ac["LATE"].t_start_s == 300.0
     assert cfg.t_max_s == 3600.0
-    cfgmod.build_scenario(cfg)  # a valid scenario
+    assert (k1.type, k2.type, ac["LATE"].type) == ("B738", "A320", "B744")
+    sc = cfgmod.build_scenario(cfg)  # a valid scenario, flown as those types
+    assert sc.types[:3] == ("B738", "A320", "B744") and sc.types[3] == ""
+
+
+def test_imported_types_hasim_cannot_fly_are_left_untyped(tmp_path):
+    scn = tmp_path / "types.scn"
+    scn.write_text(
+        "00:00:00.00>CRE HIGH,B744,52.0,4.0,90,FL450,250\n"  # the B744's ceiling: 44,948 ft
+        "00:00:00.00>CRE ODD,ZZZZ,52.1,4.0,90,FL300,250\n"
+        "00:00:00.00>CRE ODD2,ZZZZ,52.2,4.0,90,FL310,250\n"
+    )
+    data, rep = import_scn(scn, ref=(52.0, 4.0))
+    cfg = cfgmod.parse_config(data)
+    assert [a.type for a in cfg.aircraft] == [None, None, None]
+    notes = "; ".join(rep.notes)
+    assert "HIGH: at 45000 ft, above the B744's ceiling (44948 ft)" in notes
+    assert notes.count("type ZZZZ: no performance data") == 1
+    # flown as the default types of their altitudes
+    assert cfgmod.build_scenario(cfg).types == ("GLF6", "A320", "A320")
+
+
+def test_export_can_name_one_type_for_every_manned_aircraft(swiss, tmp_path):
+    scn = _export(swiss, tmp_path, "--manned-type", "b744")
+    types = {ln.split(",")[1] for ln in scn.read_text().splitlines() if ">CRE " in ln}
+    assert types == {"B744", "GLHK"}
 
 
 @pytest.mark.parametrize(
@@ -247,3 +277,35 @@ def test_bluesky_flies_the_exported_initial_states(swiss, tmp_path):
             if t == "1":
                 assert s["alt"] == pytest.approx(r["z"], abs=12.0)
                 assert s["tas"] == pytest.approx(math.hypot(r["vx"], r["vy"]), abs=0.05)
+
+
+TYPED_3D = """framework: 3d
+t_max_s: 600
+aircraft:
+  - {kind: manned, label: high, east_nm: -40, north_nm: 0, alt_ft: 44000, speed_kt: 450,
+     heading_deg: 90}
+  - {kind: manned, label: boeing, east_nm: 0, north_nm: 30, alt_ft: 35000, speed_kt: 450,
+     heading_deg: 180, type: b738}
+  - {kind: manned, label: plain, east_nm: 0, north_nm: -30, alt_ft: 30000, speed_kt: 420,
+     heading_deg: 0}
+  - kind: uas
+    east_nm: 30
+    north_nm: 0
+    alt_ft: 36000
+    speed_kt: 340
+    waypoints: [{east_nm: -30, north_nm: 0, alt_ft: 36000}]
+"""
+
+
+def test_each_manned_aircraft_is_exported_as_the_type_it_flies_as(tmp_path):
+    src = tmp_path / "typed.yaml"
+    src.write_text(TYPED_3D)
+    scn = _export(src, tmp_path)
+    cre = [ln.split(">", 1)[1].split(" ", 1)[1].split(",")[:2] for ln in
+           scn.read_text().splitlines() if ">CRE " in ln]  # fmt: skip
+    assert dict(cre) == {"HIGH": "GLF6", "BOEING": "B738", "PLAIN": "A320", "UAS0": "GLHK"}
+    back = tmp_path / "back.yaml"
+    assert main(["scenario", "import-bluesky", str(scn), "--out", str(back)]) == 0
+    a, b = _traffic(src), _traffic(back)
+    assert b[0].types == a[0].types == ("GLF6", "B738", "A320", "")
+    np.testing.assert_array_equal(b[1].envelope, a[1].envelope)

@@ -10,7 +10,7 @@ VNAV on. The box is placed on the earth around --ref. What BlueSky has no comman
 
 from __future__ import annotations
 
-from ..interop.bluesky_export import DEFAULT_MANNED_TYPE, DEFAULT_UAS_TYPE
+from ..interop.bluesky_export import DEFAULT_UAS_TYPE
 from ..interop.geodesy import DEFAULT_REF
 from ._common import check_suffix
 
@@ -33,7 +33,10 @@ def register(sub) -> None:
         "Switzerland, where the shipped traffic was recorded)",
     )
     b.add_argument(
-        "--manned-type", default=DEFAULT_MANNED_TYPE, help="aircraft type of manned aircraft"
+        "--manned-type",
+        default=None,
+        help="one aircraft type for every manned aircraft (default: each its own, the type "
+        "hasim flies it as: its scenario type, else A320, or GLF6 above the A320's ceiling)",
     )
     b.add_argument("--uas-type", default=DEFAULT_UAS_TYPE, help="aircraft type of UAS (GLHK: RQ-4)")
     b.set_defaults(func=run)
@@ -57,7 +60,7 @@ def run(args) -> int:
         cfg,
         sc,
         ref=(lat, lon),
-        manned_type=args.manned_type.upper(),
+        manned_type=args.manned_type.upper() if args.manned_type else None,
         uas_type=args.uas_type.upper(),
         source=Path(args.scenario).name,
     )

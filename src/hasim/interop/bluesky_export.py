@@ -21,13 +21,13 @@ import re
 import numpy as np
 
 from .. import __version__
+from ..performance.envelope import resolved_type
 from ..units import m_to_ft, ms_to_fpm, ms_to_kt, rad_to_deg
 from .geodesy import DEFAULT_REF, to_geodetic, true_heading
 from .isa import tas_to_cas
 
-__all__ = ["DEFAULT_MANNED_TYPE", "DEFAULT_UAS_TYPE", "export_scn", "scn_time"]
+__all__ = ["DEFAULT_UAS_TYPE", "export_scn", "scn_time"]
 
-DEFAULT_MANNED_TYPE = "B744"
 DEFAULT_UAS_TYPE = "GLHK"  # ICAO designator of the RQ-4 Global Hawk, the thesis's UAS
 
 
@@ -65,17 +65,20 @@ def export_scn(
     sc,
     *,
     ref: tuple[float, float] = DEFAULT_REF,
-    manned_type: str = DEFAULT_MANNED_TYPE,
+    manned_type: str | None = None,
     uas_type: str = DEFAULT_UAS_TYPE,
     source: str = "",
 ) -> str:
-    """The ``.scn`` text of scenario ``sc`` built from config ``cfg`` (B = 1)."""
+    """The ``.scn`` text of scenario ``sc`` built from config ``cfg`` (B = 1). Each manned
+    aircraft is created as the type hasim flies it as (``sc.types``, else the default type of
+    its altitude, :func:`hasim.performance.envelope.resolved_type`), or as ``manned_type``."""
     tr = sc.traffic
     N = tr.shape[1]
     labels = list(sc.labels) if len(sc.labels) == N else [f"ac{i}" for i in range(N)]
     uas = tr.is_uas[0]
     acids = _acids(labels, uas)
     pos, psi, theta, speed = tr.pos[0], tr.psi[0], tr.theta[0], tr.speed[0]
+    own = list(sc.types) if len(sc.types) == N else [resolved_type(None, z) for z in pos[:, 2]]
     lat, lon = to_geodetic(pos[:, 0], pos[:, 1], ref)
     hdg = rad_to_deg(true_heading(pos[:, 0], pos[:, 1], psi, ref))
     gs = speed * np.cos(theta)  # horizontal true airspeed (no wind)
@@ -121,7 +124,7 @@ def export_scn(
                 round(float(m_to_ft(tr.dest[0, i, 2])), 4),
             ]
         lines.append(f"# hasim-aircraft {a} " + json.dumps(extra, sort_keys=True))
-        typ = uas_type if uas[i] else manned_type
+        typ = uas_type if uas[i] else (manned_type or own[i])
         lines.append(
             f"{t}>CRE {a},{typ},{_f(lat[i], 10)},{_f(lon[i], 10)},{_f(hdg[i], 8)},"
             f"{_f(m_to_ft(pos[i, 2]), 4)},{_f(cas[i], 6)}"

@@ -6,7 +6,8 @@ altitude in ft or ``FLnnn``, CAS in kt or a Mach number), and for an aircraft at
 time ``ALT acid,alt[,vspd]``, ``VS``, ``SPD``, ``HDG``, ``DEST acid,lat,lon`` and
 ``ADDWPT acid,lat,lon[,alt,spd]``. Aircraft whose type is in ``uas_types`` (or that hasim
 exported as UAS) become UAS flying their ``ADDWPT`` plan; the others are manned, flying to
-their ``DEST`` (else their last waypoint, else where their heading leaves the box). Speeds
+their ``DEST`` (else their last waypoint, else where their heading leaves the box), as their
+CRE type where hasim has its performance (:mod:`hasim.performance.envelope`). Speeds
 become true airspeeds (ISA, :mod:`hasim.interop.isa`), positions box coordinates
 (:mod:`hasim.interop.geodesy`). The ``# hasim-...`` comments of a file hasim exported restore
 what BlueSky has no command for. Instructions given later in the run (ATC commands), simulator
@@ -22,6 +23,7 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..performance.envelope import FIELDS, envelope_table
 from ..units import KT, fpm_to_ms, ft_to_m, m_to_ft, m_to_nm, ms_to_fpm, ms_to_kt, rad_to_deg
 from .bluesky_export import DEFAULT_UAS_TYPE
 from .geodesy import box_heading, to_box
@@ -264,6 +266,26 @@ def _vertical_speed(ac: _Ac) -> float:
     return ac.vs or 0.0
 
 
+def _manned_type(ac: _Ac, vertical: bool, table: dict, unknown: set, report) -> str:
+    """The scenario ``type`` of a manned aircraft: its CRE type when hasim has that type's
+    performance and (3D) the aircraft is within its ceiling; else "" (it flies as the default
+    type of its altitude), with a note."""
+    code = ac.actype.upper()
+    if code not in table:
+        if code not in unknown:
+            unknown.add(code)
+            report.notes.append(f"type {code}: no performance data in hasim, flown untyped")
+        return ""
+    ceiling = table[code][FIELDS.index("ceiling")]
+    if vertical and ac.alt > ceiling:
+        report.notes.append(
+            f"{ac.acid}: at {m_to_ft(ac.alt):.0f} ft, above the {code}'s ceiling "
+            f"({m_to_ft(ceiling):.0f} ft): flown untyped"
+        )
+        return ""
+    return code
+
+
 def import_scn(
     path,
     *,
@@ -286,6 +308,7 @@ def import_scn(
     vertical = fw == "3d"
     uas_types = tuple(t.upper() for t in uas_types)
     aircraft, extent = [], [0.0, 0.0, 0.0]
+    table, unknown = envelope_table(), set()
 
     def point(lat, lon, alt):
         e, n = to_box(lat, lon, ref)
@@ -320,6 +343,9 @@ def import_scn(
             dz = ft_to_m(w0.get("alt_ft", 0.0)) - ac.alt if vertical else 0.0
             speed = gs / math.cos(math.atan2(dz, dh)) if dh > 0 else gs
         else:
+            typ = _manned_type(ac, vertical, table, unknown, report)
+            if typ:
+                item["type"] = typ
             vz = _vertical_speed(ac) if vertical else 0.0
             speed = math.hypot(gs, vz)
             psi = float(box_heading(ac.lat, ac.lon, math.radians(ac.hdg), ref))

@@ -40,6 +40,8 @@ class Scenario:
     name: str = ""
     report: dict | None = None  # how the builder made it (JSON-able), if it says
     labels: tuple[str, ...] = ()  # one name (e.g. callsign) per aircraft, if known
+    types: tuple[str, ...] = ()  # per aircraft, if known: the performance type a manned one
+    # flies as (hasim.performance.envelope.resolved_type), "" for a UAS
 
 
 def box_exits(p: np.ndarray, u: np.ndarray, box) -> np.ndarray:

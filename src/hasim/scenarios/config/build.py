@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from ...performance.envelope import resolved_type
 from ...traffic import UAS_LEVEL
 from ...units import (
     deg_to_rad,
@@ -101,6 +102,9 @@ def build_scenario(cfg: ScenarioConfig) -> Scenario:
         dest.append(d)
         types.append(ac.type or "")
     M, U = len(pos), len(plans)
+    flown = [  # the performance type each manned aircraft flies as
+        resolved_type(c, float(p[2]) if vertical else None) for c, p in zip(types, pos, strict=True)
+    ]
     is_uas = np.arange(M + U) >= M
     levels = asp.draw_levels(is_uas, cfg.level_mix, cfg.seed)
     for i, k in fixed.items():
@@ -124,6 +128,7 @@ def build_scenario(cfg: ScenarioConfig) -> Scenario:
         box.bounds,
         cfg.name or f"{cfg.framework}-scenario",
         labels=tuple(manned_labels + uas_labels),
+        types=tuple(flown + [""] * U),
     )
 
 
