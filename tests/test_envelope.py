@@ -210,6 +210,46 @@ def test_altitude_band_far_away_changes_nothing():
     assert np.array_equal(z0, z1) and np.array_equal(vz0, vz1)
 
 
+def test_a_uas_approaches_the_airspace_floor_and_ceiling_without_crossing():
+    # plans through the floor (3,000 ft) and the ceiling (30,000 ft), at the envelope's
+    # 3,000 ft/min: each UAS levels off at the limit. Its commanded rate near it is (distance)
+    # / (4 tau), critically damped against its 1 s velocity lag (the last 50 m take ~7 s, not a
+    # dive), and a command held over a step never carries it past the limit
+    p = P3.replace(altitude_limits=(3000 * FT, 30000 * FT))
+    pos = np.array([[[0.0, 0.0, 6000 * FT], [50e3, 0.0, 27000 * FT]]])
+    wps = np.array([[[[0.0, 60e3, -20000 * FT]], [[50e3, 60e3, 60000 * FT]]]])
+    tr = make_traffic(pos, 340 * KT, 0.0, is_uas=True, waypoints=wps)
+    state = SimState.start(tr, record_every=1, t_max=300, dt=1.0)
+    decision_step(state, p, [], 300)
+    z, vz = state.recorder.data[:, 0, :, 2], state.recorder.data[:, 0, :, 5]
+    assert np.abs(vz).max() == pytest.approx(3000 * FPM, rel=1e-9)  # it came at full rate
+    for k, limit in ((0, 3000 * FT), (1, 30000 * FT)):
+        d = np.abs(z[:, k] - limit)
+        assert (z[:, 0] >= 3000 * FT).all() and (z[:, 1] <= 30000 * FT).all()
+        assert d[-1] < 1e-6  # reached
+        assert np.argmax(d < 1.0) - np.argmax(d < 50.0) >= 5
+
+
+def test_a_uas_outside_its_envelope_without_a_conflict_is_only_clipped():
+    # a plan climbing 6,000 ft over 6 km is far beyond 3,000 ft/min: with nothing in conflict
+    # the command keeps its heading (north) and climbs at the envelope's rate. A manned
+    # aircraft head-on 150 km ahead, climbing at that same rate, is outside the scan radius
+    # and the SAA horizon: it must not steer the projection (against it the clipped command
+    # would not resolve, the plan would)
+    p = P3.replace(saa=SAAParams(method="saa1"))
+    pos = np.array([[[0.0, 150e3, 20000 * FT], [0.0, 0.0, 20000 * FT]]])
+    wps = np.full((1, 2, 1, 3), np.nan)
+    wps[0, 1, 0] = (0.0, 6e3, 26000 * FT)
+    climb = math.asin(3000 * FPM / (450 * KT))
+    tr = make_traffic(pos, [[450 * KT, 300 * KT]], [[np.pi, 0.0]], [[climb, 0.0]],
+                      is_uas=[[False, True]], waypoints=wps)  # fmt: skip
+    state = SimState.start(tr, record_every=1, t_max=20, dt=1.0)
+    decision_step(state, p, [], 20)
+    v = state.recorder.data[:, 0, 1, 3:6]
+    assert np.abs(v[:, 0]).max() == 0.0  # still due north
+    assert v[-1, 2] == pytest.approx(3000 * FPM, rel=1e-6)
+
+
 def test_vertical_rate_limit_is_a_cap():
     p = P3.replace(vertical_rate_limit=2000 * FPM)
     _, _, vz = climb_then_descend([5000, 20000], [250, 450], p)

@@ -215,3 +215,19 @@ def test_resume_keeps_a_command_it_is_already_within_settled_of():
         assert (tr.theta_cmd[0, 0] == -off) == kept
         if not kept:
             assert tr.psi_cmd[0, 0] == 0.0 and tr.theta_cmd[0, 0] == 0.0
+
+
+def test_the_closing_speed_bound_covers_every_episode():
+    # episode 0 flies slowly; in episode 1 a fast intruder 45 km ahead closes at 550 m/s and is
+    # inside the 10 nm horizon within 48 s. The pre-filter's reach must use the fastest aircraft
+    # of *all* episodes: with episode 0's speed it would be 18.5 + (250 + 100) * 60 s = 39.5 km
+    # and the intruder would be pruned
+    pos = np.array([[[0.0, 0.0, ALT], [80_000.0, 0.0, ALT]],
+                    [[0.0, 0.0, ALT], [0.0, 45_000.0, ALT]]])  # fmt: skip
+    tr = make_traffic(pos, [[100.0, 100.0], [250.0, 300.0]], [[0.0, 0.0], [0.0, np.pi]])
+    for b in range(2):
+        tr.origin[b, 0] = (0.0, -100_000.0, ALT)
+        tr.dest[b, 0] = (0.0, 300_000.0, ALT)
+    mask = np.zeros(tr.shape, dtype=bool)
+    mask[:, 0] = True
+    assert resume_conflicts(tr, mask, P, H, BAND, 60.0).tolist() == [False, True]

@@ -143,6 +143,14 @@ def uas_command(
     if vertical and cfg.limits:
         cz = min(cz, (cfg.ceiling - pz) / (4.0 * cfg.tau_uas_v))
         cz = max(cz, -(pz - cfg.floor) / (4.0 * cfg.tau_uas_v))
+        # the command is held over the step against the velocity lag (z gains c dt + (v - c) g,
+        # g = tau (1 - exp(-dt / tau))): no further than the limit at the step's end (the
+        # damped approach alone overshoots by centimetres under the hold)
+        g = cfg.tau_uas * (1.0 - math.exp(-cfg.dt / cfg.tau_uas))
+        vz0 = vel[b, i, 2]
+        if cfg.dt > g:
+            cz = min(cz, (cfg.ceiling - pz - vz0 * g) / (cfg.dt - g))
+            cz = max(cz, (cfg.floor - pz - vz0 * g) / (cfg.dt - g))
     cx, cy = limit_turn(cx, cy, vx0, vy0, cfg.uas_turn)
     out[0], out[1], out[2] = cx, cy, cz
     return True
