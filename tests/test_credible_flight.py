@@ -3,6 +3,8 @@ aircraft fly (the shipped networks, the default flight envelope, SAA1)."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -223,3 +225,46 @@ def test_vertical_chases_count_pairs_off_their_altitude_moving_together():
     res.recorder.every = 2  # samples 2 s apart: the same stretches last twice as long
     assert vertical_chases(tr, res)["longest_chase_s"] == pytest.approx(2 * (400 - 141), abs=2)
     assert vertical_chases(tr, res, min_duration=1000.0)["chases_2min"] == 0
+
+
+def test_track_excursions_measure_the_largest_and_the_last_offsets():
+    # three aircraft flying north at 200 m/s along x = 0 / 100 km / 200 km at FL300, 1,000
+    # samples of 1 s. A strays 6,000 ft up and 25 km east (t = 100-300 s), then is back; B ends
+    # 2,000 ft low; C stays near its trajectory. A also turns 432 deg within 2 minutes, C
+    # as much within 8
+    from types import SimpleNamespace
+
+    from hasim.engine import Recorder
+    from hasim.validation.invariants import track_excursions
+
+    T, z0 = 1000, 30_000 * FT
+    x = np.array([0.0, 1e5, 2e5])
+    start = np.stack([x, np.zeros(3), np.full(3, z0)], -1)[None]
+    tr = make_traffic(pos=start, speed=200.0, psi=0.0, dest=start + np.array([0.0, 500e3, 0.0]))
+    d = np.zeros((T, 1, 3, 8))
+    d[..., 0] = x
+    d[..., 1] = 200.0 * np.arange(T)[:, None, None]
+    d[..., 2], d[..., 6] = z0, 1.0
+    d[100:300, 0, 0, 2] += 6000 * FT
+    d[100:300, 0, 0, 0] += 25e3
+    d[900:, 0, 1, 2] -= 2000 * FT
+    ang = np.linspace(0.0, 2.4 * np.pi, 121)  # A: 1.2 turns of 1.9 km radius in 120 s
+    d[400:521, 0, 0, 0] += 1.9e3 * (1 - np.cos(ang))
+    d[400:521, 0, 0, 1] = d[400, 0, 0, 1] + 1.9e3 * np.sin(ang)
+    ang = np.linspace(0.0, 2.4 * np.pi, 481)  # C: the same over 8 min: 270 deg in any 5 min
+    d[400:881, 0, 2, 0] += 1.9e3 * (1 - np.cos(ang))
+    d[400:881, 0, 2, 1] = d[400, 0, 2, 1] + 1.9e3 * np.sin(ang)
+    d[881:, 0, 2, 0] = d[880, 0, 2, 0]  # then north again, 1.31 km east of its track (as A)
+    d[881:, 0, 2, 1] = d[880, 0, 2, 1] + 200.0 * np.arange(1, T - 880)
+    d[521:, 0, 0, 0] = d[520, 0, 0, 0]
+    d[521:, 0, 0, 1] = d[520, 0, 0, 1] + 200.0 * np.arange(1, T - 520)
+    out = track_excursions(tr, SimpleNamespace(recorder=Recorder(every=1, data=d)), 1.0)
+    assert out["manned"] == 3
+    assert out["max_vertical_offset_ft_median_p90_max"][2] == pytest.approx(6000.0)
+    assert out["max_vertical_offset_ft_median_p90_max"][0] == pytest.approx(2000.0)  # B
+    assert out["vertical_offset_above_5000ft"] == 1 and out["offset_above_20km"] == 1
+    assert out["max_offset_km_median_p90_max"][2] == pytest.approx(25.0)
+    assert out["end_vertical_offset_ft_median_max"] == pytest.approx([0.0, 2000.0])
+    east = 1.9 * (1 - math.cos(2.4 * math.pi))  # km: where the turns left A and C
+    assert out["end_offset_km_median_max"] == pytest.approx([east, east])
+    assert out["loops_360deg_in_5min"] == 1 and out["turns_180deg_in_5min"] == 2

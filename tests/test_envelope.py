@@ -274,6 +274,16 @@ def test_pitch_actions_move_one_notch():
 
 
 # ------------------------------------------------------------------ the UAS
+@pytest.mark.parametrize("side", [1.0, -1.0])
+def test_limit_turn_turns_a_command_to_the_limit_and_leaves_one_within_it(side):
+    a = 3 * DEG
+    for k, want in ((0.5, 0.5), (0.999, 0.999), (1.1, 1.0), (1.5, 1.0), (20.0, 1.0)):
+        ang = side * k * a
+        cx, cy = limit_turn(250.0 * math.sin(ang), 250.0 * math.cos(ang), 0.0, 170.0, a)
+        assert math.atan2(cx, cy) == pytest.approx(side * want * a, rel=1e-12)
+        assert math.hypot(cx, cy) == pytest.approx(250.0, rel=1e-12)  # its magnitude kept
+
+
 def test_uas_flies_inside_its_envelope_in_the_single_encounters():
     env = UASEnvelope()
     for angle in (45.0, 90.0, 135.0, 180.0):
