@@ -170,3 +170,21 @@ def test_decide_with_per_aircraft_horizons_and_with_horizon():
     assert p5.table is pilot.table  # tabulated once per network
     assert np.array_equal(p5.decide(tr, P, mask, rng), p5.act(p5.observe(tr, P, mask), rng))
     assert not np.array_equal(obs, p5.observe(tr, P, mask))  # the horizon did change things
+
+
+def test_the_hold_rule_needs_both_beta_signs_zero():
+    # "hold": with nothing in view the pilot holds only when on its trajectory in heading *and*
+    # altitude (beta_H and beta_V signs 0) and the way back is clear; else its network decides
+    from hasim.pilots.nfq_table import clear_sky_actions
+
+    obs = np.zeros((5, 11))
+    obs[:, 8] = 1.0  # previous action HOLD
+    obs[1, 0] = 1.0  # off in heading
+    obs[2, 1] = -1.0  # off in altitude only
+    obs[3, 2:7] = (1.0, 1.0, -1.0, 0.5, 0.0)  # an intruder in view
+    blocked = np.array([False, False, False, False, True])
+    mask, actions = clear_sky_actions(obs, "hold", blocked)
+    assert mask.tolist() == [True, False, False, False, False]
+    assert actions[0] == HOLD
+    mask, _ = clear_sky_actions(obs, "return", blocked)
+    assert mask.tolist() == [True, True, True, False, True]
