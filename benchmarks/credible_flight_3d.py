@@ -28,8 +28,11 @@ just before their exit have room to show their return.
 ``--altitude-band FT`` keeps every manned aircraft within FT of its trajectory's altitude
 (``EngineParams.altitude_band``); ``--no-altitude-band`` lets them fly anywhere in the airspace.
 
-Run: ``python benchmarks/credible_flight_3d.py [--seed 1] [--minutes 40] [--policy-dir DIR]
-[--exit-room KM] [--reproject] [--altitude-band FT | --no-altitude-band] [--plot altitude.png]``
+``--seeds 1 2 3 4`` flies several airspaces and prints a line per seed and their sums / means.
+
+Run: ``python benchmarks/credible_flight_3d.py [--seed 1 | --seeds 1 2 3 4] [--minutes 40]
+[--policy-dir DIR] [--exit-room KM] [--reproject] [--altitude-band FT | --no-altitude-band]
+[--plot altitude.png]``
 """
 
 from __future__ import annotations
@@ -100,6 +103,14 @@ def plot_altitudes(path, sc, res):
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument(
+        "--seeds",
+        type=int,
+        nargs="+",
+        default=None,
+        help="several airspaces: one summary line per seed and their sums / means "
+        "(the README's tables)",
+    )
     ap.add_argument("--minutes", type=float, default=40.0)
     ap.add_argument("--policy-dir", default=None)
     ap.add_argument("--exit-room", type=float, default=0.0, metavar="KM")
@@ -114,15 +125,46 @@ def main(argv=None) -> int:
                       const=None)  # fmt: skip
     ap.add_argument("--plot", default=None)
     a = ap.parse_args(argv)
+    if a.seeds:
+        rows = []
+        for seed in a.seeds:
+            r = report(*swiss_3d_run(seed, a.minutes, a.policy_dir, exit_room_km=a.exit_room,
+                                     reproject=a.reproject,
+                                     altitude_band_ft=a.altitude_band))  # fmt: skip
+            rows.append(r)
+            print(f"seed {seed}: " + json.dumps({k: r[k] for k in SUMMARY}))
+        print(json.dumps(summary(rows)))
+        return 0
     sc, res = swiss_3d_run(a.seed, a.minutes, a.policy_dir, exit_room_km=a.exit_room,
                            reproject=a.reproject, altitude_band_ft=a.altitude_band)  # fmt: skip
-    dt = sc.params.dt
-    report = (flight_invariants(sc.traffic, res, dt) | track_excursions(sc.traffic, res, dt)
-              | vertical_chases(sc.traffic, res, dt))  # fmt: skip
-    print(json.dumps(report, indent=1))
+    print(json.dumps(report(sc, res), indent=1))
     if a.plot:
         plot_altitudes(a.plot, sc, res)
     return 0
+
+
+SUMMARY = ("back_share", "violations_total", "collisions_total", "vertical_offset_above_5000ft",
+           "offset_above_20km", "chases_2min", "longest_chase_s")  # fmt: skip
+
+
+def report(sc, res) -> dict:
+    """Every invariant and excursion figure of one run."""
+    dt = sc.params.dt
+    return (flight_invariants(sc.traffic, res, dt) | track_excursions(sc.traffic, res, dt)
+            | vertical_chases(sc.traffic, res, dt))  # fmt: skip
+
+
+def summary(rows: list[dict]) -> dict:
+    """Over several runs: the back shares and their mean, the counts summed, the longest chase
+    and the largest vertical offset [ft]."""
+    back = [r["back_share"] for r in rows]
+    out = {"back_share": [round(b, 3) for b in back], "mean_back_share": float(np.mean(back))}
+    for k in SUMMARY[1:-1]:
+        out[k] = int(sum(r[k] for r in rows))
+    out["longest_chase_s"] = max(r["longest_chase_s"] for r in rows)
+    out["max_vertical_offset_ft"] = max(r["max_vertical_offset_ft_median_p90_max"][2]
+                                        for r in rows)  # fmt: skip
+    return out
 
 
 if __name__ == "__main__":
