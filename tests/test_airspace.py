@@ -164,6 +164,13 @@ def test_build_rejects_aircraft_about_to_leave_and_above_ceiling():
     st = _states([[290e3, 0], [0, 0]], [90.0, 90.0])  # the first leaves within 10 km
     air = asp.build_airspace(st, framework="2d", n_uas=0)
     assert air.report.rejected == {"leaves_box_within_min_leg": 1}
+    # the leg is counted to 1 nm before the edge (the destination): 50 km + 0.5 nm to the edge
+    # is too short for the 50 km minimum, 50 km + 1.5 nm is long enough
+    edge = 300e3
+    st = _states([[edge - 50e3 - 0.5 * NM, 0], [edge - 50e3 - 1.5 * NM, 40e3]], [90.0, 90.0])
+    air = asp.build_airspace(st, framework="2d", n_uas=0)
+    assert air.report.rejected == {"leaves_box_within_min_leg": 1} and len(air.manned) == 1
+    assert air.manned.pos[0, 0] == pytest.approx(edge - 50e3 - 1.5 * NM)
     hi = _states([[0, 0]], [0.0], alt_ft=46000.0)
     with pytest.raises(ValueError, match="above_ceiling"):
         asp.build_airspace(hi, framework="3d", n_manned=1, n_uas=0)
@@ -245,3 +252,19 @@ def test_inflow_aircraft_enter_at_the_walls_and_keep_density():
     res = run_episode(tr, air.params(), t_max=2400.0, record_every=600)
     flying = (res.recorder.data[:, 0, :, 6] == 1).sum(axis=1)
     assert flying[-1] > 0.3 * flying[0]  # without inflow the box is empty by ~2400 s
+
+
+def test_uas_starts_are_apart_from_each_other_too():
+    # 20 UAS in a 160 x 160 km region (2D): drawn at random, some pair would start within
+    # 5 nm; the plans redraw such starts
+    box = asp.AirspaceBox(width=200e3, length=200e3)
+    redrawn = 0
+    for seed in range(3):
+        rejected: dict = {}
+        plans = asp.random_uas_plans(20, box, np.random.default_rng(seed), vertical=False,
+                                     min_leg=10e3, max_leg=60e3, rejected=rejected)  # fmt: skip
+        p = np.array([pl.start[:2] for pl in plans])
+        d = np.hypot(*(p[:, None] - p[None]).transpose(2, 0, 1))
+        assert d[np.triu_indices(20, 1)].min() >= 5 * NM
+        redrawn += rejected.get("uas_initial_los", 0)
+    assert redrawn > 0
