@@ -49,3 +49,22 @@ def test_same_seed_same_episode_other_seed_other_episode():
     # the seed draws the encounter: other seeds give other episodes (not one fixed scenario)
     others = [run(seed) for seed in (6, 7)]
     assert all(o != run(5) for o in others) and others[0] != others[1]
+
+
+def test_episodes_truncate_at_max_cycles_and_every_acting_agent_gets_its_own_step():
+    # default: one cycle per decision period of the scenario's t_max (400 s / 20 s)
+    assert parallel_env().max_cycles == 20
+    env = parallel_env(max_cycles=3)
+    env.reset(seed=3)
+    for k in range(3):
+        acting = list(env.agents)
+        obs, rew, term, trunc, _ = env.step({a: 1 for a in acting})
+        # the acting agents observe, are rewarded and are told, also on their last step
+        assert set(obs) == set(rew) == set(term) == set(trunc) == set(acting)
+        assert all(trunc.values()) == (k == 2)
+    assert env.agents == []
+    # rewards are each agent's own: turning away (LEFT) costs the path term, holding does not
+    env = parallel_env()
+    env.reset(seed=3)
+    _, rew, *_ = env.step({"manned_0": 0, "manned_1": 1})
+    assert rew["manned_0"] < -1.0 and abs(rew["manned_1"]) < 1e-9
