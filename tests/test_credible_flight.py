@@ -187,6 +187,19 @@ def test_not_back_aircraft_are_told_apart_by_how_they_finished():
     assert flight_invariants(tr, res)["not_back_off_under_3min"] == 0
 
 
+def _northbound(x, z0, T):
+    """Level aircraft at x [m] (one episode) flying north at 200 m/s at z0 [m]: the traffic
+    and a (T, 1, N, 8) recording of T samples 1 s apart, all active, for tests to edit."""
+    n = len(x)
+    start = np.stack([x, np.zeros(n), np.full(n, z0)], -1)[None]
+    tr = make_traffic(pos=start, speed=200.0, psi=0.0, dest=start + np.array([0.0, 500e3, 0.0]))
+    d = np.zeros((T, 1, n, 8))
+    d[..., 0] = x
+    d[..., 1] = 200.0 * np.arange(T)[:, None, None]
+    d[..., 2], d[..., 6] = z0, 1.0
+    return tr, d
+
+
 def test_vertical_chases_count_pairs_off_their_altitude_moving_together():
     # four aircraft level at FL350, heading north, 1,000 samples of 1 s. A and B (5 nm apart)
     # descend together at 1,500 ft/min from t = 100 to 400 s, 600 ft apart: more than 1,000 ft
@@ -200,13 +213,7 @@ def test_vertical_chases_count_pairs_off_their_altitude_moving_together():
     from hasim.validation.invariants import vertical_chases
 
     T, z0 = 1000, 35_000 * FT
-    x = np.array([0.0, 5 * NM, -6 * NM, 10 * NM])
-    start = np.stack([x, np.zeros(4), np.full(4, z0)], -1)[None]
-    tr = make_traffic(pos=start, speed=200.0, psi=0.0, dest=start + np.array([0.0, 500e3, 0.0]))
-    d = np.zeros((T, 1, 4, 8))
-    d[..., 0] = x
-    d[..., 1] = 200.0 * np.arange(T)[:, None, None]
-    d[..., 2], d[..., 6] = z0, 1.0
+    tr, d = _northbound(np.array([0.0, 5 * NM, -6 * NM, 10 * NM]), z0, T)
     rate = 1500 * FPM
     t = np.arange(T, dtype=float)
     fall = np.clip(t - 100.0, 0.0, 300.0) * rate  # A, B and C from 100 to 400 s
@@ -238,13 +245,7 @@ def test_track_excursions_measure_the_largest_and_the_last_offsets():
     from hasim.validation.invariants import track_excursions
 
     T, z0 = 1000, 30_000 * FT
-    x = np.array([0.0, 1e5, 2e5])
-    start = np.stack([x, np.zeros(3), np.full(3, z0)], -1)[None]
-    tr = make_traffic(pos=start, speed=200.0, psi=0.0, dest=start + np.array([0.0, 500e3, 0.0]))
-    d = np.zeros((T, 1, 3, 8))
-    d[..., 0] = x
-    d[..., 1] = 200.0 * np.arange(T)[:, None, None]
-    d[..., 2], d[..., 6] = z0, 1.0
+    tr, d = _northbound(np.array([0.0, 1e5, 2e5]), z0, T)
     d[100:300, 0, 0, 2] += 6000 * FT
     d[100:300, 0, 0, 0] += 25e3
     d[900:, 0, 1, 2] -= 2000 * FT

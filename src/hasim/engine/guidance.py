@@ -16,7 +16,7 @@ from ..saa import resolve_1
 @njit(cache=True, inline="always")
 def uas_command(
     b, i, cfg, pos, vel, speed, active, waypoints, n_wp, wp_index, saa_target, out,
-    nx, ny, gx, gy, gstart, gitems,
+    nx, ny, gx, gy, gstart, gitems, lag_gain,
 ):  # fmt: skip
     """Velocity command of UAS i of episode b into out[0:3]; False if it has just arrived.
 
@@ -27,7 +27,8 @@ def uas_command(
     velocity: ``cfg.from_mission``; among equal times the lowest index).
     ``saa_target[b, i]`` records that intruder (-1: none). With ``nx > 0`` the intruders are
     taken from the grid of :func:`hasim.grid.build_grid` (cells >= the scan radius) instead of
-    all N.
+    all N. ``lag_gain`` = tau (1 - exp(-dt / tau)) of the UAS velocity lag (the kernel's, once
+    per call).
     The command is then brought inside the UAS envelope (:mod:`hasim.performance.uas`:
     speed and vertical-rate limits, resolution-preserving projection, the floor and ceiling
     approach, the turn-rate limit). Waypoints are flown by (the switch comes a turn
@@ -144,10 +145,9 @@ def uas_command(
         cz = min(cz, (cfg.ceiling - pz) / (4.0 * cfg.tau_uas_v))
         cz = max(cz, -(pz - cfg.floor) / (4.0 * cfg.tau_uas_v))
         # the command is held over the step against the velocity lag (z gains c dt + (v - c) g,
-        # g = tau (1 - exp(-dt / tau))): no further than the limit at the step's end (the
-        # damped approach alone overshoots by centimetres under the hold)
-        g = cfg.tau_uas * (1.0 - math.exp(-cfg.dt / cfg.tau_uas))
-        vz0 = vel[b, i, 2]
+        # g = ``lag_gain``): no further than the limit at the step's end (the damped approach
+        # alone overshoots by centimetres under the hold)
+        g, vz0 = lag_gain, vel[b, i, 2]
         if cfg.dt > g:
             cz = min(cz, (cfg.ceiling - pz - vz0 * g) / (cfg.dt - g))
             cz = max(cz, (cfg.floor - pz - vz0 * g) / (cfg.dt - g))

@@ -102,7 +102,7 @@ def _advance(n_steps, t0, k0, cfg, ta, ma, rec, rec_every, rec_offset, cmd, tmp,
                     if active[b, i] and is_uas[b, i]:
                         if uas_command(
                             b, i, cfg, pos, vel, speed, active, waypoints, n_wp, wp_index,
-                            saa_target, tmp, nx, ny, gx, gy, gstart, gitems,
+                            saa_target, tmp, nx, ny, gx, gy, gstart, gitems, g_uas,
                         ):  # fmt: skip
                             cmd[i, 0], cmd[i, 1], cmd[i, 2] = tmp[0], tmp[1], tmp[2]
                         else:
