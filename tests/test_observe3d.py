@@ -326,6 +326,8 @@ def _another_value(config: o3.Observation3DConfig, name: str):
         return not v
     if isinstance(v, float):
         return 2.0 * v + 1.0
+    if name == "altitude_offset_threshold":
+        return 1000.0 * FT if v is None else None
     choices = {
         "ideal_reference": o3.IDEAL_REFERENCES,
         "phi_v_reference": o3.PHI_V_REFERENCES,

@@ -32,6 +32,7 @@ def features(phi_h, phi_v, track_h=0.0, track_v=0.0, status=True, intruder=1):
         prev_action=col(0, int),
         track_h=col(track_h),
         track_v=col(track_v),
+        track_dz=col(track_v),
     )
 
 

@@ -275,6 +275,7 @@ def test_reward3d_terms():
             np.ones(n, int),
             np.asarray(track_h, float),
             np.asarray(track_v, float),
+            np.asarray(track_v, float),
         )
 
     nm, ft = 1852.0, 0.3048

@@ -31,7 +31,7 @@ import importlib
 from dataclasses import replace
 
 from . import UsageError
-from .argtypes import finite_float, seed, share
+from .argtypes import finite_float, positive_float, seed, share
 
 FRAMEWORKS = ("2d", "3d")
 
@@ -132,6 +132,15 @@ def register(sub) -> None:
         default=None,
         help="3D: what the observation's phi_V (the intruder's elevation) is measured from: "
         "the own flight path (default, as the shipped networks) or the horizontal plane",
+    )
+    p.add_argument(
+        "--altitude-offset-class",
+        type=positive_float,
+        default=None,
+        metavar="FT",
+        help="3D: a 12th observation number, whether the aircraft is more than FT above (+1) "
+        "or below (-1) its ideal trajectory's altitude (default: none, the thesis's 11 numbers; "
+        "see README 'Model choices')",
     )
     p.add_argument("--seed", type=seed, default=0, help="seed of the training encounters")
     p.add_argument(
@@ -243,8 +252,9 @@ def _run_2d(args) -> int:
         raise UsageError("--select-by is 3D only (the 2D trainer writes its last policy)")
     if getattr(args, "follow_on", None) is not None:
         raise UsageError("--follow-on is 3D only")
-    if getattr(args, "phi_v_reference", None) is not None:
-        raise UsageError("--phi-v-reference is 3D only")
+    for name in ("phi_v_reference", "altitude_offset_class"):
+        if getattr(args, name, None) is not None:
+            raise UsageError(f"--{name.replace('_', '-')} is 3D only")
     if args.crowded_episodes is not None:
         if args.crowded_episodes < 0:
             raise UsageError(f"--crowded-episodes must be >= 0; got {args.crowded_episodes}")

@@ -153,6 +153,12 @@ class Observation3DConfig:
     reading of the shipped networks) the own flight-path angle, ``"horizontal"`` the
     horizontal plane (so a climbing or descending pilot still sees whether the intruder is
     above or below it). The field of view stays centred on the flight path."""
+    altitude_offset_threshold: float | None = None
+    """None (default): the thesis's 11 observation numbers. A distance [m]: a 12th number, how
+    far the aircraft is from its ideal trajectory's altitude abeam
+    (:func:`track_offsets`): +1 more than this above, -1 more than this below, 0 within.
+    beta_V's sign alone cannot tell 200 ft below from 10,000 ft below (README, "Model
+    choices"); networks read the observation they were trained with (their metadata)."""
 
     def __post_init__(self) -> None:
         if self.ideal_reference not in IDEAL_REFERENCES:
@@ -174,6 +180,12 @@ class Observation3DConfig:
                 raise ValueError(
                     f"Observation3DConfig.{name} must be >= 0; got {getattr(self, name)!r}"
                 )
+        thr = self.altitude_offset_threshold
+        if thr is not None and not (isinstance(thr, int | float) and 0 < thr < math.inf):
+            raise ValueError(
+                "Observation3DConfig.altitude_offset_threshold must be None or a finite "
+                f"number > 0; got {thr!r}"
+            )
         if self.phi_v_reference not in PHI_V_REFERENCES:
             raise ValueError(
                 f"Observation3DConfig.phi_v_reference: unknown value {self.phi_v_reference!r}; "
@@ -198,6 +210,12 @@ class Observation3DConfig:
 
     def __hash__(self) -> int:
         return self._hash
+
+    @property
+    def n_obs(self) -> int:
+        """Observation numbers per aircraft: :data:`N_OBS`, and one more with an
+        ``altitude_offset_threshold``."""
+        return N_OBS + (self.altitude_offset_threshold is not None)
 
     def replace(self, **kw) -> Observation3DConfig:
         return dataclasses.replace(self, **kw)
@@ -231,6 +249,7 @@ class Features3D:
     prev_action: np.ndarray  # (n,) int action code 0..4
     track_h: np.ndarray  # (n,) m: horizontal distance from the ideal trajectory (the segment)
     track_v: np.ndarray  # (n,) m: |altitude - the ideal trajectory's altitude abeam|
+    track_dz: np.ndarray  # (n,) m: altitude - the ideal trajectory's altitude abeam (signed)
 
 
 def wrap_angle(a: np.ndarray) -> np.ndarray:
@@ -305,17 +324,20 @@ def _entry_time(rx, ry, rz, wx, wy, wz, radius, band):
 
 
 def track_offsets(
-    origin: np.ndarray, dest: np.ndarray, pos: np.ndarray
+    origin: np.ndarray, dest: np.ndarray, pos: np.ndarray, signed: bool = False
 ) -> tuple[np.ndarray, np.ndarray]:
     """(n,) horizontal and vertical distance [m] of pos from the ideal trajectory (the segment
-    origin -> destination; the vertical one abeam of the position, clamped to the segment)."""
+    origin -> destination; the vertical one abeam of the position, clamped to the segment, as
+    :func:`hasim.flightplan.planned_altitude`); ``signed``: the vertical one as altitude minus
+    the trajectory's (positive above)."""
     u = dest - origin
     L2 = u[:, 0] ** 2 + u[:, 1] ** 2
     safe = np.where(L2 > 0, L2, 1.0)
     s = ((pos[:, 0] - origin[:, 0]) * u[:, 0] + (pos[:, 1] - origin[:, 1]) * u[:, 1]) / safe
     s = np.where(L2 > 0, np.clip(s, 0.0, 1.0), 1.0)
     foot = origin + s[:, None] * u
-    return np.hypot(pos[:, 0] - foot[:, 0], pos[:, 1] - foot[:, 1]), np.abs(pos[:, 2] - foot[:, 2])
+    dz = pos[:, 2] - foot[:, 2]
+    return np.hypot(pos[:, 0] - foot[:, 0], pos[:, 1] - foot[:, 1]), dz if signed else np.abs(dz)
 
 
 def features_3d(
@@ -347,7 +369,7 @@ def features_3d(
     ref_v = ideal_reference_point(
         origin, dest, pos_i, config.aim_distance_v, config.ideal_reference
     )
-    track_h, track_v = track_offsets(origin, dest, pos_i)
+    track_h, track_dz = track_offsets(origin, dest, pos_i, signed=True)
     to_h, to_v = ref_h - pos_i, ref_v - pos_i
     beta_h = wrap_angle(psi_i - np.arctan2(to_h[:, 0], to_h[:, 1]))
     beta_v = th_i - np.arctan2(to_v[:, 2], np.hypot(to_v[:, 0], to_v[:, 1]))
@@ -400,14 +422,16 @@ def features_3d(
         enc_v=np.where(status, enc_v, zero),
         prev_action=traffic.prev_action[b, i].astype(np.int64),
         track_h=track_h,
-        track_v=track_v,
+        track_v=np.abs(track_dz),
+        track_dz=track_dz,
     )
 
 
 def encode_3d(f: Features3D, config: Observation3DConfig) -> np.ndarray:
-    """The 11 observation numbers (n, 11) of the network input, in the thesis's order."""
+    """The observation numbers (n, ``config.n_obs``) of the network input: the thesis's 11 in
+    its order, then the altitude offset's class if the config has one."""
     db, dp = config.sign_deadband, config.phi_deadband
-    out = np.empty((len(f.status), N_OBS))
+    out = np.empty((len(f.status), config.n_obs))
     out[:, 0] = sign_db(f.beta_h, db)
     out[:, 1] = sign_db(f.beta_v, db)
     out[:, 2] = f.status.astype(float)
@@ -416,6 +440,8 @@ def encode_3d(f: Features3D, config: Observation3DConfig) -> np.ndarray:
     out[:, 5] = f.enc_h
     out[:, 6] = f.enc_v
     out[:, 7:11] = ACTION_CODES[f.prev_action]
+    if config.altitude_offset_threshold is not None:
+        out[:, N_OBS] = sign_db(f.track_dz, config.altitude_offset_threshold)
     return out
 
 

@@ -65,7 +65,7 @@ def features_3d_compiled(
     rx, ry, rz, rh, hx, hy, _, vx, vy, vz = reals[:, 3:13].T
     beta_h = wrap_angle(psi_i - np.arctan2(hx, hy))
     beta_v = th_i - np.arctan2(vz, np.hypot(vx, vy))
-    track_h, track_v = track_offsets(t.origin[ep, ac], t.dest[ep, ac], t.pos[ep, ac])
+    track_h, track_dz = track_offsets(t.origin[ep, ac], t.dest[ep, ac], t.pos[ep, ac], True)
     zero = np.zeros(len(ep))
     phi_h = np.where(status, wrap_angle(np.arctan2(rx, ry) - psi_i), zero)
     elev = np.arctan2(rz, rh)
@@ -86,7 +86,8 @@ def features_3d_compiled(
         enc_v=reals[:, 2].copy(),
         prev_action=t.prev_action[ep, ac].astype(np.int64),
         track_h=track_h,
-        track_v=track_v,
+        track_v=np.abs(track_dz),
+        track_dz=track_dz,
     )
     if suspect.any():  # a field-of-view test too close to call: the reference decides
         rows = np.nonzero(suspect)[0]

@@ -28,7 +28,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from ..flightplan import aim_vectors
+from ..flightplan import aim_vectors, planned_altitude
 from ..grid import GRID_FROM, build_grid, candidate, candidate_block, grid_arrays, max_speed
 from .observe3d import (
     Observation3DConfig,
@@ -56,6 +56,7 @@ _FIELDS_HANDLED = {
     "aim_distance",
     "aim_distance_v",
     "encounter_type_scheme",
+    "altitude_offset_threshold",
 }
 """The Observation3DConfig fields :func:`kernel_config_3d` translates (a test checks that this
 is every field, so a new option cannot be silently ignored by the compiled path)."""
@@ -82,6 +83,8 @@ class KernelObs3D(NamedTuple):
     aim_distance_v: float
     scheme: int
     phi_v_level: bool  # phi_V from the horizontal plane, not the flight path
+    offset_class: bool  # a 12th number: the altitude offset's class (its code digit last)
+    offset_threshold: float  # [m]
 
 
 def kernel_config_3d(config: Observation3DConfig) -> KernelObs3D | None:
@@ -105,6 +108,8 @@ def kernel_config_3d(config: Observation3DConfig) -> KernelObs3D | None:
         aim_distance_v=float(config.aim_distance_v),
         scheme=scheme,
         phi_v_level=config.phi_v_reference == "horizontal",
+        offset_class=config.altitude_offset_threshold is not None,
+        offset_threshold=float(config.altitude_offset_threshold or 0.0),
     )
 
 
@@ -265,6 +270,12 @@ def observe_row(r, b, i, D, vmax, pos, vel, psi, theta, active, origin, dest, pr
         reals[r, 15], reals[r, 16] = phi_h, phi_v
         sph, spv = _sign(phi_h, pdb), _sign(phi_v, pdb)
         bad = bad or _near(phi_h, pdb) or _near(phi_v, pdb) or _near(phi_h, np.pi)
+    off = 0
+    if cfg.offset_class:  # the reference's track_offsets, signed (a degenerate trajectory's
+        # abeam altitude may differ by an ulp: near the threshold the reference decides)
+        dz = pz - planned_altitude(b, i, pos, origin, dest)
+        off = _sign(dz, cfg.offset_threshold)
+        bad = bad or _near(dz, cfg.offset_threshold)
     flags[r, 2] = bad
     c = (sbh + 1) * 3 + (sbv + 1)
     c = c * 2 + (1 if jb >= 0 else 0)
@@ -272,7 +283,10 @@ def observe_row(r, b, i, D, vmax, pos, vel, psi, theta, active, origin, dest, pr
     c = c * 3 + (spv + 1)
     c = c * 5 + int(2.0 * eh + 2.0)
     c = c * 5 + int(2.0 * ev + 2.0)
-    ints[r, 3] = c * 5 + prev_action[b, i]
+    c = c * 5 + prev_action[b, i]
+    if cfg.offset_class:
+        c = c * 3 + off + 1
+    ints[r, 3] = c
 
 
 @njit(cache=True)
@@ -311,7 +325,8 @@ def observe_kernel(
       reference points (x, y, z each), and beta_H, beta_V, phi_H, phi_V (with the C
       library's arctan2);
     * ``flags`` (n, 3): status, and the two suspect flags (``fov``: a field-of-view test within
-      SUSPECT_EPS of its limit; ``sign``: an angle within it of a sign threshold or of +-pi).
+      SUSPECT_EPS of its limit; ``sign``: an angle within it of a sign threshold or of +-pi,
+      or the altitude offset within 1e-12 m of its threshold).
     """
     B, N = mask.shape
     n = 0

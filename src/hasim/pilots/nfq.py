@@ -26,7 +26,7 @@ import numpy as np
 from ..io.npz_pair import pair_paths
 from ..learning.mlp import MLP
 from ..observation.fused3d import CompiledObservation3D, GroupTables, Sighting
-from ..observation.observe3d import ACTION_CODES, N_OBS, Observation3DConfig, observe_3d
+from ..observation.observe3d import ACTION_CODES, Observation3DConfig, observe_3d
 from ..observation.proximity import resume_conflicts
 from ..params import EngineParams
 from ..traffic import Traffic
@@ -46,7 +46,7 @@ class NFQPilot(Pilot):
     """A 3D pilot acting on a Q-network ``Q(obs ++ action code)``.
 
     Args:
-        mlp: scalar-output network with ``N_OBS + 4 = 15`` inputs.
+        mlp: scalar-output network with ``n_obs + 4`` inputs (15 for the thesis's observation).
         obs_config: observation space (default: the one stored in the network's metadata under
             ``observation``, else :class:`Observation3DConfig` defaults).
         temperature: None or 0 for greedy argmax; T > 0 samples softmax(Q / T) [Q units].
@@ -72,17 +72,17 @@ class NFQPilot(Pilot):
         level: int | None = None,
         when_clear: str = "return",
     ):
-        need = N_OBS + ACTION_CODES.shape[1]
-        if mlp.n_inputs != need or mlp.layer_sizes[-1] != 1:
-            raise ValueError(
-                f"NFQPilot: network must map {need} inputs to 1 output; got layer "
-                f"sizes {mlp.layer_sizes}"
-            )
         if temperature is not None and not temperature >= 0:
             raise ValueError(f"NFQPilot.temperature must be >= 0 or None; got {temperature!r}")
         if obs_config is None:
             meta = dict(mlp.metadata).get("observation")
             obs_config = Observation3DConfig.from_dict(meta) if meta else Observation3DConfig()
+        need = obs_config.n_obs + ACTION_CODES.shape[1]
+        if mlp.n_inputs != need or mlp.layer_sizes[-1] != 1:
+            raise ValueError(
+                f"NFQPilot: network must map {need} inputs to 1 output (its observation has "
+                f"{obs_config.n_obs} numbers); got layer sizes {mlp.layer_sizes}"
+            )
         self.mlp = mlp
         self.obs_config = obs_config
         self.temperature = temperature or None
@@ -211,9 +211,10 @@ class NFQPilot(Pilot):
         )
 
     def observe(self, traffic: Traffic, params: EngineParams, mask: np.ndarray) -> np.ndarray:
-        """(n, 12) rows of the masked aircraft, row-major: the 11 observation numbers
-        (:func:`~hasim.observation.observe3d.observe_3d`) and 1.0 where traffic within the
-        way back is not clear yet (the clear-sky rule waits for it)."""
+        """(n, n_obs + 1) rows of the masked aircraft, row-major: the observation numbers
+        (:func:`~hasim.observation.observe3d.observe_3d`, 11 for the thesis's observation) and
+        1.0 where traffic within the way back is not clear yet (the clear-sky rule waits for
+        it)."""
         obs = observe_3d(traffic, params, mask, self.obs_config)
         blocked = self._blocked(traffic, params, mask)
         flag = np.zeros(len(obs)) if blocked is None else blocked.astype(float)
@@ -221,19 +222,17 @@ class NFQPilot(Pilot):
 
     def q_values(self, observation: np.ndarray) -> np.ndarray:
         """(n, 5) Q values, columns in action-code order (LEFT, HOLD, RIGHT, UP, DOWN)."""
-        return self.mlp.q_values(
-            np.asarray(observation, dtype=float).reshape(-1, N_OBS), ACTION_CODES
-        )
+        k = self.obs_config.n_obs
+        return self.mlp.q_values(np.asarray(observation, dtype=float).reshape(-1, k), ACTION_CODES)
 
     def act(self, observation: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """Actions of (n, 11) observations, or of (n, 12) rows from :meth:`observe` (the last
-        column: the way back is not clear yet)."""
+        """Actions of (n, n_obs) observations, or of (n, n_obs + 1) rows from :meth:`observe`
+        (the last column: the way back is not clear yet)."""
+        k = self.obs_config.n_obs
         obs = np.asarray(observation, dtype=float)
-        obs = obs.reshape(
-            -1, obs.shape[-1] if obs.ndim > 1 and obs.shape[-1] == N_OBS + 1 else N_OBS
-        )
-        blocked = obs[:, N_OBS] > 0 if obs.shape[1] > N_OBS else None
-        obs = obs[:, :N_OBS]
+        obs = obs.reshape(-1, obs.shape[-1] if obs.ndim > 1 and obs.shape[-1] == k + 1 else k)
+        blocked = obs[:, k] > 0 if obs.shape[1] > k else None
+        obs = obs[:, :k]
         q = self.q_values(obs)
         if self.temperature is None:
             a = np.argmax(q, axis=1).astype(np.int8)

@@ -1,7 +1,8 @@
 """An NFQ network tabulated over every 3D observation: the decision becomes a table lookup.
 
 The 11 observation numbers take :data:`~hasim.observation.codes3d.N_CODES` (20,250)
-distinct values, of which the compiled observation produces 8,145
+distinct values (three times as many with the altitude offset's class, a 12th number), of
+which the compiled observation produces 8,145
 (:func:`~hasim.observation.codes3d.compiled_codes`), so Q(s, a) is evaluated once per
 network for all of these
 (:meth:`~hasim.learning.mlp.MLP.q_values` on the whole list, the same numpy code
@@ -25,7 +26,7 @@ import numpy as np
 
 from ..actions import HOLD, PARALLEL, RESUME
 from ..learning.mlp import MLP
-from ..observation.codes3d import N_CODES, code_observations, compiled_codes
+from ..observation.codes3d import code_observations, compiled_codes, n_codes
 from ..observation.observe3d import ACTION_CODES, intruder_in_view
 
 WHEN_CLEAR = ("return", "hold", "network")
@@ -63,23 +64,25 @@ class NFQTable:
     def __init__(self, mlp: MLP, temperature: float | None, when_clear: str):
         if when_clear not in WHEN_CLEAR:
             raise ValueError(f"when_clear must be one of {WHEN_CLEAR}; got {when_clear!r}")
-        codes = compiled_codes()
-        obs = code_observations()[codes]
+        n_obs = mlp.n_inputs - ACTION_CODES.shape[1]  # the observation the network reads
+        codes = compiled_codes(n_obs)
+        obs = code_observations(n_obs)[codes]
+        size = n_codes(n_obs)
         q = mlp.q_values(obs, ACTION_CODES)
         self.temperature = temperature
         self.when_clear = when_clear
         clear, rule = clear_sky_actions(obs, when_clear)
-        self.clear = np.zeros(N_CODES, dtype=bool)
+        self.clear = np.zeros(size, dtype=bool)
         self.clear[codes] = clear
-        self.rule = np.full(N_CODES, HOLD, dtype=np.int8)
+        self.rule = np.full(size, HOLD, dtype=np.int8)
         self.rule[codes] = rule
-        self.network = np.full(N_CODES, -1, dtype=np.int8)  # the network's own greedy action
+        self.network = np.full(size, -1, dtype=np.int8)  # the network's own greedy action
         self.network[codes] = np.argmax(q, axis=1)
         self.greedy = np.where(self.clear, self.rule, self.network).astype(np.int8)
         self.cdf = None
         if temperature is not None:
             z = (q - q.max(axis=1, keepdims=True)) / temperature
-            self.cdf = np.full((N_CODES, q.shape[1]), np.nan)
+            self.cdf = np.full((size, q.shape[1]), np.nan)
             self.cdf[codes] = np.cumsum(np.exp(z), axis=1)
 
     def actions(

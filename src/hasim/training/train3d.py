@@ -57,8 +57,9 @@ from ..learning.nfq import (
     init_qnet_,
     make_qnet,
 )
-from ..observation.observe3d import ACTION_CODES, N_OBS
+from ..observation.observe3d import ACTION_CODES
 from ..pilots.nfq import NFQPilot
+from ..units import FT
 from . import runner
 from .config3d import Train3DConfig, quick_config
 from .episodes3d import Batch, TrainingEncounters, run_episodes, sample_training_encounters
@@ -88,7 +89,7 @@ class TrainState:
     @classmethod
     def fresh(cls, config: Train3DConfig) -> TrainState:
         torch.manual_seed(config.seed)
-        net = make_qnet(ACTION_CODES.shape[1] + 11, config.nfq)
+        net = make_qnet(ACTION_CODES.shape[1] + config.observation.n_obs, config.nfq)
         init_qnet_(net, config.seed, 0, config.nfq.init_range)
         rng = np.random.default_rng(np.random.SeedSequence(config.seed, spawn_key=(3,)))
         keys = (
@@ -142,7 +143,7 @@ def goal_hints(config: Train3DConfig) -> tuple[np.ndarray, np.ndarray] | None:
     m = config.nfq.hint_to_goal_patterns
     if m <= 0:
         return None
-    s = np.zeros((m, N_OBS))
+    s = np.zeros((m, config.observation.n_obs))  # (the offset's class, if any: 0, on it)
     s[:, 7:11] = ACTION_CODES[np.arange(m) % len(ACTION_CODES)]
     return s, np.full(m, HOLD, dtype=np.int64)
 
@@ -397,13 +398,18 @@ def run_cli(args) -> int:
     phi_v = getattr(args, "phi_v_reference", None)
     if phi_v is not None:
         cfg = replace(cfg, observation=cfg.observation.replace(phi_v_reference=phi_v))
+    offset_ft = getattr(args, "altitude_offset_class", None)
+    if offset_ft is not None:
+        cfg = replace(cfg, observation=cfg.observation.replace(
+            altitude_offset_threshold=float(offset_ft) * FT))  # fmt: skip
     if getattr(args, "crowded_episodes", None):
         print("hasim train: note: --crowded-episodes is 2D only; ignored for --framework 3d")
-    changed = (epi, select_by, follow_on, phi_v)
+    changed = (epi, select_by, follow_on, phi_v, offset_ft)
     if args.resume and (quick or any(x is not None for x in changed)):
         print(
             "hasim train: note: --resume uses the checkpoint's config; --episodes-per-iteration"
-            "/--quick/--select-by/--follow-on/--phi-v-reference are ignored"
+            "/--quick/--select-by/--follow-on/--phi-v-reference/--altitude-offset-class are "
+            "ignored"
         )
     out = train_3d(
         cfg,
