@@ -188,3 +188,30 @@ def test_the_hold_rule_needs_both_beta_signs_zero():
     assert actions[0] == HOLD
     mask, _ = clear_sky_actions(obs, "return", blocked)
     assert mask.tolist() == [True, True, True, False, True]
+
+
+def test_a_network_reading_the_altitude_offset_class_decides_as_act():
+    # 16 inputs: the 12-number observation (the altitude offset's class last) + action code
+    cfg = Observation3DConfig(altitude_offset_threshold=100.0)
+    mlp = MLP.random((16, 20, 20, 1), np.random.default_rng(11), scale=1.5)
+    with pytest.raises(ValueError, match="must map 15 inputs"):
+        NFQPilot(mlp)  # the thesis's observation has 11 numbers
+    with pytest.raises(ValueError, match="16 inputs"):
+        NFQPilot(NETS["shipped1"], obs_config=cfg)
+    pilot = NFQPilot(mlp, obs_config=cfg)
+    obs = code_observations(12)[compiled_codes(12)]
+    rng = np.random.default_rng(0)
+    for rows in (np.arange(len(obs)), rng.integers(0, len(obs), 300)):
+        ref = pilot.act(obs[rows], rng)
+        assert np.array_equal(pilot.table.actions(observation_code(obs[rows]), rng), ref)
+    # the class matters to this network: some observations differ only in it and not in action
+    by_class = pilot.table.network[compiled_codes(12)].reshape(-1, 3)
+    assert (by_class != by_class[:, :1]).any()
+    acted = 0
+    for seed in range(8):
+        tr = random_states(np.random.default_rng(seed), 5, 8, cfg.horizon, cfg.vertical_band)
+        for mask in (np.ones(tr.shape, dtype=bool), rng.random(tr.shape) < 0.4):
+            ref = pilot.act(pilot.observe(tr, P, mask), rng)
+            assert np.array_equal(pilot.decide(tr, P, mask, rng), ref)
+            acted += int((ref != 1).sum())
+    assert acted > 20

@@ -47,6 +47,30 @@ def own(tr, cfg=CFG):
     return observe_3d(tr, P, mask, cfg)[0], features_3d(tr, P, mask, cfg)
 
 
+def test_altitude_offset_class_is_the_offset_abeam_beyond_the_threshold():
+    cfg = CFG.replace(altitude_offset_threshold=1000 * FT)
+    # a climbing trajectory, 10,000 ft -> 30,000 ft over 100 km; own aircraft halfway along
+    # it, where the trajectory is at 20,000 ft (the destination is 10,000 ft above)
+    origin = np.array([0.0, -50e3, 10_000 * FT])
+    dest_own = np.array([0.0, 50e3, 30_000 * FT])
+    got = {}
+    for dz_ft in (1500, 999, 0, -999, -1500, 12_000):
+        tr = pair(30 * NM, 0.0, 0.0, 0.0)  # the other aircraft far away: nothing in view
+        tr.pos[0, 0, 2] = ALT + dz_ft * FT
+        tr.origin[0, 0], tr.dest[0, 0] = origin, dest_own
+        x, f = own(tr, cfg)
+        x11, _ = own(tr)
+        assert x.shape == (12,) and x11.shape == (11,) and cfg.n_obs == 12 and CFG.n_obs == 11
+        assert np.array_equal(x[:11], x11)  # the thesis's numbers are unchanged
+        assert f.track_dz[0] == pytest.approx(dz_ft * FT, abs=1e-6)
+        assert f.track_v[0] == pytest.approx(abs(dz_ft) * FT, abs=1e-6)
+        got[dz_ft] = x[11]
+    assert got == {1500: 1.0, 999: 0.0, 0: 0.0, -999: 0.0, -1500: -1.0, 12_000: 1.0}
+    for bad in (0.0, -1.0, math.inf, math.nan, "1000"):
+        with pytest.raises(ValueError, match="altitude_offset_threshold"):
+            CFG.replace(altitude_offset_threshold=bad)
+
+
 def test_phi_v_from_the_flight_path_or_from_the_horizontal():
     # own aircraft descending at 3.5 deg (~2,800 ft/min at 450 kt), the intruder 800 ft below
     # it, 5 nm ahead, converging: its elevation is -1.5 deg, so against the flight path it is

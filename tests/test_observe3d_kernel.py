@@ -36,6 +36,8 @@ CONFIGS = {
     "thin_band": BASE.replace(vertical_band=100 * FT, level_band=300 * FT),
     "long_window": BASE.replace(window=120.0, require_within_horizon=False),
     "phi_v_horizontal": BASE.replace(phi_v_reference="horizontal", fov_v=math.pi / 2),
+    # the states' origins are displaced ~300 m vertically: both classes and "within" occur
+    "altitude_offset": BASE.replace(altitude_offset_threshold=100.0),
 }
 
 FIELDS = [f.name for f in dataclasses.fields(Features3D)]
@@ -71,6 +73,7 @@ def test_features_identical_on_random_degenerate_states(name):
     cfg = CONFIGS[name]
     rng = np.random.default_rng(1)
     seen = suspects = 0
+    classes: set[int] = set()
     for seed in range(12):
         tr = states(seed, cfg)
         for mask in masks(tr, rng):
@@ -78,7 +81,9 @@ def test_features_identical_on_random_degenerate_states(name):
             assert_same_features(o3.features_3d_compiled(tr, P, mask, cfg), ref)
             codes = o3.observation_codes_3d(tr, P, mask, cfg)
             assert np.array_equal(codes, c3.observation_code(observe_3d(tr, P, mask, cfg)))
-            assert np.isin(codes, c3.compiled_codes()).all()
+            assert np.isin(codes, c3.compiled_codes(cfg.n_obs)).all()
+            if cfg.n_obs > 11:
+                classes.update((codes % 3).tolist())
             seen += int(ref.status.sum())
             h = np.empty(0)
             _, _, flags = k3.observe_kernel(
@@ -89,6 +94,26 @@ def test_features_identical_on_random_degenerate_states(name):
     assert seen > 50  # the states are crowded: many observers have an intruder
     if name in ("default", "before_entry"):
         assert suspects > 0  # and the boundary cases reach the reference fallback
+    if name == "altitude_offset":
+        assert classes == {0, 1, 2}  # below, within and above the threshold all occur
+
+
+def test_an_altitude_offset_on_its_threshold_goes_to_the_reference():
+    thr = 1000 * FT
+    cfg = BASE.replace(altitude_offset_threshold=thr)
+    tr = states(0, cfg, B=1, N=4)
+    tr.origin[0, :, 2] = tr.dest[0, :, 2] = 6000.0  # level trajectories: abeam is 6000 m
+    tr.pos[0, :, 2] = 6000.0 + np.array([thr, -thr, thr + 1e-3, 0.0])
+    mask = np.ones(tr.shape, dtype=bool)
+    _, _, flags = k3.observe_kernel(
+        mask, tr.pos, tr.vel, tr.psi, tr.theta, tr.active, tr.origin, tr.dest, tr.prev_action,
+        np.empty(0), k3.kernel_config_3d(cfg), True,
+    )  # fmt: skip
+    assert flags[:2, 2].all()  # (1 mm beyond it is no longer a close call)
+    ref = observe_3d(tr, P, mask, cfg)
+    assert np.array_equal(o3.observation_codes_3d(tr, P, mask, cfg), c3.observation_code(ref))
+    dz = tr.pos[0, :, 2] - 6000.0
+    assert ref[:, 11].tolist() == np.where(dz > thr, 1.0, np.where(dz < -thr, -1.0, 0.0)).tolist()
 
 
 def test_per_aircraft_horizons():
@@ -124,6 +149,14 @@ def test_codes_enumerate_every_observation_once():
     assert obs.shape == (c3.N_CODES, 11) and c3.N_CODES == 20_250
     assert np.array_equal(c3.observation_code(obs), np.arange(c3.N_CODES))
     assert len(np.unique(obs, axis=0)) == c3.N_CODES
+    obs12 = c3.code_observations(12)
+    assert obs12.shape == (3 * c3.N_CODES, 12) and c3.n_codes(12) == 60_750
+    assert np.array_equal(c3.observation_code(obs12), np.arange(3 * c3.N_CODES))
+    assert np.array_equal(obs12[1::3, :11], obs)  # the offset's digit is the last: 0 in the middle
+    assert obs12[::3, 11].tolist() == [-1.0] * c3.N_CODES
+    assert len(c3.compiled_codes(12)) == 3 * len(c3.compiled_codes()) == 24_435
+    with pytest.raises(ValueError, match="11 or 12"):
+        c3.code_observations(13)
 
 
 def test_unknown_encounter_scheme_uses_the_reference(monkeypatch):

@@ -114,6 +114,7 @@ def test_run_cli_namespace(tmp_path):
         quick=True,
         follow_on=0.25,
         phi_v_reference="horizontal",
+        altitude_offset_class=1000.0,
     )
     assert train3d.run_cli(args) == 0
     meta = json.loads((tmp_path / "3d_level1.json").read_text())["metadata"]
@@ -125,6 +126,8 @@ def test_run_cli_namespace(tmp_path):
 
     pilot = NFQPilot.load(tmp_path / "3d_level1")
     assert pilot.obs_config.phi_v_reference == "horizontal"
+    assert meta["config"]["observation"]["altitude_offset_threshold"] == pytest.approx(304.8)
+    assert pilot.obs_config.n_obs == 12 and pilot.mlp.n_inputs == 16
 
 
 def test_follow_on_on_the_command_line(tmp_path):
@@ -146,6 +149,13 @@ def test_follow_on_on_the_command_line(tmp_path):
         parser.parse_args(["train", "--framework", "3d", "--phi-v-reference", "up"])
     assert main(["train", "--framework", "2d", "--level", "1", "--quick", "--phi-v-reference",
                  "horizontal", "--out", out]) == 2  # fmt: skip
+    args = parser.parse_args(["train", "--framework", "3d", "--altitude-offset-class", "1000"])
+    assert args.altitude_offset_class == 1000.0
+    for bad in ("0", "-5", "inf"):
+        with pytest.raises(SystemExit):
+            parser.parse_args(["train", "--framework", "3d", "--altitude-offset-class", bad])
+    assert main(["train", "--framework", "2d", "--level", "1", "--quick",
+                 "--altitude-offset-class", "1000", "--out", out]) == 2  # fmt: skip
 
 
 def linear_mlp(prefer: int) -> MLP:
