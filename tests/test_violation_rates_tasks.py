@@ -96,3 +96,36 @@ def test_the_altitude_band_reaches_the_encounters(capsys):
         main(["experiment", "violation-rates", "--altitude-band", "0"])
     assert e.value.code == 2
     assert "--altitude-band" in capsys.readouterr().err
+
+
+def test_the_policy_dir_networks_fly_and_are_named(tmp_path, capsys):
+    import json
+    import shutil
+
+    import pyarrow.parquet as pq
+
+    from hasim.pilots.registry import shipped_policy_dir
+
+    # DIR's level-1 is the shipped level-2 network: its L1-L1 is the shipped L2-L2
+    src = shipped_policy_dir()
+    for ext in (".npz", ".json"):
+        shutil.copy(src / f"3d_level2{ext}", tmp_path / f"3d_level1{ext}")
+    args = ["experiment", "violation-rates", "--n", "40", "--horizons", "5", "--no-classify",
+            "--workers", "1"]  # fmt: skip
+    assert main([*args, "--pairings", "L2-L2", "--out", str(tmp_path / "shipped")]) == 0
+    assert main([*args, "--pairings", "L1-L1", "--policy-dir", str(tmp_path),
+                 "--out", str(tmp_path / "dir")]) == 0  # fmt: skip
+    enc = {d: pq.read_table(tmp_path / d / "violation_rates_encounters.parquet").to_pandas()
+           for d in ("shipped", "dir")}  # fmt: skip
+    cols = ["violation", "min_h", "min_v_within_sep_h"]
+    assert enc["dir"][cols].equals(enc["shipped"][cols])
+    info = json.loads(next((tmp_path / "dir").glob("*.json")).read_text())
+    assert info["policy_files"]["1"].startswith(str(tmp_path))
+    assert "shipped" in info["policy_files"]["2"] or str(src) in info["policy_files"]["2"]
+    # (and the shipped level-1 flies these encounters otherwise: the copy did change L1-L1)
+    assert main([*args, "--pairings", "L1-L1", "--out", str(tmp_path / "l1")]) == 0
+    l1 = pq.read_table(tmp_path / "l1" / "violation_rates_encounters.parquet").to_pandas()
+    assert not l1[cols].equals(enc["dir"][cols])
+    capsys.readouterr()
+    assert main([*args, "--policy-dir", str(tmp_path / "missing")]) == 2
+    assert "--policy-dir" in capsys.readouterr().err

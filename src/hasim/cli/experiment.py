@@ -81,6 +81,13 @@ def register(sub) -> None:
         help="encounter start: when the intruder enters the distance horizon (default, thesis "
         "3.2.1), or 20 s before it enters it (pilots see it earlier)",
     )
+    v.add_argument(
+        "--policy-dir",
+        default=None,
+        metavar="DIR",
+        help="fly the level-1/2 networks of DIR (3d_level1, 3d_level2, as `hasim train "
+        "--framework 3d --out DIR` writes them), each level not there the shipped one",
+    )
     v.add_argument("--seed", type=seed, default=0, help="seed of the encounters and the pilots")
     v.add_argument(
         "--workers",
@@ -136,12 +143,22 @@ def run_violation_rates(args) -> int:
         dynamic=DynamicLevelKConfig(variant=args.variant),
         encounters=replace(cfg.encounters, start=args.start),
     )
+    from ..pilots.resolve import resolve_pilots
+
+    try:
+        resolved = resolve_pilots("3d", (0, 1, 2), policy_dir=args.policy_dir)
+    except (OSError, ValueError) as e:  # a missing directory, a damaged file
+        raise UsageError(f"--policy-dir: {e}") from None
     t0 = time.perf_counter()
     with open_executor(args.workers) as backend:
-        summary, per_enc, timing = run_violation_rates(cfg, executor=backend.executor)
+        summary, per_enc, timing = run_violation_rates(
+            cfg, pilots=resolved.pilots, executor=backend.executor
+        )
     wall = time.perf_counter() - t0
     info = {
         "config": cfg.to_dict(),
+        "pilots": resolved.note,
+        "policy_files": {str(k): v for k, v in sorted(resolved.files.items())},
         "wall_time_s": wall,
         "workers": backend.slots,
         "timing_s": timing,
