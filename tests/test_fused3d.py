@@ -227,6 +227,32 @@ def test_dynamic_level_k_on_the_pilots_sightings_equals_observing_itself():
     assert np.array_equal(t1.level, t2.level) and np.array_equal(t1.pos, t2.pos)
 
 
+def test_pilots_that_code_differently_share_whom_they_saw_with_dynamic_level_k(monkeypatch):
+    # pilots reading the altitude offset's class and phi_V from the horizontal detect as the
+    # hook's default space does: the hook takes their sighting and never observes itself
+    from hasim.learning.mlp import MLP
+    from hasim.pilots import dynamic
+    from hasim.simulation import run_episode
+
+    cfg = BASE.replace(altitude_offset_threshold=300.0, phi_v_reference="horizontal")
+    assert cfg != BASE and cfg.detection == BASE.detection
+    assert BASE.replace(fov_v=10 * DEG).detection != BASE.detection
+    mlp = MLP.random((16, 20, 20, 1), np.random.default_rng(3), scale=1.5)
+    pilots = {1: NFQPilot(mlp, obs_config=cfg), 2: NFQPilot(mlp, obs_config=cfg)}
+    rng = np.random.default_rng(9)
+    tr = displaced(rng, 2, 30, cfg, spread=6.0)
+    tr.level[:] = rng.integers(1, 3, tr.shape)
+    calls = []
+    own = dynamic.intruders_3d
+    monkeypatch.setattr(dynamic, "intruders_3d", lambda *a: calls.append(1) or own(*a))
+    hook = dynamic.DynamicLevelK(BASE)
+    run_episode(tr, P, t_max=120.0, pilots=pilots, rng=4, hooks=[hook])
+    assert calls == [] and hook.n_switches.sum() > 0  # (the sightings gave it work)
+    other = dynamic.DynamicLevelK(BASE.replace(fov_v=10 * DEG))  # another detection space
+    run_episode(tr, P, t_max=20.0, pilots=pilots, rng=4, hooks=[other])
+    assert len(calls) == 4  # it observes itself at every tick
+
+
 def test_a_sighting_of_other_traffic_is_not_used():
     # a made-up sighting (everyone sees aircraft 0) changes the hook's tick only when it covers
     # the traffic: same time, same active aircraft, every watching IDLE agent observed
@@ -245,7 +271,7 @@ def test_a_sighting_of_other_traffic_is_not_used():
 
     def tick(sighting, traffic=tr):
         hook = DynamicLevelK(BASE)
-        hook.take_sightings({} if sighting is None else {BASE: sighting})
+        hook.take_sightings({} if sighting is None else {BASE.detection: sighting})
         hook(traffic, P, np.random.default_rng(0))
         return hook.state
 

@@ -33,7 +33,7 @@ DecisionHook = Callable[[Traffic, EngineParams, np.random.Generator], None]
 @runtime_checkable
 class TakesSightings(Protocol):
     """A decision hook that can use what the pilots saw at the same tick
-    (:class:`~hasim.observation.fused3d.Sighting` by observation space), instead of observing
+    (:class:`~hasim.observation.fused3d.Sighting` by detection space), instead of observing
     the traffic again: :func:`run_episode` hands it the tick's sightings just before calling
     it."""
 

@@ -212,6 +212,14 @@ class Observation3DConfig:
         return self._hash
 
     @property
+    def detection(self) -> tuple:
+        """The fields that decide whom an aircraft detects (its intruder), as one hashable key:
+        observation spaces with equal keys see the same intruders, however they code them
+        (the pilots' sightings are shared by it, :class:`hasim.observation.fused3d.Sighting`)."""
+        return (self.horizon, self.window, self.vertical_band, self.fov_h, self.fov_v,
+                self.require_within_horizon)  # fmt: skip
+
+    @property
     def n_obs(self) -> int:
         """Observation numbers per aircraft: :data:`N_OBS`, and one more with an
         ``altitude_offset_threshold``."""

@@ -113,11 +113,12 @@ class DynamicLevelK:
 
     def take_sightings(self, sightings: Mapping[Hashable, Sighting]) -> None:
         """What the pilots saw at this tick (:class:`hasim.simulation.TakesSightings`): the next
-        compiled tick takes its detections from the sighting in this hook's observation space,
+        compiled tick takes its detections from the sighting of this hook's detection space
+        (:attr:`~hasim.observation.observe3d.Observation3DConfig.detection`),
         when it covers the traffic then (same time and active aircraft, every watching IDLE
         agent observed; checked in :func:`~hasim.pilots.dynamic_kernel.observe_and_project`),
         else it observes."""
-        self._sighting = sightings.get(self.obs_config)
+        self._sighting = sightings.get(self.obs_config.detection)
 
     def _init(self, traffic: Traffic) -> None:
         B, N = traffic.shape

@@ -143,7 +143,7 @@ class NFQPilot(Pilot):
         clear-sky test, then each member's table in turn (its draws in that order); when
         every member is greedy, their table actions too, in the same compiled call
         (:meth:`~hasim.observation.fused3d.CompiledObservation3D.group_decisions`). Records
-        who each aircraft saw in ``sightings[obs_config]`` (not with per-row horizons)."""
+        who each aircraft saw in ``sightings[obs_config.detection]`` (not with per-row horizons)."""
         cfg = self.obs_config
         for p, _ in members:
             if p.obs_config is not cfg and p.obs_config != cfg:
@@ -174,7 +174,7 @@ class NFQPilot(Pilot):
                 test[r] = x
         codes, blocked, seen = compiled.codes_and_blocked(traffic, params, union, test, horizon)
         if sightings is not None and horizon is None:
-            sightings[self.obs_config] = compiled.sighting(traffic, union, seen)
+            sightings[self.obs_config.detection] = compiled.sighting(traffic, union, seen)
         return [
             p.table.actions(codes[r], rng, None if p.when_clear == "network" else blocked[r])
             for (p, _), r in zip(members, rows, strict=True)
@@ -197,7 +197,7 @@ class NFQPilot(Pilot):
         except ValueError as e:
             raise ValueError(f"NFQPilot.decide_together: {e}") from None
         if sightings is not None:
-            sightings[self.obs_config] = self._compiled.sighting(traffic, union, seen)
+            sightings[self.obs_config.detection] = self._compiled.sighting(traffic, union, seen)
         return actions
 
     def _blocked(self, traffic, params, mask) -> np.ndarray | None:
