@@ -160,10 +160,11 @@ def test_codes_enumerate_every_observation_once():
 
 
 def test_unknown_encounter_scheme_uses_the_reference(monkeypatch):
+    from hasim.observation import encounter_types3d
     from hasim.observation import observe3d as reference
 
     def mirrored(dpsi, dh, dhdot, config):
-        enc_h, enc_v = reference._musavi_rec(dpsi, dh, dhdot, config)
+        enc_h, enc_v = encounter_types3d._musavi_rec(dpsi, dh, dhdot, config)
         return -enc_h, -enc_v
 
     monkeypatch.setitem(reference.ENCOUNTER_TYPE_SCHEMES, "mirrored", mirrored)
