@@ -142,6 +142,14 @@ def register(sub) -> None:
         "or below (-1) its ideal trajectory's altitude (default: none, the thesis's 11 numbers; "
         "see README 'Model choices')",
     )
+    p.add_argument(
+        "--path-growth",
+        type=positive_float,
+        default=None,
+        metavar="FT",
+        help="3D: the reward's vertical path term grows with the distance from the trajectory's "
+        "altitude, 1/2 x (1 + distance / FT) (default: a flag, 1/2 however far off)",
+    )
     p.add_argument("--seed", type=seed, default=0, help="seed of the training encounters")
     p.add_argument(
         "--opponent",
@@ -252,7 +260,7 @@ def _run_2d(args) -> int:
         raise UsageError("--select-by is 3D only (the 2D trainer writes its last policy)")
     if getattr(args, "follow_on", None) is not None:
         raise UsageError("--follow-on is 3D only")
-    for name in ("phi_v_reference", "altitude_offset_class"):
+    for name in ("phi_v_reference", "altitude_offset_class", "path_growth"):
         if getattr(args, name, None) is not None:
             raise UsageError(f"--{name.replace('_', '-')} is 3D only")
     if args.crowded_episodes is not None:

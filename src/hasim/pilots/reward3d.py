@@ -47,6 +47,10 @@ class Reward3DConfig:
     """m: vertical distance from the ideal trajectory that counts as on it."""
     track_eps: float = 1.0
     """m: a distance that shrank by less than this did not shrink."""
+    path_growth_v: float = 0.0
+    """m; 0 (default): the vertical flag of P is 1/2, however far off. > 0: it is 1/2 x
+    (1 + vertical distance / path_growth_v), so straying further costs more (not the thesis's
+    reading; README "Model choices")."""
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -73,14 +77,18 @@ def approach_flag(before: Features3D, after: Features3D, tol: float) -> np.ndarr
 
 def path_flag(before: Features3D, after: Features3D, config: Reward3DConfig) -> np.ndarray:
     """P in {0, 1/2, 1}: per plane, 1/2 where the pilot is off its trajectory in that plane
-    and the distance did not shrink over the step."""
+    and the distance did not shrink over the step (the vertical half weighted by the distance
+    with ``path_growth_v``)."""
     off_h = (after.track_h > config.track_tol_h) & (
         after.track_h > before.track_h - config.track_eps
     )
     off_v = (after.track_v > config.track_tol_v) & (
         after.track_v > before.track_v - config.track_eps
     )
-    return 0.5 * (off_h.astype(float) + off_v.astype(float))
+    v = off_v.astype(float)
+    if config.path_growth_v > 0:
+        v = v * (1.0 + after.track_v / config.path_growth_v)
+    return 0.5 * (off_h.astype(float) + v)
 
 
 def reward_3d(

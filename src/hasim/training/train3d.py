@@ -402,14 +402,17 @@ def run_cli(args) -> int:
     if offset_ft is not None:
         cfg = replace(cfg, observation=cfg.observation.replace(
             altitude_offset_threshold=float(offset_ft) * FT))  # fmt: skip
+    growth_ft = getattr(args, "path_growth", None)
+    if growth_ft is not None:
+        cfg = replace(cfg, reward=replace(cfg.reward, path_growth_v=float(growth_ft) * FT))
     if getattr(args, "crowded_episodes", None):
         print("hasim train: note: --crowded-episodes is 2D only; ignored for --framework 3d")
-    changed = (epi, select_by, follow_on, phi_v, offset_ft)
+    changed = (epi, select_by, follow_on, phi_v, offset_ft, growth_ft)
     if args.resume and (quick or any(x is not None for x in changed)):
         print(
             "hasim train: note: --resume uses the checkpoint's config; --episodes-per-iteration"
-            "/--quick/--select-by/--follow-on/--phi-v-reference/--altitude-offset-class are "
-            "ignored"
+            "/--quick/--select-by/--follow-on/--phi-v-reference/--altitude-offset-class"
+            "/--path-growth are ignored"
         )
     out = train_3d(
         cfg,
