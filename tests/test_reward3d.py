@@ -81,6 +81,21 @@ def test_path_flag_when_off_the_track_and_not_getting_back():
     assert path_flag(both, later, cfg).tolist() == [1.0, 0.5]
 
 
+def test_path_growth_weights_the_vertical_flag_by_the_distance():
+    # with path_growth_v = 1,000 ft the vertical half is 1/2 x (1 + distance / 1,000 ft);
+    # the horizontal half and the "getting back" rule are unchanged
+    cfg = Reward3DConfig(path_growth_v=1000 * FT)
+    off = [300 * FT, 1000 * FT, 9000 * FT, 9000 * FT, 0.0]
+    before = features([0.0] * 5, [0.0] * 5, track_h=[0.0] * 4 + [500.0], track_v=off)
+    after = features([0.0] * 5, [0.0] * 5, track_h=[0.0] * 4 + [600.0],
+                     track_v=[*off[:3], 8000 * FT, 0.0])  # fmt: skip
+    got = path_flag(before, after, cfg)
+    assert got == pytest.approx([0.5 * 1.3, 0.5 * 2.0, 0.5 * 10.0, 0.0, 0.5], rel=1e-12)
+    assert path_flag(before, after, Reward3DConfig()).tolist() == [0.5, 0.5, 0.5, 0.0, 0.5]
+    with pytest.raises(ValueError, match="path_growth_v"):
+        Reward3DConfig(path_growth_v=-1.0)
+
+
 def test_reward_combines_the_four_terms_with_their_weights():
     cfg = Reward3DConfig(w_collision=100.0, w_separation=10.0, w_approach=1.0, w_path=3.0)
     before = features([10 * DEG, 0.0], [0.0, 0.0], track_h=[0.0, 500.0])

@@ -115,6 +115,7 @@ def test_run_cli_namespace(tmp_path):
         follow_on=0.25,
         phi_v_reference="horizontal",
         altitude_offset_class=1000.0,
+        path_growth=500.0,
     )
     assert train3d.run_cli(args) == 0
     meta = json.loads((tmp_path / "3d_level1.json").read_text())["metadata"]
@@ -128,6 +129,7 @@ def test_run_cli_namespace(tmp_path):
     assert pilot.obs_config.phi_v_reference == "horizontal"
     assert meta["config"]["observation"]["altitude_offset_threshold"] == pytest.approx(304.8)
     assert pilot.obs_config.n_obs == 12 and pilot.mlp.n_inputs == 16
+    assert meta["config"]["reward"]["path_growth_v"] == pytest.approx(152.4)
 
 
 def test_follow_on_on_the_command_line(tmp_path):
@@ -156,6 +158,12 @@ def test_follow_on_on_the_command_line(tmp_path):
             parser.parse_args(["train", "--framework", "3d", "--altitude-offset-class", bad])
     assert main(["train", "--framework", "2d", "--level", "1", "--quick",
                  "--altitude-offset-class", "1000", "--out", out]) == 2  # fmt: skip
+    args = parser.parse_args(["train", "--framework", "3d", "--path-growth", "1000"])
+    assert args.path_growth == 1000.0
+    with pytest.raises(SystemExit):
+        parser.parse_args(["train", "--framework", "3d", "--path-growth", "0"])
+    assert main(["train", "--framework", "2d", "--level", "1", "--quick", "--path-growth",
+                 "1000", "--out", out]) == 2  # fmt: skip
 
 
 def linear_mlp(prefer: int) -> MLP:
