@@ -31,7 +31,7 @@ import importlib
 from dataclasses import replace
 
 from . import UsageError
-from .argtypes import finite_float, positive_float, seed, share
+from .argtypes import finite_float, positive_float, positive_int, seed, share
 
 FRAMEWORKS = ("2d", "3d")
 
@@ -150,6 +150,15 @@ def register(sub) -> None:
         help="3D: the reward's vertical path term grows with the distance from the trajectory's "
         "altitude, 1/2 x (1 + distance / FT) (default: a flag, 1/2 however far off)",
     )
+    p.add_argument(
+        "--crowd-airspaces",
+        type=positive_int,
+        default=None,
+        metavar="N",
+        help="3D: each iteration also flies one 10-min training episode in a crowded Swiss "
+        "airspace (seeds 9 .. 8+N in turn; 30%% of its manned aircraft are trainees, the "
+        "others level k-1); default: single encounters only, as the thesis",
+    )
     p.add_argument("--seed", type=seed, default=0, help="seed of the training encounters")
     p.add_argument(
         "--opponent",
@@ -260,7 +269,7 @@ def _run_2d(args) -> int:
         raise UsageError("--select-by is 3D only (the 2D trainer writes its last policy)")
     if getattr(args, "follow_on", None) is not None:
         raise UsageError("--follow-on is 3D only")
-    for name in ("phi_v_reference", "altitude_offset_class", "path_growth"):
+    for name in ("phi_v_reference", "altitude_offset_class", "path_growth", "crowd_airspaces"):
         if getattr(args, name, None) is not None:
             raise UsageError(f"--{name.replace('_', '-')} is 3D only")
     if args.crowded_episodes is not None:

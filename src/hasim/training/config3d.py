@@ -98,6 +98,14 @@ class Train3DConfig:
     flies at every evaluation: not the seeds results are reported on (the README's 1-4)."""
     crowd_minutes: float = 40.0
     """Length of each crowded validation flight [min]."""
+    crowd_episode_seeds: tuple[int, ...] = ()
+    """Crowded airspaces to train in (:mod:`hasim.training.crowd_episodes3d`): each iteration
+    also flies one crowd episode, in these airspaces in turn (default none: single encounters
+    only, as the thesis). Not the seeds of ``crowd_seeds`` or of the reported results."""
+    crowd_episode_minutes: float = 10.0
+    """Length of each crowd training episode [min]."""
+    crowd_trainee_share: float = 0.3
+    """Share of a crowd episode's manned aircraft that are trainees (the others level k-1)."""
     eval_episodes: int = 240
     """Validation encounters (split evenly over ``horizons_nm``)."""
     convergence_patience: int = 6
@@ -113,6 +121,9 @@ class Train3DConfig:
     def __post_init__(self) -> None:
         object.__setattr__(self, "horizons_nm", tuple(float(h) for h in self.horizons_nm))
         object.__setattr__(self, "crowd_seeds", tuple(int(x) for x in self.crowd_seeds))
+        object.__setattr__(
+            self, "crowd_episode_seeds", tuple(int(x) for x in self.crowd_episode_seeds)
+        )
         object.__setattr__(self, "follow_on_delay", tuple(float(x) for x in self.follow_on_delay))
         checks = {
             "level": self.level in (1, 2),
@@ -130,6 +141,8 @@ class Train3DConfig:
             and 0 <= self.follow_on_delay[0] <= self.follow_on_delay[1],
             "eval_every": self.eval_every >= 1,
             "crowd_minutes": self.crowd_minutes > 0,
+            "crowd_episode_minutes": self.crowd_episode_minutes > 0,
+            "crowd_trainee_share": 0 < self.crowd_trainee_share <= 1,
             "select_by": self.select_by in SELECT_BY
             and (self.select_by == "validation_reward" or len(self.crowd_seeds) > 0),
             "eval_episodes": self.eval_episodes >= 1,

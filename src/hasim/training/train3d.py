@@ -62,6 +62,7 @@ from ..pilots.nfq import NFQPilot
 from ..units import FT
 from . import runner
 from .config3d import Train3DConfig, quick_config
+from .crowd_episodes3d import crowd_seed, run_crowd_episode
 from .episodes3d import Batch, TrainingEncounters, run_episodes, sample_training_encounters
 from .runner import TrainOutcome
 from .selection3d import EVAL_KEYS, crowd_scores, keep_selected, selected_index, selection_label
@@ -162,11 +163,16 @@ def run_iteration(state: TrainState, config: Train3DConfig, opponent: NFQPilot |
     q = export_mlp(state.net, config.nfq)
     enc = sample_training_encounters(config, config.episodes_per_iteration, state.rng)
     batch = run_episodes(config, q, eps, opponent, state.rng, enc)
-    for t in range(len(batch.a)):
-        state.buffer.add(
-            batch.s[t], int(batch.a[t]), float(batch.r[t]), batch.s2[t], bool(batch.terminal[t]),
-            int(batch.next_action[t]),
-        )  # fmt: skip
+    batches = [batch]
+    if config.crowd_episode_seeds:  # and one episode in a crowded airspace
+        seed = crowd_seed(config, state.iteration)
+        batches.append(run_crowd_episode(config, q, eps, opponent, state.rng, seed))
+    for b in batches:
+        for t in range(len(b.a)):
+            state.buffer.add(
+                b.s[t], int(b.a[t]), float(b.r[t]), b.s2[t], bool(b.terminal[t]),
+                int(b.next_action[t]),
+            )  # fmt: skip
     loss = fit_q(state.buffer, state.net, np.array(ACTION_CODES), config.nfq, goal_hints(config))
     state.iteration += 1
     log = {
@@ -178,6 +184,7 @@ def run_iteration(state: TrainState, config: Train3DConfig, opponent: NFQPilot |
         "epsilon": eps,
         "loss": loss,
         "buffer": len(state.buffer),
+        "crowd_transitions": sum(len(b.a) for b in batches[1:]),
     }
     for key, v in log.items():
         if key in state.curve:
@@ -402,17 +409,20 @@ def run_cli(args) -> int:
     if offset_ft is not None:
         cfg = replace(cfg, observation=cfg.observation.replace(
             altitude_offset_threshold=float(offset_ft) * FT))  # fmt: skip
+    crowds = getattr(args, "crowd_airspaces", None)
+    if crowds is not None:  # (seeds 9 on: apart from the selection's 5-8 and the README's 1-4)
+        cfg = replace(cfg, crowd_episode_seeds=tuple(range(9, 9 + int(crowds))))
     growth_ft = getattr(args, "path_growth", None)
     if growth_ft is not None:
         cfg = replace(cfg, reward=replace(cfg.reward, path_growth_v=float(growth_ft) * FT))
     if getattr(args, "crowded_episodes", None):
         print("hasim train: note: --crowded-episodes is 2D only; ignored for --framework 3d")
-    changed = (epi, select_by, follow_on, phi_v, offset_ft, growth_ft)
+    changed = (epi, select_by, follow_on, phi_v, offset_ft, growth_ft, crowds)
     if args.resume and (quick or any(x is not None for x in changed)):
         print(
             "hasim train: note: --resume uses the checkpoint's config; --episodes-per-iteration"
             "/--quick/--select-by/--follow-on/--phi-v-reference/--altitude-offset-class"
-            "/--path-growth are ignored"
+            "/--path-growth/--crowd-airspaces are ignored"
         )
     out = train_3d(
         cfg,
