@@ -116,6 +116,7 @@ def test_run_cli_namespace(tmp_path):
         phi_v_reference="horizontal",
         altitude_offset_class=1000.0,
         path_growth=500.0,
+        crowd_airspaces=2,
     )
     assert train3d.run_cli(args) == 0
     meta = json.loads((tmp_path / "3d_level1.json").read_text())["metadata"]
@@ -130,6 +131,7 @@ def test_run_cli_namespace(tmp_path):
     assert meta["config"]["observation"]["altitude_offset_threshold"] == pytest.approx(304.8)
     assert pilot.obs_config.n_obs == 12 and pilot.mlp.n_inputs == 16
     assert meta["config"]["reward"]["path_growth_v"] == pytest.approx(152.4)
+    assert meta["config"]["crowd_episode_seeds"] == [9, 10]
 
 
 def test_follow_on_on_the_command_line(tmp_path):
@@ -164,6 +166,8 @@ def test_follow_on_on_the_command_line(tmp_path):
         parser.parse_args(["train", "--framework", "3d", "--path-growth", "0"])
     assert main(["train", "--framework", "2d", "--level", "1", "--quick", "--path-growth",
                  "1000", "--out", out]) == 2  # fmt: skip
+    assert main(["train", "--framework", "2d", "--level", "1", "--quick", "--crowd-airspaces",
+                 "2", "--out", out]) == 2  # fmt: skip
 
 
 def linear_mlp(prefer: int) -> MLP:

@@ -1,0 +1,64 @@
+"""3D training episodes in crowded airspace (training/crowd_episodes3d.py)."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from hasim.actions import HOLD
+from hasim.observation.observe3d import ACTION_CODES, intruder_in_view
+from hasim.pilots.nfq import NFQPilot
+from hasim.training.config3d import Train3DConfig
+from hasim.training.crowd_episodes3d import crowd_seed, run_crowd_episode
+
+CFG = replace(Train3DConfig(level=1), crowd_episode_seeds=(9, 10), crowd_episode_minutes=3.0)
+
+
+@pytest.fixture(scope="module")
+def q():
+    return NFQPilot.shipped(1).mlp
+
+
+def test_greedy_crowd_episode_transitions(q):
+    b = run_crowd_episode(CFG, q, 0.0, None, np.random.default_rng(0), 9)
+    n = len(b.a)
+    assert b.s.shape == b.s2.shape == (n, 11) and n > 1000  # 3 min x ~40 trainees
+    seen = intruder_in_view(b.s)
+    assert 0.05 < seen.mean() < 0.9  # the crowd puts traffic in view, not always
+    # greedy where the network decides, HOLD (the rule) where nothing is in view
+    greedy = np.argmax(q.q_values(b.s, ACTION_CODES), axis=1)
+    assert np.array_equal(b.a[seen], greedy[seen]) and (b.a[~seen] == HOLD).all()
+    assert np.array_equal(b.next_action == -1, intruder_in_view(b.s2))
+    assert (b.r <= 0).all() and (b.r < 0).any()
+    assert b.length[0] == n
+
+
+def test_trainee_share_and_exploration(q):
+    ten = replace(CFG, crowd_episode_minutes=10.0)
+    few = run_crowd_episode(ten, q, 1.0, None, np.random.default_rng(1), 9)
+    many = run_crowd_episode(replace(ten, crowd_trainee_share=0.9), q, 1.0, None,
+                             np.random.default_rng(1), 9)  # fmt: skip
+    # a trainee reaching its exit ends its episode there (terminal)
+    assert 0 < few.terminal.sum() < 0.05 * len(few.a)
+    assert 2.2 < len(many.a) / len(few.a) < 4.5  # ~0.9 / 0.3 of the manned aircraft
+    seen = intruder_in_view(few.s)
+    counts = np.bincount(few.a[seen], minlength=5)
+    assert (counts > 0.1 * seen.sum()).all()  # epsilon 1: every action, about equally
+
+
+def test_the_airspaces_in_turn_and_the_config_checks():
+    assert [crowd_seed(CFG, i) for i in range(4)] == [9, 10, 9, 10]
+    for bad in ({"crowd_trainee_share": 0.0}, {"crowd_trainee_share": 1.5},
+                {"crowd_episode_minutes": 0.0}):  # fmt: skip
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            replace(CFG, **bad)
+
+
+def test_level_two_trainees_meet_the_opponent(q):
+    cfg2 = replace(CFG, level=2)
+    a = run_crowd_episode(cfg2, q, 0.0, NFQPilot.shipped(1), np.random.default_rng(0), 9)
+    b = run_crowd_episode(CFG, q, 0.0, None, np.random.default_rng(0), 9)
+    assert len(a.a) == len(b.a)  # the same trainees, now among level-1 traffic
+    assert not np.array_equal(a.s, b.s)
