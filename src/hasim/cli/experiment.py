@@ -86,7 +86,8 @@ def register(sub) -> None:
         default=None,
         metavar="DIR",
         help="fly the level-1/2 networks of DIR (3d_level1, 3d_level2, as `hasim train "
-        "--framework 3d --out DIR` writes them), each level not there the shipped one",
+        "--framework 3d --out DIR` writes them), each level not there the shipped one "
+        "(default: the shipped networks)",
     )
     v.add_argument("--seed", type=seed, default=0, help="seed of the encounters and the pilots")
     v.add_argument(
