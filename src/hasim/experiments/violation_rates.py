@@ -114,12 +114,11 @@ class EncounterEnd:
         traffic.active[over] = False
 
 
-def default_pilots(policy_dir: str | None = None) -> dict[int, Pilot]:
-    """Level 0 and the level-1/2 networks: ``policy_dir``'s (``3d_level{k}``), else the
-    shipped ones."""
+def default_pilots() -> dict[int, Pilot]:
+    """Level 0 and the shipped level-1/2 networks."""
     from ..pilots.resolve import resolve_pilots
 
-    return resolve_pilots("3d", (0, 1, 2), policy_dir=policy_dir).pilots
+    return resolve_pilots("3d", (0, 1, 2)).pilots
 
 
 def run_violation_rates(

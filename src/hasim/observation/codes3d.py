@@ -28,7 +28,7 @@ N_CODES = math.prod(RADICES)
 
 def n_codes(n_obs: int = N_OBS) -> int:
     """Number of distinct observations of ``n_obs`` (11 or 12) numbers."""
-    return N_CODES * (3 if _offset_digit(n_obs) else 1)
+    return math.prod(_radices(n_obs))
 
 
 def _offset_digit(n_obs: int) -> bool:
@@ -37,9 +37,14 @@ def _offset_digit(n_obs: int) -> bool:
     return n_obs > N_OBS
 
 
+def _radices(n_obs: int) -> tuple[int, ...]:
+    """The code's digits for observations of ``n_obs`` numbers (the offset's class last)."""
+    return (*RADICES, 3) if _offset_digit(n_obs) else RADICES
+
+
 def code_observations(n_obs: int = N_OBS) -> np.ndarray:
     """(n_codes, n_obs): the observation numbers of every code, in code order."""
-    radices = RADICES + ((3,) if _offset_digit(n_obs) else ())
+    radices = _radices(n_obs)
     digits = np.indices(radices).reshape(len(radices), -1)  # row-major: the code order
     rows = np.empty((n_codes(n_obs), n_obs))
     for k, values in enumerate((SIGNS, SIGNS, (0.0, 1.0), SIGNS, SIGNS)):
@@ -67,7 +72,7 @@ def observation_code(obs: np.ndarray) -> np.ndarray:
     :func:`code_observations`)."""
     obs = np.asarray(obs, dtype=float)
     n_obs = obs.shape[-1] if obs.ndim >= 2 else (N_OBS + 1 if obs.size == N_OBS + 1 else N_OBS)
-    offset = _offset_digit(n_obs)
+    radices = _radices(n_obs)
     obs = obs.reshape(-1, n_obs)
     prev = np.argmax((obs[:, None, 7:11] == ACTION_CODES[None]).all(axis=2), axis=1)
     digits = [
@@ -80,10 +85,8 @@ def observation_code(obs: np.ndarray) -> np.ndarray:
         2 * obs[:, 6] + 2,
         prev,
     ]
-    radices = RADICES
-    if offset:
+    if n_obs > N_OBS:
         digits.append(obs[:, N_OBS] + 1)
-        radices = (*RADICES, 3)
     code = np.zeros(len(obs), dtype=np.int64)
     for d, radix in zip(digits, radices, strict=True):
         code = code * radix + d.astype(np.int64)

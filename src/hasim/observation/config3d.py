@@ -132,6 +132,9 @@ class Observation3DConfig:
         key = tuple(getattr(self, f.name) for f in dataclasses.fields(self))
         object.__setattr__(self, "_key", key)
         object.__setattr__(self, "_hash", hash(key))
+        object.__setattr__(self, "_detection", (self.horizon, self.window, self.vertical_band,
+                                                self.fov_h, self.fov_v,
+                                                self.require_within_horizon))  # fmt: skip
 
     def __eq__(self, other: object) -> bool:
         if self is other:
@@ -148,8 +151,7 @@ class Observation3DConfig:
         """The fields that decide whom an aircraft detects (its intruder), as one hashable key:
         observation spaces with equal keys see the same intruders, however they code them
         (the pilots' sightings are shared by it, :class:`hasim.observation.fused3d.Sighting`)."""
-        return (self.horizon, self.window, self.vertical_band, self.fov_h, self.fov_v,
-                self.require_within_horizon)  # fmt: skip
+        return self._detection  # (built once: every decision tick looks its sighting up)
 
     @property
     def n_obs(self) -> int:

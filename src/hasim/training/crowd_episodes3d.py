@@ -21,18 +21,16 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..actions import HOLD
 from ..learning.mlp import MLP
-from ..observation.observe3d import ACTION_CODES, encode_3d
+from ..observation.observe3d import encode_3d
 from ..observation.observe3d_compiled import features_3d_compiled
 from ..observation.proximity import resume_conflicts
 from ..pilots.nfq import NFQPilot
-from ..pilots.nfq_table import clear_sky_actions
 from ..pilots.reward3d import reward_3d
 from ..scenarios.config import airspace_scenario
 from ..step import SimState, decision_step
 from ..traffic import UAS_LEVEL
-from .episodes3d import Batch
+from .episodes3d import Batch, rule_next_action, trainee_actions
 
 if TYPE_CHECKING:
     from .config3d import Train3DConfig
@@ -78,11 +76,8 @@ def run_crowd_episode(
             s = encode_3d(f, obs)
             blocked = resume_conflicts(tr, mask, params, obs.horizon, obs.vertical_band,
                                        obs.resume_lookahead)  # fmt: skip
-            greedy = np.argmax(q.q_values(s, ACTION_CODES), axis=1)
-            u, rand_a = rng.random(n), rng.integers(0, len(ACTION_CODES), n)
-            clear, rule = clear_sky_actions(s, config.when_clear, blocked)
-            a = np.where(clear, HOLD, np.where(u < epsilon, rand_a, greedy)).astype(np.int8)
-            commands.append((mask, np.where(clear, rule, a).astype(np.int8)))
+            a, flown = trainee_actions(config, q, s, blocked, epsilon, rng)
+            commands.append((mask, flown))
         others = tr.active & (tr.level == k - 1) & ~trainee
         if opponent is not None and others.any():
             commands.append((others, opponent.decide(tr, params, others, rng)))
@@ -93,13 +88,12 @@ def run_crowd_episode(
         s2 = encode_3d(f2, obs)
         blocked2 = resume_conflicts(tr, mask, params, obs.horizon, obs.vertical_band,
                                     obs.resume_lookahead)  # fmt: skip
-        clear2, _ = clear_sky_actions(s2, config.when_clear, blocked2)
         r = reward_3d(ms.near_col[mask], ms.near_sep[mask], f, f2, config.reward)
         collided = ms.near_col[mask] > 0
         lost |= bool((ms.near_sep[mask] > 0).any())
         hit |= bool(collided.any())
         terminal = collided | ~tr.active[mask]  # arrived or left: no next decision
-        nxt = np.where(clear2, HOLD, -1)
+        nxt = rule_next_action(config, s2, blocked2)
         for key, v in zip(out, (s, a, r, s2, terminal, nxt), strict=True):
             out[key].append(v)
         total += float(r.sum())

@@ -197,6 +197,34 @@ def with_follow_on(enc: Encounters3D, follow: FollowOn, config: Train3DConfig) -
     return out
 
 
+def trainee_actions(
+    config: Train3DConfig,
+    q: MLP,
+    s: np.ndarray,
+    blocked: np.ndarray,
+    epsilon: float,
+    rng: np.random.Generator,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(stored, flown) actions of trainees observing ``s``: epsilon-greedy in ``q`` (one
+    uniform draw and one random action per trainee, in that order). Where nothing is in view
+    the clear-sky rule flies (RESUME, or PARALLEL while the way back is ``blocked``); the
+    network's vocabulary has neither code, so the step is stored as HOLD ("follow the plan",
+    as prev_action shows)."""
+    n = len(s)
+    greedy = np.argmax(q.q_values(s, ACTION_CODES), axis=1)
+    u, rand_a = rng.random(n), rng.integers(0, len(ACTION_CODES), n)
+    clear, rule = clear_sky_actions(s, config.when_clear, blocked)
+    a = np.where(clear, HOLD, np.where(u < epsilon, rand_a, greedy)).astype(np.int8)
+    return a, np.where(clear, rule, a).astype(np.int8)
+
+
+def rule_next_action(config: Train3DConfig, s2: np.ndarray, blocked2: np.ndarray) -> np.ndarray:
+    """The stored action in s' (NFQ's ``next_action``): where the rule will fly s', its target
+    bootstraps on the rule's step (stored as HOLD); -1 where the network decides."""
+    clear2, _ = clear_sky_actions(s2, config.when_clear, blocked2)
+    return np.where(clear2, HOLD, -1)
+
+
 def run_episodes(
     config: Train3DConfig,
     q: MLP,
@@ -243,14 +271,8 @@ def run_episodes(
         s = encode_3d(f, obs)
         blocked = resume_conflicts(tr, m0, params, horizon[rows], obs.vertical_band,
                                    obs.resume_lookahead)  # fmt: skip
-        greedy = np.argmax(q.q_values(s, ACTION_CODES), axis=1)
-        u, rand_a = rng.random(len(rows)), rng.integers(0, len(ACTION_CODES), len(rows))
-        # nothing in view: the clear-sky rule flies (RESUME, or PARALLEL while the way back is
-        # blocked); the network's vocabulary has neither code, so the step is stored as HOLD
-        # ("follow the plan", as prev_action shows)
-        clear, rule = clear_sky_actions(s, config.when_clear, blocked)
-        a = np.where(clear, HOLD, np.where(u < epsilon, rand_a, greedy)).astype(np.int8)
-        commands = [(m0, np.where(clear, rule, a).astype(np.int8))]
+        a, flown = trainee_actions(config, q, s, blocked, epsilon, rng)
+        commands = [(m0, flown)]
         if opponent is not None:  # the level-(k-1) intruder (level-0 simply holds)
             m1 = np.zeros((E, N), dtype=bool)
             m1[rows, 1] = True
@@ -262,7 +284,6 @@ def run_episodes(
         s2 = encode_3d(f2, obs)
         blocked2 = resume_conflicts(tr, m0, params, horizon[rows], obs.vertical_band,
                                     obs.resume_lookahead)  # fmt: skip
-        clear2, _ = clear_sky_actions(s2, config.when_clear, blocked2)
         r = reward_3d(ms.near_col[rows, 0], ms.near_sep[rows, 0], f, f2, rew)
         collided = ms.near_col[rows, 0] > 0
         lost[rows] |= ms.near_sep[rows, 0] > 0
@@ -270,8 +291,7 @@ def run_episodes(
         on_track = (f2.track_h <= rew.track_tol_h) & (f2.track_v <= rew.track_tol_v)
         over = encounter_over(tr, horizon, of=0)[rows] & on_track
         terminal = collided | over
-        # where the rule will fly s', its target bootstraps on the rule's step (stored as HOLD)
-        nxt = np.where(clear2, HOLD, -1)
+        nxt = rule_next_action(config, s2, blocked2)
         for key, v in zip(out, (s, a, r, s2, terminal, nxt), strict=True):
             out[key].append(v)
         ep_reward[rows] += r
