@@ -114,8 +114,7 @@ def register(sub) -> None:
         help="3D: which evaluated network is written (default validation_reward: the best "
         "single-encounter validation reward; crowd_*: flown in the 3D airspaces of scenario "
         "seeds 5-8 at each evaluation; crowd_safe_back_share: the best return there among "
-        "the networks no less safe there than the validation's best; see README 'Model "
-        "choices')",
+        "the networks no less safe there than the validation's best; see docs/training-3d.md)",
     )
     p.add_argument(
         "--follow-on",
@@ -124,7 +123,7 @@ def register(sub) -> None:
         metavar="P",
         help="3D: share of training episodes with a second level-(k-1) intruder that meets the "
         "trainee 15-120 s after the first encounter, while it is still off its trajectory "
-        "(default 0: single encounters, as the thesis; see README 'Model choices')",
+        "(default 0: single encounters, as the thesis; see docs/training-3d.md)",
     )
     p.add_argument(
         "--phi-v-reference",
@@ -140,7 +139,7 @@ def register(sub) -> None:
         metavar="FT",
         help="3D: a 12th observation number, whether the aircraft is more than FT above (+1) "
         "or below (-1) its ideal trajectory's altitude (default: none, the thesis's 11 numbers; "
-        "see README 'Model choices')",
+        "see docs/training-3d.md)",
     )
     p.add_argument(
         "--path-growth",

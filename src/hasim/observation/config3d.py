@@ -89,8 +89,9 @@ class Observation3DConfig:
     """None (default): the thesis's 11 observation numbers. A distance [m]: a 12th number, how
     far the aircraft is from its ideal trajectory's altitude abeam
     (:func:`track_offsets`): +1 more than this above, -1 more than this below, 0 within.
-    beta_V's sign alone cannot tell 200 ft below from 10,000 ft below (README, "Model
-    choices"); networks read the observation they were trained with (their metadata)."""
+    beta_V's sign alone cannot tell 200 ft below from 10,000 ft below
+    (``docs/training-3d.md``); networks read the observation they were trained with (their
+    metadata)."""
 
     def __post_init__(self) -> None:
         if self.ideal_reference not in IDEAL_REFERENCES:

@@ -50,7 +50,7 @@ class Reward3DConfig:
     path_growth_v: float = 0.0
     """m; 0 (default): the vertical flag of P is 1/2, however far off. > 0: it is 1/2 x
     (1 + vertical distance / path_growth_v), so straying further costs more (not the thesis's
-    reading; README "Model choices")."""
+    reading; ``docs/training-3d.md``)."""
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):

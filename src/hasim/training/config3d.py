@@ -89,7 +89,7 @@ class Train3DConfig:
     ``"crowd_safe_back_share"`` the best back share among the networks with no more
     separation violations there than the network of the best validation reward (so the
     return is not bought with safety; every evaluated network is kept until the end).
-    Measured on 2026-12-23 (README, "Model choices"): the crowd reward picked a worse return;
+    Measured on 2026-12-23 (``docs/training-3d.md``): the crowd reward picked a worse return;
     the back share a better return on the reported airspaces but about twice the
     violations; the safe back share (two runs, both levels) pairs no better than the
     default's."""

@@ -3,7 +3,7 @@ crowded airspace.
 
 Training episodes hold one intruder (:mod:`hasim.training.episodes3d`); the pilots fly among
 ~190 aircraft. NFQ's policies change from one fit to the next, and networks of equal reward in
-single encounters differ widely in crowds (README, "Model choices": the share of aircraft back
+single encounters differ widely in crowds (``docs/training-3d.md``: the share of aircraft back
 on their level after 40 minutes ranges 0.69-0.95 across training runs, and 0.80-0.98 across
 the fits of one run). So the trainer can select the network it writes by one of these scores
 (``Train3DConfig.select_by``).
@@ -19,7 +19,7 @@ left their level by more than 500 ft and are back within 1,000 ft of it at the e
 (:func:`hasim.validation.invariants.flight_invariants`, the acceptance test's measure), which
 :func:`crowd_flights` gives per airspace with the separation violations. The seeds should not
 be those the results are reported on (the README's Swiss runs use 1-4).
-Measured on 2026-12-23 (README, "Model choices"): selecting by the crowd reward picked a worse
+Measured on 2026-12-23 (``docs/training-3d.md``): selecting by the crowd reward picked a worse
 return (the reward is dominated by its separation term); by the back share of seeds 5-8, a
 better return on seeds 1-4 than the shipped networks' but about twice their violations; by
 the back share among the networks no less safe there (:mod:`hasim.training.selection3d`),

@@ -4,7 +4,7 @@ trajectory, as the pilots do where they fly.
 The single-encounter episodes (:mod:`hasim.training.episodes3d`) end once the trainee is
 past its intruder and back on its trajectory; the return itself is flown by the clear-sky rule
 with nothing in view. In a crowd there is nearly always traffic in view, and the networks'
-vertical escapes go on (README, "Model choices"). A crowd episode flies the 3D airspace of
+vertical escapes go on (``docs/training-3d.md``). A crowd episode flies the 3D airspace of
 ``hasim scenario build --framework 3d --seed S`` (real Swiss traffic, SAA1) for
 ``Train3DConfig.crowd_episode_minutes``; a share ``crowd_trainee_share`` of its manned
 aircraft are trainees (epsilon-greedy in the network being trained, the clear-sky rule where
