@@ -46,6 +46,13 @@ def test_trainee_share_and_exploration(q):
     seen = intruder_in_view(few.s)
     counts = np.bincount(few.a[seen], minlength=5)
     assert (counts > 0.1 * seen.sum()).all()  # epsilon 1: every action, about equally
+    # the episode's statistics are its trainees' rewards: a loss of separation costs
+    # w_separation (>= 10) per step, a collision w_collision; A and P together at most 2
+    w = ten.reward
+    lost, hit = (few.r <= -w.w_separation).any(), (few.r <= -w.w_collision).any()
+    assert lost  # random actions in a crowd lose separation somewhere
+    assert few.violation.tolist() == [lost] and few.collision.tolist() == [hit]
+    assert few.episode_reward[0] == pytest.approx(few.r.sum(), rel=1e-12)
 
 
 def test_the_airspaces_in_turn_and_the_config_checks():
