@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 from hasim.actions import HOLD
-from hasim.observation.observe3d import ACTION_CODES, intruder_in_view
+from hasim.observation.observe3d import ACTION_CODES, encode_3d, intruder_in_view
 from hasim.pilots.nfq import NFQPilot
+from hasim.training import crowd_episodes3d
 from hasim.training.config3d import Train3DConfig
 from hasim.training.crowd_episodes3d import crowd_seed, run_crowd_episode
 
@@ -69,3 +70,27 @@ def test_level_two_trainees_meet_the_opponent(q):
     b = run_crowd_episode(CFG, q, 0.0, None, np.random.default_rng(0), 9)
     assert len(a.a) == len(b.a)  # the same trainees, now among level-1 traffic
     assert not np.array_equal(a.s, b.s)
+
+
+def test_rewards_price_each_step_from_its_start_to_its_end(q, monkeypatch):
+    """Every decision period of the episode is flown (minutes x 60 / 5 s), and each reward
+    compares the trainees' features at the step's start (what s encodes) with those at its
+    end (s2): A and P are about the change over the step."""
+    steps, pairs = [], []
+    real_step, real_reward = crowd_episodes3d.decision_step, crowd_episodes3d.reward_3d
+
+    def counted(state, params, commands):
+        steps.append(float(state.traffic.t))
+        return real_step(state, params, commands)
+
+    def spy(near_col, near_sep, before, after, config):
+        pairs.append((encode_3d(before, CFG.observation), encode_3d(after, CFG.observation)))
+        return real_reward(near_col, near_sep, before, after, config)
+
+    monkeypatch.setattr(crowd_episodes3d, "decision_step", counted)
+    monkeypatch.setattr(crowd_episodes3d, "reward_3d", spy)
+    b = run_crowd_episode(CFG, q, 0.0, None, np.random.default_rng(0), 9)
+    assert len(steps) == round(CFG.crowd_episode_minutes * 60 / 5.0)  # 36 decisions
+    assert np.array_equal(np.diff(steps), np.full(len(steps) - 1, 5.0))
+    assert np.array_equal(np.concatenate([s for s, _ in pairs]), b.s)
+    assert np.array_equal(np.concatenate([s2 for _, s2 in pairs]), b.s2)
