@@ -408,3 +408,51 @@ def test_a_hold_pilot_whose_way_back_is_blocked_asks_its_network_in_the_compiled
            for p, m in ((hold, m0), (other, m1))]  # fmt: skip
     assert np.array_equal(got[0], ref[0]) and np.array_equal(got[1], ref[1])
     assert got[0][0] == LEFT != HOLD  # the branch is taken: the network's own action
+
+
+def test_a_sign_suspect_row_of_the_compiled_pass_takes_its_action_from_the_reference(
+    monkeypatch,
+):
+    # beta_H exactly at the sign dead band (on its track, heading 0.5 deg off it): the kernel
+    # flags the row "sign" suspect (no field-of-view edge anywhere), and the numpy reference
+    # -- monkeypatched to "nobody in view" -- recomputes it: the rule's RESUME replaces the
+    # network's answer to the head-on intruder, in the grouped pass as in codes_and_blocked
+    import dataclasses
+
+    from hasim.observation import fused3d
+    from hasim.traffic import make_traffic
+
+    cfg = BASE
+    db = cfg.sign_deadband
+    pos = np.array([[[0.0, 0.0, 6000.0], [0.0, 0.5 * cfg.horizon, 6000.0]]])
+    psi = np.array([[db, np.pi]])
+    tr = make_traffic(pos, np.full((1, 2), 200.0), psi,
+                      dest=np.array([[[0.0, 3e5, 6000.0], [0.0, -3e5, 6000.0]]]))  # fmt: skip
+    tr.origin[0, 0] = [0.0, -1e5, 6000.0]
+    tr.origin[0, 1] = [0.0, 1e5, 6000.0]
+    kernel_rows = fused3d._codes_blocked_kernel(
+        np.ones(tr.shape, dtype=bool), tr.pos, tr.vel, tr.psi, tr.theta, tr.active, tr.origin,
+        tr.dest, tr.prev_action, tr.envelope, np.empty(0), fused3d.kernel_config_3d(cfg),
+        fused3d.resume_test(P, cfg.vertical_band, cfg.resume_lookahead), np.ones(2, bool),
+    )  # fmt: skip
+    ints, flags = kernel_rows[0], kernel_rows[1]
+    assert ints[0, 2] == 1 and flags[0, 2] and not flags[:, 1].any()  # sign suspect only
+    real = fused3d.features_3d
+
+    def marked(traffic, params, m, config, horizon=None):
+        f = real(traffic, params, m, config, horizon)
+        return dataclasses.replace(f, status=np.zeros_like(f.status),
+                                   intruder=np.full_like(f.intruder, -1))  # fmt: skip
+
+    monkeypatch.setattr(fused3d, "features_3d", marked)
+    one, two = (NFQPilot(NFQPilot.shipped(k).mlp, cfg, None, k, "return") for k in (1, 2))
+    m1, m2 = np.array([[True, False]]), np.array([[False, True]])
+    got = one.decide_together([(one, m1), (two, m2)], tr, P, np.random.default_rng(0))
+    codes, blocked, _ = CompiledObservation3D(cfg).codes_and_blocked(tr, P, m1 | m2,
+                                                                     np.ones(2, dtype=bool))  # fmt: skip
+    ref = [one.table.actions(codes[:1], None, blocked[:1]),
+           two.table.actions(codes[1:], None, blocked[1:])]  # fmt: skip
+    assert all(np.array_equal(g, r) for g, r in zip(got, ref, strict=True))
+    monkeypatch.setattr(fused3d, "features_3d", real)
+    plain = one.decide_together([(one, m1), (two, m2)], tr, P, np.random.default_rng(0))
+    assert not np.array_equal(got[0], plain[0])  # the reference's answer mattered
