@@ -103,6 +103,20 @@ def test_the_way_back_climbs_no_faster_than_the_envelope_allows():
     assert blocked(tr, params=EngineParams(flight_envelope=False))
 
 
+def test_without_the_envelope_the_way_back_climbs_at_the_pitch_limit_not_at_the_aim_angle():
+    # 10,000 ft below the planned altitude, on track: the aim point 2 nm ahead is 39 deg up,
+    # but the resume course pitches at most 10 deg (the pitch command limit): 450 kt x
+    # tan(10 deg) = 40.8 m/s. Another aircraft flies along 9,000 ft above: the band (1,000 ft)
+    # is reached after (9,000 - 1,000) ft / 40.8 m/s = 60 s at 10 deg, after ~12 s at 39 deg
+    unlimited = EngineParams(flight_envelope=False)
+    a = (0.0, 0.0, ALT - 10_000 * FT)
+    tr = pair((0.0, 2_000.0, ALT - 1_000 * FT), 0.0, a_pos=a)
+    reach = (9_000 - 1_000) * FT / (V * np.tan(np.radians(10.0)))
+    assert 59.0 < reach < 61.0  # the premise
+    assert not blocked(tr, lookahead=reach - 2.0, params=unlimited)
+    assert blocked(tr, lookahead=reach + 2.0, params=unlimited)
+
+
 def test_the_way_back_descends_at_the_descent_rate_not_the_climb_rate():
     # 4,000 ft above the planned FL350 at FL390, where an A320 climbs ~600 ft/min but descends
     # ~2,600: the resume course descends; another aircraft flies along 1,970 ft below, so the
