@@ -448,8 +448,8 @@ def test_a_sign_suspect_row_of_the_compiled_pass_takes_its_action_from_the_refer
     one, two = (NFQPilot(NFQPilot.shipped(k).mlp, cfg, None, k, "return") for k in (1, 2))
     m1, m2 = np.array([[True, False]]), np.array([[False, True]])
     got = one.decide_together([(one, m1), (two, m2)], tr, P, np.random.default_rng(0))
-    codes, blocked, _ = CompiledObservation3D(cfg).codes_and_blocked(tr, P, m1 | m2,
-                                                                     np.ones(2, dtype=bool))  # fmt: skip
+    compiled = CompiledObservation3D(cfg)
+    codes, blocked, _ = compiled.codes_and_blocked(tr, P, m1 | m2, np.ones(2, dtype=bool))
     ref = [one.table.actions(codes[:1], None, blocked[:1]),
            two.table.actions(codes[1:], None, blocked[1:])]  # fmt: skip
     assert all(np.array_equal(g, r) for g, r in zip(got, ref, strict=True))
