@@ -38,6 +38,7 @@ CONFIGS = [
     BASE.replace(require_within_horizon=False, fov_h=90 * DEG),
     BASE.replace(horizon=5 * NM, vertical_band=500 * FT, resume_lookahead=120.0, fov_h=45 * DEG),
     BASE.replace(phi_v_reference="horizontal", fov_h=90 * DEG),
+    BASE.replace(clear_when_opening=True, fov_h=90 * DEG),
 ]
 
 

@@ -379,3 +379,31 @@ def test_observation_configs_differing_in_any_one_field_are_unequal(name) -> Non
     assert c is not b and c == b and hash(c) == hash(b)
     assert {b: 1, c: 2} == {b: 2}
     assert a != (a.horizon,) and a != a.to_dict()
+
+
+@pytest.mark.parametrize("compiled", [False, True])
+def test_clear_when_opening_drops_intruders_past_their_closest_approach(compiled):
+    # two intruders inside the horizon at the same altitude, 3 nm ahead and 3 nm behind,
+    # both flying north at 150 m/s while the own aircraft flies north at 250 m/s: the one
+    # ahead is being caught up (closing), the one behind is falling back (opening). A third,
+    # 3 nm to the east on a parallel track at the own speed: range constant (not opening).
+    from hasim.observation.observe3d_compiled import features_3d_compiled
+
+    base = Observation3DConfig()
+    d = 3 * NM
+    pos = np.array([[[0.0, 0.0, 6000.0], [0.0, d, 6000.0], [0.0, -d, 6000.0]]])
+    tr = make_traffic(pos, np.array([[250.0, 150.0, 150.0]]), np.zeros((1, 3)))
+    side = make_traffic(np.array([[[0.0, 0.0, 6000.0], [d, 0.0, 6000.0]]]),
+                        np.array([[250.0, 250.0]]), np.zeros((1, 2)))  # fmt: skip
+    observe = features_3d_compiled if compiled else features_3d
+    for cfg in (base, base.replace(clear_when_opening=True)):
+        f = observe(tr, P, np.array([[True, False, True]]), cfg)
+        # the own aircraft sees the one ahead either way (closing). The one behind has two
+        # inside its horizon: the own aircraft 3 nm ahead, drawing away (opening), and the
+        # other 6 nm ahead at its own speed (constant range): the nearer under the thesis's
+        # reading, the other once the opening one no longer counts
+        assert f.intruder.tolist() == [1, 1 if cfg.clear_when_opening else 0]
+        g = observe(side, P, np.array([[True, False]]), cfg)
+        assert g.intruder.tolist() == [1]  # a constant range is not opening
+    # the option is part of the detection key (dynamic level-k shares sightings by it)
+    assert base.detection != base.replace(clear_when_opening=True).detection

@@ -38,6 +38,8 @@ CONFIGS = {
     "phi_v_horizontal": BASE.replace(phi_v_reference="horizontal", fov_v=math.pi / 2),
     # the states' origins are displaced ~300 m vertically: both classes and "within" occur
     "altitude_offset": BASE.replace(altitude_offset_threshold=100.0),
+    "clear_when_opening": BASE.replace(clear_when_opening=True),
+    "opening_before_entry": BASE.replace(clear_when_opening=True, require_within_horizon=False),
 }
 
 FIELDS = [f.name for f in dataclasses.fields(Features3D)]

@@ -129,3 +129,30 @@ def test_the_policy_dir_networks_fly_and_are_named(tmp_path, capsys):
     capsys.readouterr()
     assert main([*args, "--policy-dir", str(tmp_path / "missing")]) == 2
     assert "--policy-dir" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("opening", [False, True])
+def test_clear_when_opening_reaches_the_learned_pilots_and_dynamic_level_k(opening, monkeypatch):
+    from hasim.experiments import violation_rates as vr
+    from hasim.pilots.dynamic import DynamicLevelK
+    from hasim.pilots.nfq import NFQPilot
+
+    flown = []
+    real = vr.run_episode
+
+    def spy(tr, params, *, pilots, hooks, **kw):
+        flown.append((pilots, hooks))
+        return real(tr, params, pilots=pilots, hooks=hooks, **kw)
+
+    monkeypatch.setattr(vr, "run_episode", spy)
+    cfg = ViolationRatesConfig(n=4, horizons_nm=(7.5,), pairings=("L1-L0", "dyn-L1-L1"),
+                               classify=False, clear_when_opening=opening)  # fmt: skip
+    run_violation_rates(cfg)
+    assert len(flown) == 2
+    learned = [p for pilots, _ in flown for p in pilots.values() if isinstance(p, NFQPilot)]
+    dynamic = [h for _, hooks in flown for h in hooks if isinstance(h, DynamicLevelK)]
+    assert len(learned) == 4 and len(dynamic) == 1  # levels 1 and 2 per pairing; one hook
+    for x in (*learned, *dynamic):
+        assert x.obs_config.clear_when_opening is opening
+        assert x.obs_config.horizon == pytest.approx(7.5 * 1852.0)
+    assert dynamic[0].obs_config.detection == learned[2].obs_config.detection  # shared sightings

@@ -69,6 +69,13 @@ def register(sub) -> None:
         "anywhere in the airspace)",
     )
     v.add_argument(
+        "--clear-when-opening",
+        action="store_true",
+        help="the learned pilots (and dynamic level-k) no longer detect an intruder whose "
+        "horizontal range opens, past its closest approach (default: off, the thesis's "
+        "reading: in view while inside the horizon)",
+    )
+    v.add_argument(
         "--no-envelope",
         action="store_true",
         help="fly the thesis's unlimited dynamics (pitch +-10 deg at any altitude and speed; "
@@ -138,6 +145,7 @@ def run_violation_rates(args) -> int:
         vertical_rate_limit_fpm=args.vertical_rate_limit,
         altitude_band_ft=args.altitude_band,
         flight_envelope=not args.no_envelope,
+        clear_when_opening=args.clear_when_opening,
     )
     cfg = replace(
         cfg,

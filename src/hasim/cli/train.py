@@ -133,6 +133,14 @@ def register(sub) -> None:
         "the own flight path (default, as the shipped networks) or the horizontal plane",
     )
     p.add_argument(
+        "--clear-when-opening",
+        action="store_const",
+        const=True,
+        default=None,
+        help="3D: an intruder whose horizontal range opens (past its closest approach) is no "
+        "longer detected (default: off, the thesis's reading; see docs/training-3d.md)",
+    )
+    p.add_argument(
         "--altitude-offset-class",
         type=positive_float,
         default=None,
@@ -268,7 +276,8 @@ def _run_2d(args) -> int:
         raise UsageError("--select-by is 3D only (the 2D trainer writes its last policy)")
     if getattr(args, "follow_on", None) is not None:
         raise UsageError("--follow-on is 3D only")
-    for name in ("phi_v_reference", "altitude_offset_class", "path_growth", "crowd_airspaces"):
+    for name in ("phi_v_reference", "altitude_offset_class", "path_growth", "crowd_airspaces",
+                 "clear_when_opening"):  # fmt: skip
         if getattr(args, name, None) is not None:
             raise UsageError(f"--{name.replace('_', '-')} is 3D only")
     if args.crowded_episodes is not None:

@@ -43,6 +43,7 @@ from ..io.safe_write import save_figure, write_atomic, write_parquet, write_text
 from ..observation.observe3d import DISTANCE_HORIZONS_NM, Observation3DConfig
 from ..pilots.base import Pilot
 from ..pilots.dynamic import DynamicLevelK, DynamicLevelKConfig
+from ..pilots.nfq import NFQPilot
 from ..scenarios.difficult3d import difficult_to_resolve
 from ..scenarios.random3d import (
     Encounters3D,
@@ -84,6 +85,7 @@ class ViolationRatesConfig:
     vertical_rate_limit_fpm: float | None = None  # cap on the climb/descent rates (None: envelope)
     altitude_band_ft: float | None = None  # band about each trajectory's altitude (None: none)
     flight_envelope: bool = True  # False: the thesis's unlimited dynamics
+    clear_when_opening: bool = False  # learned pilots clear of an intruder once its range opens
     encounters: Random3DConfig = field(default_factory=Random3DConfig)
     dynamic: DynamicLevelKConfig = field(default_factory=DynamicLevelKConfig)
 
@@ -232,12 +234,20 @@ def _fly(enc: Encounters3D, hi: int, pi: int, name: str, pilots: dict[int, Pilot
     tr.level[:, 0], tr.level[:, 1] = k0, k1
     hooks: list = []
     dyn_hook = None
+    opening = config.clear_when_opening
     if dyn:
-        dyn_hook = DynamicLevelK(Observation3DConfig().replace(horizon=h), config.dynamic)
+        seen = Observation3DConfig().replace(horizon=h, clear_when_opening=opening)
+        dyn_hook = DynamicLevelK(seen, config.dynamic)
         hooks.append(dyn_hook)
     hooks.append(EncounterEnd(max(h, enc.params.standard.sep_h)))
     rng = np.random.default_rng(np.random.SeedSequence(config.seed, spawn_key=(1, hi, pi)))
     lv_pilots = {k: p.with_horizon(h) for k, p in pilots.items()}
+    if opening:  # (the learned pilots observe; level-0 flies straight)
+        lv_pilots = {
+            k: p.with_observation(p.obs_config.replace(clear_when_opening=True))
+            if isinstance(p, NFQPilot) else p
+            for k, p in lv_pilots.items()
+        }  # fmt: skip
     t_max = float(min(config.t_max, np.ceil(enc.t_end.max()) + 120.0))
     t0 = time.perf_counter()
     res = run_episode(tr, enc.params, t_max=t_max, pilots=lv_pilots, rng=rng, hooks=hooks)

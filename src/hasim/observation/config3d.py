@@ -63,6 +63,13 @@ class Observation3DConfig:
     predicted within the vertical band inside the window. False: also detect intruders still
     outside D_h that are predicted to enter the D_h cylinder within the window (the reading
     before 2026-12: it sees them ``window`` s earlier)."""
+    clear_when_opening: bool = False
+    """False (default, the thesis's reading): an intruder inside the horizon stays in view
+    while it qualifies, closing or not. True: one whose horizontal range is opening (past
+    its closest approach: relative position . relative velocity > 0 horizontally) is not
+    detected, so the pilot is clear of that conflict once the range opens, as TCAS II
+    announces "clear of conflict" once the range diverges (not the thesis's reading; the
+    clear-sky rule then flies the way back; measured in ``docs/training-3d.md``)."""
     ideal_reference: str = "aim_point"
     """What beta measures the orientation against: ``"aim_point"`` (default) the direction to
     the point ``aim_distance`` ahead on the ideal trajectory (the straight segment origin ->
@@ -135,7 +142,8 @@ class Observation3DConfig:
         object.__setattr__(self, "_hash", hash(key))
         object.__setattr__(self, "_detection", (self.horizon, self.window, self.vertical_band,
                                                 self.fov_h, self.fov_v,
-                                                self.require_within_horizon))  # fmt: skip
+                                                self.require_within_horizon,
+                                                self.clear_when_opening))  # fmt: skip
 
     def __eq__(self, other: object) -> bool:
         if self is other:

@@ -215,6 +215,8 @@ def features_3d(
     )
     # (a hair of tolerance: scenarios place the entry exactly `window` s ahead)
     ok = other & in_fov & (t_in <= config.window * (1.0 + 1e-9) + 1e-9)
+    if config.clear_when_opening:  # past its closest approach: clear of that conflict
+        ok &= rx * w[..., 0] + ry * w[..., 1] <= 0.0
     if config.require_within_horizon:  # inclusive: encounters start exactly at the entry
         ok &= np.sqrt(rh * rh + rz * rz) <= D[:, None] * (1.0 + 1e-9)
     t_ok = np.where(ok, t_in, np.inf)

@@ -96,13 +96,17 @@ class NFQPilot(Pilot):
 
     def with_horizon(self, horizon: float) -> NFQPilot:
         """The same pilot with distance horizon ``horizon`` [m] (sharing its table)."""
-        p = NFQPilot(
-            self.mlp,
-            self.obs_config.replace(horizon=horizon),
-            self.temperature,
-            self.level,
-            self.when_clear,
-        )
+        return self.with_observation(self.obs_config.replace(horizon=horizon))
+
+    def with_observation(self, config: Observation3DConfig) -> NFQPilot:
+        """The same network observing through ``config`` (sharing its table: the observation
+        must code the same numbers, ``config.n_obs``), e.g. with another detection rule."""
+        if config.n_obs != self.obs_config.n_obs:
+            raise ValueError(
+                f"NFQPilot.with_observation: the network reads {self.obs_config.n_obs} "
+                f"observation numbers; the config codes {config.n_obs}"
+            )
+        p = NFQPilot(self.mlp, config, self.temperature, self.level, self.when_clear)
         p._table = self._table
         return p
 

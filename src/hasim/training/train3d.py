@@ -405,6 +405,8 @@ def run_cli(args) -> int:
     phi_v = getattr(args, "phi_v_reference", None)
     if phi_v is not None:
         cfg = replace(cfg, observation=cfg.observation.replace(phi_v_reference=phi_v))
+    if getattr(args, "clear_when_opening", None):
+        cfg = replace(cfg, observation=cfg.observation.replace(clear_when_opening=True))
     offset_ft = getattr(args, "altitude_offset_class", None)
     if offset_ft is not None:
         cfg = replace(cfg, observation=cfg.observation.replace(
