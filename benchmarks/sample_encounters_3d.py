@@ -105,6 +105,8 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--out", default="results/samples3d")
     p.add_argument("--policy-dir", default=None, help="networks 3d_level1/2 (default: shipped)")
+    p.add_argument("--clear-when-opening", action="store_true",
+                   help="Observation3DConfig.clear_when_opening (learned pilots)")  # fmt: skip
     args = p.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -115,7 +117,11 @@ def main(argv=None) -> int:
     else:
         l1 = NFQPilot.shipped(1)
         l2 = NFQPilot.shipped(2)
-    pilots = {0: Level0Pilot(), 1: l1.with_horizon(10 * NM), 2: l2.with_horizon(10 * NM)}
+    l1, l2 = l1.with_horizon(10 * NM), l2.with_horizon(10 * NM)
+    if args.clear_when_opening:  # (dynamic level-k detects with level-1's observation)
+        l1, l2 = (p.with_observation(p.obs_config.replace(clear_when_opening=True))
+                  for p in (l1, l2))  # fmt: skip
+    pilots = {0: Level0Pilot(), 1: l1, 2: l2}
     import matplotlib
 
     matplotlib.use("Agg")
