@@ -57,6 +57,29 @@ def displaced(rng, B, N, cfg, spread=3.0):
     return tr
 
 
+def reference_sees_nobody(monkeypatch):
+    """Patch the numpy reference of the compiled pass to a recognisable answer, "nobody in
+    view"; returns the real one."""
+    import dataclasses
+
+    from hasim.observation import fused3d
+
+    real = fused3d.features_3d
+
+    def marked(traffic, params, m, config, horizon=None):
+        f = real(traffic, params, m, config, horizon)
+        return dataclasses.replace(f, status=np.zeros_like(f.status),
+                                   intruder=np.full_like(f.intruder, -1))  # fmt: skip
+
+    monkeypatch.setattr(fused3d, "features_3d", marked)
+    return real
+
+
+def return_pilots(cfg):
+    """The shipped level-1 and level-2 networks in ``cfg``, greedy, clear-sky rule "return"."""
+    return tuple(NFQPilot(NFQPilot.shipped(k).mlp, cfg, None, k, "return") for k in (1, 2))
+
+
 @pytest.mark.parametrize("k", range(len(CONFIGS)))
 def test_codes_and_blocked_equal_the_references_on_random_degenerate_states(k):
     cfg = CONFIGS[k]
@@ -350,7 +373,6 @@ def test_a_suspect_row_of_the_compiled_pass_takes_its_action_from_the_reference(
     # suspect and the numpy reference -- monkeypatched to a recognisable answer, "nobody in
     # view" -- recomputes their codes; their actions must follow those codes, as in the
     # un-grouped pass (codes_and_blocked, then each member's table)
-    import dataclasses
 
     from hasim.observation import fused3d
     from hasim.traffic import make_traffic
@@ -363,15 +385,8 @@ def test_a_suspect_row_of_the_compiled_pass_takes_its_action_from_the_reference(
     far = pos + 1e6 * np.stack([np.sin(psi), np.cos(psi), 0 * psi], axis=-1)
     tr = make_traffic(pos, np.full((1, 3), 200.0), psi, dest=far)
     tr.origin[..., 0] += 3_000.0  # off their tracks: the rule would RESUME
-    real = fused3d.features_3d
-
-    def marked(traffic, params, m, config, horizon=None):
-        f = real(traffic, params, m, config, horizon)
-        return dataclasses.replace(f, status=np.zeros_like(f.status),
-                                   intruder=np.full_like(f.intruder, -1))  # fmt: skip
-
-    monkeypatch.setattr(fused3d, "features_3d", marked)
-    one, two = (NFQPilot(NFQPilot.shipped(k).mlp, cfg, None, k, "return") for k in (1, 2))
+    real = reference_sees_nobody(monkeypatch)
+    one, two = return_pilots(cfg)
     m1, m2 = np.array([[True, False, True]]), np.array([[False, True, False]])
     got = one.decide_together([(one, m1), (two, m2)], tr, P, np.random.default_rng(0))
     union = m1 | m2
@@ -418,7 +433,6 @@ def test_a_sign_suspect_row_of_the_compiled_pass_takes_its_action_from_the_refer
     # flags the row "sign" suspect (no field-of-view edge anywhere), and the numpy reference
     # -- monkeypatched to "nobody in view" -- recomputes it: the rule's RESUME replaces the
     # network's answer to the head-on intruder, in the grouped pass as in codes_and_blocked
-    import dataclasses
 
     from hasim.observation import fused3d
     from hasim.traffic import make_traffic
@@ -438,15 +452,8 @@ def test_a_sign_suspect_row_of_the_compiled_pass_takes_its_action_from_the_refer
     )  # fmt: skip
     ints, flags = kernel_rows[0], kernel_rows[1]
     assert ints[0, 2] == 1 and flags[0, 2] and not flags[:, 1].any()  # sign suspect only
-    real = fused3d.features_3d
-
-    def marked(traffic, params, m, config, horizon=None):
-        f = real(traffic, params, m, config, horizon)
-        return dataclasses.replace(f, status=np.zeros_like(f.status),
-                                   intruder=np.full_like(f.intruder, -1))  # fmt: skip
-
-    monkeypatch.setattr(fused3d, "features_3d", marked)
-    one, two = (NFQPilot(NFQPilot.shipped(k).mlp, cfg, None, k, "return") for k in (1, 2))
+    real = reference_sees_nobody(monkeypatch)
+    one, two = return_pilots(cfg)
     m1, m2 = np.array([[True, False]]), np.array([[False, True]])
     got = one.decide_together([(one, m1), (two, m2)], tr, P, np.random.default_rng(0))
     compiled = CompiledObservation3D(cfg)
