@@ -65,17 +65,24 @@ def run_crowd_episode(
     out: dict[str, list] = {key: [] for key in ("s", "a", "r", "s2", "terminal", "next_action")}
     lost = hit = False
     total = 0.0
+
+    def observe(mask):
+        f = features_3d_compiled(tr, params, mask, obs)
+        blocked = resume_conflicts(tr, mask, params, obs.horizon, obs.vertical_band,
+                                   obs.resume_lookahead)  # fmt: skip
+        return f, encode_3d(f, obs), blocked
+
+    after = None  # (mask, f, s, blocked) at the end of the last step
     for _ in range(round(sc.t_max / params.decision_period)):
         if not state.flying:
             break
         mask = trainee & tr.active
+        last, after = after, None
         commands = []
         n = int(np.count_nonzero(mask))
-        if n:
-            f = features_3d_compiled(tr, params, mask, obs)
-            s = encode_3d(f, obs)
-            blocked = resume_conflicts(tr, mask, params, obs.horizon, obs.vertical_band,
-                                       obs.resume_lookahead)  # fmt: skip
+        if n:  # (the same trainees as at the last step's end: its observation is this one)
+            same = last is not None and np.array_equal(last[0], mask)
+            f, s, blocked = last[1:] if same else observe(mask)
             a, flown = trainee_actions(config, q, s, blocked, epsilon, rng)
             commands.append((mask, flown))
         others = tr.active & (tr.level == k - 1) & ~trainee
@@ -84,10 +91,8 @@ def run_crowd_episode(
         decision_step(state, params, commands)
         if not n:
             continue
-        f2 = features_3d_compiled(tr, params, mask, obs)
-        s2 = encode_3d(f2, obs)
-        blocked2 = resume_conflicts(tr, mask, params, obs.horizon, obs.vertical_band,
-                                    obs.resume_lookahead)  # fmt: skip
+        f2, s2, blocked2 = observe(mask)
+        after = (mask, f2, s2, blocked2)
         r = reward_3d(ms.near_col[mask], ms.near_sep[mask], f, f2, config.reward)
         collided = ms.near_col[mask] > 0
         lost |= bool((ms.near_sep[mask] > 0).any())
