@@ -75,8 +75,7 @@ def swiss_3d_run(seed: int = 1, minutes: float = 40.0, policy_dir: str | None = 
     else:
         l1, l2 = NFQPilot.shipped(1), NFQPilot.shipped(2)
     if clear_when_opening:  # the pilots and dynamic level-k, clear once the range opens
-        l1, l2 = (p.with_observation(p.obs_config.replace(clear_when_opening=True))
-                  for p in (l1, l2))  # fmt: skip
+        l1, l2 = (p.with_observation(clear_when_opening=True) for p in (l1, l2))
     pilots = {0: Level0Pilot(), 1: l1, 2: l2}
     seen = Observation3DConfig().replace(clear_when_opening=clear_when_opening)
     dynamic = DynamicLevelK(seen, DynamicLevelKConfig(reproject=reproject))

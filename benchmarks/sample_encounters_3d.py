@@ -119,8 +119,7 @@ def main(argv=None) -> int:
         l2 = NFQPilot.shipped(2)
     l1, l2 = l1.with_horizon(10 * NM), l2.with_horizon(10 * NM)
     if args.clear_when_opening:  # (dynamic level-k detects with level-1's observation)
-        l1, l2 = (p.with_observation(p.obs_config.replace(clear_when_opening=True))
-                  for p in (l1, l2))  # fmt: skip
+        l1, l2 = (p.with_observation(clear_when_opening=True) for p in (l1, l2))
     pilots = {0: Level0Pilot(), 1: l1, 2: l2}
     import matplotlib
 

@@ -244,7 +244,7 @@ def _fly(enc: Encounters3D, hi: int, pi: int, name: str, pilots: dict[int, Pilot
     lv_pilots = {k: p.with_horizon(h) for k, p in pilots.items()}
     if opening:  # (the learned pilots observe; level-0 flies straight)
         lv_pilots = {
-            k: p.with_observation(p.obs_config.replace(clear_when_opening=True))
+            k: p.with_observation(clear_when_opening=True)
             if isinstance(p, NFQPilot) else p
             for k, p in lv_pilots.items()
         }  # fmt: skip

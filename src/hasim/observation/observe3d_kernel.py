@@ -86,7 +86,7 @@ class KernelObs3D(NamedTuple):
     phi_v_level: bool  # phi_V from the horizontal plane, not the flight path
     offset_class: bool  # a 12th number: the altitude offset's class (its code digit last)
     offset_threshold: float  # [m]
-    opening_clear: bool  # an intruder whose horizontal range opens is not detected
+    clear_when_opening: bool  # an intruder whose horizontal range opens is not detected
 
 
 def kernel_config_3d(config: Observation3DConfig) -> KernelObs3D | None:
@@ -112,7 +112,7 @@ def kernel_config_3d(config: Observation3DConfig) -> KernelObs3D | None:
         phi_v_level=config.phi_v_reference == "horizontal",
         offset_class=config.altitude_offset_threshold is not None,
         offset_threshold=float(config.altitude_offset_threshold or 0.0),
-        opening_clear=bool(config.clear_when_opening),
+        clear_when_opening=bool(config.clear_when_opening),
     )
 
 
@@ -225,7 +225,7 @@ def observe_row(r, b, i, D, vmax, pos, vel, psi, theta, active, origin, dest, pr
             if cfg.within and not math.sqrt(rh * rh + rz * rz) <= D_tol:
                 continue
             wx, wy = vel[b, j, 0] - vx, vel[b, j, 1] - vy
-            if cfg.opening_clear and rx * wx + ry * wy > 0.0:  # past its closest approach
+            if cfg.clear_when_opening and rx * wx + ry * wy > 0.0:  # past its closest approach
                 continue
             t = _entry_time(rx, ry, rz, wx, wy, vel[b, j, 2] - vz, D, cfg.band)
             if not t <= cfg.window_tol:

@@ -96,11 +96,13 @@ class NFQPilot(Pilot):
 
     def with_horizon(self, horizon: float) -> NFQPilot:
         """The same pilot with distance horizon ``horizon`` [m] (sharing its table)."""
-        return self.with_observation(self.obs_config.replace(horizon=horizon))
+        return self.with_observation(horizon=horizon)
 
-    def with_observation(self, config: Observation3DConfig) -> NFQPilot:
-        """The same network observing through ``config`` (sharing its table: the observation
-        must code the same numbers, ``config.n_obs``), e.g. with another detection rule."""
+    def with_observation(self, **changes) -> NFQPilot:
+        """The same network observing through its observation space with ``changes``
+        (:meth:`Observation3DConfig.replace`), e.g. another detection rule; it shares the table,
+        so the observation must code the same numbers (``n_obs``)."""
+        config = self.obs_config.replace(**changes)
         if config.n_obs != self.obs_config.n_obs:
             raise ValueError(
                 f"NFQPilot.with_observation: the network reads {self.obs_config.n_obs} "
