@@ -46,7 +46,6 @@ from pathlib import Path
 
 import numpy as np
 
-from hasim.observation.observe3d import Observation3DConfig
 from hasim.pilots.dynamic import DynamicLevelK, DynamicLevelKConfig
 from hasim.pilots.level0 import Level0Pilot
 from hasim.pilots.nfq import NFQPilot
@@ -77,8 +76,7 @@ def swiss_3d_run(seed: int = 1, minutes: float = 40.0, policy_dir: str | None = 
     if clear_when_opening:  # the pilots and dynamic level-k, clear once the range opens
         l1, l2 = (p.with_observation(clear_when_opening=True) for p in (l1, l2))
     pilots = {0: Level0Pilot(), 1: l1, 2: l2}
-    seen = Observation3DConfig().replace(clear_when_opening=clear_when_opening)
-    dynamic = DynamicLevelK(seen, DynamicLevelKConfig(reproject=reproject))
+    dynamic = DynamicLevelK.for_pilots(pilots, DynamicLevelKConfig(reproject=reproject))
     res = run_episode(sc.traffic, sc.params, t_max=sc.t_max, pilots=pilots,
                       rng=rng, record_every=1, hooks=(dynamic,))  # fmt: skip
     return sc, res

@@ -120,7 +120,7 @@ def learned_mix(tr, p, rng):
     tr.level[:] = assign_levels(tr.is_uas, (0.1, 0.6, 0.3), rng)
     fw = "3d" if p.vertical else "2d"
     pilots = {k: get_pilot(f"level{k}", fw) for k in (0, 1, 2)}
-    return tr, pilots, (lambda: (DynamicLevelK(),)) if p.vertical else tuple
+    return tr, pilots, (lambda: (DynamicLevelK.for_pilots(pilots),)) if p.vertical else tuple
 
 
 def time_full(tr, p, t_max, pilots=None, hooks=tuple):

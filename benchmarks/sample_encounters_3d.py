@@ -62,7 +62,7 @@ def run_case(which: int, levels, dynamic: bool, pilots, seed: int = 0):
     dyn = None
     if dynamic:
         mask = np.array([[True, False]])
-        dyn = DynamicLevelK(pilots[1].obs_config, dynamic=mask)
+        dyn = DynamicLevelK.for_pilots(pilots, dynamic=mask)
         hooks.append(dyn)
     res = run_episode(
         sc.traffic, sc.params, t_max=sc.t_max, pilots=pilots, rng=seed, record_every=1, hooks=hooks

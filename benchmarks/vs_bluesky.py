@@ -134,7 +134,7 @@ def hasim_pilots(case: Case):
         return pilots, tuple
     from hasim.pilots.dynamic import DynamicLevelK
 
-    return pilots, lambda: (DynamicLevelK(),)
+    return pilots, lambda: (DynamicLevelK.for_pilots(pilots),)
 
 
 def time_hasim(case: Case, traffic: dict, repeats: int) -> dict:

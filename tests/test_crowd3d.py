@@ -267,3 +267,23 @@ def test_the_command_line_offers_every_selection():
         assert args.select_by == choice
     with pytest.raises(SystemExit):
         parser.parse_args(["train", "--framework", "3d", "--select-by", "best"])
+
+
+def test_crowd_flights_and_rewards_switch_levels_detecting_as_the_trainee(monkeypatch):
+    from hasim.pilots.dynamic import DynamicLevelK
+    from hasim.training import crowd3d
+
+    built = []
+
+    class Recorded(DynamicLevelK):
+        def __init__(self, obs_config=None, *args, **kw):
+            built.append(obs_config)
+            super().__init__(obs_config, *args, **kw)
+
+    monkeypatch.setattr(crowd3d, "DynamicLevelK", Recorded)
+    cfg = Train3DConfig(level=1)
+    cfg = replace(cfg, observation=cfg.observation.replace(clear_when_opening=True))
+    apart = side_by_side([(0.0, 50e3, (1, 1))], minutes=1.0)
+    crowd_flights(cfg, always_hold(), None, [apart])
+    crowd_reward(cfg, always_hold(), None, [apart])
+    assert len(built) == 2 and all(o == cfg.observation for o in built)

@@ -358,3 +358,46 @@ def test_recorded_trajectories_carry_the_level_flown_at_each_sample():
                         table["level"].to_pylist(), strict=True):  # fmt: skip
         per_ac.setdefault((e, a), set()).add(lv)
     assert sum(len(s) > 1 for s in per_ac.values()) == 6  # one aircraft of each pair: 1 -> 2
+
+
+def opening_pair():
+    """Aircraft 1 2 nm ahead-right of aircraft 0, flying away from it (the range opens)."""
+    pos = np.zeros((1, 2, 3))
+    pos[:, :, 2] = ALT
+    pos[0, 1, :2] = (2 * NM, 2 * NM)
+    speed = np.array([[V, 2 * V]])
+    return make_traffic(pos, speed, np.array([[0.0, np.pi / 4]]), 0.0, level=np.array([[1, 1]]))
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_a_hook_built_for_the_pilots_detects_as_they_do(compiled):
+    from hasim.pilots.nfq import NFQPilot
+
+    rng = np.random.default_rng(0)
+    thesis = DynamicLevelK(compiled=compiled)
+    tick(thesis, opening_pair(), 0.0, rng)
+    assert (thesis.state == OBSERVING).all()  # in view and within the horizon: detected
+    pilots = {k: NFQPilot.shipped(k).with_observation(clear_when_opening=True) for k in (1, 2)}
+    hook = DynamicLevelK.for_pilots(pilots)
+    hook.compiled = compiled
+    assert hook.obs_config.detection == pilots[1].obs_config.detection
+    tick(hook, opening_pair(), 0.0, rng)
+    assert (hook.state == IDLE).all()  # the pilots are clear of an opening range: so is it
+
+
+def test_for_pilots_needs_one_detection_and_falls_back_for_level0():
+    from hasim.pilots.level0 import Level0Pilot
+    from hasim.pilots.nfq import NFQPilot
+
+    l1 = NFQPilot.shipped(1).with_horizon(7.5 * NM)
+    hook = DynamicLevelK.for_pilots({0: Level0Pilot(), 1: l1, 2: Level0Pilot()})
+    assert hook.obs_config.horizon == 7.5 * NM  # the one learned level decides
+    assert Level0Pilot().detection_space() is None
+    stand_in = Observation3DConfig(horizon=5 * NM)
+    assert DynamicLevelK.for_pilots({1: Level0Pilot()}, default=stand_in).obs_config == stand_in
+    assert DynamicLevelK.for_pilots({}).obs_config == Observation3DConfig()
+    with pytest.raises(ValueError, match="level-1 and level-2 pilots detect intruders differ"):
+        DynamicLevelK.for_pilots({1: l1, 2: NFQPilot.shipped(2)})
+    # fields that code the observation but do not pick the intruder may differ
+    other = NFQPilot.shipped(2).with_observation(horizon=7.5 * NM, level_band=300 * FT)
+    DynamicLevelK.for_pilots({1: l1, 2: other})

@@ -232,22 +232,22 @@ def _fly(enc: Encounters3D, hi: int, pi: int, name: str, pilots: dict[int, Pilot
     k0, k1, dyn = PAIRINGS[name]
     tr = enc.traffic.copy()
     tr.level[:, 0], tr.level[:, 1] = k0, k1
-    hooks: list = []
-    dyn_hook = None
-    opening = config.clear_when_opening
-    if dyn:
-        seen = Observation3DConfig().replace(horizon=h, clear_when_opening=opening)
-        dyn_hook = DynamicLevelK(seen, config.dynamic)
-        hooks.append(dyn_hook)
-    hooks.append(EncounterEnd(max(h, enc.params.standard.sep_h)))
     rng = np.random.default_rng(np.random.SeedSequence(config.seed, spawn_key=(1, hi, pi)))
     lv_pilots = {k: p.with_horizon(h) for k, p in pilots.items()}
+    opening = config.clear_when_opening
     if opening:  # (the learned pilots observe; level-0 flies straight)
         lv_pilots = {
             k: p.with_observation(clear_when_opening=True)
             if isinstance(p, NFQPilot) else p
             for k, p in lv_pilots.items()
         }  # fmt: skip
+    hooks: list = []
+    dyn_hook = None
+    if dyn:  # detecting as the learned pilots (as the thesis, for level-0 stand-ins)
+        stand_in = Observation3DConfig().replace(horizon=h, clear_when_opening=opening)
+        dyn_hook = DynamicLevelK.for_pilots(lv_pilots, config.dynamic, default=stand_in)
+        hooks.append(dyn_hook)
+    hooks.append(EncounterEnd(max(h, enc.params.standard.sep_h)))
     t_max = float(min(config.t_max, np.ceil(enc.t_end.max()) + 120.0))
     t0 = time.perf_counter()
     res = run_episode(tr, enc.params, t_max=t_max, pilots=lv_pilots, rng=rng, hooks=hooks)

@@ -35,8 +35,9 @@ class Pilot(Protocol):
     """Maps observations of the masked aircraft to one action each.
 
     Subclass it (``class MyPilot(Pilot): ...``) to inherit the defaults of the optional
-    members (``decides = True``, ``decide`` = act after observe, no decision group,
-    ``with_horizon`` unsupported); any object with the same members works too.
+    members (``decides = True``, ``decide`` = act after observe, no decision group, no
+    detection space, ``with_horizon`` unsupported); any object with the same members works
+    too.
     """
 
     decides: bool = True
@@ -81,6 +82,14 @@ class Pilot(Protocol):
         :class:`~hasim.observation.fused3d.Sighting` under its observation space), for the
         decision hooks of the same tick (dynamic level-k); the default records nothing."""
         return [np.asarray(p.decide(traffic, params, m, rng)) for p, m in members]
+
+    def detection_space(self) -> Any:
+        """The observation space this pilot detects intruders with, for a decision hook that
+        must detect as the pilots do (dynamic level-k adopts it:
+        :meth:`hasim.pilots.dynamic.DynamicLevelK.for_pilots`): a learned 3D pilot's
+        :class:`~hasim.observation.observe3d.Observation3DConfig`; None (the default): this
+        pilot detects no intruder."""
+        return None
 
     def with_horizon(self, horizon: float) -> Pilot:
         """The same pilot with distance horizon ``horizon`` [m]: the radius of its observation

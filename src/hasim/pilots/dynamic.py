@@ -19,7 +19,8 @@ partner has been diverging beyond the agent's distance horizon (or inactive) for
 level it had before the switch (default: it keeps the new level, the closer reading of "update
 beliefs").
 
-Use it as a decision hook: ``run_episode(..., hooks=[DynamicLevelK(...)])``; it runs after the
+Use it as a decision hook: ``run_episode(..., hooks=[DynamicLevelK.for_pilots(pilots)])``
+(detecting as the pilots it switches do); it runs after the
 pilots at every decision tick, so a new level acts from the next tick on. Per-agent state lives
 in (B, N) arrays, so one hook object serves a whole batch of episodes (and is tied to it: make a
 new one per batch). A tick runs compiled (:mod:`hasim.pilots.dynamic_kernel`); its detection
@@ -44,6 +45,7 @@ from ..observation.observe3d_compiled import intruders_3d
 from ..params import EngineParams
 from ..traffic import UAS_LEVEL, Traffic
 from . import dynamic_kernel as kernel
+from .base import Pilot
 
 IDLE, OBSERVING, LOCKED = 0, 1, 2
 VARIANTS = ("random_one", "coin50")
@@ -83,11 +85,35 @@ class DynamicLevelKConfig:
             )
 
 
+def switched_pilots_detection(pilots: Mapping[int, Pilot]) -> Observation3DConfig | None:
+    """The observation space (:meth:`~hasim.pilots.base.Pilot.detection_space`) that the pilots
+    of levels 1 and 2 in ``pilots`` (level -> pilot) detect intruders with: dynamic level-k
+    switches an agent between the two, so both must detect alike. None if neither detects.
+
+    Raises:
+        ValueError: the two detect differently (:attr:`Observation3DConfig.detection`).
+    """
+    spaces = {k: pilots[k].detection_space() for k in (1, 2) if k in pilots}
+    spaces = {k: s for k, s in spaces.items() if s is not None}
+    if len({s.detection for s in spaces.values()}) > 1:
+        raise ValueError(
+            "dynamic level-k: the level-1 and level-2 pilots detect intruders differently "
+            f"({spaces[1].detection} vs {spaces[2].detection}: horizon, window, vertical band, "
+            "fields of view, within-horizon and clear-when-opening rules); give the hook its "
+            "obs_config"
+        )
+    return next(iter(spaces.values()), None)
+
+
 class DynamicLevelK:
     """Decision hook switching level-1/2 pilots on critical conflicts (see module docstring).
 
+    Build it with :meth:`for_pilots` to detect as the learned pilots it switches do (their
+    distance horizon and detection rule, e.g. from a network's metadata).
+
     Args:
-        obs_config: the observation space the agents detect conflicts with (distance horizon).
+        obs_config: the observation space the agents detect conflicts with (distance horizon);
+            default :class:`Observation3DConfig` (the thesis's).
         config: variant, timings, revert option.
         dynamic: (B, N) bool, which aircraft are dynamic agents; default: every manned aircraft
             at level 1 or 2 when the hook first runs.
@@ -110,6 +136,21 @@ class DynamicLevelK:
         self.compiled = compiled
         self.state: np.ndarray | None = None
         self._sighting: Sighting | None = None  # what the pilots saw at this tick, if given
+
+    @classmethod
+    def for_pilots(
+        cls,
+        pilots: Mapping[int, Pilot],
+        config: DynamicLevelKConfig | None = None,
+        dynamic: np.ndarray | None = None,
+        standard: SeparationStandard | None = None,
+        default: Observation3DConfig | None = None,
+    ) -> DynamicLevelK:
+        """A hook detecting with the observation space of the level-1 and level-2 pilots of
+        ``pilots`` (level -> pilot; :func:`switched_pilots_detection`), or with ``default``
+        (else the thesis's) when neither detects (level-0 stand-ins)."""
+        seen = switched_pilots_detection(pilots)
+        return cls(default if seen is None else seen, config, dynamic, standard)
 
     def take_sightings(self, sightings: Mapping[Hashable, Sighting]) -> None:
         """What the pilots saw at this tick (:class:`hasim.simulation.TakesSightings`): the next

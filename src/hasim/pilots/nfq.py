@@ -131,6 +131,10 @@ class NFQPilot(Pilot):
         optionally overrides the distance horizon per observed aircraft (training)."""
         return self.decide_together([(self, mask)], traffic, params, rng, horizon=horizon)[0]
 
+    def detection_space(self) -> Observation3DConfig:
+        """This pilot's observation space: dynamic level-k detects with it."""
+        return self.obs_config
+
     def decision_group(self) -> tuple[str, Observation3DConfig]:
         """Learned 3D pilots with the same observation space decide in one compiled pass."""
         return ("nfq3d", self.obs_config)

@@ -197,10 +197,10 @@ class PilotResolution:
         from ..observation.observe3d import Observation3DConfig
         from .dynamic import DynamicLevelK
 
-        obs = Observation3DConfig()
+        stand_in = Observation3DConfig()  # (level-0 stand-ins detect nothing themselves)
         if self.horizon is not None:
-            obs = obs.replace(horizon=self.horizon)
-        return (DynamicLevelK(obs, dynamic=dynamic),)
+            stand_in = stand_in.replace(horizon=self.horizon)
+        return (DynamicLevelK.for_pilots(self.pilots, dynamic=dynamic, default=stand_in),)
 
 
 Lookup = Callable[..., LevelPolicy]

@@ -73,7 +73,7 @@ def crowd_flights(
     out = []
     for sc, rng in crowd_airspaces(config) if airspaces is None else airspaces:
         res = run_episode(sc.traffic, sc.params, t_max=sc.t_max, pilots=pilots, rng=rng,
-                          record_every=1, hooks=(DynamicLevelK(),))  # fmt: skip
+                          record_every=1, hooks=(DynamicLevelK(config.observation),))  # fmt: skip
         inv = flight_invariants(sc.traffic, res)
         left = inv["left_level"]  # nobody left: all are on their level (the invariant's 0/1 = 0)
         out.append((inv["back_within_1000ft"] / left if left else 1.0, inv["violations_total"]))
@@ -112,7 +112,7 @@ def crowd_reward(
     for sc, rng in airspaces:
         state = SimState.start(sc.traffic, copy=True)
         tr, params, obs = state.traffic, sc.params, config.observation
-        hook = DynamicLevelK()
+        hook = DynamicLevelK(config.observation)  # (detecting as the trainee)
         n_ticks = round(sc.t_max / params.decision_period)
         for _ in range(n_ticks):
             if not state.flying:
