@@ -25,8 +25,9 @@ just before their exit have room to show their return.
   longest such stretch.
 
 ``--reproject`` runs dynamic level-k with ``DynamicLevelKConfig(reproject=True)``.
-``--clear-when-opening``: the learned pilots and dynamic level-k detect no intruder whose
-horizontal range opens (``Observation3DConfig.clear_when_opening``).
+``--clear-of-conflict MODE``: when the learned pilots and dynamic level-k are clear of an
+intruder inside their horizon (``hasim.observation.config3d.CLEAR_OF_CONFLICT``; default: as
+the networks were trained); ``--clear-when-opening`` is ``--clear-of-conflict opening``.
 ``--altitude-band FT`` keeps every manned aircraft within FT of its trajectory's altitude
 (``EngineParams.altitude_band``); ``--no-altitude-band`` lets them fly anywhere in the airspace.
 
@@ -46,6 +47,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hasim.observation.config3d import CLEAR_OF_CONFLICT
 from hasim.pilots.dynamic import DynamicLevelK, DynamicLevelKConfig
 from hasim.pilots.level0 import Level0Pilot
 from hasim.pilots.nfq import NFQPilot
@@ -59,7 +61,7 @@ from hasim.validation.invariants import flight_invariants, track_excursions, ver
 def swiss_3d_run(seed: int = 1, minutes: float = 40.0, policy_dir: str | None = None,
                  saa: str = "saa1", exit_room_km: float = 0.0,
                  reproject: bool = False, altitude_band_ft: float | None = ...,
-                 clear_when_opening: bool = False):  # fmt: skip
+                 clear_of_conflict: str | None = None):  # fmt: skip
     """The run; ``altitude_band_ft``: ``EngineParams.altitude_band`` in ft (None: no band;
     left out: the scenario's own)."""
     sc, rng = cfgmod.airspace_scenario("3d", seed, minutes, saa)
@@ -73,8 +75,9 @@ def swiss_3d_run(seed: int = 1, minutes: float = 40.0, policy_dir: str | None = 
         l1, l2 = (NFQPilot.load(d / f"3d_level{k}") for k in (1, 2))
     else:
         l1, l2 = NFQPilot.shipped(1), NFQPilot.shipped(2)
-    if clear_when_opening:  # the pilots and dynamic level-k, clear once the range opens
-        l1, l2 = (p.with_observation(clear_when_opening=True) for p in (l1, l2))
+    if clear_of_conflict:  # the pilots, and dynamic level-k with them
+        clear = CLEAR_OF_CONFLICT[clear_of_conflict]
+        l1, l2 = (p.with_observation(**clear) for p in (l1, l2))
     pilots = {0: Level0Pilot(), 1: l1, 2: l2}
     dynamic = DynamicLevelK.for_pilots(pilots, DynamicLevelKConfig(reproject=reproject))
     res = run_episode(sc.traffic, sc.params, t_max=sc.t_max, pilots=pilots,
@@ -125,11 +128,13 @@ def main(argv=None) -> int:
         help="dynamic level-k projects again until critical (DynamicLevelKConfig)",
     )
     ap.add_argument(
-        "--clear-when-opening",
-        action="store_true",
-        help="an intruder whose horizontal range opens is no longer detected "
-        "(Observation3DConfig.clear_when_opening)",
+        "--clear-of-conflict",
+        choices=list(CLEAR_OF_CONFLICT),
+        default=None,
+        help="the learned pilots' CLEAR_OF_CONFLICT mode (default: theirs)",
     )
+    ap.add_argument("--clear-when-opening", dest="clear_of_conflict", action="store_const",
+                    const="opening", help="--clear-of-conflict opening")  # fmt: skip
     band = ap.add_mutually_exclusive_group()
     band.add_argument("--altitude-band", type=float, default=..., metavar="FT")
     band.add_argument("--no-altitude-band", dest="altitude_band", action="store_const",
@@ -142,14 +147,14 @@ def main(argv=None) -> int:
             r = report(*swiss_3d_run(seed, a.minutes, a.policy_dir, exit_room_km=a.exit_room,
                                      reproject=a.reproject,
                                      altitude_band_ft=a.altitude_band,
-                                     clear_when_opening=a.clear_when_opening))  # fmt: skip
+                                     clear_of_conflict=a.clear_of_conflict))  # fmt: skip
             rows.append(r)
             print(f"seed {seed}: " + json.dumps({k: r[k] for k in SUMMARY}))
         print(json.dumps(summary(rows)))
         return 0
     sc, res = swiss_3d_run(a.seed, a.minutes, a.policy_dir, exit_room_km=a.exit_room,
                            reproject=a.reproject, altitude_band_ft=a.altitude_band,
-                           clear_when_opening=a.clear_when_opening)  # fmt: skip
+                           clear_of_conflict=a.clear_of_conflict)  # fmt: skip
     print(json.dumps(report(sc, res), indent=1))
     if a.plot:
         plot_altitudes(a.plot, sc, res)

@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hasim.observation.config3d import CLEAR_OF_CONFLICT
 from hasim.observation.observe3d import track_offsets
 from hasim.pilots.dynamic import DynamicLevelK
 from hasim.pilots.level0 import Level0Pilot
@@ -105,8 +106,14 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--out", default="results/samples3d")
     p.add_argument("--policy-dir", default=None, help="networks 3d_level1/2 (default: shipped)")
-    p.add_argument("--clear-when-opening", action="store_true",
-                   help="Observation3DConfig.clear_when_opening (learned pilots)")  # fmt: skip
+    p.add_argument(
+        "--clear-of-conflict",
+        choices=list(CLEAR_OF_CONFLICT),
+        default=None,
+        help="the learned pilots' CLEAR_OF_CONFLICT mode (default: theirs)",
+    )
+    p.add_argument("--clear-when-opening", dest="clear_of_conflict", action="store_const",
+                   const="opening", help="--clear-of-conflict opening")  # fmt: skip
     args = p.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -118,8 +125,9 @@ def main(argv=None) -> int:
         l1 = NFQPilot.shipped(1)
         l2 = NFQPilot.shipped(2)
     l1, l2 = l1.with_horizon(10 * NM), l2.with_horizon(10 * NM)
-    if args.clear_when_opening:  # (dynamic level-k detects with level-1's observation)
-        l1, l2 = (p.with_observation(clear_when_opening=True) for p in (l1, l2))
+    if args.clear_of_conflict:  # (dynamic level-k detects as they do)
+        clear = CLEAR_OF_CONFLICT[args.clear_of_conflict]
+        l1, l2 = (p.with_observation(**clear) for p in (l1, l2))
     pilots = {0: Level0Pilot(), 1: l1, 2: l2}
     import matplotlib
 

@@ -18,6 +18,7 @@ from hasim.metrics import MetricsState
 from hasim.observation.codes3d import observation_code
 from hasim.observation.fused3d import CompiledObservation3D, codes_and_blocked
 from hasim.observation.observe3d import (
+    CLEAR_OF_CONFLICT,
     Observation3DConfig,
     features_3d,
     intruder_in_view,
@@ -39,6 +40,7 @@ CONFIGS = [
     BASE.replace(horizon=5 * NM, vertical_band=500 * FT, resume_lookahead=120.0, fov_h=45 * DEG),
     BASE.replace(phi_v_reference="horizontal", fov_h=90 * DEG),
     BASE.replace(clear_when_opening=True, fov_h=90 * DEG),
+    BASE.replace(**CLEAR_OF_CONFLICT["refined"], fov_h=90 * DEG),
 ]
 
 

@@ -407,3 +407,42 @@ def test_clear_when_opening_drops_intruders_past_their_closest_approach(compiled
         assert g.intruder.tolist() == [1]  # a constant range is not opening
     # the option is part of the detection key (dynamic level-k shares sightings by it)
     assert base.detection != base.replace(clear_when_opening=True).detection
+
+
+@pytest.mark.parametrize("compiled", [False, True])
+def test_refined_clear_of_conflict_keeps_the_near_and_those_a_return_would_close_on(compiled):
+    from hasim.observation.observe3d_compiled import features_3d_compiled
+
+    observe = features_3d_compiled if compiled else features_3d
+    V = 200.0
+    modes = {m: Observation3DConfig(**c) for m, c in o3.CLEAR_OF_CONFLICT.items()}
+
+    def seen(own_psi, intruder_xy, intruder_psi, intruder_speed):
+        """Is the intruder (at the own altitude) detected by the own aircraft at the origin,
+        flying at V with heading ``own_psi``, its track and destination due north?"""
+        pos = np.array([[[0.0, 0.0, 6000.0], [*intruder_xy, 6000.0]]])
+        dest = np.array([[[0.0, 300e3, 6000.0], [0.0, -300e3, 6000.0]]])
+        tr = make_traffic(pos, np.array([[V, intruder_speed]]),
+                          np.array([[own_psi, intruder_psi]]), dest=dest)  # fmt: skip
+        return {m: bool(observe(tr, P, np.array([[True, False]]), c).status[0])
+                for m, c in modes.items()}  # fmt: skip
+
+    # on its track, heading north; the intruder 2 nm east and 2 nm north, flying north-east
+    # at 2 V: the range opens. Inside 5 nm the refined rule keeps it; beyond, it clears it
+    assert seen(0.0, (2 * NM, 2 * NM), np.pi / 4, 2 * V) == {
+        "none": True, "opening": False, "refined": True}  # fmt: skip
+    assert seen(0.0, (4 * NM, 4 * NM), np.pi / 4, 2 * V) == {
+        "none": True, "opening": False, "refined": False}  # fmt: skip
+    # turned east, away from its northbound track: an intruder 1 nm west and 6 nm north,
+    # flying east at V / 2, draws away from it now, but turning back north would close on it
+    assert seen(np.pi / 2, (-1 * NM, 6 * NM), np.pi / 2, V / 2) == {
+        "none": True, "opening": False, "refined": True}  # fmt: skip
+    # both rules are part of the detection key
+    keys = {c.detection for c in modes.values()}
+    assert len(keys) == 3
+    assert modes["refined"].replace(clear_keep_within=0.0).detection not in keys
+
+
+def test_clear_keep_within_must_not_be_negative():
+    with pytest.raises(ValueError, match="clear_keep_within must be >= 0"):
+        Observation3DConfig(clear_keep_within=-1.0)

@@ -40,6 +40,13 @@ CONFIGS = {
     "altitude_offset": BASE.replace(altitude_offset_threshold=100.0),
     "clear_when_opening": BASE.replace(clear_when_opening=True),
     "opening_before_entry": BASE.replace(clear_when_opening=True, require_within_horizon=False),
+    # the random states' ranges straddle the keep-within range: both sides occur
+    "clear_refined": BASE.replace(
+        clear_when_opening=True, clear_keep_within=5 * NM, clear_on_resumed_course=True
+    ),
+    "clear_resumed_destination": BASE.replace(
+        clear_when_opening=True, clear_on_resumed_course=True, ideal_reference="destination"
+    ),
 }
 
 FIELDS = [f.name for f in dataclasses.fields(Features3D)]

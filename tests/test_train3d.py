@@ -117,6 +117,7 @@ def test_run_cli_namespace(tmp_path):
         altitude_offset_class=1000.0,
         path_growth=500.0,
         crowd_airspaces=2,
+        clear_of_conflict="refined",
     )
     assert train3d.run_cli(args) == 0
     meta = json.loads((tmp_path / "3d_level1.json").read_text())["metadata"]
@@ -132,6 +133,8 @@ def test_run_cli_namespace(tmp_path):
     assert pilot.obs_config.n_obs == 12 and pilot.mlp.n_inputs == 16
     assert meta["config"]["reward"]["path_growth_v"] == pytest.approx(152.4)
     assert meta["config"]["crowd_episode_seeds"] == [9, 10]
+    assert pilot.obs_config.clear_keep_within == pytest.approx(5 * 1852.0)
+    assert pilot.obs_config.clear_when_opening and pilot.obs_config.clear_on_resumed_course
 
 
 def test_follow_on_on_the_command_line(tmp_path):
@@ -168,6 +171,17 @@ def test_follow_on_on_the_command_line(tmp_path):
                  "1000", "--out", out]) == 2  # fmt: skip
     assert main(["train", "--framework", "2d", "--level", "1", "--quick", "--crowd-airspaces",
                  "2", "--out", out]) == 2  # fmt: skip
+    args = parser.parse_args(["train", "--framework", "3d", "--clear-of-conflict", "refined"])
+    assert args.clear_of_conflict == "refined"
+    assert parser.parse_args(["train", "--clear-when-opening"]).clear_of_conflict == "opening"
+    with pytest.raises(SystemExit):
+        parser.parse_args(["train", "--framework", "3d", "--clear-of-conflict", "sometimes"])
+    assert main(["train", "--framework", "2d", "--level", "1", "--quick", "--clear-of-conflict",
+                 "opening", "--out", out]) == 2  # fmt: skip
+    from hasim.cli._common import CLEAR_OF_CONFLICT_MODES
+    from hasim.observation.config3d import CLEAR_OF_CONFLICT
+
+    assert CLEAR_OF_CONFLICT_MODES == tuple(CLEAR_OF_CONFLICT)  # the parser offers each mode
 
 
 def linear_mlp(prefer: int) -> MLP:

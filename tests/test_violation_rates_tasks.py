@@ -131,8 +131,8 @@ def test_the_policy_dir_networks_fly_and_are_named(tmp_path, capsys):
     assert "--policy-dir" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("opening", [False, True])
-def test_clear_when_opening_reaches_the_learned_pilots_and_dynamic_level_k(opening, monkeypatch):
+@pytest.mark.parametrize("mode", [None, "opening", "refined"])
+def test_clear_of_conflict_reaches_the_learned_pilots_and_dynamic_level_k(mode, monkeypatch):
     from hasim.experiments import violation_rates as vr
     from hasim.pilots.dynamic import DynamicLevelK
     from hasim.pilots.nfq import NFQPilot
@@ -146,13 +146,21 @@ def test_clear_when_opening_reaches_the_learned_pilots_and_dynamic_level_k(openi
 
     monkeypatch.setattr(vr, "run_episode", spy)
     cfg = ViolationRatesConfig(n=4, horizons_nm=(7.5,), pairings=("L1-L0", "dyn-L1-L1"),
-                               classify=False, clear_when_opening=opening)  # fmt: skip
+                               classify=False, clear_of_conflict=mode)  # fmt: skip
     run_violation_rates(cfg)
     assert len(flown) == 2
     learned = [p for pilots, _ in flown for p in pilots.values() if isinstance(p, NFQPilot)]
     dynamic = [h for _, hooks in flown for h in hooks if isinstance(h, DynamicLevelK)]
     assert len(learned) == 4 and len(dynamic) == 1  # levels 1 and 2 per pairing; one hook
+    want = {None: (False, 0.0, False), "opening": (True, 0.0, False),
+            "refined": (True, 5 * 1852.0, True)}[mode]  # fmt: skip
     for x in (*learned, *dynamic):
-        assert x.obs_config.clear_when_opening is opening
+        o = x.obs_config
+        assert (o.clear_when_opening, o.clear_keep_within, o.clear_on_resumed_course) == want
         assert x.obs_config.horizon == pytest.approx(7.5 * 1852.0)
     assert dynamic[0].obs_config.detection == learned[2].obs_config.detection  # shared sightings
+
+
+def test_an_unknown_clear_of_conflict_mode_is_refused():
+    with pytest.raises(ValueError, match="clear_of_conflict: unknown 'sometimes'"):
+        ViolationRatesConfig(clear_of_conflict="sometimes")

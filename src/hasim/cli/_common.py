@@ -61,6 +61,33 @@ RESPONSIBILITY_HELP = (
 )
 
 
+CLEAR_OF_CONFLICT_MODES = ("none", "opening", "refined")
+"""The keys of :data:`hasim.observation.config3d.CLEAR_OF_CONFLICT` (spelled out here so that
+the command line parses without importing the observation; a test keeps them equal)."""
+
+
+def add_clear_of_conflict(p, prefix: str = "") -> None:
+    """``--clear-of-conflict MODE`` (and its alias ``--clear-when-opening`` for ``opening``):
+    when the learned 3D pilots and dynamic level-k stop detecting an intruder inside the
+    horizon."""
+    p.add_argument(
+        "--clear-of-conflict",
+        choices=CLEAR_OF_CONFLICT_MODES,
+        default=None,
+        help=prefix + "when a pilot is clear of an intruder inside its horizon: none (the "
+        "thesis's reading), opening (once the horizontal range opens) or refined (once it "
+        "opens beyond 5 nm and would keep opening on the resumed course); default: as each "
+        "network was trained (the shipped ones: none); see docs/training-3d.md",
+    )
+    p.add_argument(
+        "--clear-when-opening",
+        dest="clear_of_conflict",
+        action="store_const",
+        const="opening",
+        help="the same as --clear-of-conflict opening (default: off)",
+    )
+
+
 def check_suffix(option: str, path: str | None, allowed: tuple[str, ...], what: str) -> None:
     """Refuse an output name whose extension names a format the option does not write."""
     if path is None:

@@ -13,6 +13,7 @@ import platform
 import time
 
 from . import UsageError
+from ._common import add_clear_of_conflict
 from .argtypes import finite_float, positive_float, seed, worker_count
 
 
@@ -68,13 +69,7 @@ def register(sub) -> None:
         help="every aircraft stays within FT of its ideal trajectory's altitude (default: "
         "anywhere in the airspace)",
     )
-    v.add_argument(
-        "--clear-when-opening",
-        action="store_true",
-        help="the learned pilots (and dynamic level-k) no longer detect an intruder whose "
-        "horizontal range opens, past its closest approach (default: off, the thesis's "
-        "reading: in view while inside the horizon)",
-    )
+    add_clear_of_conflict(v)
     v.add_argument(
         "--no-envelope",
         action="store_true",
@@ -145,7 +140,7 @@ def run_violation_rates(args) -> int:
         vertical_rate_limit_fpm=args.vertical_rate_limit,
         altitude_band_ft=args.altitude_band,
         flight_envelope=not args.no_envelope,
-        clear_when_opening=args.clear_when_opening,
+        clear_of_conflict=args.clear_of_conflict,
     )
     cfg = replace(
         cfg,

@@ -31,6 +31,7 @@ import importlib
 from dataclasses import replace
 
 from . import UsageError
+from ._common import add_clear_of_conflict
 from .argtypes import finite_float, positive_float, positive_int, seed, share
 
 FRAMEWORKS = ("2d", "3d")
@@ -132,14 +133,7 @@ def register(sub) -> None:
         help="3D: what the observation's phi_V (the intruder's elevation) is measured from: "
         "the own flight path (default, as the shipped networks) or the horizontal plane",
     )
-    p.add_argument(
-        "--clear-when-opening",
-        action="store_const",
-        const=True,
-        default=None,
-        help="3D: an intruder whose horizontal range opens (past its closest approach) is no "
-        "longer detected (default: off, the thesis's reading; see docs/training-3d.md)",
-    )
+    add_clear_of_conflict(p, "3D: ")
     p.add_argument(
         "--altitude-offset-class",
         type=positive_float,
@@ -277,7 +271,7 @@ def _run_2d(args) -> int:
     if getattr(args, "follow_on", None) is not None:
         raise UsageError("--follow-on is 3D only")
     for name in ("phi_v_reference", "altitude_offset_class", "path_growth", "crowd_airspaces",
-                 "clear_when_opening"):  # fmt: skip
+                 "clear_of_conflict"):  # fmt: skip
         if getattr(args, name, None) is not None:
             raise UsageError(f"--{name.replace('_', '-')} is 3D only")
     if args.crowded_episodes is not None:

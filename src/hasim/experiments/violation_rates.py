@@ -40,7 +40,7 @@ from typing import Any
 import numpy as np
 
 from ..io.safe_write import save_figure, write_atomic, write_parquet, write_text
-from ..observation.observe3d import DISTANCE_HORIZONS_NM, Observation3DConfig
+from ..observation.observe3d import CLEAR_OF_CONFLICT, DISTANCE_HORIZONS_NM, Observation3DConfig
 from ..pilots.base import Pilot
 from ..pilots.dynamic import DynamicLevelK, DynamicLevelKConfig
 from ..pilots.nfq import NFQPilot
@@ -85,7 +85,8 @@ class ViolationRatesConfig:
     vertical_rate_limit_fpm: float | None = None  # cap on the climb/descent rates (None: envelope)
     altitude_band_ft: float | None = None  # band about each trajectory's altitude (None: none)
     flight_envelope: bool = True  # False: the thesis's unlimited dynamics
-    clear_when_opening: bool = False  # learned pilots clear of an intruder once its range opens
+    clear_of_conflict: str | None = None  # when the learned pilots are clear of an intruder
+    # (a key of CLEAR_OF_CONFLICT; None: as each network was trained)
     encounters: Random3DConfig = field(default_factory=Random3DConfig)
     dynamic: DynamicLevelKConfig = field(default_factory=DynamicLevelKConfig)
 
@@ -100,6 +101,11 @@ class ViolationRatesConfig:
             )
         if bad := [p for p in self.pairings if p not in PAIRINGS]:
             raise ValueError(f"ViolationRatesConfig.pairings: unknown {bad}; have {list(PAIRINGS)}")
+        if self.clear_of_conflict not in (None, *CLEAR_OF_CONFLICT):
+            raise ValueError(
+                f"ViolationRatesConfig.clear_of_conflict: unknown {self.clear_of_conflict!r}; "
+                f"have {list(CLEAR_OF_CONFLICT)}"
+            )
 
     def to_dict(self) -> dict[str, Any]:
         return json.loads(json.dumps(dataclasses.asdict(self)))
@@ -234,17 +240,16 @@ def _fly(enc: Encounters3D, hi: int, pi: int, name: str, pilots: dict[int, Pilot
     tr.level[:, 0], tr.level[:, 1] = k0, k1
     rng = np.random.default_rng(np.random.SeedSequence(config.seed, spawn_key=(1, hi, pi)))
     lv_pilots = {k: p.with_horizon(h) for k, p in pilots.items()}
-    opening = config.clear_when_opening
-    if opening:  # (the learned pilots observe; level-0 flies straight)
+    clear = CLEAR_OF_CONFLICT.get(config.clear_of_conflict, {})
+    if clear:  # (the learned pilots observe; level-0 flies straight)
         lv_pilots = {
-            k: p.with_observation(clear_when_opening=True)
-            if isinstance(p, NFQPilot) else p
+            k: p.with_observation(**clear) if isinstance(p, NFQPilot) else p
             for k, p in lv_pilots.items()
         }  # fmt: skip
     hooks: list = []
     dyn_hook = None
-    if dyn:  # detecting as the learned pilots (as the thesis, for level-0 stand-ins)
-        stand_in = Observation3DConfig().replace(horizon=h, clear_when_opening=opening)
+    if dyn:  # detecting as the learned pilots (as the defaults, for level-0 stand-ins)
+        stand_in = Observation3DConfig().replace(horizon=h, **clear)
         dyn_hook = DynamicLevelK.for_pilots(lv_pilots, config.dynamic, default=stand_in)
         hooks.append(dyn_hook)
     hooks.append(EncounterEnd(max(h, enc.params.standard.sep_h)))

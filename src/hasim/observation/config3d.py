@@ -23,6 +23,20 @@ DISTANCE_HORIZONS_NM = (5.0, 7.5, 10.0)
 IDEAL_REFERENCES = ("aim_point", "destination")
 PHI_V_REFERENCES = ("flight_path", "horizontal")
 
+CLEAR_OF_CONFLICT: dict[str, dict[str, Any]] = {
+    "none": {"clear_when_opening": False, "clear_keep_within": 0.0,
+             "clear_on_resumed_course": False},
+    "opening": {"clear_when_opening": True, "clear_keep_within": 0.0,
+                "clear_on_resumed_course": False},
+    "refined": {"clear_when_opening": True, "clear_keep_within": 5.0 * NM,
+                "clear_on_resumed_course": True},
+}  # fmt: skip
+"""When a pilot is clear of an intruder inside its horizon, by name: the
+:class:`Observation3DConfig` fields each sets. ``"none"``: never (the thesis's literal
+reading: in view while inside the horizon); ``"opening"``: once the horizontal range opens;
+``"refined"``: once it opens beyond the 5 nm separation minimum and would keep opening on the
+own resumed course (``docs/training-3d.md`` has the measurements)."""
+
 
 @dataclass(frozen=True, eq=False)
 class Observation3DConfig:
@@ -70,6 +84,15 @@ class Observation3DConfig:
     detected, so the pilot is clear of that conflict once the range opens, as TCAS II
     announces "clear of conflict" once the range diverges (not the thesis's reading; the
     clear-sky rule then flies the way back; measured in ``docs/training-3d.md``)."""
+    clear_keep_within: float = 0.0
+    """With ``clear_when_opening``: an opening intruder still counts while its horizontal
+    range is below this [m] (default 0: cleared at once; 5 nm reads the separation minimum as
+    the 2D observation's rule does: an opening intruder counts only while inside it)."""
+    clear_on_resumed_course: bool = False
+    """With ``clear_when_opening``: the range must also open with the own aircraft flying its
+    resumed course (its horizontal speed along the direction to its heading aim point,
+    :func:`~hasim.flightplan.aim_vectors`), so a pilot whose avoidance turn opens the range
+    for a moment is not cleared while turning back would close it again."""
     ideal_reference: str = "aim_point"
     """What beta measures the orientation against: ``"aim_point"`` (default) the direction to
     the point ``aim_distance`` ahead on the ideal trajectory (the straight segment origin ->
@@ -115,7 +138,8 @@ class Observation3DConfig:
                 raise ValueError(
                     f"Observation3DConfig.{name} must be a finite number > 0; got {v!r}"
                 )
-        for name in ("level_band", "sign_deadband", "phi_deadband", "resume_lookahead"):
+        for name in ("level_band", "sign_deadband", "phi_deadband", "resume_lookahead",
+                     "clear_keep_within"):  # fmt: skip
             if not getattr(self, name) >= 0:
                 raise ValueError(
                     f"Observation3DConfig.{name} must be >= 0; got {getattr(self, name)!r}"
@@ -143,7 +167,9 @@ class Observation3DConfig:
         object.__setattr__(self, "_detection", (self.horizon, self.window, self.vertical_band,
                                                 self.fov_h, self.fov_v,
                                                 self.require_within_horizon,
-                                                self.clear_when_opening))  # fmt: skip
+                                                self.clear_when_opening,
+                                                self.clear_keep_within,
+                                                self.clear_on_resumed_course))  # fmt: skip
 
     def __eq__(self, other: object) -> bool:
         if self is other:

@@ -25,7 +25,9 @@ recommendations, flagged there as reconstructions):
   D_h now" part (the reading before 2026-12: intruders were seen up to 20 s before they
   reached the horizon). ``clear_when_opening=True`` (not the thesis's) drops every pair whose
   horizontal range is opening (relative position . relative velocity > 0): past its closest
-  approach, the pilot is clear of it.
+  approach, the pilot is clear of it; ``clear_keep_within`` keeps an opening pair that is
+  still that close horizontally, ``clear_on_resumed_course`` one whose range would close
+  with the own aircraft turned onto its resumed course (its speed along the heading aim).
 * **phi_H**: signed relative bearing of the line of sight, from the own heading, positive to the
   right; **phi_V**: elevation of the line of sight minus the own flight-path angle, positive up
   (``phi_v_reference="flight_path"``, the default), or the elevation itself, above or below the
@@ -63,6 +65,7 @@ from ..flightplan import ideal_reference_point
 from ..params import EngineParams
 from ..traffic import Traffic
 from .config3d import (  # noqa: F401  (the observation's names, importable from here)
+    CLEAR_OF_CONFLICT,
     DISTANCE_HORIZONS_NM,
     IDEAL_REFERENCES,
     N_OBS,
@@ -116,6 +119,26 @@ def sign_db(x: np.ndarray, deadband: float) -> np.ndarray:
 
 
 # --------------------------------------------------------------------- the observation
+
+
+def _cleared(rx, ry, rh, w, vel_j, vel_i, to_h, config: Observation3DConfig) -> np.ndarray:
+    """(n, N) bool: the pairs ``clear_when_opening`` drops (module docstring): the horizontal
+    range opens, beyond ``clear_keep_within``, and (``clear_on_resumed_course``) also with the
+    own horizontal velocity turned toward the heading aim point (``to_h`` (n, 3); unchanged
+    where that point is the aircraft's own position)."""
+    out = rx * w[..., 0] + ry * w[..., 1] > 0.0
+    if config.clear_keep_within > 0:
+        out &= rh >= config.clear_keep_within
+    if config.clear_on_resumed_course:
+        na = np.hypot(to_h[:, 0], to_h[:, 1])
+        sp = np.hypot(vel_i[:, 0], vel_i[:, 1])
+        safe = np.where(na > 0, na, 1.0)
+        ux = np.where(na > 0, sp * to_h[:, 0] / safe, vel_i[:, 0])
+        uy = np.where(na > 0, sp * to_h[:, 1] / safe, vel_i[:, 1])
+        out &= rx * (vel_j[..., 0] - ux[:, None]) + ry * (vel_j[..., 1] - uy[:, None]) > 0.0
+    return out
+
+
 def _entry_time(rx, ry, rz, wx, wy, wz, radius, band):
     """Earliest t >= 0 with horizontal |r_h + w_h t| < radius and |rz + wz t| <= band.
 
@@ -218,7 +241,7 @@ def features_3d(
     # (a hair of tolerance: scenarios place the entry exactly `window` s ahead)
     ok = other & in_fov & (t_in <= config.window * (1.0 + 1e-9) + 1e-9)
     if config.clear_when_opening:  # past its closest approach: clear of that conflict
-        ok &= rx * w[..., 0] + ry * w[..., 1] <= 0.0
+        ok &= ~_cleared(rx, ry, rh, w, traffic.vel[b], vel_i, to_h, config)
     if config.require_within_horizon:  # inclusive: encounters start exactly at the entry
         ok &= np.sqrt(rh * rh + rz * rz) <= D[:, None] * (1.0 + 1e-9)
     t_ok = np.where(ok, t_in, np.inf)

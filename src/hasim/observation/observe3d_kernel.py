@@ -58,6 +58,8 @@ _FIELDS_HANDLED = {
     "encounter_type_scheme",
     "altitude_offset_threshold",
     "clear_when_opening",
+    "clear_keep_within",
+    "clear_on_resumed_course",
 }
 """The Observation3DConfig fields :func:`kernel_config_3d` translates (a test checks that this
 is every field, so a new option cannot be silently ignored by the compiled path)."""
@@ -87,6 +89,8 @@ class KernelObs3D(NamedTuple):
     offset_class: bool  # a 12th number: the altitude offset's class (its code digit last)
     offset_threshold: float  # [m]
     clear_when_opening: bool  # an intruder whose horizontal range opens is not detected
+    clear_keep_within: float  # [m] ... unless it is horizontally closer than this
+    clear_on_resumed_course: bool  # ... or its range would close on the resumed course
 
 
 def kernel_config_3d(config: Observation3DConfig) -> KernelObs3D | None:
@@ -113,6 +117,8 @@ def kernel_config_3d(config: Observation3DConfig) -> KernelObs3D | None:
         offset_class=config.altitude_offset_threshold is not None,
         offset_threshold=float(config.altitude_offset_threshold or 0.0),
         clear_when_opening=bool(config.clear_when_opening),
+        clear_keep_within=float(config.clear_keep_within),
+        clear_on_resumed_course=bool(config.clear_on_resumed_course),
     )
 
 
@@ -189,6 +195,23 @@ def _musavi_rec(dpsi, dh, dhdot, level_band):
     return enc_h, enc_v
 
 
+@njit(cache=True, inline="always")
+def _cleared(rx, ry, rh, ux, uy, cfg):
+    """(cleared, near a threshold) of an intruder whose horizontal range opens, under
+    ``clear_keep_within`` and ``clear_on_resumed_course`` (``ux, uy``: the relative velocity
+    with the own aircraft on its resumed course); the reference's ``_cleared``."""
+    cleared, near = True, False
+    keep = cfg.clear_keep_within
+    if keep > 0.0:
+        near = abs(rh - keep) <= 1e-9 * keep
+        cleared = rh >= keep
+    if cfg.clear_on_resumed_course:
+        d = rx * ux + ry * uy
+        near = near or abs(d) <= 1e-9 * rh * math.hypot(ux, uy)
+        cleared = cleared and d > 0.0
+    return cleared, near
+
+
 # ----------------------------------------------------------------------- the kernel
 @njit(cache=True, inline="always")
 def observe_row(r, b, i, D, vmax, pos, vel, psi, theta, active, origin, dest, prev_action,
@@ -211,6 +234,15 @@ def observe_row(r, b, i, D, vmax, pos, vel, psi, theta, active, origin, dest, pr
         reach = (D + (math.hypot(vx, vy) + vmax) * cfg.window_tol) * (1.0 + 1e-6) + 1.0
     reach2 = reach * reach
     best_t, best_rh, jb = np.inf, np.inf, -1
+    ux, uy = vx, vy  # the own horizontal velocity on its resumed course (clear_when_opening)
+    if cfg.clear_when_opening and cfg.clear_on_resumed_course:
+        ax, ay, _, _, _, _ = aim_vectors(
+            b, i, pos, origin, dest, cfg.aim_point, cfg.aim_distance, cfg.aim_distance_v
+        )
+        na = math.hypot(ax, ay)
+        if na > 0:
+            sp = math.hypot(vx, vy)
+            ux, uy = sp * ax / na, sp * ay / na
     for q in range(9 if on_grid else 1):
         lo, hi = candidate_block(q, on_grid, gx[i], gy[i], nx, ny, gstart, N)
         for m in range(lo, hi):
@@ -226,7 +258,11 @@ def observe_row(r, b, i, D, vmax, pos, vel, psi, theta, active, origin, dest, pr
                 continue
             wx, wy = vel[b, j, 0] - vx, vel[b, j, 1] - vy
             if cfg.clear_when_opening and rx * wx + ry * wy > 0.0:  # past its closest approach
-                continue
+                cleared, near = _cleared(rx, ry, rh, vel[b, j, 0] - ux, vel[b, j, 1] - uy, cfg)
+                if near:
+                    flags[r, 1] = True  # the reference's aim vector may differ by an ulp
+                if cleared:
+                    continue
             t = _entry_time(rx, ry, rz, wx, wy, vel[b, j, 2] - vz, D, cfg.band)
             if not t <= cfg.window_tol:
                 continue

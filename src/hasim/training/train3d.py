@@ -57,7 +57,7 @@ from ..learning.nfq import (
     init_qnet_,
     make_qnet,
 )
-from ..observation.observe3d import ACTION_CODES
+from ..observation.observe3d import ACTION_CODES, CLEAR_OF_CONFLICT
 from ..pilots.nfq import NFQPilot
 from ..units import FT
 from . import runner
@@ -405,8 +405,9 @@ def run_cli(args) -> int:
     phi_v = getattr(args, "phi_v_reference", None)
     if phi_v is not None:
         cfg = replace(cfg, observation=cfg.observation.replace(phi_v_reference=phi_v))
-    if getattr(args, "clear_when_opening", None):
-        cfg = replace(cfg, observation=cfg.observation.replace(clear_when_opening=True))
+    clear = getattr(args, "clear_of_conflict", None)
+    if clear is not None:
+        cfg = replace(cfg, observation=cfg.observation.replace(**CLEAR_OF_CONFLICT[clear]))
     offset_ft = getattr(args, "altitude_offset_class", None)
     if offset_ft is not None:
         cfg = replace(cfg, observation=cfg.observation.replace(
@@ -419,11 +420,12 @@ def run_cli(args) -> int:
         cfg = replace(cfg, reward=replace(cfg.reward, path_growth_v=float(growth_ft) * FT))
     if getattr(args, "crowded_episodes", None):
         print("hasim train: note: --crowded-episodes is 2D only; ignored for --framework 3d")
-    changed = (epi, select_by, follow_on, phi_v, offset_ft, growth_ft, crowds)
+    changed = (epi, select_by, follow_on, phi_v, clear, offset_ft, growth_ft, crowds)
     if args.resume and (quick or any(x is not None for x in changed)):
         print(
             "hasim train: note: --resume uses the checkpoint's config; --episodes-per-iteration"
-            "/--quick/--select-by/--follow-on/--phi-v-reference/--altitude-offset-class"
+            "/--quick/--select-by/--follow-on/--phi-v-reference/--clear-of-conflict"
+            "/--altitude-offset-class"
             "/--path-growth/--crowd-airspaces are ignored"
         )
     out = train_3d(
