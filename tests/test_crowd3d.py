@@ -282,7 +282,7 @@ def test_crowd_flights_and_rewards_switch_levels_detecting_as_the_trainee(monkey
 
     monkeypatch.setattr(crowd3d, "DynamicLevelK", Recorded)
     cfg = Train3DConfig(level=1)
-    cfg = replace(cfg, observation=cfg.observation.replace(clear_when_opening=True))
+    cfg = replace(cfg, observation=cfg.observation.replace(clear_when_opening=False))
     apart = side_by_side([(0.0, 50e3, (1, 1))], minutes=1.0)
     crowd_flights(cfg, always_hold(), None, [apart])
     crowd_reward(cfg, always_hold(), None, [apart])

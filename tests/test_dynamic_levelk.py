@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hasim.observation.observe3d import Observation3DConfig
+from hasim.observation.observe3d import CLEAR_OF_CONFLICT, Observation3DConfig
 from hasim.params import EngineParams
 from hasim.pilots.dynamic import IDLE, LOCKED, OBSERVING, DynamicLevelK, DynamicLevelKConfig
 from hasim.traffic import make_traffic
@@ -374,10 +374,12 @@ def test_a_hook_built_for_the_pilots_detects_as_they_do(compiled):
     from hasim.pilots.nfq import NFQPilot
 
     rng = np.random.default_rng(0)
-    thesis = DynamicLevelK(compiled=compiled)
+    literal = Observation3DConfig(**CLEAR_OF_CONFLICT["none"])
+    thesis = DynamicLevelK(literal, compiled=compiled)
     tick(thesis, opening_pair(), 0.0, rng)
     assert (thesis.state == OBSERVING).all()  # in view and within the horizon: detected
-    pilots = {k: NFQPilot.shipped(k).with_observation(clear_when_opening=True) for k in (1, 2)}
+    opening = CLEAR_OF_CONFLICT["opening"]
+    pilots = {k: NFQPilot.shipped(k).with_observation(**opening) for k in (1, 2)}
     hook = DynamicLevelK.for_pilots(pilots)
     hook.compiled = compiled
     assert hook.obs_config.detection == pilots[1].obs_config.detection

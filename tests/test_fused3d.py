@@ -35,12 +35,12 @@ P = EngineParams(vertical=True, decision_period=5.0)
 BASE = Observation3DConfig()
 # narrow fields of view leave close traffic out of view: the resume test then has work
 CONFIGS = [
-    BASE.replace(fov_h=60 * DEG),
+    BASE.replace(**CLEAR_OF_CONFLICT["none"], fov_h=60 * DEG),
     BASE.replace(require_within_horizon=False, fov_h=90 * DEG),
     BASE.replace(horizon=5 * NM, vertical_band=500 * FT, resume_lookahead=120.0, fov_h=45 * DEG),
     BASE.replace(phi_v_reference="horizontal", fov_h=90 * DEG),
-    BASE.replace(clear_when_opening=True, fov_h=90 * DEG),
-    BASE.replace(**CLEAR_OF_CONFLICT["refined"], fov_h=90 * DEG),
+    BASE.replace(**CLEAR_OF_CONFLICT["opening"], fov_h=90 * DEG),
+    BASE.replace(fov_h=90 * DEG),  # (the defaults: refined)
 ]
 
 

@@ -402,9 +402,9 @@ def test_with_observation_keeps_the_network_and_checks_the_coded_numbers():
 
     p = NFQPilot.shipped(1)
     table = p.table  # (built on first use)
-    q = p.with_observation(clear_when_opening=True)
+    q = p.with_observation(clear_when_opening=False)
     assert q.mlp is p.mlp and q.level == p.level and q.when_clear == p.when_clear
-    assert q.obs_config.clear_when_opening and not p.obs_config.clear_when_opening
+    assert p.obs_config.clear_when_opening and not q.obs_config.clear_when_opening
     assert q.table is table  # the codes are the same numbers: one table
     with pytest.raises(ValueError, match="11 observation numbers; the config codes 12"):
         p.with_observation(altitude_offset_threshold=300.0)

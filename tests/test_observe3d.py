@@ -389,7 +389,7 @@ def test_clear_when_opening_drops_intruders_past_their_closest_approach(compiled
     # 3 nm to the east on a parallel track at the own speed: range constant (not opening).
     from hasim.observation.observe3d_compiled import features_3d_compiled
 
-    base = Observation3DConfig()
+    base = Observation3DConfig(**o3.CLEAR_OF_CONFLICT["none"])
     d = 3 * NM
     pos = np.array([[[0.0, 0.0, 6000.0], [0.0, d, 6000.0], [0.0, -d, 6000.0]]])
     tr = make_traffic(pos, np.array([[250.0, 150.0, 150.0]]), np.zeros((1, 3)))

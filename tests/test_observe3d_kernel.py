@@ -17,7 +17,13 @@ from states3d import random_states
 from hasim.observation import codes3d as c3
 from hasim.observation import observe3d_compiled as o3
 from hasim.observation import observe3d_kernel as k3
-from hasim.observation.observe3d import Features3D, Observation3DConfig, features_3d, observe_3d
+from hasim.observation.observe3d import (
+    CLEAR_OF_CONFLICT,
+    Features3D,
+    Observation3DConfig,
+    features_3d,
+    observe_3d,
+)
 from hasim.params import EngineParams
 from hasim.units import DEG, FT, NM
 
@@ -38,12 +44,14 @@ CONFIGS = {
     "phi_v_horizontal": BASE.replace(phi_v_reference="horizontal", fov_v=math.pi / 2),
     # the states' origins are displaced ~300 m vertically: both classes and "within" occur
     "altitude_offset": BASE.replace(altitude_offset_threshold=100.0),
-    "clear_when_opening": BASE.replace(clear_when_opening=True),
-    "opening_before_entry": BASE.replace(clear_when_opening=True, require_within_horizon=False),
-    # the random states' ranges straddle the keep-within range: both sides occur
-    "clear_refined": BASE.replace(
-        clear_when_opening=True, clear_keep_within=5 * NM, clear_on_resumed_course=True
+    # the default clears an intruder only beyond 5 nm and if resuming would open the range too
+    "literal": BASE.replace(**CLEAR_OF_CONFLICT["none"]),
+    "opening": BASE.replace(**CLEAR_OF_CONFLICT["opening"]),
+    "opening_before_entry": BASE.replace(
+        **CLEAR_OF_CONFLICT["opening"], require_within_horizon=False
     ),
+    # the random states' ranges straddle the keep-within range: both sides occur
+    "keep_within_only": BASE.replace(clear_on_resumed_course=False),
     "clear_resumed_destination": BASE.replace(
         clear_when_opening=True, clear_on_resumed_course=True, ideal_reference="destination"
     ),

@@ -48,7 +48,8 @@ def test_missing_policies_error_or_fly_level0(monkeypatch, tmp_path):
 
 
 def test_dynamic_level_k_detects_as_the_networks_it_switches(tmp_path):
-    # networks trained under another detection carry it in their metadata: the hook adopts it
+    # networks trained under another detection (here the thesis's literal reading, no clear
+    # of conflict) carry it in their metadata: the hook adopts it
     import dataclasses
 
     from hasim.learning.mlp import MLP
@@ -57,14 +58,14 @@ def test_dynamic_level_k_detects_as_the_networks_it_switches(tmp_path):
     for k in (1, 2):
         net = MLP.load(registry.shipped_stem("3d", k))
         meta = dict(net.metadata)
-        meta["observation"] = dict(meta.get("observation") or {}, clear_when_opening=True)
+        meta["observation"] = dict(meta.get("observation") or {}, clear_when_opening=False)
         dataclasses.replace(net, metadata=meta).save(tmp_path / f"3d_level{k}")
     res = resolve_pilots("3d", [1, 2], policy_dir=tmp_path, dynamic_level_k=True)
-    assert res.pilots[1].obs_config.clear_when_opening
+    assert not res.pilots[1].obs_config.clear_when_opening
     (hook,) = res.hooks()
-    assert hook.obs_config.clear_when_opening
+    assert not hook.obs_config.clear_when_opening
     res = resolve_pilots("3d", [1, 2], policy_dir=tmp_path, dynamic_level_k=True, horizon=5 * NM)
     (hook,) = res.hooks()
-    assert hook.obs_config.horizon == 5 * NM and hook.obs_config.clear_when_opening
+    assert hook.obs_config.horizon == 5 * NM and not hook.obs_config.clear_when_opening
     (hook,) = resolve_pilots("3d", [1, 2], dynamic_level_k=True).hooks()
-    assert not hook.obs_config.clear_when_opening  # the shipped networks: the thesis's
+    assert hook.obs_config.clear_when_opening  # the shipped networks: the defaults

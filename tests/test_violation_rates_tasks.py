@@ -152,7 +152,7 @@ def test_clear_of_conflict_reaches_the_learned_pilots_and_dynamic_level_k(mode, 
     learned = [p for pilots, _ in flown for p in pilots.values() if isinstance(p, NFQPilot)]
     dynamic = [h for _, hooks in flown for h in hooks if isinstance(h, DynamicLevelK)]
     assert len(learned) == 4 and len(dynamic) == 1  # levels 1 and 2 per pairing; one hook
-    want = {None: (False, 0.0, False), "opening": (True, 0.0, False),
+    want = {None: (True, 5 * 1852.0, True), "opening": (True, 0.0, False),
             "refined": (True, 5 * 1852.0, True)}[mode]  # fmt: skip
     for x in (*learned, *dynamic):
         o = x.obs_config

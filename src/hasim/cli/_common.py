@@ -77,7 +77,7 @@ def add_clear_of_conflict(p, prefix: str = "") -> None:
         help=prefix + "when a pilot is clear of an intruder inside its horizon: none (the "
         "thesis's reading), opening (once the horizontal range opens) or refined (once it "
         "opens beyond 5 nm and would keep opening on the resumed course); default: as each "
-        "network was trained (the shipped ones: none); see docs/training-3d.md",
+        "network was trained (the shipped ones: refined, the default); see docs/training-3d.md",
     )
     p.add_argument(
         "--clear-when-opening",

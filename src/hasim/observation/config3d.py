@@ -34,8 +34,8 @@ CLEAR_OF_CONFLICT: dict[str, dict[str, Any]] = {
 """When a pilot is clear of an intruder inside its horizon, by name: the
 :class:`Observation3DConfig` fields each sets. ``"none"``: never (the thesis's literal
 reading: in view while inside the horizon); ``"opening"``: once the horizontal range opens;
-``"refined"``: once it opens beyond the 5 nm separation minimum and would keep opening on the
-own resumed course (``docs/training-3d.md`` has the measurements)."""
+``"refined"`` (the defaults): once it opens beyond the 5 nm separation minimum and would keep
+opening on the own resumed course (``docs/training-3d.md`` has the measurements)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -77,22 +77,27 @@ class Observation3DConfig:
     predicted within the vertical band inside the window. False: also detect intruders still
     outside D_h that are predicted to enter the D_h cylinder within the window (the reading
     before 2026-12: it sees them ``window`` s earlier)."""
-    clear_when_opening: bool = False
-    """False (default, the thesis's reading): an intruder inside the horizon stays in view
-    while it qualifies, closing or not. True: one whose horizontal range is opening (past
-    its closest approach: relative position . relative velocity > 0 horizontally) is not
-    detected, so the pilot is clear of that conflict once the range opens, as TCAS II
-    announces "clear of conflict" once the range diverges (not the thesis's reading; the
-    clear-sky rule then flies the way back; measured in ``docs/training-3d.md``)."""
-    clear_keep_within: float = 0.0
+    clear_when_opening: bool = True
+    """When a pilot is clear of an intruder inside its horizon (the three ``clear_*`` fields;
+    :data:`CLEAR_OF_CONFLICT` names their combinations). True (default): an intruder whose
+    horizontal range is opening (relative position . relative velocity > 0 horizontally) is
+    not detected, as TCAS II announces "clear of conflict" once the range diverges, and the
+    clear-sky rule flies the way back. The thesis describes the observed intruder as one
+    "moving toward the observation space", and our 2D observation counts an opening intruder
+    only while it is inside 5 nm (``docs/algorithms.md`` §1.5). False (``"none"``, the
+    literal reading of "detected once within the distance horizon", the default before
+    2026-12-24): it stays in view while inside the horizon, closing or not, and a pilot that
+    escaped vertically keeps deciding for minutes after the closest approach (measured in
+    ``docs/training-3d.md``)."""
+    clear_keep_within: float = 5.0 * NM
     """With ``clear_when_opening``: an opening intruder still counts while its horizontal
-    range is below this [m] (default 0: cleared at once; 5 nm reads the separation minimum as
-    the 2D observation's rule does: an opening intruder counts only while inside it)."""
-    clear_on_resumed_course: bool = False
+    range is below this [m] (default 5 nm, the separation minimum, as the 2D rule; 0: cleared
+    at once, ``"opening"``)."""
+    clear_on_resumed_course: bool = True
     """With ``clear_when_opening``: the range must also open with the own aircraft flying its
     resumed course (its horizontal speed along the direction to its heading aim point,
-    :func:`~hasim.flightplan.aim_vectors`), so a pilot whose avoidance turn opens the range
-    for a moment is not cleared while turning back would close it again."""
+    :func:`~hasim.flightplan.aim_vectors`; default True), so a pilot whose avoidance turn
+    opens the range for a moment is not cleared while turning back would close it again."""
     ideal_reference: str = "aim_point"
     """What beta measures the orientation against: ``"aim_point"`` (default) the direction to
     the point ``aim_distance`` ahead on the ideal trajectory (the straight segment origin ->

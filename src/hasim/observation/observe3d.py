@@ -23,11 +23,11 @@ recommendations, flagged there as reconstructions):
   qualify, the intruder is the one with the earliest predicted entry, then the nearest
   horizontally, then the lowest index. ``require_within_horizon=False`` drops the "within
   D_h now" part (the reading before 2026-12: intruders were seen up to 20 s before they
-  reached the horizon). ``clear_when_opening=True`` (not the thesis's) drops every pair whose
-  horizontal range is opening (relative position . relative velocity > 0): past its closest
-  approach, the pilot is clear of it; ``clear_keep_within`` keeps an opening pair that is
-  still that close horizontally, ``clear_on_resumed_course`` one whose range would close
-  with the own aircraft turned onto its resumed course (its speed along the heading aim).
+  reached the horizon). Clear of conflict (default on; ``clear_when_opening=False`` is the
+  literal reading): a pair whose horizontal range is opening (relative position . relative
+  velocity > 0) is dropped, unless it is still within ``clear_keep_within`` (5 nm)
+  horizontally or (``clear_on_resumed_course``) its range would close with the own aircraft
+  turned onto its resumed course (its speed along the heading aim).
 * **phi_H**: signed relative bearing of the line of sight, from the own heading, positive to the
   right; **phi_V**: elevation of the line of sight minus the own flight-path angle, positive up
   (``phi_v_reference="flight_path"``, the default), or the elevation itself, above or below the

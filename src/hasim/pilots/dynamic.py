@@ -113,7 +113,7 @@ class DynamicLevelK:
 
     Args:
         obs_config: the observation space the agents detect conflicts with (distance horizon);
-            default :class:`Observation3DConfig` (the thesis's).
+            default :class:`Observation3DConfig`.
         config: variant, timings, revert option.
         dynamic: (B, N) bool, which aircraft are dynamic agents; default: every manned aircraft
             at level 1 or 2 when the hook first runs.
