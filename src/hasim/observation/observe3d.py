@@ -240,7 +240,7 @@ def features_3d(
     )
     # (a hair of tolerance: scenarios place the entry exactly `window` s ahead)
     ok = other & in_fov & (t_in <= config.window * (1.0 + 1e-9) + 1e-9)
-    if config.clear_when_opening:  # past its closest approach: clear of that conflict
+    if config.clear_when_opening:  # clear of conflict (module docstring)
         ok &= ~_cleared(rx, ry, rh, w, traffic.vel[b], vel_i, to_h, config)
     if config.require_within_horizon:  # inclusive: encounters start exactly at the entry
         ok &= np.sqrt(rh * rh + rz * rz) <= D[:, None] * (1.0 + 1e-9)

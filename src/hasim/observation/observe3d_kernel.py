@@ -257,7 +257,7 @@ def observe_row(r, b, i, D, vmax, pos, vel, psi, theta, active, origin, dest, pr
             if cfg.within and not math.sqrt(rh * rh + rz * rz) <= D_tol:
                 continue
             wx, wy = vel[b, j, 0] - vx, vel[b, j, 1] - vy
-            if cfg.clear_when_opening and rx * wx + ry * wy > 0.0:  # past its closest approach
+            if cfg.clear_when_opening and rx * wx + ry * wy > 0.0:  # the range opens
                 cleared, near = _cleared(rx, ry, rh, vel[b, j, 0] - ux, vel[b, j, 1] - uy, cfg)
                 if near:
                     flags[r, 1] = True  # the reference's aim vector may differ by an ulp
