@@ -26,12 +26,15 @@ def pilots3d():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("seed", [1, 4])
+@pytest.mark.parametrize("seed", [1, 4, 45])
 def test_swiss_airspace_40_min_inside_the_envelope_and_back_on_level(seed):
+    # seed 45: the lowest back share of seeds 5-124 under the thesis's literal detection
+    # (0.765; 0.810 with the default clear of conflict, whose lowest is 0.806)
     sc, rng = cfgmod.airspace_scenario("3d", seed, minutes=40.0)
-    res = run_episode(sc.traffic, sc.params, t_max=sc.t_max, pilots=pilots3d(),
+    pilots = pilots3d()
+    res = run_episode(sc.traffic, sc.params, t_max=sc.t_max, pilots=pilots,
                       rng=rng, record_every=1,
-                      hooks=(DynamicLevelK(),))  # fmt: skip
+                      hooks=(DynamicLevelK.for_pilots(pilots),))  # fmt: skip
     inv = flight_invariants(sc.traffic, res)
     lo, hi = inv["altitude_ft"]
     assert lo >= 0.0 and hi <= 45000.0 + 1e-6
@@ -39,7 +42,11 @@ def test_swiss_airspace_40_min_inside_the_envelope_and_back_on_level(seed):
     assert inv["max_uas_speed_kt"] <= 360.0
     assert inv["left_level"] > 10  # the pilots do manoeuvre vertically ...
     assert inv["back_share"] >= 0.8, inv  # ... and come back to their flight level
-    # (2026-12-24, untyped aircraft above FL410 as GLF6s: 0.81 / 0.90 / 0.93 / 0.90 on seeds 1-4)
+    # (2026-12-24, the default clear of conflict: 0.85 / 0.98 / 0.93 / 0.89 on seeds 1-4;
+    # the literal detection: 0.81 / 0.90 / 0.93 / 0.90)
+    # and no far strays meanwhile: largest offsets 7,700 / 8,800 / 14,500 ft on seeds 1 / 4 /
+    # 45 (the literal detection: 13,000 / 7,900 / 7,500 ft, and 26,500 ft on seed 2)
+    assert inv_far(sc, res) < 15_000.0
     assert inv["collisions_total"] == 0, inv
     # and horizontally: no loops, and the track offsets of the pilots that waited for their way
     # back (median of the largest offsets 2-5 km, 3-21 of 188 beyond 20 km on seeds 1-4);
@@ -50,17 +57,25 @@ def test_swiss_airspace_40_min_inside_the_envelope_and_back_on_level(seed):
     assert exc["offset_above_20km"] <= 30, exc
 
 
+def inv_far(sc, res) -> float:
+    """ft: the largest vertical offset of a manned aircraft from its planned altitude."""
+    return track_excursions(sc.traffic, res, sc.params.dt)["max_vertical_offset_ft_median_p90_max"][
+        2
+    ]
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("seed", [1, 4])
 def test_given_room_after_their_exit_the_aircraft_come_back(seed):
     # the aircraft not back at their exit (issue 9's test above) were mostly mid-avoidance
     # there: 300 km more of cruise (with each other) and nearly all are back (measured
-    # 2026-12-24: 0.96 / 0.97 / 1.00 / 0.99 on seeds 1-4, against 0.81 / 0.90 / 0.93 / 0.90
-    # at the exits)
+    # 2026-12-24, the default clear of conflict: 0.95 / 0.97 / 1.00 / 0.96 on seeds 1-4,
+    # against 0.85 / 0.98 / 0.93 / 0.89 at the exits)
     sc, rng = cfgmod.airspace_scenario("3d", seed, minutes=40.0)
     sc = with_exit_room(sc, 300e3)
-    res = run_episode(sc.traffic, sc.params, t_max=sc.t_max, pilots=pilots3d(), rng=rng,
-                      record_every=1, hooks=(DynamicLevelK(),))  # fmt: skip
+    pilots = pilots3d()
+    res = run_episode(sc.traffic, sc.params, t_max=sc.t_max, pilots=pilots, rng=rng,
+                      record_every=1, hooks=(DynamicLevelK.for_pilots(pilots),))  # fmt: skip
     inv = flight_invariants(sc.traffic, res)
     assert inv["left_level"] > 50 and inv["back_share"] >= 0.9, inv
     lo, hi = inv["altitude_ft"]
