@@ -47,6 +47,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hasim.cli._common import add_clear_of_conflict
 from hasim.observation.config3d import CLEAR_OF_CONFLICT
 from hasim.pilots.dynamic import DynamicLevelK, DynamicLevelKConfig
 from hasim.pilots.level0 import Level0Pilot
@@ -127,14 +128,7 @@ def main(argv=None) -> int:
         action="store_true",
         help="dynamic level-k projects again until critical (DynamicLevelKConfig)",
     )
-    ap.add_argument(
-        "--clear-of-conflict",
-        choices=list(CLEAR_OF_CONFLICT),
-        default=None,
-        help="the learned pilots' CLEAR_OF_CONFLICT mode (default: theirs)",
-    )
-    ap.add_argument("--clear-when-opening", dest="clear_of_conflict", action="store_const",
-                    const="opening", help="--clear-of-conflict opening")  # fmt: skip
+    add_clear_of_conflict(ap)
     band = ap.add_mutually_exclusive_group()
     band.add_argument("--altitude-band", type=float, default=..., metavar="FT")
     band.add_argument("--no-altitude-band", dest="altitude_band", action="store_const",

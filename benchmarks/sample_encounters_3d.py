@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hasim.cli._common import add_clear_of_conflict
 from hasim.observation.config3d import CLEAR_OF_CONFLICT
 from hasim.observation.observe3d import track_offsets
 from hasim.pilots.dynamic import DynamicLevelK
@@ -106,14 +107,7 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--out", default="results/samples3d")
     p.add_argument("--policy-dir", default=None, help="networks 3d_level1/2 (default: shipped)")
-    p.add_argument(
-        "--clear-of-conflict",
-        choices=list(CLEAR_OF_CONFLICT),
-        default=None,
-        help="the learned pilots' CLEAR_OF_CONFLICT mode (default: theirs)",
-    )
-    p.add_argument("--clear-when-opening", dest="clear_of_conflict", action="store_const",
-                   const="opening", help="--clear-of-conflict opening")  # fmt: skip
+    add_clear_of_conflict(p)
     args = p.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
