@@ -234,15 +234,18 @@ def observe_row(r, b, i, D, vmax, pos, vel, psi, theta, active, origin, dest, pr
         reach = (D + (math.hypot(vx, vy) + vmax) * cfg.window_tol) * (1.0 + 1e-6) + 1.0
     reach2 = reach * reach
     best_t, best_rh, jb = np.inf, np.inf, -1
-    ux, uy = vx, vy  # the own horizontal velocity on its resumed course (clear_when_opening)
-    if cfg.clear_when_opening and cfg.clear_on_resumed_course:
-        ax, ay, _, _, _, _ = aim_vectors(
+    resumed = cfg.clear_when_opening and cfg.clear_on_resumed_course
+    hx = hy = hz = qx = qy = qz = 0.0  # the aim vectors (beta, and the resumed course)
+    if angles or resumed:
+        hx, hy, hz, qx, qy, qz = aim_vectors(
             b, i, pos, origin, dest, cfg.aim_point, cfg.aim_distance, cfg.aim_distance_v
         )
-        na = math.hypot(ax, ay)
+    ux, uy = vx, vy  # the own horizontal velocity on its resumed course (clear_when_opening)
+    if resumed:
+        na = math.hypot(hx, hy)
         if na > 0:
             sp = math.hypot(vx, vy)
-            ux, uy = sp * ax / na, sp * ay / na
+            ux, uy = sp * hx / na, sp * hy / na
     for q in range(9 if on_grid else 1):
         lo, hi = candidate_block(q, on_grid, gx[i], gy[i], nx, ny, gstart, N)
         for m in range(lo, hi):
@@ -281,9 +284,6 @@ def observe_row(r, b, i, D, vmax, pos, vel, psi, theta, active, origin, dest, pr
         else:
             reals[r, 0] = np.inf
         return
-    hx, hy, hz, qx, qy, qz = aim_vectors(
-        b, i, pos, origin, dest, cfg.aim_point, cfg.aim_distance, cfg.aim_distance_v
-    )
     beta_h = _wrap(psi_i - math.atan2(hx, hy))
     beta_v = th_i - math.atan2(qz, math.hypot(qx, qy))
     reals[r, 0] = np.inf
