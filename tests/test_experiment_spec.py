@@ -262,3 +262,36 @@ root_seed: 1
     bands = [build_batch(spec, c.params, 2, np.random.default_rng(0)).params.altitude_band
              for c in cells]  # fmt: skip
     assert bands == pytest.approx([2000 * FT, 5000 * FT])
+
+
+def test_clear_of_conflict_axis_reaches_the_3d_pilots_and_dynamic_level_k(tmp_path):
+    from hasim.experiments.cell_params import ClearOfConflict
+    from hasim.experiments.pilot_sets import pilots_for
+    from hasim.observation.config3d import CLEAR_OF_CONFLICT
+
+    assert ClearOfConflict.__args__ == tuple(CLEAR_OF_CONFLICT)  # the files offer every mode
+    text = """\
+name: clear
+scenario: {base: encounter_3d}
+fixed: {level_shares: [0.0, 1.0]}
+axes:
+  clear_of_conflict: [none, refined]
+repetitions: 1
+episodes_per_repetition: 2
+root_seed: 1
+"""
+    spec = load_experiment(write(tmp_path, text)).spec
+    cells = spec.cells()
+    assert [c.params.columns_si()["clear_of_conflict"] for c in cells] == ["none", "refined"]
+    for cell, opening in zip(cells, (False, True), strict=True):
+        ps = pilots_for("3d", cell.params, spec.pilots)
+        assert ps.pilots[1].obs_config.clear_when_opening is opening
+        (hook,) = ps.hooks
+        assert hook.obs_config.detection == ps.pilots[1].obs_config.detection
+        assert f"clear of conflict: {cell.params.clear_of_conflict}" in ps.note  # (a column)
+    # a 2D base scenario cannot vary it; a mode must be one of the named ones
+    msg = error_of(write(tmp_path, GOOD.replace("scan_radius_nm: [5, 10]",
+                                                "clear_of_conflict: [none, refined]")))  # fmt: skip
+    assert "axes.clear_of_conflict" in msg and "encounter_2d" in msg, msg
+    msg = error_of(write(tmp_path, text.replace("[none, refined]", "[sometimes]")))
+    assert "clear_of_conflict" in msg and "sometimes" in msg, msg

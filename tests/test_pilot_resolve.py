@@ -69,3 +69,33 @@ def test_dynamic_level_k_detects_as_the_networks_it_switches(tmp_path):
     assert hook.obs_config.horizon == 5 * NM and not hook.obs_config.clear_when_opening
     (hook,) = resolve_pilots("3d", [1, 2], dynamic_level_k=True).hooks()
     assert hook.obs_config.clear_when_opening  # the shipped networks: the defaults
+
+
+def test_a_clear_of_conflict_mode_reaches_every_learned_pilot_and_the_hook():
+    res = resolve_pilots("3d", [0, 1], dynamic_level_k=True, clear_of_conflict="none")
+    assert all(not res.pilots[k].obs_config.clear_when_opening for k in (1, 2))
+    (hook,) = res.hooks()
+    assert hook.obs_config.detection == res.pilots[1].obs_config.detection
+    assert "clear of conflict: none" in res.note and res.clear_of_conflict == "none"
+    opening = resolve_pilots("3d", [1], clear_of_conflict="opening").pilots[1].obs_config
+    assert opening.clear_when_opening and opening.clear_keep_within == 0.0
+    with pytest.raises(ValueError, match="3D detection setting"):
+        resolve_pilots("2d", [1], clear_of_conflict="none")
+    with pytest.raises(ValueError, match="unknown 'sometimes'"):
+        resolve_pilots("3d", [1], clear_of_conflict="sometimes")
+
+
+def test_hasim_run_flies_the_mode_asked_for_and_refuses_it_in_2d(tmp_path, capsys):
+    from hasim.api import run_scenario
+    from hasim.cli import main
+
+    air = tmp_path / "air.yaml"
+    assert main(["scenario", "build", "--framework", "3d", "--seed", "1", "--out", str(air)]) == 0
+    res = run_scenario(air, t_max_s=30.0, record_every=None, clear_of_conflict="none")
+    assert res.info["clear_of_conflict"] == "none"
+    assert not res.pilots.pilots[1].obs_config.clear_when_opening
+    flat = tmp_path / "flat.yaml"
+    assert main(["scenario", "build", "--framework", "2d", "--seed", "1", "--out", str(flat)]) == 0
+    capsys.readouterr()
+    assert main(["run", str(flat), "--t-max", "30", "--clear-of-conflict", "none"]) == 2
+    assert "clear_of_conflict is a 3D detection setting" in capsys.readouterr().err

@@ -45,6 +45,7 @@ def run_scenario(
     dynamic_level_k: bool | None = None,
     fallback_level0: bool = False,
     record_every: int | None = 1,
+    clear_of_conflict: str | None = None,
     **overrides,
 ) -> RunResult:
     """Simulate the scenario file ``path`` (YAML/TOML) once.
@@ -56,6 +57,8 @@ def run_scenario(
             3.2.1); default True in 3D. Ignored in 2D.
         fallback_level0: fly level 0 for a level whose policy is missing (else an error).
         record_every: record the trajectories every N steps (None: no trajectories).
+        clear_of_conflict: 3D: the learned pilots' ``CLEAR_OF_CONFLICT`` mode (default: as
+            each network was trained); an error in 2D.
         overrides: top-level keys of the file (see the module docstring).
     """
     from .scenarios import config as cfgmod
@@ -81,6 +84,7 @@ def run_scenario(
         policy_dir=_policy_dir(policy_dir, cfg.policy_dir, path),
         missing="level0" if fallback_level0 else "error",
         dynamic_level_k=cfg.framework == "3d" if dynamic_level_k is None else dynamic_level_k,
+        clear_of_conflict=clear_of_conflict,
     )
     t0 = time.perf_counter()
     res = run_episode(
@@ -111,6 +115,7 @@ def run_scenario(
         "seed": cfg.seed,
         "wall_time_s": round(wall, 3),
         "dynamic_level_k": pilots.dynamic_level_k,
+        "clear_of_conflict": pilots.clear_of_conflict,  # None: as each network was trained
         "active_at_end": int(res.traffic.active[0].sum()),
     }
     return RunResult("scenario", sc, res, pilots, info)

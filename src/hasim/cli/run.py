@@ -14,6 +14,7 @@ from . import UsageError
 from ._common import (
     PLOT_SUFFIXES,
     RESPONSIBILITY_HELP,
+    add_clear_of_conflict,
     add_output_options,
     check_suffix,
     print_metrics,
@@ -93,6 +94,7 @@ def register(sub) -> None:
         help="3D: keep every pilot's level fixed (default: level-1/2 pilots use "
         "dynamic level-k, as in thesis 3.3.2)",
     )
+    add_clear_of_conflict(p, "3D: ")
     p.add_argument(
         "--fallback-level0",
         action="store_true",
@@ -181,6 +183,7 @@ def run(args) -> int:
         dynamic_level_k=False if args.static_level_k else None,
         fallback_level0=args.fallback_level0,
         record_every=record,
+        clear_of_conflict=args.clear_of_conflict,
         **_overrides(args),
     )
     for k in res.pilots.fallback_levels:

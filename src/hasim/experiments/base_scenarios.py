@@ -111,15 +111,25 @@ FRAMEWORK = {
 
 # cell parameters a base scenario cannot vary (an axis over them would be silently ignored)
 _NO_VERTICAL = "it is 2D (no vertical motion)"
+_NO_3D_OBSERVATION = "it is 2D (its pilots have no 3D observation)"
 _UNUSED = {
     "encounter_2d": {
         "n_manned": "it has exactly one manned aircraft",
         "n_uas": "it has exactly one UAS",
         "vertical_rate_limit_fpm": _NO_VERTICAL,
         "altitude_band_ft": _NO_VERTICAL,
+        "clear_of_conflict": _NO_3D_OBSERVATION,
     },
-    "crowded_2d": {"vertical_rate_limit_fpm": _NO_VERTICAL, "altitude_band_ft": _NO_VERTICAL},
-    "airspace_2d": {"vertical_rate_limit_fpm": _NO_VERTICAL, "altitude_band_ft": _NO_VERTICAL},
+    "crowded_2d": {
+        "vertical_rate_limit_fpm": _NO_VERTICAL,
+        "altitude_band_ft": _NO_VERTICAL,
+        "clear_of_conflict": _NO_3D_OBSERVATION,
+    },
+    "airspace_2d": {
+        "vertical_rate_limit_fpm": _NO_VERTICAL,
+        "altitude_band_ft": _NO_VERTICAL,
+        "clear_of_conflict": _NO_3D_OBSERVATION,
+    },
     "encounter_3d": {
         "n_manned": "it has exactly two manned aircraft",
         "n_uas": "it has no UAS",

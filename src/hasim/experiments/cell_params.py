@@ -40,6 +40,7 @@ Shares = Annotated[
 Range = Annotated[list[Positive], Field(min_length=2, max_length=2), AfterValidator(_check_range)]
 Box = Annotated[list[Positive], Field(min_length=2, max_length=2)]
 SAAMethod = Literal["none", "saa1", "saa2"]
+ClearOfConflict = Literal["none", "opening", "refined"]  # CLEAR_OF_CONFLICT's keys (tested)
 Responsibility = Literal["manned", "uas", "shared"]
 FigureFamily = Literal[
     "reward_ratio", "reward_ratio_single", "saa_horizons", "n_uas", "responsibility"
@@ -81,6 +82,9 @@ class CellParams(_Model):
     altitude_band_ft: Positive | None = None
     """3D vertical authority: every manned aircraft stays within this of its ideal trajectory's
     altitude [ft]; None = anywhere in the airspace."""
+    clear_of_conflict: ClearOfConflict | None = None
+    """3D detection: when the learned pilots are clear of an intruder inside their horizon
+    (``hasim.observation.config3d.CLEAR_OF_CONFLICT``); None = as each network was trained."""
 
     # -- SI ------------------------------------------------------------------------------------
     def saa_params(self, base: SAAParams | None = None) -> SAAParams:
@@ -127,6 +131,7 @@ class CellParams(_Model):
             "pilot_horizon": self.pilot_horizon,
             "vertical_rate_limit": self.vertical_rate_limit,
             "altitude_band": self.altitude_band,
+            "clear_of_conflict": self.clear_of_conflict,
         }
 
 
@@ -144,6 +149,7 @@ CELL_COLUMNS = {
     "pilot_horizon_nm": ("pilot_horizon", "m"),
     "vertical_rate_limit_fpm": ("vertical_rate_limit", "m/s"),
     "altitude_band_ft": ("altitude_band", "m"),
+    "clear_of_conflict": ("clear_of_conflict", ""),
 }
 
 
@@ -175,6 +181,7 @@ class Axes(_Model):
     pilot_horizon_nm: _axis(Positive) = None
     vertical_rate_limit_fpm: _axis(Positive) = None
     altitude_band_ft: _axis(Positive) = None
+    clear_of_conflict: _axis(ClearOfConflict) = None
 
     def given(self) -> dict[str, list]:
         """The swept parameters in grid order (this class's field order)."""

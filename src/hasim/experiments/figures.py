@@ -46,6 +46,9 @@ AXIS_LABELS = {
     "saa": "SAA algorithm",
     "level_shares": "level-0/1/2 shares",
     "saa2_mode": "SAA2 reading",
+    "vertical_rate_limit_fpm": "vertical rate limit [ft/min]",
+    "altitude_band_ft": "altitude band [ft]",
+    "clear_of_conflict": "pilots clear of conflict",
 }
 RESPONSIBILITY_COLOURS = {"manned": "#1f3a93", "shared": "#3a7bd5", "uas": "#00bcd4"}
 RESPONSIBILITY_NAMES = {

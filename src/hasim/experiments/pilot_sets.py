@@ -68,6 +68,7 @@ def pilots_for(
             reward_ratio=cell.reward_ratio,
             horizon=cell.pilot_horizon,
             dynamic_level_k=spec.dynamic_level_k,
+            clear_of_conflict=cell.clear_of_conflict,
             lookup=_learned,
         )
     except PolicyUnavailable as exc:
@@ -85,6 +86,8 @@ def pilots_for(
     hooks = res.hooks()
     if hooks:
         notes.append("dynamic level-k")
+    if res.clear_of_conflict is not None:
+        notes.append(f"clear of conflict: {res.clear_of_conflict}")
     return PilotSet(
         res.pilots,
         "; ".join(notes) or "level-0 only",

@@ -140,6 +140,7 @@ def simulate_chunk(
         "n_uas": pa.int32(),
         "reward_ratio": pa.float64(),
         "pilot_horizon": pa.float64(),
+        "clear_of_conflict": pa.string(),
     }
     for k, v in cell.params.columns_si().items():
         cols[k] = pa.array([v] * n, type=param_types.get(k))

@@ -177,6 +177,7 @@ class PilotResolution:
     dynamic_level_k: bool  # 3D dynamic level-k switching applies
     horizon: float | None = None  # m, the pilots' distance horizon (None: their default)
     files: dict[int, str] = field(default_factory=dict)  # level -> policy file stem flown
+    clear_of_conflict: str | None = None  # the 3D detection mode flown (None: the networks')
 
     @property
     def note(self) -> str:
@@ -184,6 +185,8 @@ class PilotResolution:
         parts = [f"L{k}: {d}" for k, d in sorted(self.descriptions.items()) if k > 0]
         if self.dynamic_level_k:
             parts.append("dynamic level-k")
+        if self.clear_of_conflict is not None:
+            parts.append(f"clear of conflict: {self.clear_of_conflict}")
         return "; ".join(parts) or "level-0 only"
 
     def hooks(self, dynamic: np.ndarray | None = None) -> tuple:
@@ -194,10 +197,11 @@ class PilotResolution:
         """
         if not self.dynamic_level_k:
             return ()
-        from ..observation.observe3d import Observation3DConfig
+        from ..observation.observe3d import CLEAR_OF_CONFLICT, Observation3DConfig
         from .dynamic import DynamicLevelK
 
-        stand_in = Observation3DConfig()  # (level-0 stand-ins detect nothing themselves)
+        # (level-0 stand-ins detect nothing themselves)
+        stand_in = Observation3DConfig(**CLEAR_OF_CONFLICT.get(self.clear_of_conflict, {}))
         if self.horizon is not None:
             stand_in = stand_in.replace(horizon=self.horizon)
         return (DynamicLevelK.for_pilots(self.pilots, dynamic=dynamic, default=stand_in),)
@@ -216,6 +220,7 @@ def resolve_pilots(
     reward_ratio: float | None = None,
     horizon: float | None = None,
     dynamic_level_k: bool = False,
+    clear_of_conflict: str | None = None,
     lookup: Lookup = find_policy,
 ) -> PilotResolution:
     """The pilots of ``levels`` (ints or ``"level0"``..``"level2"``) for ``framework``.
@@ -227,6 +232,8 @@ def resolve_pilots(
     non-finite): ``"error"`` (default) raises :class:`hasim.io.bounded.CorruptFileError`.
     ``dynamic_level_k`` (3D only, ignored in 2D): level-1/2 pilots switch levels on critical
     conflicts; it needs both learned levels and is dropped when a fallback flies.
+    ``clear_of_conflict`` (3D only): a :data:`~hasim.observation.config3d.CLEAR_OF_CONFLICT`
+    mode every learned pilot detects with (None: as each network was trained).
     ``lookup`` replaces :func:`find_policy` (e.g. a cached version).
     """
     if framework not in ("2d", "3d"):
@@ -234,6 +241,15 @@ def resolve_pilots(
     for name, v in (("missing", missing), ("corrupt", corrupt)):
         if v not in ("error", "level0"):
             raise ValueError(f"{name} must be 'error' or 'level0'; got {v!r}")
+    if clear_of_conflict is not None:
+        from ..observation.config3d import CLEAR_OF_CONFLICT
+
+        if framework != "3d":
+            raise ValueError("clear_of_conflict is a 3D detection setting; the framework is 2d")
+        if clear_of_conflict not in CLEAR_OF_CONFLICT:
+            raise ValueError(
+                f"clear_of_conflict: unknown {clear_of_conflict!r}; have {list(CLEAR_OF_CONFLICT)}"
+            )
     if policy_dir is not None:
         policy_dir = str(Path(policy_dir).expanduser())
         if not Path(policy_dir).is_dir():
@@ -291,6 +307,12 @@ def resolve_pilots(
     ratio_applied = (
         None if reward_ratio is None else (bool(applied_all) and all(applied_all) and not fallback)
     )
+    if clear_of_conflict is not None:  # every learned 3D pilot detects that way
+        from .nfq import NFQPilot
+
+        changes = CLEAR_OF_CONFLICT[clear_of_conflict]
+        pilots = {k: p.with_observation(**changes) if isinstance(p, NFQPilot) else p
+                  for k, p in pilots.items()}  # fmt: skip
     return PilotResolution(
         framework=framework,
         pilots=pilots,
@@ -301,4 +323,5 @@ def resolve_pilots(
         dynamic_level_k=dynamic,
         horizon=horizon,
         files=files,
+        clear_of_conflict=clear_of_conflict,
     )
