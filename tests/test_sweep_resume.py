@@ -166,3 +166,24 @@ def test_resume_fills_gaps_in_the_middle(setup, ipc_bytes):
     assert ipc_bytes(out.store.read_table()) == ipc_bytes(reference)
     after = {p.name: p.read_bytes() for p in out.store.chunk_files()}
     assert all(after[k] == v for k, v in kept.items())
+
+
+def test_resume_refuses_a_store_started_under_other_model_defaults(tmp_path):
+    import json
+
+    (tmp_path / "exp.yaml").write_text(EXP.replace("repetitions: 60", "repetitions: 2"))
+    exp = load_experiment(tmp_path / "exp.yaml")
+    out = run_sweep(exp, tmp_path / "store", workers=1, progress=False)
+    manifest = tmp_path / "store" / "manifest.json"
+    m = json.loads(manifest.read_text())
+    assert m["models"]["observation_3d"]["clear_when_opening"] is True  # the default recorded
+    for p in out.store.chunk_files()[2:]:
+        p.unlink()  # as if interrupted
+    m["models"]["observation_3d"]["clear_when_opening"] = False  # begun under the literal rule
+    manifest.write_text(json.dumps(m))
+    with pytest.raises(StoreError, match=r"other model defaults \(observation_3d\); resuming"):
+        run_sweep(exp, tmp_path / "store", workers=1, resume=True, progress=False)
+    del m["models"]  # written before stores recorded them
+    manifest.write_text(json.dumps(m))
+    with pytest.raises(StoreError, match="not recorded: written by an older hasim"):
+        run_sweep(exp, tmp_path / "store", workers=1, resume=True, progress=False)

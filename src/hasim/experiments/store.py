@@ -41,6 +41,7 @@ import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import pyarrow as pa
 import pyarrow.parquet as pq
@@ -54,6 +55,16 @@ from .spec import Experiment
 FORMAT = "hasim-results/2"
 MANIFEST = "manifest.json"
 CHUNKS = "chunks"
+
+
+def model_defaults() -> dict[str, Any]:
+    """The default model settings that results depend on beyond their experiment file and
+    policies (the 3D observation's: detection, clear of conflict): a store records them, and
+    resuming under others would mix two models."""
+    from ..observation.config3d import Observation3DConfig
+
+    return {"observation_3d": Observation3DConfig().to_dict()}
+
 
 # unit of every SI column a chunk may hold (metrics by prefix, see hasim.metrics)
 PARAM_UNITS = {"time_horizon": "s", "scan_radius": "m", "pilot_horizon": "m"}
@@ -128,6 +139,7 @@ class ResultStore:
             "hasim_version": __version__,
             "root_seed": spec.root_seed,
             "policies": policies or {},
+            "models": model_defaults(),
             "pilots": pilots or {},
             "plan": plan,
             "chunks": {},
@@ -181,6 +193,19 @@ class ResultStore:
             raise StoreError(
                 f"{self.root} holds a {m['mode']} run; this is a {experiment.mode} "
                 f"run ({'drop' if experiment.quick else 'add'} --quick to resume)"
+            )
+        models, now = self.manifest.get("models"), model_defaults()
+        if models != now:
+            changed = (
+                "not recorded: written by an older hasim"
+                if not isinstance(models, dict)
+                else ", ".join(
+                    sorted(k for k in set(models) | set(now) if models.get(k) != now.get(k))
+                )
+            )
+            raise StoreError(
+                f"{self.root} was started under other model defaults ({changed}); resuming "
+                f"would mix two models. Use a new --store"
             )
         had = self.manifest.get("policies", {})
         if policies is not None and had != policies:
