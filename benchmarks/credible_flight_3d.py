@@ -48,10 +48,10 @@ from pathlib import Path
 import numpy as np
 
 from hasim.cli._common import add_clear_of_conflict
-from hasim.observation.config3d import CLEAR_OF_CONFLICT
 from hasim.pilots.dynamic import DynamicLevelK, DynamicLevelKConfig
 from hasim.pilots.level0 import Level0Pilot
 from hasim.pilots.nfq import NFQPilot
+from hasim.pilots.resolve import with_clear_of_conflict
 from hasim.scenarios import config as cfgmod
 from hasim.scenarios.exit_room import with_exit_room
 from hasim.simulation import run_episode
@@ -76,10 +76,8 @@ def swiss_3d_run(seed: int = 1, minutes: float = 40.0, policy_dir: str | None = 
         l1, l2 = (NFQPilot.load(d / f"3d_level{k}") for k in (1, 2))
     else:
         l1, l2 = NFQPilot.shipped(1), NFQPilot.shipped(2)
-    if clear_of_conflict:  # the pilots, and dynamic level-k with them
-        clear = CLEAR_OF_CONFLICT[clear_of_conflict]
-        l1, l2 = (p.with_observation(**clear) for p in (l1, l2))
-    pilots = {0: Level0Pilot(), 1: l1, 2: l2}
+    # (dynamic level-k detects as the pilots do)
+    pilots = with_clear_of_conflict({0: Level0Pilot(), 1: l1, 2: l2}, clear_of_conflict)
     dynamic = DynamicLevelK.for_pilots(pilots, DynamicLevelKConfig(reproject=reproject))
     res = run_episode(sc.traffic, sc.params, t_max=sc.t_max, pilots=pilots,
                       rng=rng, record_every=1, hooks=(dynamic,))  # fmt: skip

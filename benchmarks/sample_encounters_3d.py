@@ -24,11 +24,11 @@ from pathlib import Path
 import numpy as np
 
 from hasim.cli._common import add_clear_of_conflict
-from hasim.observation.config3d import CLEAR_OF_CONFLICT
 from hasim.observation.observe3d import track_offsets
 from hasim.pilots.dynamic import DynamicLevelK
 from hasim.pilots.level0 import Level0Pilot
 from hasim.pilots.nfq import NFQPilot
+from hasim.pilots.resolve import with_clear_of_conflict
 from hasim.plotting import plot_episode
 from hasim.scenarios.encounters import sample_encounter_3d
 from hasim.simulation import run_episode
@@ -118,11 +118,8 @@ def main(argv=None) -> int:
     else:
         l1 = NFQPilot.shipped(1)
         l2 = NFQPilot.shipped(2)
-    l1, l2 = l1.with_horizon(10 * NM), l2.with_horizon(10 * NM)
-    if args.clear_of_conflict:  # (dynamic level-k detects as they do)
-        clear = CLEAR_OF_CONFLICT[args.clear_of_conflict]
-        l1, l2 = (p.with_observation(**clear) for p in (l1, l2))
-    pilots = {0: Level0Pilot(), 1: l1, 2: l2}
+    pilots = {0: Level0Pilot(), 1: l1.with_horizon(10 * NM), 2: l2.with_horizon(10 * NM)}
+    pilots = with_clear_of_conflict(pilots, args.clear_of_conflict)  # (dynamic level-k too)
     import matplotlib
 
     matplotlib.use("Agg")

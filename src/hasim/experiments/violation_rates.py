@@ -43,7 +43,7 @@ from ..io.safe_write import save_figure, write_atomic, write_parquet, write_text
 from ..observation.observe3d import CLEAR_OF_CONFLICT, DISTANCE_HORIZONS_NM, Observation3DConfig
 from ..pilots.base import Pilot
 from ..pilots.dynamic import DynamicLevelK, DynamicLevelKConfig
-from ..pilots.nfq import NFQPilot
+from ..pilots.resolve import with_clear_of_conflict
 from ..scenarios.difficult3d import difficult_to_resolve
 from ..scenarios.random3d import (
     Encounters3D,
@@ -240,12 +240,8 @@ def _fly(enc: Encounters3D, hi: int, pi: int, name: str, pilots: dict[int, Pilot
     tr.level[:, 0], tr.level[:, 1] = k0, k1
     rng = np.random.default_rng(np.random.SeedSequence(config.seed, spawn_key=(1, hi, pi)))
     lv_pilots = {k: p.with_horizon(h) for k, p in pilots.items()}
+    lv_pilots = with_clear_of_conflict(lv_pilots, config.clear_of_conflict)
     clear = CLEAR_OF_CONFLICT.get(config.clear_of_conflict, {})
-    if clear:  # (the learned pilots observe; level-0 flies straight)
-        lv_pilots = {
-            k: p.with_observation(**clear) if isinstance(p, NFQPilot) else p
-            for k, p in lv_pilots.items()
-        }  # fmt: skip
     hooks: list = []
     dyn_hook = None
     if dyn:  # detecting as the learned pilots (as the defaults, for level-0 stand-ins)

@@ -99,7 +99,7 @@ def switched_pilots_detection(pilots: Mapping[int, Pilot]) -> Observation3DConfi
         raise ValueError(
             "dynamic level-k: the level-1 and level-2 pilots detect intruders differently "
             f"({spaces[1].detection} vs {spaces[2].detection}: horizon, window, vertical band, "
-            "fields of view, within-horizon and clear-when-opening rules); give the hook its "
+            "fields of view, within-horizon and clear-of-conflict rules); give the hook its "
             "obs_config"
         )
     return next(iter(spaces.values()), None)

@@ -19,7 +19,7 @@ Policy files are ``.npz`` + ``.json`` (no pickle); a level's description says wh
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -210,6 +210,20 @@ class PilotResolution:
 Lookup = Callable[..., LevelPolicy]
 
 
+def with_clear_of_conflict(pilots: Mapping[int, Pilot], mode: str | None) -> dict[int, Pilot]:
+    """``pilots`` (level -> pilot) with every learned 3D pilot detecting under the
+    :data:`~hasim.observation.config3d.CLEAR_OF_CONFLICT` mode ``mode`` (None: unchanged;
+    the others, e.g. level-0, detect nothing and are kept)."""
+    if mode is None:
+        return dict(pilots)
+    from ..observation.config3d import CLEAR_OF_CONFLICT
+    from .nfq import NFQPilot
+
+    changes = CLEAR_OF_CONFLICT[mode]
+    return {k: p.with_observation(**changes) if isinstance(p, NFQPilot) else p
+            for k, p in pilots.items()}  # fmt: skip
+
+
 def resolve_pilots(
     framework: str,
     levels: Iterable,
@@ -307,12 +321,7 @@ def resolve_pilots(
     ratio_applied = (
         None if reward_ratio is None else (bool(applied_all) and all(applied_all) and not fallback)
     )
-    if clear_of_conflict is not None:  # every learned 3D pilot detects that way
-        from .nfq import NFQPilot
-
-        changes = CLEAR_OF_CONFLICT[clear_of_conflict]
-        pilots = {k: p.with_observation(**changes) if isinstance(p, NFQPilot) else p
-                  for k, p in pilots.items()}  # fmt: skip
+    pilots = with_clear_of_conflict(pilots, clear_of_conflict)
     return PilotResolution(
         framework=framework,
         pilots=pilots,
