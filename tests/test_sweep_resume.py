@@ -9,6 +9,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from hasim.experiments.runner import run_sweep
@@ -27,6 +28,7 @@ root_seed: 9
 quick: {repetitions: 2}
 """
 N_CHUNKS = 2 * 60
+N_CHUNKS_OF_2 = 2 * 2  # the same with repetitions: 2
 
 
 def kill_midway(exp_path: Path, store: Path, workers: int, after: int) -> int:
@@ -168,22 +170,77 @@ def test_resume_fills_gaps_in_the_middle(setup, ipc_bytes):
     assert all(after[k] == v for k, v in kept.items())
 
 
+def _interrupted_sweep(tmp_path, name, text):
+    """A finished tiny sweep with all but two chunks removed (as if interrupted): (the
+    experiment, its store, the manifest's path and contents)."""
+    import json
+
+    (tmp_path / f"{name}.yaml").write_text(text)
+    exp = load_experiment(tmp_path / f"{name}.yaml")
+    out = run_sweep(exp, tmp_path / name, workers=1, progress=False)
+    for p in out.store.chunk_files()[2:]:
+        p.unlink()
+    manifest = tmp_path / name / "manifest.json"
+    return exp, tmp_path / name, manifest, json.loads(manifest.read_text())
+
+
+EXP_3D = """\
+name: tiny_resume_3d
+scenario: {base: encounter_3d, duration_s: 60}
+repetitions: 2
+episodes_per_repetition: 2
+episodes_per_chunk: 1
+root_seed: 9
+"""
+
+
 def test_resume_refuses_a_store_started_under_other_model_defaults(tmp_path):
     import json
 
-    (tmp_path / "exp.yaml").write_text(EXP.replace("repetitions: 60", "repetitions: 2"))
-    exp = load_experiment(tmp_path / "exp.yaml")
-    out = run_sweep(exp, tmp_path / "store", workers=1, progress=False)
-    manifest = tmp_path / "store" / "manifest.json"
-    m = json.loads(manifest.read_text())
-    assert m["models"]["observation_3d"]["clear_when_opening"] is True  # the default recorded
-    for p in out.store.chunk_files()[2:]:
-        p.unlink()  # as if interrupted
-    m["models"]["observation_3d"]["clear_when_opening"] = False  # begun under the literal rule
+    exp, store, manifest, m = _interrupted_sweep(
+        tmp_path, "exp", EXP.replace("repetitions: 60", "repetitions: 2")
+    )
+    # a 2D store records the engine's defaults and the 2D observation's (known values)
+    assert sorted(m["models"]) == ["engine", "observation_2d"]
+    assert m["models"]["engine"]["turn_limit"] == pytest.approx(np.pi / 2)
+    assert m["models"]["engine"]["saa"]["scan_radius"] == 10 * 1852.0
+    assert m["models"]["observation_2d"]["ring_radii"] == [1852.0, 5 * 1852.0]
+    m["models"]["engine"]["turn_limit"] = None  # begun with the thesis's unbounded turns
     manifest.write_text(json.dumps(m))
-    with pytest.raises(StoreError, match=r"other model defaults \(observation_3d\); resuming"):
-        run_sweep(exp, tmp_path / "store", workers=1, resume=True, progress=False)
+    with pytest.raises(
+        StoreError, match=r"other model defaults \(engine\.turn_limit None -> 1\.57\d*\); resuming"
+    ):
+        run_sweep(exp, store, workers=1, resume=True, progress=False)
+    m["models"]["engine"]["turn_limit"] = np.pi / 2
+    m["models"]["observation_3d"] = {"horizon": 1.0}  # an older store recorded the 3D one
+    del m["models"]["observation_2d"]
+    manifest.write_text(json.dumps(m))
+    with pytest.raises(StoreError, match=r"observation_2d not recorded, observation_3d recorded"):
+        run_sweep(exp, store, workers=1, resume=True, progress=False)
     del m["models"]  # written before stores recorded them
     manifest.write_text(json.dumps(m))
     with pytest.raises(StoreError, match="not recorded: written by an older hasim"):
-        run_sweep(exp, tmp_path / "store", workers=1, resume=True, progress=False)
+        run_sweep(exp, store, workers=1, resume=True, progress=False)
+
+
+def test_model_defaults_of_one_framework_do_not_refuse_the_others_stores(tmp_path, monkeypatch):
+    """A changed 3D default refuses the resume of a 3D store, not of a 2D one."""
+    import functools
+
+    from hasim.observation import config3d
+
+    exp2, store2, _, _ = _interrupted_sweep(
+        tmp_path, "exp2", EXP.replace("repetitions: 60", "repetitions: 2")
+    )
+    exp3, store3, _, m3 = _interrupted_sweep(tmp_path, "exp3", EXP_3D)
+    assert sorted(m3["models"]) == ["dynamic_level_k", "engine", "observation_3d"]
+    assert m3["models"]["observation_3d"]["clear_keep_within"] == 5 * 1852.0
+    assert m3["models"]["dynamic_level_k"]["t_obs"] == 10.0
+    literal = functools.partial(config3d.Observation3DConfig, clear_when_opening=False)
+    monkeypatch.setattr(config3d, "Observation3DConfig", literal)
+    out = run_sweep(exp2, store2, workers=1, resume=True, progress=False)
+    assert out.complete and out.chunks_run == N_CHUNKS_OF_2 - 2
+    with pytest.raises(
+        StoreError, match=r"observation_3d\.clear_when_opening True -> False\); resuming"
+    ):
+        run_sweep(exp3, store3, workers=1, resume=True, progress=False)

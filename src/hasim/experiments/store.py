@@ -25,10 +25,11 @@ that flew (``pilot_note``, ``reward_ratio_applied``) and every metric of
 
 **manifest.json**: ``format``, ``fingerprint`` (see the integrity module), ``experiment``
 (file name, full text, sha256, mode full/quick, the validated spec), ``hasim_version``,
-``root_seed``, ``policies`` (sha256 of every learned policy file that flies), ``pilots`` (what
+``root_seed``, ``policies`` (sha256 of every learned policy file that flies), ``models`` (the
+default model settings of its framework, :func:`model_defaults`), ``pilots`` (what
 flew in each cell, fallbacks included), ``plan`` (cells with their parameters, chunks per
 cell, episodes per chunk), ``chunks`` (sha256 of each chunk, as of the end of the last run),
-``created``. Resuming checks the file hash, the mode and the policies.
+``created``. Resuming checks the file hash, the mode, the model defaults and the policies.
 
 Any tool reads the chunks (pandas, polars, R arrow); ``hasim results query DIR "SQL"`` runs
 DuckDB over them (:mod:`hasim.experiments.query`).
@@ -57,13 +58,44 @@ MANIFEST = "manifest.json"
 CHUNKS = "chunks"
 
 
-def model_defaults() -> dict[str, Any]:
+def model_defaults(framework: str | None = None) -> dict[str, Any]:
     """The default model settings that results depend on beyond their experiment file and
-    policies (the 3D observation's: detection, clear of conflict): a store records them, and
-    resuming under others would mix two models."""
-    from ..observation.config3d import Observation3DConfig
+    policies, as plain JSON: the engine's (:class:`~hasim.params.EngineParams`, SAA, separation
+    standard, flight envelope), and for ``framework`` ``"2d"`` the 2D observation's, for
+    ``"3d"`` the 3D observation's (detection, clear of conflict) and dynamic level-k's (None:
+    all of them). A store records those of its framework, and resuming under others would mix
+    two models."""
+    import dataclasses
 
-    return {"observation_3d": Observation3DConfig().to_dict()}
+    from ..observation.config3d import Observation3DConfig
+    from ..observation.observe2d import Observation2DConfig
+    from ..params import EngineParams
+    from ..pilots.dynamic import DynamicLevelKConfig
+
+    models: dict[str, Any] = {"engine": EngineParams()}
+    if framework in (None, "2d"):
+        models["observation_2d"] = Observation2DConfig()
+    if framework in (None, "3d"):
+        models["observation_3d"] = Observation3DConfig()
+        models["dynamic_level_k"] = DynamicLevelKConfig()
+    plain = {k: dataclasses.asdict(v) for k, v in models.items()}
+    return json.loads(json.dumps(plain, allow_nan=False))  # as the manifest reads it back
+
+
+def _differences(had: Any, now: Any, path: str = "") -> list[str]:
+    """The dotted fields where two recorded settings differ, with the recorded and the present
+    value (``engine.turn_limit 1.57 -> None``; a whole section when one side lacks it)."""
+    if isinstance(had, dict) and isinstance(now, dict):
+        out: list[str] = []
+        for k in sorted(set(had) | set(now)):
+            where = f"{path}.{k}" if path else str(k)
+            if k not in had or k not in now:
+                why = "not recorded" if k not in had else "recorded, not a default now"
+                out.append(f"{where} {why}")
+            elif had[k] != now[k]:
+                out.extend(_differences(had[k], now[k], where))
+        return out
+    return [f"{path} {had!r} -> {now!r}"]
 
 
 # unit of every SI column a chunk may hold (metrics by prefix, see hasim.metrics)
@@ -139,7 +171,7 @@ class ResultStore:
             "hasim_version": __version__,
             "root_seed": spec.root_seed,
             "policies": policies or {},
-            "models": model_defaults(),
+            "models": model_defaults(spec.framework),
             "pilots": pilots or {},
             "plan": plan,
             "chunks": {},
@@ -194,14 +226,12 @@ class ResultStore:
                 f"{self.root} holds a {m['mode']} run; this is a {experiment.mode} "
                 f"run ({'drop' if experiment.quick else 'add'} --quick to resume)"
             )
-        models, now = self.manifest.get("models"), model_defaults()
+        models, now = self.manifest.get("models"), model_defaults(experiment.spec.framework)
         if models != now:
             changed = (
                 "not recorded: written by an older hasim"
                 if not isinstance(models, dict)
-                else ", ".join(
-                    sorted(k for k in set(models) | set(now) if models.get(k) != now.get(k))
-                )
+                else shorten(", ".join(_differences(models, now)), 200)
             )
             raise StoreError(
                 f"{self.root} was started under other model defaults ({changed}); resuming "
