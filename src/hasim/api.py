@@ -46,6 +46,7 @@ def run_scenario(
     fallback_level0: bool = False,
     record_every: int | None = 1,
     clear_of_conflict: str | None = None,
+    decisions: bool = False,
     **overrides,
 ) -> RunResult:
     """Simulate the scenario file ``path`` (YAML/TOML) once.
@@ -59,8 +60,10 @@ def run_scenario(
         record_every: record the trajectories every N steps (None: no trajectories).
         clear_of_conflict: 3D: the learned pilots' ``CLEAR_OF_CONFLICT`` mode (default: as
             each network was trained); an error in 2D.
+        decisions: keep every pilot decision (``RunResult.decisions``, :mod:`hasim.decisions`).
         overrides: top-level keys of the file (see the module docstring).
     """
+    from .decisions import DecisionLog
     from .scenarios import config as cfgmod
     from .scenarios.airspace import rng_streams
     from .simulation import run_episode
@@ -86,6 +89,7 @@ def run_scenario(
         dynamic_level_k=cfg.framework == "3d" if dynamic_level_k is None else dynamic_level_k,
         clear_of_conflict=clear_of_conflict,
     )
+    log = DecisionLog() if decisions else None
     t0 = time.perf_counter()
     res = run_episode(
         tr,
@@ -95,6 +99,7 @@ def run_scenario(
         rng=rng_streams(cfg.seed)["simulation"],
         record_every=record_every,
         hooks=pilots.hooks(),
+        decisions=log,
     )
     wall = time.perf_counter() - t0
     counts = {f"level{k}": int(((tr.level[0] == k) & manned).sum()) for k in (0, 1, 2)}
@@ -118,7 +123,7 @@ def run_scenario(
         "clear_of_conflict": pilots.clear_of_conflict,  # None: as each network was trained
         "active_at_end": int(res.traffic.active[0].sum()),
     }
-    return RunResult("scenario", sc, res, pilots, info)
+    return RunResult("scenario", sc, res, pilots, info, decision_log=log)
 
 
 def encounter(
@@ -139,6 +144,7 @@ def encounter(
     seed: int = 0,
     policy_dir=None,
     record_every: int | None = 1,
+    decisions: bool = False,
 ) -> RunResult:
     """One single encounter: 2D UAS vs manned at ``angle`` [deg] (thesis 2.4.1; default 90)
     or the 3D manned-manned sample encounter ``sample`` 1 or 2 (thesis 3.3.1).
@@ -146,8 +152,10 @@ def encounter(
     ``pilot`` flies the manned aircraft (2D) or aircraft 0 (3D), ``intruder_pilot`` aircraft 1
     (3D); ``dynamic`` gives aircraft 0 dynamic level-k (3D, level-1/2 pilot). Speeds in kt
     (manned default 300 kt in 2D, 350 kt in 3D), SAA settings as in :class:`SAAParams` with
-    the time horizon in s and the scan radius in nm.
+    the time horizon in s and the scan radius in nm; ``decisions`` keeps every pilot decision
+    (``RunResult.decisions``).
     """
+    from .decisions import DecisionLog
     from .scenarios.encounters import sample_encounter_3d, single_encounter_2d
     from .simulation import run_episode
 
@@ -190,6 +198,7 @@ def encounter(
         responsibility=responsibility,
     )
     sc.params = params
+    log = DecisionLog() if decisions else None
     res = run_episode(
         sc.traffic,
         params,
@@ -198,6 +207,7 @@ def encounter(
         rng=seed,
         record_every=record_every,
         hooks=pilots.hooks(np.array([[True, False]])) if pilots.dynamic_level_k else (),
+        decisions=log,
     )
     info = {
         "scenario": sc.name,
@@ -209,4 +219,4 @@ def encounter(
         "dynamic_level_k": pilots.dynamic_level_k,
         "seed": seed,
     }
-    return RunResult("encounter", sc, res, pilots, info)
+    return RunResult("encounter", sc, res, pilots, info, decision_log=log)

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from .decisions import DecisionLog
 from .pilots.resolve import PilotResolution
 from .scenarios.encounters import Scenario
 from .simulation import EpisodeResult
@@ -41,7 +42,8 @@ class RunResult:
 
     ``metrics`` are SI numbers (see :mod:`hasim.metrics`); ``trajectories`` is a pyarrow
     Table in the long format of :mod:`hasim.trajectories` (needs ``record_every``);
-    ``plot`` draws the thesis-style picture, ``view`` writes the browser replay.
+    ``plot`` draws the thesis-style picture, ``view`` writes the browser replay;
+    ``decisions`` is every pilot decision (with ``decisions=True``, :mod:`hasim.decisions`).
     """
 
     kind: str  # "scenario" or "encounter"
@@ -50,6 +52,7 @@ class RunResult:
     pilots: PilotResolution
     info: dict[str, Any] = field(default_factory=dict)  # what ran, JSON-able
     _table: Any = field(default=None, repr=False)
+    decision_log: DecisionLog | None = field(default=None, repr=False)  # if kept
 
     @property
     def metrics(self) -> dict[str, Any]:
@@ -103,6 +106,21 @@ class RunResult:
                 }
             )
         }
+
+    @property
+    def decisions(self):
+        """Every pilot decision as a pyarrow Table (:mod:`hasim.decisions`; needs
+        ``decisions=True``)."""
+        if self.decision_log is None:
+            raise ValueError("no decisions were kept (run with decisions=True)")
+        labels = self.scenario.labels or None
+        return self.decision_log.table(labels, self.scenario.traffic.shape[1])
+
+    def write_decisions(self, path) -> Path:
+        """Write the decisions as Parquet."""
+        from .io.safe_write import write_parquet
+
+        return write_parquet(path, self.decisions)
 
     def write_trajectories(self, path) -> Path:
         """Write the trajectories as Parquet."""

@@ -18,6 +18,7 @@ import numpy as np
 
 from .actions import apply_actions
 from .checks import episode_inputs
+from .decisions import DecisionLog
 from .engine import Recorder
 from .metrics import MetricsState, summarize
 from .params import EngineParams
@@ -69,13 +70,15 @@ def run_episode(
     record_every: int | None = None,
     hooks: Sequence[DecisionHook] = (),
     copy: bool = True,
+    decisions: DecisionLog | None = None,
 ) -> EpisodeResult:
     """Simulate ``traffic`` for ``t_max`` s (or until nobody is flying).
 
     ``pilots`` maps a level to a :class:`~hasim.pilots.base.Pilot` (default:
     level 0 only). Under ``responsibility="uas"`` pilots are not consulted:
     every manned aircraft holds its heading and pitch (it acts as level-0).
-    ``record_every`` (steps) keeps trajectories in the result's recorder.
+    ``record_every`` (steps) keeps trajectories in the result's recorder; ``decisions``
+    collects every pilot decision (:mod:`hasim.decisions`).
     """
     episode_inputs(traffic, t_max, record_every)
     state = SimState.start(traffic, copy=copy, record_every=record_every, t_max=t_max,
@@ -94,8 +97,10 @@ def run_episode(
     takes = [isinstance(h, TakesSightings) for h in hooks]
     done = 0
     while done < n_total and state.flying:
-        seen: dict | None = {} if any(takes) else None
+        seen: dict | None = {} if any(takes) or decisions is not None else None
         commands = pilot_commands(tr, params, pilots, rng, seen) if params.pilots_enabled else []
+        if decisions is not None:
+            decisions.record(tr, commands, seen)
         for hook, wants in zip(hooks, takes, strict=True):
             if wants:
                 hook.take_sightings(seen or {})

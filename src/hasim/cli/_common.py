@@ -104,7 +104,8 @@ PLOT_SUFFIXES = (".png", ".pdf", ".svg")
 
 
 def add_output_options(p, picture: str) -> None:
-    """--json, --plot, --out and --view of a command that simulates one episode."""
+    """--json, --plot, --out, --decisions and --view of a command that simulates one
+    episode."""
     p.add_argument("--json", action="store_true", help="print metrics as JSON (SI units)")
     p.add_argument(
         "--plot",
@@ -113,6 +114,12 @@ def add_output_options(p, picture: str) -> None:
     )
     p.add_argument(
         "--out", metavar="FILE.parquet", help="write trajectories (SI) as Parquet (default: none)"
+    )
+    p.add_argument(
+        "--decisions",
+        metavar="FILE.parquet",
+        help="write every pilot decision (time, aircraft, level, action, intruder in view) as "
+        "Parquet (default: none)",
     )
     p.add_argument(
         "--view",

@@ -98,6 +98,7 @@ def run(args) -> int:
         seed=args.seed,
         policy_dir=args.policy_dir,
         record_every=1 if (args.plot or args.out or args.view) else None,
+        decisions=bool(args.decisions),
     )
     print_metrics(res.episode.metrics, as_json=args.json, extra=res.info)
     if not args.json:

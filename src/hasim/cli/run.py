@@ -151,8 +151,9 @@ def check_outputs(args) -> None:
     check_suffix("--plot", args.plot, PLOT_SUFFIXES, "a picture")
     check_suffix("--out", args.out, (".parquet",), "trajectories as Parquet")
     check_suffix("--view", args.view, (".html",), "an HTML replay")
-    for path in (args.plot, args.out, args.view):  # refused now, not after the simulation
-        if path:
+    check_suffix("--decisions", args.decisions, (".parquet",), "decisions as Parquet")
+    for path in (args.plot, args.out, args.view, args.decisions):
+        if path:  # refused now, not after the simulation
             check_output_path(path)
 
 
@@ -161,6 +162,8 @@ def write_outputs(res, args, plot_at: float | None = None) -> None:
     written = []
     if args.out:
         written.append(res.write_trajectories(args.out))
+    if args.decisions:
+        written.append(res.write_decisions(args.decisions))
     if args.plot:
         written.append(res.plot(args.plot, at=plot_at))
     if args.view:
@@ -184,6 +187,7 @@ def run(args) -> int:
         fallback_level0=args.fallback_level0,
         record_every=record,
         clear_of_conflict=args.clear_of_conflict,
+        decisions=bool(args.decisions),
         **_overrides(args),
     )
     for k in res.pilots.fallback_levels:

@@ -1,0 +1,109 @@
+"""The decision log (hasim.decisions): what every pilot decided, without changing the flight."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+import hasim
+from hasim.actions import HOLD, PARALLEL, RESUME
+from hasim.decisions import DecisionLog
+from hasim.pilots.dynamic import DynamicLevelK
+from hasim.pilots.registry import get_pilot
+from hasim.scenarios.encounters import sample_encounter_3d, single_encounter_2d
+from hasim.simulation import run_episode
+
+
+def _same(a, b):
+    for k in a.metrics:
+        np.testing.assert_array_equal(a.metrics[k], b.metrics[k], err_msg=k)
+    for k in ("pos", "vel", "psi", "theta", "psi_cmd", "theta_cmd", "level", "prev_action"):
+        np.testing.assert_array_equal(getattr(a.traffic, k), getattr(b.traffic, k), err_msg=k)
+    np.testing.assert_array_equal(a.recorder.data, b.recorder.data)
+
+
+@pytest.mark.parametrize("case", ["3d-dynamic", "3d-static", "2d"])
+def test_keeping_the_log_does_not_change_the_flight(case):
+    """(Without a hook that takes them, the log asks the pilots for their sightings: every
+    level then decides through decide_together, which must not change a decision.)"""
+    vertical = case.startswith("3d")
+    if vertical:  # L1 vs L2, under dynamic level-k the pilots' sightings feed the hook
+        sc = sample_encounter_3d(2, levels=(1, 2))
+        pilots = {k: get_pilot(f"level{k}", "3d") for k in (0, 1, 2)}
+        dynamic = case == "3d-dynamic"
+        hooks = (lambda: (DynamicLevelK.for_pilots(pilots),)) if dynamic else tuple
+    else:
+        sc = single_encounter_2d(60.0, pilot_level=1)
+        pilots = {k: get_pilot(f"level{k}", "2d") for k in (0, 1)}
+        hooks = tuple
+    kw = dict(t_max=sc.t_max, pilots=pilots, rng=3, record_every=1)
+    plain = run_episode(sc.traffic, sc.params, hooks=hooks(), **kw)
+    log = DecisionLog()
+    logged = run_episode(sc.traffic, sc.params, hooks=hooks(), decisions=log, **kw)
+    _same(plain, logged)
+    ticks = int(np.ceil(sc.t_max / sc.params.decision_period))
+    deciding = 2 if vertical else 1  # level-0 pilots are not asked
+    assert 0 < len(log) <= deciding * ticks
+
+
+def test_rows_are_the_decisions_applied_with_the_intruder_in_view():
+    """3D L1 vs L1 (sample 2): every tick of both pilots; the network decides exactly the
+    rows with an intruder in view (the other aircraft), the flight-plan guidance the others;
+    the action recorded is the one the traffic then flies (prev_action)."""
+    res = hasim.encounter(sample=2, pilot="level1", intruder_pilot="level1", decisions=True)
+    d = res.decisions.to_pandas()
+    period = res.scenario.params.decision_period
+    assert set(d.aircraft) == {0, 1} and (d.level == 1).all() and d.detects.all()
+    for i in (0, 1):
+        ti = d[d.aircraft == i].t.to_numpy()
+        assert ti[0] == 0.0 and np.all(np.diff(ti) == period)  # every tick, in order
+    seen = d.intruder.notna()
+    assert seen.any() and (~seen).any()
+    assert (d.intruder[seen] == 1 - d.aircraft[seen]).all()
+    guidance = d.action.isin([RESUME, PARALLEL])
+    assert (guidance == ~seen).all()
+    assert set(d.action_name[guidance]) <= {"resume", "parallel"}
+    # one tick by hand: the actions recorded are what the traffic flies after it
+    sc = sample_encounter_3d(2, levels=(1, 1))
+    pilots = {k: get_pilot(f"level{k}", "3d") for k in (0, 1)}
+    log = DecisionLog()
+    t_first_seen = d.t[seen].min()
+    out = run_episode(sc.traffic, sc.params, t_max=t_first_seen + period, pilots=pilots,
+                      rng=0, decisions=log)  # fmt: skip
+    last = log.table().to_pandas().query("t == @t_first_seen").sort_values("aircraft")
+    flown = out.traffic.prev_action[0, last.aircraft.to_numpy()]
+    expect = np.where(np.isin(last.action, [RESUME, PARALLEL]), HOLD, last.action)
+    np.testing.assert_array_equal(flown, expect)
+
+
+def test_level0_only_gives_an_empty_table_with_the_schema():
+    res = hasim.encounter(angle=90, pilot="level0", decisions=True)
+    t = res.decisions
+    assert t.num_rows == 0
+    assert t.schema.names == ["episode", "aircraft", "label", "t", "level", "action",
+                              "action_name", "detects", "intruder"]  # fmt: skip
+
+
+def test_without_the_option_no_log_is_kept():
+    res = hasim.encounter(angle=90, pilot="level1")
+    with pytest.raises(ValueError, match="no decisions were kept"):
+        _ = res.decisions
+
+
+def test_cli_writes_the_decisions_and_refuses_a_wrong_suffix(tmp_path):
+    out = tmp_path / "d.parquet"
+    cmd = [sys.executable, "-m", "hasim", "encounter", "--angle", "90", "--pilot", "level1"]
+    p = subprocess.run([*cmd, "--decisions", str(tmp_path / "d.csv")], capture_output=True,
+                       text=True)  # fmt: skip
+    assert p.returncode == 2 and "--decisions" in p.stderr
+    assert len(p.stderr.strip().splitlines()) == 1
+    p = subprocess.run([*cmd, "--decisions", str(out)], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    d = pq.read_table(out).to_pandas()
+    assert len(d) > 0 and set(d.aircraft) == {1} and (d.level == 1).all()
+    assert set(d.action_name) <= {"left", "hold", "right"}  # the 2D vocabulary
+    assert not d.detects.any() and d.intruder.isna().all()  # 2D tables record no sighting
