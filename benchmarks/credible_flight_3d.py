@@ -23,6 +23,10 @@ just before their exit have room to show their return.
 * chases (:func:`hasim.validation.invariants.vertical_chases`): pairs both off their altitude
   that climbed or descended together in each other's view for 2 minutes or more, and the
   longest such stretch.
+* decisions (:func:`hasim.validation.invariants.pilot_decisions`, from the run's decision log):
+  aircraft whose network decided (an intruder in view) for more than 2 minutes in a row, the
+  longest such streak, and those decisions by vertical offset (pitch away from the altitude,
+  toward it, hold, turn).
 
 ``--reproject`` runs dynamic level-k with ``DynamicLevelKConfig(reproject=True)``.
 ``--clear-of-conflict MODE``: when the learned pilots and dynamic level-k are clear of an
@@ -48,6 +52,7 @@ from pathlib import Path
 import numpy as np
 
 from hasim.cli._common import add_clear_of_conflict
+from hasim.decisions import DecisionLog
 from hasim.pilots.dynamic import DynamicLevelK, DynamicLevelKConfig
 from hasim.pilots.level0 import Level0Pilot
 from hasim.pilots.nfq import NFQPilot
@@ -56,7 +61,12 @@ from hasim.scenarios import config as cfgmod
 from hasim.scenarios.exit_room import with_exit_room
 from hasim.simulation import run_episode
 from hasim.units import FPM, FT
-from hasim.validation.invariants import flight_invariants, track_excursions, vertical_chases
+from hasim.validation.invariants import (
+    flight_invariants,
+    pilot_decisions,
+    track_excursions,
+    vertical_chases,
+)
 
 
 def swiss_3d_run(seed: int = 1, minutes: float = 40.0, policy_dir: str | None = None,
@@ -79,8 +89,8 @@ def swiss_3d_run(seed: int = 1, minutes: float = 40.0, policy_dir: str | None = 
     # (dynamic level-k detects as the pilots do)
     pilots = with_clear_of_conflict({0: Level0Pilot(), 1: l1, 2: l2}, clear_of_conflict)
     dynamic = DynamicLevelK.for_pilots(pilots, DynamicLevelKConfig(reproject=reproject))
-    res = run_episode(sc.traffic, sc.params, t_max=sc.t_max, pilots=pilots,
-                      rng=rng, record_every=1, hooks=(dynamic,))  # fmt: skip
+    res = run_episode(sc.traffic, sc.params, t_max=sc.t_max, pilots=pilots, rng=rng,
+                      record_every=1, hooks=(dynamic,), decisions=DecisionLog())  # fmt: skip
     return sc, res
 
 
@@ -154,14 +164,17 @@ def main(argv=None) -> int:
 
 
 SUMMARY = ("back_share", "violations_total", "collisions_total", "vertical_offset_above_5000ft",
-           "offset_above_20km", "chases_2min", "longest_chase_s")  # fmt: skip
+           "offset_above_20km", "chases_2min", "network_streaks_over_120s",
+           "longest_chase_s")  # fmt: skip
 
 
 def report(sc, res) -> dict:
     """Every invariant and excursion figure of one run."""
     dt = sc.params.dt
     return (flight_invariants(sc.traffic, res, dt) | track_excursions(sc.traffic, res, dt)
-            | vertical_chases(sc.traffic, res, dt))  # fmt: skip
+            | vertical_chases(sc.traffic, res, dt)
+            | pilot_decisions(sc.traffic, res, res.decisions.table(), sc.params.decision_period,
+                              dt))  # fmt: skip
 
 
 def summary(rows: list[dict]) -> dict:
@@ -172,6 +185,10 @@ def summary(rows: list[dict]) -> dict:
     for k in SUMMARY[1:-1]:
         out[k] = int(sum(r[k] for r in rows))
     out["longest_chase_s"] = max(r["longest_chase_s"] for r in rows)
+    out["longest_network_streak_s"] = max(r["longest_network_streak_s"] for r in rows)
+    bands = rows[0]["in_view_decisions"]
+    out["in_view_decisions"] = {b: {k: sum(r["in_view_decisions"][b][k] for r in rows)
+                                    for k in bands[b]} for b in bands}  # fmt: skip
     out["max_vertical_offset_ft"] = max(r["max_vertical_offset_ft_median_p90_max"][2]
                                         for r in rows)  # fmt: skip
     return out

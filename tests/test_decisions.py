@@ -107,3 +107,55 @@ def test_cli_writes_the_decisions_and_refuses_a_wrong_suffix(tmp_path):
     assert len(d) > 0 and set(d.aircraft) == {1} and (d.level == 1).all()
     assert set(d.action_name) <= {"left", "hold", "right"}  # the 2D vocabulary
     assert not d.detects.any() and d.intruder.isna().all()  # 2D tables record no sighting
+
+
+def test_pilot_decisions_report_known_answer():
+    """Streaks of decisions with an intruder in view, and their vertical effect by offset, on a
+    hand-made log of one aircraft flying level at 30,000 ft along x."""
+    from types import SimpleNamespace
+
+    import pandas as pd
+
+    from hasim.actions import LEFT, PITCH_DOWN, PITCH_UP
+    from hasim.units import FT
+    from hasim.validation.invariants import pilot_decisions
+
+    T, z0 = 400, 30_000 * FT
+    origin = np.array([[[0.0, 0.0, z0], [0.0, 5e4, z0]]])
+    dest = np.array([[[3e5, 0.0, z0], [3e5, 5e4, z0]]])
+    data = np.zeros((T + 1, 1, 2, 8))
+    data[:, 0, :, 0] = np.arange(T + 1)[:, None] * 200.0  # along the track
+    data[:, 0, 1, 1] = 5e4
+    data[:, 0, :, 2] = z0
+    data[:, 0, :, 6] = 1.0
+    # aircraft 0's altitude offset at the decisions that matter
+    offsets = {0: 1_000, 5: -1_000, 10: 4_000, 15: -4_000, 20: 200, 25: 0, 200: 2_000}
+    for t, off in offsets.items():
+        data[t, 0, 0, 2] = z0 + off * FT
+    rows = [  # (t, aircraft, action, intruder)
+        (0, 0, PITCH_UP, 1),  # 1,000 ft above, climbing: away
+        (5, 0, PITCH_UP, 1),  # below, climbing: toward
+        (10, 0, PITCH_DOWN, 1),  # 4,000 ft above, descending: toward
+        (15, 0, PITCH_DOWN, 1),  # 4,000 ft below, descending: away
+        (20, 0, LEFT, 1),  # within 500 ft: a turn
+        (25, 0, PITCH_UP, 1),  # on its altitude: pitch on track
+        *((t, 0, 1, 1) for t in range(30, 135, 5)),  # holds, in view: 0-130 s in a row
+        (135, 0, 5, -1),  # nothing in view (the rule): not counted, ends the streak
+        (200, 0, PITCH_UP, 1),  # 2,000 ft above, climbing: away; a streak of one tick
+        *((t, 1, 1, 1 - 1) for t in range(0, 60, 5)),  # aircraft 1: 60 s in view
+    ]
+    d = pd.DataFrame(rows, columns=["t", "aircraft", "action", "intruder"])
+    d["t"] = d.t.astype(float)
+    d["episode"] = 0
+    d["intruder"] = d.intruder.where(d.intruder >= 0)
+    res = SimpleNamespace(recorder=SimpleNamespace(data=data, every=1))
+    out = pilot_decisions(SimpleNamespace(origin=origin, dest=dest), res, d, period=5.0)
+    assert out["network_streaks_over_120s"] == 1  # aircraft 0's 0-130 s (27 ticks)
+    assert out["longest_network_streak_s"] == 27 * 5.0
+    v = out["in_view_decisions"]
+    assert v["500_3000ft"] == {"away": 2, "toward": 1, "pitch_on_track": 0, "hold": 0, "turn": 0}
+    assert v["beyond_3000ft"] == {"away": 1, "toward": 1, "pitch_on_track": 0, "hold": 0,
+                                  "turn": 0}  # fmt: skip
+    # within 500 ft: the turn, the pitch on its altitude, 21 holds of aircraft 0 and 12 of 1
+    assert v["within_500ft"] == {"away": 0, "toward": 0, "pitch_on_track": 1, "hold": 21 + 12,
+                                 "turn": 1}  # fmt: skip

@@ -123,7 +123,7 @@ def run_scenario(
         "clear_of_conflict": pilots.clear_of_conflict,  # None: as each network was trained
         "active_at_end": int(res.traffic.active[0].sum()),
     }
-    return RunResult("scenario", sc, res, pilots, info, decision_log=log)
+    return RunResult("scenario", sc, res, pilots, info)
 
 
 def encounter(
@@ -219,4 +219,4 @@ def encounter(
         "dynamic_level_k": pilots.dynamic_level_k,
         "seed": seed,
     }
-    return RunResult("encounter", sc, res, pilots, info, decision_log=log)
+    return RunResult("encounter", sc, res, pilots, info)

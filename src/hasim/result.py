@@ -17,7 +17,6 @@ from typing import Any
 
 import numpy as np
 
-from .decisions import DecisionLog
 from .pilots.resolve import PilotResolution
 from .scenarios.encounters import Scenario
 from .simulation import EpisodeResult
@@ -52,7 +51,6 @@ class RunResult:
     pilots: PilotResolution
     info: dict[str, Any] = field(default_factory=dict)  # what ran, JSON-able
     _table: Any = field(default=None, repr=False)
-    decision_log: DecisionLog | None = field(default=None, repr=False)  # if kept
 
     @property
     def metrics(self) -> dict[str, Any]:
@@ -111,10 +109,10 @@ class RunResult:
     def decisions(self):
         """Every pilot decision as a pyarrow Table (:mod:`hasim.decisions`; needs
         ``decisions=True``)."""
-        if self.decision_log is None:
+        if self.episode.decisions is None:
             raise ValueError("no decisions were kept (run with decisions=True)")
         labels = self.scenario.labels or None
-        return self.decision_log.table(labels, self.scenario.traffic.shape[1])
+        return self.episode.decisions.table(labels, self.scenario.traffic.shape[1])
 
     def write_decisions(self, path) -> Path:
         """Write the decisions as Parquet."""

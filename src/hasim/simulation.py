@@ -47,6 +47,7 @@ class EpisodeResult:
     metrics: dict[str, np.ndarray]  # (B,) arrays, see hasim.metrics
     recorder: Recorder | None  # trajectories, if recorded
     metrics_state: MetricsState
+    decisions: DecisionLog | None = None  # every pilot decision, if kept
 
 
 def decide(
@@ -115,6 +116,7 @@ def run_episode(
         metrics=summarize(state.metrics, tr.is_uas),
         recorder=state.recorder,
         metrics_state=state.metrics,
+        decisions=decisions,
     )
 
 

@@ -11,7 +11,8 @@ mid-avoidance, not a pilot that stays away); and the largest UAS speed. Units
 in the keys (ft, ft/min, kt, km) -- this is a report for people. :func:`track_excursions`
 reports how far they strayed from their ideal trajectories (loops, offsets);
 :func:`vertical_chases` how often two of them, both off their altitude, climbed or descended
-together in each other's view for minutes.
+together in each other's view for minutes; :func:`pilot_decisions` what the learned pilots
+decided with an intruder in view (from the run's decision log, :mod:`hasim.decisions`).
 """
 
 from __future__ import annotations
@@ -167,4 +168,53 @@ def vertical_chases(traffic0, res, dt: float = 1.0, min_duration: float = 120.0)
     return {
         "chases_2min": int((spans >= min_duration).sum()),
         "longest_chase_s": float(spans.max()) if spans.size else 0.0,
+    }
+
+
+def pilot_decisions(traffic0, res, decisions, period: float, dt: float = 1.0,
+                    min_streak: float = 120.0) -> dict:  # fmt: skip
+    """What the learned pilots of episode 0 decided with an intruder in view.
+
+    ``decisions``: the run's decision table (:mod:`hasim.decisions`; the run recorded every
+    step of ``dt`` s, as :func:`flight_invariants` needs); ``period``: the decision period
+    [s]. Returns
+    how many aircraft had an intruder in view (their network deciding) for more than
+    ``min_streak`` s in a row and the longest such streak [s]; and those decisions by the
+    aircraft's vertical offset from its ideal trajectory then (within 500 ft, 500-3,000 ft,
+    beyond 3,000 ft): how many pitched away from its altitude (up when above, down when
+    below; levelling off a climb back included), toward it, held, or turned."""
+    from ..actions import HOLD, LEFT, PITCH_DOWN, PITCH_UP, RIGHT
+    from ..observation.observe3d import track_offsets
+
+    d = decisions.to_pandas() if hasattr(decisions, "to_pandas") else decisions
+    d = d[(d.episode == 0) & d.intruder.notna()]
+    streaks: list[float] = []
+    for _, g in d.groupby("aircraft"):
+        t = np.sort(g.t.to_numpy())
+        breaks = np.flatnonzero(np.diff(t) > period * (1 + 1e-9))
+        lengths = np.diff(np.concatenate([[0], breaks + 1, [len(t)]]))
+        streaks.append(float(lengths.max()) * period)
+    rec = res.recorder
+    k = np.rint(d.t.to_numpy() / (rec.every * dt)).astype(int)
+    i = d.aircraft.to_numpy()
+    pos = rec.data[k, 0, i, :3]
+    _, dz = track_offsets(traffic0.origin[0, i], traffic0.dest[0, i], pos, signed=True)
+    a = d.action.to_numpy()
+    up, down = a == PITCH_UP, a == PITCH_DOWN
+    kinds = {
+        "away": (up & (dz > 0)) | (down & (dz < 0)),
+        "toward": (up & (dz < 0)) | (down & (dz > 0)),
+        "pitch_on_track": (up | down) & (dz == 0),
+        "hold": a == HOLD,
+        "turn": (a == LEFT) | (a == RIGHT),
+    }
+    off = np.abs(dz) / FT
+    bands = {"within_500ft": off < 500, "500_3000ft": (off >= 500) & (off <= 3000),
+             "beyond_3000ft": off > 3000}  # fmt: skip
+    return {
+        f"network_streaks_over_{min_streak:g}s": int(sum(s > min_streak for s in streaks)),
+        "longest_network_streak_s": max(streaks, default=0.0),
+        "in_view_decisions": {
+            b: {kind: int((sel & m).sum()) for kind, m in kinds.items()} for b, sel in bands.items()
+        },
     }
