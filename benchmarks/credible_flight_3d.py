@@ -26,7 +26,8 @@ just before their exit have room to show their return.
 * decisions (:func:`hasim.validation.invariants.pilot_decisions`, from the run's decision log):
   aircraft whose network decided (an intruder in view) for more than 2 minutes in a row, the
   longest such streak, and those decisions by vertical offset (pitch away from the altitude,
-  toward it, hold, turn).
+  toward it, hold, turn); and of the aircraft beyond 5,000 ft, how many strayed with their
+  intruder climbing or descending the same way (:func:`~hasim.validation.invariants.stray_company`).
 
 ``--reproject`` runs dynamic level-k with ``DynamicLevelKConfig(reproject=True)``.
 ``--clear-of-conflict MODE``: when the learned pilots and dynamic level-k are clear of an
@@ -64,6 +65,7 @@ from hasim.units import FPM, FT
 from hasim.validation.invariants import (
     flight_invariants,
     pilot_decisions,
+    stray_company,
     track_excursions,
     vertical_chases,
 )
@@ -165,16 +167,16 @@ def main(argv=None) -> int:
 
 SUMMARY = ("back_share", "violations_total", "collisions_total", "vertical_offset_above_5000ft",
            "offset_above_20km", "chases_2min", "network_streaks_over_120s",
-           "longest_chase_s")  # fmt: skip
+           "strays_keeping_company", "strays_co_altitude", "longest_chase_s")  # fmt: skip
 
 
 def report(sc, res) -> dict:
     """Every invariant and excursion figure of one run."""
-    dt = sc.params.dt
+    dt, decisions = sc.params.dt, res.decisions.table()
     return (flight_invariants(sc.traffic, res, dt) | track_excursions(sc.traffic, res, dt)
             | vertical_chases(sc.traffic, res, dt)
-            | pilot_decisions(sc.traffic, res, res.decisions.table(), sc.params.decision_period,
-                              dt))  # fmt: skip
+            | pilot_decisions(sc.traffic, res, decisions, sc.params.decision_period, dt)
+            | stray_company(sc.traffic, res, decisions, dt))  # fmt: skip
 
 
 def summary(rows: list[dict]) -> dict:

@@ -159,3 +159,44 @@ def test_pilot_decisions_report_known_answer():
     # within 500 ft: the turn, the pitch on its altitude, 21 holds of aircraft 0 and 12 of 1
     assert v["within_500ft"] == {"away": 0, "toward": 0, "pitch_on_track": 1, "hold": 21 + 12,
                                  "turn": 1}  # fmt: skip
+
+
+def test_stray_company_known_answer():
+    """Aircraft 0 and 1 descend 10,000 ft together, 150 ft apart, each in the other's view
+    (both keep company, co-altitude); 2 descends with 3 in view, which stays on its level (no
+    company; 3 is no stray); 4 descends with nothing in view."""
+    from types import SimpleNamespace
+
+    import pandas as pd
+
+    from hasim.units import FPM, FT
+    from hasim.validation.invariants import stray_company
+
+    T, N, z0 = 301, 5, 30_000 * FT
+    t = np.arange(T, dtype=float)
+    origin = np.zeros((1, N, 3))
+    origin[0, :, 1] = np.arange(N) * 3e4
+    origin[0, :, 2] = z0
+    dest = origin.copy()
+    dest[0, :, 0] = 3e5
+    data = np.zeros((T, 1, N, 8))
+    data[:, 0, :, 0] = t[:, None] * 200.0
+    data[:, 0, :, 1] = origin[0, :, 1]
+    data[:, 0, :, 2] = z0
+    data[:, 0, :, 6] = 1.0
+    rate = -3_000 * FPM  # 10,000 ft in 200 s, then level
+    for i, dz0 in ((0, 0.0), (1, -150 * FT), (2, 0.0), (4, 0.0)):
+        data[:, 0, i, 2] = z0 + dz0 + rate * np.minimum(t, 200.0)
+        data[:200, 0, i, 5] = rate
+    rows = [(k, 0, 1) for k in range(0, 200, 5)] + [(k, 1, 0) for k in range(0, 200, 5)]
+    rows += [(k, 2, 3) for k in range(0, 200, 5)] + [(k, 3, 2) for k in range(0, 200, 5)]
+    d = pd.DataFrame(rows, columns=["t", "aircraft", "intruder"]).assign(episode=0)
+    d["t"] = d.t.astype(float)
+    res = SimpleNamespace(recorder=SimpleNamespace(data=data, every=1))
+    traffic0 = SimpleNamespace(origin=origin, dest=dest, is_uas=np.zeros((1, N), bool))
+    out = stray_company(traffic0, res, d)
+    assert out == {"strays": 4, "strays_keeping_company": 2, "strays_co_altitude": 2,
+                   "strays_without_intruder": 1}  # fmt: skip
+    data[:, 0, 1, 2] -= 1_000 * FT  # 1 now 1,150 ft below 0: company, not co-altitude
+    out = stray_company(traffic0, res, d)
+    assert (out["strays_keeping_company"], out["strays_co_altitude"]) == (2, 0)

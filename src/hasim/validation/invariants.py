@@ -218,3 +218,44 @@ def pilot_decisions(traffic0, res, decisions, period: float, dt: float = 1.0,
             b: {kind: int((sel & m).sum()) for kind, m in kinds.items()} for b, sel in bands.items()
         },
     }
+
+
+def stray_company(traffic0, res, decisions, dt: float = 1.0, stray_ft: float = 5000.0) -> dict:
+    """Who the strays of episode 0 strayed with: of the manned aircraft more than ``stray_ft``
+    off their ideal trajectory's altitude at some time, how many had, in most of their
+    decisions with an intruder in view while more than 1,000 ft off before their largest
+    offset, that intruder climbing or descending the same way as they did (both faster than
+    500 ft/min: keeping company), how many of those were within 500 ft of it vertically then
+    (co-altitude), and how many took no such decision. ``decisions``: the run's decision
+    table (:mod:`hasim.decisions`), the run recorded every step of ``dt`` s."""
+    from ..observation.observe3d import track_offsets
+
+    d = res.recorder.data[:, 0]
+    T = d.shape[0]
+    dec = decisions.to_pandas() if hasattr(decisions, "to_pandas") else decisions
+    dec = dec[(dec.episode == 0) & dec.intruder.notna()]
+    strays = company = co_altitude = alone = 0
+    for i in np.flatnonzero(~traffic0.is_uas[0]):
+        on = d[:, i, 6] > 0
+        _, v = track_offsets(np.broadcast_to(traffic0.origin[0, i], (T, 3)),
+                             np.broadcast_to(traffic0.dest[0, i], (T, 3)), d[:, i, :3])  # fmt: skip
+        v = np.where(on, v, 0.0)
+        if not v.max() > stray_ft * FT:
+            continue
+        strays += 1
+        k_max = int(np.argmax(v))
+        mine = dec[dec.aircraft == i]
+        k = np.rint(mine.t.to_numpy() / (res.recorder.every * dt)).astype(int)
+        use = (k <= k_max) & (v[np.minimum(k, T - 1)] > 1000.0 * FT)
+        k, j = k[use], mine.intruder.to_numpy()[use].astype(int)
+        if k.size == 0:
+            alone += 1
+            continue
+        vz_i, vz_j = d[k, i, 5], d[k, j, 5]
+        moving = (np.abs(vz_i) > 500.0 * FPM) & (np.abs(vz_j) > 500.0 * FPM)
+        together = moving & (np.sign(vz_i) == np.sign(vz_j))
+        close = together & (np.abs(d[k, j, 2] - d[k, i, 2]) < 500.0 * FT)
+        company += together.mean() > 0.5
+        co_altitude += close.mean() > 0.5
+    return {"strays": strays, "strays_keeping_company": int(company),
+            "strays_co_altitude": int(co_altitude), "strays_without_intruder": alone}  # fmt: skip
