@@ -188,6 +188,8 @@ def summary(rows: list[dict]) -> dict:
         out[k] = int(sum(r[k] for r in rows))
     out["longest_chase_s"] = max(r["longest_chase_s"] for r in rows)
     out["longest_network_streak_s"] = max(r["longest_network_streak_s"] for r in rows)
+    out["company_levels"] = {k: sum(r["company_levels"][k] for r in rows)
+                             for k in rows[0]["company_levels"]}  # fmt: skip
     bands = rows[0]["in_view_decisions"]
     out["in_view_decisions"] = {b: {k: sum(r["in_view_decisions"][b][k] for r in rows)
                                     for k in bands[b]} for b in bands}  # fmt: skip

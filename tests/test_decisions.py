@@ -190,13 +190,20 @@ def test_stray_company_known_answer():
         data[:200, 0, i, 5] = rate
     rows = [(k, 0, 1) for k in range(0, 200, 5)] + [(k, 1, 0) for k in range(0, 200, 5)]
     rows += [(k, 2, 3) for k in range(0, 200, 5)] + [(k, 3, 2) for k in range(0, 200, 5)]
-    d = pd.DataFrame(rows, columns=["t", "aircraft", "intruder"]).assign(episode=0)
+    d = pd.DataFrame(rows, columns=["t", "aircraft", "intruder"]).assign(episode=0, level=1)
     d["t"] = d.t.astype(float)
     res = SimpleNamespace(recorder=SimpleNamespace(data=data, every=1))
     traffic0 = SimpleNamespace(origin=origin, dest=dest, is_uas=np.zeros((1, N), bool))
     out = stray_company(traffic0, res, d)
     assert out == {"strays": 4, "strays_keeping_company": 2, "strays_co_altitude": 2,
-                   "strays_without_intruder": 1}  # fmt: skip
+                   "strays_without_intruder": 1,
+                   "company_levels": {"same": 2, "different": 0, "switched": 0}}  # fmt: skip
+    d.loc[(d.aircraft == 1) & (d.t >= 100), "level"] = 2  # dynamic level-k switches 1
+    out = stray_company(traffic0, res, d)
+    assert out["company_levels"] == {"same": 0, "different": 0, "switched": 2}
+    d.loc[d.aircraft == 1, "level"] = 2  # 1 is a level-2 throughout
+    out = stray_company(traffic0, res, d)
+    assert out["company_levels"] == {"same": 0, "different": 2, "switched": 0}
     data[:, 0, 1, 2] -= 1_000 * FT  # 1 now 1,150 ft below 0: company, not co-altitude
     out = stray_company(traffic0, res, d)
     assert (out["strays_keeping_company"], out["strays_co_altitude"]) == (2, 0)

@@ -226,8 +226,10 @@ def stray_company(traffic0, res, decisions, dt: float = 1.0, stray_ft: float = 5
     decisions with an intruder in view while more than 1,000 ft off before their largest
     offset, that intruder climbing or descending the same way as they did (both faster than
     500 ft/min: keeping company), how many of those were within 500 ft of it vertically then
-    (co-altitude), and how many took no such decision. ``decisions``: the run's decision
-    table (:mod:`hasim.decisions`), the run recorded every step of ``dt`` s."""
+    (co-altitude), and how many took no such decision; and of those keeping company, by the
+    pilot levels of the pair meanwhile (its most frequent intruder): the same level
+    throughout, different levels, or a dynamic level-k switch of either. ``decisions``: the
+    run's decision table (:mod:`hasim.decisions`), the run recorded every step of ``dt`` s."""
     from ..observation.observe3d import track_offsets
 
     d = res.recorder.data[:, 0]
@@ -235,6 +237,7 @@ def stray_company(traffic0, res, decisions, dt: float = 1.0, stray_ft: float = 5
     dec = decisions.to_pandas() if hasattr(decisions, "to_pandas") else decisions
     dec = dec[(dec.episode == 0) & dec.intruder.notna()]
     strays = company = co_altitude = alone = 0
+    levels = {"same": 0, "different": 0, "switched": 0}
     for i in np.flatnonzero(~traffic0.is_uas[0]):
         on = d[:, i, 6] > 0
         _, v = track_offsets(np.broadcast_to(traffic0.origin[0, i], (T, 3)),
@@ -255,7 +258,17 @@ def stray_company(traffic0, res, decisions, dt: float = 1.0, stray_ft: float = 5
         moving = (np.abs(vz_i) > 500.0 * FPM) & (np.abs(vz_j) > 500.0 * FPM)
         together = moving & (np.sign(vz_i) == np.sign(vz_j))
         close = together & (np.abs(d[k, j, 2] - d[k, i, 2]) < 500.0 * FT)
-        company += together.mean() > 0.5
+        if not together.mean() > 0.5:
+            continue
+        company += 1
         co_altitude += close.mean() > 0.5
+        partner = np.bincount(j[together]).argmax()
+        theirs = dec[(dec.aircraft == partner) & (dec.t >= mine.t.to_numpy()[use][0])
+                     & (dec.t <= mine.t.to_numpy()[use][-1])]  # fmt: skip
+        li = set(mine.level.to_numpy()[use].tolist())
+        lj = set(theirs.level.tolist()) or {0}  # a level-0 partner is never asked
+        kind = "switched" if len(li) > 1 or len(lj) > 1 else "same" if li == lj else "different"
+        levels[kind] += 1
     return {"strays": strays, "strays_keeping_company": int(company),
-            "strays_co_altitude": int(co_altitude), "strays_without_intruder": alone}  # fmt: skip
+            "strays_co_altitude": int(co_altitude), "strays_without_intruder": alone,
+            "company_levels": levels}  # fmt: skip
