@@ -30,6 +30,8 @@ just before their exit have room to show their return.
   intruder climbing or descending the same way (:func:`~hasim.validation.invariants.stray_company`).
 
 ``--reproject`` runs dynamic level-k with ``DynamicLevelKConfig(reproject=True)``.
+``--toward-traffic RULE``: the learned pilots' procedure when a decision would climb or descend
+toward the intruder (``hasim.pilots.procedures``; default ``level_off``).
 ``--clear-of-conflict MODE``: when the learned pilots and dynamic level-k are clear of an
 intruder inside their horizon (``hasim.observation.config3d.CLEAR_OF_CONFLICT``; default: as
 the networks were trained); ``--clear-when-opening`` is ``--clear-of-conflict opening``.
@@ -52,12 +54,12 @@ from pathlib import Path
 
 import numpy as np
 
-from hasim.cli._common import add_clear_of_conflict
+from hasim.cli._common import add_clear_of_conflict, add_toward_traffic
 from hasim.decisions import DecisionLog
 from hasim.pilots.dynamic import DynamicLevelK, DynamicLevelKConfig
 from hasim.pilots.level0 import Level0Pilot
 from hasim.pilots.nfq import NFQPilot
-from hasim.pilots.resolve import with_clear_of_conflict
+from hasim.pilots.resolve import with_clear_of_conflict, with_toward_traffic
 from hasim.scenarios import config as cfgmod
 from hasim.scenarios.exit_room import with_exit_room
 from hasim.simulation import run_episode
@@ -74,7 +76,8 @@ from hasim.validation.invariants import (
 def swiss_3d_run(seed: int = 1, minutes: float = 40.0, policy_dir: str | None = None,
                  saa: str = "saa1", exit_room_km: float = 0.0,
                  reproject: bool = False, altitude_band_ft: float | None = ...,
-                 clear_of_conflict: str | None = None):  # fmt: skip
+                 clear_of_conflict: str | None = None,
+                 toward_traffic: str | None = None):  # fmt: skip
     """The run; ``altitude_band_ft``: ``EngineParams.altitude_band`` in ft (None: no band;
     left out: the scenario's own)."""
     sc, rng = cfgmod.airspace_scenario("3d", seed, minutes, saa)
@@ -90,6 +93,7 @@ def swiss_3d_run(seed: int = 1, minutes: float = 40.0, policy_dir: str | None = 
         l1, l2 = NFQPilot.shipped(1), NFQPilot.shipped(2)
     # (dynamic level-k detects as the pilots do)
     pilots = with_clear_of_conflict({0: Level0Pilot(), 1: l1, 2: l2}, clear_of_conflict)
+    pilots = with_toward_traffic(pilots, toward_traffic)
     dynamic = DynamicLevelK.for_pilots(pilots, DynamicLevelKConfig(reproject=reproject))
     res = run_episode(sc.traffic, sc.params, t_max=sc.t_max, pilots=pilots, rng=rng,
                       record_every=1, hooks=(dynamic,), decisions=DecisionLog())  # fmt: skip
@@ -139,6 +143,7 @@ def main(argv=None) -> int:
         help="dynamic level-k projects again until critical (DynamicLevelKConfig)",
     )
     add_clear_of_conflict(ap)
+    add_toward_traffic(ap)
     band = ap.add_mutually_exclusive_group()
     band.add_argument("--altitude-band", type=float, default=..., metavar="FT")
     band.add_argument("--no-altitude-band", dest="altitude_band", action="store_const",
@@ -151,14 +156,16 @@ def main(argv=None) -> int:
             r = report(*swiss_3d_run(seed, a.minutes, a.policy_dir, exit_room_km=a.exit_room,
                                      reproject=a.reproject,
                                      altitude_band_ft=a.altitude_band,
-                                     clear_of_conflict=a.clear_of_conflict))  # fmt: skip
+                                     clear_of_conflict=a.clear_of_conflict,
+                                     toward_traffic=a.toward_traffic))  # fmt: skip
             rows.append(r)
             print(f"seed {seed}: " + json.dumps({k: r[k] for k in SUMMARY}))
         print(json.dumps(summary(rows)))
         return 0
     sc, res = swiss_3d_run(a.seed, a.minutes, a.policy_dir, exit_room_km=a.exit_room,
                            reproject=a.reproject, altitude_band_ft=a.altitude_band,
-                           clear_of_conflict=a.clear_of_conflict)  # fmt: skip
+                           clear_of_conflict=a.clear_of_conflict,
+                           toward_traffic=a.toward_traffic)  # fmt: skip
     print(json.dumps(report(sc, res), indent=1))
     if a.plot:
         plot_altitudes(a.plot, sc, res)

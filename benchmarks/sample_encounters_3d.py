@@ -23,12 +23,12 @@ from pathlib import Path
 
 import numpy as np
 
-from hasim.cli._common import add_clear_of_conflict
+from hasim.cli._common import add_clear_of_conflict, add_toward_traffic
 from hasim.observation.observe3d import track_offsets
 from hasim.pilots.dynamic import DynamicLevelK
 from hasim.pilots.level0 import Level0Pilot
 from hasim.pilots.nfq import NFQPilot
-from hasim.pilots.resolve import with_clear_of_conflict
+from hasim.pilots.resolve import with_clear_of_conflict, with_toward_traffic
 from hasim.plotting import plot_episode
 from hasim.scenarios.encounters import sample_encounter_3d
 from hasim.simulation import run_episode
@@ -108,6 +108,7 @@ def main(argv=None) -> int:
     p.add_argument("--out", default="results/samples3d")
     p.add_argument("--policy-dir", default=None, help="networks 3d_level1/2 (default: shipped)")
     add_clear_of_conflict(p)
+    add_toward_traffic(p)
     args = p.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -120,6 +121,7 @@ def main(argv=None) -> int:
         l2 = NFQPilot.shipped(2)
     pilots = {0: Level0Pilot(), 1: l1.with_horizon(10 * NM), 2: l2.with_horizon(10 * NM)}
     pilots = with_clear_of_conflict(pilots, args.clear_of_conflict)  # (dynamic level-k too)
+    pilots = with_toward_traffic(pilots, args.toward_traffic)
     import matplotlib
 
     matplotlib.use("Agg")

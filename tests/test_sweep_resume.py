@@ -233,7 +233,9 @@ def test_model_defaults_of_one_framework_do_not_refuse_the_others_stores(tmp_pat
         tmp_path, "exp2", EXP.replace("repetitions: 60", "repetitions: 2")
     )
     exp3, store3, _, m3 = _interrupted_sweep(tmp_path, "exp3", EXP_3D)
-    assert sorted(m3["models"]) == ["dynamic_level_k", "engine", "observation_3d"]
+    assert sorted(m3["models"]) == ["dynamic_level_k", "engine", "observation_3d",
+                                    "pilot_procedures_3d"]  # fmt: skip
+    assert m3["models"]["pilot_procedures_3d"] == {"toward_traffic": "level_off"}
     assert m3["models"]["observation_3d"]["clear_keep_within"] == 5 * 1852.0
     assert m3["models"]["dynamic_level_k"]["t_obs"] == 10.0
     literal = functools.partial(config3d.Observation3DConfig, clear_when_opening=False)

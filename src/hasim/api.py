@@ -46,6 +46,7 @@ def run_scenario(
     fallback_level0: bool = False,
     record_every: int | None = 1,
     clear_of_conflict: str | None = None,
+    toward_traffic: str | None = None,
     decisions: bool = False,
     **overrides,
 ) -> RunResult:
@@ -60,6 +61,8 @@ def run_scenario(
         record_every: record the trajectories every N steps (None: no trajectories).
         clear_of_conflict: 3D: the learned pilots' ``CLEAR_OF_CONFLICT`` mode (default: as
             each network was trained); an error in 2D.
+        toward_traffic: 3D: the learned pilots' ``TOWARD_TRAFFIC`` procedure
+            (:mod:`hasim.pilots.procedures`; default ``"level_off"``); an error in 2D.
         decisions: keep every pilot decision (``RunResult.decisions``, :mod:`hasim.decisions`).
         overrides: top-level keys of the file (see the module docstring).
     """
@@ -88,6 +91,7 @@ def run_scenario(
         missing="level0" if fallback_level0 else "error",
         dynamic_level_k=cfg.framework == "3d" if dynamic_level_k is None else dynamic_level_k,
         clear_of_conflict=clear_of_conflict,
+        toward_traffic=toward_traffic,
     )
     log = DecisionLog() if decisions else None
     t0 = time.perf_counter()
@@ -121,6 +125,7 @@ def run_scenario(
         "wall_time_s": round(wall, 3),
         "dynamic_level_k": pilots.dynamic_level_k,
         "clear_of_conflict": pilots.clear_of_conflict,  # None: as each network was trained
+        "toward_traffic": pilots.toward_traffic,  # None: the default procedure
         "active_at_end": int(res.traffic.active[0].sum()),
     }
     return RunResult("scenario", sc, res, pilots, info)

@@ -88,6 +88,22 @@ def add_clear_of_conflict(p, prefix: str = "") -> None:
     )
 
 
+def add_toward_traffic(p, prefix: str = "") -> None:
+    """``--toward-traffic RULE``: what a learned 3D pilot does when its decision would climb or
+    descend toward the intruder in view (:mod:`hasim.pilots.procedures`)."""
+    from ..pilots.procedures import TOWARD_TRAFFIC
+
+    p.add_argument(
+        "--toward-traffic",
+        choices=TOWARD_TRAFFIC,
+        default=None,
+        help=prefix + "when a learned pilot's decision would climb or descend toward the "
+        "intruder in view: level_off (it levels off or holds instead; co-altitude, the higher "
+        "aircraft index does not follow its intruder's sense, as TCAS coordinates) or network "
+        "(the network's choice stands, the thesis's pilots); default: level_off",
+    )
+
+
 def check_suffix(option: str, path: str | None, allowed: tuple[str, ...], what: str) -> None:
     """Refuse an output name whose extension names a format the option does not write."""
     if path is None:

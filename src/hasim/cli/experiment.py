@@ -13,7 +13,7 @@ import platform
 import time
 
 from . import UsageError
-from ._common import add_clear_of_conflict
+from ._common import add_clear_of_conflict, add_toward_traffic
 from .argtypes import finite_float, positive_float, seed, worker_count
 
 
@@ -70,6 +70,7 @@ def register(sub) -> None:
         "anywhere in the airspace)",
     )
     add_clear_of_conflict(v)
+    add_toward_traffic(v)
     v.add_argument(
         "--no-envelope",
         action="store_true",
@@ -141,6 +142,7 @@ def run_violation_rates(args) -> int:
         altitude_band_ft=args.altitude_band,
         flight_envelope=not args.no_envelope,
         clear_of_conflict=args.clear_of_conflict,
+        toward_traffic=args.toward_traffic,
     )
     cfg = replace(
         cfg,

@@ -16,6 +16,7 @@ from ._common import (
     RESPONSIBILITY_HELP,
     add_clear_of_conflict,
     add_output_options,
+    add_toward_traffic,
     check_suffix,
     print_metrics,
 )
@@ -95,6 +96,7 @@ def register(sub) -> None:
         "dynamic level-k, as in thesis 3.3.2)",
     )
     add_clear_of_conflict(p, "3D: ")
+    add_toward_traffic(p, "3D: ")
     p.add_argument(
         "--fallback-level0",
         action="store_true",
@@ -187,6 +189,7 @@ def run(args) -> int:
         fallback_level0=args.fallback_level0,
         record_every=record,
         clear_of_conflict=args.clear_of_conflict,
+        toward_traffic=args.toward_traffic,
         decisions=bool(args.decisions),
         **_overrides(args),
     )

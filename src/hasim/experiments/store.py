@@ -62,15 +62,16 @@ def model_defaults(framework: str | None = None) -> dict[str, Any]:
     """The default model settings that results depend on beyond their experiment file and
     policies, as plain JSON: the engine's (:class:`~hasim.params.EngineParams`, SAA, separation
     standard, flight envelope), and for ``framework`` ``"2d"`` the 2D observation's, for
-    ``"3d"`` the 3D observation's (detection, clear of conflict) and dynamic level-k's (None:
-    all of them). A store records those of its framework, and resuming under others would mix
-    two models."""
+    ``"3d"`` the 3D observation's (detection, clear of conflict), the learned pilots'
+    procedures and dynamic level-k's (None: all of them). A store records those of its
+    framework, and resuming under others would mix two models."""
     import dataclasses
 
     from ..observation.config3d import Observation3DConfig
     from ..observation.observe2d import Observation2DConfig
     from ..params import EngineParams
     from ..pilots.dynamic import DynamicLevelKConfig
+    from ..pilots.procedures import DEFAULT_TOWARD_TRAFFIC
 
     models: dict[str, Any] = {"engine": EngineParams()}
     if framework in (None, "2d"):
@@ -79,6 +80,8 @@ def model_defaults(framework: str | None = None) -> dict[str, Any]:
         models["observation_3d"] = Observation3DConfig()
         models["dynamic_level_k"] = DynamicLevelKConfig()
     plain = {k: dataclasses.asdict(v) for k, v in models.items()}
+    if "observation_3d" in plain:
+        plain["pilot_procedures_3d"] = {"toward_traffic": DEFAULT_TOWARD_TRAFFIC}
     return json.loads(json.dumps(plain, allow_nan=False))  # as the manifest reads it back
 
 

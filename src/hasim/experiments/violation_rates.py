@@ -43,7 +43,8 @@ from ..io.safe_write import save_figure, write_atomic, write_parquet, write_text
 from ..observation.observe3d import CLEAR_OF_CONFLICT, DISTANCE_HORIZONS_NM, Observation3DConfig
 from ..pilots.base import Pilot
 from ..pilots.dynamic import DynamicLevelK, DynamicLevelKConfig
-from ..pilots.resolve import with_clear_of_conflict
+from ..pilots.procedures import TOWARD_TRAFFIC
+from ..pilots.resolve import with_clear_of_conflict, with_toward_traffic
 from ..scenarios.difficult3d import difficult_to_resolve
 from ..scenarios.random3d import (
     Encounters3D,
@@ -87,6 +88,8 @@ class ViolationRatesConfig:
     flight_envelope: bool = True  # False: the thesis's unlimited dynamics
     clear_of_conflict: str | None = None  # when the learned pilots are clear of an intruder
     # (a key of CLEAR_OF_CONFLICT; None: as each network was trained)
+    toward_traffic: str | None = None  # the learned pilots' procedure (TOWARD_TRAFFIC; None:
+    # the default, level_off)
     encounters: Random3DConfig = field(default_factory=Random3DConfig)
     dynamic: DynamicLevelKConfig = field(default_factory=DynamicLevelKConfig)
 
@@ -105,6 +108,11 @@ class ViolationRatesConfig:
             raise ValueError(
                 f"ViolationRatesConfig.clear_of_conflict: unknown {self.clear_of_conflict!r}; "
                 f"have {list(CLEAR_OF_CONFLICT)}"
+            )
+        if self.toward_traffic not in (None, *TOWARD_TRAFFIC):
+            raise ValueError(
+                f"ViolationRatesConfig.toward_traffic: unknown {self.toward_traffic!r}; "
+                f"have {list(TOWARD_TRAFFIC)}"
             )
 
     def to_dict(self) -> dict[str, Any]:
@@ -241,6 +249,7 @@ def _fly(enc: Encounters3D, hi: int, pi: int, name: str, pilots: dict[int, Pilot
     rng = np.random.default_rng(np.random.SeedSequence(config.seed, spawn_key=(1, hi, pi)))
     lv_pilots = {k: p.with_horizon(h) for k, p in pilots.items()}
     lv_pilots = with_clear_of_conflict(lv_pilots, config.clear_of_conflict)
+    lv_pilots = with_toward_traffic(lv_pilots, config.toward_traffic)
     clear = CLEAR_OF_CONFLICT.get(config.clear_of_conflict, {})
     hooks: list = []
     dyn_hook = None

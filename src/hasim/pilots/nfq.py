@@ -26,12 +26,19 @@ import numpy as np
 from ..io.npz_pair import pair_paths
 from ..learning.mlp import MLP
 from ..observation.fused3d import CompiledObservation3D, GroupTables, Sighting
-from ..observation.observe3d import ACTION_CODES, Observation3DConfig, observe_3d
+from ..observation.observe3d import ACTION_CODES, Observation3DConfig, encode_3d, features_3d
 from ..observation.proximity import resume_conflicts
 from ..params import EngineParams
 from ..traffic import Traffic
 from .base import Pilot
 from .nfq_table import WHEN_CLEAR, NFQTable, clear_sky_actions
+from .procedures import (
+    DEFAULT_TOWARD_TRAFFIC,
+    TOWARD_TRAFFIC,
+    avoided_sense,
+    level_off_toward_traffic,
+    vertical_sense,
+)
 from .registry import regenerate_command, register, shipped_stem
 
 REGENERATE = regenerate_command("3d")
@@ -60,6 +67,9 @@ class NFQPilot(Pilot):
             ``"network"`` always asks the network. The default is a model choice, not the
             learner's: the networks trained so far do not learn to return on their own
             (README, "Model choices"); the network decides every message with an intruder.
+        toward_traffic: ``"level_off"`` (default) the pilot does not climb or descend toward
+            the altitude of the intruder in view (:mod:`hasim.pilots.procedures`);
+            ``"network"`` the network's choice stands.
     """
 
     decides = True
@@ -71,6 +81,7 @@ class NFQPilot(Pilot):
         temperature: float | None = None,
         level: int | None = None,
         when_clear: str = "return",
+        toward_traffic: str = DEFAULT_TOWARD_TRAFFIC,
     ):
         if temperature is not None and not temperature >= 0:
             raise ValueError(f"NFQPilot.temperature must be >= 0 or None; got {temperature!r}")
@@ -90,6 +101,11 @@ class NFQPilot(Pilot):
         if when_clear not in WHEN_CLEAR:
             raise ValueError(f"NFQPilot.when_clear must be one of {WHEN_CLEAR}; got {when_clear!r}")
         self.when_clear = when_clear
+        if toward_traffic not in TOWARD_TRAFFIC:
+            raise ValueError(
+                f"NFQPilot.toward_traffic must be one of {TOWARD_TRAFFIC}; got {toward_traffic!r}"
+            )
+        self.toward_traffic = toward_traffic
         self._table: NFQTable | None = None
         self._compiled: CompiledObservation3D | None = None  # the kernel records, kept
         self._group: GroupTables | None = None  # the tables of the last members, stacked
@@ -108,7 +124,16 @@ class NFQPilot(Pilot):
                 f"NFQPilot.with_observation: the network reads {self.obs_config.n_obs} "
                 f"observation numbers; the config codes {config.n_obs}"
             )
-        p = NFQPilot(self.mlp, config, self.temperature, self.level, self.when_clear)
+        p = NFQPilot(self.mlp, config, self.temperature, self.level, self.when_clear,
+                     self.toward_traffic)  # fmt: skip
+        p._table = self._table
+        return p
+
+    def with_toward_traffic(self, rule: str) -> NFQPilot:
+        """The same network under the procedure ``rule`` (:data:`TOWARD_TRAFFIC`), sharing its
+        table."""
+        p = NFQPilot(self.mlp, self.obs_config, self.temperature, self.level, self.when_clear,
+                     rule)  # fmt: skip
         p._table = self._table
         return p
 
@@ -168,7 +193,8 @@ class NFQPilot(Pilot):
             and compiled.kernel is not None
             and all(p.temperature is None for p, _ in members)
         ):  # greedy tables: the decisions themselves in the compiled pass
-            return self._group_decide(members, traffic, params, sightings)
+            actions, seen = self._group_decide(members, traffic, params, sightings)
+            return _procedures(members, actions, traffic, seen)
         masks = [np.asarray(m, dtype=bool) for _, m in members]
         union = functools.reduce(np.logical_or, masks)
         n = int(np.count_nonzero(union))
@@ -185,14 +211,16 @@ class NFQPilot(Pilot):
         codes, blocked, seen = compiled.codes_and_blocked(traffic, params, union, test, horizon)
         if sightings is not None and horizon is None:
             sightings[self.obs_config.detection] = compiled.sighting(traffic, union, seen)
-        return [
+        actions = [
             p.table.actions(codes[r], rng, None if p.when_clear == "network" else blocked[r])
             for (p, _), r in zip(members, rows, strict=True)
         ]
+        return _procedures(members, actions, traffic, seen)
 
-    def _group_decide(self, members, traffic, params, sightings) -> list[np.ndarray]:
-        """:meth:`decide_together` of greedy members in one compiled pass
-        (:meth:`~hasim.observation.fused3d.CompiledObservation3D.group_decisions`)."""
+    def _group_decide(self, members, traffic, params, sightings):
+        """The table decisions of greedy members in one compiled pass
+        (:meth:`~hasim.observation.fused3d.CompiledObservation3D.group_decisions`), and whom
+        each aircraft saw (B, N)."""
         tables = tuple(p.table for p, _ in members)
         group = self._group
         if (
@@ -208,7 +236,7 @@ class NFQPilot(Pilot):
             raise ValueError(f"NFQPilot.decide_together: {e}") from None
         if sightings is not None:
             sightings[self.obs_config.detection] = self._compiled.sighting(traffic, union, seen)
-        return actions
+        return actions, seen
 
     def _blocked(self, traffic, params, mask) -> np.ndarray | None:
         """Is the way back blocked (:func:`resume_conflicts`)? None when the network decides
@@ -221,14 +249,21 @@ class NFQPilot(Pilot):
         )
 
     def observe(self, traffic: Traffic, params: EngineParams, mask: np.ndarray) -> np.ndarray:
-        """(n, n_obs + 1) rows of the masked aircraft, row-major: the observation numbers
-        (:func:`~hasim.observation.observe3d.observe_3d`, 11 for the thesis's observation) and
+        """(n, n_obs + 3) rows of the masked aircraft, row-major: the observation numbers
+        (:func:`~hasim.observation.observe3d.observe_3d`, 11 for the thesis's observation),
         1.0 where traffic within the way back is not clear yet (the clear-sky rule waits for
-        it)."""
-        obs = observe_3d(traffic, params, mask, self.obs_config)
+        it), and what the procedures read (:mod:`hasim.pilots.procedures`): the present
+        vertical command's sense and the sense the intruder in view forbids (-1, 0, +1)."""
+        mask = np.asarray(mask, dtype=bool)
+        f = features_3d(traffic, params, mask, self.obs_config)
+        obs = encode_3d(f, self.obs_config)
         blocked = self._blocked(traffic, params, mask)
         flag = np.zeros(len(obs)) if blocked is None else blocked.astype(float)
-        return np.concatenate([obs, flag[:, None]], axis=1)
+        b, i = np.nonzero(mask)
+        j = np.where(f.status, f.intruder, -1)
+        sense = vertical_sense(traffic.theta_cmd[b, i])
+        avoid = avoided_sense(traffic, b, i, j, self.obs_config.level_band)
+        return np.column_stack([obs, flag, sense, avoid])
 
     def q_values(self, observation: np.ndarray) -> np.ndarray:
         """(n, 5) Q values, columns in action-code order (LEFT, HOLD, RIGHT, UP, DOWN)."""
@@ -236,13 +271,16 @@ class NFQPilot(Pilot):
         return self.mlp.q_values(np.asarray(observation, dtype=float).reshape(-1, k), ACTION_CODES)
 
     def act(self, observation: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """Actions of (n, n_obs) observations, or of (n, n_obs + 1) rows from :meth:`observe`
-        (the last column: the way back is not clear yet)."""
+        """Actions of (n, n_obs) observations, or of (n, n_obs + 1) / (n, n_obs + 3) rows as
+        :meth:`observe` gives them (the extra columns: the way back is not clear yet; the
+        present vertical command's sense and the avoided sense, for the procedures, which
+        apply to rows that carry them)."""
         k = self.obs_config.n_obs
         obs = np.asarray(observation, dtype=float)
-        obs = obs.reshape(-1, obs.shape[-1] if obs.ndim > 1 and obs.shape[-1] == k + 1 else k)
-        blocked = obs[:, k] > 0 if obs.shape[1] > k else None
-        obs = obs[:, :k]
+        wide = obs.ndim > 1 and obs.shape[-1] in (k + 1, k + 3)
+        rows = obs.reshape(-1, obs.shape[-1] if wide else k)
+        blocked = rows[:, k] > 0 if rows.shape[1] > k else None
+        obs = rows[:, :k]
         q = self.q_values(obs)
         if self.temperature is None:
             a = np.argmax(q, axis=1).astype(np.int8)
@@ -253,6 +291,9 @@ class NFQPilot(Pilot):
             a = np.minimum((cdf < u).sum(axis=1), q.shape[1] - 1).astype(np.int8)
         clear, rule = clear_sky_actions(obs, self.when_clear, blocked)
         a[clear] = rule[clear]
+        if rows.shape[1] == k + 3 and self.toward_traffic == "level_off":
+            sense, avoid = rows[:, k + 1].astype(np.int8), rows[:, k + 2].astype(np.int8)
+            a, _ = level_off_toward_traffic(a, sense, avoid)
         return a
 
     @classmethod
@@ -262,6 +303,9 @@ class NFQPilot(Pilot):
         kw.setdefault("level", dict(mlp.metadata).get("level"))
         # a network trained with the network deciding everywhere is flown that way
         kw.setdefault("when_clear", dict(mlp.metadata).get("when_clear", "return"))
+        kw.setdefault(
+            "toward_traffic", dict(mlp.metadata).get("toward_traffic", DEFAULT_TOWARD_TRAFFIC)
+        )
         return cls(mlp, **kw)
 
     @classmethod
@@ -278,3 +322,16 @@ class NFQPilot(Pilot):
 
 register("3d", "level1", lambda: NFQPilot.shipped(1))
 register("3d", "level2", lambda: NFQPilot.shipped(2))
+
+
+def _procedures(members, actions, traffic: Traffic, seen: np.ndarray) -> list[np.ndarray]:
+    """Each member's actions under its :mod:`~hasim.pilots.procedures` (``seen`` (B, N): the
+    intruder each aircraft had in view, -1: none)."""
+    out = []
+    for (p, m), a in zip(members, actions, strict=True):
+        if p.toward_traffic == "level_off":
+            b, i = np.nonzero(m)
+            avoid = avoided_sense(traffic, b, i, seen[b, i], p.obs_config.level_band)
+            a, _ = level_off_toward_traffic(a, vertical_sense(traffic.theta_cmd[b, i]), avoid)
+        out.append(a)
+    return out

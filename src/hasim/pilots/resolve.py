@@ -178,6 +178,7 @@ class PilotResolution:
     horizon: float | None = None  # m, the pilots' distance horizon (None: their default)
     files: dict[int, str] = field(default_factory=dict)  # level -> policy file stem flown
     clear_of_conflict: str | None = None  # the 3D detection mode flown (None: the networks')
+    toward_traffic: str | None = None  # the 3D pilots' procedure flown (None: the default)
 
     @property
     def note(self) -> str:
@@ -187,6 +188,8 @@ class PilotResolution:
             parts.append("dynamic level-k")
         if self.clear_of_conflict is not None:
             parts.append(f"clear of conflict: {self.clear_of_conflict}")
+        if self.toward_traffic is not None:
+            parts.append(f"toward traffic: {self.toward_traffic}")
         return "; ".join(parts) or "level-0 only"
 
     def hooks(self, dynamic: np.ndarray | None = None) -> tuple:
@@ -224,6 +227,17 @@ def with_clear_of_conflict(pilots: Mapping[int, Pilot], mode: str | None) -> dic
             for k, p in pilots.items()}  # fmt: skip
 
 
+def with_toward_traffic(pilots: Mapping[int, Pilot], rule: str | None) -> dict[int, Pilot]:
+    """``pilots`` (level -> pilot) with every learned 3D pilot under the procedure ``rule``
+    (:data:`~hasim.pilots.procedures.TOWARD_TRAFFIC`; None: unchanged; the others are kept)."""
+    if rule is None:
+        return dict(pilots)
+    from .nfq import NFQPilot
+
+    return {k: p.with_toward_traffic(rule) if isinstance(p, NFQPilot) else p
+            for k, p in pilots.items()}  # fmt: skip
+
+
 def resolve_pilots(
     framework: str,
     levels: Iterable,
@@ -235,6 +249,7 @@ def resolve_pilots(
     horizon: float | None = None,
     dynamic_level_k: bool = False,
     clear_of_conflict: str | None = None,
+    toward_traffic: str | None = None,
     lookup: Lookup = find_policy,
 ) -> PilotResolution:
     """The pilots of ``levels`` (ints or ``"level0"``..``"level2"``) for ``framework``.
@@ -248,6 +263,8 @@ def resolve_pilots(
     conflicts; it needs both learned levels and is dropped when a fallback flies.
     ``clear_of_conflict`` (3D only): a :data:`~hasim.observation.config3d.CLEAR_OF_CONFLICT`
     mode every learned pilot detects with (None: as each network was trained).
+    ``toward_traffic`` (3D only): a :data:`~hasim.pilots.procedures.TOWARD_TRAFFIC` procedure
+    every learned pilot follows (None: the default, ``"level_off"``).
     ``lookup`` replaces :func:`find_policy` (e.g. a cached version).
     """
     if framework not in ("2d", "3d"):
@@ -263,6 +280,15 @@ def resolve_pilots(
         if clear_of_conflict not in CLEAR_OF_CONFLICT:
             raise ValueError(
                 f"clear_of_conflict: unknown {clear_of_conflict!r}; have {list(CLEAR_OF_CONFLICT)}"
+            )
+    if toward_traffic is not None:
+        from .procedures import TOWARD_TRAFFIC
+
+        if framework != "3d":
+            raise ValueError("toward_traffic is a 3D pilot procedure; the framework is 2d")
+        if toward_traffic not in TOWARD_TRAFFIC:
+            raise ValueError(
+                f"toward_traffic: unknown {toward_traffic!r}; have {list(TOWARD_TRAFFIC)}"
             )
     if policy_dir is not None:
         policy_dir = str(Path(policy_dir).expanduser())
@@ -321,7 +347,7 @@ def resolve_pilots(
     ratio_applied = (
         None if reward_ratio is None else (bool(applied_all) and all(applied_all) and not fallback)
     )
-    pilots = with_clear_of_conflict(pilots, clear_of_conflict)
+    pilots = with_toward_traffic(with_clear_of_conflict(pilots, clear_of_conflict), toward_traffic)
     return PilotResolution(
         framework=framework,
         pilots=pilots,
@@ -333,4 +359,5 @@ def resolve_pilots(
         horizon=horizon,
         files=files,
         clear_of_conflict=clear_of_conflict,
+        toward_traffic=toward_traffic,
     )
