@@ -36,6 +36,7 @@ PARTS = [  # (label, the module or class whose attribute the loop calls, its nam
     ("      fused kernel", fused3d, "_group_kernel"),
     ("    sighting", fused3d.CompiledObservation3D, "sighting"),
     ("    table lookups (suspect rows)", nfq_table.NFQTable, "actions"),
+    ("    procedures (level off toward traffic)", nfq, "_procedures"),
     ("dynamic level-k", dynamic.DynamicLevelK, "__call__"),
     ("  detection kernel", dynamic.kernel, "observe_and_project"),
     ("  decision kernel", dynamic.kernel, "decide_and_release"),

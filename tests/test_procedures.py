@@ -95,3 +95,27 @@ def test_swiss_pilots_no_longer_stray_with_their_intruder():
     assert out["network"][0] >= 6  # the defect is there without the procedure
     assert out["level_off"][0] <= 2
     assert out["level_off"][1] <= out["network"][1]
+
+
+def test_compiled_rows_equal_the_numpy_procedure_on_random_states():
+    from hasim.pilots.procedures import level_off_rows
+
+    rng = np.random.default_rng(7)
+    for _ in range(50):
+        B, N = 2, int(rng.integers(2, 12))
+        pos = rng.normal(0, 1, (B, N, 3)) * [1e4, 1e4, 60.0]  # many within 100 ft
+        pos[..., 2] = np.where(rng.random((B, N)) < 0.2, 30.0, pos[..., 2])  # exact ties
+        theta = rng.choice([-0.17, 0.0, 0.17, 1e-12], (B, N))
+        mask = rng.random((B, N)) < 0.7
+        seen = np.where(rng.random((B, N)) < 0.7, rng.integers(0, N, (B, N)), -1)
+        seen = np.where(seen == np.arange(N), -1, seen)
+        b, i = np.nonzero(mask)
+        a = rng.integers(0, 7, len(b)).astype(np.int8)
+        tr = make_traffic(pos, np.full((B, N), 200.0), np.zeros((B, N)))
+        tr.theta_cmd[:] = theta
+        band = float(rng.choice([30.48, 0.0, 60.0]))
+        want, _ = level_off_toward_traffic(a, vertical_sense(theta[b, i]),
+                                           avoided_sense(tr, b, i, seen[b, i], band))  # fmt: skip
+        got = a.copy()
+        level_off_rows(mask, seen, tr.pos, tr.theta_cmd, got, band)
+        np.testing.assert_array_equal(got, want)

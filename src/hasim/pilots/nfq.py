@@ -36,6 +36,7 @@ from .procedures import (
     DEFAULT_TOWARD_TRAFFIC,
     TOWARD_TRAFFIC,
     avoided_sense,
+    level_off_rows,
     level_off_toward_traffic,
     vertical_sense,
 )
@@ -329,9 +330,9 @@ def _procedures(members, actions, traffic: Traffic, seen: np.ndarray) -> list[np
     intruder each aircraft had in view, -1: none)."""
     out = []
     for (p, m), a in zip(members, actions, strict=True):
-        if p.toward_traffic == "level_off":
-            b, i = np.nonzero(m)
-            avoid = avoided_sense(traffic, b, i, seen[b, i], p.obs_config.level_band)
-            a, _ = level_off_toward_traffic(a, vertical_sense(traffic.theta_cmd[b, i]), avoid)
+        if p.toward_traffic == "level_off" and len(a):
+            a = np.array(a, dtype=np.int8)  # (compiled, in place; the reference: observe/act)
+            level_off_rows(np.asarray(m, dtype=bool), seen, traffic.pos, traffic.theta_cmd, a,
+                           float(p.obs_config.level_band))  # fmt: skip
         out.append(a)
     return out

@@ -28,6 +28,7 @@ pilots, and the default before 2026-12-24).
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from ..actions import HOLD, PARALLEL, PITCH_DOWN, PITCH_EPS, PITCH_UP, RESUME
 from ..traffic import Traffic
@@ -83,3 +84,40 @@ def level_off_toward_traffic(
     toward = (avoid != 0) & (after == avoid) & ~guidance
     level_off = np.where(sense > 0, PITCH_DOWN, np.where(sense < 0, PITCH_UP, HOLD))
     return np.where(toward, level_off, a).astype(a.dtype), toward
+
+
+@njit(cache=True, inline="always")
+def _sense(theta):
+    return 1 if theta > PITCH_EPS else (-1 if theta < -PITCH_EPS else 0)
+
+
+@njit(cache=True)
+def level_off_rows(mask, seen, pos, theta_cmd, actions, level_band):
+    """:func:`level_off_toward_traffic` with :func:`avoided_sense`, compiled and in place:
+    ``actions`` (n,) of the aircraft where ``mask`` (B, N), row-major; ``seen`` (B, N) the
+    intruder each had in view (-1: none). The same decisions as the numpy functions (a test
+    compares them on random states)."""
+    B, N = mask.shape
+    k = 0
+    for b in range(B):
+        for i in range(N):
+            if not mask[b, i]:
+                continue
+            a, j = actions[k], seen[b, i]
+            if j >= 0 and a != RESUME and a != PARALLEL:
+                dz = pos[b, j, 2] - pos[b, i, 2]
+                side = 0
+                if abs(dz) >= level_band:
+                    side = 1 if dz > 0 else (-1 if dz < 0 else 0)
+                avoid = side if side != 0 else (_sense(theta_cmd[b, j]) if i > j else 0)
+                if avoid != 0:
+                    s = _sense(theta_cmd[b, i])
+                    if a == PITCH_UP:
+                        after = 0 if s < 0 else 1
+                    elif a == PITCH_DOWN:
+                        after = 0 if s > 0 else -1
+                    else:
+                        after = s
+                    if after == avoid:
+                        actions[k] = PITCH_DOWN if s > 0 else (PITCH_UP if s < 0 else HOLD)
+            k += 1
