@@ -295,3 +295,33 @@ root_seed: 1
     assert "axes.clear_of_conflict" in msg and "encounter_2d" in msg, msg
     msg = error_of(write(tmp_path, text.replace("[none, refined]", "[sometimes]")))
     assert "clear_of_conflict" in msg and "sometimes" in msg, msg
+
+
+def test_toward_traffic_axis_reaches_the_3d_pilots(tmp_path):
+    from hasim.experiments.cell_params import TowardTraffic
+    from hasim.experiments.pilot_sets import pilots_for
+    from hasim.pilots.procedures import TOWARD_TRAFFIC
+
+    assert TowardTraffic.__args__ == tuple(TOWARD_TRAFFIC)  # the files offer every rule
+    text = """\
+name: toward
+scenario: {base: encounter_3d}
+fixed: {level_shares: [0.0, 0.5, 0.5]}
+axes:
+  toward_traffic: [network, level_off]
+repetitions: 1
+episodes_per_repetition: 2
+root_seed: 1
+"""
+    spec = load_experiment(write(tmp_path, text)).spec
+    cells = spec.cells()
+    assert [c.params.columns_si()["toward_traffic"] for c in cells] == ["network", "level_off"]
+    for cell in cells:
+        ps = pilots_for("3d", cell.params, spec.pilots)
+        assert {ps.pilots[k].toward_traffic for k in (1, 2)} == {cell.params.toward_traffic}
+        assert f"toward traffic: {cell.params.toward_traffic}" in ps.note
+    msg = error_of(write(tmp_path, GOOD.replace("scan_radius_nm: [5, 10]",
+                                                "toward_traffic: [network]")))  # fmt: skip
+    assert "axes.toward_traffic" in msg and "encounter_2d" in msg, msg
+    msg = error_of(write(tmp_path, text.replace("[network, level_off]", "[climb]")))
+    assert "toward_traffic" in msg and "climb" in msg, msg

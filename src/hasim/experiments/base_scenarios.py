@@ -112,6 +112,7 @@ FRAMEWORK = {
 # cell parameters a base scenario cannot vary (an axis over them would be silently ignored)
 _NO_VERTICAL = "it is 2D (no vertical motion)"
 _NO_3D_OBSERVATION = "it is 2D (its pilots have no 3D observation)"
+_NO_3D_PILOTS = "it is 2D (its pilots are not the learned 3D pilots)"
 _UNUSED = {
     "encounter_2d": {
         "n_manned": "it has exactly one manned aircraft",
@@ -119,16 +120,19 @@ _UNUSED = {
         "vertical_rate_limit_fpm": _NO_VERTICAL,
         "altitude_band_ft": _NO_VERTICAL,
         "clear_of_conflict": _NO_3D_OBSERVATION,
+        "toward_traffic": _NO_3D_PILOTS,
     },
     "crowded_2d": {
         "vertical_rate_limit_fpm": _NO_VERTICAL,
         "altitude_band_ft": _NO_VERTICAL,
         "clear_of_conflict": _NO_3D_OBSERVATION,
+        "toward_traffic": _NO_3D_PILOTS,
     },
     "airspace_2d": {
         "vertical_rate_limit_fpm": _NO_VERTICAL,
         "altitude_band_ft": _NO_VERTICAL,
         "clear_of_conflict": _NO_3D_OBSERVATION,
+        "toward_traffic": _NO_3D_PILOTS,
     },
     "encounter_3d": {
         "n_manned": "it has exactly two manned aircraft",

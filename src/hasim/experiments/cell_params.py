@@ -41,6 +41,7 @@ Range = Annotated[list[Positive], Field(min_length=2, max_length=2), AfterValida
 Box = Annotated[list[Positive], Field(min_length=2, max_length=2)]
 SAAMethod = Literal["none", "saa1", "saa2"]
 ClearOfConflict = Literal["none", "opening", "refined"]  # CLEAR_OF_CONFLICT's keys (tested)
+TowardTraffic = Literal["level_off", "network"]  # procedures.TOWARD_TRAFFIC (tested)
 Responsibility = Literal["manned", "uas", "shared"]
 FigureFamily = Literal[
     "reward_ratio", "reward_ratio_single", "saa_horizons", "n_uas", "responsibility"
@@ -85,6 +86,9 @@ class CellParams(_Model):
     clear_of_conflict: ClearOfConflict | None = None
     """3D detection: when the learned pilots are clear of an intruder inside their horizon
     (``hasim.observation.config3d.CLEAR_OF_CONFLICT``); None = as each network was trained."""
+    toward_traffic: TowardTraffic | None = None
+    """3D pilots: what a learned pilot does when its decision would climb or descend toward the
+    intruder in view (``hasim.pilots.procedures``); None = the default, ``level_off``."""
 
     # -- SI ------------------------------------------------------------------------------------
     def saa_params(self, base: SAAParams | None = None) -> SAAParams:
@@ -132,6 +136,7 @@ class CellParams(_Model):
             "vertical_rate_limit": self.vertical_rate_limit,
             "altitude_band": self.altitude_band,
             "clear_of_conflict": self.clear_of_conflict,
+            "toward_traffic": self.toward_traffic,
         }
 
 
@@ -150,6 +155,7 @@ CELL_COLUMNS = {
     "vertical_rate_limit_fpm": ("vertical_rate_limit", "m/s"),
     "altitude_band_ft": ("altitude_band", "m"),
     "clear_of_conflict": ("clear_of_conflict", ""),
+    "toward_traffic": ("toward_traffic", ""),
 }
 
 
@@ -182,6 +188,7 @@ class Axes(_Model):
     vertical_rate_limit_fpm: _axis(Positive) = None
     altitude_band_ft: _axis(Positive) = None
     clear_of_conflict: _axis(ClearOfConflict) = None
+    toward_traffic: _axis(TowardTraffic) = None
 
     def given(self) -> dict[str, list]:
         """The swept parameters in grid order (this class's field order)."""

@@ -49,6 +49,7 @@ AXIS_LABELS = {
     "vertical_rate_limit_fpm": "vertical rate limit [ft/min]",
     "altitude_band_ft": "altitude band [ft]",
     "clear_of_conflict": "pilots clear of conflict",
+    "toward_traffic": "pilots toward traffic",
 }
 RESPONSIBILITY_COLOURS = {"manned": "#1f3a93", "shared": "#3a7bd5", "uas": "#00bcd4"}
 RESPONSIBILITY_NAMES = {

@@ -69,6 +69,7 @@ def pilots_for(
             horizon=cell.pilot_horizon,
             dynamic_level_k=spec.dynamic_level_k,
             clear_of_conflict=cell.clear_of_conflict,
+            toward_traffic=cell.toward_traffic,
             lookup=_learned,
         )
     except PolicyUnavailable as exc:
@@ -88,6 +89,8 @@ def pilots_for(
         notes.append("dynamic level-k")
     if res.clear_of_conflict is not None:
         notes.append(f"clear of conflict: {res.clear_of_conflict}")
+    if res.toward_traffic is not None:
+        notes.append(f"toward traffic: {res.toward_traffic}")
     return PilotSet(
         res.pilots,
         "; ".join(notes) or "level-0 only",

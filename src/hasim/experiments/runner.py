@@ -141,6 +141,7 @@ def simulate_chunk(
         "reward_ratio": pa.float64(),
         "pilot_horizon": pa.float64(),
         "clear_of_conflict": pa.string(),
+        "toward_traffic": pa.string(),
     }
     for k, v in cell.params.columns_si().items():
         cols[k] = pa.array([v] * n, type=param_types.get(k))
