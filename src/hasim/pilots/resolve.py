@@ -272,24 +272,19 @@ def resolve_pilots(
     for name, v in (("missing", missing), ("corrupt", corrupt)):
         if v not in ("error", "level0"):
             raise ValueError(f"{name} must be 'error' or 'level0'; got {v!r}")
-    if clear_of_conflict is not None:
-        from ..observation.config3d import CLEAR_OF_CONFLICT
+    from ..observation.config3d import CLEAR_OF_CONFLICT
+    from .procedures import TOWARD_TRAFFIC
 
+    for name, value, choices, what in (
+        ("clear_of_conflict", clear_of_conflict, CLEAR_OF_CONFLICT, "a 3D detection setting"),
+        ("toward_traffic", toward_traffic, TOWARD_TRAFFIC, "a 3D pilot procedure"),
+    ):
+        if value is None:
+            continue
         if framework != "3d":
-            raise ValueError("clear_of_conflict is a 3D detection setting; the framework is 2d")
-        if clear_of_conflict not in CLEAR_OF_CONFLICT:
-            raise ValueError(
-                f"clear_of_conflict: unknown {clear_of_conflict!r}; have {list(CLEAR_OF_CONFLICT)}"
-            )
-    if toward_traffic is not None:
-        from .procedures import TOWARD_TRAFFIC
-
-        if framework != "3d":
-            raise ValueError("toward_traffic is a 3D pilot procedure; the framework is 2d")
-        if toward_traffic not in TOWARD_TRAFFIC:
-            raise ValueError(
-                f"toward_traffic: unknown {toward_traffic!r}; have {list(TOWARD_TRAFFIC)}"
-            )
+            raise ValueError(f"{name} is {what}; the framework is 2d")
+        if value not in choices:
+            raise ValueError(f"{name}: unknown {value!r}; have {list(choices)}")
     if policy_dir is not None:
         policy_dir = str(Path(policy_dir).expanduser())
         if not Path(policy_dir).is_dir():
