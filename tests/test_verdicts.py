@@ -121,9 +121,14 @@ def test_mcnemar_on_paired_outcomes():
     pp = paired_proportions(a, b)
     assert (pp.n, pp.a_only, pp.b_only) == (200, 0, 8)
     assert (pp.rate_a, pp.rate_b) == (0.2, 0.24)
-    # d = -8/200; var = (8 - 200 d^2) / 200^2
+    # d = -8/200. Wald: var = (8 - 200 d^2) / 200^2, half-width 0.0272; exact: 0 of the 8
+    # discordant pairs are A's, Clopper-Pearson pi <= 1 - 0.025^(1/8) = 0.369, so d lies in
+    # [-0.04, (8/200)(2 * 0.369 - 1)] = [-0.04, -0.0105]: the wider half-width is 0.0295
     assert pp.diff.mean == pytest.approx(-0.04)
-    assert pp.diff.half_width == pytest.approx(1.959964 * math.sqrt(7.68) / 200, rel=1e-5)
+    wald = 1.959964 * math.sqrt(7.68) / 200
+    exact = 8 / 200 * (2 * (1 - 0.025 ** (1 / 8)) - 1) + 0.04
+    assert exact > wald
+    assert pp.diff.half_width == pytest.approx(exact, rel=1e-9)
     assert pp.p_value == pytest.approx(2 * 0.5**8)  # exact binomial, 0 of 8 discordant
     assert judge(pp.diff, -1) == REPRODUCED
     # the same rates compared as if independent: far too wide to decide
@@ -131,6 +136,38 @@ def test_mcnemar_on_paired_outcomes():
     assert un.mean == pytest.approx(-0.04) and judge(un, -1) == INCONCLUSIVE
     with pytest.raises(ValueError, match="shapes"):
         paired_proportions(a, b[:10])
+
+
+def test_paired_interval_is_exact_when_discordant_pairs_are_few():
+    """5 against 0 discordant encounters of 1,000: the Wald interval alone excludes 0, the
+    exact test does not (p = 2 * 0.5^5 = 0.0625): no verdict. With many discordant pairs the
+    two agree and the Wald interval governs."""
+    a = np.zeros(1000, dtype=bool)
+    b = a.copy()
+    a[:5] = True
+    pp = paired_proportions(a, b)
+    assert pp.p_value == pytest.approx(0.0625)
+    wald = 1.959964 * math.sqrt(5 - 1000 * 0.005**2) / 1000
+    assert 0.005 - wald > 0  # Wald alone would decide
+    assert pp.diff.half_width == pytest.approx(0.005 - 5 / 1000 * (2 * 0.025 ** (1 / 5) - 1))
+    assert pp.diff.low < 0 and judge(pp.diff, -1) == INCONCLUSIVE
+    a = np.zeros(1000, dtype=bool)
+    b = a.copy()
+    a[:120], b[100:160] = True, True  # 100 vs 40 discordant
+    pp = paired_proportions(a, b)
+    w = 1.959964 * math.sqrt(140 - 1000 * 0.06**2) / 1000
+    assert pp.diff.half_width == pytest.approx(w, rel=0.05)  # exact within 5 % of Wald
+    assert judge(pp.diff, 1) == REPRODUCED
+
+
+def test_clopper_pearson_known_values():
+    from hasim.experiments.stats import clopper_pearson
+
+    assert clopper_pearson(0, 8) == pytest.approx((0.0, 1 - 0.025 ** (1 / 8)))
+    assert clopper_pearson(5, 5) == pytest.approx((0.025 ** (1 / 5), 1.0))
+    # R: binom.test(7, 20)$conf.int
+    assert clopper_pearson(7, 20) == pytest.approx((0.1539092, 0.5921885), abs=1e-7)
+    assert clopper_pearson(0, 0) == (0.0, 1.0)
 
 
 def test_welch_interval_of_independent_samples():

@@ -3,7 +3,8 @@ violation-rates`).
 
 Every pairing flies the *same* encounters at every horizon (one geometry sample, placed at
 each horizon), so a comparison of two rates is paired by encounter: McNemar's discordant
-counts, the paired (Wald) interval of the difference of rates and the exact McNemar p-value
+counts, the paired interval of the difference of rates (Wald, widened to hold the exact
+conditional interval when discordant pairs are few) and the exact McNemar p-value
 (:func:`hasim.experiments.stats.paired_proportions`). Without the per-encounter table the
 unpaired normal approximation is used and the finding says so. The thesis quotes numbers
 here, so each finding also says whether ours match their magnitude

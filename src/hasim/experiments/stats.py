@@ -168,7 +168,7 @@ class PairedProportions:
     b_only: int  # items with outcome B and not A
     rate_a: float
     rate_b: float
-    diff: Interval  # rate_a - rate_b (fractions) with its paired (Wald) interval
+    diff: Interval  # rate_a - rate_b (fractions) with its paired interval (Wald and exact)
     p_value: float  # exact two-sided McNemar (binomial on the discordant pairs)
 
 
@@ -177,8 +177,13 @@ def paired_proportions(a, b, level: float = 0.95) -> PairedProportions:
 
     The difference of rates d = (a_only - b_only) / n has the paired variance
     (a_only + b_only - n d^2) / n^2 (the variance of the per-item difference a - b, which
-    takes values -1, 0, 1); its interval is d +- z * sqrt(var). The p-value is the exact
-    binomial test of a_only among the a_only + b_only discordant pairs.
+    takes values -1, 0, 1): the Wald interval d +- z * sqrt(var). With few discordant pairs
+    that interval is too narrow (5 against 0 of 1,000 excludes 0 while the exact test gives
+    p = 0.0625), so the interval reported is the symmetric one that holds both it and the
+    exact conditional interval: given the m = a_only + b_only discordant pairs, a_only is
+    binomial(m, pi) and d = (m / n) (2 pi - 1), so the Clopper-Pearson interval of pi maps to
+    one of d. A difference is significant only when both say so. The p-value is the exact
+    binomial test of a_only among the m discordant pairs.
     """
     a, b = np.asarray(a, dtype=bool), np.asarray(b, dtype=bool)
     if a.shape != b.shape:
@@ -190,10 +195,49 @@ def paired_proportions(a, b, level: float = 0.95) -> PairedProportions:
     d = (ao - bo) / n
     var = max(ao + bo - n * d * d, 0.0) / n**2
     z = normal_ppf(0.5 + level / 2.0)
+    m = ao + bo
+    lo, hi = clopper_pearson(ao, m, level)
+    exact_lo, exact_hi = m / n * (2.0 * lo - 1.0), m / n * (2.0 * hi - 1.0)
+    half = max(z * math.sqrt(var), d - exact_lo, exact_hi - d)
     return PairedProportions(
-        n, ao, bo, float(a.mean()), float(b.mean()), Interval(d, z * math.sqrt(var), n),
-        binomial_two_sided(ao, ao + bo),
+        n, ao, bo, float(a.mean()), float(b.mean()), Interval(d, half, n),
+        binomial_two_sided(ao, m),
     )  # fmt: skip
+
+
+def _binomial_cdf(k: int, m: int, p: float) -> float:
+    """P(X <= k) for X ~ binomial(m, p)."""
+    if k < 0:
+        return 0.0
+    if k >= m or p <= 0.0:
+        return 1.0
+    if p >= 1.0:
+        return 0.0
+    i = np.arange(k + 1)
+    log_fact = np.concatenate([[0.0], np.cumsum(np.log(np.arange(1, m + 1)))])
+    log_pmf = (
+        log_fact[m] - log_fact[i] - log_fact[m - i] + i * math.log(p) + (m - i) * math.log1p(-p)
+    )
+    return float(min(1.0, np.exp(log_pmf).sum()))
+
+
+def clopper_pearson(k: int, m: int, level: float = 0.95) -> tuple[float, float]:
+    """The exact (Clopper-Pearson) interval of a binomial proportion: k successes in m
+    trials, two-sided at ``level`` ((0, 1) when m = 0), by bisection on the binomial tails."""
+    if m == 0:
+        return 0.0, 1.0
+    alpha = 1.0 - level
+
+    def solve(j: int, target: float) -> float:  # the p where P(X <= j) = target (decreasing)
+        lo, hi = 0.0, 1.0
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if _binomial_cdf(j, m, mid) > target else (lo, mid)
+        return 0.5 * (lo + hi)
+
+    low = 0.0 if k == 0 else solve(k - 1, 1.0 - alpha / 2)  # P(X >= k) = alpha / 2
+    high = 1.0 if k == m else solve(k, alpha / 2)  # P(X <= k) = alpha / 2
+    return low, high
 
 
 def binomial_two_sided(k: int, m: int) -> float:
