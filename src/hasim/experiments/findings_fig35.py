@@ -97,7 +97,7 @@ def _k_vs_k_evidence(by: dict, hi: float) -> str:
         "fails the very pairing it was trained for, so the k vs k-1 baseline the thesis "
         "compares with is not the one it had; "
         + ", ".join(f"{p} {r:.1f} %" for p, r in rate.items())
-        + " (evidence: violation_rates.csv; the 3D pilots are being retrained)"
+        + " (evidence: violation_rates.csv)"
     )
 
 
