@@ -230,7 +230,9 @@ class NFQPilot(Pilot):
             or any(a is not b for a, b in zip(group.tables, tables, strict=True))
         ):
             group = self._group = GroupTables(tables)
-        masks = np.stack([np.asarray(m, dtype=bool) for _, m in members])
+        masks = np.empty((len(members), *traffic.shape), dtype=bool)  # (np.stack: ~5 us more)
+        for k, (_, m) in enumerate(members):
+            masks[k] = m
         try:
             actions, union, seen = self._compiled.group_decisions(traffic, params, masks, group)
         except ValueError as e:
@@ -331,7 +333,8 @@ def _procedures(members, actions, traffic: Traffic, seen: np.ndarray) -> list[np
     out = []
     for (p, m), a in zip(members, actions, strict=True):
         if p.toward_traffic == "level_off" and len(a):
-            a = np.array(a, dtype=np.int8)  # (compiled, in place; the reference: observe/act)
+            a = np.asarray(a, dtype=np.int8)  # (compiled, in place on the decisions' own
+            # array; the reference: observe/act)
             level_off_rows(np.asarray(m, dtype=bool), seen, traffic.pos, traffic.theta_cmd, a,
                            float(p.obs_config.level_band))  # fmt: skip
         out.append(a)
