@@ -3,11 +3,12 @@
 ``NFQPilot.observe`` builds the 11-number 3D observation (:mod:`hasim.observation.observe3d`);
 ``act`` evaluates Q(s, a) for the five actions with the exported numpy :class:`~hasim.learning.
 mlp.MLP` (no torch) and takes the argmax, or samples from softmax(Q / T) when a temperature T
-is given (bounded rationality, ``docs/algorithms.md`` §2.4 REC; one uniform draw per pilot).
-``decide``, what the simulation calls, does both in one compiled pass: the observation code
-and the clear-sky test (:mod:`hasim.observation.fused3d`), then a lookup in the network
-tabulated once over every observation (:mod:`hasim.pilots.nfq_table`); ``observe`` and ``act``
-are its reference. Levels sharing an observation space decide together in that one pass
+is given (bounded rationality, ``docs/algorithms.md`` §2.4 REC; one uniform draw per pilot),
+then the clear-sky rule and the procedures (:mod:`hasim.pilots.procedures`: level off toward
+traffic). ``decide``, what the simulation calls, does the same in one compiled pass: the
+observation code and the clear-sky test (:mod:`hasim.observation.fused3d`), a lookup in the
+network tabulated once over every observation (:mod:`hasim.pilots.nfq_table`), the compiled
+procedures; ``observe`` and ``act`` are its reference. Levels sharing an observation space decide together in that one pass
 (``decide_together``).
 
 Importing this module registers the shipped networks as pilots ``level1`` and ``level2`` of the
