@@ -8,8 +8,8 @@ then the clear-sky rule and the procedures (:mod:`hasim.pilots.procedures`: leve
 traffic). ``decide``, what the simulation calls, does the same in one compiled pass: the
 observation code and the clear-sky test (:mod:`hasim.observation.fused3d`), a lookup in the
 network tabulated once over every observation (:mod:`hasim.pilots.nfq_table`), the compiled
-procedures; ``observe`` and ``act`` are its reference. Levels sharing an observation space decide together in that one pass
-(``decide_together``).
+procedures; ``observe`` and ``act`` are its reference. Levels sharing an observation space
+decide together in that one pass (``decide_together``).
 
 Importing this module registers the shipped networks as pilots ``level1`` and ``level2`` of the
 ``3d`` framework: files ``hasim/data/policies/3d_level{k}.npz/.json``, loaded lazily. They are
