@@ -27,7 +27,9 @@ just before their exit have room to show their return.
   aircraft whose network decided (an intruder in view) for more than 2 minutes in a row, the
   longest such streak, and those decisions by vertical offset (pitch away from the altitude,
   toward it, hold, turn); and of the aircraft beyond 5,000 ft, how many strayed with their
-  intruder climbing or descending the same way (:func:`~hasim.validation.invariants.stray_company`).
+  intruder climbing or descending the same way (:func:`~hasim.validation.invariants.stray_company`);
+  and of those beyond 20 km, how many turned with their intruder or flew ``PARALLEL`` most of
+  the time (:func:`~hasim.validation.invariants.track_company`).
 
 ``--reproject`` runs dynamic level-k with ``DynamicLevelKConfig(reproject=True)``.
 ``--toward-traffic RULE``: the learned pilots' procedure when a decision would climb or descend
@@ -68,6 +70,7 @@ from hasim.validation.invariants import (
     flight_invariants,
     pilot_decisions,
     stray_company,
+    track_company,
     track_excursions,
     vertical_chases,
 )
@@ -174,7 +177,8 @@ def main(argv=None) -> int:
 
 SUMMARY = ("back_share", "violations_total", "collisions_total", "vertical_offset_above_5000ft",
            "offset_above_20km", "chases_2min", "network_streaks_over_120s",
-           "strays_keeping_company", "strays_co_altitude", "longest_chase_s")  # fmt: skip
+           "strays_keeping_company", "strays_co_altitude", "far_turning_with_intruder",
+           "far_mostly_parallel", "longest_chase_s")  # fmt: skip
 
 
 def report(sc, res) -> dict:
@@ -183,7 +187,8 @@ def report(sc, res) -> dict:
     return (flight_invariants(sc.traffic, res, dt) | track_excursions(sc.traffic, res, dt)
             | vertical_chases(sc.traffic, res, dt)
             | pilot_decisions(sc.traffic, res, decisions, sc.params.decision_period, dt)
-            | stray_company(sc.traffic, res, decisions, dt))  # fmt: skip
+            | stray_company(sc.traffic, res, decisions, dt)
+            | track_company(sc.traffic, res, decisions, dt))  # fmt: skip
 
 
 def summary(rows: list[dict]) -> dict:

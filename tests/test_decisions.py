@@ -207,3 +207,41 @@ def test_stray_company_known_answer():
     data[:, 0, 1, 2] -= 1_000 * FT  # 1 now 1,150 ft below 0: company, not co-altitude
     out = stray_company(traffic0, res, d)
     assert (out["strays_keeping_company"], out["strays_co_altitude"]) == (2, 0)
+
+
+def test_track_company_known_answer():
+    """0 and 1 drift 30 km off track turning left at the same ticks, each with the other in
+    view (turning with it); 2 drifts as far flying PARALLEL (its way back blocked); 3 stays on
+    its track."""
+    from types import SimpleNamespace
+
+    import pandas as pd
+
+    from hasim.actions import LEFT, PARALLEL, RIGHT
+    from hasim.validation.invariants import track_company
+
+    T, N = 301, 4
+    t = np.arange(T, dtype=float)
+    origin = np.zeros((1, N, 3))
+    origin[0, :, 1] = np.arange(N) * 1e5
+    dest = origin.copy()
+    dest[0, :, 0] = 3e5
+    data = np.zeros((T, 1, N, 8))
+    data[:, 0, :, 0] = t[:, None] * 200.0
+    data[:, 0, :, 1] = origin[0, :, 1]
+    data[:, 0, :, 6] = 1.0
+    for i in (0, 1, 2):
+        data[:, 0, i, 1] += 100.0 * t  # 30 km off at the end
+    ticks = range(0, 300, 5)
+    rows = [(k, 0, LEFT, 1) for k in ticks] + [(k, 1, LEFT, 0) for k in ticks]
+    rows += [(k, 2, PARALLEL, -1) for k in ticks] + [(k, 3, RIGHT, 2) for k in ticks]
+    d = pd.DataFrame(rows, columns=["t", "aircraft", "action", "intruder"]).assign(episode=0)
+    d["t"] = d.t.astype(float)
+    d["intruder"] = d.intruder.where(d.intruder >= 0)
+    res = SimpleNamespace(recorder=SimpleNamespace(data=data, every=1))
+    traffic0 = SimpleNamespace(origin=origin, dest=dest, is_uas=np.zeros((1, N), bool))
+    out = track_company(traffic0, res, d)
+    assert out == {"far_off_track": 3, "far_turning_with_intruder": 2, "far_mostly_parallel": 1}
+    d.loc[d.aircraft == 1, "action"] = RIGHT  # 1 now turns the other way: nobody turns with it
+    out = track_company(traffic0, res, d)
+    assert out["far_turning_with_intruder"] == 0

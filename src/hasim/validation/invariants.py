@@ -12,7 +12,8 @@ in the keys (ft, ft/min, kt, km) -- this is a report for people. :func:`track_ex
 reports how far they strayed from their ideal trajectories (loops, offsets);
 :func:`vertical_chases` how often two of them, both off their altitude, climbed or descended
 together in each other's view for minutes; :func:`pilot_decisions` what the learned pilots
-decided with an intruder in view (from the run's decision log, :mod:`hasim.decisions`).
+decided with an intruder in view (from the run's decision log, :mod:`hasim.decisions`);
+:func:`stray_company` and :func:`track_company` who the far strays strayed with.
 """
 
 from __future__ import annotations
@@ -272,3 +273,37 @@ def stray_company(traffic0, res, decisions, dt: float = 1.0, stray_ft: float = 5
     return {"strays": strays, "strays_keeping_company": int(company),
             "strays_co_altitude": int(co_altitude), "strays_without_intruder": alone,
             "company_levels": levels}  # fmt: skip
+
+
+def track_company(traffic0, res, decisions, dt: float = 1.0, far_km: float = 20.0) -> dict:
+    """Why the far horizontal strays of episode 0 strayed: of the manned aircraft more than
+    ``far_km`` from their ideal trajectory at some time, how many, in most of their turns with
+    an intruder in view before their largest offset, turned the same way as that intruder at
+    the same tick (turning with it), and how many flew ``PARALLEL`` (their way back blocked)
+    in most of their decisions before it. ``decisions``: the run's decision table."""
+    from ..actions import LEFT, PARALLEL, RIGHT
+    from ..observation.observe3d import track_offsets
+
+    d = res.recorder.data[:, 0]
+    T = d.shape[0]
+    dec = decisions.to_pandas() if hasattr(decisions, "to_pandas") else decisions
+    dec = dec[dec.episode == 0]
+    action_at = dict(zip(zip(dec.aircraft, dec.t, strict=True), dec.action, strict=True))
+    far = turning = parallel = 0
+    for i in np.flatnonzero(~traffic0.is_uas[0]):
+        on = d[:, i, 6] > 0
+        h, _ = track_offsets(np.broadcast_to(traffic0.origin[0, i], (T, 3)),
+                             np.broadcast_to(traffic0.dest[0, i], (T, 3)), d[:, i, :3])  # fmt: skip
+        h = np.where(on, h, 0.0)
+        if not h.max() > far_km * 1e3:
+            continue
+        far += 1
+        t_max = float(np.argmax(h)) * res.recorder.every * dt
+        mine = dec[(dec.aircraft == i) & (dec.t <= t_max)]
+        parallel += bool(len(mine)) and (mine.action == PARALLEL).mean() > 0.5
+        turns = mine[mine.intruder.notna() & mine.action.isin([LEFT, RIGHT])]
+        same = [action_at.get((int(j), t)) == a
+                for j, t, a in zip(turns.intruder, turns.t, turns.action, strict=True)]  # fmt: skip
+        turning += bool(same) and np.mean(same) > 0.5
+    return {"far_off_track": far, "far_turning_with_intruder": int(turning),
+            "far_mostly_parallel": int(parallel)}  # fmt: skip
