@@ -264,22 +264,27 @@ root_seed: 1
     assert bands == pytest.approx([2000 * FT, 5000 * FT])
 
 
+def _axis_3d(name: str, values: str, shares: str) -> str:
+    """A two-cell encounter_3d experiment over the axis ``name`` (``values`` as YAML)."""
+    return f"""\
+name: {name}
+scenario: {{base: encounter_3d}}
+fixed: {{level_shares: {shares}}}
+axes:
+  {name}: {values}
+repetitions: 1
+episodes_per_repetition: 2
+root_seed: 1
+"""
+
+
 def test_clear_of_conflict_axis_reaches_the_3d_pilots_and_dynamic_level_k(tmp_path):
     from hasim.experiments.cell_params import ClearOfConflict
     from hasim.experiments.pilot_sets import pilots_for
     from hasim.observation.config3d import CLEAR_OF_CONFLICT
 
     assert ClearOfConflict.__args__ == tuple(CLEAR_OF_CONFLICT)  # the files offer every mode
-    text = """\
-name: clear
-scenario: {base: encounter_3d}
-fixed: {level_shares: [0.0, 1.0]}
-axes:
-  clear_of_conflict: [none, refined]
-repetitions: 1
-episodes_per_repetition: 2
-root_seed: 1
-"""
+    text = _axis_3d("clear_of_conflict", "[none, refined]", "[0.0, 1.0]")
     spec = load_experiment(write(tmp_path, text)).spec
     cells = spec.cells()
     assert [c.params.columns_si()["clear_of_conflict"] for c in cells] == ["none", "refined"]
@@ -303,16 +308,7 @@ def test_toward_traffic_axis_reaches_the_3d_pilots(tmp_path):
     from hasim.pilots.procedures import TOWARD_TRAFFIC
 
     assert TowardTraffic.__args__ == tuple(TOWARD_TRAFFIC)  # the files offer every rule
-    text = """\
-name: toward
-scenario: {base: encounter_3d}
-fixed: {level_shares: [0.0, 0.5, 0.5]}
-axes:
-  toward_traffic: [network, level_off]
-repetitions: 1
-episodes_per_repetition: 2
-root_seed: 1
-"""
+    text = _axis_3d("toward_traffic", "[network, level_off]", "[0.0, 0.5, 0.5]")
     spec = load_experiment(write(tmp_path, text)).spec
     cells = spec.cells()
     assert [c.params.columns_si()["toward_traffic"] for c in cells] == ["network", "level_off"]
