@@ -61,7 +61,7 @@ from hasim.decisions import DecisionLog
 from hasim.pilots.dynamic import DynamicLevelK, DynamicLevelKConfig
 from hasim.pilots.level0 import Level0Pilot
 from hasim.pilots.nfq import NFQPilot
-from hasim.pilots.resolve import with_clear_of_conflict, with_toward_traffic
+from hasim.pilots.resolve import with_3d_settings
 from hasim.scenarios import config as cfgmod
 from hasim.scenarios.exit_room import with_exit_room
 from hasim.simulation import run_episode
@@ -95,8 +95,11 @@ def swiss_3d_run(seed: int = 1, minutes: float = 40.0, policy_dir: str | None = 
     else:
         l1, l2 = NFQPilot.shipped(1), NFQPilot.shipped(2)
     # (dynamic level-k detects as the pilots do)
-    pilots = with_clear_of_conflict({0: Level0Pilot(), 1: l1, 2: l2}, clear_of_conflict)
-    pilots = with_toward_traffic(pilots, toward_traffic)
+    pilots = with_3d_settings(
+        {0: Level0Pilot(), 1: l1, 2: l2},
+        clear_of_conflict=clear_of_conflict,
+        toward_traffic=toward_traffic,
+    )
     dynamic = DynamicLevelK.for_pilots(pilots, DynamicLevelKConfig(reproject=reproject))
     res = run_episode(sc.traffic, sc.params, t_max=sc.t_max, pilots=pilots, rng=rng,
                       record_every=1, hooks=(dynamic,), decisions=DecisionLog())  # fmt: skip
@@ -183,7 +186,7 @@ SUMMARY = ("back_share", "violations_total", "collisions_total", "vertical_offse
 
 def report(sc, res) -> dict:
     """Every invariant and excursion figure of one run."""
-    dt, decisions = sc.params.dt, res.decisions.table()
+    dt, decisions = sc.params.dt, res.decisions.table().to_pandas()  # (converted once)
     return (flight_invariants(sc.traffic, res, dt) | track_excursions(sc.traffic, res, dt)
             | vertical_chases(sc.traffic, res, dt)
             | pilot_decisions(sc.traffic, res, decisions, sc.params.decision_period, dt)

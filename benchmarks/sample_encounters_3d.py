@@ -28,7 +28,7 @@ from hasim.observation.observe3d import track_offsets
 from hasim.pilots.dynamic import DynamicLevelK
 from hasim.pilots.level0 import Level0Pilot
 from hasim.pilots.nfq import NFQPilot
-from hasim.pilots.resolve import with_clear_of_conflict, with_toward_traffic
+from hasim.pilots.resolve import with_3d_settings
 from hasim.plotting import plot_episode
 from hasim.scenarios.encounters import sample_encounter_3d
 from hasim.simulation import run_episode
@@ -120,8 +120,9 @@ def main(argv=None) -> int:
         l1 = NFQPilot.shipped(1)
         l2 = NFQPilot.shipped(2)
     pilots = {0: Level0Pilot(), 1: l1.with_horizon(10 * NM), 2: l2.with_horizon(10 * NM)}
-    pilots = with_clear_of_conflict(pilots, args.clear_of_conflict)  # (dynamic level-k too)
-    pilots = with_toward_traffic(pilots, args.toward_traffic)
+    pilots = with_3d_settings(
+        pilots, clear_of_conflict=args.clear_of_conflict, toward_traffic=args.toward_traffic
+    )  # (dynamic level-k too)
     import matplotlib
 
     matplotlib.use("Agg")

@@ -20,7 +20,6 @@ turned, climbed or kept going. SI; written as Parquet like the trajectories.
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -99,9 +98,3 @@ class DecisionLog:
             }
         )
         return table.replace_schema_metadata({"hasim.units": '{"t": "s"}'})
-
-    def write(self, path: str | Path, labels: Iterable[str] | None = None) -> Path:
-        """:meth:`table` as Parquet, written atomically."""
-        from .io.safe_write import write_parquet
-
-        return write_parquet(path, self.table(labels))

@@ -44,7 +44,7 @@ from ..observation.observe3d import CLEAR_OF_CONFLICT, DISTANCE_HORIZONS_NM, Obs
 from ..pilots.base import Pilot
 from ..pilots.dynamic import DynamicLevelK, DynamicLevelKConfig
 from ..pilots.procedures import TOWARD_TRAFFIC
-from ..pilots.resolve import with_clear_of_conflict, with_toward_traffic
+from ..pilots.resolve import with_3d_settings
 from ..scenarios.difficult3d import difficult_to_resolve
 from ..scenarios.random3d import (
     Encounters3D,
@@ -248,8 +248,8 @@ def _fly(enc: Encounters3D, hi: int, pi: int, name: str, pilots: dict[int, Pilot
     tr.level[:, 0], tr.level[:, 1] = k0, k1
     rng = np.random.default_rng(np.random.SeedSequence(config.seed, spawn_key=(1, hi, pi)))
     lv_pilots = {k: p.with_horizon(h) for k, p in pilots.items()}
-    lv_pilots = with_clear_of_conflict(lv_pilots, config.clear_of_conflict)
-    lv_pilots = with_toward_traffic(lv_pilots, config.toward_traffic)
+    lv_pilots = with_3d_settings(lv_pilots, clear_of_conflict=config.clear_of_conflict,
+                                 toward_traffic=config.toward_traffic)  # fmt: skip
     clear = CLEAR_OF_CONFLICT.get(config.clear_of_conflict, {})
     hooks: list = []
     dyn_hook = None

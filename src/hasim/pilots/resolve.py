@@ -213,29 +213,27 @@ class PilotResolution:
 Lookup = Callable[..., LevelPolicy]
 
 
-def with_clear_of_conflict(pilots: Mapping[int, Pilot], mode: str | None) -> dict[int, Pilot]:
+def with_3d_settings(
+    pilots: Mapping[int, Pilot],
+    *,
+    clear_of_conflict: str | None = None,
+    toward_traffic: str | None = None,
+) -> dict[int, Pilot]:
     """``pilots`` (level -> pilot) with every learned 3D pilot detecting under the
-    :data:`~hasim.observation.config3d.CLEAR_OF_CONFLICT` mode ``mode`` (None: unchanged;
-    the others, e.g. level-0, detect nothing and are kept)."""
-    if mode is None:
-        return dict(pilots)
+    :data:`~hasim.observation.config3d.CLEAR_OF_CONFLICT` mode ``clear_of_conflict`` and
+    following the :data:`~hasim.pilots.procedures.TOWARD_TRAFFIC` procedure ``toward_traffic``
+    (None: unchanged); the others (level-0, 2D pilots) are kept."""
     from ..observation.config3d import CLEAR_OF_CONFLICT
     from .nfq import NFQPilot
 
-    changes = CLEAR_OF_CONFLICT[mode]
-    return {k: p.with_observation(**changes) if isinstance(p, NFQPilot) else p
-            for k, p in pilots.items()}  # fmt: skip
+    def adapt(p: Pilot) -> Pilot:
+        if not isinstance(p, NFQPilot):
+            return p
+        if clear_of_conflict is not None:
+            p = p.with_observation(**CLEAR_OF_CONFLICT[clear_of_conflict])
+        return p if toward_traffic is None else p.with_toward_traffic(toward_traffic)
 
-
-def with_toward_traffic(pilots: Mapping[int, Pilot], rule: str | None) -> dict[int, Pilot]:
-    """``pilots`` (level -> pilot) with every learned 3D pilot under the procedure ``rule``
-    (:data:`~hasim.pilots.procedures.TOWARD_TRAFFIC`; None: unchanged; the others are kept)."""
-    if rule is None:
-        return dict(pilots)
-    from .nfq import NFQPilot
-
-    return {k: p.with_toward_traffic(rule) if isinstance(p, NFQPilot) else p
-            for k, p in pilots.items()}  # fmt: skip
+    return {k: adapt(p) for k, p in pilots.items()}
 
 
 def resolve_pilots(
@@ -342,7 +340,8 @@ def resolve_pilots(
     ratio_applied = (
         None if reward_ratio is None else (bool(applied_all) and all(applied_all) and not fallback)
     )
-    pilots = with_toward_traffic(with_clear_of_conflict(pilots, clear_of_conflict), toward_traffic)
+    pilots = with_3d_settings(pilots, clear_of_conflict=clear_of_conflict,
+                              toward_traffic=toward_traffic)  # fmt: skip
     return PilotResolution(
         framework=framework,
         pilots=pilots,
