@@ -27,16 +27,15 @@ import hasim.engine as engine
 import hasim.simulation as simulation
 import hasim.step as step
 from hasim.observation import fused3d
-from hasim.pilots import dynamic, nfq, nfq_table
+from hasim.pilots import dynamic, nfq, nfq_group, nfq_table
 
 PARTS = [  # (label, the module or class whose attribute the loop calls, its name)
     ("pilot_commands", simulation, "pilot_commands"),
     ("  decide_together", nfq.NFQPilot, "decide_together"),
-    ("    group_decisions", fused3d.CompiledObservation3D, "group_decisions"),
-    ("      fused kernel", fused3d, "_group_kernel"),
+    ("    group_decisions", nfq, "group_decisions"),
+    ("      fused kernel (with the procedures)", nfq_group, "_group_kernel"),
     ("    sighting", fused3d.CompiledObservation3D, "sighting"),
     ("    table lookups (suspect rows)", nfq_table.NFQTable, "actions"),
-    ("    procedures (level off toward traffic)", nfq, "_procedures"),
     ("dynamic level-k", dynamic.DynamicLevelK, "__call__"),
     ("  detection kernel", dynamic.kernel, "observe_and_project"),
     ("  decision kernel", dynamic.kernel, "decide_and_release"),
@@ -89,10 +88,10 @@ def main() -> None:
     print(f"191 aircraft, 3D, learned mix: {1e6 * total / ticks:.0f} us per 5 s tick "
           f"({1e3 * total / (a.repeats * case.tsim):.4f} ms/step)")  # fmt: skip
     for label, *_ in PARTS:
-        print(f"  {label:34s} {1e6 * acc[label] / ticks:7.1f} us")
+        print(f"  {label:40s} {1e6 * acc[label] / ticks:7.1f} us")
     last["keep"] = True
     simulation.run_episode(tr, params, t_max=case.tsim, pilots=pilots, rng=0, hooks=hooks())
-    kernel, calls = originals["      fused kernel"], last["calls"][-40:]
+    kernel, calls = originals["      fused kernel (with the procedures)"], last["calls"][-40:]
     iso = min(timeit.repeat(lambda: kernel(*calls[-1]), number=200, repeat=5)) / 200
     print(f"fused decision kernel on its last call's arguments, repeated alone: {1e6 * iso:.0f} us")
 

@@ -353,7 +353,7 @@ def test_rows_at_a_boundary_take_who_they_see_from_the_reference(monkeypatch):
 
 @pytest.mark.parametrize("rules", [("network", "return"), ("hold", "network"), ("return",)])
 def test_greedy_members_decide_in_the_compiled_pass_as_their_references(rules):
-    # greedy tables decide inside the kernel (_group_kernel): every clear-sky rule, one or
+    # greedy tables decide inside the kernel (nfq_group._group_kernel): every clear-sky rule, one or
     # two members, must give the numpy act(observe(...)) of each member
     pilots = [NFQPilot.shipped(1 + k % 2, when_clear=w) for k, w in enumerate(rules)]
     rng = np.random.default_rng(11)
@@ -447,10 +447,11 @@ def test_a_sign_suspect_row_of_the_compiled_pass_takes_its_action_from_the_refer
                       dest=np.array([[[0.0, 3e5, 6000.0], [0.0, -3e5, 6000.0]]]))  # fmt: skip
     tr.origin[0, 0] = [0.0, -1e5, 6000.0]
     tr.origin[0, 1] = [0.0, 1e5, 6000.0]
-    kernel_rows = fused3d._codes_blocked_kernel(
+    kernel_rows = fused3d.codes_blocked_kernel(
         np.ones(tr.shape, dtype=bool), tr.pos, tr.vel, tr.psi, tr.theta, tr.active, tr.origin,
         tr.dest, tr.prev_action, tr.envelope, np.empty(0), fused3d.kernel_config_3d(cfg),
         fused3d.resume_test(P, cfg.vertical_band, cfg.resume_lookahead), np.ones(2, bool),
+        np.empty(0, dtype=bool),
     )  # fmt: skip
     ints, flags = kernel_rows[0], kernel_rows[1]
     assert ints[0, 2] == 1 and flags[0, 2] and not flags[:, 1].any()  # sign suspect only

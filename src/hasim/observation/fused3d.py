@@ -10,18 +10,17 @@ compiled call, with one set-up (closing-speed bound, the two pair grids) for eve
 that shares an observation space (:meth:`hasim.pilots.nfq.NFQPilot.decide_together`); it also
 records whom each aircraft saw (:class:`Sighting`, for dynamic level-k). Rows whose
 observation is too close to a threshold to call (the kernel's suspect flags) are recomputed by
-the numpy reference, as there; the results equal the two functions' bit for bit.
+the numpy reference, as there; the results equal the two functions' bit for bit. Greedy
+table pilots decide in the same compiled call (:mod:`hasim.pilots.nfq_group`).
 """
 
 from __future__ import annotations
 
-import itertools
 from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
 
-from ..actions import PARALLEL
 from ..grid import GRID_FROM, grid_arrays, max_speed
 from ..params import EngineParams
 from ..traffic import Traffic
@@ -50,25 +49,9 @@ class Sighting:
     intruder: np.ndarray
 
 
-_MODES = {"network": 0, "hold": 1, "return": 2}  # the clear-sky rules, as _group_kernel reads them
-
-
-class GroupTables:
-    """The tables of pilots that decide together, stacked for :func:`_group_kernel`, built once
-    per set of tables (``tables``: objects with the ``greedy``, ``clear`` and ``network`` code
-    tables and ``when_clear`` of :class:`hasim.pilots.nfq_table.NFQTable`)."""
-
-    def __init__(self, tables):
-        self.tables = tuple(tables)
-        self.greedy = np.ascontiguousarray(np.stack([t.greedy for t in tables]))
-        self.clear = np.ascontiguousarray(np.stack([t.clear for t in tables]))
-        self.network = np.ascontiguousarray(np.stack([t.network for t in tables]))
-        self.mode = np.array([_MODES[t.when_clear] for t in tables], dtype=np.int8)
-
-
 @njit(cache=True)
-def _codes_blocked_kernel(mask, pos, vel, psi, theta, active, origin, dest, prev_action, E,
-                          horizon, cfg, rt, test):  # fmt: skip
+def codes_blocked_kernel(mask, pos, vel, psi, theta, active, origin, dest, prev_action, E,
+                         horizon, cfg, rt, test, clear_angles):  # fmt: skip
     """(ints, flags) of :func:`~.observe3d_kernel.observe_kernel` (with angles); ``blocked``
     (n,): for the rows with ``test`` and no intruder, the resume test; ``seen`` (B, N): each
     observed aircraft's intruder in view (-1: none, and off the mask). ``horizon`` (n,) per row
@@ -76,7 +59,9 @@ def _codes_blocked_kernel(mask, pos, vel, psi, theta, active, origin, dest, prev
 
     The observation's row loop, then the resume test's over the rows that need it, each with
     its own grid (as in :func:`~.observe3d_kernel.observe_kernel` and
-    :func:`~hasim.observation.proximity.resume_conflicts`)."""
+    :func:`~hasim.observation.proximity.resume_conflicts`). ``clear_angles`` (n,), or empty
+    for all rows: the rows whose code is wanted with no intruder in view (elsewhere such a
+    row's code is -1; :func:`~.observe3d_kernel.observe_rows`)."""
     B, N = mask.shape
     n = test.shape[0]
     ints, reals, flags = observation_outputs(n)
@@ -85,7 +70,7 @@ def _codes_blocked_kernel(mask, pos, vel, psi, theta, active, origin, dest, prev
     on_grid = N >= GRID_FROM and reach < np.inf and n > 0
     grid = grid_arrays(N, on_grid)
     observe_rows(mask, pos, vel, psi, theta, active, origin, dest, prev_action, horizon, cfg,
-                 True, vmax, reach, on_grid, grid, ints, reals, flags)  # fmt: skip
+                 True, vmax, reach, on_grid, grid, ints, reals, flags, clear_angles)  # fmt: skip
     h = horizon if horizon.shape[0] > 0 else np.full(n, cfg.horizon)
     need = np.zeros(n, dtype=np.bool_)
     seen = np.full((B, N), -1, dtype=np.int64)
@@ -97,72 +82,6 @@ def _codes_blocked_kernel(mask, pos, vel, psi, theta, active, origin, dest, prev
     resume_rows(mask, pos, vel, active, origin, dest, E, rt, h, need, blocked, vmax, grid_res,
                 grid_arrays(N, grid_res))  # fmt: skip
     return ints, flags, blocked, seen
-
-
-@njit(cache=True)
-def _group_kernel(masks, pos, vel, psi, theta, active, origin, dest, prev_action, E, cfg, rt,
-                  greedy, clear, network, mode):  # fmt: skip
-    """The decisions of M greedy table pilots that read one observation space, in one pass.
-
-    ``masks`` (M, B, N): each member's aircraft (disjoint); ``greedy`` / ``network`` (M,
-    N_CODES) int8: each member's table action and its network's own; ``clear`` (M, N_CODES):
-    where its clear-sky rule flies; ``mode`` (M,): 0 the network everywhere (no way-back
-    test), 1 ``"hold"``, 2 ``"return"`` (:meth:`hasim.pilots.nfq_table.NFQTable.actions`).
-    Returns the union mask; the outputs of :func:`_codes_blocked_kernel` over the union (rows
-    row-major); each row's member and its place in ``actions``, which holds the members'
-    actions one member after the other (member m's, in its own row-major order, at
-    ``offsets[m]:offsets[m + 1]``); the number of suspect rows; whether the masks overlap."""
-    M, B, N = masks.shape
-    union = np.zeros((B, N), dtype=np.bool_)
-    counts = np.zeros(M, dtype=np.int64)
-    overlap = False
-    for b in range(B):
-        for i in range(N):
-            for m in range(M):
-                if masks[m, b, i]:
-                    overlap = overlap or union[b, i]
-                    union[b, i] = True
-                    counts[m] += 1
-    offsets = np.zeros(M + 1, dtype=np.int64)
-    for m in range(M):
-        offsets[m + 1] = offsets[m] + counts[m]
-    n = offsets[M]
-    member = np.zeros(n, dtype=np.int64)
-    place = np.zeros(n, dtype=np.int64)
-    test = np.zeros(n, dtype=np.bool_)
-    if overlap:  # no decisions: the caller raises
-        n = 0
-        union[:, :] = False
-    else:
-        fill = offsets[:M].copy()
-        r = 0
-        for b in range(B):
-            for i in range(N):
-                if union[b, i]:
-                    for m in range(M):
-                        if masks[m, b, i]:
-                            member[r], place[r] = m, fill[m]
-                            fill[m] += 1
-                            test[r] = mode[m] != 0
-                    r += 1
-    ints, flags, blocked, seen = _codes_blocked_kernel(
-        union, pos, vel, psi, theta, active, origin, dest, prev_action, E, np.empty(0), cfg,
-        rt, test[:n],
-    )  # fmt: skip
-    actions = np.zeros(offsets[M], dtype=np.int8)
-    n_suspect = 0
-    for r in range(n):
-        m = member[r]
-        c = ints[r, 3]
-        n_suspect += flags[r, 1] or flags[r, 2]
-        a = greedy[m, c]
-        if clear[m, c] and blocked[r]:  # the rule would fly, but the way back is not clear
-            if mode[m] == 1:
-                a = network[m, c]
-            elif mode[m] == 2:
-                a = PARALLEL
-        actions[place[r]] = a
-    return union, seen, actions, offsets, member, place, ints, flags, blocked, n_suspect, overlap
 
 
 class CompiledObservation3D:
@@ -214,15 +133,15 @@ class CompiledObservation3D:
             seen = np.full(mask.shape, -1, dtype=np.int64)
             seen[mask] = np.where(f.status, f.intruder, -1)
             return observation_code(obs), blocked, seen
-        ints, flags, blocked, seen = _codes_blocked_kernel(
+        ints, flags, blocked, seen = codes_blocked_kernel(
             mask, t.pos, t.vel, t.psi, t.theta, t.active, t.origin, t.dest, t.prev_action,
-            t.envelope, h, self.kernel, self.resume_test(params), test,
+            t.envelope, h, self.kernel, self.resume_test(params), test, np.empty(0, np.bool_),
         )  # fmt: skip
         codes = ints[:, 3]
-        self._redo_suspects(traffic, params, test, h, ints, flags, codes, blocked, seen)
+        self.redo_suspects(traffic, params, test, h, ints, flags, codes, blocked, seen)
         return codes, blocked, seen
 
-    def _redo_suspects(self, traffic, params, test, h, ints, flags, codes, blocked, seen):
+    def redo_suspects(self, traffic, params, test, h, ints, flags, codes, blocked, seen):
         """Rows whose observation is too close to a threshold to call (the kernel's suspect
         flags): codes, blocked and seen from the numpy references, in place. Returns the rows
         (None: none)."""
@@ -243,34 +162,6 @@ class CompiledObservation3D:
         blocked[rows] = resume_conflicts(t, sub, params, hh, c.vertical_band,
                                          c.resume_lookahead, need)  # fmt: skip
         return rows
-
-    def group_decisions(self, traffic, params, masks, group: GroupTables):
-        """The greedy decisions of the members of ``group`` (:class:`GroupTables`), whose
-        aircraft are ``masks`` (M, B, N), disjoint, in one compiled pass
-        (:func:`_group_kernel`): (each member's actions, the union mask, seen). Suspect rows
-        as in :meth:`codes_and_blocked`, their actions then from the members' tables."""
-        t = traffic
-        union, seen, actions, offsets, member, place, ints, flags, blocked, n_suspect, overlap = (
-            _group_kernel(
-                masks, t.pos, t.vel, t.psi, t.theta, t.active, t.origin, t.dest,
-                t.prev_action, t.envelope, self.kernel, self.resume_test(params), group.greedy,
-                group.clear, group.network, group.mode,
-            )
-        )  # fmt: skip
-        if overlap:
-            raise ValueError("member masks overlap")
-        if n_suspect:
-            codes = ints[:, 3]
-            test = group.mode[member] != 0
-            rows = self._redo_suspects(traffic, params, test, np.empty(0), ints, flags, codes,
-                                       blocked, seen)  # fmt: skip
-            for m, table in enumerate(group.tables):
-                r = rows[member[rows] == m]
-                if r.size:
-                    wait = None if group.mode[m] == 0 else blocked[r]
-                    actions[place[r]] = table.actions(codes[r], None, wait)
-        split = offsets.tolist()
-        return [actions[a:b] for a, b in itertools.pairwise(split)], union, seen
 
     def sighting(self, traffic: Traffic, mask: np.ndarray, seen: np.ndarray) -> Sighting:
         """The :class:`Sighting` of a pass over ``mask`` that found ``seen`` (B, N)."""

@@ -216,11 +216,12 @@ def _cleared(rx, ry, rh, ux, uy, cfg):
 @njit(cache=True, inline="always")
 def observe_row(r, b, i, D, vmax, pos, vel, psi, theta, active, origin, dest, prev_action,
                 cfg, angles, on_grid, gx, gy, nx, ny, gstart, gitems,
-                ints, reals, flags):  # fmt: skip
+                ints, reals, flags, clear_angles=True):  # fmt: skip
     """Row ``r`` of :func:`observe_kernel`: the observation of aircraft i of episode b with
     distance horizon ``D`` [m]; ``vmax``: :func:`~hasim.grid.max_speed`; ``on_grid``: take
     the candidates from the grid of episode b (:mod:`hasim.grid`, cells >= the largest reach),
-    else every aircraft."""
+    else every aircraft. ``clear_angles`` False: with no intruder in view the row is left at
+    the detection only, as with ``angles`` False (code -1: its caller does not read it)."""
     N = pos.shape[1]
     ints[r, 0], ints[r, 1] = b, i
     D_tol = D * (1.0 + 1e-9)
@@ -235,17 +236,10 @@ def observe_row(r, b, i, D, vmax, pos, vel, psi, theta, active, origin, dest, pr
     reach2 = reach * reach
     best_t, best_rh, jb = np.inf, np.inf, -1
     resumed = cfg.clear_when_opening and cfg.clear_on_resumed_course
-    hx = hy = hz = qx = qy = qz = 0.0  # the aim vectors (beta, and the resumed course)
-    if angles or resumed:
-        hx, hy, hz, qx, qy, qz = aim_vectors(
-            b, i, pos, origin, dest, cfg.aim_point, cfg.aim_distance, cfg.aim_distance_v
-        )
+    # the aim vectors (beta, and the resumed course), worked out where first needed
+    hx = hy = hz = qx = qy = qz = 0.0
+    aimed = False
     ux, uy = vx, vy  # the own horizontal velocity on its resumed course (clear_when_opening)
-    if resumed:
-        na = math.hypot(hx, hy)
-        if na > 0:
-            sp = math.hypot(vx, vy)
-            ux, uy = sp * hx / na, sp * hy / na
     for q in range(9 if on_grid else 1):
         lo, hi = candidate_block(q, on_grid, gx[i], gy[i], nx, ny, gstart, N)
         for m in range(lo, hi):
@@ -261,6 +255,16 @@ def observe_row(r, b, i, D, vmax, pos, vel, psi, theta, active, origin, dest, pr
                 continue
             wx, wy = vel[b, j, 0] - vx, vel[b, j, 1] - vy
             if cfg.clear_when_opening and rx * wx + ry * wy > 0.0:  # the range opens
+                if resumed and not aimed:
+                    hx, hy, hz, qx, qy, qz = aim_vectors(
+                        b, i, pos, origin, dest, cfg.aim_point, cfg.aim_distance,
+                        cfg.aim_distance_v,
+                    )  # fmt: skip
+                    aimed = True
+                    na = math.hypot(hx, hy)
+                    if na > 0:
+                        sp = math.hypot(vx, vy)
+                        ux, uy = sp * hx / na, sp * hy / na
                 cleared, near = _cleared(rx, ry, rh, vel[b, j, 0] - ux, vel[b, j, 1] - uy, cfg)
                 if near:
                     flags[r, 1] = True  # the reference's aim vector may differ by an ulp
@@ -278,12 +282,16 @@ def observe_row(r, b, i, D, vmax, pos, vel, psi, theta, active, origin, dest, pr
                 flags[r, 1] = True
             if abs(bearing) <= cfg.fov_h and abs(elev) <= cfg.fov_v:
                 best_t, best_rh, jb = t, rh, j
-    if not angles:
+    if not angles or (jb < 0 and not clear_angles):
         if jb >= 0:
             flags[r, 0], ints[r, 2], reals[r, 0] = True, jb, best_t
         else:
             reals[r, 0] = np.inf
         return
+    if not aimed:
+        hx, hy, hz, qx, qy, qz = aim_vectors(
+            b, i, pos, origin, dest, cfg.aim_point, cfg.aim_distance, cfg.aim_distance_v
+        )
     beta_h = _wrap(psi_i - math.atan2(hx, hy))
     beta_v = th_i - math.atan2(qz, math.hypot(qx, qy))
     reals[r, 0] = np.inf
@@ -380,17 +388,22 @@ def observe_kernel(
     use_grid = N >= GRID_FROM and reach_max < np.inf and n > 0
     grid = grid_arrays(N, use_grid)
     observe_rows(mask, pos, vel, psi, theta, active, origin, dest, prev_action, horizon, cfg,
-                 angles, vmax, reach_max, use_grid, grid, ints, reals, flags)  # fmt: skip
+                 angles, vmax, reach_max, use_grid, grid, ints, reals, flags,
+                 np.empty(0, dtype=np.bool_))  # fmt: skip
     return ints, reals, flags
 
 
 @njit(cache=True, _nrt=False)
 def observe_rows(mask, pos, vel, psi, theta, active, origin, dest, prev_action, horizon, cfg,
-                 angles, vmax, reach_max, use_grid, grid, ints, reals, flags):  # fmt: skip
+                 angles, vmax, reach_max, use_grid, grid, ints, reals, flags,
+                 clear_angles):  # fmt: skip
     """The row loop of :func:`observe_kernel`, compiled without reference counting (else
-    every array handed to the inlined row costs an increment and a decrement per row)."""
+    every array handed to the inlined row costs an increment and a decrement per row).
+    ``clear_angles`` (n,) bool, or empty for all rows: the rows whose angles and code are
+    wanted even with no intruder in view (:func:`observe_row`)."""
     B, N = mask.shape
     per_row = horizon.shape[0] > 0
+    every = clear_angles.shape[0] == 0
     gx, gy, gstart, gitems = grid
     nx = ny = 0
     r = 0
@@ -404,6 +417,6 @@ def observe_rows(mask, pos, vel, psi, theta, active, origin, dest, prev_action, 
             observe_row(
                 r, b, i, D, vmax, pos, vel, psi, theta, active, origin, dest, prev_action,
                 cfg, angles, use_grid and active[b, i], gx, gy, nx, ny, gstart, gitems,
-                ints, reals, flags,
+                ints, reals, flags, every or clear_angles[r],
             )  # fmt: skip
             r += 1

@@ -26,12 +26,13 @@ import numpy as np
 
 from ..io.npz_pair import pair_paths
 from ..learning.mlp import MLP
-from ..observation.fused3d import CompiledObservation3D, GroupTables, Sighting
+from ..observation.fused3d import CompiledObservation3D, Sighting
 from ..observation.observe3d import ACTION_CODES, Observation3DConfig, encode_3d, features_3d
 from ..observation.proximity import resume_conflicts
 from ..params import EngineParams
 from ..traffic import Traffic
 from .base import Pilot
+from .nfq_group import GroupTables, group_decisions
 from .nfq_table import WHEN_CLEAR, NFQTable, clear_sky_actions
 from .procedures import (
     DEFAULT_TOWARD_TRAFFIC,
@@ -179,7 +180,7 @@ class NFQPilot(Pilot):
         (:func:`~hasim.observation.fused3d.codes_and_blocked`): observation codes and the
         clear-sky test, then each member's table in turn (its draws in that order); when
         every member is greedy, their table actions too, in the same compiled call
-        (:meth:`~hasim.observation.fused3d.CompiledObservation3D.group_decisions`). Records
+        (:func:`~hasim.pilots.nfq_group.group_decisions`, with the procedures). Records
         who each aircraft saw in ``sightings[obs_config.detection]`` (not with per-row horizons)."""
         cfg = self.obs_config
         for p, _ in members:
@@ -195,8 +196,7 @@ class NFQPilot(Pilot):
             and compiled.kernel is not None
             and all(p.temperature is None for p, _ in members)
         ):  # greedy tables: the decisions themselves in the compiled pass
-            actions, seen = self._group_decide(members, traffic, params, sightings)
-            return _procedures(members, actions, traffic, seen)
+            return self._group_decide(members, traffic, params, sightings)  # (procedures in it)
         masks = [np.asarray(m, dtype=bool) for _, m in members]
         union = functools.reduce(np.logical_or, masks)
         n = int(np.count_nonzero(union))
@@ -220,27 +220,32 @@ class NFQPilot(Pilot):
         return _procedures(members, actions, traffic, seen)
 
     def _group_decide(self, members, traffic, params, sightings):
-        """The table decisions of greedy members in one compiled pass
-        (:meth:`~hasim.observation.fused3d.CompiledObservation3D.group_decisions`), and whom
-        each aircraft saw (B, N)."""
+        """The table decisions of greedy members and their procedures in one compiled pass
+        (:func:`~hasim.pilots.nfq_group.group_decisions`): each member's actions."""
         tables = tuple(p.table for p, _ in members)
+        bands = tuple(p._level_off_band() for p, _ in members)
         group = self._group
         if (
             group is None
             or len(group.tables) != len(tables)
             or any(a is not b for a, b in zip(group.tables, tables, strict=True))
+            or group.bands != bands
         ):
-            group = self._group = GroupTables(tables)
+            group = self._group = GroupTables(tables, bands)
         masks = np.empty((len(members), *traffic.shape), dtype=bool)  # (np.stack: ~5 us more)
         for k, (_, m) in enumerate(members):
             masks[k] = m
         try:
-            actions, union, seen = self._compiled.group_decisions(traffic, params, masks, group)
+            actions, union, seen = group_decisions(self._compiled, traffic, params, masks, group)
         except ValueError as e:
             raise ValueError(f"NFQPilot.decide_together: {e}") from None
         if sightings is not None:
             sightings[self.obs_config.detection] = self._compiled.sighting(traffic, union, seen)
-        return actions, seen
+        return actions
+
+    def _level_off_band(self) -> float | None:
+        """m: the level band of the level-off procedure; None when the network's choice stands."""
+        return float(self.obs_config.level_band) if self.toward_traffic == "level_off" else None
 
     def _blocked(self, traffic, params, mask) -> np.ndarray | None:
         """Is the way back blocked (:func:`resume_conflicts`)? None when the network decides

@@ -91,6 +91,32 @@ def _sense(theta):
     return 1 if theta > PITCH_EPS else (-1 if theta < -PITCH_EPS else 0)
 
 
+@njit(cache=True, inline="always")
+def level_off_action(a, j, b, i, pos, theta_cmd, level_band):
+    """The action aircraft i of episode b flies instead of ``a`` under
+    :func:`level_off_toward_traffic` with :func:`avoided_sense` (``j``: the intruder in view,
+    -1: none): one row of :func:`level_off_rows`."""
+    if j < 0 or a == RESUME or a == PARALLEL:
+        return a
+    dz = pos[b, j, 2] - pos[b, i, 2]
+    side = 0
+    if abs(dz) >= level_band:
+        side = 1 if dz > 0 else (-1 if dz < 0 else 0)
+    avoid = side if side != 0 else (_sense(theta_cmd[b, j]) if i > j else 0)
+    if avoid == 0:
+        return a
+    s = _sense(theta_cmd[b, i])
+    if a == PITCH_UP:
+        after = 0 if s < 0 else 1
+    elif a == PITCH_DOWN:
+        after = 0 if s > 0 else -1
+    else:
+        after = s
+    if after != avoid:
+        return a
+    return PITCH_DOWN if s > 0 else (PITCH_UP if s < 0 else HOLD)
+
+
 @njit(cache=True)
 def level_off_rows(mask, seen, pos, theta_cmd, actions, level_band):
     """:func:`level_off_toward_traffic` with :func:`avoided_sense`, compiled and in place:
@@ -101,23 +127,7 @@ def level_off_rows(mask, seen, pos, theta_cmd, actions, level_band):
     k = 0
     for b in range(B):
         for i in range(N):
-            if not mask[b, i]:
-                continue
-            a, j = actions[k], seen[b, i]
-            if j >= 0 and a != RESUME and a != PARALLEL:
-                dz = pos[b, j, 2] - pos[b, i, 2]
-                side = 0
-                if abs(dz) >= level_band:
-                    side = 1 if dz > 0 else (-1 if dz < 0 else 0)
-                avoid = side if side != 0 else (_sense(theta_cmd[b, j]) if i > j else 0)
-                if avoid != 0:
-                    s = _sense(theta_cmd[b, i])
-                    if a == PITCH_UP:
-                        after = 0 if s < 0 else 1
-                    elif a == PITCH_DOWN:
-                        after = 0 if s > 0 else -1
-                    else:
-                        after = s
-                    if after == avoid:
-                        actions[k] = PITCH_DOWN if s > 0 else (PITCH_UP if s < 0 else HOLD)
-            k += 1
+            if mask[b, i]:
+                actions[k] = level_off_action(actions[k], seen[b, i], b, i, pos, theta_cmd,
+                                              level_band)  # fmt: skip
+                k += 1

@@ -1,0 +1,166 @@
+"""Greedy learned 3D pilots that read one observation space, decided in one compiled call.
+
+:func:`group_decisions` is :meth:`hasim.pilots.nfq.NFQPilot.decide_together` for members with
+greedy tables (:class:`~hasim.pilots.nfq_table.NFQTable`): the observation codes and the
+way-back test of all their aircraft (:func:`~hasim.observation.fused3d.codes_blocked_kernel`),
+each member's table action and clear-sky rule, and the level-off procedure
+(:func:`~hasim.pilots.procedures.level_off_action`) of the members that follow it, in one
+pass. Under the ``"return"`` rule an aircraft with no intruder in view flies ``RESUME``, or
+``PARALLEL`` while its way back is blocked, whatever else its code says, so the kernel does
+not work its code out. Rows too close to a threshold to call are redone as in
+:meth:`~hasim.observation.fused3d.CompiledObservation3D.codes_and_blocked`; the decisions
+equal those of the un-grouped pass bit for bit (tests/test_fused3d.py).
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+from numba import njit
+
+from ..actions import PARALLEL, RESUME
+from ..observation.fused3d import CompiledObservation3D, codes_blocked_kernel
+from ..params import EngineParams
+from ..traffic import Traffic
+from .procedures import level_off_action, level_off_rows
+
+MODES = {"network": 0, "hold": 1, "return": 2}  # the clear-sky rules, as _group_kernel reads them
+
+
+class GroupTables:
+    """The tables of pilots that decide together, stacked for :func:`_group_kernel`, built once
+    per set of tables and procedures (``tables``: objects with the ``greedy``, ``clear`` and
+    ``network`` code tables and ``when_clear`` of :class:`hasim.pilots.nfq_table.NFQTable`;
+    ``level_bands`` [m] per member, None where the member does not level off toward traffic)."""
+
+    def __init__(self, tables, level_bands):
+        self.tables = tuple(tables)
+        self.bands = tuple(level_bands)
+        self.greedy = np.ascontiguousarray(np.stack([t.greedy for t in tables]))
+        self.clear = np.ascontiguousarray(np.stack([t.clear for t in tables]))
+        self.network = np.ascontiguousarray(np.stack([t.network for t in tables]))
+        self.mode = np.array([MODES[t.when_clear] for t in tables], dtype=np.int8)
+        self.level_band = np.array([np.nan if x is None else x for x in level_bands], float)
+        self.level_off = ~np.isnan(self.level_band)
+        for t in tables:  # what the kernel flies without a code (module docstring)
+            if t.when_clear == "return" and not np.all(t.greedy[t.clear] == RESUME):
+                raise ValueError("a 'return' table must fly RESUME wherever its rule decides")
+
+
+@njit(cache=True)
+def _group_kernel(masks, pos, vel, psi, theta, theta_cmd, active, origin, dest, prev_action, E,
+                  cfg, rt, greedy, clear, network, mode, level_off, level_band):  # fmt: skip
+    """The decisions of M greedy table pilots that read one observation space, in one pass.
+
+    ``masks`` (M, B, N): each member's aircraft (disjoint); ``greedy`` / ``network`` (M,
+    N_CODES) int8: each member's table action and its network's own; ``clear`` (M, N_CODES):
+    where its clear-sky rule flies; ``mode`` (M,): 0 the network everywhere (no way-back
+    test), 1 ``"hold"``, 2 ``"return"`` (:meth:`hasim.pilots.nfq_table.NFQTable.actions`);
+    ``level_off`` (M,): the member levels off toward traffic with its ``level_band`` [m].
+    Returns the union mask; seen (B, N); the members' actions one member after the other
+    (member m's, in its own row-major order, at ``offsets[m]:offsets[m + 1]``); the outputs of
+    :func:`~hasim.observation.fused3d.codes_blocked_kernel` over the union (rows row-major),
+    each row's member and place in ``actions``; the number of suspect rows; whether the masks
+    overlap."""
+    M, B, N = masks.shape
+    union = np.zeros((B, N), dtype=np.bool_)
+    counts = np.zeros(M, dtype=np.int64)
+    overlap = False
+    for b in range(B):
+        for i in range(N):
+            for m in range(M):
+                if masks[m, b, i]:
+                    overlap = overlap or union[b, i]
+                    union[b, i] = True
+                    counts[m] += 1
+    offsets = np.zeros(M + 1, dtype=np.int64)
+    for m in range(M):
+        offsets[m + 1] = offsets[m] + counts[m]
+    n = offsets[M]
+    member = np.zeros(n, dtype=np.int64)
+    place = np.zeros(n, dtype=np.int64)
+    test = np.zeros(n, dtype=np.bool_)
+    want_code = np.zeros(n, dtype=np.bool_)
+    if overlap:  # no decisions: the caller raises
+        n = 0
+        union[:, :] = False
+    else:
+        fill = offsets[:M].copy()
+        r = 0
+        for b in range(B):
+            for i in range(N):
+                if union[b, i]:
+                    for m in range(M):
+                        if masks[m, b, i]:
+                            member[r], place[r] = m, fill[m]
+                            fill[m] += 1
+                            test[r] = mode[m] != 0
+                            want_code[r] = mode[m] != 2
+                    r += 1
+    ints, flags, blocked, seen = codes_blocked_kernel(
+        union, pos, vel, psi, theta, active, origin, dest, prev_action, E, np.empty(0), cfg,
+        rt, test[:n], want_code[:n],
+    )  # fmt: skip
+    actions = np.zeros(offsets[M], dtype=np.int8)
+    n_suspect = 0
+    for r in range(n):
+        m = member[r]
+        c = ints[r, 3]
+        n_suspect += flags[r, 1] or flags[r, 2]
+        if c < 0:  # "return", nothing in view: the flight-plan guidance
+            a = PARALLEL if blocked[r] else RESUME
+        else:
+            a = greedy[m, c]
+            if clear[m, c] and blocked[r]:  # the rule would fly, but the way back is not clear
+                if mode[m] == 1:
+                    a = network[m, c]
+                elif mode[m] == 2:
+                    a = PARALLEL
+        if level_off[m]:
+            b, i = ints[r, 0], ints[r, 1]
+            a = level_off_action(a, ints[r, 2], b, i, pos, theta_cmd, level_band[m])
+        actions[place[r]] = a
+    return union, seen, actions, offsets, member, place, ints, flags, blocked, n_suspect, overlap
+
+
+def group_decisions(
+    compiled: CompiledObservation3D,
+    traffic: Traffic,
+    params: EngineParams,
+    masks: np.ndarray,
+    group: GroupTables,
+) -> tuple[list[np.ndarray], np.ndarray, np.ndarray]:
+    """The greedy decisions of the members of ``group``, whose aircraft are ``masks`` (M, B,
+    N), disjoint, in ``compiled``'s observation space, in one compiled pass
+    (:func:`_group_kernel`): (each member's actions, the union mask, seen (B, N)). Suspect
+    rows as in :meth:`~hasim.observation.fused3d.CompiledObservation3D.codes_and_blocked`,
+    their actions then from the members' tables and procedures."""
+    t = traffic
+    union, seen, actions, offsets, member, place, ints, flags, blocked, n_suspect, overlap = (
+        _group_kernel(
+            masks, t.pos, t.vel, t.psi, t.theta, t.theta_cmd, t.active, t.origin, t.dest,
+            t.prev_action, t.envelope, compiled.kernel, compiled.resume_test(params),
+            group.greedy, group.clear, group.network, group.mode, group.level_off,
+            group.level_band,
+        )
+    )  # fmt: skip
+    if overlap:
+        raise ValueError("member masks overlap")
+    if n_suspect:
+        codes = ints[:, 3]
+        test = group.mode[member] != 0
+        rows = compiled.redo_suspects(traffic, params, test, np.empty(0), ints, flags, codes,
+                                      blocked, seen)  # fmt: skip
+        for m, table in enumerate(group.tables):
+            r = rows[member[rows] == m]
+            if r.size:
+                wait = None if group.mode[m] == 0 else blocked[r]
+                a = table.actions(codes[r], None, wait)
+                if group.level_off[m]:  # (r ascends: row-major over sub too)
+                    sub = np.zeros(traffic.shape, dtype=bool)
+                    sub[ints[r, 0], ints[r, 1]] = True
+                    level_off_rows(sub, seen, t.pos, t.theta_cmd, a, float(group.level_band[m]))
+                actions[place[r]] = a
+    split = offsets.tolist()
+    return [actions[a:b] for a, b in itertools.pairwise(split)], union, seen
