@@ -24,7 +24,7 @@ from .metrics import MetricsState, summarize
 from .params import EngineParams
 from .pilots.base import Pilot
 from .pilots.level0 import Level0Pilot
-from .step import SimState, decision_step, pilot_commands
+from .step import DecisionPlan, SimState, decision_step, pilot_commands
 from .traffic import UAS_LEVEL, Traffic
 
 # A hook runs after the pilots at every decision tick, e.g. dynamic level-k switching.
@@ -96,10 +96,11 @@ def run_episode(
     # nobody changes a command (level-0 traffic): no decision ticks, one long advance
     k = params.steps_per_decision if (deciding or hooks) else n_total
     takes = [isinstance(h, TakesSightings) for h in hooks]
+    plan = DecisionPlan.of(pilots)
     done = 0
     while done < n_total and state.flying:
         seen: dict | None = {} if any(takes) or decisions is not None else None
-        commands = pilot_commands(tr, params, pilots, rng, seen) if params.pilots_enabled else []
+        commands = pilot_commands(tr, params, plan, rng, seen) if params.pilots_enabled else []
         if decisions is not None:
             decisions.record(tr, commands, seen)
         for hook, wants in zip(hooks, takes, strict=True):

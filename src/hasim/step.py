@@ -91,10 +91,31 @@ def decision_step(
     advance(state.traffic, params, state.metrics, n, state.saa_target, state.recorder, state.engine)
 
 
+@dataclass(frozen=True)
+class DecisionPlan:
+    """What :func:`pilot_commands` reads from a mapping of pilot levels, worked out once per
+    simulation: the levels in ascending order, their pilots, whether each decides at all and
+    its decision group (:meth:`~hasim.pilots.base.Pilot.decision_group`)."""
+
+    levels: tuple[int, ...]
+    pilots: tuple[Pilot, ...]
+    deciding: tuple[bool, ...]
+    groups: tuple[Hashable | None, ...]
+    level_array: np.ndarray  # (K,) int64, the levels
+
+    @classmethod
+    def of(cls, pilots: Mapping[int, Pilot]) -> DecisionPlan:
+        levels = tuple(sorted(pilots))
+        chosen = tuple(pilots[k] for k in levels)
+        return cls(levels, chosen, tuple(bool(p.decides) for p in chosen),
+                   tuple(p.decision_group() for p in chosen),
+                   np.array(levels, dtype=np.int64))  # fmt: skip
+
+
 def pilot_commands(
     traffic: Traffic,
     params: EngineParams,
-    pilots: Mapping[int, Pilot],
+    pilots: Mapping[int, Pilot] | DecisionPlan,
     rng: np.random.Generator,
     sightings: MutableMapping[Hashable, Any] | None = None,
 ) -> list[Command]:
@@ -102,27 +123,25 @@ def pilot_commands(
     each through the pilot's ``decide``; consecutive levels of one decision group, e.g. the
     learned 3D levels, through one ``decide_together``). With ``sightings`` (a dict), every
     level goes through ``decide_together``, which records there what the pilots saw (for the
-    decision hooks, :class:`hasim.simulation.TakesSightings`)."""
-    levels = sorted(pilots)
-    masks, counts, unknown = _level_masks(traffic.level, traffic.active,
-                                          np.array(levels, dtype=np.int64))  # fmt: skip
+    decision hooks, :class:`hasim.simulation.TakesSightings`). ``pilots``: level -> pilot, or
+    its :class:`DecisionPlan` (what a loop builds once)."""
+    plan = pilots if isinstance(pilots, DecisionPlan) else DecisionPlan.of(pilots)
+    masks, counts, unknown = _level_masks(traffic.level, traffic.active, plan.level_array)
     if unknown:
         on = traffic.active & (traffic.level != UAS_LEVEL)
-        missing = sorted({int(k) for k in np.unique(traffic.level[on])} - set(pilots))
-        raise ValueError(f"no pilot model for level(s) {missing}; have {levels}")
-    asked = [  # (one that never changes a command is not asked)
-        (pilots[k], masks[q])
-        for q, (k, c) in enumerate(zip(levels, counts.tolist(), strict=True))
-        if c and pilots[k].decides
-    ]
+        missing = sorted({int(k) for k in np.unique(traffic.level[on])} - set(plan.levels))
+        raise ValueError(f"no pilot model for level(s) {missing}; have {list(plan.levels)}")
+    # (a level that never changes a command is not asked)
+    counts = counts.tolist()
+    asked = [q for q, c in enumerate(counts) if c and plan.deciding[q]]
     out: list[Command] = []
     start = 0
     while start < len(asked):  # runs of consecutive levels sharing a decision group
-        key = asked[start][0].decision_group()
+        key = plan.groups[asked[start]]
         stop = start + 1
-        while key is not None and stop < len(asked) and asked[stop][0].decision_group() == key:
+        while key is not None and stop < len(asked) and plan.groups[asked[stop]] == key:
             stop += 1
-        run = asked[start:stop]
+        run = [(plan.pilots[q], masks[q]) for q in asked[start:stop]]
         if len(run) == 1 and sightings is None:
             actions = [np.asarray(run[0][0].decide(traffic, params, run[0][1], rng))]
         else:

@@ -94,6 +94,9 @@ def main(argv: list[str] | None = None) -> int:
 
     args = build_parser().parse_args(argv)
     try:
+        precheck = getattr(args, "precheck", None)
+        if precheck is not None:  # bad output names are refused before any kernel compiles
+            precheck(args)
         if args.command in SIMULATING and not getattr(args, "check", False):
             # a --check validates files only: it must not wait for the kernels
             from ._common import warm_up_kernels

@@ -72,7 +72,7 @@ def register(sub) -> None:
         "--seed", type=seed, default=0, help="seed of the stochastic pilots' random draws"
     )
     add_output_options(p, "picture")
-    p.set_defaults(func=run, record_every=1)
+    p.set_defaults(func=run, record_every=1, precheck=check_outputs)
 
 
 def run(args) -> int:

@@ -117,7 +117,7 @@ def register(sub) -> None:
         metavar="N",
         help="record every N steps of 1 s for --plot/--out/--view",
     )
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, precheck=check_outputs)
 
 
 def _overrides(args) -> dict:

@@ -222,16 +222,13 @@ class NFQPilot(Pilot):
     def _group_decide(self, members, traffic, params, sightings):
         """The table decisions of greedy members and their procedures in one compiled pass
         (:func:`~hasim.pilots.nfq_group.group_decisions`): each member's actions."""
-        tables = tuple(p.table for p, _ in members)
-        bands = tuple(p._level_off_band() for p, _ in members)
         group = self._group
         if (
             group is None
-            or len(group.tables) != len(tables)
-            or any(a is not b for a, b in zip(group.tables, tables, strict=True))
-            or group.bands != bands
+            or len(group.pilots) != len(members)
+            or any(a is not b for a, (b, _) in zip(group.pilots, members, strict=True))
         ):
-            group = self._group = GroupTables(tables, bands)
+            group = self._group = GroupTables.of(p for p, _ in members)
         masks = np.empty((len(members), *traffic.shape), dtype=bool)  # (np.stack: ~5 us more)
         for k, (_, m) in enumerate(members):
             masks[k] = m
@@ -242,10 +239,6 @@ class NFQPilot(Pilot):
         if sightings is not None:
             sightings[self.obs_config.detection] = self._compiled.sighting(traffic, union, seen)
         return actions
-
-    def _level_off_band(self) -> float | None:
-        """m: the level band of the level-off procedure; None when the network's choice stands."""
-        return float(self.obs_config.level_band) if self.toward_traffic == "level_off" else None
 
     def _blocked(self, traffic, params, mask) -> np.ndarray | None:
         """Is the way back blocked (:func:`resume_conflicts`)? None when the network decides

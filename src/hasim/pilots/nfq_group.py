@@ -30,13 +30,13 @@ MODES = {"network": 0, "hold": 1, "return": 2}  # the clear-sky rules, as _group
 
 class GroupTables:
     """The tables of pilots that decide together, stacked for :func:`_group_kernel`, built once
-    per set of tables and procedures (``tables``: objects with the ``greedy``, ``clear`` and
+    per set of members (``tables``: objects with the ``greedy``, ``clear`` and
     ``network`` code tables and ``when_clear`` of :class:`hasim.pilots.nfq_table.NFQTable`;
     ``level_bands`` [m] per member, None where the member does not level off toward traffic)."""
 
-    def __init__(self, tables, level_bands):
+    def __init__(self, tables, level_bands, pilots=()):
         self.tables = tuple(tables)
-        self.bands = tuple(level_bands)
+        self.pilots = tuple(pilots)  # the members they came from (of), if any
         self.greedy = np.ascontiguousarray(np.stack([t.greedy for t in tables]))
         self.clear = np.ascontiguousarray(np.stack([t.clear for t in tables]))
         self.network = np.ascontiguousarray(np.stack([t.network for t in tables]))
@@ -46,6 +46,15 @@ class GroupTables:
         for t in tables:  # what the kernel flies without a code (module docstring)
             if t.when_clear == "return" and not np.all(t.greedy[t.clear] == RESUME):
                 raise ValueError("a 'return' table must fly RESUME wherever its rule decides")
+
+    @classmethod
+    def of(cls, pilots) -> GroupTables:
+        """The tables and level-off bands of greedy :class:`~hasim.pilots.nfq.NFQPilot`
+        members (their tables and procedures do not change once built)."""
+        pilots = tuple(pilots)
+        bands = [float(p.obs_config.level_band) if p.toward_traffic == "level_off" else None
+                 for p in pilots]  # fmt: skip
+        return cls([p.table for p in pilots], bands, pilots)
 
 
 @njit(cache=True)
