@@ -164,8 +164,9 @@ class CompiledObservation3D:
         return rows
 
     def sighting(self, traffic: Traffic, mask: np.ndarray, seen: np.ndarray) -> Sighting:
-        """The :class:`Sighting` of a pass over ``mask`` that found ``seen`` (B, N)."""
-        return Sighting(float(traffic.t), traffic.active.copy(), mask.copy(), seen)
+        """The :class:`Sighting` of a pass over ``mask`` that found ``seen`` (B, N); ``mask``
+        and ``seen`` are the pass's own arrays (kept, not copied: nothing else writes them)."""
+        return Sighting(float(traffic.t), traffic.active.copy(), mask, seen)
 
 
 def codes_and_blocked(

@@ -182,6 +182,14 @@ class NFQPilot(Pilot):
         every member is greedy, their table actions too, in the same compiled call
         (:func:`~hasim.pilots.nfq_group.group_decisions`, with the procedures). Records
         who each aircraft saw in ``sightings[obs_config.detection]`` (not with per-row horizons)."""
+        group = self._group  # the same greedy members as last time: checked then
+        if (
+            horizon is None
+            and group is not None
+            and self._compiled.config is self.obs_config
+            and group.decides_for(members)
+        ):
+            return self._group_decide(group, members, traffic, params, sightings)
         cfg = self.obs_config
         for p, _ in members:
             if p.obs_config is not cfg and p.obs_config != cfg:
@@ -196,7 +204,8 @@ class NFQPilot(Pilot):
             and compiled.kernel is not None
             and all(p.temperature is None for p, _ in members)
         ):  # greedy tables: the decisions themselves in the compiled pass
-            return self._group_decide(members, traffic, params, sightings)  # (procedures in it)
+            group = self._group = GroupTables.of(p for p, _ in members)
+            return self._group_decide(group, members, traffic, params, sightings)
         masks = [np.asarray(m, dtype=bool) for _, m in members]
         union = functools.reduce(np.logical_or, masks)
         n = int(np.count_nonzero(union))
@@ -219,16 +228,11 @@ class NFQPilot(Pilot):
         ]
         return _procedures(members, actions, traffic, seen)
 
-    def _group_decide(self, members, traffic, params, sightings):
-        """The table decisions of greedy members and their procedures in one compiled pass
-        (:func:`~hasim.pilots.nfq_group.group_decisions`): each member's actions."""
-        group = self._group
-        if (
-            group is None
-            or len(group.pilots) != len(members)
-            or any(a is not b for a, (b, _) in zip(group.pilots, members, strict=True))
-        ):
-            group = self._group = GroupTables.of(p for p, _ in members)
+    def _group_decide(self, group, members, traffic, params, sightings):
+        """The table decisions of greedy ``members`` and their procedures in one compiled pass
+        (:func:`~hasim.pilots.nfq_group.group_decisions`; ``group``: their tables, kept from
+        the last call with the same members, whose checks it passed): each member's
+        actions."""
         masks = np.empty((len(members), *traffic.shape), dtype=bool)  # (np.stack: ~5 us more)
         for k, (_, m) in enumerate(members):
             masks[k] = m

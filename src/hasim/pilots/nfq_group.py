@@ -47,6 +47,16 @@ class GroupTables:
             if t.when_clear == "return" and not np.all(t.greedy[t.clear] == RESUME):
                 raise ValueError("a 'return' table must fly RESUME wherever its rule decides")
 
+    def decides_for(self, members) -> bool:
+        """Whether these tables are those of the pilots of ``members`` ((pilot, mask) pairs),
+        in order."""
+        if len(members) != len(self.pilots):
+            return False
+        for a, (b, _) in zip(self.pilots, members, strict=True):
+            if a is not b:
+                return False
+        return True
+
     @classmethod
     def of(cls, pilots) -> GroupTables:
         """The tables and level-off bands of greedy :class:`~hasim.pilots.nfq.NFQPilot`
