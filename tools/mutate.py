@@ -77,6 +77,8 @@ MODULES: dict[str, tuple[str, list[str]]] = {
             "tests/test_observe3d.py",
             "tests/test_reward2d.py",
             "tests/test_dynamic_levelk.py",
+            "tests/test_fused3d.py",
+            "tests/test_resume_guidance.py",
         ],
     ),
     "pilots": (
@@ -90,6 +92,11 @@ MODULES: dict[str, tuple[str, list[str]]] = {
             "tests/test_train3d.py",
             "tests/test_pilot_sets.py",
             "tests/test_cli_encounter.py",
+            "tests/test_fused3d.py",
+            "tests/test_nfq_group.py",
+            "tests/test_nfq_table.py",
+            "tests/test_procedures.py",
+            "tests/test_fused_decisions.py",
         ],
     ),
     "learning": (

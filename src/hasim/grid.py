@@ -73,13 +73,14 @@ def max_speed(vel, active):
 
 
 @njit(cache=True, inline="always")
-def candidate_block(q, on_grid, cx, cy, nx, ny, start, n):
-    """(lo, hi) of the q-th block of candidates of an aircraft in cell (cx, cy): the q-th of the
-    3 x 3 cells around it when ``on_grid`` (members ``items[lo:hi]``), else every aircraft
-    (``range(n)``, q = 0 only). Loop ``q`` over ``range(9 if on_grid else 1)`` and map each
-    ``m`` in ``range(lo, hi)`` with :func:`candidate`."""
+def candidate_block(q, on_grid, i, gx, gy, nx, ny, start, n):
+    """(lo, hi) of the q-th block of candidates of aircraft i (in cell (gx[i], gy[i])): the
+    q-th of the 3 x 3 cells around it when ``on_grid`` (members ``items[lo:hi]``), else every
+    aircraft (``range(n)``, q = 0 only; the cell arrays are then not read: off the grid they
+    may be empty). Loop ``q`` over ``range(9 if on_grid else 1)`` and map each ``m`` in
+    ``range(lo, hi)`` with :func:`candidate`."""
     if on_grid:
-        return neighbour_cell(q, cx, cy, nx, ny, start)
+        return neighbour_cell(q, gx[i], gy[i], nx, ny, start)
     return 0, n
 
 

@@ -83,7 +83,7 @@ def uas_command(
         scan2 = cfg.scan * cfg.scan
         on_grid = nx > 0
         for q in range(9 if on_grid else 1):  # all aircraft, or the 3 x 3 cells around the UAS
-            lo, hi = candidate_block(q, on_grid, gx[i], gy[i], nx, ny, gstart, pos.shape[1])
+            lo, hi = candidate_block(q, on_grid, i, gx, gy, nx, ny, gstart, pos.shape[1])
             for m in range(lo, hi):
                 j = candidate(m, on_grid, gitems)
                 if j == i or not active[b, j]:

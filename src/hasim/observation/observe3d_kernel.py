@@ -241,7 +241,7 @@ def observe_row(r, b, i, D, vmax, pos, vel, psi, theta, active, origin, dest, pr
     aimed = False
     ux, uy = vx, vy  # the own horizontal velocity on its resumed course (clear_when_opening)
     for q in range(9 if on_grid else 1):
-        lo, hi = candidate_block(q, on_grid, gx[i], gy[i], nx, ny, gstart, N)
+        lo, hi = candidate_block(q, on_grid, i, gx, gy, nx, ny, gstart, N)
         for m in range(lo, hi):
             j = candidate(m, on_grid, gitems)
             if j == i or not active[b, j]:

@@ -114,7 +114,7 @@ def resume_row(b, i, D, vmax, pos, vel, active, origin, dest, E, rt,
     reach_i = (D + (gs + vmax) * rt.lookahead) * (1.0 + 1e-6) + 1.0
     reach2 = reach_i * reach_i
     for q in range(9 if on_grid else 1):
-        lo, hi = candidate_block(q, on_grid, gx[i], gy[i], nx, ny, gstart, N)
+        lo, hi = candidate_block(q, on_grid, i, gx, gy, nx, ny, gstart, N)
         for m in range(lo, hi):
             j = candidate(m, on_grid, gitems)
             if j == i or not active[b, j]:
