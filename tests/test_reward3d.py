@@ -79,6 +79,11 @@ def test_path_flag_when_off_the_track_and_not_getting_back():
     both = features([0.0] * 2, [0.0] * 2, track_h=[500.0, 500.0], track_v=[300 * FT] * 2)
     later = features([0.0] * 2, [0.0] * 2, track_h=[500.0, 400.0], track_v=[300 * FT] * 2)
     assert path_flag(both, later, cfg).tolist() == [1.0, 0.5]
+    # the 1 m of track_eps: shrinking by 1.5 m is getting back, by 0.5 m is not
+    slow = features([0.0] * 2, [0.0] * 2, track_h=[500.0, 500.0], track_v=[300 * FT] * 2)
+    step = features([0.0] * 2, [0.0] * 2, track_h=[498.5, 499.5],
+                    track_v=[300 * FT - 1.5, 300 * FT - 0.5])  # fmt: skip
+    assert path_flag(slow, step, cfg).tolist() == [0.0, 1.0]
 
 
 def test_path_growth_weights_the_vertical_flag_by_the_distance():

@@ -79,6 +79,8 @@ MODULES: dict[str, tuple[str, list[str]]] = {
             "tests/test_dynamic_levelk.py",
             "tests/test_fused3d.py",
             "tests/test_resume_guidance.py",
+            "tests/test_observe3d_kernel.py",
+            "tests/test_observe3d_edges.py",
         ],
     ),
     "pilots": (
@@ -97,6 +99,7 @@ MODULES: dict[str, tuple[str, list[str]]] = {
             "tests/test_nfq_table.py",
             "tests/test_procedures.py",
             "tests/test_fused_decisions.py",
+            "tests/test_pilot_resolve.py",
         ],
     ),
     "learning": (
