@@ -278,6 +278,14 @@ root_seed: 1
 """
 
 
+def _refused_on_2d_and_unknown(tmp_path, axis, text, values, unknown):
+    """A 3D axis is refused on the 2D base scenario, and with a value it does not name."""
+    msg = error_of(write(tmp_path, GOOD.replace("scan_radius_nm: [5, 10]", f"{axis}: {values}")))
+    assert f"axes.{axis}" in msg and "encounter_2d" in msg, msg
+    msg = error_of(write(tmp_path, text.replace(values, f"[{unknown}]")))
+    assert axis in msg and unknown in msg, msg
+
+
 def test_clear_of_conflict_axis_reaches_the_3d_pilots_and_dynamic_level_k(tmp_path):
     from hasim.experiments.cell_params import ClearOfConflict
     from hasim.experiments.pilot_sets import pilots_for
@@ -295,11 +303,8 @@ def test_clear_of_conflict_axis_reaches_the_3d_pilots_and_dynamic_level_k(tmp_pa
         assert hook.obs_config.detection == ps.pilots[1].obs_config.detection
         assert f"clear of conflict: {cell.params.clear_of_conflict}" in ps.note  # (a column)
     # a 2D base scenario cannot vary it; a mode must be one of the named ones
-    msg = error_of(write(tmp_path, GOOD.replace("scan_radius_nm: [5, 10]",
-                                                "clear_of_conflict: [none, refined]")))  # fmt: skip
-    assert "axes.clear_of_conflict" in msg and "encounter_2d" in msg, msg
-    msg = error_of(write(tmp_path, text.replace("[none, refined]", "[sometimes]")))
-    assert "clear_of_conflict" in msg and "sometimes" in msg, msg
+    _refused_on_2d_and_unknown(tmp_path, "clear_of_conflict", text, "[none, refined]",
+                               "sometimes")  # fmt: skip
 
 
 def test_toward_traffic_axis_reaches_the_3d_pilots(tmp_path):
@@ -316,8 +321,5 @@ def test_toward_traffic_axis_reaches_the_3d_pilots(tmp_path):
         ps = pilots_for("3d", cell.params, spec.pilots)
         assert {ps.pilots[k].toward_traffic for k in (1, 2)} == {cell.params.toward_traffic}
         assert f"toward traffic: {cell.params.toward_traffic}" in ps.note
-    msg = error_of(write(tmp_path, GOOD.replace("scan_radius_nm: [5, 10]",
-                                                "toward_traffic: [network]")))  # fmt: skip
-    assert "axes.toward_traffic" in msg and "encounter_2d" in msg, msg
-    msg = error_of(write(tmp_path, text.replace("[network, level_off]", "[climb]")))
-    assert "toward_traffic" in msg and "climb" in msg, msg
+    _refused_on_2d_and_unknown(tmp_path, "toward_traffic", text, "[network, level_off]",
+                               "climb")  # fmt: skip
