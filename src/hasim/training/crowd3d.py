@@ -41,7 +41,7 @@ from ..pilots.nfq import NFQPilot
 from ..pilots.reward3d import reward_3d
 from ..scenarios.config import airspace_scenario
 from ..simulation import run_episode
-from ..step import SimState, decision_step, pilot_commands
+from ..step import DecisionPlan, SimState, decision_step, pilot_commands
 from ..validation.invariants import flight_invariants
 
 if TYPE_CHECKING:
@@ -104,7 +104,7 @@ def crowd_reward(
     """Mean reward per decision of the aircraft flying ``q`` (greedy) in the crowded airspaces
     of ``config.crowd_seeds`` (module docstring), or in ``airspaces``: (scenario with
     ``traffic``, ``params`` and ``t_max``, the pilots' generator) pairs."""
-    pilots = crowd_pilots(config, q, opponent)
+    pilots = DecisionPlan.of(crowd_pilots(config, q, opponent))
     levels = np.array((1, 2) if config.level == 1 else (2,), dtype=np.int8)
     if airspaces is None:
         airspaces = crowd_airspaces(config)
