@@ -34,6 +34,8 @@ just before their exit have room to show their return.
 ``--reproject`` runs dynamic level-k with ``DynamicLevelKConfig(reproject=True)``.
 ``--toward-traffic RULE``: the learned pilots' procedure when a decision would climb or descend
 toward the intruder (``hasim.pilots.procedures``; default ``level_off``).
+``--parallel GUIDANCE``: what they fly while their way back is blocked (``slope`` or ``level``;
+``hasim.observation.config3d.PARALLEL_GUIDANCE``; default: the networks' own, ``slope``).
 ``--clear-of-conflict MODE``: when the learned pilots and dynamic level-k are clear of an
 intruder inside their horizon (``hasim.observation.config3d.CLEAR_OF_CONFLICT``; default: as
 the networks were trained); ``--clear-when-opening`` is ``--clear-of-conflict opening``.
@@ -56,7 +58,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hasim.cli._common import add_clear_of_conflict, add_toward_traffic
+from hasim.cli._common import add_clear_of_conflict, add_parallel, add_toward_traffic
 from hasim.decisions import DecisionLog
 from hasim.pilots.dynamic import DynamicLevelK, DynamicLevelKConfig
 from hasim.pilots.level0 import Level0Pilot
@@ -80,7 +82,8 @@ def swiss_3d_run(seed: int = 1, minutes: float = 40.0, policy_dir: str | None = 
                  saa: str = "saa1", exit_room_km: float = 0.0,
                  reproject: bool = False, altitude_band_ft: float | None = ...,
                  clear_of_conflict: str | None = None,
-                 toward_traffic: str | None = None):  # fmt: skip
+                 toward_traffic: str | None = None,
+                 parallel: str | None = None):  # fmt: skip
     """The run; ``altitude_band_ft``: ``EngineParams.altitude_band`` in ft (None: no band;
     left out: the scenario's own)."""
     sc, rng = cfgmod.airspace_scenario("3d", seed, minutes, saa)
@@ -99,6 +102,7 @@ def swiss_3d_run(seed: int = 1, minutes: float = 40.0, policy_dir: str | None = 
         {0: Level0Pilot(), 1: l1, 2: l2},
         clear_of_conflict=clear_of_conflict,
         toward_traffic=toward_traffic,
+        parallel=parallel,
     )
     dynamic = DynamicLevelK.for_pilots(pilots, DynamicLevelKConfig(reproject=reproject))
     res = run_episode(sc.traffic, sc.params, t_max=sc.t_max, pilots=pilots, rng=rng,
@@ -150,6 +154,7 @@ def main(argv=None) -> int:
     )
     add_clear_of_conflict(ap)
     add_toward_traffic(ap)
+    add_parallel(ap)
     band = ap.add_mutually_exclusive_group()
     band.add_argument("--altitude-band", type=float, default=..., metavar="FT")
     band.add_argument("--no-altitude-band", dest="altitude_band", action="store_const",
@@ -163,7 +168,8 @@ def main(argv=None) -> int:
                                      reproject=a.reproject,
                                      altitude_band_ft=a.altitude_band,
                                      clear_of_conflict=a.clear_of_conflict,
-                                     toward_traffic=a.toward_traffic))  # fmt: skip
+                                     toward_traffic=a.toward_traffic,
+                                     parallel=a.parallel))  # fmt: skip
             rows.append(r)
             print(f"seed {seed}: " + json.dumps({k: r[k] for k in SUMMARY}))
         print(json.dumps(summary(rows)))
@@ -171,7 +177,8 @@ def main(argv=None) -> int:
     sc, res = swiss_3d_run(a.seed, a.minutes, a.policy_dir, exit_room_km=a.exit_room,
                            reproject=a.reproject, altitude_band_ft=a.altitude_band,
                            clear_of_conflict=a.clear_of_conflict,
-                           toward_traffic=a.toward_traffic)  # fmt: skip
+                           toward_traffic=a.toward_traffic,
+                           parallel=a.parallel)  # fmt: skip
     print(json.dumps(report(sc, res), indent=1))
     if a.plot:
         plot_altitudes(a.plot, sc, res)

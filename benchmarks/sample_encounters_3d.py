@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hasim.cli._common import add_clear_of_conflict, add_toward_traffic
+from hasim.cli._common import add_clear_of_conflict, add_parallel, add_toward_traffic
 from hasim.observation.observe3d import track_offsets
 from hasim.pilots.dynamic import DynamicLevelK
 from hasim.pilots.level0 import Level0Pilot
@@ -109,6 +109,7 @@ def main(argv=None) -> int:
     p.add_argument("--policy-dir", default=None, help="networks 3d_level1/2 (default: shipped)")
     add_clear_of_conflict(p)
     add_toward_traffic(p)
+    add_parallel(p)
     args = p.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -121,7 +122,10 @@ def main(argv=None) -> int:
         l2 = NFQPilot.shipped(2)
     pilots = {0: Level0Pilot(), 1: l1.with_horizon(10 * NM), 2: l2.with_horizon(10 * NM)}
     pilots = with_3d_settings(
-        pilots, clear_of_conflict=args.clear_of_conflict, toward_traffic=args.toward_traffic
+        pilots,
+        clear_of_conflict=args.clear_of_conflict,
+        toward_traffic=args.toward_traffic,
+        parallel=args.parallel,
     )  # (dynamic level-k too)
     import matplotlib
 

@@ -323,3 +323,20 @@ def test_toward_traffic_axis_reaches_the_3d_pilots(tmp_path):
         assert f"toward traffic: {cell.params.toward_traffic}" in ps.note
     _refused_on_2d_and_unknown(tmp_path, "toward_traffic", text, "[network, level_off]",
                                "climb")  # fmt: skip
+
+
+def test_parallel_axis_reaches_the_3d_pilots(tmp_path):
+    from hasim.experiments.cell_params import ParallelGuidance
+    from hasim.experiments.pilot_sets import pilots_for
+    from hasim.observation.config3d import PARALLEL_GUIDANCE
+
+    assert ParallelGuidance.__args__ == tuple(PARALLEL_GUIDANCE)  # the files offer every one
+    text = _axis_3d("parallel", "[level, slope]", "[0.0, 0.5, 0.5]")
+    spec = load_experiment(write(tmp_path, text)).spec
+    cells = spec.cells()
+    assert [c.params.columns_si()["parallel"] for c in cells] == ["level", "slope"]
+    for cell, slope in zip(cells, (False, True), strict=True):
+        ps = pilots_for("3d", cell.params, spec.pilots)
+        assert {ps.pilots[k].obs_config.parallel_slope for k in (1, 2)} == {slope}
+        assert f"parallel: {cell.params.parallel}" in ps.note
+    _refused_on_2d_and_unknown(tmp_path, "parallel", text, "[level, slope]", "spiral")

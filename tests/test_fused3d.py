@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from states3d import random_states
 
+from hasim.actions import PARALLEL, PARALLEL_SLOPE
 from hasim.engine import EngineCache, advance
 from hasim.metrics import MetricsState
 from hasim.observation.codes3d import observation_code
@@ -35,12 +36,13 @@ P = EngineParams(vertical=True, decision_period=5.0)
 BASE = Observation3DConfig()
 # narrow fields of view leave close traffic out of view: the resume test then has work
 CONFIGS = [
-    BASE.replace(**CLEAR_OF_CONFLICT["none"], fov_h=60 * DEG),
+    BASE.replace(**CLEAR_OF_CONFLICT["none"], fov_h=60 * DEG, parallel_slope=False),
     BASE.replace(require_within_horizon=False, fov_h=90 * DEG),
     BASE.replace(horizon=5 * NM, vertical_band=500 * FT, resume_lookahead=120.0, fov_h=45 * DEG),
     BASE.replace(phi_v_reference="horizontal", fov_h=90 * DEG),
     BASE.replace(**CLEAR_OF_CONFLICT["opening"], fov_h=90 * DEG),
     BASE.replace(fov_h=90 * DEG),  # (the defaults: refined)
+    BASE.replace(fov_h=90 * DEG, resume_lookahead=20.0),  # slope courses often clear
 ]
 
 
@@ -48,7 +50,8 @@ def references(tr, mask, cfg, test, horizon=None):
     obs = observe_3d(tr, P, mask, cfg, horizon)
     need = test & ~intruder_in_view(obs)
     h = cfg.horizon if horizon is None else horizon
-    blocked = resume_conflicts(tr, mask, P, h, cfg.vertical_band, cfg.resume_lookahead, need)
+    blocked = resume_conflicts(tr, mask, P, h, cfg.vertical_band, cfg.resume_lookahead, need,
+                               cfg.parallel_slope)  # fmt: skip
     return observation_code(obs), blocked
 
 
@@ -87,6 +90,7 @@ def test_codes_and_blocked_equal_the_references_on_random_degenerate_states(k):
     cfg = CONFIGS[k]
     rng = np.random.default_rng(k)
     tally = np.zeros(3, dtype=int)  # blocked rows, clear rows with no intruder, intruder rows
+    statuses = set()
     for _ in range(12):
         tr = displaced(rng, 4, 9, cfg, spread=4.0)
         for mask in (np.ones(tr.shape, bool), rng.random(tr.shape) < 0.5):
@@ -100,8 +104,12 @@ def test_codes_and_blocked_equal_the_references_on_random_degenerate_states(k):
             assert np.array_equal(who[mask], np.where(f.status, f.intruder, -1))
             assert (who[~mask] == -1).all()
             seen = intruder_in_view(observe_3d(tr, P, mask, cfg))
-            tally += (blocked.sum(), (~blocked & ~seen & test).sum(), seen.sum())
+            wait = blocked > 0
+            tally += (wait.sum(), (~wait & ~seen & test).sum(), seen.sum())
+            statuses |= set(blocked.tolist())
     assert (tally > 10).all()  # every kind of row occurs
+    assert {0, 1} <= statuses <= ({0, 1, 2} if cfg.parallel_slope else {0, 1})
+    assert 2 in statuses or k != len(CONFIGS) - 1  # (the last config: blocked, slope clear)
 
 
 def test_codes_and_blocked_with_per_row_horizons_and_from_the_grid():
@@ -351,12 +359,15 @@ def test_rows_at_a_boundary_take_who_they_see_from_the_reference(monkeypatch):
     assert who[0, 2] == -1  # the kernel's: nobody in view
 
 
+@pytest.mark.parametrize("slope", [False, True])
 @pytest.mark.parametrize("rules", [("network", "return"), ("hold", "network"), ("return",)])
-def test_greedy_members_decide_in_the_compiled_pass_as_their_references(rules):
+def test_greedy_members_decide_in_the_compiled_pass_as_their_references(rules, slope):
     # greedy tables decide inside the kernel (nfq_group._group_kernel): every clear-sky rule, one or
     # two members, must give the numpy act(observe(...)) of each member
-    pilots = [NFQPilot.shipped(1 + k % 2, when_clear=w) for k, w in enumerate(rules)]
+    pilots = [NFQPilot.shipped(1 + k % 2, when_clear=w).with_observation(parallel_slope=slope)
+              for k, w in enumerate(rules)]  # fmt: skip
     rng = np.random.default_rng(11)
+    flown = set()
     for seed in range(6):
         tr = displaced(rng, 3, 12, pilots[0].obs_config)
         pick = rng.random(tr.shape)
@@ -368,6 +379,9 @@ def test_greedy_members_decide_in_the_compiled_pass_as_their_references(rules):
         ref = [p.act(p.observe(tr, P, m), np.random.default_rng(seed)) for p, m in members]
         assert all(np.array_equal(g, r) for g, r in zip(got, ref, strict=True)), seed
         assert all(g.dtype == r.dtype for g, r in zip(got, ref, strict=True))
+        flown |= set(np.concatenate(got).tolist())
+    if "return" in rules:  # (these states rarely leave a slope course clear: test_nfq_group)
+        assert PARALLEL in flown and (slope or PARALLEL_SLOPE not in flown)
 
 
 def test_a_suspect_row_of_the_compiled_pass_takes_its_action_from_the_reference(monkeypatch):

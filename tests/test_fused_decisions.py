@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from states3d import random_states
 
-from hasim.actions import apply_actions, apply_actions_reference
+from hasim.actions import MAX_ACTION, apply_actions, apply_actions_reference
 from hasim.params import EngineParams, SAAParams
 from hasim.pilots.base import Pilot
 from hasim.pilots.dynamic import DynamicLevelK, DynamicLevelKConfig
@@ -43,7 +43,9 @@ def test_apply_actions_equals_reference(params):
         if trial % 5 == 0:
             a = np.full(n, 1, dtype=np.int8)  # every pilot holds: nothing is re-commanded
         else:
-            a = rng.integers(0, 7, n).astype(rng.choice([np.int8, np.int64]))  # guidance too
+            a = rng.integers(0, MAX_ACTION + 1, n).astype(
+                rng.choice([np.int8, np.int64])
+            )  # guidance
         ref = tr.copy()
         apply_actions(tr, mask, a, params)
         apply_actions_reference(ref, mask, a, params)
@@ -59,8 +61,10 @@ def test_apply_actions_rejects_bad_commands_before_writing():
     mask = np.ones(tr.shape, dtype=bool)
     with pytest.raises(ValueError, match=r"pilot returned \(5,\) actions for 6 aircraft"):
         apply_actions(tr, mask, np.zeros(5, dtype=int), P3)
-    with pytest.raises(ValueError, match=r"action codes must be 0..6; got \[0, 7\]"):
-        apply_actions(tr, mask, np.array([0, 0, 0, 7, 0, 0]), P3)
+    with pytest.raises(ValueError, match=r"action codes must be 0..7; got \[0, 8\]"):
+        apply_actions(tr, mask, np.array([0, 0, 0, 8, 0, 0]), P3)
+    with pytest.raises(ValueError, match=r"action codes must be 0..7; got \[-1, 0\]"):
+        apply_actions(tr, mask, np.array([0, 0, 0, -1, 0, 0]), P3)
     for name in COMMAND:
         assert np.array_equal(getattr(tr, name), getattr(before, name))
 

@@ -7,8 +7,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from test_fused3d import P, displaced
+from test_resume_guidance import above_a_descent
 
-from hasim.actions import PARALLEL, RESUME
+from hasim.actions import PARALLEL, PARALLEL_SLOPE, RESUME
 from hasim.observation.fused3d import CompiledObservation3D
 from hasim.pilots import nfq_group
 from hasim.pilots.nfq import NFQPilot
@@ -50,6 +51,22 @@ def test_a_return_pilot_with_nothing_in_view_resumes_or_flies_parallel_without_i
     # under another rule the code is worked out
     ints, _ = _kernel_rows(NFQPilot.shipped(1, when_clear="network"), tr, mask)
     assert ints[0, 3] >= 0
+
+
+@pytest.mark.parametrize("slope", [False, True])
+def test_a_blocked_return_pilot_follows_its_trajectory_slope_where_that_course_is_clear(slope):
+    # 1,500 m above its descending trajectory, nothing in view; traffic alongside 800 m below
+    # blocks the way back but not the parallel slope course (test_resume_guidance): with
+    # parallel_slope it descends with its trajectory, else it holds its altitude
+    tr = above_a_descent(-800.0)
+    pilot = NFQPilot.shipped(1, when_clear="return").with_observation(parallel_slope=slope)
+    mask = np.array([[True, False]])
+    ints, actions = _kernel_rows(pilot, tr, mask)
+    assert ints[0, 2] == -1  # nothing in view
+    assert actions[0] == (PARALLEL_SLOPE if slope else PARALLEL)
+    ref = pilot.act(pilot.observe(tr, P, mask), np.random.default_rng(0))
+    assert np.array_equal(actions, ref)
+    assert np.array_equal(pilot.decide(tr, P, mask, np.random.default_rng(0)), ref)
 
 
 def test_the_compiled_pass_levels_off_toward_traffic_as_the_reference():

@@ -99,3 +99,19 @@ def test_hasim_run_flies_the_mode_asked_for_and_refuses_it_in_2d(tmp_path, capsy
     capsys.readouterr()
     assert main(["run", str(flat), "--t-max", "30", "--clear-of-conflict", "none"]) == 2
     assert "clear_of_conflict is a 3D detection setting" in capsys.readouterr().err
+    # the same for the guidance while blocked
+    res = run_scenario(air, t_max_s=30.0, record_every=None, parallel="level")
+    assert res.info["parallel"] == "level" and "parallel: level" in res.pilots.note
+    assert not res.pilots.pilots[1].obs_config.parallel_slope
+    assert run_scenario(air, t_max_s=30.0, record_every=None).info["parallel"] is None
+    assert main(["run", str(flat), "--t-max", "30", "--parallel", "slope"]) == 2
+    assert "parallel is a 3D pilot guidance" in capsys.readouterr().err
+
+
+def test_a_parallel_guidance_reaches_every_learned_pilot():
+    assert all(resolve_pilots("3d", [1, 2]).pilots[k].obs_config.parallel_slope for k in (1, 2))
+    res = resolve_pilots("3d", [1, 2], parallel="level")
+    assert {res.pilots[k].obs_config.parallel_slope for k in (1, 2)} == {False}
+    assert res.parallel == "level" and "parallel: level" in res.note
+    with pytest.raises(ValueError, match="unknown 'spiral'"):
+        resolve_pilots("3d", [1], parallel="spiral")

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hasim.actions import HOLD, LEFT, PARALLEL, PITCH_DOWN, PITCH_UP, RESUME, RIGHT
+from hasim.actions import HOLD, LEFT, MAX_ACTION, PARALLEL, PITCH_DOWN, PITCH_UP, RESUME, RIGHT
 from hasim.pilots.procedures import avoided_sense, level_off_toward_traffic, vertical_sense
 from hasim.traffic import make_traffic
 from hasim.units import DEG, FT, KT
@@ -110,7 +110,7 @@ def test_compiled_rows_equal_the_numpy_procedure_on_random_states():
         seen = np.where(rng.random((B, N)) < 0.7, rng.integers(0, N, (B, N)), -1)
         seen = np.where(seen == np.arange(N), -1, seen)
         b, i = np.nonzero(mask)
-        a = rng.integers(0, 7, len(b)).astype(np.int8)
+        a = rng.integers(0, MAX_ACTION + 1, len(b)).astype(np.int8)
         tr = make_traffic(pos, np.full((B, N), 200.0), np.zeros((B, N)))
         tr.theta_cmd[:] = theta
         band = float(rng.choice([30.48, 0.0, 60.0]))

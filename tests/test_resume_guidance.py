@@ -10,9 +10,21 @@ import numpy as np
 import pytest
 from states3d import random_states
 
-from hasim.actions import HOLD, PARALLEL, RESUME, apply_actions
+from hasim.actions import (
+    HOLD,
+    PARALLEL,
+    PARALLEL_SLOPE,
+    RESUME,
+    apply_actions,
+    apply_actions_reference,
+)
 from hasim.flightplan import ideal_reference_point
-from hasim.observation.proximity import resume_conflicts
+from hasim.observation.proximity import (
+    WAY_BLOCKED,
+    WAY_BLOCKED_SLOPE_CLEAR,
+    WAY_CLEAR,
+    resume_conflicts,
+)
 from hasim.params import EngineParams
 from hasim.performance.envelope import vertical_rates
 from hasim.traffic import make_traffic
@@ -193,7 +205,7 @@ def test_resume_conflicts_equals_a_brute_force_reference_on_random_states():
             dense = _reference(tr, mask, P, H, BAND, la, n_t=200_001)
             assert np.array_equal(got, dense)
         got_any[0] += int(got.sum())
-        got_any[1] += int((~got).sum())
+        got_any[1] += int((got == 0).sum())
     assert min(got_any) > 20  # both answers occur
 
 
@@ -245,3 +257,111 @@ def test_the_closing_speed_bound_covers_every_episode():
     mask = np.zeros(tr.shape, dtype=bool)
     mask[:, 0] = True
     assert resume_conflicts(tr, mask, P, H, BAND, 60.0).tolist() == [False, True]
+
+
+@pytest.mark.parametrize("apply", [apply_actions, apply_actions_reference])
+def test_parallel_slope_flies_the_trajectory_direction_and_its_flight_path_angle(apply):
+    tr = pair((50_000.0, 50_000.0, ALT), 0.0)
+    tr.origin[0, 0] = (0.0, 0.0, ALT)
+    tr.dest[0, 0] = (100_000.0, 100_000.0, ALT - 3_000.0)  # north-east, descending 1.2 deg
+    tr.psi_cmd[0, 0], tr.theta_cmd[0, 0] = -2.0, 0.15  # mid-avoidance: turned and climbing
+    tr.prev_action[0, 0] = 0
+    apply(tr, np.array([[True, False]]), np.array([PARALLEL_SLOPE]), P)
+    assert tr.psi_cmd[0, 0] == pytest.approx(np.pi / 4, abs=1e-12)
+    assert tr.theta_cmd[0, 0] == pytest.approx(-np.arctan(3_000.0 / (1e5 * np.sqrt(2))), abs=1e-15)
+    assert tr.prev_action[0, 0] == HOLD
+    # a trajectory steeper than the pitch command's limit: 10 deg
+    tr.dest[0, 0] = (10_000.0, 0.0, ALT + 5_000.0)
+    apply(tr, np.array([[True, False]]), np.array([PARALLEL_SLOPE]), P)
+    assert tr.theta_cmd[0, 0] == pytest.approx(np.radians(10.0), abs=1e-15)
+    assert tr.psi_cmd[0, 0] == pytest.approx(np.pi / 2, abs=1e-12)
+
+
+GRADIENT = -0.03  # a trajectory descending 3 m per 100 m (1.7 deg; 1,367 ft/min at 450 kt)
+
+
+def above_a_descent(dz_other, gradient=GRADIENT):
+    """Aircraft 0 on its north-bound track horizontally but 1,500 m above its descending
+    trajectory (abeam: 30,000 ft - 1,500 m); aircraft 1 flies along 2 km east, level,
+    ``dz_other`` [m] above it."""
+    z = 30_000 * FT
+    tr = pair((2_000.0, 0.0, z + dz_other), 0.0, a_pos=(0.0, 0.0, z))
+    z0 = z - 1_500.0 - 50_000.0 * gradient  # the trajectory's altitude at y = -50 km
+    tr.origin[0, 0] = (0.0, -50_000.0, z0)
+    tr.dest[0, 0] = (0.0, 150_000.0, z0 + 200_000.0 * gradient)
+    return tr
+
+
+def statuses(tr, slope=True, lookahead=60.0):
+    mask = np.zeros(tr.shape, dtype=bool)
+    mask[0, 0] = True
+    return int(resume_conflicts(tr, mask, P, H, BAND, lookahead, slope=slope)[0])
+
+
+def test_a_blocked_way_back_tries_the_parallel_slope_course():
+    # 800 m below us, the other leaves 495 m to the band (1,000 ft). The resume course
+    # descends at the envelope's descent rate and reaches it within 60 s; the slope course,
+    # at the trajectory's 6.9 m/s, only after 71 s; flying level, never
+    _, descent = vertical_rates(above_a_descent(-800.0).envelope[0, 0], np.array(30_000 * FT))
+    gap, slope_rate = 800.0 - BAND, V * -GRADIENT
+    assert descent * 60.0 > gap > slope_rate * 60.0  # the premise
+    assert statuses(above_a_descent(-800.0)) == WAY_BLOCKED_SLOPE_CLEAR
+    assert statuses(above_a_descent(-800.0), slope=False) == WAY_BLOCKED
+    assert statuses(above_a_descent(-800.0), lookahead=gap / slope_rate + 1.0) == WAY_BLOCKED
+    # 650 m below: the slope course meets the band after 50 s too
+    assert statuses(above_a_descent(-650.0)) == WAY_BLOCKED
+    # 800 m above: both courses descend away from it
+    assert statuses(above_a_descent(800.0)) == WAY_CLEAR
+    # a level trajectory: the slope course is PARALLEL's own, never tried
+    assert statuses(above_a_descent(-800.0, gradient=0.0)) == WAY_BLOCKED
+
+
+def test_the_slope_course_climbs_no_faster_than_the_envelope_allows():
+    # near FL390, 1,500 m above a trajectory climbing 15 % (34.7 m/s at 450 kt), between two
+    # aircraft flying along 600 m above and 600 m below (each 295 m from the band). The resume
+    # course descends at the A320's descent rate and meets the lower one within 60 s; the slope
+    # course climbs at its climb rate here, ~3 m/s, and stays clear of the upper one, unless
+    # it climbed at the trajectory's own rate (the thesis's unlimited dynamics)
+    z = 39_000 * FT
+    pos = np.array([[(0.0, 0.0, z), (2_000.0, 0.0, z + 600.0), (-2_000.0, 0.0, z - 600.0)]])
+    tr = make_traffic(pos, [[V, V, V]], [[0.0, 0.0, 0.0]])
+    z0 = z - 1_500.0 - 10_000.0 * 0.15  # the trajectory's altitude at y = -10 km
+    tr.origin[0, 0] = (0.0, -10_000.0, z0)
+    tr.dest[0, 0] = (0.0, 90_000.0, z0 + 100_000.0 * 0.15)
+    climb, descent = vertical_rates(tr.envelope[0, 0], np.array(z))
+    assert climb * 60.0 < 600.0 - BAND < descent * 60.0  # the premise
+    assert statuses(tr) == WAY_BLOCKED_SLOPE_CLEAR
+    mask = np.array([[True, False, False]])
+    unlimited = EngineParams(flight_envelope=False)
+    got = resume_conflicts(tr, mask, unlimited, H, BAND, 60.0, slope=True)
+    assert got.tolist() == [WAY_BLOCKED]
+
+
+def test_the_slope_statuses_equal_a_brute_force_reference_on_random_states():
+    # the parallel slope course through the same reference sampler: _reference with origin and
+    # destination replaced by a trajectory through the aircraft's own position (so its "resume
+    # course" is the slope course: heading along the track, climbing at the track's angle,
+    # within the pitch limit and the envelope)
+    rng = np.random.default_rng(13)
+    seen = set()
+    for _ in range(10):
+        tr = random_states(rng, 3, 6, spread=4.0)
+        tr.origin[..., :2] += rng.uniform(-8_000, 8_000, (*tr.shape, 2))
+        tr.dest[..., :2] += rng.uniform(-8_000, 8_000, (*tr.shape, 2))
+        tr.dest[..., 2] += rng.choice([0.0, 1.0], tr.shape) * rng.uniform(-9e3, 9e3, tr.shape)
+        mask = rng.random(tr.shape) < 0.7
+        got = resume_conflicts(tr, mask, P, H, BAND, 60.0, slope=True)
+        blocked = _reference(tr, mask, P, H, BAND, 60.0, n_t=20_001)
+        on_slope = tr.copy()  # the same trajectory direction, moved through the aircraft
+        u = tr.dest - tr.origin
+        far = np.hypot(u[..., 0], u[..., 1])
+        on_slope.origin[:] = tr.pos - u * (1e-3 / np.maximum(far, 1e-9))[..., None]
+        on_slope.dest[:] = tr.pos + u * (1e7 / np.maximum(far, 1e-9))[..., None]
+        slope_blocked = _reference(on_slope, mask, P, H, BAND, 60.0, n_t=20_001)
+        sloped = (u[..., 2] != 0.0) & (far > 0)
+        want = np.where(~blocked, WAY_CLEAR,
+                        np.where(sloped[mask] & ~slope_blocked, WAY_BLOCKED_SLOPE_CLEAR,
+                                 WAY_BLOCKED))  # fmt: skip
+        assert np.array_equal(got, want)
+        seen |= set(got.tolist())
+    assert seen == {WAY_CLEAR, WAY_BLOCKED, WAY_BLOCKED_SLOPE_CLEAR}

@@ -17,8 +17,12 @@ applied at every decision, this flies a displaced aircraft back onto its traject
 pursuit). ``PARALLEL``: the heading command is the ideal trajectory's direction and the pitch
 command level -- a parallel offset at the present altitude ("maintain altitude, fly
 parallel"), flown while the way back is not yet clear
-(:func:`hasim.observation.proximity.resume_conflicts`). Both are recorded as ``HOLD`` in
-``Traffic.prev_action`` (the observation's previous-action code: following the plan).
+(:func:`hasim.observation.proximity.resume_conflicts`). ``PARALLEL_SLOPE``: the same heading,
+and the pitch command the trajectory's own flight-path angle (clipped to +-10 deg) -- a
+parallel offset that climbs or descends with the trajectory, flown instead of ``PARALLEL``
+where that course is clear though the way back is not (``Observation3DConfig.parallel_slope``).
+All three are recorded as ``HOLD`` in ``Traffic.prev_action`` (the observation's
+previous-action code: following the plan).
 
 This module sits below observations and pilots: both use the codes, neither owns them.
 """
@@ -35,9 +39,13 @@ from .flightplan import aim_vectors, ideal_reference_point
 from .params import EngineParams
 from .traffic import Traffic
 
-LEFT, HOLD, RIGHT, PITCH_UP, PITCH_DOWN, RESUME, PARALLEL = 0, 1, 2, 3, 4, 5, 6
-ACTION_NAMES = ("left", "hold", "right", "pitch_up", "pitch_down", "resume", "parallel")
-MAX_ACTION = PARALLEL
+LEFT, HOLD, RIGHT, PITCH_UP, PITCH_DOWN, RESUME, PARALLEL, PARALLEL_SLOPE = range(8)
+ACTION_NAMES = (
+    "left", "hold", "right", "pitch_up", "pitch_down", "resume", "parallel", "parallel_slope",
+)  # fmt: skip
+MAX_ACTION = PARALLEL_SLOPE
+GUIDANCE = (RESUME, PARALLEL, PARALLEL_SLOPE)
+"""The flight-plan guidance's codes (never a network's choice)."""
 N_ACTIONS_2D = 3
 N_ACTIONS_3D = 5
 PITCH_EPS = 1e-9  # rad: a pitch command within this of 0 counts as level
@@ -85,7 +93,7 @@ def apply_actions_reference(
         raise ValueError(f"pilot returned {a.shape} actions for {n} aircraft")
     if a.size and (a.min() < 0 or a.max() > MAX_ACTION):
         raise ValueError(f"action codes must be 0..{MAX_ACTION}; got {sorted(set(a.tolist()))}")
-    guidance = (a == RESUME) | (a == PARALLEL)
+    guidance = np.isin(a, GUIDANCE)
     traffic.prev_action[mask] = np.where(guidance, HOLD, a).astype(np.int8)
     if not (a != HOLD).any():  # nothing to command (level-0 traffic): skip the array work
         return
@@ -111,7 +119,7 @@ def apply_actions_reference(
     cmd = np.where(a == RESUME, nav_h, cmd)
     u = dest - origin
     track = np.where(np.hypot(u[:, 0], u[:, 1]) > 0, np.arctan2(u[:, 0], u[:, 1]), cmd)
-    cmd = np.where(a == PARALLEL, track, cmd)
+    cmd = np.where((a == PARALLEL) | (a == PARALLEL_SLOPE), track, cmd)
     traffic.psi_cmd[mask] = (cmd + np.pi) % TWO_PI - np.pi
     if params.vertical:
         tc = traffic.theta_cmd[mask]
@@ -121,7 +129,9 @@ def apply_actions_reference(
         nav_v = np.clip(np.arctan2(to_v[:, 2], np.hypot(to_v[:, 0], to_v[:, 1])), -step, step)
         nav_v = np.where(np.abs(nav_v - tc) > SETTLED, nav_v, tc)
         tc = np.where(a == PITCH_UP, up, np.where(a == PITCH_DOWN, down, tc))
-        traffic.theta_cmd[mask] = np.where(a == RESUME, nav_v, np.where(a == PARALLEL, 0.0, tc))
+        slope = np.clip(np.arctan2(u[:, 2], np.hypot(u[:, 0], u[:, 1])), -step, step)
+        tc = np.where(a == PARALLEL, 0.0, np.where(a == PARALLEL_SLOPE, slope, tc))
+        traffic.theta_cmd[mask] = np.where(a == RESUME, nav_v, tc)
 
 
 _OK, _WRONG_COUNT, _BAD_CODE = 0, 1, 2
@@ -172,7 +182,7 @@ def _apply_kernel(
                 continue
             act = a[k]
             k += 1
-            prev[b, i] = HOLD if act == RESUME or act == PARALLEL else act
+            prev[b, i] = HOLD if act >= RESUME else act  # the guidance codes are the last
             if not turning:
                 continue
             c = psi_cmd[b, i]
@@ -194,7 +204,7 @@ def _apply_kernel(
                     nav = math.atan2(hx, hy)
                     if abs((nav - c + np.pi) % TWO_PI - np.pi) > SETTLED:  # else: already there
                         c = nav
-            elif act == PARALLEL:
+            elif act == PARALLEL or act == PARALLEL_SLOPE:
                 ux, uy = dest[b, i, 0] - origin[b, i, 0], dest[b, i, 1] - origin[b, i, 1]
                 if math.hypot(ux, uy) > 0:
                     c = math.atan2(ux, uy)
@@ -211,4 +221,8 @@ def _apply_kernel(
                         theta_cmd[b, i] = tv
                 elif act == PARALLEL:
                     theta_cmd[b, i] = 0.0
+                elif act == PARALLEL_SLOPE:
+                    ux, uy = dest[b, i, 0] - origin[b, i, 0], dest[b, i, 1] - origin[b, i, 1]
+                    uz = dest[b, i, 2] - origin[b, i, 2]
+                    theta_cmd[b, i] = min(max(math.atan2(uz, math.hypot(ux, uy)), -pitch), pitch)
     return _OK

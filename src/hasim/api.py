@@ -47,6 +47,7 @@ def run_scenario(
     record_every: int | None = 1,
     clear_of_conflict: str | None = None,
     toward_traffic: str | None = None,
+    parallel: str | None = None,
     decisions: bool = False,
     **overrides,
 ) -> RunResult:
@@ -63,6 +64,9 @@ def run_scenario(
             each network was trained); an error in 2D.
         toward_traffic: 3D: the learned pilots' ``TOWARD_TRAFFIC`` procedure
             (:mod:`hasim.pilots.procedures`; default ``"level_off"``); an error in 2D.
+        parallel: 3D: what the learned pilots fly while their way back is blocked
+            (``PARALLEL_GUIDANCE``, :mod:`hasim.observation.config3d`; default: each
+            network's own, ``"slope"`` for the shipped ones); an error in 2D.
         decisions: keep every pilot decision (``RunResult.decisions``, :mod:`hasim.decisions`).
         overrides: top-level keys of the file (see the module docstring).
     """
@@ -92,6 +96,7 @@ def run_scenario(
         dynamic_level_k=cfg.framework == "3d" if dynamic_level_k is None else dynamic_level_k,
         clear_of_conflict=clear_of_conflict,
         toward_traffic=toward_traffic,
+        parallel=parallel,
     )
     log = DecisionLog() if decisions else None
     t0 = time.perf_counter()
@@ -126,6 +131,7 @@ def run_scenario(
         "dynamic_level_k": pilots.dynamic_level_k,
         "clear_of_conflict": pilots.clear_of_conflict,  # None: as each network was trained
         "toward_traffic": pilots.toward_traffic,  # None: the default procedure
+        "parallel": pilots.parallel,  # None: each network's own
         "active_at_end": int(res.traffic.active[0].sum()),
     }
     return RunResult("scenario", sc, res, pilots, info)

@@ -104,6 +104,23 @@ def add_toward_traffic(p, prefix: str = "") -> None:
     )
 
 
+def add_parallel(p, prefix: str = "") -> None:
+    """``--parallel GUIDANCE``: what a learned 3D pilot flies while its way back is blocked
+    (:data:`hasim.observation.config3d.PARALLEL_GUIDANCE`)."""
+    from ..observation.config3d import PARALLEL_GUIDANCE
+
+    p.add_argument(
+        "--parallel",
+        choices=tuple(PARALLEL_GUIDANCE),
+        default=None,
+        help=prefix + "what a learned pilot flies while its way back to its trajectory is "
+        "blocked: slope (parallel to the trajectory, climbing or descending with it where that "
+        "course is clear, else level) or level (parallel and level, the default before "
+        "2026-12-24); default: each network's own (one that records none, like the shipped "
+        "ones: slope)",
+    )
+
+
 def check_suffix(option: str, path: str | None, allowed: tuple[str, ...], what: str) -> None:
     """Refuse an output name whose extension names a format the option does not write."""
     if path is None:

@@ -13,7 +13,7 @@ import platform
 import time
 
 from . import UsageError
-from ._common import add_clear_of_conflict, add_toward_traffic
+from ._common import add_clear_of_conflict, add_parallel, add_toward_traffic
 from .argtypes import finite_float, positive_float, seed, worker_count
 
 
@@ -71,6 +71,7 @@ def register(sub) -> None:
     )
     add_clear_of_conflict(v)
     add_toward_traffic(v)
+    add_parallel(v)
     v.add_argument(
         "--no-envelope",
         action="store_true",
@@ -143,6 +144,7 @@ def run_violation_rates(args) -> int:
         flight_envelope=not args.no_envelope,
         clear_of_conflict=args.clear_of_conflict,
         toward_traffic=args.toward_traffic,
+        parallel=args.parallel,
     )
     cfg = replace(
         cfg,

@@ -16,6 +16,7 @@ from ._common import (
     RESPONSIBILITY_HELP,
     add_clear_of_conflict,
     add_output_options,
+    add_parallel,
     add_toward_traffic,
     check_suffix,
     print_metrics,
@@ -97,6 +98,7 @@ def register(sub) -> None:
     )
     add_clear_of_conflict(p, "3D: ")
     add_toward_traffic(p, "3D: ")
+    add_parallel(p, "3D: ")
     p.add_argument(
         "--fallback-level0",
         action="store_true",
@@ -190,6 +192,7 @@ def run(args) -> int:
         record_every=record,
         clear_of_conflict=args.clear_of_conflict,
         toward_traffic=args.toward_traffic,
+        parallel=args.parallel,
         decisions=bool(args.decisions),
         **_overrides(args),
     )

@@ -121,18 +121,21 @@ _UNUSED = {
         "altitude_band_ft": _NO_VERTICAL,
         "clear_of_conflict": _NO_3D_OBSERVATION,
         "toward_traffic": _NO_3D_PILOTS,
+        "parallel": _NO_3D_PILOTS,
     },
     "crowded_2d": {
         "vertical_rate_limit_fpm": _NO_VERTICAL,
         "altitude_band_ft": _NO_VERTICAL,
         "clear_of_conflict": _NO_3D_OBSERVATION,
         "toward_traffic": _NO_3D_PILOTS,
+        "parallel": _NO_3D_PILOTS,
     },
     "airspace_2d": {
         "vertical_rate_limit_fpm": _NO_VERTICAL,
         "altitude_band_ft": _NO_VERTICAL,
         "clear_of_conflict": _NO_3D_OBSERVATION,
         "toward_traffic": _NO_3D_PILOTS,
+        "parallel": _NO_3D_PILOTS,
     },
     "encounter_3d": {
         "n_manned": "it has exactly two manned aircraft",

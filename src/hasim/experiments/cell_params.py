@@ -42,6 +42,7 @@ Box = Annotated[list[Positive], Field(min_length=2, max_length=2)]
 SAAMethod = Literal["none", "saa1", "saa2"]
 ClearOfConflict = Literal["none", "opening", "refined"]  # CLEAR_OF_CONFLICT's keys (tested)
 TowardTraffic = Literal["level_off", "network"]  # procedures.TOWARD_TRAFFIC (tested)
+ParallelGuidance = Literal["level", "slope"]  # config3d.PARALLEL_GUIDANCE's keys (tested)
 Responsibility = Literal["manned", "uas", "shared"]
 FigureFamily = Literal[
     "reward_ratio", "reward_ratio_single", "saa_horizons", "n_uas", "responsibility"
@@ -89,6 +90,10 @@ class CellParams(_Model):
     toward_traffic: TowardTraffic | None = None
     """3D pilots: what a learned pilot does when its decision would climb or descend toward the
     intruder in view (``hasim.pilots.procedures``); None = the default, ``level_off``."""
+    parallel: ParallelGuidance | None = None
+    """3D pilots: what a learned pilot flies while its way back to its trajectory is blocked
+    (``hasim.observation.config3d.PARALLEL_GUIDANCE``); None = each network's own, the shipped
+    ones' ``slope``."""
 
     # -- SI ------------------------------------------------------------------------------------
     def saa_params(self, base: SAAParams | None = None) -> SAAParams:
@@ -137,6 +142,7 @@ class CellParams(_Model):
             "altitude_band": self.altitude_band,
             "clear_of_conflict": self.clear_of_conflict,
             "toward_traffic": self.toward_traffic,
+            "parallel": self.parallel,
         }
 
 
@@ -156,6 +162,7 @@ CELL_COLUMNS = {
     "altitude_band_ft": ("altitude_band", "m"),
     "clear_of_conflict": ("clear_of_conflict", ""),
     "toward_traffic": ("toward_traffic", ""),
+    "parallel": ("parallel", ""),
 }
 
 
@@ -189,6 +196,7 @@ class Axes(_Model):
     altitude_band_ft: _axis(Positive) = None
     clear_of_conflict: _axis(ClearOfConflict) = None
     toward_traffic: _axis(TowardTraffic) = None
+    parallel: _axis(ParallelGuidance) = None
 
     def given(self) -> dict[str, list]:
         """The swept parameters in grid order (this class's field order)."""

@@ -50,6 +50,7 @@ AXIS_LABELS = {
     "altitude_band_ft": "altitude band [ft]",
     "clear_of_conflict": "pilots clear of conflict",
     "toward_traffic": "pilots toward traffic",
+    "parallel": "pilots parallel while blocked",
 }
 RESPONSIBILITY_COLOURS = {"manned": "#1f3a93", "shared": "#3a7bd5", "uas": "#00bcd4"}
 RESPONSIBILITY_NAMES = {

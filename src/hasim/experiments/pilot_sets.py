@@ -70,6 +70,7 @@ def pilots_for(
             dynamic_level_k=spec.dynamic_level_k,
             clear_of_conflict=cell.clear_of_conflict,
             toward_traffic=cell.toward_traffic,
+            parallel=cell.parallel,
             lookup=_learned,
         )
     except PolicyUnavailable as exc:
@@ -91,6 +92,8 @@ def pilots_for(
         notes.append(f"clear of conflict: {res.clear_of_conflict}")
     if res.toward_traffic is not None:
         notes.append(f"toward traffic: {res.toward_traffic}")
+    if res.parallel is not None:
+        notes.append(f"parallel: {res.parallel}")
     return PilotSet(
         res.pilots,
         "; ".join(notes) or "level-0 only",

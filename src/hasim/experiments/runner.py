@@ -142,6 +142,7 @@ def simulate_chunk(
         "pilot_horizon": pa.float64(),
         "clear_of_conflict": pa.string(),
         "toward_traffic": pa.string(),
+        "parallel": pa.string(),
     }
     for k, v in cell.params.columns_si().items():
         cols[k] = pa.array([v] * n, type=param_types.get(k))

@@ -40,6 +40,7 @@ from typing import Any
 import numpy as np
 
 from ..io.safe_write import save_figure, write_atomic, write_parquet, write_text
+from ..observation.config3d import PARALLEL_GUIDANCE
 from ..observation.observe3d import CLEAR_OF_CONFLICT, DISTANCE_HORIZONS_NM, Observation3DConfig
 from ..pilots.base import Pilot
 from ..pilots.dynamic import DynamicLevelK, DynamicLevelKConfig
@@ -90,6 +91,8 @@ class ViolationRatesConfig:
     # (a key of CLEAR_OF_CONFLICT; None: as each network was trained)
     toward_traffic: str | None = None  # the learned pilots' procedure (TOWARD_TRAFFIC; None:
     # the default, level_off)
+    parallel: str | None = None  # what they fly while their way back is blocked
+    # (a key of PARALLEL_GUIDANCE; None: each network's own, the shipped ones' slope)
     encounters: Random3DConfig = field(default_factory=Random3DConfig)
     dynamic: DynamicLevelKConfig = field(default_factory=DynamicLevelKConfig)
 
@@ -104,16 +107,13 @@ class ViolationRatesConfig:
             )
         if bad := [p for p in self.pairings if p not in PAIRINGS]:
             raise ValueError(f"ViolationRatesConfig.pairings: unknown {bad}; have {list(PAIRINGS)}")
-        if self.clear_of_conflict not in (None, *CLEAR_OF_CONFLICT):
-            raise ValueError(
-                f"ViolationRatesConfig.clear_of_conflict: unknown {self.clear_of_conflict!r}; "
-                f"have {list(CLEAR_OF_CONFLICT)}"
-            )
-        if self.toward_traffic not in (None, *TOWARD_TRAFFIC):
-            raise ValueError(
-                f"ViolationRatesConfig.toward_traffic: unknown {self.toward_traffic!r}; "
-                f"have {list(TOWARD_TRAFFIC)}"
-            )
+        for name, choices in (("clear_of_conflict", CLEAR_OF_CONFLICT),
+                              ("toward_traffic", TOWARD_TRAFFIC),
+                              ("parallel", PARALLEL_GUIDANCE)):  # fmt: skip
+            if (v := getattr(self, name)) not in (None, *choices):
+                raise ValueError(
+                    f"ViolationRatesConfig.{name}: unknown {v!r}; have {list(choices)}"
+                )
 
     def to_dict(self) -> dict[str, Any]:
         return json.loads(json.dumps(dataclasses.asdict(self)))
@@ -249,7 +249,8 @@ def _fly(enc: Encounters3D, hi: int, pi: int, name: str, pilots: dict[int, Pilot
     rng = np.random.default_rng(np.random.SeedSequence(config.seed, spawn_key=(1, hi, pi)))
     lv_pilots = {k: p.with_horizon(h) for k, p in pilots.items()}
     lv_pilots = with_3d_settings(lv_pilots, clear_of_conflict=config.clear_of_conflict,
-                                 toward_traffic=config.toward_traffic)  # fmt: skip
+                                 toward_traffic=config.toward_traffic,
+                                 parallel=config.parallel)  # fmt: skip
     clear = CLEAR_OF_CONFLICT.get(config.clear_of_conflict, {})
     hooks: list = []
     dyn_hook = None

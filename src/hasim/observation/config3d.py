@@ -37,6 +37,15 @@ reading: in view while inside the horizon); ``"opening"``: once the horizontal r
 ``"refined"`` (the defaults): once it opens beyond the 5 nm separation minimum and would keep
 opening on the own resumed course (``docs/training-3d.md`` has the measurements)."""
 
+PARALLEL_GUIDANCE: dict[str, dict[str, Any]] = {
+    "level": {"parallel_slope": False},
+    "slope": {"parallel_slope": True},
+}
+"""What a learned 3D pilot whose way back is blocked flies, by name: the
+:class:`Observation3DConfig` field each sets. ``"slope"`` (the default): parallel to its
+trajectory, climbing or descending with it where that course is clear, else level;
+``"level"``: parallel and level."""
+
 
 @dataclass(frozen=True, eq=False)
 class Observation3DConfig:
@@ -56,6 +65,14 @@ class Observation3DConfig:
     """Look-ahead [s] of the clear-sky rule's test of the way back
     (:func:`hasim.observation.proximity.resume_conflicts`): no intruder in view, and the
     resume course brings no traffic within the horizon and the vertical band for this long."""
+    parallel_slope: bool = True
+    """While the way back is blocked: True (default), fly ``PARALLEL_SLOPE`` (the trajectory's
+    direction and its climb or descent, an offset that stays parallel to a sloping trajectory)
+    wherever that course is clear by the same test, else ``PARALLEL``
+    (:func:`hasim.observation.proximity.resume_conflicts`); False (``"level"``, the default
+    before 2026-12-24), always ``PARALLEL`` (the trajectory's direction, level: "maintain
+    altitude"), which left an arrival whose way back stayed blocked for 14 minutes 18,100 ft
+    above its descent (``docs/training-3d.md``)."""
     fov_h: float = math.pi
     """Horizontal half field of view [rad] about the own heading (pi, the default: all around,
     as an ADS-B traffic display shows it -- thesis 3.1: every aircraft receives the surrounding

@@ -77,7 +77,7 @@ def codes_blocked_kernel(mask, pos, vel, psi, theta, active, origin, dest, prev_
     for r in range(n):
         need[r] = test[r] and ints[r, 2] < 0
         seen[ints[r, 0], ints[r, 1]] = ints[r, 2]
-    blocked = np.zeros(n, dtype=np.bool_)
+    blocked = np.zeros(n, dtype=np.int8)  # (statuses: proximity.WAY_CLEAR, ...)
     grid_res = N >= GRID_FROM and n > 0
     resume_rows(mask, pos, vel, active, origin, dest, E, rt, h, need, blocked, vmax, grid_res,
                 grid_arrays(N, grid_res))  # fmt: skip
@@ -99,7 +99,8 @@ class CompiledObservation3D:
         if params is not self._params:
             c = self.config
             self._params, self._test = params, resume_test(params, c.vertical_band,
-                                                           c.resume_lookahead)  # fmt: skip
+                                                           c.resume_lookahead,
+                                                           c.parallel_slope)  # fmt: skip
         return self._test
 
     def codes_and_blocked(
@@ -129,7 +130,7 @@ class CompiledObservation3D:
             obs = encode_3d(f, c)
             need = test & ~intruder_in_view(obs)
             hh = c.horizon if horizon is None else h
-            blocked = resume_conflicts(t, mask, params, hh, band, ahead, need)
+            blocked = resume_conflicts(t, mask, params, hh, band, ahead, need, c.parallel_slope)
             seen = np.full(mask.shape, -1, dtype=np.int64)
             seen[mask] = np.where(f.status, f.intruder, -1)
             return observation_code(obs), blocked, seen
@@ -160,7 +161,7 @@ class CompiledObservation3D:
         hh = c.horizon if hr is None else hr
         need = test[rows] & ~intruder_in_view(obs)
         blocked[rows] = resume_conflicts(t, sub, params, hh, c.vertical_band,
-                                         c.resume_lookahead, need)  # fmt: skip
+                                         c.resume_lookahead, need, c.parallel_slope)  # fmt: skip
         return rows
 
     def sighting(self, traffic: Traffic, mask: np.ndarray, seen: np.ndarray) -> Sighting:

@@ -64,9 +64,10 @@ _FIELDS_HANDLED = {
 """The Observation3DConfig fields :func:`kernel_config_3d` translates (a test checks that this
 is every field, so a new option cannot be silently ignored by the compiled path)."""
 
-FIELDS_NOT_OBSERVED = {"resume_lookahead"}
-"""Observation3DConfig fields the observation does not read (the clear-sky rule's look-ahead,
-:func:`hasim.observation.proximity.resume_conflicts`): the kernel has nothing to translate."""
+FIELDS_NOT_OBSERVED = {"resume_lookahead", "parallel_slope"}
+"""Observation3DConfig fields the observation does not read (the clear-sky rule's look-ahead and
+slope course, :func:`hasim.observation.proximity.resume_conflicts`): the kernel has nothing to
+translate."""
 
 
 class KernelObs3D(NamedTuple):

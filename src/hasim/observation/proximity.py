@@ -10,7 +10,15 @@ speed no faster than the aircraft's envelope allows at its altitude), it must no
 other active aircraft within the distance horizon horizontally and the vertical band within
 a look-ahead (:attr:`hasim.observation.observe3d.Observation3DConfig.resume_lookahead`),
 the others flying straight on. Until then the pilot flies ``PARALLEL`` to its trajectory
-(:mod:`hasim.actions`).
+(:mod:`hasim.actions`). With :attr:`~ResumeTest.slope` the test also tries, where the way back
+is blocked and the trajectory climbs or descends, the *parallel slope course*: the
+trajectory's direction at the present ground speed, climbing or descending at the
+trajectory's flight-path angle (clipped and capped as the resume course); where that is
+clear, the pilot flies ``PARALLEL_SLOPE``, a parallel offset that follows the trajectory's
+slope, instead of holding its altitude.
+
+The test's answer per row is a status: :data:`WAY_CLEAR`, :data:`WAY_BLOCKED`, or
+:data:`WAY_BLOCKED_SLOPE_CLEAR` (blocked, but the parallel slope course is clear).
 """
 
 from __future__ import annotations
@@ -26,6 +34,9 @@ from ..grid import GRID_FROM, build_grid, candidate, candidate_block, grid_array
 from ..params import EngineParams
 from ..performance.envelope import climb_rate, descent_rate
 from ..traffic import Traffic
+
+WAY_CLEAR, WAY_BLOCKED, WAY_BLOCKED_SLOPE_CLEAR = 0, 1, 2
+"""The statuses of :func:`resume_conflicts` (int8; nonzero: the way back is blocked)."""
 
 
 @njit(cache=True, inline="always")
@@ -56,7 +67,8 @@ def _conflict(dx, dy, dz, wx, wy, wz, h2, band, lookahead):
 class ResumeTest(NamedTuple):
     """Scalars of the resume-course test (SI): the ``RESUME`` aim distances [m], the pitch
     command limit [rad], the envelope cap (``use_envelope``, ``vs_cap`` [m/s]), the vertical
-    ``band`` [m] and the ``lookahead`` [s]."""
+    ``band`` [m], the ``lookahead`` [s], and whether a blocked row also tries the parallel
+    slope course (``slope``)."""
 
     aim_h: float
     aim_v: float
@@ -65,11 +77,14 @@ class ResumeTest(NamedTuple):
     vs_cap: float
     band: float
     lookahead: float
+    slope: bool = False
 
 
-def resume_test(params: EngineParams, band: float, lookahead: float) -> ResumeTest:
+def resume_test(
+    params: EngineParams, band: float, lookahead: float, slope: bool = False
+) -> ResumeTest:
     """The :class:`ResumeTest` of ``params`` (the guidance and envelope) for one observation
-    space (``band``, ``lookahead``)."""
+    space (``band``, ``lookahead``, ``slope``)."""
     cap = params.vertical_rate_limit
     return ResumeTest(
         aim_h=float(params.resume_aim_distance),
@@ -79,6 +94,7 @@ def resume_test(params: EngineParams, band: float, lookahead: float) -> ResumeTe
         vs_cap=math.inf if cap is None else float(cap),
         band=float(band),
         lookahead=float(lookahead),
+        slope=bool(slope),
     )
 
 
@@ -91,25 +107,24 @@ def resume_grid_radius(D_max, vmax, rt):
 
 
 @njit(cache=True, inline="always")
-def resume_row(b, i, D, vmax, pos, vel, active, origin, dest, E, rt,
-               on_grid, gx, gy, nx, ny, gstart, gitems):  # fmt: skip
-    """Is the resume course of aircraft i of episode b blocked (distance horizon ``D`` [m])?
-    ``on_grid``: the candidates from the grid of episode b (cells >= :func:`resume_grid_radius`)."""
-    N = pos.shape[1]
-    # the velocity the aircraft would fly on its resume course (flightplan guidance)
-    gs = math.hypot(vel[b, i, 0], vel[b, i, 1])
-    hx, hy, _, qx, qy, qz = aim_vectors(b, i, pos, origin, dest, True, rt.aim_h, rt.aim_v)
-    L = math.hypot(hx, hy)
-    if L > 0:
-        ux, uy = gs * hx / L, gs * hy / L
-    else:
-        ux, uy = vel[b, i, 0], vel[b, i, 1]
-    tv = min(max(math.atan2(qz, math.hypot(qx, qy)), -rt.pitch), rt.pitch)
-    uz = gs * math.tan(tv)
-    if rt.use_envelope:  # no faster than the aircraft climbs or descends here
+def _vertical_speed(b, i, pos, E, rt, gs, angle):
+    """m/s: the vertical speed of a course at flight-path ``angle`` [rad] (clipped to the pitch
+    command's limit) at ground speed ``gs``, no faster than the aircraft climbs or descends at
+    its altitude (with ``rt.use_envelope``)."""
+    uz = gs * math.tan(min(max(angle, -rt.pitch), rt.pitch))
+    if rt.use_envelope:
         h = pos[b, i, 2]
         uz = min(max(uz, -min(descent_rate(E, b, i, h), rt.vs_cap)),
                  min(climb_rate(E, b, i, h), rt.vs_cap))  # fmt: skip
+    return uz
+
+
+@njit(cache=True, inline="always")
+def _course_blocked(b, i, ux, uy, uz, gs, D, vmax, pos, vel, active, rt,
+                    on_grid, gx, gy, nx, ny, gstart, gitems):  # fmt: skip
+    """Flying velocity (ux, uy, uz) [m/s] at ground speed ``gs``, would aircraft i of episode b
+    have another within ``D`` horizontally and ``rt.band`` vertically within the look-ahead?"""
+    N = pos.shape[1]
     h2 = D * D
     reach_i = (D + (gs + vmax) * rt.lookahead) * (1.0 + 1e-6) + 1.0
     reach2 = reach_i * reach_i
@@ -128,6 +143,37 @@ def resume_row(b, i, D, vmax, pos, vel, active, origin, dest, E, rt,
             if _conflict(dx, dy, dz, wx, wy, wz, h2, rt.band, rt.lookahead):
                 return True
     return False
+
+
+@njit(cache=True, inline="always")
+def resume_row(b, i, D, vmax, pos, vel, active, origin, dest, E, rt,
+               on_grid, gx, gy, nx, ny, gstart, gitems):  # fmt: skip
+    """The way back of aircraft i of episode b (distance horizon ``D`` [m]): a status
+    (module doc). ``on_grid``: the candidates from the grid of episode b (cells >=
+    :func:`resume_grid_radius`)."""
+    # the velocity the aircraft would fly on its resume course (flightplan guidance)
+    gs = math.hypot(vel[b, i, 0], vel[b, i, 1])
+    hx, hy, _, qx, qy, qz = aim_vectors(b, i, pos, origin, dest, True, rt.aim_h, rt.aim_v)
+    L = math.hypot(hx, hy)
+    if L > 0:
+        ux, uy = gs * hx / L, gs * hy / L
+    else:
+        ux, uy = vel[b, i, 0], vel[b, i, 1]
+    uz = _vertical_speed(b, i, pos, E, rt, gs, math.atan2(qz, math.hypot(qx, qy)))
+    if not _course_blocked(b, i, ux, uy, uz, gs, D, vmax, pos, vel, active, rt,
+                           on_grid, gx, gy, nx, ny, gstart, gitems):  # fmt: skip
+        return WAY_CLEAR
+    # blocked: the parallel slope course (the trajectory's direction and flight-path angle)
+    tx, ty = dest[b, i, 0] - origin[b, i, 0], dest[b, i, 1] - origin[b, i, 1]
+    tz = dest[b, i, 2] - origin[b, i, 2]
+    T = math.hypot(tx, ty)
+    if not rt.slope or tz == 0.0 or not T > 0:
+        return WAY_BLOCKED  # (a level trajectory's slope course is PARALLEL's own)
+    uz = _vertical_speed(b, i, pos, E, rt, gs, math.atan2(tz, T))
+    if _course_blocked(b, i, gs * tx / T, gs * ty / T, uz, gs, D, vmax, pos, vel, active, rt,
+                       on_grid, gx, gy, nx, ny, gstart, gitems):  # fmt: skip
+        return WAY_BLOCKED
+    return WAY_BLOCKED_SLOPE_CLEAR
 
 
 @njit(cache=True)
@@ -156,30 +202,33 @@ def resume_rows(mask, pos, vel, active, origin, dest, E, rt, horizon, need, out,
         for i in range(N):
             if not mask[b, i]:
                 continue
-            out[r] = need[r] and resume_row(
-                b, i, horizon[r], vmax, pos, vel, active, origin, dest, E, rt,
-                use_grid and active[b, i], gx, gy, nx, ny, gstart, gitems,
-            )  # fmt: skip
+            if need[r]:
+                out[r] = resume_row(
+                    b, i, horizon[r], vmax, pos, vel, active, origin, dest, E, rt,
+                    use_grid and active[b, i], gx, gy, nx, ny, gstart, gitems,
+                )  # fmt: skip
             r += 1
 
 
 def resume_conflicts(traffic: Traffic, mask: np.ndarray, params: EngineParams, horizon,
-                     band: float, lookahead: float,
-                     rows: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
-    """(n,) bool, row-major over ``mask``: flying its resume course (the ``RESUME`` guidance's
-    heading and pitch at its present ground speed) against the others' present velocities,
-    the aircraft would have another active aircraft within ``horizon`` [m] horizontally and
-    ``band`` [m] vertically at some time in [0, ``lookahead``] s. ``rows`` (n,) bool: test only
-    these rows (False elsewhere)."""
+                     band: float, lookahead: float, rows: np.ndarray | None = None,
+                     slope: bool = False) -> np.ndarray:  # fmt: skip
+    """(n,) int8 statuses, row-major over ``mask``: nonzero where, flying its resume course
+    (the ``RESUME`` guidance's heading and pitch at its present ground speed) against the
+    others' present velocities, the aircraft would have another active aircraft within
+    ``horizon`` [m] horizontally and ``band`` [m] vertically at some time in [0,
+    ``lookahead``] s; with ``slope``, :data:`WAY_BLOCKED_SLOPE_CLEAR` where its parallel slope
+    course would not (module doc). ``rows`` (n,) bool: test only these rows
+    (:data:`WAY_CLEAR` elsewhere)."""
     mask = np.asarray(mask, dtype=bool)
     n = int(np.count_nonzero(mask))
     h = np.broadcast_to(np.asarray(horizon, dtype=float), (n,)).copy()
-    out = np.zeros(n, dtype=np.bool_)
+    out = np.zeros(n, dtype=np.int8)
     if n:
         t = traffic
         _resume_conflict_kernel(
             mask, t.pos, t.vel, t.active, t.origin, t.dest, t.envelope,
-            resume_test(params, band, lookahead), h,
+            resume_test(params, band, lookahead, slope), h,
             np.ones(n, dtype=np.bool_) if rows is None else np.asarray(rows, dtype=np.bool_), out,
         )  # fmt: skip
     return out

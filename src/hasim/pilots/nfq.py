@@ -251,15 +251,22 @@ class NFQPilot(Pilot):
             return None
         c = self.obs_config
         return resume_conflicts(
-            traffic, mask, params, c.horizon, c.vertical_band, c.resume_lookahead
+            traffic,
+            mask,
+            params,
+            c.horizon,
+            c.vertical_band,
+            c.resume_lookahead,
+            slope=c.parallel_slope,
         )
 
     def observe(self, traffic: Traffic, params: EngineParams, mask: np.ndarray) -> np.ndarray:
         """(n, n_obs + 3) rows of the masked aircraft, row-major: the observation numbers
         (:func:`~hasim.observation.observe3d.observe_3d`, 11 for the thesis's observation),
-        1.0 where traffic within the way back is not clear yet (the clear-sky rule waits for
-        it), and what the procedures read (:mod:`hasim.pilots.procedures`): the present
-        vertical command's sense and the sense the intruder in view forbids (-1, 0, +1)."""
+        the way back's status where traffic within it is not clear yet (the clear-sky rule waits
+        for it; :func:`resume_conflicts`, 0.0 where clear), and what the procedures read
+        (:mod:`hasim.pilots.procedures`): the present vertical command's sense and the sense
+        the intruder in view forbids (-1, 0, +1)."""
         mask = np.asarray(mask, dtype=bool)
         f = features_3d(traffic, params, mask, self.obs_config)
         obs = encode_3d(f, self.obs_config)
@@ -285,7 +292,7 @@ class NFQPilot(Pilot):
         obs = np.asarray(observation, dtype=float)
         wide = obs.ndim > 1 and obs.shape[-1] in (k + 1, k + 3)
         rows = obs.reshape(-1, obs.shape[-1] if wide else k)
-        blocked = rows[:, k] > 0 if rows.shape[1] > k else None
+        blocked = rows[:, k].astype(np.int8) if rows.shape[1] > k else None
         obs = rows[:, :k]
         q = self.q_values(obs)
         if self.temperature is None:

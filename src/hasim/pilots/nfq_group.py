@@ -6,7 +6,8 @@ way-back test of all their aircraft (:func:`~hasim.observation.fused3d.codes_blo
 each member's table action and clear-sky rule, and the level-off procedure
 (:func:`~hasim.pilots.procedures.level_off_action`) of the members that follow it, in one
 pass. Under the ``"return"`` rule an aircraft with no intruder in view flies ``RESUME``, or
-``PARALLEL`` while its way back is blocked, whatever else its code says, so the kernel does
+``PARALLEL`` (``PARALLEL_SLOPE``) while its way back is blocked, whatever else its code says,
+so the kernel does
 not work its code out. Rows too close to a threshold to call are redone as in
 :meth:`~hasim.observation.fused3d.CompiledObservation3D.codes_and_blocked`; the decisions
 equal those of the un-grouped pass bit for bit (tests/test_fused3d.py).
@@ -19,8 +20,9 @@ import itertools
 import numpy as np
 from numba import njit
 
-from ..actions import PARALLEL, RESUME
+from ..actions import PARALLEL, PARALLEL_SLOPE, RESUME
 from ..observation.fused3d import CompiledObservation3D, codes_blocked_kernel
+from ..observation.proximity import WAY_BLOCKED_SLOPE_CLEAR
 from ..params import EngineParams
 from ..traffic import Traffic
 from .procedures import level_off_action, level_off_rows
@@ -127,15 +129,16 @@ def _group_kernel(masks, pos, vel, psi, theta, theta_cmd, active, origin, dest, 
         m = member[r]
         c = ints[r, 3]
         n_suspect += flags[r, 1] or flags[r, 2]
+        wait = PARALLEL_SLOPE if blocked[r] == WAY_BLOCKED_SLOPE_CLEAR else PARALLEL
         if c < 0:  # "return", nothing in view: the flight-plan guidance
-            a = PARALLEL if blocked[r] else RESUME
+            a = wait if blocked[r] else RESUME
         else:
             a = greedy[m, c]
             if clear[m, c] and blocked[r]:  # the rule would fly, but the way back is not clear
                 if mode[m] == 1:
                     a = network[m, c]
                 elif mode[m] == 2:
-                    a = PARALLEL
+                    a = wait
         if level_off[m]:
             b, i = ints[r, 0], ints[r, 1]
             a = level_off_action(a, ints[r, 2], b, i, pos, theta_cmd, level_band[m])

@@ -24,10 +24,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..actions import HOLD, PARALLEL, RESUME
+from ..actions import HOLD, PARALLEL, PARALLEL_SLOPE, RESUME
 from ..learning.mlp import MLP
 from ..observation.codes3d import code_observations, compiled_codes, n_codes
 from ..observation.observe3d import ACTION_CODES, intruder_in_view
+from ..observation.proximity import WAY_BLOCKED_SLOPE_CLEAR
 
 WHEN_CLEAR = ("return", "hold", "network")
 """What a learned 3D pilot does with no intruder in view (:func:`clear_sky_actions`)."""
@@ -37,14 +38,14 @@ def clear_sky_actions(
     obs: np.ndarray, when_clear: str, blocked: np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
     """(mask, actions) of the observations (n, 11) that ``when_clear`` decides instead of the
-    network; actions are meaningful where mask is True. ``blocked`` (n,) bool: the way back
-    is not clear yet (:func:`hasim.observation.proximity.resume_conflicts`; None: clear for
-    everyone).
+    network; actions are meaningful where mask is True. ``blocked`` (n,): the way back is not
+    clear yet where nonzero (bool, or the statuses of
+    :func:`hasim.observation.proximity.resume_conflicts`; None: clear for everyone).
 
     ``"network"``: none. ``"hold"``: no intruder, on the ideal trajectory (both beta signs 0)
     and not blocked -> HOLD. ``"return"``: no intruder -> the flight-plan guidance
-    (:mod:`hasim.actions`): ``RESUME`` back to the ideal trajectory, or ``PARALLEL`` to it
-    while blocked.
+    (:mod:`hasim.actions`): ``RESUME`` back to the ideal trajectory, or, while blocked,
+    ``PARALLEL`` to it (``PARALLEL_SLOPE`` where the status says that course is clear).
     """
     obs = np.asarray(obs, dtype=float)
     n = obs.shape[0]
@@ -55,7 +56,16 @@ def clear_sky_actions(
     if when_clear == "hold":
         on_track = (obs[:, 0] == 0) & (obs[:, 1] == 0)
         return no_intruder & on_track & ~wait, np.full(n, HOLD, dtype=np.int8)
-    return no_intruder, np.where(wait, PARALLEL, RESUME).astype(np.int8)
+    return no_intruder, np.where(wait, parallel_actions(blocked), RESUME).astype(np.int8)
+
+
+def parallel_actions(blocked: np.ndarray | None) -> np.ndarray | int:
+    """What a blocked ``"return"`` pilot flies, per way-back status (``blocked``):
+    ``PARALLEL_SLOPE`` where the parallel slope course is clear, else ``PARALLEL``."""
+    if blocked is None:
+        return PARALLEL
+    slope = np.asarray(blocked) == WAY_BLOCKED_SLOPE_CLEAR
+    return np.where(slope, PARALLEL_SLOPE, PARALLEL).astype(np.int8)
 
 
 class NFQTable:
@@ -105,5 +115,5 @@ class NFQTable:
             a[ruled] = self.rule[codes][ruled]
             a[np.isnan(cdf[:, -1])] = -1  # a code the kernel never produces
         if self.when_clear == "return":
-            a[wait] = PARALLEL
+            a[wait] = np.broadcast_to(parallel_actions(blocked), a.shape)[wait]
         return a

@@ -30,7 +30,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..actions import HOLD, PARALLEL, PITCH_DOWN, PITCH_EPS, PITCH_UP, RESUME
+from ..actions import GUIDANCE, HOLD, PITCH_DOWN, PITCH_EPS, PITCH_UP, RESUME
 from ..traffic import Traffic
 
 TOWARD_TRAFFIC = ("level_off", "network")
@@ -71,7 +71,8 @@ def level_off_toward_traffic(
     their present vertical command (:func:`vertical_sense`); ``avoid`` (n,) the sense each must
     not take (:func:`avoided_sense`). A decision whose resulting vertical command has the
     avoided sense becomes the level-off (or, from level flight, ``HOLD``); ``overridden`` (n,)
-    bool marks them. The flight-plan guidance (``RESUME``, ``PARALLEL``) is never changed."""
+    bool marks them. The flight-plan guidance (``RESUME``, ``PARALLEL``, ``PARALLEL_SLOPE``) is
+    never changed."""
     a = np.asarray(actions)
     sense = np.asarray(sense)
     avoid = np.asarray(avoid)
@@ -80,7 +81,7 @@ def level_off_toward_traffic(
         np.where(sense < 0, 0, 1),
         np.where(a == PITCH_DOWN, np.where(sense > 0, 0, -1), sense),
     )
-    guidance = (a == RESUME) | (a == PARALLEL)  # flown only with no intruder in view
+    guidance = np.isin(a, GUIDANCE)  # flown only with no intruder in view
     toward = (avoid != 0) & (after == avoid) & ~guidance
     level_off = np.where(sense > 0, PITCH_DOWN, np.where(sense < 0, PITCH_UP, HOLD))
     return np.where(toward, level_off, a).astype(a.dtype), toward
@@ -96,7 +97,7 @@ def level_off_action(a, j, b, i, pos, theta_cmd, level_band):
     """The action aircraft i of episode b flies instead of ``a`` under
     :func:`level_off_toward_traffic` with :func:`avoided_sense` (``j``: the intruder in view,
     -1: none): one row of :func:`level_off_rows`."""
-    if j < 0 or a == RESUME or a == PARALLEL:
+    if j < 0 or a >= RESUME:  # (the guidance codes are the last: hasim.actions)
         return a
     dz = pos[b, j, 2] - pos[b, i, 2]
     side = 0

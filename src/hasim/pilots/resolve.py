@@ -179,6 +179,7 @@ class PilotResolution:
     files: dict[int, str] = field(default_factory=dict)  # level -> policy file stem flown
     clear_of_conflict: str | None = None  # the 3D detection mode flown (None: the networks')
     toward_traffic: str | None = None  # the 3D pilots' procedure flown (None: the default)
+    parallel: str | None = None  # the 3D pilots' PARALLEL_GUIDANCE flown (None: the default)
 
     @property
     def note(self) -> str:
@@ -190,6 +191,8 @@ class PilotResolution:
             parts.append(f"clear of conflict: {self.clear_of_conflict}")
         if self.toward_traffic is not None:
             parts.append(f"toward traffic: {self.toward_traffic}")
+        if self.parallel is not None:
+            parts.append(f"parallel: {self.parallel}")
         return "; ".join(parts) or "level-0 only"
 
     def hooks(self, dynamic: np.ndarray | None = None) -> tuple:
@@ -218,12 +221,14 @@ def with_3d_settings(
     *,
     clear_of_conflict: str | None = None,
     toward_traffic: str | None = None,
+    parallel: str | None = None,
 ) -> dict[int, Pilot]:
     """``pilots`` (level -> pilot) with every learned 3D pilot detecting under the
-    :data:`~hasim.observation.config3d.CLEAR_OF_CONFLICT` mode ``clear_of_conflict`` and
+    :data:`~hasim.observation.config3d.CLEAR_OF_CONFLICT` mode ``clear_of_conflict``,
     following the :data:`~hasim.pilots.procedures.TOWARD_TRAFFIC` procedure ``toward_traffic``
-    (None: unchanged); the others (level-0, 2D pilots) are kept."""
-    from ..observation.config3d import CLEAR_OF_CONFLICT
+    and flying the :data:`~hasim.observation.config3d.PARALLEL_GUIDANCE` ``parallel`` while its
+    way back is blocked (None: unchanged); the others (level-0, 2D pilots) are kept."""
+    from ..observation.config3d import CLEAR_OF_CONFLICT, PARALLEL_GUIDANCE
     from .nfq import NFQPilot
 
     def adapt(p: Pilot) -> Pilot:
@@ -231,6 +236,8 @@ def with_3d_settings(
             return p
         if clear_of_conflict is not None:
             p = p.with_observation(**CLEAR_OF_CONFLICT[clear_of_conflict])
+        if parallel is not None:
+            p = p.with_observation(**PARALLEL_GUIDANCE[parallel])
         return p if toward_traffic is None else p.with_toward_traffic(toward_traffic)
 
     return {k: adapt(p) for k, p in pilots.items()}
@@ -248,6 +255,7 @@ def resolve_pilots(
     dynamic_level_k: bool = False,
     clear_of_conflict: str | None = None,
     toward_traffic: str | None = None,
+    parallel: str | None = None,
     lookup: Lookup = find_policy,
 ) -> PilotResolution:
     """The pilots of ``levels`` (ints or ``"level0"``..``"level2"``) for ``framework``.
@@ -263,6 +271,9 @@ def resolve_pilots(
     mode every learned pilot detects with (None: as each network was trained).
     ``toward_traffic`` (3D only): a :data:`~hasim.pilots.procedures.TOWARD_TRAFFIC` procedure
     every learned pilot follows (None: the default, ``"level_off"``).
+    ``parallel`` (3D only): a :data:`~hasim.observation.config3d.PARALLEL_GUIDANCE` every learned
+    pilot flies while its way back is blocked (None: as each network was trained, the shipped
+    ones ``"slope"``).
     ``lookup`` replaces :func:`find_policy` (e.g. a cached version).
     """
     if framework not in ("2d", "3d"):
@@ -270,12 +281,13 @@ def resolve_pilots(
     for name, v in (("missing", missing), ("corrupt", corrupt)):
         if v not in ("error", "level0"):
             raise ValueError(f"{name} must be 'error' or 'level0'; got {v!r}")
-    from ..observation.config3d import CLEAR_OF_CONFLICT
+    from ..observation.config3d import CLEAR_OF_CONFLICT, PARALLEL_GUIDANCE
     from .procedures import TOWARD_TRAFFIC
 
     for name, value, choices, what in (
         ("clear_of_conflict", clear_of_conflict, CLEAR_OF_CONFLICT, "a 3D detection setting"),
         ("toward_traffic", toward_traffic, TOWARD_TRAFFIC, "a 3D pilot procedure"),
+        ("parallel", parallel, PARALLEL_GUIDANCE, "a 3D pilot guidance"),
     ):
         if value is None:
             continue
@@ -341,7 +353,7 @@ def resolve_pilots(
         None if reward_ratio is None else (bool(applied_all) and all(applied_all) and not fallback)
     )
     pilots = with_3d_settings(pilots, clear_of_conflict=clear_of_conflict,
-                              toward_traffic=toward_traffic)  # fmt: skip
+                              toward_traffic=toward_traffic, parallel=parallel)  # fmt: skip
     return PilotResolution(
         framework=framework,
         pilots=pilots,
@@ -354,4 +366,5 @@ def resolve_pilots(
         files=files,
         clear_of_conflict=clear_of_conflict,
         toward_traffic=toward_traffic,
+        parallel=parallel,
     )

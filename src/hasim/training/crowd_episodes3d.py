@@ -69,7 +69,7 @@ def run_crowd_episode(
     def observe(mask):
         f = features_3d_compiled(tr, params, mask, obs)
         blocked = resume_conflicts(tr, mask, params, obs.horizon, obs.vertical_band,
-                                   obs.resume_lookahead)  # fmt: skip
+                                   obs.resume_lookahead, slope=obs.parallel_slope)  # fmt: skip
         return f, encode_3d(f, obs), blocked
 
     after = None  # (mask, f, s, blocked) at the end of the last step

@@ -270,7 +270,7 @@ def run_episodes(
         m0, f = trainee_features(rows)
         s = encode_3d(f, obs)
         blocked = resume_conflicts(tr, m0, params, horizon[rows], obs.vertical_band,
-                                   obs.resume_lookahead)  # fmt: skip
+                                   obs.resume_lookahead, slope=obs.parallel_slope)  # fmt: skip
         a, flown = trainee_actions(config, q, s, blocked, epsilon, rng)
         commands = [(m0, flown)]
         if opponent is not None:  # the level-(k-1) intruder (level-0 simply holds)
@@ -283,7 +283,7 @@ def run_episodes(
         _, f2 = trainee_features(rows)
         s2 = encode_3d(f2, obs)
         blocked2 = resume_conflicts(tr, m0, params, horizon[rows], obs.vertical_band,
-                                    obs.resume_lookahead)  # fmt: skip
+                                    obs.resume_lookahead, slope=obs.parallel_slope)  # fmt: skip
         r = reward_3d(ms.near_col[rows, 0], ms.near_sep[rows, 0], f, f2, rew)
         collided = ms.near_col[rows, 0] > 0
         lost[rows] |= ms.near_sep[rows, 0] > 0

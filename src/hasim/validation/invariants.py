@@ -279,9 +279,10 @@ def track_company(traffic0, res, decisions, dt: float = 1.0, far_km: float = 20.
     """Why the far horizontal strays of episode 0 strayed: of the manned aircraft more than
     ``far_km`` from their ideal trajectory at some time, how many, in most of their turns with
     an intruder in view before their largest offset, turned the same way as that intruder at
-    the same tick (turning with it), and how many flew ``PARALLEL`` (their way back blocked)
-    in most of their decisions before it. ``decisions``: the run's decision table."""
-    from ..actions import LEFT, PARALLEL, RIGHT
+    the same tick (turning with it), and how many flew ``PARALLEL`` or ``PARALLEL_SLOPE``
+    (their way back blocked) in most of their decisions before it. ``decisions``: the run's
+    decision table."""
+    from ..actions import LEFT, PARALLEL, PARALLEL_SLOPE, RIGHT
     from ..observation.observe3d import track_offsets
 
     d = res.recorder.data[:, 0]
@@ -300,7 +301,7 @@ def track_company(traffic0, res, decisions, dt: float = 1.0, far_km: float = 20.
         far += 1
         t_max = float(np.argmax(h)) * res.recorder.every * dt
         mine = dec[(dec.aircraft == i) & (dec.t <= t_max)]
-        parallel += bool(len(mine)) and (mine.action == PARALLEL).mean() > 0.5
+        parallel += bool(len(mine)) and mine.action.isin([PARALLEL, PARALLEL_SLOPE]).mean() > 0.5
         turns = mine[mine.intruder.notna() & mine.action.isin([LEFT, RIGHT])]
         same = [action_at.get((int(j), t)) == a
                 for j, t, a in zip(turns.intruder, turns.t, turns.action, strict=True)]  # fmt: skip
