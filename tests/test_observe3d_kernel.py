@@ -15,6 +15,7 @@ import pytest
 from states3d import random_states
 
 from hasim.observation import codes3d as c3
+from hasim.observation import kernel_config3d as kc
 from hasim.observation import observe3d_compiled as o3
 from hasim.observation import observe3d_kernel as k3
 from hasim.observation.observe3d import (
@@ -81,8 +82,8 @@ def assert_same_features(got, ref):
 def test_every_config_field_is_handled():
     # a new observation option must be taught to the kernel (or it would silently differ)
     fields = {f.name for f in dataclasses.fields(Observation3DConfig)}
-    assert fields == k3._FIELDS_HANDLED | k3.FIELDS_NOT_OBSERVED
-    assert not k3._FIELDS_HANDLED & k3.FIELDS_NOT_OBSERVED
+    assert fields == kc.FIELDS_HANDLED | kc.FIELDS_NOT_OBSERVED
+    assert not kc.FIELDS_HANDLED & kc.FIELDS_NOT_OBSERVED
 
 
 @pytest.mark.parametrize("name", sorted(CONFIGS))
@@ -105,7 +106,7 @@ def test_features_identical_on_random_degenerate_states(name):
             h = np.empty(0)
             _, _, flags = k3.observe_kernel(
                 mask, tr.pos, tr.vel, tr.psi, tr.theta, tr.active, tr.origin, tr.dest,
-                tr.prev_action, h, k3.kernel_config_3d(cfg), True,
+                tr.prev_action, h, kc.kernel_config_3d(cfg), True,
             )  # fmt: skip
             suspects += int(flags[:, 1:].any(axis=1).sum())
     assert seen > 50  # the states are crowded: many observers have an intruder
@@ -124,7 +125,7 @@ def test_an_altitude_offset_on_its_threshold_goes_to_the_reference():
     mask = np.ones(tr.shape, dtype=bool)
     _, _, flags = k3.observe_kernel(
         mask, tr.pos, tr.vel, tr.psi, tr.theta, tr.active, tr.origin, tr.dest, tr.prev_action,
-        np.empty(0), k3.kernel_config_3d(cfg), True,
+        np.empty(0), kc.kernel_config_3d(cfg), True,
     )  # fmt: skip
     assert flags[:2, 2].all()  # (1 mm beyond it is no longer a close call)
     ref = observe_3d(tr, P, mask, cfg)
@@ -186,7 +187,7 @@ def test_unknown_encounter_scheme_uses_the_reference(monkeypatch):
 
     monkeypatch.setitem(reference.ENCOUNTER_TYPE_SCHEMES, "mirrored", mirrored)
     cfg = BASE.replace(encounter_type_scheme="mirrored")
-    assert k3.kernel_config_3d(cfg) is None
+    assert kc.kernel_config_3d(cfg) is None
     tr = states(3, cfg)
     mask = np.ones(tr.shape, dtype=bool)
     assert_same_features(o3.features_3d_compiled(tr, P, mask, cfg), features_3d(tr, P, mask, cfg))

@@ -25,13 +25,9 @@ from ..grid import GRID_FROM, grid_arrays, max_speed
 from ..params import EngineParams
 from ..traffic import Traffic
 from .codes3d import observation_code
+from .kernel_config3d import kernel_config_3d
 from .observe3d import Observation3DConfig, encode_3d, features_3d, intruder_in_view
-from .observe3d_kernel import (
-    kernel_config_3d,
-    observation_grid_radius,
-    observation_outputs,
-    observe_rows,
-)
+from .observe3d_kernel import observation_grid_radius, observation_outputs, observe_rows
 from .proximity import ResumeTest, resume_conflicts, resume_rows, resume_test
 
 

@@ -13,6 +13,7 @@ import numpy as np
 from ..params import EngineParams
 from ..traffic import Traffic
 from .codes3d import observation_code
+from .kernel_config3d import KernelObs3D, kernel_config_3d
 from .observe3d import (
     Features3D,
     Observation3DConfig,
@@ -21,7 +22,7 @@ from .observe3d import (
     track_offsets,
     wrap_angle,
 )
-from .observe3d_kernel import KernelObs3D, kernel_config_3d, observe_kernel
+from .observe3d_kernel import observe_kernel
 
 
 def _run(traffic: Traffic, mask: np.ndarray, cfg: KernelObs3D, horizon, angles: bool = True):
