@@ -307,36 +307,41 @@ def test_clear_of_conflict_axis_reaches_the_3d_pilots_and_dynamic_level_k(tmp_pa
                                "sometimes")  # fmt: skip
 
 
-def test_toward_traffic_axis_reaches_the_3d_pilots(tmp_path):
-    from hasim.experiments.cell_params import TowardTraffic
+def _pilot_axis_cells(tmp_path, axis, literal, choices, values, unknown):
+    """The cells of a two-value 3D pilot axis (``values``) and their pilot sets, after checking
+    that the files offer every choice (``literal`` against ``choices``), that the values become
+    result columns and pilot notes, and that 2D bases and unknown values are refused."""
     from hasim.experiments.pilot_sets import pilots_for
-    from hasim.pilots.procedures import TOWARD_TRAFFIC
 
-    assert TowardTraffic.__args__ == tuple(TOWARD_TRAFFIC)  # the files offer every rule
-    text = _axis_3d("toward_traffic", "[network, level_off]", "[0.0, 0.5, 0.5]")
+    assert literal.__args__ == tuple(choices)  # the files offer every one
+    listed = f"[{', '.join(values)}]"
+    text = _axis_3d(axis, listed, "[0.0, 0.5, 0.5]")
     spec = load_experiment(write(tmp_path, text)).spec
     cells = spec.cells()
-    assert [c.params.columns_si()["toward_traffic"] for c in cells] == ["network", "level_off"]
-    for cell in cells:
-        ps = pilots_for("3d", cell.params, spec.pilots)
-        assert {ps.pilots[k].toward_traffic for k in (1, 2)} == {cell.params.toward_traffic}
-        assert f"toward traffic: {cell.params.toward_traffic}" in ps.note
-    _refused_on_2d_and_unknown(tmp_path, "toward_traffic", text, "[network, level_off]",
-                               "climb")  # fmt: skip
+    assert [c.params.columns_si()[axis] for c in cells] == list(values)
+    sets = [pilots_for("3d", c.params, spec.pilots) for c in cells]
+    for ps, v in zip(sets, values, strict=True):
+        assert f"{axis.replace('_', ' ')}: {v}" in ps.note
+    _refused_on_2d_and_unknown(tmp_path, axis, text, listed, unknown)
+    return sets
+
+
+def test_toward_traffic_axis_reaches_the_3d_pilots(tmp_path):
+    from hasim.experiments.cell_params import TowardTraffic
+    from hasim.pilots.procedures import TOWARD_TRAFFIC
+
+    values = ("network", "level_off")
+    sets = _pilot_axis_cells(tmp_path, "toward_traffic", TowardTraffic, TOWARD_TRAFFIC, values,
+                             "climb")  # fmt: skip
+    for ps, v in zip(sets, values, strict=True):
+        assert {ps.pilots[k].toward_traffic for k in (1, 2)} == {v}
 
 
 def test_parallel_axis_reaches_the_3d_pilots(tmp_path):
     from hasim.experiments.cell_params import ParallelGuidance
-    from hasim.experiments.pilot_sets import pilots_for
     from hasim.observation.config3d import PARALLEL_GUIDANCE
 
-    assert ParallelGuidance.__args__ == tuple(PARALLEL_GUIDANCE)  # the files offer every one
-    text = _axis_3d("parallel", "[level, slope]", "[0.0, 0.5, 0.5]")
-    spec = load_experiment(write(tmp_path, text)).spec
-    cells = spec.cells()
-    assert [c.params.columns_si()["parallel"] for c in cells] == ["level", "slope"]
-    for cell, slope in zip(cells, (False, True), strict=True):
-        ps = pilots_for("3d", cell.params, spec.pilots)
+    sets = _pilot_axis_cells(tmp_path, "parallel", ParallelGuidance, PARALLEL_GUIDANCE,
+                             ("level", "slope"), "spiral")  # fmt: skip
+    for ps, slope in zip(sets, (False, True), strict=True):
         assert {ps.pilots[k].obs_config.parallel_slope for k in (1, 2)} == {slope}
-        assert f"parallel: {cell.params.parallel}" in ps.note
-    _refused_on_2d_and_unknown(tmp_path, "parallel", text, "[level, slope]", "spiral")
