@@ -29,7 +29,9 @@ just before their exit have room to show their return.
   toward it, hold, turn); and of the aircraft beyond 5,000 ft, how many strayed with their
   intruder climbing or descending the same way (:func:`~hasim.validation.invariants.stray_company`);
   and of those beyond 20 km, how many turned with their intruder or flew ``PARALLEL`` most of
-  the time (:func:`~hasim.validation.invariants.track_company`).
+  the time, their turns with traffic in view away from and toward their track, and how many
+  were back within 2 km of it at their last sample
+  (:func:`~hasim.validation.invariants.track_company`).
 
 ``--reproject`` runs dynamic level-k with ``DynamicLevelKConfig(reproject=True)``.
 ``--toward-traffic RULE``: the learned pilots' procedure when a decision would climb or descend
@@ -188,7 +190,8 @@ def main(argv=None) -> int:
 SUMMARY = ("back_share", "violations_total", "collisions_total", "vertical_offset_above_5000ft",
            "offset_above_20km", "chases_2min", "network_streaks_over_120s",
            "strays_keeping_company", "strays_co_altitude", "far_turning_with_intruder",
-           "far_mostly_parallel", "longest_chase_s")  # fmt: skip
+           "far_mostly_parallel", "far_turns_away", "far_turns_toward", "far_back_at_end",
+           "longest_chase_s")  # fmt: skip
 
 
 def report(sc, res) -> dict:

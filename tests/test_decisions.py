@@ -210,9 +210,9 @@ def test_stray_company_known_answer():
 
 
 def test_track_company_known_answer():
-    """0 and 1 drift 30 km off track turning left at the same ticks, each with the other in
-    view (turning with it); 2 drifts as far flying PARALLEL (its way back blocked); 3 stays on
-    its track."""
+    """0 and 1 drift 30 km off track (to its left) turning left at the same ticks, each with the
+    other in view (turning with it, away from the track); 2 drifts as far flying PARALLEL (its
+    way back blocked) and is back on its track at its last sample; 3 stays on its track."""
     from types import SimpleNamespace
 
     import pandas as pd
@@ -232,6 +232,7 @@ def test_track_company_known_answer():
     data[:, 0, :, 6] = 1.0
     for i in (0, 1, 2):
         data[:, 0, i, 1] += 100.0 * t  # 30 km off at the end
+    data[-1, 0, 2, 1] = origin[0, 2, 1]  # 2 back on its track at the end
     ticks = range(0, 300, 5)
     rows = [(k, 0, LEFT, 1) for k in ticks] + [(k, 1, LEFT, 0) for k in ticks]
     rows += [(k, 2, PARALLEL, -1) for k in ticks] + [(k, 3, RIGHT, 2) for k in ticks]
@@ -241,7 +242,16 @@ def test_track_company_known_answer():
     res = SimpleNamespace(recorder=SimpleNamespace(data=data, every=1))
     traffic0 = SimpleNamespace(origin=origin, dest=dest, is_uas=np.zeros((1, N), bool))
     out = track_company(traffic0, res, d)
-    assert out == {"far_off_track": 3, "far_turning_with_intruder": 2, "far_mostly_parallel": 1}
+    assert out == {
+        "far_off_track": 3,
+        "far_turning_with_intruder": 2,
+        "far_mostly_parallel": 1,
+        "far_turns_away": 120,
+        "far_turns_toward": 0,
+        "far_back_at_end": 1,
+    }
     d.loc[d.aircraft == 1, "action"] = RIGHT  # 1 now turns the other way: nobody turns with it
     out = track_company(traffic0, res, d)
     assert out["far_turning_with_intruder"] == 0
+    # 1's right turns, left of its track, are toward it, but for the first: on the track
+    assert (out["far_turns_away"], out["far_turns_toward"]) == (61, 59)

@@ -275,13 +275,16 @@ def stray_company(traffic0, res, decisions, dt: float = 1.0, stray_ft: float = 5
             "company_levels": levels}  # fmt: skip
 
 
-def track_company(traffic0, res, decisions, dt: float = 1.0, far_km: float = 20.0) -> dict:
+def track_company(traffic0, res, decisions, dt: float = 1.0, far_km: float = 20.0,
+                  back_km: float = 2.0) -> dict:  # fmt: skip
     """Why the far horizontal strays of episode 0 strayed: of the manned aircraft more than
     ``far_km`` from their ideal trajectory at some time, how many, in most of their turns with
     an intruder in view before their largest offset, turned the same way as that intruder at
     the same tick (turning with it), and how many flew ``PARALLEL`` or ``PARALLEL_SLOPE``
-    (their way back blocked) in most of their decisions before it. ``decisions``: the run's
-    decision table."""
+    (their way back blocked) in most of their decisions before it; their turns with an
+    intruder in view before it, away from their track (on the track: either way) and back
+    toward it; and how many were back within ``back_km`` of it at their last sample.
+    ``decisions``: the run's decision table."""
     from ..actions import LEFT, PARALLEL, PARALLEL_SLOPE, RIGHT
     from ..observation.observe3d import track_offsets
 
@@ -290,7 +293,7 @@ def track_company(traffic0, res, decisions, dt: float = 1.0, far_km: float = 20.
     dec = decisions.to_pandas() if hasattr(decisions, "to_pandas") else decisions
     dec = dec[dec.episode == 0]
     action_at = dict(zip(zip(dec.aircraft, dec.t, strict=True), dec.action, strict=True))
-    far = turning = parallel = 0
+    far = turning = parallel = away = toward = back = 0
     for i in np.flatnonzero(~traffic0.is_uas[0]):
         on = d[:, i, 6] > 0
         h, _ = track_offsets(np.broadcast_to(traffic0.origin[0, i], (T, 3)),
@@ -299,12 +302,21 @@ def track_company(traffic0, res, decisions, dt: float = 1.0, far_km: float = 20.
         if not h.max() > far_km * 1e3:
             continue
         far += 1
+        back += bool(h[np.flatnonzero(on)[-1]] <= back_km * 1e3)
         t_max = float(np.argmax(h)) * res.recorder.every * dt
         mine = dec[(dec.aircraft == i) & (dec.t <= t_max)]
         parallel += bool(len(mine)) and mine.action.isin([PARALLEL, PARALLEL_SLOPE]).mean() > 0.5
         turns = mine[mine.intruder.notna() & mine.action.isin([LEFT, RIGHT])]
+        u = traffic0.dest[0, i, :2] - traffic0.origin[0, i, :2]
+        k = np.rint(turns.t.to_numpy() / (res.recorder.every * dt)).astype(int)
+        rel = d[np.minimum(k, T - 1), i, :2] - traffic0.origin[0, i, :2]
+        right = rel[:, 0] * u[1] - rel[:, 1] * u[0]  # > 0: right of the track
+        back_turn = np.where(turns.action.to_numpy() == RIGHT, right < 0, right > 0)
+        toward += int(back_turn.sum())
+        away += int((~back_turn).sum())
         same = [action_at.get((int(j), t)) == a
                 for j, t, a in zip(turns.intruder, turns.t, turns.action, strict=True)]  # fmt: skip
         turning += bool(same) and np.mean(same) > 0.5
     return {"far_off_track": far, "far_turning_with_intruder": int(turning),
-            "far_mostly_parallel": int(parallel)}  # fmt: skip
+            "far_mostly_parallel": int(parallel), "far_turns_away": away,
+            "far_turns_toward": toward, "far_back_at_end": back}  # fmt: skip
