@@ -92,6 +92,17 @@ def test_traffic_on_the_way_back_blocks_it_and_traffic_elsewhere_does_not():
     assert blocked(pair((25_000.0, 0.0, ALT), -np.pi / 2), lookahead=9.6)
 
 
+@pytest.mark.parametrize("apply", [apply_actions, apply_actions_reference])
+def test_resume_points_at_an_aim_point_less_than_a_metre_away(apply):
+    # at the end of its trajectory the aim point is the destination itself: 0.5 m east of us,
+    # so RESUME heads east (however close it is), where the present command points north
+    tr = pair((50_000.0, 50_000.0, ALT), 0.0, a_pos=(0.0, 0.0, ALT))
+    tr.origin[0, 0] = (-100_000.0, 0.0, ALT)
+    tr.dest[0, 0] = (0.5, 0.0, ALT)
+    apply(tr, np.array([[True, False]]), np.array([RESUME]), P)
+    assert tr.psi_cmd[0, 0] == pytest.approx(np.pi / 2, abs=1e-12)
+
+
 def test_the_lookahead_bounds_the_test():
     # head-on on the way back, 60 km apart: the horizon (18.52 km) is reached after
     # (60 - 18.52) km / (2 V) = 89.6 s

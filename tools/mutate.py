@@ -65,6 +65,15 @@ MODULES: dict[str, tuple[str, list[str]]] = {
             "tests/test_engine.py",
         ],
     ),
+    "actions": (
+        "src/hasim/actions.py",
+        [
+            "tests/test_fused_decisions.py",
+            "tests/test_resume_guidance.py",
+            "tests/test_procedures.py",
+            "tests/test_nfq_group.py",
+        ],
+    ),
     "engine": (
         "src/hasim/engine",
         ["tests/test_engine.py", "tests/test_engine_reference.py", "src/hasim/simulation.py"],
