@@ -15,8 +15,10 @@ The floor is a bare numba loop doing only the kinematics (exact heading lag
 for manned, velocity lag for UAS) and an all-pairs distance/LoS test, with
 no SAA, no metrics bookkeeping and no pilots. Ratio = full time / floor time. Times are CPU
 time of this process (a shared machine's other load is not counted), full and floor runs
-interleaved, medians of ``--repeats``; "ratio min" is the ratio of the fastest runs of each
-(the least disturbed: on a shared VM the two medians can drift apart by 10-20 %).
+interleaved, medians of ``--repeats``; "paired" is the median of the ratios of each full run
+to the floor run that followed it (a drift of the machine's speed cancels within a pair), and
+"min" the ratio of the fastest runs of each (the least disturbed: on a shared VM the two
+medians can drift apart by 10-20 %).
 
 Side by side with BlueSky on the same traffic: ``benchmarks/vs_bluesky.py``.
 Run: ``python benchmarks/engine.py [--repeats 3] [--hours 1]``.
@@ -161,7 +163,7 @@ def main():
         run_episode(tr.select(slice(0, 1)), p, t_max=30.0, pilots=pilots, hooks=hooks())
         time_floor(tr.select(slice(0, 1)), 2)
     print(
-        f"{'case':12s} {'full [s]':>9s} {'floor [s]':>9s} {'ratio':>6s} {'ratio min':>9s} "
+        f"{'case':12s} {'full [s]':>9s} {'floor [s]':>9s} {'ratio':>6s} {'paired':>6s} {'min':>5s} "
         f"{'ac-steps/s':>11s} {'ms/step':>8s} {'x real time':>11s}"
     )
     for name, (tr, p, pilots, hooks) in cases.items():
@@ -174,7 +176,9 @@ def main():
         ac_steps = B * N * n_steps / f
         ms_step = f / n_steps * 1e3
         print(
-            f"{name:12s} {f:9.3f} {fl:9.3f} {f / fl:6.2f} {min(full) / min(floor):9.2f} "
+            f"{name:12s} {f:9.3f} {fl:9.3f} {f / fl:6.2f} "
+            f"{statistics.median(a / b for a, b in zip(full, floor, strict=True)):6.2f} "
+            f"{min(full) / min(floor):5.2f} "
             f"{ac_steps:11.3e} {ms_step:8.4f} {1e3 / ms_step:10.0f}x"
         )
     print(f"medians of {a.repeats} runs; {a.hours:g} h simulated at dt = 1 s")
