@@ -7,8 +7,7 @@ each member's table action and clear-sky rule, and the level-off procedure
 (:func:`~hasim.pilots.procedures.level_off_action`) of the members that follow it, in one
 pass. Under the ``"return"`` rule an aircraft with no intruder in view flies ``RESUME``, or
 ``PARALLEL`` (``PARALLEL_SLOPE``) while its way back is blocked, whatever else its code says,
-so the kernel does
-not work its code out. Rows too close to a threshold to call are redone as in
+so the kernel does not work its code out. Rows too close to a threshold to call are redone as in
 :meth:`~hasim.observation.fused3d.CompiledObservation3D.codes_and_blocked`; the decisions
 equal those of the un-grouped pass bit for bit (tests/test_fused3d.py).
 """
