@@ -82,21 +82,11 @@ def pilots_for(
             f"a pilot's policy does not load: {e}; regenerate or restore it, or set "
             f"pilots.corrupt_policy: level0 to fly level-0 in its place"
         ) from None
-    notes = [f"L{k}: {d}" for k, d in sorted(res.descriptions.items()) if k > 0]
-    if cell.responsibility == "uas":
-        notes.append("pilots hold course (UAS responsible)")
-    hooks = res.hooks()
-    if hooks:
-        notes.append("dynamic level-k")
-    if res.clear_of_conflict is not None:
-        notes.append(f"clear of conflict: {res.clear_of_conflict}")
-    if res.toward_traffic is not None:
-        notes.append(f"toward traffic: {res.toward_traffic}")
-    if res.parallel is not None:
-        notes.append(f"parallel: {res.parallel}")
+    uas = ("pilots hold course (UAS responsible)",) if cell.responsibility == "uas" else ()
+    hooks = res.hooks()  # (one exactly when res.dynamic_level_k, as the note says)
     return PilotSet(
         res.pilots,
-        "; ".join(notes) or "level-0 only",
+        res.describe(*uas),
         res.fallback_levels,
         res.ratio_applied,
         hooks,

@@ -184,7 +184,12 @@ class PilotResolution:
     @property
     def note(self) -> str:
         """One line: ``"L1: shipped 2d_level1 (r=31); L2: level-0 fallback (...)"``."""
+        return self.describe()
+
+    def describe(self, *extra: str) -> str:
+        """:attr:`note` with ``extra`` parts after the levels' descriptions."""
         parts = [f"L{k}: {d}" for k, d in sorted(self.descriptions.items()) if k > 0]
+        parts += extra
         if self.dynamic_level_k:
             parts.append("dynamic level-k")
         if self.clear_of_conflict is not None:
@@ -234,10 +239,10 @@ def with_3d_settings(
     def adapt(p: Pilot) -> Pilot:
         if not isinstance(p, NFQPilot):
             return p
-        if clear_of_conflict is not None:
-            p = p.with_observation(**CLEAR_OF_CONFLICT[clear_of_conflict])
-        if parallel is not None:
-            p = p.with_observation(**PARALLEL_GUIDANCE[parallel])
+        changes = {**CLEAR_OF_CONFLICT.get(clear_of_conflict, {}),
+                   **PARALLEL_GUIDANCE.get(parallel, {})}  # fmt: skip
+        if changes:
+            p = p.with_observation(**changes)
         return p if toward_traffic is None else p.with_toward_traffic(toward_traffic)
 
     return {k: adapt(p) for k, p in pilots.items()}
