@@ -135,6 +135,14 @@ def register(sub) -> None:
     )
     add_clear_of_conflict(p, "3D: ")
     p.add_argument(
+        "--toward-traffic",
+        choices=["level_off", "network"],  # hasim.pilots.procedures.TOWARD_TRAFFIC
+        default=None,
+        help="3D: whether the trainee follows the pilots' 'level off toward traffic' procedure "
+        "in training (level_off), as the pilots fly it, or its network's choice stands "
+        "(network, the default: every network trained before; see docs/training-3d.md)",
+    )
+    p.add_argument(
         "--altitude-offset-class",
         type=positive_float,
         default=None,
@@ -271,7 +279,7 @@ def _run_2d(args) -> int:
     if getattr(args, "follow_on", None) is not None:
         raise UsageError("--follow-on is 3D only")
     for name in ("phi_v_reference", "altitude_offset_class", "path_growth", "crowd_airspaces",
-                 "clear_of_conflict"):  # fmt: skip
+                 "clear_of_conflict", "toward_traffic"):  # fmt: skip
         if getattr(args, name, None) is not None:
             raise UsageError(f"--{name.replace('_', '-')} is 3D only")
     if args.crowded_episodes is not None:

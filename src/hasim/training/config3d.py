@@ -10,6 +10,7 @@ from typing import Any
 
 from ..learning.nfq import NFQConfig
 from ..observation.observe3d import DISTANCE_HORIZONS_NM, Observation3DConfig
+from ..pilots.procedures import TOWARD_TRAFFIC
 from ..pilots.reward3d import Reward3DConfig
 from ..scenarios.random3d import Random3DConfig
 from ..units import FT, NM
@@ -79,6 +80,12 @@ class Train3DConfig:
     ideal trajectory -- its steps are stored and their targets bootstrap on the rule's action,
     not the max, so Q evaluates the pilot as flown -- or ``"network"`` (the network
     everywhere, epsilon-greedy, as before 2026-12-15)."""
+    toward_traffic: str = "network"
+    """The trainee's "level off toward traffic" procedure (:mod:`hasim.pilots.procedures`):
+    ``"network"`` the network's choice stands in training (the default: every network
+    trained so far); ``"level_off"`` the trainee follows the procedure as the pilots fly it
+    (:func:`hasim.training.episodes3d.trainee_procedures`). Either network is flown with the
+    procedure unless a study asks otherwise."""
     eval_every: int = 10
     """Iterations between greedy evaluations on the fixed validation set."""
     select_by: str = "validation_reward"
@@ -149,6 +156,7 @@ class Train3DConfig:
             "convergence_patience": self.convergence_patience >= 1,
             "checkpoint_every": self.checkpoint_every >= 1,
             "when_clear": self.when_clear in ("return", "network"),
+            "toward_traffic": self.toward_traffic in TOWARD_TRAFFIC,
         }
         if bad := [k for k, ok in checks.items() if not ok]:
             raise ValueError(
@@ -162,6 +170,7 @@ class Train3DConfig:
     def from_dict(cls, d: dict[str, Any]) -> Train3DConfig:
         d = dict(d)
         d.setdefault("select_by", "validation_reward")  # written before the crowd selection
+        d.setdefault("toward_traffic", "network")  # written before the trainee's procedure
         d["nfq"] = NFQConfig.from_dict(d["nfq"])
         d["observation"] = Observation3DConfig.from_dict(d["observation"])
         d["reward"] = Reward3DConfig.from_dict(d["reward"])

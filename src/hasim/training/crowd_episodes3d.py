@@ -30,7 +30,7 @@ from ..pilots.reward3d import reward_3d
 from ..scenarios.config import airspace_scenario
 from ..step import SimState, decision_step
 from ..traffic import UAS_LEVEL
-from .episodes3d import Batch, rule_next_action, trainee_actions
+from .episodes3d import Batch, rule_next_action, trainee_actions, trainee_procedures
 
 if TYPE_CHECKING:
     from .config3d import Train3DConfig
@@ -84,7 +84,7 @@ def run_crowd_episode(
             same = last is not None and np.array_equal(last[0], mask)
             f, s, blocked = last[1:] if same else observe(mask)
             a, flown = trainee_actions(config, q, s, blocked, epsilon, rng)
-            commands.append((mask, flown))
+            commands.append((mask, trainee_procedures(config, tr, mask, f, flown)))
         others = tr.active & (tr.level == k - 1) & ~trainee
         if opponent is not None and others.any():
             commands.append((others, opponent.decide(tr, params, others, rng)))

@@ -17,7 +17,10 @@ Two kinds of variation make the trainee see what it must learn beyond the confli
 
 With nothing in view the trainee is flown by the pilot's clear-sky rule
 (``Train3DConfig.when_clear``, as the shipped pilot), so the network learns the decisions with
-an intruder in view.
+an intruder in view. With ``Train3DConfig.toward_traffic = "level_off"`` the trainee also
+follows the pilots' "level off toward traffic" procedure (:mod:`hasim.pilots.procedures`) as
+it will be flown: the procedure is part of the environment, so the transition stores the
+network's choice and the state the procedure's action led to.
 
 The distance horizon of each episode is drawn from (5, 7.5, 10) nm, so one network serves all
 three (the observation does not contain the horizon). The trainee decides every 5 s. The
@@ -41,6 +44,7 @@ from ..observation.observe3d_compiled import features_3d_compiled
 from ..observation.proximity import resume_conflicts
 from ..pilots.nfq import NFQPilot
 from ..pilots.nfq_table import clear_sky_actions
+from ..pilots.procedures import level_off_rows
 from ..pilots.reward3d import reward_3d
 from ..scenarios.random3d import (
     EncounterGeometry3D,
@@ -218,6 +222,23 @@ def trainee_actions(
     return a, np.where(clear, rule, a).astype(np.int8)
 
 
+def trainee_procedures(
+    config: Train3DConfig, traffic: Traffic, mask: np.ndarray, f, flown: np.ndarray
+) -> np.ndarray:
+    """The trainees' flown actions (``mask`` (E, N), row-major; ``f`` their features) under the
+    pilots' procedures of ``config.toward_traffic``: ``"level_off"`` a decision that would
+    climb or descend toward the intruder in view levels off instead, as an
+    :class:`~hasim.pilots.nfq.NFQPilot` flies it; ``"network"`` unchanged."""
+    if config.toward_traffic != "level_off" or len(flown) == 0:
+        return flown
+    seen = np.full(mask.shape, -1, dtype=np.int64)
+    seen[mask] = np.where(f.status, f.intruder, -1)
+    out = np.array(flown, dtype=np.int8)
+    level_off_rows(mask, seen, traffic.pos, traffic.theta_cmd, out,
+                   float(config.observation.level_band))  # fmt: skip
+    return out
+
+
 def rule_next_action(config: Train3DConfig, s2: np.ndarray, blocked2: np.ndarray) -> np.ndarray:
     """The stored action in s' (NFQ's ``next_action``): where the rule will fly s', its target
     bootstraps on the rule's step (stored as HOLD); -1 where the network decides."""
@@ -272,7 +293,7 @@ def run_episodes(
         blocked = resume_conflicts(tr, m0, params, horizon[rows], obs.vertical_band,
                                    obs.resume_lookahead, slope=obs.parallel_slope)  # fmt: skip
         a, flown = trainee_actions(config, q, s, blocked, epsilon, rng)
-        commands = [(m0, flown)]
+        commands = [(m0, trainee_procedures(config, tr, m0, f, flown))]
         if opponent is not None:  # the level-(k-1) intruder (level-0 simply holds)
             m1 = np.zeros((E, N), dtype=bool)
             m1[rows, 1] = True

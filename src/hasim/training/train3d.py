@@ -415,18 +415,21 @@ def run_cli(args) -> int:
     crowds = getattr(args, "crowd_airspaces", None)
     if crowds is not None:  # (seeds 9 on: apart from the selection's 5-8 and the README's 1-4)
         cfg = replace(cfg, crowd_episode_seeds=tuple(range(9, 9 + int(crowds))))
+    toward = getattr(args, "toward_traffic", None)
+    if toward is not None:
+        cfg = replace(cfg, toward_traffic=toward)
     growth_ft = getattr(args, "path_growth", None)
     if growth_ft is not None:
         cfg = replace(cfg, reward=replace(cfg.reward, path_growth_v=float(growth_ft) * FT))
     if getattr(args, "crowded_episodes", None):
         print("hasim train: note: --crowded-episodes is 2D only; ignored for --framework 3d")
-    changed = (epi, select_by, follow_on, phi_v, clear, offset_ft, growth_ft, crowds)
+    changed = (epi, select_by, follow_on, phi_v, clear, offset_ft, growth_ft, crowds, toward)
     if args.resume and (quick or any(x is not None for x in changed)):
         print(
             "hasim train: note: --resume uses the checkpoint's config; --episodes-per-iteration"
             "/--quick/--select-by/--follow-on/--phi-v-reference/--clear-of-conflict"
             "/--altitude-offset-class"
-            "/--path-growth/--crowd-airspaces are ignored"
+            "/--path-growth/--crowd-airspaces/--toward-traffic are ignored"
         )
     out = train_3d(
         cfg,
