@@ -88,19 +88,24 @@ def add_clear_of_conflict(p, prefix: str = "") -> None:
     )
 
 
-def add_toward_traffic(p, prefix: str = "") -> None:
+def add_toward_traffic(p, prefix: str = "", help: str | None = None) -> None:
     """``--toward-traffic RULE``: what a learned 3D pilot does when its decision would climb or
-    descend toward the intruder in view (:mod:`hasim.pilots.procedures`)."""
+    descend toward the intruder in view (:mod:`hasim.pilots.procedures`); ``help`` replaces
+    the flying commands' text (the trainer's option has its own default)."""
     from ..pilots.procedures import TOWARD_TRAFFIC
 
     p.add_argument(
         "--toward-traffic",
         choices=TOWARD_TRAFFIC,
         default=None,
-        help=prefix + "when a learned pilot's decision would climb or descend toward the "
-        "intruder in view: level_off (it levels off or holds instead; co-altitude, the higher "
-        "aircraft index does not follow its intruder's sense, as TCAS coordinates) or network "
-        "(the network's choice stands, the thesis's pilots); default: level_off",
+        help=prefix
+        + (
+            help
+            or "when a learned pilot's decision would climb or descend toward the "
+            "intruder in view: level_off (it levels off or holds instead; co-altitude, the "
+            "higher aircraft index does not follow its intruder's sense, as TCAS coordinates) "
+            "or network (the network's choice stands, the thesis's pilots); default: level_off"
+        ),
     )
 
 

@@ -31,7 +31,7 @@ import importlib
 from dataclasses import replace
 
 from . import UsageError
-from ._common import add_clear_of_conflict
+from ._common import add_clear_of_conflict, add_toward_traffic
 from .argtypes import finite_float, positive_float, positive_int, seed, share
 
 FRAMEWORKS = ("2d", "3d")
@@ -134,11 +134,10 @@ def register(sub) -> None:
         "the own flight path (default, as the shipped networks) or the horizontal plane",
     )
     add_clear_of_conflict(p, "3D: ")
-    p.add_argument(
-        "--toward-traffic",
-        choices=["level_off", "network"],  # hasim.pilots.procedures.TOWARD_TRAFFIC
-        default=None,
-        help="3D: whether the trainee follows the pilots' 'level off toward traffic' procedure "
+    add_toward_traffic(
+        p,
+        "3D: ",
+        help="whether the trainee follows the pilots' 'level off toward traffic' procedure "
         "in training (level_off), as the pilots fly it, or its network's choice stands "
         "(network, the default: every network trained before; see docs/training-3d.md)",
     )
