@@ -15,6 +15,7 @@ from states3d import random_states
 
 from hasim.actions import PARALLEL, PARALLEL_SLOPE
 from hasim.engine import EngineCache, advance
+from hasim.learning.mlp import MLP
 from hasim.metrics import MetricsState
 from hasim.observation.codes3d import observation_code
 from hasim.observation.fused3d import CompiledObservation3D, codes_and_blocked
@@ -264,7 +265,6 @@ def test_dynamic_level_k_on_the_pilots_sightings_equals_observing_itself():
 def test_pilots_that_code_differently_share_whom_they_saw_with_dynamic_level_k(monkeypatch):
     # pilots reading the altitude offset's class and phi_V from the horizontal detect as the
     # hook's default space does: the hook takes their sighting and never observes itself
-    from hasim.learning.mlp import MLP
     from hasim.pilots import dynamic
     from hasim.simulation import run_episode
 
@@ -422,24 +422,33 @@ def test_a_suspect_row_of_the_compiled_pass_takes_its_action_from_the_reference(
 
 def test_a_hold_pilot_whose_way_back_is_blocked_asks_its_network_in_the_compiled_pass():
     # on its track, nothing in view, head-on traffic 15 nm ahead (inside the horizon within
-    # the look-ahead): the "hold" rule is blocked, so the network decides; after a LEFT the
-    # shipped level-2 network turns LEFT again there (not the rule's HOLD)
-    from hasim.actions import HOLD, LEFT
+    # the look-ahead): the "hold" rule is blocked, so the network decides. Over random
+    # networks and every last action, wherever the network itself would not hold there, the
+    # pilot flies the network's action (not the rule's HOLD)
+    from hasim.actions import HOLD, N_ACTIONS_3D
     from hasim.traffic import make_traffic
 
     pos = np.array([[[0.0, 0.0, 6000.0], [0.0, 15 * NM, 6000.0]]])
     psi = np.array([[0.0, np.pi]])
     far = pos + 1e6 * np.stack([np.sin(psi), np.cos(psi), 0 * psi], axis=-1)
-    tr = make_traffic(pos, np.full((1, 2), 200.0), psi, dest=far)
-    tr.prev_action[0, 0] = LEFT
-    hold = NFQPilot.shipped(2, when_clear="hold")
     other = NFQPilot.shipped(1)
     m0, m1 = np.array([[True, False]]), np.array([[False, True]])
-    got = hold.decide_together([(hold, m0), (other, m1)], tr, P, np.random.default_rng(0))
-    ref = [p.act(p.observe(tr, P, m), np.random.default_rng(0))
-           for p, m in ((hold, m0), (other, m1))]  # fmt: skip
-    assert np.array_equal(got[0], ref[0]) and np.array_equal(got[1], ref[1])
-    assert got[0][0] == LEFT != HOLD  # the branch is taken: the network's own action
+    taken = 0
+    for seed in range(4):
+        mlp = MLP.random((15, 20, 20, 1), np.random.default_rng(seed), scale=1.5)
+        hold = NFQPilot(mlp, when_clear="hold")
+        network = NFQPilot(mlp, when_clear="network")
+        for last in range(N_ACTIONS_3D):
+            tr = make_traffic(pos, np.full((1, 2), 200.0), psi, dest=far)
+            tr.prev_action[0, 0] = last
+            got = hold.decide_together([(hold, m0), (other, m1)], tr, P, np.random.default_rng(0))
+            ref = [p.act(p.observe(tr, P, m), np.random.default_rng(0))
+                   for p, m in ((hold, m0), (other, m1))]  # fmt: skip
+            assert np.array_equal(got[0], ref[0]) and np.array_equal(got[1], ref[1])
+            own = network.act(network.observe(tr, P, m0), np.random.default_rng(0))[0]
+            assert got[0][0] == own
+            taken += own != HOLD
+    assert taken >= 4  # the branch is taken: the network's own action, not HOLD
 
 
 def test_a_sign_suspect_row_of_the_compiled_pass_takes_its_action_from_the_reference(

@@ -140,8 +140,12 @@ def test_episodes_compiled_equal_reference(temperature, variant):
         assert np.array_equal(a.metrics[k], b.metrics[k], equal_nan=True), k
     assert np.array_equal(ha.n_switches, hb.n_switches) and ua == ub
     assert ha.n_switches.sum() > 0  # dynamic level-k did act
-    turned = (a.traffic.psi - crowded_3d(4)[0].psi + np.pi) % (2 * np.pi) - np.pi
-    assert (np.abs(turned) > 0.2).sum() > 5  # and the pilots manoeuvred
+    # and the manned pilots manoeuvred: headings more than 0.2 rad off their first at some time
+    rec = a.recorder.data
+    heading = np.arctan2(rec[..., 3], rec[..., 4])
+    turned = np.abs((heading - heading[0] + np.pi) % (2 * np.pi) - np.pi)
+    turned = np.where(rec[..., 6] > 0, turned, 0.0).max(axis=0)
+    assert (turned[~a.traffic.is_uas] > 0.2).sum() > 5
 
 
 @pytest.mark.parametrize("apply", [apply_actions, apply_actions_reference])

@@ -162,9 +162,12 @@ def test_decide_with_per_aircraft_horizons_and_with_horizon():
     from hasim.observation.proximity import resume_conflicts
 
     c = pilot.obs_config
-    o = observe_3d(tr, P, mask, c, h)
+    wide = pilot.observe(tr, P, mask, horizon=h)
     blocked = resume_conflicts(tr, mask, P, h, c.vertical_band, c.resume_lookahead)
-    ref = pilot.act(np.column_stack([o, blocked]), rng)
+    assert np.array_equal(wide[:, : c.n_obs], observe_3d(tr, P, mask, c, h))
+    assert np.array_equal(wide[:, c.n_obs], blocked)
+    assert not np.array_equal(wide, pilot.observe(tr, P, mask))  # the horizon reached it
+    ref = pilot.act(wide, rng)  # the procedures too (the extra columns)
     assert np.array_equal(pilot.decide(tr, P, mask, rng, horizon=h), ref)
     p5 = pilot.with_horizon(5 * NM)
     assert p5.table is pilot.table  # tabulated once per network

@@ -42,7 +42,9 @@ class _Lazy(Future):
 
 
 def _strip(summary):
-    return [{k: v for k, v in r.items() if k != "wall_time_s"} for r in summary]
+    """The rows without their timings, NaN (a share of no violations) as None so rows compare."""
+    nan = lambda v: isinstance(v, float) and v != v  # noqa: E731
+    return [{k: None if nan(v) else v for k, v in r.items() if k != "wall_time_s"} for r in summary]
 
 
 def test_tasks_run_in_any_order_give_the_same_tables():

@@ -244,7 +244,7 @@ class NFQPilot(Pilot):
             sightings[self.obs_config.detection] = self._compiled.sighting(traffic, union, seen)
         return actions
 
-    def _blocked(self, traffic, params, mask) -> np.ndarray | None:
+    def _blocked(self, traffic, params, mask, horizon=None) -> np.ndarray | None:
         """Is the way back blocked (:func:`resume_conflicts`)? None when the network decides
         everywhere."""
         if self.when_clear == "network":
@@ -254,23 +254,29 @@ class NFQPilot(Pilot):
             traffic,
             mask,
             params,
-            c.horizon,
+            c.horizon if horizon is None else horizon,
             c.vertical_band,
             c.resume_lookahead,
             slope=c.parallel_slope,
         )
 
-    def observe(self, traffic: Traffic, params: EngineParams, mask: np.ndarray) -> np.ndarray:
+    def observe(
+        self,
+        traffic: Traffic,
+        params: EngineParams,
+        mask: np.ndarray,
+        horizon: np.ndarray | None = None,
+    ) -> np.ndarray:
         """(n, n_obs + 3) rows of the masked aircraft, row-major: the observation numbers
         (:func:`~hasim.observation.observe3d.observe_3d`, 11 for the thesis's observation),
         the way back's status where traffic within it is not clear yet (the clear-sky rule waits
         for it; :func:`resume_conflicts`, 0.0 where clear), and what the procedures read
         (:mod:`hasim.pilots.procedures`): the present vertical command's sense and the sense
-        the intruder in view forbids (-1, 0, +1)."""
+        the intruder in view forbids (-1, 0, +1). ``horizon`` (n,) [m] as in :meth:`decide`."""
         mask = np.asarray(mask, dtype=bool)
-        f = features_3d(traffic, params, mask, self.obs_config)
+        f = features_3d(traffic, params, mask, self.obs_config, horizon)
         obs = encode_3d(f, self.obs_config)
-        blocked = self._blocked(traffic, params, mask)
+        blocked = self._blocked(traffic, params, mask, horizon)
         flag = np.zeros(len(obs)) if blocked is None else blocked.astype(float)
         b, i = np.nonzero(mask)
         j = np.where(f.status, f.intruder, -1)

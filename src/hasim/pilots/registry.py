@@ -33,12 +33,19 @@ def shipped_stem(framework: str, level: int) -> Path:
     return shipped_policy_dir() / f"{framework}_level{level}"
 
 
+# the training options the shipped policies were trained with, beyond the defaults (3D: the
+# seed-1 run of the trainee under the level-off procedure, chosen among four retrained pairs
+# by their safety in 120 crowded airspaces and confirmed on 120 held out; docs/training-3d.md)
+SHIPPED_TRAINING_OPTIONS = {"2d": "", "3d": " --seed 1 --toward-traffic level_off"}
+
+
 def regenerate_command(framework: str, out: str = "my_policies") -> str:
     """The documented commands that train a framework's level-1/2 policies into ``out``,
     and how to fly them (an installed package reads its shipped policies from its own
     data directory, so new ones are passed with ``--policy-dir``)."""
+    opts = SHIPPED_TRAINING_OPTIONS[framework]
     train = " && ".join(
-        f"hasim train --framework {framework} --level {k} --out {out}" for k in (1, 2)
+        f"hasim train --framework {framework} --level {k}{opts} --out {out}" for k in (1, 2)
     )
     return f"{train}, then pass --policy-dir {out}"
 
