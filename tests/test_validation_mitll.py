@@ -135,3 +135,29 @@ def test_learned_pairing_if_shipped(mitll_encounters):
         pytest.skip("no shipped 2D level-1 policy yet")
     assert sim.tracks.shape[:3] == (3, 3, 2)
     assert np.all(sim.actions[:, :, 1] == 1)  # AC2 is level-0
+
+
+def test_policy_dir_networks_fly_before_the_shipped_ones(mitll_encounters, tmp_path, capsys):
+    # a directory whose level-1 network is the shipped level-2 one: level1-level0 from it flies
+    # exactly the shipped level2-level0, and not the shipped level1-level0
+    import shutil
+
+    from hasim.cli import main
+    from hasim.pilots.registry import shipped_policy_dir
+
+    for ext in (".npz", ".json"):
+        shutil.copy(shipped_policy_dir() / f"3d_level2{ext}", tmp_path / f"3d_level1{ext}")
+    encs = mitll_encounters[:4]
+    kw = dict(framework="3d", n_replicates=1)
+    mine = val.simulate(encs, pairing="level1-level0", policy_dir=tmp_path, **kw)
+    two = val.simulate(encs, pairing="level2-level0", **kw)
+    one = val.simulate(encs, pairing="level1-level0", **kw)
+    assert np.array_equal(mine.tracks, two.tracks, equal_nan=True)
+    assert np.array_equal(mine.actions, two.actions)
+    assert not np.array_equal(mine.actions, one.actions)
+    res = val.validate(encs, frameworks=("3d",), pairings=("level1-level0",), n_replicates=1,
+                       policy_dir=tmp_path)  # fmt: skip
+    assert np.array_equal(res.sims[("3d", "level1-level0")].tracks, two.tracks, equal_nan=True)
+    argv = ["validate", "mitll", "--framework", "3d", "--pairing", "level1-level0"]
+    assert main([*argv, "--policy-dir", str(tmp_path / "nope")]) == 2
+    assert "nope" in capsys.readouterr().err

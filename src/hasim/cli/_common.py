@@ -126,6 +126,17 @@ def add_parallel(p, prefix: str = "") -> None:
     )
 
 
+def add_policy_dir(p, default: str = "only the shipped policies") -> None:
+    """``--policy-dir DIR``: trained policies searched before the shipped ones."""
+    p.add_argument(
+        "--policy-dir",
+        metavar="DIR",
+        default=None,
+        help="trained policies (what hasim train --out DIR writes), searched before the "
+        f"shipped ones (default: {default})",
+    )
+
+
 def check_suffix(option: str, path: str | None, allowed: tuple[str, ...], what: str) -> None:
     """Refuse an output name whose extension names a format the option does not write."""
     if path is None:

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from ..pilots.registry import PILOT_NAMES
 from . import UsageError
-from ._common import add_output_options, add_saa_options, print_metrics
+from ._common import add_output_options, add_policy_dir, add_saa_options, print_metrics
 from .argtypes import finite_float, positive_float, seed
 from .run import check_outputs, write_outputs
 
@@ -50,13 +50,7 @@ def register(sub) -> None:
         action="store_true",
         help="3D: aircraft 0 uses dynamic level-k (thesis 3.2.1, sample case 4) (default: off)",
     )
-    p.add_argument(
-        "--policy-dir",
-        metavar="DIR",
-        default=None,
-        help="trained policies (what hasim train --out DIR writes), searched before the "
-        "shipped ones (default: only the shipped policies)",
-    )
+    add_policy_dir(p)
     p.add_argument(
         "--manned-speed",
         type=positive_float,

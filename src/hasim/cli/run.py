@@ -17,6 +17,7 @@ from ._common import (
     add_clear_of_conflict,
     add_output_options,
     add_parallel,
+    add_policy_dir,
     add_toward_traffic,
     check_suffix,
     print_metrics,
@@ -83,13 +84,7 @@ def register(sub) -> None:
         help="seed of the pilot levels and the stochastic pilots, and the geometry of a "
         "traffic reference without its own seed (default: the file's seed)",
     )
-    p.add_argument(
-        "--policy-dir",
-        metavar="DIR",
-        default=None,
-        help="trained policies (what hasim train --out DIR writes), searched before the "
-        "shipped ones (default: the file's policy_dir, else only the shipped policies)",
-    )
+    add_policy_dir(p, default="the file's policy_dir, else only the shipped policies")
     p.add_argument(
         "--static-level-k",
         action="store_true",

@@ -13,6 +13,7 @@ import json
 from pathlib import Path
 
 from . import UsageError
+from ._common import add_policy_dir
 from .argtypes import seed
 
 
@@ -64,6 +65,7 @@ def register(sub) -> None:
         default=None,
         help="write the table (CSV + Parquet) and the pictures here (default: print only)",
     )
+    add_policy_dir(m)
     m.add_argument("--no-plots", action="store_true", help="with --out: table only")
     m.add_argument("--json", action="store_true", help="print rows and summary as JSON")
     m.set_defaults(func=run)
@@ -91,6 +93,8 @@ def run(args) -> int:
         except ValueError as exc:
             raise UsageError(str(exc)) from None
     frameworks = ("2d", "3d") if args.framework == "both" else (args.framework,)
+    if args.policy_dir is not None and not Path(args.policy_dir).is_dir():
+        raise UsageError(f"--policy-dir: {args.policy_dir} does not exist or is not a directory")
     try:
         res = val.validate(
             encs,
@@ -99,6 +103,7 @@ def run(args) -> int:
             n_replicates=args.replicates,
             seed=args.seed,
             skip_unavailable=not explicit,
+            policy_dir=args.policy_dir,
         )
     except val.PilotUnavailable as exc:
         raise UsageError(f"{exc}\n(choose an available --pairing, e.g. level0-level0)") from None

@@ -87,11 +87,13 @@ def validate(
     n_replicates: int = 10,
     seed: int = 0,
     skip_unavailable: bool = True,
+    policy_dir=None,
 ) -> ValidationResult:
     """Simulate and compare every encounter (default: all 50) for each framework x pairing.
 
     A pairing whose pilots are not available (learned policies not shipped yet) is skipped
     and listed in ``skipped`` if ``skip_unavailable``, else its ValueError propagates.
+    ``policy_dir``: trained policies searched before the shipped ones.
     """
     encs = list(load_encounters() if encs is None else encs)
     for p in pairings:
@@ -100,7 +102,14 @@ def validate(
     for fw in frameworks:
         for p in pairings:
             try:
-                sim = simulate(encs, framework=fw, pairing=p, n_replicates=n_replicates, seed=seed)
+                sim = simulate(
+                    encs,
+                    framework=fw,
+                    pairing=p,
+                    n_replicates=n_replicates,
+                    seed=seed,
+                    policy_dir=policy_dir,
+                )
             except PilotUnavailable as exc:
                 if not skip_unavailable:
                     raise

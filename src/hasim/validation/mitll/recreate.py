@@ -68,12 +68,12 @@ def recreate(
 # ------------------------------------------------------------------------------ simulation
 
 
-def _pilots(pairing: str, framework: str):
+def _pilots(pairing: str, framework: str, policy_dir=None):
     from ...pilots.resolve import PolicyUnavailable, level_of, resolve_pilots
 
     names = parse_pairing(pairing)
     try:
-        res = resolve_pilots(framework, names)
+        res = resolve_pilots(framework, names, policy_dir=policy_dir)
     except PolicyUnavailable as exc:
         raise PilotUnavailable(f"{pairing} ({framework}): {exc}") from None
     return res.pilots, [level_of(n) for n in names]
@@ -87,17 +87,19 @@ def simulate(
     n_replicates: int = 10,
     seed: int = 0,
     params: EngineParams | None = None,
+    policy_dir=None,
 ) -> SimulatedEncounters:
     """Fly every encounter ``n_replicates`` times with the pairing's pilots (one batch).
 
     Raises :class:`PilotUnavailable` if a pilot of the pairing has no policy (learned
-    policies are found through :func:`hasim.pilots.resolve.resolve_pilots`).
+    policies are found through :func:`hasim.pilots.resolve.resolve_pilots`, in ``policy_dir``
+    first, then the shipped ones).
     """
     from ...simulation import run_episode
 
     if n_replicates < 1:
         raise ValueError(f"n_replicates must be >= 1; got {n_replicates}")
-    pilots, levels = _pilots(pairing, framework)
+    pilots, levels = _pilots(pairing, framework, policy_dir)
     tr = recreate(encs, framework, levels, n_replicates)
     params = params or EngineParams(
         vertical=framework == "3d", decision_period=DECISION_PERIOD[framework]
