@@ -3,8 +3,9 @@
 Pairings: level-1 vs level-0, level-2 vs level-1, level-1 vs level-1, and dynamic level-1 vs
 level-1 (aircraft 0 dynamic, aircraft 1 a static level-1: thesis case 4, where "one of the
 pilots" observes its intruder and switches), plus straight flight (level-0 vs level-0) for
-reference. Pilots use the shipped 3D networks with a 10 nm distance horizon (thesis: "All
-pilot's distance horizon is considered to be 10 nm").
+reference and level-2 vs level-2 (k vs k one level up; the thesis has no such case). Pilots
+use the shipped 3D networks with a 10 nm distance horizon (thesis: "All pilot's distance
+horizon is considered to be 10 nm").
 
 Prints the minimum horizontal distance, the minimum vertical distance while within 5 nm
 horizontally ("-" if never that close; the engine's ``min_v``), the vertical distance at the
@@ -39,6 +40,7 @@ CASES = (  # name, levels (aircraft 0, aircraft 1), aircraft-0 dynamic
     ("L1 vs L0", (1, 0), False),
     ("L2 vs L1", (2, 1), False),
     ("L1 vs L1", (1, 1), False),
+    ("L2 vs L2", (2, 2), False),
     ("dynamic L1 vs L1", (1, 1), True),
 )
 THESIS = {  # (min horizontal [nm], min vertical [ft]) from thesis 3.3.1
