@@ -26,10 +26,11 @@ def pilots3d():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("seed", [1, 4, 45])
+@pytest.mark.parametrize("seed", [1, 4, 45, 62])
 def test_swiss_airspace_40_min_inside_the_envelope_and_back_on_level(seed):
-    # seed 45: the lowest back share of seeds 5-124 under the thesis's literal detection
-    # (0.765; 0.810 with the default clear of conflict, whose lowest is 0.806)
+    # seed 45: the lowest back share of seeds 5-124 for the pair shipped until 2026-12-24 under
+    # the thesis's literal detection (0.765; 0.810 with the default clear of conflict); seed 62:
+    # the lowest of seeds 5-124 for the pair shipped since (0.826; seed 45 0.875)
     sc, rng = cfgmod.airspace_scenario("3d", seed, minutes=40.0)
     pilots = pilots3d()
     res = run_episode(sc.traffic, sc.params, t_max=sc.t_max, pilots=pilots,
@@ -42,15 +43,18 @@ def test_swiss_airspace_40_min_inside_the_envelope_and_back_on_level(seed):
     assert inv["max_uas_speed_kt"] <= 360.0
     assert inv["left_level"] > 10  # the pilots do manoeuvre vertically ...
     assert inv["back_share"] >= 0.8, inv  # ... and come back to their flight level
-    # (2026-12-24, the default clear of conflict: 0.85 / 0.98 / 0.93 / 0.89 on seeds 1-4;
-    # the literal detection: 0.81 / 0.90 / 0.93 / 0.90)
-    # and no far strays meanwhile: largest offsets 7,700 / 8,800 / 14,500 ft on seeds 1 / 4 /
-    # 45 (the literal detection: 13,000 / 7,900 / 7,500 ft, and 26,500 ft on seed 2)
+    # (the pair shipped since 2026-12-24, the defaults: 0.90 / 0.93 / 0.98 / 0.92 on seeds 1-4;
+    # the pair before: 0.86 / 0.93 / 0.94 / 0.94, and 0.81 / 0.90 / 0.93 / 0.90 under the
+    # literal detection)
+    # and no far strays meanwhile: largest offsets 3,100 / 6,800 / 3,700 / 4,100 ft on seeds 1 /
+    # 4 / 45 / 62 (the pair before under the literal detection: 13,000 / 7,900 / 7,500 ft on
+    # seeds 1 / 4 / 45, and 26,500 ft on seed 2)
     assert inv_far(sc, res) < 15_000.0
     assert inv["collisions_total"] == 0, inv
     # and horizontally: no loops, and the track offsets of the pilots that waited for their way
-    # back (median of the largest offsets 2-5 km, 3-21 of 188 beyond 20 km on seeds 1-4);
-    # before they did (the network deciding while traffic was closing): 11-15 km, 46-67
+    # back (median of the largest offsets 0.0-0.3 km, 1-3 of 188 beyond 20 km on seeds 1-4;
+    # the pair before: 0.8-2.5 km, 3-7); before the pilots waited (the network deciding while
+    # traffic was closing): 11-15 km, 46-67
     exc = track_excursions(sc.traffic, res, sc.params.dt)
     assert exc["loops_360deg_in_5min"] == 0, exc
     assert exc["max_offset_km_median_p90_max"][0] < 7.0, exc
@@ -69,8 +73,8 @@ def inv_far(sc, res) -> float:
 def test_given_room_after_their_exit_the_aircraft_come_back(seed):
     # the aircraft not back at their exit (issue 9's test above) were mostly mid-avoidance
     # there: 300 km more of cruise (with each other) and nearly all are back (measured
-    # 2026-12-24, the default clear of conflict: 0.95 / 0.97 / 1.00 / 0.96 on seeds 1-4,
-    # against 0.85 / 0.98 / 0.93 / 0.89 at the exits)
+    # 2026-12-24 with the pair shipped that day, the defaults: 0.97 / 0.94 / 1.00 / 1.00 on
+    # seeds 1-4, against 0.90 / 0.93 / 0.98 / 0.92 at the exits)
     sc, rng = cfgmod.airspace_scenario("3d", seed, minutes=40.0)
     sc = with_exit_room(sc, 300e3)
     pilots = pilots3d()
