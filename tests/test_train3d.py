@@ -19,7 +19,8 @@ torch = pytest.importorskip("torch")
 torch.set_num_threads(1)
 
 from hasim.training import train3d  # noqa: E402
-from hasim.training.train3d import quick_config, train_3d  # noqa: E402
+from hasim.training.config3d import quick_config  # noqa: E402
+from hasim.training.train3d import train_3d  # noqa: E402
 
 
 def torch_q(net, states):

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field, replace
 from typing import Any
 
 from ..learning.nfq import NFQConfig
-from ..observation.observe3d import DISTANCE_HORIZONS_NM, Observation3DConfig
+from ..observation.observe3d import CLEAR_OF_CONFLICT, DISTANCE_HORIZONS_NM, Observation3DConfig
 from ..pilots.procedures import TOWARD_TRAFFIC
 from ..pilots.reward3d import Reward3DConfig
 from ..scenarios.random3d import Random3DConfig
@@ -190,3 +190,38 @@ def quick_config(level: int = 1, seed: int = 0) -> Train3DConfig:
         eval_episodes=6,
         nfq=replace(DEFAULT_NFQ, rprop_epochs=10, max_transitions=5_000),
     )
+
+
+def config_from_options(args) -> tuple[Train3DConfig, bool]:
+    """The run's config from ``hasim train --framework 3d``'s options (attributes of ``args``;
+    those absent or None keep the defaults) and whether any option overrode one (``--resume``
+    ignores them: the checkpoint's config is used)."""
+    level = int(args.level)
+    quick = bool(getattr(args, "quick", False))
+    cfg = quick_config(level, args.seed) if quick else Train3DConfig(level=level, seed=args.seed)
+    given = {name: getattr(args, name, None) for name in (
+        "episodes_per_iteration", "select_by", "follow_on", "phi_v_reference",
+        "clear_of_conflict", "altitude_offset_class", "crowd_airspaces", "toward_traffic",
+        "path_growth")}  # fmt: skip
+    if given["episodes_per_iteration"] is not None:
+        cfg = replace(cfg, episodes_per_iteration=int(given["episodes_per_iteration"]))
+    if given["select_by"] is not None:
+        cfg = replace(cfg, select_by=given["select_by"])
+    if given["follow_on"] is not None:
+        cfg = replace(cfg, p_follow_on=float(given["follow_on"]))
+    obs = cfg.observation
+    if given["phi_v_reference"] is not None:
+        obs = obs.replace(phi_v_reference=given["phi_v_reference"])
+    if given["clear_of_conflict"] is not None:
+        obs = obs.replace(**CLEAR_OF_CONFLICT[given["clear_of_conflict"]])
+    if given["altitude_offset_class"] is not None:
+        obs = obs.replace(altitude_offset_threshold=float(given["altitude_offset_class"]) * FT)
+    cfg = replace(cfg, observation=obs)
+    if given["crowd_airspaces"] is not None:  # seeds 9 on: apart from the selection's 5-8
+        cfg = replace(cfg, crowd_episode_seeds=tuple(range(9, 9 + int(given["crowd_airspaces"]))))
+    if given["toward_traffic"] is not None:
+        cfg = replace(cfg, toward_traffic=given["toward_traffic"])
+    if given["path_growth"] is not None:
+        growth = float(given["path_growth"]) * FT
+        cfg = replace(cfg, reward=replace(cfg.reward, path_growth_v=growth))
+    return cfg, quick or any(v is not None for v in given.values())

@@ -2,12 +2,13 @@
 
 Level-1 is trained as the best response to level-0 intruders, level-2 to level-1 intruders (a
 frozen network). Regenerate the shipped networks (from the repository root; level 2 trains
-against the level-1 network just written to the same directory)::
+against the level-1 network just written to the same directory; the options are
+:data:`hasim.pilots.registry.SHIPPED_TRAINING_OPTIONS`)::
 
-    hasim train --framework 3d --level 1 --out src/hasim/data/policies && \\
-    hasim train --framework 3d --level 2 --out src/hasim/data/policies
-
-(equivalently ``python -m hasim.training.train3d --level 1 --out ...``).
+    hasim train --framework 3d --level 1 --seed 1 --toward-traffic level_off \\
+        --out src/hasim/data/policies && \\
+    hasim train --framework 3d --level 2 --seed 1 --toward-traffic level_off \\
+        --out src/hasim/data/policies
 
 **Episodes**: :mod:`hasim.training.episodes3d` (random encounters starting at the horizon
 entry, harmless intruders, displaced trainees; each episode runs through the recovery to the
@@ -40,8 +41,6 @@ for bit. The result is ``OUT/3d_level{k}.npz/.json`` (:class:`hasim.learning.mlp
 
 from __future__ import annotations
 
-import argparse
-import sys
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -57,11 +56,10 @@ from ..learning.nfq import (
     init_qnet_,
     make_qnet,
 )
-from ..observation.observe3d import ACTION_CODES, CLEAR_OF_CONFLICT
+from ..observation.observe3d import ACTION_CODES
 from ..pilots.nfq import NFQPilot
-from ..units import FT
 from . import runner
-from .config3d import Train3DConfig, quick_config
+from .config3d import Train3DConfig, config_from_options
 from .crowd_episodes3d import crowd_seed, run_crowd_episode
 from .episodes3d import Batch, TrainingEncounters, run_episodes, sample_training_encounters
 from .runner import TrainOutcome
@@ -390,41 +388,10 @@ def train_3d(
 # --------------------------------------------------------------------------- CLI entry
 def run_cli(args) -> int:
     """Entry point of ``hasim train --framework 3d`` (attributes of ``hasim.cli.train``)."""
-    level = int(args.level)
-    quick = bool(getattr(args, "quick", False))
-    cfg = quick_config(level, args.seed) if quick else Train3DConfig(level=level, seed=args.seed)
-    epi = getattr(args, "episodes_per_iteration", None)
-    if epi is not None:
-        cfg = replace(cfg, episodes_per_iteration=int(epi))
-    select_by = getattr(args, "select_by", None)
-    if select_by is not None:
-        cfg = replace(cfg, select_by=select_by)
-    follow_on = getattr(args, "follow_on", None)
-    if follow_on is not None:
-        cfg = replace(cfg, p_follow_on=float(follow_on))
-    phi_v = getattr(args, "phi_v_reference", None)
-    if phi_v is not None:
-        cfg = replace(cfg, observation=cfg.observation.replace(phi_v_reference=phi_v))
-    clear = getattr(args, "clear_of_conflict", None)
-    if clear is not None:
-        cfg = replace(cfg, observation=cfg.observation.replace(**CLEAR_OF_CONFLICT[clear]))
-    offset_ft = getattr(args, "altitude_offset_class", None)
-    if offset_ft is not None:
-        cfg = replace(cfg, observation=cfg.observation.replace(
-            altitude_offset_threshold=float(offset_ft) * FT))  # fmt: skip
-    crowds = getattr(args, "crowd_airspaces", None)
-    if crowds is not None:  # (seeds 9 on: apart from the selection's 5-8 and the README's 1-4)
-        cfg = replace(cfg, crowd_episode_seeds=tuple(range(9, 9 + int(crowds))))
-    toward = getattr(args, "toward_traffic", None)
-    if toward is not None:
-        cfg = replace(cfg, toward_traffic=toward)
-    growth_ft = getattr(args, "path_growth", None)
-    if growth_ft is not None:
-        cfg = replace(cfg, reward=replace(cfg.reward, path_growth_v=float(growth_ft) * FT))
+    cfg, overridden = config_from_options(args)
     if getattr(args, "crowded_episodes", None):
         print("hasim train: note: --crowded-episodes is 2D only; ignored for --framework 3d")
-    changed = (epi, select_by, follow_on, phi_v, clear, offset_ft, growth_ft, crowds, toward)
-    if args.resume and (quick or any(x is not None for x in changed)):
+    if args.resume and overridden:
         print(
             "hasim train: note: --resume uses the checkpoint's config; --episodes-per-iteration"
             "/--quick/--select-by/--follow-on/--phi-v-reference/--clear-of-conflict"
@@ -439,23 +406,3 @@ def run_cli(args) -> int:
         max_iterations=getattr(args, "max_iterations", None),
     )
     return 130 if out.interrupted else 0
-
-
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(
-        prog="python -m hasim.training.train3d",
-        description="train a 3D level-k NFQ pilot (see module doc)",
-    )
-    p.add_argument("--level", type=int, choices=[1, 2], required=True)
-    p.add_argument("--out", default="policies", metavar="DIR")
-    p.add_argument("--resume", action="store_true")
-    p.add_argument("--max-iterations", type=int, default=None)
-    p.add_argument("--episodes-per-iteration", type=int, default=None)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--opponent", default=None, metavar="PATH")
-    p.add_argument("--quick", action="store_true")
-    return run_cli(p.parse_args(argv))
-
-
-if __name__ == "__main__":
-    sys.exit(main())
