@@ -115,3 +115,22 @@ def test_a_parallel_guidance_reaches_every_learned_pilot():
     assert res.parallel == "level" and "parallel: level" in res.note
     with pytest.raises(ValueError, match="unknown 'spiral'"):
         resolve_pilots("3d", [1], parallel="spiral")
+
+
+def test_descriptions_name_the_reward_ratio_the_policy_metadata_records(tmp_path):
+    # the ratio r = (w1+w2+w3)/(w4+w5+w6) of the reward stored with a 2D table: weights
+    # chosen here, r = (3+2+1)/(1+1+1) = 2, independent of any shipped policy
+    reward = {"w_collision": 3.0, "w_separation": 2.0, "w_closing": 1.0,
+              "w_destination": 1.0, "w_trajectory": 1.0, "w_effort": 1.0}  # fmt: skip
+    meta = {"level": 1, "framework": "2d", "reward": reward}
+    PolicyTable(N_MESSAGES, N_ACTIONS, meta).save(tmp_path / "2d_level1")
+    res = resolve_pilots("2d", [1], policy_dir=tmp_path)
+    assert res.pilots[1].policy_metadata()["reward"] == reward
+    assert "(r=2)" in res.descriptions[1]
+    asked = resolve_pilots("2d", [1], policy_dir=tmp_path, reward_ratio=2.0)
+    assert asked.ratio_applied is True and "trained at r=2" in asked.descriptions[1]
+    other = resolve_pilots("2d", [1], policy_dir=tmp_path, reward_ratio=5.0)
+    assert other.ratio_applied is False
+    # a 3D network's reward has no r (thesis 2.4.2 defines it for 2D); level-0 has no policy
+    assert "r=" not in resolve_pilots("3d", [1]).descriptions[1]
+    assert Level0Pilot().policy_metadata() == {}

@@ -36,8 +36,8 @@ class Pilot(Protocol):
 
     Subclass it (``class MyPilot(Pilot): ...``) to inherit the defaults of the optional
     members (``decides = True``, ``decide`` = act after observe, no decision group, no
-    detection space, ``with_horizon`` unsupported); any object with the same members works
-    too.
+    detection space, no policy metadata, ``with_horizon`` unsupported); any object with the
+    same members works too.
     """
 
     decides: bool = True
@@ -90,6 +90,12 @@ class Pilot(Protocol):
         :class:`~hasim.observation.observe3d.Observation3DConfig`; None (the default): this
         pilot detects no intruder."""
         return None
+
+    def policy_metadata(self) -> dict[str, Any]:
+        """The metadata of the learned policy this pilot flies (its JSON's ``metadata``: level,
+        framework, reward, training config, ...), for descriptions such as the reward ratio a
+        2D table was trained at; {} (the default): no learned policy."""
+        return {}
 
     def with_horizon(self, horizon: float) -> Pilot:
         """The same pilot with distance horizon ``horizon`` [m]: the radius of its observation

@@ -159,6 +159,10 @@ class NFQPilot(Pilot):
         optionally overrides the distance horizon per observed aircraft (training)."""
         return self.decide_together([(self, mask)], traffic, params, rng, horizon=horizon)[0]
 
+    def policy_metadata(self) -> dict:
+        """The network's metadata (level, framework, opponent, training config)."""
+        return dict(self.mlp.metadata)
+
     def detection_space(self) -> Observation3DConfig:
         """This pilot's observation space: dynamic level-k detects with it."""
         return self.obs_config

@@ -69,7 +69,7 @@ def level_of(name_or_level) -> int:
 
 def _policy_ratio(pilot) -> float | None:
     """Reward ratio r a learned 2D pilot was trained with (from its policy metadata), if known."""
-    meta = getattr(getattr(pilot, "policy", None), "metadata", None) or {}
+    meta = pilot.policy_metadata()
     reward = meta.get("reward")
     if not isinstance(reward, dict) or meta.get("framework", "2d") != "2d":
         return None  # the thesis defines r for the 2D reward only (thesis 2.4.2)

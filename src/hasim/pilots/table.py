@@ -105,6 +105,10 @@ class TablePilot(Pilot):
         fb = bda_of(m) if self.unvisited == "bda" else None
         return self.policy.sample(m, rng, fb).astype(np.int8)
 
+    def policy_metadata(self) -> dict:
+        """The policy table's metadata (level, framework, reward, training config)."""
+        return dict(self.policy.metadata)
+
     @classmethod
     def load(cls, path: str | Path, **kw) -> TablePilot:
         """Load ``PATH.npz`` + ``PATH.json`` (:meth:`PolicyTable.load`)."""
