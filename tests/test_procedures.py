@@ -24,6 +24,8 @@ from hasim.units import DEG, FT, KT
         (PITCH_DOWN, 0, +1, PITCH_DOWN),  # away from one above
         (PITCH_DOWN, +1, -1, PITCH_DOWN),  # from a climb, down levels off: not toward
         (PITCH_DOWN, 0, -1, HOLD),
+        (PITCH_UP, -1, -1, PITCH_UP),  # descending toward one below: up is the level-off
+        (PITCH_DOWN, +1, +1, PITCH_DOWN),  # climbing toward one above: so is down
         (PITCH_UP, 0, 0, PITCH_UP),  # nothing to avoid
         (RESUME, -1, -1, RESUME),  # the guidance is never changed
         (PARALLEL, +1, +1, PARALLEL),
