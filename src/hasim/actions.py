@@ -34,6 +34,7 @@ import math
 import numpy as np
 from numba import njit
 
+from . import libm
 from .dynamics import SETTLED, TWO_PI
 from .flightplan import aim_vectors, ideal_reference_point
 from .params import EngineParams
@@ -103,7 +104,9 @@ def apply_actions_reference(
     pos, origin, dest = traffic.pos[mask], traffic.origin[mask], traffic.dest[mask]
     to_h = ideal_reference_point(origin, dest, pos, params.resume_aim_distance, "aim_point") - pos
     to_v = ideal_reference_point(origin, dest, pos, params.resume_aim_distance_v, "aim_point") - pos
-    nav_h = np.where(np.hypot(to_h[:, 0], to_h[:, 1]) > 0, np.arctan2(to_h[:, 0], to_h[:, 1]), cmd)
+    nav_h = np.where(
+        np.hypot(to_h[:, 0], to_h[:, 1]) > 0, libm.arctan2(to_h[:, 0], to_h[:, 1]), cmd
+    )
     turn = np.where(a == LEFT, psi - step, psi + step)
     lim = _turn_limit(params)
     if lim < np.inf:  # 3D: at most lim from the aim direction
@@ -118,7 +121,7 @@ def apply_actions_reference(
     nav_h = np.where(np.abs((nav_h - cmd + np.pi) % TWO_PI - np.pi) > SETTLED, nav_h, cmd)
     cmd = np.where(a == RESUME, nav_h, cmd)
     u = dest - origin
-    track = np.where(np.hypot(u[:, 0], u[:, 1]) > 0, np.arctan2(u[:, 0], u[:, 1]), cmd)
+    track = np.where(np.hypot(u[:, 0], u[:, 1]) > 0, libm.arctan2(u[:, 0], u[:, 1]), cmd)
     cmd = np.where((a == PARALLEL) | (a == PARALLEL_SLOPE), track, cmd)
     traffic.psi_cmd[mask] = (cmd + np.pi) % TWO_PI - np.pi
     if params.vertical:
@@ -126,10 +129,10 @@ def apply_actions_reference(
         step = min(params.pitch_step, params.pitch_limit)
         up = np.where(tc < -PITCH_EPS, 0.0, step)  # descending -> level, else climb
         down = np.where(tc > PITCH_EPS, 0.0, -step)  # climbing -> level, else descend
-        nav_v = np.clip(np.arctan2(to_v[:, 2], np.hypot(to_v[:, 0], to_v[:, 1])), -step, step)
+        nav_v = np.clip(libm.arctan2(to_v[:, 2], np.hypot(to_v[:, 0], to_v[:, 1])), -step, step)
         nav_v = np.where(np.abs(nav_v - tc) > SETTLED, nav_v, tc)
         tc = np.where(a == PITCH_UP, up, np.where(a == PITCH_DOWN, down, tc))
-        slope = np.clip(np.arctan2(u[:, 2], np.hypot(u[:, 0], u[:, 1])), -step, step)
+        slope = np.clip(libm.arctan2(u[:, 2], np.hypot(u[:, 0], u[:, 1])), -step, step)
         tc = np.where(a == PARALLEL, 0.0, np.where(a == PARALLEL_SLOPE, slope, tc))
         traffic.theta_cmd[mask] = np.where(a == RESUME, nav_v, tc)
 

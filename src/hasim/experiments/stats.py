@@ -20,6 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import libm
+
 
 def _betacf(a: float, b: float, x: float) -> float:
     """Continued fraction of the incomplete beta function (modified Lentz)."""
@@ -214,7 +216,7 @@ def _binomial_cdf(k: int, m: int, p: float) -> float:
     if p >= 1.0:
         return 0.0
     i = np.arange(k + 1)
-    log_fact = np.concatenate([[0.0], np.cumsum(np.log(np.arange(1, m + 1)))])
+    log_fact = np.concatenate([[0.0], np.cumsum(libm.log(np.arange(1, m + 1)))])
     log_pmf = (
         log_fact[m] - log_fact[i] - log_fact[m - i] + i * math.log(p) + (m - i) * math.log1p(-p)
     )

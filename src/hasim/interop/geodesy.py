@@ -14,6 +14,8 @@ from __future__ import annotations
 import numpy as np
 import pymap3d
 
+from .. import libm
+
 DEFAULT_REF = (46.8, 8.2)  # deg: central Switzerland, the region of the shipped traffic
 STEP = 1.0  # m, the short leg that defines a direction
 
@@ -48,7 +50,7 @@ def true_heading(east, north, psi, ref: tuple[float, float]):
     lat, lon = to_geodetic(east, north, ref)
     lat2, lon2 = to_geodetic(east + STEP * np.sin(psi), north + STEP * np.cos(psi), ref)
     e, n, _ = pymap3d.geodetic2enu(lat2, lon2, 0.0, lat, lon, 0.0)
-    return np.arctan2(e, n) % (2 * np.pi)
+    return libm.arctan2(e, n) % (2 * np.pi)
 
 
 def box_heading(lat, lon, hdg, ref: tuple[float, float]):
@@ -57,4 +59,4 @@ def box_heading(lat, lon, hdg, ref: tuple[float, float]):
     lat2, lon2, _ = pymap3d.enu2geodetic(STEP * np.sin(hdg), STEP * np.cos(hdg), 0.0, lat, lon, 0.0)
     e1, n1 = to_box(lat, lon, ref)
     e2, n2 = to_box(lat2, lon2, ref)
-    return np.arctan2(e2 - e1, n2 - n1) % (2 * np.pi)
+    return libm.arctan2(e2 - e1, n2 - n1) % (2 * np.pi)

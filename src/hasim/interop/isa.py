@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import libm
+
 T0 = 288.15  # K, sea-level temperature
 P0 = 101325.0  # Pa, sea-level pressure
 LAPSE = 0.0065  # K/m, troposphere temperature gradient
@@ -34,7 +36,7 @@ def atmosphere(h):
     p = np.where(
         h < H_TROPOPAUSE,
         P0 * (T / T0) ** (G0 / (R_AIR * LAPSE)),
-        p11 * np.exp(-G0 * (h - H_TROPOPAUSE) / (R_AIR * t11)),
+        p11 * libm.exp(-G0 * (h - H_TROPOPAUSE) / (R_AIR * t11)),
     )
     return p, p / (R_AIR * T), T
 

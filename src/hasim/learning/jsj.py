@@ -31,6 +31,8 @@ import numpy as np
 
 from hasim.learning.policy_table import PolicyTable
 
+from .. import libm
+
 
 @dataclass(frozen=True)
 class JSJConfig:
@@ -301,7 +303,7 @@ class JSJEstimator:
             policy.set_rows(ms[r], new[r])
             tv = 0.5 * np.abs(new - old).sum(axis=1)
             with np.errstate(divide="ignore", invalid="ignore"):
-                h = -np.where(new > 0.0, new * np.log2(new), 0.0).sum(axis=1)
+                h = -np.where(new > 0.0, new * libm.log2(new), 0.0).sum(axis=1)
             out = Improvement(float(w @ tv / w.sum()), float(w @ h / w.sum()), int(r.size))
             if focus is not None:
                 f = np.asarray(focus, dtype=bool)[ms]

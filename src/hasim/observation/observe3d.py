@@ -60,6 +60,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import libm
 from ..actions import HOLD, LEFT, PITCH_DOWN, PITCH_UP, RIGHT
 from ..flightplan import ideal_reference_point
 from ..params import EngineParams
@@ -221,15 +222,15 @@ def features_3d(
     )
     track_h, track_dz = track_offsets(origin, dest, pos_i, signed=True)
     to_h, to_v = ref_h - pos_i, ref_v - pos_i
-    beta_h = wrap_angle(psi_i - np.arctan2(to_h[:, 0], to_h[:, 1]))
-    beta_v = th_i - np.arctan2(to_v[:, 2], np.hypot(to_v[:, 0], to_v[:, 1]))
+    beta_h = wrap_angle(psi_i - libm.arctan2(to_h[:, 0], to_h[:, 1]))
+    beta_v = th_i - libm.arctan2(to_v[:, 2], np.hypot(to_v[:, 0], to_v[:, 1]))
     # every other aircraft of the same episode: (n, N)
     rel = traffic.pos[b] - pos_i[:, None, :]
     w = traffic.vel[b] - vel_i[:, None, :]
     rx, ry, rz = rel[..., 0], rel[..., 1], rel[..., 2]
     rh = np.hypot(rx, ry)
-    bearing = wrap_angle(np.arctan2(rx, ry) - psi_i[:, None])
-    los = np.arctan2(rz, rh)  # the line of sight's elevation above the horizontal
+    bearing = wrap_angle(libm.arctan2(rx, ry) - psi_i[:, None])
+    los = libm.arctan2(rz, rh)  # the line of sight's elevation above the horizontal
     elev = los - th_i[:, None]
     phi_v = elev if config.phi_v_reference == "flight_path" else los
     N = traffic.shape[1]

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import libm
 from ..params import EngineParams
 from ..traffic import Traffic
 from .codes3d import observation_code
@@ -64,12 +65,12 @@ def features_3d_compiled(
     psi_i, th_i = t.psi[ep, ac], t.theta[ep, ac]
     # the angles with numpy's arctan2, from the same vectors (the reference's expressions)
     rx, ry, rz, rh, hx, hy, _, vx, vy, vz = reals[:, 3:13].T
-    beta_h = wrap_angle(psi_i - np.arctan2(hx, hy))
-    beta_v = th_i - np.arctan2(vz, np.hypot(vx, vy))
+    beta_h = wrap_angle(psi_i - libm.arctan2(hx, hy))
+    beta_v = th_i - libm.arctan2(vz, np.hypot(vx, vy))
     track_h, track_dz = track_offsets(t.origin[ep, ac], t.dest[ep, ac], t.pos[ep, ac], True)
     zero = np.zeros(len(ep))
-    phi_h = np.where(status, wrap_angle(np.arctan2(rx, ry) - psi_i), zero)
-    elev = np.arctan2(rz, rh)
+    phi_h = np.where(status, wrap_angle(libm.arctan2(rx, ry) - psi_i), zero)
+    elev = libm.arctan2(rz, rh)
     if config.phi_v_reference == "flight_path":
         elev = elev - th_i
     phi_v = np.where(status, elev, zero)

@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import libm
 from ..io.npz_pair import pair_paths
 from ..learning.mlp import MLP
 from ..observation.fused3d import CompiledObservation3D, Sighting
@@ -309,7 +310,7 @@ class NFQPilot(Pilot):
             a = np.argmax(q, axis=1).astype(np.int8)
         else:
             z = (q - q.max(axis=1, keepdims=True)) / self.temperature
-            cdf = np.cumsum(np.exp(z), axis=1)
+            cdf = np.cumsum(libm.exp(z), axis=1)
             u = rng.random(len(q))[:, None] * cdf[:, -1:]
             a = np.minimum((cdf < u).sum(axis=1), q.shape[1] - 1).astype(np.int8)
         clear, rule = clear_sky_actions(obs, self.when_clear, blocked)

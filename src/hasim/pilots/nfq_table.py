@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import libm
 from ..actions import HOLD, PARALLEL, PARALLEL_SLOPE, RESUME
 from ..learning.mlp import MLP
 from ..observation.codes3d import code_observations, compiled_codes, n_codes
@@ -93,7 +94,7 @@ class NFQTable:
         if temperature is not None:
             z = (q - q.max(axis=1, keepdims=True)) / temperature
             self.cdf = np.full((size, q.shape[1]), np.nan)
-            self.cdf[codes] = np.cumsum(np.exp(z), axis=1)
+            self.cdf[codes] = np.cumsum(libm.exp(z), axis=1)
 
     def actions(
         self, codes: np.ndarray, rng: np.random.Generator, blocked: np.ndarray | None = None

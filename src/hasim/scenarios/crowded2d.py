@@ -35,6 +35,7 @@ from dataclasses import fields
 
 import numpy as np
 
+from .. import libm
 from ..params import EngineParams
 from ..simulation import assign_levels
 from ..traffic import Traffic, make_traffic
@@ -122,7 +123,7 @@ def synthetic_states(
         if not todo.size:
             break
     else:  # corners: head for the centre
-        psi[todo] = np.arctan2(-pos[todo, 0], -pos[todo, 1])
+        psi[todo] = libm.arctan2(-pos[todo, 0], -pos[todo, 1])
     return pos, speed, psi, _destinations(pos, psi, box)
 
 
@@ -152,7 +153,7 @@ def inflow_states(
     W, H = box_size
     box = _box(box_size)
     s = rng.uniform(0.0, 2.0 * (W + H), n)  # arc length along the walls
-    theta = np.arcsin(2.0 * rng.random(n) - 1.0)  # from the inward normal
+    theta = libm.arcsin(2.0 * rng.random(n) - 1.0)  # from the inward normal
     lo, hi = speed_range
     speed = np.sqrt(lo * lo + rng.random(n) * (hi * hi - lo * lo))
     t_start = np.sort(rng.uniform(0.0, window, n))

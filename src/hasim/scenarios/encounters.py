@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import libm
 from ..params import EngineParams
 from ..traffic import Traffic, make_traffic, velocity
 from ..units import DEG, FPM, FT, KT, NM
@@ -176,7 +177,7 @@ def sample_encounter_3d(
     theta = np.array([[0.0, theta1]])
     span = 2.0 * along
     dest = pos + span * velocity(1.0, psi, theta)[..., :] * np.array([1.0, 1.0, 0.0])
-    dest[..., 2] = pos[..., 2] + span * np.tan(theta)
+    dest[..., 2] = pos[..., 2] + span * libm.tan(theta)
     tr = make_traffic(
         pos=pos, speed=speed, psi=psi, theta=theta, dest=dest, level=np.array([levels])
     )

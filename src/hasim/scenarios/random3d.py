@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
+from .. import libm
 from ..params import EngineParams, SAAParams
 from ..performance.envelope import FIELDS, envelope_row, feasible_vertical_rate
 from ..traffic import Traffic, make_traffic, velocity
@@ -157,7 +158,9 @@ def sample_geometry_3d(
         psi[todo] = np.stack([psi0, psi0 + rng.uniform(0.0, 2 * np.pi, m)], axis=1)
         level = rng.random((m, 2)) < c.p_level
         vz = rng.uniform(-c.vertical_rate_max, c.vertical_rate_max, (m, 2))
-        pitch = np.clip(np.arcsin(np.clip(vz / speed[todo], -1.0, 1.0)), -c.pitch_max, c.pitch_max)
+        pitch = np.clip(
+            libm.arcsin(np.clip(vz / speed[todo], -1.0, 1.0)), -c.pitch_max, c.pitch_max
+        )
         theta[todo] = np.where(level, 0.0, pitch)
         v = velocity(speed[todo], psi[todo], theta[todo])
         wh = np.hypot(*(v[:, 1, :2] - v[:, 0, :2]).T)
@@ -172,7 +175,7 @@ def sample_geometry_3d(
     env = envelope_row(c.aircraft_type)
     z_cpa = np.stack([z0, z0 + dz], axis=1)
     vz = feasible_vertical_rate(env, z_cpa, speed * np.sin(theta))
-    theta = np.arcsin(np.clip(vz / speed, -1.0, 1.0))
+    theta = libm.arcsin(np.clip(vz / speed, -1.0, 1.0))
     v = velocity(speed, psi, theta)
     pos = np.zeros((n, 2, 3))
     pos[:, 0, 2] = z0

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import libm
 from ..params import EngineParams
 from ..pilots.base import Pilot
 from ..pilots.decide2d import decide_2d
@@ -160,6 +161,6 @@ def in_view_rows(
     m = np.flatnonzero((visits > 0) & IN_VIEW)
     p = pilot.policy.probs(m)
     with np.errstate(divide="ignore", invalid="ignore"):
-        h = -np.where(p > 0, p * np.log2(p), 0.0).sum(axis=1)
+        h = -np.where(p > 0, p * libm.log2(p), 0.0).sum(axis=1)
     w = visits[m].astype(float)
     return float(w @ h / w.sum()) if w.sum() else math.nan, int(w.sum())

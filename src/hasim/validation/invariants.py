@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import libm
 from ..performance.envelope import vertical_rates
 from ..units import FPM, FT, KT, NM
 
@@ -105,7 +106,7 @@ def track_excursions(traffic0, res, dt: float, window_s: float = 300.0) -> dict:
         if len(p) < 3:
             continue
         step = np.diff(p[:, :2], axis=0)
-        psi = np.unwrap(np.arctan2(step[:, 0], step[:, 1]))
+        psi = np.unwrap(libm.arctan2(step[:, 0], step[:, 1]))
         net = np.abs(psi[w:] - psi[:-w]).max() if len(psi) > w else abs(psi[-1] - psi[0])
         turns.append(np.degrees(net))
         n = len(p)

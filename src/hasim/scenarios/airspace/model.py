@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ... import libm
 from ...params import EngineParams
 from ...performance.envelope import FIELDS, envelope_rows, feasible_vertical_rate
 from ...simulation import assign_levels
@@ -50,7 +51,7 @@ def flight_path(states: MannedStates, idx, vertical: bool, keep_vertical_rate: b
     ok = feasible_vertical_rate(
         envelope_rows(states.typecode[idx], states.pos[idx, 2]), states.pos[idx, 2], vz
     )
-    theta = np.clip(np.arctan2(ok, states.gs[idx]), -_PITCH_LIMIT, _PITCH_LIMIT)
+    theta = np.clip(libm.arctan2(ok, states.gs[idx]), -_PITCH_LIMIT, _PITCH_LIMIT)
     return theta, int(np.count_nonzero(np.abs(ok) < np.abs(vz) - 1e-9))
 
 

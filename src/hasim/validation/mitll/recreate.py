@@ -6,6 +6,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from ... import libm
 from ...actions import HOLD
 from ...params import EngineParams
 from ...realdata.mitll import TF, TRACK_FIELDS, MitllEncounter
@@ -129,7 +130,7 @@ def simulate(
     out[..., TF["gs"]] = gs
     out[..., TF["v"]] = np.sqrt(gs**2 + dd[..., 5] ** 2)
     out[..., TF["vz"]] = dd[..., 5]
-    out[..., TF["psi"]] = np.unwrap(np.arctan2(dd[..., 3], dd[..., 4]), axis=-1)
+    out[..., TF["psi"]] = np.unwrap(libm.arctan2(dd[..., 3], dd[..., 4]), axis=-1)
     acts = (np.stack(log, axis=-1) if log else np.full((E * R, 2, 0), HOLD)).astype(np.int8)
     return SimulatedEncounters(
         ids=tuple(e.id for e in encs),

@@ -1,0 +1,71 @@
+"""Elementary functions with the same bits on every x86-64 CPU: the C library's, as ufuncs.
+
+numpy evaluates float64 ``arctan2``, ``arcsin``, ``tan``, ``exp``, ``log`` (and others) with
+SIMD code chosen at run time from the CPU's extensions. On a CPU with AVX-512 these are
+numpy's own vector implementations, whose last bit differs from the C library's in some inputs;
+without AVX-512 numpy calls the C library. A simulation or a training run is chaotic, so one
+bit in one angle grows into a different trajectory or network: the shipped 3D networks, trained
+on a machine without AVX-512, did not regenerate on one with it (validation reward after 10
+iterations -54.6875 against the recorded -54.7354; the same as recorded with numpy's AVX-512
+dispatch switched off, ``NPY_DISABLE_CPU_FEATURES="X86_V4 AVX512_ICL"``).
+
+The functions here are numba ufuncs over the C library's scalar functions (what numpy itself
+calls without AVX-512), so every CPU computes what those machines computed. They broadcast
+like numpy's and take and return float64. ``sin``, ``cos``, ``tanh``, ``sqrt``, ``hypot``,
+sums and matrix products gave the same bits under both dispatches (compared on 100,000 random
+inputs) and stay numpy's; compiled kernels call :mod:`math`, which is the C library already.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import vectorize
+
+__all__ = ["arcsin", "arctan2", "exp", "log", "log2", "tan"]
+
+
+@vectorize(["float64(float64, float64)"], cache=True)
+def arctan2(y, x):
+    """Angle of (x, y) from the x axis [rad], as :func:`numpy.arctan2` (C library ``atan2``)."""
+    return math.atan2(y, x)
+
+
+@vectorize(["float64(float64)"], cache=True)
+def arcsin(x):
+    """As :func:`numpy.arcsin` [rad] (C library ``asin``; NaN outside [-1, 1])."""
+    if x < -1.0 or x > 1.0:
+        return math.nan  # (math.asin raises there; numpy returns NaN)
+    return math.asin(x)
+
+
+@vectorize(["float64(float64)"], cache=True)
+def tan(x):
+    """As :func:`numpy.tan` (C library ``tan``)."""
+    return math.tan(x)
+
+
+@vectorize(["float64(float64)"], cache=True)
+def exp(x):
+    """As :func:`numpy.exp` (C library ``exp``)."""
+    return math.exp(x)
+
+
+@vectorize(["float64(float64)"], cache=True)
+def log(x):
+    """As :func:`numpy.log` (C library ``log``; NaN below 0, -inf at 0)."""
+    if x < 0.0:
+        return math.nan
+    if x == 0.0:
+        return -math.inf
+    return math.log(x)
+
+
+@vectorize(["float64(float64)"], cache=True)
+def log2(x):
+    """As :func:`numpy.log2` (C library ``log2``; NaN below 0, -inf at 0)."""
+    if x < 0.0:
+        return math.nan
+    if x == 0.0:
+        return -math.inf
+    return math.log2(x)
