@@ -193,7 +193,6 @@ def test_exported_mlp_matches_torch(dtype: str, out_act: str, scale: float) -> N
     cat = np.concatenate([np.repeat(states, 5, axis=0), np.tile(codes, (40, 1))], axis=1)
     expect = mlp.forward(cat).reshape(40, 5)
     np.testing.assert_allclose(mlp.q_values(states, codes), expect, atol=1e-12)
-    np.testing.assert_allclose(mlp.q_values_numba(states, codes), expect, atol=1e-12)
     np.testing.assert_allclose(mlp.q_values(states[7], codes), expect[7], atol=1e-12)
 
 

@@ -2,8 +2,8 @@
 
 Training (:mod:`hasim.learning.nfq`) needs torch; evaluation does not. A trained Q-network is
 exported to :class:`MLP`, a frozen bundle of numpy weight and bias arrays, and evaluated with a
-few matrix products. This module imports numpy and numba only, never torch, so simulation workers
-stay light.
+few matrix products. This module imports numpy only, never torch, so simulation workers stay
+light.
 
 The network maps ``state features ++ action code`` to a scalar ``Q(s, a)``. :meth:`MLP.q_values`
 evaluates every action of every state at once without building the concatenated input: the first
@@ -35,7 +35,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numba
 import numpy as np
 
 from ..io.bounded import CorruptFileError, reject_constant
@@ -46,7 +45,6 @@ __all__ = ["ACTIVATIONS", "FORMAT", "FORMAT_VERSION", "MLP", "MLPFormatError"]
 FORMAT = "hasim.mlp"
 FORMAT_VERSION = 1
 ACTIVATIONS = ("linear", "tanh", "sigmoid", "relu")
-_ACT_CODE = {name: i for i, name in enumerate(ACTIVATIONS)}
 
 
 class MLPFormatError(CorruptFileError):
@@ -181,21 +179,6 @@ class MLP:
         q = self._tail(h, 1).reshape(n, n_act)
         return q[0] if single else q
 
-    def q_values_numba(self, states: np.ndarray, action_codes: np.ndarray) -> np.ndarray:
-        """Same as :meth:`q_values` (2-D ``states`` only), compiled with numba."""
-        out = np.empty((states.shape[0], action_codes.shape[0]))
-        q_values_kernel(
-            self.weights,
-            self.biases,
-            _ACT_CODE[self.hidden_activation],
-            _ACT_CODE[self.output_activation],
-            self.output_scale,
-            np.ascontiguousarray(states, dtype=np.float64),
-            np.ascontiguousarray(action_codes, dtype=np.float64),
-            out,
-        )
-        return out
-
     # ------------------------------------------------------------------ persistence
     def save(self, path: str | Path) -> tuple[Path, Path]:
         """Write ``<stem>.npz`` and ``<stem>.json``; returns both paths."""
@@ -282,70 +265,3 @@ class MLP:
             )
         except ValueError as exc:
             raise MLPFormatError(f"{js}: {exc}") from exc
-
-
-_FM = {"contract", "arcp", "reassoc", "nsz"}  # fastmath without nnan/ninf
-
-
-@numba.njit(cache=True, inline="always", fastmath=_FM)
-def _act_scalar(z: float, code: int) -> float:
-    # tanh via exp: about 3x faster than libm tanh in a scalar loop, exact to ~1e-16 absolute
-    if code == 1:
-        return 1.0 - 2.0 / (math.exp(2.0 * z) + 1.0)
-    if code == 2:
-        return 1.0 / (1.0 + math.exp(-z))
-    if code == 3:
-        return max(z, 0.0)
-    return z
-
-
-@numba.njit(cache=True, fastmath=_FM)
-def q_values_kernel(weights, biases, hidden_act, output_act, output_scale, states, codes, out):
-    """numba kernel behind :meth:`MLP.q_values_numba`; callable from other ``@njit`` code.
-
-    ``weights``/``biases`` are tuples of C-contiguous float64 arrays, activations are indices
-    into :data:`ACTIVATIONS`, ``out`` is ``(n, n_actions)``. For large batches the numpy
-    :meth:`MLP.q_values` is faster (SIMD tanh); this kernel wins for a few states per call.
-    """
-    n, d = states.shape
-    n_act = codes.shape[0]
-    n_layers = len(weights)
-    w0 = weights[0]
-    width = w0.shape[1]
-    base = np.empty((n_act, width))
-    for a in range(n_act):
-        base[a, :] = biases[0]
-        for k in range(codes.shape[1]):
-            base[a, :] += codes[a, k] * w0[d + k, :]
-    max_w = 1
-    for w in weights:
-        max_w = max(max_w, w.shape[1])
-    h = np.empty(max_w)
-    h2 = np.empty(max_w)
-    hs = np.empty(width)
-    code0 = hidden_act if n_layers > 1 else output_act
-    for i in range(n):
-        hs[:] = 0.0
-        for k in range(d):
-            x = states[i, k]
-            for j in range(width):
-                hs[j] += x * w0[k, j]
-        for a in range(n_act):
-            for j in range(width):
-                h[j] = _act_scalar(hs[j] + base[a, j], code0)
-            m = width
-            for li in range(1, n_layers):
-                w = weights[li]
-                b = biases[li]
-                code = hidden_act if li < n_layers - 1 else output_act
-                m_out = w.shape[1]
-                h2[:m_out] = b
-                for k in range(m):
-                    x = h[k]
-                    for j in range(m_out):
-                        h2[j] += x * w[k, j]
-                for j in range(m_out):
-                    h[j] = _act_scalar(h2[j], code)
-                m = m_out
-            out[i, a] = h[0] * output_scale
-    return out
