@@ -1,5 +1,7 @@
 """Closed-loop engine: SAA keeps separation, events are counted once, batching and seeds."""
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -264,3 +266,47 @@ def test_manned_deviation_is_measured_from_the_destination_track_when_only_uas_h
     assert res.metrics["max_deviation_manned"][0] < 1.0  # flies its track: ~0 m
     # the UAS heads north to its first waypoint, on its plan too (a velocity lag of 1 s)
     assert res.metrics["max_deviation_uas"][0] < 50.0
+
+
+def _polyline_distance(p, nodes):
+    """Distance of points p (K, 3) from the polyline through nodes (M, 3): the nearest point
+    of its segments, each clamped to its end points (the test's own geometry)."""
+    best = np.full(len(p), np.inf)
+    for a, b in itertools.pairwise(nodes):
+        u = b - a
+        s = np.clip(((p - a) @ u) / (u @ u), 0.0, 1.0)
+        best = np.minimum(best, np.linalg.norm(p - a - s[:, None] * u, axis=1))
+    return best
+
+
+@pytest.mark.parametrize("dt", [1.0, 2.0])
+def test_uas_deviation_is_the_time_mean_distance_from_the_segments_of_its_plan(dt):
+    # an L-shaped plan flown at 175 m/s: past the corner the UAS overshoots east while it turns
+    # north, beyond the end of the first segment, where the distance to that segment's line
+    # would be smaller than the distance to the plan
+    pos = np.array([[[0.0, 0.0, 3000.0], [0.0, -80e3, 3000.0]]])
+    wps = np.full((1, 2, 2, 3), np.nan)
+    wps[0, 0] = [[20e3, 0.0, 3000.0], [20e3, 30e3, 3000.0]]
+    tr = make_traffic(pos, np.array([[175.0, 100.0]]), np.array([[np.pi / 2, np.pi]]),
+                      is_uas=np.array([[True, False]]), dest=pos + np.array([0.0, -50e3, 0.0]),
+                      waypoints=wps)  # fmt: skip
+    p = EngineParams(dt=dt, saa=SAAParams(method="none"))
+    res = run_episode(tr, p, t_max=240.0, record_every=1)
+    rec = res.recorder.data[1:, 0, 0]  # the UAS after each step (row 0: the start)
+    flew = rec[:, 6] > 0.5
+    d = _polyline_distance(rec[flew, :3], np.concatenate([pos[0, :1], wps[0, 0]]))
+    assert d.max() > 50.0  # the overshoot is there to be measured
+    ms = res.metrics_state
+    assert ms.active_time[0, 0] == pytest.approx(dt * flew.sum())
+    assert res.metrics["max_deviation_uas"][0] == pytest.approx(d.max(), rel=1e-9)
+    assert res.metrics["deviation_uas"][0] == pytest.approx(d.mean(), rel=1e-9)
+
+
+def test_the_deviation_distance_to_a_segment_is_clamped_to_its_ends():
+    from hasim.engine.metrics_kernel import _seg_dist
+
+    a, b = (0.0, 0.0, 0.0), (1000.0, 0.0, 0.0)
+    assert _seg_dist(500.0, 30.0, 40.0, *a, *b) == 50.0  # abeam: the perpendicular
+    assert _seg_dist(1300.0, 400.0, 0.0, *a, *b) == 500.0  # beyond the end: to the end point
+    assert _seg_dist(-300.0, 0.0, 400.0, *a, *b) == 500.0  # before the start: to the start
+    assert _seg_dist(3.0, 4.0, 0.0, *a, *a) == 5.0  # a zero-length segment: its point
