@@ -5,8 +5,10 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -68,6 +70,37 @@ def test_arctan2_is_the_c_librarys_and_broadcasts():
     assert (_bits(got) == _bits(np.arctan2(y, x)))[np.isnan(got)].all()
     assert libm.arctan2(np.ones((3, 1)), np.ones(4)).shape == (3, 4)
     assert libm.arctan2(1.0, 1.0) == math.atan2(1.0, 1.0)  # scalars in, a scalar out
+
+
+def test_power_is_the_c_librarys():
+    rng = np.random.default_rng(4)
+    x = np.concatenate([rng.uniform(0, 5, 3000), [-2.0, -2.0, 0.0, np.inf, np.nan]])
+    y = np.concatenate([rng.uniform(-3, 3, 3000), [3.0, 0.5, 2.0, 0.5, 0.0]])
+    got = libm.power(x, y)
+    want = np.array([_math(math.pow, a, b) for a, b in zip(x, y, strict=True)])
+    assert (_bits(got) == _bits(want)).all()
+    assert got[-5] == -8.0 and np.isnan(got[-4])  # a negative base: integer powers only
+
+
+_CPU_DEPENDENT = re.compile(
+    r"\bnp\.(arctan2|arcsin|arccos|arctan|tan|exp|expm1|exp2|log|log2|log10|log1p|sinh|cosh"
+    r"|arcsinh|arctanh|cbrt|power|float_power)\("
+)
+
+
+def test_the_package_calls_no_numpy_function_whose_bits_depend_on_the_cpu():
+    # the functions that gave other bits with numpy's AVX-512 dispatch (100,000 random inputs
+    # each): hasim.libm has the C library's; a new use of numpy's would make results differ
+    # between CPUs again
+    src = Path(libm.__file__).parent
+    found = [
+        f"{path.relative_to(src)}:{k}: {line.strip()}"
+        for path in sorted(src.rglob("*.py"))
+        if path.name != "libm.py"
+        for k, line in enumerate(path.read_text().splitlines(), 1)
+        if _CPU_DEPENDENT.search(line)
+    ]
+    assert not found, "numpy's CPU-dependent functions (use hasim.libm):\n" + "\n".join(found)
 
 
 # --------------------------------------------------------------------------- the point of it

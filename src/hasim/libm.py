@@ -1,7 +1,7 @@
 """Elementary functions with the same bits on every x86-64 CPU: the C library's, as ufuncs.
 
-numpy evaluates float64 ``arctan2``, ``arcsin``, ``tan``, ``exp``, ``log`` (and others) with
-SIMD code chosen at run time from the CPU's extensions. On a CPU with AVX-512 these are
+numpy evaluates float64 ``arctan2``, ``arcsin``, ``tan``, ``exp``, ``log``, ``power`` (and
+others) with SIMD code chosen at run time from the CPU's extensions. On a CPU with AVX-512 these are
 numpy's own vector implementations, whose last bit differs from the C library's in some inputs;
 without AVX-512 numpy calls the C library. A simulation or a training run is chaotic, so one
 bit in one angle grows into a different trajectory or network: the shipped 3D networks, trained
@@ -22,7 +22,7 @@ import math
 
 from numba import vectorize
 
-__all__ = ["arcsin", "arctan2", "exp", "log", "log2", "tan"]
+__all__ = ["arcsin", "arctan2", "exp", "log", "log2", "power", "tan"]
 
 
 @vectorize(["float64(float64, float64)"], cache=True)
@@ -37,6 +37,15 @@ def arcsin(x):
     if x < -1.0 or x > 1.0:
         return math.nan  # (math.asin raises there; numpy returns NaN)
     return math.asin(x)
+
+
+@vectorize(["float64(float64, float64)"], cache=True)
+def power(x, y):
+    """``x ** y`` as :func:`numpy.power` of floats (C library ``pow``; NaN for a negative
+    ``x`` and a non-integer ``y``)."""
+    if x < 0.0 and y != math.floor(y):
+        return math.nan
+    return x**y
 
 
 @vectorize(["float64(float64)"], cache=True)

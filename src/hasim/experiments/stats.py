@@ -220,7 +220,7 @@ def _binomial_cdf(k: int, m: int, p: float) -> float:
     log_pmf = (
         log_fact[m] - log_fact[i] - log_fact[m - i] + i * math.log(p) + (m - i) * math.log1p(-p)
     )
-    return float(min(1.0, np.exp(log_pmf).sum()))
+    return float(min(1.0, libm.exp(log_pmf).sum()))
 
 
 def clopper_pearson(k: int, m: int, level: float = 0.95) -> tuple[float, float]:

@@ -32,10 +32,10 @@ def atmosphere(h):
     h = np.asarray(h, dtype=float)
     t11 = T0 - LAPSE * H_TROPOPAUSE
     T = np.where(h < H_TROPOPAUSE, T0 - LAPSE * h, t11)
-    p11 = P0 * (t11 / T0) ** (G0 / (R_AIR * LAPSE))
+    p11 = P0 * libm.power(t11 / T0, G0 / (R_AIR * LAPSE))
     p = np.where(
         h < H_TROPOPAUSE,
-        P0 * (T / T0) ** (G0 / (R_AIR * LAPSE)),
+        P0 * libm.power(T / T0, G0 / (R_AIR * LAPSE)),
         p11 * libm.exp(-G0 * (h - H_TROPOPAUSE) / (R_AIR * t11)),
     )
     return p, p / (R_AIR * T), T
@@ -52,8 +52,8 @@ def tas_to_cas(tas, h):
     p, rho, _ = atmosphere(h)
     tas = np.asarray(tas, dtype=float)
     k = (GAMMA - 1.0) / GAMMA
-    qc = p * ((1.0 + k * rho * tas**2 / (2.0 * p)) ** (1.0 / k) - 1.0)
-    return np.sqrt(2.0 * P0 / (k * RHO0) * ((qc / P0 + 1.0) ** k - 1.0))
+    qc = p * (libm.power(1.0 + k * rho * tas**2 / (2.0 * p), 1.0 / k) - 1.0)
+    return np.sqrt(2.0 * P0 / (k * RHO0) * (libm.power(qc / P0 + 1.0, k) - 1.0))
 
 
 def cas_to_tas(cas, h):
@@ -61,8 +61,8 @@ def cas_to_tas(cas, h):
     p, rho, _ = atmosphere(h)
     cas = np.asarray(cas, dtype=float)
     k = (GAMMA - 1.0) / GAMMA
-    qc = P0 * ((1.0 + k * RHO0 * cas**2 / (2.0 * P0)) ** (1.0 / k) - 1.0)
-    return np.sqrt(2.0 * p / (k * rho) * ((qc / p + 1.0) ** k - 1.0))
+    qc = P0 * (libm.power(1.0 + k * RHO0 * cas**2 / (2.0 * P0), 1.0 / k) - 1.0)
+    return np.sqrt(2.0 * p / (k * rho) * (libm.power(qc / p + 1.0, k) - 1.0))
 
 
 def mach_to_tas(mach, h):

@@ -43,7 +43,7 @@ def encounter_traffic(
         speed, theta = gs, np.zeros_like(gs)
     else:
         speed = v
-        theta = np.arcsin(np.clip(vz / np.where(v > 0, v, 1.0), -1.0, 1.0))
+        theta = libm.arcsin(np.clip(vz / np.where(v > 0, v, 1.0), -1.0, 1.0))
     dest = pos + (speed * dest_horizon + DEST_EXTRA)[..., None] * velocity(1.0, psi, theta)
     lv = np.broadcast_to(np.asarray(levels, np.int8), gs.shape)
     return make_traffic(pos, speed, psi, theta, dest=dest, level=lv)
