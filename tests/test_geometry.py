@@ -227,3 +227,17 @@ def test_separation_standard_is_an_immutable_parameter():
     with pytest.raises(dataclasses.FrozenInstanceError):
         std.sep_h = 5 * NM
     assert hash(std) == hash(SeparationStandard(sep_h=3 * NM))
+
+
+def test_level_traffic_exactly_the_vertical_minimum_apart_is_no_conflict():
+    # head-on, 10 nm apart, closing at 800 kt: separated by exactly 1000 ft (adjacent flight
+    # levels) no conflict is predicted, as the metrics count no loss of separation there; a
+    # foot less is a conflict from the horizontal entry into 5 nm on
+    from hasim.geometry import SeparationStandard
+
+    std, closing = SeparationStandard(), 800 * 1852.0 / 3600.0
+    w = np.array([-closing, 0.0, 0.0])
+    c, *_ = detect_conflict(np.array([10 * NM, 0.0, 1000 * FT]), w, 120.0, std=std)
+    assert not c
+    c, tin, _ = detect_conflict(np.array([10 * NM, 0.0, 999 * FT]), w, 120.0, std=std)
+    assert c and tin == pytest.approx(5 * NM / closing, rel=1e-6)
