@@ -76,7 +76,8 @@ def test_power_is_the_c_librarys():
     rng = np.random.default_rng(4)
     x = np.concatenate([rng.uniform(0, 5, 3000), [-2.0, -2.0, 0.0, np.inf, np.nan]])
     y = np.concatenate([rng.uniform(-3, 3, 3000), [3.0, 0.5, 2.0, 0.5, 0.0]])
-    got = libm.power(x, y)
+    with np.errstate(invalid="ignore"):  # a negative base's NaN warns, as numpy's does
+        got = libm.power(x, y)
     want = np.array([_math(math.pow, a, b) for a, b in zip(x, y, strict=True)])
     assert (_bits(got) == _bits(want)).all()
     assert got[-5] == -8.0 and np.isnan(got[-4])  # a negative base: integer powers only

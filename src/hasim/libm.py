@@ -11,9 +11,11 @@ dispatch switched off, ``NPY_DISABLE_CPU_FEATURES="X86_V4 AVX512_ICL"``).
 
 The functions here are numba ufuncs over the C library's scalar functions (what numpy itself
 calls without AVX-512), so every CPU computes what those machines computed. They broadcast
-like numpy's and take and return float64. ``sin``, ``cos``, ``tanh``, ``sqrt``, ``hypot``,
-sums and matrix products gave the same bits under both dispatches (compared on 100,000 random
+like numpy's, take and return float64 and, compiled, never raise: off a function's domain the
+C library's NaN or infinity comes back, as from numpy. ``sin``, ``cos``, ``tanh``, ``sqrt``,
+``hypot`` and sums gave the same bits under both dispatches (compared on 100,000 random
 inputs) and stay numpy's; compiled kernels call :mod:`math`, which is the C library already.
+Matrix products are OpenBLAS's, which picks its own kernel by CPU (README, "Design rules").
 """
 
 from __future__ import annotations
@@ -34,8 +36,6 @@ def arctan2(y, x):
 @vectorize(["float64(float64)"], cache=True)
 def arcsin(x):
     """As :func:`numpy.arcsin` [rad] (C library ``asin``; NaN outside [-1, 1])."""
-    if x < -1.0 or x > 1.0:
-        return math.nan  # (math.asin raises there; numpy returns NaN)
     return math.asin(x)
 
 
@@ -43,8 +43,6 @@ def arcsin(x):
 def power(x, y):
     """``x ** y`` as :func:`numpy.power` of floats (C library ``pow``; NaN for a negative
     ``x`` and a non-integer ``y``)."""
-    if x < 0.0 and y != math.floor(y):
-        return math.nan
     return x**y
 
 
@@ -63,18 +61,10 @@ def exp(x):
 @vectorize(["float64(float64)"], cache=True)
 def log(x):
     """As :func:`numpy.log` (C library ``log``; NaN below 0, -inf at 0)."""
-    if x < 0.0:
-        return math.nan
-    if x == 0.0:
-        return -math.inf
     return math.log(x)
 
 
 @vectorize(["float64(float64)"], cache=True)
 def log2(x):
     """As :func:`numpy.log2` (C library ``log2``; NaN below 0, -inf at 0)."""
-    if x < 0.0:
-        return math.nan
-    if x == 0.0:
-        return -math.inf
     return math.log2(x)
