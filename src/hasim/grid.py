@@ -63,13 +63,17 @@ def grid_arrays(N, used):
 @njit(cache=True)
 def max_speed(vel, active):
     """The largest horizontal speed [m/s] of the active aircraft (0 if none): with each
-    aircraft's own speed it bounds the closing speed of every pair (pair pre-filters)."""
-    v = 0.0
+    aircraft's own speed it bounds the closing speed of every pair (pair pre-filters, whose
+    relative margins cover its rounding). One square root of the largest square, not a
+    ``hypot`` per aircraft (the C library's is slow: ~10 % of a 3D decision's compiled time
+    went to it)."""
+    v2 = 0.0
     for b in range(vel.shape[0]):
         for j in range(vel.shape[1]):
             if active[b, j]:
-                v = max(v, math.hypot(vel[b, j, 0], vel[b, j, 1]))
-    return v
+                vx, vy = vel[b, j, 0], vel[b, j, 1]
+                v2 = max(v2, vx * vx + vy * vy)
+    return math.sqrt(v2)
 
 
 @njit(cache=True, inline="always")

@@ -2,9 +2,11 @@
 reference :func:`hasim.observation.observe3d.features_3d`.
 
 Per observed aircraft the kernel runs the reference's definitions (module doc of
-:mod:`~hasim.observation.observe3d`) pair by pair, with an exact pre-filter: a pair farther
-apart horizontally than the intruder could come within the window (``reach``) cannot be
-detected, so its angles are never computed. Large episodes take the candidates from a uniform
+:mod:`~hasim.observation.observe3d`) pair by pair, with exact pre-filters: a pair farther
+apart horizontally than the intruder could come within the window (``reach``), or farther apart
+vertically than the band plus what their vertical speeds close in the window, cannot be
+detected, so its distances and angles are never computed (its suspect flags are not raised
+either: a pair that cannot be detected cannot be a close call). Large episodes take the candidates from a uniform
 grid (:mod:`hasim.grid`) of cells at least the largest reach. No (n, N) temporaries.
 
 **Exactness.** Every operation is the reference's, in its order, so the results are bit-for-bit
@@ -162,6 +164,12 @@ def observe_row(r, b, i, D, vmax, pos, vel, psi, theta, active, origin, dest, pr
             if rx * rx + ry * ry > reach2:
                 continue
             rz = pos[b, j, 2] - pz
+            wz = vel[b, j, 2] - vz
+            # exact pre-filter: outside the vertical band for the whole window, the pair is
+            # never detected (_entry_time's vertical interval starts after the window, or
+            # never); most pairs of a 3D airspace end here, before any square root
+            if abs(rz) > (cfg.band + abs(wz) * cfg.window_tol) * (1.0 + 1e-9) + 1e-6:
+                continue
             rh = math.hypot(rx, ry)
             if cfg.within and not math.sqrt(rh * rh + rz * rz) <= D_tol:
                 continue
@@ -182,7 +190,7 @@ def observe_row(r, b, i, D, vmax, pos, vel, psi, theta, active, origin, dest, pr
                     flags[r, 1] = True  # the reference's aim vector may differ by an ulp
                 if cleared:
                     continue
-            t = _entry_time(rx, ry, rz, wx, wy, vel[b, j, 2] - vz, D, cfg.band)
+            t = _entry_time(rx, ry, rz, wx, wy, wz, D, cfg.band)
             if not t <= cfg.window_tol:
                 continue
             # cannot win (earliest entry, then nearest, then lowest index): no angles
