@@ -216,3 +216,38 @@ def test_pinned_degenerate_pairs():
         ref = features_3d(tr, P, mask, cfg)
         assert bool(ref.status[0]) == seen, name
         assert_same_features(o3.features_3d_compiled(tr, P, mask, cfg), ref)
+
+
+@pytest.mark.parametrize("name", ["default", "before_entry", "thin_band", "long_window"])
+def test_the_vertical_pre_filter_keeps_pairs_that_reach_the_band_in_time(name):
+    # the kernel skips a pair farther apart vertically than the band plus what its vertical
+    # speed closes in the window; pairs just inside that bound (entering the band just before
+    # the window ends) must still be detected, just outside not, as the reference has it
+    from hasim.traffic import make_traffic
+
+    cfg = CONFIGS[name]
+    band, window = cfg.vertical_band, cfg.window
+    ahead = 0.5 * cfg.horizon  # inside the horizon, straight ahead, on the same heading
+    cases = []  # (intruder vertical offset [m], its vertical speed [m/s], detected)
+    for wz in (-12.0, -0.5):
+        edge = band + abs(wz) * window
+        cases += [(edge * (1 - 1e-4), wz, True), (edge * (1 + 1e-4), wz, False)]
+        cases += [(-edge * (1 - 1e-4), -wz, True), (-edge * (1 + 1e-4), -wz, False)]
+    # level pairs: the reference's own tolerance on the band (1e-9 relative) decides
+    cases += [(band * (1 + 1e-11), 0.0, True), (band * (1 + 1e-7), 0.0, False)]
+    B = len(cases)
+    pos = np.zeros((B, 2, 3))
+    pos[:, :, 2] = 6000.0
+    pos[:, 1, 1] = ahead
+    speed = np.full((B, 2), 200.0)
+    psi = np.zeros((B, 2))
+    theta = np.zeros((B, 2))
+    for b, (dz, wz, _) in enumerate(cases):
+        pos[b, 1, 2] += dz
+        theta[b, 1] = math.asin(wz / 200.0)
+    tr = make_traffic(pos, speed, psi, theta)
+    mask = np.zeros(tr.shape, dtype=bool)
+    mask[:, 0] = True
+    ref = features_3d(tr, P, mask, cfg)
+    assert ref.status.tolist() == [c[2] for c in cases]  # the geometry does what it says
+    assert_same_features(o3.features_3d_compiled(tr, P, mask, cfg), ref)
