@@ -135,6 +135,23 @@ def test_airspace_floor_and_ceiling_are_not_crossed():
     assert z[1800:, 2].min() < 3010 * FT  # ... and descend to the floor
 
 
+def test_a_level_aircraft_outside_the_airspace_is_steered_back():
+    # level flight (pitch and its command 0) above the ceiling and below the floor: the
+    # envelope brings each back inside and holds it there, at no more than its rates
+    p = P3.replace(altitude_limits=(3000 * FT, 30000 * FT))
+    pos = np.array([[[0.0, 0.0, 31000 * FT], [50e3, 0.0, 2000 * FT]]])
+    tr = make_traffic(pos, 300 * KT, 0.0, theta=0.0, dest=pos + np.array([0.0, 2e6, 0.0]))
+    tr.theta_cmd[:] = 0.0
+    state = SimState.start(tr, copy=True, record_every=1, t_max=600, dt=1.0)
+    decision_step(state, p, [], 600)
+    d = state.recorder.data[:, 0]
+    assert d[1, 0, 5] < 0.0 and d[1, 1, 5] > 0.0  # from the first step on
+    assert d[-1, 0, 2] <= 30000 * FT + 1.0 and d[-1, 1, 2] >= 3000 * FT - 1.0
+    assert d[-1, 0, 2] > 29900 * FT and d[-1, 1, 2] < 3100 * FT  # no farther in than that
+    up, dn = pe.vertical_rates(tr.envelope[0][None].repeat(len(d) - 1, 0), d[:-1, :, 2])
+    assert (d[1:, :, 5] <= up + 1e-9).all() and (-d[1:, :, 5] <= dn + 1e-9).all()
+
+
 def test_altitude_band_is_flown_like_a_floor_and_ceiling():
     # level trajectories at FL050 / FL200 / FL350, 2,000 ft band: a climb and a descent held
     # for 15 min each level off at the band's edges, without crossing them

@@ -125,10 +125,14 @@ def build_grid(b, pos, active, radius, gx, gy, start, items):
     n_cells = nx * ny
     for c in range(n_cells + 1):
         start[c] = 0
+    # (a product with the reciprocal instead of two divisions per aircraft: the cell index is
+    # still monotonic in the position, and its rounding, ~1e-14 cells, stays far inside the
+    # side's 1e-9 margin, so a pair closer than radius is never two cells apart)
+    inv = 1.0 / side
     for i in range(N):
         if active[b, i]:
-            cx = min(math.floor((pos[b, i, 0] - xmin) / side), nx - 1)
-            cy = min(math.floor((pos[b, i, 1] - ymin) / side), ny - 1)
+            cx = min(math.floor((pos[b, i, 0] - xmin) * inv), nx - 1)
+            cy = min(math.floor((pos[b, i, 1] - ymin) * inv), ny - 1)
             gx[i], gy[i] = cx, cy
             start[cy * nx + cx + 1] += 1
     for c in range(n_cells):

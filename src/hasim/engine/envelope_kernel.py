@@ -27,6 +27,11 @@ def pitch_bounds(E, b, i, h, V, theta, theta_cmd, floor, ceiling, vs_cap, tau, z
     ``z_lo``, ``z_hi`` [m]: the edges of its altitude band (+-inf: none)."""
     climb = min(climb_rate(E, b, i, h), vs_cap)
     descent = min(descent_rate(E, b, i, h), vs_cap)
+    if (theta == 0.0 and theta_cmd == 0.0 and tau > 0.0 and climb >= 0.0 and descent >= 0.0
+            and floor <= h <= ceiling and z_lo <= h <= z_hi):  # fmt: skip
+        # level inside the airspace and its band: every bound below is >= 0, so nothing
+        # binds (the test below without its divisions; most aircraft, most steps)
+        return -math.inf, math.inf
     up = min(climb, (ceiling - h) / (4.0 * tau))
     dn = min(descent, (h - floor) / (4.0 * tau))
     if z_hi < math.inf:  # (the same rule at the band's edges, the way back within the envelope)
