@@ -6,8 +6,9 @@ Per observed aircraft the kernel runs the reference's definitions (module doc of
 apart horizontally than the intruder could come within the window (``reach``), or farther apart
 vertically than the band plus what their vertical speeds close in the window, cannot be
 detected, so its distances and angles are never computed (its suspect flags are not raised
-either: a pair that cannot be detected cannot be a close call). Large episodes take the candidates from a uniform
-grid (:mod:`hasim.grid`) of cells at least the largest reach. No (n, N) temporaries.
+either: a pair that cannot be detected cannot be a close call). Large episodes take the
+candidates from a uniform grid (:mod:`hasim.grid`) of cells at least the largest reach. No
+(n, N) temporaries.
 
 **Exactness.** Every operation is the reference's, in its order, so the results are bit-for-bit
 the same, with one exception: ``arctan2``. numpy's (SIMD, on AVX-512 machines) and the C
