@@ -65,7 +65,7 @@ def max_speed(vel, active):
     """The largest horizontal speed [m/s] of the active aircraft (0 if none): with each
     aircraft's own speed it bounds the closing speed of every pair (pair pre-filters, whose
     relative margins cover its rounding). One square root of the largest square, not a
-    ``hypot`` per aircraft (the C library's is slow: ~10 % of a 3D decision's compiled time
+    ``hypot`` per aircraft (the C library's is slow: ~10 % of a 3D episode's compiled time
     went to it)."""
     v2 = 0.0
     for b in range(vel.shape[0]):
