@@ -156,3 +156,59 @@ def test_a_lag_within_settled_is_settled_and_one_above_it_is_not():
     assert m[4] == 0.05
     m = manned_step(0.0, 0.0, 6000.0, cmd, 0.05 + 100 * SETTLED, cmd, 0.05, v, dt, tau, tau, True)
     assert (m[4] - 0.05) == pytest.approx(100 * SETTLED * math.exp(-dt / tau), rel=1e-6)
+
+
+def _path_by_steps(x, y, psi, cmd, speed, dt, n, tau):
+    from hasim.dynamics import manned_step
+
+    for _ in range(n):
+        m = manned_step(x, y, 0.0, psi, 0.0, cmd, 0.0, speed, dt, tau, tau, False)
+        x, y, psi = m[0], m[1], m[3]
+    return x, y, psi
+
+
+def test_the_2d_path_is_bit_for_bit_the_steps_it_replaces():
+    """manned_path_2d (the 2D observation's look-ahead) against n calls of manned_step: turns,
+    settled and nearly settled headings, commands across +-pi, n = 0 .. 6 (its shortcuts:
+    the lag factors given, steady steps as additions)."""
+    from hasim.dynamics import SETTLED, lag_factors, manned_path_2d
+
+    rng = np.random.default_rng(7)
+    cases = []
+    for _ in range(300):
+        psi = rng.uniform(-math.pi, math.pi)
+        kind = rng.integers(5)
+        if kind == 0:
+            cmd = psi  # on its command
+        elif kind == 1:
+            cmd = psi + rng.choice([-1.0, 1.0]) * SETTLED * rng.uniform(0.1, 3.0)
+        elif kind == 2:
+            cmd = psi + rng.choice([-1.0, 1.0]) * 45 * DEG
+        elif kind == 3:
+            psi, cmd = math.pi - rng.uniform(0, 0.1), -math.pi + rng.uniform(0, 0.1)
+        else:
+            cmd = rng.uniform(-math.pi, math.pi)
+        cmd = (cmd + math.pi) % (2 * math.pi) - math.pi
+        x, y = rng.uniform(-1e5, 1e5, 2)
+        dt = rng.choice([1.0, 2.5, 5.0])
+        cases.append((x, y, psi, cmd, rng.uniform(40, 300), dt, int(rng.integers(7))))
+    steady = 0
+    for x, y, psi, cmd, speed, dt, n in cases:
+        tau = 10.0
+        want = _path_by_steps(x, y, psi, cmd, speed, dt, n, tau)
+        got = manned_path_2d(x, y, psi, cmd, speed, dt, n, lag_factors(dt, tau))
+        assert got == want, (x, y, psi, cmd, speed, dt, n)
+        steady += n > 1 and want[2] == cmd
+    assert steady > 50  # the steady shortcut was taken, over several steps
+
+
+def test_the_2d_path_goes_where_the_lag_takes_it():
+    """Known answers: steady flight is a straight line at the speed; a 90 deg turn ends on a
+    heading the lag's exp(-t / tau) from the command."""
+    from hasim.dynamics import lag_factors, manned_path_2d
+
+    x, y, psi = manned_path_2d(0.0, 0.0, 0.0, 0.0, 200.0, 5.0, 4, lag_factors(5.0, 10.0))
+    assert (psi, x) == (0.0, 0.0) and y == pytest.approx(4000.0, rel=1e-15)
+    x, y, psi = manned_path_2d(0.0, 0.0, 0.0, math.pi / 2, 200.0, 5.0, 4, lag_factors(5.0, 10.0))
+    assert psi == pytest.approx(math.pi / 2 * (1 - math.exp(-2.0)), rel=1e-12)
+    assert 0 < x < 4000 and 0 < y < 4000 and math.hypot(x, y) < 4000

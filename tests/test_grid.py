@@ -168,3 +168,116 @@ def test_observation_grid_equals_reference():
 def test_grid_radius_covers_the_separation():
     cfg = kernel_config(EngineParams(saa=SAAParams(method="saa1", scan_radius=12 * NM)))
     assert cfg.grid_radius >= cfg.sep_h and math.isfinite(cfg.grid_radius)
+
+
+# ------------------------------------------------------------------ the 2D observation
+def lattice_2d(seed, n=150, spread_km=40):
+    """Two crowded 2D episodes on a 1 km lattice, so many intruders are at exactly equal
+    ranges in different grid cells. Half the aircraft share one velocity (no relative motion
+    among them: their predicted miss is the present range, and ties abound); some inactive."""
+    rng = np.random.default_rng(seed)
+    pos = np.zeros((2, n, 3))
+    pos[..., :2] = rng.integers(-spread_km, spread_km + 1, (2, n, 2)) * 1000.0
+    pos[..., 2] = 6000.0
+    psi = rng.uniform(-np.pi, np.pi, (2, n))
+    dest = pos + 4e5 * np.stack([np.sin(psi), np.cos(psi), np.zeros_like(psi)], -1)
+    tr = make_traffic(pos, rng.uniform(80, 280, (2, n)), psi, dest=dest)
+    tr.vel[:, : n // 2] = tr.vel[:, :1]
+    tr.psi_cmd[:] = tr.psi + rng.choice([0.0, 0.3, -0.2], (2, n))
+    tr.prev_action[:] = rng.integers(0, 3, (2, n))
+    tr.active[rng.random((2, n)) < 0.1] = False
+    return tr
+
+
+def test_2d_observation_grid_equals_all_pairs():
+    """observe_2d and the fused decide_2d with the pair grid (every episode here) against the
+    scan of all N (grid_from above N): every field bit for bit, including which intruder wins
+    a region or is the closest when ranges tie exactly (the lower index, as in the scan)."""
+    from hasim.observation.observe2d import observe_2d
+    from hasim.pilots.decide2d import decide_2d
+    from hasim.pilots.table import TablePilot
+
+    P = EngineParams(vertical=False, decision_period=20.0)
+    policy = TablePilot.shipped(1).policy
+    seen = 0
+    for seed in range(4):
+        tr = lattice_2d(seed)
+        assert tr.shape[1] >= GRID_FROM
+        rng = np.random.default_rng(seed)
+        for mask in (tr.active, tr.active & (rng.random(tr.shape) < 0.5)):
+            ref = observe_2d(tr, P, mask, grid_from=10**9)
+            got = observe_2d(tr, P, mask, grid_from=0)
+            for name in ("b", "i", "regions", "bta", "bda", "closest", "messages"):
+                assert np.array_equal(getattr(got, name), getattr(ref, name)), name
+            seen += int((ref.regions > 0).sum())
+            runs = []
+            for grid_from in (10**9, 0):
+                t = tr.copy()
+                d = decide_2d(t, P, mask, policy, np.random.default_rng(seed), apply=True,
+                              grid_from=grid_from)  # fmt: skip
+                runs.append((d, t))
+            (d0, t0), (d1, t1) = runs
+            for name in ("messages", "actions", "closest"):
+                assert np.array_equal(getattr(d0, name), getattr(d1, name)), name
+            assert np.array_equal(d0.messages, ref.messages)
+            assert np.array_equal(t0.psi_cmd, t1.psi_cmd)
+            assert np.array_equal(t0.prev_action, t1.prev_action)
+    assert seen > 1000  # crowded: the regions are full of intruders
+
+
+def test_2d_observation_on_the_grid_matches_the_oracle():
+    """A crowded episode (on the grid): the observer's regions from the independent oracle of
+    test_observe2d (dense sampling of the relative motion, sectors in degrees)."""
+    from test_observe2d import oracle_regions
+    from test_observe2d import traffic as one_episode
+
+    from hasim.observation.observe2d import observe_2d
+
+    P = EngineParams(vertical=False, decision_period=20.0)
+    rng = np.random.default_rng(11)
+    filled = 0
+    for _ in range(6):
+        n = 70
+        xy = rng.uniform(-25e3, 25e3, (n, 2))
+        xy[0] = 0.0
+        tr = one_episode(xy, rng.uniform(0, 360, n), rng.uniform(80, 280, n))
+        mask = np.zeros(tr.shape, bool)
+        mask[0, 0] = True
+        got = observe_2d(tr, P, mask).regions[0].tolist()
+        assert got == oracle_regions(tr)
+        filled += sum(r > 0 for r in got)
+    assert filled >= 12
+
+
+def test_2d_observation_on_the_grid_known_answers():
+    """Known answers in episodes on the grid, whatever its cells' offset (random far fillers):
+    two intruders at exactly 5 km in the observer's outer-front region, relative to it at
+    rest, go to the lower index in the region and as the closest (the scan of all N finds it
+    first), wherever the cell boundaries fall; a head-on intruder 18 km ahead closing at
+    500 m/s comes within 8 km in the 20 s window (its entry farther than r_max + vmax window)
+    and fills the outer-front region with its quadrant."""
+    from hasim.observation.observe2d import observe_2d
+
+    P = EngineParams(vertical=False, decision_period=20.0)
+    rng = np.random.default_rng(3)
+    for _ in range(40):
+        n = 50
+        pos = np.zeros((2, n, 3))
+        ang = rng.uniform(0, 2 * np.pi, (2, n))
+        rad = rng.uniform(40e3, 60e3, (2, n))
+        pos[..., 0], pos[..., 1] = rad * np.cos(ang), rad * np.sin(ang)
+        pos[:, 0, :2] = 0.0  # the observers, heading east
+        psi = rng.uniform(-np.pi, np.pi, (2, n))
+        psi[:, 0] = np.pi / 2
+        pos[0, 1, :2], psi[0, 1] = (4e3, 3e3), np.pi / 2  # A: same heading, quadrant 1
+        pos[0, 2, :2], psi[0, 2] = (4e3, -3e3), np.pi / 2 + 1.8  # B: quadrant 2
+        pos[1, 3, :2], psi[1, 3] = (18e3, 0.0), -np.pi / 2  # C: head-on, quadrant 3
+        tr = make_traffic(pos, np.full((2, n), 250.0), psi)
+        tr.vel[0, 1:3] = tr.vel[0, 0]  # A and B at rest relative to the observer
+        mask = np.zeros(tr.shape, bool)
+        mask[:, 0] = True
+        o = observe_2d(tr, P, mask)
+        assert o.regions[0].tolist() == [0, 0, 0, 0, 1, 0]
+        assert o.closest[0] == 1
+        assert o.regions[1].tolist() == [0, 0, 0, 0, 3, 0]
+        assert o.closest[1] == 3

@@ -137,6 +137,27 @@ def manned_step_lagged(
 
 
 @njit(cache=True, inline="always")
+def manned_path_2d(x, y, psi, psi_cmd, speed, dt, n_steps, fh):
+    """(x, y, psi) of a level manned aircraft after ``n_steps`` steps of ``dt`` towards the
+    heading ``psi_cmd`` (``fh``: :func:`lag_factors` of dt and the heading lag), bit for bit
+    ``n_steps`` calls of :func:`manned_step` in 2D. Cheaper: the lag factors come in worked out,
+    and once the heading is on its command (steady flight: every later step would add the same
+    ``v dt``, v as that branch computes it) the steps are additions."""
+    for k in range(n_steps):
+        if psi == psi_cmd:  # (wrap_pi(0.0) == 0.0: the steady branch, from here on)
+            ct = math.cos(0.0)
+            vx, vy = speed * math.sin(psi_cmd) * ct, speed * math.cos(psi_cmd) * ct
+            for _ in range(k, n_steps):
+                x, y = x + vx * dt, y + vy * dt
+            return x, y, psi
+        m = manned_step_lagged(
+            x, y, 0.0, psi, 0.0, psi_cmd, 0.0, speed, dt, False, -math.inf, math.inf, fh, NO_LAG
+        )
+        x, y, psi = m[0], m[1], m[3]
+    return x, y, psi
+
+
+@njit(cache=True, inline="always")
 def lag_1(v, v_cmd, dt, a, g):
     """Exact first-order lag of one component, a = exp(-dt/tau), g = tau (1 - a):
     (new value, displacement over dt)."""

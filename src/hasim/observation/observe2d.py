@@ -26,8 +26,9 @@ With ``fov_deg < 360`` (layout (b): 180) intruders outside ``[-fov/2, fov/2)`` a
 **BTA / BDA.** Each candidate action (left: psi_cmd = psi - 45 deg, straight: keep psi_cmd,
 right: psi + 45 deg -- exactly what :func:`hasim.actions.apply_actions` would command) is
 propagated for one decision period with the engine's own manned kinematics
-(:func:`hasim.dynamics.manned_step`: exact heading lag tau = 10 s, Gauss-Legendre position) on
-sub-steps of at most ``bta_substep`` (5 s; within 1 mm of the engine's 1 s steps, 4x cheaper).
+(:func:`hasim.dynamics.manned_step`: exact heading lag tau = 10 s, Gauss-Legendre position;
+bit for bit, through :func:`hasim.dynamics.manned_path_2d`) on sub-steps of at most
+``bta_substep`` (5 s; within 1 mm of the engine's 1 s steps, 4x cheaper).
 BTA minimises the distance to the ideal trajectory (the segment origin -> destination), BDA
 the distance to the destination. Actions within ``tie_tol`` of the best count as ties:
 straight wins a tie, else the lower code (left).
@@ -46,8 +47,8 @@ from dataclasses import asdict, dataclass, fields
 import numpy as np
 from numba import njit
 
-from ..dynamics import TWO_PI, manned_step
-from ..grid import max_speed
+from ..dynamics import TWO_PI, lag_factors, manned_path_2d
+from ..grid import GRID_FROM, build_grid, candidate, candidate_block, grid_arrays, max_speed
 from ..params import EngineParams
 from ..traffic import Traffic
 from ..units import DEG, NM
@@ -175,19 +176,26 @@ def _best_action(d, tie_tol):
 @njit(cache=True, inline="always")
 def observe_one(
     b, i, pos, vel, psi, psi_cmd, speed, active, origin, dest, radii, n_sectors, half_fov,
-    sector_width, window, require_closing, dt, n_steps, tau_h, heading_step, tie_tol,
-    vmax, regions, best_r, d_traj, d_dest,
+    sector_width, window, require_closing, dt, n_steps, fh, heading_step, tie_tol,
+    vmax, regions, scratch, on_grid, grid, nx, ny,
 ):  # fmt: skip  # pragma: no cover
     """Observation of aircraft (b, i): fills ``regions`` (6,) and returns (BTA, BDA, index of
     the nearest intruder in any region or -1). ``vmax`` bounds every aircraft's horizontal
-    speed (:func:`hasim.grid.max_speed`). ``best_r`` (6,), ``d_traj``, ``d_dest`` (3,) are scratch.
+    speed (:func:`hasim.grid.max_speed`); ``fh`` are the heading lag's factors over a sub-step
+    (:func:`hasim.dynamics.lag_factors`, the same for every aircraft). ``scratch``:
+    (:func:`observation_scratch`). ``on_grid``: the intruders are
+    the members of the 3 x 3 cells around i of ``grid`` (:func:`hasim.grid.build_grid` of
+    episode b, cells >= :func:`reach_bound`, ``nx`` x ``ny``), else all N; either way the same
+    result (ties go to the lower index, as in a scan of all N).
     Shared by :func:`observe_2d` and the fused decision kernel."""
     N = pos.shape[1]
     n_rings = radii.size
     r_max = radii[n_rings - 1]  # radii come in already widened by boundary_rtol
     px, py = pos[b, i, 0], pos[b, i, 1]
     vx, vy = vel[b, i, 0], vel[b, i, 1]
+    best_r, best_j, d_traj, d_dest = scratch
     best_r[:] = np.inf
+    best_j[:] = N
     regions[:] = 0
     closest = -1
     c_range = np.inf
@@ -195,40 +203,44 @@ def observe_one(
     reach = (r_max + (math.sqrt(vx * vx + vy * vy) + vmax) * window) * (1.0 + 1e-9) + 1.0
     reach2 = reach * reach
     # ---- regions: where do I expect each intruder within the window?
-    for j in range(N):
-        if j == i or not active[b, j]:
-            continue
-        rx, ry = pos[b, j, 0] - px, pos[b, j, 1] - py
-        if rx * rx + ry * ry > reach2:
-            continue
-        wx, wy = vel[b, j, 0] - vx, vel[b, j, 1] - vy
-        rw = rx * wx + ry * wy
-        if require_closing and rw >= 0.0:
-            continue
-        w2 = wx * wx + wy * wy
-        t = 0.0
-        if w2 > 1e-12:
-            t = min(max(-rw / w2, 0.0), window)
-        qx, qy = rx + wx * t, ry + wy * t
-        q = math.sqrt(qx * qx + qy * qy)
-        if q > r_max:
-            continue
-        bearing = (math.atan2(qx, qy) - psi[b, i] + math.pi) % TWO_PI - math.pi
-        if bearing < -half_fov or bearing >= half_fov:
-            continue
-        sector = min(int((bearing + half_fov) / sector_width), n_sectors - 1)
-        ring = 0
-        while radii[ring] < q:
-            ring += 1
-        reg = ring * n_sectors + sector
-        if q < best_r[reg]:
-            best_r[reg] = q
-            rel = (psi[b, j] - psi[b, i]) % TWO_PI
-            regions[reg] = min(1 + int(rel / (0.5 * math.pi)), 4)
-        r_now = math.sqrt(rx * rx + ry * ry)
-        if r_now < c_range:
-            c_range = r_now
-            closest = j
+    gx, gy, gstart, gitems = grid
+    for qc in range(9 if on_grid else 1):  # the 3 x 3 cells around i, or all N
+        lo, hi = candidate_block(qc, on_grid, i, gx, gy, nx, ny, gstart, N)
+        for m in range(lo, hi):
+            j = candidate(m, on_grid, gitems)
+            if j == i or not active[b, j]:
+                continue
+            rx, ry = pos[b, j, 0] - px, pos[b, j, 1] - py
+            if rx * rx + ry * ry > reach2:
+                continue
+            wx, wy = vel[b, j, 0] - vx, vel[b, j, 1] - vy
+            rw = rx * wx + ry * wy
+            if require_closing and rw >= 0.0:
+                continue
+            w2 = wx * wx + wy * wy
+            t = 0.0
+            if w2 > 1e-12:
+                t = min(max(-rw / w2, 0.0), window)
+            qx, qy = rx + wx * t, ry + wy * t
+            q = math.sqrt(qx * qx + qy * qy)
+            if q > r_max:
+                continue
+            bearing = (math.atan2(qx, qy) - psi[b, i] + math.pi) % TWO_PI - math.pi
+            if bearing < -half_fov or bearing >= half_fov:
+                continue
+            sector = min(int((bearing + half_fov) / sector_width), n_sectors - 1)
+            ring = 0
+            while radii[ring] < q:
+                ring += 1
+            reg = ring * n_sectors + sector
+            if q < best_r[reg] or (q == best_r[reg] and j < best_j[reg]):
+                best_r[reg], best_j[reg] = q, j
+                rel = (psi[b, j] - psi[b, i]) % TWO_PI
+                regions[reg] = min(1 + int(rel / (0.5 * math.pi)), 4)
+            r_now = math.sqrt(rx * rx + ry * ry)
+            if r_now < c_range or (r_now == c_range and j < closest):
+                c_range = r_now
+                closest = j
     # ---- BTA / BDA: one decision step of each candidate action with the heading lag
     for a in range(N_ACTIONS):
         if a == ACTION_LEFT:
@@ -238,10 +250,7 @@ def observe_one(
         else:
             cmd = psi_cmd[b, i]
         cmd = (cmd + math.pi) % TWO_PI - math.pi
-        x, y, h = px, py, psi[b, i]
-        for _ in range(n_steps):
-            m = manned_step(x, y, 0.0, h, 0.0, cmd, 0.0, speed[b, i], dt, tau_h, tau_h, False)
-            x, y, h = m[0], m[1], m[3]
+        x, y, _ = manned_path_2d(px, py, psi[b, i], cmd, speed[b, i], dt, n_steps, fh)
         d_traj[a] = _seg_dist2(x, y, origin[b, i, 0], origin[b, i, 1], dest[b, i, 0], dest[b, i, 1])
         ex, ey = dest[b, i, 0] - x, dest[b, i, 1] - y
         d_dest[a] = math.sqrt(ex * ex + ey * ey)
@@ -249,20 +258,49 @@ def observe_one(
 
 
 @njit(cache=True)
+def observation_scratch():
+    """The work arrays of :func:`observe_one`: best range and intruder per region (6,), the
+    BTA and BDA distances per action (3,)."""
+    return (np.empty(N_REGIONS), np.empty(N_REGIONS, dtype=np.int64), np.empty(N_ACTIONS),
+            np.empty(N_ACTIONS))  # fmt: skip
+
+
+@njit(cache=True)
+def reach_bound(radii, window, vmax):
+    """[m] The largest pre-filter reach of :func:`observe_one` over the active observers
+    (their speeds <= ``vmax``, :func:`hasim.grid.max_speed`): the side of the grid's cells."""
+    return (radii[radii.size - 1] + (vmax + vmax) * window) * (1.0 + 1e-9) + 1.0
+
+
+@njit(cache=True)
+def observation_grid(N, radii, window, vmax, grid_from):
+    """(reach_bound, use the grid, its arrays) for the kernels' episodes of N aircraft."""
+    reach = reach_bound(radii, window, vmax)
+    use = N >= grid_from and reach < np.inf
+    return reach, use, grid_arrays(N, use)
+
+
+@njit(cache=True)
 def _observe_kernel(
     bs, is_, pos, vel, psi, psi_cmd, speed, active, origin, dest, radii, n_sectors, half_fov,
     sector_width, window, require_closing, dt, n_steps, tau_h, heading_step, tie_tol,
-    regions, bta, bda, closest,
+    grid_from, regions, bta, bda, closest,
 ):  # fmt: skip  # pragma: no cover
-    best_r = np.empty(regions.shape[1])
-    d_traj = np.empty(3)
-    d_dest = np.empty(3)
+    scratch = observation_scratch()
     vmax = max_speed(vel, active)
+    fh = lag_factors(dt, tau_h)
+    reach, use_grid, grid = observation_grid(pos.shape[1], radii, window, vmax, grid_from)
+    gx, gy, gstart, gitems = grid
+    nx = ny = 0
     for k in range(bs.size):
+        b, i = bs[k], is_[k]
+        if use_grid and (k == 0 or b != bs[k - 1]):  # (rows come episode by episode)
+            nx, ny = build_grid(b, pos, active, reach, gx, gy, gstart, gitems)
+        on_grid = use_grid and active[b, i]  # (not in a call's arguments: numba)
         bta[k], bda[k], closest[k] = observe_one(
-            bs[k], is_[k], pos, vel, psi, psi_cmd, speed, active, origin, dest, radii,
-            n_sectors, half_fov, sector_width, window, require_closing, dt, n_steps, tau_h,
-            heading_step, tie_tol, vmax, regions[k], best_r, d_traj, d_dest,
+            b, i, pos, vel, psi, psi_cmd, speed, active, origin, dest, radii,
+            n_sectors, half_fov, sector_width, window, require_closing, dt, n_steps, fh,
+            heading_step, tie_tol, vmax, regions[k], scratch, on_grid, grid, nx, ny,
         )  # fmt: skip
 
 
@@ -309,8 +347,12 @@ def observe_2d(
     params: EngineParams,
     mask: np.ndarray,
     config: Observation2DConfig | None = None,
+    *,
+    grid_from: int = GRID_FROM,
 ) -> Observation2D:
-    """The observation of every aircraft where ``mask`` (B, N) is True (row-major order)."""
+    """The observation of every aircraft where ``mask`` (B, N) is True (row-major order).
+    Episodes of ``grid_from`` aircraft or more take each observer's intruders from a pair
+    grid (:mod:`hasim.grid`) instead of all N: the same result, cheaper."""
     config = config or Observation2DConfig()
     mask = np.asarray(mask, dtype=bool)
     if mask.shape != traffic.shape:
@@ -330,7 +372,7 @@ def observe_2d(
         _observe_kernel(
             bs.astype(np.int64), is_.astype(np.int64), tr.pos, tr.vel, tr.psi, tr.psi_cmd,
             tr.speed, tr.active, tr.origin, tr.dest, *kernel_settings(params, config),
-            regions, bta, bda, closest,
+            int(grid_from), regions, bta, bda, closest,
         )  # fmt: skip
     messages = np.asarray(encode(regions, bta, bda, prev), dtype=np.int64).reshape(n)
     return Observation2D(bs, is_, regions, bta, bda, prev, closest, messages)

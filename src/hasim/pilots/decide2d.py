@@ -27,11 +27,17 @@ import numpy as np
 from numba import njit
 
 from ..actions import HOLD, LEFT, RIGHT
-from ..dynamics import TWO_PI
-from ..grid import max_speed
+from ..dynamics import TWO_PI, lag_factors
+from ..grid import GRID_FROM, build_grid, max_speed
 from ..learning.policy_table import PolicyTable
 from ..observation.message2d import N_ACTIONS, N_REGION_CODES, N_REGIONS
-from ..observation.observe2d import Observation2DConfig, kernel_settings, observe_one
+from ..observation.observe2d import (
+    Observation2DConfig,
+    kernel_settings,
+    observation_grid,
+    observation_scratch,
+    observe_one,
+)
 from ..params import EngineParams
 from ..traffic import Traffic
 
@@ -51,22 +57,27 @@ class Decisions2D:
 def _decide_kernel(
     bs, is_, pos, vel, psi, psi_cmd, speed, active, origin, dest, prev_action,
     radii, n_sectors, half_fov, sector_width, window, require_closing, dt, n_steps, tau_h,
-    heading_step, tie_tol, row_of, probs, fallback_bda, u, apply,
+    heading_step, tie_tol, grid_from, row_of, probs, fallback_bda, u, apply,
     messages, actions, closest,
 ):  # fmt: skip  # pragma: no cover
     regions = np.zeros(N_REGIONS, dtype=np.int64)
-    best_r = np.empty(N_REGIONS)
-    d_traj = np.empty(3)
-    d_dest = np.empty(3)
+    scratch = observation_scratch()
     n_act = probs.shape[1]
     any_turn = False
     vmax = max_speed(vel, active)
+    fh = lag_factors(dt, tau_h)
+    reach, use_grid, grid = observation_grid(pos.shape[1], radii, window, vmax, grid_from)
+    gx, gy, gstart, gitems = grid
+    nx = ny = 0
     for k in range(bs.size):
         b, i = bs[k], is_[k]
+        if use_grid and (k == 0 or b != bs[k - 1]):  # (rows come episode by episode)
+            nx, ny = build_grid(b, pos, active, reach, gx, gy, gstart, gitems)
+        on_grid = use_grid and active[b, i]  # (not in a call's arguments: numba)
         bta, bda, closest[k] = observe_one(
             b, i, pos, vel, psi, psi_cmd, speed, active, origin, dest, radii, n_sectors,
-            half_fov, sector_width, window, require_closing, dt, n_steps, tau_h, heading_step,
-            tie_tol, vmax, regions, best_r, d_traj, d_dest,
+            half_fov, sector_width, window, require_closing, dt, n_steps, fh, heading_step,
+            tie_tol, vmax, regions, scratch, on_grid, grid, nx, ny,
         )  # fmt: skip
         m = 0
         for r in range(N_REGIONS):
@@ -111,12 +122,14 @@ def decide_2d(
     *,
     fallback_bda: bool = False,
     apply: bool = False,
+    grid_from: int = GRID_FROM,
 ) -> Decisions2D:
     """Observe, look up and sample the actions of the masked aircraft in one kernel call.
 
     Draws ``mask.sum()`` uniforms from ``rng`` (as :meth:`PolicyTable.sample` does). With
     ``apply`` the actions are written into ``traffic`` (``psi_cmd``, ``prev_action``) exactly
-    as :func:`hasim.actions.apply_actions` would; else the caller applies them.
+    as :func:`hasim.actions.apply_actions` would; else the caller applies them. ``grid_from``:
+    as in :func:`~hasim.observation.observe2d.observe_2d`.
     """
     config = config or Observation2DConfig()
     if params.vertical:
@@ -142,7 +155,8 @@ def decide_2d(
         _decide_kernel(
             bs.astype(np.int64), is_.astype(np.int64), tr.pos, tr.vel, tr.psi, tr.psi_cmd,
             tr.speed, tr.active, tr.origin, tr.dest, tr.prev_action,
-            *kernel_settings(params, config), row_of, probs, fallback_bda, u, apply,
+            *kernel_settings(params, config), int(grid_from), row_of, probs, fallback_bda, u,
+            apply,
             messages, actions, closest,
         )  # fmt: skip
     return Decisions2D(bs, is_, messages, actions, closest)
