@@ -281,3 +281,41 @@ def test_2d_observation_on_the_grid_known_answers():
         assert o.closest[0] == 1
         assert o.regions[1].tolist() == [0, 0, 0, 0, 3, 0]
         assert o.closest[1] == 3
+
+
+def test_engine_manned_minimum_beyond_the_grid_equals_all_pairs():
+    """Manned aircraft farther apart than the grid's reach (the minimum so far infinite at
+    the first step, then far): the doubling search gives the all-pairs minimum and its time
+    bit for bit -- nearest pairs at 3 R on a lattice, > 3 R at random, a pair closing from 4 R
+    to a loss, and a lone active manned aircraft (nothing to find: the search must end)."""
+    R = kernel_config(EngineParams()).grid_radius
+    n, B = 60, 4
+    rng = np.random.default_rng(4)
+    pos = np.zeros((B, n, 3))
+    pos[..., 2] = 6000.0
+    k = np.arange(n)
+    pos[0, :, 0], pos[0, :, 1] = (k % 8) * 3.0 * R, (k // 8) * 3.0 * R  # a 3 R lattice
+    pos[1, :, 0] = (k % 8) * 60e3 + rng.uniform(0, 30e3, n)  # a jittered lattice: > 30 km
+    pos[1, :, 1] = (k // 8) * 60e3 + rng.uniform(0, 30e3, n)
+    pos[2, :, 0], pos[2, :, 1] = (k % 8) * 20.0 * R, (k // 8) * 20.0 * R
+    pos[2, 1, :2] = pos[2, 0, :2] + [4.0 * R, 0.0]  # 0 and 1 close head-on below
+    pos[3, :, :2] = rng.uniform(-5e5, 5e5, (n, 2))
+    psi = rng.uniform(-np.pi, np.pi, (B, n))
+    psi[:3] = 0.3  # (parallel: the far minima stay far)
+    psi[2, 0], psi[2, 1] = np.pi / 2, -np.pi / 2
+    is_uas = np.zeros((B, n), bool)
+    is_uas[:, -3:] = True
+    dest = pos + 4e6 * np.stack([np.sin(psi), np.cos(psi), np.zeros_like(psi)], -1)
+    tr = make_traffic(pos, np.full((B, n), 250.0), psi, is_uas=is_uas, dest=dest)
+    tr.active[3, 1:-3] = False  # episode 3: one manned aircraft flying, and the UAS
+    params = EngineParams(vertical=False, saa=SAAParams(method="saa1"))
+    _, a_ms, _ = run_kernel(tr, params, grid_from=10**9, steps=150)  # all pairs
+    _, g_ms, _ = run_kernel(tr, params, grid_from=0, steps=150)
+    for name in vars(a_ms):
+        x, y = getattr(a_ms, name), getattr(g_ms, name)
+        if isinstance(x, np.ndarray):
+            assert np.array_equal(x, y, equal_nan=True), name
+    assert a_ms.min_h[0, 1] == pytest.approx(3.0 * R, rel=1e-9)
+    assert a_ms.min_h[1, 1] > 3.0 * R
+    assert a_ms.min_h[2, 1] < R and a_ms.los_events[2, 1] >= 1  # the head-on pair met
+    assert a_ms.min_h[3, 1] == np.inf

@@ -6,9 +6,12 @@ horizontal distance per category) can change a metric. Large episodes therefore 
 candidate pairs from a uniform grid (:mod:`hasim.grid`) of cell ``cfg.grid_radius`` = sep_h: a
 category whose minimum so far is within the grid radius needs no other pairs; a category whose
 minimum is still farther (say the UAS of a small fleet, kilometres apart) is checked over all of
-its pairs, and if that category is manned-manned the step falls back to all pairs. The results
-are those of the all-pairs loop bit for bit (every metric is a minimum, a count or a sum of
-equal weights, so the order of the pairs does not matter).
+its pairs. The manned-manned minimum, if still farther than the grid's reach (at the first step
+its minimum so far is infinite), is then searched on grids of doubling cells
+(:func:`_manned_minimum`) until the nearest pair is inside one: no pass over all N^2 pairs
+(~0.45 s per 2,000-aircraft episode). The results are those of the all-pairs loop bit for bit
+(every metric is a minimum, a count or a sum of equal weights, so the order of the pairs does
+not matter).
 """
 
 from __future__ import annotations
@@ -117,6 +120,41 @@ def deviation(b, dt_weight, ta, ma):
         dev_max[b, i] = d if d > m else m
 
 
+@njit(cache=True)
+def _manned_minimum(b, R, t, pos, active, is_uas, ma, grid):
+    """Lower the manned-manned minimum of episode b (time t) to its nearest pair farther than
+    ``R`` (every pair within R has been seen): pair scans on grids of cells 2R, 4R, ... (at most
+    the minimum so far) until the minimum is inside the last one's cells, or a single cell holds
+    everybody (then every pair was seen). Each pass sees every pair closer than its cells."""
+    min_h = ma.min_h
+    gx, gy, start, items = grid
+    N = pos.shape[1]
+    r = R
+    while not min_h[b, 1] <= r:
+        r = min(2.0 * r, min_h[b, 1])
+        nx, ny = build_grid(b, pos, active, r, gx, gy, start, items)
+        for i in range(N):
+            if not active[b, i] or is_uas[b, i]:
+                continue
+            px, py = pos[b, i, 0], pos[b, i, 1]
+            for q in range(5):  # each pair once, as in update_metrics
+                qx, qy = gx[i] + _HALF_DX[q], gy[i] + _HALF_DY[q]
+                if qx < 0 or qx >= nx or qy >= ny:
+                    continue
+                cell = qy * nx + qx
+                for m in range(start[cell], start[cell + 1]):
+                    j = items[m]
+                    if (q == 0 and j <= i) or is_uas[b, j]:
+                        continue
+                    dx, dy = pos[b, j, 0] - px, pos[b, j, 1] - py
+                    h2 = dx * dx + dy * dy
+                    if h2 < min_h[b, 1] * min_h[b, 1]:
+                        min_h[b, 1] = math.sqrt(h2)
+                        ma.t_min_h[b, 1] = t
+        if nx == 1 and ny == 1:
+            break
+
+
 @njit(cache=True, inline="always")
 def update_metrics(b, k_step, t, dt_weight, cfg, ta, ma, scratch, grid):
     """Pair metrics of episode b at global step k_step (time t, weight dt_weight); the
@@ -137,13 +175,12 @@ def update_metrics(b, k_step, t, dt_weight, cfg, ta, ma, scratch, grid):
     los = False
     R = cfg.grid_radius
     R2 = R * R
-    off0 = off1 = off2 = False
+    off0 = off2 = False
     if N >= cfg.grid_from:
         # a category is on the grid when no pair farther than R can lower its minimum
         off0 = cats[b, 0] and min_h[b, 0] * min_h[b, 0] > R2
-        off1 = cats[b, 1] and min_h[b, 1] * min_h[b, 1] > R2
         off2 = cats[b, 2] and min_h[b, 2] * min_h[b, 2] > R2
-    if N < cfg.grid_from or off1 or not R2 < np.inf:
+    if N < cfg.grid_from or not R2 < np.inf:
         for i in range(N):  # all pairs
             if not active[b, i]:
                 continue
@@ -190,6 +227,8 @@ def update_metrics(b, k_step, t, dt_weight, cfg, ta, ma, scratch, grid):
                     los |= lost
                     if lowered:
                         far2 = _far2(b, sep_h2, min_h, cats)
+        if cats[b, 1] and not min_h[b, 1] <= R:  # (the manned pairs within R are all seen)
+            _manned_minimum(b, R, t, pos, active, is_uas, ma, grid)
         if off0 or off2:  # the categories still farther apart than R: all their pairs
             for u in range(N):
                 if not (active[b, u] and is_uas[b, u]):
