@@ -22,7 +22,10 @@ Times are CPU time of the simulating process (``time.process_time``; both simula
 single-threaded here, so on an idle machine this is the wall time, and on a shared one it does
 not count the time other processes held the CPU); the wall times are printed too. Each number
 is the median of ``--repeats`` runs; the ratio is BlueSky ms/step over hasim ms/step from this
-one invocation.
+one invocation. The runs alternate, each hasim run followed by a BlueSky run of the same case, so
+the two sides of a pair see the same state of a shared machine (whose speed can drift by 2x
+within minutes): "paired" is the median of the pairs' speed-ups, "min" the ratio of the fastest
+runs of each (the least disturbed).
 
     python benchmarks/vs_bluesky.py --bluesky-python /path/to/venv-bluesky/bin/python
     python benchmarks/vs_bluesky.py --cases 191-3d-mix 191-2d-mix --repeats 5
@@ -67,10 +70,6 @@ class Case:
     pilots: str  # "level0" or "mix"
     tsim: float  # s simulated by hasim
     bluesky_tsim: float  # s simulated by BlueSky (large N on one level: seconds per step)
-
-    @property
-    def traffic_key(self) -> tuple[int, bool]:
-        return self.n, self.vertical
 
 
 CASES = {
@@ -137,22 +136,56 @@ def hasim_pilots(case: Case):
     return pilots, lambda: (DynamicLevelK.for_pilots(pilots),)
 
 
-def time_hasim(case: Case, traffic: dict, repeats: int) -> dict:
+def hasim_run(case: Case, traffic: dict):
+    """(a function flying one timed hasim run of ``case`` -> (CPU s, wall s), the run's steps),
+    after a warm-up run that compiles the kernels."""
     tr, params = hasim_traffic(traffic, case)
     pilots, hooks = hasim_pilots(case)
     run_episode(tr, params, t_max=20.0, pilots=pilots, rng=0, hooks=hooks())  # compile
-    cpus, walls = [], []
-    for _ in range(repeats):
+
+    def run() -> tuple[float, float]:
         t0, c0 = time.perf_counter(), time.process_time()
         run_episode(tr, params, t_max=case.tsim, pilots=pilots, rng=0, hooks=hooks())
-        cpus.append(time.process_time() - c0)
-        walls.append(time.perf_counter() - t0)
-    steps = round(case.tsim / params.dt)
+        return time.process_time() - c0, time.perf_counter() - t0
+
+    return run, round(case.tsim / params.dt)
+
+
+def summary(cpus: list[float], walls: list[float], steps: int) -> dict:
     return {
         "ms_per_step": 1e3 * statistics.median(cpus) / steps,
         "wall_ms_per_step": 1e3 * statistics.median(walls) / steps,
+        "min_ms_per_step": 1e3 * min(cpus) / steps,
         "runs": len(cpus),
     }
+
+
+def time_case(
+    name: str, case: Case, traffic: dict, repeats: int, python: str | None, max_wall
+) -> dict:
+    """The case's row: ``repeats`` hasim runs, each followed by a BlueSky run on the same
+    traffic (with ``python``), so that both sides of each pair see the same state of a shared
+    machine; the speed-up of each pair, and their median ("paired")."""
+    hasim, steps = hasim_run(case, traffic)
+    cpus, walls, bluesky = [], [], []
+    with tempfile.TemporaryDirectory() as d:
+        path = Path(d, "traffic.json")
+        fields = {k: traffic[k].tolist() for k in ("x", "y", "z", "psi", "tas")}
+        path.write_text(json.dumps(fields))
+        for _ in range(repeats):
+            cpu, wall = hasim()
+            cpus.append(cpu)
+            walls.append(wall)
+            if python:
+                bluesky.append(bluesky_run(python, path, case.bluesky_tsim, max_wall, d))
+    row = {"case": name, "n": case.n, "hasim": summary(cpus, walls, steps)}
+    if bluesky:
+        row["bluesky"] = bluesky_summary(bluesky)
+        pairs = [b["ms_per_step"] / (1e3 * c / steps) for b, c in zip(bluesky, cpus, strict=True)]
+        row["speedups"] = pairs
+        row["paired_speedup"] = statistics.median(pairs)
+        row["min_speedup"] = row["bluesky"]["min_ms_per_step"] / row["hasim"]["min_ms_per_step"]
+    return row
 
 
 # ------------------------------------------------------------------------------ BlueSky
@@ -176,28 +209,27 @@ def find_bluesky(option: str | None) -> tuple[str | None, str]:
     )
 
 
-def time_bluesky(python: str, traffic: dict, tsim: float, repeats: int, max_wall) -> dict:
-    fields = {k: traffic[k].tolist() for k in ("x", "y", "z", "psi", "tas")}
-    with tempfile.TemporaryDirectory() as d:
-        path = Path(d, "traffic.json")
-        path.write_text(json.dumps(fields))
-        runs = []
-        for _ in range(repeats):
-            cmd = [python, str(HERE / "bluesky_side.py"), "--traffic", str(path)]
-            cmd += ["--tsim", str(tsim)]
-            if max_wall:
-                cmd += ["--max-wall", str(max_wall)]
-            p = subprocess.run(cmd, capture_output=True, text=True, cwd=d, check=False)
-            lines = [ln for ln in p.stdout.splitlines() if ln.startswith("RESULT ")]
-            if p.returncode != 0 or not lines:
-                tail = (p.stderr or p.stdout).strip().splitlines()[-3:]
-                raise RuntimeError(f"BlueSky run failed ({p.returncode}): {' | '.join(tail)}")
-            runs.append(json.loads(lines[-1][len("RESULT ") :]))
-    if errors := sorted({e for r in runs for e in r["errors"]}):
-        raise RuntimeError(f"BlueSky reported: {errors}")
+def bluesky_run(python: str, path: Path, tsim: float, max_wall, cwd: str) -> dict:
+    """One BlueSky run (``bluesky_side.py`` in a subprocess) of the traffic file ``path``."""
+    cmd = [python, str(HERE / "bluesky_side.py"), "--traffic", str(path), "--tsim", str(tsim)]
+    if max_wall:
+        cmd += ["--max-wall", str(max_wall)]
+    p = subprocess.run(cmd, capture_output=True, text=True, cwd=cwd, check=False)
+    lines = [ln for ln in p.stdout.splitlines() if ln.startswith("RESULT ")]
+    if p.returncode != 0 or not lines:
+        tail = (p.stderr or p.stdout).strip().splitlines()[-3:]
+        raise RuntimeError(f"BlueSky run failed ({p.returncode}): {' | '.join(tail)}")
+    run = json.loads(lines[-1][len("RESULT ") :])
+    if run["errors"]:
+        raise RuntimeError(f"BlueSky reported: {sorted(set(run['errors']))}")
+    return run
+
+
+def bluesky_summary(runs: list[dict]) -> dict:
     return {
         "ms_per_step": statistics.median(r["ms_per_step"] for r in runs),
         "wall_ms_per_step": statistics.median(r["wall_ms_per_step"] for r in runs),
+        "min_ms_per_step": min(r["ms_per_step"] for r in runs),
         "steps": runs[0]["steps"],
         "runs": len(runs),
         "version": runs[0]["version"],
@@ -229,21 +261,17 @@ def main(argv=None) -> int:
     print(f"BlueSky: {how if python else 'skipped: ' + how}")
     load0 = os.getloadavg()
     results: dict[str, dict] = {}
-    bluesky_cache: dict[tuple, dict] = {}
     for name in names:
         case = table[name]
         traffic = bench_traffic(case.n, case.vertical, a.seed)
-        row = {"case": name, "n": case.n, "hasim": time_hasim(case, traffic, a.repeats)}
-        if python:
-            key = (*case.traffic_key, case.bluesky_tsim)
-            if key not in bluesky_cache:
-                bluesky_cache[key] = time_bluesky(
-                    python, traffic, case.bluesky_tsim, a.repeats, a.bluesky_max_wall
-                )
-            row["bluesky"] = bluesky_cache[key]
+        row = time_case(name, case, traffic, a.repeats, python, a.bluesky_max_wall)
         results[name] = row
         print_row(row, header=len(results) == 1)
     load1 = os.getloadavg()
+    print(
+        "speed-up: BlueSky over hasim ms/step, of the medians; paired: the median of the pairs' "
+        "(each hasim run followed by a BlueSky run); min: of the fastest runs"
+    )
     print(
         f"ms/step: CPU time (and wall time); medians of {a.repeats} run(s); load average "
         f"(1/5/15 min) {fmt_load(load0)} at the start, {fmt_load(load1)} at the end, on "
@@ -263,15 +291,20 @@ def print_row(row: dict, header: bool) -> None:
     if header:
         print(
             f"{'case':15s} {'hasim ms/step':>13s} {'(wall)':>9s} {'x real time':>11s} "
-            f"{'BlueSky ms/step':>15s} {'(wall)':>9s} {'BlueSky steps':>13s} {'speed-up':>9s}"
+            f"{'BlueSky ms/step':>15s} {'(wall)':>9s} {'BlueSky steps':>13s} {'speed-up':>9s} "
+            f"{'paired':>8s} {'min':>8s}"
         )
     h, hw = row["hasim"]["ms_per_step"], row["hasim"]["wall_ms_per_step"]
     bs = row.get("bluesky")
     b_ms = f"{bs['ms_per_step']:15.3f} {bs['wall_ms_per_step']:9.3f}" if bs else f"{'-':>25s}"
     b_n = f"{bs['steps']:13d}" if bs else f"{'-':>13s}"
-    ratio = f"{bs['ms_per_step'] / h:8.1f}x" if bs else f"{'-':>9s}"
+    if bs:
+        ratios = f"{bs['ms_per_step'] / h:8.1f}x {row['paired_speedup']:7.1f}x "
+        ratios += f"{row['min_speedup']:7.1f}x"
+    else:
+        ratios = f"{'-':>9s} {'-':>8s} {'-':>8s}"
     print(
-        f"{row['case']:15s} {h:13.3f} {hw:9.3f} {1e3 / h:10.0f}x {b_ms} {b_n} {ratio}", flush=True
+        f"{row['case']:15s} {h:13.3f} {hw:9.3f} {1e3 / h:10.0f}x {b_ms} {b_n} {ratios}", flush=True
     )
 
 
