@@ -53,6 +53,17 @@ _HALF_DY = (0, 0, 1, 1, 1)
 
 
 @njit(cache=True, inline="always")
+def _half_cell(q, i, gx, gy, nx, ny, start):
+    """(lo, hi) of the members ``items[lo:hi]`` of the q-th (0..4) cell of aircraft i's half
+    neighbourhood (:mod:`hasim.grid`), which holds each pair once; (0, 0) outside the grid."""
+    qx, qy = gx[i] + _HALF_DX[q], gy[i] + _HALF_DY[q]
+    if qx < 0 or qx >= nx or qy >= ny:
+        return 0, 0
+    c = qy * nx + qx
+    return start[c], start[c + 1]
+
+
+@njit(cache=True, inline="always")
 def _category(b, i, j, is_uas):
     if is_uas[b, i] != is_uas[b, j]:
         return 0  # UAS-manned
@@ -138,11 +149,8 @@ def _manned_minimum(b, R, t, pos, active, is_uas, ma, grid):
                 continue
             px, py = pos[b, i, 0], pos[b, i, 1]
             for q in range(5):  # each pair once, as in update_metrics
-                qx, qy = gx[i] + _HALF_DX[q], gy[i] + _HALF_DY[q]
-                if qx < 0 or qx >= nx or qy >= ny:
-                    continue
-                cell = qy * nx + qx
-                for m in range(start[cell], start[cell + 1]):
+                c0, c1 = _half_cell(q, i, gx, gy, nx, ny, start)
+                for m in range(c0, c1):
                     j = items[m]
                     if (q == 0 and j <= i) or is_uas[b, j]:
                         continue
@@ -205,11 +213,8 @@ def update_metrics(b, k_step, t, dt_weight, cfg, ta, ma, scratch, grid):
             # each pair once: the own cell (partners of higher index) and 4 of the 8
             # neighbours (east, and the three to the north), all their members
             for q in range(5):
-                qx, qy = gx[i] + _HALF_DX[q], gy[i] + _HALF_DY[q]
-                if qx < 0 or qx >= nx or qy >= ny:
-                    continue
-                cell = qy * nx + qx
-                for m in range(start[cell], start[cell + 1]):
+                c0, c1 = _half_cell(q, i, gx, gy, nx, ny, start)
+                for m in range(c0, c1):
                     j = items[m]
                     if q == 0 and j <= i:
                         continue
