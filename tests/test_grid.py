@@ -1,5 +1,6 @@
 """The pair grid (hasim.grid) finds every pair the all-pairs loop would, and the kernels that
-use it (engine metrics and SAA scan, 3D observation) give the all-pairs results bit for bit."""
+use it (engine metrics and SAA scan, 2D and 3D observations) give the all-pairs results bit for
+bit."""
 
 from __future__ import annotations
 

@@ -173,6 +173,17 @@ def test_front_field_of_view_hides_intruders_behind():
     assert observe(tr, cfg).regions[0, OUTER_RIGHT] == 1
 
 
+def test_front_field_of_view_is_half_open_at_its_edges():
+    """[-fov/2, fov/2): an intruder exactly abeam left (bearing -90 deg) is in the left sector,
+    one exactly abeam right (+90 deg) is outside the 180 deg field of view (both 3 km off, at
+    rest relative to the observer, so their predicted position is the present one)."""
+    cfg = Observation2DConfig(fov_deg=180.0)
+    tr = traffic([(0, 0), (-3000, 0)], [0, 0], [200, 200])
+    assert observe(tr, cfg).regions[0].tolist() == [0, 0, 0, 1, 0, 0]  # outer left, same way
+    tr = traffic([(0, 0), (3000, 0)], [0, 0], [200, 200])
+    assert observe(tr, cfg).regions[0].tolist() == [0] * 6
+
+
 @pytest.mark.parametrize("config", [Observation2DConfig(), Observation2DConfig(fov_deg=180.0)])
 def test_random_geometries_match_the_oracle(config):
     rng = np.random.default_rng(5)

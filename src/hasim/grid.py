@@ -30,8 +30,8 @@ from numba import njit
 
 GRID_FROM = 48
 """Episodes of at least this many aircraft take their pairs from the grid (engine metrics, SAA
-scan, 3D observation); below, all pairs are cheaper than sorting them into cells. Either way
-the results are the same."""
+scan, 2D and 3D observations); below, all pairs are cheaper than sorting them into cells.
+Either way the results are the same."""
 
 
 @njit(cache=True)

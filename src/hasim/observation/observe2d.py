@@ -36,6 +36,9 @@ straight wins a tie, else the lower code (left).
 **Previous action** is ``traffic.prev_action`` (the pilot's memory).
 
 The message index is :func:`hasim.observation.message2d.encode` of these nine fields.
+
+Episodes of ``hasim.grid.GRID_FROM`` aircraft or more take each observer's candidate intruders
+from a pair grid (:mod:`hasim.grid`) instead of all N: the same result, bit for bit.
 """
 
 from __future__ import annotations

@@ -5,7 +5,8 @@ For every masked aircraft of a (B, N) :class:`~hasim.traffic.Traffic`, in row-ma
 pairwise temporaries:
 
 1. the observation of :mod:`hasim.observation.observe2d` (regions, BTA, BDA; the same
-   per-aircraft code, :func:`~hasim.observation.observe2d.observe_one`) and its message index
+   per-aircraft code, :func:`~hasim.observation.observe2d.observe_one`, with each episode's
+   pair grid from ``grid_from`` aircraft on) and its message index
    (:func:`hasim.observation.message2d.encode`);
 2. one action drawn from the table pi(.|m) by inverse CDF with the k-th of the uniforms drawn
    for the masked aircraft (never-visited rows: uniform, or the BDA field with
