@@ -276,11 +276,26 @@ def reach_bound(radii, window, vmax):
 
 
 @njit(cache=True)
-def observation_grid(N, radii, window, vmax, grid_from):
-    """(reach_bound, use the grid, its arrays) for the kernels' episodes of N aircraft."""
+def observation_setup(pos, vel, active, radii, window, dt, tau_h, grid_from):
+    """What every row of an observation kernel shares: (scratch (:func:`observation_scratch`),
+    vmax, the heading lag's factors over a sub-step, the grid's cell side, whether episodes use
+    the grid (``grid_from`` aircraft or more), its arrays)."""
+    vmax = max_speed(vel, active)
     reach = reach_bound(radii, window, vmax)
-    use = N >= grid_from and reach < np.inf
-    return reach, use, grid_arrays(N, use)
+    use = pos.shape[1] >= grid_from and reach < np.inf
+    grid = grid_arrays(pos.shape[1], use)
+    return observation_scratch(), vmax, lag_factors(dt, tau_h), reach, use, grid
+
+
+@njit(cache=True, inline="always")
+def row_grid(k, bs, is_, use_grid, reach, pos, active, grid, nx, ny):
+    """(on the grid, nx, ny) for row k (episode ``bs[k]``, aircraft ``is_[k]``): the grid of
+    its episode, built at the episode's first row (rows come episode by episode)."""
+    b = bs[k]
+    if use_grid and (k == 0 or b != bs[k - 1]):
+        gx, gy, gstart, gitems = grid
+        nx, ny = build_grid(b, pos, active, reach, gx, gy, gstart, gitems)
+    return use_grid and active[b, is_[k]], nx, ny
 
 
 @njit(cache=True)
@@ -289,17 +304,13 @@ def _observe_kernel(
     sector_width, window, require_closing, dt, n_steps, tau_h, heading_step, tie_tol,
     grid_from, regions, bta, bda, closest,
 ):  # fmt: skip  # pragma: no cover
-    scratch = observation_scratch()
-    vmax = max_speed(vel, active)
-    fh = lag_factors(dt, tau_h)
-    reach, use_grid, grid = observation_grid(pos.shape[1], radii, window, vmax, grid_from)
-    gx, gy, gstart, gitems = grid
+    scratch, vmax, fh, reach, use_grid, grid = observation_setup(
+        pos, vel, active, radii, window, dt, tau_h, grid_from
+    )
     nx = ny = 0
     for k in range(bs.size):
         b, i = bs[k], is_[k]
-        if use_grid and (k == 0 or b != bs[k - 1]):  # (rows come episode by episode)
-            nx, ny = build_grid(b, pos, active, reach, gx, gy, gstart, gitems)
-        on_grid = use_grid and active[b, i]  # (not in a call's arguments: numba)
+        on_grid, nx, ny = row_grid(k, bs, is_, use_grid, reach, pos, active, grid, nx, ny)
         bta[k], bda[k], closest[k] = observe_one(
             b, i, pos, vel, psi, psi_cmd, speed, active, origin, dest, radii,
             n_sectors, half_fov, sector_width, window, require_closing, dt, n_steps, fh,

@@ -28,16 +28,16 @@ import numpy as np
 from numba import njit
 
 from ..actions import HOLD, LEFT, RIGHT
-from ..dynamics import TWO_PI, lag_factors
-from ..grid import GRID_FROM, build_grid, max_speed
+from ..dynamics import TWO_PI
+from ..grid import GRID_FROM
 from ..learning.policy_table import PolicyTable
 from ..observation.message2d import N_ACTIONS, N_REGION_CODES, N_REGIONS
 from ..observation.observe2d import (
     Observation2DConfig,
     kernel_settings,
-    observation_grid,
-    observation_scratch,
+    observation_setup,
     observe_one,
+    row_grid,
 )
 from ..params import EngineParams
 from ..traffic import Traffic
@@ -62,19 +62,15 @@ def _decide_kernel(
     messages, actions, closest,
 ):  # fmt: skip  # pragma: no cover
     regions = np.zeros(N_REGIONS, dtype=np.int64)
-    scratch = observation_scratch()
     n_act = probs.shape[1]
     any_turn = False
-    vmax = max_speed(vel, active)
-    fh = lag_factors(dt, tau_h)
-    reach, use_grid, grid = observation_grid(pos.shape[1], radii, window, vmax, grid_from)
-    gx, gy, gstart, gitems = grid
+    scratch, vmax, fh, reach, use_grid, grid = observation_setup(
+        pos, vel, active, radii, window, dt, tau_h, grid_from
+    )
     nx = ny = 0
     for k in range(bs.size):
         b, i = bs[k], is_[k]
-        if use_grid and (k == 0 or b != bs[k - 1]):  # (rows come episode by episode)
-            nx, ny = build_grid(b, pos, active, reach, gx, gy, gstart, gitems)
-        on_grid = use_grid and active[b, i]  # (not in a call's arguments: numba)
+        on_grid, nx, ny = row_grid(k, bs, is_, use_grid, reach, pos, active, grid, nx, ny)
         bta, bda, closest[k] = observe_one(
             b, i, pos, vel, psi, psi_cmd, speed, active, origin, dest, radii, n_sectors,
             half_fov, sector_width, window, require_closing, dt, n_steps, fh, heading_step,
@@ -157,7 +153,6 @@ def decide_2d(
             bs.astype(np.int64), is_.astype(np.int64), tr.pos, tr.vel, tr.psi, tr.psi_cmd,
             tr.speed, tr.active, tr.origin, tr.dest, tr.prev_action,
             *kernel_settings(params, config), int(grid_from), row_of, probs, fallback_bda, u,
-            apply,
-            messages, actions, closest,
+            apply, messages, actions, closest,
         )  # fmt: skip
     return Decisions2D(bs, is_, messages, actions, closest)
