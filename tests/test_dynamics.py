@@ -212,3 +212,27 @@ def test_the_2d_path_goes_where_the_lag_takes_it():
     x, y, psi = manned_path_2d(0.0, 0.0, 0.0, math.pi / 2, 200.0, 5.0, 4, lag_factors(5.0, 10.0))
     assert psi == pytest.approx(math.pi / 2 * (1 - math.exp(-2.0)), rel=1e-12)
     assert 0 < x < 4000 and 0 < y < 4000 and math.hypot(x, y) < 4000
+
+
+def test_angle_wraps_are_the_float_modulo_bit_for_bit():
+    """wrap_pi and mod_two_pi skip the modulo inside (0, 2 pi): the same bits as Python's
+    ``%`` everywhere, the signed zeros, the ends of the interval and non-finite input too."""
+    from hasim.dynamics import TWO_PI, mod_two_pi, wrap_pi
+
+    edges = [0.0, -0.0, 5e-324, -5e-324, math.pi, -math.pi, TWO_PI, -TWO_PI, 1e-300, 1e300,
+             -1e300, math.inf, -math.inf, math.nan]  # fmt: skip
+    for v in (TWO_PI, math.pi, 0.0):
+        edges += [math.nextafter(v, math.inf), math.nextafter(v, -math.inf)]
+    rng = np.random.default_rng(5)
+    xs = edges + list(rng.uniform(-20.0, 20.0, 3000)) + list(rng.normal(0.0, 1e6, 300))
+    xs += [e - math.pi for e in edges]  # wrap_pi's own ends: a + pi at 0 and 2 pi
+    for x in xs:
+        for got, want in (
+            (mod_two_pi(x), x % TWO_PI),
+            (wrap_pi(x), (x + math.pi) % TWO_PI - math.pi),
+        ):
+            assert np.array([got]).view(np.int64)[0] == np.array([want]).view(np.int64)[0] or (
+                math.isnan(got) and math.isnan(want)
+            ), (x, got, want)
+    assert mod_two_pi(1.0) == 1.0 and mod_two_pi(-1.0) == TWO_PI - 1.0
+    assert wrap_pi(3 * math.pi / 2) == -math.pi / 2 and wrap_pi(math.pi) == -math.pi

@@ -35,7 +35,7 @@ import numpy as np
 from numba import njit
 
 from . import libm
-from .dynamics import SETTLED, TWO_PI
+from .dynamics import SETTLED, TWO_PI, wrap_pi
 from .flightplan import aim_vectors, ideal_reference_point
 from .params import EngineParams
 from .traffic import Traffic
@@ -196,7 +196,7 @@ def _apply_kernel(
                     hx, hy, _, _, _, _ = aim_vectors(b, i, pos, origin, dest, True, aim_h, aim_v)
                     if math.hypot(hx, hy) > 0:
                         aim = math.atan2(hx, hy)
-                        off = (c - aim + np.pi) % TWO_PI - np.pi
+                        off = wrap_pi(c - aim)
                         if off > turn_limit:
                             c = aim + turn_limit
                         elif off < -turn_limit:
@@ -205,13 +205,13 @@ def _apply_kernel(
                 hx, hy, _, qx, qy, qz = aim_vectors(b, i, pos, origin, dest, True, aim_h, aim_v)
                 if math.hypot(hx, hy) > 0:
                     nav = math.atan2(hx, hy)
-                    if abs((nav - c + np.pi) % TWO_PI - np.pi) > SETTLED:  # else: already there
+                    if abs(wrap_pi(nav - c)) > SETTLED:  # else: already there
                         c = nav
             elif act == PARALLEL or act == PARALLEL_SLOPE:
                 ux, uy = dest[b, i, 0] - origin[b, i, 0], dest[b, i, 1] - origin[b, i, 1]
                 if math.hypot(ux, uy) > 0:
                     c = math.atan2(ux, uy)
-            psi_cmd[b, i] = (c + np.pi) % TWO_PI - np.pi
+            psi_cmd[b, i] = wrap_pi(c)
             if vertical:  # one notch among descend, level, climb
                 tc = theta_cmd[b, i]
                 if act == PITCH_UP:

@@ -24,8 +24,15 @@ TWO_PI = 2.0 * math.pi
 
 @njit(cache=True, inline="always")
 def wrap_pi(a):
-    """Angle wrapped to [-pi, pi)."""
-    return (a + math.pi) % TWO_PI - math.pi
+    """Angle wrapped to [-pi, pi): ``(a + pi) % 2 pi - pi``, bit for bit."""
+    return mod_two_pi(a + math.pi) - math.pi
+
+
+@njit(cache=True, inline="always")
+def mod_two_pi(x):
+    """``x % 2 pi``, in [0, 2 pi), bit for bit. Inside (0, 2 pi) that is x itself (fmod is
+    exact, and x > 0 needs no sign fix): the float modulo's fmod call (~9 ns) only outside."""
+    return x if 0.0 < x < TWO_PI else x % TWO_PI
 
 
 @njit(cache=True)

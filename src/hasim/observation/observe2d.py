@@ -50,7 +50,7 @@ from dataclasses import asdict, dataclass, fields
 import numpy as np
 from numba import njit
 
-from ..dynamics import TWO_PI, lag_factors, manned_path_2d
+from ..dynamics import lag_factors, manned_path_2d, mod_two_pi, wrap_pi
 from ..grid import GRID_FROM, build_grid, candidate, candidate_block, grid_arrays, max_speed
 from ..params import EngineParams
 from ..traffic import Traffic
@@ -228,7 +228,7 @@ def observe_one(
             q = math.sqrt(qx * qx + qy * qy)
             if q > r_max:
                 continue
-            bearing = (math.atan2(qx, qy) - psi[b, i] + math.pi) % TWO_PI - math.pi
+            bearing = wrap_pi(math.atan2(qx, qy) - psi[b, i])
             if bearing < -half_fov or bearing >= half_fov:
                 continue
             sector = min(int((bearing + half_fov) / sector_width), n_sectors - 1)
@@ -238,7 +238,7 @@ def observe_one(
             reg = ring * n_sectors + sector
             if q < best_r[reg] or (q == best_r[reg] and j < best_j[reg]):
                 best_r[reg], best_j[reg] = q, j
-                rel = (psi[b, j] - psi[b, i]) % TWO_PI
+                rel = mod_two_pi(psi[b, j] - psi[b, i])
                 regions[reg] = min(1 + int(rel / (0.5 * math.pi)), 4)
             r_now = math.sqrt(rx * rx + ry * ry)
             if r_now < c_range or (r_now == c_range and j < closest):
@@ -252,7 +252,7 @@ def observe_one(
             cmd = psi[b, i] + heading_step
         else:
             cmd = psi_cmd[b, i]
-        cmd = (cmd + math.pi) % TWO_PI - math.pi
+        cmd = wrap_pi(cmd)
         x, y, _ = manned_path_2d(px, py, psi[b, i], cmd, speed[b, i], dt, n_steps, fh)
         d_traj[a] = _seg_dist2(x, y, origin[b, i, 0], origin[b, i, 1], dest[b, i, 0], dest[b, i, 1])
         ex, ey = dest[b, i, 0] - x, dest[b, i, 1] - y

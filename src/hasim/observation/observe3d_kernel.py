@@ -30,6 +30,7 @@ import math
 import numpy as np
 from numba import njit
 
+from ..dynamics import wrap_pi
 from ..flightplan import aim_vectors, planned_altitude
 from ..grid import GRID_FROM, build_grid, candidate, candidate_block, grid_arrays, max_speed
 
@@ -41,7 +42,7 @@ SUSPECT_EPS = 1e-12
 @njit(cache=True, inline="always")
 def _wrap(a):
     """The reference's wrap_angle: np.mod(a + pi, 2 pi) - pi, then -pi -> pi."""
-    w = (a + np.pi) % (2.0 * np.pi) - np.pi
+    w = wrap_pi(a)
     return np.pi if w == -np.pi else w
 
 

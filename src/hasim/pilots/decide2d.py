@@ -21,14 +21,13 @@ and draws the same uniforms from the generator, so results do not depend on whic
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
 
 from ..actions import HOLD, LEFT, RIGHT
-from ..dynamics import TWO_PI
+from ..dynamics import wrap_pi
 from ..grid import GRID_FROM
 from ..learning.policy_table import PolicyTable
 from ..observation.message2d import N_ACTIONS, N_REGION_CODES, N_REGIONS
@@ -106,7 +105,7 @@ def _decide_kernel(
                     cmd = psi[b, i] - heading_step
                 elif actions[k] == RIGHT:
                     cmd = psi[b, i] + heading_step
-                psi_cmd[b, i] = (cmd + math.pi) % TWO_PI - math.pi
+                psi_cmd[b, i] = wrap_pi(cmd)
 
 
 def decide_2d(
