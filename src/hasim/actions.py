@@ -61,21 +61,26 @@ def apply_actions(
     if a.ndim != 1:
         n = int(np.count_nonzero(mask))
         raise ValueError(f"pilot returned {a.shape} actions for {n} aircraft")
-    t = traffic
     status = _apply_kernel(
-        np.asarray(mask, dtype=bool), a if a.dtype.kind in "iu" else a.astype(np.int64),
-        t.psi, t.psi_cmd,
-        t.theta_cmd, t.prev_action, float(params.heading_step),
-        float(min(params.pitch_step, params.pitch_limit)), bool(params.vertical),
-        t.pos, t.origin, t.dest,
-        float(params.resume_aim_distance), float(params.resume_aim_distance_v),
-        _turn_limit(params),
-    )  # fmt: skip
+        np.asarray(mask, dtype=bool),
+        a if a.dtype.kind in "iu" else a.astype(np.int64),
+        *apply_kernel_args(traffic, params),
+    )
     if status == _WRONG_COUNT:
         n = int(np.count_nonzero(mask))
         raise ValueError(f"pilot returned {a.shape} actions for {n} aircraft")
     if status == _BAD_CODE:
         raise ValueError(f"action codes must be 0..{MAX_ACTION}; got {sorted(set(a.tolist()))}")
+
+
+def apply_kernel_args(traffic: Traffic, params: EngineParams) -> tuple:
+    """The arguments of :func:`_apply_kernel` after the mask and the actions: ``traffic``'s
+    arrays and the constants of ``params``."""
+    t = traffic
+    return (t.psi, t.psi_cmd, t.theta_cmd, t.prev_action, float(params.heading_step),
+            float(min(params.pitch_step, params.pitch_limit)), bool(params.vertical),
+            t.pos, t.origin, t.dest, float(params.resume_aim_distance),
+            float(params.resume_aim_distance_v), _turn_limit(params))  # fmt: skip
 
 
 def _turn_limit(params: EngineParams) -> float:

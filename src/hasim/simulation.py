@@ -20,6 +20,7 @@ from .actions import apply_actions
 from .checks import episode_inputs
 from .decisions import DecisionLog
 from .engine import Recorder
+from .fast_tick import FastTick
 from .metrics import MetricsState, summarize
 from .params import EngineParams
 from .pilots.base import Pilot
@@ -97,8 +98,13 @@ def run_episode(
     k = params.steps_per_decision if (deciding or hooks) else n_total
     takes = [isinstance(h, TakesSightings) for h in hooks]
     plan = DecisionPlan.of(pilots)
+    fast = None if decisions is not None else FastTick.prepare(state, params, plan, hooks)
     done = 0
     while done < n_total and state.flying:
+        n = min(k, n_total - done)
+        if fast is not None and fast(state, params, rng, n):  # (the same tick, set up once)
+            done += n
+            continue
         seen: dict | None = {} if any(takes) or decisions is not None else None
         commands = pilot_commands(tr, params, plan, rng, seen) if params.pilots_enabled else []
         if decisions is not None:
@@ -107,7 +113,6 @@ def run_episode(
             if wants:
                 hook.take_sightings(seen or {})
             hook(tr, params, rng)
-        n = min(k, n_total - done)
         decision_step(state, params, commands, n)
         done += n
     if not state.metrics.started:  # nothing flew: still report the initial state

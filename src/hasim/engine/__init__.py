@@ -14,11 +14,11 @@ loop that alternates the two is :func:`hasim.step.decision_step`, which every ca
 from __future__ import annotations
 
 import operator
-from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..kernel_entry import KernelEntry
 from ..metrics import MetricsState
 from ..params import EngineParams
 from ..traffic import Traffic
@@ -38,8 +38,8 @@ class EngineCache:
     params: EngineParams | None = None
     config: KernelConfig | None = None
     categories: np.ndarray | None = None  # (B, 3) bool, hasim.engine.records.pair_categories
-    entry: Callable | None = None  # advance_kernel compiled for the arrays of `bound`
-    bound: tuple = ()
+    kernel: KernelEntry = field(default_factory=lambda: KernelEntry(advance_kernel))
+    bound: tuple = ()  # the records' arrays the kernel's entry point was resolved for
     metrics: bool = True  # False: trajectories only (the pair and deviation metrics stay put)
 
     def config_for(self, params: EngineParams) -> KernelConfig:
@@ -87,17 +87,14 @@ def advance(
 
 def _call_kernel(cache: EngineCache, args: tuple) -> None:
     """``advance_kernel(*args)``, through the compiled entry point of its argument types once
-    they are known: numba's dispatcher types each field of the records at every call (~10 us
-    at 191 aircraft), while in one simulation they stay the same arrays. Resolved again as
-    soon as any record field or the recording array is another object."""
+    they are known (:class:`~hasim.kernel_entry.KernelEntry`): numba's dispatcher types each
+    field of the records at every call (~10 us at 191 aircraft), while in one simulation they
+    stay the same arrays. Resolved again as soon as any record field or the recording array is
+    another object."""
     cfg, ta, ma, rec = args[3:7]
     bound = (cfg, rec, *ta, *ma)
     same = len(bound) == len(cache.bound) and all(map(operator.is_, bound, cache.bound))
-    if same and cache.entry is not None:
-        cache.entry(*args)
-        return
-    advance_kernel(*args)  # compiles (or loads) the overload on first use
-    sig = tuple(advance_kernel.typeof_pyval(a) for a in args)
-    overload = advance_kernel.overloads.get(sig)
-    cache.entry = None if overload is None else overload.entry_point
-    cache.bound = bound
+    if not same:
+        cache.kernel.reset()
+        cache.bound = bound
+    cache.kernel(*args)

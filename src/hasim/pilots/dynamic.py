@@ -187,43 +187,69 @@ class DynamicLevelK:
         )
 
     def __call__(self, traffic: Traffic, params: EngineParams, rng: np.random.Generator) -> None:
-        if self.state is None:
-            self._init(traffic)
+        self.start(traffic)
         if self.compiled:
             self._tick_compiled(traffic, params, rng)
         else:
             self._tick_reference(traffic, params, rng)
 
+    def start(self, traffic: Traffic) -> None:
+        """Set up the per-agent state for ``traffic``, unless it is set up (the first tick)."""
+        if self.state is None:
+            self._init(traffic)
+
+    def kernel_args(self, traffic: Traffic) -> tuple[tuple, tuple]:
+        """The arguments of the compiled tick's kernels that stay the same in a simulation
+        (this hook's state and settings, ``traffic``'s arrays; after :meth:`start`): those of
+        :func:`~hasim.pilots.dynamic_kernel.observe_and_project` after its four detection
+        arguments, and those of :func:`~hasim.pilots.dynamic_kernel.decide_and_release` after
+        ``t``, the keys and the draws."""
+        cfg, tr = self.config, traffic
+        sep_h, sep_v, _, _ = self.standard.limits()
+        project = (self.dynamic, self.state, self.partner, self.t0, self.release_count, tr.pos,
+                   tr.vel, tr.active, float(cfg.t_obs), float(cfg.t_proj), sep_h, sep_v,
+                   bool(cfg.reproject))  # fmt: skip
+        decide = (cfg.variant == "random_one", self.dynamic, self.state, self.partner,
+                  self.release_count, self.level_before, self.n_switches,
+                  self.first_switch_time, tr.level, tr.pos, tr.vel, tr.active,
+                  float(self.obs_config.horizon), int(cfg.release_ticks),
+                  bool(cfg.revert_after_encounter), bool(cfg.reproject))  # fmt: skip
+        return project, decide
+
+    def detect(self, traffic, params, project, observe=kernel.observe_and_project) -> np.ndarray:
+        """Steps 1 and 2 of the compiled tick from this hook's own detection
+        (:func:`~hasim.observation.observe3d_compiled.intruders_3d` of the watching IDLE agents),
+        through ``observe`` (:func:`~hasim.pilots.dynamic_kernel.observe_and_project`) with the
+        ``project`` arguments of :meth:`kernel_args`: the critical pairs' keys."""
+        tr = traffic
+        idle = self.dynamic & tr.active & (self.state == IDLE)
+        b, i, status, j = intruders_3d(tr, params, idle, self.obs_config)
+        found = np.full(idle.shape, -1, dtype=np.int64)
+        found[b[status], i[status]] = j[status]
+        return observe(float(tr.t), found, idle, tr.active, *project)[1]
+
+    def draws(self, keys: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """The reference's draws for the critical pairs ``keys``: one per pair (random_one) or
+        two (coin50), in one call, as a (K, 1) or (K, 2) array."""
+        if len(keys) == 0:
+            return np.empty((0, 2))
+        if self.config.variant == "random_one":
+            return rng.random(len(keys)).reshape(-1, 1)
+        return rng.random((len(keys), 2))
+
     def _tick_compiled(
         self, traffic: Traffic, params: EngineParams, rng: np.random.Generator
     ) -> None:
-        t, cfg, tr = float(traffic.t), self.config, traffic
+        t = float(traffic.t)
         seen, self._sighting = self._sighting, None
-        sep_h, sep_v, _, _ = self.standard.limits()
-        args = (self.dynamic, self.state, self.partner, self.t0, self.release_count, tr.pos,
-                tr.vel, tr.active, float(cfg.t_obs), float(cfg.t_proj), sep_h, sep_v,
-                bool(cfg.reproject))  # fmt: skip
+        project, decide = self.kernel_args(traffic)
         covered = False
         if seen is not None and seen.t == t:  # the pilots' detections, if they cover all
             covered, keys = kernel.observe_and_project(t, seen.intruder, seen.mask, seen.active,
-                                                       *args)  # fmt: skip
+                                                       *project)  # fmt: skip
         if not covered:
-            idle = self.dynamic & tr.active & (self.state == IDLE)
-            b, i, status, j = intruders_3d(tr, params, idle, self.obs_config)
-            found = np.full(idle.shape, -1, dtype=np.int64)
-            found[b[status], i[status]] = j[status]
-            _, keys = kernel.observe_and_project(t, found, idle, tr.active, *args)
-        random_one = cfg.variant == "random_one"
-        if len(keys) == 0:
-            u = np.empty((0, 2))
-        else:  # the reference's draws: one per pair (random_one) or two (coin50)
-            u = rng.random(len(keys)).reshape(-1, 1) if random_one else rng.random((len(keys), 2))
-        kernel.decide_and_release(
-            t, keys, u, random_one, self.dynamic, self.state, self.partner, self.release_count,
-            self.level_before, self.n_switches, self.first_switch_time, tr.level, tr.pos,
-            tr.vel, tr.active, float(self.obs_config.horizon), int(cfg.release_ticks),
-            bool(cfg.revert_after_encounter), bool(cfg.reproject),
-        )  # fmt: skip
+            keys = self.detect(traffic, params, project)
+        kernel.decide_and_release(t, keys, self.draws(keys, rng), *decide)
 
     def _tick_reference(
         self, traffic: Traffic, params: EngineParams, rng: np.random.Generator

@@ -201,9 +201,7 @@ class NFQPilot(Pilot):
                 raise ValueError(
                     "NFQPilot.decide_together: members read different observation spaces"
                 )
-        if self._compiled is None or self._compiled.config is not self.obs_config:
-            self._compiled = CompiledObservation3D(self.obs_config)
-        compiled = self._compiled
+        compiled = self.compiled_observation()
         if (
             horizon is None
             and compiled.kernel is not None
@@ -232,6 +230,12 @@ class NFQPilot(Pilot):
             for (p, _), r in zip(members, rows, strict=True)
         ]
         return _procedures(members, actions, traffic, seen)
+
+    def compiled_observation(self) -> CompiledObservation3D:
+        """The kernel records of this pilot's observation space (built on first use, kept)."""
+        if self._compiled is None or self._compiled.config is not self.obs_config:
+            self._compiled = CompiledObservation3D(self.obs_config)
+        return self._compiled
 
     def _group_decide(self, group, members, traffic, params, sightings):
         """The table decisions of greedy ``members`` and their procedures in one compiled pass

@@ -145,6 +145,18 @@ def _group_kernel(masks, pos, vel, psi, theta, theta_cmd, active, origin, dest, 
     return union, seen, actions, offsets, member, place, ints, flags, blocked, n_suspect, overlap
 
 
+def group_kernel_args(
+    compiled: CompiledObservation3D, traffic: Traffic, params: EngineParams, group: GroupTables
+) -> tuple:
+    """The arguments of :func:`_group_kernel` after ``masks``: ``traffic``'s arrays, the
+    observation space's kernel records and the group's tables."""
+    t = traffic
+    return (t.pos, t.vel, t.psi, t.theta, t.theta_cmd, t.active, t.origin, t.dest,
+            t.prev_action, t.envelope, compiled.kernel, compiled.resume_test(params),
+            group.greedy, group.clear, group.network, group.mode, group.level_off,
+            group.level_band)  # fmt: skip
+
+
 def group_decisions(
     compiled: CompiledObservation3D,
     traffic: Traffic,
@@ -156,32 +168,42 @@ def group_decisions(
     N), disjoint, in ``compiled``'s observation space, in one compiled pass
     (:func:`_group_kernel`): (each member's actions, the union mask, seen (B, N)). Suspect
     rows as in :meth:`~hasim.observation.fused3d.CompiledObservation3D.codes_and_blocked`,
-    their actions then from the members' tables and procedures."""
-    t = traffic
-    union, seen, actions, offsets, member, place, ints, flags, blocked, n_suspect, overlap = (
-        _group_kernel(
-            masks, t.pos, t.vel, t.psi, t.theta, t.theta_cmd, t.active, t.origin, t.dest,
-            t.prev_action, t.envelope, compiled.kernel, compiled.resume_test(params),
-            group.greedy, group.clear, group.network, group.mode, group.level_off,
-            group.level_band,
-        )
-    )  # fmt: skip
-    if overlap:
+    their actions then from the members' tables and procedures (:func:`redo_suspects`)."""
+    out = _group_kernel(masks, *group_kernel_args(compiled, traffic, params, group))
+    union, seen, actions, offsets = out[:4]
+    if out[-1]:
         raise ValueError("member masks overlap")
-    if n_suspect:
-        codes = ints[:, 3]
-        test = group.mode[member] != 0
-        rows = compiled.redo_suspects(traffic, params, test, np.empty(0), ints, flags, codes,
-                                      blocked, seen)  # fmt: skip
-        for m, table in enumerate(group.tables):
-            r = rows[member[rows] == m]
-            if r.size:
-                wait = None if group.mode[m] == 0 else blocked[r]
-                a = table.actions(codes[r], None, wait)
-                if group.level_off[m]:  # (r ascends: row-major over sub too)
-                    sub = np.zeros(traffic.shape, dtype=bool)
-                    sub[ints[r, 0], ints[r, 1]] = True
-                    level_off_rows(sub, seen, t.pos, t.theta_cmd, a, float(group.level_band[m]))
-                actions[place[r]] = a
+    redo_suspects(compiled, traffic, params, group, out)
     split = offsets.tolist()
     return [actions[a:b] for a, b in itertools.pairwise(split)], union, seen
+
+
+def redo_suspects(
+    compiled: CompiledObservation3D,
+    traffic: Traffic,
+    params: EngineParams,
+    group: GroupTables,
+    out: tuple,
+) -> None:
+    """The rows of :func:`_group_kernel`'s pass ``out`` too close to a threshold to call (its
+    suspect count): their codes, way-back tests and sightings from the numpy references
+    (:meth:`~hasim.observation.fused3d.CompiledObservation3D.redo_suspects`), then their
+    actions from the members' tables and procedures, in ``out``'s arrays."""
+    _, seen, actions, _, member, place, ints, flags, blocked, n_suspect, _ = out
+    if not n_suspect:
+        return
+    codes = ints[:, 3]
+    test = group.mode[member] != 0
+    rows = compiled.redo_suspects(traffic, params, test, np.empty(0), ints, flags, codes,
+                                  blocked, seen)  # fmt: skip
+    t = traffic
+    for m, table in enumerate(group.tables):
+        r = rows[member[rows] == m]
+        if r.size:
+            wait = None if group.mode[m] == 0 else blocked[r]
+            a = table.actions(codes[r], None, wait)
+            if group.level_off[m]:  # (r ascends: row-major over sub too)
+                sub = np.zeros(traffic.shape, dtype=bool)
+                sub[ints[r, 0], ints[r, 1]] = True
+                level_off_rows(sub, seen, t.pos, t.theta_cmd, a, float(group.level_band[m]))
+            actions[place[r]] = a
