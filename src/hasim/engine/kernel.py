@@ -90,6 +90,8 @@ def _advance(n_steps, t0, k0, cfg, ta, ma, rec, rec_every, rec_offset, cmd, tmp,
         for s in range(n_steps):
             t = t0 + (s + 1) * dt
             for b in range(b0, min(b0 + CHUNK, B)):
+                if b < 0:  # never true; past it the compiler knows b >= 0 and drops the
+                    continue  # negative-index wrap of every [b, ...] access (~10 % of 5000 x 2)
                 # 1. UAS commands from the state at the start of the step (large episodes: the SAA
                 # scans the grid of cells >= its scan radius)
                 nx = ny = 0
