@@ -1,14 +1,17 @@
 """Where one 3D decision tick's time goes, timed inside the episode loop.
 
 The 191-aircraft 3D case of ``benchmarks/vs_bluesky.py`` (thesis mix of learned pilots,
-dynamic level-k, 3 UAS on SAA1, decisions every 5 s) is flown ``--repeats`` times for 600 s
-while the main parts of a tick are timed per call (``time.perf_counter`` wrappers installed
-on the module attributes the loop calls; ~0.3 us each). Indented rows are parts of the row
-above; the kernel rows are the compiled calls (the engine's with its entry-point check).
-Then the fused decision kernel is timed again in isolation: on its last call's arguments
-repeated, and on its last 40 calls' arguments in turn. The first gap to the in-loop figure is
-what branch predictors trained on one input flatter a micro-benchmark by; what is left between
-the second and the in-loop figure, the cost of the other work between two calls (caches).
+dynamic level-k, 3 UAS on SAA1, decisions every 5 s) is flown ``--repeats`` times for 600 s,
+first as ``run_episode`` flies it (the prepared tick, :mod:`hasim.fast_tick`: its compiled
+calls timed by kernel), then with the prepared tick switched off (the generic tick, which
+computes the same bits), its main parts timed per call (``time.perf_counter`` wrappers
+installed on the module attributes the loop calls; ~0.3 us each). Indented rows are parts of
+the row above; the kernel rows are the compiled calls (the engine's with its entry-point
+check). Then the fused decision kernel is timed again in isolation: on its last call's
+arguments repeated, and on its last 40 calls' arguments in turn. The first gap to the in-loop
+figure is what branch predictors trained on one input flatter a micro-benchmark by; what is
+left between the second and the in-loop figure, the cost of the other work between two calls
+(caches).
 
 Run: ``python benchmarks/decision_tick_3d.py [--repeats 5]``.
 """
@@ -26,6 +29,8 @@ import vs_bluesky as vb
 import hasim.engine as engine
 import hasim.simulation as simulation
 import hasim.step as step
+from hasim.fast_tick import FastTick
+from hasim.kernel_entry import KernelEntry
 from hasim.observation import fused3d
 from hasim.pilots import dynamic, nfq, nfq_group, nfq_table
 
@@ -33,7 +38,7 @@ PARTS = [  # (label, the module or class whose attribute the loop calls, its nam
     ("pilot_commands", simulation, "pilot_commands"),
     ("  decide_together", nfq.NFQPilot, "decide_together"),
     ("    group_decisions", nfq, "group_decisions"),
-    ("      fused kernel (with the procedures)", nfq_group, "_group_kernel"),
+    ("      fused kernel (with the procedures)", nfq_group, "group_kernel"),
     ("    sighting", fused3d.CompiledObservation3D, "sighting"),
     ("    table lookups (suspect rows)", nfq_table.NFQTable, "actions"),
     ("dynamic level-k", dynamic.DynamicLevelK, "__call__"),
@@ -55,7 +60,7 @@ def instrument(acc: collections.Counter, last: dict) -> dict:
             t0 = time.perf_counter()
             out = _f(*a, **k)
             acc[_label] += time.perf_counter() - t0
-            if _f.__name__ == "_group_kernel" and last.get("keep"):  # (copies: the loop
+            if _f.__name__ == "group_kernel" and last.get("keep"):  # (copies: the loop
                 # changes the arrays; kept only in a last, untimed episode)
                 last.setdefault("calls", []).append(
                     tuple(x.copy() if isinstance(x, np.ndarray) else x for x in a)
@@ -64,6 +69,35 @@ def instrument(acc: collections.Counter, last: dict) -> dict:
 
         setattr(owner, name, timed)
     return originals
+
+
+def fast_tick_parts(fly, ticks: float, steps: float) -> None:
+    """Fly with the prepared tick, timing it and each kernel it calls."""
+    acc: collections.Counter = collections.Counter()
+    tick, call = FastTick.__call__, KernelEntry.__call__
+
+    def timed_tick(self, *a):
+        t0 = time.perf_counter()
+        out = tick(self, *a)
+        acc["tick"] += time.perf_counter() - t0
+        return out
+
+    def timed_call(self, *a):
+        t0 = time.perf_counter()
+        out = call(self, *a)
+        acc[self.dispatcher.__name__] += time.perf_counter() - t0
+        return out
+
+    FastTick.__call__, KernelEntry.__call__ = timed_tick, timed_call
+    try:
+        total = fly()
+    finally:
+        FastTick.__call__, KernelEntry.__call__ = tick, call
+    print(f"prepared tick (hasim.fast_tick, what run_episode flies): {1e6 * total / ticks:.0f} us "
+          f"per 5 s tick ({1e3 * total / steps:.4f} ms/step)")  # fmt: skip
+    print(f"  {'the tick':40s} {1e6 * acc.pop('tick') / ticks:7.1f} us")
+    for name, t in acc.items():
+        print(f"    {name + ' (compiled)':38s} {1e6 * t / ticks:7.1f} us")
 
 
 def main() -> None:
@@ -75,17 +109,25 @@ def main() -> None:
     tr, params = vb.hasim_traffic(traffic, case)
     pilots, hooks = vb.hasim_pilots(case)
     simulation.run_episode(tr, params, t_max=30.0, pilots=pilots, rng=0, hooks=hooks())
+    ticks = a.repeats * case.tsim / params.decision_period
+
+    def fly() -> float:
+        t0 = time.perf_counter()
+        for _ in range(a.repeats):
+            simulation.run_episode(tr, params, t_max=case.tsim, pilots=pilots, rng=0,
+                                   hooks=hooks())  # fmt: skip
+        return time.perf_counter() - t0
+
+    fast_tick_parts(fly, ticks, a.repeats * case.tsim / params.dt)
+    FastTick.prepare = classmethod(lambda cls, *a, **k: None)  # the generic tick from here on
     acc: collections.Counter = collections.Counter()
     last: dict = {}
     originals = instrument(acc, last)
     simulation.run_episode(tr, params, t_max=30.0, pilots=pilots, rng=0, hooks=hooks())
     acc.clear()
-    t0 = time.perf_counter()
-    for _ in range(a.repeats):
-        simulation.run_episode(tr, params, t_max=case.tsim, pilots=pilots, rng=0, hooks=hooks())
-    total = time.perf_counter() - t0
-    ticks = a.repeats * case.tsim / params.decision_period
-    print(f"191 aircraft, 3D, learned mix: {1e6 * total / ticks:.0f} us per 5 s tick "
+    total = fly()
+    print(f"generic tick (step.pilot_commands, the hooks, step.decision_step): "
+          f"{1e6 * total / ticks:.0f} us per 5 s tick "
           f"({1e3 * total / (a.repeats * case.tsim):.4f} ms/step)")  # fmt: skip
     for label, *_ in PARTS:
         print(f"  {label:40s} {1e6 * acc[label] / ticks:7.1f} us")

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from states3d import random_states
 
-from hasim.actions import PARALLEL, PARALLEL_SLOPE
+from hasim.actions import MAX_ACTION, PARALLEL, PARALLEL_SLOPE
 from hasim.engine import EngineCache, advance
 from hasim.learning.mlp import MLP
 from hasim.metrics import MetricsState
@@ -65,17 +65,15 @@ def displaced(rng, B, N, cfg, spread=3.0):
 
 def reference_sees_nobody(monkeypatch):
     """Patch the numpy reference of the compiled pass to a recognisable answer, "nobody in
-    view"; returns the real one."""
-    import dataclasses
-
+    view": what it would see with a 100 m distance horizon (an observation a pilot can have,
+    so its code is one the tables act on); returns the real one."""
     from hasim.observation import fused3d
 
     real = fused3d.features_3d
 
     def marked(traffic, params, m, config, horizon=None):
-        f = real(traffic, params, m, config, horizon)
-        return dataclasses.replace(f, status=np.zeros_like(f.status),
-                                   intruder=np.full_like(f.intruder, -1))  # fmt: skip
+        near = None if horizon is None else np.full_like(horizon, 100.0)
+        return real(traffic, params, m, config.replace(horizon=100.0), near)
 
     monkeypatch.setattr(fused3d, "features_3d", marked)
     return real
@@ -362,7 +360,7 @@ def test_rows_at_a_boundary_take_who_they_see_from_the_reference(monkeypatch):
 @pytest.mark.parametrize("slope", [False, True])
 @pytest.mark.parametrize("rules", [("network", "return"), ("hold", "network"), ("return",)])
 def test_greedy_members_decide_in_the_compiled_pass_as_their_references(rules, slope):
-    # greedy tables decide inside the kernel (nfq_group._group_kernel): every clear-sky rule, one or
+    # greedy tables decide inside the kernel (nfq_group.group_kernel): every clear-sky rule, one or
     # two members, must give the numpy act(observe(...)) of each member
     pilots = [NFQPilot.shipped(1 + k % 2, when_clear=w).with_observation(parallel_slope=slope)
               for k, w in enumerate(rules)]  # fmt: skip
@@ -414,6 +412,7 @@ def test_a_suspect_row_of_the_compiled_pass_takes_its_action_from_the_reference(
         p.table.actions(codes[r], None, blocked[r]) for p, r in zip((one, two), rows, strict=True)
     ]
     assert all(np.array_equal(g, r) for g, r in zip(got, ref, strict=True))
+    assert all(((g >= 0) & (g <= MAX_ACTION)).all() for g in got)  # actions a pilot can fly
     # the reference's answer changed the suspect rows' actions (else this test proves nothing)
     monkeypatch.setattr(fused3d, "features_3d", real)
     plain = one.decide_together([(one, m1), (two, m2)], tr, P, np.random.default_rng(0))
@@ -487,6 +486,7 @@ def test_a_sign_suspect_row_of_the_compiled_pass_takes_its_action_from_the_refer
     ref = [one.table.actions(codes[:1], None, blocked[:1]),
            two.table.actions(codes[1:], None, blocked[1:])]  # fmt: skip
     assert all(np.array_equal(g, r) for g, r in zip(got, ref, strict=True))
+    assert all(((g >= 0) & (g <= MAX_ACTION)).all() for g in got)  # actions a pilot can fly
     monkeypatch.setattr(fused3d, "features_3d", real)
     plain = one.decide_together([(one, m1), (two, m2)], tr, P, np.random.default_rng(0))
     assert not np.array_equal(got[0], plain[0])  # the reference's answer mattered

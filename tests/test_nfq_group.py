@@ -21,7 +21,7 @@ def _kernel_rows(pilot, tr, mask):
     """(ints, actions) of the group kernel for one member ``pilot`` over ``mask``."""
     compiled = CompiledObservation3D(pilot.obs_config)
     group = nfq_group.GroupTables((pilot.table,), (None,))
-    out = nfq_group._group_kernel(
+    out = nfq_group.group_kernel(
         mask[None], tr.pos, tr.vel, tr.psi, tr.theta, tr.theta_cmd, tr.active, tr.origin,
         tr.dest, tr.prev_action, tr.envelope, compiled.kernel, compiled.resume_test(P),
         group.greedy, group.clear, group.network, group.mode, group.level_off, group.level_band,

@@ -61,7 +61,7 @@ def apply_actions(
     if a.ndim != 1:
         n = int(np.count_nonzero(mask))
         raise ValueError(f"pilot returned {a.shape} actions for {n} aircraft")
-    status = _apply_kernel(
+    status = apply_kernel(
         np.asarray(mask, dtype=bool),
         a if a.dtype.kind in "iu" else a.astype(np.int64),
         *apply_kernel_args(traffic, params),
@@ -74,7 +74,7 @@ def apply_actions(
 
 
 def apply_kernel_args(traffic: Traffic, params: EngineParams) -> tuple:
-    """The arguments of :func:`_apply_kernel` after the mask and the actions: ``traffic``'s
+    """The arguments of :func:`apply_kernel` after the mask and the actions: ``traffic``'s
     arrays and the constants of ``params``."""
     t = traffic
     return (t.psi, t.psi_cmd, t.theta_cmd, t.prev_action, float(params.heading_step),
@@ -142,11 +142,11 @@ def apply_actions_reference(
         traffic.theta_cmd[mask] = np.where(a == RESUME, nav_v, tc)
 
 
-_OK, _WRONG_COUNT, _BAD_CODE = 0, 1, 2
+APPLY_OK, _WRONG_COUNT, _BAD_CODE = 0, 1, 2
 
 
 @njit(cache=True)
-def _apply_kernel(
+def apply_kernel(
     mask,
     a,
     psi,
@@ -163,7 +163,7 @@ def _apply_kernel(
     aim_v,
     turn_limit,
 ):
-    """apply_actions over (B, N) in place; returns _OK, or an error code before writing.
+    """apply_actions over (B, N) in place; returns APPLY_OK, or an error code before writing.
 
     The same arithmetic as the numpy reference: once any masked aircraft turns or changes
     pitch, the commanded heading of every masked aircraft is re-wrapped to [-pi, pi) (when
@@ -233,4 +233,4 @@ def _apply_kernel(
                     ux, uy = dest[b, i, 0] - origin[b, i, 0], dest[b, i, 1] - origin[b, i, 1]
                     uz = dest[b, i, 2] - origin[b, i, 2]
                     theta_cmd[b, i] = min(max(math.atan2(uz, math.hypot(ux, uy)), -pitch), pitch)
-    return _OK
+    return APPLY_OK

@@ -27,14 +27,14 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .actions import _OK, _apply_kernel, apply_actions, apply_kernel_args
+from .actions import APPLY_OK, apply_actions, apply_kernel, apply_kernel_args
 from .kernel_entry import KernelEntry
 from .params import EngineParams
 from .pilots.dynamic import DynamicLevelK
 from .pilots.dynamic_kernel import decide_and_release, observe_and_project
 from .pilots.nfq import NFQPilot
-from .pilots.nfq_group import GroupTables, _group_kernel, group_kernel_args, redo_suspects
-from .step import DecisionPlan, SimState, _level_masks, decision_step
+from .pilots.nfq_group import GroupTables, group_kernel, group_kernel_args, redo_suspects
+from .step import DecisionPlan, SimState, decision_step, level_masks
 
 
 class FastTick:
@@ -68,9 +68,9 @@ class FastTick:
         self.hook_args: tuple[tuple, tuple] | None = None  # (after the hook's first tick)
         # the hook takes the pilots' detections when it detects in their observation space
         self.shares = hook is not None and hook.obs_config.detection == lead.obs_config.detection
-        self.level_masks = KernelEntry(_level_masks)
-        self.decide = KernelEntry(_group_kernel)
-        self.apply = KernelEntry(_apply_kernel)
+        self.level_masks = KernelEntry(level_masks)
+        self.decide = KernelEntry(group_kernel)
+        self.apply = KernelEntry(apply_kernel)
         self.observe = KernelEntry(observe_and_project)
         self.switch = KernelEntry(decide_and_release)
 
@@ -125,7 +125,7 @@ class FastTick:
             self._switch_levels(tr, params, rng, union, seen)
         for k, q in enumerate(self.members):
             mask, a = masks[q], actions[offsets[k] : offsets[k + 1]]
-            if self.apply(mask, a, *self.apply_args) != _OK:
+            if self.apply(mask, a, *self.apply_args) != APPLY_OK:
                 apply_actions(tr, mask, a, params)  # (raises its error; nothing was written)
         decision_step(state, params, (), n)
         return True

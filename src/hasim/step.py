@@ -126,7 +126,7 @@ def pilot_commands(
     decision hooks, :class:`hasim.simulation.TakesSightings`). ``pilots``: level -> pilot, or
     its :class:`DecisionPlan` (what a loop builds once)."""
     plan = pilots if isinstance(pilots, DecisionPlan) else DecisionPlan.of(pilots)
-    masks, counts, unknown = _level_masks(traffic.level, traffic.active, plan.level_array)
+    masks, counts, unknown = level_masks(traffic.level, traffic.active, plan.level_array)
     if unknown:
         on = traffic.active & (traffic.level != UAS_LEVEL)
         missing = sorted({int(k) for k in np.unique(traffic.level[on])} - set(plan.levels))
@@ -152,7 +152,7 @@ def pilot_commands(
 
 
 @njit(cache=True)
-def _level_masks(level, active, levels):
+def level_masks(level, active, levels):
     """(K, B, N) masks of the active manned aircraft at each of ``levels`` (K,), their counts
     and whether an active manned aircraft is at none of them."""
     B, N = level.shape

@@ -26,11 +26,11 @@ from ..params import EngineParams
 from ..traffic import Traffic
 from .procedures import level_off_action, level_off_rows
 
-MODES = {"network": 0, "hold": 1, "return": 2}  # the clear-sky rules, as _group_kernel reads them
+MODES = {"network": 0, "hold": 1, "return": 2}  # the clear-sky rules, as group_kernel reads them
 
 
 class GroupTables:
-    """The tables of pilots that decide together, stacked for :func:`_group_kernel`, built once
+    """The tables of pilots that decide together, stacked for :func:`group_kernel`, built once
     per set of members (``tables``: objects with the ``greedy``, ``clear`` and
     ``network`` code tables and ``when_clear`` of :class:`hasim.pilots.nfq_table.NFQTable`;
     ``level_bands`` [m] per member, None where the member does not level off toward traffic)."""
@@ -69,8 +69,8 @@ class GroupTables:
 
 
 @njit(cache=True)
-def _group_kernel(masks, pos, vel, psi, theta, theta_cmd, active, origin, dest, prev_action, E,
-                  cfg, rt, greedy, clear, network, mode, level_off, level_band):  # fmt: skip
+def group_kernel(masks, pos, vel, psi, theta, theta_cmd, active, origin, dest, prev_action, E,
+                 cfg, rt, greedy, clear, network, mode, level_off, level_band):  # fmt: skip
     """The decisions of M greedy table pilots that read one observation space, in one pass.
 
     ``masks`` (M, B, N): each member's aircraft (disjoint); ``greedy`` / ``network`` (M,
@@ -148,7 +148,7 @@ def _group_kernel(masks, pos, vel, psi, theta, theta_cmd, active, origin, dest, 
 def group_kernel_args(
     compiled: CompiledObservation3D, traffic: Traffic, params: EngineParams, group: GroupTables
 ) -> tuple:
-    """The arguments of :func:`_group_kernel` after ``masks``: ``traffic``'s arrays, the
+    """The arguments of :func:`group_kernel` after ``masks``: ``traffic``'s arrays, the
     observation space's kernel records and the group's tables."""
     t = traffic
     return (t.pos, t.vel, t.psi, t.theta, t.theta_cmd, t.active, t.origin, t.dest,
@@ -166,10 +166,10 @@ def group_decisions(
 ) -> tuple[list[np.ndarray], np.ndarray, np.ndarray]:
     """The greedy decisions of the members of ``group``, whose aircraft are ``masks`` (M, B,
     N), disjoint, in ``compiled``'s observation space, in one compiled pass
-    (:func:`_group_kernel`): (each member's actions, the union mask, seen (B, N)). Suspect
+    (:func:`group_kernel`): (each member's actions, the union mask, seen (B, N)). Suspect
     rows as in :meth:`~hasim.observation.fused3d.CompiledObservation3D.codes_and_blocked`,
     their actions then from the members' tables and procedures (:func:`redo_suspects`)."""
-    out = _group_kernel(masks, *group_kernel_args(compiled, traffic, params, group))
+    out = group_kernel(masks, *group_kernel_args(compiled, traffic, params, group))
     union, seen, actions, offsets = out[:4]
     if out[-1]:
         raise ValueError("member masks overlap")
@@ -185,7 +185,7 @@ def redo_suspects(
     group: GroupTables,
     out: tuple,
 ) -> None:
-    """The rows of :func:`_group_kernel`'s pass ``out`` too close to a threshold to call (its
+    """The rows of :func:`group_kernel`'s pass ``out`` too close to a threshold to call (its
     suspect count): their codes, way-back tests and sightings from the numpy references
     (:meth:`~hasim.observation.fused3d.CompiledObservation3D.redo_suspects`), then their
     actions from the members' tables and procedures, in ``out``'s arrays."""
