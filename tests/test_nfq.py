@@ -407,3 +407,26 @@ def test_with_observation_keeps_the_network_and_checks_the_coded_numbers():
     assert q.table is table  # the codes are the same numbers: one table
     with pytest.raises(ValueError, match="11 observation numbers; the config codes 12"):
         p.with_observation(altitude_offset_threshold=300.0)
+
+
+def test_pilots_made_from_one_share_its_table_built_once(monkeypatch):
+    # a derived pilot (another horizon, detection rule or procedure) flies the same network
+    # with the same temperature and clear-sky rule: one table for all, however many are made
+    # before any of them decides (violation-rates derives a set per row: 27 builds of ~0.1 s)
+    from hasim.pilots import nfq_table
+    from hasim.pilots.nfq import NFQPilot
+    from hasim.units import NM
+
+    built = []
+    real = nfq_table.NFQTable.__init__
+
+    def counted(self, *a, **k):
+        built.append(1)
+        real(self, *a, **k)
+
+    monkeypatch.setattr(nfq_table.NFQTable, "__init__", counted)
+    p = NFQPilot.shipped(1)
+    q = p.with_horizon(5 * NM).with_toward_traffic("network")
+    r = p.with_observation(fov_h=1.0)
+    assert r.table is q.table is p.table and len(built) == 1
+    assert NFQPilot.shipped(1, temperature=0.5).table is not p.table and len(built) == 2

@@ -110,7 +110,9 @@ class NFQPilot(Pilot):
                 f"NFQPilot.toward_traffic must be one of {TOWARD_TRAFFIC}; got {toward_traffic!r}"
             )
         self.toward_traffic = toward_traffic
-        self._table: NFQTable | None = None
+        # the network tabulated, built on first use and shared with the pilots made from this
+        # one (with_observation, with_toward_traffic: same network, temperature and rule)
+        self._table: list[NFQTable | None] = [None]
         self._compiled: CompiledObservation3D | None = None  # the kernel records, kept
         self._group: GroupTables | None = None  # the tables of the last members, stacked
 
@@ -143,10 +145,11 @@ class NFQPilot(Pilot):
 
     @property
     def table(self) -> NFQTable:
-        """The network tabulated over every observation (built on first use)."""
-        if self._table is None:
-            self._table = NFQTable(self.mlp, self.temperature, self.when_clear)
-        return self._table
+        """The network tabulated over every observation (built on first use, once for this
+        pilot and those made from it)."""
+        if self._table[0] is None:
+            self._table[0] = NFQTable(self.mlp, self.temperature, self.when_clear)
+        return self._table[0]
 
     def decide(
         self,
