@@ -37,6 +37,7 @@ import argparse
 import importlib.util
 import json
 import os
+import signal
 import statistics
 import subprocess
 import sys
@@ -238,7 +239,14 @@ def bluesky_summary(runs: list[dict]) -> dict:
 
 
 # ------------------------------------------------------------------------------ main
+def _exit_on_sigterm(signum, frame) -> None:
+    """SIGTERM as an exception: ``subprocess.run`` then kills the BlueSky run it waits for
+    (the default handler ended this process at once and left that run going)."""
+    raise SystemExit(128 + signum)
+
+
 def main(argv=None) -> int:
+    signal.signal(signal.SIGTERM, _exit_on_sigterm)
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cases", nargs="+", default=None, metavar="CASE", help=f"{list(CASES)}")
     ap.add_argument("--repeats", type=int, default=3)
