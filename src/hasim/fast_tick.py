@@ -131,17 +131,12 @@ class FastTick:
         return True
 
     def _switch_levels(self, tr, params, rng, union, seen) -> None:
-        """Dynamic level-k's compiled tick (:meth:`DynamicLevelK._tick_compiled`), from the
-        pilots' detections ``seen`` over ``union`` when they cover the watching agents."""
+        """Dynamic level-k's compiled tick (:meth:`DynamicLevelK.compiled_tick`), from the
+        pilots' detections ``seen`` over ``union`` when it detects as they do."""
         hook = self.hook
         hook.start(tr)
         if self.hook_args is None:
             self.hook_args = hook.kernel_args(tr)
-        project, decide = self.hook_args
-        t = float(tr.t)
-        covered = False
-        if self.shares:  # (nothing moved since the pilots looked: active is as they saw it)
-            covered, keys = self.observe(t, seen, union, tr.active, *project)
-        if not covered:
-            keys = hook.detect(tr, params, project, self.observe)
-        self.switch(t, keys, hook.draws(keys, rng), *decide)
+        # (nothing moved since the pilots looked: active is as they saw it)
+        detections = (seen, union, tr.active) if self.shares else None
+        hook.compiled_tick(tr, params, rng, detections, self.hook_args, self.observe, self.switch)

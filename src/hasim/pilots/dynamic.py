@@ -216,11 +216,10 @@ class DynamicLevelK:
                   bool(cfg.revert_after_encounter), bool(cfg.reproject))  # fmt: skip
         return project, decide
 
-    def detect(self, traffic, params, project, observe=kernel.observe_and_project) -> np.ndarray:
+    def _detect(self, traffic, params, project, observe) -> np.ndarray:
         """Steps 1 and 2 of the compiled tick from this hook's own detection
-        (:func:`~hasim.observation.observe3d_compiled.intruders_3d` of the watching IDLE agents),
-        through ``observe`` (:func:`~hasim.pilots.dynamic_kernel.observe_and_project`) with the
-        ``project`` arguments of :meth:`kernel_args`: the critical pairs' keys."""
+        (:func:`~hasim.observation.observe3d_compiled.intruders_3d` of the watching IDLE agents):
+        the critical pairs' keys."""
         tr = traffic
         idle = self.dynamic & tr.active & (self.state == IDLE)
         b, i, status, j = intruders_3d(tr, params, idle, self.obs_config)
@@ -237,19 +236,35 @@ class DynamicLevelK:
             return rng.random(len(keys)).reshape(-1, 1)
         return rng.random((len(keys), 2))
 
+    def compiled_tick(
+        self,
+        traffic: Traffic,
+        params: EngineParams,
+        rng: np.random.Generator,
+        seen: tuple | None,
+        args: tuple[tuple, tuple],
+        observe=kernel.observe_and_project,
+        switch=kernel.decide_and_release,
+    ) -> None:
+        """One compiled tick (after :meth:`start`): the detections ``seen`` (intruder, mask,
+        active (B, N), found at this tick) when they cover the watching agents, else this
+        hook's own; ``args``: :meth:`kernel_args`; ``observe`` and ``switch``: the two kernels
+        (or callers of them, e.g. through :class:`~hasim.kernel_entry.KernelEntry`)."""
+        t = float(traffic.t)
+        project, decide = args
+        covered = False
+        if seen is not None:
+            covered, keys = observe(t, *seen, *project)
+        if not covered:
+            keys = self._detect(traffic, params, project, observe)
+        switch(t, keys, self.draws(keys, rng), *decide)
+
     def _tick_compiled(
         self, traffic: Traffic, params: EngineParams, rng: np.random.Generator
     ) -> None:
-        t = float(traffic.t)
-        seen, self._sighting = self._sighting, None
-        project, decide = self.kernel_args(traffic)
-        covered = False
-        if seen is not None and seen.t == t:  # the pilots' detections, if they cover all
-            covered, keys = kernel.observe_and_project(t, seen.intruder, seen.mask, seen.active,
-                                                       *project)  # fmt: skip
-        if not covered:
-            keys = self.detect(traffic, params, project)
-        kernel.decide_and_release(t, keys, self.draws(keys, rng), *decide)
+        s, self._sighting = self._sighting, None
+        seen = None if s is None or s.t != float(traffic.t) else (s.intruder, s.mask, s.active)
+        self.compiled_tick(traffic, params, rng, seen, self.kernel_args(traffic))
 
     def _tick_reference(
         self, traffic: Traffic, params: EngineParams, rng: np.random.Generator
