@@ -191,6 +191,28 @@ def test_traffic_inflow_aircraft_enter_at_their_start_time():
     assert r2.traffic.pos[0, 0, 1] == pytest.approx(50 * 200 * KT)
 
 
+def test_an_episode_whose_flights_are_over_is_still_recorded_and_its_metrics_stay():
+    # episode 0 arrives after ~20 s, episode 1 flies on: episode 0's samples after its arrival
+    # hold where it stopped, inactive (not the buffer's NaN), and its metrics after 60 s are
+    # those after 25 s
+    pos = np.zeros((2, 1, 3))
+    tr = make_traffic(pos, speed=200 * KT, psi=0.0)
+    tr.dest[0, 0, 1] = 1 * NM + 20 * 200 * KT - 1.0  # within 1 nm of it at t = 20 s
+    tr.dest[1, 0, 1] = 100 * NM
+    p = EngineParams(vertical=False)
+    res = run_episode(tr, p, t_max=60.0, record_every=1)
+    t_arr = res.metrics_state.arrival_time[0, 0]
+    assert t_arr == 20.0 and not res.traffic.active[0, 0] and res.traffic.active[1, 0]
+    rec = res.recorder.data
+    np.testing.assert_array_equal(rec[20:, 0, 0, :3], np.broadcast_to(rec[20, 0, 0, :3], (41, 3)))
+    assert (rec[20:, 0, 0, 6] == 0).all() and (rec[:20, 0, 0, 6] == 1).all()
+    np.testing.assert_allclose(rec[20, 0, 0, 1], 20 * 200 * KT)
+    np.testing.assert_allclose(rec[60, 1, 0, 1], 60 * 200 * KT)
+    early = run_episode(tr, p, t_max=25.0).metrics
+    for name, v in res.metrics.items():
+        assert np.array_equal(np.asarray(v)[0], np.asarray(early[name])[0], equal_nan=True), name
+
+
 def test_an_episode_starting_in_loss_of_separation_counts_one_event():
     # 1 nm apart side by side, same heading and speed: in LoS from t = 0 to the end. The
     # initial state is counted (metrics: "an episode can start in LoS"), and as one event

@@ -140,6 +140,18 @@ def test_difficulty_is_batched_consistently():
     tr = concat(trs)
     n = resolving_joint_sequences(tr, params, np.array([120.0, 200.0]), chunk=1)
     assert n.tolist() == [0, 1]
+    # each encounter is checked over its own window only, whatever its batch flies on for: in
+    # 45 s from 47 s before entering 5 nm (closing at 2 x 300 kt at most) nothing can be lost,
+    # though flying straight it is lost 2 s later
+    v = 300 * KT
+    tr = concat([trs[1], pair(5 * NM + 2 * v * 47.0, v)])
+    for segment in (10, 1, 4):
+        n = resolving_joint_sequences(
+            tr, params, np.array([200.0, 45.0]), count_all=True, segment=segment
+        )
+        assert n[1] == len(TWO_DECISION_TREE) ** 2 and n[0] < n[1]
+    n = resolving_joint_sequences(tr, params, np.array([200.0, 50.0]), count_all=True)
+    assert n[1] < len(TWO_DECISION_TREE) ** 2
 
 
 def test_encounter_over():
@@ -176,6 +188,55 @@ def test_two_pass_difficult_search_equals_the_whole_tree():
     screen = TWO_DECISION_TREE[(TWO_DECISION_TREE == TWO_DECISION_TREE[:, :1]).all(axis=1)]
     by_screen = resolving_joint_sequences(enc.traffic, enc.params, window, screen) > 0
     assert (~by_screen & ~ref).sum() >= 1  # resolved only outside the screen (measured: 3)
+
+
+def clear_joint_sequences_one_by_one(traffic, params, t_window, tree):
+    """Reference for the search: every joint sequence (s0, s1) of every encounter flown as its
+    own two-aircraft episode (aircraft 0 flies tree[s0], aircraft 1 tree[s1], then both hold)
+    for its whole window, and checked for a loss of separation at every recorded step."""
+    from hasim.step import SimState, decision_step
+
+    S, depth = tree.shape
+    k = params.steps_per_decision
+    std = params.standard
+    s0, s1 = np.divmod(np.arange(S * S), S)
+    out = []
+    for e in range(traffic.shape[0]):
+        T = int(np.ceil(t_window[e] / params.dt))
+        state = SimState.start(traffic.select(np.full(S * S, e)), record_every=1, t_max=T)
+        for d in range(depth):
+            actions = np.stack([tree[s0, d], tree[s1, d]], axis=1)
+            decision_step(state, params, [(state.traffic.active.copy(), actions.ravel())], k)
+        decision_step(state, params, [], T - depth * k)
+        rec = state.recorder.data[: T + 1]
+        dx = rec[:, :, 1, 0] - rec[:, :, 0, 0]
+        dy = rec[:, :, 1, 1] - rec[:, :, 0, 1]
+        lost = (dx * dx + dy * dy < std.sep_h**2) & (
+            np.abs(rec[:, :, 1, 2] - rec[:, :, 0, 2]) < std.sep_v
+        )
+        out.append(int((~lost.any(axis=0)).sum()))
+    return np.array(out)
+
+
+@pytest.mark.parametrize("segment, chunk", [(10, 200), (1, 3), (7, 5), (10_000, 200)])
+def test_the_search_counts_the_joint_sequences_flown_one_by_one(segment, chunk):
+    # the search flies each pilot's 25 sequences once, checks the 625 pairs as it goes and
+    # stops flying an aircraft once none of its pairs is clear: the same count of clear joint
+    # sequences as flying every joint sequence on its own, however the steps are cut
+    enc = random_encounters_3d(300, 12, horizon=7.5 * NM)
+    window = enc.t_end + 60.0
+    pick = np.array([0, 1, 2, 3, 6, 8, 13, 15, 21, 34, 44, 55, 89, 144])
+    tr, win = enc.traffic.select(pick), window[pick]
+    assert enc.traffic.active.all()  # (the search retires aircraft; none starts retired)
+    ref = clear_joint_sequences_one_by_one(tr, enc.params, win, TWO_DECISION_TREE)
+    got = resolving_joint_sequences(
+        tr, enc.params, win, count_all=True, segment=segment, chunk=chunk
+    )
+    assert got.tolist() == ref.tolist()
+    assert (ref == 0).sum() >= 2 and (ref > 0).sum() >= 2  # difficult and regular ones
+    assert len(set(ref.tolist())) >= 5  # counts of several sizes, not only 0 or all
+    first = resolving_joint_sequences(tr, enc.params, win, segment=segment, chunk=chunk)
+    assert first.tolist() == np.minimum(ref, 1).tolist()
 
 
 def test_a_trajectory_only_engine_flies_the_same_and_keeps_no_metrics():

@@ -64,6 +64,28 @@ def kernel_scratch(N):
     return np.zeros((N, 2), dtype=np.int64), grid_arrays(N, True)
 
 
+@njit(cache=True, inline="always")
+def _idle(b, N, active, t_start, t_prev):
+    """Episode b has nobody flying and nobody entering after ``t_prev`` (the step's start)."""
+    for i in range(N):
+        if active[b, i] or t_prev < t_start[b, i]:
+            return False
+    return True
+
+
+@njit(cache=True, inline="always")
+def _record(rec, k, b, N, pos, vel, active, saa_target):
+    """Sample k of episode b: positions (and, in 8-column buffers, velocities and flags)."""
+    for i in range(N):
+        for c in range(3):  # (element by element: no views without NRT)
+            rec[k, b, i, c] = pos[b, i, c]
+        if rec.shape[3] == 8:  # (else positions only)
+            for c in range(3):
+                rec[k, b, i, 3 + c] = vel[b, i, c]
+            rec[k, b, i, 6] = 1.0 if active[b, i] else 0.0
+            rec[k, b, i, 7] = 1.0 if saa_target[b, i] >= 0 else 0.0
+
+
 @njit(cache=True, _nrt=False)
 def _advance(n_steps, t0, k0, cfg, ta, ma, rec, rec_every, rec_offset, cmd, tmp, scratch, grid):
     """The steps of :func:`advance_kernel`, with work arrays from the caller. Compiled without
@@ -92,6 +114,17 @@ def _advance(n_steps, t0, k0, cfg, ta, ma, rec, rec_every, rec_offset, cmd, tmp,
             for b in range(b0, min(b0 + CHUNK, B)):
                 if b < 0:  # never true; past it the compiler knows b >= 0 and drops the
                     continue  # negative-index wrap of every [b, ...] access (~10 % of 5000 x 2)
+                if rec_every > 0 and (rec_offset + s + 1) % rec_every == 0:
+                    k = (rec_offset + s + 1) // rec_every
+                    recording = k < rec.shape[0]
+                else:
+                    k, recording = 0, False
+                if _idle(b, N, active, t_start, t - dt):
+                    # nobody flies and nobody is still to enter: no step, no metric can change
+                    # (most episodes of an encounter batch, once their encounter is over)
+                    if recording:
+                        _record(rec, k, b, N, pos, vel, active, saa_target)
+                    continue
                 # 1. UAS commands from the state at the start of the step (large episodes: the SAA
                 # scans the grid of cells >= its scan radius)
                 nx = ny = 0
@@ -182,14 +215,5 @@ def _advance(n_steps, t0, k0, cfg, ta, ma, rec, rec_every, rec_offset, cmd, tmp,
                 if cfg.metrics:
                     update_metrics(b, k0 + s + 1, t, dt, cfg, ta, ma, scratch, grid)
                     deviation(b, dt, ta, ma)
-                if rec_every > 0 and (rec_offset + s + 1) % rec_every == 0:
-                    k = (rec_offset + s + 1) // rec_every
-                    if k < rec.shape[0]:
-                        for i in range(N):
-                            for c in range(3):  # (element by element: no views without NRT)
-                                rec[k, b, i, c] = pos[b, i, c]
-                            if rec.shape[3] == 8:  # (else positions only)
-                                for c in range(3):
-                                    rec[k, b, i, 3 + c] = vel[b, i, c]
-                                rec[k, b, i, 6] = 1.0 if active[b, i] else 0.0
-                                rec[k, b, i, 7] = 1.0 if saa_target[b, i] >= 0 else 0.0
+                if recording:
+                    _record(rec, k, b, N, pos, vel, active, saa_target)

@@ -8,7 +8,9 @@ joint sequences per encounter.
 An encounter is difficult when all 625 lose separation within its classification window (start
 until the straight-line pair is past CPA and beyond max(D_h, 5 nm) horizontally, plus
 ``margin`` = 60 s). The aircraft do not interact, so each aircraft's 25 trajectories are flown
-once through the engine (batched) and the 625 pairs are checked afterwards (numba).
+once through the engine (batched), and the 625 pairs are checked as they are flown, every few
+steps (numba): an aircraft in no pair still clear stops flying (nothing it would fly can change
+the answer), so an encounter whose every pair has lost separation costs no more steps.
 """
 
 from __future__ import annotations
@@ -32,31 +34,37 @@ TWO_DECISION_TREE = np.array([(a, b) for a in ACTIONS for b in ACTIONS], dtype=n
 
 
 @njit(cache=True)
-def _count_resolving(rec, n_seq, t_last, sep_h, sep_v, stop_at_first):
-    """rec (T, E*S, 2, 3) positions; per encounter e count (s0, s1) pairs without LoS."""
-    E = rec.shape[1] // n_seq
-    out = np.zeros(E, dtype=np.int64)
+def _rule_out(rec, t_from, t_to, n_seq, t_last, sep_h, sep_v, clear, need):
+    """Pairs losing separation in samples ``t_from`` .. ``t_to`` of ``rec`` (T, E*S, 2, 3).
+
+    ``clear`` (E, S, S): joint sequence (s0, s1) of encounter e (aircraft 0 flying s0, aircraft
+    1 flying s1) still without a loss of separation, updated in place over each encounter's
+    window (up to sample ``t_last[e]``). Then ``need`` (E*S, 2): whether aircraft 0 (1) of row
+    e*S + s is still in a clear pair with samples of its window left to fly."""
+    E = clear.shape[0]
     sh2 = sep_h * sep_h
     for e in range(E):
-        T = min(t_last[e], rec.shape[0] - 1)
+        T = min(t_last[e], t_to)
         for s0 in range(n_seq):
             a = e * n_seq + s0
             for s1 in range(n_seq):
+                if not clear[e, s0, s1]:
+                    continue
                 c = e * n_seq + s1
-                clear = True
-                for t in range(T + 1):
+                for t in range(t_from, T + 1):
                     dx = rec[t, c, 1, 0] - rec[t, a, 0, 0]
                     dy = rec[t, c, 1, 1] - rec[t, a, 0, 1]
                     if dx * dx + dy * dy < sh2 and abs(rec[t, c, 1, 2] - rec[t, a, 0, 2]) < sep_v:
-                        clear = False
+                        clear[e, s0, s1] = False
                         break
-                if clear:
-                    out[e] += 1
-                    if stop_at_first:
-                        break
-            if stop_at_first and out[e] > 0:
-                break
-    return out
+        more = t_to < t_last[e]
+        for s in range(n_seq):
+            n0 = n1 = False
+            for u in range(n_seq):
+                n0 = n0 or clear[e, s, u]
+                n1 = n1 or clear[e, u, s]
+            need[e * n_seq + s, 0] = more and n0
+            need[e * n_seq + s, 1] = more and n1
 
 
 def _repeat(tr: Traffic, k: int) -> Traffic:
@@ -79,13 +87,16 @@ def resolving_joint_sequences(
     tree: np.ndarray = TWO_DECISION_TREE,
     chunk: int = 200,
     count_all: bool = False,
+    segment: int = 10,
 ) -> np.ndarray:
     """(B,) number of joint action sequences (tree x tree) of the two pilots that fly the whole
     window [0, t_window] s without loss of separation (``count_all=False``: stop at the first,
     so the result is 0 or 1).
 
     ``tree`` (S, D) holds each pilot's actions at the first D decisions (every
-    ``params.decision_period``); afterwards they hold. Two-aircraft episodes only.
+    ``params.decision_period``); afterwards they hold. Two-aircraft episodes only. ``chunk``
+    encounters are flown together; the pairs are checked every ``segment`` steps after the
+    decisions (the answer is the same for any ``chunk`` and ``segment``).
     """
     B, N = traffic.shape
     if N != 2:
@@ -99,24 +110,35 @@ def resolving_joint_sequences(
     order = np.argsort(t_last, kind="stable")  # chunks of similar length waste fewer steps
     for lo in range(0, B, chunk):
         idx = order[lo : lo + chunk]
-        T = int(t_last[idx].max())
+        E, t_end = len(idx), t_last[idx]
+        T = int(t_end.max())
         state = SimState.start(_repeat(traffic.select(idx), S))
         state.engine = EngineCache(metrics=False)  # positions are all the search reads
         state.recorder = Recorder.for_duration(
             state.traffic, T * params.dt, params.dt, 1, positions_only=True, filled=False
-        )  # the loop below runs all T steps: the kernel writes every sample
-        seq = np.tile(tree, (len(idx), 1))  # row e*S + s -> sequence s, for both aircraft
-        step = 0
-        for d in range(depth + 1):
+        )  # (the samples read below are the ones the kernel has written)
+        seq = np.tile(tree, (E, 1))  # row e*S + s -> sequence s, for both aircraft
+        clear = np.ones((E, S, S), dtype=np.bool_)
+        need = np.ones((E * S, 2), dtype=np.bool_)
+        step = checked = 0
+        while step < T and need.any():
+            d = step // k
             commands = []
-            if d < depth and step < T:
+            if d < depth and step == d * k:
                 mask = state.traffic.active.copy()
                 commands = [(mask, np.stack([seq[:, d], seq[:, d]], axis=1)[mask])]
-            n = max(min(k if d < depth else T - step, T - step), 0)
+            n = min(k if d < depth else segment, T - step)
             decision_step(state, params, commands, n)
             step += n
-        rec = state.recorder.data
-        out[idx] = _count_resolving(rec, S, t_last[idx], std.sep_h, std.sep_v, not count_all)
+            _rule_out(state.recorder.data, checked, step, S, t_end, std.sep_h, std.sep_v,
+                      clear, need)  # fmt: skip
+            checked = step + 1
+            # an aircraft in no clear pair flies no further (the others do not depend on it)
+            state.traffic.active &= need
+        if step == 0:  # (nothing to fly: only the initial sample)
+            _rule_out(state.recorder.data, 0, 0, S, t_end, std.sep_h, std.sep_v, clear, need)
+        n_clear = clear.reshape(E, S * S).sum(axis=1)
+        out[idx] = n_clear if count_all else np.minimum(n_clear, 1)
     return out
 
 
