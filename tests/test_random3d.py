@@ -173,10 +173,11 @@ def test_encounter_over_of_one_aircraft():
     assert encounter_over(tr, 10 * NM, of=1)[0] and encounter_over(tr, 10 * NM, of=2)[0]
 
 
-def test_two_pass_difficult_search_equals_the_whole_tree():
-    # the screen (5 repeated-action sequences) then the whole tree for the rest: the same
-    # answer as the whole tree for every encounter, on a batch with both kinds and with
-    # encounters that only sequences outside the screen resolve
+def test_staged_difficult_search_equals_the_whole_tree():
+    # the stages (the 2 steady turns, the 5 repeated-action sequences, then the whole tree for
+    # the rest): the same answer as the whole tree for every encounter, on a batch with both
+    # kinds and with encounters that only sequences outside each earlier stage resolve
+    from hasim.actions import LEFT, RIGHT
     from hasim.scenarios.difficult3d import classification_window, difficult_to_resolve
 
     enc = random_encounters_3d(300, 12, horizon=7.5 * NM)
@@ -186,8 +187,10 @@ def test_two_pass_difficult_search_equals_the_whole_tree():
     assert np.array_equal(got, ref)
     assert 10 < got.sum() < 290  # both difficult and regular encounters
     screen = TWO_DECISION_TREE[(TWO_DECISION_TREE == TWO_DECISION_TREE[:, :1]).all(axis=1)]
-    by_screen = resolving_joint_sequences(enc.traffic, enc.params, window, screen) > 0
-    assert (~by_screen & ~ref).sum() >= 1  # resolved only outside the screen (measured: 3)
+    turns = screen[np.isin(screen[:, 0], (LEFT, RIGHT))]
+    for stage, at_least in ((screen, 1), (turns, 5)):  # (measured: 3 and 19)
+        by_stage = resolving_joint_sequences(enc.traffic, enc.params, window, stage) > 0
+        assert (~by_stage & ~ref).sum() >= at_least  # resolved only outside the stage
 
 
 def clear_joint_sequences_one_by_one(traffic, params, t_window, tree):

@@ -153,12 +153,13 @@ def run_violation_rates(args) -> int:
     )
     from ..pilots.resolve import resolve_pilots
 
-    try:
-        resolved = resolve_pilots("3d", (0, 1, 2), policy_dir=args.policy_dir)
-    except (OSError, ValueError) as e:  # a missing directory, a damaged file
-        raise UsageError(f"--policy-dir: {e}") from None
     t0 = time.perf_counter()
-    with open_executor(args.workers) as backend:
+    # (the workers boot while the pilots load)
+    with open_executor(args.workers, preload=("hasim.experiments.violation_rates",)) as backend:
+        try:
+            resolved = resolve_pilots("3d", (0, 1, 2), policy_dir=args.policy_dir)
+        except (OSError, ValueError) as e:  # a missing directory, a damaged file
+            raise UsageError(f"--policy-dir: {e}") from None
         summary, per_enc, timing = run_violation_rates(
             cfg, pilots=resolved.pilots, executor=backend.executor
         )

@@ -12,6 +12,7 @@ to 1: each chunk is serial and parallelism comes from running chunks side by sid
 
 from __future__ import annotations
 
+import importlib
 import multiprocessing
 import os
 import signal
@@ -57,10 +58,17 @@ def pin_threads() -> None:
         sys.modules["torch"].set_num_threads(1)
 
 
-def _pool_worker_init() -> None:
-    """Pool workers leave Ctrl-C to the parent, which stops the sweep and reports once."""
+def _pool_worker_init(preload: tuple[str, ...] = ()) -> None:
+    """Pool workers leave Ctrl-C to the parent, which stops the sweep and reports once; they
+    import the ``preload`` modules before their first task."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     pin_threads()
+    for name in preload:
+        importlib.import_module(name)
+
+
+def _nothing() -> None:
+    """The task that starts a pool worker."""
 
 
 class InlineExecutor(Executor):
@@ -100,9 +108,16 @@ class Backend:
 
 @contextmanager
 def open_executor(
-    workers: int | None = None, *, dask: bool = False, scheduler: str | None = None
+    workers: int | None = None,
+    *,
+    dask: bool = False,
+    scheduler: str | None = None,
+    preload: tuple[str, ...] = (),
 ) -> Iterator[Backend]:
-    """The executor for ``--workers N`` / ``--dask`` / ``--scheduler ADDRESS``."""
+    """The executor for ``--workers N`` / ``--dask`` / ``--scheduler ADDRESS``.
+
+    A process pool starts its workers at once, each importing the ``preload`` modules (the
+    engine's, ~1.5 s of numba set-up), so they boot while the caller prepares its tasks."""
     if workers is None:
         workers = os.cpu_count() or 1
     if workers < 1:
@@ -143,8 +158,11 @@ def open_executor(
             workers,
             mp_context=multiprocessing.get_context("spawn"),
             initializer=_pool_worker_init,
+            initargs=(tuple(preload),),
         )
         try:
+            for _ in range(workers):  # (a pool spawns a worker per task submitted to it)
+                ex.submit(_nothing)
             yield Backend(ex, workers, f"process pool ({workers})")
         finally:
             ex.shutdown(wait=True, cancel_futures=True)

@@ -152,23 +152,28 @@ def difficult_to_resolve(
 ) -> np.ndarray:
     """(B,) bool: no joint sequence of the two-decision tree avoids a loss of separation.
 
-    Searched in two passes with the same answer as one: first only the sequences that repeat
-    one action (5 of the 25, joined pairwise: most regular encounters are resolved by one of
-    those 25 joint sequences), then the whole tree for the encounters still unresolved. The
-    trajectories of one episode do not depend on the others in its batch.
+    Searched in stages with the same answer as the whole tree at once: first the two steady
+    turns (LEFT-LEFT and RIGHT-RIGHT, joined pairwise: they resolve every regular encounter at
+    10 nm), then the sequences repeating one action (5 of the 25), then the whole tree, each
+    stage for the encounters the ones before left unresolved (an encounter resolved by a subset
+    of the tree is resolved by the tree). The trajectories of one episode do not depend on the
+    others in its batch.
     """
     window = classification_window(enc, margin)
     tree = np.asarray(tree, dtype=np.int8)
-    screen = tree[(tree == tree[:, :1]).all(axis=1)]
+    repeat = tree[(tree == tree[:, :1]).all(axis=1)]
+    turns = repeat[np.isin(repeat[:, 0], (LEFT, RIGHT))]
+    stages = [t for t in (turns, repeat) if 0 < len(t) < len(tree)] + [tree]
     todo = np.arange(enc.traffic.shape[0])
-    if 0 < len(screen) < len(tree):
-        wide = chunk * len(tree) // len(screen)  # the same episodes per batch
-        n = resolving_joint_sequences(enc.traffic, enc.params, window, screen, wide)
-        todo = np.nonzero(n == 0)[0]
-    difficult = np.zeros(enc.traffic.shape[0], dtype=bool)
-    if len(todo):
+    n = np.zeros(0, dtype=np.int64)
+    for stage in stages:
+        if not len(todo):
+            break
+        wide = chunk * len(tree) // len(stage)  # the same episodes per batch
         n = resolving_joint_sequences(
-            enc.traffic.select(todo), enc.params, window[todo], tree, chunk
+            enc.traffic.select(todo), enc.params, window[todo], stage, wide
         )
-        difficult[todo] = n == 0
+        todo = todo[n == 0]
+    difficult = np.zeros(enc.traffic.shape[0], dtype=bool)
+    difficult[todo] = True
     return difficult
