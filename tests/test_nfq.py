@@ -430,3 +430,38 @@ def test_pilots_made_from_one_share_its_table_built_once(monkeypatch):
     r = p.with_observation(fov_h=1.0)
     assert r.table is q.table is p.table and len(built) == 1
     assert NFQPilot.shipped(1, temperature=0.5).table is not p.table and len(built) == 2
+
+
+def test_a_prepared_pilot_carries_its_table_to_copies(monkeypatch):
+    # violation-rates hands each task (a worker process) a pickled copy of the pilots: prepared
+    # first, the copies and the pilots derived from them build no table of their own, and decide
+    # as the original does
+    import pickle
+
+    from hasim.pilots import nfq_table
+    from hasim.pilots.nfq import NFQPilot
+    from hasim.scenarios.random3d import random_encounters_3d
+    from hasim.units import NM
+
+    built = []
+    real = nfq_table.NFQTable.__init__
+
+    def counted(self, *a, **k):
+        built.append(1)
+        real(self, *a, **k)
+
+    monkeypatch.setattr(nfq_table.NFQTable, "__init__", counted)
+    p = NFQPilot.shipped(2)
+    assert p.prepared() is p and len(built) == 1
+    copy = pickle.loads(pickle.dumps({2: p}))[2].with_horizon(7.5 * NM)
+    enc = random_encounters_3d(200, 4, horizon=7.5 * NM)
+    mask = enc.traffic.active.copy()
+    got = copy.decide(enc.traffic, enc.params, mask, np.random.default_rng(0))
+    assert len(built) == 1
+    want = p.with_horizon(7.5 * NM).decide(enc.traffic, enc.params, mask, np.random.default_rng(0))
+    assert np.array_equal(got, want) and len(np.unique(want)) >= 3
+    # a pilot that builds nothing is its own prepared pilot
+    from hasim.pilots.level0 import Level0Pilot
+
+    level0 = Level0Pilot()
+    assert level0.prepared() is level0

@@ -150,6 +150,8 @@ def run_violation_rates(
     same whatever the executor (each pairing draws from its own seed)."""
     say = progress or (lambda s: None)
     pilots = default_pilots() if pilots is None else dict(pilots)
+    # built once here rather than in each task (a learned pilot's table: ~0.08 s per task)
+    pilots = {k: p.prepared() for k, p in pilots.items()}
     geom = sample_geometry_3d(
         config.n,
         np.random.default_rng(np.random.SeedSequence(config.seed, spawn_key=(0,))),

@@ -97,6 +97,12 @@ class Pilot(Protocol):
         2D table was trained at; {} (the default): no learned policy."""
         return {}
 
+    def prepared(self) -> Pilot:
+        """This pilot with what it would build at its first decision built now (a learned 3D
+        pilot's table of its network), for a caller that hands copies of it to worker
+        processes, which would otherwise each build it again; the default: itself."""
+        return self
+
     def with_horizon(self, horizon: float) -> Pilot:
         """The same pilot with distance horizon ``horizon`` [m]: the radius of its observation
         space (studies sweep it). Raises NotImplementedError if it has none to set."""

@@ -143,6 +143,11 @@ class NFQPilot(Pilot):
         p._table = self._table
         return p
 
+    def prepared(self) -> NFQPilot:
+        """This pilot with its table built (copies of it carry the table along)."""
+        self.table  # noqa: B018 (built on first access)
+        return self
+
     @property
     def table(self) -> NFQTable:
         """The network tabulated over every observation (built on first use, once for this
