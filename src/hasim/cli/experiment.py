@@ -163,18 +163,18 @@ def run_violation_rates(args) -> int:
         summary, per_enc, timing = run_violation_rates(
             cfg, pilots=resolved.pilots, executor=backend.executor
         )
-    wall = time.perf_counter() - t0
-    info = {
-        "config": cfg.to_dict(),
-        "pilots": resolved.note,
-        "policy_files": {str(k): v for k, v in sorted(resolved.files.items())},
-        "wall_time_s": wall,
-        "workers": backend.slots,
-        "timing_s": timing,
-        "machine": platform.platform(),
-        "processor": platform.processor(),
-    }
-    paths = write_outputs(args.out, summary, per_enc, info)
+        wall = time.perf_counter() - t0
+        info = {
+            "config": cfg.to_dict(),
+            "pilots": resolved.note,
+            "policy_files": {str(k): v for k, v in sorted(resolved.files.items())},
+            "wall_time_s": wall,
+            "workers": backend.slots,
+            "timing_s": timing,
+            "machine": platform.platform(),
+            "processor": platform.processor(),
+        }
+        paths = write_outputs(args.out, summary, per_enc, info, executor=backend.executor)
     print(
         f"[violation-rates] {len(summary)} rows in {wall:.1f} s; wrote "
         + ", ".join(str(p) for p in paths)

@@ -168,6 +168,9 @@ def run_violation_rates(
         [task(_fly, enc, hi, pi, name, pilots, config) for pi, name in enumerate(config.pairings)]
         for hi, enc in enumerate(encs)
     ]
+    if not inline:  # workers done with their last flight load the plotting library for the
+        for _ in range(2):  # figure (write_outputs); one each in a 2-worker pool
+            task(load_plotting)
     summary: list[dict] = []
     rows: dict[str, list] = {}
     timing: dict[str, float] = {}
@@ -344,10 +347,24 @@ def plot_violation_rates(path: str | Path, summary: list[dict]) -> Path:
     return Path(path)
 
 
+def load_plotting() -> None:
+    """Import the plotting library (a task for a worker that has nothing left to fly)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot
+
+
 def write_outputs(
-    out_dir: str | Path, summary: list[dict], per_encounter: dict, info: dict
+    out_dir: str | Path,
+    summary: list[dict],
+    per_encounter: dict,
+    info: dict,
+    executor: Executor | None = None,
 ) -> list[Path]:
-    """CSV + Parquet tables, the per-encounter Parquet, the figure and a JSON sidecar."""
+    """CSV + Parquet tables, the per-encounter Parquet, the figure and a JSON sidecar (last).
+    The figure is drawn on ``executor`` (default: here; a pool on this machine, as the process
+    that draws it writes it) while the tables are written."""
     import pyarrow as pa
     import pyarrow.csv as pacsv
 
@@ -360,9 +377,10 @@ def write_outputs(
         out / "violation_rates.png",
         out / "violation_rates.json",
     ]
+    figure = (executor or InlineExecutor()).submit(plot_violation_rates, paths[3], summary)
     write_atomic(paths[0], lambda fh: pacsv.write_csv(table, fh))
     write_parquet(paths[1], table)
     write_parquet(paths[2], pa.table(per_encounter))
-    plot_violation_rates(paths[3], summary)
+    figure.result()
     write_text(paths[4], json.dumps(info, indent=1, default=str))
     return paths
