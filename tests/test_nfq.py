@@ -409,13 +409,10 @@ def test_with_observation_keeps_the_network_and_checks_the_coded_numbers():
         p.with_observation(altitude_offset_threshold=300.0)
 
 
-def test_pilots_made_from_one_share_its_table_built_once(monkeypatch):
-    # a derived pilot (another horizon, detection rule or procedure) flies the same network
-    # with the same temperature and clear-sky rule: one table for all, however many are made
-    # before any of them decides (violation-rates derives a set per row: 27 builds of ~0.1 s)
+@pytest.fixture
+def table_builds(monkeypatch):
+    """A list that gets an entry at every NFQTable built."""
     from hasim.pilots import nfq_table
-    from hasim.pilots.nfq import NFQPilot
-    from hasim.units import NM
 
     built = []
     real = nfq_table.NFQTable.__init__
@@ -425,6 +422,17 @@ def test_pilots_made_from_one_share_its_table_built_once(monkeypatch):
         real(self, *a, **k)
 
     monkeypatch.setattr(nfq_table.NFQTable, "__init__", counted)
+    return built
+
+
+def test_pilots_made_from_one_share_its_table_built_once(table_builds):
+    # a derived pilot (another horizon, detection rule or procedure) flies the same network
+    # with the same temperature and clear-sky rule: one table for all, however many are made
+    # before any of them decides (violation-rates derives a set per row: 27 builds of ~0.1 s)
+    from hasim.pilots.nfq import NFQPilot
+    from hasim.units import NM
+
+    built = table_builds
     p = NFQPilot.shipped(1)
     q = p.with_horizon(5 * NM).with_toward_traffic("network")
     r = p.with_observation(fov_h=1.0)
@@ -432,25 +440,17 @@ def test_pilots_made_from_one_share_its_table_built_once(monkeypatch):
     assert NFQPilot.shipped(1, temperature=0.5).table is not p.table and len(built) == 2
 
 
-def test_a_prepared_pilot_carries_its_table_to_copies(monkeypatch):
+def test_a_prepared_pilot_carries_its_table_to_copies(table_builds):
     # violation-rates hands each task (a worker process) a pickled copy of the pilots: prepared
     # first, the copies and the pilots derived from them build no table of their own, and decide
     # as the original does
     import pickle
 
-    from hasim.pilots import nfq_table
     from hasim.pilots.nfq import NFQPilot
     from hasim.scenarios.random3d import random_encounters_3d
     from hasim.units import NM
 
-    built = []
-    real = nfq_table.NFQTable.__init__
-
-    def counted(self, *a, **k):
-        built.append(1)
-        real(self, *a, **k)
-
-    monkeypatch.setattr(nfq_table.NFQTable, "__init__", counted)
+    built = table_builds
     p = NFQPilot.shipped(2)
     assert p.prepared() is p and len(built) == 1
     copy = pickle.loads(pickle.dumps({2: p}))[2].with_horizon(7.5 * NM)
