@@ -9,6 +9,9 @@ Per step and episode:
 4. the episode metrics are updated over all pairs
    (:func:`~hasim.engine.metrics_kernel.update_metrics`).
 
+An episode with nobody flying and nobody still to enter skips 1-4 (nothing in it can change);
+its recording goes on.
+
 The records of :mod:`~hasim.engine.records` are unpacked once at the top: numba
 reference-counts every array taken out of a tuple, which inside the per-aircraft loops would
 double the cost of a step. Serial and without fastmath: the same input gives bit-identical
