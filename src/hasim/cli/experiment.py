@@ -154,12 +154,12 @@ def run_violation_rates(args) -> int:
     from ..pilots.resolve import resolve_pilots
 
     t0 = time.perf_counter()
-    # (the workers boot while the pilots load)
+    try:  # (before the workers start: a bad directory is reported at once)
+        resolved = resolve_pilots("3d", (0, 1, 2), policy_dir=args.policy_dir)
+    except (OSError, ValueError) as e:  # a missing directory, a damaged file
+        raise UsageError(f"--policy-dir: {e}") from None
+    # (the workers boot while the encounters are drawn)
     with open_executor(args.workers, preload=("hasim.experiments.violation_rates",)) as backend:
-        try:
-            resolved = resolve_pilots("3d", (0, 1, 2), policy_dir=args.policy_dir)
-        except (OSError, ValueError) as e:  # a missing directory, a damaged file
-            raise UsageError(f"--policy-dir: {e}") from None
         summary, per_enc, timing = run_violation_rates(
             cfg, pilots=resolved.pilots, executor=backend.executor
         )
