@@ -131,6 +131,13 @@ def test_difficult_impossible_and_easy_cases():
     assert resolving_joint_sequences(tr, params, np.array([200.0]))[0] == 1
 
 
+def test_the_search_refuses_a_step_cut_that_would_never_advance():
+    tr = pair(20 * NM, 300 * KT)
+    for bad in ({"segment": 0}, {"chunk": 0}):
+        with pytest.raises(ValueError, match="segment and chunk must be >= 1"):
+            resolving_joint_sequences(tr, encounter_params_3d(), np.array([60.0]), **bad)
+
+
 def test_difficulty_is_batched_consistently():
     params = encounter_params_3d()
     v = 550 * KT

@@ -90,8 +90,8 @@ def resolving_joint_sequences(
     segment: int = 10,
 ) -> np.ndarray:
     """(B,) number of joint action sequences (tree x tree) of the two pilots that fly the whole
-    window [0, t_window] s without loss of separation (``count_all=False``: stop at the first,
-    so the result is 0 or 1).
+    window [0, t_window] s without loss of separation (``count_all=False``: 1 if any does,
+    else 0).
 
     ``tree`` (S, D) holds each pilot's actions at the first D decisions (every
     ``params.decision_period``); afterwards they hold. Two-aircraft episodes only. ``chunk``
@@ -101,6 +101,8 @@ def resolving_joint_sequences(
     B, N = traffic.shape
     if N != 2:
         raise ValueError(f"difficult-to-resolve search needs 2 aircraft per episode; got {N}")
+    if segment < 1 or chunk < 1:
+        raise ValueError(f"segment and chunk must be >= 1 step / encounter; got {segment}, {chunk}")
     tree = np.asarray(tree, dtype=np.int8)
     S, depth = tree.shape
     std: SeparationStandard = params.standard
