@@ -306,9 +306,7 @@ def _summary_row(name: str, h_nm: float, m: dict, switches: np.ndarray, difficul
 def plot_violation_rates(path: str | Path, summary: list[dict]) -> Path:
     """Grouped bars like thesis Fig. 3.5: per pairing one bar per horizon; the part of each bar
     due to difficult-to-resolve encounters is cyan."""
-    import matplotlib
-
-    matplotlib.use("Agg")
+    load_plotting()
     import matplotlib.pyplot as plt
 
     pairings = list(dict.fromkeys(r["pairing"] for r in summary))

@@ -122,7 +122,9 @@ def resolving_joint_sequences(
         seq = np.tile(tree, (E, 1))  # row e*S + s -> sequence s, for both aircraft
         clear = np.ones((E, S, S), dtype=np.bool_)
         need = np.ones((E * S, 2), dtype=np.bool_)
-        step = checked = 0
+        _rule_out(state.recorder.data, 0, 0, S, t_end, std.sep_h, std.sep_v, clear, need)
+        state.traffic.active &= need
+        step = 0
         while step < T and need.any():
             d = step // k
             commands = []
@@ -132,13 +134,10 @@ def resolving_joint_sequences(
             n = min(k if d < depth else segment, T - step)
             decision_step(state, params, commands, n)
             step += n
-            _rule_out(state.recorder.data, checked, step, S, t_end, std.sep_h, std.sep_v,
+            _rule_out(state.recorder.data, step - n + 1, step, S, t_end, std.sep_h, std.sep_v,
                       clear, need)  # fmt: skip
-            checked = step + 1
             # an aircraft in no clear pair flies no further (the others do not depend on it)
             state.traffic.active &= need
-        if step == 0:  # (nothing to fly: only the initial sample)
-            _rule_out(state.recorder.data, 0, 0, S, t_end, std.sep_h, std.sep_v, clear, need)
         n_clear = clear.reshape(E, S * S).sum(axis=1)
         out[idx] = n_clear if count_all else np.minimum(n_clear, 1)
     return out
