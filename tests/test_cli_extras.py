@@ -6,6 +6,8 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 
 def _hasim(args, env_extra, code=None):
     import os
@@ -50,3 +52,35 @@ def test_replay_without_plotly_names_the_extra(tmp_path):
     res = _hasim([], {}, code)
     assert res.returncode == 2
     assert 'pip install "hasim[view]"' in res.stderr and "Traceback" not in res.stderr
+
+
+class _Flown(Exception):
+    pass
+
+
+def test_the_warm_up_flies_only_when_the_cache_lacks_the_kernels(monkeypatch, capsys):
+    """A warm cache: nothing is loaded up front (a pool's parent never needs the kernels);
+    an empty or unreadable cache: the tiny episode compiles them, the notice says so."""
+    import types
+
+    import hasim.cli._common as common
+    import hasim.engine.kernel as kernel
+    import hasim.simulation as sim
+
+    def fly(*a, **k):
+        raise _Flown
+
+    # kernels not yet loaded in this process, whatever ran before in it
+    monkeypatch.setattr(kernel, "advance_kernel", types.SimpleNamespace(signatures=[]))
+    monkeypatch.setattr(sim, "run_episode", fly)
+    monkeypatch.setattr(common, "_kernels_cached", lambda kernels: True)
+    common.warm_up_kernels()
+    assert "compiling" not in capsys.readouterr().err
+    monkeypatch.setattr(common, "_kernels_cached", lambda kernels: False)
+    with pytest.raises(_Flown):
+        common.warm_up_kernels()
+    assert "compiling kernels (first run only)" in capsys.readouterr().err
+    monkeypatch.setattr(common, "_kernels_cached", lambda kernels: None)
+    with pytest.raises(_Flown):
+        common.warm_up_kernels(delay=60.0)
+    assert "compiling" not in capsys.readouterr().err

@@ -24,7 +24,8 @@ SUBCOMMANDS = (
 )
 
 
-# subcommands that simulate: the kernels are compiled (first run) or loaded before they start
+# subcommands that simulate: on a first run (numba's cache empty) the kernels are compiled
+# before they start, with a notice
 SIMULATING = frozenset(
     {"encounter", "train", "experiment", "run", "validate", "sweep", "reproduce"}
 )

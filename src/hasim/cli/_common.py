@@ -186,11 +186,13 @@ def _kernels_cached(kernels) -> bool | None:
 
 
 def warm_up_kernels(delay: float = 2.0) -> None:
-    """Compile (or load from numba's cache) the simulation kernels on a tiny episode.
+    """Compile the simulation kernels on a tiny episode when numba's cache does not hold them.
 
     numba compiles them on the first run after an install and caches the result; when the
     cache has none, a one-line notice says so while it happens (if the cache cannot be
-    inspected, the notice comes when the warm-up takes longer than ``delay`` s).
+    inspected, the notice comes when the warm-up takes longer than ``delay`` s). When the cache
+    holds them, nothing runs here: each kernel loads at its first use, in the process that
+    uses it (a pool's parent that only gathers results never loads them: ~0.8 s).
     """
     import sys
     import threading
@@ -210,6 +212,8 @@ def warm_up_kernels(delay: float = 2.0) -> None:
         print("hasim: compiling kernels (first run only) ...", file=sys.stderr, flush=True)
 
     cached = _kernels_cached(kernels)
+    if cached:
+        return
     timer = threading.Timer(delay, notice) if cached is None else None
     if cached is False:
         notice()
