@@ -114,13 +114,16 @@ def _advance(n_steps, t0, k0, cfg, ta, ma, rec, rec_every, rec_offset, cmd, tmp,
     for b0 in range(0, B, CHUNK):  # a few episodes at a time, all steps: they stay in cache
         for s in range(n_steps):
             t = t0 + (s + 1) * dt
-            k, recording = 0, False  # (the sample this step writes, if any)
-            if rec_every > 0 and (rec_offset + s + 1) % rec_every == 0:
-                k = (rec_offset + s + 1) // rec_every
-                recording = k < rec.shape[0]
             for b in range(b0, min(b0 + CHUNK, B)):
                 if b < 0:  # never true; past it the compiler knows b >= 0 and drops the
                     continue  # negative-index wrap of every [b, ...] access (~10 % of 5000 x 2)
+                # the sample this step writes, if any (worked out here, per episode: hoisted
+                # above this loop, the compiled step of 5000 x 2 was ~15 % slower)
+                if rec_every > 0 and (rec_offset + s + 1) % rec_every == 0:
+                    k = (rec_offset + s + 1) // rec_every
+                    recording = k < rec.shape[0]
+                else:
+                    k, recording = 0, False
                 if _idle(b, N, active, t_start, t - dt):
                     # nobody flies and nobody is still to enter: no step, no metric can change
                     # (most episodes of an encounter batch, once their encounter is over)
