@@ -166,7 +166,6 @@ def difficult_to_resolve(
     turns = repeat[np.isin(repeat[:, 0], (LEFT, RIGHT))]
     stages = [t for t in (turns, repeat) if 0 < len(t) < len(tree)] + [tree]
     todo = np.arange(enc.traffic.shape[0])
-    n = np.zeros(0, dtype=np.int64)
     for stage in stages:
         if not len(todo):
             break
